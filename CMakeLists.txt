@@ -1,0 +1,60 @@
+# interp: find, curate and validate concept neurons in LLaMA-family models.
+cmake_minimum_required(VERSION 3.25)
+project(interp VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(INTERP_NATIVE "Tune for this CPU (-march=native: AVX-512 kernels, hnswlib distances)" ON)
+option(INTERP_TESTS "Build the test suite" ON)
+
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+if(INTERP_NATIVE)
+  add_compile_options(-march=native)
+endif()
+
+find_package(PkgConfig REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+pkg_check_modules(SENTENCEPIECE REQUIRED IMPORTED_TARGET sentencepiece)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+
+# src/core: errors, mapped files, safetensors, JSON, progress, atomic writes (system libraries only).
+add_library(interp_core STATIC
+  src/core/error.cpp
+  src/core/mapped-file.cpp
+  src/core/dtype.cpp
+  src/core/safetensors.cpp
+  src/core/atomic-file.cpp
+  src/core/json-file.cpp
+  src/core/progress.cpp
+  src/core/hash.cpp)
+target_include_directories(interp_core PUBLIC src)
+target_link_libraries(interp_core PUBLIC nlohmann_json::nlohmann_json PRIVATE PkgConfig::XXHASH)
+
+# src/model: LLaMA config, checkpoint views, tokenizer, synthetic checkpoints.
+add_library(interp_model STATIC
+  src/model/config.cpp
+  src/model/checkpoint.cpp
+  src/model/tokenizer.cpp
+  src/model/synth.cpp
+  src/model/synth-corpus.cpp)
+target_link_libraries(interp_model PUBLIC interp_core PRIVATE PkgConfig::SENTENCEPIECE Threads::Threads)
+
+# src/cli: the interp executable, one thin file per subcommand.
+add_executable(interp
+  src/cli/main.cpp
+  src/cli/inspect.cpp
+  src/cli/synth.cpp)
+target_link_libraries(interp PRIVATE interp_model CLI11::CLI11)
+
+if(INTERP_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

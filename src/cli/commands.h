@@ -1,0 +1,12 @@
+// Each subcommand lives in its own file and registers itself on the application here.
+// Subcommands throw interp::Error for bad input; main() prints it as one line and exits 1.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace interp::cli {
+
+void add_inspect_command(CLI::App& app);
+void add_synth_command(CLI::App& app);
+
+}  // namespace interp::cli

@@ -1,0 +1,128 @@
+// interp inspect MODEL_DIR [--json]: what a checkpoint holds, and whether the pipeline can use it.
+// Opening the checkpoint performs the check; a problem is reported as one line and exit status 1.
+#include <cstdio>
+#include <filesystem>
+
+#include "cli/commands.h"
+#include "core/error.h"
+#include "model/checkpoint.h"
+
+namespace interp::cli {
+
+namespace {
+
+std::string human_count(uint64_t n) {
+    char buf[32];
+    if (n >= 1'000'000'000)
+        std::snprintf(buf, sizeof buf, "%.2f B", n / 1e9);
+    else if (n >= 1'000'000)
+        std::snprintf(buf, sizeof buf, "%.2f M", n / 1e6);
+    else if (n >= 1'000)
+        std::snprintf(buf, sizeof buf, "%.1f K", n / 1e3);
+    else
+        std::snprintf(buf, sizeof buf, "%llu", static_cast<unsigned long long>(n));
+    return buf;
+}
+
+std::string human_bytes(uint64_t n) {
+    char buf[32];
+    if (n >= (1ull << 30))
+        std::snprintf(buf, sizeof buf, "%.2f GiB", n / double(1ull << 30));
+    else
+        std::snprintf(buf, sizeof buf, "%.1f MiB", n / double(1ull << 20));
+    return buf;
+}
+
+nlohmann::ordered_json inspect_json(const Checkpoint& ck) {
+    const LlamaConfig& c = ck.config();
+    nlohmann::ordered_json shards = nlohmann::ordered_json::array();
+    for (const auto& s : ck.shards())
+        shards.push_back({{"file", std::filesystem::path(s.path).filename().string()}, {"bytes", s.bytes},
+                          {"tensors", s.tensors}});
+    nlohmann::ordered_json j = {
+        {"model", ck.dir()},
+        {"architecture", c.architecture},
+        {"llama_config", c.nested ? "text_config" : "top level"},
+        {"tensor_prefix", ck.prefix()},
+        {"layers", c.n_layers},
+        {"d_model", c.d_model},
+        {"d_ff", c.d_ff},
+        {"heads", c.n_heads},
+        {"kv_heads", c.n_kv_heads},
+        {"head_dim", c.head_dim},
+        {"vocab_rows", c.vocab_size},
+        {"tokenizer_pieces", ck.tokenizer().size()},
+        {"dtype", ck.mixed_dtypes() ? std::string("mixed") : std::string(dtype_name(ck.dtype()))},
+        {"parameters", ck.parameter_count()},
+        {"weight_bytes", ck.weight_bytes()},
+        {"other_tensors", ck.other_tensors()},
+        {"lm_head_tied", ck.lm_head_tied()},
+        {"rms_norm_eps", c.rms_norm_eps},
+        {"rope_theta", c.rope_theta},
+        {"defaulted_fields", c.defaulted},
+        {"shards", shards},
+        {"fingerprint", ck.fingerprint()},
+        {"synthetic", c.raw.contains("interp_synthetic")},
+        {"check", {{"ok", true}, {"tensors_checked", ck.required_tensors()}}},
+    };
+    return j;
+}
+
+void print_text(const Checkpoint& ck) {
+    const LlamaConfig& c = ck.config();
+    auto row = [](const char* key, const std::string& value) { std::printf("%-13s %s\n", key, value.c_str()); };
+    std::string model = ck.dir();
+    if (c.raw.contains("interp_synthetic")) model += "  (synthetic: seeded random weights with planted neurons)";
+    row("model", model);
+    row("architecture",
+        c.architecture + (c.nested ? ", LLaMA backbone config under text_config" : ", LLaMA config at top level"));
+    row("tensor names", ck.prefix().empty() ? "no prefix" : "prefix '" + ck.prefix() + "'");
+    row("layers", std::to_string(c.n_layers));
+    row("d_model", std::to_string(c.d_model));
+    row("d_ff", cat(c.d_ff, "  (", human_count(uint64_t(c.d_ff) * c.n_layers), " FFN neurons in all)"));
+    row("heads", cat(c.n_heads, "  (", c.n_kv_heads, " key/value heads, head_dim ", c.head_dim, ")"));
+    const int64_t pieces = ck.tokenizer().size();
+    std::string vocab = cat(c.vocab_size, " rows");
+    if (ck.tokenizer().available() && pieces < c.vocab_size)
+        vocab += cat("  (", pieces, " tokenizer pieces + ", c.vocab_size - pieces, " padding rows)");
+    row("vocab", vocab);
+    row("dtype", ck.mixed_dtypes() ? "mixed" : std::string(dtype_name(ck.dtype())));
+    std::string params = human_count(ck.parameter_count()) + " in the LLaMA part (" + human_bytes(ck.weight_bytes()) + ")";
+    if (ck.other_tensors() > 0) params += cat(", plus ", ck.other_tensors(), " other tensors (vision, projector)");
+    row("parameters", params);
+    row("lm_head", ck.lm_head_tied() ? "tied to embed_tokens" : "separate (untied)");
+    row("norm, rope", cat("rms_norm_eps ", c.rms_norm_eps, ", rope_theta ", c.rope_theta));
+    row("tokenizer", ck.tokenizer().available() ? cat("tokenizer.model, ", pieces, " pieces")
+                                                : std::string("none (ids print as <id>)"));
+    if (!c.defaulted.empty()) {
+        std::string names;
+        for (const auto& n : c.defaulted) names += (names.empty() ? "" : ", ") + n;
+        row("defaults", "absent from config.json, transformers' defaults used: " + names);
+    }
+    row("shards", cat(ck.shards().size(), ck.sharded() ? "  (through model.safetensors.index.json)" : ""));
+    for (const auto& s : ck.shards())
+        std::printf("  %-40s %12s  %4d tensors\n", std::filesystem::path(s.path).filename().c_str(),
+                    human_bytes(s.bytes).c_str(), s.tensors);
+    row("fingerprint", ck.fingerprint());
+    row("check", cat("ok: all ", ck.required_tensors(),
+                     " tensors the pipeline reads are present, float, and shaped as config.json implies"));
+}
+
+}  // namespace
+
+void add_inspect_command(CLI::App& app) {
+    auto* cmd = app.add_subcommand("inspect", "Describe a checkpoint and check it has every tensor the pipeline needs");
+    static std::string dir;
+    static bool json = false;
+    cmd->add_option("MODEL_DIR", dir, "Checkpoint folder (config.json, *.safetensors, tokenizer.model)")->required();
+    cmd->add_flag("--json", json, "Print one JSON object instead of the table");
+    cmd->callback([] {
+        Checkpoint ck(dir);
+        if (json)
+            std::printf("%s\n", inspect_json(ck).dump(2).c_str());
+        else
+            print_text(ck);
+    });
+}
+
+}  // namespace interp::cli

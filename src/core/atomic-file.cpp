@@ -1,0 +1,50 @@
+#include "core/atomic-file.h"
+
+#include <cerrno>
+#include <cstring>
+#include <unistd.h>
+
+#include "core/error.h"
+
+namespace interp {
+
+AtomicFile::AtomicFile(std::string path) : path_(std::move(path)) {
+    temp_path_ = cat(path_, ".tmp-", ::getpid());
+    file_ = std::fopen(temp_path_.c_str(), "wb");
+    if (!file_) fail(path_, ": cannot create: ", std::strerror(errno));
+}
+
+AtomicFile::~AtomicFile() {
+    if (file_) {
+        std::fclose(file_);
+        std::remove(temp_path_.c_str());
+    }
+}
+
+void AtomicFile::write(const void* data, size_t n) {
+    if (n && std::fwrite(data, 1, n, file_) != n) fail(path_, ": write failed: ", std::strerror(errno));
+}
+
+void AtomicFile::commit() {
+    if (std::fflush(file_) != 0 || ::fsync(::fileno(file_)) != 0)
+        fail(path_, ": write failed: ", std::strerror(errno));
+    std::FILE* f = file_;
+    file_ = nullptr;
+    if (std::fclose(f) != 0) {
+        std::remove(temp_path_.c_str());
+        fail(path_, ": write failed: ", std::strerror(errno));
+    }
+    if (std::rename(temp_path_.c_str(), path_.c_str()) != 0) {
+        int err = errno;
+        std::remove(temp_path_.c_str());
+        fail(path_, ": cannot rename temporary into place: ", std::strerror(err));
+    }
+}
+
+void write_file_atomic(const std::string& path, std::string_view content) {
+    AtomicFile out(path);
+    out.write(content);
+    out.commit();
+}
+
+}  // namespace interp

@@ -1,0 +1,34 @@
+// Errors that reach a person. Library code throws interp::Error with a message that names the
+// file and the thing that is wrong ("path: tensor 'x': data_offsets past end of file"); the CLI
+// prints it as one line on stderr and exits non-zero. Programmer errors use assert instead.
+#pragma once
+
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+namespace interp {
+
+class Error : public std::runtime_error {
+public:
+    explicit Error(const std::string& message) : std::runtime_error(message) {}
+};
+
+// Concatenates its arguments with operator<< (GCC 12 has no <format>).
+template <typename... Args>
+std::string cat(Args&&... args) {
+    std::ostringstream out;
+    (out << ... << std::forward<Args>(args));
+    return out.str();
+}
+
+template <typename... Args>
+[[noreturn]] void fail(Args&&... args) {
+    throw Error(cat(std::forward<Args>(args)...));
+}
+
+// Prints "interp: warning: <message>" on stderr.
+void warn(const std::string& message);
+
+}  // namespace interp

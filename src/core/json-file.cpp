@@ -1,0 +1,66 @@
+#include "core/json-file.h"
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "core/atomic-file.h"
+#include "core/error.h"
+
+namespace interp {
+
+nlohmann::json json_read_file(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) fail(path, ": cannot open: ", std::strerror(errno));
+    std::stringstream buffer;
+    buffer << in.rdbuf();
+    try {
+        return nlohmann::json::parse(buffer.str());
+    } catch (const nlohmann::json::exception& e) {
+        std::string what = e.what();
+        auto pos = what.find("] ");
+        fail(path, ": not valid JSON: ", pos == std::string::npos ? what : what.substr(pos + 2));
+    }
+}
+
+void json_write_file(const std::string& path, const nlohmann::ordered_json& value) {
+    write_file_atomic(path, value.dump(2) + "\n");
+}
+
+namespace {
+
+const nlohmann::json& field(const nlohmann::json& obj, const std::string& key, const std::string& where) {
+    if (!obj.is_object()) fail(where, ": not a JSON object");
+    auto it = obj.find(key);
+    if (it == obj.end()) fail(where, ": '", key, "' is missing");
+    return *it;
+}
+
+}  // namespace
+
+int64_t json_get_int(const nlohmann::json& obj, const std::string& key, const std::string& where) {
+    const auto& v = field(obj, key, where);
+    if (!v.is_number_integer()) fail(where, ": '", key, "' must be an integer, not ", v.dump());
+    return v.get<int64_t>();
+}
+
+double json_get_number(const nlohmann::json& obj, const std::string& key, const std::string& where) {
+    const auto& v = field(obj, key, where);
+    if (!v.is_number()) fail(where, ": '", key, "' must be a number, not ", v.dump());
+    return v.get<double>();
+}
+
+std::string json_get_string(const nlohmann::json& obj, const std::string& key, const std::string& where) {
+    const auto& v = field(obj, key, where);
+    if (!v.is_string()) fail(where, ": '", key, "' must be a string, not ", v.dump());
+    return v.get<std::string>();
+}
+
+bool json_get_bool(const nlohmann::json& obj, const std::string& key, const std::string& where) {
+    const auto& v = field(obj, key, where);
+    if (!v.is_boolean()) fail(where, ": '", key, "' must be true or false, not ", v.dump());
+    return v.get<bool>();
+}
+
+}  // namespace interp

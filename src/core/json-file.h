@@ -1,0 +1,23 @@
+// JSON files in and out, with errors that name the file and the field.
+#pragma once
+
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace interp {
+
+// Reads and parses `path`; throws Error "path: not valid JSON: ..." or "path: cannot open: ...".
+nlohmann::json json_read_file(const std::string& path);
+
+// Writes `value` pretty-printed (2-space indent, trailing newline), atomically.
+void json_write_file(const std::string& path, const nlohmann::ordered_json& value);
+
+// Field access that reports "path: 'key' is missing" or "path: 'key' must be an integer".
+// `where` names the file (and the object inside it, e.g. "config.json: text_config").
+int64_t json_get_int(const nlohmann::json& obj, const std::string& key, const std::string& where);
+double json_get_number(const nlohmann::json& obj, const std::string& key, const std::string& where);
+std::string json_get_string(const nlohmann::json& obj, const std::string& key, const std::string& where);
+bool json_get_bool(const nlohmann::json& obj, const std::string& key, const std::string& where);
+
+}  // namespace interp

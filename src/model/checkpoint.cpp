@@ -1,0 +1,274 @@
+#include "model/checkpoint.h"
+
+#include <algorithm>
+#include <array>
+#include <filesystem>
+#include <map>
+#include <unordered_map>
+
+#include "core/error.h"
+#include "core/hash.h"
+#include "core/json-file.h"
+#include "core/safetensors.h"
+
+namespace fs = std::filesystem;
+
+namespace interp {
+
+namespace {
+
+constexpr std::array<LayerWeight, 9> kLayerWeights = {
+    LayerWeight::attn_norm, LayerWeight::q_proj,    LayerWeight::k_proj,
+    LayerWeight::v_proj,    LayerWeight::o_proj,    LayerWeight::ffn_norm,
+    LayerWeight::gate_proj, LayerWeight::up_proj,   LayerWeight::down_proj};
+
+std::vector<int64_t> expected_shape(const LlamaConfig& c, LayerWeight w) {
+    const int64_t q = c.n_heads * c.head_dim, kv = c.n_kv_heads * c.head_dim;
+    switch (w) {
+        case LayerWeight::attn_norm:
+        case LayerWeight::ffn_norm: return {c.d_model};
+        case LayerWeight::q_proj: return {q, c.d_model};
+        case LayerWeight::k_proj:
+        case LayerWeight::v_proj: return {kv, c.d_model};
+        case LayerWeight::o_proj: return {c.d_model, q};
+        case LayerWeight::gate_proj:
+        case LayerWeight::up_proj: return {c.d_ff, c.d_model};
+        case LayerWeight::down_proj: return {c.d_model, c.d_ff};
+    }
+    return {};
+}
+
+struct Located {
+    const SafetensorsFile* file;
+    const TensorInfo* info;
+};
+
+}  // namespace
+
+const char* layer_weight_name(LayerWeight w) {
+    switch (w) {
+        case LayerWeight::attn_norm: return "input_layernorm";
+        case LayerWeight::q_proj: return "self_attn.q_proj";
+        case LayerWeight::k_proj: return "self_attn.k_proj";
+        case LayerWeight::v_proj: return "self_attn.v_proj";
+        case LayerWeight::o_proj: return "self_attn.o_proj";
+        case LayerWeight::ffn_norm: return "post_attention_layernorm";
+        case LayerWeight::gate_proj: return "mlp.gate_proj";
+        case LayerWeight::up_proj: return "mlp.up_proj";
+        case LayerWeight::down_proj: return "mlp.down_proj";
+    }
+    return "?";
+}
+
+uint64_t WeightView::numel() const {
+    uint64_t n = 1;
+    for (int64_t d : shape) n *= static_cast<uint64_t>(d);
+    return n;
+}
+
+void WeightView::row_to_f32(int64_t r, float* out) const {
+    const size_t esize = dtype_size(dtype);
+    convert_to_f32(dtype, data + static_cast<size_t>(r) * cols() * esize, out, cols());
+}
+
+void WeightView::column_to_f32(int64_t c, float* out) const {
+    const size_t esize = dtype_size(dtype), stride = cols() * esize;
+    const uint8_t* p = data + static_cast<size_t>(c) * esize;
+    for (int64_t r = 0; r < rows(); ++r, p += stride) convert_to_f32(dtype, p, out + r, 1);
+}
+
+struct Checkpoint::Impl {
+    std::string dir;
+    LlamaConfig config;
+    Tokenizer tokenizer;
+    std::string prefix;
+    bool sharded = false;
+    std::vector<std::unique_ptr<SafetensorsFile>> files;
+    std::vector<ShardInfo> shards;
+    std::unordered_map<std::string, Located> tensors;
+    WeightView embed, lm_head, norm;
+    bool tied = false;
+    std::vector<std::array<WeightView, 9>> layers;
+    std::string fingerprint;
+
+    void open_files();
+    WeightView view(const std::string& hf_name, const std::vector<int64_t>& shape, const std::string& hint);
+    void compute_fingerprint();
+
+    std::vector<const WeightView*> all_views() const {
+        std::vector<const WeightView*> v = {&embed, &norm};
+        for (const auto& layer : layers)
+            for (const auto& w : layer) v.push_back(&w);
+        if (!tied) v.push_back(&lm_head);
+        return v;
+    }
+};
+
+void Checkpoint::Impl::open_files() {
+    const std::string index_path = (fs::path(dir) / "model.safetensors.index.json").string();
+    const std::string single_path = (fs::path(dir) / "model.safetensors").string();
+    std::vector<std::string> names;  // shard file names, in order
+    std::map<std::string, std::string> index_map;  // tensor -> shard file, from the index
+    if (fs::exists(index_path)) {
+        sharded = true;
+        nlohmann::json index = json_read_file(index_path);
+        if (!index.is_object() || !index.contains("weight_map") || !index["weight_map"].is_object())
+            fail(index_path, ": no 'weight_map' object");
+        for (const auto& [tensor, file] : index["weight_map"].items()) {
+            if (!file.is_string()) fail(index_path, ": weight_map entry '", tensor, "' is not a file name");
+            const std::string name = file.get<std::string>();
+            if (name.empty() || name.find('/') != std::string::npos || name == "." || name == "..")
+                fail(index_path, ": weight_map entry '", tensor, "' names '", name, "', not a file beside the index");
+            if (!fs::exists(fs::path(dir) / name))
+                fail(index_path, ": shard '", name, "' (holding tensor '", tensor, "') does not exist");
+            index_map[tensor] = name;
+            if (std::find(names.begin(), names.end(), name) == names.end()) names.push_back(name);
+        }
+        if (names.empty()) fail(index_path, ": weight_map is empty");
+        std::sort(names.begin(), names.end());
+    } else if (fs::exists(single_path)) {
+        names.push_back("model.safetensors");
+    } else {
+        fail(dir, ": no model.safetensors or model.safetensors.index.json");
+    }
+
+    for (const auto& name : names) {
+        files.push_back(std::make_unique<SafetensorsFile>((fs::path(dir) / name).string()));
+        const SafetensorsFile& f = *files.back();
+        shards.push_back({f.path(), f.file_size(), static_cast<int>(f.tensors().size())});
+        for (const auto& t : f.tensors()) {
+            auto [it, inserted] = tensors.emplace(t.name, Located{&f, &t});
+            if (!inserted) fail(f.path(), ": tensor '", t.name, "' is also in ", it->second.file->path());
+        }
+    }
+    for (const auto& [tensor, name] : index_map) {
+        auto it = tensors.find(tensor);
+        if (it == tensors.end() || fs::path(it->second.file->path()).filename() != name)
+            fail((fs::path(dir) / name).string(), ": tensor '", tensor,
+                 "' listed in model.safetensors.index.json is not in this shard");
+    }
+}
+
+WeightView Checkpoint::Impl::view(const std::string& hf_name, const std::vector<int64_t>& shape,
+                                  const std::string& hint) {
+    const std::string name = prefix + hf_name;
+    auto it = tensors.find(name);
+    if (it == tensors.end()) fail(dir, ": missing tensor '", name, "'", hint);
+    const auto& [file, info] = it->second;
+    if (!dtype_is_float_weight(info->dtype))
+        fail(file->path(), ": tensor '", name, "': dtype ", dtype_name(info->dtype), ", expected F32, F16 or BF16");
+    if (info->shape != shape)
+        fail(file->path(), ": tensor '", name, "': shape ", shape_string(info->shape), ", but ",
+             config.nested ? "config.json (text_config)" : "config.json", " implies ", shape_string(shape));
+    return WeightView{name, file->path(), info->dtype, info->shape, file->data(*info)};
+}
+
+void Checkpoint::Impl::compute_fingerprint() {
+    Hasher h;
+    h.update("interp.model/1\n" + config_canonical(config) + "\n");
+    for (const WeightView* w : all_views()) {
+        h.update(cat(w->name.substr(prefix.size()), " ", dtype_name(w->dtype), " ", shape_string(w->shape), "\n"));
+        const uint64_t bytes = w->numel() * dtype_size(w->dtype), chunk = 4096;
+        if (bytes <= 3 * chunk) {
+            h.update(w->data, bytes);
+        } else {
+            h.update(w->data, chunk);
+            h.update(w->data + (bytes / 2 - chunk / 2), chunk);
+            h.update(w->data + (bytes - chunk), chunk);
+        }
+    }
+    fingerprint = "xxh3:" + hex64(h.digest());
+}
+
+Checkpoint::Checkpoint(const std::string& dir) : impl_(std::make_unique<Impl>()) {
+    Impl& m = *impl_;
+    m.dir = dir;
+    if (!fs::is_directory(dir)) fail(dir, ": not a directory (expected a checkpoint folder with config.json)");
+    const std::string config_path = (fs::path(dir) / "config.json").string();
+    if (!fs::exists(config_path)) fail(dir, ": no config.json (is this a Hugging Face checkpoint folder?)");
+    m.config = config_load(config_path);
+    m.open_files();
+
+    const LlamaConfig& c = m.config;
+    if (m.tensors.count("language_model.model.embed_tokens.weight"))
+        m.prefix = "language_model.";
+    else if (!m.tensors.count("model.embed_tokens.weight"))
+        fail(dir, ": missing tensor 'model.embed_tokens.weight' (or 'language_model.model.embed_tokens.weight')");
+
+    m.embed = m.view("model.embed_tokens.weight", {c.vocab_size, c.d_model}, "");
+    m.norm = m.view("model.norm.weight", {c.d_model}, "");
+    const std::string layers_hint = cat(" (config.json says num_hidden_layers = ", c.n_layers, ")");
+    for (int64_t l = 0; l < c.n_layers; ++l) {
+        std::array<WeightView, 9> layer;
+        for (size_t i = 0; i < kLayerWeights.size(); ++i)
+            layer[i] = m.view(cat("model.layers.", l, ".", layer_weight_name(kLayerWeights[i]), ".weight"),
+                              expected_shape(c, kLayerWeights[i]), layers_hint);
+        m.layers.push_back(std::move(layer));
+    }
+    if (m.tensors.count(m.prefix + "lm_head.weight")) {
+        m.lm_head = m.view("lm_head.weight", {c.vocab_size, c.d_model}, "");
+    } else if (c.tie_embeddings) {
+        m.tied = true;
+        m.lm_head = m.embed;
+    } else {
+        fail(dir, ": missing tensor '", m.prefix, "lm_head.weight' (config.json does not set tie_word_embeddings)");
+    }
+
+    const std::string tokenizer_path = (fs::path(dir) / "tokenizer.model").string();
+    if (fs::exists(tokenizer_path)) {
+        m.tokenizer = Tokenizer::load(tokenizer_path);
+        if (m.tokenizer.size() > c.vocab_size)
+            fail(tokenizer_path, ": ", m.tokenizer.size(), " pieces, but embed_tokens has only ", c.vocab_size, " rows");
+    } else {
+        warn(cat(dir, ": no tokenizer.model; token ids print as <id>"));
+    }
+    m.compute_fingerprint();
+}
+
+Checkpoint::~Checkpoint() = default;
+Checkpoint::Checkpoint(Checkpoint&&) noexcept = default;
+Checkpoint& Checkpoint::operator=(Checkpoint&&) noexcept = default;
+
+const std::string& Checkpoint::dir() const { return impl_->dir; }
+const LlamaConfig& Checkpoint::config() const { return impl_->config; }
+const Tokenizer& Checkpoint::tokenizer() const { return impl_->tokenizer; }
+const std::string& Checkpoint::prefix() const { return impl_->prefix; }
+const std::vector<ShardInfo>& Checkpoint::shards() const { return impl_->shards; }
+bool Checkpoint::sharded() const { return impl_->sharded; }
+const WeightView& Checkpoint::embed_tokens() const { return impl_->embed; }
+const WeightView& Checkpoint::lm_head() const { return impl_->lm_head; }
+bool Checkpoint::lm_head_tied() const { return impl_->tied; }
+const WeightView& Checkpoint::final_norm() const { return impl_->norm; }
+const std::string& Checkpoint::fingerprint() const { return impl_->fingerprint; }
+
+const WeightView& Checkpoint::layer(int64_t l, LayerWeight w) const {
+    return impl_->layers.at(static_cast<size_t>(l))[static_cast<size_t>(w)];
+}
+
+DType Checkpoint::dtype() const { return impl_->embed.dtype; }
+
+bool Checkpoint::mixed_dtypes() const {
+    for (const WeightView* w : impl_->all_views())
+        if (w->dtype != impl_->embed.dtype) return true;
+    return false;
+}
+
+uint64_t Checkpoint::parameter_count() const {
+    uint64_t n = 0;
+    for (const WeightView* w : impl_->all_views()) n += w->numel();
+    return n;
+}
+
+uint64_t Checkpoint::weight_bytes() const {
+    uint64_t n = 0;
+    for (const WeightView* w : impl_->all_views()) n += w->numel() * dtype_size(w->dtype);
+    return n;
+}
+
+int64_t Checkpoint::required_tensors() const { return static_cast<int64_t>(impl_->all_views().size()); }
+
+int64_t Checkpoint::other_tensors() const {
+    return static_cast<int64_t>(impl_->tensors.size()) - required_tensors();
+}
+
+}  // namespace interp

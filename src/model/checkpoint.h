@@ -1,0 +1,84 @@
+// A LLaMA-family checkpoint in Hugging Face layout, opened read-only: config.json, one
+// model.safetensors or the shards named by model.safetensors.index.json, and tokenizer.model.
+// Opening validates everything the pipeline relies on — every tensor present, float dtype, the
+// shape config.json implies — so later stages can index weights without checks of their own.
+// Weights stay memory-mapped; a WeightView is a pointer into a mapping plus its dtype and shape.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/dtype.h"
+#include "model/config.h"
+#include "model/tokenizer.h"
+
+namespace interp {
+
+// The tensors of a LLaMA layer, in Hugging Face naming order.
+enum class LayerWeight { attn_norm, q_proj, k_proj, v_proj, o_proj, ffn_norm, gate_proj, up_proj, down_proj };
+
+struct WeightView {
+    std::string name;   // full name in the file, prefix included
+    std::string file;   // the shard holding it
+    DType dtype = DType::F32;
+    std::vector<int64_t> shape;
+    const uint8_t* data = nullptr;
+
+    int64_t rows() const { return shape.empty() ? 0 : shape[0]; }
+    int64_t cols() const { return shape.size() < 2 ? 1 : shape[1]; }
+    uint64_t numel() const;
+    // Converts row r (cols() elements) to f32.
+    void row_to_f32(int64_t r, float* out) const;
+    // Converts column c of a 2-D weight (rows() elements, strided) to f32.
+    void column_to_f32(int64_t c, float* out) const;
+};
+
+struct ShardInfo {
+    std::string path;
+    uint64_t bytes = 0;
+    int tensors = 0;
+};
+
+class Checkpoint {
+public:
+    // Opens the checkpoint in `dir`; throws Error with one line naming the file and tensor at fault.
+    explicit Checkpoint(const std::string& dir);
+    ~Checkpoint();
+    Checkpoint(Checkpoint&&) noexcept;
+    Checkpoint& operator=(Checkpoint&&) noexcept;
+
+    const std::string& dir() const;
+    const LlamaConfig& config() const;
+    const Tokenizer& tokenizer() const;
+    const std::string& prefix() const;  // "" or "language_model." (OpenVLA)
+    const std::vector<ShardInfo>& shards() const;
+    bool sharded() const;  // read through model.safetensors.index.json
+
+    const WeightView& embed_tokens() const;
+    const WeightView& lm_head() const;  // embed_tokens when the embeddings are tied
+    bool lm_head_tied() const;          // no lm_head tensor: lm_head() is embed_tokens()
+    const WeightView& final_norm() const;
+    const WeightView& layer(int64_t l, LayerWeight w) const;
+
+    DType dtype() const;                  // of the LLaMA weights, when they share one
+    bool mixed_dtypes() const;
+    uint64_t parameter_count() const;     // LLaMA weights (lm_head counted once when tied)
+    uint64_t weight_bytes() const;
+    int64_t other_tensors() const;        // tensors outside the LLaMA part (OpenVLA's vision tower)
+    int64_t required_tensors() const;     // tensors the pipeline reads and checked
+
+    // "xxh3:0123456789abcdef": hash of the architecture, every LLaMA tensor's name (without
+    // prefix), dtype and shape, and three 4 KiB samples of its bytes. Independent of sharding and
+    // of the prefix; distinguishes fine-tunes of one architecture without reading whole files.
+    const std::string& fingerprint() const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+const char* layer_weight_name(LayerWeight w);  // "mlp.down_proj"
+
+}  // namespace interp

@@ -1,0 +1,42 @@
+// The LLaMA part of a Hugging Face config.json: either a plain LLaMA config
+// ("model_type": "llama") or an OpenVLA config whose LLaMA backbone sits under "text_config".
+// Fields that config.json leaves out take the defaults of transformers' LlamaConfig (OpenVLA's
+// text_config relies on them: it names little more than vocab_size), and are listed in
+// `defaulted` so that `interp inspect` can say so.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace interp {
+
+struct LlamaConfig {
+    std::string architecture;          // "LlamaForCausalLM", "OpenVLAForActionPrediction", ...
+    bool nested = false;               // LLaMA fields come from "text_config" (OpenVLA layout)
+    int64_t n_layers = 32;             // num_hidden_layers
+    int64_t d_model = 4096;            // hidden_size
+    int64_t d_ff = 11008;              // intermediate_size
+    int64_t n_heads = 32;              // num_attention_heads
+    int64_t n_kv_heads = 32;           // num_key_value_heads (defaults to n_heads)
+    int64_t head_dim = 128;            // head_dim (defaults to d_model / n_heads)
+    int64_t vocab_size = 32000;        // rows of embed_tokens and lm_head (padded for OpenVLA)
+    int64_t max_positions = 2048;      // max_position_embeddings
+    double rms_norm_eps = 1e-6;
+    double rope_theta = 10000.0;
+    bool tie_embeddings = false;       // tie_word_embeddings: lm_head is embed_tokens
+    std::string torch_dtype;           // as written ("bfloat16"), empty when absent
+    std::vector<std::string> defaulted;  // names of the fields config.json left out
+    nlohmann::json raw;                // the whole file (norm_stats, n_action_bins, ...)
+};
+
+// Reads `path` (a config.json); throws Error naming the file and field on anything invalid.
+LlamaConfig config_load(const std::string& path);
+LlamaConfig config_parse(const nlohmann::json& json, const std::string& path);
+
+// The architecture-defining fields as one stable line, for fingerprints.
+std::string config_canonical(const LlamaConfig& config);
+
+}  // namespace interp

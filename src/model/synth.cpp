@@ -1,0 +1,469 @@
+#include "model/synth.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <numbers>
+#include <thread>
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+#include <sentencepiece_trainer.h>
+
+#include "core/atomic-file.h"
+#include "core/error.h"
+#include "core/hash.h"
+#include "core/json-file.h"
+#include "core/progress.h"
+#include "core/safetensors.h"
+#include "model/checkpoint.h"
+#include "model/synth-corpus.h"
+#include "model/tokenizer.h"
+
+namespace fs = std::filesystem;
+
+namespace interp {
+
+namespace {
+
+// xoshiro256** seeded through splitmix64: fast, and every row of every tensor has its own stream,
+// so any row can be regenerated alone and results do not depend on the thread count.
+class Rng {
+public:
+    explicit Rng(uint64_t seed) {
+        for (auto& s : s_) {
+            seed += 0x9e3779b97f4a7c15ull;
+            uint64_t z = seed;
+            z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+            z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+            s = z ^ (z >> 31);
+        }
+    }
+    uint64_t next() {
+        const uint64_t result = rotl(s_[1] * 5, 7) * 9, t = s_[1] << 17;
+        s_[2] ^= s_[0];
+        s_[3] ^= s_[1];
+        s_[1] ^= s_[2];
+        s_[0] ^= s_[3];
+        s_[2] ^= t;
+        s_[3] = rotl(s_[3], 45);
+        return result;
+    }
+    double uniform() { return ((next() >> 11) + 0.5) * 0x1.0p-53; }  // (0, 1)
+
+private:
+    static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+    uint64_t s_[4];
+};
+
+uint64_t tensor_seed(uint64_t seed, const std::string& name) {
+    Hasher h;
+    h.update(&seed, sizeof seed);
+    h.update(name);
+    return h.digest();
+}
+
+// Fills rows [0, rows) of a rows x cols matrix with mean + std * N(0, 1), row r from its own stream.
+void random_rows(uint64_t seed, int64_t row_begin, int64_t row_end, int64_t cols, double mean, double std,
+                 float* out) {
+    for (int64_t r = row_begin; r < row_end; ++r) {
+        Rng rng(seed ^ (static_cast<uint64_t>(r) * 0xd1342543de82ef95ull));
+        float* row = out + (r - row_begin) * cols;
+        for (int64_t c = 0; c < cols; c += 2) {  // Box-Muller, two normals per draw
+            const double radius = std::sqrt(-2.0 * std::log(rng.uniform()));
+            const double angle = 2.0 * std::numbers::pi * rng.uniform();
+            row[c] = static_cast<float>(mean + std * radius * std::cos(angle));
+            if (c + 1 < cols) row[c + 1] = static_cast<float>(mean + std * radius * std::sin(angle));
+        }
+    }
+}
+
+// Runs fn(begin, end) over [0, n) in blocks on all cores.
+template <typename Fn>
+void parallel_rows(int64_t n, Fn fn) {
+    const int64_t block = 64;
+    std::atomic<int64_t> next{0};
+    auto worker = [&] {
+        for (int64_t b; (b = next.fetch_add(block)) < n;) fn(b, std::min(n, b + block));
+    };
+    const unsigned threads = std::max(1u, std::thread::hardware_concurrency());
+    std::vector<std::thread> pool;
+    for (unsigned t = 1; t < threads; ++t) pool.emplace_back(worker);
+    worker();
+    for (auto& t : pool) t.join();
+}
+
+struct TensorSpec {
+    std::string name;  // without prefix
+    std::vector<int64_t> shape;
+    double mean = 0.0, std = 0.02;
+};
+
+uint64_t spec_bytes(const TensorSpec& s, DType dtype) {
+    uint64_t n = dtype_size(dtype);
+    for (int64_t dim : s.shape) n *= static_cast<uint64_t>(dim);
+    return n;
+}
+
+std::string shard_name(int index, int count) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "model-%05d-of-%05d.safetensors", index + 1, count);
+    return buf;
+}
+
+std::string dtype_torch_name(DType t) {
+    switch (t) {
+        case DType::BF16: return "bfloat16";
+        case DType::F16: return "float16";
+        default: return "float32";
+    }
+}
+
+// Trains the BPE tokenizer (LLaMA's settings: byte fallback, identity normalisation, ids 0/1/2 for
+// <unk>/<s>/</s>) and returns the serialised model.
+std::string train_tokenizer(const SynthParams& p) {
+    class Lines : public sentencepiece::SentenceIterator {
+    public:
+        explicit Lines(std::vector<std::string> lines) : lines_(std::move(lines)) {}
+        bool done() const override { return i_ >= lines_.size(); }
+        void Next() override { ++i_; }
+        const std::string& value() const override { return lines_[i_]; }
+        sentencepiece::util::Status status() const override { return {}; }
+
+    private:
+        std::vector<std::string> lines_;
+        size_t i_ = 0;
+    } lines(synth_corpus(p.vocab, p.seed));
+
+    std::string symbols;
+    for (const auto& w : synth_concept_words()) symbols += (symbols.empty() ? "" : ",") + ("\xe2\x96\x81" + w);
+    const std::unordered_map<std::string, std::string> args = {
+        {"model_type", "bpe"},
+        {"vocab_size", std::to_string(p.vocab)},
+        {"character_coverage", "1.0"},
+        {"byte_fallback", "true"},
+        {"split_digits", "true"},
+        {"normalization_rule_name", "identity"},
+        {"remove_extra_whitespaces", "false"},
+        {"unk_id", "0"},
+        {"bos_id", "1"},
+        {"eos_id", "2"},
+        {"pad_id", "-1"},
+        {"user_defined_symbols", symbols},
+        {"num_threads", std::to_string(std::max(1u, std::thread::hardware_concurrency()))},
+        {"minloglevel", "2"},
+    };
+    std::string model;
+    auto status = sentencepiece::SentencePieceTrainer::Train(args, &lines, &model);
+    if (!status.ok())
+        fail("synth: cannot train a tokenizer of ", p.vocab, " pieces: ", status.message(),
+             " (try another --vocab)");
+    return model;
+}
+
+void check_params(const SynthParams& p) {
+    auto positive = [](int64_t v, const char* what) {
+        if (v <= 0) fail("synth: ", what, " must be positive, not ", v);
+    };
+    positive(p.layers, "--layers");
+    positive(p.d_model, "--d-model");
+    positive(p.d_ff, "--d-ff");
+    positive(p.n_heads, "--heads");
+    const int64_t kv = p.n_kv_heads ? p.n_kv_heads : p.n_heads;
+    if (p.d_model % p.n_heads != 0) fail("synth: --d-model ", p.d_model, " is not a multiple of --heads ", p.n_heads);
+    if ((p.d_model / p.n_heads) % 2 != 0) fail("synth: head dimension ", p.d_model / p.n_heads, " must be even");
+    if (kv <= 0 || p.n_heads % kv != 0) fail("synth: --heads ", p.n_heads, " is not a multiple of --kv-heads ", kv);
+    if (p.vocab < 400) fail("synth: --vocab ", p.vocab, " is too small (byte fallback alone needs 259 pieces; use 400 or more)");
+    if (!dtype_is_float_weight(p.dtype)) fail("synth: dtype must be f32, f16 or bf16");
+    if (p.shards < 1) fail("synth: --shards must be at least 1");
+    for (const auto& plant : p.plants) {
+        if (plant.layer < 0 || plant.layer >= p.layers)
+            fail("synth: plant @", plant.layer, ":", plant.index, ": layer out of range [0, ", p.layers, ")");
+        if (plant.index < 0 || plant.index >= p.d_ff)
+            fail("synth: plant @", plant.layer, ":", plant.index, ": neuron out of range [0, ", p.d_ff, ")");
+    }
+    for (size_t i = 0; i < p.plants.size(); ++i)
+        for (size_t j = 0; j < i; ++j)
+            if (p.plants[i].layer == p.plants[j].layer && p.plants[i].index == p.plants[j].index)
+                fail("synth: neuron ", p.plants[i].layer, ":", p.plants[i].index, " is planted twice");
+}
+
+// Removes a folder on scope exit unless released.
+struct FolderGuard {
+    fs::path path;
+    ~FolderGuard() {
+        std::error_code ec;
+        if (!path.empty()) fs::remove_all(path, ec);
+    }
+};
+
+}  // namespace
+
+std::vector<Plant> synth_parse_plants(const std::string& spec) {
+    std::vector<Plant> plants;
+    size_t start = 0;
+    while (start <= spec.size()) {
+        size_t comma = spec.find(',', start);
+        std::string item = spec.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+        start = comma == std::string::npos ? spec.size() + 1 : comma + 1;
+        if (item.empty()) continue;
+        auto bad = [&] { fail("--plant: '", item, "' is not WORD[+WORD...]@LAYER:NEURON (for example up@3:17)"); };
+        size_t at = item.find('@'), colon = item.find(':', at == std::string::npos ? 0 : at);
+        if (at == std::string::npos || colon == std::string::npos || at == 0) bad();
+        Plant plant;
+        try {
+            size_t used = 0;
+            std::string layer = item.substr(at + 1, colon - at - 1), index = item.substr(colon + 1);
+            plant.layer = std::stoll(layer, &used);
+            if (used != layer.size()) bad();
+            plant.index = std::stoll(index, &used);
+            if (used != index.size()) bad();
+        } catch (const std::logic_error&) {
+            bad();
+        }
+        std::string words = item.substr(0, at);
+        for (size_t w = 0; w <= words.size();) {
+            size_t plus = words.find('+', w);
+            std::string word = words.substr(w, plus == std::string::npos ? std::string::npos : plus - w);
+            if (word.empty()) bad();
+            plant.words.push_back(word);
+            w = plus == std::string::npos ? words.size() + 1 : plus + 1;
+        }
+        plants.push_back(std::move(plant));
+    }
+    return plants;
+}
+
+SynthParams synth_preset(const std::string& name) {
+    SynthParams p;
+    if (name == "tiny") return p;
+    if (name == "openvla-7b") {
+        p.layers = 32;
+        p.d_model = 4096;
+        p.d_ff = 11008;
+        p.n_heads = 32;
+        p.vocab = 32000;
+        p.dtype = DType::BF16;
+        p.shards = 3;
+        p.layout = SynthLayout::openvla;
+        return p;
+    }
+    fail("synth: unknown preset '", name, "' (known: tiny, openvla-7b)");
+}
+
+int64_t synth_vocab_rows(const SynthParams& p) {
+    if (p.layout == SynthLayout::llama) return p.vocab;
+    return (p.vocab + 1 + 63) / 64 * 64;  // a <PAD> row, then padding to a multiple of 64, as OpenVLA
+}
+
+void synth_write(const std::string& out_dir, const SynthParams& p, bool replace) {
+    check_params(p);
+    const fs::path out = fs::absolute(out_dir).lexically_normal();
+    if (fs::exists(out) && !(fs::is_directory(out) && fs::is_empty(out)) && !replace)
+        fail(out_dir, ": exists and is not empty (pass --force to replace it)");
+
+    const fs::path temp = out.parent_path() / cat(".", out.filename().string(), ".tmp-", ::getpid());
+    fs::create_directories(temp);
+    FolderGuard guard{temp};
+
+    // Tokenizer first: plants name words, which must be single pieces of it.
+    if (!p.quiet) std::fprintf(stderr, "synth: training a %lld-piece BPE tokenizer on generated text\n", (long long)p.vocab);
+    const std::string model_proto = train_tokenizer(p);
+    write_file_atomic((temp / "tokenizer.model").string(), model_proto);
+    Tokenizer tokenizer = Tokenizer::load((temp / "tokenizer.model").string());
+    for (const auto& w : synth_concept_words())
+        if (!tokenizer.find_word(w)) fail("synth: internal error: concept word '", w, "' is not one piece");
+    std::vector<std::vector<int64_t>> plant_ids;
+    for (const auto& plant : p.plants) {
+        std::vector<int64_t> ids;
+        for (const auto& w : plant.words) {
+            auto id = tokenizer.find_word(w);
+            if (!id) id = tokenizer.find_piece(w);
+            if (!id)
+                fail("--plant: '", w, "' is not a single piece of the synthetic tokenizer (planted words such as ",
+                     "up, down, left, right, forward, backward, lift, fast, open are)");
+            ids.push_back(*id);
+        }
+        plant_ids.push_back(std::move(ids));
+    }
+
+    const int64_t d = p.d_model, f = p.d_ff, rows = synth_vocab_rows(p), hd = d / p.n_heads;
+    const int64_t kv = p.n_kv_heads ? p.n_kv_heads : p.n_heads;
+    const std::string prefix = p.layout == SynthLayout::openvla ? "language_model." : "";
+    const std::string lm_name = p.tie_embeddings ? "model.embed_tokens.weight" : "lm_head.weight";
+
+    std::vector<TensorSpec> specs;
+    specs.push_back({"model.embed_tokens.weight", {rows, d}});
+    for (int64_t l = 0; l < p.layers; ++l) {
+        const std::string base = cat("model.layers.", l, ".");
+        specs.push_back({base + "input_layernorm.weight", {d}, 1.0, 0.1});
+        specs.push_back({base + "self_attn.q_proj.weight", {p.n_heads * hd, d}});
+        specs.push_back({base + "self_attn.k_proj.weight", {kv * hd, d}});
+        specs.push_back({base + "self_attn.v_proj.weight", {kv * hd, d}});
+        specs.push_back({base + "self_attn.o_proj.weight", {d, p.n_heads * hd}});
+        specs.push_back({base + "post_attention_layernorm.weight", {d}, 1.0, 0.1});
+        specs.push_back({base + "mlp.gate_proj.weight", {f, d}});
+        specs.push_back({base + "mlp.up_proj.weight", {f, d}});
+        specs.push_back({base + "mlp.down_proj.weight", {d, f}});
+    }
+    specs.push_back({"model.norm.weight", {d}, 1.0, 0.1});
+    if (!p.tie_embeddings) specs.push_back({"lm_head.weight", {rows, d}});
+
+    // The unembedding rows of planted tokens as stored (after rounding to the dtype), so that the
+    // planted logits come out as intended from the file itself.
+    auto unembed_row = [&](int64_t id) {
+        std::vector<float> row(d);
+        random_rows(tensor_seed(p.seed, lm_name), id, id + 1, d, 0.0, 0.02, row.data());
+        std::vector<uint8_t> stored(d * dtype_size(p.dtype));
+        convert_from_f32(p.dtype, row.data(), stored.data(), d);
+        convert_to_f32(p.dtype, stored.data(), row.data(), d);
+        return row;
+    };
+    const double target_logit = std::log(static_cast<double>(rows)) + 10.0;
+
+    uint64_t total_bytes = 0;
+    for (const auto& s : specs) total_bytes += spec_bytes(s, p.dtype);
+    Progress progress("synth", total_bytes, "MiB", 1 << 20, p.quiet);
+
+    auto fill_for = [&](const TensorSpec& s) -> SafetensorsWriter::Fill {
+        return [&, s](uint8_t* dst) {
+            const int64_t r = s.shape[0], c = s.shape.size() > 1 ? s.shape[1] : 1;
+            std::vector<float> values(static_cast<size_t>(r * c));
+            const uint64_t seed = tensor_seed(p.seed, s.name);
+            const size_t esize = dtype_size(p.dtype);
+            if (s.shape.size() == 1) {
+                random_rows(seed, 0, 1, r, s.mean, s.std, values.data());
+            } else {
+                parallel_rows(r, [&](int64_t b, int64_t e) {
+                    random_rows(seed, b, e, c, s.mean, s.std, values.data() + b * c);
+                });
+            }
+            for (size_t i = 0; i < p.plants.size(); ++i) {
+                if (s.name != cat("model.layers.", p.plants[i].layer, ".mlp.down_proj.weight")) continue;
+                std::vector<double> v(d, 0.0);
+                for (int64_t id : plant_ids[i]) {
+                    std::vector<float> u = unembed_row(id);
+                    double norm2 = 0;
+                    for (float x : u) norm2 += double(x) * x;
+                    for (int64_t k = 0; k < d; ++k) v[k] += target_logit * u[k] / norm2;
+                }
+                for (int64_t k = 0; k < d; ++k) values[k * f + p.plants[i].index] = static_cast<float>(v[k]);
+            }
+            parallel_rows(r, [&](int64_t b, int64_t e) {
+                convert_from_f32(p.dtype, values.data() + b * c, dst + b * c * esize, (e - b) * c);
+            });
+            progress.advance(spec_bytes(s, p.dtype));
+        };
+    };
+
+    // Shards: consecutive runs of tensors, balanced by bytes.
+    const int n_shards = p.shards;
+    if (static_cast<size_t>(n_shards) > specs.size())
+        fail("synth: --shards ", n_shards, " exceeds the number of tensors (", specs.size(), ")");
+    std::vector<SafetensorsWriter> writers(n_shards);
+    std::vector<std::string> shard_names(n_shards);
+    for (int s = 0; s < n_shards; ++s) {
+        shard_names[s] = n_shards == 1 ? "model.safetensors" : shard_name(s, n_shards);
+        writers[s].set_metadata("format", "pt");
+    }
+    nlohmann::ordered_json weight_map = nlohmann::ordered_json::object();
+    uint64_t cumulative = 0;
+    for (size_t i = 0; i < specs.size(); ++i) {
+        const uint64_t n = spec_bytes(specs[i], p.dtype);
+        // Shard s takes tensors until the running total passes (s+1)/n_shards of the whole, leaving
+        // at least one tensor for each later shard.
+        int s = static_cast<int>(std::min<uint64_t>(n_shards - 1, cumulative * n_shards / std::max<uint64_t>(1, total_bytes)));
+        s = std::max(s, n_shards - static_cast<int>(specs.size() - i));
+        cumulative += n;
+        writers[s].add(prefix + specs[i].name, p.dtype, specs[i].shape, fill_for(specs[i]));
+        weight_map[prefix + specs[i].name] = shard_names[s];
+    }
+    if (p.layout == SynthLayout::openvla) {
+        // A small stand-in for OpenVLA's vision-to-language projector, so readers meet tensors
+        // outside the LLaMA part as they do in the real checkpoint.
+        const std::vector<std::pair<std::string, std::vector<int64_t>>> projector = {
+            {"projector.fc1.weight", {2 * d, 32}}, {"projector.fc2.weight", {d, 2 * d}}, {"projector.fc3.weight", {d, d}}};
+        for (const auto& [name, shape] : projector) {
+            writers.back().add(name, p.dtype, shape, fill_for({name, shape}));
+            weight_map[name] = shard_names.back();
+        }
+    }
+    for (int s = 0; s < n_shards; ++s) writers[s].write((temp / shard_names[s]).string());
+    progress.finish();
+    if (n_shards > 1) {
+        uint64_t size = 0;
+        for (const auto& w : writers) size += w.data_size();
+        nlohmann::ordered_json index = {{"metadata", {{"total_size", size}}}, {"weight_map", weight_map}};
+        json_write_file((temp / "model.safetensors.index.json").string(), index);
+    }
+
+    // config.json, in the layout transformers (or OpenVLA's HF code) writes.
+    nlohmann::ordered_json llama = {
+        {"model_type", "llama"},
+        {"hidden_size", d},
+        {"intermediate_size", f},
+        {"num_hidden_layers", p.layers},
+        {"num_attention_heads", p.n_heads},
+        {"num_key_value_heads", kv},
+        {"vocab_size", rows},
+        {"max_position_embeddings", 2048},
+        {"rms_norm_eps", 1e-5},
+        {"rope_theta", 10000.0},
+        {"hidden_act", "silu"},
+        {"tie_word_embeddings", p.tie_embeddings},
+        {"bos_token_id", 1},
+        {"eos_token_id", 2},
+        {"torch_dtype", dtype_torch_name(p.dtype)},
+    };
+    nlohmann::ordered_json plants = nlohmann::ordered_json::array();
+    for (size_t i = 0; i < p.plants.size(); ++i)
+        plants.push_back({{"words", p.plants[i].words},
+                          {"token_ids", plant_ids[i]},
+                          {"layer", p.plants[i].layer},
+                          {"index", p.plants[i].index},
+                          {"flat", p.plants[i].layer * f + p.plants[i].index}});
+    nlohmann::ordered_json synthetic = {
+        {"note", "synthetic checkpoint written by interp synth: seeded random weights with planted concept "
+                 "neurons, not a trained model"},
+        {"seed", p.seed},
+        {"tokenizer_pieces", p.vocab},
+        {"plants", plants},
+    };
+    nlohmann::ordered_json config;
+    if (p.layout == SynthLayout::openvla) {
+        const int dims = 7;
+        config = {{"architectures", {"OpenVLAForActionPrediction"}},
+                  {"model_type", "openvla"},
+                  {"text_config", llama},
+                  {"n_action_bins", 256},
+                  {"pad_to_multiple_of", 64},
+                  {"pad_token_id", p.vocab},
+                  {"torch_dtype", dtype_torch_name(p.dtype)},
+                  {"norm_stats",
+                   {{"synthetic", {{"action", {{"q01", std::vector<double>(dims, -0.5)},
+                                               {"q99", std::vector<double>(dims, 0.5)},
+                                               {"mask", {true, true, true, true, true, true, false}}}}}}}}};
+    } else {
+        config = llama;
+        config["architectures"] = {"LlamaForCausalLM"};
+    }
+    config["interp_synthetic"] = synthetic;
+    json_write_file((temp / "config.json").string(), config);
+
+    // Check what was written by reading it back as any user would, then move it into place.
+    Checkpoint check(temp.string());
+    (void)check;
+    if (fs::exists(out)) {
+        const fs::path old = out.parent_path() / cat(".", out.filename().string(), ".old-", ::getpid());
+        fs::rename(out, old);
+        fs::rename(temp, out);
+        fs::remove_all(old);
+    } else {
+        fs::rename(temp, out);
+    }
+    guard.path.clear();
+}
+
+}  // namespace interp

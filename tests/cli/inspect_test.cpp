@@ -1,0 +1,216 @@
+// interp inspect through the real binary: output on good checkpoints, and for every kind of bad
+// input one line on stderr naming the file and the tensor, exit status 1, nothing on stdout.
+#include <doctest/doctest.h>
+#include <nlohmann/json.hpp>
+
+#include "helpers.h"
+
+using nlohmann::json;
+using test::fs::path;
+
+namespace {
+
+// Replaces the JSON header of a safetensors file, keeping its data section as it was.
+void edit_header(const path& file, const std::function<void(json&)>& edit) {
+    std::string bytes = test::read_file(file);
+    uint64_t n = 0;
+    for (int i = 7; i >= 0; --i) n = (n << 8) | static_cast<unsigned char>(bytes[i]);
+    json header = json::parse(bytes.substr(8, n));
+    edit(header);
+    test::write_file(file, test::safetensors_bytes(header.dump(), bytes.substr(8 + n)));
+}
+
+void edit_json(const path& file, const std::function<void(json&)>& edit) {
+    json j = json::parse(test::read_file(file));
+    edit(j);
+    test::write_file(file, j.dump(2));
+}
+
+const std::string down1 = "model.layers.1.mlp.down_proj.weight";
+
+}  // namespace
+
+TEST_CASE("cli: --help for the program and every subcommand") {
+    for (const char* args : {"--help", "inspect --help", "synth --help"}) {
+        const std::string line = args;
+        CAPTURE(line);
+        auto r = test::run_interp(line);
+        CHECK(r.status == 0);
+        CHECK(r.out.find("Usage") != std::string::npos);
+    }
+    auto r = test::run_interp("");
+    CHECK(r.status != 0);
+    CHECK(r.err.find("subcommand") != std::string::npos);
+}
+
+TEST_CASE("cli: inspect a plain f32 checkpoint") {
+    test::TempDir dir;
+    auto p = test::small_params();
+    test::synth(dir / "m", p);
+    auto r = test::run_interp("inspect " + test::quote((dir / "m").string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(r.err.empty());
+    for (const char* expected : {"LlamaForCausalLM", "layers        2", "d_model       32", "d_ff          64",
+                                 "vocab         512 rows", "dtype         F32", "synthetic", "check         ok"})
+        CHECK_MESSAGE(r.out.find(expected) != std::string::npos, expected);
+
+    r = test::run_interp("inspect --json " + test::quote((dir / "m").string()));
+    REQUIRE(r.status == 0);
+    json j = json::parse(r.out);
+    CHECK(j["architecture"] == "LlamaForCausalLM");
+    CHECK(j["tensor_prefix"] == "");
+    CHECK(j["llama_config"] == "top level");
+    CHECK(j["layers"] == 2);
+    CHECK(j["heads"] == 4);
+    CHECK(j["vocab_rows"] == 512);
+    CHECK(j["dtype"] == "F32");
+    CHECK(j["parameters"] == 2 * 512 * 32 + 32 + 2 * (2 * 32 + 4 * 32 * 32 + 3 * 32 * 64));
+    CHECK(j["shards"].size() == 1);
+    CHECK(j["check"]["ok"] == true);
+}
+
+TEST_CASE("cli: inspect a sharded bf16 OpenVLA-style checkpoint written by interp synth") {
+    test::TempDir dir;
+    const auto m = dir / "vla";
+    auto s = test::run_interp("synth " + test::quote(m.string()) +
+                              " --layout openvla --dtype bf16 --shards 3 --layers 2 --d-model 32 --d-ff 64 --vocab 512"
+                              " --plant up@1:3 --quiet");
+    REQUIRE_MESSAGE(s.status == 0, s.err);
+    auto r = test::run_interp("inspect --json " + test::quote(m.string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    json j = json::parse(r.out);
+    CHECK(j["architecture"] == "OpenVLAForActionPrediction");
+    CHECK(j["tensor_prefix"] == "language_model.");
+    CHECK(j["llama_config"] == "text_config");
+    CHECK(j["vocab_rows"] == 576);
+    CHECK(j["tokenizer_pieces"] == 512);
+    CHECK(j["dtype"] == "BF16");
+    CHECK(j["shards"].size() == 3);
+    CHECK(j["other_tensors"] == 3);
+    CHECK(j["synthetic"] == true);
+    r = test::run_interp("inspect " + test::quote(m.string()));
+    CHECK(r.out.find("512 tokenizer pieces + 64 padding rows") != std::string::npos);
+    CHECK(r.out.find("model-00003-of-00003.safetensors") != std::string::npos);
+}
+
+TEST_CASE("cli: a checkpoint without tokenizer.model is inspected with one warning") {
+    test::TempDir dir;
+    test::synth(dir / "m", test::small_params());
+    test::fs::remove(dir / "m" / "tokenizer.model");
+    auto r = test::run_interp("inspect " + test::quote((dir / "m").string()));
+    CHECK(r.status == 0);
+    CHECK(test::line_count(r.err) == 1);
+    CHECK(r.err.find("warning: " + (dir / "m").string() + ": no tokenizer.model; token ids print as <id>") !=
+          std::string::npos);
+    CHECK(r.out.find("none (ids print as <id>)") != std::string::npos);
+}
+
+TEST_CASE("cli: every bad input gets one line naming the file and the fault, and exit status 1") {
+    struct Case {
+        const char* what;
+        bool sharded;
+        std::function<void(const path& m)> corrupt;
+        std::string file;     // expected at the start of the message, relative to the model folder
+        std::string message;  // expected after it
+    };
+    const std::string shard2 = "model-00002-of-00003.safetensors";
+    const std::vector<Case> cases = {
+        {"truncated file", false, [](const path& m) { test::write_file(m / "model.safetensors", std::string("\x10\x00\x00", 3)); },
+         "model.safetensors", ": truncated: 3 bytes"},
+        {"header length past the end", false,
+         [](const path& m) {
+             std::string b = test::read_file(m / "model.safetensors");
+             b[6] = '\x01';  // a header length of 2^48 and more
+             test::write_file(m / "model.safetensors", b);
+         },
+         "model.safetensors", ": header length "},
+        {"header not JSON", false,
+         [](const path& m) {
+             std::string b = test::read_file(m / "model.safetensors");
+             b[8] = '#';
+             test::write_file(m / "model.safetensors", b);
+         },
+         "model.safetensors", ": header is not valid JSON: "},
+        {"header not an object", false,
+         [](const path& m) { edit_header(m / "model.safetensors", [](json& h) { h = json::array({1, 2}); }); },
+         "model.safetensors", ": header is not a JSON object"},
+        {"data_offsets overlapping", false,
+         [&](const path& m) {
+             edit_header(m / "model.safetensors", [&](json& h) {
+                 auto& off = h[down1]["data_offsets"];
+                 off = {off[0].get<uint64_t>() - 4, off[1].get<uint64_t>() - 4};
+             });
+         },
+         "model.safetensors", ": tensor '" + down1 + "': data_offsets ["},
+        {"data_offsets out of order", false,
+         [&](const path& m) {
+             edit_header(m / "model.safetensors", [&](json& h) {
+                 auto& off = h[down1]["data_offsets"];
+                 off = {off[1], off[0]};
+             });
+         },
+         "model.safetensors", ": tensor '" + down1 + "': data_offsets ["},
+        {"data_offsets past the end", false,
+         [](const path& m) {
+             std::string b = test::read_file(m / "model.safetensors");
+             test::write_file(m / "model.safetensors", b.substr(0, b.size() - 100));
+         },
+         "model.safetensors", ": tensor 'lm_head.weight': data_offsets ["},
+        {"shape x dtype size mismatch", false,
+         [&](const path& m) { edit_header(m / "model.safetensors", [&](json& h) { h[down1]["shape"] = {32, 32}; }); },
+         "model.safetensors", ": tensor '" + down1 + "': shape [32, 32] of F32 is 4096 bytes but data_offsets"},
+        {"unknown dtype", false,
+         [&](const path& m) { edit_header(m / "model.safetensors", [&](json& h) { h[down1]["dtype"] = "Q4_K"; }); },
+         "model.safetensors", ": tensor '" + down1 + "': unknown dtype 'Q4_K'"},
+        {"missing tensor", false,
+         [&](const path& m) { edit_header(m / "model.safetensors", [&](json& h) { h.erase(down1); }); }, "",
+         ": missing tensor '" + down1 + "' (config.json says num_hidden_layers = 2)"},
+        {"integer weights", false,
+         [&](const path& m) { edit_header(m / "model.safetensors", [&](json& h) { h[down1]["dtype"] = "I32"; }); },
+         "model.safetensors", ": tensor '" + down1 + "': dtype I32, expected F32, F16 or BF16"},
+        {"config disagrees with shapes", false,
+         [](const path& m) { edit_json(m / "config.json", [](json& c) { c["intermediate_size"] = 48; }); },
+         "model.safetensors", ": tensor 'model.layers.0.mlp.gate_proj.weight': shape [64, 32], but config.json implies [48, 32]"},
+        {"config with too many layers", false,
+         [](const path& m) { edit_json(m / "config.json", [](json& c) { c["num_hidden_layers"] = 3; }); }, "",
+         ": missing tensor 'model.layers.2.input_layernorm.weight' (config.json says num_hidden_layers = 3)"},
+        {"config not JSON", false, [](const path& m) { test::write_file(m / "config.json", "{\"hidden_size\": "); },
+         "config.json", ": not valid JSON: "},
+        {"no config.json", false, [](const path& m) { test::fs::remove(m / "config.json"); }, "",
+         ": no config.json (is this a Hugging Face checkpoint folder?)"},
+        {"no weights", false, [](const path& m) { test::fs::remove(m / "model.safetensors"); }, "",
+         ": no model.safetensors or model.safetensors.index.json"},
+        {"shard index names a missing file", true, [&](const path& m) { test::fs::remove(m / shard2); },
+         "model.safetensors.index.json", ": shard '" + shard2 + "' (holding tensor '"},
+        {"shard index names a tensor its shard lacks", true,
+         [&](const path& m) {
+             edit_json(m / "model.safetensors.index.json",
+                       [&](json& i) { i["weight_map"]["language_model.model.norm.weight"] = "model-00001-of-00003.safetensors"; });
+         },
+         "model-00001-of-00003.safetensors",
+         ": tensor 'language_model.model.norm.weight' listed in model.safetensors.index.json is not in this shard"},
+        {"corrupt tokenizer", false, [](const path& m) { test::write_file(m / "tokenizer.model", "garbage"); },
+         "tokenizer.model", ": not a SentencePiece model"},
+    };
+    test::TempDir dir;
+    auto plain = test::small_params();
+    auto sharded = test::small_params();
+    sharded.layout = interp::SynthLayout::openvla;
+    sharded.shards = 3;
+    test::synth(dir / "plain", plain);
+    test::synth(dir / "sharded", sharded);
+    for (const auto& c : cases) {
+        const std::string what = c.what;
+        CAPTURE(what);
+        const path m = dir / "case";
+        test::fs::remove_all(m);
+        test::fs::copy(dir / (c.sharded ? "sharded" : "plain"), m);
+        c.corrupt(m);
+        auto r = test::run_interp("inspect " + test::quote(m.string()));
+        CHECK(r.status == 1);
+        CHECK(r.out.empty());
+        CHECK(test::line_count(r.err) == 1);
+        const std::string expected = "interp: " + (c.file.empty() ? m.string() : (m / c.file).string()) + c.message;
+        CHECK_MESSAGE(r.err.rfind(expected, 0) == 0, "got: " << r.err << "expected: " << expected);
+    }
+}

@@ -1,0 +1,99 @@
+#include "helpers.h"
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <sys/wait.h>
+
+#include "core/error.h"
+
+namespace test {
+
+TempDir::TempDir() {
+    std::random_device rd;
+    for (int attempt = 0; attempt < 100; ++attempt) {
+        fs::path p = fs::temp_directory_path() / ("interp-test-" + std::to_string(rd()));
+        if (fs::create_directory(p)) {
+            path_ = p;
+            return;
+        }
+    }
+    throw std::runtime_error("cannot create a temporary folder");
+}
+
+TempDir::~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+}
+
+std::string quote(const std::string& s) {
+    std::string q = "'";
+    for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+    return q + "'";
+}
+
+std::string read_file(const fs::path& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+void write_file(const fs::path& path, const std::string& bytes) {
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
+
+RunResult run(const std::string& command) {
+    TempDir dir;
+    const fs::path out = dir / "stdout", err = dir / "stderr";
+    const std::string line = command + " >" + quote(out.string()) + " 2>" + quote(err.string()) + " </dev/null";
+    int status = std::system(line.c_str());
+    RunResult r;
+    r.status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    r.out = read_file(out);
+    r.err = read_file(err);
+    return r;
+}
+
+RunResult run_interp(const std::string& args) { return run(quote(INTERP_BINARY) + " " + args); }
+
+std::string safetensors_bytes(const std::string& header, const std::string& data) {
+    std::string bytes(8, '\0');
+    uint64_t n = header.size();
+    for (int i = 0; i < 8; ++i) bytes[i] = static_cast<char>((n >> (8 * i)) & 0xff);
+    return bytes + header + data;
+}
+
+interp::SynthParams small_params() {
+    interp::SynthParams p;
+    p.layers = 2;
+    p.d_model = 32;
+    p.d_ff = 64;
+    p.n_heads = 4;
+    p.vocab = 512;
+    p.quiet = true;
+    return p;
+}
+
+void synth(const fs::path& dir, const interp::SynthParams& params) { interp::synth_write(dir.string(), params, true); }
+
+std::string error_of(const std::function<void()>& fn) {
+    try {
+        fn();
+    } catch (const interp::Error& e) {
+        return e.what();
+    }
+    return "";
+}
+
+int line_count(const std::string& s) {
+    int n = 0;
+    for (size_t i = 0; i < s.size(); ++i)
+        if (s[i] == '\n' || i + 1 == s.size()) ++n;
+    return n;
+}
+
+}  // namespace test

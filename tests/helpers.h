@@ -1,0 +1,58 @@
+// Shared pieces of the tests: temporary folders, running the interp binary, hand-assembled
+// safetensors bytes, and small synthetic checkpoints.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+
+#include "model/synth.h"
+
+namespace test {
+
+namespace fs = std::filesystem;
+
+// A fresh folder under the system temp dir, removed with its contents at scope exit.
+class TempDir {
+public:
+    TempDir();
+    ~TempDir();
+    TempDir(const TempDir&) = delete;
+    TempDir& operator=(const TempDir&) = delete;
+    const fs::path& path() const { return path_; }
+    fs::path operator/(const std::string& name) const { return path_ / name; }
+
+private:
+    fs::path path_;
+};
+
+struct RunResult {
+    int status = -1;  // exit status, or 128 + signal
+    std::string out, err;
+};
+
+// Runs a shell command line, capturing stdout and stderr.
+RunResult run(const std::string& command);
+// Runs the interp binary built beside the tests with the given (shell-quoted) arguments.
+RunResult run_interp(const std::string& args);
+// Single-quotes a string for /bin/sh.
+std::string quote(const std::string& s);
+
+std::string read_file(const fs::path& path);
+void write_file(const fs::path& path, const std::string& bytes);
+
+// The bytes of a safetensors file: 8-byte little-endian length, the header text as given, data.
+std::string safetensors_bytes(const std::string& header, const std::string& data);
+
+// Small synthetic checkpoints for tests: 2 layers, d_model 32, d_ff 64, 4 heads, 512 pieces.
+interp::SynthParams small_params();
+void synth(const fs::path& dir, const interp::SynthParams& params);
+
+// The message of the interp::Error that fn throws, or "" when it throws none.
+std::string error_of(const std::function<void()>& fn);
+
+// Number of lines in a string (a trailing newline does not start a new one).
+int line_count(const std::string& s);
+
+}  // namespace test
