@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# The main job on the embedded default. There are no real weights on a fresh machine, so the
+# default model is SYNTHETIC: an OpenVLA-shaped LLaMA checkpoint (bf16, two shards, padded
+# vocabulary) with random weights and motion neurons planted at known places. The job writes it
+# to demo/model and inspects it; with a real checkpoint, run the same commands on its folder.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build build
+
+interp=build/interp
+model=demo/model
+# Six motion neurons in the second half of the network (where the paper finds them), two of
+# them polysemantic (motion mixed with other words), for the curation step to catch.
+plants="up@9:117,down@10:802,left@11:33,right@12:610,forward@13:1001,backward@14:256"
+plants+=",up+open@12:77,down+fast@15:500"
+
+echo "== interp synth: writing a SYNTHETIC checkpoint with planted motion neurons to $model"
+$interp synth "$model" --layout openvla --dtype bf16 --shards 2 --layers 16 --d-model 256 --d-ff 1024 \
+  --heads 8 --vocab 4096 --seed 1 --plant "$plants" --force
+echo
+echo "== interp inspect $model"
+$interp inspect "$model"

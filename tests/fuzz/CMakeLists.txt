@@ -1,0 +1,19 @@
+# A standalone build of the safetensors parser under libFuzzer, AddressSanitizer and UBSan.
+# Configured and run by run.sh with clang++; the main build (g++) does not include it.
+cmake_minimum_required(VERSION 3.25)
+project(interp_fuzz LANGUAGES CXX)
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+find_package(nlohmann_json 3 REQUIRED)
+set(src ${CMAKE_CURRENT_SOURCE_DIR}/../../src)
+add_executable(safetensors_fuzz
+  safetensors_fuzz.cpp
+  ${src}/core/safetensors.cpp
+  ${src}/core/dtype.cpp
+  ${src}/core/error.cpp
+  ${src}/core/mapped-file.cpp
+  ${src}/core/atomic-file.cpp)
+target_include_directories(safetensors_fuzz PRIVATE ${src})
+target_link_libraries(safetensors_fuzz PRIVATE nlohmann_json::nlohmann_json)
+target_compile_options(safetensors_fuzz PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all)
+target_link_options(safetensors_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
