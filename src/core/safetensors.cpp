@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstring>
 #include <limits>
+#include <memory>
 
 #include <nlohmann/json.hpp>
 
@@ -178,11 +179,14 @@ void SafetensorsWriter::write(const std::string& path) const {
     for (int i = 0; i < 8; ++i) len[i] = static_cast<uint8_t>(static_cast<uint64_t>(text.size()) >> (8 * i));
     out.write(len, 8);
     out.write(text.data(), text.size());
-    std::vector<uint8_t> buffer;
+    // One buffer for all tensors, sized for the largest and never cleared: each fill writes all of
+    // its bytes, and reusing the pages avoids faulting in fresh memory per tensor.
+    uint64_t largest = 0;
+    for (const auto& e : entries_) largest = std::max(largest, e.info.nbytes());
+    std::unique_ptr<uint8_t[]> buffer(new uint8_t[largest ? largest : 1]);
     for (const auto& e : entries_) {
-        buffer.assign(e.info.nbytes(), 0);
-        if (e.fill) e.fill(buffer.data());
-        out.write(buffer.data(), buffer.size());
+        e.fill(buffer.get());
+        out.write(buffer.get(), e.info.nbytes());
     }
     out.commit();
 }

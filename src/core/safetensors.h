@@ -63,7 +63,7 @@ private:
 // one tensor at a time, so a writer of a multi-GiB checkpoint holds one tensor in memory at most.
 class SafetensorsWriter {
 public:
-    using Fill = std::function<void(uint8_t* dst)>;  // writes exactly numel * dtype_size bytes
+    using Fill = std::function<void(uint8_t* dst)>;  // must write all numel * dtype_size bytes
 
     void set_metadata(const std::string& key, const std::string& value) { metadata_[key] = value; }
     void add(const std::string& name, DType dtype, std::vector<int64_t> shape, Fill fill);

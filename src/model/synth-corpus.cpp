@@ -57,7 +57,7 @@ std::vector<std::string> synth_corpus(int64_t vocab_size, uint64_t seed) {
     for (size_t r = 0; r < n_words; ++r) weights[r] = 1.0 / (r + 10.0);
     std::discrete_distribution<size_t> zipf(weights.begin(), weights.end());
 
-    const size_t n_lines = static_cast<size_t>(std::max<int64_t>(3000, vocab_size * 6));
+    const size_t n_lines = static_cast<size_t>(std::max<int64_t>(3000, vocab_size * 2));
     std::vector<std::string> lines;
     lines.reserve(n_lines);
     for (size_t i = 0; i < n_lines; ++i) {

@@ -13,7 +13,7 @@ namespace interp {
 // Words every synthetic tokenizer holds as single pieces ("▁up"), so concepts and plants find them.
 const std::vector<std::string>& synth_concept_words();
 
-// Training sentences for a tokenizer of `vocab_size` pieces (about 6 per piece).
+// Training sentences for a tokenizer of `vocab_size` pieces (two per piece).
 std::vector<std::string> synth_corpus(int64_t vocab_size, uint64_t seed);
 
 }  // namespace interp

@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <numbers>
 #include <thread>
 #include <unistd.h>
 
@@ -51,7 +50,6 @@ public:
         s_[3] = rotl(s_[3], 45);
         return result;
     }
-    double uniform() { return ((next() >> 11) + 0.5) * 0x1.0p-53; }  // (0, 1)
 
 private:
     static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
@@ -65,17 +63,21 @@ uint64_t tensor_seed(uint64_t seed, const std::string& name) {
     return h.digest();
 }
 
-// Fills rows [0, rows) of a rows x cols matrix with mean + std * N(0, 1), row r from its own stream.
+// Fills rows [row_begin, row_end) of a matrix with `cols` columns with mean + std * g, row r from
+// its own stream. g is the sum of four uniforms, centred and scaled to unit variance: close to a
+// normal (bounded at 3.5 sigma), and one 64-bit draw per value, which keeps the openvla-7b preset
+// fast to write.
 void random_rows(uint64_t seed, int64_t row_begin, int64_t row_end, int64_t cols, double mean, double std,
                  float* out) {
+    const float scale = static_cast<float>(std * std::sqrt(3.0) / 65536.0), offset = static_cast<float>(mean);
     for (int64_t r = row_begin; r < row_end; ++r) {
         Rng rng(seed ^ (static_cast<uint64_t>(r) * 0xd1342543de82ef95ull));
         float* row = out + (r - row_begin) * cols;
-        for (int64_t c = 0; c < cols; c += 2) {  // Box-Muller, two normals per draw
-            const double radius = std::sqrt(-2.0 * std::log(rng.uniform()));
-            const double angle = 2.0 * std::numbers::pi * rng.uniform();
-            row[c] = static_cast<float>(mean + std * radius * std::cos(angle));
-            if (c + 1 < cols) row[c + 1] = static_cast<float>(mean + std * radius * std::sin(angle));
+        for (int64_t c = 0; c < cols; ++c) {
+            const uint64_t x = rng.next();
+            const int32_t sum = static_cast<int32_t>((x & 0xffff) + ((x >> 16) & 0xffff) + ((x >> 32) & 0xffff) +
+                                                     (x >> 48)) - 2 * 65535;
+            row[c] = offset + scale * static_cast<float>(sum);
         }
     }
 }
@@ -327,17 +329,19 @@ void synth_write(const std::string& out_dir, const SynthParams& p, bool replace)
     for (const auto& s : specs) total_bytes += spec_bytes(s, p.dtype);
     Progress progress("synth", total_bytes, "MiB", 1 << 20, p.quiet);
 
+    std::vector<float> scratch;  // f32 values of the tensor being written, reused across tensors
     auto fill_for = [&](const TensorSpec& s) -> SafetensorsWriter::Fill {
         return [&, s](uint8_t* dst) {
             const int64_t r = s.shape[0], c = s.shape.size() > 1 ? s.shape[1] : 1;
-            std::vector<float> values(static_cast<size_t>(r * c));
+            if (scratch.size() < static_cast<size_t>(r * c)) scratch.resize(static_cast<size_t>(r * c));
+            float* values = scratch.data();
             const uint64_t seed = tensor_seed(p.seed, s.name);
             const size_t esize = dtype_size(p.dtype);
             if (s.shape.size() == 1) {
-                random_rows(seed, 0, 1, r, s.mean, s.std, values.data());
+                random_rows(seed, 0, 1, r, s.mean, s.std, values);
             } else {
                 parallel_rows(r, [&](int64_t b, int64_t e) {
-                    random_rows(seed, b, e, c, s.mean, s.std, values.data() + b * c);
+                    random_rows(seed, b, e, c, s.mean, s.std, values + b * c);
                 });
             }
             for (size_t i = 0; i < p.plants.size(); ++i) {
@@ -352,7 +356,7 @@ void synth_write(const std::string& out_dir, const SynthParams& p, bool replace)
                 for (int64_t k = 0; k < d; ++k) values[k * f + p.plants[i].index] = static_cast<float>(v[k]);
             }
             parallel_rows(r, [&](int64_t b, int64_t e) {
-                convert_from_f32(p.dtype, values.data() + b * c, dst + b * c * esize, (e - b) * c);
+                convert_from_f32(p.dtype, values + b * c, dst + b * c * esize, (e - b) * c);
             });
             progress.advance(spec_bytes(s, p.dtype));
         };

@@ -93,6 +93,22 @@ TEST_CASE("cli: inspect a sharded bf16 OpenVLA-style checkpoint written by inter
     CHECK(r.out.find("model-00003-of-00003.safetensors") != std::string::npos);
 }
 
+TEST_CASE("cli: inspect an OpenVLA-style checkpoint with OpenVLA's 32000 pieces padded to 32064 rows") {
+    test::TempDir dir;
+    const auto m = dir / "vla";
+    auto s = test::run_interp("synth " + test::quote(m.string()) +
+                              " --layout openvla --dtype bf16 --shards 3 --layers 2 --d-model 32 --d-ff 64 --vocab 32000"
+                              " --quiet");
+    REQUIRE_MESSAGE(s.status == 0, s.err);
+    auto r = test::run_interp("inspect " + test::quote(m.string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(r.out.find("vocab         32064 rows  (32000 tokenizer pieces + 64 padding rows)") != std::string::npos);
+    CHECK(r.out.find("tensor names  prefix 'language_model.'") != std::string::npos);
+    CHECK(r.out.find("LLaMA backbone config under text_config") != std::string::npos);
+    CHECK(r.out.find("dtype         BF16") != std::string::npos);
+    CHECK(r.out.find("shards        3  (through model.safetensors.index.json)") != std::string::npos);
+}
+
 TEST_CASE("cli: a checkpoint without tokenizer.model is inspected with one warning") {
     test::TempDir dir;
     test::synth(dir / "m", test::small_params());
