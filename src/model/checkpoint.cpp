@@ -128,6 +128,9 @@ void Checkpoint::Impl::open_files() {
         std::sort(names.begin(), names.end());
     } else if (fs::exists(single_path)) {
         names.push_back("model.safetensors");
+    } else if (fs::exists(fs::path(dir) / "pytorch_model.bin") || fs::exists(fs::path(dir) / "pytorch_model.bin.index.json")) {
+        fail(dir, ": no model.safetensors or model.safetensors.index.json (only pytorch_model.bin, which interp does "
+                  "not read: convert it to safetensors first)");
     } else {
         fail(dir, ": no model.safetensors or model.safetensors.index.json");
     }

@@ -140,7 +140,11 @@ std::string train_tokenizer(const SynthParams& p) {
     } lines(synth_corpus(p.vocab, p.seed));
 
     std::string symbols;
-    for (const auto& w : synth_concept_words()) symbols += (symbols.empty() ? "" : ",") + ("\xe2\x96\x81" + w);
+    for (const auto& w : synth_concept_words()) {
+        if (!symbols.empty()) symbols += ',';
+        symbols += "\xe2\x96\x81";  // U+2581, SentencePiece's word-start marker
+        symbols += w;
+    }
     const std::unordered_map<std::string, std::string> args = {
         {"model_type", "bpe"},
         {"vocab_size", std::to_string(p.vocab)},
