@@ -54,6 +54,8 @@ add_executable(interp
   src/cli/synth.cpp)
 target_link_libraries(interp PRIVATE interp_model CLI11::CLI11)
 
+add_subdirectory(bench)
+
 if(INTERP_TESTS)
   enable_testing()
   add_subdirectory(tests)

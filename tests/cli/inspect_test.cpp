@@ -28,6 +28,18 @@ void edit_json(const path& file, const std::function<void(json&)>& edit) {
 
 const std::string down1 = "model.layers.1.mlp.down_proj.weight";
 
+// Writes a small OpenVLA-style checkpoint (bf16, 3 shards, 2 layers of 32 x 64) with the CLI and
+// returns `interp inspect` run on it with `inspect_args`.
+test::RunResult synth_openvla_and_inspect(const path& m, const std::string& synth_args, const std::string& inspect_args) {
+    auto s = test::run_interp("synth " + test::quote(m.string()) +
+                              " --layout openvla --dtype bf16 --shards 3 --layers 2 --d-model 32 --d-ff 64 --quiet " +
+                              synth_args);
+    REQUIRE_MESSAGE(s.status == 0, s.err);
+    auto r = test::run_interp("inspect " + inspect_args + " " + test::quote(m.string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    return r;
+}
+
 }  // namespace
 
 TEST_CASE("cli: --help for the program and every subcommand") {
@@ -72,12 +84,7 @@ TEST_CASE("cli: inspect a plain f32 checkpoint") {
 TEST_CASE("cli: inspect a sharded bf16 OpenVLA-style checkpoint written by interp synth") {
     test::TempDir dir;
     const auto m = dir / "vla";
-    auto s = test::run_interp("synth " + test::quote(m.string()) +
-                              " --layout openvla --dtype bf16 --shards 3 --layers 2 --d-model 32 --d-ff 64 --vocab 512"
-                              " --plant up@1:3 --quiet");
-    REQUIRE_MESSAGE(s.status == 0, s.err);
-    auto r = test::run_interp("inspect --json " + test::quote(m.string()));
-    REQUIRE_MESSAGE(r.status == 0, r.err);
+    auto r = synth_openvla_and_inspect(m, "--vocab 512 --plant up@1:3", "--json");
     json j = json::parse(r.out);
     CHECK(j["architecture"] == "OpenVLAForActionPrediction");
     CHECK(j["tensor_prefix"] == "language_model.");
@@ -95,13 +102,7 @@ TEST_CASE("cli: inspect a sharded bf16 OpenVLA-style checkpoint written by inter
 
 TEST_CASE("cli: inspect an OpenVLA-style checkpoint with OpenVLA's 32000 pieces padded to 32064 rows") {
     test::TempDir dir;
-    const auto m = dir / "vla";
-    auto s = test::run_interp("synth " + test::quote(m.string()) +
-                              " --layout openvla --dtype bf16 --shards 3 --layers 2 --d-model 32 --d-ff 64 --vocab 32000"
-                              " --quiet");
-    REQUIRE_MESSAGE(s.status == 0, s.err);
-    auto r = test::run_interp("inspect " + test::quote(m.string()));
-    REQUIRE_MESSAGE(r.status == 0, r.err);
+    auto r = synth_openvla_and_inspect(dir / "vla", "--vocab 32000", "");
     CHECK(r.out.find("vocab         32064 rows  (32000 tokenizer pieces + 64 padding rows)") != std::string::npos);
     CHECK(r.out.find("tensor names  prefix 'language_model.'") != std::string::npos);
     CHECK(r.out.find("LLaMA backbone config under text_config") != std::string::npos);

@@ -1,0 +1,4 @@
+# Benchmarks: programs that print measurements beside the machine's floors. Not tests.
+add_executable(bench_checkpoint checkpoint.cpp)
+target_link_libraries(bench_checkpoint PRIVATE interp_model)
+set_target_properties(bench_checkpoint PROPERTIES OUTPUT_NAME checkpoint)
