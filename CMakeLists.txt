@@ -24,6 +24,8 @@ find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 pkg_check_modules(SENTENCEPIECE REQUIRED IMPORTED_TARGET sentencepiece)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+set(BLA_VENDOR OpenBLAS)
+find_package(BLAS REQUIRED)
 
 # src/core: errors, mapped files, safetensors, JSON, progress, atomic writes (system libraries only).
 add_library(interp_core STATIC
@@ -34,7 +36,8 @@ add_library(interp_core STATIC
   src/core/atomic-file.cpp
   src/core/json-file.cpp
   src/core/progress.cpp
-  src/core/hash.cpp)
+  src/core/hash.cpp
+  src/core/gemm-bf16.cpp)
 target_include_directories(interp_core PUBLIC src)
 target_link_libraries(interp_core PUBLIC nlohmann_json::nlohmann_json PRIVATE PkgConfig::XXHASH)
 
@@ -47,12 +50,20 @@ add_library(interp_model STATIC
   src/model/synth-corpus.cpp)
 target_link_libraries(interp_model PUBLIC interp_core PRIVATE PkgConfig::SENTENCEPIECE Threads::Threads)
 
+# interp/: vocabulary projection, semantic embeddings, matching (core, model, embeddings).
+add_library(interp_neurons STATIC
+  interp/projection.cpp
+  interp/projection-cache.cpp)
+target_include_directories(interp_neurons PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(interp_neurons PUBLIC interp_model PRIVATE ${BLAS_LIBRARIES} Threads::Threads)
+
 # src/cli: the interp executable, one thin file per subcommand.
 add_executable(interp
   src/cli/main.cpp
   src/cli/inspect.cpp
-  src/cli/synth.cpp)
-target_link_libraries(interp PRIVATE interp_model CLI11::CLI11)
+  src/cli/synth.cpp
+  src/cli/project.cpp)
+target_link_libraries(interp PRIVATE interp_neurons CLI11::CLI11)
 
 add_subdirectory(bench)
 

@@ -14,9 +14,11 @@ add_executable(interp_tests
   model/tokenizer_test.cpp
   model/checkpoint_test.cpp
   model/synth_test.cpp
+  interp/projection_test.cpp
+  interp/projection-cache_test.cpp
   cli/inspect_test.cpp
   cli/synth_test.cpp)
-target_link_libraries(interp_tests PRIVATE interp_model doctest::doctest)
+target_link_libraries(interp_tests PRIVATE interp_neurons doctest::doctest)
 target_include_directories(interp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(interp_tests PRIVATE
   INTERP_BINARY="$<TARGET_FILE:interp>"

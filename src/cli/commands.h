@@ -8,5 +8,6 @@ namespace interp::cli {
 
 void add_inspect_command(CLI::App& app);
 void add_synth_command(CLI::App& app);
+void add_project_command(CLI::App& app);
 
 }  // namespace interp::cli

@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
     app.require_subcommand(1);
     interp::cli::add_inspect_command(app);
     interp::cli::add_synth_command(app);
+    interp::cli::add_project_command(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

@@ -30,4 +30,9 @@ private:
     size_t size_ = 0;
 };
 
+// Tells the kernel the mapped bytes [data, data + n) will not be read again soon, so their pages
+// leave this process's resident set (they stay in the page cache and fault back in if touched).
+// Long passes over a model call it on each weight they finish, keeping peak RSS to the working set.
+void release_pages(const void* data, size_t n);
+
 }  // namespace interp

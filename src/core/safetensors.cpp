@@ -151,7 +151,7 @@ const TensorInfo* SafetensorsFile::find(std::string_view name) const {
     return it == by_name_.end() ? nullptr : &header_.tensors[it->second];
 }
 
-void SafetensorsWriter::add(const std::string& name, DType dtype, std::vector<int64_t> shape, Fill fill) {
+SafetensorsWriter::Entry& SafetensorsWriter::append(const std::string& name, DType dtype, std::vector<int64_t> shape) {
     Entry e;
     e.info.name = name;
     e.info.dtype = dtype;
@@ -159,8 +159,16 @@ void SafetensorsWriter::add(const std::string& name, DType dtype, std::vector<in
     e.info.begin = data_size_;
     e.info.end = data_size_ + e.info.numel() * dtype_size(dtype);
     data_size_ = e.info.end;
-    e.fill = std::move(fill);
     entries_.push_back(std::move(e));
+    return entries_.back();
+}
+
+void SafetensorsWriter::add(const std::string& name, DType dtype, std::vector<int64_t> shape, Fill fill) {
+    append(name, dtype, std::move(shape)).fill = std::move(fill);
+}
+
+void SafetensorsWriter::add_stream(const std::string& name, DType dtype, std::vector<int64_t> shape, Stream stream) {
+    append(name, dtype, std::move(shape)).stream = std::move(stream);
 }
 
 void SafetensorsWriter::write(const std::string& path) const {
@@ -182,11 +190,22 @@ void SafetensorsWriter::write(const std::string& path) const {
     // One buffer for all tensors, sized for the largest and never cleared: each fill writes all of
     // its bytes, and reusing the pages avoids faulting in fresh memory per tensor.
     uint64_t largest = 0;
-    for (const auto& e : entries_) largest = std::max(largest, e.info.nbytes());
+    for (const auto& e : entries_)
+        if (e.fill) largest = std::max(largest, e.info.nbytes());
     std::unique_ptr<uint8_t[]> buffer(new uint8_t[largest ? largest : 1]);
     for (const auto& e : entries_) {
-        e.fill(buffer.get());
-        out.write(buffer.get(), e.info.nbytes());
+        if (e.fill) {
+            e.fill(buffer.get());
+            out.write(buffer.get(), e.info.nbytes());
+            continue;
+        }
+        uint64_t written = 0;
+        e.stream([&](const void* data, size_t n) {
+            out.write(data, n);
+            written += n;
+        });
+        if (written != e.info.nbytes())
+            fail(path, ": tensor '", e.info.name, "': ", written, " bytes written, ", e.info.nbytes(), " expected");
     }
     out.commit();
 }

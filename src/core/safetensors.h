@@ -65,8 +65,13 @@ class SafetensorsWriter {
 public:
     using Fill = std::function<void(uint8_t* dst)>;  // must write all numel * dtype_size bytes
 
+    // Writes a tensor's bytes in pieces, in order, through `write`; for tensors too large to hold.
+    using Write = std::function<void(const void* data, size_t n)>;
+    using Stream = std::function<void(const Write& write)>;
+
     void set_metadata(const std::string& key, const std::string& value) { metadata_[key] = value; }
     void add(const std::string& name, DType dtype, std::vector<int64_t> shape, Fill fill);
+    void add_stream(const std::string& name, DType dtype, std::vector<int64_t> shape, Stream stream);
     uint64_t data_size() const { return data_size_; }
     // Writes the file atomically: a temporary beside `path`, renamed over it when complete.
     void write(const std::string& path) const;
@@ -74,8 +79,10 @@ public:
 private:
     struct Entry {
         TensorInfo info;
-        Fill fill;
+        Fill fill;      // one of fill and stream is set
+        Stream stream;
     };
+    Entry& append(const std::string& name, DType dtype, std::vector<int64_t> shape);
     std::map<std::string, std::string> metadata_;
     std::vector<Entry> entries_;
     uint64_t data_size_ = 0;

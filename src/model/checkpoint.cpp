@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/hash.h"
 #include "core/json-file.h"
+#include "core/mapped-file.h"
 #include "core/safetensors.h"
 
 namespace fs = std::filesystem;
@@ -76,6 +77,8 @@ void WeightView::column_to_f32(int64_t c, float* out) const {
     const uint8_t* p = data + static_cast<size_t>(c) * esize;
     for (int64_t r = 0; r < rows(); ++r, p += stride) convert_to_f32(dtype, p, out + r, 1);
 }
+
+void WeightView::release() const { release_pages(data, numel() * dtype_size(dtype)); }
 
 struct Checkpoint::Impl {
     std::string dir;

@@ -33,6 +33,8 @@ struct WeightView {
     void row_to_f32(int64_t r, float* out) const;
     // Converts column c of a 2-D weight (rows() elements, strided) to f32.
     void column_to_f32(int64_t c, float* out) const;
+    // Lets the pages of this weight leave the resident set (see release_pages).
+    void release() const;
 };
 
 struct ShardInfo {

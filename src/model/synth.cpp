@@ -1,7 +1,6 @@
 #include "model/synth.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -17,6 +16,7 @@
 #include "core/json-file.h"
 #include "core/progress.h"
 #include "core/safetensors.h"
+#include "core/threads.h"
 #include "model/checkpoint.h"
 #include "model/synth-corpus.h"
 #include "model/tokenizer.h"
@@ -80,21 +80,6 @@ void random_rows(uint64_t seed, int64_t row_begin, int64_t row_end, int64_t cols
             row[c] = offset + scale * static_cast<float>(sum);
         }
     }
-}
-
-// Runs fn(begin, end) over [0, n) in blocks on all cores.
-template <typename Fn>
-void parallel_rows(int64_t n, Fn fn) {
-    const int64_t block = 64;
-    std::atomic<int64_t> next{0};
-    auto worker = [&] {
-        for (int64_t b; (b = next.fetch_add(block)) < n;) fn(b, std::min(n, b + block));
-    };
-    const unsigned threads = std::max(1u, std::thread::hardware_concurrency());
-    std::vector<std::thread> pool;
-    for (unsigned t = 1; t < threads; ++t) pool.emplace_back(worker);
-    worker();
-    for (auto& t : pool) t.join();
 }
 
 struct TensorSpec {
@@ -344,7 +329,7 @@ void synth_write(const std::string& out_dir, const SynthParams& p, bool replace)
             if (s.shape.size() == 1) {
                 random_rows(seed, 0, 1, r, s.mean, s.std, values);
             } else {
-                parallel_rows(r, [&](int64_t b, int64_t e) {
+                parallel_for(r, 64, thread_count(0), [&](int64_t b, int64_t e) {
                     random_rows(seed, b, e, c, s.mean, s.std, values + b * c);
                 });
             }
@@ -359,7 +344,7 @@ void synth_write(const std::string& out_dir, const SynthParams& p, bool replace)
                 }
                 for (int64_t k = 0; k < d; ++k) values[k * f + p.plants[i].index] = static_cast<float>(v[k]);
             }
-            parallel_rows(r, [&](int64_t b, int64_t e) {
+            parallel_for(r, 64, thread_count(0), [&](int64_t b, int64_t e) {
                 convert_from_f32(p.dtype, values + b * c, dst + b * c * esize, (e - b) * c);
             });
             progress.advance(spec_bytes(s, p.dtype));

@@ -1,0 +1,207 @@
+#include "interp/projection-cache.h"
+
+#include <cstring>
+#include <filesystem>
+#include <memory>
+#include <vector>
+
+#include "core/error.h"
+#include "core/progress.h"
+
+namespace fs = std::filesystem;
+
+namespace interp {
+
+namespace {
+
+constexpr const char* kSchema = "interp.projection/1";
+constexpr const char* kPartSchema = "interp.projection-part/1";
+
+const char* sem_storage_name(SemStorage s) { return s == SemStorage::f16 ? "f16" : s == SemStorage::f32 ? "f32" : "none"; }
+
+// Everything that changes the numbers in a cache; a part made under other options is not reused.
+std::string options_key(const Checkpoint& ck, const ProjectionCacheParams& p) {
+    const auto& o = p.projection;
+    return cat("k=", o.k, " final_norm=", o.final_norm, " unembed=", o.unembed == Unembed::lm_head ? "lm_head" : "embed_tokens",
+               " kernel=", projection_kernel_name(projection_kernel(ck, o)), " sem=", sem_storage_name(p.store_sem));
+}
+
+std::string part_path(const fs::path& parts, int64_t layer) {
+    char name[64];
+    std::snprintf(name, sizeof name, "layer-%05lld.safetensors", static_cast<long long>(layer));
+    return (parts / name).string();
+}
+
+template <typename T>
+SafetensorsWriter::Fill copy_of(const std::vector<T>& v) {
+    return [&v](uint8_t* dst) { std::memcpy(dst, v.data(), v.size() * sizeof(T)); };
+}
+
+void write_part(const std::string& path, const LayerProjection& r, SemStorage store_sem, const std::string& fingerprint,
+                const std::string& key) {
+    SafetensorsWriter w;
+    w.set_metadata("schema", kPartSchema);
+    w.set_metadata("fingerprint", fingerprint);
+    w.set_metadata("options", key);
+    w.set_metadata("layer", std::to_string(r.layer));
+    w.add("topk_ids", DType::I32, {r.neurons, r.k}, copy_of(r.topk_ids));
+    w.add("topk_probs", DType::F32, {r.neurons, r.k}, copy_of(r.topk_probs));
+    w.add("lse", DType::F32, {r.neurons}, copy_of(r.lse));
+    w.add("sem_norm", DType::F32, {r.neurons}, copy_of(r.sem_norm));
+    if (store_sem != SemStorage::none) {
+        const DType t = store_sem == SemStorage::f16 ? DType::F16 : DType::F32;
+        w.add("sem", t, {r.neurons, r.d_model}, [&r, t](uint8_t* dst) { convert_from_f32(t, r.sem.data(), dst, r.sem.size()); });
+    }
+    w.write(path);
+}
+
+// Opens a part left by an earlier run and checks it belongs to this one.
+std::unique_ptr<SafetensorsFile> open_part(const std::string& path, const std::string& fingerprint,
+                                           const std::string& key, int64_t layer) {
+    auto part = std::make_unique<SafetensorsFile>(path);
+    const auto& m = part->metadata();
+    auto get = [&](const char* k) { auto it = m.find(k); return it == m.end() ? std::string() : it->second; };
+    if (get("schema") != kPartSchema) fail(path, ": not a projection part (schema '", get("schema"), "')");
+    if (get("fingerprint") != fingerprint)
+        fail(path, ": made for another model (fingerprint ", get("fingerprint"), ", this model is ", fingerprint,
+             "); delete the .parts folder to start over");
+    if (get("options") != key)
+        fail(path, ": made with other options (", get("options"), "; now ", key,
+             "); resume with the same options or delete the .parts folder");
+    if (get("layer") != std::to_string(layer)) fail(path, ": holds layer ", get("layer"), ", expected ", layer);
+    return part;
+}
+
+}  // namespace
+
+void projection_cache_write(const Checkpoint& ck, const std::string& out_path, const ProjectionCacheParams& p) {
+    const LlamaConfig& c = ck.config();
+    const int64_t begin = p.layer_begin, end = p.layer_end < 0 ? c.n_layers : p.layer_end;
+    if (begin < 0 || begin >= end || end > c.n_layers)
+        fail("project: --layers ", begin, "-", end - 1, " is not a range within [0, ", c.n_layers - 1, "]");
+    const std::string key = options_key(ck, p);
+    const fs::path parts = out_path + ".parts";
+    if (fs::exists(parts) && !p.resume)
+        fail(parts.string(), ": holds layers of an interrupted run; pass --resume to continue it, or delete the folder");
+    fs::create_directories(parts);
+
+    std::vector<int64_t> todo;
+    for (int64_t l = begin; l < end; ++l) {
+        if (p.resume && fs::exists(part_path(parts, l)))
+            open_part(part_path(parts, l), ck.fingerprint(), key, l);  // checks it, throws if it is not ours
+        else
+            todo.push_back(l);
+    }
+    if (!p.quiet && todo.size() < static_cast<size_t>(end - begin))
+        std::fprintf(stderr, "project: resuming, %lld of %lld layers already done\n",
+                     static_cast<long long>(end - begin - todo.size()), static_cast<long long>(end - begin));
+
+    ProjectionOptions options = p.projection;
+    options.keep_sem = p.store_sem != SemStorage::none;
+    {
+        Progress progress(cat("project (", projection_kernel_name(projection_kernel(ck, options)), ")"),
+                          todo.size() * c.d_ff, "neurons", 1.0, p.quiet);
+        for (int64_t l : todo) {
+            LayerProjection r = project_layer(ck, l, options, [&](int64_t n) { progress.advance(n); });
+            write_part(part_path(parts, l), r, p.store_sem, ck.fingerprint(), key);
+        }
+    }
+
+    // Assemble the cache from the parts, tensor by tensor, a layer at a time.
+    std::vector<std::unique_ptr<SafetensorsFile>> files;
+    for (int64_t l = begin; l < end; ++l) files.push_back(open_part(part_path(parts, l), ck.fingerprint(), key, l));
+    const int64_t rows = (end - begin) * c.d_ff;
+    SafetensorsWriter w;
+    w.set_metadata("schema", kSchema);
+    w.set_metadata("fingerprint", ck.fingerprint());
+    w.set_metadata("options", key);
+    w.set_metadata("k", std::to_string(std::min<int64_t>(p.projection.k, ck.lm_head().rows())));
+    w.set_metadata("layer_begin", std::to_string(begin));
+    w.set_metadata("layer_end", std::to_string(end));
+    w.set_metadata("d_ff", std::to_string(c.d_ff));
+    w.set_metadata("d_model", std::to_string(c.d_model));
+    w.set_metadata("vocab_rows", std::to_string(c.vocab_size));
+    w.set_metadata("flat_index", "row r is neuron layer_begin * d_ff + r; flat = layer * d_ff + neuron");
+    for (const char* name : {"topk_ids", "topk_probs", "lse", "sem_norm", "sem"}) {
+        const TensorInfo* first = files.front()->find(name);
+        if (!first) continue;
+        std::vector<int64_t> shape = first->shape;
+        shape[0] = rows;
+        w.add_stream(name, first->dtype, shape, [&files, name](const SafetensorsWriter::Write& write) {
+            for (const auto& f : files) {
+                const TensorInfo* t = f->find(name);
+                if (!t) fail(f->path(), ": tensor '", name, "' is missing");
+                write(f->data(*t), t->nbytes());
+            }
+        });
+    }
+    w.write(out_path);
+    files.clear();
+    fs::remove_all(parts);
+}
+
+ProjectionCache::ProjectionCache(const std::string& path) : file_(path) {
+    const auto& m = file_.metadata();
+    auto get = [&](const char* key) {
+        auto it = m.find(key);
+        if (it == m.end()) fail(path, ": not a projection cache (no '", key, "' in its metadata)");
+        return it->second;
+    };
+    if (get("schema") != kSchema)
+        fail(path, ": schema '", get("schema"), "', expected '", kSchema, "' (written by another interp version?)");
+    fingerprint_ = get("fingerprint");
+    try {
+        k_ = std::stoll(get("k"));
+        layer_begin_ = std::stoll(get("layer_begin"));
+        layer_end_ = std::stoll(get("layer_end"));
+        d_ff_ = std::stoll(get("d_ff"));
+        d_model_ = std::stoll(get("d_model"));
+    } catch (const std::logic_error&) {
+        fail(path, ": metadata 'k', 'layer_begin', 'layer_end', 'd_ff' and 'd_model' must be integers");
+    }
+    rows_ = (layer_end_ - layer_begin_) * d_ff_;
+    auto tensor = [&](const char* name, DType dtype, std::vector<int64_t> shape, bool required) -> const TensorInfo* {
+        const TensorInfo* t = file_.find(name);
+        if (!t) {
+            if (required) fail(path, ": tensor '", name, "' is missing");
+            return nullptr;
+        }
+        if (t->dtype != dtype && !(std::string(name) == "sem" && t->dtype == DType::F16))
+            fail(path, ": tensor '", name, "': dtype ", dtype_name(t->dtype), ", expected ", dtype_name(dtype));
+        if (t->shape != shape)
+            fail(path, ": tensor '", name, "': shape ", shape_string(t->shape), ", expected ", shape_string(shape));
+        return t;
+    };
+    ids_ = tensor("topk_ids", DType::I32, {rows_, k_}, true);
+    probs_ = tensor("topk_probs", DType::F32, {rows_, k_}, true);
+    lse_ = tensor("lse", DType::F32, {rows_}, true);
+    norm_ = tensor("sem_norm", DType::F32, {rows_}, true);
+    sem_ = tensor("sem", DType::F32, {rows_, d_model_}, false);
+}
+
+void ProjectionCache::check_model(const Checkpoint& ck) const {
+    if (ck.fingerprint() != fingerprint_)
+        fail(path(), ": computed from another model (fingerprint ", fingerprint_, "; ", ck.dir(), " is ", ck.fingerprint(),
+             "); run interp project on this model");
+}
+
+namespace {
+template <typename T>
+T load(const uint8_t* base, int64_t index) {
+    T v;
+    std::memcpy(&v, base + index * sizeof(T), sizeof(T));
+    return v;
+}
+}  // namespace
+
+int32_t ProjectionCache::topk_id(int64_t row, int64_t j) const { return load<int32_t>(file_.data(*ids_), row * k_ + j); }
+float ProjectionCache::topk_prob(int64_t row, int64_t j) const { return load<float>(file_.data(*probs_), row * k_ + j); }
+float ProjectionCache::lse(int64_t row) const { return load<float>(file_.data(*lse_), row); }
+float ProjectionCache::sem_norm(int64_t row) const { return load<float>(file_.data(*norm_), row); }
+
+void ProjectionCache::sem_row(int64_t row, float* out) const {
+    const size_t esize = dtype_size(sem_->dtype);
+    convert_to_f32(sem_->dtype, file_.data(*sem_) + row * d_model_ * esize, out, d_model_);
+}
+
+}  // namespace interp

@@ -1,0 +1,251 @@
+#include "interp/projection.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <memory>
+
+#include <cblas.h>
+#include <immintrin.h>
+
+#include "core/error.h"
+#include "core/gemm-bf16.h"
+#include "core/threads.h"
+
+// GCC 12's AVX-512 headers trip its own uninitialised-value warnings (_mm512_undefined_ps).
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
+namespace interp {
+
+namespace {
+
+constexpr int64_t kNeuronBlock = 2048;  // neurons per GEMM: amortises packing W_out (about 2% of the work)
+constexpr int64_t kVocabTile = 8192;    // W_out rows per GEMM: the logits tile is kNeuronBlock x 8192 f32
+
+// Running softmax statistics and top-k of one neuron, folded tile by tile over the vocabulary.
+struct NeuronState {
+    float max = -std::numeric_limits<float>::infinity();
+    double sum = 0.0;  // sum of exp(z - max) so far
+    int count = 0;     // entries of the top-k filled
+};
+
+// exp(x) for x <= 0 (arguments are z - max). Cody-Waite reduction to r in [-ln2/2, ln2/2] and a
+// degree-7 Taylor polynomial: relative error below 2e-7, far inside the 1e-5 the cache promises.
+#if defined(__AVX512F__)
+inline __m512 exp_nonpositive(__m512 x) {
+    x = _mm512_max_ps(x, _mm512_set1_ps(-87.0f));
+    const __m512 n = _mm512_roundscale_ps(_mm512_mul_ps(x, _mm512_set1_ps(1.44269504f)), _MM_FROUND_TO_NEAREST_INT);
+    __m512 r = _mm512_fnmadd_ps(n, _mm512_set1_ps(0.693145751953125f), x);
+    r = _mm512_fnmadd_ps(n, _mm512_set1_ps(1.428606765330187e-06f), r);
+    __m512 p = _mm512_set1_ps(1.0f / 5040);
+    p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f / 720));
+    p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f / 120));
+    p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f / 24));
+    p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f / 6));
+    p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(0.5f));
+    p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f));
+    p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f));
+    return _mm512_scalef_ps(p, n);
+}
+#endif
+
+// Inserts (value, id) into the descending top-k arrays; equal values keep the earlier (lower) id first.
+inline void topk_insert(float value, int32_t id, int k, int& count, float* vals, int32_t* ids) {
+    int pos = count < k ? count : k - 1;
+    if (count == k && !(value > vals[k - 1])) return;
+    while (pos > 0 && vals[pos - 1] < value) {
+        vals[pos] = vals[pos - 1];
+        ids[pos] = ids[pos - 1];
+        --pos;
+    }
+    vals[pos] = value;
+    ids[pos] = id;
+    if (count < k) ++count;
+}
+
+// Folds one tile of a neuron's logits, z[0..n) for token ids first_id.., into its state.
+void fold_tile(const float* z, int64_t n, int32_t first_id, int k, NeuronState& st, float* vals, int32_t* ids) {
+    float tile_max = -std::numeric_limits<float>::infinity();
+    int64_t i = 0;
+#if defined(__AVX512F__)
+    __m512 vmax = _mm512_set1_ps(tile_max);
+    for (; i + 16 <= n; i += 16) vmax = _mm512_max_ps(vmax, _mm512_loadu_ps(z + i));
+    tile_max = _mm512_reduce_max_ps(vmax);
+#endif
+    for (; i < n; ++i) tile_max = std::max(tile_max, z[i]);
+    if (tile_max > st.max) {
+        st.sum *= std::exp(static_cast<double>(st.max) - tile_max);
+        st.max = tile_max;
+    }
+
+    double tile_sum = 0.0;
+    float threshold = st.count < k ? -std::numeric_limits<float>::infinity() : vals[k - 1];
+    i = 0;
+#if defined(__AVX512F__)
+    const __m512 vm = _mm512_set1_ps(st.max);
+    __m512 acc[4] = {_mm512_setzero_ps(), _mm512_setzero_ps(), _mm512_setzero_ps(), _mm512_setzero_ps()};
+    for (; i + 16 <= n; i += 16) {
+        const __m512 v = _mm512_loadu_ps(z + i);
+        acc[(i >> 4) & 3] = _mm512_add_ps(acc[(i >> 4) & 3], exp_nonpositive(_mm512_sub_ps(v, vm)));
+        __mmask16 mask = _mm512_cmp_ps_mask(v, _mm512_set1_ps(threshold), _CMP_GT_OQ);
+        while (mask) {
+            const int lane = __builtin_ctz(mask);
+            mask &= mask - 1;
+            if (z[i + lane] > threshold) {
+                topk_insert(z[i + lane], first_id + static_cast<int32_t>(i + lane), k, st.count, vals, ids);
+                if (st.count == k) threshold = vals[k - 1];
+            }
+        }
+    }
+    for (const __m512& a : acc) tile_sum += _mm512_reduce_add_ps(a);
+#endif
+    for (; i < n; ++i) {
+        tile_sum += std::exp(static_cast<double>(z[i]) - st.max);
+        if (z[i] > threshold) {
+            topk_insert(z[i], first_id + static_cast<int32_t>(i), k, st.count, vals, ids);
+            if (st.count == k) threshold = vals[k - 1];
+        }
+    }
+    st.sum += tile_sum;
+}
+
+}  // namespace
+
+const char* projection_kernel_name(ProjectionKernel k) { return k == ProjectionKernel::bf16 ? "bf16" : "f32"; }
+
+ProjectionKernel projection_kernel(const Checkpoint& ck, const ProjectionOptions& o) {
+    const WeightView& w_out = o.unembed == Unembed::lm_head ? ck.lm_head() : ck.embed_tokens();
+    bool bf16_weights = w_out.dtype == DType::BF16;
+    for (int64_t l = 0; l < ck.config().n_layers; ++l)
+        bf16_weights = bf16_weights && ck.layer(l, LayerWeight::down_proj).dtype == DType::BF16;
+    switch (o.kernel) {
+        case ProjectionKernel::f32: return ProjectionKernel::f32;
+        case ProjectionKernel::bf16:
+            if (!bf16_weights) fail(ck.dir(), ": --kernel bf16 needs BF16 weights (these are ", dtype_name(w_out.dtype), ")");
+            if (!gemm_bf16_available()) fail("--kernel bf16: this CPU lacks AVX512-BF16 (use --kernel f32)");
+            return ProjectionKernel::bf16;
+        case ProjectionKernel::automatic:
+            // With the final norm the normalised vectors are no longer bf16 numbers; rounding them
+            // would cost accuracy, so the exact f32 path is taken unless bf16 is asked for.
+            return bf16_weights && !o.final_norm && gemm_bf16_available() ? ProjectionKernel::bf16
+                                                                          : ProjectionKernel::f32;
+    }
+    return ProjectionKernel::f32;
+}
+
+LayerProjection project_layer(const Checkpoint& ck, int64_t layer, const ProjectionOptions& o,
+                              const std::function<void(int64_t)>& progress) {
+    const LlamaConfig& c = ck.config();
+    if (layer < 0 || layer >= c.n_layers) fail("project: layer ", layer, " out of range [0, ", c.n_layers, ")");
+    const WeightView& down = ck.layer(layer, LayerWeight::down_proj);
+    const WeightView& w_out = o.unembed == Unembed::lm_head ? ck.lm_head() : ck.embed_tokens();
+    const WeightView& embed = ck.embed_tokens();
+    const ProjectionKernel kernel = projection_kernel(ck, o);
+    const int threads = thread_count(o.threads);
+    openblas_set_num_threads(threads);
+    const int64_t d = c.d_model, d_ff = c.d_ff, vocab = w_out.rows();
+    const int k = static_cast<int>(std::min<int64_t>(o.k, vocab));
+    if (o.k < 1) fail("project: --k must be at least 1");
+
+    LayerProjection out;
+    out.layer = layer;
+    out.neurons = d_ff;
+    out.k = k;
+    out.d_model = d;
+    out.topk_ids.resize(d_ff * k);
+    out.topk_probs.resize(d_ff * k);
+    out.lse.resize(d_ff);
+    out.sem_norm.resize(d_ff);
+    if (o.keep_sem) out.sem.resize(d_ff * d);
+
+    std::vector<float> norm_weight(d, 1.0f);
+    if (o.final_norm) convert_to_f32(ck.final_norm().dtype, ck.final_norm().data, norm_weight.data(), d);
+
+    const int64_t nb_max = std::min(kNeuronBlock, d_ff), vt_max = std::min(kVocabTile, vocab);
+    std::vector<float> a32, w32, logits(nb_max * vt_max), top_vals(nb_max * k);
+    std::vector<uint16_t> a16;
+    if (kernel == ProjectionKernel::bf16)
+        a16.resize(nb_max * d);
+    else
+        a32.resize(nb_max * d);
+    const bool w_direct = w_out.dtype == DType::F32 && reinterpret_cast<uintptr_t>(w_out.data) % 4 == 0;
+    if (kernel == ProjectionKernel::f32 && !w_direct) w32.resize(vt_max * d);
+    std::vector<NeuronState> states(nb_max);
+
+    for (int64_t i0 = 0; i0 < d_ff; i0 += nb_max) {
+        const int64_t nb = std::min(nb_max, d_ff - i0);
+        // Value vectors of neurons [i0, i0 + nb) as rows: the columns of down_proj, transposed.
+        parallel_for(nb, 64, threads, [&](int64_t b, int64_t e) {
+            std::vector<float> v(d);
+            for (int64_t i = b; i < e; ++i) {
+                down.column_to_f32(i0 + i, v.data());
+                if (o.final_norm) {
+                    double ms = 0;
+                    for (float x : v) ms += double(x) * x;
+                    const double scale = 1.0 / std::sqrt(ms / d + c.rms_norm_eps);
+                    for (int64_t j = 0; j < d; ++j) v[j] = static_cast<float>(v[j] * scale) * norm_weight[j];
+                }
+                if (kernel == ProjectionKernel::bf16)
+                    convert_from_f32(DType::BF16, v.data(), a16.data() + i * d, d);  // exact unless final_norm
+                else
+                    std::copy(v.begin(), v.end(), a32.begin() + i * d);
+            }
+        });
+        std::fill(states.begin(), states.end(), NeuronState{});
+
+        for (int64_t r0 = 0; r0 < vocab; r0 += vt_max) {
+            const int64_t vt = std::min(vt_max, vocab - r0);
+            if (kernel == ProjectionKernel::bf16) {
+                const auto* w = reinterpret_cast<const uint16_t*>(w_out.data) + r0 * d;
+                gemm_bf16_abt(nb, vt, d, a16.data(), d, w, d, logits.data(), vt, threads);
+            } else {
+                const float* w;
+                if (w_direct) {
+                    w = reinterpret_cast<const float*>(w_out.data) + r0 * d;
+                } else {
+                    parallel_for(vt, 256, threads, [&](int64_t b, int64_t e) {
+                        convert_to_f32(w_out.dtype, w_out.data + (r0 + b) * d * dtype_size(w_out.dtype),
+                                       w32.data() + b * d, (e - b) * d);
+                    });
+                    w = w32.data();
+                }
+                cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(nb), static_cast<int>(vt),
+                            static_cast<int>(d), 1.0f, a32.data(), static_cast<int>(d), w, static_cast<int>(d), 0.0f,
+                            logits.data(), static_cast<int>(vt));
+            }
+            parallel_for(nb, 16, threads, [&](int64_t b, int64_t e) {
+                for (int64_t i = b; i < e; ++i)
+                    fold_tile(logits.data() + i * vt, vt, static_cast<int32_t>(r0), k, states[i], top_vals.data() + i * k,
+                              out.topk_ids.data() + (i0 + i) * k);
+            });
+        }
+
+        // Finish: log-sum-exp, probabilities, semantic embeddings.
+        parallel_for(nb, 16, threads, [&](int64_t b, int64_t e) {
+            std::vector<float> row(d), sem(d);
+            for (int64_t i = b; i < e; ++i) {
+                const NeuronState& st = states[i];
+                const double lse = st.max + std::log(st.sum);
+                out.lse[i0 + i] = static_cast<float>(lse);
+                std::fill(sem.begin(), sem.end(), 0.0f);
+                for (int j = 0; j < k; ++j) {
+                    const float p = static_cast<float>(std::exp(double(top_vals[i * k + j]) - lse));
+                    out.topk_probs[(i0 + i) * k + j] = p;
+                    embed.row_to_f32(out.topk_ids[(i0 + i) * k + j], row.data());
+                    for (int64_t x = 0; x < d; ++x) sem[x] += p * row[x];
+                }
+                double norm2 = 0;
+                for (float x : sem) norm2 += double(x) * x;
+                out.sem_norm[i0 + i] = static_cast<float>(std::sqrt(norm2));
+                if (o.keep_sem) std::copy(sem.begin(), sem.end(), out.sem.begin() + (i0 + i) * d);
+            }
+        });
+        if (progress) progress(nb);
+    }
+    down.release();
+    return out;
+}
+
+}  // namespace interp

@@ -1,0 +1,56 @@
+// Vocabulary projection of FFN neurons (Geva et al. 2022; Haon et al. 2025). The value vector of
+// neuron (l, i) is column i of layers.l.mlp.down_proj.weight; its logits are z = W_out v with
+// W_out = lm_head (or embed_tokens), optionally after the model's final RMSNorm; p = softmax(z)
+// over every row of W_out, padding rows included. Per neuron we keep the top-k token ids and
+// probabilities, the log-sum-exp of z, and the semantic embedding sem = sum_topk p(w) e(w) with
+// e = embed_tokens (its norm always, the vector itself on request).
+//
+// Logits are never held for a whole layer: neurons go in blocks, the vocabulary in tiles, and
+// softmax, log-sum-exp and top-k are folded over each tile while it is in cache. The matrix
+// product is OpenBLAS sgemm (f32 path) or, for BF16 weights on CPUs with AVX512-BF16, a BF16
+// kernel reading the memory-mapped weights directly (src/core/gemm-bf16.h).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "model/checkpoint.h"
+
+namespace interp {
+
+enum class Unembed { lm_head, embed_tokens };
+enum class ProjectionKernel { automatic, f32, bf16 };
+
+struct ProjectionOptions {
+    int k = 20;                                  // top tokens kept per neuron
+    bool final_norm = false;                     // apply model.norm to v before W_out
+    Unembed unembed = Unembed::lm_head;          // W_out
+    // automatic: bf16 for BF16 weights on AVX512-BF16 CPUs without final_norm (where it is exact
+    // up to summation order), f32 otherwise. bf16 with final_norm rounds the normalised vectors.
+    ProjectionKernel kernel = ProjectionKernel::automatic;
+    int threads = 0;                             // 0: every core
+    bool keep_sem = false;                       // also return the semantic embeddings themselves
+};
+
+// The projection of one layer's d_ff neurons, rows in neuron order.
+struct LayerProjection {
+    int64_t layer = 0, neurons = 0, k = 0, d_model = 0;
+    std::vector<int32_t> topk_ids;   // [neurons, k], by descending probability (ties: lower id first)
+    std::vector<float> topk_probs;   // [neurons, k]
+    std::vector<float> lse;          // [neurons] log-sum-exp of the logits
+    std::vector<float> sem_norm;     // [neurons] |sem|
+    std::vector<float> sem;          // [neurons, d_model] when keep_sem, else empty
+};
+
+// The kernel `options` resolve to for this checkpoint (automatic -> bf16 or f32). Throws Error
+// when bf16 is asked for but the weights or the CPU do not allow it.
+ProjectionKernel projection_kernel(const Checkpoint& ck, const ProjectionOptions& options);
+const char* projection_kernel_name(ProjectionKernel k);  // "f32", "bf16"
+
+// Projects every neuron of `layer`. `progress(n)` is called as blocks of n neurons finish.
+LayerProjection project_layer(const Checkpoint& ck, int64_t layer, const ProjectionOptions& options,
+                              const std::function<void(int64_t)>& progress = {});
+
+}  // namespace interp

@@ -1,0 +1,73 @@
+// interp project MODEL_DIR --out CACHE.safetensors: the vocabulary projection of every FFN neuron
+// (interp/projection.h), saved as a projection cache (interp/projection-cache.h).
+#include <cstdio>
+
+#include "cli/commands.h"
+#include "core/error.h"
+#include "interp/projection-cache.h"
+
+namespace interp::cli {
+
+namespace {
+
+// "A-B" (inclusive) or "A" into [begin, end).
+void parse_layers(const std::string& spec, int64_t& begin, int64_t& end) {
+    try {
+        size_t dash = spec.find('-'), used = 0;
+        begin = std::stoll(spec.substr(0, dash), &used);
+        if (used != (dash == std::string::npos ? spec.size() : dash)) throw std::invalid_argument("");
+        end = dash == std::string::npos ? begin + 1 : std::stoll(spec.substr(dash + 1), &used) + 1;
+        if (dash != std::string::npos && used != spec.size() - dash - 1) throw std::invalid_argument("");
+    } catch (const std::logic_error&) {
+        fail("--layers: '", spec, "' is not A-B or A (for example 16-31)");
+    }
+}
+
+}  // namespace
+
+void add_project_command(CLI::App& app) {
+    auto* cmd = app.add_subcommand("project", "Project every FFN neuron's value vector into vocabulary space (top-k tokens, "
+                                              "log-sum-exp, semantic embedding) and save a projection cache");
+    struct Options {
+        std::string model, out, layers, unembed = "lm_head", store_sem = "none", kernel = "auto";
+        int k = 20, threads = 0;
+        bool final_norm = false, resume = false, quiet = false;
+    };
+    static Options o;
+    cmd->add_option("MODEL_DIR", o.model, "Checkpoint folder")->required();
+    cmd->add_option("-o,--out", o.out, "Projection cache to write (safetensors)")->required();
+    cmd->add_option("--k", o.k, "Top tokens kept per neuron")->capture_default_str()->check(CLI::Range(1, 1000));
+    cmd->add_option("--layers", o.layers, "Layers to project, A-B inclusive or A (default: all)");
+    cmd->add_option("--threads", o.threads, "Threads (default: every core)");
+    cmd->add_flag("--final-norm", o.final_norm, "Apply model.norm (final RMSNorm) to value vectors before the unembedding");
+    cmd->add_option("--unembed", o.unembed, "Matrix that reads value vectors into the vocabulary")
+        ->check(CLI::IsMember({"lm_head", "embed_tokens"}))
+        ->capture_default_str();
+    cmd->add_option("--store-sem", o.store_sem, "Also store the semantic embeddings themselves (their norms always are)")
+        ->check(CLI::IsMember({"none", "f16", "f32"}))
+        ->capture_default_str();
+    cmd->add_option("--kernel", o.kernel, "Matrix product: auto (bf16 for BF16 weights on AVX512-BF16 CPUs), f32, bf16")
+        ->check(CLI::IsMember({"auto", "f32", "bf16"}))
+        ->capture_default_str();
+    cmd->add_flag("--resume", o.resume, "Continue an interrupted run from the layers it finished (OUT.parts/)");
+    cmd->add_flag("-q,--quiet", o.quiet, "No progress output");
+    cmd->callback([] {
+        Checkpoint ck(o.model);
+        ProjectionCacheParams p;
+        p.projection.k = o.k;
+        p.projection.threads = o.threads;
+        p.projection.final_norm = o.final_norm;
+        p.projection.unembed = o.unembed == "embed_tokens" ? Unembed::embed_tokens : Unembed::lm_head;
+        p.projection.kernel = o.kernel == "f32"    ? ProjectionKernel::f32
+                              : o.kernel == "bf16" ? ProjectionKernel::bf16
+                                                   : ProjectionKernel::automatic;
+        p.store_sem = o.store_sem == "f16" ? SemStorage::f16 : o.store_sem == "f32" ? SemStorage::f32 : SemStorage::none;
+        if (!o.layers.empty()) parse_layers(o.layers, p.layer_begin, p.layer_end);
+        p.resume = o.resume;
+        p.quiet = o.quiet;
+        projection_cache_write(ck, o.out, p);
+        if (!o.quiet) std::fprintf(stderr, "project: wrote %s\n", o.out.c_str());
+    });
+}
+
+}  // namespace interp::cli

@@ -1,0 +1,133 @@
+#include "core/gemm-bf16.h"
+
+#include <algorithm>
+#include <cstring>
+#include <memory>
+#include <thread>
+#include <vector>
+
+#include <immintrin.h>
+
+namespace interp {
+
+namespace {
+
+constexpr int64_t kMR = 8;     // rows of A per micro-tile (neurons)
+constexpr int64_t kNR = 48;    // rows of B per micro-tile (vocabulary), three zmm of 16 lanes
+constexpr int64_t kKC = 256;   // depth per packed block: a B micro-panel (kKC x kNR bf16) is 24 KiB, in L1
+constexpr int64_t kMC = 256;   // rows of A per packed block: 128 KiB, in L2
+constexpr int64_t kNC = 3072;  // rows of B per packed block: 1.5 MiB, in L2/L3
+
+// Pairs (k, k+1) of bf16 as one 32-bit word; the second half is zero past the end of a row.
+inline uint32_t load_pair(const uint16_t* row, int64_t k, int64_t K) {
+    if (k + 1 < K) {
+        uint32_t v;
+        std::memcpy(&v, row + k, 4);
+        return v;
+    }
+    return k < K ? row[k] : 0;
+}
+
+// Packs rows [r0, r0 + rows) x depth [k0, k0 + kc) of a row-major matrix into micro-panels of
+// `width` rows: panel j holds, for each pair p, the pairs of its rows side by side.
+void pack(const uint16_t* X, int64_t ld, int64_t r0, int64_t rows, int64_t k0, int64_t kc, int64_t K, int64_t width,
+          uint32_t* dst) {
+    const int64_t pairs = (kc + 1) / 2;
+    for (int64_t j = 0; j < rows; j += width) {
+        uint32_t* panel = dst + (j / width) * pairs * width;
+        for (int64_t r = 0; r < width; ++r) {
+            if (j + r < rows) {
+                const uint16_t* row = X + (r0 + j + r) * ld;
+                for (int64_t p = 0; p < pairs; ++p) panel[p * width + r] = load_pair(row, k0 + 2 * p, K);
+            } else {
+                for (int64_t p = 0; p < pairs; ++p) panel[p * width + r] = 0;
+            }
+        }
+    }
+}
+
+// C tile (mr x nr, at most kMR x kNR) = (accumulate ? C : 0) + A micro-panel * B micro-panel.
+__attribute__((target("avx512f,avx512bw,avx512bf16"))) void micro_kernel(int64_t pairs, const uint32_t* a,
+                                                                          const uint32_t* b, float* C, int64_t ldc,
+                                                                          bool accumulate, int64_t mr, int64_t nr) {
+    __m512 acc[kMR][3];
+    for (auto& row : acc)
+        for (auto& v : row) v = _mm512_setzero_ps();
+    for (int64_t p = 0; p < pairs; ++p) {
+        const __m512bh b0 = (__m512bh)_mm512_loadu_si512(b + p * kNR);
+        const __m512bh b1 = (__m512bh)_mm512_loadu_si512(b + p * kNR + 16);
+        const __m512bh b2 = (__m512bh)_mm512_loadu_si512(b + p * kNR + 32);
+        for (int64_t m = 0; m < kMR; ++m) {
+            const __m512bh x = (__m512bh)_mm512_set1_epi32(static_cast<int>(a[p * kMR + m]));
+            acc[m][0] = _mm512_dpbf16_ps(acc[m][0], x, b0);
+            acc[m][1] = _mm512_dpbf16_ps(acc[m][1], x, b1);
+            acc[m][2] = _mm512_dpbf16_ps(acc[m][2], x, b2);
+        }
+    }
+    if (mr == kMR && nr == kNR) {
+        for (int64_t m = 0; m < kMR; ++m)
+            for (int j = 0; j < 3; ++j) {
+                float* c = C + m * ldc + 16 * j;
+                _mm512_storeu_ps(c, accumulate ? _mm512_add_ps(_mm512_loadu_ps(c), acc[m][j]) : acc[m][j]);
+            }
+        return;
+    }
+    alignas(64) float tile[kMR][kNR];
+    for (int64_t m = 0; m < kMR; ++m)
+        for (int j = 0; j < 3; ++j) _mm512_store_ps(&tile[m][16 * j], acc[m][j]);
+    for (int64_t m = 0; m < mr; ++m)
+        for (int64_t n = 0; n < nr; ++n) C[m * ldc + n] = (accumulate ? C[m * ldc + n] : 0.0f) + tile[m][n];
+}
+
+// One thread's share: all of A against rows [n0, n1) of B.
+void gemm_range(int64_t M, int64_t n0, int64_t n1, int64_t K, const uint16_t* A, int64_t lda, const uint16_t* B,
+                int64_t ldb, float* C, int64_t ldc) {
+    const int64_t max_pairs = kKC / 2;
+    std::unique_ptr<uint32_t[]> b_pack(new uint32_t[max_pairs * ((kNC + kNR - 1) / kNR) * kNR]);
+    std::unique_ptr<uint32_t[]> a_pack(new uint32_t[max_pairs * ((kMC + kMR - 1) / kMR) * kMR]);
+    for (int64_t jc = n0; jc < n1; jc += kNC) {
+        const int64_t nc = std::min(kNC, n1 - jc);
+        for (int64_t pc = 0; pc < K; pc += kKC) {
+            const int64_t kc = std::min(kKC, K - pc), pairs = (kc + 1) / 2;
+            pack(B, ldb, jc, nc, pc, kc, K, kNR, b_pack.get());
+            for (int64_t ic = 0; ic < M; ic += kMC) {
+                const int64_t mc = std::min(kMC, M - ic);
+                pack(A, lda, ic, mc, pc, kc, K, kMR, a_pack.get());
+                for (int64_t jr = 0; jr < nc; jr += kNR)
+                    for (int64_t ir = 0; ir < mc; ir += kMR)
+                        micro_kernel(pairs, a_pack.get() + (ir / kMR) * pairs * kMR,
+                                     b_pack.get() + (jr / kNR) * pairs * kNR, C + (ic + ir) * ldc + jc + jr, ldc,
+                                     pc > 0, std::min(kMR, mc - ir), std::min(kNR, nc - jr));
+            }
+        }
+    }
+}
+
+}  // namespace
+
+bool gemm_bf16_available() {
+    static const bool available = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+                                  __builtin_cpu_supports("avx512bf16");
+    return available;
+}
+
+void gemm_bf16_abt(int64_t M, int64_t N, int64_t K, const uint16_t* A, int64_t lda, const uint16_t* B, int64_t ldb,
+                   float* C, int64_t ldc, int threads) {
+    if (M <= 0 || N <= 0) return;
+    if (K <= 0) {
+        for (int64_t m = 0; m < M; ++m) std::fill(C + m * ldc, C + m * ldc + N, 0.0f);
+        return;
+    }
+    // Split N in multiples of the micro-tile so every thread runs full tiles but the last.
+    const int64_t t = std::clamp<int64_t>(threads, 1, std::max<int64_t>(1, N / kNR));
+    const int64_t share = (N / t + kNR - 1) / kNR * kNR;
+    std::vector<std::thread> pool;
+    for (int64_t i = 1; i < t; ++i) {
+        const int64_t n0 = i * share, n1 = std::min(N, n0 + share);
+        if (n0 < n1) pool.emplace_back(gemm_range, M, n0, n1, K, A, lda, B, ldb, C, ldc);
+    }
+    gemm_range(M, 0, std::min(N, share), K, A, lda, B, ldb, C, ldc);
+    for (auto& th : pool) th.join();
+}
+
+}  // namespace interp
