@@ -2,3 +2,7 @@
 add_executable(bench_checkpoint checkpoint.cpp)
 target_link_libraries(bench_checkpoint PRIVATE interp_model)
 set_target_properties(bench_checkpoint PROPERTIES OUTPUT_NAME checkpoint)
+
+add_executable(bench_projection projection.cpp)
+target_link_libraries(bench_projection PRIVATE interp_neurons ${BLAS_LIBRARIES})
+set_target_properties(bench_projection PROPERTIES OUTPUT_NAME projection)

@@ -166,31 +166,44 @@ LayerProjection project_layer(const Checkpoint& ck, int64_t layer, const Project
     const int64_t nb_max = std::min(kNeuronBlock, d_ff), vt_max = std::min(kVocabTile, vocab);
     std::vector<float> a32, w32, logits(nb_max * vt_max), top_vals(nb_max * k);
     std::vector<uint16_t> a16;
-    if (kernel == ProjectionKernel::bf16)
-        a16.resize(nb_max * d);
-    else
-        a32.resize(nb_max * d);
+    if (kernel == ProjectionKernel::bf16) a16.resize(nb_max * d);
+    if (kernel == ProjectionKernel::f32 || o.final_norm) a32.resize(nb_max * d);  // bf16 + final norm: f32 first
     const bool w_direct = w_out.dtype == DType::F32 && reinterpret_cast<uintptr_t>(w_out.data) % 4 == 0;
     if (kernel == ProjectionKernel::f32 && !w_direct) w32.resize(vt_max * d);
     std::vector<NeuronState> states(nb_max);
 
     for (int64_t i0 = 0; i0 < d_ff; i0 += nb_max) {
         const int64_t nb = std::min(nb_max, d_ff - i0);
-        // Value vectors of neurons [i0, i0 + nb) as rows: the columns of down_proj, transposed.
+        // Value vectors of neurons [i0, i0 + nb) as rows: the columns of down_proj, transposed 64
+        // neurons at a time so that down_proj is read in contiguous runs.
         parallel_for(nb, 64, threads, [&](int64_t b, int64_t e) {
-            std::vector<float> v(d);
+            const int64_t width = e - b;
+            const size_t esize = dtype_size(down.dtype);
+            std::vector<float> run(width);
+            if (kernel == ProjectionKernel::bf16 && !o.final_norm) {
+                // bf16 to bf16: copy the bits, 16 rows of down_proj at a time so each neuron's
+                // row of A is written 32 bytes at a time.
+                for (int64_t j0 = 0; j0 < d; j0 += 16) {
+                    const int64_t rows = std::min<int64_t>(16, d - j0);
+                    for (int64_t i = 0; i < width; ++i)
+                        for (int64_t t = 0; t < rows; ++t)
+                            std::memcpy(&a16[(b + i) * d + j0 + t], down.data + ((j0 + t) * d_ff + i0 + b + i) * 2, 2);
+                }
+                return;
+            }
+            for (int64_t j = 0; j < d; ++j) {
+                convert_to_f32(down.dtype, down.data + (j * d_ff + i0 + b) * esize, run.data(), width);
+                for (int64_t i = 0; i < width; ++i) a32[(b + i) * d + j] = run[i];
+            }
             for (int64_t i = b; i < e; ++i) {
-                down.column_to_f32(i0 + i, v.data());
+                float* row = a32.data() + i * d;
                 if (o.final_norm) {
                     double ms = 0;
-                    for (float x : v) ms += double(x) * x;
+                    for (int64_t j = 0; j < d; ++j) ms += double(row[j]) * row[j];
                     const double scale = 1.0 / std::sqrt(ms / d + c.rms_norm_eps);
-                    for (int64_t j = 0; j < d; ++j) v[j] = static_cast<float>(v[j] * scale) * norm_weight[j];
+                    for (int64_t j = 0; j < d; ++j) row[j] = static_cast<float>(row[j] * scale) * norm_weight[j];
                 }
-                if (kernel == ProjectionKernel::bf16)
-                    convert_from_f32(DType::BF16, v.data(), a16.data() + i * d, d);  // exact unless final_norm
-                else
-                    std::copy(v.begin(), v.end(), a32.begin() + i * d);
+                if (kernel == ProjectionKernel::bf16) convert_from_f32(DType::BF16, row, a16.data() + i * d, d);
             }
         });
         std::fill(states.begin(), states.end(), NeuronState{});

@@ -2,7 +2,8 @@
 # The main job on the embedded default. There are no real weights on a fresh machine, so the
 # default model is SYNTHETIC: an OpenVLA-shaped LLaMA checkpoint (bf16, two shards, padded
 # vocabulary) with random weights and motion neurons planted at known places. The job writes it
-# to demo/model and inspects it; with a real checkpoint, run the same commands on its folder.
+# to demo/model, inspects it and projects every neuron into vocabulary space; with a real
+# checkpoint, run the same commands on its folder.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -22,3 +23,6 @@ $interp synth "$model" --layout openvla --dtype bf16 --shards 2 --layers 16 --d-
 echo
 echo "== interp inspect $model"
 $interp inspect "$model"
+echo
+echo "== interp project: top-20 tokens of every FFN neuron -> demo/projection.safetensors"
+$interp project "$model" --out demo/projection.safetensors

@@ -1,5 +1,7 @@
 #include "core/gemm-bf16.h"
 
+#include "core/threads.h"
+
 #include <algorithm>
 #include <cstring>
 #include <memory>
@@ -14,9 +16,8 @@ namespace {
 
 constexpr int64_t kMR = 8;     // rows of A per micro-tile (neurons)
 constexpr int64_t kNR = 48;    // rows of B per micro-tile (vocabulary), three zmm of 16 lanes
-constexpr int64_t kKC = 256;   // depth per packed block: a B micro-panel (kKC x kNR bf16) is 24 KiB, in L1
-constexpr int64_t kMC = 256;   // rows of A per packed block: 128 KiB, in L2
-constexpr int64_t kNC = 3072;  // rows of B per packed block: 1.5 MiB, in L2/L3
+constexpr int64_t kKC = 4096;  // depth per pass: a B micro-panel (kKC x kNR bf16, 384 KiB) stays in L2
+                               // while every A micro-panel streams past it; C is written once per pass
 
 // Pairs (k, k+1) of bf16 as one 32-bit word; the second half is zero past the end of a row.
 inline uint32_t load_pair(const uint16_t* row, int64_t k, int64_t K) {
@@ -29,19 +30,25 @@ inline uint32_t load_pair(const uint16_t* row, int64_t k, int64_t K) {
 }
 
 // Packs rows [r0, r0 + rows) x depth [k0, k0 + kc) of a row-major matrix into micro-panels of
-// `width` rows: panel j holds, for each pair p, the pairs of its rows side by side.
+// `width` rows: panel j holds, for each pair p, the pairs of its rows side by side. Pairs are
+// written in order while `width` row streams are read, which keeps both sides sequential.
 void pack(const uint16_t* X, int64_t ld, int64_t r0, int64_t rows, int64_t k0, int64_t kc, int64_t K, int64_t width,
           uint32_t* dst) {
     const int64_t pairs = (kc + 1) / 2;
+    std::vector<const uint16_t*> row(width);
     for (int64_t j = 0; j < rows; j += width) {
         uint32_t* panel = dst + (j / width) * pairs * width;
-        for (int64_t r = 0; r < width; ++r) {
-            if (j + r < rows) {
-                const uint16_t* row = X + (r0 + j + r) * ld;
-                for (int64_t p = 0; p < pairs; ++p) panel[p * width + r] = load_pair(row, k0 + 2 * p, K);
+        const int64_t live = std::min(width, rows - j);
+        for (int64_t r = 0; r < live; ++r) row[r] = X + (r0 + j + r) * ld;
+        for (int64_t p = 0; p < pairs; ++p) {
+            uint32_t* out = panel + p * width;
+            const int64_t k = k0 + 2 * p;
+            if (k + 1 < K) {
+                for (int64_t r = 0; r < live; ++r) std::memcpy(out + r, row[r] + k, 4);
             } else {
-                for (int64_t p = 0; p < pairs; ++p) panel[p * width + r] = 0;
+                for (int64_t r = 0; r < live; ++r) out[r] = load_pair(row[r], k, K);
             }
+            for (int64_t r = live; r < width; ++r) out[r] = 0;
         }
     }
 }
@@ -79,27 +86,17 @@ __attribute__((target("avx512f,avx512bw,avx512bf16"))) void micro_kernel(int64_t
         for (int64_t n = 0; n < nr; ++n) C[m * ldc + n] = (accumulate ? C[m * ldc + n] : 0.0f) + tile[m][n];
 }
 
-// One thread's share: all of A against rows [n0, n1) of B.
-void gemm_range(int64_t M, int64_t n0, int64_t n1, int64_t K, const uint16_t* A, int64_t lda, const uint16_t* B,
-                int64_t ldb, float* C, int64_t ldc) {
-    const int64_t max_pairs = kKC / 2;
-    std::unique_ptr<uint32_t[]> b_pack(new uint32_t[max_pairs * ((kNC + kNR - 1) / kNR) * kNR]);
-    std::unique_ptr<uint32_t[]> a_pack(new uint32_t[max_pairs * ((kMC + kMR - 1) / kMR) * kMR]);
-    for (int64_t jc = n0; jc < n1; jc += kNC) {
-        const int64_t nc = std::min(kNC, n1 - jc);
-        for (int64_t pc = 0; pc < K; pc += kKC) {
-            const int64_t kc = std::min(kKC, K - pc), pairs = (kc + 1) / 2;
-            pack(B, ldb, jc, nc, pc, kc, K, kNR, b_pack.get());
-            for (int64_t ic = 0; ic < M; ic += kMC) {
-                const int64_t mc = std::min(kMC, M - ic);
-                pack(A, lda, ic, mc, pc, kc, K, kMR, a_pack.get());
-                for (int64_t jr = 0; jr < nc; jr += kNR)
-                    for (int64_t ir = 0; ir < mc; ir += kMR)
-                        micro_kernel(pairs, a_pack.get() + (ir / kMR) * pairs * kMR,
-                                     b_pack.get() + (jr / kNR) * pairs * kNR, C + (ic + ir) * ldc + jc + jr, ldc,
-                                     pc > 0, std::min(kMR, mc - ir), std::min(kNR, nc - jr));
-            }
-        }
+// One thread's share of a pass: packed A against rows [n0, n1) of B at depth [k0, k0 + kc).
+void gemm_range(int64_t M, int64_t n0, int64_t n1, int64_t k0, int64_t kc, int64_t K, const uint32_t* a_pack,
+                const uint16_t* B, int64_t ldb, float* C, int64_t ldc, bool accumulate) {
+    const int64_t pairs = (kc + 1) / 2;
+    std::unique_ptr<uint32_t[]> b_panel(new uint32_t[pairs * kNR]);
+    for (int64_t jr = n0; jr < n1; jr += kNR) {
+        const int64_t nr = std::min(kNR, n1 - jr);
+        pack(B, ldb, jr, nr, k0, kc, K, kNR, b_panel.get());
+        for (int64_t ir = 0; ir < M; ir += kMR)
+            micro_kernel(pairs, a_pack + (ir / kMR) * pairs * kMR, b_panel.get(), C + ir * ldc + jr, ldc, accumulate,
+                         std::min(kMR, M - ir), nr);
     }
 }
 
@@ -121,13 +118,21 @@ void gemm_bf16_abt(int64_t M, int64_t N, int64_t K, const uint16_t* A, int64_t l
     // Split N in multiples of the micro-tile so every thread runs full tiles but the last.
     const int64_t t = std::clamp<int64_t>(threads, 1, std::max<int64_t>(1, N / kNR));
     const int64_t share = (N / t + kNR - 1) / kNR * kNR;
-    std::vector<std::thread> pool;
-    for (int64_t i = 1; i < t; ++i) {
-        const int64_t n0 = i * share, n1 = std::min(N, n0 + share);
-        if (n0 < n1) pool.emplace_back(gemm_range, M, n0, n1, K, A, lda, B, ldb, C, ldc);
+    const int64_t m_panels = (M + kMR - 1) / kMR;
+    std::unique_ptr<uint32_t[]> a_pack(new uint32_t[m_panels * kMR * ((std::min(K, kKC) + 1) / 2)]);
+    for (int64_t pc = 0; pc < K; pc += kKC) {
+        const int64_t kc = std::min(kKC, K - pc), pairs = (kc + 1) / 2;
+        parallel_for(m_panels, 16, static_cast<int>(t), [&](int64_t b, int64_t e) {
+            pack(A, lda, b * kMR, std::min(M, e * kMR) - b * kMR, pc, kc, K, kMR, a_pack.get() + b * kMR * pairs);
+        });
+        std::vector<std::thread> pool;
+        for (int64_t i = 1; i < t; ++i) {
+            const int64_t n0 = i * share, n1 = std::min(N, n0 + share);
+            if (n0 < n1) pool.emplace_back(gemm_range, M, n0, n1, pc, kc, K, a_pack.get(), B, ldb, C, ldc, pc > 0);
+        }
+        gemm_range(M, 0, std::min(N, share), pc, kc, K, a_pack.get(), B, ldb, C, ldc, pc > 0);
+        for (auto& th : pool) th.join();
     }
-    gemm_range(M, 0, std::min(N, share), K, A, lda, B, ldb, C, ldc);
-    for (auto& th : pool) th.join();
 }
 
 }  // namespace interp

@@ -1,7 +1,8 @@
 // A BF16 matrix product for CPUs with AVX512-BF16 (AMD Zen 4/5, Intel Sapphire Rapids): products
 // of bf16 pairs accumulated in f32 by VDPBF16PS. This build of OpenBLAS has no sbgemm, and BF16
 // weights (OpenVLA's dtype) are read straight from the memory map without conversion to f32.
-// Blocked as GotoBLAS/BLIS do: B panels sized for L2, A micro-panels for L1, an 8 x 48 register
+// Blocked for this use (K in the thousands, large L2): A packed whole per pass, each B micro-panel
+// packed once and held in L2 while every A micro-panel streams past it, an 8 x 48 register
 // tile. Callers check gemm_bf16_available() and fall back to f32 when it answers false.
 #pragma once
 
