@@ -50,19 +50,35 @@ add_library(interp_model STATIC
   src/model/synth-corpus.cpp)
 target_link_libraries(interp_model PUBLIC interp_core PRIVATE PkgConfig::SENTENCEPIECE Threads::Threads)
 
+# embeddings/: neuron-embedding search, exact and approximate (core only).
+# hnswlib is header-only and defines non-inline functions: only neuron-index.cpp includes it.
+find_path(HNSWLIB_INCLUDE_DIR hnswlib/hnswlib.h REQUIRED)
+add_library(interp_embeddings STATIC
+  embeddings/mixture-search.cpp
+  embeddings/neuron-index.cpp)
+target_include_directories(interp_embeddings PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${HNSWLIB_INCLUDE_DIR})
+target_link_libraries(interp_embeddings PUBLIC interp_core PRIVATE ${BLAS_LIBRARIES} Threads::Threads)
+
 # interp/: vocabulary projection, semantic embeddings, matching (core, model, embeddings).
 add_library(interp_neurons STATIC
   interp/projection.cpp
-  interp/projection-cache.cpp)
+  interp/projection-cache.cpp
+  interp/concepts.cpp
+  interp/match.cpp
+  interp/neuron-set.cpp)
 target_include_directories(interp_neurons PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(interp_neurons PUBLIC interp_model PRIVATE ${BLAS_LIBRARIES} Threads::Threads)
+target_link_libraries(interp_neurons PUBLIC interp_model interp_embeddings PRIVATE ${BLAS_LIBRARIES} Threads::Threads)
+target_compile_definitions(interp_neurons PRIVATE INTERP_CONCEPTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/concepts")
 
 # src/cli: the interp executable, one thin file per subcommand.
 add_executable(interp
   src/cli/main.cpp
   src/cli/inspect.cpp
   src/cli/synth.cpp
-  src/cli/project.cpp)
+  src/cli/project.cpp
+  src/cli/match.cpp
+  src/cli/filter.cpp
+  src/cli/index.cpp)
 target_link_libraries(interp PRIVATE interp_neurons CLI11::CLI11)
 
 add_subdirectory(bench)

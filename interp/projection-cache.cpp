@@ -1,11 +1,13 @@
 #include "interp/projection-cache.h"
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <memory>
 #include <vector>
 
 #include "core/error.h"
+#include "core/hash.h"
 #include "core/progress.h"
 
 namespace fs = std::filesystem;
@@ -177,6 +179,36 @@ ProjectionCache::ProjectionCache(const std::string& path) : file_(path) {
     lse_ = tensor("lse", DType::F32, {rows_}, true);
     norm_ = tensor("sem_norm", DType::F32, {rows_}, true);
     sem_ = tensor("sem", DType::F32, {rows_, d_model_}, false);
+    auto copy_if_unaligned = [&](const TensorInfo* t, auto& copy) {
+        if (reinterpret_cast<uintptr_t>(file_.data(*t)) % 4 == 0) return;
+        copy.resize(t->numel());
+        std::memcpy(copy.data(), file_.data(*t), t->nbytes());
+    };
+    copy_if_unaligned(ids_, ids_copy_);
+    copy_if_unaligned(probs_, probs_copy_);
+    copy_if_unaligned(norm_, norms_copy_);
+}
+
+MixtureRows ProjectionCache::mixture() const {
+    MixtureRows m;
+    m.rows = rows_;
+    m.k = k_;
+    m.ids = ids_copy_.empty() ? reinterpret_cast<const int32_t*>(file_.data(*ids_)) : ids_copy_.data();
+    m.probs = probs_copy_.empty() ? reinterpret_cast<const float*>(file_.data(*probs_)) : probs_copy_.data();
+    m.norms = norms_copy_.empty() ? reinterpret_cast<const float*>(file_.data(*norm_)) : norms_copy_.data();
+    return m;
+}
+
+std::string ProjectionCache::identity() const {
+    Hasher h;
+    for (const auto& [key, value] : file_.metadata()) h.update(key + "=" + value + "\n");
+    for (const auto& t : file_.tensors()) {
+        h.update(cat(t.name, " ", dtype_name(t.dtype), " ", shape_string(t.shape), "\n"));
+        const uint64_t chunk = std::min<uint64_t>(4096, t.nbytes());
+        h.update(file_.data(t), chunk);
+        h.update(file_.data(t) + (t.nbytes() - chunk), chunk);
+    }
+    return cat("model=", fingerprint_, " cache=xxh3:", hex64(h.digest()));
 }
 
 void ProjectionCache::check_model(const Checkpoint& ck) const {

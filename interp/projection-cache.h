@@ -12,9 +12,11 @@
 
 #include <cstdint>
 #include <map>
+#include <vector>
 #include <string>
 
 #include "core/safetensors.h"
+#include "embeddings/mixture-search.h"
 #include "interp/projection.h"
 #include "model/checkpoint.h"
 
@@ -57,12 +59,20 @@ public:
     float sem_norm(int64_t row) const;
     // Row r of sem converted to f32 (d_model values); requires has_sem().
     void sem_row(int64_t row, float* out) const;
+    // The rows as mixtures of token embeddings, for embeddings/mixture-search.h.
+    MixtureRows mixture() const;
+    // "model=<fingerprint> cache=<hash>": names this cache's contents (its header and samples of
+    // its data), so that an index built from it can tell when it is stale.
+    std::string identity() const;
 
 private:
     SafetensorsFile file_;
     std::string fingerprint_;
     int64_t k_ = 0, rows_ = 0, d_ff_ = 0, layer_begin_ = 0, layer_end_ = 0, d_model_ = 0;
     const TensorInfo *ids_ = nullptr, *probs_ = nullptr, *lse_ = nullptr, *norm_ = nullptr, *sem_ = nullptr;
+    // Copies of the mixture tensors, made only when the file does not align them to 4 bytes.
+    std::vector<int32_t> ids_copy_;
+    std::vector<float> probs_copy_, norms_copy_;
 };
 
 }  // namespace interp

@@ -2,8 +2,9 @@
 # The main job on the embedded default. There are no real weights on a fresh machine, so the
 # default model is SYNTHETIC: an OpenVLA-shaped LLaMA checkpoint (bf16, two shards, padded
 # vocabulary) with random weights and motion neurons planted at known places. The job writes it
-# to demo/model, inspects it and projects every neuron into vocabulary space; with a real
-# checkpoint, run the same commands on its folder.
+# to demo/model, inspects it, projects every neuron into vocabulary space, matches the motion
+# concept and filters the candidates into a neuron set; with a real checkpoint, run the same
+# commands on its folder.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -26,3 +27,9 @@ $interp inspect "$model"
 echo
 echo "== interp project: top-20 tokens of every FFN neuron -> demo/projection.safetensors"
 $interp project "$model" --out demo/projection.safetensors
+echo
+echo "== interp match --concept motion: the 5 nearest neurons to each motion word -> demo/candidates.json"
+$interp match --cache demo/projection.safetensors --model "$model" --concept motion --out demo/candidates.json
+echo
+echo "== interp filter --auto: drop polysemantic candidates, keep the strongest 10 -> demo/motion-set.json"
+$interp filter demo/candidates.json --auto --keep 10 --out demo/motion-set.json

@@ -16,6 +16,7 @@ add_executable(interp_tests
   model/synth_test.cpp
   interp/projection_test.cpp
   interp/projection-cache_test.cpp
+  interp/match_test.cpp
   cli/inspect_test.cpp
   cli/synth_test.cpp)
 target_link_libraries(interp_tests PRIVATE interp_neurons doctest::doctest)

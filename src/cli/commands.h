@@ -9,5 +9,8 @@ namespace interp::cli {
 void add_inspect_command(CLI::App& app);
 void add_synth_command(CLI::App& app);
 void add_project_command(CLI::App& app);
+void add_match_command(CLI::App& app);
+void add_filter_command(CLI::App& app);  // and `set`
+void add_index_command(CLI::App& app);
 
 }  // namespace interp::cli

@@ -14,6 +14,9 @@ int main(int argc, char** argv) {
     interp::cli::add_inspect_command(app);
     interp::cli::add_synth_command(app);
     interp::cli::add_project_command(app);
+    interp::cli::add_match_command(app);
+    interp::cli::add_filter_command(app);
+    interp::cli::add_index_command(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

@@ -1,0 +1,103 @@
+// interp match: candidate neurons for a concept (interp/match.h), printed as a table with a
+// per-layer histogram and written as interp.candidates/1 JSON.
+#include <cstdio>
+#include <map>
+
+#include "cli/commands.h"
+#include "cli/table.h"
+#include "core/error.h"
+#include "core/json-file.h"
+#include "interp/neuron-set.h"
+
+namespace interp::cli {
+
+void print_neuron_rows(const nlohmann::json& neurons, bool with_decision) {
+    std::printf("%4s %5s %7s  %s %7s %6s  %-8s %s\n", "rank", "layer", "neuron", pad("token", 10).c_str(), "cosine",
+                "purity", with_decision ? "decision" : "suggest", "top tokens (probability)");
+    int rank = 0;
+    for (const auto& n : neurons) {
+        std::string tokens;
+        int shown = 0;
+        for (const auto& t : n["top_tokens"]) {
+            if (shown++ == 5) break;
+            char p[16];
+            std::snprintf(p, sizeof p, "%.2f", t["p"].get<double>());
+            tokens += (tokens.empty() ? "" : "  ") + visible_piece(t["piece"].get<std::string>()) + " " + p;
+        }
+        const std::string verdict = with_decision ? n.value("decision", "") : n.value("suggested", "");
+        std::printf("%4d %5lld %7lld  %s %7.3f %6.2f  %-8s %s\n", ++rank, n["layer"].get<long long>(),
+                    n["index"].get<long long>(), pad(n["matched_token"].get<std::string>(), 10).c_str(),
+                    n["cosine"].get<double>(), n["purity"].get<double>(), verdict.c_str(), tokens.c_str());
+    }
+}
+
+namespace {
+
+void print_histogram(const nlohmann::json& neurons) {
+    std::map<int64_t, int> counts;
+    for (const auto& n : neurons) ++counts[n["layer"].get<int64_t>()];
+    int most = 0;
+    for (const auto& [layer, count] : counts) most = std::max(most, count);
+    std::printf("\ncandidates per layer\n");
+    for (const auto& [layer, count] : counts)
+        std::printf("  layer %3lld  %-30s %d\n", static_cast<long long>(layer),
+                    std::string(std::max(1, count * 30 / std::max(1, most)), '#').c_str(), count);
+}
+
+}  // namespace
+
+void add_match_command(CLI::App& app) {
+    auto* cmd = app.add_subcommand("match", "Find the neurons nearest to a concept's tokens (k-NN by cosine over semantic "
+                                            "embeddings) and write them as candidates");
+    struct Options {
+        std::string cache, model, concept_name, concept_file, tokens, out;
+        MatchParams params;
+        bool quiet = false;
+    };
+    static Options o;
+    cmd->add_option("--cache", o.cache, "Projection cache (from interp project)")->required();
+    cmd->add_option("--model", o.model, "The checkpoint the cache was computed from")->required();
+    auto* named = cmd->add_option("--concept", o.concept_name, "Shipped concept: motion, height, speed, gripper");
+    auto* file = cmd->add_option("--concept-file", o.concept_file, "Concept JSON file (schema in concepts/README.md)");
+    auto* tokens = cmd->add_option("--tokens", o.tokens, "Ad-hoc concept: comma-separated words");
+    named->excludes(file)->excludes(tokens);
+    file->excludes(tokens);
+    cmd->add_option("--k", o.params.k, "Nearest neurons per query")->capture_default_str();
+    cmd->add_option("--token-cosine", o.params.token_cosine,
+                    "Purity: a top token is on-concept when its embedding's cosine to a query reaches this")
+        ->capture_default_str();
+    cmd->add_option("--keep-purity", o.params.keep_purity, "Suggest keeping a candidate at this purity or more")
+        ->capture_default_str();
+    cmd->add_option("--keep-cosine", o.params.keep_cosine, "...and this cosine or more")->capture_default_str();
+    cmd->add_option("--threads", o.params.threads, "Threads (default: every core)");
+    cmd->add_option("-o,--out", o.out, "Write the candidates here (interp.candidates/1 JSON)");
+    cmd->add_flag("-q,--quiet", o.quiet, "Print nothing but errors");
+    cmd->callback([] {
+        if (o.concept_name.empty() && o.concept_file.empty() && o.tokens.empty())
+            fail("match: name a concept with --concept, --concept-file or --tokens");
+        const Concept subject = !o.concept_name.empty()  ? concept_named(o.concept_name)
+                                : !o.concept_file.empty() ? concept_load(o.concept_file)
+                                                          : concept_from_words(o.tokens);
+        Checkpoint ck(o.model);
+        ProjectionCache cache(o.cache);
+        const MatchResult m = match_concept(cache, ck, subject, o.params);
+        const nlohmann::ordered_json j = candidates_json(m, ck, cache);
+        if (!o.out.empty()) json_write_file(o.out, j);
+        if (o.quiet) return;
+        std::printf("concept %s (%s): %zu queries\n", subject.name.c_str(), subject.source.c_str(), m.queries.size());
+        for (const auto& q : m.queries) {
+            std::string pieces;
+            for (const auto& p : q.pieces) pieces += (pieces.empty() ? "" : " + ") + visible_piece(p);
+            std::printf("  %s %s%s\n", pad(q.word, 10).c_str(), pieces.c_str(),
+                        q.split ? "   (split: the query is the mean of these pieces' embeddings)" : "");
+        }
+        std::printf("\n%zu candidates: the %lld nearest neurons per query by exact cosine, over %lld neurons of layers %lld-%lld\n",
+                    m.candidates.size(), static_cast<long long>(o.params.k), static_cast<long long>(cache.rows()),
+                    static_cast<long long>(cache.layer_begin()), static_cast<long long>(cache.layer_end() - 1));
+        print_neuron_rows(j["neurons"], false);
+        print_histogram(j["neurons"]);
+        if (!o.out.empty()) std::printf("\nwrote %s\n", o.out.c_str());
+    });
+}
+
+}  // namespace interp::cli

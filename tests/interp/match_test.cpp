@@ -1,0 +1,177 @@
+#include "interp/match.h"
+
+#include <algorithm>
+
+#include <doctest/doctest.h>
+#include <nlohmann/json.hpp>
+
+#include "core/json-file.h"
+#include "helpers.h"
+#include "interp/neuron-set.h"
+
+using namespace interp;
+using nlohmann::json;
+
+namespace {
+
+// A model with the six motion words planted once each, two polysemantic distractors (a motion
+// word mixed with an unrelated one) and two neurons planted on unrelated words, projected.
+struct MotionFixture {
+    test::TempDir dir;
+    test::fs::path model = dir / "m", cache = dir / "cache.safetensors";
+    MotionFixture() {
+        SynthParams p = test::small_params();
+        p.layers = 8;
+        p.d_model = 128;
+        p.d_ff = 128;
+        p.vocab = 1024;
+        p.dtype = DType::BF16;
+        p.plants = synth_parse_plants(
+            "up@4:10,down@5:20,left@6:30,right@6:31,forward@7:40,backward@7:127,"  // the concept
+            "left+bowl@3:50,up+cube@5:60,"                                            // polysemantic
+            "cube@2:70,plate@1:80");                                                  // unrelated
+        test::synth(model, p);
+        auto r = test::run_interp("project " + test::quote(model.string()) + " --quiet --out " + test::quote(cache.string()));
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+    }
+};
+
+bool has(const json& neurons, int64_t layer, int64_t index) {
+    return std::any_of(neurons.begin(), neurons.end(), [&](const json& n) { return n["layer"] == layer && n["index"] == index; });
+}
+
+}  // namespace
+
+TEST_CASE("match: every planted motion neuron is a candidate; filter --auto keeps them and drops the distractors") {
+    MotionFixture f;
+    auto r = test::run_interp("match --cache " + test::quote(f.cache.string()) + " --model " + test::quote(f.model.string()) +
+                              " --concept motion --out " + test::quote((f.dir / "cand.json").string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(r.out.find("concept motion") != std::string::npos);
+    CHECK(r.out.find("candidates per layer") != std::string::npos);
+    const json cand = json_read_file((f.dir / "cand.json").string());
+    CHECK(cand["schema"] == "interp.candidates/1");
+    CHECK(cand["concept"]["queries"].size() == 6);
+    const auto& neurons = cand["neurons"];
+    const std::vector<std::tuple<int, int, std::string>> planted = {{4, 10, "up"},    {5, 20, "down"},    {6, 30, "left"},
+                                                                    {6, 31, "right"}, {7, 40, "forward"}, {7, 127, "backward"}};
+    for (const auto& [layer, index, word] : planted) {
+        CAPTURE(word);
+        auto it = std::find_if(neurons.begin(), neurons.end(), [&](const json& n) { return n["layer"] == layer && n["index"] == index; });
+        REQUIRE(it != neurons.end());
+        CHECK((*it)["matched_token"] == word);
+        CHECK((*it)["cosine"].get<double>() > 0.9);
+        CHECK((*it)["purity"].get<double>() > 0.9);
+        CHECK((*it)["flat"] == layer * 128 + index);
+        CHECK((*it)["top_tokens"].size() == 20);
+    }
+    CHECK(has(neurons, 3, 50));  // the polysemantic ones are candidates...
+    CHECK(has(neurons, 5, 60));
+    CHECK(neurons[0]["cosine"].get<double>() >= neurons[neurons.size() - 1]["cosine"].get<double>());
+
+    r = test::run_interp("filter " + test::quote((f.dir / "cand.json").string()) + " --auto --out " +
+                         test::quote((f.dir / "set.json").string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const json set = json_read_file((f.dir / "set.json").string());
+    CHECK(set["schema"] == "interp.neuron_set/1");
+    CHECK(set["neurons"].size() == 6);  // ...but only the six pure motion neurons are kept
+    for (const auto& [layer, index, word] : planted) CHECK(has(set["neurons"], layer, index));
+    CHECK_FALSE(has(set["neurons"], 3, 50));
+    CHECK_FALSE(has(set["neurons"], 5, 60));
+    CHECK_FALSE(has(set["neurons"], 2, 70));
+    CHECK(set["considered"].size() == neurons.size());
+    for (const auto& c : set["considered"]) CHECK(c["decided_by"] == "auto");
+
+    r = test::run_interp("set show " + test::quote((f.dir / "set.json").string()) + " --model " + test::quote(f.model.string()));
+    CHECK(r.status == 0);
+    CHECK(r.out.find("6 neurons") != std::string::npos);
+}
+
+TEST_CASE("filter: a person's decisions win over the suggestion and are kept verbatim") {
+    MotionFixture f;
+    const auto cand = f.dir / "cand.json", set = f.dir / "set.json", decisions = f.dir / "decisions.json";
+    REQUIRE(test::run_interp("match --quiet --cache " + test::quote(f.cache.string()) + " --model " + test::quote(f.model.string()) +
+                             " --concept motion --out " + test::quote(cand.string())).status == 0);
+    test::write_file(decisions, R"([{"layer": 4, "index": 10, "decision": "reject", "reason": "tokens about <pickup> & \"lift\""},
+                                    {"layer": 3, "index": 50, "decision": "keep", "reason": "left is what matters"}])");
+    auto r = test::run_interp("filter " + test::quote(cand.string()) + " --auto --decisions " +
+                              test::quote(decisions.string()) + " --out " + test::quote(set.string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const json s = json_read_file(set.string());
+    CHECK(s["neurons"].size() == 6);  // five pure motion neurons by --auto, one polysemantic by a person
+    CHECK_FALSE(has(s["neurons"], 4, 10));
+    CHECK(has(s["neurons"], 3, 50));
+    CHECK(s["manual_decisions"].size() == 2);
+    CHECK(s["manual_decisions"][0]["reason"] == "tokens about <pickup> & \"lift\"");
+    for (const auto& c : s["considered"])
+        if (c["layer"] == 4 && c["index"] == 10) {
+            CHECK(c["decision"] == "reject");
+            CHECK(c["decided_by"] == "person");
+            CHECK(c["reason"] == "tokens about <pickup> & \"lift\"");
+        }
+    CHECK(s["source"]["decisions"] == decisions.string());
+}
+
+TEST_CASE("match and filter: bad input gets one line, exit status 1, and nothing written") {
+    MotionFixture f;
+    const auto out = f.dir / "out.json";
+    const std::string model_args = " --model " + test::quote(f.model.string());
+    const std::string base = "match --cache " + test::quote(f.cache.string()) + " --out " + test::quote(out.string()) + model_args;
+    struct Case {
+        std::string args, message;
+    };
+    // A second model of the same shape, for "from another model".
+    SynthParams other = test::small_params();
+    other.layers = 8;
+    other.d_model = 128;
+    other.d_ff = 128;
+    other.vocab = 1024;
+    other.dtype = DType::BF16;
+    other.seed = 42;
+    test::synth(f.dir / "other", other);
+    const auto cand = f.dir / "cand.json";
+    REQUIRE(test::run_interp("match --cache " + test::quote(f.cache.string()) + model_args + " --quiet --concept motion --out " +
+                             test::quote(cand.string())).status == 0);
+    test::write_file(f.dir / "notlist.json", R"({"layer": 1})");
+    test::write_file(f.dir / "nofield.json", R"([{"layer": 1, "decision": "keep"}])");
+    test::write_file(f.dir / "verdict.json", R"([{"layer": 4, "index": 10, "decision": "maybe"}])");
+    test::write_file(f.dir / "twice.json", R"([{"layer": 4, "index": 10, "decision": "keep"}, {"layer": 4, "index": 10, "decision": "reject"}])");
+    test::write_file(f.dir / "stranger.json", R"([{"layer": 0, "index": 0, "decision": "keep"}])");
+    test::write_file(f.dir / "concept.json", R"({"schema": "interp.concept/1", "name": "x", "words": []})");
+    const std::string filter = "filter " + test::quote(cand.string()) + " --out " + test::quote(out.string());
+    const std::vector<Case> cases = {
+        {base + " --concept colour", "unknown concept 'colour' (known: "},
+        {base + " --tokens up,\xce\xb6\xce\xb6\xce\xb6", "word '\xce\xb6\xce\xb6\xce\xb6' is not in the vocabulary"},
+        {base + " --concept-file " + test::quote((f.dir / "concept.json").string()), "concept.json: 'words' must be a non-empty list"},
+        {"match --cache " + test::quote(f.cache.string()) + " --model " + test::quote((f.dir / "other").string()) + " --concept motion --out " + test::quote(out.string()),
+         "cache.safetensors: computed from another model"},
+        {filter + " --decisions " + test::quote((f.dir / "notlist.json").string()), "notlist.json: not a JSON list of decisions"},
+        {filter + " --decisions " + test::quote((f.dir / "nofield.json").string()), "nofield.json: entry 1: 'index' is missing"},
+        {filter + " --decisions " + test::quote((f.dir / "verdict.json").string()), "verdict.json: entry 1: decision 'maybe' must be"},
+        {filter + " --decisions " + test::quote((f.dir / "twice.json").string()), "twice.json: entry 2: neuron 4:10 already decided in entry 1"},
+        {filter + " --decisions " + test::quote((f.dir / "stranger.json").string()), "stranger.json: neuron 0:0 is not among the candidates"},
+        {filter, "filter: give --decisions FILE, --auto, or both"},
+        {"filter " + test::quote(f.cache.string()) + " --auto --out " + test::quote(out.string()), "cache.safetensors: not valid JSON"},
+    };
+    for (const auto& c : cases) {
+        CAPTURE(c.args);
+        auto r = test::run_interp(c.args);
+        CHECK(r.status == 1);
+        CHECK(test::line_count(r.err) == 1);
+        CHECK_MESSAGE(r.err.find(c.message) != std::string::npos, r.err);
+        CHECK_FALSE(test::fs::exists(out));
+    }
+    // A set checked against another model.
+    REQUIRE(test::run_interp(filter + " --auto --quiet").status == 0);
+    auto r = test::run_interp("set show " + test::quote(out.string()) + " --model " + test::quote((f.dir / "other").string()));
+    CHECK(r.status == 1);
+    CHECK(r.err.find("out.json: made for another model") != std::string::npos);
+}
+
+TEST_CASE("match: a word the tokenizer splits is queried by the mean of its pieces, and says so") {
+    MotionFixture f;
+    auto r = test::run_interp("match --cache " + test::quote(f.cache.string()) + " --model " + test::quote(f.model.string()) +
+                              " --tokens up,zqxvbwup");
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(r.out.find("split: the query is the mean of these pieces' embeddings") != std::string::npos);
+}
