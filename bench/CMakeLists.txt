@@ -6,3 +6,7 @@ set_target_properties(bench_checkpoint PROPERTIES OUTPUT_NAME checkpoint)
 add_executable(bench_projection projection.cpp)
 target_link_libraries(bench_projection PRIVATE interp_neurons ${BLAS_LIBRARIES})
 set_target_properties(bench_projection PROPERTIES OUTPUT_NAME projection)
+
+add_executable(bench_search search.cpp)
+target_link_libraries(bench_search PRIVATE interp_neurons)
+set_target_properties(bench_search PROPERTIES OUTPUT_NAME search)

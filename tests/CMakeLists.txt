@@ -17,6 +17,9 @@ add_executable(interp_tests
   interp/projection_test.cpp
   interp/projection-cache_test.cpp
   interp/match_test.cpp
+  embeddings/mixture-search_test.cpp
+  embeddings/neuron-index_test.cpp
+  cli/index_test.cpp
   cli/inspect_test.cpp
   cli/synth_test.cpp)
 target_link_libraries(interp_tests PRIVATE interp_neurons doctest::doctest)

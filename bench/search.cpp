@@ -1,0 +1,183 @@
+// bench/search: concept matching's search on 7B-shaped caches (352,256 neurons = 32 x 11008,
+// k = 20, OpenVLA-7B's 32064 x 4096 bf16 embeddings): exact search for the six motion queries
+// against the memory floor (the embedding matrix read once per query at measured bandwidth), and
+// the hnswlib index: build time, recall@5 against exact after re-ranking, and time per query.
+// Two caches, both generated here: "structured" (each neuron drawn around one of 300 anchor
+// tokens, as trained models' neurons cluster around token directions) and "random" (uniform
+// random top tokens, the worst case). Not a test: it prints and asserts nothing.
+//
+//   build/bench/search [MODEL_DIR] [--queries N]   (default model: build/bench-models/openvla-7b-2)
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "core/threads.h"
+#include "embeddings/mixture-search.h"
+#include "embeddings/neuron-index.h"
+#include "interp/match.h"
+
+using namespace interp;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+
+double percentile(std::vector<double> v, double q) {
+    std::sort(v.begin(), v.end());
+    return v[std::min(v.size() - 1, static_cast<size_t>(q * v.size()))];
+}
+
+struct Cache {
+    int64_t rows = 0, k = 20;
+    std::vector<int32_t> ids;
+    std::vector<float> probs, norms;
+    MixtureRows view() const { return {rows, k, ids.data(), probs.data(), norms.data()}; }
+};
+
+// Rows of k tokens with weights; structured rows put 30-90% of their mass on an anchor token and
+// draw half of the rest from that anchor's 40 companion tokens.
+Cache make_cache(int64_t rows, const TokenEmbeddings& e, bool structured, uint64_t seed) {
+    Cache c;
+    c.rows = rows;
+    c.ids.resize(rows * c.k);
+    c.probs.resize(rows * c.k);
+    c.norms.resize(rows);
+    std::mt19937_64 rng(seed);
+    const int anchors = 300, companions = 40;
+    std::vector<int32_t> anchor_ids(anchors), companion_ids(anchors * companions);
+    std::uniform_int_distribution<int32_t> token(0, static_cast<int32_t>(e.rows - 1));
+    for (auto& a : anchor_ids) a = token(rng);
+    for (auto& t : companion_ids) t = token(rng);
+    for (int64_t n = 0; n < rows; ++n) {
+        int32_t* ids = &c.ids[n * c.k];
+        float* p = &c.probs[n * c.k];
+        std::vector<double> w(c.k);
+        const int a = static_cast<int>(rng() % anchors);
+        for (int64_t j = 0; j < c.k; ++j) {
+            w[j] = -std::log(std::uniform_real_distribution<double>(1e-9, 1.0)(rng));  // Dirichlet(1) weights
+            ids[j] = structured && j % 2 == 1 ? companion_ids[a * companions + rng() % companions] : token(rng);
+        }
+        double total = 0;
+        for (double x : w) total += x;
+        const double anchor_mass = structured ? std::uniform_real_distribution<double>(0.3, 0.9)(rng) : 0.0;
+        if (structured) ids[0] = anchor_ids[a];
+        for (int64_t j = 0; j < c.k; ++j)
+            p[j] = static_cast<float>((j == 0 ? anchor_mass : 0.0) + (1 - anchor_mass) * w[j] / total);
+    }
+    // |sem_n|, exactly: materialise each row's sem once.
+    parallel_for(rows, 256, thread_count(0), [&](int64_t b, int64_t end) {
+        std::vector<float> sem(e.dim);
+        const MixtureRows m = c.view();
+        for (int64_t n = b; n < end; ++n) {
+            mixture_vector(m, e, n, sem.data());
+            double n2 = 0;
+            for (float x : sem) n2 += double(x) * x;
+            c.norms[n] = static_cast<float>(std::sqrt(n2));
+        }
+    });
+    return c;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    std::string dir = "build/bench-models/openvla-7b-2";
+    int64_t queries = 200;
+    for (int i = 1; i < argc; ++i) {
+        if (!std::strcmp(argv[i], "--queries") && i + 1 < argc)
+            queries = std::atoll(argv[++i]);
+        else
+            dir = argv[i];
+    }
+    Checkpoint ck(dir);
+    const TokenEmbeddings e = token_embeddings(ck);
+    const int64_t rows = 32 * 11008;
+    const int threads = thread_count(0);
+
+    // Memory floor: one read of the embedding matrix per exact query, at the bandwidth measured here.
+    const size_t bytes = e.rows * e.dim * dtype_size(e.dtype);
+    std::unique_ptr<uint8_t[]> a(new uint8_t[bytes]), b(new uint8_t[bytes]);
+    std::memset(a.get(), 1, bytes);
+    std::memset(b.get(), 0, bytes);
+    auto t0 = Clock::now();
+    std::memcpy(b.get(), a.get(), bytes);
+    const double copy_ms = ms_since(t0);
+    const double read_gbs = 2.0 * bytes / (copy_ms / 1e3) / 1e9;  // memcpy reads and writes
+    a.reset();
+    b.reset();
+
+    std::vector<std::vector<float>> motion;
+    for (const char* w : {"up", "down", "left", "right", "forward", "backward"}) {
+        auto id = ck.tokenizer().find_word(w);
+        std::vector<float> q(e.dim);
+        e.row(id ? *id : 0, q.data());
+        motion.push_back(q);
+    }
+    std::printf("search over %lld neurons (k = 20) with %lld x %lld %s token embeddings; memcpy bandwidth %.1f GB/s\n",
+                static_cast<long long>(rows), static_cast<long long>(e.rows), static_cast<long long>(e.dim),
+                std::string(dtype_name(e.dtype)).c_str(), read_gbs);
+
+    for (bool structured : {true, false}) {
+        const char* name = structured ? "structured" : "random";
+        t0 = Clock::now();
+        const Cache cache = make_cache(rows, e, structured, structured ? 11 : 12);
+        const MixtureRows m = cache.view();
+        std::printf("\n[%s cache] generated in %.1f s\n", name, ms_since(t0) / 1e3);
+
+        t0 = Clock::now();
+        std::vector<std::vector<Hit>> exact_motion;
+        for (const auto& q : motion) exact_motion.push_back(exact_search(m, e, q.data(), 5, threads));
+        const double exact6 = ms_since(t0);
+        const double floor6 = 6 * bytes / (read_gbs * 1e9) * 1e3;
+        std::printf("exact search, six motion queries: %.0f ms (memory floor %.0f ms, ratio %.2f)\n", exact6, floor6,
+                    exact6 / floor6);
+
+        t0 = Clock::now();
+        NeuronIndexParams params;
+        const NeuronIndex idx = NeuronIndex::build(m, e, params, threads);
+        std::printf("index build (sketch %lld, M %lld, ef_construction %lld): %.1f s\n",
+                    static_cast<long long>(params.sketch_dim), static_cast<long long>(params.M),
+                    static_cast<long long>(params.ef_construction), ms_since(t0) / 1e3);
+
+        std::mt19937_64 rng(7);
+        std::vector<std::vector<float>> qs;
+        std::vector<std::vector<Hit>> truth;
+        for (int64_t i = 0; i < queries; ++i) {
+            std::vector<float> q(e.dim);
+            if (i % 2 == 0)
+                e.row(static_cast<int64_t>(rng() % ck.tokenizer().size()), q.data());
+            else
+                mixture_vector(m, e, static_cast<int64_t>(rng() % rows), q.data());
+            truth.push_back(exact_search(m, e, q.data(), 5, threads));
+            qs.push_back(std::move(q));
+        }
+        std::printf("%-10s %12s %12s %12s %14s\n", "candidates", "recall@5", "min recall", "ms p50", "ms p95");
+        for (int64_t candidates : {16, 32, 64, 128}) {
+            std::vector<double> ms;
+            double recall = 0, worst = 1;
+            for (size_t i = 0; i < qs.size(); ++i) {
+                t0 = Clock::now();
+                const auto hits = idx.search(m, e, qs[i].data(), 5, candidates, candidates);
+                ms.push_back(ms_since(t0));
+                int found = 0;
+                for (const auto& h : truth[i])
+                    found += std::any_of(hits.begin(), hits.end(), [&](const Hit& x) { return x.row == h.row; });
+                const double r = double(found) / truth[i].size();
+                recall += r / qs.size();
+                worst = std::min(worst, r);
+            }
+            std::printf("%-10lld %12.4f %12.2f %12.3f %14.3f\n", static_cast<long long>(candidates), recall, worst,
+                        percentile(ms, 0.5), percentile(ms, 0.95));
+        }
+    }
+    std::printf("\n(queries: %lld, half token embeddings, half neurons' own sem; index ms includes exact re-ranking)\n",
+                static_cast<long long>(queries));
+    return 0;
+}

@@ -1,0 +1,41 @@
+// interp index build / recall / query through the binary.
+#include <doctest/doctest.h>
+
+#include "helpers.h"
+
+TEST_CASE("cli: index build, recall and query on a projected synthetic model") {
+    test::TempDir dir;
+    auto p = test::small_params();
+    p.layers = 4;
+    p.d_model = 64;
+    p.d_ff = 256;
+    p.plants = interp::synth_parse_plants("up@3:9");
+    test::synth(dir / "m", p);
+    const std::string model = test::quote((dir / "m").string()), cache = test::quote((dir / "c.safetensors").string());
+    REQUIRE(test::run_interp("project " + model + " --quiet --out " + cache).status == 0);
+    const std::string common = " --cache " + cache + " --model " + model;
+
+    auto r = test::run_interp("index query" + common + " --neuron 3:9");
+    CHECK(r.status == 1);
+    CHECK(r.err.find("no index here (build one with interp index build)") != std::string::npos);
+
+    r = test::run_interp("index build" + common + " --sketch-dim 32");
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(test::fs::exists(dir / "c.safetensors.index.hnsw"));
+    CHECK(test::fs::exists(dir / "c.safetensors.index.json"));
+
+    r = test::run_interp("index recall" + common + " --queries 20");
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(r.out.find("recall@k") != std::string::npos);
+    CHECK(r.out.find("neurons") != std::string::npos);
+
+    r = test::run_interp("index query" + common + " --token up --k 3");
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(r.out.find("\n   1     3       9") != std::string::npos);  // the planted neuron first
+
+    // Re-projecting changes the cache: the old index is stale and refused.
+    REQUIRE(test::run_interp("project " + model + " --quiet --k 10 --out " + cache).status == 0);
+    r = test::run_interp("index query" + common + " --neuron 3:9");
+    CHECK(r.status == 1);
+    CHECK(r.err.find("stale") != std::string::npos);
+}

@@ -1,0 +1,87 @@
+#include "embeddings/mixture-search.h"
+
+#include <cmath>
+#include <random>
+
+#include <doctest/doctest.h>
+
+using namespace interp;
+
+namespace {
+
+// A small world: V random token embeddings of dimension d, N rows mixing k of them.
+struct World {
+    int64_t V = 300, d = 24, N = 500, k = 6;
+    std::vector<float> embed, probs, norms;
+    std::vector<int32_t> ids;
+    explicit World(uint64_t seed) {
+        std::mt19937_64 rng(seed);
+        std::normal_distribution<float> g;
+        embed.resize(V * d);
+        for (auto& x : embed) x = g(rng);
+        ids.resize(N * k);
+        probs.resize(N * k);
+        norms.resize(N);
+        for (int64_t n = 0; n < N; ++n) {
+            for (int64_t j = 0; j < k; ++j) {
+                ids[n * k + j] = static_cast<int32_t>(rng() % V);
+                probs[n * k + j] = std::uniform_real_distribution<float>(0.01f, 1.0f)(rng);
+            }
+            std::vector<float> sem = materialise(n);
+            double n2 = 0;
+            for (float x : sem) n2 += double(x) * x;
+            norms[n] = static_cast<float>(std::sqrt(n2));
+        }
+    }
+    TokenEmbeddings tokens() const { return {reinterpret_cast<const uint8_t*>(embed.data()), DType::F32, V, d}; }
+    MixtureRows rows() const { return {N, k, ids.data(), probs.data(), norms.data()}; }
+    std::vector<float> materialise(int64_t n) const {
+        std::vector<float> sem(d, 0.0f);
+        for (int64_t j = 0; j < k; ++j)
+            for (int64_t x = 0; x < d; ++x) sem[x] += probs[n * k + j] * embed[ids[n * k + j] * d + x];
+        return sem;
+    }
+};
+
+double cosine(const std::vector<float>& a, const float* b, int64_t d) {
+    double ab = 0, aa = 0, bb = 0;
+    for (int64_t i = 0; i < d; ++i) ab += double(a[i]) * b[i], aa += double(a[i]) * a[i], bb += double(b[i]) * b[i];
+    return ab / std::sqrt(aa * bb);
+}
+
+}  // namespace
+
+TEST_CASE("mixture search: cosines from the mixture equal cosines of the materialised embeddings") {
+    World w(1);
+    const float* q = w.embed.data() + 17 * w.d;  // token 17 as the query
+    std::vector<float> scores(w.V), cos(w.N);
+    for (int64_t t = 0; t < w.V; ++t) {
+        double s = 0, qq = 0;
+        for (int64_t x = 0; x < w.d; ++x) s += double(w.embed[t * w.d + x]) * q[x], qq += double(q[x]) * q[x];
+        scores[t] = static_cast<float>(s / std::sqrt(qq));
+    }
+    mixture_cosines(w.rows(), scores.data(), cos.data(), 2);
+    for (int64_t n = 0; n < w.N; ++n) REQUIRE(cos[n] == doctest::Approx(cosine(w.materialise(n), q, w.d)).epsilon(1e-5));
+
+    // exact_search agrees with sorting the reference cosines; rerank_exact of all rows is the same.
+    const auto hits = exact_search(w.rows(), w.tokens(), q, 10, 2);
+    std::vector<int64_t> all(w.N);
+    for (int64_t n = 0; n < w.N; ++n) all[n] = n;
+    const auto reranked = rerank_exact(w.rows(), w.tokens(), q, all, 10);
+    REQUIRE(hits.size() == 10);
+    for (size_t i = 0; i < hits.size(); ++i) {
+        CHECK(hits[i].row == reranked[i].row);
+        CHECK(hits[i].score == doctest::Approx(cosine(w.materialise(hits[i].row), q, w.d)).epsilon(1e-5));
+        if (i) CHECK(hits[i - 1].score >= hits[i].score);
+    }
+}
+
+TEST_CASE("mixture search: top_hits keeps the k best, ties to the lower row") {
+    const float s[] = {0.5f, 0.9f, 0.5f, -1.0f, 0.9f, 0.1f};
+    const auto h = top_hits(s, 6, 3);
+    REQUIRE(h.size() == 3);
+    CHECK(h[0].row == 1);
+    CHECK(h[1].row == 4);
+    CHECK(h[2].row == 0);
+    CHECK(top_hits(s, 6, 10).size() == 6);
+}

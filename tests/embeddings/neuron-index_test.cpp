@@ -1,0 +1,91 @@
+#include "embeddings/neuron-index.h"
+
+#include <random>
+
+#include <doctest/doctest.h>
+
+#include "helpers.h"
+
+using namespace interp;
+
+namespace {
+
+// Rows clustered around 20 anchor tokens (70% of the mass on the anchor), as trained models'
+// neurons cluster around token directions.
+struct Clustered {
+    int64_t V = 400, d = 64, N = 3000, k = 8;
+    std::vector<float> embed, probs, norms;
+    std::vector<int32_t> ids;
+    Clustered() {
+        std::mt19937_64 rng(3);
+        std::normal_distribution<float> g;
+        embed.resize(V * d);
+        for (auto& x : embed) x = g(rng);
+        ids.resize(N * k);
+        probs.resize(N * k);
+        norms.resize(N);
+        std::vector<float> sem(d);
+        for (int64_t n = 0; n < N; ++n) {
+            ids[n * k] = static_cast<int32_t>(rng() % 20);
+            probs[n * k] = 0.7f;
+            for (int64_t j = 1; j < k; ++j) {
+                ids[n * k + j] = static_cast<int32_t>(rng() % V);
+                probs[n * k + j] = 0.3f / (k - 1);
+            }
+            mixture_vector(rows(), tokens(), n, sem.data());
+            double n2 = 0;
+            for (float x : sem) n2 += double(x) * x;
+            norms[n] = static_cast<float>(std::sqrt(n2));
+        }
+    }
+    TokenEmbeddings tokens() const { return {reinterpret_cast<const uint8_t*>(embed.data()), DType::F32, V, d}; }
+    MixtureRows rows() const { return {N, k, ids.data(), probs.data(), norms.data()}; }
+};
+
+double recall(const NeuronIndex& idx, const Clustered& c, int64_t candidates) {
+    double total = 0;
+    std::vector<float> q(c.d);
+    for (int64_t i = 0; i < 100; ++i) {
+        mixture_vector(c.rows(), c.tokens(), (i * 37) % c.N, q.data());
+        const auto exact = exact_search(c.rows(), c.tokens(), q.data(), 5, 2);
+        const auto approx = idx.search(c.rows(), c.tokens(), q.data(), 5, candidates);
+        int found = 0;
+        for (const auto& h : exact)
+            for (const auto& a : approx) found += a.row == h.row;
+        total += found / 5.0 / 100;
+    }
+    return total;
+}
+
+}  // namespace
+
+TEST_CASE("neuron index: recall against exact search, saved and loaded, stale and damaged files refused") {
+    Clustered c;
+    NeuronIndexParams p;
+    p.sketch_dim = 32;
+    const NeuronIndex idx = NeuronIndex::build(c.rows(), c.tokens(), p, 2);
+    CHECK(idx.size() == c.N);
+    const double r = recall(idx, c, 64);
+    MESSAGE("recall@5 with 64 candidates: ", r);
+    CHECK(r >= 0.95);
+
+    test::TempDir dir;
+    const std::string prefix = (dir / "cache.index").string();
+    idx.save(prefix, "model=a cache=b");
+    const NeuronIndex loaded = NeuronIndex::load(prefix, "model=a cache=b", c.tokens());
+    std::vector<float> q(c.d);
+    c.tokens().row(5, q.data());
+    const auto x = idx.search(c.rows(), c.tokens(), q.data(), 5, 64), y = loaded.search(c.rows(), c.tokens(), q.data(), 5, 64);
+    REQUIRE(x.size() == y.size());
+    for (size_t i = 0; i < x.size(); ++i) CHECK(x[i].row == y[i].row);
+
+    CHECK(test::error_of([&] { NeuronIndex::load(prefix, "model=a cache=other", c.tokens()); })
+              .find("cache.index.json: stale: built for another cache or model") != std::string::npos);
+    std::string graph = test::read_file(prefix + ".hnsw");
+    graph[graph.size() / 2] ^= 0x55;
+    test::write_file(prefix + ".hnsw", graph);
+    CHECK(test::error_of([&] { NeuronIndex::load(prefix, "model=a cache=b", c.tokens()); })
+              .find("cache.index.hnsw: damaged") != std::string::npos);
+    CHECK(test::error_of([&] { NeuronIndex::load((dir / "none").string(), "x", c.tokens()); })
+              .find("none.json: no index here") != std::string::npos);
+}
