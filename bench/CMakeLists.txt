@@ -10,3 +10,7 @@ set_target_properties(bench_projection PROPERTIES OUTPUT_NAME projection)
 add_executable(bench_search search.cpp)
 target_link_libraries(bench_search PRIVATE interp_neurons)
 set_target_properties(bench_search PROPERTIES OUTPUT_NAME search)
+
+foreach(b bench_checkpoint bench_projection bench_search)
+  target_include_directories(${b} PRIVATE ${PROJECT_SOURCE_DIR})
+endforeach()

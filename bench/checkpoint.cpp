@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/median.h"
 #include "model/checkpoint.h"
 #include "model/synth.h"
 
@@ -21,19 +22,7 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-template <typename Fn>
-double median_seconds(int repeats, Fn fn) {
-    std::vector<double> t;
-    for (int i = 0; i < repeats; ++i) {
-        auto start = Clock::now();
-        fn();
-        t.push_back(seconds_since(start));
-    }
-    std::sort(t.begin(), t.end());
-    return t[t.size() / 2];
-}
 
 std::vector<const WeightView*> weights(const Checkpoint& ck) {
     std::vector<const WeightView*> v = {&ck.embed_tokens(), &ck.final_norm()};
@@ -61,7 +50,7 @@ int main(int argc, char** argv) {
 
     // Floors: reading the mapped bytes (sum of 64-bit words) and a memcpy of the same size.
     volatile uint64_t sink = 0;
-    const double read_s = median_seconds(5, [&] {
+    const double read_s = bench::median_seconds(5, [&] {
         uint64_t s = 0;
         for (const auto* w : views) {
             const uint8_t* p = w->data;
@@ -77,11 +66,11 @@ int main(int argc, char** argv) {
     std::unique_ptr<uint8_t[]> a(new uint8_t[bytes]), b(new uint8_t[bytes]);
     std::memset(a.get(), 1, bytes);
     std::memset(b.get(), 2, bytes);
-    const double copy_s = median_seconds(5, [&] { std::memcpy(b.get(), a.get(), bytes); });
+    const double copy_s = bench::median_seconds(5, [&] { std::memcpy(b.get(), a.get(), bytes); });
 
-    const double open_s = median_seconds(5, [&] { Checkpoint again(dir); });
+    const double open_s = bench::median_seconds(5, [&] { Checkpoint again(dir); });
     std::vector<float> row(std::max<int64_t>(ck.config().d_model, ck.config().d_ff));
-    const double convert_s = median_seconds(3, [&] {
+    const double convert_s = bench::median_seconds(3, [&] {
         float s = 0;
         for (const auto* w : views)
             for (int64_t r = 0; r < w->rows(); r += (w->shape.size() == 2 ? 1 : w->rows())) {

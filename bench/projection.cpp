@@ -19,6 +19,7 @@
 
 #include <cblas.h>
 
+#include "bench/median.h"
 #include "core/gemm-bf16.h"
 #include "interp/projection.h"
 #include "model/synth.h"
@@ -28,17 +29,6 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-template <typename Fn>
-double median_seconds(int repeats, Fn fn) {
-    std::vector<double> t;
-    for (int i = 0; i < repeats; ++i) {
-        auto start = Clock::now();
-        fn();
-        t.push_back(std::chrono::duration<double>(Clock::now() - start).count());
-    }
-    std::sort(t.begin(), t.end());
-    return t[t.size() / 2];
-}
 
 std::string ensure_model(const std::string& dir, DType dtype, int64_t layers) {
     if (!std::filesystem::exists(dir)) {
@@ -98,7 +88,7 @@ int main(int argc, char** argv) {
         f32_model.layer(0, LayerWeight::down_proj).column_to_f32(0, a.data());  // values do not matter for time
         std::memcpy(w.data(), f32_model.lm_head().data, w.size() * sizeof(float));
         for (size_t i = 0; i < a.size(); ++i) a[i] = w[i % w.size()];
-        floor_s = median_seconds(repeats, [&] {
+        floor_s = bench::median_seconds(repeats, [&] {
             cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, M, N, K, 1.0f, a.data(), K, w.data(), K, 0.0f, c.data(), N);
         });
     }
@@ -111,12 +101,12 @@ int main(int argc, char** argv) {
     std::vector<Row> rows;
     ProjectionOptions o;
     o.kernel = ProjectionKernel::f32;
-    rows.push_back({"f32 path, F32 checkpoint", median_seconds(repeats, [&] { project_layer(f32_model, 0, o); }),
+    rows.push_back({"f32 path, F32 checkpoint", bench::median_seconds(repeats, [&] { project_layer(f32_model, 0, o); }),
                     child_peak_rss_mib(interp, bf16_dir, "f32")});
-    rows.push_back({"f32 path, BF16 checkpoint", median_seconds(repeats, [&] { project_layer(bf16_model, 0, o); }), -1});
+    rows.push_back({"f32 path, BF16 checkpoint", bench::median_seconds(repeats, [&] { project_layer(bf16_model, 0, o); }), -1});
     if (gemm_bf16_available()) {
         o.kernel = ProjectionKernel::bf16;
-        rows.push_back({"bf16 kernel, BF16 checkpoint", median_seconds(repeats, [&] { project_layer(bf16_model, 0, o); }),
+        rows.push_back({"bf16 kernel, BF16 checkpoint", bench::median_seconds(repeats, [&] { project_layer(bf16_model, 0, o); }),
                         child_peak_rss_mib(interp, bf16_dir, "bf16")});
     }
 

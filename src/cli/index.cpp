@@ -31,6 +31,19 @@ void add_common(CLI::App* cmd, Common& c) {
     cmd->add_option("--threads", c.threads, "Threads (default: every core)");
 }
 
+// The checkpoint and its cache, checked to belong together, and their views for the search code.
+struct Opened {
+    Checkpoint ck;
+    ProjectionCache cache;
+    TokenEmbeddings e;
+    MixtureRows m;
+    explicit Opened(const Common& c) : ck(c.model), cache(c.cache) {
+        cache.check_model(ck);
+        e = token_embeddings(ck);
+        m = cache.mixture();
+    }
+};
+
 double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
 double percentile(std::vector<double> v, double q) {
@@ -93,11 +106,8 @@ void add_index_command(CLI::App& app) {
     recall->add_option("--ef", ro.ef, "HNSW search beam")->capture_default_str();
     recall->add_option("--seed", ro.seed, "Seed of the query sample")->capture_default_str();
     recall->callback([] {
-        Checkpoint ck(ro.common.model);
-        ProjectionCache cache(ro.common.cache);
-        cache.check_model(ck);
-        const TokenEmbeddings e = token_embeddings(ck);
-        const MixtureRows m = cache.mixture();
+        const Opened o(ro.common);
+        const auto& [ck, cache, e, m] = o;
         const NeuronIndex idx = NeuronIndex::load(ro.common.cache + ".index", cache.identity(), e);
         const int threads = thread_count(ro.common.threads);
         std::mt19937_64 rng(ro.seed);
@@ -147,11 +157,8 @@ void add_index_command(CLI::App& app) {
     query->add_option("--k", qo.k, "Neighbours")->capture_default_str();
     query->add_flag("--exact", qo.exact, "Exact search instead of the index");
     query->callback([] {
-        Checkpoint ck(qo.common.model);
-        ProjectionCache cache(qo.common.cache);
-        cache.check_model(ck);
-        const TokenEmbeddings e = token_embeddings(ck);
-        const MixtureRows m = cache.mixture();
+        const Opened o(qo.common);
+        const auto& [ck, cache, e, m] = o;
         std::vector<float> q(e.dim);
         if (!qo.token.empty()) {
             const auto queries = concept_queries(concept_from_words(qo.token), ck);

@@ -14,18 +14,24 @@ using nlohmann::json;
 
 namespace {
 
+// The fixture's shape: 8 layers of 128 x 128, 1024 pieces, bf16.
+SynthParams fixture_params() {
+    SynthParams p = test::small_params();
+    p.layers = 8;
+    p.d_model = 128;
+    p.d_ff = 128;
+    p.vocab = 1024;
+    p.dtype = DType::BF16;
+    return p;
+}
+
 // A model with the six motion words planted once each, two polysemantic distractors (a motion
 // word mixed with an unrelated one) and two neurons planted on unrelated words, projected.
 struct MotionFixture {
     test::TempDir dir;
     test::fs::path model = dir / "m", cache = dir / "cache.safetensors";
     MotionFixture() {
-        SynthParams p = test::small_params();
-        p.layers = 8;
-        p.d_model = 128;
-        p.d_ff = 128;
-        p.vocab = 1024;
-        p.dtype = DType::BF16;
+        SynthParams p = fixture_params();
         p.plants = synth_parse_plants(
             "up@4:10,down@5:20,left@6:30,right@6:31,forward@7:40,backward@7:127,"  // the concept
             "left+bowl@3:50,up+cube@5:60,"                                            // polysemantic
@@ -121,12 +127,7 @@ TEST_CASE("match and filter: bad input gets one line, exit status 1, and nothing
         std::string args, message;
     };
     // A second model of the same shape, for "from another model".
-    SynthParams other = test::small_params();
-    other.layers = 8;
-    other.d_model = 128;
-    other.d_ff = 128;
-    other.vocab = 1024;
-    other.dtype = DType::BF16;
+    SynthParams other = fixture_params();
     other.seed = 42;
     test::synth(f.dir / "other", other);
     const auto cand = f.dir / "cand.json";
