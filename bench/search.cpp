@@ -147,24 +147,28 @@ int main(int argc, char** argv) {
                     static_cast<long long>(params.ef_construction), ms_since(t0) / 1e3);
 
         std::mt19937_64 rng(7);
-        std::vector<std::vector<float>> qs;
+        std::vector<TokenMixture> qs;
         std::vector<std::vector<Hit>> truth;
         for (int64_t i = 0; i < queries; ++i) {
             std::vector<float> q(e.dim);
-            if (i % 2 == 0)
-                e.row(static_cast<int64_t>(rng() % ck.tokenizer().size()), q.data());
-            else
-                mixture_vector(m, e, static_cast<int64_t>(rng() % rows), q.data());
+            if (i % 2 == 0) {
+                const int64_t t = static_cast<int64_t>(rng() % ck.tokenizer().size());
+                e.row(t, q.data());
+                qs.push_back({{static_cast<int32_t>(t)}, {1.0f}});
+            } else {
+                const int64_t row = static_cast<int64_t>(rng() % rows);
+                mixture_vector(m, e, row, q.data());
+                qs.push_back(token_mixture_of_row(m, row));
+            }
             truth.push_back(exact_search(m, e, q.data(), 5, threads));
-            qs.push_back(std::move(q));
         }
-        std::printf("%-10s %12s %12s %12s %14s\n", "candidates", "recall@5", "min recall", "ms p50", "ms p95");
-        for (int64_t candidates : {16, 32, 64, 128}) {
+        std::printf("%-16s %12s %12s %12s %14s\n", "graph candidates", "recall@5", "min recall", "ms p50", "ms p95");
+        for (int64_t candidates : {16, 64, 128}) {
             std::vector<double> ms;
             double recall = 0, worst = 1;
             for (size_t i = 0; i < qs.size(); ++i) {
                 t0 = Clock::now();
-                const auto hits = idx.search(m, e, qs[i].data(), 5, candidates, candidates);
+                const auto hits = idx.search(m, qs[i], 5, candidates);
                 ms.push_back(ms_since(t0));
                 int found = 0;
                 for (const auto& h : truth[i])
@@ -173,11 +177,12 @@ int main(int argc, char** argv) {
                 recall += r / qs.size();
                 worst = std::min(worst, r);
             }
-            std::printf("%-10lld %12.4f %12.2f %12.3f %14.3f\n", static_cast<long long>(candidates), recall, worst,
+            std::printf("%-16lld %12.4f %12.2f %12.3f %14.3f\n", static_cast<long long>(candidates), recall, worst,
                         percentile(ms, 0.5), percentile(ms, 0.95));
         }
     }
-    std::printf("\n(queries: %lld, half token embeddings, half neurons' own sem; index ms includes exact re-ranking)\n",
+    std::printf("\n(queries: %lld, half single tokens, half neurons' own top tokens; index ms: scoring the query,\n"
+                " graph search, posting lists and exact scores of the candidates)\n",
                 static_cast<long long>(queries));
     return 0;
 }

@@ -1,18 +1,24 @@
 #include "embeddings/neuron-index.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <mutex>
+#include <unistd.h>
 
 #include <cblas.h>
 #include <hnswlib/hnswlib.h>
+#include <immintrin.h>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/gemm-bf16.h"
 #include "core/hash.h"
 #include "core/json-file.h"
 #include "core/mapped-file.h"
+#include "core/safetensors.h"
 #include "core/threads.h"
 
 namespace fs = std::filesystem;
@@ -23,8 +29,7 @@ namespace {
 
 constexpr const char* kSchema = "interp.index/1";
 
-// R (d x r), entries N(0, 1/r), from a splitmix64 stream and Box-Muller: the same for a seed on
-// every machine, so a saved index needs only the seed.
+// R (d x r), entries N(0, 1/r), from a splitmix64 stream and Box-Muller.
 std::vector<float> make_projection(int64_t d, int64_t r, uint64_t seed) {
     std::vector<float> R(d * r);
     uint64_t state = seed * 0x9e3779b97f4a7c15ull + 0x632be59bd9b4e019ull;
@@ -51,28 +56,69 @@ void normalise(float* v, int64_t n) {
     for (int64_t i = 0; i < n; ++i) v[i] *= inv;
 }
 
-uint64_t file_hash(const std::string& path) {
+// out[i] += a * f16 row[i], the inner loop of a query's token scores.
+void add_scaled_f16(float a, const uint16_t* row, float* out, int64_t n) {
+    int64_t i = 0;
+#if defined(__AVX512F__)
+    const __m512 va = _mm512_set1_ps(a);
+    for (; i + 16 <= n; i += 16) {
+        const __m512 x = _mm512_cvtph_ps(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(row + i)));
+        _mm512_storeu_ps(out + i, _mm512_fmadd_ps(va, x, _mm512_loadu_ps(out + i)));
+    }
+#endif
+    for (; i < n; ++i) out[i] += a * f16_to_f32(row[i]);
+}
+
+uint64_t full_hash(const std::string& path) {
     MappedFile f(path);
     Hasher h;
     h.update(f.data(), f.size());
     return h.digest();
 }
 
+// Identity of a large file without reading all of it: its size and 4 KiB at each end and the middle.
+std::string sampled_hash(const std::string& path) {
+    MappedFile f(path);
+    Hasher h;
+    const size_t n = f.size(), chunk = std::min<size_t>(4096, n);
+    h.update(&n, sizeof n);
+    h.update(f.data(), chunk);
+    h.update(f.data() + n / 2 - chunk / 2, chunk);
+    h.update(f.data() + n - chunk, chunk);
+    return hex64(h.digest());
+}
+
 }  // namespace
+
+TokenMixture token_mixture_of_row(const MixtureRows& m, int64_t row) {
+    TokenMixture q;
+    q.ids.assign(m.ids + row * m.k, m.ids + (row + 1) * m.k);
+    q.weights.assign(m.probs + row * m.k, m.probs + (row + 1) * m.k);
+    return q;
+}
 
 struct NeuronIndex::Impl {
     NeuronIndexParams params;
-    int64_t d = 0, rows = 0;
-    std::vector<float> projection;  // R, d x r
+    int64_t vocab = 0, rows = 0;
+    // Token tables: owned after build, mapped after load.
+    std::vector<float> sketch_own;
+    std::vector<uint16_t> gram_own;
+    std::vector<int64_t> offsets_own;
+    std::vector<int32_t> postings_own;
+    std::unique_ptr<SafetensorsFile> tables;
+    const float* sketch = nullptr;      // V x r, e(w) R
+    const uint16_t* gram = nullptr;     // V x V, f16
+    const int64_t* offsets = nullptr;   // V + 1
+    const int32_t* postings = nullptr;  // rows holding each token
     std::unique_ptr<hnswlib::InnerProductSpace> space;
     std::unique_ptr<hnswlib::HierarchicalNSW<float>> graph;
     std::mutex search_mutex;  // hnswlib keeps ef in the graph object
 
-    void sketch(const float* q, float* out) const {
-        const int64_t r = params.sketch_dim;
-        cblas_sgemv(CblasRowMajor, CblasTrans, static_cast<int>(d), static_cast<int>(r), 1.0f, projection.data(),
-                    static_cast<int>(r), q, 1, 0.0f, out, 1);
-        normalise(out, r);
+    void point_at_owned() {
+        sketch = sketch_own.data();
+        gram = gram_own.data();
+        offsets = offsets_own.data();
+        postings = postings_own.data();
     }
 };
 
@@ -86,37 +132,67 @@ int64_t NeuronIndex::size() const { return impl_->rows; }
 NeuronIndex NeuronIndex::build(const MixtureRows& m, const TokenEmbeddings& e, const NeuronIndexParams& params,
                                int threads, const std::function<void(int64_t)>& progress) {
     auto impl = std::make_unique<Impl>();
-    impl->params = params;
-    impl->d = e.dim;
-    impl->rows = m.rows;
-    const int64_t r = params.sketch_dim, d = e.dim;
+    Impl& x = *impl;
+    x.params = params;
+    x.vocab = e.rows;
+    x.rows = m.rows;
+    const int64_t r = params.sketch_dim, d = e.dim, V = e.rows;
     if (r < 2 || params.M < 2 || params.ef_construction < 1) fail("index: sketch_dim, M and ef_construction must be positive");
-    impl->projection = make_projection(d, r, params.seed);
 
-    // The vocabulary's sketches, T = E R (V x r), a block of rows at a time.
-    std::vector<float> tokens(e.rows * r);
-    parallel_for(e.rows, 512, threads, [&](int64_t b, int64_t end) {
-        std::vector<float> block((end - b) * d);
-        for (int64_t w = b; w < end; ++w) e.row(w, block.data() + (w - b) * d);
-        cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, static_cast<int>(end - b), static_cast<int>(r),
-                    static_cast<int>(d), 1.0f, block.data(), static_cast<int>(d), impl->projection.data(),
-                    static_cast<int>(r), 0.0f, tokens.data() + b * r, static_cast<int>(r));
-    });
+    // The vocabulary's sketches, T = E R, and Gram matrix, G = E E^T, a block of token rows at a time.
+    const std::vector<float> R = make_projection(d, r, params.seed);
+    x.sketch_own.resize(V * r);
+    x.gram_own.resize(V * V);
+    const bool bf16 = e.dtype == DType::BF16 && gemm_bf16_available();
+    std::vector<float> e32;
+    if (!bf16) {
+        e32.resize(V * d);
+        for (int64_t w = 0; w < V; ++w) e.row(w, e32.data() + w * d);
+    }
+    openblas_set_num_threads(threads);
+    const int64_t block = 512;
+    std::vector<float> block32(block * d), gram32(block * V);
+    for (int64_t b = 0; b < V; b += block) {
+        const int64_t n = std::min(block, V - b);
+        for (int64_t w = b; w < b + n; ++w) e.row(w, block32.data() + (w - b) * d);
+        cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, static_cast<int>(n), static_cast<int>(r),
+                    static_cast<int>(d), 1.0f, block32.data(), static_cast<int>(d), R.data(), static_cast<int>(r), 0.0f,
+                    x.sketch_own.data() + b * r, static_cast<int>(r));
+        if (bf16) {
+            const auto* rows16 = reinterpret_cast<const uint16_t*>(e.data);
+            gemm_bf16_abt(n, V, d, rows16 + b * d, d, rows16, d, gram32.data(), V, threads);
+        } else {
+            cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(n), static_cast<int>(V),
+                        static_cast<int>(d), 1.0f, e32.data() + b * d, static_cast<int>(d), e32.data(),
+                        static_cast<int>(d), 0.0f, gram32.data(), static_cast<int>(V));
+        }
+        convert_from_f32(DType::F16, gram32.data(), x.gram_own.data() + b * V, n * V);
+    }
 
-    impl->space = std::make_unique<hnswlib::InnerProductSpace>(r);
-    impl->graph = std::make_unique<hnswlib::HierarchicalNSW<float>>(impl->space.get(), std::max<int64_t>(1, m.rows), params.M,
-                                                                    params.ef_construction, params.seed);
+    // Posting lists, token -> rows, in CSR form.
+    x.offsets_own.assign(V + 1, 0);
+    for (int64_t i = 0; i < m.rows * m.k; ++i) ++x.offsets_own[m.ids[i] + 1];
+    for (int64_t w = 0; w < V; ++w) x.offsets_own[w + 1] += x.offsets_own[w];
+    x.postings_own.resize(m.rows * m.k);
+    std::vector<int64_t> fill(x.offsets_own.begin(), x.offsets_own.end() - 1);
+    for (int64_t n = 0; n < m.rows; ++n)
+        for (int64_t j = 0; j < m.k; ++j) x.postings_own[fill[m.ids[n * m.k + j]]++] = static_cast<int32_t>(n);
+    x.point_at_owned();
+
+    x.space = std::make_unique<hnswlib::InnerProductSpace>(r);
+    x.graph = std::make_unique<hnswlib::HierarchicalNSW<float>>(x.space.get(), std::max<int64_t>(1, m.rows), params.M,
+                                                                params.ef_construction, params.seed);
     parallel_for(m.rows, 1024, threads, [&](int64_t b, int64_t end) {
         std::vector<float> s(r);
         for (int64_t n = b; n < end; ++n) {
             std::fill(s.begin(), s.end(), 0.0f);
             for (int64_t j = 0; j < m.k; ++j) {
                 const float p = m.probs[n * m.k + j];
-                const float* t = tokens.data() + static_cast<int64_t>(m.ids[n * m.k + j]) * r;
-                for (int64_t x = 0; x < r; ++x) s[x] += p * t[x];
+                const float* t = x.sketch + static_cast<int64_t>(m.ids[n * m.k + j]) * r;
+                for (int64_t c = 0; c < r; ++c) s[c] += p * t[c];
             }
             normalise(s.data(), r);
-            impl->graph->addPoint(s.data(), static_cast<hnswlib::labeltype>(n));
+            x.graph->addPoint(s.data(), static_cast<hnswlib::labeltype>(n));
         }
         if (progress) progress(end - b);
     });
@@ -124,27 +200,44 @@ NeuronIndex NeuronIndex::build(const MixtureRows& m, const TokenEmbeddings& e, c
 }
 
 void NeuronIndex::save(const std::string& prefix, const std::string& identity) const {
-    const std::string graph_path = prefix + ".hnsw", temp = graph_path + cat(".tmp-", ::getpid());
-    impl_->graph->saveIndex(temp);
-    if (!fs::exists(temp)) fail(graph_path, ": could not be written");
-    const uint64_t size = fs::file_size(temp), hash = file_hash(temp);
-    fs::rename(temp, graph_path);
-    const auto& p = impl_->params;
+    const Impl& x = *impl_;
+    const int64_t V = x.vocab, r = x.params.sketch_dim, nnz = x.offsets[V];
+    const std::string graph_path = prefix + ".hnsw", tables_path = prefix + ".tokens.safetensors";
+    const std::string graph_temp = graph_path + cat(".tmp-", ::getpid());
+    x.graph->saveIndex(graph_temp);
+    if (!fs::exists(graph_temp)) fail(graph_path, ": could not be written");
+    fs::rename(graph_temp, graph_path);
+
+    // Ordered so that every tensor is aligned to its element size (the data section is 8-aligned).
+    SafetensorsWriter w;
+    w.set_metadata("schema", "interp.index-tokens/1");
+    auto stream = [](const void* data, size_t bytes) {
+        return [data, bytes](const SafetensorsWriter::Write& write) { write(data, bytes); };
+    };
+    w.add_stream("postings_offsets", DType::I64, {V + 1}, stream(x.offsets, (V + 1) * 8));
+    w.add_stream("sketch", DType::F32, {V, r}, stream(x.sketch, V * r * 4));
+    w.add_stream("postings", DType::I32, {nnz}, stream(x.postings, nnz * 4));
+    w.add_stream("gram", DType::F16, {V, V}, stream(x.gram, V * V * 2));
+    w.write(tables_path);
+
+    const auto& p = x.params;
     json_write_file(prefix + ".json", {{"schema", kSchema},
                                        {"identity", identity},
-                                       {"rows", impl_->rows},
-                                       {"d_model", impl_->d},
+                                       {"rows", x.rows},
+                                       {"vocab_rows", V},
                                        {"sketch_dim", p.sketch_dim},
                                        {"M", p.M},
                                        {"ef_construction", p.ef_construction},
                                        {"seed", p.seed},
                                        {"graph_file", fs::path(graph_path).filename().string()},
-                                       {"graph_bytes", size},
-                                       {"graph_xxh3", hex64(hash)}});
+                                       {"graph_xxh3", hex64(full_hash(graph_path))},
+                                       {"tokens_file", fs::path(tables_path).filename().string()},
+                                       {"tokens_hash", sampled_hash(tables_path)}});
 }
 
-NeuronIndex NeuronIndex::load(const std::string& prefix, const std::string& identity, const TokenEmbeddings& e) {
-    const std::string meta_path = prefix + ".json", graph_path = prefix + ".hnsw";
+NeuronIndex NeuronIndex::load(const std::string& prefix, const std::string& identity) {
+    const std::string meta_path = prefix + ".json", graph_path = prefix + ".hnsw",
+                      tables_path = prefix + ".tokens.safetensors";
     if (!fs::exists(meta_path)) fail(meta_path, ": no index here (build one with interp index build)");
     const nlohmann::json j = json_read_file(meta_path);
     if (!j.is_object() || j.value("schema", "") != kSchema)
@@ -153,43 +246,98 @@ NeuronIndex NeuronIndex::load(const std::string& prefix, const std::string& iden
         fail(meta_path, ": stale: built for another cache or model (", j["identity"].get<std::string>(),
              "); rebuild it with interp index build");
     auto impl = std::make_unique<Impl>();
-    impl->params.sketch_dim = json_get_int(j, "sketch_dim", meta_path);
-    impl->params.M = json_get_int(j, "M", meta_path);
-    impl->params.ef_construction = json_get_int(j, "ef_construction", meta_path);
-    impl->params.seed = static_cast<uint64_t>(json_get_int(j, "seed", meta_path));
-    impl->rows = json_get_int(j, "rows", meta_path);
-    impl->d = json_get_int(j, "d_model", meta_path);
-    if (impl->d != e.dim) fail(meta_path, ": built for d_model ", impl->d, ", the model has ", e.dim);
-    if (!fs::exists(graph_path)) fail(graph_path, ": missing (rebuild the index with interp index build)");
-    if (static_cast<int64_t>(fs::file_size(graph_path)) != json_get_int(j, "graph_bytes", meta_path) ||
-        hex64(file_hash(graph_path)) != json_get_string(j, "graph_xxh3", meta_path))
-        fail(graph_path, ": damaged (size or hash differs from ", meta_path, "); rebuild it with interp index build");
-    impl->projection = make_projection(impl->d, impl->params.sketch_dim, impl->params.seed);
-    impl->space = std::make_unique<hnswlib::InnerProductSpace>(impl->params.sketch_dim);
-    impl->graph = std::make_unique<hnswlib::HierarchicalNSW<float>>(impl->space.get(), graph_path);
-    if (static_cast<int64_t>(impl->graph->cur_element_count) != impl->rows)
-        fail(graph_path, ": holds ", impl->graph->cur_element_count, " rows, ", meta_path, " says ", impl->rows);
+    Impl& x = *impl;
+    x.params.sketch_dim = json_get_int(j, "sketch_dim", meta_path);
+    x.params.M = json_get_int(j, "M", meta_path);
+    x.params.ef_construction = json_get_int(j, "ef_construction", meta_path);
+    x.params.seed = static_cast<uint64_t>(json_get_int(j, "seed", meta_path));
+    x.rows = json_get_int(j, "rows", meta_path);
+    x.vocab = json_get_int(j, "vocab_rows", meta_path);
+    for (const auto& path : {graph_path, tables_path}) {
+        if (!fs::exists(path)) fail(path, ": missing (rebuild the index with interp index build)");
+        const bool same = path == graph_path ? hex64(full_hash(path)) == json_get_string(j, "graph_xxh3", meta_path)
+                                             : sampled_hash(path) == json_get_string(j, "tokens_hash", meta_path);
+        if (!same) fail(path, ": damaged (its contents differ from what ", meta_path, " records); rebuild it with interp index build");
+    }
+    x.tables = std::make_unique<SafetensorsFile>(tables_path);
+    const int64_t V = x.vocab, r = x.params.sketch_dim;
+    auto table = [&](const char* name, DType dtype, std::vector<int64_t> shape) {
+        const TensorInfo* t = x.tables->find(name);
+        if (!t || t->dtype != dtype || (!shape.empty() && t->shape != shape))
+            fail(tables_path, ": tensor '", name, "' is missing or misshapen (rebuild the index)");
+        if (reinterpret_cast<uintptr_t>(x.tables->data(*t)) % dtype_size(dtype) != 0)
+            fail(tables_path, ": tensor '", name, "' is not aligned (rebuild the index)");
+        return x.tables->data(*t);
+    };
+    x.offsets = reinterpret_cast<const int64_t*>(table("postings_offsets", DType::I64, {V + 1}));
+    x.sketch = reinterpret_cast<const float*>(table("sketch", DType::F32, {V, r}));
+    x.postings = reinterpret_cast<const int32_t*>(table("postings", DType::I32, {}));
+    x.gram = reinterpret_cast<const uint16_t*>(table("gram", DType::F16, {V, V}));
+    x.space = std::make_unique<hnswlib::InnerProductSpace>(r);
+    x.graph = std::make_unique<hnswlib::HierarchicalNSW<float>>(x.space.get(), graph_path);
+    if (static_cast<int64_t>(x.graph->cur_element_count) != x.rows)
+        fail(graph_path, ": holds ", x.graph->cur_element_count, " rows, ", meta_path, " says ", x.rows);
     return NeuronIndex(std::move(impl));
 }
 
-std::vector<int64_t> NeuronIndex::search_sketch(const TokenEmbeddings& e, const float* q, int64_t candidates,
-                                                int64_t ef_search) const {
-    std::vector<float> s(impl_->params.sketch_dim);
-    impl_->sketch(q, s.data());
-    std::priority_queue<std::pair<float, hnswlib::labeltype>> found;
-    {
-        std::lock_guard<std::mutex> lock(impl_->search_mutex);
-        impl_->graph->setEf(static_cast<size_t>(std::max(candidates, ef_search)));
-        found = impl_->graph->searchKnn(s.data(), static_cast<size_t>(candidates));
-    }
-    std::vector<int64_t> rows(found.size());
-    for (size_t i = rows.size(); i-- > 0; found.pop()) rows[i] = static_cast<int64_t>(found.top().second);
-    return rows;
-}
+std::vector<Hit> NeuronIndex::search(const MixtureRows& m, const TokenMixture& q, int64_t k, int64_t graph_candidates,
+                                     int64_t posting_cap) const {
+    const Impl& x = *impl_;
+    const int64_t V = x.vocab, r = x.params.sketch_dim;
+    if (m.rows != x.rows) fail("index: built over ", x.rows, " rows, asked about ", m.rows);
+    for (int32_t t : q.ids)
+        if (t < 0 || t >= V) fail("index: query token ", t, " outside the vocabulary [0, ", V, ")");
 
-std::vector<Hit> NeuronIndex::search(const MixtureRows& m, const TokenEmbeddings& e, const float* q, int64_t k,
-                                     int64_t candidates, int64_t ef_search) const {
-    return rerank_exact(m, e, q, search_sketch(e, q, std::max(k, candidates), ef_search), k);
+    // s[w] = e(w) . q / |q|, from rows of G; |q|^2 = a^T G a.
+    std::vector<float> s(V, 0.0f);
+    double qq = 0;
+    for (size_t i = 0; i < q.ids.size(); ++i) {
+        add_scaled_f16(q.weights[i], x.gram + static_cast<int64_t>(q.ids[i]) * V, s.data(), V);
+        for (size_t j = 0; j < q.ids.size(); ++j)
+            qq += double(q.weights[i]) * q.weights[j] * f16_to_f32(x.gram[static_cast<int64_t>(q.ids[i]) * V + q.ids[j]]);
+    }
+    const float inv = qq > 0 ? static_cast<float>(1.0 / std::sqrt(qq)) : 0.0f;
+    for (float& v : s) v *= inv;
+
+    // Candidates: the graph's nearest in sketch space, then the rows holding the query's tokens
+    // (heaviest first) and the 8 tokens nearest to it.
+    std::vector<int64_t> candidates;
+    std::vector<bool> seen(m.rows, false);
+    auto take = [&](int64_t row) {
+        if (!seen[row]) seen[row] = true, candidates.push_back(row);
+    };
+    {
+        std::vector<float> sketch(r, 0.0f);
+        for (size_t i = 0; i < q.ids.size(); ++i)
+            for (int64_t c = 0; c < r; ++c) sketch[c] += q.weights[i] * x.sketch[static_cast<int64_t>(q.ids[i]) * r + c];
+        normalise(sketch.data(), r);
+        std::lock_guard<std::mutex> lock(impl_->search_mutex);
+        x.graph->setEf(static_cast<size_t>(std::max<int64_t>(graph_candidates, k)));
+        auto found = x.graph->searchKnn(sketch.data(), static_cast<size_t>(std::max<int64_t>(graph_candidates, k)));
+        for (; !found.empty(); found.pop()) take(static_cast<int64_t>(found.top().second));
+    }
+    std::vector<size_t> own(q.ids.size());
+    for (size_t i = 0; i < own.size(); ++i) own[i] = i;
+    std::stable_sort(own.begin(), own.end(), [&](size_t a, size_t b) { return q.weights[a] > q.weights[b]; });
+    std::vector<int32_t> tokens;
+    for (size_t i : own) tokens.push_back(q.ids[i]);
+    for (const Hit& h : top_hits(s.data(), V, 8)) tokens.push_back(static_cast<int32_t>(h.row));
+    const size_t from_graph = candidates.size();
+    for (int32_t t : tokens)
+        for (int64_t i = x.offsets[t];
+             i < x.offsets[t + 1] && static_cast<int64_t>(candidates.size() - from_graph) < posting_cap; ++i)
+            take(x.postings[i]);
+
+    std::vector<float> scores(candidates.size());
+    for (size_t i = 0; i < candidates.size(); ++i) {
+        const int64_t n = candidates[i];
+        double dot = 0;
+        for (int64_t j = 0; j < m.k; ++j) dot += double(m.probs[n * m.k + j]) * s[m.ids[n * m.k + j]];
+        scores[i] = m.norms[n] > 0 ? static_cast<float>(dot / m.norms[n]) : 0.0f;
+    }
+    std::vector<Hit> hits = top_hits(scores.data(), static_cast<int64_t>(scores.size()), k);
+    for (auto& h : hits) h.row = candidates[h.row];
+    return hits;
 }
 
 }  // namespace interp

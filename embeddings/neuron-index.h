@@ -1,15 +1,20 @@
 // An approximate nearest-neighbour index over neuron embeddings, for interactive and
-// neuron-to-neuron queries: hnswlib's HNSW graph over low-dimensional sketches of the semantic
-// embeddings, answers re-ranked by exact cosine (mixture-search.h).
+// neuron-to-neuron queries. Queries are token mixtures (a word's token, the mean of a word's
+// pieces, or another neuron's top tokens with their probabilities), and so are neurons:
+// sem_n = sum_j p[n][j] e(w_j). The index holds three things:
 //
-// A sketch is sem_n projected by a seeded Gaussian matrix R (d x r, r = 256 by default):
-// sem_n R = sum_j p_j (e(w_j) R), so only the vocabulary is projected (V x d x r once) and each
-// neuron's sketch is k lookups; unit-normalised, inner product is cosine in sketch space. The index
-// returns `candidates` neighbours in sketch space; exact cosines order them and keep k.
+//   - the token Gram matrix G = E E^T (V x V, f16), so that s[w] = e(w) . q for a query of L
+//     tokens is L rows of G added up (no pass over the d-dimensional embeddings), and a
+//     candidate's exact cosine is k lookups into s;
+//   - posting lists, token -> the neurons whose top-k hold it: a query's own tokens, and the
+//     tokens nearest to it, name the neurons that share its vocabulary;
+//   - hnswlib's HNSW graph over 256-dimensional random sketches of sem (sem R = sum p (e R)),
+//     which finds neurons close in meaning that share no token with the query.
 //
-// Persisted as PREFIX.hnsw (hnswlib's format) beside PREFIX.json (schema interp.index/1, the
-// parameters, the identity of the cache it indexes, and the size and hash of PREFIX.hnsw). An
-// index whose cache identity differs from the cache at hand is refused as stale.
+// Candidates from the graph and the posting lists are scored exactly and the best k returned.
+// Persisted as PREFIX.hnsw (hnswlib's format), PREFIX.tokens.safetensors (sketches, Gram matrix,
+// posting lists) and PREFIX.json (schema interp.index/1, parameters, the identity of the cache
+// indexed, sizes and hashes). An index made for another cache is refused as stale.
 #pragma once
 
 #include <cstdint>
@@ -29,29 +34,36 @@ struct NeuronIndexParams {
     uint64_t seed = 1;             // of R and of the graph's levels
 };
 
+// A query: tokens and their weights; its vector is sum_i weights[i] e(ids[i]).
+struct TokenMixture {
+    std::vector<int32_t> ids;
+    std::vector<float> weights;
+};
+
+// Row n of a cache as a query (a neuron-to-neuron search).
+TokenMixture token_mixture_of_row(const MixtureRows& m, int64_t row);
+
 class NeuronIndex {
 public:
     ~NeuronIndex();
     NeuronIndex(NeuronIndex&&) noexcept;
     NeuronIndex& operator=(NeuronIndex&&) noexcept;
 
-    // Builds the index over every row. `progress(n)` is told as rows are added.
+    // Builds the index over every row. `progress(n)` is told as rows are added to the graph.
     static NeuronIndex build(const MixtureRows& m, const TokenEmbeddings& e, const NeuronIndexParams& params,
                              int threads, const std::function<void(int64_t)>& progress = {});
 
-    // Writes PREFIX.hnsw and PREFIX.json atomically; `identity` names the cache (and model) indexed.
+    // Writes the three files atomically; `identity` names the cache (and model) indexed.
     void save(const std::string& prefix, const std::string& identity) const;
     // Loads an index saved by save(); throws Error when its files are missing, damaged, of another
-    // version, or made for another cache (identity differs: "stale, rebuild with interp index build").
-    static NeuronIndex load(const std::string& prefix, const std::string& identity, const TokenEmbeddings& e);
+    // version, or made for another cache ("stale: rebuild it with interp index build").
+    static NeuronIndex load(const std::string& prefix, const std::string& identity);
 
-    // The k rows nearest to the d-dimensional query q by exact cosine, among the `candidates`
-    // nearest in sketch space (ef = max(candidates, ef_search)).
-    std::vector<Hit> search(const MixtureRows& m, const TokenEmbeddings& e, const float* q, int64_t k,
-                            int64_t candidates, int64_t ef_search = 0) const;
-    // The candidates alone, nearest first in sketch space (for measuring the graph's own recall).
-    std::vector<int64_t> search_sketch(const TokenEmbeddings& e, const float* q, int64_t candidates,
-                                       int64_t ef_search = 0) const;
+    // The k rows nearest to q by cosine, scored exactly, among the `graph_candidates` nearest in
+    // sketch space and the rows sharing the query's (or its nearest) tokens, at most
+    // `posting_cap` of those.
+    std::vector<Hit> search(const MixtureRows& m, const TokenMixture& q, int64_t k, int64_t graph_candidates = 64,
+                            int64_t posting_cap = 65536) const;
 
     const NeuronIndexParams& params() const;
     int64_t size() const;

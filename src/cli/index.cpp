@@ -94,7 +94,7 @@ void add_index_command(CLI::App& app) {
 
     struct RecallOptions {
         Common common;
-        int64_t queries = 100, k = 5, candidates = 64, ef = 128;
+        int64_t queries = 100, k = 5, candidates = 64;
         uint64_t seed = 1;
     };
     static RecallOptions ro;
@@ -102,13 +102,12 @@ void add_index_command(CLI::App& app) {
     add_common(recall, ro.common);
     recall->add_option("--queries", ro.queries, "Queries of each kind (random tokens, random neurons)")->capture_default_str();
     recall->add_option("--k", ro.k, "Neighbours compared")->capture_default_str();
-    recall->add_option("--candidates", ro.candidates, "Neighbours fetched from the graph before exact re-ranking")->capture_default_str();
-    recall->add_option("--ef", ro.ef, "HNSW search beam")->capture_default_str();
+    recall->add_option("--candidates", ro.candidates, "Neighbours taken from the graph (besides the posting lists)")->capture_default_str();
     recall->add_option("--seed", ro.seed, "Seed of the query sample")->capture_default_str();
     recall->callback([] {
         const Opened o(ro.common);
         const auto& [ck, cache, e, m] = o;
-        const NeuronIndex idx = NeuronIndex::load(ro.common.cache + ".index", cache.identity(), e);
+        const NeuronIndex idx = NeuronIndex::load(ro.common.cache + ".index", cache.identity());
         const int threads = thread_count(ro.common.threads);
         std::mt19937_64 rng(ro.seed);
         const int64_t pieces = ck.tokenizer().available() ? ck.tokenizer().size() : e.rows;
@@ -118,15 +117,21 @@ void add_index_command(CLI::App& app) {
             std::vector<double> index_ms, exact_ms, recalls;
             std::vector<float> q(e.dim);
             for (int64_t i = 0; i < ro.queries; ++i) {
-                if (kind[0] == 't')
-                    e.row(std::uniform_int_distribution<int64_t>(0, pieces - 1)(rng), q.data());
-                else
-                    mixture_vector(m, e, std::uniform_int_distribution<int64_t>(0, m.rows - 1)(rng), q.data());
+                TokenMixture mix;
+                if (kind[0] == 't') {
+                    const int64_t t = std::uniform_int_distribution<int64_t>(0, pieces - 1)(rng);
+                    e.row(t, q.data());
+                    mix = {{static_cast<int32_t>(t)}, {1.0f}};
+                } else {
+                    const int64_t row = std::uniform_int_distribution<int64_t>(0, m.rows - 1)(rng);
+                    mixture_vector(m, e, row, q.data());
+                    mix = token_mixture_of_row(m, row);
+                }
                 auto t0 = Clock::now();
                 const auto exact = exact_search(m, e, q.data(), ro.k, threads);
                 exact_ms.push_back(ms_since(t0));
                 t0 = Clock::now();
-                const auto approx = idx.search(m, e, q.data(), ro.k, ro.candidates, ro.ef);
+                const auto approx = idx.search(m, mix, ro.k, ro.candidates);
                 index_ms.push_back(ms_since(t0));
                 int found = 0;
                 for (const auto& h : exact)
@@ -139,8 +144,8 @@ void add_index_command(CLI::App& app) {
                         *std::min_element(recalls.begin(), recalls.end()), percentile(index_ms, 0.5),
                         percentile(index_ms, 0.95), percentile(exact_ms, 0.5));
         }
-        std::printf("(k %lld, %lld candidates re-ranked exactly, ef %lld; index ms includes re-ranking)\n",
-                    static_cast<long long>(ro.k), static_cast<long long>(ro.candidates), static_cast<long long>(ro.ef));
+        std::printf("(k %lld; %lld graph candidates plus posting lists, scored exactly)\n", static_cast<long long>(ro.k),
+                    static_cast<long long>(ro.candidates));
     });
 
     struct QueryOptions {
@@ -160,9 +165,12 @@ void add_index_command(CLI::App& app) {
         const Opened o(qo.common);
         const auto& [ck, cache, e, m] = o;
         std::vector<float> q(e.dim);
+        TokenMixture mix;
         if (!qo.token.empty()) {
             const auto queries = concept_queries(concept_from_words(qo.token), ck);
             q = queries.front().embedding;
+            for (int64_t id : queries.front().ids) mix.ids.push_back(static_cast<int32_t>(id));
+            mix.weights.assign(mix.ids.size(), 1.0f / mix.ids.size());
         } else if (!qo.neuron.empty()) {
             long long layer = -1, neuron = -1;
             if (std::sscanf(qo.neuron.c_str(), "%lld:%lld", &layer, &neuron) != 2)
@@ -172,13 +180,13 @@ void add_index_command(CLI::App& app) {
                 fail("--neuron: ", qo.neuron, " is not in the cache (layers ", cache.layer_begin(), "-",
                      cache.layer_end() - 1, ", ", cache.d_ff(), " neurons each)");
             mixture_vector(m, e, row, q.data());
+            mix = token_mixture_of_row(m, row);
         } else {
             fail("index query: give --token WORD or --neuron LAYER:NEURON");
         }
         const auto start = Clock::now();
         const auto hits = qo.exact ? exact_search(m, e, q.data(), qo.k, thread_count(qo.common.threads))
-                                   : NeuronIndex::load(qo.common.cache + ".index", cache.identity(), e)
-                                         .search(m, e, q.data(), qo.k, std::max<int64_t>(64, 4 * qo.k), 128);
+                                   : NeuronIndex::load(qo.common.cache + ".index", cache.identity()).search(m, mix, qo.k);
         const double ms = ms_since(start);
         std::printf("%4s %5s %7s %7s  %s\n", "rank", "layer", "neuron", "cosine", "top tokens (probability)");
         int rank = 0;
