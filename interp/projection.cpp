@@ -146,8 +146,8 @@ LayerProjection project_layer(const Checkpoint& ck, int64_t layer, const Project
     const int threads = thread_count(o.threads);
     openblas_set_num_threads(threads);
     const int64_t d = c.d_model, d_ff = c.d_ff, vocab = w_out.rows();
-    const int k = static_cast<int>(std::min<int64_t>(o.k, vocab));
     if (o.k < 1) fail("project: --k must be at least 1");
+    const int k = static_cast<int>(std::min<int64_t>(o.k, vocab));
 
     LayerProjection out;
     out.layer = layer;
