@@ -5,43 +5,11 @@
 
 #include <doctest/doctest.h>
 
+#include "embeddings/world.h"
+
 using namespace interp;
 
 namespace {
-
-// A small world: V random token embeddings of dimension d, N rows mixing k of them.
-struct World {
-    int64_t V = 300, d = 24, N = 500, k = 6;
-    std::vector<float> embed, probs, norms;
-    std::vector<int32_t> ids;
-    explicit World(uint64_t seed) {
-        std::mt19937_64 rng(seed);
-        std::normal_distribution<float> g;
-        embed.resize(V * d);
-        for (auto& x : embed) x = g(rng);
-        ids.resize(N * k);
-        probs.resize(N * k);
-        norms.resize(N);
-        for (int64_t n = 0; n < N; ++n) {
-            for (int64_t j = 0; j < k; ++j) {
-                ids[n * k + j] = static_cast<int32_t>(rng() % V);
-                probs[n * k + j] = std::uniform_real_distribution<float>(0.01f, 1.0f)(rng);
-            }
-            std::vector<float> sem = materialise(n);
-            double n2 = 0;
-            for (float x : sem) n2 += double(x) * x;
-            norms[n] = static_cast<float>(std::sqrt(n2));
-        }
-    }
-    TokenEmbeddings tokens() const { return {reinterpret_cast<const uint8_t*>(embed.data()), DType::F32, V, d}; }
-    MixtureRows rows() const { return {N, k, ids.data(), probs.data(), norms.data()}; }
-    std::vector<float> materialise(int64_t n) const {
-        std::vector<float> sem(d, 0.0f);
-        for (int64_t j = 0; j < k; ++j)
-            for (int64_t x = 0; x < d; ++x) sem[x] += probs[n * k + j] * embed[ids[n * k + j] * d + x];
-        return sem;
-    }
-};
 
 double cosine(const std::vector<float>& a, const float* b, int64_t d) {
     double ab = 0, aa = 0, bb = 0;
@@ -52,7 +20,7 @@ double cosine(const std::vector<float>& a, const float* b, int64_t d) {
 }  // namespace
 
 TEST_CASE("mixture search: cosines from the mixture equal cosines of the materialised embeddings") {
-    World w(1);
+    const test::World w(300, 24, 500, 6, false, 1);
     const float* q = w.embed.data() + 17 * w.d;  // token 17 as the query
     std::vector<float> scores(w.V), cos(w.N);
     for (int64_t t = 0; t < w.V; ++t) {

@@ -4,43 +4,14 @@
 
 #include <doctest/doctest.h>
 
+#include "embeddings/world.h"
 #include "helpers.h"
 
 using namespace interp;
 
 namespace {
 
-// Rows clustered around 20 anchor tokens (70% of the mass on the anchor), as trained models'
-// neurons cluster around token directions.
-struct Clustered {
-    int64_t V = 400, d = 64, N = 3000, k = 8;
-    std::vector<float> embed, probs, norms;
-    std::vector<int32_t> ids;
-    Clustered() {
-        std::mt19937_64 rng(3);
-        std::normal_distribution<float> g;
-        embed.resize(V * d);
-        for (auto& x : embed) x = g(rng);
-        ids.resize(N * k);
-        probs.resize(N * k);
-        norms.resize(N);
-        std::vector<float> sem(d);
-        for (int64_t n = 0; n < N; ++n) {
-            ids[n * k] = static_cast<int32_t>(rng() % 20);
-            probs[n * k] = 0.7f;
-            for (int64_t j = 1; j < k; ++j) {
-                ids[n * k + j] = static_cast<int32_t>(rng() % V);
-                probs[n * k + j] = 0.3f / (k - 1);
-            }
-            mixture_vector(rows(), tokens(), n, sem.data());
-            double n2 = 0;
-            for (float x : sem) n2 += double(x) * x;
-            norms[n] = static_cast<float>(std::sqrt(n2));
-        }
-    }
-    TokenEmbeddings tokens() const { return {reinterpret_cast<const uint8_t*>(embed.data()), DType::F32, V, d}; }
-    MixtureRows rows() const { return {N, k, ids.data(), probs.data(), norms.data()}; }
-};
+using Clustered = test::World;
 
 double recall(const NeuronIndex& idx, const Clustered& c, int64_t candidates) {
     double total = 0;
@@ -60,7 +31,7 @@ double recall(const NeuronIndex& idx, const Clustered& c, int64_t candidates) {
 }  // namespace
 
 TEST_CASE("neuron index: recall against exact search, saved and loaded, stale and damaged files refused") {
-    Clustered c;
+    const Clustered c(400, 64, 3000, 8, true, 3);
     NeuronIndexParams p;
     p.sketch_dim = 32;
     const NeuronIndex idx = NeuronIndex::build(c.rows(), c.tokens(), p, 2);
