@@ -47,8 +47,9 @@ add_library(interp_model STATIC
   src/model/checkpoint.cpp
   src/model/tokenizer.cpp
   src/model/synth.cpp
-  src/model/synth-corpus.cpp)
-target_link_libraries(interp_model PUBLIC interp_core PRIVATE PkgConfig::SENTENCEPIECE Threads::Threads)
+  src/model/synth-corpus.cpp
+  src/model/engine.cpp)
+target_link_libraries(interp_model PUBLIC interp_core PRIVATE PkgConfig::SENTENCEPIECE ${BLAS_LIBRARIES} Threads::Threads)
 
 # embeddings/: neuron-embedding search, exact and approximate (core only).
 # hnswlib is header-only and defines non-inline functions: only neuron-index.cpp includes it.

@@ -14,6 +14,7 @@ add_executable(interp_tests
   model/tokenizer_test.cpp
   model/checkpoint_test.cpp
   model/synth_test.cpp
+  model/engine_test.cpp
   interp/projection_test.cpp
   interp/projection-cache_test.cpp
   interp/match_test.cpp

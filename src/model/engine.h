@@ -1,0 +1,64 @@
+// The LLaMA forward pass interp steers: token embedding, RMSNorm, rotary embeddings (Hugging
+// Face's rotate_half pairing), multi-head / grouped-query attention with a KV cache, SwiGLU FFN,
+// final norm, lm_head, computed in f32 from weights read straight out of the memory map (F32,
+// F16 or BF16). The read-only model (Engine) is kept apart from everything a run changes
+// (EngineState: KV cache, position, hook, recordings), as MuJoCo keeps mjModel from mjData.
+//
+// The FFN hook sits at the input of down_proj, m = SiLU(gate) * up, and acts on chosen
+// (layer, neuron) pairs at every position of every forward pass: replace (m_i = alpha_i, Haon et
+// al.'s intervention), add (m_i += alpha_i) or scale (m_i *= alpha_i); with `record`, the
+// pre-intervention m_i at the last position are kept (the RL controller's state).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "model/checkpoint.h"
+
+namespace interp {
+
+enum class HookMode { none, replace, add, scale };
+
+struct FfnHook {
+    HookMode mode = HookMode::none;
+    std::vector<int64_t> layers, neurons;  // the set: neuron i is (layers[i], neurons[i])
+    std::vector<float> alpha;              // one per neuron of the set; change freely between calls
+    bool record = false;                   // keep the set's pre-intervention activations
+};
+
+// Everything one sequence's run changes.
+struct EngineState {
+    int64_t position = 0;                      // tokens (and prefix vectors) consumed so far
+    std::vector<std::vector<float>> keys, values;  // per layer, [max_positions, n_kv_heads * head_dim]
+    FfnHook hook;
+    std::vector<float> recorded;               // per neuron of the set, at the last position of the last call
+};
+
+class Engine {
+public:
+    // `threads` 0: every core. Throws Error if a hook names neurons the model lacks (on use).
+    explicit Engine(const Checkpoint& ck, int threads = 0);
+
+    const Checkpoint& checkpoint() const { return ck_; }
+    EngineState new_state() const;
+
+    // Runs `ids` through the model after what `state` holds, appending to its KV cache, and
+    // returns the logits of every new position ([T, vocab rows] row-major), or of the last one
+    // only when `all_logits` is false. When `prefix` is given (n_prefix x d_model values), those
+    // vectors enter right after the first id, in place of tokens (OpenVLA's image patches).
+    // Throws Error for ids outside the vocabulary, a sequence past max_position_embeddings, or a
+    // hook naming neurons the model does not have.
+    std::vector<float> forward(EngineState& state, const std::vector<int64_t>& ids, bool all_logits = true,
+                               const float* prefix = nullptr, int64_t n_prefix = 0) const;
+
+private:
+    const Checkpoint& ck_;
+    int threads_;
+    std::vector<float> inv_freq_;  // rotary frequencies, head_dim / 2
+};
+
+// y[t][o] = sum_i x[t][i] * W[o][i] for a weight view W (out x in) in any float dtype: a blocked
+// conversion and sgemm for many rows, a bandwidth-bound matrix-vector product for few.
+void linear(const WeightView& W, const float* x, int64_t T, float* y, int threads);
+
+}  // namespace interp

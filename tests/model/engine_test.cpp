@@ -1,0 +1,165 @@
+#include "model/engine.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include <doctest/doctest.h>
+#include <nlohmann/json.hpp>
+
+#include "helpers.h"
+
+using namespace interp;
+using nlohmann::json;
+
+namespace {
+
+struct Reference {
+    std::vector<double> logits;  // [T, V]
+    std::vector<double> recorded;
+};
+
+// Runs tests/model/reference_forward.py on the request.
+Reference reference(const test::fs::path& model, const json& request, const test::TempDir& dir) {
+    const auto req = dir / "request.json", out = dir / "logits.f64";
+    test::write_file(req, request.dump());
+    auto r = test::run(std::string(INTERP_PYTHON) + " " + test::quote(INTERP_TESTS_DIR "/model/reference_forward.py") + " " +
+                       test::quote(model.string()) + " " + test::quote(req.string()) + " " + test::quote(out.string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    Reference ref;
+    const std::string bytes = test::read_file(out);
+    ref.logits.resize(bytes.size() / 8);
+    std::memcpy(ref.logits.data(), bytes.data(), bytes.size());
+    ref.recorded = json::parse(r.out)["recorded"].get<std::vector<double>>();
+    return ref;
+}
+
+// max |a - b| over a row, relative to max |b| of that row.
+void check_rows(const std::vector<float>& got, const std::vector<double>& want, int64_t first_row, int64_t V) {
+    const int64_t rows = static_cast<int64_t>(got.size()) / V;
+    for (int64_t t = 0; t < rows; ++t) {
+        double err = 0, scale = 0;
+        for (int64_t w = 0; w < V; ++w) {
+            err = std::max(err, std::abs(got[t * V + w] - want[(first_row + t) * V + w]));
+            scale = std::max(scale, std::abs(want[(first_row + t) * V + w]));
+        }
+        CAPTURE(first_row + t);
+        REQUIRE(err <= 1e-4 * scale);
+    }
+}
+
+}  // namespace
+
+TEST_CASE("engine: logits match an independent numpy forward pass, prefill and KV-cache decoding, every hook mode") {
+    struct Shape {
+        int64_t d_model, heads, kv_heads;
+        DType dtype;
+        SynthLayout layout;
+        bool tie;
+    };
+    const Shape shapes[] = {{32, 4, 4, DType::F32, SynthLayout::llama, false},
+                            {64, 8, 2, DType::BF16, SynthLayout::openvla, false},
+                            {48, 4, 1, DType::F16, SynthLayout::llama, true}};
+    for (const auto& s : shapes) {
+        CAPTURE(s.d_model);
+        test::TempDir dir;
+        SynthParams p = test::small_params();
+        p.d_model = s.d_model;
+        p.n_heads = s.heads;
+        p.n_kv_heads = s.kv_heads;
+        p.dtype = s.dtype;
+        p.layout = s.layout;
+        p.tie_embeddings = s.tie;
+        p.plants = synth_parse_plants("up@1:17");
+        test::synth(dir / "m", p);
+        Checkpoint ck((dir / "m").string());
+        Engine engine(ck, 2);
+        const int64_t V = ck.lm_head().rows(), d = s.d_model;
+        const std::vector<int64_t> ids = {1, 17, 250, 3, 99, 511, 42};
+        std::vector<float> prefix(2 * d);
+        for (size_t i = 0; i < prefix.size(); ++i) prefix[i] = 0.05f * std::sin(0.7f * i);
+
+        for (HookMode mode : {HookMode::none, HookMode::replace, HookMode::add, HookMode::scale}) {
+            CAPTURE(static_cast<int>(mode));
+            FfnHook hook;
+            hook.mode = mode;
+            hook.layers = {0, 1};
+            hook.neurons = {5, 17};
+            hook.alpha = {mode == HookMode::scale ? 3.0f : 2.5f, mode == HookMode::scale ? -2.0f : 7.0f};
+            hook.record = true;
+            const char* names[] = {"none", "replace", "add", "scale"};
+            json request = {{"ids", ids},
+                            {"hook", {{"mode", names[static_cast<int>(mode)]}, {"layers", hook.layers},
+                                      {"neurons", hook.neurons}, {"alpha", hook.alpha}}}};
+
+            // Prefill of the whole sequence.
+            EngineState st = engine.new_state();
+            st.hook = hook;
+            const Reference ref = reference(dir / "m", request, dir);
+            check_rows(engine.forward(st, ids), ref.logits, 0, V);
+            REQUIRE(st.recorded.size() == 2);
+            for (int n = 0; n < 2; ++n) CHECK(st.recorded[n] == doctest::Approx(ref.recorded[n]).epsilon(1e-4));
+
+            // Three tokens, then one at a time through the KV cache.
+            EngineState dec = engine.new_state();
+            dec.hook = hook;
+            check_rows(engine.forward(dec, {ids.begin(), ids.begin() + 3}), ref.logits, 0, V);
+            for (size_t t = 3; t < ids.size(); ++t) check_rows(engine.forward(dec, {ids[t]}, false), ref.logits, t, V);
+            for (int n = 0; n < 2; ++n) CHECK(dec.recorded[n] == doctest::Approx(ref.recorded[n]).epsilon(1e-4));
+        }
+
+        // Prefix embeddings after the first id.
+        json request = {{"ids", ids}, {"prefix", {std::vector<float>(prefix.begin(), prefix.begin() + d),
+                                                  std::vector<float>(prefix.begin() + d, prefix.end())}}};
+        EngineState st = engine.new_state();
+        check_rows(engine.forward(st, ids, true, prefix.data(), 2), reference(dir / "m", request, dir).logits, 0, V);
+        CHECK(st.position == static_cast<int64_t>(ids.size()) + 2);
+    }
+}
+
+TEST_CASE("engine: replacing a planted up neuron's activation raises the logit of up with alpha") {
+    test::TempDir dir;
+    SynthParams p = test::small_params();
+    p.plants = synth_parse_plants("up@1:17");
+    test::synth(dir / "m", p);
+    Checkpoint ck((dir / "m").string());
+    Engine engine(ck);
+    const int64_t up = *ck.tokenizer().find_word("up"), V = ck.lm_head().rows();
+    // The planted value vector is large (it gives `up` a logit of log V + 10 on its own), so the
+    // residual stream is dominated by alpha * v from alpha ~ 1e-3 on and the final RMSNorm makes
+    // the logit saturate: rising strictly below that, the argmax above it.
+    auto up_logit = [&](float alpha, int64_t* argmax) {
+        EngineState st = engine.new_state();
+        st.hook = {HookMode::replace, {1}, {17}, {alpha}, false};
+        const auto logits = engine.forward(st, {1, 40, 41, 42}, false);
+        REQUIRE(static_cast<int64_t>(logits.size()) == V);
+        if (argmax) *argmax = std::max_element(logits.begin(), logits.end()) - logits.begin();
+        return logits[up];
+    };
+    double previous = -INFINITY;
+    for (float alpha : {0.0f, 1e-4f, 3e-4f, 1e-3f, 3e-3f, 1e-2f, 3e-2f}) {
+        CAPTURE(alpha);
+        const double logit = up_logit(alpha, nullptr);
+        CHECK(logit > previous);
+        previous = logit;
+    }
+    int64_t argmax = -1;
+    CHECK(up_logit(20.0f, &argmax) >= previous - 1e-4);
+    CHECK(argmax == up);
+}
+
+TEST_CASE("engine: bad input is refused with a clear error") {
+    test::TempDir dir;
+    test::synth(dir / "m", test::small_params());
+    Checkpoint ck((dir / "m").string());
+    Engine engine(ck);
+    EngineState st = engine.new_state();
+    CHECK(test::error_of([&] { engine.forward(st, {1, 512}); }) == "forward: token id 512 outside the vocabulary [0, 512)");
+    CHECK(test::error_of([&] { engine.forward(st, {}); }) == "forward: nothing to run (no ids)");
+    st.hook = {HookMode::replace, {2}, {0}, {1.0f}, false};
+    CHECK(test::error_of([&] { engine.forward(st, {1}); }).find("hook neuron 2:0 does not exist") != std::string::npos);
+    st.hook = {};
+    st.position = 2047;
+    CHECK(test::error_of([&] { engine.forward(st, {1, 2}); }).find("2049 positions exceed max_position_embeddings = 2048") !=
+          std::string::npos);
+}
