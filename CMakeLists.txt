@@ -48,7 +48,8 @@ add_library(interp_model STATIC
   src/model/tokenizer.cpp
   src/model/synth.cpp
   src/model/synth-corpus.cpp
-  src/model/engine.cpp)
+  src/model/engine.cpp
+  src/model/actions.cpp)
 target_link_libraries(interp_model PUBLIC interp_core PRIVATE PkgConfig::SENTENCEPIECE ${BLAS_LIBRARIES} Threads::Threads)
 
 # embeddings/: neuron-embedding search, exact and approximate (core only).
