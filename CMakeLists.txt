@@ -80,7 +80,8 @@ add_executable(interp
   src/cli/project.cpp
   src/cli/match.cpp
   src/cli/filter.cpp
-  src/cli/index.cpp)
+  src/cli/index.cpp
+  src/cli/forward.cpp)
 target_link_libraries(interp PRIVATE interp_neurons CLI11::CLI11)
 
 add_subdirectory(bench)

@@ -22,6 +22,7 @@ add_executable(interp_tests
   embeddings/mixture-search_test.cpp
   embeddings/neuron-index_test.cpp
   cli/index_test.cpp
+  cli/forward_test.cpp
   cli/inspect_test.cpp
   cli/synth_test.cpp)
 target_link_libraries(interp_tests PRIVATE interp_neurons doctest::doctest)

@@ -12,5 +12,6 @@ void add_project_command(CLI::App& app);
 void add_match_command(CLI::App& app);
 void add_filter_command(CLI::App& app);  // and `set`
 void add_index_command(CLI::App& app);
+void add_forward_command(CLI::App& app);
 
 }  // namespace interp::cli

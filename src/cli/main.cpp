@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
     interp::cli::add_match_command(app);
     interp::cli::add_filter_command(app);
     interp::cli::add_index_command(app);
+    interp::cli::add_forward_command(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
