@@ -14,3 +14,8 @@ set_target_properties(bench_search PROPERTIES OUTPUT_NAME search)
 foreach(b bench_checkpoint bench_projection bench_search)
   target_include_directories(${b} PRIVATE ${PROJECT_SOURCE_DIR})
 endforeach()
+
+add_executable(bench_engine engine.cpp)
+target_link_libraries(bench_engine PRIVATE interp_model ${BLAS_LIBRARIES})
+set_target_properties(bench_engine PROPERTIES OUTPUT_NAME engine)
+target_include_directories(bench_engine PRIVATE ${PROJECT_SOURCE_DIR})

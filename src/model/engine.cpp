@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include <cblas.h>
+#include <immintrin.h>
 
 #include "core/error.h"
 #include "core/threads.h"
@@ -22,6 +23,34 @@ float dot(const float* a, const float* b, int64_t n) {
     float s = 0;
     for (float l : lanes) s += l;
     for (; i < n; ++i) s += a[i] * b[i];
+    return s;
+}
+
+// A row of weights in their stored dtype dotted with f32 x, converting in registers: the decoding
+// path reads each weight once, so this runs at the speed memory delivers the row.
+float dot_row(const uint8_t* row, DType dtype, const float* x, int64_t n) {
+    int64_t i = 0;
+    float s = 0;
+#if defined(__AVX512F__)
+    if (dtype == DType::BF16 || dtype == DType::F16) {
+        __m512 acc0 = _mm512_setzero_ps(), acc1 = _mm512_setzero_ps();
+        auto load = [&](int64_t j) {
+            const __m256i h = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(row + 2 * j));
+            return dtype == DType::BF16 ? _mm512_castsi512_ps(_mm512_slli_epi32(_mm512_cvtepu16_epi32(h), 16))
+                                        : _mm512_cvtph_ps(h);
+        };
+        for (; i + 32 <= n; i += 32) {
+            acc0 = _mm512_fmadd_ps(load(i), _mm512_loadu_ps(x + i), acc0);
+            acc1 = _mm512_fmadd_ps(load(i + 16), _mm512_loadu_ps(x + i + 16), acc1);
+        }
+        s = _mm512_reduce_add_ps(_mm512_add_ps(acc0, acc1));
+    }
+#endif
+    if (i < n) {
+        std::vector<float> tail(n - i);
+        convert_to_f32(dtype, row + i * dtype_size(dtype), tail.data(), n - i);
+        s += dot(tail.data(), x + i, n - i);
+    }
     return s;
 }
 
@@ -59,17 +88,20 @@ void rope(float* x, int64_t T, int64_t heads, int64_t hd, int64_t p0, const std:
 
 }  // namespace
 
+// GCC 12's AVX-512 headers trip its own uninitialised-value warnings (_mm512_undefined_*).
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
 void linear(const WeightView& W, const float* x, int64_t T, float* y, int threads) {
     const int64_t out = W.rows(), in = W.cols();
     const bool direct = W.dtype == DType::F32 && reinterpret_cast<uintptr_t>(W.data) % 4 == 0;
     if (T <= 4) {  // decoding: every weight is read once, so the product runs at memory speed
+        const size_t row_bytes = in * dtype_size(W.dtype);
         parallel_for(out, 64, threads, [&](int64_t b, int64_t e) {
-            std::vector<float> row(direct ? 0 : in);
-            for (int64_t o = b; o < e; ++o) {
-                const float* w = direct ? reinterpret_cast<const float*>(W.data) + o * in : row.data();
-                if (!direct) W.row_to_f32(o, row.data());
-                for (int64_t t = 0; t < T; ++t) y[t * out + o] = dot(w, x + t * in, in);
-            }
+            for (int64_t o = b; o < e; ++o)
+                for (int64_t t = 0; t < T; ++t)
+                    y[t * out + o] = direct ? dot(reinterpret_cast<const float*>(W.data) + o * in, x + t * in, in)
+                                            : dot_row(W.data + o * row_bytes, W.dtype, x + t * in, in);
         });
         return;
     }
@@ -80,16 +112,20 @@ void linear(const WeightView& W, const float* x, int64_t T, float* y, int thread
                     static_cast<int>(in), 0.0f, y, static_cast<int>(out));
         return;
     }
+    // Rows converted per sgemm. The buffer is kept between calls: fresh pages would be faulted in
+    // on every call, which costs more than the product of a short prompt.
     const int64_t block = 512;
-    std::vector<float> w32(std::min(block, out) * in);
+    thread_local std::vector<float> w32;
+    if (w32.size() < static_cast<size_t>(std::min(block, out) * in)) w32.resize(std::min(block, out) * in);
+    float* buffer = w32.data();  // the calling thread's buffer, also for the workers below
     const size_t esize = dtype_size(W.dtype);
     for (int64_t b = 0; b < out; b += block) {
         const int64_t n = std::min(block, out - b);
         parallel_for(n, 64, threads, [&](int64_t r0, int64_t r1) {
-            convert_to_f32(W.dtype, W.data + (b + r0) * in * esize, w32.data() + r0 * in, (r1 - r0) * in);
+            convert_to_f32(W.dtype, W.data + (b + r0) * in * esize, buffer + r0 * in, (r1 - r0) * in);
         });
         cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(T), static_cast<int>(n),
-                    static_cast<int>(in), 1.0f, x, static_cast<int>(in), w32.data(), static_cast<int>(in), 0.0f, y + b,
+                    static_cast<int>(in), 1.0f, x, static_cast<int>(in), buffer, static_cast<int>(in), 0.0f, y + b,
                     static_cast<int>(out));
     }
 }
