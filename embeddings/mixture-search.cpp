@@ -4,23 +4,13 @@
 #include <cmath>
 #include <unordered_map>
 
+#include "core/dot.h"
 #include "core/threads.h"
 
 namespace interp {
 
 namespace {
 
-// A float dot product in 16 independent lanes, which the compiler turns into vector code.
-float dot(const float* a, const float* b, int64_t n) {
-    float lanes[16] = {};
-    int64_t i = 0;
-    for (; i + 16 <= n; i += 16)
-        for (int l = 0; l < 16; ++l) lanes[l] += a[i + l] * b[i + l];
-    float s = 0;
-    for (float l : lanes) s += l;
-    for (; i < n; ++i) s += a[i] * b[i];
-    return s;
-}
 
 double norm_of(const float* q, int64_t n) {
     double q2 = 0;
@@ -70,7 +60,7 @@ std::vector<Hit> rerank_exact(const MixtureRows& m, const TokenEmbeddings& e, co
             auto it = token_score.find(w);
             if (it == token_score.end()) {
                 e.row(w, row.data());
-                const float s = dot(row.data(), q, e.dim);
+                const float s = dot_f32(row.data(), q, e.dim);
                 it = token_score.emplace(w, q_norm > 0 ? static_cast<float>(s / q_norm) : 0.0f).first;
             }
             mixed += double(m.probs[n * m.k + j]) * it->second;
@@ -89,7 +79,7 @@ std::vector<Hit> exact_search(const MixtureRows& m, const TokenEmbeddings& e, co
         std::vector<float> row(e.dim);
         for (int64_t w = b; w < end; ++w) {
             e.row(w, row.data());
-            token_scores[w] = q_norm > 0 ? static_cast<float>(dot(row.data(), q, e.dim) / q_norm) : 0.0f;
+            token_scores[w] = q_norm > 0 ? static_cast<float>(dot_f32(row.data(), q, e.dim) / q_norm) : 0.0f;
         }
     });
     mixture_cosines(m, token_scores.data(), cosines.data(), threads);

@@ -8,23 +8,13 @@
 #include <immintrin.h>
 
 #include "core/error.h"
+#include "core/dot.h"
 #include "core/threads.h"
 
 namespace interp {
 
 namespace {
 
-// A float dot product in 16 independent lanes, which the compiler turns into vector code.
-float dot(const float* a, const float* b, int64_t n) {
-    float lanes[16] = {};
-    int64_t i = 0;
-    for (; i + 16 <= n; i += 16)
-        for (int l = 0; l < 16; ++l) lanes[l] += a[i + l] * b[i + l];
-    float s = 0;
-    for (float l : lanes) s += l;
-    for (; i < n; ++i) s += a[i] * b[i];
-    return s;
-}
 
 // A row of weights in their stored dtype dotted with f32 x, converting in registers: the decoding
 // path reads each weight once, so this runs at the speed memory delivers the row.
@@ -49,7 +39,7 @@ float dot_row(const uint8_t* row, DType dtype, const float* x, int64_t n) {
     if (i < n) {
         std::vector<float> tail(n - i);
         convert_to_f32(dtype, row + i * dtype_size(dtype), tail.data(), n - i);
-        s += dot(tail.data(), x + i, n - i);
+        s += dot_f32(tail.data(), x + i, n - i);
     }
     return s;
 }
@@ -100,7 +90,7 @@ void linear(const WeightView& W, const float* x, int64_t T, float* y, int thread
         parallel_for(out, 64, threads, [&](int64_t b, int64_t e) {
             for (int64_t o = b; o < e; ++o)
                 for (int64_t t = 0; t < T; ++t)
-                    y[t * out + o] = direct ? dot(reinterpret_cast<const float*>(W.data) + o * in, x + t * in, in)
+                    y[t * out + o] = direct ? dot_f32(reinterpret_cast<const float*>(W.data) + o * in, x + t * in, in)
                                             : dot_row(W.data + o * row_bytes, W.dtype, x + t * in, in);
         });
         return;
@@ -202,7 +192,7 @@ std::vector<float> Engine::forward(EngineState& st, const std::vector<int64_t>& 
                 const float* qv = q.data() + (t * nh + head) * hd;
                 float m = -INFINITY;
                 for (int64_t s = 0; s < len; ++s) {
-                    scores[s] = dot(qv, keys.data() + s * kvdim + kvh * hd, hd) * scale;
+                    scores[s] = dot_f32(qv, keys.data() + s * kvdim + kvh * hd, hd) * scale;
                     m = std::max(m, scores[s]);
                 }
                 double sum = 0;
