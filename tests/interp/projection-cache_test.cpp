@@ -95,8 +95,10 @@ TEST_CASE("projection cache: killed mid-run, --resume gives a bit-identical file
     const std::string command = test::quote(INTERP_BINARY) + " project " + test::quote((dir / "m").string()) +
                                 " --kernel f32 --quiet --out " + test::quote(out.string());
     // Start a run and SIGKILL it once its second layer is saved.
-    auto killed = test::run("(" + command + " & pid=$!; while [ ! -e " + test::quote((parts / "layer-00001.safetensors").string()) +
-                            " ]; do sleep 0.01; done; kill -9 $pid; wait $pid; echo killed)");
+    // (The wait is bounded, so a run that fails early cannot hang the test.)
+    auto killed = test::run("(" + command + " & pid=$!; for i in $(seq 6000); do [ -e " +
+                            test::quote((parts / "layer-00001.safetensors").string()) +
+                            " ] && break; sleep 0.01; done; kill -9 $pid; wait $pid; echo killed)");
     CHECK(killed.out.find("killed") != std::string::npos);
     CHECK_FALSE(test::fs::exists(out));
     REQUIRE(test::fs::exists(parts / "layer-00000.safetensors"));
