@@ -72,6 +72,21 @@ target_include_directories(interp_neurons PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(interp_neurons PUBLIC interp_model interp_embeddings PRIVATE ${BLAS_LIBRARIES} Threads::Threads)
 target_compile_definitions(interp_neurons PRIVATE INTERP_CONCEPTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/concepts")
 
+# reports/: HTML pages with PLplot figures (core; reads candidates and neuron sets as JSON).
+pkg_check_modules(PLPLOT REQUIRED IMPORTED_TARGET plplot)
+find_path(MUSTACHE_INCLUDE_DIR kainjow/mustache.hpp REQUIRED)
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/report-template.cpp
+  COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_CURRENT_SOURCE_DIR}/reports/report.html.mustache
+          -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/report-template.cpp -P ${CMAKE_CURRENT_SOURCE_DIR}/reports/embed-template.cmake
+  DEPENDS reports/report.html.mustache reports/embed-template.cmake)
+add_library(interp_reports STATIC
+  reports/figures.cpp
+  reports/report.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/report-template.cpp)
+target_include_directories(interp_reports PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${MUSTACHE_INCLUDE_DIR})
+target_link_libraries(interp_reports PUBLIC interp_core PRIVATE PkgConfig::PLPLOT)
+
 # src/cli: the interp executable, one thin file per subcommand.
 add_executable(interp
   src/cli/main.cpp
@@ -81,8 +96,9 @@ add_executable(interp
   src/cli/match.cpp
   src/cli/filter.cpp
   src/cli/index.cpp
-  src/cli/forward.cpp)
-target_link_libraries(interp PRIVATE interp_neurons CLI11::CLI11)
+  src/cli/forward.cpp
+  src/cli/report.cpp)
+target_link_libraries(interp PRIVATE interp_neurons interp_reports CLI11::CLI11)
 
 add_subdirectory(bench)
 

@@ -34,6 +34,11 @@ echo
 echo "== interp filter --auto: drop polysemantic candidates, keep the strongest 10 -> demo/motion-set.json"
 $interp filter demo/candidates.json --auto --keep 10 --out demo/motion-set.json
 echo
+echo "== interp report: an HTML page with figures -> demo/report/index.html"
+$interp report --model "$model" --cache demo/projection.safetensors --set demo/motion-set.json --out demo/report
+echo
 echo "== interp forward: the model on a prompt, first as it is, then with the set's activations replaced"
 $interp forward "$model" --text "move the arm" --generate 4
 $interp forward "$model" --text "move the arm" --set demo/motion-set.json --mode replace --alpha 0.01 --generate 4
+echo
+echo "Open demo/report/index.html in a browser to read the neurons found."

@@ -15,6 +15,8 @@ packages=(
   # simulation and rendering
   libmujoco-dev libqhull-dev libosmesa6-dev libgl-dev libglfw3-dev libimgui-dev libstb-dev
   fonts-dejavu-core
+  # reports: figures, HTML templates, and a browser to look at them
+  libplplot-dev plplot-driver-cairo libkainjow-mustache-dev chromium
 )
 
 missing=()

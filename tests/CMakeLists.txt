@@ -23,9 +23,11 @@ add_executable(interp_tests
   embeddings/neuron-index_test.cpp
   cli/index_test.cpp
   cli/forward_test.cpp
+  reports/report_test.cpp
   cli/inspect_test.cpp
   cli/synth_test.cpp)
-target_link_libraries(interp_tests PRIVATE interp_neurons doctest::doctest)
+pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
+target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports PkgConfig::STB doctest::doctest)
 target_include_directories(interp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(interp_tests PRIVATE
   INTERP_BINARY="$<TARGET_FILE:interp>"

@@ -1,0 +1,37 @@
+// interp report: an HTML page with PNG figures from candidates or a neuron set (reports/report.h).
+#include <cstdio>
+
+#include "cli/commands.h"
+#include "core/error.h"
+#include "core/json-file.h"
+#include "interp/neuron-set.h"
+#include "interp/projection-cache.h"
+#include "reports/report.h"
+
+namespace interp::cli {
+
+void add_report_command(CLI::App& app) {
+    auto* cmd = app.add_subcommand("report", "Write an HTML report with PNG figures for candidates or a neuron set");
+    struct Options {
+        std::string cache, model, candidates, set, out;
+    };
+    static Options o;
+    cmd->add_option("--model", o.model, "The checkpoint the neurons belong to (checked against the file's fingerprint)")->required();
+    cmd->add_option("--cache", o.cache, "Projection cache (checked to belong to the model)");
+    auto* cand = cmd->add_option("--candidates", o.candidates, "Candidates file from interp match");
+    cmd->add_option("--set", o.set, "Neuron set from interp filter")->excludes(cand);
+    cmd->add_option("-o,--out", o.out, "Folder to write (index.html and *.png)")->required();
+    cmd->callback([] {
+        if (o.candidates.empty() && o.set.empty()) fail("report: give --candidates or --set");
+        const std::string path = o.set.empty() ? o.candidates : o.set;
+        const nlohmann::json j = json_read_file(path);
+        check_neuron_file(j, path, o.set.empty() ? "interp.candidates/1" : "interp.neuron_set/1");
+        Checkpoint ck(o.model);
+        check_neurons_fit(j, path, ck);
+        if (!o.cache.empty()) ProjectionCache(o.cache).check_model(ck);
+        report_write(o.out, j, path);
+        std::printf("wrote %s/index.html\n", o.out.c_str());
+    });
+}
+
+}  // namespace interp::cli

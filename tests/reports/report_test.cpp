@@ -1,0 +1,114 @@
+#include "reports/report.h"
+
+#include <cmath>
+
+#include <doctest/doctest.h>
+#include <nlohmann/json.hpp>
+#include <stb_image.h>
+
+#include "helpers.h"
+
+using namespace interp;
+using nlohmann::json;
+
+namespace {
+
+// A candidates file written by hand, with token pieces that need escaping.
+json fixture() {
+    json neurons = json::array();
+    const char* pieces[] = {"<b>bold</b>", "&amp;", "\"quoted\"", "it's", "\xc3\xa9t\xc3\xa9\xe2\x96\x81"};
+    for (int i = 0; i < 12; ++i) {
+        json top = json::array();
+        for (int t = 0; t < 5; ++t)
+            top.push_back({{"id", t}, {"piece", pieces[(i + t) % 5]}, {"p", 0.5 / (t + 1)}, {"on_concept", t == 0}});
+        neurons.push_back({{"rank", i + 1}, {"layer", 2 + i % 6}, {"index", 10 * i}, {"flat", (2 + i % 6) * 128 + 10 * i},
+                           {"matched_token", i % 2 ? "up" : "down"}, {"cosine", 1.0 - 0.05 * i},
+                           {"cosines", {{"\xe2\x96\x81up", 0.9 - 0.05 * i}, {"\xe2\x96\x81" "down", 0.1 + 0.05 * i}}},
+                           {"purity", 0.9}, {"suggested", i < 4 ? "keep" : "reject"}, {"top_tokens", top}});
+    }
+    return {{"schema", "interp.candidates/1"},
+            {"model", {{"fingerprint", "xxh3:0123"}, {"dir", "/models/m"}, {"layers", 8}, {"d_model", 32}, {"d_ff", 128}}},
+            {"concept", {{"name", "motion"}, {"words", {"up", "down"}}}},
+            {"neurons", neurons}};
+}
+
+// Decodes a PNG and returns the variance of its pixel values (0 for a blank image).
+double pixel_variance(const std::string& path, int& w, int& h) {
+    int channels = 0;
+    unsigned char* px = stbi_load(path.c_str(), &w, &h, &channels, 3);
+    REQUIRE_MESSAGE(px, path);
+    double sum = 0, sum2 = 0;
+    const size_t n = static_cast<size_t>(w) * h * 3;
+    for (size_t i = 0; i < n; ++i) sum += px[i], sum2 += double(px[i]) * px[i];
+    stbi_image_free(px);
+    return sum2 / n - (sum / n) * (sum / n);
+}
+
+json check_html(const test::fs::path& page) {
+    auto r = test::run(std::string(INTERP_PYTHON) + " " + test::quote(INTERP_TESTS_DIR "/reports/check_html.py") + " " +
+                       test::quote(page.string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    return json::parse(r.out);
+}
+
+}  // namespace
+
+TEST_CASE("report: well-formed HTML, every figure present at its stated size and not blank, tokens escaped") {
+    test::TempDir dir;
+    const auto out = dir / "report";
+    report_write(out.string(), fixture(), "candidates.json");
+    const json page = check_html(out / "index.html");
+    CHECK_MESSAGE(page["ok"] == true, page["errors"].dump());
+    REQUIRE(page["images"].size() == 2);
+    for (const auto& img : page["images"]) {
+        int w = 0, h = 0;
+        const double variance = pixel_variance((out / img["src"].get<std::string>()).string(), w, h);
+        CHECK(std::to_string(w) == img["width"].get<std::string>());
+        CHECK(std::to_string(h) == img["height"].get<std::string>());
+        CHECK(variance > 100.0);
+    }
+    const std::string html = test::read_file(out / "index.html");
+    CHECK(html.find("&lt;b&gt;bold&lt;/b&gt;") != std::string::npos);
+    CHECK(html.find("<b>bold") == std::string::npos);
+    CHECK(html.find("&amp;amp;") != std::string::npos);
+    CHECK(html.find("&quot;quoted&quot;") != std::string::npos);
+    CHECK(html.find("it&apos;s") != std::string::npos);
+    CHECK(html.find("\xc3\xa9t\xc3\xa9") != std::string::npos);  // UTF-8 kept as is (the page says utf-8)
+    const std::string text = page["text"];
+    CHECK(text.find("<b>bold</b>") != std::string::npos);  // and a browser shows the piece as written
+    CHECK(text.find("layer 7 · neuron 50") != std::string::npos);
+}
+
+TEST_CASE("report: the folder appears whole, replaces an older report, and never overwrites other files") {
+    test::TempDir dir;
+    const auto out = dir / "report";
+    report_write(out.string(), fixture(), "c.json");
+    report_write(out.string(), fixture(), "c.json");  // replacing a report is fine
+    CHECK(test::fs::exists(out / "index.html"));
+    test::fs::create_directory(dir / "mine");
+    test::write_file(dir / "mine" / "notes.txt", "keep me");
+    CHECK(test::error_of([&] { report_write((dir / "mine").string(), fixture(), "c.json"); })
+              .find("exists and holds something other than a report") != std::string::npos);
+    CHECK(test::read_file(dir / "mine" / "notes.txt") == "keep me");
+    json bad = fixture();
+    bad["schema"] = "interp.something/1";
+    CHECK(test::error_of([&] { report_write((dir / "x").string(), bad, "c.json"); }).find("c.json: schema") == 0);
+    CHECK_FALSE(test::fs::exists(dir / "x"));
+}
+
+TEST_CASE("report: a headless Chromium screenshot of a report shows the page") {
+    if (test::run("command -v chromium").status != 0) {
+        MESSAGE("skipped: chromium is not installed (scripts/setup.sh installs it)");
+        return;
+    }
+    test::TempDir dir;
+    report_write((dir / "report").string(), fixture(), "candidates.json");
+    const auto shot = dir / "shot.png";
+    auto r = test::run(test::quote(INTERP_TESTS_DIR "/../scripts/screenshot.sh") + " " +
+                       test::quote((dir / "report" / "index.html").string()) + " " + test::quote(shot.string()) + " 1200x1600");
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    int w = 0, h = 0;
+    CHECK(pixel_variance(shot.string(), w, h) > 100.0);
+    CHECK(w == 1200);
+    CHECK(h == 1600);
+}
