@@ -1,6 +1,7 @@
 #include "interp/neuron-set.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <map>
 #include <utility>
 
@@ -18,6 +19,12 @@ nlohmann::ordered_json model_json(const Checkpoint& ck) {
 }
 
 std::string neuron_name(int64_t layer, int64_t index) { return cat(layer, ":", index); }
+
+std::string fixed3(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.3f", v);
+    return buf;
+}
 
 }  // namespace
 
@@ -140,7 +147,7 @@ nlohmann::ordered_json filter_candidates(const nlohmann::json& cand, const std::
             const bool keep = n.value("suggested", "reject") == "keep";
             const auto& mp = cand.value("parameters", nlohmann::json::object());
             decision = keep ? "keep" : "reject";
-            reason = cat("automatic: purity ", n.value("purity", 0.0), ", cosine ", n.value("cosine", 0.0),
+            reason = cat("automatic: purity ", fixed3(n.value("purity", 0.0)), ", cosine ", fixed3(n.value("cosine", 0.0)),
                          keep ? " (both at or above" : " (keeping needs", " purity ", mp.value("keep_purity", 0.0),
                          " and cosine ", mp.value("keep_cosine", 0.0), ")");
             by = "auto";
