@@ -82,6 +82,7 @@ add_custom_command(
   DEPENDS reports/report.html.mustache reports/embed-template.cmake)
 add_library(interp_reports STATIC
   reports/figures.cpp
+  reports/steering.cpp
   reports/report.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/report-template.cpp)
 target_include_directories(interp_reports PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${MUSTACHE_INCLUDE_DIR})

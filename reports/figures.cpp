@@ -31,6 +31,29 @@ void begin(const std::string& path, int width, int height) {
     pladv(0);
 }
 
+// Distinct line colours (cmap0 indices 4..), set on the current page.
+const int kPalette[][3] = {{52, 101, 164}, {204, 0, 0}, {78, 154, 6}, {245, 121, 0}, {117, 80, 123}, {193, 125, 17}, {0, 0, 0}, {85, 87, 83}};
+
+void set_palette() {
+    for (int i = 0; i < 8; ++i) plscol0(4 + i, kPalette[i][0], kPalette[i][1], kPalette[i][2]);
+}
+
+// Axis ranges covering every series, with a margin.
+void ranges(const std::vector<Series>& series, double& x0, double& x1, double& y0, double& y1) {
+    x0 = y0 = 1e300;
+    x1 = y1 = -1e300;
+    for (const auto& s : series)
+        for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
+            x0 = std::min(x0, s.x[i]), x1 = std::max(x1, s.x[i]);
+            y0 = std::min(y0, s.y[i]), y1 = std::max(y1, s.y[i]);
+        }
+    if (x0 > x1) x0 = 0, x1 = 1, y0 = 0, y1 = 1;
+    if (x1 - x0 < 1e-12) x0 -= 0.5, x1 += 0.5;
+    if (y1 - y0 < 1e-12) y0 -= 0.5, y1 += 0.5;
+    const double pad = 0.06 * (y1 - y0);
+    y0 -= pad, y1 += pad;
+}
+
 void end(const std::string& path) {
     plend();
     if (!std::filesystem::exists(path) || std::filesystem::file_size(path) == 0)
@@ -105,6 +128,84 @@ Figure figure_heatmap(const std::string& dir, const std::string& file, const std
     plcol0(1);
     plbox("bc", 0, 0, "bcmstv", 0, 0);
     plmtex("r", 4.5, 0.5, 0.5, "cosine");
+    end(path);
+    return fig;
+}
+
+Figure figure_lines(const std::string& dir, const std::string& file, const std::vector<Series>& series,
+                    const std::string& x_label, const std::string& y_label, const std::string& title) {
+    std::lock_guard<std::mutex> lock(plplot_mutex);
+    const Figure fig{file, 760, 380};
+    const std::string path = (std::filesystem::path(dir) / file).string();
+    begin(path, fig.width, fig.height);
+    set_palette();
+    double x0, x1, y0, y1;
+    ranges(series, x0, x1, y0, y1);
+    plvpor(0.1, 0.72, 0.14, 0.88);
+    plwind(x0, x1, y0, y1);
+    plcol0(3);
+    plbox("g", 0, 0, "g", 0, 0);
+    plcol0(1);
+    plbox("bcnst", 0, 0, "bcnstv", 0, 0);
+    pllab(x_label.c_str(), y_label.c_str(), title.c_str());
+    std::vector<PLINT> opts, colours, styles;
+    std::vector<PLFLT> widths;
+    std::vector<const char*> texts;
+    for (size_t i = 0; i < series.size(); ++i) {
+        const int colour = 4 + (series[i].colour >= 0 ? series[i].colour : static_cast<int>(i)) % 8;
+        plcol0(colour);
+        plwidth(2.0);
+        const auto& s = series[i];
+        plline(static_cast<PLINT>(std::min(s.x.size(), s.y.size())), s.x.data(), s.y.data());
+        opts.push_back(PL_LEGEND_LINE);
+        colours.push_back(colour);
+        styles.push_back(1);
+        widths.push_back(2.0);
+        texts.push_back(s.label.c_str());
+    }
+    plwidth(1.0);
+    if (!series.empty()) {
+        PLFLT w, h;
+        std::vector<PLINT> text_colours(series.size(), 1);
+        pllegend(&w, &h, PL_LEGEND_BACKGROUND | PL_LEGEND_BOUNDING_BOX, PL_POSITION_RIGHT | PL_POSITION_OUTSIDE,
+                 0.02, 0.0, 0.08, 0, 1, 1, 0, 0, static_cast<PLINT>(series.size()), opts.data(), 1.0, 0.8, 2.0, 0.0,
+                 text_colours.data(), texts.data(), nullptr, nullptr, nullptr, nullptr, colours.data(), styles.data(),
+                 widths.data(), nullptr, nullptr, nullptr, nullptr);
+    }
+    end(path);
+    return fig;
+}
+
+Figure figure_points(const std::string& dir, const std::string& file, const std::vector<Series>& points,
+                     const std::string& x_label, const std::string& y_label, const std::string& title) {
+    std::lock_guard<std::mutex> lock(plplot_mutex);
+    const Figure fig{file, 640, 400};
+    const std::string path = (std::filesystem::path(dir) / file).string();
+    begin(path, fig.width, fig.height);
+    set_palette();
+    double x0, x1, y0, y1;
+    ranges(points, x0, x1, y0, y1);
+    const double xpad = 0.12 * (x1 - x0);
+    plvpor(0.12, 0.95, 0.14, 0.88);
+    const double ylo = std::min(y0, 0.0), yhi = std::max(y1, 1.0) * 1.08;
+    plwind(x0 - xpad, x1 + xpad, ylo, yhi);
+    plcol0(3);
+    plbox("g", 0, 0, "g", 0, 0);
+    plcol0(1);
+    plbox("bcnst", 0, 0, "bcnstv", 0, 0);
+    pllab(x_label.c_str(), y_label.c_str(), title.c_str());
+    for (size_t i = 0; i < points.size(); ++i) {
+        if (points[i].x.empty() || points[i].y.empty()) continue;
+        plcol0(4 + (points[i].colour >= 0 ? points[i].colour : static_cast<int>(i)) % 8);
+        plssym(0, 1.6);
+        plpoin(1, points[i].x.data(), points[i].y.data(), 17);  // a filled circle
+        // Labels beside the points, alternately above and below, so neighbours do not collide.
+        plcol0(1);
+        const double dy = (i % 2 ? -0.06 : 0.035) * (yhi - ylo);
+        const bool right_half = points[i].x[0] > 0.5 * (x0 + x1);  // labels grow away from the nearer edge
+        const double dx = (right_half ? -0.01 : 0.01) * (x1 - x0 + 2 * xpad);
+        plptex(points[i].x[0] + dx, points[i].y[0] + dy, 1, 0, right_half ? 1.0 : 0.0, points[i].label.c_str());
+    }
     end(path);
     return fig;
 }

@@ -21,4 +21,17 @@ Figure figure_heatmap(const std::string& dir, const std::string& file, const std
                       const std::vector<std::string>& row_labels, const std::vector<std::string>& col_labels,
                       const std::string& title, double lo, double hi);
 
+// One line per series over a shared x axis, with a legend.
+struct Series {
+    std::string label;
+    std::vector<double> x, y;
+    int colour = -1;  // palette index, so one method keeps its colour across figures; -1: by position
+};
+Figure figure_lines(const std::string& dir, const std::string& file, const std::vector<Series>& series,
+                    const std::string& x_label, const std::string& y_label, const std::string& title);
+
+// Labelled points (one per series, its x[0], y[0]).
+Figure figure_points(const std::string& dir, const std::string& file, const std::vector<Series>& points,
+                     const std::string& x_label, const std::string& y_label, const std::string& title);
+
 }  // namespace interp

@@ -10,6 +10,7 @@
 #include "core/atomic-file.h"
 #include "core/error.h"
 #include "reports/figures.h"
+#include "reports/steering.h"
 
 namespace fs = std::filesystem;
 using kainjow::mustache::data;
@@ -46,7 +47,8 @@ struct FolderGuard {
 
 }  // namespace
 
-void report_write(const std::string& out_dir, const nlohmann::json& j, const std::string& path, const ReportParams& params) {
+void report_write(const std::string& out_dir, const nlohmann::json& j, const std::string& path,
+                  const std::vector<EvalFile>& evals, const ReportParams& params) {
     const std::string schema = j.value("schema", "");
     const bool is_set = schema == "interp.neuron_set/1";
     if (!is_set && schema != "interp.candidates/1")
@@ -107,7 +109,48 @@ void report_write(const std::string& out_dir, const nlohmann::json& j, const std
     page.set("histogram", figure_data(histogram));
     page.set("heatmap", figure_data(heatmap));
     page.set("heatmap_count", std::to_string(columns));
-    page.set("steering_note", "No evaluation results were given (steering evaluation is not part of this report yet).");
+    kainjow::mustache::list steering;
+    for (size_t i = 0; i < evals.size(); ++i) {
+        const SteeringSection sec = steering_section(evals[i].first, evals[i].second, temp.string(), cat("steer", i + 1));
+        data d;
+        d.set("concept", sec.concept_name);
+        d.set("source", sec.source);
+        kainjow::mustache::list tables, figures;
+        for (const auto& t : sec.tables) {
+            data td;
+            td.set("suite", t.suite);
+            kainjow::mustache::list columns, rows;
+            for (const auto& c : t.columns) {
+                data cd;
+                cd.set("name", c);
+                columns.push_back(cd);
+            }
+            for (const auto& r : t.rows) {
+                data rd;
+                rd.set("method", r[0]);
+                kainjow::mustache::list cells;
+                for (size_t k = 1; k < r.size(); ++k) {
+                    data cell;
+                    cell.set("text", r[k]);
+                    cells.push_back(cell);
+                }
+                rd.set("cells", cells);
+                rows.push_back(rd);
+            }
+            td.set("columns", columns);
+            td.set("rows", rows);
+            tables.push_back(td);
+        }
+        for (size_t f = 0; f < sec.figures.size(); ++f) {
+            data fd = figure_data(sec.figures[f]);
+            fd.set("caption", sec.captions[f]);
+            figures.push_back(fd);
+        }
+        d.set("tables", tables);
+        d.set("figures", figures);
+        steering.push_back(d);
+    }
+    if (!steering.empty()) page.set("steering", steering);
     page.set("version", "0.1.0");
 
     kainjow::mustache::list rows;

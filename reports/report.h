@@ -1,11 +1,14 @@
 // interp report: a self-contained HTML page (index.html, inline CSS, a few lines of vanilla JS
 // to sort the table) with PNG figures beside it, from a candidates or neuron-set file: overview
 // figures (candidates per layer, concept-token x neuron cosine heat map), a sortable neuron table
-// and a card per neuron (decision, reason, purity, cosines, top tokens with probability bars).
+// and a card per neuron (decision, reason, purity, cosines, top tokens with probability bars),
+// and, given evaluation results, the steering section (tables in the paper's format, figures).
 // The page is rendered from reports/report.html.mustache, built into the binary.
 #pragma once
 
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -17,8 +20,11 @@ struct ReportParams {
 
 // Writes OUT_DIR/index.html and its figures, atomically (a folder built beside OUT_DIR and renamed
 // into place; an existing report there is replaced, any other non-empty folder refused).
-// `neurons_file` is an interp.candidates/1 or interp.neuron_set/1 JSON read from `path`.
+// `neurons_file` is an interp.candidates/1 or interp.neuron_set/1 JSON read from `path`; `evals`
+// are evaluation results (interp.eval/1, reports/steering.h) with their paths, for the steering
+// section.
+using EvalFile = std::pair<nlohmann::json, std::string>;
 void report_write(const std::string& out_dir, const nlohmann::json& neurons_file, const std::string& path,
-                  const ReportParams& params = {});
+                  const std::vector<EvalFile>& evals = {}, const ReportParams& params = {});
 
 }  // namespace interp

@@ -14,12 +14,14 @@ void add_report_command(CLI::App& app) {
     auto* cmd = app.add_subcommand("report", "Write an HTML report with PNG figures for candidates or a neuron set");
     struct Options {
         std::string cache, model, candidates, set, out;
+        std::vector<std::string> evals;
     };
     static Options o;
     cmd->add_option("--model", o.model, "The checkpoint the neurons belong to (checked against the file's fingerprint)")->required();
     cmd->add_option("--cache", o.cache, "Projection cache (checked to belong to the model)");
     auto* cand = cmd->add_option("--candidates", o.candidates, "Candidates file from interp match");
     cmd->add_option("--set", o.set, "Neuron set from interp filter")->excludes(cand);
+    cmd->add_option("--eval", o.evals, "Evaluation results (interp.eval/1) for the steering section; repeatable");
     cmd->add_option("-o,--out", o.out, "Folder to write (index.html and *.png)")->required();
     cmd->callback([] {
         if (o.candidates.empty() && o.set.empty()) fail("report: give --candidates or --set");
@@ -29,7 +31,9 @@ void add_report_command(CLI::App& app) {
         Checkpoint ck(o.model);
         check_neurons_fit(j, path, ck);
         if (!o.cache.empty()) ProjectionCache(o.cache).check_model(ck);
-        report_write(o.out, j, path);
+        std::vector<EvalFile> evals;
+        for (const auto& e : o.evals) evals.emplace_back(json_read_file(e), e);
+        report_write(o.out, j, path, evals);
         std::printf("wrote %s/index.html\n", o.out.c_str());
     });
 }

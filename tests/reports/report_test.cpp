@@ -32,6 +32,27 @@ json fixture() {
             {"neurons", neurons}};
 }
 
+// Evaluation results written by hand in the interp.eval/1 schema: height steering, two suites, four
+// methods, three episodes each, 80 control steps of 0.05 s.
+json eval_fixture() {
+    json episodes = json::array();
+    const std::vector<std::pair<std::string, double>> methods = {{"none", 0.12}, {"static C=10", 0.30}, {"PID", 0.24}, {"PPO λ=200", 0.26}};
+    for (const char* suite : {"spatial", "goal"})
+        for (const auto& [method, level] : methods)
+            for (int seed = 0; seed < 3; ++seed) {
+                std::vector<double> h, a;
+                for (int t = 0; t < 80; ++t) {
+                    h.push_back(0.12 + (level - 0.12) * (1 - std::exp(-t / 15.0)) + 0.01 * std::sin(t + seed));
+                    a.push_back(method == "none" ? 0.0 : method == "static C=10" ? 10.0 : 20.0 * std::exp(-t / 30.0) + 2 * seed);
+                }
+                json trace = {{"height_m", h}};
+                if (method != "none") trace["alpha"] = a;
+                episodes.push_back({{"suite", suite}, {"task", seed}, {"seed", seed}, {"method", method},
+                                    {"success", method == "none" || seed != 0}, {"trace", trace}});
+            }
+    return {{"schema", "interp.eval/1"}, {"concept", "height"}, {"dt_s", 0.05}, {"height_threshold_m", 0.2}, {"episodes", episodes}};
+}
+
 // Decodes a PNG and returns the variance of its pixel values (0 for a blank image).
 double pixel_variance(const std::string& path, int& w, int& h) {
     int channels = 0;
@@ -56,10 +77,10 @@ json check_html(const test::fs::path& page) {
 TEST_CASE("report: well-formed HTML, every figure present at its stated size and not blank, tokens escaped") {
     test::TempDir dir;
     const auto out = dir / "report";
-    report_write(out.string(), fixture(), "candidates.json");
+    report_write(out.string(), fixture(), "candidates.json", {{eval_fixture(), "eval.json"}});
     const json page = check_html(out / "index.html");
     CHECK_MESSAGE(page["ok"] == true, page["errors"].dump());
-    REQUIRE(page["images"].size() == 2);
+    REQUIRE(page["images"].size() == 5);  // histogram, heat map, height over time, alpha over time, trade-off
     for (const auto& img : page["images"]) {
         int w = 0, h = 0;
         const double variance = pixel_variance((out / img["src"].get<std::string>()).string(), w, h);
@@ -77,6 +98,40 @@ TEST_CASE("report: well-formed HTML, every figure present at its stated size and
     const std::string text = page["text"];
     CHECK(text.find("<b>bold</b>") != std::string::npos);  // and a browser shows the piece as written
     CHECK(text.find("layer 7 · neuron 50") != std::string::npos);
+    // The steering tables in the paper's format.
+    CHECK(text.find("suite spatial") != std::string::npos);
+    CHECK(text.find("suite goal") != std::string::npos);
+    CHECK(html.find("<th class=\"num\">AAT (m·s)</th>") != std::string::npos);
+    CHECK(html.find("<td>PID</td>") != std::string::npos);
+    CHECK(text.find("± ") != std::string::npos);
+}
+
+TEST_CASE("report: steering metrics follow CTRL-STEER's definitions") {
+    // One episode: height 0.1 m for 10 steps then 0.3 m for 10 steps, dt 0.1 s, threshold 0.2 m.
+    std::vector<double> h(10, 0.1);
+    h.insert(h.end(), 10, 0.3);
+    json eval = {{"schema", "interp.eval/1"}, {"concept", "height"}, {"dt_s", 0.1}, {"height_threshold_m", 0.2},
+                 {"episodes", {{{"suite", "s"}, {"method", "PID"}, {"success", true}, {"trace", {{"height_m", h}, {"alpha", h}}}}}}};
+    test::TempDir dir;
+    report_write((dir / "r").string(), fixture(), "c.json", {{eval, "e.json"}});
+    const std::string html = test::read_file(dir / "r" / "index.html");
+    CHECK(html.find("<td class=\"num\">0.200 ± 0.000</td>") != std::string::npos);  // mean height
+    CHECK(html.find("<td class=\"num\">0.300 ± 0.000</td>") != std::string::npos);  // 95th percentile
+    CHECK(html.find("<td class=\"num\">0.100 ± 0.000</td>") != std::string::npos);  // AAT: 10 steps x 0.1 m x 0.1 s
+    CHECK(html.find("<td class=\"num\">100 ± 0</td>") != std::string::npos);        // success rate
+    // Speed: SAT is the mean excess over 20 cm/s of the steps above it.
+    json speed = {{"schema", "interp.eval/1"}, {"concept", "speed"}, {"dt_s", 0.05},
+                  {"episodes", {{{"suite", "s"}, {"method", "static"}, {"success", false},
+                                 {"trace", {{"speed_cm_s", {10.0, 25.0, 35.0, 15.0}}}}}}}};
+    report_write((dir / "r2").string(), fixture(), "c.json", {{speed, "s.json"}});
+    const std::string html2 = test::read_file(dir / "r2" / "index.html");
+    CHECK(html2.find("<td class=\"num\">21.2 ± 0.0</td>") != std::string::npos);  // mean speed (21.25 rounded)
+    CHECK(html2.find("<td class=\"num\">10.0 ± 0.0</td>") != std::string::npos);  // SAT = mean(5, 15)
+    json bad = eval;
+    bad["episodes"][0].erase("trace");
+    CHECK(test::error_of([&] { report_write((dir / "r3").string(), fixture(), "c.json", {{bad, "bad.json"}}); })
+              .find("bad.json: episodes[0]: needs 'suite', 'method', 'success' and 'trace'") == 0);
+    CHECK_FALSE(test::fs::exists(dir / "r3"));
 }
 
 TEST_CASE("report: the folder appears whole, replaces an older report, and never overwrites other files") {
@@ -87,7 +142,7 @@ TEST_CASE("report: the folder appears whole, replaces an older report, and never
     CHECK(test::fs::exists(out / "index.html"));
     test::fs::create_directory(dir / "mine");
     test::write_file(dir / "mine" / "notes.txt", "keep me");
-    CHECK(test::error_of([&] { report_write((dir / "mine").string(), fixture(), "c.json"); })
+    CHECK(test::error_of([&] { report_write((dir / "mine").string(), fixture(), "c.json", {}); })
               .find("exists and holds something other than a report") != std::string::npos);
     CHECK(test::read_file(dir / "mine" / "notes.txt") == "keep me");
     json bad = fixture();
