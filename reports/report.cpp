@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
-#include <unistd.h>
 
 #include <kainjow/mustache.hpp>
 
@@ -36,14 +35,6 @@ data figure_data(const Figure& f) {
     return d;
 }
 
-// Removes a folder on scope exit unless released.
-struct FolderGuard {
-    fs::path path;
-    ~FolderGuard() {
-        std::error_code ec;
-        if (!path.empty()) fs::remove_all(path, ec);
-    }
-};
 
 }  // namespace
 
@@ -60,9 +51,8 @@ void report_write(const std::string& out_dir, const nlohmann::json& j, const std
     const fs::path out = fs::absolute(out_dir).lexically_normal();
     if (fs::exists(out) && !fs::is_empty(out) && !fs::exists(out / "index.html"))
         fail(out_dir, ": exists and holds something other than a report; choose another --out");
-    const fs::path temp = out.parent_path() / cat(".", out.filename().string(), ".tmp-", ::getpid());
-    fs::create_directories(temp);
-    FolderGuard guard{temp};
+    AtomicFolder folder(out.string());
+    const fs::path temp = folder.path();
 
     // Figures.
     const int layers = model.value("layers", 0);
@@ -197,9 +187,7 @@ void report_write(const std::string& out_dir, const nlohmann::json& j, const std
     if (!tmpl.is_valid()) fail("report: the page template is invalid: ", tmpl.error_message());
     write_file_atomic((temp / "index.html").string(), tmpl.render(page));
 
-    if (fs::exists(out)) fs::remove_all(out);
-    fs::rename(temp, out);
-    guard.path.clear();
+    folder.commit();
 }
 
 }  // namespace interp

@@ -2,6 +2,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
 #include <unistd.h>
 
 #include "core/error.h"
@@ -45,6 +46,41 @@ void write_file_atomic(const std::string& path, std::string_view content) {
     AtomicFile out(path);
     out.write(content);
     out.commit();
+}
+
+AtomicFolder::AtomicFolder(const std::string& target) {
+    namespace fs = std::filesystem;
+    const fs::path out = fs::absolute(target).lexically_normal();
+    target_ = out.string();
+    temp_ = (out.parent_path() / cat(".", out.filename().string(), ".tmp-", ::getpid())).string();
+    std::error_code ec;
+    fs::remove_all(temp_, ec);
+    fs::create_directories(temp_, ec);
+    if (ec) fail(target, ": cannot create a folder beside it: ", ec.message());
+}
+
+AtomicFolder::~AtomicFolder() {
+    if (committed_) return;
+    std::error_code ec;
+    std::filesystem::remove_all(temp_, ec);
+}
+
+void AtomicFolder::commit() {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    if (fs::exists(target_)) {
+        // Move the old folder aside first, so that a failure leaves one of the two in place.
+        const std::string old = temp_ + ".old";
+        fs::rename(target_, old, ec);
+        if (ec) fail(target_, ": cannot replace it: ", ec.message());
+        fs::rename(temp_, target_, ec);
+        if (ec) fail(target_, ": cannot move the new folder into place: ", ec.message());
+        fs::remove_all(old, ec);
+    } else {
+        fs::rename(temp_, target_, ec);
+        if (ec) fail(target_, ": cannot move the new folder into place: ", ec.message());
+    }
+    committed_ = true;
 }
 
 }  // namespace interp

@@ -31,4 +31,22 @@ private:
 // Writes `content` to `path` atomically.
 void write_file_atomic(const std::string& path, std::string_view content);
 
+// A folder that appears whole or not at all: its contents are written into a temporary folder
+// beside the target (path()), which commit() renames into place, replacing an existing target.
+// Without commit() the temporary is removed.
+class AtomicFolder {
+public:
+    explicit AtomicFolder(const std::string& target);  // throws Error if the temporary cannot be made
+    ~AtomicFolder();
+    AtomicFolder(const AtomicFolder&) = delete;
+    AtomicFolder& operator=(const AtomicFolder&) = delete;
+
+    const std::string& path() const { return temp_; }
+    void commit();
+
+private:
+    std::string target_, temp_;
+    bool committed_ = false;
+};
+
 }  // namespace interp

@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <thread>
-#include <unistd.h>
 
 #include <nlohmann/json.hpp>
 #include <sentencepiece_trainer.h>
@@ -181,14 +180,6 @@ void check_params(const SynthParams& p) {
                 fail("synth: neuron ", p.plants[i].layer, ":", p.plants[i].index, " is planted twice");
 }
 
-// Removes a folder on scope exit unless released.
-struct FolderGuard {
-    fs::path path;
-    ~FolderGuard() {
-        std::error_code ec;
-        if (!path.empty()) fs::remove_all(path, ec);
-    }
-};
 
 }  // namespace
 
@@ -255,9 +246,8 @@ void synth_write(const std::string& out_dir, const SynthParams& p, bool replace)
     if (fs::exists(out) && !(fs::is_directory(out) && fs::is_empty(out)) && !replace)
         fail(out_dir, ": exists and is not empty (pass --force to replace it)");
 
-    const fs::path temp = out.parent_path() / cat(".", out.filename().string(), ".tmp-", ::getpid());
-    fs::create_directories(temp);
-    FolderGuard guard{temp};
+    AtomicFolder folder(out.string());
+    const fs::path temp = folder.path();
 
     // Tokenizer first: plants name words, which must be single pieces of it.
     if (!p.quiet) std::fprintf(stderr, "synth: training a %lld-piece BPE tokenizer on generated text\n", (long long)p.vocab);
@@ -448,15 +438,7 @@ void synth_write(const std::string& out_dir, const SynthParams& p, bool replace)
     // Check what was written by reading it back as any user would, then move it into place.
     Checkpoint check(temp.string());
     (void)check;
-    if (fs::exists(out)) {
-        const fs::path old = out.parent_path() / cat(".", out.filename().string(), ".old-", ::getpid());
-        fs::rename(out, old);
-        fs::rename(temp, out);
-        fs::remove_all(old);
-    } else {
-        fs::rename(temp, out);
-    }
-    guard.path.clear();
+    folder.commit();
 }
 
 }  // namespace interp
