@@ -20,20 +20,6 @@
 using namespace interp;
 using Clock = std::chrono::steady_clock;
 
-namespace {
-
-
-
-std::vector<const WeightView*> weights(const Checkpoint& ck) {
-    std::vector<const WeightView*> v = {&ck.embed_tokens(), &ck.final_norm()};
-    for (int64_t l = 0; l < ck.config().n_layers; ++l)
-        for (int w = 0; w <= static_cast<int>(LayerWeight::down_proj); ++w) v.push_back(&ck.layer(l, LayerWeight(w)));
-    if (!ck.lm_head_tied()) v.push_back(&ck.lm_head());
-    return v;
-}
-
-}  // namespace
-
 int main(int argc, char** argv) {
     std::string dir = argc > 1 ? argv[1] : "build/bench-models/openvla-7b-2";
     if (argc <= 1 && !std::filesystem::exists(dir)) {
@@ -44,7 +30,7 @@ int main(int argc, char** argv) {
         synth_write(dir, p, true);
     }
     Checkpoint ck(dir);
-    const auto views = weights(ck);
+    const auto views = ck.weights();
     uint64_t bytes = 0, numel = 0;
     for (const auto* w : views) bytes += w->numel() * dtype_size(w->dtype), numel += w->numel();
 

@@ -22,18 +22,6 @@
 
 using namespace interp;
 
-namespace {
-
-std::vector<const WeightView*> weights(const Checkpoint& ck) {
-    std::vector<const WeightView*> v = {&ck.final_norm()};
-    for (int64_t l = 0; l < ck.config().n_layers; ++l)
-        for (int w = 0; w <= static_cast<int>(LayerWeight::down_proj); ++w) v.push_back(&ck.layer(l, LayerWeight(w)));
-    v.push_back(&ck.lm_head());
-    return v;
-}
-
-}  // namespace
-
 int main(int argc, char** argv) {
     std::vector<std::string> dirs;
     for (int i = 1; i < argc; ++i) dirs.push_back(argv[i]);
@@ -77,7 +65,11 @@ int main(int argc, char** argv) {
 
     for (const auto& dir : dirs) {
         Checkpoint ck(dir);
-        const auto views = weights(ck);
+        // A decoded token reads every weight but the embedding matrix (one row of it), unless that
+        // matrix is also the lm_head.
+        std::vector<const WeightView*> views;
+        for (const WeightView* w : ck.weights())
+            if (w != &ck.embed_tokens() || ck.lm_head_tied()) views.push_back(w);
         uint64_t bytes = 0, params = 0;
         for (const auto* w : views) bytes += w->numel() * dtype_size(w->dtype), params += w->numel();
         // Floor for decoding: two threads reading every weight byte once.

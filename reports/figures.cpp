@@ -54,6 +54,15 @@ void ranges(const std::vector<Series>& series, double& x0, double& x1, double& y
     y0 -= pad, y1 += pad;
 }
 
+// Grid lines, a framed box with ticks and numbers, axis labels and the title, on the current window.
+void framed_axes(const std::string& x_label, const std::string& y_label, const std::string& title) {
+    plcol0(3);
+    plbox("g", 0, 0, "g", 0, 0);
+    plcol0(1);
+    plbox("bcnst", 0, 0, "bcnstv", 0, 0);
+    pllab(x_label.c_str(), y_label.c_str(), title.c_str());
+}
+
 void end(const std::string& path) {
     plend();
     if (!std::filesystem::exists(path) || std::filesystem::file_size(path) == 0)
@@ -143,11 +152,7 @@ Figure figure_lines(const std::string& dir, const std::string& file, const std::
     ranges(series, x0, x1, y0, y1);
     plvpor(0.1, 0.72, 0.14, 0.88);
     plwind(x0, x1, y0, y1);
-    plcol0(3);
-    plbox("g", 0, 0, "g", 0, 0);
-    plcol0(1);
-    plbox("bcnst", 0, 0, "bcnstv", 0, 0);
-    pllab(x_label.c_str(), y_label.c_str(), title.c_str());
+    framed_axes(x_label, y_label, title);
     std::vector<PLINT> opts, colours, styles;
     std::vector<PLFLT> widths;
     std::vector<const char*> texts;
@@ -189,11 +194,7 @@ Figure figure_points(const std::string& dir, const std::string& file, const std:
     plvpor(0.12, 0.95, 0.14, 0.88);
     const double ylo = std::min(y0, 0.0), yhi = std::max(y1, 1.0) * 1.08;
     plwind(x0 - xpad, x1 + xpad, ylo, yhi);
-    plcol0(3);
-    plbox("g", 0, 0, "g", 0, 0);
-    plcol0(1);
-    plbox("bcnst", 0, 0, "bcnstv", 0, 0);
-    pllab(x_label.c_str(), y_label.c_str(), title.c_str());
+    framed_axes(x_label, y_label, title);
     for (size_t i = 0; i < points.size(); ++i) {
         if (points[i].x.empty() || points[i].y.empty()) continue;
         plcol0(4 + (points[i].colour >= 0 ? points[i].colour : static_cast<int>(i)) % 8);

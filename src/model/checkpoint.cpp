@@ -271,6 +271,8 @@ uint64_t Checkpoint::weight_bytes() const {
     return n;
 }
 
+std::vector<const WeightView*> Checkpoint::weights() const { return impl_->all_views(); }
+
 int64_t Checkpoint::required_tensors() const { return static_cast<int64_t>(impl_->all_views().size()); }
 
 int64_t Checkpoint::other_tensors() const {

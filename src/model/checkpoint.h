@@ -64,6 +64,9 @@ public:
     const WeightView& final_norm() const;
     const WeightView& layer(int64_t l, LayerWeight w) const;
 
+    // Every LLaMA weight the pipeline reads, once each (lm_head left out when tied).
+    std::vector<const WeightView*> weights() const;
+
     DType dtype() const;                  // of the LLaMA weights, when they share one
     bool mixed_dtypes() const;
     uint64_t parameter_count() const;     // LLaMA weights (lm_head counted once when tied)
