@@ -88,6 +88,21 @@ add_library(interp_reports STATIC
 target_include_directories(interp_reports PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${MUSTACHE_INCLUDE_DIR})
 target_link_libraries(interp_reports PUBLIC interp_core PRIVATE PkgConfig::PLPLOT)
 
+# src/sim: MuJoCo scenes, task suites, success predicates, scripted expert, offscreen camera (core only).
+find_package(mujoco CONFIG REQUIRED)
+# Debian's mujoco config names /usr/include/libqhull_r, which only libqhull-dev provides; the
+# headers we use live under /usr/include/mujoco.
+set_target_properties(mujoco::mujoco PROPERTIES INTERFACE_INCLUDE_DIRECTORIES /usr/include)
+find_package(Eigen3 REQUIRED NO_MODULE)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+add_library(interp_sim STATIC
+  src/sim/scene.cpp
+  src/sim/env.cpp
+  src/sim/suite.cpp
+  src/sim/expert.cpp)
+target_link_libraries(interp_sim PUBLIC interp_core mujoco::mujoco PRIVATE Eigen3::Eigen)
+target_compile_definitions(interp_sim PRIVATE INTERP_SIM_DIR="${CMAKE_CURRENT_SOURCE_DIR}/src/sim")
+
 # src/cli: the interp executable, one thin file per subcommand.
 add_executable(interp
   src/cli/main.cpp
