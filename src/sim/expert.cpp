@@ -55,6 +55,13 @@ std::array<double, 3> drop_point(const Env& env, int c, double r, int held) {
 
 }  // namespace
 
+// Rises or sinks to `height` where the arm is before moving sideways, so that it never cuts
+// diagonally through a shelf on its way under it.
+void Expert::change_altitude(const Env& env, double height, double gripper) {
+    std::array<double, 3> here = env.ee_target();
+    if (std::fabs(here[2] - height) > 0.01) plan_.push_back({{here[0], here[1], height}, gripper, false, 0});
+}
+
 Expert::Expert(const Task& task, ExpertParams params) : task_(task), params_(params), rng_(params.seed) {}
 
 void Expert::plan_stage(const Env& env) {
@@ -82,6 +89,7 @@ void Expert::plan_stage(const Env& env) {
         std::array<double, 3> start{hp[0] + side * axis[0], hp[1] + side * axis[1], hp[2]};
         std::array<double, 3> end{start[0] + travel * axis[0], start[1] + travel * axis[1], hp[2]};
         double h = carry_height(start[0], start[1], hp[2], -1);
+        change_altitude(env, h, 1);
         plan_.push_back({{start[0], start[1], h}, 1, false, 0});
         plan_.push_back({start, 1, true, 0});
         plan_.push_back({end, 1, true, 0});
@@ -109,10 +117,11 @@ void Expert::plan_stage(const Env& env) {
         h_place = carry_height(drop[0], drop[1], drop[2] - grasp_offset_, subject.body);
     }
     double h_carry = std::min(h_pick, h_place);
+    change_altitude(env, h_pick, -1);
     plan_.push_back({{o.centre(0), o.centre(1), h_pick}, -1, false, 0});
     plan_.push_back({{o.centre(0), o.centre(1), grasp_z}, -1, true, 0});
     plan_.push_back({{o.centre(0), o.centre(1), grasp_z}, 1, false, 8});
-    plan_.push_back({{o.centre(0), o.centre(1), h_carry}, 1, true, 0});
+    plan_.push_back({{o.centre(0), o.centre(1), h_carry}, 1, true, 0, true});
     if (goal.kind == PredicateKind::Lifted) return;
     plan_.push_back({{drop[0], drop[1], h_carry}, 1, false, 0});
     plan_.push_back({drop, 1, true, 0});
@@ -134,6 +143,13 @@ Action Expert::act(const Env& env) {
             from_ = env.ee_target();
         }
         const Waypoint& w = plan_[next_];
+        if (w.needs_grasp && from_ == env.ee_target() && regrasps_ < 3 &&
+            !env.held(env.scene().body(task_.goal[stage_].subject, "expert").body)) {
+            ++regrasps_;  // missed it (or it slipped): open, rise and try again from where it lies now
+            plan_stage(env);
+            from_ = env.ee_target();
+            continue;
+        }
         std::array<double, 3> target = env.ee_target(), ee = env.ee_pos();
         double delta[3], dist = 0, from_dist = 0;
         for (int i = 0; i < 3; ++i) {

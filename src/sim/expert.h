@@ -41,8 +41,10 @@ private:
         double gripper = -1;   // held during and after the move
         bool careful = false;  // slow within 5 cm of either end
         int dwell = 0;         // steps to wait once there (grasp, release)
+        bool needs_grasp = false;  // start only while the object is held, else plan the stage again
     };
     void plan_stage(const Env& env);
+    void change_altitude(const Env& env, double height, double gripper);
 
     const Task& task_;
     ExpertParams params_;
@@ -51,7 +53,7 @@ private:
     std::vector<Waypoint> plan_;
     size_t next_ = 0;
     std::array<double, 3> from_{};
-    int dwelt_ = 0, stuck_ = 0;
+    int dwelt_ = 0, stuck_ = 0, regrasps_ = 0;
     double gripper_ = -1;
     double grasp_offset_ = 0;   // tool centre height above the held object's bottom (m)
 };

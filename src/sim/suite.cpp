@@ -103,10 +103,12 @@ Task read_task(const nlohmann::json& j, const nlohmann::json& suite_layout, cons
     return t;
 }
 
-// Half the diagonal of a body's footprint: objects closer than the sum of two of these may overlap.
+// A body's footprint as a disc: objects closer than the sum of two of these (plus a margin) may
+// touch. 1.2 × the larger half-side lies between a square's inscribed and circumscribed circles
+// and fits round objects (whose bounding boxes overstate them) closely.
 double footprint_radius(const Env& env, int body) {
     Box b = env.box(body);
-    return 0.5 * std::hypot(b.hi[0] - b.lo[0], b.hi[1] - b.lo[1]);
+    return 0.6 * std::max(b.hi[0] - b.lo[0], b.hi[1] - b.lo[1]);
 }
 
 uint64_t name_hash(const std::string& s) {
@@ -203,11 +205,19 @@ void task_reset(const Task& task, const Suite& suite, Env& env, uint64_t seed) {
     auto uniform = [&](const double range[2]) { return std::uniform_real_distribution<double>(range[0], range[1])(rng); };
     const mjModel* m = scene.model();
     auto is_free = [&](const SceneBody& b) { return b.movable() && m->jnt_type[b.joint] == mjJNT_FREE; };
+    // Largest first, so that a cube whose spot is on the plate lands on it.
+    std::vector<Placement> ordered = task.layout;
+    env.reset();
+    auto area = [&](const Placement& p) {
+        Box b = env.box(scene.body(p.object, suite.path).body);
+        return (b.hi[0] - b.lo[0]) * (b.hi[1] - b.lo[1]);
+    };
+    std::stable_sort(ordered.begin(), ordered.end(), [&](const Placement& a, const Placement& b) { return area(a) > area(b); });
     for (int attempt = 0; attempt < 200; ++attempt) {
         env.reset();
         for (const auto& [name, position] : task.joints) env.set_joint(scene.body(name, suite.path), position);
         std::vector<std::pair<int, int>> supports;  // (object, the movable body it stands on)
-        for (const Placement& p : task.layout) {
+        for (const Placement& p : ordered) {
             const SceneBody& body = scene.body(p.object, suite.path);
             double x = uniform(p.x), y = uniform(p.y), yaw = uniform(p.yaw);
             // Stand it on whatever is below (table, drawer floor, plate): a ray from under the hand.

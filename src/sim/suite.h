@@ -5,8 +5,8 @@
 // episode's seed; the suite's "layout" holds the regions its tasks share, a task's own "layout"
 // overrides them object by object), the drawers' initial positions, and a goal: a conjunction of
 // predicates on the physics state, checked after every control step. Evaluation uses the fixed
-// seeds 0 ... eval_seeds-1 of each task. Objects are laid out in the order the layout lists them,
-// each on whatever surface lies under its spot (the table, a plate, a drawer's floor).
+// seeds 0 ... eval_seeds-1 of each task. Objects are laid out largest footprint first, each on
+// whatever surface lies under its spot (the table, a plate, a drawer's floor).
 //
 //   {"schema": "interp.suite/1", "suite": "goal", "scene": "goal.xml", "max_steps": 300,
 //    "eval_seeds": 50,
