@@ -37,9 +37,11 @@ add_library(interp_core STATIC
   src/core/json-file.cpp
   src/core/progress.cpp
   src/core/hash.cpp
-  src/core/gemm-bf16.cpp)
+  src/core/gemm-bf16.cpp
+  src/core/png.cpp)
 target_include_directories(interp_core PUBLIC src)
-target_link_libraries(interp_core PUBLIC nlohmann_json::nlohmann_json PRIVATE PkgConfig::XXHASH)
+pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
+target_link_libraries(interp_core PUBLIC nlohmann_json::nlohmann_json PRIVATE PkgConfig::XXHASH PkgConfig::STB)
 
 # src/model: LLaMA config, checkpoint views, tokenizer, synthetic checkpoints.
 add_library(interp_model STATIC
@@ -99,8 +101,9 @@ add_library(interp_sim STATIC
   src/sim/scene.cpp
   src/sim/env.cpp
   src/sim/suite.cpp
-  src/sim/expert.cpp)
-target_link_libraries(interp_sim PUBLIC interp_core mujoco::mujoco PRIVATE Eigen3::Eigen)
+  src/sim/expert.cpp
+  src/sim/camera.cpp)
+target_link_libraries(interp_sim PUBLIC interp_core mujoco::mujoco PRIVATE Eigen3::Eigen PkgConfig::OSMESA)
 target_compile_definitions(interp_sim PRIVATE INTERP_SIM_DIR="${CMAKE_CURRENT_SOURCE_DIR}/src/sim")
 
 # src/cli: the interp executable, one thin file per subcommand.
@@ -113,8 +116,9 @@ add_executable(interp
   src/cli/filter.cpp
   src/cli/index.cpp
   src/cli/forward.cpp
-  src/cli/report.cpp)
-target_link_libraries(interp PRIVATE interp_neurons interp_reports CLI11::CLI11)
+  src/cli/report.cpp
+  src/cli/sim.cpp)
+target_link_libraries(interp PRIVATE interp_neurons interp_reports interp_sim CLI11::CLI11)
 
 add_subdirectory(bench)
 

@@ -22,6 +22,7 @@
   </visual>
 
   <asset>
+    <texture type="skybox" builtin="gradient" rgb1="0.72 0.80 0.88" rgb2="0.30 0.36 0.44" width="256" height="256"/>
     <texture name="floor" type="2d" builtin="checker" width="256" height="256" rgb1="0.78 0.80 0.82" rgb2="0.70 0.72 0.74"/>
     <material name="floor" texture="floor" texrepeat="6 6"/>
     <material name="wood" rgba="0.62 0.46 0.30 1"/>
