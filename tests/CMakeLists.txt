@@ -25,9 +25,14 @@ add_executable(interp_tests
   cli/forward_test.cpp
   reports/report_test.cpp
   cli/inspect_test.cpp
-  cli/synth_test.cpp)
+  cli/synth_test.cpp
+  cli/sim_test.cpp
+  sim/suite_test.cpp
+  sim/env_test.cpp
+  sim/expert_test.cpp
+  sim/camera_test.cpp)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
-target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports PkgConfig::STB doctest::doctest)
+target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports interp_sim PkgConfig::STB doctest::doctest)
 target_include_directories(interp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(interp_tests PRIVATE
   INTERP_BINARY="$<TARGET_FILE:interp>"

@@ -160,7 +160,8 @@ Action Expert::act(const Env& env) {
         dist = std::sqrt(dist), from_dist = std::sqrt(from_dist);
         gripper_ = w.gripper;
         a.gripper = gripper_;
-        if (dist > 1e-4) {
+        // Noise keeps the target off the waypoint by about its size: count that as there.
+        if (dist > 1e-4 + 3 * params_.noise) {
             double step = (w.careful && (dist < kNear || from_dist < kNear)) ? params_.slow : params_.fast;
             double scale = std::min(1.0, step / dist);
             a.dx = delta[0] * scale, a.dy = delta[1] * scale, a.dz = delta[2] * scale;

@@ -1,10 +1,10 @@
 <!-- A cabinet with one drawer on a slide joint, at the right of the table. The drawer opens toward
-     the robot (-x) up to 12 cm; its handle is a bar 4 cm in front of the drawer's front wall, so
-     closed fingers fit behind it to pull and in front of it to push. The expert finds the handle
-     by its name: a drawer's handle geom is called "<drawer>_handle". -->
+     the robot (-x) up to 12 cm; its front stands 2 cm proud of the cabinet, and its handle is a bar
+     4 cm in front of that front wall, so closed fingers fit behind it to pull and in front of it to
+     push. The expert finds the handle by its name: a drawer's handle geom is "<drawer>_handle". -->
 <mujoco>
   <worldbody>
-    <body name="cabinet" pos="0.62 -0.32 0">
+    <body name="cabinet" pos="0.65 -0.32 0">
       <geom class="fixture" type="box" pos="0 0.1175 0.06" size="0.125 0.0075 0.06"/>
       <geom class="fixture" type="box" pos="0 -0.1175 0.06" size="0.125 0.0075 0.06"/>
       <geom class="fixture" type="box" pos="0.1175 0 0.06" size="0.0075 0.11 0.06"/>

@@ -14,7 +14,7 @@
      conaffinity 1; arm links have contype 2, so they hit the world and the objects but not each other; arm geoms are in group 1, so rays cast for the objects can skip them. -->
 <mujoco model="interp-tabletop">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.005" integrator="Euler" cone="elliptic" impratio="10"/>
+  <option timestep="0.005" integrator="Euler" cone="elliptic" impratio="10" jacobian="sparse"/>
   <visual>
     <global offwidth="1280" offheight="960"/>
     <quality shadowsize="2048"/>
