@@ -88,6 +88,26 @@ add_library(interp_reports STATIC
 target_include_directories(interp_reports PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${MUSTACHE_INCLUDE_DIR})
 target_link_libraries(interp_reports PUBLIC interp_core PRIVATE PkgConfig::PLPLOT)
 
+# ui/: the Dear ImGui workbench (core, interp, embeddings). Dear ImGui 1.86 from libimgui-dev, whose
+# static library carries the GLFW, OpenGL2 and OpenGL3 backends; OSMesa before GL on the link line
+# so that the headless renderer's GL calls reach OSMesa.
+pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+pkg_check_modules(GLFW REQUIRED IMPORTED_TARGET glfw3)
+pkg_check_modules(GL REQUIRED IMPORTED_TARGET gl)
+pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
+add_library(interp_ui STATIC
+  ui/state.cpp
+  ui/workspace.cpp
+  ui/script.cpp
+  ui/panels.cpp
+  ui/workbench.cpp
+  ui/backend.cpp
+  ui/backend-osmesa.cpp
+  ui/backend-glfw.cpp)
+target_include_directories(interp_ui PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(interp_ui PUBLIC interp_neurons PkgConfig::IMGUI PRIVATE PkgConfig::OSMESA PkgConfig::GLFW PkgConfig::GL PkgConfig::STB)
+
 # src/cli: the interp executable, one thin file per subcommand.
 add_executable(interp
   src/cli/main.cpp
@@ -98,8 +118,9 @@ add_executable(interp
   src/cli/filter.cpp
   src/cli/index.cpp
   src/cli/forward.cpp
-  src/cli/report.cpp)
-target_link_libraries(interp PRIVATE interp_neurons interp_reports CLI11::CLI11)
+  src/cli/report.cpp
+  src/cli/ui.cpp)
+target_link_libraries(interp PRIVATE interp_neurons interp_reports interp_ui CLI11::CLI11)
 
 add_subdirectory(bench)
 

@@ -26,7 +26,6 @@ add_executable(interp_tests
   reports/report_test.cpp
   cli/inspect_test.cpp
   cli/synth_test.cpp)
-pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
 target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports PkgConfig::STB doctest::doctest)
 target_include_directories(interp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(interp_tests PRIVATE

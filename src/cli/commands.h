@@ -14,5 +14,6 @@ void add_filter_command(CLI::App& app);  // and `set`
 void add_index_command(CLI::App& app);
 void add_forward_command(CLI::App& app);
 void add_report_command(CLI::App& app);
+void add_ui_command(CLI::App& app);
 
 }  // namespace interp::cli

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
     interp::cli::add_index_command(app);
     interp::cli::add_forward_command(app);
     interp::cli::add_report_command(app);
+    interp::cli::add_ui_command(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

@@ -1,0 +1,43 @@
+// interp ui: the interactive workbench for curating candidates (ui/workbench.h), in a window or
+// headless through OSMesa with scripted input and a screenshot.
+#include <cstdio>
+
+#include "cli/commands.h"
+#include "core/error.h"
+#include "ui/workbench.h"
+
+namespace interp::cli {
+
+void add_ui_command(CLI::App& app) {
+    auto* cmd = app.add_subcommand(
+        "ui", "Workbench: read each candidate's top tokens, keep or drop it with a reason, search neurons by token, export "
+              "the neuron set. Decisions autosave to the session file.");
+    cmd->footer(
+        "Keys: Up/Down PageUp/PageDown Home/End move; K keep; D drop (then type the reason, Enter); U undecide; R edit the "
+        "reason; N next undecided; / filter; Ctrl+F token search; Ctrl+E export; Ctrl+S save; Ctrl+Q quit.\n"
+        "Script (--script): a JSON list of events replayed frame by frame, e.g.\n"
+        "  [{\"select\": \"L9:117\"}, {\"click\": \"Drop\"}, {\"type\": \"too many colours\"}, {\"key\": \"Enter\"},\n"
+        "   {\"click\": \"L10:802\"}, {\"key\": \"K\"}, {\"key\": \"Ctrl+E\"}, {\"wait\": 2}]\n"
+        "  click LABEL (buttons, list rows \"L9:117\", fields \"Reason\" \"Filter\" \"Token\" \"Concept tokens\"), select NEURON,\n"
+        "  type TEXT (into the focused field), key NAME (letter, Enter, Escape, Tab, Up, Down, ..., Ctrl+E), wait FRAMES.");
+    static ui::WorkbenchOptions o;
+    static std::string size = "1280x800";
+    cmd->add_option("--model", o.model, "The checkpoint")->required();
+    cmd->add_option("--cache", o.cache, "Its projection cache (interp project); an index beside it (interp index build) is used")->required();
+    cmd->add_option("--candidates", o.candidates, "Candidates to curate (interp match); default: candidates.json beside the cache");
+    cmd->add_option("--session", o.session, "Session file (decisions, autosaved); default: CANDIDATES.session.json");
+    cmd->add_option("-o,--out", o.out, "Neuron set written by Export (Ctrl+E); default: CANDIDATES-set.json");
+    cmd->add_flag("--headless", o.headless, "Render offscreen through OSMesa: no display needed");
+    cmd->add_option("--script", o.script, "Replay scripted input events (JSON list, see below)");
+    cmd->add_option("--screenshot", o.screenshot, "Write the last frame as an RGB PNG");
+    cmd->add_option("--size", size, "Window or offscreen size, WIDTHxHEIGHT")->capture_default_str();
+    cmd->add_option("--frames", o.frames, "Stop after this many frames (default: headless, when the script is done)");
+    cmd->callback([] {
+        char x = 0, tail = 0;
+        if (std::sscanf(size.c_str(), "%d%c%d%c", &o.width, &x, &o.height, &tail) != 3 || x != 'x')
+            throw CLI::ValidationError("--size", "'" + size + "' is not WIDTHxHEIGHT (e.g. 1280x800)");
+        ui::workbench_run(o);
+    });
+}
+
+}  // namespace interp::cli

@@ -1,0 +1,48 @@
+// The two ways the workbench reaches a screen, behind one small interface: a GLFW window with the
+// OpenGL3 renderer (backend-glfw.cpp), and an OSMesa offscreen buffer with the OpenGL2 renderer
+// (backend-osmesa.cpp) for machines without a display and for tests. Everything else — panels,
+// scripted input, state — is shared. Both backends use GLFW's key codes as ImGui's native key
+// indices (io.KeysDown), so the panels and the script player name keys the same way in both.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace interp::ui {
+
+// GLFW key codes (GLFW/glfw3.h): letters and digits are their upper-case ASCII codes.
+namespace key {
+constexpr int space = 32, escape = 256, enter = 257, tab = 258, backspace = 259, insert = 260, del = 261,
+              right = 262, left = 263, down = 264, up = 265, page_up = 266, page_down = 267, home = 268, end = 269,
+              keypad_enter = 335;
+}  // namespace key
+
+class Backend {
+public:
+    virtual ~Backend() = default;
+    // Polls input and starts an ImGui frame on the backend's side (call before ImGui::NewFrame).
+    // Returns false when the window was asked to close (the title bar's close button).
+    virtual bool begin_frame() = 0;
+    // Renders ImGui's draw data; `present` swaps it to the screen (no-op offscreen).
+    virtual void render() = 0;
+    virtual void present() = 0;
+    // After render(): the frame as RGB rows, top row first.
+    virtual std::vector<uint8_t> read_rgb(int& width, int& height) = 0;
+    // Tells the window not to close after all (the person cancelled the quit).
+    virtual void cancel_close() {}
+};
+
+// Both create the ImGui context's renderer and platform state; the ImGui context itself must exist.
+// Throw Error when they cannot (no display: "use --headless").
+std::unique_ptr<Backend> backend_osmesa(int width, int height);
+std::unique_ptr<Backend> backend_glfw(int width, int height, const std::string& title);
+
+// The current GL framebuffer's pixels as RGB rows, top row first (GL's rows go bottom-up).
+std::vector<uint8_t> gl_read_rgb(int width, int height);
+
+// Writes RGB rows (top first) as a PNG, atomically; throws Error naming the path.
+void png_write_rgb(const std::string& path, const std::vector<uint8_t>& rgb, int width, int height);
+
+}  // namespace interp::ui

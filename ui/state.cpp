@@ -1,0 +1,348 @@
+#include "ui/state.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <ctime>
+
+#include "core/atomic-file.h"
+#include "core/error.h"
+#include "core/json-file.h"
+
+namespace interp::ui {
+
+namespace {
+
+const char* verdict_name(Verdict v) { return v == Verdict::keep ? "keep" : v == Verdict::reject ? "reject" : "undecided"; }
+
+const char* sort_name(SortKey k) {
+    switch (k) {
+        case SortKey::layer: return "layer";
+        case SortKey::cosine: return "cosine";
+        case SortKey::purity: return "purity";
+        case SortKey::decision: return "decision";
+        default: return "rank";
+    }
+}
+
+const char* show_name(Show s) {
+    return s == Show::undecided ? "undecided" : s == Show::kept ? "kept" : s == Show::rejected ? "rejected" : "all";
+}
+
+template <typename E>
+E parse_name(const std::string& value, std::initializer_list<E> values, const char* (*name)(E), const std::string& where) {
+    for (E e : values)
+        if (value == name(e)) return e;
+    fail(where, ": unknown value '", value, "'");
+}
+
+bool contains_text(const std::string& haystack, const std::string& needle) {
+    return std::search(haystack.begin(), haystack.end(), needle.begin(), needle.end(),
+                       [](char a, char b) { return std::tolower(static_cast<unsigned char>(a)) == std::tolower(static_cast<unsigned char>(b)); }) !=
+           haystack.end();
+}
+
+}  // namespace
+
+std::string now_iso8601() {
+    const std::time_t t = std::time(nullptr);
+    std::tm tm{};
+    gmtime_r(&t, &tm);
+    char buf[32];
+    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+    return buf;
+}
+
+std::string piece_display(const std::string& piece) {
+    if (piece == "<0x0A>") return "\xe2\x8f\x8e";  // ⏎
+    if (piece == "<0x09>") return "\xe2\x86\x92";  // →
+    if (piece == "<0x20>") return "\xc2\xb7";      // ·
+    std::string out;
+    for (size_t i = 0; i < piece.size(); ++i) {
+        const unsigned char c = static_cast<unsigned char>(piece[i]);
+        if (piece.compare(i, 3, "\xe2\x96\x81") == 0) {  // ▁, SentencePiece's word marker
+            out += "\xc2\xb7";
+            i += 2;
+        } else if (c == ' ') out += "\xc2\xb7";
+        else if (c == '\n') out += "\xe2\x8f\x8e";
+        else if (c == '\t') out += "\xe2\x86\x92";
+        else if (c < 0x20 || c == 0x7f) {
+            char buf[8];
+            std::snprintf(buf, sizeof buf, "\\x%02x", c);
+            out += buf;
+        } else out += static_cast<char>(c);
+    }
+    return out;
+}
+
+void State::set_candidates(const nlohmann::json& cand, const std::string& path) {
+    check_neuron_file(cand, path, "interp.candidates/1");
+    std::vector<Row> rows;
+    std::vector<TokenShown> tokens;
+    std::vector<std::string> pieces;
+    for (size_t i = 0; i < cand["neurons"].size(); ++i) {
+        const auto& n = cand["neurons"][i];
+        const std::string where = cat(path, ": neurons[", i, "]");
+        Row r;
+        r.layer = json_get_int(n, "layer", where);
+        r.index = json_get_int(n, "index", where);
+        r.flat = n.value("flat", int64_t(-1));
+        r.name = cat("L", r.layer, ":", r.index);
+        r.matched_token = n.value("matched_token", "");
+        r.cosine = static_cast<float>(json_get_number(n, "cosine", where));
+        r.purity = static_cast<float>(n.value("purity", 0.0));
+        r.suggest_keep = n.value("suggested", "") == "keep";
+        const nlohmann::json cosines = n.value("cosines", nlohmann::json::object());
+        for (const auto& [key, value] : cosines.items())
+            if (value.is_number()) r.cosines.emplace_back(key, value.get<float>());
+        r.tokens_begin = static_cast<int64_t>(tokens.size());
+        for (const auto& t : n.value("top_tokens", nlohmann::json::array())) {
+            TokenShown s;
+            s.id = t.value("id", 0);
+            s.prob = t.value("p", 0.0f);
+            s.on_concept = t.value("on_concept", false);
+            if (s.id < 0) fail(where, ": top token id ", s.id, " is negative");
+            if (static_cast<size_t>(s.id) >= pieces.size()) pieces.resize(s.id + 1);
+            if (pieces[s.id].empty()) pieces[s.id] = t.value("piece", "");
+            tokens.push_back(s);
+        }
+        r.tokens_count = static_cast<int64_t>(tokens.size()) - r.tokens_begin;
+        rows.push_back(std::move(r));
+    }
+    for (Row& r : rows) {
+        const int64_t old = find(r.layer, r.index);
+        if (old < 0) continue;
+        r.verdict = rows_[old].verdict;
+        r.reason = rows_[old].reason;
+        r.time = rows_[old].time;
+    }
+    const std::string selected = selected_ >= 0 ? rows_[selected_].name : "";
+    candidates_ = cand;
+    candidates_path_ = path;
+    fingerprint_ = cand["model"]["fingerprint"].get<std::string>();
+    rows_ = std::move(rows);
+    by_neuron_.clear();
+    for (size_t i = 0; i < rows_.size(); ++i) by_neuron_[rows_[i].layer << 32 | rows_[i].index] = static_cast<int64_t>(i);
+    tokens_ = std::move(tokens);
+    pieces_ = std::move(pieces);
+    selected_ = find_name(selected);
+    if (selected_ < 0 && !rows_.empty()) selected_ = 0;
+    refresh_view();
+}
+
+const nlohmann::json& State::adopt_match(nlohmann::json fresh, const std::string& path) {
+    if (fresh.contains("neurons") && fresh["neurons"].is_array()) {
+        for (const Row& r : rows_) {
+            if (r.verdict == Verdict::undecided) continue;
+            bool present = false;
+            for (const auto& n : fresh["neurons"]) present = present || (n["layer"] == r.layer && n["index"] == r.index);
+            if (present) continue;
+            for (const auto& n : candidates_["neurons"])
+                if (n["layer"] == r.layer && n["index"] == r.index) fresh["neurons"].push_back(n);
+        }
+    }
+    set_candidates(fresh, path);
+    unexported_ = unexported_ || count(Verdict::keep) + count(Verdict::reject) > 0;
+    autosave();
+    return candidates_;
+}
+
+const std::string& State::piece(int32_t id) const {
+    static const std::string none;
+    return id >= 0 && static_cast<size_t>(id) < pieces_.size() ? pieces_[id] : none;
+}
+
+int64_t State::find(int64_t layer, int64_t index) const {
+    auto it = by_neuron_.find(layer << 32 | index);
+    return it == by_neuron_.end() ? -1 : it->second;
+}
+
+int64_t State::find_name(const std::string& name) const {
+    long long layer = -1, index = -1;
+    char tail = 0;
+    const char* s = name.c_str();
+    if (*s == 'L' || *s == 'l') ++s;
+    if (std::sscanf(s, "%lld:%lld%c", &layer, &index, &tail) != 2) return -1;
+    return find(layer, index);
+}
+
+void State::decide(int64_t row, Verdict v, const std::string& reason) {
+    if (row < 0 || row >= static_cast<int64_t>(rows_.size())) return;
+    Row& r = rows_[row];
+    if (r.verdict == v && r.reason == reason) return;
+    r.verdict = v;
+    r.reason = v == Verdict::undecided ? "" : reason;
+    r.time = now_iso8601();
+    unexported_ = true;
+    if (params_.show != Show::all || params_.sort == SortKey::decision) refresh_view();
+    autosave();
+}
+
+void State::set_reason(int64_t row, const std::string& reason) {
+    if (row < 0 || row >= static_cast<int64_t>(rows_.size()) || rows_[row].verdict == Verdict::undecided) return;
+    decide(row, rows_[row].verdict, reason);
+}
+
+int64_t State::count(Verdict v) const {
+    return std::count_if(rows_.begin(), rows_.end(), [&](const Row& r) { return r.verdict == v; });
+}
+
+std::vector<Decision> State::decisions() const {
+    std::vector<Decision> out;
+    for (const Row& r : rows_)
+        if (r.verdict != Verdict::undecided) out.push_back({r.layer, r.index, r.verdict == Verdict::keep, r.reason});
+    return out;
+}
+
+void State::set_view(const ViewParams& p) {
+    params_ = p;
+    refresh_view();
+}
+
+void State::refresh_view() {
+    view_.clear();
+    view_.reserve(rows_.size());
+    for (size_t i = 0; i < rows_.size(); ++i) {
+        const Row& r = rows_[i];
+        if (r.layer < params_.layer_min || r.layer > params_.layer_max) continue;
+        if (params_.show == Show::undecided && r.verdict != Verdict::undecided) continue;
+        if (params_.show == Show::kept && r.verdict != Verdict::keep) continue;
+        if (params_.show == Show::rejected && r.verdict != Verdict::reject) continue;
+        if (!params_.text.empty()) {
+            bool hit = contains_text(r.name, params_.text) || contains_text(r.matched_token, params_.text);
+            for (int64_t j = 0; j < r.tokens_count && !hit; ++j)
+                hit = contains_text(piece(tokens_[r.tokens_begin + j].id), params_.text);
+            if (!hit) continue;
+        }
+        view_.push_back(static_cast<int32_t>(i));
+    }
+    auto key = [&](int32_t i) -> double {
+        const Row& r = rows_[i];
+        switch (params_.sort) {
+            case SortKey::layer: return static_cast<double>(r.layer) * 1e7 + r.index;
+            case SortKey::cosine: return r.cosine;
+            case SortKey::purity: return r.purity;
+            case SortKey::decision: return static_cast<double>(r.verdict);
+            default: return i;
+        }
+    };
+    std::stable_sort(view_.begin(), view_.end(), [&](int32_t a, int32_t b) {
+        const double ka = key(a), kb = key(b);
+        if (ka != kb) return params_.descending ? ka > kb : ka < kb;
+        return a < b;  // ties in candidate order
+    });
+}
+
+void State::select(int64_t row) { selected_ = row >= 0 && row < static_cast<int64_t>(rows_.size()) ? row : -1; }
+
+int64_t State::selected_position() const {
+    auto it = std::find(view_.begin(), view_.end(), static_cast<int32_t>(selected_));
+    return it == view_.end() ? -1 : it - view_.begin();
+}
+
+void State::move_selection(int64_t delta) {
+    if (view_.empty()) return;
+    const int64_t at = selected_position();
+    const int64_t last = static_cast<int64_t>(view_.size()) - 1;
+    const int64_t to = at < 0 ? (delta >= 0 ? 0 : last) : std::clamp(at + delta, int64_t(0), last);
+    selected_ = view_[to];
+}
+
+void State::select_next_undecided() {
+    const int64_t at = selected_position();
+    for (size_t step = 1; step <= view_.size(); ++step) {
+        const size_t p = (static_cast<size_t>(std::max<int64_t>(at, 0)) + step) % view_.size();
+        if (rows_[view_[p]].verdict == Verdict::undecided) {
+            selected_ = view_[p];
+            return;
+        }
+    }
+}
+
+nlohmann::ordered_json State::session_json() const {
+    nlohmann::ordered_json decisions = nlohmann::ordered_json::array();
+    for (const Row& r : rows_)
+        if (r.verdict != Verdict::undecided)
+            decisions.push_back({{"layer", r.layer}, {"index", r.index}, {"decision", verdict_name(r.verdict)},
+                                 {"reason", r.reason}, {"time", r.time}});
+    const ViewParams& p = params_;
+    return {{"schema", "interp.ui_session/1"},
+            {"model", {{"fingerprint", fingerprint_}}},
+            {"candidates", candidates_path_},
+            {"export", export_path_},
+            {"decisions", decisions},
+            {"unexported_changes", unexported_},
+            {"ui", {{"selected", selected_ >= 0 ? rows_[selected_].name : ""},
+                    {"sort", sort_name(p.sort)},
+                    {"descending", p.descending},
+                    {"filter", p.text},
+                    {"layers", {p.layer_min, std::min<int64_t>(p.layer_max, 1 << 30)}},
+                    {"show", show_name(p.show)}}}};
+}
+
+void State::session_save() const {
+    if (!session_path_.empty()) write_file_atomic(session_path_, session_json().dump(2) + "\n");
+}
+
+void State::autosave() { session_save(); }
+
+void State::session_load(const std::string& path) {
+    session_path_ = path;
+    const nlohmann::json j = json_read_file(path);
+    if (!j.is_object() || j.value("schema", nlohmann::json()) != "interp.ui_session/1")
+        fail(path, ": not a workbench session (schema must be \"interp.ui_session/1\")");
+    if (!j.contains("model")) fail(path, ": 'model' is missing");
+    const std::string fingerprint = json_get_string(j["model"], "fingerprint", path + ": model");
+    if (fingerprint != fingerprint_)
+        fail(path, ": session made for another model (fingerprint ", fingerprint, "; the candidates ", candidates_path_,
+             " are for ", fingerprint_, ")");
+    if (!j.contains("decisions") || !j["decisions"].is_array()) fail(path, ": no 'decisions' list");
+    std::vector<Row> rows = rows_;
+    for (Row& r : rows) r.verdict = Verdict::undecided, r.reason.clear(), r.time.clear();
+    for (size_t i = 0; i < j["decisions"].size(); ++i) {
+        const auto& d = j["decisions"][i];
+        const std::string where = cat(path, ": decisions[", i, "]");
+        const int64_t layer = json_get_int(d, "layer", where), index = json_get_int(d, "index", where);
+        const std::string verdict = json_get_string(d, "decision", where);
+        if (verdict != "keep" && verdict != "reject") fail(where, ": decision '", verdict, "' must be \"keep\" or \"reject\"");
+        const int64_t row = find(layer, index);
+        if (row < 0) fail(where, ": neuron L", layer, ":", index, " is not among the candidates in ", candidates_path_);
+        rows[row].verdict = verdict == "keep" ? Verdict::keep : Verdict::reject;
+        rows[row].reason = d.contains("reason") ? json_get_string(d, "reason", where) : "";
+        rows[row].time = d.value("time", "");
+    }
+    ViewParams p;
+    int64_t selected = selected_;
+    if (j.contains("ui") && j["ui"].is_object()) {
+        const auto& u = j["ui"];
+        const std::string where = path + ": ui";
+        p.sort = parse_name(u.value("sort", "rank"), {SortKey::rank, SortKey::layer, SortKey::cosine, SortKey::purity, SortKey::decision},
+                            sort_name, where + ".sort");
+        p.show = parse_name(u.value("show", "all"), {Show::all, Show::undecided, Show::kept, Show::rejected}, show_name, where + ".show");
+        p.descending = u.value("descending", false);
+        p.text = u.value("filter", "");
+        if (u.contains("layers") && u["layers"].is_array() && u["layers"].size() == 2) {
+            p.layer_min = u["layers"][0].get<int64_t>();
+            p.layer_max = u["layers"][1].get<int64_t>();
+        }
+        const int64_t row = find_name(u.value("selected", ""));
+        if (row >= 0) selected = row;
+    }
+    rows_ = std::move(rows);
+    unexported_ = j.value("unexported_changes", false);
+    if (export_path_.empty()) export_path_ = j.value("export", "");
+    selected_ = selected;
+    set_view(p);
+}
+
+nlohmann::ordered_json State::export_set() {
+    if (export_path_.empty()) fail("export: no export path (give --out)");
+    FilterParams fp = filter_params;
+    fp.decisions_path = session_path_;
+    const nlohmann::ordered_json set = filter_candidates(candidates_, candidates_path_, decisions(), fp);
+    json_write_file(export_path_, set);
+    unexported_ = false;
+    autosave();
+    return set;
+}
+
+}  // namespace interp::ui

@@ -1,0 +1,105 @@
+#include "ui/workbench.h"
+
+#include <filesystem>
+
+#include <imgui.h>
+
+#include "core/error.h"
+#include "core/json-file.h"
+#include "ui/backend.h"
+#include "ui/panels.h"
+
+namespace interp::ui {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string stem_beside(const std::string& path, const std::string& suffix) {
+    fs::path p(path);
+    return (p.parent_path() / (p.stem().string() + suffix)).string();
+}
+
+// Copies a scripted frame's input into ImGui (after the backend's own input, so it wins).
+void input_apply(const InputFrame& in, int& held_key) {
+    ImGuiIO& io = ImGui::GetIO();
+    if (held_key) io.KeysDown[held_key] = false, held_key = 0;
+    if (in.mouse_set) io.MousePos = ImVec2(in.mouse_x, in.mouse_y);
+    io.MouseDown[0] = in.mouse_down;
+    io.KeyCtrl = in.ctrl;
+    io.KeyShift = in.shift;
+    if (in.key) io.KeysDown[in.key] = true, held_key = in.key;
+    if (!in.text.empty()) io.AddInputCharactersUTF8(in.text.c_str());
+}
+
+}  // namespace
+
+std::string default_session_path(const std::string& candidates) { return stem_beside(candidates, ".session.json"); }
+std::string default_export_path(const std::string& candidates) { return stem_beside(candidates, "-set.json"); }
+
+void workbench_run(const WorkbenchOptions& o) {
+    if (o.width < 64 || o.height < 64 || o.width > 16384 || o.height > 16384)
+        fail("ui: --size ", o.width, "x", o.height, " is out of range (64 to 16384 pixels a side)");
+    ScriptPlayer script;
+    if (!o.script.empty()) script = ScriptPlayer::load(o.script);
+
+    const Workspace ws(o.model, o.cache);
+    State state;
+    const std::string candidates =
+        !o.candidates.empty() ? o.candidates : (fs::path(o.cache).parent_path() / "candidates.json").string();
+    if (!o.candidates.empty() || fs::exists(candidates)) {
+        const nlohmann::json j = json_read_file(candidates);
+        check_neuron_file(j, candidates, "interp.candidates/1");
+        check_neurons_fit(j, candidates, ws.checkpoint());
+        state.set_candidates(j, candidates);
+    } else {  // nothing matched yet: start from an empty list for this model
+        state.set_candidates({{"schema", "interp.candidates/1"}, {"model", {{"fingerprint", ws.checkpoint().fingerprint()}}},
+                              {"neurons", nlohmann::json::array()}},
+                             candidates);
+    }
+    if (!o.out.empty()) state.set_export_path(o.out);
+    const std::string session = o.session.empty() ? default_session_path(candidates) : o.session;
+    if (fs::exists(session)) state.session_load(session);
+    else state.set_session_path(session);
+    if (state.export_path().empty()) state.set_export_path(default_export_path(candidates));
+
+    IMGUI_CHECKVERSION();
+    ImGui::CreateContext();
+    struct ContextGuard {
+        ~ContextGuard() { ImGui::DestroyContext(); }
+    } guard;
+    ImGui::GetIO().IniFilename = nullptr;  // the session file keeps what is worth keeping
+    fonts_load();
+    style_apply();
+    std::unique_ptr<Backend> backend = o.headless ? backend_osmesa(o.width, o.height) : backend_glfw(o.width, o.height, "interp ui");
+    Panels panels(state, &ws);
+
+    int held_key = 0, frame = 0, after_script = 0;
+    for (;;) {
+        if (!backend->begin_frame()) {
+            panels.request_quit();
+            if (!panels.quitting()) backend->cancel_close();
+        }
+        panels.widgets().begin_frame();
+        if (!o.script.empty())
+            input_apply(script.next_frame(panels.widgets(), [&](const std::string& n) { return panels.select_name(n); }), held_key);
+        ImGui::NewFrame();
+        panels.draw();
+        ImGui::Render();
+        backend->render();
+        ++frame;
+        if (script.done()) ++after_script;
+        const bool last = panels.quitting() || (o.frames > 0 && frame >= o.frames) ||
+                          (o.headless && o.frames == 0 && script.done() && after_script >= 3);
+        if (last && !o.screenshot.empty()) {
+            int w = 0, h = 0;
+            const std::vector<uint8_t> rgb = backend->read_rgb(w, h);
+            png_write_rgb(o.screenshot, rgb, w, h);
+        }
+        backend->present();
+        if (last) break;
+    }
+    state.session_save();
+}
+
+}  // namespace interp::ui
