@@ -7,6 +7,8 @@
 #include <sstream>
 #include <sys/wait.h>
 
+#include <stb_image.h>
+
 #include "core/error.h"
 
 namespace test {
@@ -94,6 +96,17 @@ int line_count(const std::string& s) {
     for (size_t i = 0; i < s.size(); ++i)
         if (s[i] == '\n' || i + 1 == s.size()) ++n;
     return n;
+}
+
+double png_pixel_variance(const std::string& path, int& width, int& height) {
+    int channels = 0;
+    unsigned char* px = stbi_load(path.c_str(), &width, &height, &channels, 3);
+    if (!px) return -1;
+    double sum = 0, sum2 = 0;
+    const size_t n = static_cast<size_t>(width) * height * 3;
+    for (size_t i = 0; i < n; ++i) sum += px[i], sum2 += double(px[i]) * px[i];
+    stbi_image_free(px);
+    return sum2 / n - (sum / n) * (sum / n);
 }
 
 }  // namespace test

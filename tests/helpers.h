@@ -52,6 +52,10 @@ void synth(const fs::path& dir, const interp::SynthParams& params);
 // The message of the interp::Error that fn throws, or "" when it throws none.
 std::string error_of(const std::function<void()>& fn);
 
+// Decodes a PNG (as RGB) and returns the variance of its pixel values: 0 for a blank image, -1
+// when the file is not a readable PNG. Sets its width and height.
+double png_pixel_variance(const std::string& path, int& width, int& height);
+
 // Number of lines in a string (a trailing newline does not start a new one).
 int line_count(const std::string& s);
 

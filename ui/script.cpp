@@ -120,7 +120,8 @@ InputFrame ScriptPlayer::next_frame(const WidgetMap& widgets, const std::functio
             if (!select(e.arg)) fail(where, ": '", e.arg, "' is not a candidate (select takes a neuron such as \"L9:117\")");
             break;
         case ScriptEvent::Kind::type:
-            in.text = e.arg;
+            frames = 2;  // a field focused by the previous event takes the keyboard a frame later
+            if (step_ == 1) in.text = e.arg;
             break;
         case ScriptEvent::Kind::key:
             frames = 2;  // down, then up

@@ -6,7 +6,7 @@
 //                             labels are what the widget shows: buttons, list rows ("L9:117"),
 //                             text fields ("Reason", "Filter", "Token", "Concept tokens"), tabs
 //   {"select": "L9:117"}      select a candidate and scroll the list to it (1 frame)
-//   {"type": "too many colours"}  type text into the focused field (1 frame)
+//   {"type": "too many colours"}  type text into the focused field (2 frames)
 //   {"key": "Enter"}          press and release a key (2 frames): a letter or digit, Enter, Escape,
 //                             Tab, Backspace, Delete, Space, Up, Down, Left, Right, PageUp, PageDown,
 //                             Home, End; with modifiers "Ctrl+E", "Shift+Tab"

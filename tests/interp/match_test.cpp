@@ -7,40 +7,15 @@
 
 #include "core/json-file.h"
 #include "helpers.h"
+#include "interp/motion-fixture.h"
 #include "interp/neuron-set.h"
 
 using namespace interp;
+using test::MotionFixture;
+using test::fixture_params;
 using nlohmann::json;
 
 namespace {
-
-// The fixture's shape: 8 layers of 128 x 128, 1024 pieces, bf16.
-SynthParams fixture_params() {
-    SynthParams p = test::small_params();
-    p.layers = 8;
-    p.d_model = 128;
-    p.d_ff = 128;
-    p.vocab = 1024;
-    p.dtype = DType::BF16;
-    return p;
-}
-
-// A model with the six motion words planted once each, two polysemantic distractors (a motion
-// word mixed with an unrelated one) and two neurons planted on unrelated words, projected.
-struct MotionFixture {
-    test::TempDir dir;
-    test::fs::path model = dir / "m", cache = dir / "cache.safetensors";
-    MotionFixture() {
-        SynthParams p = fixture_params();
-        p.plants = synth_parse_plants(
-            "up@4:10,down@5:20,left@6:30,right@6:31,forward@7:40,backward@7:127,"  // the concept
-            "left+bowl@3:50,up+cube@5:60,"                                            // polysemantic
-            "cube@2:70,plate@1:80");                                                  // unrelated
-        test::synth(model, p);
-        auto r = test::run_interp("project " + test::quote(model.string()) + " --quiet --out " + test::quote(cache.string()));
-        REQUIRE_MESSAGE(r.status == 0, r.err);
-    }
-};
 
 bool has(const json& neurons, int64_t layer, int64_t index) {
     return std::any_of(neurons.begin(), neurons.end(), [&](const json& n) { return n["layer"] == layer && n["index"] == index; });

@@ -4,7 +4,6 @@
 
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
-#include <stb_image.h>
 
 #include "helpers.h"
 
@@ -53,18 +52,6 @@ json eval_fixture() {
     return {{"schema", "interp.eval/1"}, {"concept", "height"}, {"dt_s", 0.05}, {"height_threshold_m", 0.2}, {"episodes", episodes}};
 }
 
-// Decodes a PNG and returns the variance of its pixel values (0 for a blank image).
-double pixel_variance(const std::string& path, int& w, int& h) {
-    int channels = 0;
-    unsigned char* px = stbi_load(path.c_str(), &w, &h, &channels, 3);
-    REQUIRE_MESSAGE(px, path);
-    double sum = 0, sum2 = 0;
-    const size_t n = static_cast<size_t>(w) * h * 3;
-    for (size_t i = 0; i < n; ++i) sum += px[i], sum2 += double(px[i]) * px[i];
-    stbi_image_free(px);
-    return sum2 / n - (sum / n) * (sum / n);
-}
-
 json check_html(const test::fs::path& page) {
     auto r = test::run(std::string(INTERP_PYTHON) + " " + test::quote(INTERP_TESTS_DIR "/reports/check_html.py") + " " +
                        test::quote(page.string()));
@@ -83,7 +70,7 @@ TEST_CASE("report: well-formed HTML, every figure present at its stated size and
     REQUIRE(page["images"].size() == 5);  // histogram, heat map, height over time, alpha over time, trade-off
     for (const auto& img : page["images"]) {
         int w = 0, h = 0;
-        const double variance = pixel_variance((out / img["src"].get<std::string>()).string(), w, h);
+        const double variance = test::png_pixel_variance((out / img["src"].get<std::string>()).string(), w, h);
         CHECK(std::to_string(w) == img["width"].get<std::string>());
         CHECK(std::to_string(h) == img["height"].get<std::string>());
         CHECK(variance > 100.0);
@@ -163,7 +150,7 @@ TEST_CASE("report: a headless Chromium screenshot of a report shows the page") {
                        test::quote((dir / "report" / "index.html").string()) + " " + test::quote(shot.string()) + " 1200x1600");
     REQUIRE_MESSAGE(r.status == 0, r.err);
     int w = 0, h = 0;
-    CHECK(pixel_variance(shot.string(), w, h) > 100.0);
+    CHECK(test::png_pixel_variance(shot.string(), w, h) > 100.0);
     CHECK(w == 1200);
     CHECK(h == 1600);
 }
