@@ -25,8 +25,11 @@ add_executable(interp_tests
   cli/forward_test.cpp
   reports/report_test.cpp
   cli/inspect_test.cpp
-  cli/synth_test.cpp)
-target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports PkgConfig::STB doctest::doctest)
+  cli/synth_test.cpp
+  ui/state_test.cpp
+  ui/script_test.cpp
+  ui/workbench_test.cpp)
+target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports interp_ui PkgConfig::STB doctest::doctest)
 target_include_directories(interp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(interp_tests PRIVATE
   INTERP_BINARY="$<TARGET_FILE:interp>"

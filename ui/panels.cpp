@@ -43,12 +43,6 @@ void fixed_window(const char* title, ImVec2 pos, ImVec2 size) {
                                      ImGuiWindowFlags_NoSavedSettings | ImGuiWindowFlags_NoBringToFrontOnFocus);
 }
 
-std::string fixed(double v, int digits = 3) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-    return buf;
-}
-
 std::string with_commas(int64_t n) {
     std::string s = std::to_string(n), out;
     for (size_t i = 0; i < s.size(); ++i) {
@@ -109,7 +103,7 @@ Panels::Panels(State& state, const Workspace* ws) : state_(state), ws_(ws) {
     const auto& subject = state_.candidates_json().value("concept", nlohmann::json::object());
     concept_name_ = subject.value("name", "");
     for (const auto& w : subject.value("words", nlohmann::json::array()))
-        concept_tokens_ += (concept_tokens_.empty() ? "" : ",") + w.get<std::string>();
+        concept_tokens_.append(concept_tokens_.empty() ? "" : ",").append(w.get<std::string>());
     match_k_ = static_cast<int>(state_.candidates_json().value("parameters", nlohmann::json::object()).value("k", 5));
     const ViewParams& p = state_.view_params();
     filter_text_ = p.text;
@@ -137,7 +131,10 @@ bool Panels::select_name(const std::string& name) {
     if (row < 0) return false;
     state_.select(row);
     if (state_.selected_position() < 0) {  // filtered out: show everything so that it is in the list
-        state_.set_view(ViewParams{state_.view_params().sort, state_.view_params().descending});
+        ViewParams all;
+        all.sort = state_.view_params().sort;
+        all.descending = state_.view_params().descending;
+        state_.set_view(all);
         filter_text_.clear();
         show_ = 0;
     }
@@ -221,10 +218,9 @@ void Panels::run_match() {
     for (size_t start = 0; start <= concept_tokens_.size();) {
         size_t comma = concept_tokens_.find(',', start);
         if (comma == std::string::npos) comma = concept_tokens_.size();
-        std::string w = concept_tokens_.substr(start, comma - start);
-        w.erase(0, w.find_first_not_of(' '));
-        w.erase(w.find_last_not_of(' ') + 1);
-        if (!w.empty()) words.push_back(w);
+        const size_t first = concept_tokens_.find_first_not_of(' ', start);
+        const size_t last = concept_tokens_.find_last_not_of(' ', comma - 1);
+        if (first < comma && last != std::string::npos && last >= first) words.push_back(concept_tokens_.substr(first, last - first + 1));
         start = comma + 1;
     }
     try {
@@ -384,7 +380,7 @@ void Panels::panel_concept() {
     ImGui::TextDisabled("queries:");
     for (const auto& q : queries) {
         std::string pieces;
-        for (const auto& p : q.value("pieces", nlohmann::json::array())) pieces += (pieces.empty() ? "" : "+") + piece_display(p.get<std::string>());
+        for (const auto& p : q.value("pieces", nlohmann::json::array())) pieces.append(pieces.empty() ? "" : "+").append(piece_display(p.get<std::string>()));
         ImGui::SameLine();
         text_mono(pieces, q.value("split", false) ? &kReject : &kAccent);
     }
@@ -443,7 +439,12 @@ void Panels::candidate_table(float height) {
     ImGui::TableSetupColumn("Cosine", sort_flags(SortKey::cosine, true), 0, static_cast<ImGuiID>(SortKey::cosine));
     ImGui::TableSetupColumn("Purity", sort_flags(SortKey::purity, true), 0, static_cast<ImGuiID>(SortKey::purity));
     ImGui::TableSetupColumn("Top tokens", ImGuiTableColumnFlags_NoSort | ImGuiTableColumnFlags_WidthStretch);
-    ImGui::TableHeadersRow();
+    ImGui::TableNextRow(ImGuiTableRowFlags_Headers);
+    for (int c = 0; c < 7; ++c) {  // TableHeadersRow, with each header recorded for scripted clicks
+        if (!ImGui::TableSetColumnIndex(c)) continue;
+        ImGui::TableHeader(ImGui::TableGetColumnName(c));
+        track(ImGui::TableGetColumnName(c));
+    }
     if (ImGuiTableSortSpecs* specs = ImGui::TableGetSortSpecs(); specs && specs->SpecsDirty) {
         if (specs->SpecsCount > 0) {
             ViewParams q = p;

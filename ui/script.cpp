@@ -70,6 +70,8 @@ ScriptPlayer ScriptPlayer::load(const std::string& path) {
         const std::string kind = e.begin().key();
         const auto& value = e.begin().value();
         ScriptEvent ev;
+        if (kind != "wait" && kind != "click" && kind != "select" && kind != "type" && kind != "key")
+            fail(where, ": unknown event '", kind, "' (click, select, type, key or wait)");
         if (kind == "wait") {
             if (!value.is_number_integer() || value.get<int>() < 0) fail(where, ": 'wait' must be a number of frames (0 or more)");
             ev.kind = ScriptEvent::Kind::wait;
@@ -80,11 +82,9 @@ ScriptPlayer ScriptPlayer::load(const std::string& path) {
             if (kind == "click") ev.kind = ScriptEvent::Kind::click;
             else if (kind == "select") ev.kind = ScriptEvent::Kind::select;
             else if (kind == "type") ev.kind = ScriptEvent::Kind::type;
-            else if (kind == "key") {
+            else {
                 ev.kind = ScriptEvent::Kind::key;
                 if (!key_parse(ev.arg, ev.code, ev.ctrl, ev.shift)) fail(where, ": unknown key '", ev.arg, "'");
-            } else {
-                fail(where, ": unknown event '", kind, "' (click, select, type, key or wait)");
             }
         }
         events.push_back(std::move(ev));

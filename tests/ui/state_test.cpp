@@ -21,10 +21,10 @@ json candidates() {
         const char* token;
         const char* top;
     } rows[] = {{9, 117, 0.99, 0.95, "up", "\xe2\x96\x81up"},
-                {4, 3, 0.90, 0.30, "down", "\xe2\x96\x81colour"},
+                {4, 3, 0.90, 0.30, "down", "\xe2\x96\x81" "colour"},
                 {12, 610, 0.80, 0.99, "right", "\xe2\x96\x81right"},
                 {4, 8, 0.70, 0.60, "left", "<0x0A>"},
-                {15, 500, 0.60, 0.10, "down", "\xe2\x96\x81fast"}};
+                {15, 500, 0.60, 0.10, "down", "\xe2\x96\x81" "fast"}};
     int rank = 0;
     for (const auto& r : rows)
         neurons.push_back({{"rank", ++rank}, {"layer", r.layer}, {"index", r.index}, {"flat", r.layer * 1024 + r.index},

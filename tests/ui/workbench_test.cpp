@@ -1,0 +1,172 @@
+// The workbench end to end through the interp binary: headless runs driven by scripts, the
+// session and exported set they leave, restarts, the quit dialog, errors, and the window mode
+// under Xvfb.
+#include <cstdlib>
+
+#include <doctest/doctest.h>
+#include <nlohmann/json.hpp>
+
+#include "core/json-file.h"
+#include "helpers.h"
+#include "interp/motion-fixture.h"
+
+using nlohmann::json;
+using test::quote;
+
+namespace {
+
+// The motion fixture matched, and the command line of `interp ui` on it.
+struct Workbench : test::MotionFixture {
+    test::fs::path candidates = dir / "cand.json", session = dir / "s.json", set = dir / "set.json", shot = dir / "shot.png";
+    Workbench() {
+        auto r = test::run_interp("match -q --cache " + quote(cache.string()) + " --model " + quote(model.string()) +
+                                  " --concept motion --out " + quote(candidates.string()));
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+    }
+    std::string args() const {
+        return "ui --model " + quote(model.string()) + " --cache " + quote(cache.string()) + " --candidates " +
+               quote(candidates.string()) + " --session " + quote(session.string()) + " --out " + quote(set.string());
+    }
+    test::RunResult headless(const std::string& script_text, const std::string& extra = "") const {
+        const auto script = dir / "script.json";
+        test::write_file(script, script_text);
+        return test::run_interp(args() + " --headless --script " + quote(script.string()) + " --screenshot " +
+                                quote(shot.string()) + " " + extra);
+    }
+};
+
+// (layer, index, decision, reason) of a list of decisions.
+std::vector<std::tuple<int, int, std::string, std::string>> decided(const json& list) {
+    std::vector<std::tuple<int, int, std::string, std::string>> out;
+    for (const auto& d : list) out.emplace_back(d["layer"], d["index"], d["decision"], d.value("reason", ""));
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
+}  // namespace
+
+TEST_CASE("ui headless: select, drop with a reason, keep another, export; set and session hold exactly those") {
+    Workbench w;
+    // L5:60 is the polysemantic up+cube neuron; L4:10 the planted "up".
+    auto r = w.headless(R"([{"select": "L5:60"}, {"click": "Drop"}, {"type": "up and cube"}, {"key": "Enter"},
+                           {"click": "L4:10"}, {"click": "Keep"}, {"key": "Ctrl+E"}, {"wait": 2}])",
+                        "--size 900x600");
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const std::vector<std::tuple<int, int, std::string, std::string>> expected = {{4, 10, "keep", ""}, {5, 60, "reject", "up and cube"}};
+    const json session = interp::json_read_file(w.session.string());
+    CHECK(session["schema"] == "interp.ui_session/1");
+    CHECK(decided(session["decisions"]) == expected);
+    CHECK(session["unexported_changes"] == false);
+    const json set = interp::json_read_file(w.set.string());
+    CHECK(set["schema"] == "interp.neuron_set/1");
+    CHECK(decided(set["manual_decisions"]) == expected);
+    REQUIRE(set["neurons"].size() == 1);
+    CHECK((set["neurons"][0]["layer"] == 4 && set["neurons"][0]["index"] == 10));
+    int people = 0;
+    for (const auto& c : set["considered"]) people += c["decided_by"] == "person";
+    CHECK(people == 2);
+
+    int width = 0, height = 0;
+    const double variance = test::png_pixel_variance(w.shot.string(), width, height);
+    CHECK(width == 900);
+    CHECK(height == 600);
+    CHECK(variance > 100.0);  // not blank
+
+    // interp filter with the same decisions writes the same set (apart from where they came from).
+    json list = json::array();
+    for (const auto& d : set["manual_decisions"]) list.push_back(d);
+    test::write_file(w.dir / "decisions.json", list.dump());
+    r = test::run_interp("filter -q " + quote(w.candidates.string()) + " --decisions " + quote((w.dir / "decisions.json").string()) +
+                         " --out " + quote((w.dir / "filtered.json").string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    json filtered = interp::json_read_file((w.dir / "filtered.json").string()), exported = set;
+    CHECK(exported["source"]["decisions"] == w.session.string());
+    filtered.erase("source");
+    exported.erase("source");
+    CHECK(filtered == exported);
+}
+
+TEST_CASE("ui headless: a restart restores the decisions and the view; more decisions add to them") {
+    Workbench w;
+    auto r = w.headless(R"([{"select": "L3:50"}, {"key": "D"}, {"type": "left and bowl"}, {"key": "Enter"},
+                           {"click": "Purity"}, {"wait": 1}])");
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    json session = interp::json_read_file(w.session.string());
+    CHECK(session["ui"]["sort"] == "purity");
+    CHECK(session["ui"]["selected"] == "L3:50");
+    CHECK(session["unexported_changes"] == true);
+    // Restart: the drop is there (the list row shows it), another keep is added by keyboard.
+    r = w.headless(R"([{"wait": 1}, {"select": "L6:30"}, {"key": "K"}, {"wait": 1}])");
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    session = interp::json_read_file(w.session.string());
+    CHECK(decided(session["decisions"]) ==
+          std::vector<std::tuple<int, int, std::string, std::string>>{{3, 50, "reject", "left and bowl"}, {6, 30, "keep", ""}});
+    CHECK(session["ui"]["sort"] == "purity");
+    CHECK(session["ui"]["selected"] == "L6:30");
+}
+
+TEST_CASE("ui headless: quitting with an unexported change asks once; the second request quits") {
+    Workbench w;
+    // The dialog's buttons exist only once it is open; clicking one proves that it asked.
+    auto r = w.headless(R"([{"select": "L4:10"}, {"key": "K"}, {"key": "Ctrl+Q"}, {"wait": 1}, {"click": "Export and quit"}])");
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(interp::json_read_file(w.set.string())["neurons"].size() == 1);
+    // With the export up to date, Ctrl+Q quits at once: the click after it is never reached.
+    r = w.headless(R"([{"key": "Ctrl+Q"}, {"wait": 1}, {"click": "no such widget"}])");
+    CHECK_MESSAGE(r.status == 0, r.err);
+    // Asked once, a second Ctrl+Q quits at once: the rest of the script is not reached.
+    r = w.headless(R"([{"select": "L5:20"}, {"key": "K"}, {"key": "Ctrl+Q"}, {"wait": 1}, {"key": "Ctrl+Q"}, {"wait": 1},
+                     {"click": "no such widget"}])");
+    CHECK_MESSAGE(r.status == 0, r.err);
+    CHECK(interp::json_read_file(w.session.string())["unexported_changes"] == true);
+}
+
+TEST_CASE("ui: bad input gets one line naming the file and the thing wrong; exit 1 (2 for usage)") {
+    Workbench w;
+    auto r = w.headless(R"([{"click": "Dropp"}])");
+    CHECK(r.status == 1);
+    CHECK(r.err.find("script.json: event 1: no widget labelled 'Dropp'") != std::string::npos);
+    CHECK(test::line_count(r.err) == 1);
+    CHECK_FALSE(test::fs::exists(w.shot));
+
+    r = w.headless(R"([{"select": "L1:1"}])");
+    CHECK(r.status == 1);
+    CHECK(r.err.find("'L1:1' is not a candidate") != std::string::npos);
+
+    r = w.headless("[{\"tap\": 1}]");
+    CHECK(r.status == 1);
+    CHECK(r.err.find("script.json: event 1: unknown event 'tap'") != std::string::npos);
+
+    test::write_file(w.session, R"({"schema": "interp.ui_session/1", "model": {"fingerprint": "xxh3:0"}, "decisions": []})");
+    r = w.headless("[]");
+    CHECK(r.status == 1);
+    CHECK(r.err.find(w.session.string() + ": session made for another model") != std::string::npos);
+    CHECK(test::line_count(r.err) == 1);
+
+    test::write_file(w.session, "{\"schema\": ");
+    r = w.headless("[]");
+    CHECK(r.status == 1);
+    CHECK(r.err.find(w.session.string() + ": not valid JSON") != std::string::npos);
+    test::fs::remove(w.session);
+
+    r = w.headless("[]", "--size 12");
+    CHECK(r.status == 2);
+    CHECK(r.err.find("--size") != std::string::npos);
+}
+
+TEST_CASE("ui window: starts in a GLFW window under Xvfb and its framebuffer is not blank") {
+    if (std::system("command -v xvfb-run >/dev/null 2>&1") != 0) {
+        MESSAGE("skipped: xvfb-run is not installed (apt-get install xvfb)");
+        return;
+    }
+    Workbench w;
+    const auto out = w.dir / "window.png";
+    auto r = test::run("INTERP=" + quote(INTERP_BINARY) + " " + quote(INTERP_TESTS_DIR "/../scripts/ui-window-check.sh") + " " +
+                       quote(w.model.string()) + " " + quote(w.cache.string()) + " " + quote(w.candidates.string()) + " " +
+                       quote(out.string()) + " 1000x640");
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    int width = 0, height = 0;
+    CHECK(test::png_pixel_variance(out.string(), width, height) > 100.0);
+    CHECK(width == 1000);
+    CHECK(height == 640);
+}
