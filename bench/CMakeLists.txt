@@ -19,3 +19,8 @@ add_executable(bench_engine engine.cpp)
 target_link_libraries(bench_engine PRIVATE interp_model ${BLAS_LIBRARIES})
 set_target_properties(bench_engine PROPERTIES OUTPUT_NAME engine)
 target_include_directories(bench_engine PRIVATE ${PROJECT_SOURCE_DIR})
+
+add_executable(bench_ui ui.cpp)
+target_link_libraries(bench_ui PRIVATE interp_ui)
+set_target_properties(bench_ui PROPERTIES OUTPUT_NAME ui)
+target_include_directories(bench_ui PRIVATE ${PROJECT_SOURCE_DIR})

@@ -100,7 +100,7 @@ void State::set_candidates(const nlohmann::json& cand, const std::string& path) 
             s.id = t.value("id", 0);
             s.prob = t.value("p", 0.0f);
             s.on_concept = t.value("on_concept", false);
-            if (s.id < 0) fail(where, ": top token id ", s.id, " is negative");
+            if (s.id < 0 || s.id >= (1 << 24)) fail(where, ": top token id ", s.id, " is out of range");
             if (static_cast<size_t>(s.id) >= pieces.size()) pieces.resize(s.id + 1);
             if (pieces[s.id].empty()) pieces[s.id] = t.value("piece", "");
             tokens.push_back(s);
@@ -108,7 +108,21 @@ void State::set_candidates(const nlohmann::json& cand, const std::string& path) 
         r.tokens_count = static_cast<int64_t>(tokens.size()) - r.tokens_begin;
         rows.push_back(std::move(r));
     }
-    for (Row& r : rows) {
+    candidates_ = cand;
+    candidates_path_ = path;
+    fingerprint_ = cand["model"]["fingerprint"].get<std::string>();
+    install(std::move(rows), std::move(tokens), std::move(pieces));
+}
+
+void State::set_rows(std::vector<Row> rows, std::vector<TokenShown> tokens, std::vector<std::string> pieces,
+                     const std::string& fingerprint) {
+    candidates_ = {{"schema", "interp.candidates/1"}, {"model", {{"fingerprint", fingerprint}}}, {"neurons", nlohmann::json::array()}};
+    fingerprint_ = fingerprint;
+    install(std::move(rows), std::move(tokens), std::move(pieces));
+}
+
+void State::install(std::vector<Row> rows, std::vector<TokenShown> tokens, std::vector<std::string> pieces) {
+    for (Row& r : rows) {  // decisions on neurons that stay carry over
         const int64_t old = find(r.layer, r.index);
         if (old < 0) continue;
         r.verdict = rows_[old].verdict;
@@ -116,9 +130,6 @@ void State::set_candidates(const nlohmann::json& cand, const std::string& path) 
         r.time = rows_[old].time;
     }
     const std::string selected = selected_ >= 0 ? rows_[selected_].name : "";
-    candidates_ = cand;
-    candidates_path_ = path;
-    fingerprint_ = cand["model"]["fingerprint"].get<std::string>();
     rows_ = std::move(rows);
     by_neuron_.clear();
     for (size_t i = 0; i < rows_.size(); ++i) by_neuron_[rows_[i].layer << 32 | rows_[i].index] = static_cast<int64_t>(i);

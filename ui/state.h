@@ -64,6 +64,11 @@ public:
     // A fresh match replaces the candidates: neurons decided before that the new match lacks are
     // appended to it (with their old entries), so that no decision is lost. Returns the JSON adopted.
     const nlohmann::json& adopt_match(nlohmann::json fresh, const std::string& path);
+    // Candidates built in memory (the benchmark's 7B-shaped list of every neuron): rows with their
+    // tokens (Row::tokens_begin/count index `tokens`), the pieces by token id, the model's
+    // fingerprint. There is no candidates JSON behind them, so there is nothing to export.
+    void set_rows(std::vector<Row> rows, std::vector<TokenShown> tokens, std::vector<std::string> pieces,
+                  const std::string& fingerprint);
     const nlohmann::json& candidates_json() const { return candidates_; }
     const std::string& candidates_path() const { return candidates_path_; }
     const std::string& fingerprint() const { return fingerprint_; }
@@ -115,6 +120,7 @@ public:
     FilterParams filter_params;  // keep (10), automatic (decide the undecided by purity)
 
 private:
+    void install(std::vector<Row> rows, std::vector<TokenShown> tokens, std::vector<std::string> pieces);
     void autosave();
     nlohmann::json candidates_;
     std::string candidates_path_, fingerprint_, session_path_, export_path_;
