@@ -41,4 +41,10 @@ echo "== interp forward: the model on a prompt, first as it is, then with the se
 $interp forward "$model" --text "move the arm" --generate 4
 $interp forward "$model" --text "move the arm" --set demo/motion-set.json --mode replace --alpha 0.01 --generate 4
 echo
-echo "Open demo/report/index.html in a browser to read the neurons found."
+echo "== interp ui --headless: the curation workbench rendered offscreen -> demo/ui.png"
+rm -f demo/ui-session.json  # a fresh session each run: the demo model is rewritten above
+$interp ui --model "$model" --cache demo/projection.safetensors --candidates demo/candidates.json \
+  --session demo/ui-session.json --out demo/ui-set.json --headless --screenshot demo/ui.png
+echo
+echo "Open demo/report/index.html in a browser to read the neurons found; run the same interp ui"
+echo "command without --headless --screenshot to curate the candidates in a window."
