@@ -7,6 +7,7 @@
 #include "core/atomic-file.h"
 #include "core/error.h"
 #include "core/json-file.h"
+#include "model/tokenizer.h"
 
 namespace interp::ui {
 
@@ -65,13 +66,9 @@ std::string piece_display(const std::string& piece) {
         } else if (c == ' ') out += "\xc2\xb7";
         else if (c == '\n') out += "\xe2\x8f\x8e";
         else if (c == '\t') out += "\xe2\x86\x92";
-        else if (c < 0x20 || c == 0x7f) {
-            char buf[8];
-            std::snprintf(buf, sizeof buf, "\\x%02x", c);
-            out += buf;
-        } else out += static_cast<char>(c);
+        else out += static_cast<char>(c);
     }
-    return out;
+    return piece_escape_controls(out);  // the remaining control bytes as \xNN
 }
 
 void State::set_candidates(const nlohmann::json& cand, const std::string& path) {

@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <string>
 
+#include "model/tokenizer.h"
+
 namespace interp::cli {
 
 // Code points in a UTF-8 string.
@@ -28,18 +30,6 @@ inline std::string pad(const std::string& s, size_t width) {
 }
 
 // A token piece for display: newlines, tabs and other control bytes as \n, \t, \xNN.
-inline std::string visible_piece(const std::string& piece) {
-    std::string out;
-    for (unsigned char c : piece) {
-        if (c == '\n') out += "\\n";
-        else if (c == '\t') out += "\\t";
-        else if (c < 0x20 || c == 0x7f) {
-            char buf[8];
-            std::snprintf(buf, sizeof buf, "\\x%02x", c);
-            out += buf;
-        } else out += static_cast<char>(c);
-    }
-    return out;
-}
+inline std::string visible_piece(const std::string& piece) { return piece_escape_controls(piece); }
 
 }  // namespace interp::cli

@@ -1,5 +1,7 @@
 #include "model/tokenizer.h"
 
+#include <cstdio>
+
 #include <sentencepiece_processor.h>
 
 #include "core/error.h"
@@ -77,5 +79,19 @@ std::string Tokenizer::decode(const std::vector<int64_t>& ids) const {
 
 int64_t Tokenizer::bos_id() const { return impl_ ? impl_->sp.bos_id() : 1; }
 int64_t Tokenizer::eos_id() const { return impl_ ? impl_->sp.eos_id() : 2; }
+
+std::string piece_escape_controls(std::string_view piece) {
+    std::string out;
+    for (unsigned char c : piece) {
+        if (c == '\n') out += "\\n";
+        else if (c == '\t') out += "\\t";
+        else if (c < 0x20 || c == 0x7f) {
+            char buf[8];
+            std::snprintf(buf, sizeof buf, "\\x%02x", c);
+            out += buf;
+        } else out += static_cast<char>(c);
+    }
+    return out;
+}
 
 }  // namespace interp

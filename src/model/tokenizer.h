@@ -38,4 +38,8 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
+// A piece for display with its control bytes escaped: newline and tab as \n and \t, other
+// control bytes as \xNN; everything else (UTF-8 included) as it is.
+std::string piece_escape_controls(std::string_view piece);
+
 }  // namespace interp
