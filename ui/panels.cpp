@@ -484,7 +484,7 @@ void Panels::candidate_table(float height) {
             ImGui::TableSetColumnIndex(1);
             ImGui::TextColored(verdict_colour(r.verdict), "%s", r.name.c_str());
             ImGui::TableSetColumnIndex(2);
-            ImGui::TextColored(verdict_colour(r.verdict), "%s", verdict_label(r.verdict));
+            ImGui::TextColored(verdict_colour(r.verdict), "%s", r.verdict == Verdict::undecided ? "\xe2\x97\x8b" : verdict_label(r.verdict));
             ImGui::TableSetColumnIndex(3);
             text_mono(r.matched_token);
             ImGui::TableSetColumnIndex(4);
@@ -684,7 +684,7 @@ void Panels::panel_export() {
     if (ImGui::Button("Save session")) save_session();
     track("Save session");
     ImGui::SameLine();
-    if (state_.unexported_changes()) ImGui::TextColored(kReject, "changes not exported");
+    if (state_.unexported_changes()) ImGui::TextColored(kReject, "not exported");
     else ImGui::TextColored(kKeep, "export up to date");
 }
 

@@ -105,6 +105,27 @@ TEST_CASE("ui headless: a restart restores the decisions and the view; more deci
     CHECK(session["ui"]["selected"] == "L6:30");
 }
 
+TEST_CASE("ui headless: token search finds the planted neuron; a new match keeps the decisions") {
+    Workbench w;
+    auto r = w.headless(R"([{"select": "L3:50"}, {"key": "D"}, {"click": "Token"}, {"type": "forward"}, {"key": "Enter"},
+                           {"click": "search L7:40"}, {"key": "K"},
+                           {"click": "Concept tokens"}, {"key": "Ctrl+A"}, {"type": "up"}, {"key": "Enter"}, {"wait": 1}])");
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const json session = interp::json_read_file(w.session.string());
+    CHECK(decided(session["decisions"]) ==
+          std::vector<std::tuple<int, int, std::string, std::string>>{{3, 50, "reject", ""}, {7, 40, "keep", ""}});
+    // The candidates file now holds the match of "up", plus the two decided neurons it lacks.
+    const json cand = interp::json_read_file(w.candidates.string());
+    CHECK(cand["concept"]["words"] == json::array({"up"}));
+    bool up = false, kept = false;
+    for (const auto& n : cand["neurons"]) {
+        up = up || (n["layer"] == 4 && n["index"] == 10);
+        kept = kept || (n["layer"] == 7 && n["index"] == 40);
+    }
+    CHECK(up);
+    CHECK(kept);
+}
+
 TEST_CASE("ui headless: quitting with an unexported change asks once; the second request quits") {
     Workbench w;
     // The dialog's buttons exist only once it is open; clicking one proves that it asked.
