@@ -19,7 +19,7 @@ void add_ui_command(CLI::App& app) {
         "  [{\"select\": \"L9:117\"}, {\"click\": \"Drop\"}, {\"type\": \"too many colours\"}, {\"key\": \"Enter\"},\n"
         "   {\"click\": \"L10:802\"}, {\"key\": \"K\"}, {\"key\": \"Ctrl+E\"}, {\"wait\": 2}]\n"
         "  click LABEL (buttons, list rows \"L9:117\", fields \"Reason\" \"Filter\" \"Token\" \"Concept tokens\"), select NEURON,\n"
-        "  type TEXT (into the focused field), key NAME (letter, Enter, Escape, Tab, Up, Down, ..., Ctrl+E), wait FRAMES.");
+        "  type TEXT (into the focused field), key NAME (letter, Enter, Escape, Tab, Up, Down, ..., Ctrl+E), wait FRAMES.\n");
     static ui::WorkbenchOptions o;
     static std::string size = "1280x800";
     cmd->add_option("--model", o.model, "The checkpoint")->required();
