@@ -344,6 +344,8 @@ void State::session_load(const std::string& path) {
 
 nlohmann::ordered_json State::export_set() {
     if (export_path_.empty()) fail("export: no export path (give --out)");
+    if (count(Verdict::undecided) == static_cast<int64_t>(rows_.size()) && !filter_params.automatic)
+        fail("export: nothing decided yet (keep or drop a candidate, or tick 'auto-decide the rest')");
     FilterParams fp = filter_params;
     fp.decisions_path = session_path_;
     const nlohmann::ordered_json set = filter_candidates(candidates_, candidates_path_, decisions(), fp);
