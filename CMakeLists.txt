@@ -106,6 +106,24 @@ add_library(interp_sim STATIC
 target_link_libraries(interp_sim PUBLIC interp_core mujoco::mujoco PRIVATE Eigen3::Eigen PkgConfig::OSMESA)
 target_compile_definitions(interp_sim PRIVATE INTERP_SIM_DIR="${CMAKE_CURRENT_SOURCE_DIR}/src/sim")
 
+# ui/: the Dear ImGui workbench (core, interp, embeddings). Dear ImGui 1.86 from libimgui-dev, whose
+# static library carries the GLFW, OpenGL2 and OpenGL3 backends; OSMesa before GL on the link line
+# so that the headless renderer's GL calls reach OSMesa.
+pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
+pkg_check_modules(GLFW REQUIRED IMPORTED_TARGET glfw3)
+pkg_check_modules(GL REQUIRED IMPORTED_TARGET gl)
+add_library(interp_ui STATIC
+  ui/state.cpp
+  ui/workspace.cpp
+  ui/script.cpp
+  ui/panels.cpp
+  ui/workbench.cpp
+  ui/backend.cpp
+  ui/backend-osmesa.cpp
+  ui/backend-glfw.cpp)
+target_include_directories(interp_ui PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(interp_ui PUBLIC interp_neurons PkgConfig::IMGUI PRIVATE PkgConfig::OSMESA PkgConfig::GLFW PkgConfig::GL PkgConfig::STB)
+
 # src/cli: the interp executable, one thin file per subcommand.
 add_executable(interp
   src/cli/main.cpp
@@ -117,8 +135,9 @@ add_executable(interp
   src/cli/index.cpp
   src/cli/forward.cpp
   src/cli/report.cpp
-  src/cli/sim.cpp)
-target_link_libraries(interp PRIVATE interp_neurons interp_reports interp_sim CLI11::CLI11)
+  src/cli/sim.cpp
+  src/cli/ui.cpp)
+target_link_libraries(interp PRIVATE interp_neurons interp_reports interp_sim interp_ui CLI11::CLI11)
 
 add_subdirectory(bench)
 

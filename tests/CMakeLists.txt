@@ -30,9 +30,11 @@ add_executable(interp_tests
   sim/suite_test.cpp
   sim/env_test.cpp
   sim/expert_test.cpp
-  sim/camera_test.cpp)
-pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
-target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports interp_sim PkgConfig::STB doctest::doctest)
+  sim/camera_test.cpp
+  ui/state_test.cpp
+  ui/script_test.cpp
+  ui/workbench_test.cpp)
+target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports interp_sim interp_ui PkgConfig::STB doctest::doctest)
 target_include_directories(interp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(interp_tests PRIVATE
   INTERP_BINARY="$<TARGET_FILE:interp>"

@@ -43,7 +43,7 @@ TEST_CASE("config: a plain LLaMA-2 config.json") {
     CHECK(c.defaulted.empty());
 }
 
-TEST_CASE("config: OpenVLA's text_config names only a few fields; the rest take LlamaConfig defaults") {
+TEST_CASE("config: OpenVLA's text_config names only a few fields — the rest take LlamaConfig defaults") {
     // The shape of openvla-7b's config.json: the LLaMA-2 backbone is given by its defaults.
     const json j = json::parse(R"({
       "architectures": ["OpenVLAForActionPrediction"], "model_type": "openvla", "n_action_bins": 256,

@@ -36,7 +36,7 @@ TEST_CASE("sim.expert: succeeds on the first evaluation seeds of every task of e
     }
 }
 
-TEST_CASE("sim.expert: random actions fail; carrying 15 cm higher under the shelf fails more than the expert") {
+TEST_CASE("sim.expert: random actions fail — carrying 15 cm higher under the shelf fails more than the expert") {
     Suite suite = Suite::named("goal");
     Env env(*suite.scene);
     int random_ok = 0;

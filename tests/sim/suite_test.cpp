@@ -117,7 +117,7 @@ TEST_CASE("sim.predicates: on, in, open, closed, lifted hold exactly when their 
     }
 }
 
-TEST_CASE("sim.layout: a seed fixes the layout; objects stand apart on their supports") {
+TEST_CASE("sim.layout: a seed fixes the layout — objects stand apart on their supports") {
     Suite suite = Suite::named("goal");
     Env env(*suite.scene);
     const Task& task = suite.tasks[suite.task_index("red_cube_on_plate")];
