@@ -24,3 +24,8 @@ add_executable(bench_ui ui.cpp)
 target_link_libraries(bench_ui PRIVATE interp_ui)
 set_target_properties(bench_ui PROPERTIES OUTPUT_NAME ui)
 target_include_directories(bench_ui PRIVATE ${PROJECT_SOURCE_DIR})
+
+add_executable(bench_sim sim.cpp)
+target_link_libraries(bench_sim PRIVATE interp_sim)
+set_target_properties(bench_sim PROPERTIES OUTPUT_NAME sim)
+target_include_directories(bench_sim PRIVATE ${PROJECT_SOURCE_DIR})

@@ -10,7 +10,6 @@ namespace interp::sim {
 
 namespace {
 
-constexpr int kSubsteps = 10;          // 10 × 5 ms = one 50 ms control step
 constexpr double kIkDamping = 0.02;    // λ of damped least squares (m, rad)
 constexpr double kPostureGain = 0.05;  // pull of the redundant DoF toward the home posture per step
 constexpr double kSqueeze = 1.0;       // |ctrl| of the gripper motor at full command
@@ -124,7 +123,7 @@ void Env::step(const Action& action) {
     for (int j = 0; j < kArmJoints; ++j) data_->ctrl[scene_.arm_actuator[j]] = q_cmd_[j];
     double grip = std::isfinite(action.gripper) ? std::clamp(action.gripper, -1.0, 1.0) : -1.0;
     data_->ctrl[scene_.gripper_actuator] = -grip * kSqueeze;
-    for (int s = 0; s < kSubsteps; ++s) {
+    for (int s = 0; s < kPhysicsStepsPerControl; ++s) {
         for (int j = 0; j < kArmJoints; ++j) data_->qfrc_applied[scene_.arm_dof[j]] = data_->qfrc_bias[scene_.arm_dof[j]];
         mj_step(m, data_);
     }

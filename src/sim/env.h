@@ -4,8 +4,9 @@
 // centre point in metres, clipped to ±kMaxStep, and a gripper command in [-1, 1], -1 open,
 // +1 close), moves the end-effector target by it (kept inside the workspace box), turns the target
 // into joint-servo set points by damped least squares on mj_jacSite (the gripper kept pointing
-// down, the redundant DoF pulled toward the home posture), and advances the physics 25 steps of
-// 2 ms. The arm's weight is compensated, as a real Panda's controller does.
+// down, the redundant DoF pulled toward the home posture), and advances the physics 5 steps of
+// 10 ms. The arm's weight is compensated, as a real Panda's controller does. (LIBERO steps 2 ms;
+// 10 ms with MuJoCo's soft contacts keeps grasps stable here at 4-5× the speed, see bench/sim.)
 #pragma once
 
 #include <array>
@@ -19,6 +20,7 @@
 namespace interp::sim {
 
 inline constexpr double kControlHz = 20.0;
+inline constexpr int kPhysicsStepsPerControl = 5;  // of the scene's 10 ms timestep
 inline constexpr double kMaxStep = 0.02;           // m per control step (40 cm/s)
 inline constexpr double kWorkspaceLow[3] = {0.22, -0.42, 0.005};   // m, tool centre point
 inline constexpr double kWorkspaceHigh[3] = {0.80, 0.42, 0.45};

@@ -1,9 +1,11 @@
 // Loads a scene and resolves the names the rest of src/sim relies on.
 #include "sim/scene.h"
 
+#include <cmath>
 #include <filesystem>
 
 #include "core/error.h"
+#include "sim/env.h"
 
 namespace interp::sim {
 
@@ -39,6 +41,9 @@ Scene Scene::load(const std::string& path) {
     Scene scene;
     scene.model_ = m;
     scene.path_ = path;
+    if (std::fabs(m->opt.timestep * kPhysicsStepsPerControl - 1.0 / kControlHz) > 1e-9)
+        fail(path, ": timestep is ", m->opt.timestep, " s; the 20 Hz controller steps ", kPhysicsStepsPerControl,
+             " times per action, so it must be ", 1.0 / kControlHz / kPhysicsStepsPerControl, " s (as in robot.xml)");
 
     for (int j = 0; j < kArmJoints; ++j) {
         std::string name = "joint" + std::to_string(j + 1);

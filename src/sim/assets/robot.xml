@@ -3,18 +3,21 @@
      Kinematics follow the Franka Panda's modified-DH table: joint offsets 0.333, 0.316, 0.0825,
      0.384, 0.088 and 0.107 m, the hand turned -45 degrees about the flange axis, the tool centre
      point ("grip" site) 0.1034 m beyond the flange. Links are capsules between joint origins.
-     Seven joints are held by position servos (kp 4500/4500/3500/3500/2000/2000/2000) with joint
-     damping a tenth of kp, which the Euler integrator treats implicitly (cheaper than the implicit
-     integrator, and stable at the 5 ms step that keeps the simulator fast); the env's controller turns 4-D end-effector commands into servo targets by
-     damped least squares on mj_jacSite. The two fingers slide 0-4 cm each, coupled by a tendon and
-     an equality, and squeeze with a force-controlled motor (20 N).
+     Seven joints are held by position servos (kp 4500/4500/3500/3500/2000/2000/2000, torque
+     limits 87 and 12 N m) with joint damping, which the Euler integrator treats implicitly:
+     cheaper than the implicit integrator and stable at the 10 ms step that keeps the simulator
+     fast (env.h steps it 5 times per 50 ms control step). The env's controller turns 4-D
+     end-effector commands into servo set points by damped least squares on mj_jacSite. The two
+     fingers slide 0-4 cm each, coupled by a tendon and an equality, and squeeze with a
+     force-controlled motor (20 N); their armature makes the limits and contacts stiff enough.
 
      World frame: the arm's base at the origin, +x away from the robot, +y to its left, z up; the
      table top is the plane z = 0. Collision groups: the world and the objects have contype 1 and
-     conaffinity 1; arm links have contype 2, so they hit the world and the objects but not each other; arm geoms are in group 1, so rays cast for the objects can skip them. -->
+     conaffinity 1; arm links have contype 2, so they hit the world and the objects but not each
+     other; arm geoms are in group 1, so rays cast for the objects can skip them. -->
 <mujoco model="interp-tabletop">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.005" integrator="Euler" cone="elliptic" impratio="10" jacobian="sparse"/>
+  <option timestep="0.01" integrator="Euler" cone="elliptic" impratio="10" jacobian="sparse"/>
   <visual>
     <global offwidth="1280" offheight="960"/>
     <quality shadowsize="2048"/>
