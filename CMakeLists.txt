@@ -122,7 +122,7 @@ add_library(interp_ui STATIC
   ui/backend-osmesa.cpp
   ui/backend-glfw.cpp)
 target_include_directories(interp_ui PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(interp_ui PUBLIC interp_neurons PkgConfig::IMGUI PRIVATE PkgConfig::OSMESA PkgConfig::GLFW PkgConfig::GL PkgConfig::STB)
+target_link_libraries(interp_ui PUBLIC interp_neurons PkgConfig::IMGUI PRIVATE PkgConfig::OSMESA PkgConfig::GLFW PkgConfig::GL)
 
 # src/cli: the interp executable, one thin file per subcommand.
 add_executable(interp

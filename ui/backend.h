@@ -42,7 +42,4 @@ std::unique_ptr<Backend> backend_glfw(int width, int height, const std::string& 
 // The current GL framebuffer's pixels as RGB rows, top row first (GL's rows go bottom-up).
 std::vector<uint8_t> gl_read_rgb(int width, int height);
 
-// Writes RGB rows (top first) as a PNG, atomically; throws Error naming the path.
-void png_write_rgb(const std::string& path, const std::vector<uint8_t>& rgb, int width, int height);
-
 }  // namespace interp::ui

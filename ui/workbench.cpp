@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "core/json-file.h"
+#include "core/png.h"
 #include "ui/backend.h"
 #include "ui/panels.h"
 
@@ -94,7 +95,7 @@ void workbench_run(const WorkbenchOptions& o) {
         if (last && !o.screenshot.empty()) {
             int w = 0, h = 0;
             const std::vector<uint8_t> rgb = backend->read_rgb(w, h);
-            png_write_rgb(o.screenshot, rgb, w, h);
+            png_write(o.screenshot, w, h, rgb);
         }
         backend->present();
         if (last) break;
