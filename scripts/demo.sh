@@ -46,5 +46,9 @@ rm -f demo/ui-session.json  # a fresh session each run: the demo model is rewrit
 $interp ui --model "$model" --cache demo/projection.safetensors --candidates demo/candidates.json \
   --session demo/ui-session.json --out demo/ui-set.json --headless --screenshot demo/ui.png
 echo
+echo "== interp sim: where steering is validated — the scripted expert on a MuJoCo task -> demo/sim/"
+$interp sim --suite goal --task red_cube_in_bowl --seed 7 --expert --frames demo/sim --frame-every 10
+echo
 echo "Open demo/report/index.html in a browser to read the neurons found; run the same interp ui"
-echo "command without --headless --screenshot to curate the candidates in a window."
+echo "command without --headless --screenshot to curate the candidates in a window;"
+echo "demo/sim/contact_sheet.png shows the robot's episode."
