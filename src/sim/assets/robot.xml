@@ -14,7 +14,11 @@
      World frame: the arm's base at the origin, +x away from the robot, +y to its left, z up; the
      table top is the plane z = 0. Collision groups: the world and the objects have contype 1 and
      conaffinity 1; arm links have contype 2, so they hit the world and the objects but not each
-     other; arm geoms are in group 1, so rays cast for the objects can skip them. -->
+     other; arm geoms are in group 1, so rays cast for the objects can skip them.
+
+     Round supports (plate, bowl floor) collide as boxes under a visual-only cylinder: MuJoCo 2.2.2
+     meets a cylinder with a single contact point, on which a cube set down rocks and slides at
+     this step size. Collision geoms drawn over by a visual one are in group 3 (hidden). -->
 <mujoco model="interp-tabletop">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.01" integrator="Euler" cone="elliptic" impratio="10" jacobian="sparse"/>
