@@ -41,9 +41,6 @@ Scene Scene::load(const std::string& path) {
     Scene scene;
     scene.model_ = m;
     scene.path_ = path;
-    if (std::fabs(m->opt.timestep * kPhysicsStepsPerControl - 1.0 / kControlHz) > 1e-9)
-        fail(path, ": timestep is ", m->opt.timestep, " s; the 20 Hz controller steps ", kPhysicsStepsPerControl,
-             " times per action, so it must be ", 1.0 / kControlHz / kPhysicsStepsPerControl, " s (as in robot.xml)");
 
     for (int j = 0; j < kArmJoints; ++j) {
         std::string name = "joint" + std::to_string(j + 1);
@@ -63,6 +60,9 @@ Scene Scene::load(const std::string& path) {
     }
     scene.grip_site = require_id(m, mjOBJ_SITE, "grip", "site", path);
     scene.table_body = require_id(m, mjOBJ_BODY, "table", "body", path);
+    if (std::fabs(m->opt.timestep * kPhysicsStepsPerControl - 1.0 / kControlHz) > 1e-9)
+        fail(path, ": timestep is ", m->opt.timestep, " s; the 20 Hz controller steps ", kPhysicsStepsPerControl,
+             " times per action, so it must be ", 1.0 / kControlHz / kPhysicsStepsPerControl, " s (as in robot.xml)");
 
     int link0 = require_id(m, mjOBJ_BODY, "link0", "body", path);
     for (int b = 1; b < m->nbody; ++b) {

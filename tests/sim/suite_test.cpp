@@ -172,6 +172,10 @@ TEST_CASE("sim.errors: malformed scene and suite files get one clear error namin
     test::write_file(dir / "no-arm.xml", "<mujoco><worldbody><geom type='plane' size='1 1 0.1'/></worldbody></mujoco>");
     CHECK(test::error_of([&] { Scene::load((dir / "no-arm.xml").string()); }) ==
           (dir / "no-arm.xml").string() + ": no arm joint 'joint1' (scenes include robot.xml, which defines the arm)");
+    test::fs::copy_file(sim_assets_dir() + "/robot.xml", dir / "robot.xml");  // includes resolve beside the file
+    test::write_file(dir / "fast.xml", "<mujoco><include file='robot.xml'/><option timestep='0.002'/></mujoco>");
+    CHECK(test::error_of([&] { Scene::load((dir / "fast.xml").string()); }) ==
+          (dir / "fast.xml").string() + ": timestep is 0.002 s; the 20 Hz controller steps 5 times per action, so it must be 0.01 s (as in robot.xml)");
     CHECK(test::error_of([&] { Suite::named("kitchen"); }) == "unknown suite 'kitchen' (spatial, object, goal, long; or --suite-file FILE)");
     CHECK(test::error_of([&] { Suite::named("goal").task_index("fly"); }).rfind("suite 'goal': no task 'fly' (0 open_drawer, 1 close_drawer", 0) == 0);
 }
