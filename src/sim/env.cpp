@@ -80,12 +80,14 @@ void Env::solve_ik() {
     const mjModel* m = scene_.model();
     using Mat67 = Eigen::Matrix<double, 6, kArmJoints>;
     using Vec7 = Eigen::Matrix<double, kArmJoints, 1>;
-    std::vector<double> jp(3 * m->nv), jr(3 * m->nv);
+    jacobian_.resize(6 * m->nv);
+    double* jp = jacobian_.data();
+    double* jr = jp + 3 * m->nv;
     for (int iteration = 0; iteration < 2; ++iteration) {
         for (int j = 0; j < kArmJoints; ++j) scratch_->qpos[scene_.arm_qpos[j]] = q_cmd_[j];
         mj_kinematics(m, scratch_);
         mj_comPos(m, scratch_);
-        mj_jacSite(m, scratch_, jp.data(), jr.data(), scene_.grip_site);
+        mj_jacSite(m, scratch_, jp, jr, scene_.grip_site);
         Mat67 jac;
         for (int r = 0; r < 3; ++r)
             for (int j = 0; j < kArmJoints; ++j) {

@@ -94,6 +94,7 @@ private:
     const Scene& scene_;
     mjData* data_ = nullptr;
     mjData* scratch_ = nullptr;                    // kinematics-only copy for the IK
+    std::vector<double> jacobian_;                 // 6 × nv: mj_jacSite's position and rotation rows
     std::array<double, kArmJoints> q_cmd_{};       // servo set points (rad)
     std::array<double, 3> target_{};               // tool-centre target (m)
     std::array<double, 4> down_quat_{};            // the grip site's orientation at home

@@ -26,7 +26,7 @@ bool descends_from(const mjModel* m, int body, int root) {
 
 }  // namespace
 
-Scene Scene::load(const std::string& path) {
+std::shared_ptr<const Scene> Scene::load(const std::string& path) {
     namespace fs = std::filesystem;
     if (!fs::exists(path)) fail(path, ": no such scene file");
     char error[1024] = "";
@@ -38,7 +38,8 @@ Scene Scene::load(const std::string& path) {
         while (!message.empty() && message.back() == ' ') message.pop_back();
         fail(path, ": not a valid MuJoCo scene: ", message.empty() ? "unknown error" : message);
     }
-    Scene scene;
+    std::shared_ptr<Scene> owner(new Scene);
+    Scene& scene = *owner;
     scene.model_ = m;
     scene.path_ = path;
 
@@ -85,23 +86,11 @@ Scene Scene::load(const std::string& path) {
         }
         scene.bodies_.push_back(body);
     }
-    return scene;
+    return owner;
 }
 
 Scene::~Scene() {
     if (model_) mj_deleteModel(model_);
-}
-
-Scene::Scene(Scene&& other) noexcept
-    : arm_qpos(other.arm_qpos), arm_dof(other.arm_dof), arm_actuator(other.arm_actuator), arm_lower(other.arm_lower),
-      arm_upper(other.arm_upper), gripper_actuator(other.gripper_actuator), grip_site(other.grip_site),
-      table_body(other.table_body), arm_bodies(std::move(other.arm_bodies)), model_(other.model_),
-      path_(std::move(other.path_)), bodies_(std::move(other.bodies_)) {
-    for (int f = 0; f < 2; ++f) {
-        finger_qpos[f] = other.finger_qpos[f];
-        finger_geom[f] = other.finger_geom[f];
-    }
-    other.model_ = nullptr;
 }
 
 const SceneBody& Scene::body(const std::string& name, const std::string& where) const {

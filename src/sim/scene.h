@@ -5,6 +5,7 @@
 #pragma once
 
 #include <array>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -29,9 +30,8 @@ class Scene {
 public:
     // Loads an MJCF file (its <include>s resolve next to it). Throws Error "path: ..." when MuJoCo
     // rejects it or when the arm, the grip site, the gripper or the table is missing.
-    static Scene load(const std::string& path);
+    static std::shared_ptr<const Scene> load(const std::string& path);
     ~Scene();
-    Scene(Scene&&) noexcept;
     Scene(const Scene&) = delete;
     Scene& operator=(const Scene&) = delete;
 

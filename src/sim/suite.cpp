@@ -137,7 +137,7 @@ Suite Suite::load(const std::string& path) {
         std::filesystem::path beside = std::filesystem::path(path).parent_path() / scene;
         scene_path = std::filesystem::exists(beside) ? beside : std::filesystem::path(sim_assets_dir()) / scene;
     }
-    s.scene = std::make_shared<const Scene>(Scene::load(scene_path.string()));
+    s.scene = Scene::load(scene_path.string());
     s.max_steps = static_cast<int>(json_get_int(j, "max_steps", path));
     s.eval_seeds = static_cast<int>(json_get_int(j, "eval_seeds", path));
     if (s.max_steps <= 0 || s.eval_seeds <= 0) fail(path, ": max_steps and eval_seeds must be positive");
