@@ -106,7 +106,9 @@ void Expert::plan_stage(const Env& env) {
     double h_place = h_pick;
     if (goal.kind == PredicateKind::On || goal.kind == PredicateKind::In) {
         const SceneBody& target = scene.body(goal.target, "expert");
-        double radius = 0.5 * std::hypot(o.hi[0] - o.lo[0], o.hi[1] - o.lo[1]) * 0.75;
+        // Room the object needs on a container's floor: 3/4 of its half-diagonal, since walls
+        // square it up as it goes down.
+        double radius = 0.375 * std::hypot(o.hi[0] - o.lo[0], o.hi[1] - o.lo[1]);
         if (goal.kind == PredicateKind::On) {
             Box t = env.box(target.body);
             drop = {t.centre(0), t.centre(1), t.hi[2] + grasp_offset_ + 0.012};
