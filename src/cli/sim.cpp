@@ -22,7 +22,8 @@ namespace {
 
 struct Options {
     std::string suite = "goal", suite_file, task, policy = "expert", frames, record, size = "320x240", view = "front";
-    int64_t seed = -1, episodes = 0, frame_every = 5;
+    int64_t seed = 0, episodes = 0, frame_every = 5;
+    bool one_seed = false;  // --seed given
     bool expert = false, json = false, list = false;
     double noise = 0, height_offset = 0;
 };
@@ -64,7 +65,7 @@ void run(const Options& o) {
     else
         tasks.push_back(suite.task_index(o.task));
     std::vector<uint64_t> seeds;
-    if (o.seed >= 0) seeds.push_back(static_cast<uint64_t>(o.seed));
+    if (o.one_seed) seeds.push_back(static_cast<uint64_t>(o.seed));
     else
         for (int64_t s = 0; s < (o.episodes > 0 ? o.episodes : suite.eval_seeds); ++s) seeds.push_back(static_cast<uint64_t>(s));
     if (!o.frames.empty() && tasks.size() * seeds.size() != 1) fail("--frames records one episode: give --task and --seed");
@@ -165,8 +166,12 @@ void add_sim_command(CLI::App& app) {
     cmd->add_option("--suite", o.suite, "Suite: spatial, object, goal or long")->capture_default_str();
     cmd->add_option("--suite-file", o.suite_file, "A suite file of your own (interp.suite/1, see src/sim/suite.h)");
     cmd->add_option("--task", o.task, "One task, by name or 0-based index (default: every task)");
-    cmd->add_option("--seed", o.seed, "One episode from this seed (default: the suite's evaluation seeds)");
-    cmd->add_option("--episodes", o.episodes, "Episodes per task: seeds 0..N-1 (default: the suite's eval_seeds, 50)");
+    auto* seed = cmd->add_option("--seed", o.seed, "One episode from this seed (default: the suite's evaluation seeds)")
+                     ->check(CLI::NonNegativeNumber)
+                     ->each([](const std::string&) { o.one_seed = true; });
+    cmd->add_option("--episodes", o.episodes, "Episodes per task: seeds 0..N-1 (default: the suite's eval_seeds, 50)")
+        ->check(CLI::PositiveNumber)
+        ->excludes(seed);
     cmd->add_flag("--expert", o.expert, "Act with the scripted expert (the default policy)");
     cmd->add_option("--policy", o.policy, "expert or random")->capture_default_str();
     cmd->add_option("--noise", o.noise, "Std of Gaussian noise on the expert's moves (m per step)");
@@ -178,6 +183,13 @@ void add_sim_command(CLI::App& app) {
     cmd->add_option("--size", o.size, "Frame size WIDTHxHEIGHT")->capture_default_str();
     cmd->add_option("--camera", o.view, "Camera: front, side or top")->capture_default_str();
     cmd->add_option("--record", o.record, "Write (observation, instruction, action) demonstrations as JSON lines to this file");
+    cmd->footer(
+        "\nExamples:\n"
+        "  interp sim --suite goal --list\n"
+        "  interp sim --suite long --expert --json                     # every task, the 50 evaluation seeds\n"
+        "  interp sim --suite goal --task 3 --seed 7 --frames frames/  # PNG frames and contact_sheet.png\n"
+        "  interp sim --suite spatial --height-offset 0.15            # the expert flying 15 cm too high\n"
+        "  interp sim --suite object --episodes 20 --noise 0.002 --record demos.jsonl\n");
     cmd->callback([] { run(o); });
 }
 
