@@ -253,10 +253,6 @@ void task_reset(const Task& task, const Suite& suite, Env& env, uint64_t seed) {
     fail(suite.path, ": task '", task.name, "': its layout regions are too small to place the objects apart");
 }
 
-}  // namespace interp::sim
-
-namespace interp::sim {
-
 EpisodeResult run_episode(const Suite& suite, const Task& task, Env& env, uint64_t seed, const Policy& policy,
                           const StepObserver& on_step) {
     task_reset(task, suite, env, seed);
