@@ -202,16 +202,6 @@ bool Env::held(int body) const {
     return touch[0] && touch[1];
 }
 
-bool Env::touched_by_arm(int body) const {
-    const mjModel* m = scene_.model();
-    auto is_arm = [&](int b) { return std::find(scene_.arm_bodies.begin(), scene_.arm_bodies.end(), b) != scene_.arm_bodies.end(); };
-    for (int c = 0; c < data_->ncon; ++c) {
-        int b1 = m->geom_bodyid[data_->contact[c].geom1], b2 = m->geom_bodyid[data_->contact[c].geom2];
-        if ((b1 == body && is_arm(b2)) || (b2 == body && is_arm(b1))) return true;
-    }
-    return false;
-}
-
 double Env::joint_position(const SceneBody& body) const { return data_->qpos[body.qpos]; }
 
 }  // namespace interp::sim

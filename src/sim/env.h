@@ -82,8 +82,6 @@ public:
     Box box(int body) const;
     // True when both fingers touch the body (it is being grasped).
     bool held(int body) const;
-    // True when any arm geom touches the body.
-    bool touched_by_arm(int body) const;
     double joint_position(const SceneBody& body) const;
     std::array<double, 3> ee_pos() const;
     std::array<double, 3> ee_target() const { return target_; }

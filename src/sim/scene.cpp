@@ -67,11 +67,7 @@ std::shared_ptr<const Scene> Scene::load(const std::string& path) {
 
     int link0 = require_id(m, mjOBJ_BODY, "link0", "body", path);
     for (int b = 1; b < m->nbody; ++b) {
-        if (descends_from(m, b, link0)) {
-            scene.arm_bodies.push_back(b);
-            continue;
-        }
-        if (b == scene.table_body) continue;
+        if (descends_from(m, b, link0) || b == scene.table_body) continue;  // the robot and its table
         const char* name = mj_id2name(m, mjOBJ_BODY, b);
         if (!name) continue;
         SceneBody body;

@@ -52,7 +52,6 @@ public:
     int finger_geom[2] = {-1, -1};
     int grip_site = -1;
     int table_body = -1;
-    std::vector<int> arm_bodies;   // link0 ... fingers: the robot's own bodies
 
 private:
     Scene() = default;
