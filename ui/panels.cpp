@@ -7,7 +7,7 @@
 #include <imgui.h>
 #include <imgui_stdlib.h>
 
-#include "core/atomic-file.h"
+#include "core/json-file.h"
 #include "core/error.h"
 #include "ui/backend.h"
 
@@ -228,7 +228,7 @@ void Panels::run_match() {
         mp.k = std::max(1, match_k_);
         const nlohmann::json fresh = ws_->match(concept_name_, words, mp);
         const nlohmann::json& adopted = state_.adopt_match(fresh, state_.candidates_path());
-        write_file_atomic(state_.candidates_path(), adopted.dump(2) + "\n");
+        json_write_file(state_.candidates_path(), adopted);
         synced_selection_ = -2;
         set_status(cat("matched ", words.size(), " tokens: ", adopted["neurons"].size(), " candidates (written to ",
                        state_.candidates_path(), ")"));

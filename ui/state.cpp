@@ -4,7 +4,6 @@
 #include <cstdio>
 #include <ctime>
 
-#include "core/atomic-file.h"
 #include "core/error.h"
 #include "core/json-file.h"
 #include "model/tokenizer.h"
@@ -288,7 +287,7 @@ nlohmann::ordered_json State::session_json() const {
 }
 
 void State::session_save() const {
-    if (!session_path_.empty()) write_file_atomic(session_path_, session_json().dump(2) + "\n");
+    if (!session_path_.empty()) json_write_file(session_path_, session_json());
 }
 
 void State::autosave() { session_save(); }
