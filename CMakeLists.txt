@@ -51,6 +51,7 @@ add_library(interp_model STATIC
   src/model/synth.cpp
   src/model/synth-corpus.cpp
   src/model/engine.cpp
+  src/model/norm.cpp
   src/model/actions.cpp)
 target_link_libraries(interp_model PUBLIC interp_core PRIVATE PkgConfig::SENTENCEPIECE ${BLAS_LIBRARIES} Threads::Threads)
 

@@ -4,6 +4,7 @@
 #include <array>
 #include <filesystem>
 #include <map>
+#include <set>
 #include <unordered_map>
 
 #include "core/error.h"
@@ -37,6 +38,19 @@ std::vector<int64_t> expected_shape(const LlamaConfig& c, LayerWeight w) {
         case LayerWeight::down_proj: return {c.d_model, c.d_ff};
     }
     return {};
+}
+
+bool has_bias(const LlamaConfig& c, LayerWeight w) {
+    switch (w) {
+        case LayerWeight::q_proj:
+        case LayerWeight::k_proj:
+        case LayerWeight::v_proj:
+        case LayerWeight::o_proj: return c.attention_bias;
+        case LayerWeight::gate_proj:
+        case LayerWeight::up_proj:
+        case LayerWeight::down_proj: return c.mlp_bias;
+        default: return false;
+    }
 }
 
 struct Located {
@@ -92,16 +106,22 @@ struct Checkpoint::Impl {
     WeightView embed, lm_head, norm;
     bool tied = false;
     std::vector<std::array<WeightView, 9>> layers;
+    std::vector<std::array<WeightView, 9>> biases;  // data nullptr where the model has none
     std::string fingerprint;
+    std::string forward_refusal;
 
     void open_files();
     WeightView view(const std::string& hf_name, const std::vector<int64_t>& shape, const std::string& hint);
     void compute_fingerprint();
+    void check_unread_tensors();
 
     std::vector<const WeightView*> all_views() const {
         std::vector<const WeightView*> v = {&embed, &norm};
         for (const auto& layer : layers)
             for (const auto& w : layer) v.push_back(&w);
+        for (const auto& layer : biases)
+            for (const auto& b : layer)
+                if (b.data) v.push_back(&b);
         if (!tied) v.push_back(&lm_head);
         return v;
     }
@@ -169,6 +189,37 @@ WeightView Checkpoint::Impl::view(const std::string& hf_name, const std::vector<
     return WeightView{name, file->path(), info->dtype, info->shape, file->data(*info)};
 }
 
+// A tensor of the LLaMA part that nothing reads would be left out of the forward pass (transformers
+// drops it with a warning): a bias whose config flag is off, a q_norm, quantization scales. The
+// rotary inv_freq buffers older checkpoints carry are recomputed from the config, as transformers does.
+void Checkpoint::Impl::check_unread_tensors() {
+    std::set<std::string> read;
+    for (const WeightView* w : all_views()) read.insert(w->name);
+    read.insert(lm_head.name);
+    std::vector<std::string> names;
+    for (const auto& [name, located] : tensors) names.push_back(name);
+    std::sort(names.begin(), names.end());
+    const std::string config_name = config.nested ? "config.json (text_config)" : "config.json";
+    for (const std::string& name : names) {
+        if (name.rfind(prefix, 0) != 0 || read.count(name)) continue;
+        const std::string rest = name.substr(prefix.size());
+        if (rest.rfind("model.", 0) != 0 && rest.rfind("lm_head.", 0) != 0) continue;
+        if (rest.size() >= 19 && rest.compare(rest.size() - 19, 19, "rotary_emb.inv_freq") == 0) continue;
+        const std::string file = tensors.at(name).file->path();
+        const bool attention = rest.find(".self_attn.") != std::string::npos;
+        const bool mlp = rest.find(".mlp.") != std::string::npos;
+        if ((attention || mlp) && rest.size() > 5 && rest.compare(rest.size() - 5, 5, ".bias") == 0) {
+            const char* flag = attention ? "attention_bias" : "mlp_bias";
+            forward_refusal = cat(file, ": tensor '", name, "' is a bias, but ", config_name, " has ", flag,
+                                  " false: the forward pass would leave it out");
+        } else {
+            forward_refusal = cat(file, ": tensor '", name, "' is not one interp's forward pass reads (it would be "
+                                                            "left out)");
+        }
+        return;
+    }
+}
+
 void Checkpoint::Impl::compute_fingerprint() {
     Hasher h;
     h.update("interp.model/1\n" + config_canonical(config) + "\n");
@@ -210,6 +261,14 @@ Checkpoint::Checkpoint(const std::string& dir) : impl_(std::make_unique<Impl>())
             layer[i] = m.view(cat("model.layers.", l, ".", layer_weight_name(kLayerWeights[i]), ".weight"),
                               expected_shape(c, kLayerWeights[i]), layers_hint);
         m.layers.push_back(std::move(layer));
+        std::array<WeightView, 9> biases;
+        for (size_t i = 0; i < kLayerWeights.size(); ++i)
+            if (has_bias(c, kLayerWeights[i]))
+                biases[i] = m.view(cat("model.layers.", l, ".", layer_weight_name(kLayerWeights[i]), ".bias"),
+                                   {expected_shape(c, kLayerWeights[i])[0]},
+                                   kLayerWeights[i] >= LayerWeight::gate_proj ? " (config.json sets mlp_bias)"
+                                                                              : " (config.json sets attention_bias)");
+        m.biases.push_back(std::move(biases));
     }
     if (m.tensors.count(m.prefix + "lm_head.weight")) {
         m.lm_head = m.view("lm_head.weight", {c.vocab_size, c.d_model}, "");
@@ -228,6 +287,8 @@ Checkpoint::Checkpoint(const std::string& dir) : impl_(std::make_unique<Impl>())
     } else {
         warn(cat(dir, ": no tokenizer.model; token ids print as <id>"));
     }
+    m.forward_refusal = c.forward_refusal;
+    if (m.forward_refusal.empty()) m.check_unread_tensors();
     m.compute_fingerprint();
 }
 
@@ -250,6 +311,13 @@ const std::string& Checkpoint::fingerprint() const { return impl_->fingerprint; 
 const WeightView& Checkpoint::layer(int64_t l, LayerWeight w) const {
     return impl_->layers.at(static_cast<size_t>(l))[static_cast<size_t>(w)];
 }
+
+const WeightView* Checkpoint::layer_bias(int64_t l, LayerWeight w) const {
+    const WeightView& b = impl_->biases.at(static_cast<size_t>(l))[static_cast<size_t>(w)];
+    return b.data ? &b : nullptr;
+}
+
+const std::string& Checkpoint::forward_refusal() const { return impl_->forward_refusal; }
 
 DType Checkpoint::dtype() const { return impl_->embed.dtype; }
 

@@ -3,6 +3,11 @@
 // Opening validates everything the pipeline relies on — every tensor present, float dtype, the
 // shape config.json implies — so later stages can index weights without checks of their own.
 // Weights stay memory-mapped; a WeightView is a pointer into a mapping plus its dtype and shape.
+//
+// A checkpoint the forward pass would compute wrongly — a config value it does not compute (see
+// model/config.h), or a tensor of the LLaMA part it would leave out, such as a bias whose config
+// flag is off — still opens, for the readers of the projection weights, and carries the reason
+// in forward_refusal(); the engine (model/engine.h) refuses it.
 #pragma once
 
 #include <cstdint>
@@ -63,8 +68,15 @@ public:
     bool lm_head_tied() const;          // no lm_head tensor: lm_head() is embed_tokens()
     const WeightView& final_norm() const;
     const WeightView& layer(int64_t l, LayerWeight w) const;
+    // The .bias of a projection (attention_bias: q, k, v, o_proj; mlp_bias: gate, up, down_proj),
+    // or nullptr when the model has none.
+    const WeightView* layer_bias(int64_t l, LayerWeight w) const;
 
-    // Every LLaMA weight the pipeline reads, once each (lm_head left out when tied).
+    // "" when the forward pass computes this model as transformers' LlamaForCausalLM does, else
+    // one line naming the file, the field or tensor, and its value.
+    const std::string& forward_refusal() const;
+
+    // Every LLaMA weight the pipeline reads, biases included, once each (lm_head left out when tied).
     std::vector<const WeightView*> weights() const;
 
     DType dtype() const;                  // of the LLaMA weights, when they share one

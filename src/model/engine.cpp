@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "core/dot.h"
 #include "core/threads.h"
+#include "model/norm.h"
 
 namespace interp {
 
@@ -44,24 +45,44 @@ float dot_row(const uint8_t* row, DType dtype, const float* x, int64_t n) {
     return s;
 }
 
-// y = x / sqrt(mean(x^2) + eps) * w, row by row (Hugging Face's LlamaRMSNorm, in f32).
-void rms_norm(const float* x, int64_t T, int64_t d, const std::vector<float>& w, double eps, float* y) {
-    for (int64_t t = 0; t < T; ++t) {
-        double ms = 0;
-        for (int64_t i = 0; i < d; ++i) ms += double(x[t * d + i]) * x[t * d + i];
-        const float scale = static_cast<float>(1.0 / std::sqrt(ms / d + eps));
-        for (int64_t i = 0; i < d; ++i) y[t * d + i] = w[i] * (x[t * d + i] * scale);
-    }
-}
-
 std::vector<float> vector_of(const WeightView& w) {
     std::vector<float> v(w.numel());
     convert_to_f32(w.dtype, w.data, v.data(), v.size());
     return v;
 }
 
+// Rotary frequencies for a call that reaches `positions` positions, as transformers'
+// modeling_rope_utils computes them (in double here). Dynamic NTK raises the base once the
+// sequence passes max_position_embeddings, and transformers recomputes it on every call that
+// does: keys already cached keep the rotation they were given.
+std::vector<double> rope_frequencies(const LlamaConfig& c, int64_t positions) {
+    const RopeScaling& s = c.rope_scaling;
+    const double dim = double(c.head_dim);
+    double base = c.rope_theta;
+    if (s.type == RopeScalingType::dynamic && positions > c.max_positions)
+        base *= std::pow(s.factor * double(positions) / double(c.max_positions) - (s.factor - 1), dim / (dim - 2));
+    std::vector<double> inv_freq(c.head_dim / 2);
+    for (int64_t i = 0; i < c.head_dim / 2; ++i) {
+        double f = 1.0 / std::pow(base, 2.0 * i / dim);
+        if (s.type == RopeScalingType::linear) f /= s.factor;
+        if (s.type == RopeScalingType::llama3) {
+            // Wavelengths shorter than original / high_freq_factor stay, longer than original /
+            // low_freq_factor are divided by factor, and the band between is interpolated.
+            const double wavelength = 2 * M_PI / f, original = double(s.original_max_positions);
+            if (wavelength > original / s.low_freq_factor) {
+                f /= s.factor;
+            } else if (wavelength >= original / s.high_freq_factor) {
+                const double smooth = (original / wavelength - s.low_freq_factor) / (s.high_freq_factor - s.low_freq_factor);
+                f = (1 - smooth) * f / s.factor + smooth * f;
+            }
+        }
+        inv_freq[i] = f;
+    }
+    return inv_freq;
+}
+
 // Rotary embedding in place, rotate_half pairing: dimension i turns with i + head_dim / 2.
-void rope(float* x, int64_t T, int64_t heads, int64_t hd, int64_t p0, const std::vector<float>& inv_freq) {
+void rope(float* x, int64_t T, int64_t heads, int64_t hd, int64_t p0, const std::vector<double>& inv_freq) {
     const int64_t half = hd / 2;
     for (int64_t t = 0; t < T; ++t)
         for (int64_t i = 0; i < half; ++i) {
@@ -74,6 +95,22 @@ void rope(float* x, int64_t T, int64_t heads, int64_t hd, int64_t p0, const std:
                 v[i + half] = b * c + a * s;
             }
         }
+}
+
+// m = act(gate) * up, in place in gate: the activation the FFN hook acts on.
+void gated_activation(Activation act, float* gate, const float* up, int64_t n) {
+    constexpr float kSqrtHalf = 0.70710678118654752f, kSqrtTwoOverPi = 0.79788456080286536f;
+    for (int64_t i = 0; i < n; ++i) {
+        const float g = gate[i];
+        float a = 0;
+        switch (act) {
+            case Activation::silu: a = g / (1.0f + std::exp(-g)); break;
+            case Activation::gelu: a = 0.5f * g * (1.0f + std::erf(g * kSqrtHalf)); break;
+            case Activation::gelu_tanh: a = 0.5f * g * (1.0f + std::tanh(kSqrtTwoOverPi * (g + 0.044715f * g * g * g))); break;
+            case Activation::relu: a = g > 0 ? g : 0.0f; break;
+        }
+        gate[i] = a * up[i];
+    }
 }
 
 }  // namespace
@@ -120,62 +157,64 @@ void linear(const WeightView& W, const float* x, int64_t T, float* y, int thread
     }
 }
 
-Engine::Engine(const Checkpoint& ck, int threads) : ck_(ck), threads_(thread_count(threads)) {
-    const LlamaConfig& c = ck.config();
-    for (int64_t i = 0; i < c.head_dim / 2; ++i)
-        inv_freq_.push_back(static_cast<float>(1.0 / std::pow(c.rope_theta, 2.0 * i / c.head_dim)));
-}
+namespace {
 
-EngineState Engine::new_state() const {
-    EngineState s;
-    s.keys.resize(ck_.config().n_layers);
-    s.values.resize(ck_.config().n_layers);
-    return s;
-}
-
-std::vector<float> Engine::forward(EngineState& st, const std::vector<int64_t>& ids, bool all_logits,
-                                   const float* prefix, int64_t n_prefix) const {
-    const LlamaConfig& c = ck_.config();
-    const int64_t d = c.d_model, hd = c.head_dim, nh = c.n_heads, nkv = c.n_kv_heads, f = c.d_ff;
-    const int64_t qdim = nh * hd, kvdim = nkv * hd, V = ck_.lm_head().rows();
-    const int64_t T = static_cast<int64_t>(ids.size()) + n_prefix, p0 = st.position;
-    if (T == 0) fail("forward: nothing to run (no ids)");
-    if (n_prefix > 0 && ids.empty()) fail("forward: prefix embeddings go after a first id (BOS); give at least one id");
-    if (p0 + T > c.max_positions)
-        fail("forward: ", p0 + T, " positions exceed max_position_embeddings = ", c.max_positions, " of ", ck_.dir());
-    for (int64_t id : ids)
-        if (id < 0 || id >= ck_.embed_tokens().rows())
-            fail("forward: token id ", id, " outside the vocabulary [0, ", ck_.embed_tokens().rows(), ")");
-    const FfnHook& hook = st.hook;
-    if (hook.layers.size() != hook.neurons.size() ||
-        (hook.mode != HookMode::none && hook.alpha.size() != hook.neurons.size()))
-        fail("forward: the hook needs one layer, one neuron and (unless mode none) one alpha per entry");
-    for (size_t i = 0; i < hook.layers.size(); ++i)
-        if (hook.layers[i] < 0 || hook.layers[i] >= c.n_layers || hook.neurons[i] < 0 || hook.neurons[i] >= f)
-            fail("forward: hook neuron ", hook.layers[i], ":", hook.neurons[i], " does not exist in ", ck_.dir(), " (",
-                 c.n_layers, " layers of ", f, " neurons)");
+// One forward call: the read-only model, the run's state, and the activations of its T new
+// positions, with one method per layer operation.
+struct Pass {
+    const Checkpoint& ck;
+    const LlamaConfig& c;
+    EngineState& st;
+    const int threads;
+    const int64_t T, p0;                         // new positions, and those already in the cache
+    const int64_t qdim = c.n_heads * c.head_dim, kvdim = c.n_kv_heads * c.head_dim;
+    const std::vector<double> inv_freq = rope_frequencies(c, p0 + T);
+    std::vector<float> x = std::vector<float>(T * c.d_model);  // the residual stream
+    std::vector<float> h = std::vector<float>(T * c.d_model), out = std::vector<float>(T * c.d_model);
+    std::vector<float> q = std::vector<float>(T * qdim), attn = std::vector<float>(T * qdim);
+    std::vector<float> k = std::vector<float>(T * kvdim), v = std::vector<float>(T * kvdim);
+    std::vector<float> gate = std::vector<float>(T * c.d_ff), up = std::vector<float>(T * c.d_ff);
 
     // The input rows: the first id, the prefix vectors, the other ids.
-    std::vector<float> x(T * d);
-    for (int64_t t = 0, k = 0; t < T; ++t) {
-        if (t >= 1 && t <= n_prefix) {
-            std::copy(prefix + (t - 1) * d, prefix + t * d, x.begin() + t * d);
-        } else {
-            ck_.embed_tokens().row_to_f32(ids[k++], x.data() + t * d);
+    void embed(const std::vector<int64_t>& ids, const float* prefix, int64_t n_prefix) {
+        const int64_t d = c.d_model;
+        for (int64_t t = 0, next = 0; t < T; ++t) {
+            if (t >= 1 && t <= n_prefix)
+                std::copy(prefix + (t - 1) * d, prefix + t * d, x.begin() + t * d);
+            else
+                ck.embed_tokens().row_to_f32(ids[next++], x.data() + t * d);
         }
     }
 
-    std::vector<float> h(T * d), q(T * qdim), k(T * kvdim), v(T * kvdim), attn(T * qdim), o(T * d);
-    std::vector<float> gate(T * f), up(T * f);
-    if (hook.record) st.recorded.assign(hook.neurons.size(), 0.0f);
-    for (int64_t l = 0; l < c.n_layers; ++l) {
-        // Attention.
-        rms_norm(x.data(), T, d, vector_of(ck_.layer(l, LayerWeight::attn_norm)), c.rms_norm_eps, h.data());
-        linear(ck_.layer(l, LayerWeight::q_proj), h.data(), T, q.data(), threads_);
-        linear(ck_.layer(l, LayerWeight::k_proj), h.data(), T, k.data(), threads_);
-        linear(ck_.layer(l, LayerWeight::v_proj), h.data(), T, v.data(), threads_);
-        rope(q.data(), T, nh, hd, p0, inv_freq_);
-        rope(k.data(), T, nkv, hd, p0, inv_freq_);
+    void norm(const WeightView& weight, const float* in, int64_t rows, float* result) const {
+        rms_norm(in, rows, c.d_model, vector_of(weight).data(), c.rms_norm_eps, result);
+    }
+
+    // y = in W^T (+ bias), for layer l's projection w.
+    void project(int64_t l, LayerWeight w, const float* in, float* y) const {
+        const WeightView& W = ck.layer(l, w);
+        linear(W, in, T, y, threads);
+        if (const WeightView* bias = ck.layer_bias(l, w)) {
+            const std::vector<float> b = vector_of(*bias);
+            for (int64_t t = 0; t < T; ++t)
+                for (int64_t o = 0; o < W.rows(); ++o) y[t * W.rows() + o] += b[o];
+        }
+    }
+
+    void add_to_residual() {
+        for (size_t i = 0; i < x.size(); ++i) x[i] += out[i];
+    }
+
+    // Self-attention of layer l: the new keys and values join the cache, every new query attends
+    // to the positions up to its own.
+    void attention(int64_t l) {
+        const int64_t hd = c.head_dim, nh = c.n_heads, group = c.n_heads / c.n_kv_heads;
+        norm(ck.layer(l, LayerWeight::attn_norm), x.data(), T, h.data());
+        project(l, LayerWeight::q_proj, h.data(), q.data());
+        project(l, LayerWeight::k_proj, h.data(), k.data());
+        project(l, LayerWeight::v_proj, h.data(), v.data());
+        rope(q.data(), T, nh, hd, p0, inv_freq);
+        rope(k.data(), T, c.n_kv_heads, hd, p0, inv_freq);
         auto& keys = st.keys[l];
         auto& values = st.values[l];
         if (static_cast<int64_t>(keys.size()) < (p0 + T) * kvdim) {
@@ -185,10 +224,10 @@ std::vector<float> Engine::forward(EngineState& st, const std::vector<int64_t>& 
         std::copy(k.begin(), k.end(), keys.begin() + p0 * kvdim);
         std::copy(v.begin(), v.end(), values.begin() + p0 * kvdim);
         const float scale = static_cast<float>(1.0 / std::sqrt(double(hd)));
-        parallel_for(T * nh, 1, threads_, [&](int64_t b, int64_t e) {
+        parallel_for(T * nh, 1, threads, [&](int64_t b, int64_t e) {
             std::vector<float> scores(p0 + T);
             for (int64_t job = b; job < e; ++job) {
-                const int64_t t = job / nh, head = job % nh, kvh = head / (nh / nkv), len = p0 + t + 1;
+                const int64_t t = job / nh, head = job % nh, kvh = head / group, len = p0 + t + 1;
                 const float* qv = q.data() + (t * nh + head) * hd;
                 float m = -INFINITY;
                 for (int64_t s = 0; s < len; ++s) {
@@ -197,23 +236,23 @@ std::vector<float> Engine::forward(EngineState& st, const std::vector<int64_t>& 
                 }
                 double sum = 0;
                 for (int64_t s = 0; s < len; ++s) sum += (scores[s] = std::exp(scores[s] - m));
-                float* out = attn.data() + (t * nh + head) * hd;
-                std::fill(out, out + hd, 0.0f);
+                float* o = attn.data() + (t * nh + head) * hd;
+                std::fill(o, o + hd, 0.0f);
                 for (int64_t s = 0; s < len; ++s) {
                     const float p = static_cast<float>(scores[s] / sum);
                     const float* vv = values.data() + s * kvdim + kvh * hd;
-                    for (int64_t i = 0; i < hd; ++i) out[i] += p * vv[i];
+                    for (int64_t i = 0; i < hd; ++i) o[i] += p * vv[i];
                 }
             }
         });
-        linear(ck_.layer(l, LayerWeight::o_proj), attn.data(), T, o.data(), threads_);
-        for (int64_t i = 0; i < T * d; ++i) x[i] += o[i];
+        project(l, LayerWeight::o_proj, attn.data(), out.data());
+        add_to_residual();
+    }
 
-        // SwiGLU FFN, with the hook at the input of down_proj.
-        rms_norm(x.data(), T, d, vector_of(ck_.layer(l, LayerWeight::ffn_norm)), c.rms_norm_eps, h.data());
-        linear(ck_.layer(l, LayerWeight::gate_proj), h.data(), T, gate.data(), threads_);
-        linear(ck_.layer(l, LayerWeight::up_proj), h.data(), T, up.data(), threads_);
-        for (int64_t i = 0; i < T * f; ++i) gate[i] = gate[i] / (1.0f + std::exp(-gate[i])) * up[i];
+    // The hook on layer l's m = act(gate) * up, at every new position; records before acting.
+    void hook(int64_t l) {
+        const FfnHook& hook = st.hook;
+        const int64_t f = c.d_ff;
         for (size_t n = 0; n < hook.neurons.size(); ++n) {
             if (hook.layers[n] != l) continue;
             const int64_t i = hook.neurons[n];
@@ -228,16 +267,75 @@ std::vector<float> Engine::forward(EngineState& st, const std::vector<int64_t>& 
                 }
             }
         }
-        linear(ck_.layer(l, LayerWeight::down_proj), gate.data(), T, o.data(), threads_);
-        for (int64_t i = 0; i < T * d; ++i) x[i] += o[i];
     }
 
+    // Gated FFN of layer l, with the hook at the input of down_proj.
+    void feed_forward(int64_t l) {
+        norm(ck.layer(l, LayerWeight::ffn_norm), x.data(), T, h.data());
+        project(l, LayerWeight::gate_proj, h.data(), gate.data());
+        project(l, LayerWeight::up_proj, h.data(), up.data());
+        gated_activation(c.activation, gate.data(), up.data(), T * c.d_ff);
+        hook(l);
+        project(l, LayerWeight::down_proj, gate.data(), out.data());
+        add_to_residual();
+    }
+
+    // Final norm and lm_head for the last `rows` positions.
+    std::vector<float> logits(int64_t rows) {
+        norm(ck.final_norm(), x.data() + (T - rows) * c.d_model, rows, h.data());
+        std::vector<float> result(rows * ck.lm_head().rows());
+        linear(ck.lm_head(), h.data(), rows, result.data(), threads);
+        return result;
+    }
+};
+
+}  // namespace
+
+Engine::Engine(const Checkpoint& ck, int threads) : ck_(ck), threads_(thread_count(threads)) {
+    if (!ck.forward_refusal().empty()) fail(ck.forward_refusal());
+}
+
+EngineState Engine::new_state() const {
+    EngineState s;
+    s.keys.resize(ck_.config().n_layers);
+    s.values.resize(ck_.config().n_layers);
+    return s;
+}
+
+void Engine::check_call(const EngineState& st, const std::vector<int64_t>& ids, int64_t n_prefix) const {
+    const LlamaConfig& c = ck_.config();
+    const int64_t T = static_cast<int64_t>(ids.size()) + n_prefix, end = st.position + T;
+    if (T == 0) fail("forward: nothing to run (no ids)");
+    if (n_prefix > 0 && ids.empty()) fail("forward: prefix embeddings go after a first id (BOS); give at least one id");
+    // Dynamic NTK scaling exists to run past max_position_embeddings; the other kinds stop there.
+    if (end > c.max_positions && c.rope_scaling.type != RopeScalingType::dynamic)
+        fail("forward: ", end, " positions exceed max_position_embeddings = ", c.max_positions, " of ", ck_.dir());
+    for (int64_t id : ids)
+        if (id < 0 || id >= ck_.embed_tokens().rows())
+            fail("forward: token id ", id, " outside the vocabulary [0, ", ck_.embed_tokens().rows(), ")");
+    const FfnHook& hook = st.hook;
+    if (hook.layers.size() != hook.neurons.size() ||
+        (hook.mode != HookMode::none && hook.alpha.size() != hook.neurons.size()))
+        fail("forward: the hook needs one layer, one neuron and (unless mode none) one alpha per entry");
+    for (size_t i = 0; i < hook.layers.size(); ++i)
+        if (hook.layers[i] < 0 || hook.layers[i] >= c.n_layers || hook.neurons[i] < 0 || hook.neurons[i] >= c.d_ff)
+            fail("forward: hook neuron ", hook.layers[i], ":", hook.neurons[i], " does not exist in ", ck_.dir(), " (",
+                 c.n_layers, " layers of ", c.d_ff, " neurons)");
+}
+
+std::vector<float> Engine::forward(EngineState& st, const std::vector<int64_t>& ids, bool all_logits,
+                                   const float* prefix, int64_t n_prefix) const {
+    check_call(st, ids, n_prefix);
+    const int64_t T = static_cast<int64_t>(ids.size()) + n_prefix;
+    Pass pass{ck_, ck_.config(), st, threads_, T, st.position};
+    pass.embed(ids, prefix, n_prefix);
+    if (st.hook.record) st.recorded.assign(st.hook.neurons.size(), 0.0f);
+    for (int64_t l = 0; l < ck_.config().n_layers; ++l) {
+        pass.attention(l);
+        pass.feed_forward(l);
+    }
     st.position += T;
-    const int64_t first = all_logits ? 0 : T - 1, rows = T - first;
-    rms_norm(x.data() + first * d, rows, d, vector_of(ck_.final_norm()), c.rms_norm_eps, h.data());
-    std::vector<float> logits(rows * V);
-    linear(ck_.lm_head(), h.data(), rows, logits.data(), threads_);
-    return logits;
+    return pass.logits(all_logits ? T : 1);
 }
 
 }  // namespace interp

@@ -1,10 +1,14 @@
-// The LLaMA forward pass interp steers: token embedding, RMSNorm, rotary embeddings (Hugging
-// Face's rotate_half pairing), multi-head / grouped-query attention with a KV cache, SwiGLU FFN,
-// final norm, lm_head, computed in f32 from weights read straight out of the memory map (F32,
-// F16 or BF16). The read-only model (Engine) is kept apart from everything a run changes
+// The LLaMA forward pass interp steers, as transformers' LlamaForCausalLM computes it: token
+// embedding, RMSNorm, rotary embeddings (rotate_half pairing; rope_scaling linear, dynamic NTK or
+// llama3), multi-head / grouped-query attention with a KV cache, gated FFN (hidden_act silu, gelu,
+// gelu_pytorch_tanh or relu), the optional attention and MLP biases, final norm, lm_head, computed
+// in f32 from weights read straight out of the memory map (F32, F16 or BF16). A checkpoint with
+// any other forward-pass field or tensor (Checkpoint::forward_refusal) is refused when the Engine
+// is made. The read-only model (Engine) is kept apart from everything a run changes
 // (EngineState: KV cache, position, hook, recordings), as MuJoCo keeps mjModel from mjData.
 //
-// The FFN hook sits at the input of down_proj, m = SiLU(gate) * up, and acts on chosen
+// The FFN hook sits at the input of down_proj, m = act(gate + b_gate) * (up + b_up) (the biases
+// only where mlp_bias is set; down_proj's own bias is added after it), and acts on chosen
 // (layer, neuron) pairs at every position of every forward pass: replace (m_i = alpha_i, Haon et
 // al.'s intervention), add (m_i += alpha_i) or scale (m_i *= alpha_i); with `record`, the
 // pre-intervention m_i at the last position are kept (the RL controller's state).
@@ -36,7 +40,8 @@ struct EngineState {
 
 class Engine {
 public:
-    // `threads` 0: every core. Throws Error if a hook names neurons the model lacks (on use).
+    // `threads` 0: every core. Throws Error, with the checkpoint's forward_refusal line, for a
+    // model the forward pass does not compute.
     explicit Engine(const Checkpoint& ck, int threads = 0);
 
     const Checkpoint& checkpoint() const { return ck_; }
@@ -46,15 +51,18 @@ public:
     // returns the logits of every new position ([T, vocab rows] row-major), or of the last one
     // only when `all_logits` is false. When `prefix` is given (n_prefix x d_model values), those
     // vectors enter right after the first id, in place of tokens (OpenVLA's image patches).
-    // Throws Error for ids outside the vocabulary, a sequence past max_position_embeddings, or a
-    // hook naming neurons the model does not have.
+    // Throws Error for ids outside the vocabulary, a sequence past max_position_embeddings (unless
+    // rope_scaling is dynamic, whose frequencies follow the length each call reaches, as in
+    // transformers: keys already cached keep their rotation), or a hook naming neurons the model
+    // does not have.
     std::vector<float> forward(EngineState& state, const std::vector<int64_t>& ids, bool all_logits = true,
                                const float* prefix = nullptr, int64_t n_prefix = 0) const;
 
 private:
+    void check_call(const EngineState& state, const std::vector<int64_t>& ids, int64_t n_prefix) const;
+
     const Checkpoint& ck_;
     int threads_;
-    std::vector<float> inv_freq_;  // rotary frequencies, head_dim / 2
 };
 
 // y[t][o] = sum_i x[t][i] * W[o][i] for a weight view W (out x in) in any float dtype: a blocked

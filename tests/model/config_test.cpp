@@ -31,7 +31,8 @@ TEST_CASE("config: a plain LLaMA-2 config.json") {
       "architectures": ["LlamaForCausalLM"], "model_type": "llama", "hidden_size": 4096,
       "intermediate_size": 11008, "num_hidden_layers": 32, "num_attention_heads": 32,
       "num_key_value_heads": 32, "vocab_size": 32000, "max_position_embeddings": 4096,
-      "rms_norm_eps": 1e-05, "rope_theta": 10000.0, "tie_word_embeddings": false, "torch_dtype": "float16"})");
+      "rms_norm_eps": 1e-05, "rope_theta": 10000.0, "tie_word_embeddings": false, "torch_dtype": "float16",
+      "hidden_act": "silu", "rope_scaling": null, "attention_bias": false})");
     LlamaConfig c = config_parse(j, "config.json");
     CHECK(c.architecture == "LlamaForCausalLM");
     CHECK_FALSE(c.nested);
