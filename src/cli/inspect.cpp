@@ -1,5 +1,6 @@
 // interp inspect MODEL_DIR [--json]: what a checkpoint holds, and whether the pipeline can use it.
-// Opening the checkpoint performs the check; a problem is reported as one line and exit status 1.
+// Opening the checkpoint performs the check; a problem is reported as one line and exit status 1,
+// as is a model the forward pass would refuse (a config field or tensor it does not compute).
 #include <cstdio>
 #include <filesystem>
 
@@ -33,6 +34,36 @@ std::string human_bytes(uint64_t n) {
     return buf;
 }
 
+// "llama3 ×8 (low 1, high 4, original 8192)", "linear ×4", "none".
+std::string rope_scaling_text(const LlamaConfig& c) {
+    const RopeScaling& r = c.rope_scaling;
+    std::string s = rope_scaling_name(r.type);
+    if (r.type != RopeScalingType::none) s += cat(" ×", r.factor);
+    if (r.type == RopeScalingType::dynamic) s += cat(" (NTK past max_position_embeddings ", c.max_positions, ")");
+    if (r.type == RopeScalingType::llama3)
+        s += cat(" (low ", r.low_freq_factor, ", high ", r.high_freq_factor, ", original ", r.original_max_positions, ")");
+    return s;
+}
+
+std::vector<std::string> bias_names(const LlamaConfig& c) {
+    std::vector<std::string> names;
+    if (c.attention_bias) names.push_back("attention");
+    if (c.mlp_bias) names.push_back("mlp");
+    return names;
+}
+
+nlohmann::ordered_json rope_scaling_json(const LlamaConfig& c) {
+    const RopeScaling& r = c.rope_scaling;
+    if (r.type == RopeScalingType::none) return nullptr;
+    nlohmann::ordered_json j = {{"type", rope_scaling_name(r.type)}, {"factor", r.factor}};
+    if (r.type == RopeScalingType::llama3) {
+        j["low_freq_factor"] = r.low_freq_factor;
+        j["high_freq_factor"] = r.high_freq_factor;
+        j["original_max_position_embeddings"] = r.original_max_positions;
+    }
+    return j;
+}
+
 nlohmann::ordered_json inspect_json(const Checkpoint& ck) {
     const LlamaConfig& c = ck.config();
     nlohmann::ordered_json shards = nlohmann::ordered_json::array();
@@ -59,6 +90,10 @@ nlohmann::ordered_json inspect_json(const Checkpoint& ck) {
         {"lm_head_tied", ck.lm_head_tied()},
         {"rms_norm_eps", c.rms_norm_eps},
         {"rope_theta", c.rope_theta},
+        {"max_position_embeddings", c.max_positions},
+        {"rope_scaling", rope_scaling_json(c)},
+        {"biases", bias_names(c)},
+        {"activation", activation_name(c.activation)},
         {"defaulted_fields", c.defaulted},
         {"shards", shards},
         {"fingerprint", ck.fingerprint()},
@@ -92,6 +127,11 @@ void print_text(const Checkpoint& ck) {
     row("parameters", params);
     row("lm_head", ck.lm_head_tied() ? "tied to embed_tokens" : "separate (untied)");
     row("norm, rope", cat("rms_norm_eps ", c.rms_norm_eps, ", rope_theta ", c.rope_theta));
+    row("rope scaling", rope_scaling_text(c));
+    std::string biases;
+    for (const auto& n : bias_names(c)) biases += (biases.empty() ? "" : ", ") + n;
+    row("biases", biases.empty() ? "none" : biases);
+    row("activation", activation_name(c.activation));
     row("tokenizer", ck.tokenizer().available() ? cat("tokenizer.model, ", pieces, " pieces")
                                                 : std::string("none (ids print as <id>)"));
     if (!c.defaulted.empty()) {
@@ -118,6 +158,7 @@ void add_inspect_command(CLI::App& app) {
     cmd->add_flag("--json", json, "Print one JSON object instead of the table");
     cmd->callback([] {
         Checkpoint ck(dir);
+        if (!ck.forward_refusal().empty()) fail(ck.forward_refusal());
         if (json)
             std::printf("%s\n", inspect_json(ck).dump(2).c_str());
         else

@@ -48,6 +48,15 @@ void check_rows(const std::vector<float>& got, const std::vector<double>& want, 
     }
 }
 
+// Writes a checkpoint with the independent numpy writer (tests/model/write_checkpoint.py), the
+// given fields merged into its LLaMA config.
+void write_checkpoint(const test::fs::path& dir, const char* dtype, int shards, const char* layout, const json& fields) {
+    const auto r = test::run(std::string(INTERP_PYTHON) + " " + test::quote(INTERP_TESTS_DIR "/model/write_checkpoint.py") +
+                             " " + test::quote(dir.string()) + " " + dtype + " " + std::to_string(shards) + " " + layout +
+                             " " + test::quote(fields.dump()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+}
+
 }  // namespace
 
 TEST_CASE("engine: logits match an independent numpy forward pass, prefill and KV-cache decoding, every hook mode") {
@@ -162,4 +171,82 @@ TEST_CASE("engine: bad input is refused with a clear error") {
     st.position = 2047;
     CHECK(test::error_of([&] { engine.forward(st, {1, 2}); }).find("2049 positions exceed max_position_embeddings = 2048") !=
           std::string::npos);
+}
+
+TEST_CASE("engine: every forward-pass field transformers honours matches the numpy reference, prefill and KV-cache steps, hook on") {
+    // The numpy writer's model: 2 layers, d_model 16, d_ff 24, 4 heads, 2 key/value heads, 70 rows.
+    // rope_theta 100 with head_dim 8 gives wavelengths of 6, 20, 63 and 199 positions, so that
+    // llama3's bands (original 64: kept below 16, divided by 8 above 64) all have members.
+    const json llama3 = {{"rope_type", "llama3"}, {"factor", 8.0}, {"low_freq_factor", 1.0},
+                         {"high_freq_factor", 4.0}, {"original_max_position_embeddings", 64}};
+    json llama3_parameters = llama3;
+    llama3_parameters["rope_theta"] = 100.0;
+    struct Variant {
+        const char* what;
+        json fields;
+        const char* dtype = "f32";
+        int shards = 1;
+        const char* layout = "llama";
+    };
+    const std::vector<Variant> variants = {
+        {"head_dim 8, not hidden_size / heads", {{"head_dim", 8}}},
+        {"attention_bias", {{"attention_bias", true}}},
+        {"mlp_bias", {{"mlp_bias", true}}},
+        {"hidden_act gelu", {{"hidden_act", "gelu"}}},
+        {"hidden_act gelu_pytorch_tanh", {{"hidden_act", "gelu_pytorch_tanh"}}},
+        {"hidden_act relu", {{"hidden_act", "relu"}}},
+        {"rope_scaling linear ('type' spelling)",
+         {{"head_dim", 8}, {"rope_theta", 100.0}, {"rope_scaling", {{"type", "linear"}, {"factor", 4.0}}}}},
+        {"rope_scaling llama3", {{"head_dim", 8}, {"rope_theta", 100.0}, {"rope_scaling", llama3}}},
+        {"rope_parameters llama3 (transformers 5)",
+         {{"head_dim", 8}, {"rope_parameters", llama3_parameters}}},
+        {"rope_scaling dynamic, past max_position_embeddings 6",
+         {{"head_dim", 8}, {"max_position_embeddings", 6}, {"rope_scaling", {{"rope_type", "dynamic"}, {"factor", 2.0}}}}},
+        {"everything at once, bf16 in two OpenVLA shards",
+         {{"head_dim", 8}, {"rope_theta", 100.0}, {"rope_scaling", llama3}, {"attention_bias", true}, {"mlp_bias", true},
+          {"hidden_act", "gelu"}},
+         "bf16", 2, "openvla"},
+    };
+    const std::vector<int64_t> ids = {1, 17, 50, 3, 9, 61, 42, 5, 33, 68, 20, 11};
+    FfnHook hook{HookMode::replace, {0, 1}, {5, 17}, {2.5f, -1.5f}, true};
+    const json hook_json = {{"mode", "replace"}, {"layers", hook.layers}, {"neurons", hook.neurons}, {"alpha", hook.alpha}};
+    for (const Variant& variant : variants) {
+        const std::string what = variant.what;
+        CAPTURE(what);
+        test::TempDir dir;
+        write_checkpoint(dir / "m", variant.dtype, variant.shards, variant.layout, variant.fields);
+        Checkpoint ck((dir / "m").string());
+        REQUIRE(ck.forward_refusal().empty());
+        Engine engine(ck, 2);
+        const int64_t V = ck.lm_head().rows();
+
+        // Prefill of the whole sequence in one call.
+        EngineState st = engine.new_state();
+        st.hook = hook;
+        const Reference ref = reference(dir / "m", {{"ids", ids}, {"hook", hook_json}}, dir);
+        check_rows(engine.forward(st, ids), ref.logits, 0, V);
+        for (int n = 0; n < 2; ++n) CHECK(st.recorded[n] == doctest::Approx(ref.recorded[n]).epsilon(1e-4));
+
+        // Three tokens, then one per call through the KV cache (for dynamic RoPE, each call past
+        // max_position_embeddings turns with new frequencies; the reference is told the calls).
+        std::vector<int64_t> chunks = {3};
+        chunks.resize(ids.size() - 2, 1);
+        const Reference steps = reference(dir / "m", {{"ids", ids}, {"hook", hook_json}, {"chunks", chunks}}, dir);
+        EngineState dec = engine.new_state();
+        dec.hook = hook;
+        check_rows(engine.forward(dec, {ids.begin(), ids.begin() + 3}), steps.logits, 0, V);
+        for (size_t t = 3; t < ids.size(); ++t) check_rows(engine.forward(dec, {ids[t]}, false), steps.logits, t, V);
+        for (int n = 0; n < 2; ++n) CHECK(dec.recorded[n] == doctest::Approx(steps.recorded[n]).epsilon(1e-4));
+    }
+}
+
+TEST_CASE("engine: a model the forward pass does not compute is refused when the engine is made") {
+    test::TempDir dir;
+    write_checkpoint(dir / "m", "f32", 1, "llama", {{"rope_scaling", {{"rope_type", "yarn"}, {"factor", 4.0}}}});
+    Checkpoint ck((dir / "m").string());  // opens: the projection weights are as usual
+    const std::string expected = (dir / "m" / "config.json").string() +
+                                 ": rope_scaling: rope_type \"yarn\" is not computed by interp's forward pass (default, "
+                                 "linear, dynamic and llama3 are)";
+    CHECK(ck.forward_refusal() == expected);
+    CHECK(test::error_of([&] { Engine engine(ck); }) == expected);
 }

@@ -1,14 +1,20 @@
 #!/usr/bin/python3
 """An independent LLaMA forward pass for the engine's parity tests: numpy, float64, the whole
-sequence at once (no KV cache), Hugging Face conventions (rotate_half RoPE, RMSNorm, SwiGLU,
-grouped-query attention by repeating key/value heads). Reads the checkpoint with numpy alone.
+sequence at once (no KV cache), Hugging Face conventions (rotate_half RoPE, RMSNorm, gated FFN,
+grouped-query attention by repeating key/value heads), and the config fields transformers'
+LlamaForCausalLM honours: head_dim, rope_scaling (linear, dynamic, llama3; or rope_parameters),
+attention_bias, mlp_bias, hidden_act (silu, gelu, gelu_pytorch_tanh, relu). Reads the checkpoint
+with numpy alone.
 
 usage: reference_forward.py MODEL_DIR REQUEST.json OUT.f64
 REQUEST: {"ids": [...], "prefix": [[d floats], ...] (optional, inserted after the first id),
-          "hook": {"mode": "replace|add|scale|none", "layers": [...], "neurons": [...], "alpha": [...]}}
+          "hook": {"mode": "replace|add|scale|none", "layers": [...], "neurons": [...], "alpha": [...]},
+          "chunks": [n1, n2, ...] (optional: the positions of each forward call, for dynamic RoPE,
+                    whose frequencies follow the length a call reaches while cached keys keep theirs)}
 OUT: logits of every position, float64 [T, V], row-major; the recorded pre-hook activations at
 the last position are printed as JSON."""
 import json
+import math
 import os
 import struct
 import sys
@@ -46,7 +52,11 @@ def load_all():
 W = load_all()
 L, d, H = cfg["num_hidden_layers"], cfg["hidden_size"], cfg["num_attention_heads"]
 KV = cfg.get("num_key_value_heads") or H
-hd, eps, theta = d // H, cfg.get("rms_norm_eps", 1e-6), cfg.get("rope_theta", 10000.0)
+hd, eps, theta = cfg.get("head_dim") or d // H, cfg.get("rms_norm_eps", 1e-6), cfg.get("rope_theta", 10000.0)
+max_positions = cfg.get("max_position_embeddings", 2048)
+scaling = cfg.get("rope_scaling") or cfg.get("rope_parameters") or {}
+theta = scaling.get("rope_theta", theta)
+rope_type = scaling.get("rope_type", scaling.get("type", "default"))
 embed = W["model.embed_tokens.weight"]
 lm_head = W.get("lm_head.weight", embed)
 ids = req["ids"]
@@ -60,9 +70,46 @@ def rms(v, w):
     return v / np.sqrt((v * v).mean(axis=-1, keepdims=True) + eps) * w
 
 
-inv_freq = 1.0 / theta ** (np.arange(0, hd, 2) / hd)
-angles = np.outer(np.arange(T), inv_freq)
+def frequencies(seq_len):
+    """transformers' modeling_rope_utils, for a call whose positions reach seq_len."""
+    base = theta
+    if rope_type == "dynamic" and seq_len > max_positions:
+        f = scaling["factor"]
+        base = theta * (f * seq_len / max_positions - (f - 1)) ** (hd / (hd - 2))
+    inv = 1.0 / base ** (np.arange(0, hd, 2) / hd)
+    if rope_type == "linear":
+        inv = inv / scaling["factor"]
+    elif rope_type == "llama3":
+        f, low, high = scaling["factor"], scaling["low_freq_factor"], scaling["high_freq_factor"]
+        original = scaling["original_max_position_embeddings"]
+        wavelength = 2 * np.pi / inv
+        smooth = np.clip((original / wavelength - low) / (high - low), 0.0, 1.0)
+        inv = (1 - smooth) * inv / f + smooth * inv  # smooth 0: divided by factor, 1: kept
+    else:
+        assert rope_type in ("default", "dynamic"), rope_type
+    return inv
+
+
+# Each position turns with the frequencies of the call it entered in.
+call_end = []
+for n in req.get("chunks", [T]):
+    call_end += [len(call_end) + n] * n
+assert len(call_end) == T, "chunks must add up to the sequence"
+angles = np.stack([t * frequencies(call_end[t]) for t in range(T)])
 cos, sin = np.cos(np.concatenate([angles, angles], -1)), np.sin(np.concatenate([angles, angles], -1))
+
+act = cfg.get("hidden_act", "silu")
+activations = {
+    "silu": lambda g: g / (1 + np.exp(-g)),
+    "gelu": lambda g: 0.5 * g * (1 + np.vectorize(math.erf)(g / math.sqrt(2))),
+    "gelu_pytorch_tanh": lambda g: 0.5 * g * (1 + np.tanh(math.sqrt(2 / math.pi) * (g + 0.044715 * g ** 3))),
+    "relu": lambda g: np.maximum(g, 0),
+}
+
+
+def linear(h, name):
+    """h W^T, plus the bias where the checkpoint has one."""
+    return h @ W[name + ".weight"].T + W.get(name + ".bias", 0.0)
 
 
 def rotate(v):  # v [heads, T, hd]
@@ -76,19 +123,18 @@ mask = np.triu(np.full((T, T), -np.inf), 1)
 for l in range(L):
     p = f"model.layers.{l}."
     h = rms(x, W[p + "input_layernorm.weight"])
-    q = (h @ W[p + "self_attn.q_proj.weight"].T).reshape(T, H, hd).transpose(1, 0, 2)
-    k = (h @ W[p + "self_attn.k_proj.weight"].T).reshape(T, KV, hd).transpose(1, 0, 2)
-    v = (h @ W[p + "self_attn.v_proj.weight"].T).reshape(T, KV, hd).transpose(1, 0, 2)
+    q = linear(h, p + "self_attn.q_proj").reshape(T, H, hd).transpose(1, 0, 2)
+    k = linear(h, p + "self_attn.k_proj").reshape(T, KV, hd).transpose(1, 0, 2)
+    v = linear(h, p + "self_attn.v_proj").reshape(T, KV, hd).transpose(1, 0, 2)
     q, k = rotate(q), rotate(k)
     k, v = np.repeat(k, H // KV, axis=0), np.repeat(v, H // KV, axis=0)
     s = q @ k.transpose(0, 2, 1) / np.sqrt(hd) + mask
     s = np.exp(s - s.max(-1, keepdims=True))
     s /= s.sum(-1, keepdims=True)
     a = (s @ v).transpose(1, 0, 2).reshape(T, H * hd)
-    x = x + a @ W[p + "self_attn.o_proj.weight"].T
+    x = x + linear(a, p + "self_attn.o_proj")
     h = rms(x, W[p + "post_attention_layernorm.weight"])
-    g = h @ W[p + "mlp.gate_proj.weight"].T
-    m = g / (1 + np.exp(-g)) * (h @ W[p + "mlp.up_proj.weight"].T)
+    m = activations[act](linear(h, p + "mlp.gate_proj")) * linear(h, p + "mlp.up_proj")
     for n, (layer, neuron) in enumerate(zip(hook["layers"], hook["neurons"])):
         if layer != l:
             continue
@@ -99,7 +145,7 @@ for l in range(L):
             m[:, neuron] += hook["alpha"][n]
         elif hook["mode"] == "scale":
             m[:, neuron] *= hook["alpha"][n]
-    x = x + m @ W[p + "mlp.down_proj.weight"].T
+    x = x + linear(m, p + "mlp.down_proj")
 logits = rms(x, W["model.norm.weight"]) @ lm_head.T
 logits.astype("<f8").tofile(out_path)
 print(json.dumps({"recorded": recorded, "shape": list(logits.shape)}))

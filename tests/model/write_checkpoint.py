@@ -2,9 +2,12 @@
 """An independent safetensors writer for the tests: a tiny LLaMA checkpoint assembled with numpy,
 struct and json only, so the C++ reader is checked against bytes it did not write itself.
 
-usage: write_checkpoint.py OUT_DIR DTYPE(f32|f16|bf16) SHARDS(1|2) LAYOUT(llama|openvla)
+usage: write_checkpoint.py OUT_DIR DTYPE(f32|f16|bf16) SHARDS(1|2) LAYOUT(llama|openvla) [CONFIG.json-text]
 Writes config.json, the safetensors file(s) (and index), and expected.json: for each tensor its
-shape and the values of its first row (or elements) as the reader must decode them."""
+shape and the values of its first row (or elements) as the reader must decode them. The optional
+last argument is merged into the LLaMA config (head_dim, rope_scaling, hidden_act, ...); with
+attention_bias or mlp_bias true the projections get their .bias tensors. Weights are scaled by
+1/sqrt(fan-in), so that activations stay of order one and softmax does not saturate."""
 import json
 import os
 import struct
@@ -13,9 +16,11 @@ import sys
 import numpy as np
 
 out, dtype, shards, layout = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]
+overrides = json.loads(sys.argv[5]) if len(sys.argv) > 5 else {}
 os.makedirs(out, exist_ok=True)
 rng = np.random.default_rng(1234)
 L, D, F, H, KV, V = 2, 16, 24, 4, 2, 70
+HD = overrides.get("head_dim") or D // H
 prefix = "language_model." if layout == "openvla" else ""
 
 
@@ -44,10 +49,14 @@ for l in range(L):
     b = f"model.layers.{l}."
     shapes.update({
         b + "input_layernorm.weight": (D,), b + "post_attention_layernorm.weight": (D,),
-        b + "self_attn.q_proj.weight": (H * (D // H), D), b + "self_attn.k_proj.weight": (KV * (D // H), D),
-        b + "self_attn.v_proj.weight": (KV * (D // H), D), b + "self_attn.o_proj.weight": (D, H * (D // H)),
+        b + "self_attn.q_proj.weight": (H * HD, D), b + "self_attn.k_proj.weight": (KV * HD, D),
+        b + "self_attn.v_proj.weight": (KV * HD, D), b + "self_attn.o_proj.weight": (D, H * HD),
         b + "mlp.gate_proj.weight": (F, D), b + "mlp.up_proj.weight": (F, D), b + "mlp.down_proj.weight": (D, F),
     })
+    for flag, group in (("attention_bias", "self_attn"), ("mlp_bias", "mlp")):
+        if overrides.get(flag):
+            for name in [n for n in shapes if n.startswith(b + group + ".")]:
+                shapes[name.removesuffix(".weight") + ".bias"] = (shapes[name][0],)
 
 names = sorted(shapes)
 groups = [names[i::shards] for i in range(shards)]
@@ -56,7 +65,9 @@ for s, group in enumerate(groups):
     fname = "model.safetensors" if shards == 1 else f"model-{s + 1:05d}-of-{shards:05d}.safetensors"
     header, blobs, offset = {"__metadata__": {"format": "pt"}}, [], 0
     for name in group:
-        x = rng.standard_normal(shapes[name]).astype(np.float32)
+        shape = shapes[name]
+        x = rng.standard_normal(shape) / (np.sqrt(shape[1]) if len(shape) == 2 and "embed" not in name else 1.0)
+        x = x.astype(np.float32)
         st_dtype, blob, decoded = encode(x)
         full = prefix + name
         header[full] = {"dtype": st_dtype, "shape": list(shapes[name]), "data_offsets": [offset, offset + len(blob)]}
@@ -74,7 +85,7 @@ if shards > 1:
         json.dump({"metadata": {"total_size": 0}, "weight_map": weight_map}, f)
 
 llama = {"model_type": "llama", "hidden_size": D, "intermediate_size": F, "num_hidden_layers": L,
-         "num_attention_heads": H, "num_key_value_heads": KV, "vocab_size": V, "rms_norm_eps": 1e-5}
+         "num_attention_heads": H, "num_key_value_heads": KV, "vocab_size": V, "rms_norm_eps": 1e-5, **overrides}
 config = ({"architectures": ["OpenVLAForActionPrediction"], "model_type": "openvla", "text_config": llama}
           if layout == "openvla" else dict(llama, architectures=["LlamaForCausalLM"]))
 with open(os.path.join(out, "config.json"), "w") as f:
