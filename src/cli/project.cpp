@@ -56,8 +56,8 @@ void add_project_command(CLI::App& app) {
         // The projection reads only down_proj, lm_head, embed_tokens and model.norm, which such a
         // model has as usual; the forward pass (forward, the policy) refuses it.
         if (!ck.forward_refusal().empty())
-            warn(cat(ck.forward_refusal(), " (the forward pass refuses this model; project reads only down_proj, "
-                                           "lm_head, embed_tokens and model.norm, and goes on)"));
+            warn(cat(ck.forward_refusal(), "; the forward pass refuses this model, but project reads only down_proj, "
+                                           "lm_head, embed_tokens and model.norm, and goes on"));
         ProjectionCacheParams p;
         p.projection.k = o.k;
         p.projection.threads = o.threads;

@@ -231,3 +231,158 @@ TEST_CASE("cli: every bad input gets one line naming the file and the fault, and
         CHECK_MESSAGE(r.err.rfind(expected, 0) == 0, "got: " << r.err << "expected: " << expected);
     }
 }
+
+namespace {
+
+// Appends a tensor of zeros to a safetensors file, after the data that is there.
+void add_tensor(const path& file, const std::string& name, int64_t elements) {
+    std::string bytes = test::read_file(file);
+    uint64_t n = 0;
+    for (int i = 7; i >= 0; --i) n = (n << 8) | static_cast<unsigned char>(bytes[i]);
+    json header = json::parse(bytes.substr(8, n));
+    std::string data = bytes.substr(8 + n);
+    header[name] = {{"dtype", "F32"}, {"shape", {elements}}, {"data_offsets", {data.size(), data.size() + 4 * elements}}};
+    data.append(4 * elements, '\0');
+    test::write_file(file, test::safetensors_bytes(header.dump(), data));
+}
+
+}  // namespace
+
+TEST_CASE("cli: inspect shows rope scaling, biases and activation in text and --json") {
+    test::TempDir dir;
+    const auto m = dir / "m";
+    const json fields = {{"head_dim", 8}, {"attention_bias", true}, {"mlp_bias", true}, {"hidden_act", "gelu"},
+                         {"max_position_embeddings", 131072},
+                         {"rope_scaling", {{"rope_type", "llama3"}, {"factor", 8.0}, {"low_freq_factor", 1.0},
+                                           {"high_freq_factor", 4.0}, {"original_max_position_embeddings", 8192}}}};
+    auto w = test::run(std::string(INTERP_PYTHON) + " " + test::quote(INTERP_TESTS_DIR "/model/write_checkpoint.py") + " " +
+                       test::quote(m.string()) + " f32 1 llama " + test::quote(fields.dump()));
+    REQUIRE_MESSAGE(w.status == 0, w.err);
+    auto r = test::run_interp("inspect " + test::quote(m.string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    for (const char* expected : {"rope scaling  llama3 ×8 (low 1, high 4, original 8192)\n", "biases        attention, mlp\n",
+                                 "activation    gelu\n", "head_dim 8)"})
+        CHECK_MESSAGE(r.out.find(expected) != std::string::npos, expected);
+    r = test::run_interp("inspect --json " + test::quote(m.string()));
+    REQUIRE(r.status == 0);
+    const json j = json::parse(r.out);
+    CHECK(j["rope_scaling"] == json({{"type", "llama3"}, {"factor", 8.0}, {"low_freq_factor", 1.0}, {"high_freq_factor", 4.0},
+                                     {"original_max_position_embeddings", 8192}}));
+    CHECK(j["biases"] == json({"attention", "mlp"}));
+    CHECK(j["activation"] == "gelu");
+    CHECK(j["check"]["tensors_checked"] == 3 + 2 * (9 + 7));
+
+    // Plain LLaMA, and the other spellings of the honoured kinds.
+    test::synth(dir / "plain", test::small_params());
+    r = test::run_interp("inspect " + test::quote((dir / "plain").string()));
+    for (const char* expected : {"rope scaling  none\n", "biases        none\n", "activation    silu\n"})
+        CHECK_MESSAGE(r.out.find(expected) != std::string::npos, expected);
+    r = test::run_interp("inspect --json " + test::quote((dir / "plain").string()));
+    CHECK(json::parse(r.out)["rope_scaling"].is_null());
+    CHECK(json::parse(r.out)["biases"] == json::array());
+    struct Spelling {
+        json rope_scaling;
+        const char* shown;
+    };
+    for (const Spelling& s : std::vector<Spelling>{{{{"type", "linear"}, {"factor", 4}}, "linear ×4\n"},
+                                                   {{{"type", "dynamic"}, {"factor", 2.0}}, "dynamic ×2 (NTK past max_position_embeddings 2048)\n"},
+                                                   {{{"rope_type", "default"}}, "none\n"}}) {
+        edit_json(dir / "plain" / "config.json", [&](json& c) { c["rope_scaling"] = s.rope_scaling; });
+        r = test::run_interp("inspect " + test::quote((dir / "plain").string()));
+        CHECK_MESSAGE(r.out.find(std::string("rope scaling  ") + s.shown) != std::string::npos, r.out);
+    }
+}
+
+TEST_CASE("cli: every forward-pass field or tensor interp does not compute is refused in one line by inspect and forward; "
+          "project warns once and goes on") {
+    struct Case {
+        const char* what;
+        std::function<void(const path& m)> change;
+        std::string file;     // relative to the model folder
+        std::string message;  // after "FILE: "
+    };
+    const std::string q_bias = "model.layers.1.self_attn.q_proj.bias", up_bias = "model.layers.0.mlp.up_proj.bias";
+    auto config = [](std::function<void(json&)> edit) {
+        return [edit](const path& m) { edit_json(m / "config.json", edit); };
+    };
+    const std::vector<Case> cases = {
+        {"yarn", config([](json& c) { c["rope_scaling"] = {{"rope_type", "yarn"}, {"factor", 4.0}}; }), "config.json",
+         "rope_scaling: rope_type \"yarn\" is not computed by interp's forward pass (default, linear, dynamic and llama3 are)"},
+        {"longrope, 'type' spelling",
+         config([](json& c) { c["rope_scaling"] = {{"type", "longrope"}, {"short_factor", {1}}, {"long_factor", {2}}}; }),
+         "config.json", "rope_scaling: rope_type \"longrope\" is not computed"},
+        {"llama3 without low_freq_factor",
+         config([](json& c) {
+             c["rope_scaling"] = {{"rope_type", "llama3"}, {"factor", 8.0}, {"high_freq_factor", 4.0},
+                                  {"original_max_position_embeddings", 8192}};
+         }),
+         "config.json", "rope_scaling: 'low_freq_factor' is missing"},
+        {"linear with a zero factor", config([](json& c) { c["rope_scaling"] = {{"type", "linear"}, {"factor", 0}}; }),
+         "config.json", "rope_scaling: 'factor' must be positive, not 0"},
+        {"type and rope_type disagree",
+         config([](json& c) { c["rope_scaling"] = {{"type", "linear"}, {"rope_type", "dynamic"}, {"factor", 2.0}}; }),
+         "config.json", "rope_scaling: 'type' \"linear\" and 'rope_type' \"dynamic\" disagree"},
+        {"rope_scaling and rope_parameters",
+         config([](json& c) {
+             c["rope_scaling"] = {{"type", "linear"}, {"factor", 2.0}};
+             c["rope_parameters"] = {{"rope_type", "default"}, {"rope_theta", 10000.0}};
+         }),
+         "config.json", "both rope_scaling and rope_parameters are set"},
+        {"unknown hidden_act", config([](json& c) { c["hidden_act"] = "swiglu"; }), "config.json",
+         "hidden_act \"swiglu\" is not computed by interp's forward pass (silu, gelu, gelu_pytorch_tanh and relu are)"},
+        {"attention_bias not a flag", config([](json& c) { c["attention_bias"] = "yes"; }), "config.json",
+         "attention_bias \"yes\" is not true or false"},
+        {"quantized", config([](json& c) { c["quantization_config"] = {{"quant_method", "gptq"}, {"bits", 4}}; }),
+         "config.json", "quantization_config quant_method \"gptq\": interp's forward pass reads unquantized"},
+        {"partial rotary", config([](json& c) { c["partial_rotary_factor"] = 0.5; }), "config.json",
+         "partial_rotary_factor 0.5 is not computed"},
+        {"an attention bias with attention_bias off",
+         [&](const path& m) { add_tensor(m / "model.safetensors", q_bias, 32); }, "model.safetensors",
+         "tensor '" + q_bias + "' is a bias, but config.json has attention_bias false: the forward pass would leave it out"},
+        {"an MLP bias with mlp_bias absent", [&](const path& m) { add_tensor(m / "model.safetensors", up_bias, 64); },
+         "model.safetensors", "tensor '" + up_bias + "' is a bias, but config.json has mlp_bias false"},
+        {"a tensor of the LLaMA part nothing reads",
+         [](const path& m) { add_tensor(m / "model.safetensors", "model.layers.0.self_attn.q_norm.weight", 8); },
+         "model.safetensors", "tensor 'model.layers.0.self_attn.q_norm.weight' is not one interp's forward pass reads"},
+    };
+    test::TempDir dir;
+    auto p = test::small_params();
+    test::synth(dir / "plain", p);
+    for (const auto& c : cases) {
+        const std::string what = c.what;
+        CAPTURE(what);
+        const path m = dir / "case";
+        test::fs::remove_all(m);
+        test::fs::copy(dir / "plain", m);
+        c.change(m);
+        const std::string expected = "interp: " + (m / c.file).string() + ": " + c.message;
+        for (const char* command : {"inspect", "inspect --json", "forward --ids 1,40"}) {
+            CAPTURE(command);
+            auto r = test::run_interp(std::string(command) + " " + test::quote(m.string()));
+            CHECK(r.status == 1);
+            CHECK(r.out.empty());
+            CHECK(test::line_count(r.err) == 1);
+            CHECK_MESSAGE(r.err.rfind(expected, 0) == 0, "got: " << r.err << "expected: " << expected);
+        }
+        auto r = test::run_interp("project --quiet --k 3 --out " + test::quote((dir / "cache.safetensors").string()) + " " +
+                                  test::quote(m.string()));
+        CHECK_MESSAGE(r.status == 0, r.err);
+        CHECK(test::line_count(r.err) == 1);
+        CHECK(r.err.rfind("interp: warning: " + (m / c.file).string() + ": " + c.message, 0) == 0);
+        CHECK(r.err.find("; the forward pass refuses this model, but project reads only down_proj, lm_head, embed_tokens "
+                         "and model.norm, and goes on") != std::string::npos);
+        CHECK(test::fs::exists(dir / "cache.safetensors"));
+        test::fs::remove(dir / "cache.safetensors");
+    }
+
+    // The LLaMA config under OpenVLA's text_config is named as such.
+    auto vla = test::small_params();
+    vla.layout = interp::SynthLayout::openvla;
+    test::synth(dir / "vla", vla);
+    edit_json(dir / "vla" / "config.json", [](json& c) { c["text_config"]["hidden_act"] = "gelu_new"; });
+    auto r = test::run_interp("inspect " + test::quote((dir / "vla").string()));
+    CHECK(r.status == 1);
+    CHECK(r.err == "interp: " + (dir / "vla" / "config.json").string() +
+                       ": text_config: hidden_act \"gelu_new\" is not computed by interp's forward pass (silu, gelu, "
+                       "gelu_pytorch_tanh and relu are)\n");
+}

@@ -117,7 +117,8 @@ TEST_CASE("checkpoint: the fingerprint follows the weights, not the sharding") {
 }
 
 TEST_CASE("checkpoint: files from an independent numpy writer read back exactly") {
-    for (const char* variant : {"f32 1 llama", "bf16 2 openvla", "f16 1 llama", "bf16 1 llama"}) {
+    for (const char* variant : {"f32 1 llama", "bf16 2 openvla", "f16 1 llama", "bf16 1 llama",
+                                "bf16 2 openvla '{\"attention_bias\": true, \"mlp_bias\": true, \"head_dim\": 8}'"}) {
         const std::string args = variant;
         CAPTURE(args);
         test::TempDir dir;
@@ -148,5 +149,18 @@ TEST_CASE("checkpoint: files from an independent numpy writer read back exactly"
         for (int64_t l = 0; l < 2; ++l)
             for (auto w : {LayerWeight::attn_norm, LayerWeight::q_proj, LayerWeight::k_proj, LayerWeight::down_proj})
                 check_view(ck.layer(l, w));
+        const bool biased = ck.config().attention_bias;
+        CHECK(ck.config().mlp_bias == biased);
+        CHECK(ck.forward_refusal().empty());
+        for (int64_t l = 0; l < 2; ++l)
+            for (auto w : {LayerWeight::q_proj, LayerWeight::k_proj, LayerWeight::v_proj, LayerWeight::o_proj,
+                           LayerWeight::gate_proj, LayerWeight::up_proj, LayerWeight::down_proj}) {
+                const WeightView* bias = ck.layer_bias(l, w);
+                REQUIRE((bias != nullptr) == biased);
+                if (!bias) continue;
+                CHECK(bias->shape == std::vector<int64_t>{ck.layer(l, w).rows()});
+                check_view(*bias);
+            }
+        CHECK(ck.layer_bias(0, LayerWeight::attn_norm) == nullptr);
     }
 }
