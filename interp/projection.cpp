@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "core/gemm-bf16.h"
 #include "core/threads.h"
+#include "model/norm.h"
 
 // GCC 12's AVX-512 headers trip its own uninitialised-value warnings (_mm512_undefined_ps).
 #pragma GCC diagnostic ignored "-Wuninitialized"
@@ -197,12 +198,7 @@ LayerProjection project_layer(const Checkpoint& ck, int64_t layer, const Project
             }
             for (int64_t i = b; i < e; ++i) {
                 float* row = a32.data() + i * d;
-                if (o.final_norm) {
-                    double ms = 0;
-                    for (int64_t j = 0; j < d; ++j) ms += double(row[j]) * row[j];
-                    const double scale = 1.0 / std::sqrt(ms / d + c.rms_norm_eps);
-                    for (int64_t j = 0; j < d; ++j) row[j] = static_cast<float>(row[j] * scale) * norm_weight[j];
-                }
+                if (o.final_norm) rms_norm(row, 1, d, norm_weight.data(), c.rms_norm_eps, row);
                 if (kernel == ProjectionKernel::bf16) convert_from_f32(DType::BF16, row, a16.data() + i * d, d);
             }
         });
