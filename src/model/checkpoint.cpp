@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <set>
@@ -218,6 +219,11 @@ void Checkpoint::Impl::check_unread_tensors() {
         }
         return;
     }
+    // transformers ties lm_head to embed_tokens when the config says so, whatever lm_head.weight holds.
+    if (config.tie_embeddings && !tied &&
+        (lm_head.dtype != embed.dtype || std::memcmp(lm_head.data, embed.data, lm_head.numel() * dtype_size(lm_head.dtype)) != 0))
+        forward_refusal = cat(lm_head.file, ": tensor '", lm_head.name, "' differs from embed_tokens, but ", config_name,
+                              " has tie_word_embeddings true (transformers would use embed_tokens)");
 }
 
 void Checkpoint::Impl::compute_fingerprint() {

@@ -341,6 +341,10 @@ TEST_CASE("cli: every forward-pass field or tensor interp does not compute is re
          "tensor '" + q_bias + "' is a bias, but config.json has attention_bias false: the forward pass would leave it out"},
         {"an MLP bias with mlp_bias absent", [&](const path& m) { add_tensor(m / "model.safetensors", up_bias, 64); },
          "model.safetensors", "tensor '" + up_bias + "' is a bias, but config.json has mlp_bias false"},
+        {"tied embeddings, but a different lm_head", config([](json& c) { c["tie_word_embeddings"] = true; }),
+         "model.safetensors",
+         "tensor 'lm_head.weight' differs from embed_tokens, but config.json has tie_word_embeddings true (transformers "
+         "would use embed_tokens)"},
         {"a tensor of the LLaMA part nothing reads",
          [](const path& m) { add_tensor(m / "model.safetensors", "model.layers.0.self_attn.q_norm.weight", 8); },
          "model.safetensors", "tensor 'model.layers.0.self_attn.q_norm.weight' is not one interp's forward pass reads"},
