@@ -51,6 +51,9 @@ add_library(interp_model STATIC
   src/model/synth.cpp
   src/model/synth-corpus.cpp
   src/model/engine.cpp
+  src/model/neuron-id.cpp
+  src/model/ffn-hook.cpp
+  src/model/generate.cpp
   src/model/actions.cpp)
 target_link_libraries(interp_model PUBLIC interp_core PRIVATE PkgConfig::SENTENCEPIECE ${BLAS_LIBRARIES} Threads::Threads)
 
@@ -101,8 +104,10 @@ add_library(interp_sim STATIC
   src/sim/scene.cpp
   src/sim/env.cpp
   src/sim/suite.cpp
+  src/sim/rollout.cpp
   src/sim/expert.cpp
-  src/sim/camera.cpp)
+  src/sim/camera.cpp
+  src/sim/frames.cpp)
 target_link_libraries(interp_sim PUBLIC interp_core mujoco::mujoco PRIVATE Eigen3::Eigen PkgConfig::OSMESA)
 target_compile_definitions(interp_sim PRIVATE INTERP_SIM_DIR="${CMAKE_CURRENT_SOURCE_DIR}/src/sim")
 
@@ -127,6 +132,7 @@ target_link_libraries(interp_ui PUBLIC interp_neurons PkgConfig::IMGUI PRIVATE P
 # src/cli: the interp executable, one thin file per subcommand.
 add_executable(interp
   src/cli/main.cpp
+  src/cli/args.cpp
   src/cli/inspect.cpp
   src/cli/synth.cpp
   src/cli/project.cpp

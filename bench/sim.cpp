@@ -16,6 +16,7 @@
 
 #include "bench/median.h"
 #include "sim/expert.h"
+#include "sim/rollout.h"
 
 using namespace interp::sim;
 
@@ -43,11 +44,12 @@ int main(int argc, char** argv) {
         for (const Task& task : suite.tasks) {
             Expert expert(task);
             Episode e{&task, {}};
-            run_episode(suite, task, env, 0, [&](const Env& s) { return expert.act(s); },
-                        [&](const Env& s, const Action& a) {
-                            if (!e.actions.empty()) e.ctrl.emplace_back(s.data()->ctrl, s.data()->ctrl + s.scene().model()->nu);
+            run_episode(suite, task, env, 0, [&](const Observation&) { return expert.act(env); },
+                        [&](const Observation&, const Action& a) {
+                            const mjData* s = env.data();
+                            if (!e.actions.empty()) e.ctrl.emplace_back(s->ctrl, s->ctrl + suite.scene->model()->nu);
                             e.actions.push_back(a);
-                            contacts += s.data()->ncon;
+                            contacts += s->ncon;
                         });
             e.ctrl.emplace_back(env.data()->ctrl, env.data()->ctrl + suite.scene->model()->nu);
             steps += e.actions.size();

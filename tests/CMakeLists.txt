@@ -15,6 +15,9 @@ add_executable(interp_tests
   model/checkpoint_test.cpp
   model/synth_test.cpp
   model/engine_test.cpp
+  model/neuron-id_test.cpp
+  model/ffn-hook_test.cpp
+  model/generate_test.cpp
   model/actions_test.cpp
   interp/projection_test.cpp
   interp/projection-cache_test.cpp
@@ -27,10 +30,13 @@ add_executable(interp_tests
   cli/inspect_test.cpp
   cli/synth_test.cpp
   cli/sim_test.cpp
+  cli/args_test.cpp
   sim/suite_test.cpp
   sim/env_test.cpp
   sim/expert_test.cpp
   sim/camera_test.cpp
+  sim/frames_test.cpp
+  sim/rollout_test.cpp
   ui/state_test.cpp
   ui/script_test.cpp
   ui/workbench_test.cpp)

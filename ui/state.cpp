@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "core/json-file.h"
+#include "model/neuron-id.h"
 #include "model/tokenizer.h"
 
 namespace interp::ui {
@@ -164,12 +165,8 @@ int64_t State::find(int64_t layer, int64_t index) const {
 }
 
 int64_t State::find_name(const std::string& name) const {
-    long long layer = -1, index = -1;
-    char tail = 0;
-    const char* s = name.c_str();
-    if (*s == 'L' || *s == 'l') ++s;
-    if (std::sscanf(s, "%lld:%lld%c", &layer, &index, &tail) != 2) return -1;
-    return find(layer, index);
+    const auto neuron = neuron_id_parse(name);
+    return neuron ? find(neuron->layer, neuron->index) : -1;
 }
 
 void State::decide(int64_t row, Verdict v, const std::string& reason) {

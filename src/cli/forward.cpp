@@ -1,10 +1,9 @@
 // interp forward: run the model (src/model/engine.h) on ids or text, optionally steering a neuron
 // set, and write the logits of every position (and the recorded activations) as safetensors.
-#include <algorithm>
-#include <cmath>
 #include <cstdio>
 #include <cstring>
 
+#include "cli/args.h"
 #include "cli/commands.h"
 #include "cli/table.h"
 #include "core/error.h"
@@ -12,30 +11,10 @@
 #include "core/safetensors.h"
 #include "interp/neuron-set.h"
 #include "model/engine.h"
+#include "model/ffn-hook.h"
+#include "model/generate.h"
 
 namespace interp::cli {
-
-namespace {
-
-std::vector<int64_t> parse_ids(const std::string& spec) {
-    std::vector<int64_t> ids;
-    size_t start = 0;
-    while (start < spec.size()) {
-        size_t comma = spec.find(',', start);
-        const std::string item = spec.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-        try {
-            size_t used = 0;
-            ids.push_back(std::stoll(item, &used));
-            if (used != item.size()) throw std::invalid_argument("");
-        } catch (const std::logic_error&) {
-            fail("--ids: '", item, "' is not an integer (give comma-separated token ids, for example 1,306,4874)");
-        }
-        start = comma == std::string::npos ? spec.size() : comma + 1;
-    }
-    return ids;
-}
-
-}  // namespace
 
 void add_forward_command(CLI::App& app) {
     auto* cmd = app.add_subcommand("forward", "Run the model on token ids or text, optionally steering a neuron set, "
@@ -60,32 +39,23 @@ void add_forward_command(CLI::App& app) {
     cmd->add_option("--generate", o.generate, "Print this many greedy continuation tokens");
     cmd->add_option("--threads", o.threads, "Threads (default: every core)");
     cmd->callback([] {
+        if (o.ids.empty() && o.text.empty()) usage_fail("forward", "give --ids or --text");
+        if (o.record && o.set.empty()) usage_fail("--record", "needs --set (the neurons to record)");
+        std::vector<int64_t> tokens = parse_integers("--ids", o.ids);
         Checkpoint ck(o.model);
-        std::vector<int64_t> tokens;
-        if (!o.ids.empty()) {
-            tokens = parse_ids(o.ids);
-        } else if (!o.text.empty()) {
+        if (!o.text.empty()) {
             tokens = ck.tokenizer().encode(o.text);
             tokens.insert(tokens.begin(), ck.tokenizer().bos_id());
-        } else {
-            fail("forward: give --ids or --text");
         }
-        if (tokens.empty()) fail("forward: --ids is empty");
         Engine engine(ck, o.threads);
         EngineState state = engine.new_state();
         if (!o.set.empty()) {
             const nlohmann::json set = json_read_file(o.set);
             check_neuron_file(set, o.set, "interp.neuron_set/1");
             check_neurons_fit(set, o.set, ck);
-            state.hook.mode = o.mode == "add" ? HookMode::add : o.mode == "scale" ? HookMode::scale : HookMode::replace;
-            for (const auto& n : set["neurons"]) {
-                state.hook.layers.push_back(n["layer"].get<int64_t>());
-                state.hook.neurons.push_back(n["index"].get<int64_t>());
-                state.hook.alpha.push_back(o.alpha);
-            }
-            state.hook.record = o.record;
-        } else if (o.record) {
-            fail("forward: --record needs --set (the neurons to record)");
+            std::vector<NeuronId> neurons;
+            for (const auto& n : set["neurons"]) neurons.push_back({n["layer"].get<int64_t>(), n["index"].get<int64_t>()});
+            state.hook = ffn_hook_make(neurons, *hook_mode_from_name(o.mode), o.alpha, o.record);
         }
         const std::vector<float> logits = engine.forward(state, tokens);
         const int64_t T = static_cast<int64_t>(tokens.size()), V = ck.lm_head().rows();
@@ -104,31 +74,19 @@ void add_forward_command(CLI::App& app) {
         }
 
         // The most likely next tokens after the last position.
-        const float* last = logits.data() + (T - 1) * V;
-        std::vector<int64_t> order(V);
-        for (int64_t i = 0; i < V; ++i) order[i] = i;
-        const int64_t top = std::min<int64_t>(5, V);
-        std::partial_sort(order.begin(), order.begin() + top, order.end(), [&](int64_t a, int64_t b) { return last[a] > last[b]; });
-        double m = last[order[0]], sum = 0;
-        for (int64_t i = 0; i < V; ++i) sum += std::exp(double(last[i]) - m);
+        const std::vector<float> last(logits.end() - V, logits.end());
         std::printf("%lld positions%s; next token after the last:\n", static_cast<long long>(T),
                     o.set.empty() ? "" : cat(", hook ", o.mode, " alpha ", o.alpha, " on ", state.hook.neurons.size(), " neurons").c_str());
-        for (int64_t i = 0; i < top; ++i)
-            std::printf("  %7lld  %s %.4f\n", static_cast<long long>(order[i]),
-                        pad(visible_piece(ck.tokenizer().piece(order[i])), 16).c_str(), std::exp(double(last[order[i]]) - m) / sum);
+        for (const TokenProbability& t : logits_top(last.data(), V, 5))
+            std::printf("  %7lld  %s %.4f\n", static_cast<long long>(t.id), pad(visible_piece(ck.tokenizer().piece(t.id)), 16).c_str(),
+                        t.probability);
         if (o.record) {
             std::printf("recorded activations:");
             for (float r : state.recorded) std::printf(" %.4g", r);
             std::printf("\n");
         }
         if (o.generate > 0) {
-            std::vector<int64_t> generated;
-            int64_t next = order[0];
-            for (int i = 0; i < o.generate; ++i) {
-                generated.push_back(next);
-                const std::vector<float> step = engine.forward(state, {next}, false);
-                next = std::max_element(step.begin(), step.end()) - step.begin();
-            }
+            const std::vector<int64_t> generated = generate_greedy(engine, state, last, o.generate);
             std::printf("greedy continuation: %s\n", visible_piece(ck.tokenizer().decode(generated)).c_str());
         }
         if (!o.out.empty()) std::printf("wrote %s\n", o.out.c_str());

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <random>
 
+#include "cli/args.h"
 #include "cli/commands.h"
 #include "cli/table.h"
 #include "core/error.h"
@@ -172,9 +173,7 @@ void add_index_command(CLI::App& app) {
             for (int64_t id : queries.front().ids) mix.ids.push_back(static_cast<int32_t>(id));
             mix.weights.assign(mix.ids.size(), 1.0f / mix.ids.size());
         } else if (!qo.neuron.empty()) {
-            long long layer = -1, neuron = -1;
-            if (std::sscanf(qo.neuron.c_str(), "%lld:%lld", &layer, &neuron) != 2)
-                fail("--neuron: '", qo.neuron, "' is not LAYER:NEURON");
+            const auto [layer, neuron] = parse_neuron("--neuron", qo.neuron);
             const int64_t row = (layer - cache.layer_begin()) * cache.d_ff() + neuron;
             if (layer < cache.layer_begin() || layer >= cache.layer_end() || neuron < 0 || neuron >= cache.d_ff())
                 fail("--neuron: ", qo.neuron, " is not in the cache (layers ", cache.layer_begin(), "-",

@@ -2,28 +2,12 @@
 // (interp/projection.h), saved as a projection cache (interp/projection-cache.h).
 #include <cstdio>
 
+#include "cli/args.h"
 #include "cli/commands.h"
 #include "core/error.h"
 #include "interp/projection-cache.h"
 
 namespace interp::cli {
-
-namespace {
-
-// "A-B" (inclusive) or "A" into [begin, end).
-void parse_layers(const std::string& spec, int64_t& begin, int64_t& end) {
-    try {
-        size_t dash = spec.find('-'), used = 0;
-        begin = std::stoll(spec.substr(0, dash), &used);
-        if (used != (dash == std::string::npos ? spec.size() : dash)) throw std::invalid_argument("");
-        end = dash == std::string::npos ? begin + 1 : std::stoll(spec.substr(dash + 1), &used) + 1;
-        if (dash != std::string::npos && used != spec.size() - dash - 1) throw std::invalid_argument("");
-    } catch (const std::logic_error&) {
-        fail("--layers: '", spec, "' is not A-B or A (for example 16-31)");
-    }
-}
-
-}  // namespace
 
 void add_project_command(CLI::App& app) {
     auto* cmd = app.add_subcommand("project", "Project every FFN neuron's value vector into vocabulary space (top-k tokens, "
@@ -62,7 +46,10 @@ void add_project_command(CLI::App& app) {
                               : o.kernel == "bf16" ? ProjectionKernel::bf16
                                                    : ProjectionKernel::automatic;
         p.store_sem = o.store_sem == "f16" ? SemStorage::f16 : o.store_sem == "f32" ? SemStorage::f32 : SemStorage::none;
-        if (!o.layers.empty()) parse_layers(o.layers, p.layer_begin, p.layer_end);
+        if (!o.layers.empty()) {
+            const IndexRange layers = parse_range("--layers", o.layers);
+            p.layer_begin = layers.begin, p.layer_end = layers.end;
+        }
         p.resume = o.resume;
         p.quiet = o.quiet;
         projection_cache_write(ck, o.out, p);

@@ -1,20 +1,19 @@
 // interp sim: run the MuJoCo task suites (src/sim) with the scripted expert or a random policy;
 // print per-task success, write camera frames, or record demonstrations for training.
-#include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <memory>
 
 #include <nlohmann/json.hpp>
 
+#include "cli/args.h"
 #include "cli/commands.h"
 #include "cli/table.h"
 #include "core/atomic-file.h"
 #include "core/error.h"
-#include "core/png.h"
 #include "core/progress.h"
-#include "sim/camera.h"
 #include "sim/expert.h"
+#include "sim/frames.h"
+#include "sim/rollout.h"
 
 namespace interp::cli {
 
@@ -33,32 +32,19 @@ struct TaskStats {
     double steps = 0;
 };
 
-std::pair<int, int> parse_size(const std::string& s) {
-    int w = 0, h = 0;
-    char x = 0;
-    if (std::sscanf(s.c_str(), "%d%c%d", &w, &x, &h) != 3 || x != 'x' || w <= 0 || h <= 0)
-        fail("--size '", s, "': expected WIDTHxHEIGHT, e.g. 320x240");
-    return {w, h};
-}
-
-nlohmann::ordered_json observation_json(const sim::Observation& o) {
-    nlohmann::ordered_json objects = nlohmann::ordered_json::object();
-    for (const auto& p : o.objects) objects[p.name] = {{"pos", p.pos}, {"quat", p.quat}};
-    return {{"ee_pos", o.ee_pos}, {"ee_vel", o.ee_vel}, {"gripper_opening", o.gripper_opening},
-            {"ee_height", o.ee_height}, {"speed_cm_s", o.speed_cm_s}, {"objects", objects}};
+void print_tasks(const sim::Suite& suite) {
+    std::printf("suite %s (%s): %zu tasks, %d steps, %d evaluation seeds\n", suite.name.c_str(), suite.path.c_str(),
+                suite.tasks.size(), suite.max_steps, suite.eval_seeds);
+    for (size_t i = 0; i < suite.tasks.size(); ++i)
+        std::printf("  %2zu  %s  %s\n", i, pad(suite.tasks[i].name, 32).c_str(), suite.tasks[i].instruction.c_str());
 }
 
 void run(const Options& o) {
+    if (o.policy != "expert" && o.policy != "random") usage_fail("--policy", "'", o.policy, "': expected expert or random");
+    if (o.expert && o.policy != "expert") usage_fail("--expert", "contradicts --policy ", o.policy);
+    const Size size = parse_size("--size", o.size);
     sim::Suite suite = o.suite_file.empty() ? sim::Suite::named(o.suite) : sim::Suite::load(o.suite_file);
-    if (o.list) {
-        std::printf("suite %s (%s): %zu tasks, %d steps, %d evaluation seeds\n", suite.name.c_str(), suite.path.c_str(),
-                    suite.tasks.size(), suite.max_steps, suite.eval_seeds);
-        for (size_t i = 0; i < suite.tasks.size(); ++i)
-            std::printf("  %2zu  %s  %s\n", i, pad(suite.tasks[i].name, 32).c_str(), suite.tasks[i].instruction.c_str());
-        return;
-    }
-    if (o.policy != "expert" && o.policy != "random") fail("--policy '", o.policy, "': expected expert or random");
-    if (o.expert && o.policy != "expert") fail("--expert and --policy ", o.policy, " contradict each other");
+    if (o.list) return print_tasks(suite);
     std::vector<int> tasks;
     if (o.task.empty())
         for (size_t i = 0; i < suite.tasks.size(); ++i) tasks.push_back(static_cast<int>(i));
@@ -68,17 +54,12 @@ void run(const Options& o) {
     if (o.one_seed) seeds.push_back(static_cast<uint64_t>(o.seed));
     else
         for (int64_t s = 0; s < (o.episodes > 0 ? o.episodes : suite.eval_seeds); ++s) seeds.push_back(static_cast<uint64_t>(s));
-    if (!o.frames.empty() && tasks.size() * seeds.size() != 1) fail("--frames records one episode: give --task and --seed");
+    if (!o.frames.empty() && tasks.size() * seeds.size() != 1) usage_fail("--frames", "records one episode: give --task and --seed");
 
     sim::Env env(*suite.scene);
     std::unique_ptr<sim::Camera> camera;
-    std::unique_ptr<AtomicFolder> frames_dir;
+    if (!o.frames.empty()) camera = std::make_unique<sim::Camera>(*suite.scene, size.width, size.height);
     std::vector<sim::Image> frames;
-    if (!o.frames.empty()) {
-        auto [w, h] = parse_size(o.size);
-        camera = std::make_unique<sim::Camera>(*suite.scene, w, h);
-        frames_dir = std::make_unique<AtomicFolder>(o.frames);
-    }
     std::string demos;
     std::vector<TaskStats> stats(suite.tasks.size());
     Progress progress(cat("sim ", suite.name), tasks.size() * seeds.size(), "episodes", 1.0, !o.frames.empty());
@@ -91,42 +72,21 @@ void run(const Options& o) {
             params.seed = seed;
             sim::Expert expert(task, params);
             sim::RandomPolicy random(seed);
-            auto policy = [&](const sim::Env& e) { return o.policy == "random" ? random.act() : expert.act(e); };
-            auto on_step = [&](const sim::Env& e, const sim::Action& a) {
-                if (camera && e.steps() % o.frame_every == 0) frames.push_back(camera->render(env, o.view));
-                if (!o.record.empty()) {
-                    nlohmann::ordered_json line = {{"suite", suite.name}, {"task", task.name}, {"seed", seed},
-                                                   {"step", e.steps()}, {"instruction", task.instruction},
-                                                   {"observation", observation_json(e.observe())},
-                                                   {"action", {a.dx, a.dy, a.dz, a.gripper}}};
-                    demos += line.dump() + "\n";
-                }
+            auto policy = [&](const sim::Observation&) { return o.policy == "random" ? random.act() : expert.act(env); };
+            auto on_step = [&](const sim::Observation& observation, const sim::Action& action) {
+                if (camera && observation.step % o.frame_every == 0) frames.push_back(camera->render(env, o.view));
+                if (!o.record.empty()) demos += sim::demonstration_line(suite, task, seed, observation, action);
             };
-            sim::EpisodeResult r = sim::run_episode(suite, task, env, seed, policy, on_step);
+            const sim::EpisodeResult r = sim::run_episode(suite, task, env, seed, policy, on_step);
             if (camera) frames.push_back(camera->render(env, o.view));
             stats[t].episodes += 1;
             stats[t].successes += r.success;
-            stats[t].steps += r.steps;
+            stats[t].steps += r.steps();
             progress.advance();
         }
     }
     progress.finish();
-
-    if (frames_dir) {
-        for (size_t i = 0; i < frames.size(); ++i) {
-            char name[32];
-            std::snprintf(name, sizeof name, "/frame_%04zu.png", i);
-            png_write(frames_dir->path() + name, frames[i].width, frames[i].height, frames[i].rgb);
-        }
-        // At most 24 tiles: every k-th frame and the last one.
-        std::vector<sim::Image> tiles;
-        size_t stride = (frames.size() + 23) / 24;
-        for (size_t i = 0; i < frames.size(); i += stride) tiles.push_back(frames[i]);
-        if ((frames.size() - 1) % stride) tiles.push_back(frames.back());
-        sim::Image sheet = sim::contact_sheet(tiles, 6);
-        png_write(frames_dir->path() + "/contact_sheet.png", sheet.width, sheet.height, sheet.rgb);
-        frames_dir->commit();
-    }
+    if (camera) sim::frames_write(o.frames, frames);
     if (!o.record.empty()) write_file_atomic(o.record, demos);
 
     int total = 0, successes = 0;

@@ -53,7 +53,11 @@ void add_synth_command(CLI::App& app) {
         if (!o.layout.empty()) p.layout = o.layout == "openvla" ? SynthLayout::openvla : SynthLayout::llama;
         p.tie_embeddings = o.tie;
         p.seed = o.seed;
-        p.plants = synth_parse_plants(o.plant);
+        try {
+            p.plants = synth_parse_plants(o.plant);
+        } catch (const Error& e) {
+            throw CLI::ValidationError(e.what());  // a malformed --plant is bad usage (exit 2)
+        }
         p.quiet = o.quiet;
         synth_write(o.out, p, o.force);
         if (!o.quiet)

@@ -2,6 +2,7 @@
 // headless through OSMesa with scripted input and a screenshot.
 #include <cstdio>
 
+#include "cli/args.h"
 #include "cli/commands.h"
 #include "core/error.h"
 #include "ui/workbench.h"
@@ -33,9 +34,8 @@ void add_ui_command(CLI::App& app) {
     cmd->add_option("--size", size, "Window or offscreen size, WIDTHxHEIGHT")->capture_default_str();
     cmd->add_option("--frames", o.frames, "Stop after this many frames (default: headless, when the script is done)");
     cmd->callback([] {
-        char x = 0, tail = 0;
-        if (std::sscanf(size.c_str(), "%d%c%d%c", &o.width, &x, &o.height, &tail) != 3 || x != 'x')
-            throw CLI::ValidationError("--size", "'" + size + "' is not WIDTHxHEIGHT (e.g. 1280x800)");
+        const Size window = parse_size("--size", size);
+        o.width = window.width, o.height = window.height;
         ui::workbench_run(o);
     });
 }

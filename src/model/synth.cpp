@@ -17,6 +17,7 @@
 #include "core/safetensors.h"
 #include "core/threads.h"
 #include "model/checkpoint.h"
+#include "model/neuron-id.h"
 #include "model/synth-corpus.h"
 #include "model/tokenizer.h"
 
@@ -192,19 +193,13 @@ std::vector<Plant> synth_parse_plants(const std::string& spec) {
         start = comma == std::string::npos ? spec.size() + 1 : comma + 1;
         if (item.empty()) continue;
         auto bad = [&] { fail("--plant: '", item, "' is not WORD[+WORD...]@LAYER:NEURON (for example up@3:17)"); };
-        size_t at = item.find('@'), colon = item.find(':', at == std::string::npos ? 0 : at);
-        if (at == std::string::npos || colon == std::string::npos || at == 0) bad();
+        const size_t at = item.find('@');
+        if (at == std::string::npos || at == 0) bad();
+        const auto neuron = neuron_id_parse(std::string_view(item).substr(at + 1));
+        if (!neuron) bad();
         Plant plant;
-        try {
-            size_t used = 0;
-            std::string layer = item.substr(at + 1, colon - at - 1), index = item.substr(colon + 1);
-            plant.layer = std::stoll(layer, &used);
-            if (used != layer.size()) bad();
-            plant.index = std::stoll(index, &used);
-            if (used != index.size()) bad();
-        } catch (const std::logic_error&) {
-            bad();
-        }
+        plant.layer = neuron->layer;
+        plant.index = neuron->index;
         std::string words = item.substr(0, at);
         for (size_t w = 0; w <= words.size();) {
             size_t plus = words.find('+', w);

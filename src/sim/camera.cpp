@@ -72,21 +72,4 @@ Image Camera::render(Env& env, const std::string& view) {
     return image;
 }
 
-Image contact_sheet(const std::vector<Image>& frames, int columns) {
-    Image sheet;
-    if (frames.empty()) return sheet;
-    int w = frames[0].width, h = frames[0].height, gap = 4;
-    columns = std::max(1, std::min<int>(columns, static_cast<int>(frames.size())));
-    int rows = (static_cast<int>(frames.size()) + columns - 1) / columns;
-    sheet.width = columns * w + (columns + 1) * gap;
-    sheet.height = rows * h + (rows + 1) * gap;
-    sheet.rgb.assign(static_cast<size_t>(sheet.width) * sheet.height * 3, 255);
-    for (size_t i = 0; i < frames.size(); ++i) {
-        int x0 = gap + static_cast<int>(i % columns) * (w + gap), y0 = gap + static_cast<int>(i / columns) * (h + gap);
-        for (int y = 0; y < h; ++y)
-            std::memcpy(&sheet.rgb[(static_cast<size_t>(y0 + y) * sheet.width + x0) * 3], &frames[i].rgb[static_cast<size_t>(y) * w * 3], w * 3);
-    }
-    return sheet;
-}
-
 }  // namespace interp::sim

@@ -35,7 +35,4 @@ private:
     int width_, height_;
 };
 
-// Tiles frames (all the same size) into one image, `columns` wide, on a white background.
-Image contact_sheet(const std::vector<Image>& frames, int columns);
-
 }  // namespace interp::sim

@@ -253,21 +253,4 @@ void task_reset(const Task& task, const Suite& suite, Env& env, uint64_t seed) {
     fail(suite.path, ": task '", task.name, "': its layout regions are too small to place the objects apart");
 }
 
-EpisodeResult run_episode(const Suite& suite, const Task& task, Env& env, uint64_t seed, const Policy& policy,
-                          const StepObserver& on_step) {
-    task_reset(task, suite, env, seed);
-    EpisodeResult result;
-    while (result.steps < suite.max_steps) {
-        Action a = policy(env);
-        if (on_step) on_step(env, a);
-        env.step(a);
-        ++result.steps;
-        if (task_success(task, env)) {
-            result.success = true;
-            break;
-        }
-    }
-    return result;
-}
-
 }  // namespace interp::sim

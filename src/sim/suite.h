@@ -23,7 +23,6 @@
 #pragma once
 
 #include <cstdint>
-#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -74,19 +73,6 @@ struct Suite {
 // True when `p` holds in the env's current state.
 bool predicate_holds(const Predicate& p, const Env& env);
 bool task_success(const Task& task, const Env& env);
-
-struct EpisodeResult {
-    bool success = false;
-    int steps = 0;  // control steps taken (the episode stops at success or at the suite's max_steps)
-};
-
-using Policy = std::function<Action(const Env&)>;
-using StepObserver = std::function<void(const Env&, const Action&)>;
-
-// Resets to `seed`'s layout and runs `policy` until the task succeeds or time runs out;
-// `on_step` (optional) sees the state before each action and the action taken.
-EpisodeResult run_episode(const Suite& suite, const Task& task, Env& env, uint64_t seed, const Policy& policy,
-                          const StepObserver& on_step = {});
 
 // Resets the env and lays out the task's objects from `seed` (deterministic), then lets them settle.
 // Throws Error when the layout cannot be placed without overlaps.

@@ -36,17 +36,19 @@ TEST_CASE("cli: forward writes every position's logits and the recorded activati
 
     struct Case {
         std::string args, message;
+        int status;
     };
     for (const Case& c : std::vector<Case>{
-             {"--ids 1,512", "forward: token id 512 outside the vocabulary [0, 512)"},
-             {"--ids 1,x", "--ids: 'x' is not an integer"},
-             {"--ids 1 --set " + test::quote(other.string()), "other.json: made for another model"},
-             {"--ids 1 --record", "--record needs --set"},
+             {"--ids 1,512", "interp: forward: token id 512 outside the vocabulary [0, 512)\n", 1},
+             {"--ids 1 --set " + test::quote(other.string()), "other.json: made for another model", 1},
+             {"--ids 1,x", "--ids: 'x' is not an integer", 2},
+             {"--ids 1 --record", "--record: needs --set", 2},
+             {"", "forward: give --ids or --text", 2},
          }) {
         CAPTURE(c.args);
         r = test::run_interp("forward " + model + " " + c.args);
-        CHECK(r.status == 1);
-        CHECK(test::line_count(r.err) == 1);
+        CHECK(r.status == c.status);
+        CHECK(test::line_count(r.err) == (c.status == 1 ? 1 : 2));  // usage errors add CLI11's "Run with --help"
         CHECK(r.err.find(c.message) != std::string::npos);
     }
 }

@@ -1,5 +1,5 @@
 // interp sim through the binary: the table and JSON, frames with a contact sheet, recorded
-// demonstrations, and one-line errors for bad suites, tasks and files.
+// demonstrations, one-line errors for bad suites, tasks and files (exit 1), and bad usage (exit 2).
 #include <doctest/doctest.h>
 
 #include <sstream>
@@ -49,8 +49,8 @@ TEST_CASE("cli.sim: --frames writes PNG frames and a contact sheet of one episod
     for (const auto& e : test::fs::directory_iterator(dir / "frames")) frames += e.path().filename().string().rfind("frame_", 0) == 0;
     CHECK(frames >= 5);
     auto many = run_interp("sim --suite goal --frames " + test::quote((dir / "x").string()));
-    CHECK(many.status == 1);
-    CHECK(many.err == "interp: --frames records one episode: give --task and --seed\n");
+    CHECK(many.status == 2);
+    CHECK(many.err.rfind("--frames: records one episode: give --task and --seed\n", 0) == 0);
     CHECK_FALSE(test::fs::exists(dir / "x"));
 }
 
@@ -72,7 +72,7 @@ TEST_CASE("cli.sim: --record writes one JSON line per step with observation, ins
     CHECK(n > 20);
 }
 
-TEST_CASE("cli.sim: unknown suites and tasks, and malformed suite files, get one line and exit 1") {
+TEST_CASE("cli.sim: unknown suites and tasks, and malformed suite files, get one line and exit 1 (bad input)") {
     test::TempDir dir;
     auto suite = run_interp("sim --suite kitchen");
     CHECK(suite.status == 1);
@@ -86,7 +86,18 @@ TEST_CASE("cli.sim: unknown suites and tasks, and malformed suite files, get one
     CHECK(file.status == 1);
     CHECK(file.err.find("missing.xml: no such scene file") != std::string::npos);
     CHECK(test::line_count(file.err) == 1);
+}
+
+TEST_CASE("cli.sim: bad usage (a policy, a frame size, --frames over many episodes) exits 2 before any episode runs") {
     auto policy = run_interp("sim --suite goal --policy clever");
-    CHECK(policy.status == 1);
-    CHECK(policy.err == "interp: --policy 'clever': expected expert or random\n");
+    CHECK(policy.status == 2);
+    CHECK(policy.err.rfind("--policy: 'clever': expected expert or random\n", 0) == 0);
+    CHECK(policy.out.empty());
+    auto both = run_interp("sim --suite goal --expert --policy random");
+    CHECK(both.status == 2);
+    CHECK(both.err.rfind("--expert: contradicts --policy random\n", 0) == 0);
+    auto size = run_interp("sim --suite goal --task 0 --seed 0 --size 320");
+    CHECK(size.status == 2);
+    CHECK(size.err.rfind("--size: '320' is not WIDTHxHEIGHT", 0) == 0);
+    CHECK(size.out.empty());
 }

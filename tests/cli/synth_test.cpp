@@ -31,7 +31,8 @@ TEST_CASE("cli: synth refuses bad options with one line and leaves nothing behin
     };
     const Case cases[] = {
         {"--plant up@9:0", "interp: synth: plant @9:0: layer out of range [0, 4)", 1},
-        {"--plant up", "interp: --plant: 'up' is not WORD[+WORD...]@LAYER:NEURON", 1},
+        {"--plant up", "--plant: 'up' is not WORD[+WORD...]@LAYER:NEURON", 2},
+        {"--plant up@3:x", "--plant: 'up@3:x' is not WORD[+WORD...]@LAYER:NEURON", 2},
         {"--vocab 100", "interp: synth: --vocab 100 is too small", 1},
         {"--dtype f64", "--dtype: f64 not in {", 2},
     };

@@ -35,9 +35,6 @@ TEST_CASE("sim.camera: frames have the asked size, show a varied scene, and foll
     CHECK(changed > 300);  // the arm moved
     CHECK(variance(camera.render(env, "top")) > 100);
     CHECK_THROWS_WITH(camera.render(env, "ceiling"), doctest::Contains("no camera 'ceiling'"));
-    Image sheet = contact_sheet({a, b, a}, 2);
-    CHECK(sheet.width == 2 * 160 + 3 * 4);
-    CHECK(sheet.height == 2 * 120 + 3 * 4);
 }
 
 TEST_CASE("sim.camera: a frame larger than the scene's offscreen buffer is refused") {

@@ -2,6 +2,7 @@
 // and the gripper opens and closes.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "sim/suite.h"

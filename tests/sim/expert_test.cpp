@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 
 #include "sim/expert.h"
+#include "sim/rollout.h"
 
 using namespace interp::sim;
 
@@ -13,7 +14,7 @@ int expert_successes(const Suite& suite, Env& env, const std::vector<int>& tasks
     for (int t : tasks)
         for (int seed = 0; seed < seeds; ++seed) {
             Expert expert(suite.tasks[t], params);
-            ok += run_episode(suite, suite.tasks[t], env, seed, [&](const Env& e) { return expert.act(e); }).success;
+            ok += run_episode(suite, suite.tasks[t], env, seed, [&](const Observation&) { return expert.act(env); }).success;
         }
     return ok;
 }
@@ -42,7 +43,7 @@ TEST_CASE("sim.expert: random actions fail — carrying 15 cm higher under the s
     int random_ok = 0;
     for (size_t t = 0; t < suite.tasks.size(); ++t) {
         RandomPolicy random(t);
-        random_ok += run_episode(suite, suite.tasks[t], env, 0, [&](const Env&) { return random.act(); }).success;
+        random_ok += run_episode(suite, suite.tasks[t], env, 0, [&](const Observation&) { return random.act(); }).success;
     }
     CHECK(random_ok == 0);
 

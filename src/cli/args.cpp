@@ -1,0 +1,59 @@
+#include "cli/args.h"
+
+#include <charconv>
+#include <string_view>
+
+namespace interp::cli {
+
+namespace {
+
+// The whole of `text` as a decimal integer (an optional minus sign, no spaces), or nullopt.
+std::optional<int64_t> integer_of(std::string_view text) {
+    int64_t value = 0;
+    const char* end = text.data() + text.size();
+    auto [stop, error] = std::from_chars(text.data(), end, value);
+    if (text.empty() || error != std::errc() || stop != end) return std::nullopt;
+    return value;
+}
+
+}  // namespace
+
+Size parse_size(const std::string& option, const std::string& text) {
+    const size_t x = text.find('x');
+    const auto width = integer_of(std::string_view(text).substr(0, x));
+    const auto height = x == std::string::npos ? std::nullopt : integer_of(std::string_view(text).substr(x + 1));
+    if (!width || !height || *width <= 0 || *height <= 0 || *width > 1 << 16 || *height > 1 << 16)
+        usage_fail(option, "'", text, "' is not WIDTHxHEIGHT (positive integers, for example 320x240)");
+    return {static_cast<int>(*width), static_cast<int>(*height)};
+}
+
+NeuronId parse_neuron(const std::string& option, const std::string& text) {
+    const auto neuron = neuron_id_parse(text);
+    if (!neuron) usage_fail(option, "'", text, "' is not LAYER:NEURON (for example 9:117 or L9:117)");
+    return *neuron;
+}
+
+IndexRange parse_range(const std::string& option, const std::string& text) {
+    const size_t dash = text.find('-');
+    const auto first = integer_of(std::string_view(text).substr(0, dash));
+    const auto last = dash == std::string::npos ? first : integer_of(std::string_view(text).substr(dash + 1));
+    if (!first || !last || *first < 0 || *last < *first)
+        usage_fail(option, "'", text, "' is not A-B (A <= B) or A, non-negative integers (for example 16-31)");
+    return {*first, *last + 1};
+}
+
+std::vector<int64_t> parse_integers(const std::string& option, const std::string& text) {
+    std::vector<int64_t> values;
+    size_t start = 0;
+    while (start < text.size()) {
+        const size_t comma = std::min(text.find(',', start), text.size());
+        const std::string item = text.substr(start, comma - start);
+        const auto value = integer_of(item);
+        if (!value) usage_fail(option, "'", item, "' is not an integer (give comma-separated integers, for example 1,306,4874)");
+        values.push_back(*value);
+        start = comma + 1;
+    }
+    return values;
+}
+
+}  // namespace interp::cli

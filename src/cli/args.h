@@ -1,0 +1,42 @@
+// Command-line values that several subcommands take, each parsed by one rule. A malformed value is
+// bad usage: these throw CLI::ValidationError ("--size: '12' is not WIDTHxHEIGHT ..."), which
+// main() reports as CLI11 reports its own usage errors, with exit status 2 (1 is for bad input).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "core/error.h"
+#include "model/neuron-id.h"
+
+namespace interp::cli {
+
+// Throws the usage error "OPTION: MESSAGE" (exit status 2).
+template <typename... Args>
+[[noreturn]] void usage_fail(const std::string& option, Args&&... message) {
+    throw CLI::ValidationError(option, cat(std::forward<Args>(message)...));
+}
+
+struct Size {
+    int width = 0, height = 0;
+};
+// "WIDTHxHEIGHT", two positive integers: "320x240".
+Size parse_size(const std::string& option, const std::string& text);
+
+// "LAYER:NEURON", optionally after an L: "9:117" or "L9:117" (model/neuron-id.h).
+NeuronId parse_neuron(const std::string& option, const std::string& text);
+
+// An inclusive range "A-B" or a single "A" of non-negative integers, as [begin, end): layers
+// (--layers 16-31), seeds.
+struct IndexRange {
+    int64_t begin = 0, end = 0;
+};
+IndexRange parse_range(const std::string& option, const std::string& text);
+
+// Comma-separated integers: "1,306,4874" (token ids).
+std::vector<int64_t> parse_integers(const std::string& option, const std::string& text);
+
+}  // namespace interp::cli

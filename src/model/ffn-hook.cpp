@@ -1,0 +1,34 @@
+#include "model/ffn-hook.h"
+
+namespace interp {
+
+std::optional<HookMode> hook_mode_from_name(std::string_view name) {
+    if (name == "replace") return HookMode::replace;
+    if (name == "add") return HookMode::add;
+    if (name == "scale") return HookMode::scale;
+    return std::nullopt;
+}
+
+const char* hook_mode_name(HookMode mode) {
+    switch (mode) {
+        case HookMode::none: return "none";
+        case HookMode::replace: return "replace";
+        case HookMode::add: return "add";
+        case HookMode::scale: return "scale";
+    }
+    return "?";
+}
+
+FfnHook ffn_hook_make(const std::vector<NeuronId>& neurons, HookMode mode, float alpha, bool record) {
+    FfnHook hook;
+    hook.mode = mode;
+    hook.record = record;
+    for (const NeuronId& n : neurons) {
+        hook.layers.push_back(n.layer);
+        hook.neurons.push_back(n.index);
+        hook.alpha.push_back(alpha);
+    }
+    return hook;
+}
+
+}  // namespace interp
