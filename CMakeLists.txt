@@ -101,6 +101,7 @@ set_target_properties(mujoco::mujoco PROPERTIES INTERFACE_INCLUDE_DIRECTORIES /u
 find_package(Eigen3 REQUIRED NO_MODULE)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 add_library(interp_sim STATIC
+  src/sim/mujoco-messages.cpp
   src/sim/scene.cpp
   src/sim/env.cpp
   src/sim/suite.cpp

@@ -37,6 +37,7 @@ add_executable(interp_tests
   sim/camera_test.cpp
   sim/frames_test.cpp
   sim/rollout_test.cpp
+  sim/mujoco-messages_test.cpp
   ui/state_test.cpp
   ui/script_test.cpp
   ui/workbench_test.cpp)

@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "sim/env.h"
+#include "sim/mujoco-messages.h"
 
 namespace interp::sim {
 
@@ -29,6 +30,7 @@ bool descends_from(const mjModel* m, int body, int root) {
 std::shared_ptr<const Scene> Scene::load(const std::string& path) {
     namespace fs = std::filesystem;
     if (!fs::exists(path)) fail(path, ": no such scene file");
+    mujoco_messages_install();
     char error[1024] = "";
     mjModel* m = mj_loadXML(path.c_str(), nullptr, error, sizeof error);
     if (!m) {
