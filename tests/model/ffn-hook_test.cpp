@@ -1,9 +1,9 @@
 // The hook builder: the hook it makes for a list of neurons, and that the engine acts with it.
 #include <doctest/doctest.h>
 
-#include "helpers.h"
 #include "model/ffn-hook.h"
 #include "model/generate.h"
+#include "model/planted-up.h"
 
 using namespace interp;
 
@@ -21,13 +21,9 @@ TEST_CASE("ffn hook: mode names, and a hook for a list of neurons with one alpha
 }
 
 TEST_CASE("ffn hook: the engine replaces, adds to or scales the set's activations and records them before") {
-    test::TempDir dir;
-    SynthParams p = test::small_params();
-    p.plants = synth_parse_plants("up@1:17");
-    test::synth(dir / "m", p);
-    Checkpoint ck((dir / "m").string());
-    Engine engine(ck);
-    const int64_t up = *ck.tokenizer().find_word("up"), V = ck.lm_head().rows();
+    const test::PlantedUp model;
+    const Engine& engine = model.engine;
+    const int64_t up = model.up, V = model.vocab;
     const std::vector<int64_t> prompt = {1, 40, 41, 42};
     auto run = [&](const FfnHook& hook, std::vector<float>* recorded = nullptr) {
         EngineState st = engine.new_state();

@@ -3,9 +3,9 @@
 
 #include <cmath>
 
-#include "helpers.h"
 #include "model/ffn-hook.h"
 #include "model/generate.h"
+#include "model/planted-up.h"
 
 using namespace interp;
 
@@ -32,13 +32,9 @@ TEST_CASE("generate: logits_top orders the highest logits, ties to the lower id,
 }
 
 TEST_CASE("generate: greedy tokens are those a fresh forward pass over the whole sequence ranks first; the hook steers them") {
-    test::TempDir dir;
-    SynthParams p = test::small_params();
-    p.plants = synth_parse_plants("up@1:17");
-    test::synth(dir / "m", p);
-    Checkpoint ck((dir / "m").string());
-    Engine engine(ck);
-    const int64_t V = ck.lm_head().rows(), up = *ck.tokenizer().find_word("up");
+    const test::PlantedUp model;
+    const Engine& engine = model.engine;
+    const int64_t up = model.up, V = model.vocab;
     const std::vector<int64_t> prompt = {1, 40, 41};
 
     auto greedy = [&](const FfnHook& hook, int count) {
