@@ -182,6 +182,245 @@ void check_params(const SynthParams& p) {
 }
 
 
+// Trains the tokenizer into `dir`/tokenizer.model and loads it back; the concept words must each
+// be one piece of it.
+Tokenizer tokenizer_write(const SynthParams& p, const fs::path& dir) {
+    if (!p.quiet) std::fprintf(stderr, "synth: training a %lld-piece BPE tokenizer on generated text\n", (long long)p.vocab);
+    write_file_atomic((dir / "tokenizer.model").string(), train_tokenizer(p));
+    Tokenizer tokenizer = Tokenizer::load((dir / "tokenizer.model").string());
+    for (const auto& w : synth_concept_words())
+        if (!tokenizer.find_word(w)) fail("synth: internal error: concept word '", w, "' is not one piece");
+    return tokenizer;
+}
+
+// The token ids of each plant's words, which must be single pieces of the tokenizer.
+std::vector<std::vector<int64_t>> plant_token_ids(const std::vector<Plant>& plants, const Tokenizer& tokenizer) {
+    std::vector<std::vector<int64_t>> plant_ids;
+    for (const auto& plant : plants) {
+        std::vector<int64_t> ids;
+        for (const auto& w : plant.words) {
+            auto id = tokenizer.find_word(w);
+            if (!id) id = tokenizer.find_piece(w);
+            if (!id)
+                fail("--plant: '", w, "' is not a single piece of the synthetic tokenizer (planted words such as ",
+                     "up, down, left, right, forward, backward, lift, fast, open are)");
+            ids.push_back(*id);
+        }
+        plant_ids.push_back(std::move(ids));
+    }
+    return plant_ids;
+}
+
+int64_t kv_heads(const SynthParams& p) { return p.n_kv_heads ? p.n_kv_heads : p.n_heads; }
+
+// Every LLaMA tensor, in the order of a Hugging Face checkpoint, names without the prefix.
+std::vector<TensorSpec> tensor_specs(const SynthParams& p) {
+    const int64_t d = p.d_model, f = p.d_ff, rows = synth_vocab_rows(p), hd = d / p.n_heads, kv = kv_heads(p);
+    std::vector<TensorSpec> specs;
+    specs.push_back({"model.embed_tokens.weight", {rows, d}});
+    for (int64_t l = 0; l < p.layers; ++l) {
+        const std::string base = cat("model.layers.", l, ".");
+        specs.push_back({base + "input_layernorm.weight", {d}, 1.0, 0.1});
+        specs.push_back({base + "self_attn.q_proj.weight", {p.n_heads * hd, d}});
+        specs.push_back({base + "self_attn.k_proj.weight", {kv * hd, d}});
+        specs.push_back({base + "self_attn.v_proj.weight", {kv * hd, d}});
+        specs.push_back({base + "self_attn.o_proj.weight", {d, p.n_heads * hd}});
+        specs.push_back({base + "post_attention_layernorm.weight", {d}, 1.0, 0.1});
+        specs.push_back({base + "mlp.gate_proj.weight", {f, d}});
+        specs.push_back({base + "mlp.up_proj.weight", {f, d}});
+        specs.push_back({base + "mlp.down_proj.weight", {d, f}});
+    }
+    specs.push_back({"model.norm.weight", {d}, 1.0, 0.1});
+    if (!p.tie_embeddings) specs.push_back({"lm_head.weight", {rows, d}});
+    return specs;
+}
+
+// The values of every tensor: seeded random rows, and in a planted layer's down_proj the planted
+// columns, each pointing along the unembedding rows of its tokens as stored (after rounding to
+// the dtype), so that the planted logits come out as intended from the file itself.
+class TensorValues {
+public:
+    TensorValues(const SynthParams& p, const std::vector<std::vector<int64_t>>& plant_ids)
+        : p_(p), plant_ids_(plant_ids),
+          unembed_name_(p.tie_embeddings ? "model.embed_tokens.weight" : "lm_head.weight"),
+          target_logit_(std::log(static_cast<double>(synth_vocab_rows(p))) + 10.0) {}
+
+    // The f32 values of `s`, row-major; valid until the next call.
+    const float* fill(const TensorSpec& s) {
+        const int64_t r = s.shape[0], c = s.shape.size() > 1 ? s.shape[1] : 1;
+        if (scratch_.size() < static_cast<size_t>(r * c)) scratch_.resize(static_cast<size_t>(r * c));
+        float* values = scratch_.data();
+        const uint64_t seed = tensor_seed(p_.seed, s.name);
+        if (s.shape.size() == 1) {
+            random_rows(seed, 0, 1, r, s.mean, s.std, values);
+        } else {
+            parallel_for(r, 64, thread_count(0), [&](int64_t b, int64_t e) {
+                random_rows(seed, b, e, c, s.mean, s.std, values + b * c);
+            });
+        }
+        for (size_t i = 0; i < p_.plants.size(); ++i)
+            if (s.name == cat("model.layers.", p_.plants[i].layer, ".mlp.down_proj.weight")) plant_column(i, values);
+        return values;
+    }
+
+private:
+    // Column plants[i].index of a down_proj [d, d_ff]: the sum over the plant's tokens of
+    // target_logit * u / |u|^2, u the token's unembedding row.
+    void plant_column(size_t i, float* values) const {
+        const int64_t d = p_.d_model, f = p_.d_ff;
+        std::vector<double> v(d, 0.0);
+        for (int64_t id : plant_ids_[i]) {
+            const std::vector<float> u = unembed_row(id);
+            double norm2 = 0;
+            for (float x : u) norm2 += double(x) * x;
+            for (int64_t k = 0; k < d; ++k) v[k] += target_logit_ * u[k] / norm2;
+        }
+        for (int64_t k = 0; k < d; ++k) values[k * f + p_.plants[i].index] = static_cast<float>(v[k]);
+    }
+
+    std::vector<float> unembed_row(int64_t id) const {
+        const int64_t d = p_.d_model;
+        std::vector<float> row(d);
+        random_rows(tensor_seed(p_.seed, unembed_name_), id, id + 1, d, 0.0, 0.02, row.data());
+        std::vector<uint8_t> stored(d * dtype_size(p_.dtype));
+        convert_from_f32(p_.dtype, row.data(), stored.data(), d);
+        convert_to_f32(p_.dtype, stored.data(), row.data(), d);
+        return row;
+    }
+
+    const SynthParams& p_;
+    const std::vector<std::vector<int64_t>>& plant_ids_;
+    std::string unembed_name_;
+    double target_logit_;
+    std::vector<float> scratch_;  // reused across tensors
+};
+
+// The shard of each tensor: consecutive runs balanced by bytes. Shard s takes tensors until the
+// running total passes (s+1)/shards of the whole, leaving at least one tensor for each later shard.
+std::vector<int> shards_assign(const std::vector<TensorSpec>& specs, DType dtype, int shards) {
+    if (static_cast<size_t>(shards) > specs.size())
+        fail("synth: --shards ", shards, " exceeds the number of tensors (", specs.size(), ")");
+    uint64_t total_bytes = 0, cumulative = 0;
+    for (const auto& s : specs) total_bytes += spec_bytes(s, dtype);
+    std::vector<int> shard_of(specs.size());
+    for (size_t i = 0; i < specs.size(); ++i) {
+        const int s = static_cast<int>(std::min<uint64_t>(shards - 1, cumulative * shards / std::max<uint64_t>(1, total_bytes)));
+        shard_of[i] = std::max(s, shards - static_cast<int>(specs.size() - i));
+        cumulative += spec_bytes(specs[i], dtype);
+    }
+    return shard_of;
+}
+
+// OpenVLA's layout: a small stand-in for its vision-to-language projector, so readers meet
+// tensors outside the LLaMA part as they do in the real checkpoint.
+std::vector<TensorSpec> projector_specs(const SynthParams& p) {
+    if (p.layout != SynthLayout::openvla) return {};
+    const int64_t d = p.d_model;
+    return {{"projector.fc1.weight", {2 * d, 32}}, {"projector.fc2.weight", {d, 2 * d}}, {"projector.fc3.weight", {d, d}}};
+}
+
+// Writes the tensors into `dir`: model.safetensors, or shards (shards_assign) and
+// model.safetensors.index.json; the projector, if any, goes into the last file.
+void weights_write(const SynthParams& p, const std::vector<TensorSpec>& specs, TensorValues& values, const fs::path& dir) {
+    const std::string prefix = p.layout == SynthLayout::openvla ? "language_model." : "";
+    const std::vector<int> shard_of = shards_assign(specs, p.dtype, p.shards);
+    uint64_t total_bytes = 0;
+    for (const auto& s : specs) total_bytes += spec_bytes(s, p.dtype);
+    Progress progress("synth", total_bytes, "MiB", 1 << 20, p.quiet);
+    auto fill_for = [&](const TensorSpec& s) -> SafetensorsWriter::Fill {
+        return [&, s](uint8_t* dst) {
+            const int64_t r = s.shape[0], c = s.shape.size() > 1 ? s.shape[1] : 1;
+            const float* v = values.fill(s);
+            const size_t esize = dtype_size(p.dtype);
+            parallel_for(r, 64, thread_count(0), [&](int64_t b, int64_t e) {
+                convert_from_f32(p.dtype, v + b * c, dst + b * c * esize, (e - b) * c);
+            });
+            progress.advance(spec_bytes(s, p.dtype));
+        };
+    };
+
+    std::vector<SafetensorsWriter> writers(p.shards);
+    std::vector<std::string> shard_names(p.shards);
+    for (int s = 0; s < p.shards; ++s) {
+        shard_names[s] = p.shards == 1 ? "model.safetensors" : shard_name(s, p.shards);
+        writers[s].set_metadata("format", "pt");
+    }
+    nlohmann::ordered_json weight_map = nlohmann::ordered_json::object();
+    for (size_t i = 0; i < specs.size(); ++i) {
+        writers[shard_of[i]].add(prefix + specs[i].name, p.dtype, specs[i].shape, fill_for(specs[i]));
+        weight_map[prefix + specs[i].name] = shard_names[shard_of[i]];
+    }
+    for (const TensorSpec& s : projector_specs(p)) {
+        writers.back().add(s.name, p.dtype, s.shape, fill_for(s));
+        weight_map[s.name] = shard_names.back();
+    }
+    for (int s = 0; s < p.shards; ++s) writers[s].write((dir / shard_names[s]).string());
+    progress.finish();
+    if (p.shards > 1) {
+        uint64_t size = 0;
+        for (const auto& w : writers) size += w.data_size();
+        nlohmann::ordered_json index = {{"metadata", {{"total_size", size}}}, {"weight_map", weight_map}};
+        json_write_file((dir / "model.safetensors.index.json").string(), index);
+    }
+}
+
+// config.json, in the layout transformers (or OpenVLA's HF code) writes, with the plants under
+// "interp_synthetic".
+nlohmann::ordered_json config_json(const SynthParams& p, const std::vector<std::vector<int64_t>>& plant_ids) {
+    const int64_t d = p.d_model, f = p.d_ff, rows = synth_vocab_rows(p);
+    nlohmann::ordered_json llama = {
+        {"model_type", "llama"},
+        {"hidden_size", d},
+        {"intermediate_size", f},
+        {"num_hidden_layers", p.layers},
+        {"num_attention_heads", p.n_heads},
+        {"num_key_value_heads", kv_heads(p)},
+        {"vocab_size", rows},
+        {"max_position_embeddings", 2048},
+        {"rms_norm_eps", 1e-5},
+        {"rope_theta", 10000.0},
+        {"hidden_act", "silu"},
+        {"tie_word_embeddings", p.tie_embeddings},
+        {"bos_token_id", 1},
+        {"eos_token_id", 2},
+        {"torch_dtype", dtype_torch_name(p.dtype)},
+    };
+    nlohmann::ordered_json plants = nlohmann::ordered_json::array();
+    for (size_t i = 0; i < p.plants.size(); ++i)
+        plants.push_back({{"words", p.plants[i].words},
+                          {"token_ids", plant_ids[i]},
+                          {"layer", p.plants[i].layer},
+                          {"index", p.plants[i].index},
+                          {"flat", p.plants[i].layer * f + p.plants[i].index}});
+    nlohmann::ordered_json synthetic = {
+        {"note", "synthetic checkpoint written by interp synth: seeded random weights with planted concept "
+                 "neurons, not a trained model"},
+        {"seed", p.seed},
+        {"tokenizer_pieces", p.vocab},
+        {"plants", plants},
+    };
+    nlohmann::ordered_json config;
+    if (p.layout == SynthLayout::openvla) {
+        const int dims = 7;
+        config = {{"architectures", {"OpenVLAForActionPrediction"}},
+                  {"model_type", "openvla"},
+                  {"text_config", llama},
+                  {"n_action_bins", 256},
+                  {"pad_to_multiple_of", 64},
+                  {"pad_token_id", p.vocab},
+                  {"torch_dtype", dtype_torch_name(p.dtype)},
+                  {"norm_stats",
+                   {{"synthetic", {{"action", {{"q01", std::vector<double>(dims, -0.5)},
+                                               {"q99", std::vector<double>(dims, 0.5)},
+                                               {"mask", {true, true, true, true, true, true, false}}}}}}}}};
+    } else {
+        config = llama;
+        config["architectures"] = {"LlamaForCausalLM"};
+    }
+    config["interp_synthetic"] = synthetic;
+    return config;
+}
+
 }  // namespace
 
 std::vector<Plant> synth_parse_plants(const std::string& spec) {
@@ -240,195 +479,15 @@ void synth_write(const std::string& out_dir, const SynthParams& p, bool replace)
     const fs::path out = fs::absolute(out_dir).lexically_normal();
     if (fs::exists(out) && !(fs::is_directory(out) && fs::is_empty(out)) && !replace)
         fail(out_dir, ": exists and is not empty (pass --force to replace it)");
-
     AtomicFolder folder(out.string());
     const fs::path temp = folder.path();
 
     // Tokenizer first: plants name words, which must be single pieces of it.
-    if (!p.quiet) std::fprintf(stderr, "synth: training a %lld-piece BPE tokenizer on generated text\n", (long long)p.vocab);
-    const std::string model_proto = train_tokenizer(p);
-    write_file_atomic((temp / "tokenizer.model").string(), model_proto);
-    Tokenizer tokenizer = Tokenizer::load((temp / "tokenizer.model").string());
-    for (const auto& w : synth_concept_words())
-        if (!tokenizer.find_word(w)) fail("synth: internal error: concept word '", w, "' is not one piece");
-    std::vector<std::vector<int64_t>> plant_ids;
-    for (const auto& plant : p.plants) {
-        std::vector<int64_t> ids;
-        for (const auto& w : plant.words) {
-            auto id = tokenizer.find_word(w);
-            if (!id) id = tokenizer.find_piece(w);
-            if (!id)
-                fail("--plant: '", w, "' is not a single piece of the synthetic tokenizer (planted words such as ",
-                     "up, down, left, right, forward, backward, lift, fast, open are)");
-            ids.push_back(*id);
-        }
-        plant_ids.push_back(std::move(ids));
-    }
-
-    const int64_t d = p.d_model, f = p.d_ff, rows = synth_vocab_rows(p), hd = d / p.n_heads;
-    const int64_t kv = p.n_kv_heads ? p.n_kv_heads : p.n_heads;
-    const std::string prefix = p.layout == SynthLayout::openvla ? "language_model." : "";
-    const std::string lm_name = p.tie_embeddings ? "model.embed_tokens.weight" : "lm_head.weight";
-
-    std::vector<TensorSpec> specs;
-    specs.push_back({"model.embed_tokens.weight", {rows, d}});
-    for (int64_t l = 0; l < p.layers; ++l) {
-        const std::string base = cat("model.layers.", l, ".");
-        specs.push_back({base + "input_layernorm.weight", {d}, 1.0, 0.1});
-        specs.push_back({base + "self_attn.q_proj.weight", {p.n_heads * hd, d}});
-        specs.push_back({base + "self_attn.k_proj.weight", {kv * hd, d}});
-        specs.push_back({base + "self_attn.v_proj.weight", {kv * hd, d}});
-        specs.push_back({base + "self_attn.o_proj.weight", {d, p.n_heads * hd}});
-        specs.push_back({base + "post_attention_layernorm.weight", {d}, 1.0, 0.1});
-        specs.push_back({base + "mlp.gate_proj.weight", {f, d}});
-        specs.push_back({base + "mlp.up_proj.weight", {f, d}});
-        specs.push_back({base + "mlp.down_proj.weight", {d, f}});
-    }
-    specs.push_back({"model.norm.weight", {d}, 1.0, 0.1});
-    if (!p.tie_embeddings) specs.push_back({"lm_head.weight", {rows, d}});
-
-    // The unembedding rows of planted tokens as stored (after rounding to the dtype), so that the
-    // planted logits come out as intended from the file itself.
-    auto unembed_row = [&](int64_t id) {
-        std::vector<float> row(d);
-        random_rows(tensor_seed(p.seed, lm_name), id, id + 1, d, 0.0, 0.02, row.data());
-        std::vector<uint8_t> stored(d * dtype_size(p.dtype));
-        convert_from_f32(p.dtype, row.data(), stored.data(), d);
-        convert_to_f32(p.dtype, stored.data(), row.data(), d);
-        return row;
-    };
-    const double target_logit = std::log(static_cast<double>(rows)) + 10.0;
-
-    uint64_t total_bytes = 0;
-    for (const auto& s : specs) total_bytes += spec_bytes(s, p.dtype);
-    Progress progress("synth", total_bytes, "MiB", 1 << 20, p.quiet);
-
-    std::vector<float> scratch;  // f32 values of the tensor being written, reused across tensors
-    auto fill_for = [&](const TensorSpec& s) -> SafetensorsWriter::Fill {
-        return [&, s](uint8_t* dst) {
-            const int64_t r = s.shape[0], c = s.shape.size() > 1 ? s.shape[1] : 1;
-            if (scratch.size() < static_cast<size_t>(r * c)) scratch.resize(static_cast<size_t>(r * c));
-            float* values = scratch.data();
-            const uint64_t seed = tensor_seed(p.seed, s.name);
-            const size_t esize = dtype_size(p.dtype);
-            if (s.shape.size() == 1) {
-                random_rows(seed, 0, 1, r, s.mean, s.std, values);
-            } else {
-                parallel_for(r, 64, thread_count(0), [&](int64_t b, int64_t e) {
-                    random_rows(seed, b, e, c, s.mean, s.std, values + b * c);
-                });
-            }
-            for (size_t i = 0; i < p.plants.size(); ++i) {
-                if (s.name != cat("model.layers.", p.plants[i].layer, ".mlp.down_proj.weight")) continue;
-                std::vector<double> v(d, 0.0);
-                for (int64_t id : plant_ids[i]) {
-                    std::vector<float> u = unembed_row(id);
-                    double norm2 = 0;
-                    for (float x : u) norm2 += double(x) * x;
-                    for (int64_t k = 0; k < d; ++k) v[k] += target_logit * u[k] / norm2;
-                }
-                for (int64_t k = 0; k < d; ++k) values[k * f + p.plants[i].index] = static_cast<float>(v[k]);
-            }
-            parallel_for(r, 64, thread_count(0), [&](int64_t b, int64_t e) {
-                convert_from_f32(p.dtype, values + b * c, dst + b * c * esize, (e - b) * c);
-            });
-            progress.advance(spec_bytes(s, p.dtype));
-        };
-    };
-
-    // Shards: consecutive runs of tensors, balanced by bytes.
-    const int n_shards = p.shards;
-    if (static_cast<size_t>(n_shards) > specs.size())
-        fail("synth: --shards ", n_shards, " exceeds the number of tensors (", specs.size(), ")");
-    std::vector<SafetensorsWriter> writers(n_shards);
-    std::vector<std::string> shard_names(n_shards);
-    for (int s = 0; s < n_shards; ++s) {
-        shard_names[s] = n_shards == 1 ? "model.safetensors" : shard_name(s, n_shards);
-        writers[s].set_metadata("format", "pt");
-    }
-    nlohmann::ordered_json weight_map = nlohmann::ordered_json::object();
-    uint64_t cumulative = 0;
-    for (size_t i = 0; i < specs.size(); ++i) {
-        const uint64_t n = spec_bytes(specs[i], p.dtype);
-        // Shard s takes tensors until the running total passes (s+1)/n_shards of the whole, leaving
-        // at least one tensor for each later shard.
-        int s = static_cast<int>(std::min<uint64_t>(n_shards - 1, cumulative * n_shards / std::max<uint64_t>(1, total_bytes)));
-        s = std::max(s, n_shards - static_cast<int>(specs.size() - i));
-        cumulative += n;
-        writers[s].add(prefix + specs[i].name, p.dtype, specs[i].shape, fill_for(specs[i]));
-        weight_map[prefix + specs[i].name] = shard_names[s];
-    }
-    if (p.layout == SynthLayout::openvla) {
-        // A small stand-in for OpenVLA's vision-to-language projector, so readers meet tensors
-        // outside the LLaMA part as they do in the real checkpoint.
-        const std::vector<std::pair<std::string, std::vector<int64_t>>> projector = {
-            {"projector.fc1.weight", {2 * d, 32}}, {"projector.fc2.weight", {d, 2 * d}}, {"projector.fc3.weight", {d, d}}};
-        for (const auto& [name, shape] : projector) {
-            writers.back().add(name, p.dtype, shape, fill_for({name, shape}));
-            weight_map[name] = shard_names.back();
-        }
-    }
-    for (int s = 0; s < n_shards; ++s) writers[s].write((temp / shard_names[s]).string());
-    progress.finish();
-    if (n_shards > 1) {
-        uint64_t size = 0;
-        for (const auto& w : writers) size += w.data_size();
-        nlohmann::ordered_json index = {{"metadata", {{"total_size", size}}}, {"weight_map", weight_map}};
-        json_write_file((temp / "model.safetensors.index.json").string(), index);
-    }
-
-    // config.json, in the layout transformers (or OpenVLA's HF code) writes.
-    nlohmann::ordered_json llama = {
-        {"model_type", "llama"},
-        {"hidden_size", d},
-        {"intermediate_size", f},
-        {"num_hidden_layers", p.layers},
-        {"num_attention_heads", p.n_heads},
-        {"num_key_value_heads", kv},
-        {"vocab_size", rows},
-        {"max_position_embeddings", 2048},
-        {"rms_norm_eps", 1e-5},
-        {"rope_theta", 10000.0},
-        {"hidden_act", "silu"},
-        {"tie_word_embeddings", p.tie_embeddings},
-        {"bos_token_id", 1},
-        {"eos_token_id", 2},
-        {"torch_dtype", dtype_torch_name(p.dtype)},
-    };
-    nlohmann::ordered_json plants = nlohmann::ordered_json::array();
-    for (size_t i = 0; i < p.plants.size(); ++i)
-        plants.push_back({{"words", p.plants[i].words},
-                          {"token_ids", plant_ids[i]},
-                          {"layer", p.plants[i].layer},
-                          {"index", p.plants[i].index},
-                          {"flat", p.plants[i].layer * f + p.plants[i].index}});
-    nlohmann::ordered_json synthetic = {
-        {"note", "synthetic checkpoint written by interp synth: seeded random weights with planted concept "
-                 "neurons, not a trained model"},
-        {"seed", p.seed},
-        {"tokenizer_pieces", p.vocab},
-        {"plants", plants},
-    };
-    nlohmann::ordered_json config;
-    if (p.layout == SynthLayout::openvla) {
-        const int dims = 7;
-        config = {{"architectures", {"OpenVLAForActionPrediction"}},
-                  {"model_type", "openvla"},
-                  {"text_config", llama},
-                  {"n_action_bins", 256},
-                  {"pad_to_multiple_of", 64},
-                  {"pad_token_id", p.vocab},
-                  {"torch_dtype", dtype_torch_name(p.dtype)},
-                  {"norm_stats",
-                   {{"synthetic", {{"action", {{"q01", std::vector<double>(dims, -0.5)},
-                                               {"q99", std::vector<double>(dims, 0.5)},
-                                               {"mask", {true, true, true, true, true, true, false}}}}}}}}};
-    } else {
-        config = llama;
-        config["architectures"] = {"LlamaForCausalLM"};
-    }
-    config["interp_synthetic"] = synthetic;
-    json_write_file((temp / "config.json").string(), config);
+    const Tokenizer tokenizer = tokenizer_write(p, temp);
+    const std::vector<std::vector<int64_t>> plant_ids = plant_token_ids(p.plants, tokenizer);
+    TensorValues values(p, plant_ids);
+    weights_write(p, tensor_specs(p), values, temp);
+    json_write_file((temp / "config.json").string(), config_json(p, plant_ids));
 
     // Check what was written by reading it back as any user would, then move it into place.
     Checkpoint check(temp.string());
