@@ -111,6 +111,163 @@ void fold_tile(const float* z, int64_t n, int32_t first_id, int k, NeuronState& 
     st.sum += tile_sum;
 }
 
+// One layer's projection in progress: what it reads, how, and the buffers of one block of
+// neurons (value vectors A, a tile of logits, the running top-k and softmax statistics).
+struct LayerWork {
+    const WeightView& down;   // layers.l.mlp.down_proj [d, d_ff]
+    const WeightView& w_out;  // the unembedding [vocab, d]
+    const WeightView& embed;  // embed_tokens, for the semantic embeddings
+    ProjectionKernel kernel;
+    int threads, k;
+    int64_t d, d_ff, vocab;
+    int64_t block, tile;           // neurons per GEMM, W_out rows per GEMM
+    bool final_norm, w_direct;     // w_direct: F32 W_out read in place from the map
+    double eps;                    // the final norm's epsilon
+    std::vector<float> norm_weight;
+    std::vector<uint16_t> a16;     // bf16 kernel: value vectors as rows
+    std::vector<float> a32, w32, logits, top_vals;
+    std::vector<NeuronState> states;
+
+    LayerWork(const Checkpoint& ck, int64_t layer, const ProjectionOptions& o);
+};
+
+LayerWork::LayerWork(const Checkpoint& ck, int64_t layer, const ProjectionOptions& o)
+    : down(ck.layer(layer, LayerWeight::down_proj)),
+      w_out(o.unembed == Unembed::lm_head ? ck.lm_head() : ck.embed_tokens()),
+      embed(ck.embed_tokens()),
+      kernel(projection_kernel(ck, o)),
+      threads(thread_count(o.threads)),
+      k(static_cast<int>(std::min<int64_t>(o.k, w_out.rows()))),
+      d(ck.config().d_model),
+      d_ff(ck.config().d_ff),
+      vocab(w_out.rows()),
+      block(std::min(kNeuronBlock, d_ff)),
+      tile(std::min(kVocabTile, vocab)),
+      final_norm(o.final_norm),
+      w_direct(w_out.dtype == DType::F32 && reinterpret_cast<uintptr_t>(w_out.data) % 4 == 0),
+      eps(ck.config().rms_norm_eps),
+      norm_weight(d, 1.0f) {
+    if (final_norm) convert_to_f32(ck.final_norm().dtype, ck.final_norm().data, norm_weight.data(), d);
+    logits.resize(block * tile);
+    top_vals.resize(block * k);
+    if (kernel == ProjectionKernel::bf16) a16.resize(block * d);
+    if (kernel == ProjectionKernel::f32 || final_norm) a32.resize(block * d);  // bf16 + final norm: f32 first
+    if (kernel == ProjectionKernel::f32 && !w_direct) w32.resize(tile * d);
+    states.resize(block);
+}
+
+// The model's final RMSNorm applied to one value vector in place (--final-norm).
+void final_norm_apply(const LayerWork& w, float* row) {
+    double ms = 0;
+    for (int64_t j = 0; j < w.d; ++j) ms += double(row[j]) * row[j];
+    const double scale = 1.0 / std::sqrt(ms / w.d + w.eps);
+    for (int64_t j = 0; j < w.d; ++j) row[j] = static_cast<float>(row[j] * scale) * w.norm_weight[j];
+}
+
+// The value vectors of neurons [i0, i0 + nb) as rows of A (a16 for the bf16 kernel, else a32):
+// the columns of down_proj, transposed 64 neurons at a time so that down_proj is read in
+// contiguous runs, after the final norm when asked for.
+void value_vectors_load(LayerWork& w, int64_t i0, int64_t nb) {
+    const int64_t d = w.d, d_ff = w.d_ff;
+    parallel_for(nb, 64, w.threads, [&](int64_t b, int64_t e) {
+        const int64_t width = e - b;
+        const size_t esize = dtype_size(w.down.dtype);
+        std::vector<float> run(width);
+        if (w.kernel == ProjectionKernel::bf16 && !w.final_norm) {
+            // bf16 to bf16: copy the bits, 16 rows of down_proj at a time so each neuron's
+            // row of A is written 32 bytes at a time.
+            for (int64_t j0 = 0; j0 < d; j0 += 16) {
+                const int64_t rows = std::min<int64_t>(16, d - j0);
+                for (int64_t i = 0; i < width; ++i)
+                    for (int64_t t = 0; t < rows; ++t)
+                        std::memcpy(&w.a16[(b + i) * d + j0 + t], w.down.data + ((j0 + t) * d_ff + i0 + b + i) * 2, 2);
+            }
+            return;
+        }
+        for (int64_t j = 0; j < d; ++j) {
+            convert_to_f32(w.down.dtype, w.down.data + (j * d_ff + i0 + b) * esize, run.data(), width);
+            for (int64_t i = 0; i < width; ++i) w.a32[(b + i) * d + j] = run[i];
+        }
+        for (int64_t i = b; i < e; ++i) {
+            float* row = w.a32.data() + i * d;
+            if (w.final_norm) final_norm_apply(w, row);
+            if (w.kernel == ProjectionKernel::bf16) convert_from_f32(DType::BF16, row, w.a16.data() + i * d, d);
+        }
+    });
+}
+
+// logits[nb, vt] = A W_out[r0 .. r0 + vt)^T.
+void logits_tile(LayerWork& w, int64_t nb, int64_t r0, int64_t vt) {
+    const int64_t d = w.d;
+    if (w.kernel == ProjectionKernel::bf16) {
+        const auto* rows = reinterpret_cast<const uint16_t*>(w.w_out.data) + r0 * d;
+        gemm_bf16_abt(nb, vt, d, w.a16.data(), d, rows, d, w.logits.data(), vt, w.threads);
+        return;
+    }
+    const float* rows;
+    if (w.w_direct) {
+        rows = reinterpret_cast<const float*>(w.w_out.data) + r0 * d;
+    } else {
+        parallel_for(vt, 256, w.threads, [&](int64_t b, int64_t e) {
+            convert_to_f32(w.w_out.dtype, w.w_out.data + (r0 + b) * d * dtype_size(w.w_out.dtype), w.w32.data() + b * d,
+                           (e - b) * d);
+        });
+        rows = w.w32.data();
+    }
+    cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(nb), static_cast<int>(vt), static_cast<int>(d),
+                1.0f, w.a32.data(), static_cast<int>(d), rows, static_cast<int>(d), 0.0f, w.logits.data(),
+                static_cast<int>(vt));
+}
+
+// Folds the tile of logits (token ids r0 ..) into each neuron's softmax statistics and top-k.
+void logits_fold(LayerWork& w, int64_t i0, int64_t nb, int64_t r0, int64_t vt, LayerProjection& out) {
+    parallel_for(nb, 16, w.threads, [&](int64_t b, int64_t e) {
+        for (int64_t i = b; i < e; ++i)
+            fold_tile(w.logits.data() + i * vt, vt, static_cast<int32_t>(r0), w.k, w.states[i], w.top_vals.data() + i * w.k,
+                      out.topk_ids.data() + (i0 + i) * w.k);
+    });
+}
+
+// Once the whole vocabulary is folded: each neuron's log-sum-exp, top-k probabilities and
+// semantic embedding sem = sum_topk p(w) e(w) (its norm, and the vector when kept).
+void block_finish(const LayerWork& w, int64_t i0, int64_t nb, bool keep_sem, LayerProjection& out) {
+    const int64_t d = w.d;
+    const int k = w.k;
+    parallel_for(nb, 16, w.threads, [&](int64_t b, int64_t e) {
+        std::vector<float> row(d), sem(d);
+        for (int64_t i = b; i < e; ++i) {
+            const NeuronState& st = w.states[i];
+            const double lse = st.max + std::log(st.sum);
+            out.lse[i0 + i] = static_cast<float>(lse);
+            std::fill(sem.begin(), sem.end(), 0.0f);
+            for (int j = 0; j < k; ++j) {
+                const float p = static_cast<float>(std::exp(double(w.top_vals[i * k + j]) - lse));
+                out.topk_probs[(i0 + i) * k + j] = p;
+                w.embed.row_to_f32(out.topk_ids[(i0 + i) * k + j], row.data());
+                for (int64_t x = 0; x < d; ++x) sem[x] += p * row[x];
+            }
+            double norm2 = 0;
+            for (float x : sem) norm2 += double(x) * x;
+            out.sem_norm[i0 + i] = static_cast<float>(std::sqrt(norm2));
+            if (keep_sem) std::copy(sem.begin(), sem.end(), out.sem.begin() + (i0 + i) * d);
+        }
+    });
+}
+
+LayerProjection layer_projection_alloc(const LayerWork& w, int64_t layer, bool keep_sem) {
+    LayerProjection out;
+    out.layer = layer;
+    out.neurons = w.d_ff;
+    out.k = w.k;
+    out.d_model = w.d;
+    out.topk_ids.resize(w.d_ff * w.k);
+    out.topk_probs.resize(w.d_ff * w.k);
+    out.lse.resize(w.d_ff);
+    out.sem_norm.resize(w.d_ff);
+    if (keep_sem) out.sem.resize(w.d_ff * w.d);
+    return out;
+}
+
 }  // namespace
 
 const char* projection_kernel_name(ProjectionKernel k) { return k == ProjectionKernel::bf16 ? "bf16" : "f32"; }
@@ -139,125 +296,24 @@ LayerProjection project_layer(const Checkpoint& ck, int64_t layer, const Project
                               const std::function<void(int64_t)>& progress) {
     const LlamaConfig& c = ck.config();
     if (layer < 0 || layer >= c.n_layers) fail("project: layer ", layer, " out of range [0, ", c.n_layers, ")");
-    const WeightView& down = ck.layer(layer, LayerWeight::down_proj);
-    const WeightView& w_out = o.unembed == Unembed::lm_head ? ck.lm_head() : ck.embed_tokens();
-    const WeightView& embed = ck.embed_tokens();
-    const ProjectionKernel kernel = projection_kernel(ck, o);
-    const int threads = thread_count(o.threads);
-    openblas_set_num_threads(threads);
-    const int64_t d = c.d_model, d_ff = c.d_ff, vocab = w_out.rows();
     if (o.k < 1) fail("project: --k must be at least 1");
-    const int k = static_cast<int>(std::min<int64_t>(o.k, vocab));
-
-    LayerProjection out;
-    out.layer = layer;
-    out.neurons = d_ff;
-    out.k = k;
-    out.d_model = d;
-    out.topk_ids.resize(d_ff * k);
-    out.topk_probs.resize(d_ff * k);
-    out.lse.resize(d_ff);
-    out.sem_norm.resize(d_ff);
-    if (o.keep_sem) out.sem.resize(d_ff * d);
-
-    std::vector<float> norm_weight(d, 1.0f);
-    if (o.final_norm) convert_to_f32(ck.final_norm().dtype, ck.final_norm().data, norm_weight.data(), d);
-
-    const int64_t nb_max = std::min(kNeuronBlock, d_ff), vt_max = std::min(kVocabTile, vocab);
-    std::vector<float> a32, w32, logits(nb_max * vt_max), top_vals(nb_max * k);
-    std::vector<uint16_t> a16;
-    if (kernel == ProjectionKernel::bf16) a16.resize(nb_max * d);
-    if (kernel == ProjectionKernel::f32 || o.final_norm) a32.resize(nb_max * d);  // bf16 + final norm: f32 first
-    const bool w_direct = w_out.dtype == DType::F32 && reinterpret_cast<uintptr_t>(w_out.data) % 4 == 0;
-    if (kernel == ProjectionKernel::f32 && !w_direct) w32.resize(vt_max * d);
-    std::vector<NeuronState> states(nb_max);
-
-    for (int64_t i0 = 0; i0 < d_ff; i0 += nb_max) {
-        const int64_t nb = std::min(nb_max, d_ff - i0);
-        // Value vectors of neurons [i0, i0 + nb) as rows: the columns of down_proj, transposed 64
-        // neurons at a time so that down_proj is read in contiguous runs.
-        parallel_for(nb, 64, threads, [&](int64_t b, int64_t e) {
-            const int64_t width = e - b;
-            const size_t esize = dtype_size(down.dtype);
-            std::vector<float> run(width);
-            if (kernel == ProjectionKernel::bf16 && !o.final_norm) {
-                // bf16 to bf16: copy the bits, 16 rows of down_proj at a time so each neuron's
-                // row of A is written 32 bytes at a time.
-                for (int64_t j0 = 0; j0 < d; j0 += 16) {
-                    const int64_t rows = std::min<int64_t>(16, d - j0);
-                    for (int64_t i = 0; i < width; ++i)
-                        for (int64_t t = 0; t < rows; ++t)
-                            std::memcpy(&a16[(b + i) * d + j0 + t], down.data + ((j0 + t) * d_ff + i0 + b + i) * 2, 2);
-                }
-                return;
-            }
-            for (int64_t j = 0; j < d; ++j) {
-                convert_to_f32(down.dtype, down.data + (j * d_ff + i0 + b) * esize, run.data(), width);
-                for (int64_t i = 0; i < width; ++i) a32[(b + i) * d + j] = run[i];
-            }
-            for (int64_t i = b; i < e; ++i) {
-                float* row = a32.data() + i * d;
-                if (o.final_norm) {
-                    double ms = 0;
-                    for (int64_t j = 0; j < d; ++j) ms += double(row[j]) * row[j];
-                    const double scale = 1.0 / std::sqrt(ms / d + c.rms_norm_eps);
-                    for (int64_t j = 0; j < d; ++j) row[j] = static_cast<float>(row[j] * scale) * norm_weight[j];
-                }
-                if (kernel == ProjectionKernel::bf16) convert_from_f32(DType::BF16, row, a16.data() + i * d, d);
-            }
-        });
-        std::fill(states.begin(), states.end(), NeuronState{});
-
-        for (int64_t r0 = 0; r0 < vocab; r0 += vt_max) {
-            const int64_t vt = std::min(vt_max, vocab - r0);
-            if (kernel == ProjectionKernel::bf16) {
-                const auto* w = reinterpret_cast<const uint16_t*>(w_out.data) + r0 * d;
-                gemm_bf16_abt(nb, vt, d, a16.data(), d, w, d, logits.data(), vt, threads);
-            } else {
-                const float* w;
-                if (w_direct) {
-                    w = reinterpret_cast<const float*>(w_out.data) + r0 * d;
-                } else {
-                    parallel_for(vt, 256, threads, [&](int64_t b, int64_t e) {
-                        convert_to_f32(w_out.dtype, w_out.data + (r0 + b) * d * dtype_size(w_out.dtype),
-                                       w32.data() + b * d, (e - b) * d);
-                    });
-                    w = w32.data();
-                }
-                cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(nb), static_cast<int>(vt),
-                            static_cast<int>(d), 1.0f, a32.data(), static_cast<int>(d), w, static_cast<int>(d), 0.0f,
-                            logits.data(), static_cast<int>(vt));
-            }
-            parallel_for(nb, 16, threads, [&](int64_t b, int64_t e) {
-                for (int64_t i = b; i < e; ++i)
-                    fold_tile(logits.data() + i * vt, vt, static_cast<int32_t>(r0), k, states[i], top_vals.data() + i * k,
-                              out.topk_ids.data() + (i0 + i) * k);
-            });
+    LayerWork w(ck, layer, o);
+    openblas_set_num_threads(w.threads);
+    LayerProjection out = layer_projection_alloc(w, layer, o.keep_sem);
+    // Neurons in blocks, the vocabulary in tiles: a tile of logits is folded while it is in cache.
+    for (int64_t i0 = 0; i0 < w.d_ff; i0 += w.block) {
+        const int64_t nb = std::min(w.block, w.d_ff - i0);
+        value_vectors_load(w, i0, nb);
+        std::fill(w.states.begin(), w.states.end(), NeuronState{});
+        for (int64_t r0 = 0; r0 < w.vocab; r0 += w.tile) {
+            const int64_t vt = std::min(w.tile, w.vocab - r0);
+            logits_tile(w, nb, r0, vt);
+            logits_fold(w, i0, nb, r0, vt, out);
         }
-
-        // Finish: log-sum-exp, probabilities, semantic embeddings.
-        parallel_for(nb, 16, threads, [&](int64_t b, int64_t e) {
-            std::vector<float> row(d), sem(d);
-            for (int64_t i = b; i < e; ++i) {
-                const NeuronState& st = states[i];
-                const double lse = st.max + std::log(st.sum);
-                out.lse[i0 + i] = static_cast<float>(lse);
-                std::fill(sem.begin(), sem.end(), 0.0f);
-                for (int j = 0; j < k; ++j) {
-                    const float p = static_cast<float>(std::exp(double(top_vals[i * k + j]) - lse));
-                    out.topk_probs[(i0 + i) * k + j] = p;
-                    embed.row_to_f32(out.topk_ids[(i0 + i) * k + j], row.data());
-                    for (int64_t x = 0; x < d; ++x) sem[x] += p * row[x];
-                }
-                double norm2 = 0;
-                for (float x : sem) norm2 += double(x) * x;
-                out.sem_norm[i0 + i] = static_cast<float>(std::sqrt(norm2));
-                if (o.keep_sem) std::copy(sem.begin(), sem.end(), out.sem.begin() + (i0 + i) * d);
-            }
-        });
+        block_finish(w, i0, nb, o.keep_sem, out);
         if (progress) progress(nb);
     }
-    down.release();
+    w.down.release();
     return out;
 }
 
