@@ -1,8 +1,8 @@
 // Episodes: a policy acting in one task, from one seed's layout, until the goal holds or the
 // suite's step limit is reached, and what an episode leaves behind: a per-step trace (the tool's
-// height and speed, the action taken) and demonstrations as JSON lines. `interp sim`, behaviour
-// cloning and the steering runner all run their episodes through run_episode; camera frames of an
-// episode are in sim/frames.h.
+// height and speed, the action taken) and demonstrations as JSON lines. `interp sim` runs its
+// episodes here; a learned policy or a steering runner plugs in as the Policy callback (a hook
+// set or a controller lives inside it) and reads the trace. Camera frames: sim/frames.h.
 #pragma once
 
 #include <cstdint>
