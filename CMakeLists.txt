@@ -52,6 +52,9 @@ add_library(interp_model STATIC
   src/model/synth-corpus.cpp
   src/model/engine.cpp
   src/model/norm.cpp
+  src/model/neuron-id.cpp
+  src/model/ffn-hook.cpp
+  src/model/generate.cpp
   src/model/actions.cpp)
 target_link_libraries(interp_model PUBLIC interp_core PRIVATE PkgConfig::SENTENCEPIECE ${BLAS_LIBRARIES} Threads::Threads)
 
@@ -99,11 +102,14 @@ set_target_properties(mujoco::mujoco PROPERTIES INTERFACE_INCLUDE_DIRECTORIES /u
 find_package(Eigen3 REQUIRED NO_MODULE)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 add_library(interp_sim STATIC
+  src/sim/mujoco-messages.cpp
   src/sim/scene.cpp
   src/sim/env.cpp
   src/sim/suite.cpp
+  src/sim/rollout.cpp
   src/sim/expert.cpp
-  src/sim/camera.cpp)
+  src/sim/camera.cpp
+  src/sim/frames.cpp)
 target_link_libraries(interp_sim PUBLIC interp_core mujoco::mujoco PRIVATE Eigen3::Eigen PkgConfig::OSMESA)
 target_compile_definitions(interp_sim PRIVATE INTERP_SIM_DIR="${CMAKE_CURRENT_SOURCE_DIR}/src/sim")
 
@@ -128,6 +134,7 @@ target_link_libraries(interp_ui PUBLIC interp_neurons PkgConfig::IMGUI PRIVATE P
 # src/cli: the interp executable, one thin file per subcommand.
 add_executable(interp
   src/cli/main.cpp
+  src/cli/args.cpp
   src/cli/inspect.cpp
   src/cli/synth.cpp
   src/cli/project.cpp
