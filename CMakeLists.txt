@@ -59,7 +59,9 @@ target_link_libraries(interp_model PUBLIC interp_core PRIVATE PkgConfig::SENTENC
 find_path(HNSWLIB_INCLUDE_DIR hnswlib/hnswlib.h REQUIRED)
 add_library(interp_embeddings STATIC
   embeddings/mixture-search.cpp
-  embeddings/neuron-index.cpp)
+  embeddings/neuron-index.cpp
+  embeddings/neuron-search.cpp
+  embeddings/recall.cpp)
 target_include_directories(interp_embeddings PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${HNSWLIB_INCLUDE_DIR})
 target_link_libraries(interp_embeddings PUBLIC interp_core PRIVATE ${BLAS_LIBRARIES} Threads::Threads)
 
@@ -69,7 +71,8 @@ add_library(interp_neurons STATIC
   interp/projection-cache.cpp
   interp/concepts.cpp
   interp/match.cpp
-  interp/neuron-set.cpp)
+  interp/neuron-set.cpp
+  interp/filter.cpp)
 target_include_directories(interp_neurons PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(interp_neurons PUBLIC interp_model interp_embeddings PRIVATE ${BLAS_LIBRARIES} Threads::Threads)
 target_compile_definitions(interp_neurons PRIVATE INTERP_CONCEPTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/concepts")
@@ -88,7 +91,7 @@ add_library(interp_reports STATIC
   reports/report.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/report-template.cpp)
 target_include_directories(interp_reports PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${MUSTACHE_INCLUDE_DIR})
-target_link_libraries(interp_reports PUBLIC interp_core PRIVATE PkgConfig::PLPLOT)
+target_link_libraries(interp_reports PUBLIC interp_neurons PRIVATE PkgConfig::PLPLOT)
 
 # src/sim: MuJoCo scenes, task suites, success predicates, scripted expert, offscreen camera (core only).
 find_package(mujoco CONFIG REQUIRED)

@@ -20,6 +20,7 @@
 #include "core/threads.h"
 #include "embeddings/mixture-search.h"
 #include "embeddings/neuron-index.h"
+#include "embeddings/recall.h"
 #include "interp/match.h"
 
 using namespace interp;
@@ -28,11 +29,6 @@ using Clock = std::chrono::steady_clock;
 namespace {
 
 double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
-
-double percentile(std::vector<double> v, double q) {
-    std::sort(v.begin(), v.end());
-    return v[std::min(v.size() - 1, static_cast<size_t>(q * v.size()))];
-}
 
 struct Cache {
     int64_t rows = 0, k = 20;
@@ -141,44 +137,20 @@ int main(int argc, char** argv) {
 
         t0 = Clock::now();
         NeuronIndexParams params;
-        const NeuronIndex idx = NeuronIndex::build(m, e, params, threads);
+        const auto idx = std::make_shared<const NeuronIndex>(NeuronIndex::build(m, e, params, threads));
         std::printf("index build (sketch %lld, M %lld, ef_construction %lld): %.1f s\n",
                     static_cast<long long>(params.sketch_dim), static_cast<long long>(params.M),
                     static_cast<long long>(params.ef_construction), ms_since(t0) / 1e3);
 
-        std::mt19937_64 rng(7);
-        std::vector<TokenMixture> qs;
-        std::vector<std::vector<Hit>> truth;
-        for (int64_t i = 0; i < queries; ++i) {
-            std::vector<float> q(e.dim);
-            if (i % 2 == 0) {
-                const int64_t t = static_cast<int64_t>(rng() % ck.tokenizer().size());
-                e.row(t, q.data());
-                qs.push_back({{static_cast<int32_t>(t)}, {1.0f}});
-            } else {
-                const int64_t row = static_cast<int64_t>(rng() % rows);
-                mixture_vector(m, e, row, q.data());
-                qs.push_back(token_mixture_of_row(m, row));
-            }
-            truth.push_back(exact_search(m, e, q.data(), 5, threads));
-        }
+        std::vector<TokenMixture> qs = sample_token_queries(queries / 2, ck.tokenizer().size(), 7);
+        for (auto& q : sample_row_queries(m, queries - queries / 2, 8)) qs.push_back(std::move(q));
+        const Answers truth = answers_of(*exact_neuron_search(m, e, threads), qs, 5);
         std::printf("%-16s %12s %12s %12s %14s\n", "graph candidates", "recall@5", "min recall", "ms p50", "ms p95");
         for (int64_t candidates : {16, 64, 128}) {
-            std::vector<double> ms;
-            double recall = 0, worst = 1;
-            for (size_t i = 0; i < qs.size(); ++i) {
-                t0 = Clock::now();
-                const auto hits = idx.search(m, qs[i], 5, candidates);
-                ms.push_back(ms_since(t0));
-                int found = 0;
-                for (const auto& h : truth[i])
-                    found += std::any_of(hits.begin(), hits.end(), [&](const Hit& x) { return x.row == h.row; });
-                const double r = double(found) / truth[i].size();
-                recall += r / qs.size();
-                worst = std::min(worst, r);
-            }
-            std::printf("%-16lld %12.4f %12.2f %12.3f %14.3f\n", static_cast<long long>(candidates), recall, worst,
-                        percentile(ms, 0.5), percentile(ms, 0.95));
+            const Answers found = answers_of(*index_neuron_search(idx, m, candidates), qs, 5);
+            const Recall r = recall_of(found, truth);
+            std::printf("%-16lld %12.4f %12.2f %12.3f %14.3f\n", static_cast<long long>(candidates), r.mean, r.min,
+                        percentile(found.ms, 0.5), percentile(found.ms, 0.95));
         }
     }
     std::printf("\n(queries: %lld, half single tokens, half neurons' own top tokens; index ms: scoring the query,\n"

@@ -17,6 +17,7 @@
 #include "ui/backend.h"
 #include "ui/panels.h"
 
+using namespace interp;
 using namespace interp::ui;
 
 namespace {
@@ -47,24 +48,24 @@ void fill(State& state) {
         for (int s = 0; s < 1 + i % 3; ++s) p.append(syllables[rng() % 15]);
         pieces[i] = p;
     }
-    std::vector<Row> rows;
-    std::vector<TokenShown> tokens;
-    rows.reserve(layers * d_ff);
-    tokens.reserve(static_cast<size_t>(layers) * d_ff * k);
+    Candidates cand;
+    cand.model.fingerprint = "bench";
+    cand.neurons.reserve(static_cast<size_t>(layers) * d_ff);
     std::uniform_real_distribution<float> u(0, 1);
     for (int l = 0; l < layers; ++l)
         for (int i = 0; i < d_ff; ++i) {
-            Row r;
-            r.layer = l, r.index = i, r.flat = static_cast<int64_t>(l) * d_ff + i;
-            r.name.append("L").append(std::to_string(l)).append(":").append(std::to_string(i));
-            r.matched_token = "up";
-            r.cosine = u(rng), r.purity = u(rng);
-            r.tokens_begin = static_cast<int64_t>(tokens.size());
-            r.tokens_count = k;
-            for (int j = 0; j < k; ++j) tokens.push_back({static_cast<int32_t>(rng() % vocab), 1.0f / (j + 2), j == 0});
-            rows.push_back(std::move(r));
+            Neuron n;
+            n.layer = l, n.index = i, n.flat = static_cast<int64_t>(l) * d_ff + i;
+            n.matched_token = "up";
+            n.cosine = u(rng), n.purity = u(rng);
+            n.top_tokens.reserve(k);
+            for (int j = 0; j < k; ++j) {
+                const int32_t id = static_cast<int32_t>(rng() % vocab);
+                n.top_tokens.push_back({id, pieces[id], 1.0f / (j + 2), j == 0});
+            }
+            cand.neurons.push_back(std::move(n));
         }
-    state.set_rows(std::move(rows), std::move(tokens), std::move(pieces), "bench");
+    state.set_candidates(std::move(cand), "");
 }
 
 }  // namespace

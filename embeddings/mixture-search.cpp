@@ -5,6 +5,7 @@
 #include <unordered_map>
 
 #include "core/dot.h"
+#include "core/error.h"
 #include "core/threads.h"
 
 namespace interp {
@@ -86,14 +87,26 @@ std::vector<Hit> exact_search(const MixtureRows& m, const TokenEmbeddings& e, co
     return top_hits(cosines.data(), m.rows, k);
 }
 
-void mixture_vector(const MixtureRows& m, const TokenEmbeddings& e, int64_t row, float* out) {
-    std::vector<float> t(e.dim);
-    std::fill(out, out + e.dim, 0.0f);
-    for (int64_t j = 0; j < m.k; ++j) {
-        e.row(m.ids[row * m.k + j], t.data());
-        const float p = m.probs[row * m.k + j];
-        for (int64_t x = 0; x < e.dim; ++x) out[x] += p * t[x];
+TokenMixture token_mixture_of_row(const MixtureRows& m, int64_t row) {
+    TokenMixture q;
+    q.ids.assign(m.ids + row * m.k, m.ids + (row + 1) * m.k);
+    q.weights.assign(m.probs + row * m.k, m.probs + (row + 1) * m.k);
+    return q;
+}
+
+std::vector<float> token_mixture_vector(const TokenEmbeddings& e, const TokenMixture& q) {
+    std::vector<float> out(e.dim, 0.0f), t(e.dim);
+    for (size_t j = 0; j < q.ids.size(); ++j) {
+        if (q.ids[j] < 0 || q.ids[j] >= e.rows) fail("search: query token ", q.ids[j], " outside the vocabulary [0, ", e.rows, ")");
+        e.row(q.ids[j], t.data());
+        for (int64_t x = 0; x < e.dim; ++x) out[x] += q.weights[j] * t[x];
     }
+    return out;
+}
+
+void mixture_vector(const MixtureRows& m, const TokenEmbeddings& e, int64_t row, float* out) {
+    const std::vector<float> v = token_mixture_vector(e, token_mixture_of_row(m, row));
+    std::copy(v.begin(), v.end(), out);
 }
 
 }  // namespace interp

@@ -32,6 +32,19 @@ struct MixtureRows {
     const float* norms = nullptr;    // |sem_n|
 };
 
+// A query: tokens and their weights; its vector is sum_i weights[i] e(ids[i]) (a word's token,
+// the mean of a word's pieces, or a neuron's top tokens with their probabilities).
+struct TokenMixture {
+    std::vector<int32_t> ids;
+    std::vector<float> weights;
+};
+
+// Row n of a cache as a query (a neuron-to-neuron search).
+TokenMixture token_mixture_of_row(const MixtureRows& m, int64_t row);
+
+// The d-dimensional vector of a query.
+std::vector<float> token_mixture_vector(const TokenEmbeddings& e, const TokenMixture& q);
+
 struct Hit {
     int64_t row = 0;
     float score = 0;  // cosine

@@ -90,13 +90,6 @@ std::string sampled_hash(const std::string& path) {
 
 }  // namespace
 
-TokenMixture token_mixture_of_row(const MixtureRows& m, int64_t row) {
-    TokenMixture q;
-    q.ids.assign(m.ids + row * m.k, m.ids + (row + 1) * m.k);
-    q.weights.assign(m.probs + row * m.k, m.probs + (row + 1) * m.k);
-    return q;
-}
-
 struct NeuronIndex::Impl {
     NeuronIndexParams params;
     int64_t vocab = 0, rows = 0;

@@ -34,15 +34,6 @@ struct NeuronIndexParams {
     uint64_t seed = 1;             // of R and of the graph's levels
 };
 
-// A query: tokens and their weights; its vector is sum_i weights[i] e(ids[i]).
-struct TokenMixture {
-    std::vector<int32_t> ids;
-    std::vector<float> weights;
-};
-
-// Row n of a cache as a query (a neuron-to-neuron search).
-TokenMixture token_mixture_of_row(const MixtureRows& m, int64_t row);
-
 class NeuronIndex {
 public:
     ~NeuronIndex();

@@ -13,17 +13,12 @@ namespace {
 
 bool is_byte_piece(const std::string& piece) { return piece.size() == 6 && piece.rfind("<0x", 0) == 0; }
 
-std::vector<float> embedding_of(const Checkpoint& ck, const std::vector<int64_t>& ids) {
-    const int64_t d = ck.config().d_model;
-    std::vector<float> mean(d, 0.0f), row(d);
-    for (int64_t id : ids) {
-        ck.embed_tokens().row_to_f32(id, row.data());
-        for (int64_t j = 0; j < d; ++j) mean[j] += row[j] / static_cast<float>(ids.size());
-    }
-    return mean;
-}
-
 }  // namespace
+
+TokenEmbeddings token_embeddings(const Checkpoint& ck) {
+    const WeightView& e = ck.embed_tokens();
+    return TokenEmbeddings{e.data, e.dtype, e.rows(), e.cols()};
+}
 
 std::string concepts_dir() {
     if (const char* env = std::getenv("INTERP_CONCEPTS"); env && *env) return env;
@@ -109,11 +104,18 @@ std::vector<ConceptQuery> concept_queries(const Concept& c, const Checkpoint& ck
                          " (it encodes only to byte pieces or <unk>)");
             }
             for (int64_t i : q.ids) q.pieces.push_back(tok.piece(i));
-            q.embedding = embedding_of(ck, q.ids);
+            q.embedding = token_mixture_vector(token_embeddings(ck), query_mixture(q));
             queries.push_back(std::move(q));
         }
     }
     return queries;
+}
+
+TokenMixture query_mixture(const ConceptQuery& q) {
+    TokenMixture mix;
+    for (int64_t id : q.ids) mix.ids.push_back(static_cast<int32_t>(id));
+    mix.weights.assign(mix.ids.size(), mix.ids.empty() ? 0.0f : 1.0f / static_cast<float>(mix.ids.size()));
+    return mix;
 }
 
 }  // namespace interp

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "embeddings/mixture-search.h"
 #include "model/checkpoint.h"
 
 namespace interp {
@@ -17,6 +18,7 @@ struct Concept {
     std::vector<std::string> words;
     bool case_variants = false;
     std::string source;  // the file it came from, or "--tokens"
+    bool operator==(const Concept&) const = default;
 };
 
 // Reads a concept file; throws Error naming the file and the field at fault.
@@ -33,11 +35,18 @@ struct ConceptQuery {
     std::vector<int64_t> ids;         // the pieces it maps to
     std::vector<std::string> pieces;  // their text ("▁up")
     bool split = false;               // several pieces: the query is their mean embedding
-    std::vector<float> embedding;     // d_model values
+    std::vector<float> embedding;     // d_model values (empty when read back from a candidates file)
+    bool operator==(const ConceptQuery&) const = default;
 };
 
 // The queries of `subject` on `ck` (case variants, when enabled, are queries of the same word).
 // Throws Error naming a word the vocabulary lacks, or when the model has no tokenizer.
 std::vector<ConceptQuery> concept_queries(const Concept& subject, const Checkpoint& ck);
+
+// The checkpoint's embed_tokens as the embeddings module sees it.
+TokenEmbeddings token_embeddings(const Checkpoint& ck);
+
+// A query as every search asks it: its pieces, weighted equally (the mean of their embeddings).
+TokenMixture query_mixture(const ConceptQuery& q);
 
 }  // namespace interp

@@ -8,7 +8,6 @@
 
 #include "core/error.h"
 #include "core/threads.h"
-#include "embeddings/mixture-search.h"
 
 namespace interp {
 
@@ -45,49 +44,60 @@ void token_scores(const WeightView& embed, const std::vector<ConceptQuery>& quer
     openblas_set_num_threads(threads);
 }
 
+// The key of a query in a candidate's cosines: its piece when it is one, else the word.
+std::string query_key(const ConceptQuery& q) { return q.pieces.size() == 1 ? q.pieces[0] : q.word; }
+
 }  // namespace
 
-TokenEmbeddings token_embeddings(const Checkpoint& ck) {
-    const WeightView& e = ck.embed_tokens();
-    return TokenEmbeddings{e.data, e.dtype, e.rows(), e.cols()};
+std::unique_ptr<NeuronSearch> search_open(SearchChoice choice, const ProjectionCache& cache, const Checkpoint& ck, int threads) {
+    cache.check_model(ck);
+    return neuron_search_open(choice, cache.mixture(), token_embeddings(ck), cache.path() + ".index", cache.identity(),
+                              thread_count(threads));
 }
 
-MatchResult match_concept(const ProjectionCache& cache, const Checkpoint& ck, const Concept& subject,
-                          const MatchParams& params) {
+MatchResult match_concept(const ProjectionCache& cache, const Checkpoint& ck, const NeuronSearch& search,
+                          const Concept& subject, const MatchParams& params) {
     cache.check_model(ck);
     if (params.k < 1) fail("match: --k must be at least 1");
     const int threads = thread_count(params.threads);
     MatchResult result;
     result.subject = subject;
     result.params = params;
+    result.search = search.kind();
     result.queries = concept_queries(subject, ck);
-    const int64_t Q = static_cast<int64_t>(result.queries.size()), N = cache.rows();
+    const int64_t Q = static_cast<int64_t>(result.queries.size());
 
+    std::map<int64_t, bool> chosen;  // cache rows, ordered
+    for (const auto& q : result.queries)
+        for (const Hit& h : search.nearest(query_mixture(q), params.k)) chosen[h.row] = true;
+
+    // Every candidate's exact cosine to every query, and its tokens' closeness to the concept.
     std::vector<std::vector<float>> scores;
     std::vector<float> norms;
     token_scores(ck.embed_tokens(), result.queries, threads, scores, norms);
-
     const MixtureRows rows = cache.mixture();
-    std::vector<std::vector<float>> cosines(Q, std::vector<float>(N));
-    std::map<int64_t, bool> chosen;  // cache rows, ordered
-    for (int64_t q = 0; q < Q; ++q) {
-        mixture_cosines(rows, scores[q].data(), cosines[q].data(), threads);
-        for (const Hit& h : top_hits(cosines[q].data(), N, params.k)) chosen[h.row] = true;
-    }
-
     const Tokenizer& tok = ck.tokenizer();
     for (const auto& [row, unused] : chosen) {
-        Candidate c;
+        Neuron c;
         c.layer = cache.layer_begin() + row / cache.d_ff();
         c.index = row % cache.d_ff();
         c.flat = c.layer * cache.d_ff() + c.index;
+        std::vector<float> cosines(Q);
         int64_t best = 0;
         for (int64_t q = 0; q < Q; ++q) {
-            c.cosines.push_back(cosines[q][row]);
-            if (cosines[q][row] > cosines[best][row]) best = q;
+            double dot = 0;
+            for (int64_t j = 0; j < rows.k; ++j) dot += double(rows.probs[row * rows.k + j]) * scores[q][rows.ids[row * rows.k + j]];
+            cosines[q] = rows.norms[row] > 0 ? static_cast<float>(dot / rows.norms[row]) : 0.0f;
+            if (cosines[q] > cosines[best]) best = q;
         }
-        c.matched_word = result.queries[best].word;
-        c.cosine = cosines[best][row];
+        for (int64_t q = 0; q < Q; ++q) {  // case variants of a word may share a key: the last one counts
+            const std::string key = query_key(result.queries[q]);
+            auto it = std::find_if(c.cosines.begin(), c.cosines.end(), [&](const auto& kv) { return kv.first == key; });
+            if (it == c.cosines.end()) c.cosines.emplace_back(key, cosines[q]);
+            else it->second = cosines[q];
+        }
+        c.matched_token = result.queries[best].word;
+        c.cosine = cosines[best];
         double on = 0, all = 0;
         for (int64_t j = 0; j < cache.k(); ++j) {
             TopToken t;
@@ -104,10 +114,29 @@ MatchResult match_concept(const ProjectionCache& cache, const Checkpoint& ck, co
         c.suggest_keep = c.purity >= params.keep_purity && c.cosine >= params.keep_cosine;
         result.candidates.push_back(std::move(c));
     }
-    std::sort(result.candidates.begin(), result.candidates.end(), [](const Candidate& a, const Candidate& b) {
+    std::sort(result.candidates.begin(), result.candidates.end(), [](const Neuron& a, const Neuron& b) {
         return a.cosine != b.cosine ? a.cosine > b.cosine : a.flat < b.flat;
     });
+    for (size_t i = 0; i < result.candidates.size(); ++i) result.candidates[i].rank = static_cast<int64_t>(i) + 1;
     return result;
+}
+
+ModelInfo model_info(const Checkpoint& ck) {
+    const LlamaConfig& c = ck.config();
+    return {ck.fingerprint(), ck.dir(), c.n_layers, c.d_model, c.d_ff, c.vocab_size};
+}
+
+Candidates candidates_of(const MatchResult& m, const Checkpoint& ck, const ProjectionCache& cache) {
+    Candidates c;
+    c.model = model_info(ck);
+    c.cache = {cache.path(), cache.layer_begin(), cache.layer_end(), cache.k()};
+    c.subject = m.subject;
+    c.subject.case_variants = false;  // not part of the file: the queries say what was asked
+    c.queries = m.queries;
+    for (auto& q : c.queries) q.embedding.clear();
+    c.parameters = {m.params.k, m.search, m.params.token_cosine, m.params.keep_purity, m.params.keep_cosine};
+    c.neurons = m.candidates;
+    return c;
 }
 
 }  // namespace interp

@@ -6,10 +6,13 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "embeddings/neuron-search.h"
 #include "interp/concepts.h"
+#include "interp/neuron-set.h"
 #include "interp/projection-cache.h"
 #include "model/checkpoint.h"
 
@@ -23,34 +26,26 @@ struct MatchParams {
     int threads = 0;
 };
 
-struct TopToken {
-    int32_t id = 0;
-    std::string piece;
-    float prob = 0;
-    bool on_concept = false;
-};
-
-struct Candidate {
-    int64_t layer = 0, index = 0, flat = 0;
-    std::string matched_word;    // the query it is nearest to
-    float cosine = 0;            // to that query
-    std::vector<float> cosines;  // to every query, in query order
-    float purity = 0;
-    bool suggest_keep = false;
-    std::vector<TopToken> top_tokens;
-};
-
 struct MatchResult {
     Concept subject;  // the concept matched
     std::vector<ConceptQuery> queries;
     MatchParams params;
-    std::vector<Candidate> candidates;  // by descending cosine
+    std::string search;                 // "exact" or "index": how the nearest neurons were found
+    std::vector<Neuron> candidates;     // ranked by descending cosine
 };
 
-// The checkpoint's embed_tokens as the embeddings module sees it.
-TokenEmbeddings token_embeddings(const Checkpoint& ck);
+// The search over a cache's neurons, chosen once when the cache is opened (embeddings/neuron-search.h):
+// the index beside it is CACHE.index.*. The search refers to `cache`, which must outlive it.
+std::unique_ptr<NeuronSearch> search_open(SearchChoice choice, const ProjectionCache& cache, const Checkpoint& ck, int threads = 0);
 
-MatchResult match_concept(const ProjectionCache& cache, const Checkpoint& ck, const Concept& subject,
-                          const MatchParams& params);
+// The candidates of `subject`: the k nearest neurons of each query as `search` finds them, with
+// their exact cosines to every query and their purity. `search` must be over `cache`.
+MatchResult match_concept(const ProjectionCache& cache, const Checkpoint& ck, const NeuronSearch& search,
+                          const Concept& subject, const MatchParams& params);
+
+// The model a file is made for, as the neuron files record it.
+ModelInfo model_info(const Checkpoint& ck);
+// A match as the candidates file holds it.
+Candidates candidates_of(const MatchResult& match, const Checkpoint& ck, const ProjectionCache& cache);
 
 }  // namespace interp

@@ -1,185 +1,357 @@
 #include "interp/neuron-set.h"
 
-#include <algorithm>
-#include <cstdio>
+#include <cfloat>
+#include <cmath>
+#include <limits>
 #include <map>
-#include <utility>
 
 #include "core/error.h"
 #include "core/json-file.h"
 
 namespace interp {
 
+using Json = nlohmann::ordered_json;
+
 namespace {
 
-nlohmann::ordered_json model_json(const Checkpoint& ck) {
-    const LlamaConfig& c = ck.config();
-    return {{"fingerprint", ck.fingerprint()}, {"dir", ck.dir()},     {"layers", c.n_layers},
-            {"d_model", c.d_model},            {"d_ff", c.d_ff},      {"vocab_rows", c.vocab_size}};
+// One JSON object of a neuron file, read field by field: every error names the file and the
+// field's path inside it ("set.json: neurons[3].layer: expected an integer").
+class Fields {
+public:
+    Fields(const Json& j, const std::string& file, std::string at) : j_(j), file_(file), at_(std::move(at)) {
+        if (!j.is_object()) wrong(at_.empty() ? "top level" : at_, "expected an object");
+    }
+    [[noreturn]] void wrong(const std::string& field, const std::string& what) const { fail(file_, ": ", field, ": ", what); }
+    std::string name(const std::string& key) const { return at_.empty() ? key : at_ + "." + key; }
+    const Json* find(const char* key) const {
+        auto it = j_.find(key);
+        return it == j_.end() ? nullptr : &*it;
+    }
+    const Json& need(const char* key) const {
+        if (const Json* v = find(key)) return *v;
+        wrong(name(key), "missing");
+    }
+
+    int64_t integer(const char* key) const { return as_integer(need(key), name(key)); }
+    int64_t integer(const char* key, int64_t fallback) const {
+        const Json* v = find(key);
+        return v ? as_integer(*v, name(key)) : fallback;
+    }
+    int64_t count(const char* key) const {  // a non-negative integer
+        const int64_t n = integer(key);
+        if (n < 0) wrong(name(key), "must not be negative");
+        return n;
+    }
+    double number(const char* key, double fallback) const {
+        const Json* v = find(key);
+        return v ? as_number(*v, name(key)) : fallback;
+    }
+    float real(const char* key) const { return as_float(need(key), name(key)); }
+    float real(const char* key, float fallback) const {
+        const Json* v = find(key);
+        return v ? as_float(*v, name(key)) : fallback;
+    }
+    std::string text(const char* key) const { return as_text(need(key), name(key)); }
+    std::string text(const char* key, const std::string& fallback) const {
+        const Json* v = find(key);
+        return v ? as_text(*v, name(key)) : fallback;
+    }
+    bool flag(const char* key, bool fallback) const {
+        const Json* v = find(key);
+        if (!v) return fallback;
+        if (!v->is_boolean()) wrong(name(key), "expected true or false");
+        return v->get<bool>();
+    }
+    // An object field, or nothing when it is absent and not required.
+    Fields object(const char* key) const { return Fields(need(key), file_, name(key)); }
+    bool has(const char* key) const { return find(key) != nullptr; }
+    // Calls fn(element, "key[i]") for each element of a list field (absent: none, unless required).
+    template <typename Fn>
+    void each(const char* key, bool required, Fn fn) const {
+        const Json* v = required ? &need(key) : find(key);
+        if (!v) return;
+        if (!v->is_array()) wrong(name(key), "expected a list");
+        for (size_t i = 0; i < v->size(); ++i) fn((*v)[i], cat(name(key), "[", i, "]"));
+    }
+    const Json& json() const { return j_; }
+    const std::string& file() const { return file_; }
+
+    int64_t as_integer(const Json& v, const std::string& field) const {
+        if (!v.is_number_integer()) wrong(field, "expected an integer");
+        if (v.is_number_unsigned() && v.get<uint64_t>() > uint64_t(std::numeric_limits<int64_t>::max()))
+            wrong(field, "out of range");
+        return v.get<int64_t>();
+    }
+    double as_number(const Json& v, const std::string& field) const {
+        if (!v.is_number()) wrong(field, "expected a number");
+        return v.get<double>();
+    }
+    float as_float(const Json& v, const std::string& field) const {
+        const double x = as_number(v, field);
+        if (!(std::fabs(x) <= FLT_MAX)) wrong(field, "out of range");
+        return static_cast<float>(x);
+    }
+    std::string as_text(const Json& v, const std::string& field) const {
+        if (!v.is_string()) wrong(field, "expected a string");
+        return v.get<std::string>();
+    }
+
+private:
+    const Json& j_;
+    const std::string& file_;
+    std::string at_;
+};
+
+void check_schema(const Json& j, const std::string& path, const std::string& schema) {
+    if (!j.is_object() || !j.contains("schema")) fail(path, ": not an interp file (no 'schema')");
+    const Fields f(j, path, "");
+    const std::string found = f.text("schema");
+    if (found != schema) fail(path, ": schema '", found, "', expected '", schema, "'");
 }
 
-std::string neuron_name(int64_t layer, int64_t index) { return cat(layer, ":", index); }
+Verdict verdict_from(const Fields& f, const char* key) {
+    const std::string v = f.text(key, "undecided");
+    if (v == "keep") return Verdict::keep;
+    if (v == "reject") return Verdict::reject;
+    if (v == "undecided") return Verdict::undecided;
+    f.wrong(f.name(key), cat("'", v, "' must be \"keep\", \"reject\" or \"undecided\""));
+}
 
-std::string fixed3(double v) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.3f", v);
-    return buf;
+// ---- reading ----
+
+ModelInfo model_read(const Fields& file) {
+    const Fields f = file.object("model");
+    ModelInfo m;
+    m.fingerprint = f.text("fingerprint");
+    m.dir = f.text("dir", "");
+    m.layers = f.integer("layers", 0);
+    m.d_model = f.integer("d_model", 0);
+    m.d_ff = f.integer("d_ff", 0);
+    m.vocab_rows = f.integer("vocab_rows", 0);
+    return m;
+}
+
+void concept_read(const Fields& file, Concept& subject, std::vector<ConceptQuery>& queries) {
+    if (!file.has("concept")) return;
+    const Fields f = file.object("concept");
+    subject.name = f.text("name", "");
+    subject.description = f.text("description", "");
+    subject.source = f.text("source", "");
+    f.each("words", false, [&](const Json& w, const std::string& at) { subject.words.push_back(f.as_text(w, at)); });
+    f.each("queries", false, [&](const Json& j, const std::string& at) {
+        const Fields q(j, f.file(), at);
+        ConceptQuery query;
+        query.word = q.text("word");
+        q.each("pieces", false, [&](const Json& p, const std::string& pat) { query.pieces.push_back(q.as_text(p, pat)); });
+        q.each("ids", false, [&](const Json& id, const std::string& iat) { query.ids.push_back(q.as_integer(id, iat)); });
+        query.split = q.flag("split", false);
+        queries.push_back(std::move(query));
+    });
+}
+
+MatchSettings match_settings_read(const Fields& f) {
+    MatchSettings s;
+    s.k = f.integer("k", s.k);
+    s.search = f.text("search", s.search);
+    s.token_cosine = f.number("token_cosine", s.token_cosine);
+    s.keep_purity = f.number("keep_purity", s.keep_purity);
+    s.keep_cosine = f.number("keep_cosine", s.keep_cosine);
+    return s;
+}
+
+// A neuron entry; `position` (0-based) gives the default rank, `d_ff` the default flat index.
+Neuron neuron_read(const Json& j, const std::string& file, const std::string& at, size_t position, int64_t d_ff) {
+    const Fields f(j, file, at);
+    Neuron n;
+    n.rank = f.integer("rank", static_cast<int64_t>(position) + 1);
+    n.layer = f.count("layer");
+    n.index = f.count("index");
+    if (n.layer > std::numeric_limits<int32_t>::max() || n.index > std::numeric_limits<int32_t>::max())
+        f.wrong(f.name(n.layer > n.index ? "layer" : "index"), "out of range");
+    n.flat = f.integer("flat", d_ff > 0 ? n.layer * d_ff + n.index : -1);
+    n.matched_token = f.text("matched_token", "");
+    n.cosine = f.real("cosine");
+    if (f.has("cosines")) {
+        const Fields c = f.object("cosines");
+        for (const auto& [key, value] : c.json().items()) n.cosines.emplace_back(key, c.as_float(value, c.name(key)));
+    }
+    n.purity = f.real("purity", 0.0f);
+    const std::string suggested = f.text("suggested", "reject");
+    if (suggested != "keep" && suggested != "reject") f.wrong(f.name("suggested"), "expected \"keep\" or \"reject\"");
+    n.suggest_keep = suggested == "keep";
+    f.each("top_tokens", false, [&](const Json& tj, const std::string& tat) {
+        const Fields t(tj, file, tat);
+        TopToken tok;
+        const int64_t id = t.count("id");
+        if (id > std::numeric_limits<int32_t>::max()) t.wrong(t.name("id"), "out of range");
+        tok.id = static_cast<int32_t>(id);
+        tok.piece = t.text("piece", "");
+        tok.prob = t.real("p", 0.0f);
+        tok.on_concept = t.flag("on_concept", false);
+        n.top_tokens.push_back(std::move(tok));
+    });
+    n.decision = verdict_from(f, "decision");
+    n.reason = f.text("reason", "");
+    n.decided_by = f.text("decided_by", "");
+    n.in_set = f.flag("in_set", false);
+    return n;
+}
+
+std::vector<Neuron> neurons_read(const Fields& f, const char* key, bool required, int64_t d_ff) {
+    std::vector<Neuron> out;
+    f.each(key, required, [&](const Json& j, const std::string& at) { out.push_back(neuron_read(j, f.file(), at, out.size(), d_ff)); });
+    return out;
+}
+
+// ---- writing ----
+
+Json model_json(const ModelInfo& m) {
+    return {{"fingerprint", m.fingerprint}, {"dir", m.dir},   {"layers", m.layers},
+            {"d_model", m.d_model},         {"d_ff", m.d_ff}, {"vocab_rows", m.vocab_rows}};
+}
+
+Json concept_json(const Concept& c, const std::vector<ConceptQuery>& queries) {
+    Json q = Json::array();
+    for (const auto& x : queries) q.push_back({{"word", x.word}, {"pieces", x.pieces}, {"ids", x.ids}, {"split", x.split}});
+    return {{"name", c.name}, {"description", c.description}, {"words", c.words}, {"source", c.source}, {"queries", q}};
+}
+
+Json match_settings_json(const MatchSettings& s) {
+    return {{"k", s.k}, {"search", s.search}, {"token_cosine", s.token_cosine}, {"keep_purity", s.keep_purity},
+            {"keep_cosine", s.keep_cosine}};
+}
+
+// `with_decision`: the neuron-set fields; `with_in_set`: also whether it is in the set.
+Json neuron_json(const Neuron& n, bool with_decision, bool with_in_set) {
+    Json cosines = Json::object();
+    for (const auto& [key, value] : n.cosines) cosines[key] = value;
+    Json top = Json::array();
+    for (const auto& t : n.top_tokens) top.push_back({{"id", t.id}, {"piece", t.piece}, {"p", t.prob}, {"on_concept", t.on_concept}});
+    Json j = {{"rank", n.rank},
+              {"layer", n.layer},
+              {"index", n.index},
+              {"flat", n.flat},
+              {"matched_token", n.matched_token},
+              {"cosine", n.cosine},
+              {"cosines", cosines},
+              {"purity", n.purity},
+              {"suggested", n.suggest_keep ? "keep" : "reject"},
+              {"top_tokens", top}};
+    if (with_decision) {
+        j["decision"] = verdict_name(n.decision);
+        j["reason"] = n.reason;
+        j["decided_by"] = n.decided_by;
+    }
+    if (with_in_set) j["in_set"] = n.in_set;
+    return j;
+}
+
+Json neurons_json(const std::vector<Neuron>& neurons, bool with_decision, bool with_in_set) {
+    Json out = Json::array();
+    for (const auto& n : neurons) out.push_back(neuron_json(n, with_decision, with_in_set));
+    return out;
 }
 
 }  // namespace
 
-nlohmann::ordered_json candidates_json(const MatchResult& m, const Checkpoint& ck, const ProjectionCache& cache) {
-    nlohmann::ordered_json queries = nlohmann::ordered_json::array();
-    for (const auto& q : m.queries)
-        queries.push_back({{"word", q.word}, {"pieces", q.pieces}, {"ids", q.ids}, {"split", q.split}});
-    nlohmann::ordered_json neurons = nlohmann::ordered_json::array();
-    std::map<int64_t, int64_t> histogram;
-    int rank = 0;
-    for (const auto& c : m.candidates) {
-        nlohmann::ordered_json cosines = nlohmann::ordered_json::object();
-        for (size_t q = 0; q < m.queries.size(); ++q) {
-            const std::string key = m.queries[q].pieces.size() == 1 ? m.queries[q].pieces[0] : m.queries[q].word;
-            cosines[key] = c.cosines[q];
-        }
-        nlohmann::ordered_json top = nlohmann::ordered_json::array();
-        for (const auto& t : c.top_tokens)
-            top.push_back({{"id", t.id}, {"piece", t.piece}, {"p", t.prob}, {"on_concept", t.on_concept}});
-        neurons.push_back({{"rank", ++rank},
-                           {"layer", c.layer},
-                           {"index", c.index},
-                           {"flat", c.flat},
-                           {"matched_token", c.matched_word},
-                           {"cosine", c.cosine},
-                           {"cosines", cosines},
-                           {"purity", c.purity},
-                           {"suggested", c.suggest_keep ? "keep" : "reject"},
-                           {"top_tokens", top}});
-        ++histogram[c.layer];
+const char* verdict_name(Verdict v) { return v == Verdict::keep ? "keep" : v == Verdict::reject ? "reject" : "undecided"; }
+
+std::string neuron_name(int64_t layer, int64_t index) { return cat(layer, ":", index); }
+
+Candidates candidates_from_json(const Json& j, const std::string& path) {
+    check_schema(j, path, "interp.candidates/1");
+    const Fields f(j, path, "");
+    Candidates c;
+    c.model = model_read(f);
+    if (f.has("cache")) {
+        const Fields k = f.object("cache");
+        c.cache.path = k.text("path", "");
+        c.cache.layer_begin = k.integer("layer_begin", 0);
+        c.cache.layer_end = k.integer("layer_end", 0);
+        c.cache.k = k.integer("k", 0);
     }
-    nlohmann::ordered_json layers = nlohmann::ordered_json::object();
+    concept_read(f, c.subject, c.queries);
+    if (f.has("parameters")) c.parameters = match_settings_read(f.object("parameters"));
+    c.neurons = neurons_read(f, "neurons", true, c.model.d_ff);
+    return c;
+}
+
+Candidates candidates_read(const std::string& path) { return candidates_from_json(json_read_file_ordered(path), path); }
+
+NeuronSet neuron_set_from_json(const Json& j, const std::string& path) {
+    check_schema(j, path, "interp.neuron_set/1");
+    const Fields f(j, path, "");
+    NeuronSet s;
+    s.model = model_read(f);
+    concept_read(f, s.subject, s.queries);
+    if (f.has("source")) {
+        const Fields src = f.object("source");
+        s.candidates_path = src.text("candidates", "");
+        s.decisions_path = src.text("decisions", "");
+    }
+    if (f.has("parameters")) {
+        const Fields p = f.object("parameters");
+        s.keep = p.integer("keep", s.keep);
+        s.automatic = p.flag("automatic", false);
+        if (p.has("match")) s.match = match_settings_read(p.object("match"));
+    }
+    s.neurons = neurons_read(f, "neurons", true, s.model.d_ff);
+    for (Neuron& n : s.neurons) n.in_set = true;
+    s.considered = neurons_read(f, "considered", false, s.model.d_ff);
+    f.each("manual_decisions", false, [&](const Json& dj, const std::string& at) {
+        const Fields d(dj, path, at);
+        const Verdict v = verdict_from(d, "decision");
+        if (v == Verdict::undecided) d.wrong(d.name("decision"), "expected \"keep\" or \"reject\"");
+        s.manual_decisions.push_back({d.count("layer"), d.count("index"), v == Verdict::keep, d.text("reason", "")});
+    });
+    return s;
+}
+
+NeuronSet neuron_set_read(const std::string& path) { return neuron_set_from_json(json_read_file_ordered(path), path); }
+
+Json candidates_to_json(const Candidates& c) {
+    std::map<int64_t, int64_t> histogram;
+    for (const auto& n : c.neurons) ++histogram[n.layer];
+    Json layers = Json::object();
     for (const auto& [layer, count] : histogram) layers[std::to_string(layer)] = count;
     return {{"schema", "interp.candidates/1"},
-            {"model", model_json(ck)},
-            {"cache", {{"path", cache.path()}, {"layer_begin", cache.layer_begin()}, {"layer_end", cache.layer_end()}, {"k", cache.k()}}},
-            {"concept", {{"name", m.subject.name}, {"description", m.subject.description}, {"words", m.subject.words},
-                         {"source", m.subject.source}, {"queries", queries}}},
-            {"parameters", {{"k", m.params.k}, {"search", "exact"}, {"token_cosine", m.params.token_cosine},
-                            {"keep_purity", m.params.keep_purity}, {"keep_cosine", m.params.keep_cosine}}},
+            {"model", model_json(c.model)},
+            {"cache", {{"path", c.cache.path}, {"layer_begin", c.cache.layer_begin}, {"layer_end", c.cache.layer_end}, {"k", c.cache.k}}},
+            {"concept", concept_json(c.subject, c.queries)},
+            {"parameters", match_settings_json(c.parameters)},
             {"layer_histogram", layers},
-            {"neurons", neurons}};
+            {"neurons", neurons_json(c.neurons, false, false)}};
 }
 
-std::vector<Decision> decisions_load(const std::string& path) {
-    const nlohmann::json j = json_read_file(path);
-    if (!j.is_array()) fail(path, ": not a JSON list of decisions ([{\"layer\": 17, \"index\": 3, \"decision\": \"reject\", \"reason\": \"...\"}])");
-    std::vector<Decision> out;
-    std::map<std::pair<int64_t, int64_t>, size_t> seen;
-    for (size_t i = 0; i < j.size(); ++i) {
-        const std::string where = cat(path, ": entry ", i + 1);
-        Decision d;
-        d.layer = json_get_int(j[i], "layer", where);
-        d.index = json_get_int(j[i], "index", where);
-        const std::string verdict = json_get_string(j[i], "decision", where);
-        if (verdict != "keep" && verdict != "reject")
-            fail(where, ": decision '", verdict, "' must be \"keep\" or \"reject\"");
-        d.keep = verdict == "keep";
-        if (j[i].contains("reason")) d.reason = json_get_string(j[i], "reason", where);
-        auto [it, inserted] = seen.emplace(std::make_pair(d.layer, d.index), i + 1);
-        if (!inserted) fail(where, ": neuron ", neuron_name(d.layer, d.index), " already decided in entry ", it->second);
-        out.push_back(std::move(d));
-    }
-    return out;
-}
+void candidates_write(const std::string& path, const Candidates& c) { json_write_file(path, candidates_to_json(c)); }
 
-void check_neuron_file(const nlohmann::json& j, const std::string& path, const std::string& schema) {
-    if (!j.is_object() || !j.contains("schema") || !j["schema"].is_string())
-        fail(path, ": not an interp file (no 'schema')");
-    if (j["schema"] != schema) fail(path, ": schema '", j["schema"].get<std::string>(), "', expected '", schema, "'");
-    if (!j.contains("model") || !j["model"].is_object()) fail(path, ": no 'model' object");
-    json_get_string(j["model"], "fingerprint", path + ": model");
-    if (!j.contains("neurons") || !j["neurons"].is_array()) fail(path, ": no 'neurons' list");
-    for (size_t i = 0; i < j["neurons"].size(); ++i) {
-        const std::string where = cat(path, ": neurons[", i, "]");
-        const auto& n = j["neurons"][i];
-        const int64_t layer = json_get_int(n, "layer", where), index = json_get_int(n, "index", where);
-        if (layer < 0 || index < 0) fail(where, ": layer and index must be non-negative");
-        json_get_number(n, "cosine", where);
-    }
-}
-
-void check_neurons_fit(const nlohmann::json& j, const std::string& path, const Checkpoint& ck) {
-    const std::string fingerprint = j["model"]["fingerprint"].get<std::string>();
-    if (fingerprint != ck.fingerprint())
-        fail(path, ": made for another model (fingerprint ", fingerprint, "; ", ck.dir(), " is ", ck.fingerprint(), ")");
-    for (const auto& n : j["neurons"]) {
-        const int64_t layer = n["layer"].get<int64_t>(), index = n["index"].get<int64_t>();
-        if (layer >= ck.config().n_layers || index >= ck.config().d_ff)
-            fail(path, ": neuron ", neuron_name(layer, index), " does not exist in ", ck.dir(), " (", ck.config().n_layers,
-                 " layers of ", ck.config().d_ff, " neurons)");
-    }
-}
-
-nlohmann::ordered_json filter_candidates(const nlohmann::json& cand, const std::string& path,
-                                         const std::vector<Decision>& decisions, const FilterParams& p) {
-    check_neuron_file(cand, path, "interp.candidates/1");
-    if (p.keep < 1) fail("filter: --keep must be at least 1");
-    std::map<std::pair<int64_t, int64_t>, const Decision*> by_neuron;
-    for (const auto& d : decisions) by_neuron[{d.layer, d.index}] = &d;
-    for (const auto& d : decisions) {
-        bool found = false;
-        for (const auto& n : cand["neurons"]) found = found || (n["layer"] == d.layer && n["index"] == d.index);
-        if (!found)
-            fail(p.decisions_path, ": neuron ", neuron_name(d.layer, d.index), " is not among the candidates in ", path);
-    }
-    if (decisions.empty() && !p.automatic) fail("filter: give --decisions FILE, --auto, or both");
-
-    nlohmann::ordered_json considered = nlohmann::ordered_json::array(), kept = nlohmann::ordered_json::array();
-    int64_t accepted = 0, undecided = 0;
-    for (const auto& n : cand["neurons"]) {  // already ranked by cosine, best first
-        nlohmann::ordered_json entry = n;
-        auto it = by_neuron.find({n["layer"].get<int64_t>(), n["index"].get<int64_t>()});
-        std::string decision, reason, by;
-        if (it != by_neuron.end()) {
-            decision = it->second->keep ? "keep" : "reject";
-            reason = it->second->reason;
-            by = "person";
-        } else if (p.automatic) {
-            const bool keep = n.value("suggested", "reject") == "keep";
-            const auto& mp = cand.value("parameters", nlohmann::json::object());
-            decision = keep ? "keep" : "reject";
-            reason = cat("automatic: purity ", fixed3(n.value("purity", 0.0)), ", cosine ", fixed3(n.value("cosine", 0.0)),
-                         keep ? " (both at or above" : " (keeping needs", " purity ", mp.value("keep_purity", 0.0),
-                         " and cosine ", mp.value("keep_cosine", 0.0), ")");
-            by = "auto";
-        } else {
-            decision = "undecided";
-            by = "nobody";
-            ++undecided;
-        }
-        entry["decision"] = decision;
-        entry["reason"] = reason;
-        entry["decided_by"] = by;
-        if (decision == "keep" && accepted < p.keep) {
-            ++accepted;
-            kept.push_back(entry);
-            entry["in_set"] = true;
-        } else {
-            entry["in_set"] = false;
-        }
-        considered.push_back(entry);
-    }
-    nlohmann::ordered_json manual = nlohmann::ordered_json::array();
-    for (const auto& d : decisions)
+Json neuron_set_to_json(const NeuronSet& s) {
+    int64_t undecided = 0;
+    for (const auto& n : s.considered) undecided += n.decision == Verdict::undecided;
+    Json manual = Json::array();
+    for (const auto& d : s.manual_decisions)
         manual.push_back({{"layer", d.layer}, {"index", d.index}, {"decision", d.keep ? "keep" : "reject"}, {"reason", d.reason}});
     return {{"schema", "interp.neuron_set/1"},
-            {"model", cand["model"]},
-            {"concept", cand.value("concept", nlohmann::json::object())},
-            {"source", {{"candidates", path}, {"decisions", p.decisions_path}}},
-            {"parameters", {{"keep", p.keep}, {"automatic", p.automatic}, {"match", cand.value("parameters", nlohmann::json::object())}}},
-            {"summary", {{"candidates", considered.size()}, {"in_set", accepted}, {"undecided", undecided}}},
-            {"neurons", kept},
-            {"considered", considered},
+            {"model", model_json(s.model)},
+            {"concept", concept_json(s.subject, s.queries)},
+            {"source", {{"candidates", s.candidates_path}, {"decisions", s.decisions_path}}},
+            {"parameters", {{"keep", s.keep}, {"automatic", s.automatic}, {"match", match_settings_json(s.match)}}},
+            {"summary", {{"candidates", s.considered.size()}, {"in_set", s.neurons.size()}, {"undecided", undecided}}},
+            {"neurons", neurons_json(s.neurons, true, false)},
+            {"considered", neurons_json(s.considered, true, true)},
             {"manual_decisions", manual}};
+}
+
+void neuron_set_write(const std::string& path, const NeuronSet& s) { json_write_file(path, neuron_set_to_json(s)); }
+
+void neurons_check_fit(const ModelInfo& made_for, const std::vector<Neuron>& neurons, const std::string& path,
+                       const ModelInfo& actual) {
+    if (made_for.fingerprint != actual.fingerprint)
+        fail(path, ": made for another model (fingerprint ", made_for.fingerprint, "; ", actual.dir, " is ", actual.fingerprint, ")");
+    for (const auto& n : neurons)
+        if (n.layer >= actual.layers || n.index >= actual.d_ff)
+            fail(path, ": neuron ", neuron_name(n.layer, n.index), " does not exist in ", actual.dir, " (", actual.layers,
+                 " layers of ", actual.d_ff, " neurons)");
 }
 
 }  // namespace interp

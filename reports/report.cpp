@@ -35,102 +35,101 @@ data figure_data(const Figure& f) {
     return d;
 }
 
+// What a report shows of a candidates file or a neuron set.
+struct Listing {
+    bool is_set = false;
+    const ModelInfo& model;
+    const Concept& subject;
+    const std::vector<Neuron>& neurons;  // the candidates, or every one a set considered
+    size_t in_set = 0;
+};
 
-}  // namespace
+std::string concept_name(const Listing& l) { return l.subject.name.empty() ? "concept" : l.subject.name; }
 
-void report_write(const std::string& out_dir, const nlohmann::json& j, const std::string& path,
-                  const std::vector<EvalFile>& evals, const ReportParams& params) {
-    const std::string schema = j.value("schema", "");
-    const bool is_set = schema == "interp.neuron_set/1";
-    if (!is_set && schema != "interp.candidates/1")
-        fail(path, ": schema '", schema, "', expected interp.candidates/1 or interp.neuron_set/1");
-    const nlohmann::json& neurons = is_set ? j.at("considered") : j.at("neurons");
-    const nlohmann::json& model = j.at("model");
-    const nlohmann::json concept_json = j.value("concept", nlohmann::json::object());
-
-    const fs::path out = fs::absolute(out_dir).lexically_normal();
-    if (fs::exists(out) && !fs::is_empty(out) && !fs::exists(out / "index.html"))
-        fail(out_dir, ": exists and holds something other than a report; choose another --out");
-    AtomicFolder folder(out.string());
-    const fs::path temp = folder.path();
-
-    // Figures.
-    const int layers = model.value("layers", 0);
-    std::vector<int> per_layer(std::max(1, layers), 0);
-    for (const auto& n : neurons) {
-        const int l = n.at("layer").get<int>();
-        if (l >= static_cast<int>(per_layer.size())) per_layer.resize(l + 1, 0);
-        ++per_layer[l];
+Figure layers_figure(const Listing& l, const std::string& dir) {
+    std::vector<int> per_layer(std::max<int64_t>(1, l.model.layers), 0);
+    for (const Neuron& n : l.neurons) {
+        if (n.layer >= static_cast<int64_t>(per_layer.size())) per_layer.resize(n.layer + 1, 0);
+        ++per_layer[n.layer];
     }
-    const std::string concept_name = concept_json.value("name", "concept");
-    const Figure histogram = figure_layer_histogram(temp.string(), "layers.png", per_layer,
-                                                    cat(neurons.size(), " candidates for '", concept_name, "'"));
-    std::vector<std::string> tokens;  // heat-map rows: the keys of the cosines objects, in order
-    if (!neurons.empty() && neurons[0].contains("cosines"))
-        for (const auto& [token, value] : neurons[0]["cosines"].items()) tokens.push_back(token);
-    const size_t columns = std::min<size_t>(params.heatmap_neurons, neurons.size());
+    return figure_layer_histogram(dir, "layers.png", per_layer, cat(l.neurons.size(), " candidates for '", concept_name(l), "'"));
+}
+
+// Concept tokens (rows: the keys of the best neuron's cosines, in query order) x the best-ranked neurons.
+Figure heatmap_figure(const Listing& l, const std::string& dir, size_t columns) {
+    std::vector<std::string> tokens;
+    if (!l.neurons.empty())
+        for (const auto& [token, value] : l.neurons[0].cosines) tokens.push_back(token);
     std::vector<std::vector<double>> cos(tokens.size(), std::vector<double>(columns, 0.0));
-    std::vector<std::string> column_labels;
+    std::vector<std::string> labels;
     for (size_t c = 0; c < columns; ++c) {
-        column_labels.push_back(cat(neurons[c]["layer"].get<int>(), ":", neurons[c]["index"].get<int>()));
-        for (size_t t = 0; t < tokens.size(); ++t) cos[t][c] = neurons[c]["cosines"].value(tokens[t], 0.0);
+        const Neuron& n = l.neurons[c];
+        labels.push_back(neuron_name(n.layer, n.index));
+        for (size_t t = 0; t < tokens.size(); ++t)
+            for (const auto& [token, value] : n.cosines)
+                if (token == tokens[t]) cos[t][c] = value;
     }
-    const Figure heatmap = figure_heatmap(temp.string(), "heatmap.png", cos, tokens, column_labels,
-                                          "cosine of concept tokens to neurons", 0.0, 1.0);
+    return figure_heatmap(dir, "heatmap.png", cos, tokens, labels, "cosine of concept tokens to neurons", 0.0, 1.0);
+}
 
-    // The page.
-    data page;
-    page.set("concept", concept_name);
-    page.set("model_name", fs::path(model.value("dir", "model")).filename().string());
-    page.set("model_dir", model.value("dir", "?"));
-    page.set("fingerprint", model.value("fingerprint", "?"));
-    page.set("layers", std::to_string(layers));
-    page.set("d_model", std::to_string(model.value("d_model", 0)));
-    page.set("d_ff", std::to_string(model.value("d_ff", 0)));
-    page.set("kind", is_set ? "neuron set" : "candidates");
+std::string verdict_shown(const Listing& l, const Neuron& n) {
+    return l.is_set ? verdict_name(n.decision) : n.suggest_keep ? "keep" : "reject";
+}
+
+void describe_source(data& page, const Listing& l, const std::string& path) {
+    page.set("concept", concept_name(l));
+    page.set("model_name", fs::path(l.model.dir.empty() ? "model" : l.model.dir).filename().string());
+    page.set("model_dir", l.model.dir.empty() ? "?" : l.model.dir);
+    page.set("fingerprint", l.model.fingerprint);
+    page.set("layers", std::to_string(l.model.layers));
+    page.set("d_model", std::to_string(l.model.d_model));
+    page.set("d_ff", std::to_string(l.model.d_ff));
+    page.set("kind", l.is_set ? "neuron set" : "candidates");
     page.set("source", path);
     std::string words;
-    for (const auto& w : concept_json.value("words", nlohmann::json::array())) words += (words.empty() ? "" : ", ") + w.get<std::string>();
+    for (const auto& w : l.subject.words) words += (words.empty() ? "" : ", ") + w;
     page.set("words", words);
     int kept = 0;
-    for (const auto& n : neurons) kept += n.value("decision", n.value("suggested", "")) == "keep";
-    page.set("summary", is_set ? cat(j.at("neurons").size(), " neurons in the set, from ", neurons.size(), " candidates considered")
-                               : cat(neurons.size(), " candidates, ", kept, " suggested for keeping by purity"));
-    page.set("histogram", figure_data(histogram));
-    page.set("heatmap", figure_data(heatmap));
-    page.set("heatmap_count", std::to_string(columns));
+    for (const Neuron& n : l.neurons) kept += verdict_shown(l, n) == "keep";
+    page.set("summary", l.is_set ? cat(l.in_set, " neurons in the set, from ", l.neurons.size(), " candidates considered")
+                                 : cat(l.neurons.size(), " candidates, ", kept, " suggested for keeping by purity"));
+}
+
+data steering_table_data(const SteeringTable& t) {
+    data td;
+    td.set("suite", t.suite);
+    kainjow::mustache::list columns, rows;
+    for (const auto& c : t.columns) {
+        data cd;
+        cd.set("name", c);
+        columns.push_back(cd);
+    }
+    for (const auto& r : t.rows) {
+        data rd;
+        rd.set("method", r[0]);
+        kainjow::mustache::list cells;
+        for (size_t k = 1; k < r.size(); ++k) {
+            data cell;
+            cell.set("text", r[k]);
+            cells.push_back(cell);
+        }
+        rd.set("cells", cells);
+        rows.push_back(rd);
+    }
+    td.set("columns", columns);
+    td.set("rows", rows);
+    return td;
+}
+
+kainjow::mustache::list steering_data(const std::vector<EvalFile>& evals, const std::string& dir) {
     kainjow::mustache::list steering;
     for (size_t i = 0; i < evals.size(); ++i) {
-        const SteeringSection sec = steering_section(evals[i].first, evals[i].second, temp.string(), cat("steer", i + 1));
+        const SteeringSection sec = steering_section(evals[i].first, evals[i].second, dir, cat("steer", i + 1));
         data d;
         d.set("concept", sec.concept_name);
         d.set("source", sec.source);
         kainjow::mustache::list tables, figures;
-        for (const auto& t : sec.tables) {
-            data td;
-            td.set("suite", t.suite);
-            kainjow::mustache::list columns, rows;
-            for (const auto& c : t.columns) {
-                data cd;
-                cd.set("name", c);
-                columns.push_back(cd);
-            }
-            for (const auto& r : t.rows) {
-                data rd;
-                rd.set("method", r[0]);
-                kainjow::mustache::list cells;
-                for (size_t k = 1; k < r.size(); ++k) {
-                    data cell;
-                    cell.set("text", r[k]);
-                    cells.push_back(cell);
-                }
-                rd.set("cells", cells);
-                rows.push_back(rd);
-            }
-            td.set("columns", columns);
-            td.set("rows", rows);
-            tables.push_back(td);
-        }
+        for (const auto& t : sec.tables) tables.push_back(steering_table_data(t));
         for (size_t f = 0; f < sec.figures.size(); ++f) {
             data fd = figure_data(sec.figures[f]);
             fd.set("caption", sec.captions[f]);
@@ -140,54 +139,85 @@ void report_write(const std::string& out_dir, const nlohmann::json& j, const std
         d.set("figures", figures);
         steering.push_back(d);
     }
-    if (!steering.empty()) page.set("steering", steering);
-    page.set("version", "0.1.0");
+    return steering;
+}
 
-    kainjow::mustache::list rows;
-    int rank = 0;
-    for (const auto& n : neurons) {
-        data row;
-        row.set("rank", std::to_string(++rank));
-        row.set("layer", std::to_string(n.at("layer").get<int>()));
-        row.set("index", std::to_string(n.at("index").get<int>()));
-        row.set("flat", std::to_string(n.value("flat", 0)));
-        row.set("matched", n.value("matched_token", ""));
-        row.set("cosine", fixed(n.value("cosine", 0.0), 3));
-        row.set("purity", fixed(n.value("purity", 0.0), 2));
-        row.set("decision", n.value("decision", n.value("suggested", "undecided")));
-        if (!n.value("reason", "").empty()) row.set("reason", n.value("reason", ""));
-        kainjow::mustache::list cosines, top;
-        const nlohmann::json token_cosines = n.value("cosines", nlohmann::json::object());
-        for (const auto& [token, value] : token_cosines.items()) {
-            data c;
-            c.set("token", token);
-            c.set("value", fixed(value.get<double>(), 3));
-            cosines.push_back(c);
-        }
-        std::string top_text;
-        int shown = 0;
-        for (const auto& t : n.value("top_tokens", nlohmann::json::array())) {
-            const double p = t.value("p", 0.0);
-            data d;
-            d.set("piece", t.value("piece", ""));
-            d.set("p", fixed(p, 3));
-            d.set("width", fixed(std::clamp(p, 0.0, 1.0) * 100.0, 1));
-            d.set("on", t.value("on_concept", false) ? data(true) : data(false));
-            top.push_back(d);
-            if (shown++ < 5) top_text += (top_text.empty() ? "" : "  ") + t.value("piece", "") + " " + fixed(p, 2);
-        }
-        row.set("cosines", cosines);
-        row.set("top", top);
-        row.set("top_text", top_text);
-        rows.push_back(row);
+// A neuron's table row and card.
+data neuron_data(const Listing& l, const Neuron& n, int rank) {
+    data row;
+    row.set("rank", std::to_string(rank));
+    row.set("layer", std::to_string(n.layer));
+    row.set("index", std::to_string(n.index));
+    row.set("flat", std::to_string(n.flat));
+    row.set("matched", n.matched_token);
+    row.set("cosine", fixed(n.cosine, 3));
+    row.set("purity", fixed(n.purity, 2));
+    row.set("decision", verdict_shown(l, n));
+    if (!n.reason.empty()) row.set("reason", n.reason);
+    kainjow::mustache::list cosines, top;
+    for (const auto& [token, value] : n.cosines) {
+        data c;
+        c.set("token", token);
+        c.set("value", fixed(value, 3));
+        cosines.push_back(c);
     }
-    page.set("neurons", rows);
+    std::string top_text;
+    for (size_t j = 0; j < n.top_tokens.size(); ++j) {
+        const TopToken& t = n.top_tokens[j];
+        data d;
+        d.set("piece", t.piece);
+        d.set("p", fixed(t.prob, 3));
+        d.set("width", fixed(std::clamp(double(t.prob), 0.0, 1.0) * 100.0, 1));
+        d.set("on", t.on_concept ? data(true) : data(false));
+        top.push_back(d);
+        if (j < 5) top_text += (top_text.empty() ? "" : "  ") + t.piece + " " + fixed(t.prob, 2);
+    }
+    row.set("cosines", cosines);
+    row.set("top", top);
+    row.set("top_text", top_text);
+    return row;
+}
 
+void render_page(const data& page, const std::string& dir) {
     mustache tmpl{std::string(kReportTemplate)};
     if (!tmpl.is_valid()) fail("report: the page template is invalid: ", tmpl.error_message());
-    write_file_atomic((temp / "index.html").string(), tmpl.render(page));
+    write_file_atomic((fs::path(dir) / "index.html").string(), tmpl.render(page));
+}
 
+void write_report(const std::string& out_dir, const Listing& l, const std::string& path, const std::vector<EvalFile>& evals,
+                  const ReportParams& params) {
+    const fs::path out = fs::absolute(out_dir).lexically_normal();
+    if (fs::exists(out) && !fs::is_empty(out) && !fs::exists(out / "index.html"))
+        fail(out_dir, ": exists and holds something other than a report; choose another --out");
+    AtomicFolder folder(out.string());
+    const std::string dir = folder.path();
+
+    data page;
+    describe_source(page, l, path);
+    const size_t columns = std::min<size_t>(params.heatmap_neurons, l.neurons.size());
+    page.set("histogram", figure_data(layers_figure(l, dir)));
+    page.set("heatmap", figure_data(heatmap_figure(l, dir, columns)));
+    page.set("heatmap_count", std::to_string(columns));
+    const kainjow::mustache::list steering = steering_data(evals, dir);
+    if (!steering.empty()) page.set("steering", steering);
+    page.set("version", "0.1.0");
+    kainjow::mustache::list rows;
+    for (size_t i = 0; i < l.neurons.size(); ++i) rows.push_back(neuron_data(l, l.neurons[i], static_cast<int>(i) + 1));
+    page.set("neurons", rows);
+    render_page(page, dir);
     folder.commit();
+}
+
+}  // namespace
+
+void report_write(const std::string& out_dir, const Candidates& c, const std::string& path, const std::vector<EvalFile>& evals,
+                  const ReportParams& params) {
+    write_report(out_dir, Listing{false, c.model, c.subject, c.neurons, 0}, path, evals, params);
+}
+
+void report_write(const std::string& out_dir, const NeuronSet& s, const std::string& path, const std::vector<EvalFile>& evals,
+                  const ReportParams& params) {
+    write_report(out_dir, Listing{true, s.model, s.subject, s.considered.empty() ? s.neurons : s.considered, s.neurons.size()}, path, evals, params);
 }
 
 }  // namespace interp

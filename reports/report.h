@@ -12,6 +12,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "interp/neuron-set.h"
+
 namespace interp {
 
 struct ReportParams {
@@ -19,12 +21,13 @@ struct ReportParams {
 };
 
 // Writes OUT_DIR/index.html and its figures, atomically (a folder built beside OUT_DIR and renamed
-// into place; an existing report there is replaced, any other non-empty folder refused).
-// `neurons_file` is an interp.candidates/1 or interp.neuron_set/1 JSON read from `path`; `evals`
-// are evaluation results (interp.eval/1, reports/steering.h) with their paths, for the steering
-// section.
+// into place; an existing report there is replaced, any other non-empty folder refused), from
+// candidates or a neuron set read from `path` (interp/neuron-set.h); `evals` are evaluation
+// results (interp.eval/1, reports/steering.h) with their paths, for the steering section.
 using EvalFile = std::pair<nlohmann::json, std::string>;
-void report_write(const std::string& out_dir, const nlohmann::json& neurons_file, const std::string& path,
+void report_write(const std::string& out_dir, const Candidates& candidates, const std::string& path,
+                  const std::vector<EvalFile>& evals = {}, const ReportParams& params = {});
+void report_write(const std::string& out_dir, const NeuronSet& set, const std::string& path,
                   const std::vector<EvalFile>& evals = {}, const ReportParams& params = {});
 
 }  // namespace interp

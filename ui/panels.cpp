@@ -100,17 +100,16 @@ void style_apply() {
 }
 
 Panels::Panels(State& state, const Workspace* ws) : state_(state), ws_(ws) {
-    const auto& subject = state_.candidates_json().value("concept", nlohmann::json::object());
-    concept_name_ = subject.value("name", "");
-    for (const auto& w : subject.value("words", nlohmann::json::array()))
-        concept_tokens_.append(concept_tokens_.empty() ? "" : ",").append(w.get<std::string>());
-    match_k_ = static_cast<int>(state_.candidates_json().value("parameters", nlohmann::json::object()).value("k", 5));
+    const Concept& subject = state_.candidates().subject;
+    concept_name_ = subject.name;
+    for (const auto& w : subject.words) concept_tokens_.append(concept_tokens_.empty() ? "" : ",").append(w);
+    match_k_ = static_cast<int>(std::clamp<int64_t>(state_.candidates().parameters.k, 1, 1000));
     const ViewParams& p = state_.view_params();
     filter_text_ = p.text;
     layer_range_[0] = static_cast<int>(p.layer_min);
     layer_range_[1] = static_cast<int>(std::min<int64_t>(p.layer_max, ws_ ? ws_->checkpoint().config().n_layers - 1 : 1 << 20));
     if (!ws_ && p.layer_max >= (1 << 30)) {
-        for (const Row& r : state_.rows()) layer_range_[1] = std::max(layer_range_[1], static_cast<int>(r.layer));
+        for (const Neuron& r : state_.rows()) layer_range_[1] = std::max(layer_range_[1], static_cast<int>(r.layer));
     }
     show_ = static_cast<int>(p.show);
 }
@@ -173,7 +172,7 @@ void Panels::sync_focus() {
         neighbours_.clear();
         return;
     }
-    const Row& r = state_.rows()[synced_selection_];
+    const Neuron& r = state_.rows()[synced_selection_];
     focus_ = {r.layer, r.index, synced_selection_};
     focus_tokens_.clear();
     reason_buffer_ = r.reason;
@@ -188,8 +187,8 @@ void Panels::apply_decision(Verdict v) {
     }
     state_.decide(focus_.row, v, reason_buffer_);
     if (v == Verdict::undecided) reason_buffer_.clear();
-    const Row& r = state_.rows()[focus_.row];
-    set_status(cat(r.name, ": ", v == Verdict::keep ? "kept" : v == Verdict::reject ? "dropped" : "undecided",
+    const Neuron& r = state_.rows()[focus_.row];
+    set_status(cat(row_name(r), ": ", v == Verdict::keep ? "kept" : v == Verdict::reject ? "dropped" : "undecided",
                    state_.session_path().empty() ? "" : " (autosaved)"));
     if (v == Verdict::reject) focus_reason_ = true;  // say why
 }
@@ -206,7 +205,7 @@ void Panels::save_session() {
 void Panels::do_export() {
     try {
         const auto set = state_.export_set();
-        set_status(cat("exported ", set["neurons"].size(), " neurons to ", state_.export_path()));
+        set_status(cat("exported ", set.neurons.size(), " neurons to ", state_.export_path()));
     } catch (const Error& e) {
         set_status(e.what(), true);
     }
@@ -226,11 +225,10 @@ void Panels::run_match() {
     try {
         MatchParams mp;
         mp.k = std::max(1, match_k_);
-        const nlohmann::json fresh = ws_->match(concept_name_, words, mp);
-        const nlohmann::json& adopted = state_.adopt_match(fresh, state_.candidates_path());
-        json_write_file(state_.candidates_path(), adopted);
+        const Candidates& adopted = state_.adopt_match(ws_->match(concept_name_, words, mp), state_.candidates_path());
+        candidates_write(state_.candidates_path(), adopted);
         synced_selection_ = -2;
-        set_status(cat("matched ", words.size(), " tokens: ", adopted["neurons"].size(), " candidates (written to ",
+        set_status(cat("matched ", words.size(), " tokens: ", adopted.neurons.size(), " candidates (written to ",
                        state_.candidates_path(), ")"));
     } catch (const Error& e) {
         set_status(e.what(), true);
@@ -342,7 +340,7 @@ void Panels::panel_model() {
     ImGui::Text("cache %s: %s neurons, layers %lld-%lld, top-%lld", short_path(cache.path()).c_str(),
                 with_commas(cache.rows()).c_str(), static_cast<long long>(cache.layer_begin()),
                 static_cast<long long>(cache.layer_end() - 1), static_cast<long long>(cache.k()));
-    const bool indexed = std::filesystem::exists(cache.path() + ".index.json");
+    const bool indexed = ws_->search_mode() == "index";
     ImGui::TextColored(indexed ? kAccent : kMuted, "%s", indexed ? "neighbour search: hnswlib index beside the cache"
                                                                  : "neighbour search: exact (interp index build makes an index)");
 }
@@ -372,7 +370,7 @@ void Panels::panel_concept() {
     track("Concept tokens");
     if ((run || enter) && ws_) run_match();
     // The queries of the current candidates, as the tokenizer split them.
-    const auto& queries = state_.candidates_json().value("concept", nlohmann::json::object()).value("queries", nlohmann::json::array());
+    const std::vector<ConceptQuery>& queries = state_.candidates().queries;
     if (queries.empty()) {
         ImGui::TextDisabled("no concept matched yet: name tokens and press Run match (or Enter)");
         return;
@@ -380,9 +378,9 @@ void Panels::panel_concept() {
     ImGui::TextDisabled("queries:");
     for (const auto& q : queries) {
         std::string pieces;
-        for (const auto& p : q.value("pieces", nlohmann::json::array())) pieces.append(pieces.empty() ? "" : "+").append(piece_display(p.get<std::string>()));
+        for (const auto& p : q.pieces) pieces.append(pieces.empty() ? "" : "+").append(piece_display(p));
         ImGui::SameLine();
-        text_mono(pieces, q.value("split", false) ? &kReject : &kAccent);
+        text_mono(pieces, q.split ? &kReject : &kAccent);
     }
 }
 
@@ -465,14 +463,14 @@ void Panels::candidate_table(float height) {
             if (y < top || y + row_h > top + visible) ImGui::SetScrollY(std::max(0.0f, y - visible * 0.4f));
         }
     }
-    const std::vector<Row>& rows = state_.rows();
-    const std::vector<TokenShown>& tokens = state_.tokens();
+    const std::vector<Neuron>& rows = state_.rows();
     ImGuiListClipper clipper;
     clipper.Begin(static_cast<int>(view.size()), row_h);
     while (clipper.Step()) {
         for (int i = clipper.DisplayStart; i < clipper.DisplayEnd; ++i) {
             const int32_t ri = view[i];
-            const Row& r = rows[ri];
+            const Neuron& r = rows[ri];
+            const std::string name = row_name(r);
             ImGui::TableNextRow(0, row_h);
             ImGui::TableSetColumnIndex(0);
             char rank[16];
@@ -480,11 +478,11 @@ void Panels::candidate_table(float height) {
             ImGui::PushID(ri);
             if (ImGui::Selectable(rank, ri == state_.selected(), ImGuiSelectableFlags_SpanAllColumns)) state_.select(ri);
             ImGui::PopID();
-            track(r.name);
+            track(name);
             ImGui::TableSetColumnIndex(1);
-            ImGui::TextColored(verdict_colour(r.verdict), "%s", r.name.c_str());
+            ImGui::TextColored(verdict_colour(r.decision), "%s", name.c_str());
             ImGui::TableSetColumnIndex(2);
-            ImGui::TextColored(verdict_colour(r.verdict), "%s", r.verdict == Verdict::undecided ? "\xe2\x97\x8b" : verdict_label(r.verdict));
+            ImGui::TextColored(verdict_colour(r.decision), "%s", r.decision == Verdict::undecided ? "\xe2\x97\x8b" : verdict_label(r.decision));
             ImGui::TableSetColumnIndex(3);
             text_mono(r.matched_token);
             ImGui::TableSetColumnIndex(4);
@@ -493,8 +491,8 @@ void Panels::candidate_table(float height) {
             ImGui::TextColored(r.suggest_keep ? kKeep : kUndecided, "%.2f", r.purity);
             ImGui::TableSetColumnIndex(6);
             std::string top;
-            for (int64_t j = 0; j < std::min<int64_t>(r.tokens_count, 4); ++j)
-                top += (j ? "  " : "") + piece_display(state_.piece(tokens[r.tokens_begin + j].id));
+            for (size_t j = 0; j < std::min<size_t>(r.top_tokens.size(), 4); ++j)
+                top += (j ? "  " : "") + piece_display(r.top_tokens[j].piece);
             text_mono(top);
         }
     }
@@ -507,12 +505,12 @@ void Panels::panel_detail() {
                                                   : "select a candidate in the list (Up/Down)");
         return;
     }
-    const Row* r = focus_.row >= 0 ? &state_.rows()[focus_.row] : nullptr;
-    const ImVec4 colour = r ? verdict_colour(r->verdict) : kMuted;
+    const Neuron* r = focus_.row >= 0 ? &state_.rows()[focus_.row] : nullptr;
+    const ImVec4 colour = r ? verdict_colour(r->decision) : kMuted;
     ImGui::TextColored(colour, "L%lld:%lld", static_cast<long long>(focus_.layer), static_cast<long long>(focus_.index));
     ImGui::SameLine();
     if (r) {
-        ImGui::TextColored(colour, "%s", verdict_label(r->verdict));
+        ImGui::TextColored(colour, "%s", verdict_label(r->decision));
         ImGui::SameLine();
         ImGui::TextDisabled("flat %lld   nearest to", static_cast<long long>(r->flat));
         ImGui::SameLine();
@@ -547,10 +545,10 @@ void Panels::panel_detail() {
         const bool entered = ImGui::InputTextWithHint("##reason", "why (Enter stores it)", &reason_buffer_, ImGuiInputTextFlags_EnterReturnsTrue);
         track("Reason");
         if (entered || ImGui::IsItemDeactivatedAfterEdit()) {
-            if (r->verdict == Verdict::undecided) set_status("decide first (K keep, D drop); the reason is used then");
+            if (r->decision == Verdict::undecided) set_status("decide first (K keep, D drop); the reason is used then");
             else {
                 state_.set_reason(focus_.row, reason_buffer_);
-                set_status(cat(r->name, ": reason stored"));
+                set_status(cat(row_name(*r), ": reason stored"));
             }
         }
     }
@@ -567,10 +565,7 @@ void Panels::panel_detail() {
     };
     std::vector<Shown> shown;
     if (r) {
-        for (int64_t j = 0; j < r->tokens_count; ++j) {
-            const TokenShown& t = state_.tokens()[r->tokens_begin + j];
-            shown.push_back({state_.piece(t.id), t.prob, t.on_concept});
-        }
+        for (const TopToken& t : r->top_tokens) shown.push_back({t.piece, t.prob, t.on_concept});
     } else {
         for (const auto& t : focus_tokens_) shown.push_back({t.piece, t.prob, false});
     }
@@ -621,7 +616,7 @@ void Panels::hit_list(const char* prefix, const std::vector<NeuronHit>& hits) {
         const std::string name = cat("L", h.layer, ":", h.index);
         ImGui::PushID(prefix);
         ImGui::PushID(static_cast<int>(i));
-        const ImVec4 colour = row >= 0 ? verdict_colour(state_.rows()[row].verdict) : kMuted;
+        const ImVec4 colour = row >= 0 ? verdict_colour(state_.rows()[row].decision) : kMuted;
         ImGui::PushStyleColor(ImGuiCol_Text, colour);
         const bool clicked = ImGui::Selectable(name.c_str(), false, 0, ImVec2(90, 0));
         ImGui::PopStyleColor();

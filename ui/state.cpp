@@ -12,8 +12,6 @@ namespace interp::ui {
 
 namespace {
 
-const char* verdict_name(Verdict v) { return v == Verdict::keep ? "keep" : v == Verdict::reject ? "reject" : "undecided"; }
-
 const char* sort_name(SortKey k) {
     switch (k) {
         case SortKey::layer: return "layer";
@@ -70,92 +68,43 @@ std::string piece_display(const std::string& piece) {
     return piece_escape_controls(out);  // the remaining control bytes as \xNN
 }
 
-void State::set_candidates(const nlohmann::json& cand, const std::string& path) {
-    check_neuron_file(cand, path, "interp.candidates/1");
-    std::vector<Row> rows;
-    std::vector<TokenShown> tokens;
-    std::vector<std::string> pieces;
-    for (size_t i = 0; i < cand["neurons"].size(); ++i) {
-        const auto& n = cand["neurons"][i];
-        const std::string where = cat(path, ": neurons[", i, "]");
-        Row r;
-        r.layer = json_get_int(n, "layer", where);
-        r.index = json_get_int(n, "index", where);
-        r.flat = n.value("flat", int64_t(-1));
-        r.name = cat("L", r.layer, ":", r.index);
-        r.matched_token = n.value("matched_token", "");
-        r.cosine = static_cast<float>(json_get_number(n, "cosine", where));
-        r.purity = static_cast<float>(n.value("purity", 0.0));
-        r.suggest_keep = n.value("suggested", "") == "keep";
-        const nlohmann::json cosines = n.value("cosines", nlohmann::json::object());
-        for (const auto& [key, value] : cosines.items())
-            if (value.is_number()) r.cosines.emplace_back(key, value.get<float>());
-        r.tokens_begin = static_cast<int64_t>(tokens.size());
-        for (const auto& t : n.value("top_tokens", nlohmann::json::array())) {
-            TokenShown s;
-            s.id = t.value("id", 0);
-            s.prob = t.value("p", 0.0f);
-            s.on_concept = t.value("on_concept", false);
-            if (s.id < 0 || s.id >= (1 << 24)) fail(where, ": top token id ", s.id, " is out of range");
-            if (static_cast<size_t>(s.id) >= pieces.size()) pieces.resize(s.id + 1);
-            if (pieces[s.id].empty()) pieces[s.id] = t.value("piece", "");
-            tokens.push_back(s);
-        }
-        r.tokens_count = static_cast<int64_t>(tokens.size()) - r.tokens_begin;
-        rows.push_back(std::move(r));
-    }
-    candidates_ = cand;
+std::string row_name(const Neuron& n) { return "L" + neuron_name(n.layer, n.index); }
+
+void State::set_candidates(Candidates cand, const std::string& path) {
     candidates_path_ = path;
-    fingerprint_ = cand["model"]["fingerprint"].get<std::string>();
-    install(std::move(rows), std::move(tokens), std::move(pieces));
+    install(std::move(cand));
 }
 
-void State::set_rows(std::vector<Row> rows, std::vector<TokenShown> tokens, std::vector<std::string> pieces,
-                     const std::string& fingerprint) {
-    candidates_ = {{"schema", "interp.candidates/1"}, {"model", {{"fingerprint", fingerprint}}}, {"neurons", nlohmann::json::array()}};
-    fingerprint_ = fingerprint;
-    install(std::move(rows), std::move(tokens), std::move(pieces));
-}
-
-void State::install(std::vector<Row> rows, std::vector<TokenShown> tokens, std::vector<std::string> pieces) {
-    for (Row& r : rows) {  // decisions on neurons that stay carry over
-        const int64_t old = find(r.layer, r.index);
-        if (old < 0) continue;
-        r.verdict = rows_[old].verdict;
-        r.reason = rows_[old].reason;
-        r.time = rows_[old].time;
+void State::install(Candidates cand) {
+    std::vector<std::string> times(cand.neurons.size());
+    for (size_t i = 0; i < cand.neurons.size(); ++i) {  // decisions on neurons that stay carry over
+        Neuron& n = cand.neurons[i];
+        const int64_t old = find(n.layer, n.index);
+        n.decision = old < 0 ? Verdict::undecided : candidates_.neurons[old].decision;
+        n.reason = old < 0 ? "" : candidates_.neurons[old].reason;
+        if (old >= 0) times[i] = decided_at_[old];
     }
-    const std::string selected = selected_ >= 0 ? rows_[selected_].name : "";
-    rows_ = std::move(rows);
+    const std::string selected = selected_ >= 0 ? row_name(rows()[selected_]) : "";
+    candidates_ = std::move(cand);
+    decided_at_ = std::move(times);
     by_neuron_.clear();
-    for (size_t i = 0; i < rows_.size(); ++i) by_neuron_[rows_[i].layer << 32 | rows_[i].index] = static_cast<int64_t>(i);
-    tokens_ = std::move(tokens);
-    pieces_ = std::move(pieces);
+    for (size_t i = 0; i < rows().size(); ++i) by_neuron_[rows()[i].layer << 32 | rows()[i].index] = static_cast<int64_t>(i);
     selected_ = find_name(selected);
-    if (selected_ < 0 && !rows_.empty()) selected_ = 0;
+    if (selected_ < 0 && !rows().empty()) selected_ = 0;
     refresh_view();
 }
 
-const nlohmann::json& State::adopt_match(nlohmann::json fresh, const std::string& path) {
-    if (fresh.contains("neurons") && fresh["neurons"].is_array()) {
-        for (const Row& r : rows_) {
-            if (r.verdict == Verdict::undecided) continue;
-            bool present = false;
-            for (const auto& n : fresh["neurons"]) present = present || (n["layer"] == r.layer && n["index"] == r.index);
-            if (present) continue;
-            for (const auto& n : candidates_["neurons"])
-                if (n["layer"] == r.layer && n["index"] == r.index) fresh["neurons"].push_back(n);
-        }
+const Candidates& State::adopt_match(Candidates fresh, const std::string& path) {
+    for (const Neuron& n : rows()) {
+        if (n.decision == Verdict::undecided) continue;
+        const bool present = std::any_of(fresh.neurons.begin(), fresh.neurons.end(),
+                                         [&](const Neuron& f) { return f.layer == n.layer && f.index == n.index; });
+        if (!present) fresh.neurons.push_back(n);
     }
-    set_candidates(fresh, path);
+    set_candidates(std::move(fresh), path);
     unexported_ = unexported_ || count(Verdict::keep) + count(Verdict::reject) > 0;
     autosave();
     return candidates_;
-}
-
-const std::string& State::piece(int32_t id) const {
-    static const std::string none;
-    return id >= 0 && static_cast<size_t>(id) < pieces_.size() ? pieces_[id] : none;
 }
 
 int64_t State::find(int64_t layer, int64_t index) const {
@@ -173,30 +122,30 @@ int64_t State::find_name(const std::string& name) const {
 }
 
 void State::decide(int64_t row, Verdict v, const std::string& reason) {
-    if (row < 0 || row >= static_cast<int64_t>(rows_.size())) return;
-    Row& r = rows_[row];
-    if (r.verdict == v && r.reason == reason) return;
-    r.verdict = v;
-    r.reason = v == Verdict::undecided ? "" : reason;
-    r.time = now_iso8601();
+    if (row < 0 || row >= static_cast<int64_t>(rows().size())) return;
+    Neuron& n = candidates_.neurons[row];
+    if (n.decision == v && n.reason == reason) return;
+    n.decision = v;
+    n.reason = v == Verdict::undecided ? "" : reason;
+    decided_at_[row] = now_iso8601();
     unexported_ = true;
     if (params_.show != Show::all || params_.sort == SortKey::decision) refresh_view();
     autosave();
 }
 
 void State::set_reason(int64_t row, const std::string& reason) {
-    if (row < 0 || row >= static_cast<int64_t>(rows_.size()) || rows_[row].verdict == Verdict::undecided) return;
-    decide(row, rows_[row].verdict, reason);
+    if (row < 0 || row >= static_cast<int64_t>(rows().size()) || rows()[row].decision == Verdict::undecided) return;
+    decide(row, rows()[row].decision, reason);
 }
 
 int64_t State::count(Verdict v) const {
-    return std::count_if(rows_.begin(), rows_.end(), [&](const Row& r) { return r.verdict == v; });
+    return std::count_if(rows().begin(), rows().end(), [&](const Neuron& n) { return n.decision == v; });
 }
 
 std::vector<Decision> State::decisions() const {
     std::vector<Decision> out;
-    for (const Row& r : rows_)
-        if (r.verdict != Verdict::undecided) out.push_back({r.layer, r.index, r.verdict == Verdict::keep, r.reason});
+    for (const Neuron& n : rows())
+        if (n.decision != Verdict::undecided) out.push_back({n.layer, n.index, n.decision == Verdict::keep, n.reason});
     return out;
 }
 
@@ -207,28 +156,27 @@ void State::set_view(const ViewParams& p) {
 
 void State::refresh_view() {
     view_.clear();
-    view_.reserve(rows_.size());
-    for (size_t i = 0; i < rows_.size(); ++i) {
-        const Row& r = rows_[i];
+    view_.reserve(rows().size());
+    for (size_t i = 0; i < rows().size(); ++i) {
+        const Neuron& r = rows()[i];
         if (r.layer < params_.layer_min || r.layer > params_.layer_max) continue;
-        if (params_.show == Show::undecided && r.verdict != Verdict::undecided) continue;
-        if (params_.show == Show::kept && r.verdict != Verdict::keep) continue;
-        if (params_.show == Show::rejected && r.verdict != Verdict::reject) continue;
+        if (params_.show == Show::undecided && r.decision != Verdict::undecided) continue;
+        if (params_.show == Show::kept && r.decision != Verdict::keep) continue;
+        if (params_.show == Show::rejected && r.decision != Verdict::reject) continue;
         if (!params_.text.empty()) {
-            bool hit = contains_text(r.name, params_.text) || contains_text(r.matched_token, params_.text);
-            for (int64_t j = 0; j < r.tokens_count && !hit; ++j)
-                hit = contains_text(piece(tokens_[r.tokens_begin + j].id), params_.text);
+            bool hit = contains_text(row_name(r), params_.text) || contains_text(r.matched_token, params_.text);
+            for (size_t j = 0; j < r.top_tokens.size() && !hit; ++j) hit = contains_text(r.top_tokens[j].piece, params_.text);
             if (!hit) continue;
         }
         view_.push_back(static_cast<int32_t>(i));
     }
     auto key = [&](int32_t i) -> double {
-        const Row& r = rows_[i];
+        const Neuron& r = rows()[i];
         switch (params_.sort) {
             case SortKey::layer: return static_cast<double>(r.layer) * 1e7 + r.index;
             case SortKey::cosine: return r.cosine;
             case SortKey::purity: return r.purity;
-            case SortKey::decision: return static_cast<double>(r.verdict);
+            case SortKey::decision: return static_cast<double>(r.decision);
             default: return i;
         }
     };
@@ -239,7 +187,7 @@ void State::refresh_view() {
     });
 }
 
-void State::select(int64_t row) { selected_ = row >= 0 && row < static_cast<int64_t>(rows_.size()) ? row : -1; }
+void State::select(int64_t row) { selected_ = row >= 0 && row < static_cast<int64_t>(rows().size()) ? row : -1; }
 
 int64_t State::selected_position() const {
     auto it = std::find(view_.begin(), view_.end(), static_cast<int32_t>(selected_));
@@ -258,7 +206,7 @@ void State::select_next_undecided() {
     const int64_t at = selected_position();
     for (size_t step = 1; step <= view_.size(); ++step) {
         const size_t p = (static_cast<size_t>(std::max<int64_t>(at, 0)) + step) % view_.size();
-        if (rows_[view_[p]].verdict == Verdict::undecided) {
+        if (rows()[view_[p]].decision == Verdict::undecided) {
             selected_ = view_[p];
             return;
         }
@@ -267,18 +215,20 @@ void State::select_next_undecided() {
 
 nlohmann::ordered_json State::session_json() const {
     nlohmann::ordered_json decisions = nlohmann::ordered_json::array();
-    for (const Row& r : rows_)
-        if (r.verdict != Verdict::undecided)
-            decisions.push_back({{"layer", r.layer}, {"index", r.index}, {"decision", verdict_name(r.verdict)},
-                                 {"reason", r.reason}, {"time", r.time}});
+    for (size_t i = 0; i < rows().size(); ++i) {
+        const Neuron& n = rows()[i];
+        if (n.decision != Verdict::undecided)
+            decisions.push_back({{"layer", n.layer}, {"index", n.index}, {"decision", verdict_name(n.decision)},
+                                 {"reason", n.reason}, {"time", decided_at_[i]}});
+    }
     const ViewParams& p = params_;
     return {{"schema", "interp.ui_session/1"},
-            {"model", {{"fingerprint", fingerprint_}}},
+            {"model", {{"fingerprint", fingerprint()}}},
             {"candidates", candidates_path_},
             {"export", export_path_},
             {"decisions", decisions},
             {"unexported_changes", unexported_},
-            {"ui", {{"selected", selected_ >= 0 ? rows_[selected_].name : ""},
+            {"ui", {{"selected", selected_ >= 0 ? row_name(rows()[selected_]) : ""},
                     {"sort", sort_name(p.sort)},
                     {"descending", p.descending},
                     {"filter", p.text},
@@ -299,12 +249,13 @@ void State::session_load(const std::string& path) {
         fail(path, ": not a workbench session (schema must be \"interp.ui_session/1\")");
     if (!j.contains("model")) fail(path, ": 'model' is missing");
     const std::string fingerprint = json_get_string(j["model"], "fingerprint", path + ": model");
-    if (fingerprint != fingerprint_)
+    if (fingerprint != this->fingerprint())
         fail(path, ": session made for another model (fingerprint ", fingerprint, "; the candidates ", candidates_path_,
-             " are for ", fingerprint_, ")");
+             " are for ", this->fingerprint(), ")");
     if (!j.contains("decisions") || !j["decisions"].is_array()) fail(path, ": no 'decisions' list");
-    std::vector<Row> rows = rows_;
-    for (Row& r : rows) r.verdict = Verdict::undecided, r.reason.clear(), r.time.clear();
+    std::vector<Neuron> rows = this->rows();
+    std::vector<std::string> times(rows.size());
+    for (Neuron& r : rows) r.decision = Verdict::undecided, r.reason.clear();
     for (size_t i = 0; i < j["decisions"].size(); ++i) {
         const auto& d = j["decisions"][i];
         const std::string where = cat(path, ": decisions[", i, "]");
@@ -313,9 +264,9 @@ void State::session_load(const std::string& path) {
         if (verdict != "keep" && verdict != "reject") fail(where, ": decision '", verdict, "' must be \"keep\" or \"reject\"");
         const int64_t row = find(layer, index);
         if (row < 0) fail(where, ": neuron L", layer, ":", index, " is not among the candidates in ", candidates_path_);
-        rows[row].verdict = verdict == "keep" ? Verdict::keep : Verdict::reject;
+        rows[row].decision = verdict == "keep" ? Verdict::keep : Verdict::reject;
         rows[row].reason = d.contains("reason") ? json_get_string(d, "reason", where) : "";
-        rows[row].time = d.value("time", "");
+        times[row] = d.contains("time") ? json_get_string(d, "time", where) : "";
     }
     ViewParams p;
     int64_t selected = selected_;
@@ -334,21 +285,22 @@ void State::session_load(const std::string& path) {
         const int64_t row = find_name(u.value("selected", ""));
         if (row >= 0) selected = row;
     }
-    rows_ = std::move(rows);
+    candidates_.neurons = std::move(rows);
+    decided_at_ = std::move(times);
     unexported_ = j.value("unexported_changes", false);
     if (export_path_.empty()) export_path_ = j.value("export", "");
     selected_ = selected;
     set_view(p);
 }
 
-nlohmann::ordered_json State::export_set() {
+NeuronSet State::export_set() {
     if (export_path_.empty()) fail("export: no export path (give --out)");
-    if (count(Verdict::undecided) == static_cast<int64_t>(rows_.size()) && !filter_params.automatic)
+    if (count(Verdict::undecided) == static_cast<int64_t>(rows().size()) && !filter_params.automatic)
         fail("export: nothing decided yet (keep or drop a candidate, or tick 'auto-decide the rest')");
     FilterParams fp = filter_params;
     fp.decisions_path = session_path_;
-    const nlohmann::ordered_json set = filter_candidates(candidates_, candidates_path_, decisions(), fp);
-    json_write_file(export_path_, set);
+    const NeuronSet set = filter_candidates(candidates_, candidates_path_, decisions(), fp);
+    neuron_set_write(export_path_, set);
     unexported_ = false;
     autosave();
     return set;

@@ -7,8 +7,8 @@
 //    "decisions": [{"layer", "index", "decision": "keep"|"reject", "reason", "time"}],   (candidate order)
 //    "unexported_changes": bool, "ui": {"selected": "L9:117", "sort", "descending", "filter", "layers": [a, b], "show"}}
 // Every change of a decision rewrites it atomically (autosave). A session made for another model
-// is refused. The exported neuron set is interp::filter_candidates over the candidates JSON with
-// these decisions: byte for byte what `interp filter --decisions` writes for the same decisions.
+// is refused. The exported neuron set is interp::filter_candidates over the candidates with these
+// decisions: byte for byte what `interp filter --decisions` writes for the same decisions.
 #pragma once
 
 #include <cstdint>
@@ -18,32 +18,12 @@
 
 #include <nlohmann/json.hpp>
 
-#include "interp/neuron-set.h"
+#include "interp/filter.h"
 
 namespace interp::ui {
 
-enum class Verdict : int8_t { undecided, keep, reject };
-
-struct TokenShown {
-    int32_t id = 0;
-    float prob = 0;
-    bool on_concept = false;
-};
-
-// One candidate, as the list and the detail panel show it.
-struct Row {
-    int64_t layer = 0, index = 0, flat = 0;
-    std::string name;           // "L9:117"
-    std::string matched_token;  // the concept word it is nearest to
-    float cosine = 0, purity = 0;
-    bool suggest_keep = false;
-    std::vector<std::pair<std::string, float>> cosines;  // per concept query
-    int64_t tokens_begin = 0, tokens_count = 0;           // into State::tokens
-    // The person's decision.
-    Verdict verdict = Verdict::undecided;
-    std::string reason;
-    std::string time;  // ISO 8601 UTC of the last change
-};
+// A candidate's name in the list: "L9:117".
+std::string row_name(const Neuron& n);
 
 enum class SortKey : int { rank, layer, cosine, purity, decision };
 enum class Show : int { all, undecided, kept, rejected };
@@ -58,25 +38,21 @@ struct ViewParams {
 
 class State {
 public:
-    // Candidates from an interp.candidates/1 JSON (checked); `path` names it in errors and the session.
-    // Decisions already taken on neurons that are among the new candidates carry over.
-    void set_candidates(const nlohmann::json& candidates, const std::string& path);
+    // The candidates to curate (read with interp::candidates_read); `path` names them in the
+    // session and the export. Decisions already taken on neurons that are among the new
+    // candidates carry over; the candidates' own decision fields are ignored.
+    void set_candidates(Candidates candidates, const std::string& path);
     // A fresh match replaces the candidates: neurons decided before that the new match lacks are
-    // appended to it (with their old entries), so that no decision is lost. Returns the JSON adopted.
-    const nlohmann::json& adopt_match(nlohmann::json fresh, const std::string& path);
-    // Candidates built in memory (the benchmark's 7B-shaped list of every neuron): rows with their
-    // tokens (Row::tokens_begin/count index `tokens`), the pieces by token id, the model's
-    // fingerprint. There is no candidates JSON behind them, so there is nothing to export.
-    void set_rows(std::vector<Row> rows, std::vector<TokenShown> tokens, std::vector<std::string> pieces,
-                  const std::string& fingerprint);
-    const nlohmann::json& candidates_json() const { return candidates_; }
+    // appended to it (with their old entries), so that no decision is lost. Returns the candidates adopted.
+    const Candidates& adopt_match(Candidates fresh, const std::string& path);
+    const Candidates& candidates() const { return candidates_; }
     const std::string& candidates_path() const { return candidates_path_; }
-    const std::string& fingerprint() const { return fingerprint_; }
+    const std::string& fingerprint() const { return candidates_.model.fingerprint; }
 
-    const std::vector<Row>& rows() const { return rows_; }
-    const std::vector<TokenShown>& tokens() const { return tokens_; }
-    // The piece of a token id as the candidates file spells it ("" when unknown).
-    const std::string& piece(int32_t id) const;
+    // The candidates, each with the person's decision (Neuron::decision, reason).
+    const std::vector<Neuron>& rows() const { return candidates_.neurons; }
+    // When a row's decision last changed (ISO 8601 UTC; "" if never).
+    const std::string& decided_at(int64_t row) const { return decided_at_[row]; }
     // The row of a neuron, or -1 when it is not a candidate.
     int64_t find(int64_t layer, int64_t index) const;
     // "L9:117" or "9:117" -> row, or -1.
@@ -114,19 +90,17 @@ public:
 
     // Export: writes the neuron set atomically to `export_path()` and clears the stale mark.
     // Throws Error (nothing decided, ...). Returns the set.
-    nlohmann::ordered_json export_set();
+    NeuronSet export_set();
     void set_export_path(const std::string& path) { export_path_ = path; }
     const std::string& export_path() const { return export_path_; }
     FilterParams filter_params;  // keep (10), automatic (decide the undecided by purity)
 
 private:
-    void install(std::vector<Row> rows, std::vector<TokenShown> tokens, std::vector<std::string> pieces);
+    void install(Candidates candidates);
     void autosave();
-    nlohmann::json candidates_;
-    std::string candidates_path_, fingerprint_, session_path_, export_path_;
-    std::vector<Row> rows_;
-    std::vector<TokenShown> tokens_;
-    std::vector<std::string> pieces_;  // by token id, for ids seen in the candidates
+    Candidates candidates_;
+    std::string candidates_path_, session_path_, export_path_;
+    std::vector<std::string> decided_at_;              // by row
     std::unordered_map<int64_t, int64_t> by_neuron_;  // (layer << 32 | index) -> row
     std::vector<int32_t> view_;
     ViewParams params_;

@@ -49,14 +49,13 @@ void workbench_run(const WorkbenchOptions& o) {
     const std::string candidates =
         !o.candidates.empty() ? o.candidates : (fs::path(o.cache).parent_path() / "candidates.json").string();
     if (!o.candidates.empty() || fs::exists(candidates)) {
-        const nlohmann::json j = json_read_file(candidates);
-        check_neuron_file(j, candidates, "interp.candidates/1");
-        check_neurons_fit(j, candidates, ws.checkpoint());
-        state.set_candidates(j, candidates);
+        Candidates c = candidates_read(candidates);
+        neurons_check_fit(c.model, c.neurons, candidates, model_info(ws.checkpoint()));
+        state.set_candidates(std::move(c), candidates);
     } else {  // nothing matched yet: start from an empty list for this model
-        state.set_candidates({{"schema", "interp.candidates/1"}, {"model", {{"fingerprint", ws.checkpoint().fingerprint()}}},
-                              {"neurons", nlohmann::json::array()}},
-                             candidates);
+        Candidates none;
+        none.model = model_info(ws.checkpoint());
+        state.set_candidates(std::move(none), candidates);
     }
     if (!o.out.empty()) state.set_export_path(o.out);
     const std::string session = o.session.empty() ? default_session_path(candidates) : o.session;

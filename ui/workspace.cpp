@@ -1,43 +1,16 @@
 #include "ui/workspace.h"
 
-#include <filesystem>
-#include <optional>
-
 #include "core/error.h"
-#include "embeddings/neuron-index.h"
-#include "interp/neuron-set.h"
 
 namespace interp::ui {
 
 struct Workspace::Impl {
     Checkpoint ck;
     ProjectionCache cache;
-    TokenEmbeddings e;
-    MixtureRows m;
-    // Loaded on first use; `tried` so that a missing or stale index is looked for once.
-    mutable std::optional<NeuronIndex> index;
-    mutable bool tried = false;
+    std::unique_ptr<NeuronSearch> search;
 
-    Impl(const std::string& model, const std::string& cache_path) : ck(model), cache(cache_path) {
-        cache.check_model(ck);
-        e = token_embeddings(ck);
-        m = cache.mixture();
-    }
-
-    const NeuronIndex* find_index() const {
-        if (!tried) {
-            tried = true;
-            const std::string prefix = cache.path() + ".index";
-            if (std::filesystem::exists(prefix + ".json")) {
-                try {
-                    index = NeuronIndex::load(prefix, cache.identity());
-                } catch (const Error& err) {
-                    warn(cat(err.what(), " (using exact search)"));
-                }
-            }
-        }
-        return index ? &*index : nullptr;
-    }
+    Impl(const std::string& model, const std::string& cache_path)
+        : ck(model), cache(cache_path), search(search_open(SearchChoice::index_if_built, cache, ck)) {}
 
     int64_t row(int64_t layer, int64_t i) const { return (layer - cache.layer_begin()) * cache.d_ff() + i; }
 
@@ -57,7 +30,7 @@ Workspace::~Workspace() = default;
 
 const Checkpoint& Workspace::checkpoint() const { return impl_->ck; }
 const ProjectionCache& Workspace::cache() const { return impl_->cache; }
-std::string Workspace::search_mode() const { return impl_->find_index() ? "index" : "exact"; }
+std::string Workspace::search_mode() const { return impl_->search->kind(); }
 
 bool Workspace::in_cache(int64_t layer, int64_t index) const {
     const ProjectionCache& c = impl_->cache;
@@ -79,33 +52,22 @@ std::vector<NeuronHit> Workspace::neighbours(int64_t layer, int64_t index, int64
     if (!in_cache(layer, index)) return {};
     const Impl& w = *impl_;
     const int64_t r = w.row(layer, index);
-    if (const NeuronIndex* idx = w.find_index()) return w.hits(idx->search(w.m, token_mixture_of_row(w.m, r), k + 1), r, k);
-    std::vector<float> q(w.e.dim);
-    mixture_vector(w.m, w.e, r, q.data());
-    return w.hits(exact_search(w.m, w.e, q.data(), k + 1, 0), r, k);
+    return w.hits(w.search->nearest(token_mixture_of_row(w.cache.mixture(), r), k + 1), r, k);
 }
 
 std::vector<NeuronHit> Workspace::token_search(const std::string& word, int64_t k) const {
     const Impl& w = *impl_;
     const std::vector<ConceptQuery> queries = concept_queries(concept_from_words(word), w.ck);
-    const ConceptQuery& q = queries.front();
-    if (const NeuronIndex* idx = w.find_index()) {
-        TokenMixture mix;
-        for (int64_t id : q.ids) mix.ids.push_back(static_cast<int32_t>(id));
-        mix.weights.assign(mix.ids.size(), 1.0f / mix.ids.size());
-        return w.hits(idx->search(w.m, mix, k), -1, k);
-    }
-    return w.hits(exact_search(w.m, w.e, q.embedding.data(), k, 0), -1, k);
+    return w.hits(w.search->nearest(query_mixture(queries.front()), k), -1, k);
 }
 
-nlohmann::ordered_json Workspace::match(const std::string& name, const std::vector<std::string>& words,
-                                        const MatchParams& params) const {
+Candidates Workspace::match(const std::string& name, const std::vector<std::string>& words, const MatchParams& params) const {
     Concept c;
     c.name = name.empty() ? "tokens" : name;
     c.words = words;
     c.source = "interp ui";
     if (c.words.empty()) fail("match: give at least one token");
-    return candidates_json(match_concept(impl_->cache, impl_->ck, c, params), impl_->ck, impl_->cache);
+    return candidates_of(match_concept(impl_->cache, impl_->ck, *impl_->search, c, params), impl_->ck, impl_->cache);
 }
 
 }  // namespace interp::ui

@@ -2,16 +2,15 @@
 // the panels ask of them — a neuron's top tokens, its nearest neighbours, the neurons that promote
 // a token, a concept matched afresh. Each query runs once when the person asks (a button, Enter,
 // a new selection) and its answer is kept by the caller; nothing here runs per frame.
-// Nearest-neuron queries use the hnswlib index beside the cache (CACHE.index.*, from
-// `interp index build`) when there is one for this cache, and exact search otherwise.
+// Nearest-neuron queries and matches ask one search, chosen when the workspace opens: the hnswlib
+// index beside the cache (CACHE.index.*, from `interp index build`) when there is one for this
+// cache, and exact search otherwise.
 #pragma once
 
 #include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "interp/match.h"
 
@@ -36,7 +35,7 @@ public:
 
     const Checkpoint& checkpoint() const;
     const ProjectionCache& cache() const;
-    // "index" or "exact": how nearest-neuron queries are answered (loads the index on first use).
+    // "index" or "exact": how nearest-neuron queries are answered.
     std::string search_mode() const;
 
     bool in_cache(int64_t layer, int64_t index) const;
@@ -46,9 +45,9 @@ public:
     // The k neurons whose semantic embeddings are nearest to a word's token embedding ("which
     // neurons promote `lift`?"). Throws Error when the vocabulary lacks the word.
     std::vector<NeuronHit> token_search(const std::string& word, int64_t k) const;
-    // Matches an ad-hoc concept over the whole cache (exact search) and returns candidates JSON
-    // (interp.candidates/1), as `interp match --tokens` would write it.
-    nlohmann::ordered_json match(const std::string& name, const std::vector<std::string>& words, const MatchParams& params) const;
+    // Matches an ad-hoc concept over the whole cache with the workspace's search and returns the
+    // candidates, as `interp match --tokens` would write them.
+    Candidates match(const std::string& name, const std::vector<std::string>& words, const MatchParams& params) const;
 
 private:
     struct Impl;

@@ -4,25 +4,24 @@
 
 #include "cli/commands.h"
 #include "core/error.h"
-#include "core/json-file.h"
-#include "interp/neuron-set.h"
+#include "interp/filter.h"
+#include "interp/match.h"
 
 namespace interp::cli {
 
-void print_neuron_rows(const nlohmann::json& neurons, bool with_decision);  // match.cpp
+void print_neuron_rows(const std::vector<Neuron>& neurons, bool with_decision);  // match.cpp
 
 namespace {
 
-void print_set(const nlohmann::json& set, const std::string& path) {
-    const auto& subject = set["concept"];
+void print_set(const NeuronSet& set, const std::string& path) {
     std::printf("neuron set %s: concept %s, %zu neurons (of %zu candidates considered)\n", path.c_str(),
-                subject.value("name", "?").c_str(), set["neurons"].size(), set.value("considered", nlohmann::json::array()).size());
-    std::printf("model %s (%s)\n\n", set["model"].value("dir", "?").c_str(), set["model"].value("fingerprint", "?").c_str());
-    print_neuron_rows(set["neurons"], true);
+                set.subject.name.empty() ? "?" : set.subject.name.c_str(), set.neurons.size(), set.considered.size());
+    std::printf("model %s (%s)\n\n", set.model.dir.empty() ? "?" : set.model.dir.c_str(), set.model.fingerprint.c_str());
+    print_neuron_rows(set.neurons, true);
     int people = 0, rejected = 0;
-    for (const auto& c : set.value("considered", nlohmann::json::array())) {
-        people += c.value("decided_by", "") == "person";
-        rejected += c.value("decision", "") == "reject";
+    for (const Neuron& c : set.considered) {
+        people += c.decided_by == "person";
+        rejected += c.decision == Verdict::reject;
     }
     std::printf("\n%d decisions by a person, %d candidates rejected\n", people, rejected);
 }
@@ -46,12 +45,12 @@ void add_filter_command(CLI::App& app) {
     cmd->add_option("-o,--out", o.out, "Neuron set to write (interp.neuron_set/1 JSON)")->required();
     cmd->add_flag("-q,--quiet", o.quiet, "Print nothing but errors");
     cmd->callback([] {
-        const nlohmann::json candidates = json_read_file(o.candidates);
+        const Candidates candidates = candidates_read(o.candidates);
         std::vector<Decision> decisions;
         if (!o.decisions.empty()) decisions = decisions_load(o.decisions);
         o.params.decisions_path = o.decisions;
-        const nlohmann::ordered_json set = filter_candidates(candidates, o.candidates, decisions, o.params);
-        json_write_file(o.out, set);
+        const NeuronSet set = filter_candidates(candidates, o.candidates, decisions, o.params);
+        neuron_set_write(o.out, set);
         if (!o.quiet) print_set(set, o.out);
     });
 
@@ -62,9 +61,8 @@ void add_filter_command(CLI::App& app) {
     show->add_option("SET", set_path, "Neuron set file")->required();
     show->add_option("--model", model, "Check the set against this checkpoint (fingerprint and shape)");
     show->callback([] {
-        const nlohmann::json set = json_read_file(set_path);
-        check_neuron_file(set, set_path, "interp.neuron_set/1");
-        if (!model.empty()) check_neurons_fit(set, set_path, Checkpoint(model));
+        const NeuronSet set = neuron_set_read(set_path);
+        if (!model.empty()) neurons_check_fit(set.model, set.neurons, set_path, model_info(Checkpoint(model)));
         print_set(set, set_path);
     });
 }

@@ -10,7 +10,7 @@
 #include "core/error.h"
 #include "core/json-file.h"
 #include "core/safetensors.h"
-#include "interp/neuron-set.h"
+#include "interp/match.h"
 #include "model/engine.h"
 
 namespace interp::cli {
@@ -74,13 +74,12 @@ void add_forward_command(CLI::App& app) {
         Engine engine(ck, o.threads);
         EngineState state = engine.new_state();
         if (!o.set.empty()) {
-            const nlohmann::json set = json_read_file(o.set);
-            check_neuron_file(set, o.set, "interp.neuron_set/1");
-            check_neurons_fit(set, o.set, ck);
+            const NeuronSet set = neuron_set_read(o.set);
+            neurons_check_fit(set.model, set.neurons, o.set, model_info(ck));
             state.hook.mode = o.mode == "add" ? HookMode::add : o.mode == "scale" ? HookMode::scale : HookMode::replace;
-            for (const auto& n : set["neurons"]) {
-                state.hook.layers.push_back(n["layer"].get<int64_t>());
-                state.hook.neurons.push_back(n["index"].get<int64_t>());
+            for (const Neuron& n : set.neurons) {
+                state.hook.layers.push_back(n.layer);
+                state.hook.neurons.push_back(n.index);
                 state.hook.alpha.push_back(o.alpha);
             }
             state.hook.record = o.record;

@@ -1,41 +1,39 @@
 // interp match: candidate neurons for a concept (interp/match.h), printed as a table with a
 // per-layer histogram and written as interp.candidates/1 JSON.
+#include <algorithm>
 #include <cstdio>
 #include <map>
 
 #include "cli/commands.h"
 #include "cli/table.h"
 #include "core/error.h"
-#include "core/json-file.h"
-#include "interp/neuron-set.h"
+#include "interp/match.h"
 
 namespace interp::cli {
 
-void print_neuron_rows(const nlohmann::json& neurons, bool with_decision) {
+void print_neuron_rows(const std::vector<Neuron>& neurons, bool with_decision) {
     std::printf("%4s %5s %7s  %s %7s %6s  %-8s %s\n", "rank", "layer", "neuron", pad("token", 10).c_str(), "cosine",
                 "purity", with_decision ? "decision" : "suggest", "top tokens (probability)");
     int rank = 0;
-    for (const auto& n : neurons) {
+    for (const Neuron& n : neurons) {
         std::string tokens;
-        int shown = 0;
-        for (const auto& t : n["top_tokens"]) {
-            if (shown++ == 5) break;
+        for (size_t j = 0; j < std::min<size_t>(5, n.top_tokens.size()); ++j) {
             char p[16];
-            std::snprintf(p, sizeof p, "%.2f", t["p"].get<double>());
-            tokens += (tokens.empty() ? "" : "  ") + visible_piece(t["piece"].get<std::string>()) + " " + p;
+            std::snprintf(p, sizeof p, "%.2f", n.top_tokens[j].prob);
+            tokens += (tokens.empty() ? "" : "  ") + visible_piece(n.top_tokens[j].piece) + " " + p;
         }
-        const std::string verdict = with_decision ? n.value("decision", "") : n.value("suggested", "");
-        std::printf("%4d %5lld %7lld  %s %7.3f %6.2f  %-8s %s\n", ++rank, n["layer"].get<long long>(),
-                    n["index"].get<long long>(), pad(n["matched_token"].get<std::string>(), 10).c_str(),
-                    n["cosine"].get<double>(), n["purity"].get<double>(), verdict.c_str(), tokens.c_str());
+        const char* verdict = with_decision ? verdict_name(n.decision) : n.suggest_keep ? "keep" : "reject";
+        std::printf("%4d %5lld %7lld  %s %7.3f %6.2f  %-8s %s\n", ++rank, static_cast<long long>(n.layer),
+                    static_cast<long long>(n.index), pad(n.matched_token, 10).c_str(), n.cosine, n.purity, verdict,
+                    tokens.c_str());
     }
 }
 
 namespace {
 
-void print_histogram(const nlohmann::json& neurons) {
+void print_histogram(const std::vector<Neuron>& neurons) {
     std::map<int64_t, int> counts;
-    for (const auto& n : neurons) ++counts[n["layer"].get<int64_t>()];
+    for (const Neuron& n : neurons) ++counts[n.layer];
     int most = 0;
     for (const auto& [layer, count] : counts) most = std::max(most, count);
     std::printf("\ncandidates per layer\n");
@@ -52,7 +50,7 @@ void add_match_command(CLI::App& app) {
     struct Options {
         std::string cache, model, concept_name, concept_file, tokens, out;
         MatchParams params;
-        bool quiet = false;
+        bool quiet = false, index = false;
     };
     static Options o;
     cmd->add_option("--cache", o.cache, "Projection cache (from interp project)")->required();
@@ -70,6 +68,7 @@ void add_match_command(CLI::App& app) {
         ->capture_default_str();
     cmd->add_option("--keep-cosine", o.params.keep_cosine, "...and this cosine or more")->capture_default_str();
     cmd->add_option("--threads", o.params.threads, "Threads (default: every core)");
+    cmd->add_flag("--index", o.index, "Search with the hnswlib index beside the cache (interp index build) when there is one");
     cmd->add_option("-o,--out", o.out, "Write the candidates here (interp.candidates/1 JSON)");
     cmd->add_flag("-q,--quiet", o.quiet, "Print nothing but errors");
     cmd->callback([] {
@@ -80,9 +79,9 @@ void add_match_command(CLI::App& app) {
                                                           : concept_from_words(o.tokens);
         Checkpoint ck(o.model);
         ProjectionCache cache(o.cache);
-        const MatchResult m = match_concept(cache, ck, subject, o.params);
-        const nlohmann::ordered_json j = candidates_json(m, ck, cache);
-        if (!o.out.empty()) json_write_file(o.out, j);
+        const auto search = search_open(o.index ? SearchChoice::index_if_built : SearchChoice::exact, cache, ck, o.params.threads);
+        const MatchResult m = match_concept(cache, ck, *search, subject, o.params);
+        if (!o.out.empty()) candidates_write(o.out, candidates_of(m, ck, cache));
         if (o.quiet) return;
         std::printf("concept %s (%s): %zu queries\n", subject.name.c_str(), subject.source.c_str(), m.queries.size());
         for (const auto& q : m.queries) {
@@ -91,11 +90,11 @@ void add_match_command(CLI::App& app) {
             std::printf("  %s %s%s\n", pad(q.word, 10).c_str(), pieces.c_str(),
                         q.split ? "   (split: the query is the mean of these pieces' embeddings)" : "");
         }
-        std::printf("\n%zu candidates: the %lld nearest neurons per query by exact cosine, over %lld neurons of layers %lld-%lld\n",
-                    m.candidates.size(), static_cast<long long>(o.params.k), static_cast<long long>(cache.rows()),
+        std::printf("\n%zu candidates: the %lld nearest neurons per query by cosine (%s search), over %lld neurons of layers %lld-%lld\n",
+                    m.candidates.size(), static_cast<long long>(o.params.k), m.search.c_str(), static_cast<long long>(cache.rows()),
                     static_cast<long long>(cache.layer_begin()), static_cast<long long>(cache.layer_end() - 1));
-        print_neuron_rows(j["neurons"], false);
-        print_histogram(j["neurons"]);
+        print_neuron_rows(m.candidates, false);
+        print_histogram(m.candidates);
         if (!o.out.empty()) std::printf("\nwrote %s\n", o.out.c_str());
     });
 }

@@ -4,8 +4,7 @@
 #include "cli/commands.h"
 #include "core/error.h"
 #include "core/json-file.h"
-#include "interp/neuron-set.h"
-#include "interp/projection-cache.h"
+#include "interp/match.h"
 #include "reports/report.h"
 
 namespace interp::cli {
@@ -25,15 +24,20 @@ void add_report_command(CLI::App& app) {
     cmd->add_option("-o,--out", o.out, "Folder to write (index.html and *.png)")->required();
     cmd->callback([] {
         if (o.candidates.empty() && o.set.empty()) fail("report: give --candidates or --set");
-        const std::string path = o.set.empty() ? o.candidates : o.set;
-        const nlohmann::json j = json_read_file(path);
-        check_neuron_file(j, path, o.set.empty() ? "interp.candidates/1" : "interp.neuron_set/1");
         Checkpoint ck(o.model);
-        check_neurons_fit(j, path, ck);
         if (!o.cache.empty()) ProjectionCache(o.cache).check_model(ck);
         std::vector<EvalFile> evals;
         for (const auto& e : o.evals) evals.emplace_back(json_read_file(e), e);
-        report_write(o.out, j, path, evals);
+        if (!o.set.empty()) {
+            const NeuronSet set = neuron_set_read(o.set);
+            neurons_check_fit(set.model, set.considered, o.set, model_info(ck));
+            neurons_check_fit(set.model, set.neurons, o.set, model_info(ck));
+            report_write(o.out, set, o.set, evals);
+        } else {
+            const Candidates candidates = candidates_read(o.candidates);
+            neurons_check_fit(candidates.model, candidates.neurons, o.candidates, model_info(ck));
+            report_write(o.out, candidates, o.candidates, evals);
+        }
         std::printf("wrote %s/index.html\n", o.out.c_str());
     });
 }

@@ -10,19 +10,36 @@
 
 namespace interp {
 
-nlohmann::json json_read_file(const std::string& path) {
+namespace {
+
+std::string file_text(const std::string& path) {
     std::ifstream in(path, std::ios::binary);
     if (!in) fail(path, ": cannot open: ", std::strerror(errno));
     std::stringstream buffer;
     buffer << in.rdbuf();
+    return buffer.str();
+}
+
+template <typename Json>
+Json parse_named(const std::string& text, const std::string& path) {
     try {
-        return nlohmann::json::parse(buffer.str());
+        return Json::parse(text);
     } catch (const nlohmann::json::exception& e) {
         std::string what = e.what();
         auto pos = what.find("] ");
         fail(path, ": not valid JSON: ", pos == std::string::npos ? what : what.substr(pos + 2));
     }
 }
+
+}  // namespace
+
+nlohmann::json json_read_file(const std::string& path) { return parse_named<nlohmann::json>(file_text(path), path); }
+
+nlohmann::ordered_json json_parse_ordered(const std::string& text, const std::string& path) {
+    return parse_named<nlohmann::ordered_json>(text, path);
+}
+
+nlohmann::ordered_json json_read_file_ordered(const std::string& path) { return json_parse_ordered(file_text(path), path); }
 
 void json_write_file(const std::string& path, const nlohmann::ordered_json& value) {
     write_file_atomic(path, value.dump(2) + "\n");

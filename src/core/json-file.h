@@ -9,6 +9,10 @@ namespace interp {
 
 // Reads and parses `path`; throws Error "path: not valid JSON: ..." or "path: cannot open: ...".
 nlohmann::json json_read_file(const std::string& path);
+// The same, keeping the objects' key order (files whose key order carries meaning); and the
+// parse of text already in memory, with errors naming `path`.
+nlohmann::ordered_json json_read_file_ordered(const std::string& path);
+nlohmann::ordered_json json_parse_ordered(const std::string& text, const std::string& path);
 
 // Writes `value` pretty-printed (2-space indent, trailing newline), atomically.
 void json_write_file(const std::string& path, const nlohmann::ordered_json& value);

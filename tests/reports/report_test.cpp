@@ -13,7 +13,8 @@ using nlohmann::json;
 namespace {
 
 // A candidates file written by hand, with token pieces that need escaping.
-json fixture() {
+nlohmann::ordered_json fixture_json() {
+    using json = nlohmann::ordered_json;
     json neurons = json::array();
     const char* pieces[] = {"<b>bold</b>", "&amp;", "\"quoted\"", "it's", "\xc3\xa9t\xc3\xa9\xe2\x96\x81"};
     for (int i = 0; i < 12; ++i) {
@@ -30,6 +31,8 @@ json fixture() {
             {"concept", {{"name", "motion"}, {"words", {"up", "down"}}}},
             {"neurons", neurons}};
 }
+
+Candidates fixture() { return candidates_from_json(fixture_json(), "c.json"); }
 
 // Evaluation results written by hand in the interp.eval/1 schema: height steering, two suites, four
 // methods, three episodes each, 80 control steps of 0.05 s.
@@ -132,9 +135,10 @@ TEST_CASE("report: the folder appears whole, replaces an older report, and never
     CHECK(test::error_of([&] { report_write((dir / "mine").string(), fixture(), "c.json", {}); })
               .find("exists and holds something other than a report") != std::string::npos);
     CHECK(test::read_file(dir / "mine" / "notes.txt") == "keep me");
-    json bad = fixture();
+    nlohmann::ordered_json bad = fixture_json();
     bad["schema"] = "interp.something/1";
-    CHECK(test::error_of([&] { report_write((dir / "x").string(), bad, "c.json"); }).find("c.json: schema") == 0);
+    CHECK(test::error_of([&] { report_write((dir / "x").string(), candidates_from_json(bad, "c.json"), "c.json"); })
+              .find("c.json: schema 'interp.something/1', expected 'interp.candidates/1'") == 0);
     CHECK_FALSE(test::fs::exists(dir / "x"));
 }
 

@@ -13,7 +13,8 @@ using nlohmann::json;
 namespace {
 
 // Five candidates of model "fp:a" in cosine order, as interp match writes them.
-json candidates() {
+nlohmann::ordered_json candidates_json() {
+    using json = nlohmann::ordered_json;
     json neurons = json::array();
     const struct {
         int layer, index;
@@ -33,6 +34,8 @@ json candidates() {
                            {"top_tokens", {{{"id", 7 + rank}, {"piece", r.top}, {"p", 0.5}, {"on_concept", true}}}}});
     return {{"schema", "interp.candidates/1"}, {"model", {{"fingerprint", "fp:a"}}}, {"neurons", neurons}};
 }
+
+Candidates candidates() { return candidates_from_json(candidates_json(), "c.json"); }
 
 std::vector<int32_t> view_of(const State& s) { return s.view(); }
 
@@ -130,9 +133,9 @@ TEST_CASE("ui state: the session round-trips decisions and view — autosave on 
     State r;
     r.set_candidates(candidates(), "c.json");
     r.session_load(session);
-    CHECK(r.rows()[2].verdict == Verdict::keep);
+    CHECK(r.rows()[2].decision == Verdict::keep);
     CHECK(r.rows()[2].reason == "pure");
-    CHECK(r.rows()[3].verdict == Verdict::reject);
+    CHECK(r.rows()[3].decision == Verdict::reject);
     CHECK(r.count(Verdict::undecided) == 3);
     CHECK(r.selected() == 3);
     CHECK(r.view_params().sort == SortKey::purity);
@@ -140,8 +143,8 @@ TEST_CASE("ui state: the session round-trips decisions and view — autosave on 
     CHECK(r.view_params().text == "o");
     CHECK(r.unexported_changes());
 
-    json other = candidates();
-    other["model"]["fingerprint"] = "fp:b";
+    Candidates other = candidates();
+    other.model.fingerprint = "fp:b";
     State o;
     o.set_candidates(other, "other.json");
     const std::string err = test::error_of([&] { o.session_load(session); });
@@ -171,10 +174,9 @@ TEST_CASE("ui state: malformed sessions and candidates give one line naming the 
           "L1:2 is not among the candidates");
     check(R"({"schema": "interp.ui_session/1", "model": {"fingerprint": "fp:a"}, "decisions": [], "ui": {"sort": "colour"}})",
           "ui.sort: unknown value 'colour'");
-    json c = candidates();
+    nlohmann::ordered_json c = candidates_json();
     c["neurons"][1].erase("cosine");
-    const std::string err = test::error_of([&] { State t; t.set_candidates(c, "cand.json"); });
-    CHECK(err.find("cand.json: neurons[1]") == 0);
+    CHECK(test::error_of([&] { candidates_from_json(c, "cand.json"); }) == "cand.json: neurons[1].cosine: missing");
 }
 
 TEST_CASE("ui state: a fresh match keeps every decision — pieces show their whitespace") {
@@ -182,12 +184,12 @@ TEST_CASE("ui state: a fresh match keeps every decision — pieces show their wh
     s.set_candidates(candidates(), "c.json");
     s.decide(1, Verdict::reject, "colours");
     s.decide(2, Verdict::keep, "");
-    json fresh = candidates();
-    fresh["neurons"].erase(1);  // 4:3 is not in the new match, 12:610 is
+    Candidates fresh = candidates();
+    fresh.neurons.erase(fresh.neurons.begin() + 1);  // 4:3 is not in the new match, 12:610 is
     s.adopt_match(fresh, "c.json");
     REQUIRE(s.rows().size() == 5);
-    CHECK(s.rows()[s.find(12, 610)].verdict == Verdict::keep);
-    CHECK(s.rows()[s.find(4, 3)].verdict == Verdict::reject);
+    CHECK(s.rows()[s.find(12, 610)].decision == Verdict::keep);
+    CHECK(s.rows()[s.find(4, 3)].decision == Verdict::reject);
     CHECK(s.rows()[s.find(4, 3)].reason == "colours");
 
     CHECK(piece_display("\xe2\x96\x81up") == "\xc2\xb7up");
