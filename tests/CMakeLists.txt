@@ -19,10 +19,12 @@ add_executable(interp_tests
   interp/projection_test.cpp
   interp/projection-cache_test.cpp
   interp/match_test.cpp
+  interp/neuron-set_test.cpp
   embeddings/mixture-search_test.cpp
   embeddings/neuron-index_test.cpp
   cli/index_test.cpp
   cli/forward_test.cpp
+  cli/neuron-files_test.cpp
   reports/report_test.cpp
   cli/inspect_test.cpp
   cli/synth_test.cpp
