@@ -22,6 +22,7 @@ add_executable(interp_tests
   interp/neuron-set_test.cpp
   embeddings/mixture-search_test.cpp
   embeddings/neuron-index_test.cpp
+  embeddings/recall_test.cpp
   cli/index_test.cpp
   cli/forward_test.cpp
   cli/neuron-files_test.cpp

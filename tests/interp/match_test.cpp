@@ -151,3 +151,38 @@ TEST_CASE("match: a word the tokenizer splits is queried by the mean of its piec
     REQUIRE_MESSAGE(r.status == 0, r.err);
     CHECK(r.out.find("split: the query is the mean of these pieces' embeddings") != std::string::npos);
 }
+
+TEST_CASE("match --index: the hnswlib index beside the cache returns the planted neurons exact search returns") {
+    MotionFixture f;
+    const std::string args = "match --cache " + test::quote(f.cache.string()) + " --model " + test::quote(f.model.string()) +
+                             " --concept motion --out ";
+    const auto exact_path = f.dir / "exact.json", index_path = f.dir / "index.json", fallback_path = f.dir / "fallback.json";
+    auto r = test::run_interp(args + test::quote(fallback_path.string()) + " --index");  // no index yet: exact search
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(r.out.find("(exact search)") != std::string::npos);
+    REQUIRE(test::run_interp("index build --cache " + test::quote(f.cache.string()) + " --model " + test::quote(f.model.string()) +
+                             " --sketch-dim 32").status == 0);
+    r = test::run_interp(args + test::quote(exact_path.string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(r.out.find("(exact search)") != std::string::npos);
+    r = test::run_interp(args + test::quote(index_path.string()) + " --index");
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(r.out.find("(index search)") != std::string::npos);
+
+    const json exact = json_read_file(exact_path.string()), index = json_read_file(index_path.string());
+    CHECK(exact["parameters"]["search"] == "exact");
+    CHECK(index["parameters"]["search"] == "index");
+    const std::vector<std::pair<int, int>> planted = {{4, 10}, {5, 20}, {6, 30}, {6, 31}, {7, 40}, {7, 127}, {3, 50}, {5, 60}};
+    for (const auto& [layer, index_in_layer] : planted) {
+        CAPTURE(layer);
+        CAPTURE(index_in_layer);
+        CHECK(has(exact["neurons"], layer, index_in_layer));
+        CHECK(has(index["neurons"], layer, index_in_layer));
+    }
+    // The planted neurons lead both lists, in the same order and with the same (exact) cosines.
+    for (size_t i = 0; i < 6; ++i) {
+        CHECK(exact["neurons"][i]["layer"] == index["neurons"][i]["layer"]);
+        CHECK(exact["neurons"][i]["index"] == index["neurons"][i]["index"]);
+        CHECK(exact["neurons"][i]["cosine"] == index["neurons"][i]["cosine"]);
+    }
+}
