@@ -50,3 +50,6 @@ doctest_discover_tests(interp_tests)
 add_test(NAME fuzz.safetensors
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh ${CMAKE_BINARY_DIR}/fuzz 30)
 set_tests_properties(fuzz.safetensors PROPERTIES TIMEOUT 600)
+add_test(NAME fuzz.neuron_files
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh ${CMAKE_BINARY_DIR}/fuzz-neuron-files 30 neuron-files)
+set_tests_properties(fuzz.neuron_files PROPERTIES TIMEOUT 600)

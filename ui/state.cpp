@@ -33,6 +33,14 @@ E parse_name(const std::string& value, std::initializer_list<E> values, const ch
     fail(where, ": unknown value '", value, "'");
 }
 
+// Optional session fields: the fallback when absent, an Error naming `where` when of the wrong type.
+std::string text_or(const nlohmann::json& obj, const char* key, const std::string& fallback, const std::string& where) {
+    return obj.contains(key) ? json_get_string(obj, key, where) : fallback;
+}
+bool flag_or(const nlohmann::json& obj, const char* key, bool fallback, const std::string& where) {
+    return obj.contains(key) ? json_get_bool(obj, key, where) : fallback;
+}
+
 bool contains_text(const std::string& haystack, const std::string& needle) {
     return std::search(haystack.begin(), haystack.end(), needle.begin(), needle.end(),
                        [](char a, char b) { return std::tolower(static_cast<unsigned char>(a)) == std::tolower(static_cast<unsigned char>(b)); }) !=
@@ -108,6 +116,7 @@ const Candidates& State::adopt_match(Candidates fresh, const std::string& path) 
 }
 
 int64_t State::find(int64_t layer, int64_t index) const {
+    if (layer < 0 || index < 0 || layer > INT32_MAX || index > INT32_MAX) return -1;  // none is a candidate
     auto it = by_neuron_.find(layer << 32 | index);
     return it == by_neuron_.end() ? -1 : it->second;
 }
@@ -273,22 +282,26 @@ void State::session_load(const std::string& path) {
     if (j.contains("ui") && j["ui"].is_object()) {
         const auto& u = j["ui"];
         const std::string where = path + ": ui";
-        p.sort = parse_name(u.value("sort", "rank"), {SortKey::rank, SortKey::layer, SortKey::cosine, SortKey::purity, SortKey::decision},
+        p.sort = parse_name(text_or(u, "sort", "rank", where), {SortKey::rank, SortKey::layer, SortKey::cosine, SortKey::purity, SortKey::decision},
                             sort_name, where + ".sort");
-        p.show = parse_name(u.value("show", "all"), {Show::all, Show::undecided, Show::kept, Show::rejected}, show_name, where + ".show");
-        p.descending = u.value("descending", false);
-        p.text = u.value("filter", "");
-        if (u.contains("layers") && u["layers"].is_array() && u["layers"].size() == 2) {
-            p.layer_min = u["layers"][0].get<int64_t>();
-            p.layer_max = u["layers"][1].get<int64_t>();
+        p.show = parse_name(text_or(u, "show", "all", where), {Show::all, Show::undecided, Show::kept, Show::rejected}, show_name, where + ".show");
+        p.descending = flag_or(u, "descending", false, where);
+        p.text = text_or(u, "filter", "", where);
+        if (u.contains("layers")) {
+            const auto& l = u["layers"];
+            if (!l.is_array() || l.size() != 2 || !l[0].is_number_integer() || !l[1].is_number_integer())
+                fail(where, ".layers: expected [first, last] (two integers)");
+            p.layer_min = l[0].get<int64_t>();
+            p.layer_max = l[1].get<int64_t>();
         }
-        const int64_t row = find_name(u.value("selected", ""));
+        const int64_t row = find_name(text_or(u, "selected", "", where));
         if (row >= 0) selected = row;
     }
     candidates_.neurons = std::move(rows);
     decided_at_ = std::move(times);
-    unexported_ = j.value("unexported_changes", false);
-    if (export_path_.empty()) export_path_ = j.value("export", "");
+    unexported_ = flag_or(j, "unexported_changes", false, path);
+    const std::string exported = text_or(j, "export", "", path);
+    if (export_path_.empty()) export_path_ = exported;
     selected_ = selected;
     set_view(p);
 }

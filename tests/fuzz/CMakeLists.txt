@@ -17,3 +17,15 @@ target_include_directories(safetensors_fuzz PRIVATE ${src})
 target_link_libraries(safetensors_fuzz PRIVATE nlohmann_json::nlohmann_json)
 target_compile_options(safetensors_fuzz PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all)
 target_link_options(safetensors_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+
+# The candidates and neuron-set reader (interp/neuron-set.cpp) and the JSON parse before it.
+add_executable(neuron-files_fuzz
+  neuron-files_fuzz.cpp
+  ${src}/../interp/neuron-set.cpp
+  ${src}/core/json-file.cpp
+  ${src}/core/error.cpp
+  ${src}/core/atomic-file.cpp)
+target_include_directories(neuron-files_fuzz PRIVATE ${src} ${src}/..)
+target_link_libraries(neuron-files_fuzz PRIVATE nlohmann_json::nlohmann_json)
+target_compile_options(neuron-files_fuzz PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all)
+target_link_options(neuron-files_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)

@@ -174,6 +174,14 @@ TEST_CASE("ui state: malformed sessions and candidates give one line naming the 
           "L1:2 is not among the candidates");
     check(R"({"schema": "interp.ui_session/1", "model": {"fingerprint": "fp:a"}, "decisions": [], "ui": {"sort": "colour"}})",
           "ui.sort: unknown value 'colour'");
+    check(R"({"schema": "interp.ui_session/1", "model": {"fingerprint": "fp:a"}, "decisions": [], "ui": {"sort": 3}})",
+          "ui: 'sort' must be a string");
+    check(R"({"schema": "interp.ui_session/1", "model": {"fingerprint": "fp:a"}, "decisions": [], "ui": {"layers": [1, "x"]}})",
+          "ui.layers: expected [first, last]");
+    check(R"({"schema": "interp.ui_session/1", "model": {"fingerprint": "fp:a"}, "decisions": [], "unexported_changes": 1})",
+          "'unexported_changes' must be true or false");
+    check(R"({"schema": "interp.ui_session/1", "model": {"fingerprint": "fp:a"}, "decisions": [{"layer": 9, "index": 117, "decision": "keep", "time": 5}]})",
+          "decisions[0]: 'time' must be a string");
     nlohmann::ordered_json c = candidates_json();
     c["neurons"][1].erase("cosine");
     CHECK(test::error_of([&] { candidates_from_json(c, "cand.json"); }) == "cand.json: neurons[1].cosine: missing");
