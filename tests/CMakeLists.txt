@@ -53,3 +53,6 @@ set_tests_properties(fuzz.safetensors PROPERTIES TIMEOUT 600)
 add_test(NAME fuzz.neuron_files
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh ${CMAKE_BINARY_DIR}/fuzz-neuron-files 30 neuron-files)
 set_tests_properties(fuzz.neuron_files PROPERTIES TIMEOUT 600)
+add_test(NAME fuzz.ui_session
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh ${CMAKE_BINARY_DIR}/fuzz-ui-session 30 ui-session)
+set_tests_properties(fuzz.ui_session PROPERTIES TIMEOUT 600)

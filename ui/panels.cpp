@@ -7,7 +7,6 @@
 #include <imgui.h>
 #include <imgui_stdlib.h>
 
-#include "core/json-file.h"
 #include "core/error.h"
 #include "ui/backend.h"
 

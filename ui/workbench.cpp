@@ -5,7 +5,6 @@
 #include <imgui.h>
 
 #include "core/error.h"
-#include "core/json-file.h"
 #include "core/png.h"
 #include "ui/backend.h"
 #include "ui/panels.h"

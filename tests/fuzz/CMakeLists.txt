@@ -29,3 +29,20 @@ target_include_directories(neuron-files_fuzz PRIVATE ${src} ${src}/..)
 target_link_libraries(neuron-files_fuzz PRIVATE nlohmann_json::nlohmann_json)
 target_compile_options(neuron-files_fuzz PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all)
 target_link_options(neuron-files_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+
+# The workbench's session reader (ui/state.cpp) over a fixed candidates list.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SENTENCEPIECE REQUIRED IMPORTED_TARGET sentencepiece)
+add_executable(ui-session_fuzz
+  ui-session_fuzz.cpp
+  ${src}/../ui/state.cpp
+  ${src}/../interp/filter.cpp
+  ${src}/../interp/neuron-set.cpp
+  ${src}/model/tokenizer.cpp
+  ${src}/core/json-file.cpp
+  ${src}/core/error.cpp
+  ${src}/core/atomic-file.cpp)
+target_include_directories(ui-session_fuzz PRIVATE ${src} ${src}/..)
+target_link_libraries(ui-session_fuzz PRIVATE nlohmann_json::nlohmann_json PkgConfig::SENTENCEPIECE)
+target_compile_options(ui-session_fuzz PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all)
+target_link_options(ui-session_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
