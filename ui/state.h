@@ -51,8 +51,6 @@ public:
 
     // The candidates, each with the person's decision (Neuron::decision, reason).
     const std::vector<Neuron>& rows() const { return candidates_.neurons; }
-    // When a row's decision last changed (ISO 8601 UTC; "" if never).
-    const std::string& decided_at(int64_t row) const { return decided_at_[row]; }
     // The row of a neuron, or -1 when it is not a candidate.
     int64_t find(int64_t layer, int64_t index) const;
     // "L9:117" or "9:117" -> row, or -1.
@@ -100,7 +98,7 @@ private:
     void autosave();
     Candidates candidates_;
     std::string candidates_path_, session_path_, export_path_;
-    std::vector<std::string> decided_at_;              // by row
+    std::vector<std::string> decided_at_;             // by row: ISO 8601 UTC of the last change, "" if never
     std::unordered_map<int64_t, int64_t> by_neuron_;  // (layer << 32 | index) -> row
     std::vector<int32_t> view_;
     ViewParams params_;
