@@ -22,10 +22,13 @@ add_executable(interp_tests
   interp/projection_test.cpp
   interp/projection-cache_test.cpp
   interp/match_test.cpp
+  interp/neuron-set_test.cpp
   embeddings/mixture-search_test.cpp
   embeddings/neuron-index_test.cpp
+  embeddings/recall_test.cpp
   cli/index_test.cpp
   cli/forward_test.cpp
+  cli/neuron-files_test.cpp
   reports/report_test.cpp
   cli/inspect_test.cpp
   cli/synth_test.cpp
@@ -54,3 +57,9 @@ doctest_discover_tests(interp_tests)
 add_test(NAME fuzz.safetensors
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh ${CMAKE_BINARY_DIR}/fuzz 30)
 set_tests_properties(fuzz.safetensors PROPERTIES TIMEOUT 600)
+add_test(NAME fuzz.neuron_files
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh ${CMAKE_BINARY_DIR}/fuzz-neuron-files 30 neuron-files)
+set_tests_properties(fuzz.neuron_files PROPERTIES TIMEOUT 600)
+add_test(NAME fuzz.ui_session
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh ${CMAKE_BINARY_DIR}/fuzz-ui-session 30 ui-session)
+set_tests_properties(fuzz.ui_session PROPERTIES TIMEOUT 600)

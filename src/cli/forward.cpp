@@ -9,7 +9,7 @@
 #include "core/error.h"
 #include "core/json-file.h"
 #include "core/safetensors.h"
-#include "interp/neuron-set.h"
+#include "interp/match.h"
 #include "model/engine.h"
 #include "model/ffn-hook.h"
 #include "model/generate.h"
@@ -50,11 +50,10 @@ void add_forward_command(CLI::App& app) {
         Engine engine(ck, o.threads);
         EngineState state = engine.new_state();
         if (!o.set.empty()) {
-            const nlohmann::json set = json_read_file(o.set);
-            check_neuron_file(set, o.set, "interp.neuron_set/1");
-            check_neurons_fit(set, o.set, ck);
+            const NeuronSet set = neuron_set_read(o.set);
+            neurons_check_fit(set.model, set.neurons, o.set, model_info(ck));
             std::vector<NeuronId> neurons;
-            for (const auto& n : set["neurons"]) neurons.push_back({n["layer"].get<int64_t>(), n["index"].get<int64_t>()});
+            for (const Neuron& n : set.neurons) neurons.push_back({n.layer, n.index});
             state.hook = ffn_hook_make(neurons, *hook_mode_from_name(o.mode), o.alpha, o.record);
         }
         const std::vector<float> logits = engine.forward(state, tokens);
