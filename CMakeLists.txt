@@ -106,6 +106,13 @@ add_library(interp_sim STATIC
 target_link_libraries(interp_sim PUBLIC interp_core mujoco::mujoco PRIVATE Eigen3::Eigen PkgConfig::OSMESA)
 target_compile_definitions(interp_sim PRIVATE INTERP_SIM_DIR="${CMAKE_CURRENT_SOURCE_DIR}/src/sim")
 
+# src/policy: the embedded VLA's training core: operations with hand-written backward passes, the
+# trainable LLaMA with its observation projector, AdamW, HF-layout checkpoints (core, model).
+add_library(interp_policy STATIC
+  src/policy/ops.cpp
+  src/policy/network.cpp)
+target_link_libraries(interp_policy PUBLIC interp_core interp_model PRIVATE ${BLAS_LIBRARIES} Threads::Threads)
+
 # ui/: the Dear ImGui workbench (core, interp, embeddings). Dear ImGui 1.86 from libimgui-dev, whose
 # static library carries the GLFW, OpenGL2 and OpenGL3 backends; OSMesa before GL on the link line
 # so that the headless renderer's GL calls reach OSMesa.

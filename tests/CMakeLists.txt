@@ -33,8 +33,11 @@ add_executable(interp_tests
   sim/camera_test.cpp
   ui/state_test.cpp
   ui/script_test.cpp
-  ui/workbench_test.cpp)
-target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports interp_sim interp_ui PkgConfig::STB doctest::doctest)
+  ui/workbench_test.cpp
+  policy/gradcheck.cpp
+  policy/ops_test.cpp)
+target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports interp_sim interp_ui interp_policy PkgConfig::STB
+  doctest::doctest)
 target_include_directories(interp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(interp_tests PRIVATE
   INTERP_BINARY="$<TARGET_FILE:interp>"
