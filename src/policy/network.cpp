@@ -4,8 +4,6 @@
 #include <cmath>
 #include <random>
 
-#include <cblas.h>
-
 #include "core/error.h"
 #include "policy/ops.h"
 
@@ -92,10 +90,10 @@ void zero(std::vector<T>& v) {
 // Linear-GELU-Linear on n observation rows (already in T); keeps the hidden layer before and after GELU.
 template <typename T>
 void projector_forward(const Tensors<const T>& W, const NetworkConfig& c, const T* obs, int64_t n, T* pre, T* hidden,
-                       T* out) {
-    linear_forward<T>(pre, obs, W.fc1_w, W.fc1_b, n, c.obs_dim, c.projector_hidden);
+                       T* out, int threads) {
+    linear_forward<T>(pre, obs, W.fc1_w, W.fc1_b, n, c.obs_dim, c.projector_hidden, threads);
     gelu_forward<T>(hidden, pre, n * c.projector_hidden);
-    linear_forward<T>(out, hidden, W.fc2_w, W.fc2_b, n, c.projector_hidden, c.d_model);
+    linear_forward<T>(out, hidden, W.fc2_w, W.fc2_b, n, c.projector_hidden, c.d_model, threads);
 }
 
 // Normal deviates from a generator whose sequence the C++ standard fixes (Box-Muller on
@@ -234,7 +232,7 @@ std::vector<T> Network<T>::project(const float* observations, int64_t n) const {
     const auto W = tensors_in<const T>(params_.data(), tensors_, config_);
     std::vector<T> obs(observations, observations + n * config_.obs_dim);
     std::vector<T> pre(n * config_.projector_hidden), hidden(pre.size()), out(n * config_.d_model);
-    projector_forward<T>(W, config_, obs.data(), n, pre.data(), hidden.data(), out.data());
+    projector_forward<T>(W, config_, obs.data(), n, pre.data(), hidden.data(), out.data(), 1);
     return out;
 }
 
@@ -263,7 +261,6 @@ double Network<T>::forward(const Batch& batch, int threads) {
             fail("policy batch: sequence ", r / T_, " position ", t, ": target ", target, " outside [-1, ", c.vocab, ")");
     }
 
-    openblas_set_num_threads(threads);
     Activations& a = *acts_;
     a.resize(c, B, T_);
     a.ids = batch.tokens;
@@ -278,7 +275,7 @@ double Network<T>::forward(const Batch& batch, int threads) {
     embedding_forward<T>(x, a.ids.data(), W.embed, rows, d);
     if (P > 0) {
         std::copy(batch.observations.begin(), batch.observations.end(), a.obs.begin());
-        projector_forward<T>(W, c, a.obs.data(), B * P, a.pre1.data(), a.hidden1.data(), a.prefix.data());
+        projector_forward<T>(W, c, a.obs.data(), B * P, a.pre1.data(), a.hidden1.data(), a.prefix.data(), threads);
         for (int64_t b = 0; b < B; ++b)
             std::copy(a.prefix.begin() + b * P * d, a.prefix.begin() + (b + 1) * P * d, x + (b * T_ + 1) * d);
     }
@@ -287,24 +284,24 @@ double Network<T>::forward(const Batch& batch, int threads) {
         const auto& w = W.layers[l];
         T* next = l + 1 < c.n_layers ? a.layers[l + 1].x.data() : a.x_final.data();
         rmsnorm_forward<T>(L.h1.data(), L.rstd1.data(), L.x.data(), w.attn_norm, rows, d, c.rms_norm_eps);
-        linear_forward<T>(a.q_lin.data(), L.h1.data(), w.q_proj, nullptr, rows, d, qdim);
-        linear_forward<T>(a.k_lin.data(), L.h1.data(), w.k_proj, nullptr, rows, d, kvdim);
-        linear_forward<T>(L.v.data(), L.h1.data(), w.v_proj, nullptr, rows, d, kvdim);
+        linear_forward<T>(a.q_lin.data(), L.h1.data(), w.q_proj, nullptr, rows, d, qdim, threads);
+        linear_forward<T>(a.k_lin.data(), L.h1.data(), w.k_proj, nullptr, rows, d, kvdim, threads);
+        linear_forward<T>(L.v.data(), L.h1.data(), w.v_proj, nullptr, rows, d, kvdim, threads);
         rope_forward<T>(L.q.data(), a.q_lin.data(), rope_cos_.data(), rope_sin_.data(), B, T_, c.n_heads, hd);
         rope_forward<T>(L.k.data(), a.k_lin.data(), rope_cos_.data(), rope_sin_.data(), B, T_, c.n_kv_heads, hd);
         attention_forward<T>(L.ao.data(), L.att.data(), L.q.data(), L.k.data(), L.v.data(), shape, threads);
-        linear_forward<T>(a.proj_out.data(), L.ao.data(), w.o_proj, nullptr, rows, qdim, d);
+        linear_forward<T>(a.proj_out.data(), L.ao.data(), w.o_proj, nullptr, rows, qdim, d, threads);
         residual_forward<T>(L.x_mid.data(), L.x.data(), a.proj_out.data(), rows * d);
         rmsnorm_forward<T>(L.h2.data(), L.rstd2.data(), L.x_mid.data(), w.ffn_norm, rows, d, c.rms_norm_eps);
-        linear_forward<T>(L.gate.data(), L.h2.data(), w.gate_proj, nullptr, rows, d, f);
-        linear_forward<T>(L.up.data(), L.h2.data(), w.up_proj, nullptr, rows, d, f);
+        linear_forward<T>(L.gate.data(), L.h2.data(), w.gate_proj, nullptr, rows, d, f, threads);
+        linear_forward<T>(L.up.data(), L.h2.data(), w.up_proj, nullptr, rows, d, f, threads);
         swiglu_forward<T>(L.m.data(), L.gate.data(), L.up.data(), rows * f);
-        linear_forward<T>(a.proj_out.data(), L.m.data(), w.down_proj, nullptr, rows, f, d);
+        linear_forward<T>(a.proj_out.data(), L.m.data(), w.down_proj, nullptr, rows, f, d, threads);
         residual_forward<T>(next, L.x_mid.data(), a.proj_out.data(), rows * d);
     }
     rmsnorm_forward<T>(a.h_final.data(), a.rstd_final.data(), a.x_final.data(), W.final_norm, rows, d, c.rms_norm_eps);
     logits_.resize(rows * c.vocab);
-    linear_forward<T>(logits_.data(), a.h_final.data(), W.lm_head, nullptr, rows, d, c.vocab);
+    linear_forward<T>(logits_.data(), a.h_final.data(), W.lm_head, nullptr, rows, d, c.vocab, threads);
     return cross_entropy_forward<T>(a.probs.data(), logits_.data(), a.targets.data(),
                                     a.weights.empty() ? nullptr : a.weights.data(), rows, c.vocab);
 }
@@ -314,7 +311,6 @@ void Network<T>::backward(int threads, double dloss) {
     const NetworkConfig& c = config_;
     Activations& a = *acts_;
     if (a.B == 0) fail("policy network: backward before forward");
-    openblas_set_num_threads(threads);
     const int64_t B = a.B, T_ = a.T_, rows = B * T_, P = c.n_prefix;
     const int64_t d = c.d_model, f = c.d_ff, hd = c.head_dim(), qdim = c.n_heads * hd, kvdim = c.n_kv_heads * hd;
     const AttentionShape shape{B, T_, c.n_heads, c.n_kv_heads, hd};
@@ -325,7 +321,7 @@ void Network<T>::backward(int threads, double dloss) {
     cross_entropy_backward<T>(a.dlogits.data(), a.probs.data(), a.targets.data(),
                               a.weights.empty() ? nullptr : a.weights.data(), rows, c.vocab, dloss);
     zero(a.dh);
-    linear_backward<T>(a.dh.data(), G.lm_head, nullptr, a.dlogits.data(), a.h_final.data(), W.lm_head, rows, d, c.vocab);
+    linear_backward<T>(a.dh.data(), G.lm_head, nullptr, a.dlogits.data(), a.h_final.data(), W.lm_head, rows, d, c.vocab, threads);
     zero(a.dres);  // from here on: d(loss)/d(the residual stream) at the current layer's output
     rmsnorm_backward<T>(a.dres.data(), G.final_norm, a.dh.data(), a.x_final.data(), W.final_norm, a.rstd_final.data(),
                         rows, d);
@@ -338,20 +334,20 @@ void Network<T>::backward(int threads, double dloss) {
         zero(a.dtmp);
         residual_backward<T>(a.dxmid.data(), a.dtmp.data(), a.dres.data(), rows * d);
         zero(a.dm);
-        linear_backward<T>(a.dm.data(), g.down_proj, nullptr, a.dtmp.data(), L.m.data(), w.down_proj, rows, f, d);
+        linear_backward<T>(a.dm.data(), g.down_proj, nullptr, a.dtmp.data(), L.m.data(), w.down_proj, rows, f, d, threads);
         zero(a.dgate);
         zero(a.dup);
         swiglu_backward<T>(a.dgate.data(), a.dup.data(), a.dm.data(), L.gate.data(), L.up.data(), rows * f);
         zero(a.dh);
-        linear_backward<T>(a.dh.data(), g.gate_proj, nullptr, a.dgate.data(), L.h2.data(), w.gate_proj, rows, d, f);
-        linear_backward<T>(a.dh.data(), g.up_proj, nullptr, a.dup.data(), L.h2.data(), w.up_proj, rows, d, f);
+        linear_backward<T>(a.dh.data(), g.gate_proj, nullptr, a.dgate.data(), L.h2.data(), w.gate_proj, rows, d, f, threads);
+        linear_backward<T>(a.dh.data(), g.up_proj, nullptr, a.dup.data(), L.h2.data(), w.up_proj, rows, d, f, threads);
         rmsnorm_backward<T>(a.dxmid.data(), g.ffn_norm, a.dh.data(), L.x_mid.data(), w.ffn_norm, L.rstd2.data(), rows, d);
         // Attention half: x_mid = x + o(attention(rope(q(h1)), rope(k(h1)), v(h1))), h1 = rmsnorm(x).
         zero(a.dres);
         zero(a.dtmp);
         residual_backward<T>(a.dres.data(), a.dtmp.data(), a.dxmid.data(), rows * d);
         zero(a.dao);
-        linear_backward<T>(a.dao.data(), g.o_proj, nullptr, a.dtmp.data(), L.ao.data(), w.o_proj, rows, qdim, d);
+        linear_backward<T>(a.dao.data(), g.o_proj, nullptr, a.dtmp.data(), L.ao.data(), w.o_proj, rows, qdim, d, threads);
         zero(a.dq);
         zero(a.dk);
         zero(a.dv);
@@ -362,9 +358,9 @@ void Network<T>::backward(int threads, double dloss) {
         rope_backward<T>(a.dq_lin.data(), a.dq.data(), rope_cos_.data(), rope_sin_.data(), B, T_, c.n_heads, hd);
         rope_backward<T>(a.dk_lin.data(), a.dk.data(), rope_cos_.data(), rope_sin_.data(), B, T_, c.n_kv_heads, hd);
         zero(a.dh);
-        linear_backward<T>(a.dh.data(), g.q_proj, nullptr, a.dq_lin.data(), L.h1.data(), w.q_proj, rows, d, qdim);
-        linear_backward<T>(a.dh.data(), g.k_proj, nullptr, a.dk_lin.data(), L.h1.data(), w.k_proj, rows, d, kvdim);
-        linear_backward<T>(a.dh.data(), g.v_proj, nullptr, a.dv.data(), L.h1.data(), w.v_proj, rows, d, kvdim);
+        linear_backward<T>(a.dh.data(), g.q_proj, nullptr, a.dq_lin.data(), L.h1.data(), w.q_proj, rows, d, qdim, threads);
+        linear_backward<T>(a.dh.data(), g.k_proj, nullptr, a.dk_lin.data(), L.h1.data(), w.k_proj, rows, d, kvdim, threads);
+        linear_backward<T>(a.dh.data(), g.v_proj, nullptr, a.dv.data(), L.h1.data(), w.v_proj, rows, d, kvdim, threads);
         rmsnorm_backward<T>(a.dres.data(), g.attn_norm, a.dh.data(), L.x.data(), w.attn_norm, L.rstd1.data(), rows, d);
     }
     // The input rows: token embeddings, and the prefix slots back through the projector.
@@ -375,11 +371,11 @@ void Network<T>::backward(int threads, double dloss) {
                       a.dprefix.begin() + b * P * d);
         zero(a.dhidden1);
         linear_backward<T>(a.dhidden1.data(), G.fc2_w, G.fc2_b, a.dprefix.data(), a.hidden1.data(), W.fc2_w, B * P,
-                           c.projector_hidden, d);
+                           c.projector_hidden, d, threads);
         zero(a.dpre1);
         gelu_backward<T>(a.dpre1.data(), a.dhidden1.data(), a.pre1.data(), B * P * c.projector_hidden);
         linear_backward<T>(nullptr, G.fc1_w, G.fc1_b, a.dpre1.data(), a.obs.data(), W.fc1_w, B * P, c.obs_dim,
-                           c.projector_hidden);
+                           c.projector_hidden, threads);
     }
 }
 

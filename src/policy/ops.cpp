@@ -11,10 +11,12 @@
 
 namespace interp::policy {
 
+namespace {
+
+// One BLAS call, on the calling thread (OpenBLAS is held to one thread by the callers).
 template <typename T>
-void gemm(bool trans_a, bool trans_b, int64_t M, int64_t N, int64_t K, T alpha, const T* A, int64_t lda, const T* B,
-          int64_t ldb, T beta, T* C, int64_t ldc) {
-    if (M == 0 || N == 0) return;
+void blas_gemm(bool trans_a, bool trans_b, int64_t M, int64_t N, int64_t K, T alpha, const T* A, int64_t lda,
+               const T* B, int64_t ldb, T beta, T* C, int64_t ldc) {
     const auto ta = trans_a ? CblasTrans : CblasNoTrans, tb = trans_b ? CblasTrans : CblasNoTrans;
     const int m = static_cast<int>(M), n = static_cast<int>(N), k = static_cast<int>(K);
     if constexpr (std::is_same_v<T, float>)
@@ -23,6 +25,24 @@ void gemm(bool trans_a, bool trans_b, int64_t M, int64_t N, int64_t K, T alpha, 
     else
         cblas_dgemm(CblasRowMajor, ta, tb, m, n, k, alpha, A, static_cast<int>(lda), B, static_cast<int>(ldb), beta,
                     C, static_cast<int>(ldc));
+}
+
+// Rows of C per BLAS call. OpenBLAS's own threading changes its results with the thread count
+// (measured: 1, 2, 3 and 4 threads give three different answers at every shape the network uses),
+// so the products are cut here into blocks that do not depend on it, each one single-threaded call.
+constexpr int64_t kGemmRows = 64;
+
+}  // namespace
+
+template <typename T>
+void gemm(bool trans_a, bool trans_b, int64_t M, int64_t N, int64_t K, T alpha, const T* A, int64_t lda, const T* B,
+          int64_t ldb, T beta, T* C, int64_t ldc, int threads) {
+    if (M == 0 || N == 0) return;
+    openblas_set_num_threads(1);
+    parallel_for(M, kGemmRows, threads, [&](int64_t begin, int64_t end) {
+        const T* a = trans_a ? A + begin : A + begin * lda;
+        blas_gemm<T>(trans_a, trans_b, end - begin, N, K, alpha, a, lda, B, ldb, beta, C + begin * ldc, ldc);
+    });
 }
 
 template <typename T>
@@ -69,8 +89,9 @@ void rmsnorm_backward(T* dx, T* dw, const T* dout, const T* x, const T* w, const
 }
 
 template <typename T>
-void linear_forward(T* out, const T* in, const T* W, const T* bias, int64_t N, int64_t in_dim, int64_t out_dim) {
-    gemm<T>(false, true, N, out_dim, in_dim, 1, in, in_dim, W, in_dim, 0, out, out_dim);
+void linear_forward(T* out, const T* in, const T* W, const T* bias, int64_t N, int64_t in_dim, int64_t out_dim,
+                    int threads) {
+    gemm<T>(false, true, N, out_dim, in_dim, 1, in, in_dim, W, in_dim, 0, out, out_dim, threads);
     if (bias)
         for (int64_t r = 0; r < N; ++r)
             for (int64_t o = 0; o < out_dim; ++o) out[r * out_dim + o] += bias[o];
@@ -78,9 +99,9 @@ void linear_forward(T* out, const T* in, const T* W, const T* bias, int64_t N, i
 
 template <typename T>
 void linear_backward(T* din, T* dW, T* dbias, const T* dout, const T* in, const T* W, int64_t N, int64_t in_dim,
-                     int64_t out_dim) {
-    if (din) gemm<T>(false, false, N, in_dim, out_dim, 1, dout, out_dim, W, in_dim, 1, din, in_dim);
-    gemm<T>(true, false, out_dim, in_dim, N, 1, dout, out_dim, in, in_dim, 1, dW, in_dim);
+                     int64_t out_dim, int threads) {
+    if (din) gemm<T>(false, false, N, in_dim, out_dim, 1, dout, out_dim, W, in_dim, 1, din, in_dim, threads);
+    gemm<T>(true, false, out_dim, in_dim, N, 1, dout, out_dim, in, in_dim, 1, dW, in_dim, threads);
     if (dbias)
         for (int64_t r = 0; r < N; ++r)
             for (int64_t o = 0; o < out_dim; ++o) dbias[o] += dout[r * out_dim + o];
@@ -145,8 +166,7 @@ void rope_backward(T* din, const T* dout, const T* cos, const T* sin, int64_t B,
 
 // One job per (sequence, KV head): the query heads of a group run one after another, so the
 // group's dk and dv are summed in a fixed order whatever the thread count. Each head's products
-// are small matrix products through BLAS; OpenBLAS is held to one thread meanwhile, since the
-// jobs themselves are spread over the threads.
+// are small single-threaded BLAS calls; the jobs are what is spread over the threads.
 template <typename T>
 void attention_forward(T* out, T* att, const T* q, const T* k, const T* v, const AttentionShape& s, int threads) {
     const int64_t T_ = s.T, hd = s.head_dim, group = s.n_heads / s.n_kv_heads;
@@ -160,7 +180,7 @@ void attention_forward(T* out, T* att, const T* q, const T* k, const T* v, const
             for (int64_t h = kvh * group; h < (kvh + 1) * group; ++h) {
                 const T* qb = q + b * T_ * qs + h * hd;
                 T* p = att + (b * s.n_heads + h) * T_ * T_;
-                gemm<T>(false, true, T_, T_, hd, scale, qb, qs, kb, ks, 0, p, T_);
+                blas_gemm<T>(false, true, T_, T_, hd, scale, qb, qs, kb, ks, 0, p, T_);
                 for (int64_t t = 0; t < T_; ++t) {
                     T* row = p + t * T_;
                     const T m = *std::max_element(row, row + t + 1);
@@ -169,11 +189,10 @@ void attention_forward(T* out, T* att, const T* q, const T* k, const T* v, const
                     for (int64_t u = 0; u <= t; ++u) row[u] = static_cast<T>(row[u] / sum);
                     std::fill(row + t + 1, row + T_, T(0));
                 }
-                gemm<T>(false, false, T_, hd, T_, 1, p, T_, vb, ks, 0, out + b * T_ * qs + h * hd, qs);
+                blas_gemm<T>(false, false, T_, hd, T_, 1, p, T_, vb, ks, 0, out + b * T_ * qs + h * hd, qs);
             }
         }
     });
-    openblas_set_num_threads(threads);
 }
 
 // With P the probabilities and dP = dout V^T: dS = P * (dP - rowsum(P * dP)), dq = scale dS K,
@@ -194,7 +213,7 @@ void attention_backward(T* dq, T* dk, T* dv, const T* dout, const T* att, const 
             for (int64_t h = kvh * group; h < (kvh + 1) * group; ++h) {
                 const T *qb = q + b * T_ * qs + h * hd, *dob = dout + b * T_ * qs + h * hd;
                 const T* p = att + (b * s.n_heads + h) * T_ * T_;
-                gemm<T>(false, true, T_, T_, hd, 1, dob, qs, vb, ks, 0, ds.data(), T_);
+                blas_gemm<T>(false, true, T_, T_, hd, 1, dob, qs, vb, ks, 0, ds.data(), T_);
                 for (int64_t t = 0; t < T_; ++t) {
                     const T* pr = p + t * T_;
                     T* dr = ds.data() + t * T_;
@@ -203,13 +222,12 @@ void attention_backward(T* dq, T* dk, T* dv, const T* dout, const T* att, const 
                     for (int64_t u = 0; u <= t; ++u) dr[u] = pr[u] * (dr[u] - static_cast<T>(dot));
                     std::fill(dr + t + 1, dr + T_, T(0));
                 }
-                gemm<T>(false, false, T_, hd, T_, scale, ds.data(), T_, kb, ks, 1, dq + b * T_ * qs + h * hd, qs);
-                gemm<T>(true, false, T_, hd, T_, scale, ds.data(), T_, qb, qs, 1, dkb, ks);
-                gemm<T>(true, false, T_, hd, T_, 1, p, T_, dob, qs, 1, dvb, ks);
+                blas_gemm<T>(false, false, T_, hd, T_, scale, ds.data(), T_, kb, ks, 1, dq + b * T_ * qs + h * hd, qs);
+                blas_gemm<T>(true, false, T_, hd, T_, scale, ds.data(), T_, qb, qs, 1, dkb, ks);
+                blas_gemm<T>(true, false, T_, hd, T_, 1, p, T_, dob, qs, 1, dvb, ks);
             }
         }
     });
-    openblas_set_num_threads(threads);
 }
 
 template <typename T>
@@ -302,13 +320,13 @@ void cross_entropy_backward(T* dlogits, const T* probs, const int64_t* targets, 
 
 #define INTERP_POLICY_OPS(T)                                                                                        \
     template void gemm<T>(bool, bool, int64_t, int64_t, int64_t, T, const T*, int64_t, const T*, int64_t, T, T*,    \
-                          int64_t);                                                                                 \
+                          int64_t, int);                                                                            \
     template void embedding_forward<T>(T*, const int64_t*, const T*, int64_t, int64_t);                             \
     template void embedding_backward<T>(T*, const T*, const int64_t*, int64_t, int64_t);                            \
     template void rmsnorm_forward<T>(T*, T*, const T*, const T*, int64_t, int64_t, double);                         \
     template void rmsnorm_backward<T>(T*, T*, const T*, const T*, const T*, const T*, int64_t, int64_t);            \
-    template void linear_forward<T>(T*, const T*, const T*, const T*, int64_t, int64_t, int64_t);                   \
-    template void linear_backward<T>(T*, T*, T*, const T*, const T*, const T*, int64_t, int64_t, int64_t);          \
+    template void linear_forward<T>(T*, const T*, const T*, const T*, int64_t, int64_t, int64_t, int);              \
+    template void linear_backward<T>(T*, T*, T*, const T*, const T*, const T*, int64_t, int64_t, int64_t, int);     \
     template void rope_tables<T>(T*, T*, int64_t, int64_t, double);                                                 \
     template void rope_forward<T>(T*, const T*, const T*, const T*, int64_t, int64_t, int64_t, int64_t);            \
     template void rope_backward<T>(T*, const T*, const T*, const T*, int64_t, int64_t, int64_t, int64_t);           \

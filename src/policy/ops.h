@@ -8,20 +8,21 @@
 // The arithmetic mirrors src/model/engine.cpp (RMSNorm with a double mean square, rotate_half
 // rotary pairs, SiLU as g / (1 + e^-g)), so a model trained here runs the same in the engine.
 // Everything is instantiated for float (training) and double (finite-difference gradient checks).
-// Matrix products go through OpenBLAS (sgemm / dgemm), whose result does not depend on how many
-// threads it uses; element-wise loops are serial, and attention hands whole (sequence, KV head)
-// groups to threads, so no sum is ever split between threads: results are identical for any
-// thread count.
+// Matrix products go through OpenBLAS (sgemm / dgemm), one single-threaded call per fixed block of
+// output rows; element-wise loops are serial, and attention hands whole (sequence, KV head) groups
+// to threads. Which thread computes a block varies, what a block computes does not, so results
+// are identical for any thread count.
 #pragma once
 
 #include <cstdint>
 
 namespace interp::policy {
 
-// C[M,N] = alpha * op(A) op(B) + beta * C, row-major; op transposes when the flag is set.
+// C[M,N] = alpha * op(A) op(B) + beta * C, row-major; op transposes when the flag is set. Rows of C
+// are computed in blocks of a fixed size spread over `threads`.
 template <typename T>
 void gemm(bool trans_a, bool trans_b, int64_t M, int64_t N, int64_t K, T alpha, const T* A, int64_t lda, const T* B,
-          int64_t ldb, T beta, T* C, int64_t ldc);
+          int64_t ldb, T beta, T* C, int64_t ldc, int threads = 1);
 
 // Token embedding: out[r] = table[ids[r]] for every row r whose id is >= 0. Rows with a negative
 // id are left as they are (the prefix slots, which the projector fills).
@@ -41,10 +42,11 @@ void rmsnorm_backward(T* dx, T* dw, const T* dout, const T* x, const T* w, const
 // nn.Linear layout), bias [out_dim] or null. Backward: din may be null (an input that needs no
 // gradient); dbias must be null exactly when bias was.
 template <typename T>
-void linear_forward(T* out, const T* in, const T* W, const T* bias, int64_t N, int64_t in_dim, int64_t out_dim);
+void linear_forward(T* out, const T* in, const T* W, const T* bias, int64_t N, int64_t in_dim, int64_t out_dim,
+                    int threads = 1);
 template <typename T>
 void linear_backward(T* din, T* dW, T* dbias, const T* dout, const T* in, const T* W, int64_t N, int64_t in_dim,
-                     int64_t out_dim);
+                     int64_t out_dim, int threads = 1);
 
 // Rotary tables for positions [0, positions): cos and sin [positions, head_dim / 2] of
 // p * theta^(-2i / head_dim), computed as the engine computes them.
