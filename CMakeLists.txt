@@ -111,7 +111,8 @@ target_compile_definitions(interp_sim PRIVATE INTERP_SIM_DIR="${CMAKE_CURRENT_SO
 add_library(interp_policy STATIC
   src/policy/ops.cpp
   src/policy/network.cpp
-  src/policy/optimizer.cpp)
+  src/policy/optimizer.cpp
+  src/policy/network-file.cpp)
 target_link_libraries(interp_policy PUBLIC interp_core interp_model PRIVATE ${BLAS_LIBRARIES} Threads::Threads)
 
 # ui/: the Dear ImGui workbench (core, interp, embeddings). Dear ImGui 1.86 from libimgui-dev, whose

@@ -37,7 +37,8 @@ add_executable(interp_tests
   policy/gradcheck.cpp
   policy/ops_test.cpp
   policy/network_test.cpp
-  policy/optimizer_test.cpp)
+  policy/optimizer_test.cpp
+  policy/network-file_test.cpp)
 target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports interp_sim interp_ui interp_policy PkgConfig::STB
   doctest::doctest)
 target_include_directories(interp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
