@@ -29,3 +29,8 @@ add_executable(bench_sim sim.cpp)
 target_link_libraries(bench_sim PRIVATE interp_sim)
 set_target_properties(bench_sim PROPERTIES OUTPUT_NAME sim)
 target_include_directories(bench_sim PRIVATE ${PROJECT_SOURCE_DIR})
+
+add_executable(bench_train train.cpp)
+target_link_libraries(bench_train PRIVATE interp_policy ${BLAS_LIBRARIES})
+set_target_properties(bench_train PROPERTIES OUTPUT_NAME train)
+target_include_directories(bench_train PRIVATE ${PROJECT_SOURCE_DIR})

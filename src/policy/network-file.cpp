@@ -92,7 +92,8 @@ nlohmann::json network_policy_config(const std::string& dir) {
 Network<float> network_load(const std::string& dir) {
     const std::string config_path = (fs::path(dir) / "config.json").string();
     const LlamaConfig llama = config_load(config_path);
-    if (llama.tie_embeddings) fail(config_path, ": tie_word_embeddings is true; the policy network has an untied lm_head");
+    if (llama.tie_embeddings)
+        fail(config_path, ": tie_word_embeddings is true; the policy network has an untied lm_head");
     NetworkConfig c;
     c.vocab = llama.vocab_size;
     c.d_model = llama.d_model;
@@ -104,7 +105,8 @@ Network<float> network_load(const std::string& dir) {
     c.rms_norm_eps = llama.rms_norm_eps;
     c.rope_theta = llama.rope_theta;
     if (llama.head_dim * llama.n_heads != llama.d_model)
-        fail(config_path, ": head_dim ", llama.head_dim, " x ", llama.n_heads, " heads is not hidden_size ", llama.d_model);
+        fail(config_path, ": head_dim ", llama.head_dim, " x ", llama.n_heads, " heads is not hidden_size ",
+             llama.d_model);
     if (auto policy = llama.raw.find("interp_policy"); policy != llama.raw.end()) {
         const std::string where = config_path + ": interp_policy";
         if (!policy->is_object()) fail(where, " is not an object");
@@ -132,8 +134,8 @@ Network<float> network_load(const std::string& dir) {
         if (info->dtype != DType::F32)
             fail(file.path(), ": tensor '", t.name, "': dtype ", dtype_name(info->dtype), ", expected F32");
         if (info->shape != t.shape)
-            fail(file.path(), ": tensor '", t.name, "': shape ", shape_string(info->shape), ", but config.json implies ",
-                 shape_string(t.shape));
+            fail(file.path(), ": tensor '", t.name, "': shape ", shape_string(info->shape),
+                 ", but config.json implies ", shape_string(t.shape));
         std::memcpy(network.parameters().data() + t.offset, file.data(*info), t.numel * sizeof(float));
     }
     return network;

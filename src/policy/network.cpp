@@ -68,7 +68,8 @@ Tensors<P> tensors_in(P* base, const std::vector<TensorEntry>& t, const NetworkC
     v.embed = at(0);
     for (int64_t l = 0; l < c.n_layers; ++l) {
         const int64_t i = 1 + l * kLayerTensors;
-        v.layers.push_back({at(i), at(i + 1), at(i + 2), at(i + 3), at(i + 4), at(i + 5), at(i + 6), at(i + 7), at(i + 8)});
+        v.layers.push_back(
+            {at(i), at(i + 1), at(i + 2), at(i + 3), at(i + 4), at(i + 5), at(i + 6), at(i + 7), at(i + 8)});
     }
     const int64_t tail = 1 + c.n_layers * kLayerTensors;
     v.final_norm = at(tail);
@@ -124,11 +125,13 @@ void network_config_check(const NetworkConfig& c) {
     positive(c.n_kv_heads, "n_kv_heads");
     positive(c.d_ff, "d_ff");
     positive(c.max_positions, "max_positions");
-    if (c.d_model % c.n_heads != 0) fail("policy network: d_model ", c.d_model, " is not a multiple of n_heads ", c.n_heads);
+    if (c.d_model % c.n_heads != 0)
+        fail("policy network: d_model ", c.d_model, " is not a multiple of n_heads ", c.n_heads);
     if (c.head_dim() % 2 != 0) fail("policy network: head dimension ", c.head_dim(), " must be even (rotary pairs)");
     if (c.n_heads % c.n_kv_heads != 0)
         fail("policy network: n_heads ", c.n_heads, " is not a multiple of n_kv_heads ", c.n_kv_heads);
-    if (!(c.rms_norm_eps > 0) || !(c.rope_theta > 0)) fail("policy network: rms_norm_eps and rope_theta must be positive");
+    if (!(c.rms_norm_eps > 0) || !(c.rope_theta > 0))
+        fail("policy network: rms_norm_eps and rope_theta must be positive");
     if (c.n_prefix < 0) fail("policy network: n_prefix must not be negative, not ", c.n_prefix);
     if (c.n_prefix > 0) {
         positive(c.obs_dim, "obs_dim (with a prefix)");
@@ -137,7 +140,8 @@ void network_config_check(const NetworkConfig& c) {
         fail("policy network: obs_dim and projector_hidden are set but n_prefix is 0 (no projector)");
     }
     if (c.max_positions < c.n_prefix + 2)
-        fail("policy network: max_positions ", c.max_positions, " leaves no room after BOS and ", c.n_prefix, " prefix slots");
+        fail("policy network: max_positions ", c.max_positions, " leaves no room after BOS and ", c.n_prefix,
+             " prefix slots");
 }
 
 template <typename T>
@@ -258,7 +262,8 @@ double Network<T>::forward(const Batch& batch, int threads) {
             fail("policy batch: sequence ", r / T_, " position ", t, ": token ", id,
                  slot ? " in a prefix slot (must be -1)" : cat(" outside the vocabulary [0, ", c.vocab, ")"));
         if (target < -1 || target >= c.vocab)
-            fail("policy batch: sequence ", r / T_, " position ", t, ": target ", target, " outside [-1, ", c.vocab, ")");
+            fail("policy batch: sequence ", r / T_, " position ", t, ": target ", target, " outside [-1, ", c.vocab,
+                 ")");
     }
 
     Activations& a = *acts_;
@@ -321,7 +326,8 @@ void Network<T>::backward(int threads, double dloss) {
     cross_entropy_backward<T>(a.dlogits.data(), a.probs.data(), a.targets.data(),
                               a.weights.empty() ? nullptr : a.weights.data(), rows, c.vocab, dloss);
     zero(a.dh);
-    linear_backward<T>(a.dh.data(), G.lm_head, nullptr, a.dlogits.data(), a.h_final.data(), W.lm_head, rows, d, c.vocab, threads);
+    linear_backward<T>(a.dh.data(), G.lm_head, nullptr, a.dlogits.data(), a.h_final.data(), W.lm_head, rows, d, c.vocab,
+                       threads);
     zero(a.dres);  // from here on: d(loss)/d(the residual stream) at the current layer's output
     rmsnorm_backward<T>(a.dres.data(), G.final_norm, a.dh.data(), a.x_final.data(), W.final_norm, a.rstd_final.data(),
                         rows, d);
@@ -334,20 +340,24 @@ void Network<T>::backward(int threads, double dloss) {
         zero(a.dtmp);
         residual_backward<T>(a.dxmid.data(), a.dtmp.data(), a.dres.data(), rows * d);
         zero(a.dm);
-        linear_backward<T>(a.dm.data(), g.down_proj, nullptr, a.dtmp.data(), L.m.data(), w.down_proj, rows, f, d, threads);
+        linear_backward<T>(a.dm.data(), g.down_proj, nullptr, a.dtmp.data(), L.m.data(), w.down_proj, rows, f, d,
+                           threads);
         zero(a.dgate);
         zero(a.dup);
         swiglu_backward<T>(a.dgate.data(), a.dup.data(), a.dm.data(), L.gate.data(), L.up.data(), rows * f);
         zero(a.dh);
-        linear_backward<T>(a.dh.data(), g.gate_proj, nullptr, a.dgate.data(), L.h2.data(), w.gate_proj, rows, d, f, threads);
+        linear_backward<T>(a.dh.data(), g.gate_proj, nullptr, a.dgate.data(), L.h2.data(), w.gate_proj, rows, d, f,
+                           threads);
         linear_backward<T>(a.dh.data(), g.up_proj, nullptr, a.dup.data(), L.h2.data(), w.up_proj, rows, d, f, threads);
-        rmsnorm_backward<T>(a.dxmid.data(), g.ffn_norm, a.dh.data(), L.x_mid.data(), w.ffn_norm, L.rstd2.data(), rows, d);
+        rmsnorm_backward<T>(a.dxmid.data(), g.ffn_norm, a.dh.data(), L.x_mid.data(), w.ffn_norm, L.rstd2.data(), rows,
+                            d);
         // Attention half: x_mid = x + o(attention(rope(q(h1)), rope(k(h1)), v(h1))), h1 = rmsnorm(x).
         zero(a.dres);
         zero(a.dtmp);
         residual_backward<T>(a.dres.data(), a.dtmp.data(), a.dxmid.data(), rows * d);
         zero(a.dao);
-        linear_backward<T>(a.dao.data(), g.o_proj, nullptr, a.dtmp.data(), L.ao.data(), w.o_proj, rows, qdim, d, threads);
+        linear_backward<T>(a.dao.data(), g.o_proj, nullptr, a.dtmp.data(), L.ao.data(), w.o_proj, rows, qdim, d,
+                           threads);
         zero(a.dq);
         zero(a.dk);
         zero(a.dv);
@@ -358,8 +368,10 @@ void Network<T>::backward(int threads, double dloss) {
         rope_backward<T>(a.dq_lin.data(), a.dq.data(), rope_cos_.data(), rope_sin_.data(), B, T_, c.n_heads, hd);
         rope_backward<T>(a.dk_lin.data(), a.dk.data(), rope_cos_.data(), rope_sin_.data(), B, T_, c.n_kv_heads, hd);
         zero(a.dh);
-        linear_backward<T>(a.dh.data(), g.q_proj, nullptr, a.dq_lin.data(), L.h1.data(), w.q_proj, rows, d, qdim, threads);
-        linear_backward<T>(a.dh.data(), g.k_proj, nullptr, a.dk_lin.data(), L.h1.data(), w.k_proj, rows, d, kvdim, threads);
+        linear_backward<T>(a.dh.data(), g.q_proj, nullptr, a.dq_lin.data(), L.h1.data(), w.q_proj, rows, d, qdim,
+                           threads);
+        linear_backward<T>(a.dh.data(), g.k_proj, nullptr, a.dk_lin.data(), L.h1.data(), w.k_proj, rows, d, kvdim,
+                           threads);
         linear_backward<T>(a.dh.data(), g.v_proj, nullptr, a.dv.data(), L.h1.data(), w.v_proj, rows, d, kvdim, threads);
         rmsnorm_backward<T>(a.dres.data(), g.attn_norm, a.dh.data(), L.x.data(), w.attn_norm, L.rstd1.data(), rows, d);
     }

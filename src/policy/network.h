@@ -19,13 +19,13 @@
 namespace interp::policy {
 
 struct NetworkConfig {
-    int64_t vocab = 512;           // rows of embed_tokens and lm_head
+    int64_t vocab = 512;  // rows of embed_tokens and lm_head
     int64_t d_model = 128;
     int64_t n_layers = 4;
     int64_t n_heads = 4;
-    int64_t n_kv_heads = 4;        // divides n_heads
+    int64_t n_kv_heads = 4;  // divides n_heads
     int64_t d_ff = 512;
-    int64_t max_positions = 256;   // longest sequence, prefix slots included
+    int64_t max_positions = 256;  // longest sequence, prefix slots included
     double rms_norm_eps = 1e-5;
     double rope_theta = 10000.0;
     int64_t n_prefix = 0;          // projected vectors after BOS; 0: tokens only, no projector
@@ -43,19 +43,19 @@ struct TensorEntry {
     std::vector<int64_t> shape;  // [out, in] for matrices (nn.Linear), [n] for norms and biases
     int64_t offset = 0;          // into the flat buffer, in elements
     int64_t numel = 0;
-    bool matrix = false;         // 2-D: the tensors weight decay applies to
+    bool matrix = false;  // 2-D: the tensors weight decay applies to
 };
 
 // One training (or evaluation) batch: B sequences of T positions each. A sequence is BOS, then
 // n_prefix slots holding -1 (filled by the projector from `observations`), then tokens; padding
 // at the end needs no mask, since attention is causal and padded positions have no target.
 struct Batch {
-    int64_t size = 0;                  // B
-    int64_t length = 0;                // T, at most max_positions
-    std::vector<int64_t> tokens;       // [B*T]
-    std::vector<float> observations;   // [B * n_prefix * obs_dim]
-    std::vector<int64_t> targets;      // [B*T]: the next token to predict at a position, -1 for none
-    std::vector<float> weights;        // [B*T] loss weight of each target; empty: all 1
+    int64_t size = 0;                 // B
+    int64_t length = 0;               // T, at most max_positions
+    std::vector<int64_t> tokens;      // [B*T]
+    std::vector<float> observations;  // [B * n_prefix * obs_dim]
+    std::vector<int64_t> targets;     // [B*T]: the next token to predict at a position, -1 for none
+    std::vector<float> weights;       // [B*T] loss weight of each target; empty: all 1
 };
 
 template <typename T>

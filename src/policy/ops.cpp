@@ -20,11 +20,11 @@ void blas_gemm(bool trans_a, bool trans_b, int64_t M, int64_t N, int64_t K, T al
     const auto ta = trans_a ? CblasTrans : CblasNoTrans, tb = trans_b ? CblasTrans : CblasNoTrans;
     const int m = static_cast<int>(M), n = static_cast<int>(N), k = static_cast<int>(K);
     if constexpr (std::is_same_v<T, float>)
-        cblas_sgemm(CblasRowMajor, ta, tb, m, n, k, alpha, A, static_cast<int>(lda), B, static_cast<int>(ldb), beta,
-                    C, static_cast<int>(ldc));
+        cblas_sgemm(CblasRowMajor, ta, tb, m, n, k, alpha, A, static_cast<int>(lda), B, static_cast<int>(ldb), beta, C,
+                    static_cast<int>(ldc));
     else
-        cblas_dgemm(CblasRowMajor, ta, tb, m, n, k, alpha, A, static_cast<int>(lda), B, static_cast<int>(ldb), beta,
-                    C, static_cast<int>(ldc));
+        cblas_dgemm(CblasRowMajor, ta, tb, m, n, k, alpha, A, static_cast<int>(lda), B, static_cast<int>(ldb), beta, C,
+                    static_cast<int>(ldc));
 }
 
 // Rows of C per BLAS call. OpenBLAS's own threading changes its results with the thread count
@@ -294,8 +294,9 @@ double cross_entropy_forward(T* probs, const T* logits, const int64_t* targets, 
         T* p = probs + r * V;
         const T m = *std::max_element(z, z + V);
         double sum = 0;
-        for (int64_t i = 0; i < V; ++i) sum += std::exp(double(z[i] - m));
-        for (int64_t i = 0; i < V; ++i) p[i] = static_cast<T>(std::exp(double(z[i] - m)) / sum);
+        for (int64_t i = 0; i < V; ++i) sum += (p[i] = std::exp(z[i] - m));
+        const T inv = static_cast<T>(1.0 / sum);
+        for (int64_t i = 0; i < V; ++i) p[i] *= inv;
         // -log p[target] from the logits, not from the rounded probability.
         if (targets[r] >= 0) loss += (weights ? weights[r] : 1.0) * (std::log(sum) - double(z[targets[r]] - m));
     }
@@ -318,28 +319,28 @@ void cross_entropy_backward(T* dlogits, const T* probs, const int64_t* targets, 
     }
 }
 
-#define INTERP_POLICY_OPS(T)                                                                                        \
-    template void gemm<T>(bool, bool, int64_t, int64_t, int64_t, T, const T*, int64_t, const T*, int64_t, T, T*,    \
-                          int64_t, int);                                                                            \
-    template void embedding_forward<T>(T*, const int64_t*, const T*, int64_t, int64_t);                             \
-    template void embedding_backward<T>(T*, const T*, const int64_t*, int64_t, int64_t);                            \
-    template void rmsnorm_forward<T>(T*, T*, const T*, const T*, int64_t, int64_t, double);                         \
-    template void rmsnorm_backward<T>(T*, T*, const T*, const T*, const T*, const T*, int64_t, int64_t);            \
-    template void linear_forward<T>(T*, const T*, const T*, const T*, int64_t, int64_t, int64_t, int);              \
-    template void linear_backward<T>(T*, T*, T*, const T*, const T*, const T*, int64_t, int64_t, int64_t, int);     \
-    template void rope_tables<T>(T*, T*, int64_t, int64_t, double);                                                 \
-    template void rope_forward<T>(T*, const T*, const T*, const T*, int64_t, int64_t, int64_t, int64_t);            \
-    template void rope_backward<T>(T*, const T*, const T*, const T*, int64_t, int64_t, int64_t, int64_t);           \
-    template void attention_forward<T>(T*, T*, const T*, const T*, const T*, const AttentionShape&, int);           \
-    template void attention_backward<T>(T*, T*, T*, const T*, const T*, const T*, const T*, const T*,               \
-                                        const AttentionShape&, int);                                                \
-    template void swiglu_forward<T>(T*, const T*, const T*, int64_t);                                               \
-    template void swiglu_backward<T>(T*, T*, const T*, const T*, const T*, int64_t);                                \
-    template void gelu_forward<T>(T*, const T*, int64_t);                                                           \
-    template void gelu_backward<T>(T*, const T*, const T*, int64_t);                                                \
-    template void residual_forward<T>(T*, const T*, const T*, int64_t);                                             \
-    template void residual_backward<T>(T*, T*, const T*, int64_t);                                                  \
-    template double cross_entropy_forward<T>(T*, const T*, const int64_t*, const float*, int64_t, int64_t);         \
+#define INTERP_POLICY_OPS(T)                                                                                     \
+    template void gemm<T>(bool, bool, int64_t, int64_t, int64_t, T, const T*, int64_t, const T*, int64_t, T, T*, \
+                          int64_t, int);                                                                         \
+    template void embedding_forward<T>(T*, const int64_t*, const T*, int64_t, int64_t);                          \
+    template void embedding_backward<T>(T*, const T*, const int64_t*, int64_t, int64_t);                         \
+    template void rmsnorm_forward<T>(T*, T*, const T*, const T*, int64_t, int64_t, double);                      \
+    template void rmsnorm_backward<T>(T*, T*, const T*, const T*, const T*, const T*, int64_t, int64_t);         \
+    template void linear_forward<T>(T*, const T*, const T*, const T*, int64_t, int64_t, int64_t, int);           \
+    template void linear_backward<T>(T*, T*, T*, const T*, const T*, const T*, int64_t, int64_t, int64_t, int);  \
+    template void rope_tables<T>(T*, T*, int64_t, int64_t, double);                                              \
+    template void rope_forward<T>(T*, const T*, const T*, const T*, int64_t, int64_t, int64_t, int64_t);         \
+    template void rope_backward<T>(T*, const T*, const T*, const T*, int64_t, int64_t, int64_t, int64_t);        \
+    template void attention_forward<T>(T*, T*, const T*, const T*, const T*, const AttentionShape&, int);        \
+    template void attention_backward<T>(T*, T*, T*, const T*, const T*, const T*, const T*, const T*,            \
+                                        const AttentionShape&, int);                                             \
+    template void swiglu_forward<T>(T*, const T*, const T*, int64_t);                                            \
+    template void swiglu_backward<T>(T*, T*, const T*, const T*, const T*, int64_t);                             \
+    template void gelu_forward<T>(T*, const T*, int64_t);                                                        \
+    template void gelu_backward<T>(T*, const T*, const T*, int64_t);                                             \
+    template void residual_forward<T>(T*, const T*, const T*, int64_t);                                          \
+    template void residual_backward<T>(T*, T*, const T*, int64_t);                                               \
+    template double cross_entropy_forward<T>(T*, const T*, const int64_t*, const float*, int64_t, int64_t);      \
     template void cross_entropy_backward<T>(T*, const T*, const int64_t*, const float*, int64_t, int64_t, double);
 
 INTERP_POLICY_OPS(float)

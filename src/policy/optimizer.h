@@ -13,7 +13,7 @@ namespace interp::policy {
 
 struct AdamWConfig {
     double beta1 = 0.9;
-    double beta2 = 0.95;        // llm.c's and most LLM recipes' choice for short runs
+    double beta2 = 0.95;  // llm.c's and most LLM recipes' choice for short runs
     double eps = 1e-8;
     double weight_decay = 0.1;  // per unit of learning rate, on matrices only
     double clip_norm = 1.0;     // global gradient-norm ceiling; 0: no clipping

@@ -91,7 +91,8 @@ TEST_CASE("policy checkpoint: saved, read back byte for byte, and opened as an H
     network_save(net, (dir / "policy").string(), options);
 }
 
-TEST_CASE("policy checkpoint: a folder without the projector or with a wrong shape is refused, naming file and tensor") {
+TEST_CASE(
+    "policy checkpoint: a folder without the projector or with a wrong shape is refused, naming file and tensor") {
     test::TempDir dir;
     Network<float> net(small_config(2));
     net.init(1);
@@ -114,13 +115,13 @@ TEST_CASE("policy checkpoint: a folder without the projector or with a wrong sha
         w.write(st + ".new");
     }
     test::fs::rename(st + ".new", st);
-    CHECK(test::error_of([&] { network_load((dir / "p").string()); }) ==
-          st + ": missing tensor 'projector.fc2.bias'");
+    CHECK(test::error_of([&] { network_load((dir / "p").string()); }) == st + ": missing tensor 'projector.fc2.bias'");
 
     Network<float> other(small_config(0));
     network_save(other, (dir / "q").string(), options);
     CHECK(network_policy_config((dir / "q").string()).contains("projector") == false);
-    test::fs::copy_file((dir / "p" / "config.json"), (dir / "q" / "config.json"), test::fs::copy_options::overwrite_existing);
+    test::fs::copy_file((dir / "p" / "config.json"), (dir / "q" / "config.json"),
+                        test::fs::copy_options::overwrite_existing);
     CHECK(test::error_of([&] { network_load((dir / "q").string()); }).find("missing tensor 'projector.fc1.weight'") !=
           std::string::npos);
 }
@@ -167,7 +168,8 @@ TEST_CASE("policy checkpoint: the engine's logits on the saved folder equal the 
         b.observations.assign(obs.begin(), obs.end());
         net.forward(b);
         const std::vector<float> train = net.logits();
-        const std::vector<float> prefix = n_prefix > 0 ? net.project(b.observations.data(), n_prefix) : std::vector<float>{};
+        const std::vector<float> prefix =
+            n_prefix > 0 ? net.project(b.observations.data(), n_prefix) : std::vector<float>{};
 
         Checkpoint ck((dir / "p").string());
         Engine engine(ck, 1);

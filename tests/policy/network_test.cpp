@@ -112,12 +112,11 @@ TEST_CASE("policy network: every parameter tensor's gradient matches finite diff
     auto f = [&] { return net.forward(batch); };
     for (const auto& t : net.tensors()) {
         // Eight random entries and the largest gradient of the tensor.
-        std::vector<int64_t> idx = {t.offset + static_cast<int64_t>(std::max_element(analytic.begin() + t.offset,
-                                                                                     analytic.begin() + t.offset + t.numel,
-                                                                                     [](double a, double b) {
-                                                                                         return std::abs(a) < std::abs(b);
-                                                                                     }) -
-                                                                    analytic.begin() - t.offset)};
+        std::vector<int64_t> idx = {
+            t.offset +
+            static_cast<int64_t>(std::max_element(analytic.begin() + t.offset, analytic.begin() + t.offset + t.numel,
+                                                  [](double a, double b) { return std::abs(a) < std::abs(b); }) -
+                                 analytic.begin() - t.offset)};
         const auto u = test::random_values(8, 100 + t.offset);
         for (double r : u)
             idx.push_back(t.offset + static_cast<int64_t>(std::floor((0.5 + 0.5 * std::erf(r)) * t.numel)) % t.numel);

@@ -146,34 +146,37 @@ TEST_CASE("policy ops: causal grouped-query attention gradients (q, k, v), same 
 TEST_CASE("policy ops: swiglu, gelu and residual gradients") {
     const int64_t n = 9;
     Vec g = test::random_values(n, 11, 2.0), u = test::random_values(n, 12), dg, du;
-    check_op("swiglu", {{"gate", &g, &dg}, {"up", &u, &du}},
-             [&] {
-                 Vec out(n);
-                 swiglu_forward<double>(out.data(), g.data(), u.data(), n);
-                 return out;
-             },
-             [&](const Vec& dout) { swiglu_backward<double>(dg.data(), du.data(), dout.data(), g.data(), u.data(), n); });
+    check_op(
+        "swiglu", {{"gate", &g, &dg}, {"up", &u, &du}},
+        [&] {
+            Vec out(n);
+            swiglu_forward<double>(out.data(), g.data(), u.data(), n);
+            return out;
+        },
+        [&](const Vec& dout) { swiglu_backward<double>(dg.data(), du.data(), dout.data(), g.data(), u.data(), n); });
 
     Vec x = test::random_values(n, 13, 2.0), dx;
-    check_op("gelu", {{"x", &x, &dx}},
-             [&] {
-                 Vec out(n);
-                 gelu_forward<double>(out.data(), x.data(), n);
-                 return out;
-             },
-             [&](const Vec& dout) { gelu_backward<double>(dx.data(), dout.data(), x.data(), n); });
+    check_op(
+        "gelu", {{"x", &x, &dx}},
+        [&] {
+            Vec out(n);
+            gelu_forward<double>(out.data(), x.data(), n);
+            return out;
+        },
+        [&](const Vec& dout) { gelu_backward<double>(dx.data(), dout.data(), x.data(), n); });
     Vec one = {1.0}, y1(1);
     gelu_forward<double>(y1.data(), one.data(), 1);
     CHECK(y1[0] == doctest::Approx(0.8413447460685429));  // 1 * Phi(1)
 
     Vec a = test::random_values(n, 14), b = test::random_values(n, 15), da, db;
-    check_op("residual", {{"a", &a, &da}, {"b", &b, &db}},
-             [&] {
-                 Vec out(n);
-                 residual_forward<double>(out.data(), a.data(), b.data(), n);
-                 return out;
-             },
-             [&](const Vec& dout) { residual_backward<double>(da.data(), db.data(), dout.data(), n); });
+    check_op(
+        "residual", {{"a", &a, &da}, {"b", &b, &db}},
+        [&] {
+            Vec out(n);
+            residual_forward<double>(out.data(), a.data(), b.data(), n);
+            return out;
+        },
+        [&](const Vec& dout) { residual_backward<double>(da.data(), db.data(), dout.data(), n); });
 }
 
 TEST_CASE("policy ops: softmax cross-entropy over selected, weighted rows") {
