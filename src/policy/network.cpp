@@ -255,6 +255,8 @@ double Network<T>::forward(const Batch& batch, int threads) {
     if (static_cast<int64_t>(batch.observations.size()) != B * P * c.obs_dim)
         fail("policy batch: observations need ", B * P * c.obs_dim, " values (", B, " x ", P, " x ", c.obs_dim,
              "), not ", batch.observations.size());
+    for (float w : batch.weights)
+        if (!(w >= 0) || !std::isfinite(w)) fail("policy batch: loss weight ", w, " (weights must be finite and >= 0)");
     for (int64_t r = 0; r < rows; ++r) {
         const int64_t t = r % T_, id = batch.tokens[r], target = batch.targets[r];
         const bool slot = t >= 1 && t <= P;

@@ -83,6 +83,7 @@ TEST_CASE("policy checkpoint: saved, read back byte for byte, and opened as an H
     CHECK(ck.parameter_count() + 24 * 6 + 24 + 32 * 24 + 32 == net.parameters().size());
     const auto inspect = test::run_interp("inspect " + test::quote((dir / "policy").string()));
     CHECK(inspect.status == 0);
+    CHECK(inspect.out.find("plus 4 other tensors") != std::string::npos);
 
     // An existing folder is not overwritten unless asked.
     CHECK(test::error_of([&] { network_save(net, (dir / "policy").string()); }).find("exists and is not empty") !=

@@ -93,6 +93,9 @@ TEST_CASE("policy network: bad configs and batches are refused with the field na
     b.targets[4] = 11;
     CHECK(test::error_of([&] { net.forward(b); }).find("target 11 outside") != std::string::npos);
     b = tiny_batch(tiny_config());
+    b.weights[3] = -1;
+    CHECK(test::error_of([&] { net.forward(b); }).find("loss weight -1") != std::string::npos);
+    b = tiny_batch(tiny_config());
     b.observations.pop_back();
     CHECK(test::error_of([&] { net.forward(b); }).find("observations need 12") != std::string::npos);
 }
