@@ -4,10 +4,12 @@
 //
 // Why these numbers: in double precision the central difference is off by about h^2/6 * L'''
 // (~1e-11 for the O(1) third derivatives of these tiny networks) plus rounding of about
-// 1e-16 * |L| / h (~1e-11 for |L| ~ 1-10), so a correct gradient agrees to ~1e-9 relative or better;
-// a wrong one (a missing term, a transposed product, a sign) is off by O(1) relative. 1e-6
-// relative leaves three orders of margin each way; 1e-9 absolute covers entries whose gradient
-// is itself ~0.
+// 1e-16 * |L| / h (~1e-10 for |L| ~ 1-10), so a correct gradient agrees to ~1e-10 absolute and
+// ~1e-8 relative (measured over every check here: worst absolute error 3e-9, worst relative error
+// 1.4e-8 among entries above 0.01, worst error / allowance 0.09 even with a 1e-9 floor); a wrong
+// one (a missing term, a transposed product, a sign, a 1% slip in one term) is off by 1e-3
+// relative or more. 1e-6 relative and 1e-8 absolute sit between the two with a margin of ten or
+// more on either side.
 #pragma once
 
 #include <cstdint>
@@ -17,7 +19,7 @@
 
 namespace test {
 
-constexpr double kRelTol = 1e-6, kAbsTol = 1e-9, kStep = 1e-5;
+constexpr double kRelTol = 1e-6, kAbsTol = 1e-8, kStep = 1e-5;
 
 // Checks analytic[i] against the central difference of `loss` in x[i], for each i in `indices`
 // (every entry when empty). x is restored afterwards. Fails the current doctest case on a
