@@ -35,9 +35,15 @@ TEST_CASE("policy AdamW: bias-corrected update, decay on matrices only, as its f
         CAPTURE(i);
         CHECK(p[i] == doctest::Approx(ref[i]).epsilon(1e-6));
     }
-    // Entry 2 of the matrix had no gradient: only decay moved it; entry 0 of the matrix... and the
-    // vector's entries never decay (checked against the formula above, whose decay skips i >= 4).
+    // Entry 2 of the matrix never had a gradient, so only the decay moved it; the vector's entries
+    // do not decay (the reference above skips the decay for i >= 4).
     CHECK(p[2] == doctest::Approx(2.0 * std::pow(1 - lr * 0.5, 3)).epsilon(1e-6));
+    std::vector<float> q = {1, 1, 1, 1, 1, 1};
+    AdamW still(cfg, tensors);
+    still.step(q, std::vector<float>(6, 0.0f), lr);
+    CHECK(q[0] == doctest::Approx(1 - lr * 0.5));
+    CHECK(q[4] == 1.0f);
+    CHECK(q[5] == 1.0f);
 }
 
 TEST_CASE("policy gradient clipping: global norm, scaled down only above the ceiling") {
