@@ -302,7 +302,7 @@ double Network<T>::forward(const Batch& batch, int threads) {
         rmsnorm_forward<T>(L.h2.data(), L.rstd2.data(), L.x_mid.data(), w.ffn_norm, rows, d, c.rms_norm_eps);
         linear_forward<T>(L.gate.data(), L.h2.data(), w.gate_proj, nullptr, rows, d, f, threads);
         linear_forward<T>(L.up.data(), L.h2.data(), w.up_proj, nullptr, rows, d, f, threads);
-        swiglu_forward<T>(L.m.data(), L.gate.data(), L.up.data(), rows * f);
+        swiglu_forward<T>(L.m.data(), L.gate.data(), L.up.data(), rows * f, threads);
         linear_forward<T>(a.proj_out.data(), L.m.data(), w.down_proj, nullptr, rows, f, d, threads);
         residual_forward<T>(next, L.x_mid.data(), a.proj_out.data(), rows * d);
     }
@@ -310,7 +310,7 @@ double Network<T>::forward(const Batch& batch, int threads) {
     logits_.resize(rows * c.vocab);
     linear_forward<T>(logits_.data(), a.h_final.data(), W.lm_head, nullptr, rows, d, c.vocab, threads);
     return cross_entropy_forward<T>(a.probs.data(), logits_.data(), a.targets.data(),
-                                    a.weights.empty() ? nullptr : a.weights.data(), rows, c.vocab);
+                                    a.weights.empty() ? nullptr : a.weights.data(), rows, c.vocab, threads);
 }
 
 template <typename T>
@@ -326,7 +326,7 @@ void Network<T>::backward(int threads, double dloss) {
 
     zero(a.dlogits);
     cross_entropy_backward<T>(a.dlogits.data(), a.probs.data(), a.targets.data(),
-                              a.weights.empty() ? nullptr : a.weights.data(), rows, c.vocab, dloss);
+                              a.weights.empty() ? nullptr : a.weights.data(), rows, c.vocab, dloss, threads);
     zero(a.dh);
     linear_backward<T>(a.dh.data(), G.lm_head, nullptr, a.dlogits.data(), a.h_final.data(), W.lm_head, rows, d, c.vocab,
                        threads);
@@ -346,7 +346,7 @@ void Network<T>::backward(int threads, double dloss) {
                            threads);
         zero(a.dgate);
         zero(a.dup);
-        swiglu_backward<T>(a.dgate.data(), a.dup.data(), a.dm.data(), L.gate.data(), L.up.data(), rows * f);
+        swiglu_backward<T>(a.dgate.data(), a.dup.data(), a.dm.data(), L.gate.data(), L.up.data(), rows * f, threads);
         zero(a.dh);
         linear_backward<T>(a.dh.data(), g.gate_proj, nullptr, a.dgate.data(), L.h2.data(), w.gate_proj, rows, d, f,
                            threads);

@@ -32,6 +32,9 @@ void blas_gemm(bool trans_a, bool trans_b, int64_t M, int64_t N, int64_t K, T al
 // so the products are cut here into blocks that do not depend on it, each one single-threaded call.
 constexpr int64_t kGemmRows = 64;
 
+// Work per thread hand-out for element-wise loops and softmax rows: enough to outweigh the hand-out.
+constexpr int64_t kElementBlock = 1 << 14, kSoftmaxRows = 16;
+
 }  // namespace
 
 template <typename T>
@@ -231,18 +234,22 @@ void attention_backward(T* dq, T* dk, T* dv, const T* dout, const T* att, const 
 }
 
 template <typename T>
-void swiglu_forward(T* out, const T* gate, const T* up, int64_t n) {
-    for (int64_t i = 0; i < n; ++i) out[i] = gate[i] / (T(1) + std::exp(-gate[i])) * up[i];
+void swiglu_forward(T* out, const T* gate, const T* up, int64_t n, int threads) {
+    parallel_for(n, kElementBlock, threads, [&](int64_t begin, int64_t end) {
+        for (int64_t i = begin; i < end; ++i) out[i] = gate[i] / (T(1) + std::exp(-gate[i])) * up[i];
+    });
 }
 
 // With sigma = 1 / (1 + e^-g): dup = dout * silu(g), dgate = dout * up * sigma * (1 + g (1 - sigma)).
 template <typename T>
-void swiglu_backward(T* dgate, T* dup, const T* dout, const T* gate, const T* up, int64_t n) {
-    for (int64_t i = 0; i < n; ++i) {
-        const T g = gate[i], sigma = T(1) / (T(1) + std::exp(-g));
-        dup[i] += dout[i] * g * sigma;
-        dgate[i] += dout[i] * up[i] * sigma * (T(1) + g * (T(1) - sigma));
-    }
+void swiglu_backward(T* dgate, T* dup, const T* dout, const T* gate, const T* up, int64_t n, int threads) {
+    parallel_for(n, kElementBlock, threads, [&](int64_t begin, int64_t end) {
+        for (int64_t i = begin; i < end; ++i) {
+            const T g = gate[i], sigma = T(1) / (T(1) + std::exp(-g));
+            dup[i] += dout[i] * g * sigma;
+            dgate[i] += dout[i] * up[i] * sigma * (T(1) + g * (T(1) - sigma));
+        }
+    });
 }
 
 template <typename T>
@@ -287,36 +294,42 @@ double selected_weight(const int64_t* targets, const float* weights, int64_t row
 
 template <typename T>
 double cross_entropy_forward(T* probs, const T* logits, const int64_t* targets, const float* weights, int64_t rows,
-                             int64_t V) {
+                             int64_t V, int threads) {
+    std::vector<double> row_loss(rows, 0.0);  // summed in row order below, whoever computed them
+    parallel_for(rows, kSoftmaxRows, threads, [&](int64_t begin, int64_t end) {
+        for (int64_t r = begin; r < end; ++r) {
+            const T* z = logits + r * V;
+            T* p = probs + r * V;
+            const T m = *std::max_element(z, z + V);
+            double sum = 0;
+            for (int64_t i = 0; i < V; ++i) sum += (p[i] = std::exp(z[i] - m));
+            const T inv = static_cast<T>(1.0 / sum);
+            for (int64_t i = 0; i < V; ++i) p[i] *= inv;
+            // -log p[target] from the logits, not from the rounded probability.
+            if (targets[r] >= 0) row_loss[r] = (weights ? weights[r] : 1.0) * (std::log(sum) - double(z[targets[r]] - m));
+        }
+    });
     double loss = 0;
-    for (int64_t r = 0; r < rows; ++r) {
-        const T* z = logits + r * V;
-        T* p = probs + r * V;
-        const T m = *std::max_element(z, z + V);
-        double sum = 0;
-        for (int64_t i = 0; i < V; ++i) sum += (p[i] = std::exp(z[i] - m));
-        const T inv = static_cast<T>(1.0 / sum);
-        for (int64_t i = 0; i < V; ++i) p[i] *= inv;
-        // -log p[target] from the logits, not from the rounded probability.
-        if (targets[r] >= 0) loss += (weights ? weights[r] : 1.0) * (std::log(sum) - double(z[targets[r]] - m));
-    }
+    for (double l : row_loss) loss += l;
     const double total = selected_weight(targets, weights, rows);
     return total > 0 ? loss / total : 0.0;
 }
 
 template <typename T>
 void cross_entropy_backward(T* dlogits, const T* probs, const int64_t* targets, const float* weights, int64_t rows,
-                            int64_t V, double dloss) {
+                            int64_t V, double dloss, int threads) {
     const double total = selected_weight(targets, weights, rows);
     if (total <= 0) return;
-    for (int64_t r = 0; r < rows; ++r) {
-        if (targets[r] < 0) continue;
-        const T scale = static_cast<T>(dloss * (weights ? weights[r] : 1.0) / total);
-        const T* p = probs + r * V;
-        T* d = dlogits + r * V;
-        for (int64_t i = 0; i < V; ++i) d[i] += scale * p[i];
-        d[targets[r]] -= scale;
-    }
+    parallel_for(rows, kSoftmaxRows, threads, [&](int64_t begin, int64_t end) {
+        for (int64_t r = begin; r < end; ++r) {
+            if (targets[r] < 0) continue;
+            const T scale = static_cast<T>(dloss * (weights ? weights[r] : 1.0) / total);
+            const T* p = probs + r * V;
+            T* d = dlogits + r * V;
+            for (int64_t i = 0; i < V; ++i) d[i] += scale * p[i];
+            d[targets[r]] -= scale;
+        }
+    });
 }
 
 #define INTERP_POLICY_OPS(T)                                                                                     \
@@ -334,14 +347,15 @@ void cross_entropy_backward(T* dlogits, const T* probs, const int64_t* targets, 
     template void attention_forward<T>(T*, T*, const T*, const T*, const T*, const AttentionShape&, int);        \
     template void attention_backward<T>(T*, T*, T*, const T*, const T*, const T*, const T*, const T*,            \
                                         const AttentionShape&, int);                                             \
-    template void swiglu_forward<T>(T*, const T*, const T*, int64_t);                                            \
-    template void swiglu_backward<T>(T*, T*, const T*, const T*, const T*, int64_t);                             \
+    template void swiglu_forward<T>(T*, const T*, const T*, int64_t, int);                                       \
+    template void swiglu_backward<T>(T*, T*, const T*, const T*, const T*, int64_t, int);                        \
     template void gelu_forward<T>(T*, const T*, int64_t);                                                        \
     template void gelu_backward<T>(T*, const T*, const T*, int64_t);                                             \
     template void residual_forward<T>(T*, const T*, const T*, int64_t);                                          \
     template void residual_backward<T>(T*, T*, const T*, int64_t);                                               \
-    template double cross_entropy_forward<T>(T*, const T*, const int64_t*, const float*, int64_t, int64_t);      \
-    template void cross_entropy_backward<T>(T*, const T*, const int64_t*, const float*, int64_t, int64_t, double);
+    template double cross_entropy_forward<T>(T*, const T*, const int64_t*, const float*, int64_t, int64_t, int); \
+    template void cross_entropy_backward<T>(T*, const T*, const int64_t*, const float*, int64_t, int64_t, double, \
+                                            int);
 
 INTERP_POLICY_OPS(float)
 INTERP_POLICY_OPS(double)

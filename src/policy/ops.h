@@ -76,9 +76,9 @@ void attention_backward(T* dq, T* dk, T* dv, const T* dout, const T* att, const 
 
 // SwiGLU: out = silu(gate) * up, silu(g) = g / (1 + e^-g).
 template <typename T>
-void swiglu_forward(T* out, const T* gate, const T* up, int64_t n);
+void swiglu_forward(T* out, const T* gate, const T* up, int64_t n, int threads = 1);
 template <typename T>
-void swiglu_backward(T* dgate, T* dup, const T* dout, const T* gate, const T* up, int64_t n);
+void swiglu_backward(T* dgate, T* dup, const T* dout, const T* gate, const T* up, int64_t n, int threads = 1);
 
 // GELU, the exact (erf) form of PyTorch's nn.GELU: out = x * Phi(x). The projector's activation.
 template <typename T>
@@ -98,9 +98,9 @@ void residual_backward(T* da, T* db, const T* dout, int64_t n);
 // dlogits += dloss * w_r / sum w * (probs[r] - onehot(targets[r])) on the selected rows.
 template <typename T>
 double cross_entropy_forward(T* probs, const T* logits, const int64_t* targets, const float* weights, int64_t rows,
-                             int64_t V);
+                             int64_t V, int threads = 1);
 template <typename T>
 void cross_entropy_backward(T* dlogits, const T* probs, const int64_t* targets, const float* weights, int64_t rows,
-                            int64_t V, double dloss);
+                            int64_t V, double dloss, int threads = 1);
 
 }  // namespace interp::policy

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/threads.h"
 
 namespace interp::policy {
 
@@ -16,7 +17,7 @@ AdamW::AdamW(const AdamWConfig& config, const std::vector<TensorEntry>& tensors)
     v_.assign(n, 0.0f);
 }
 
-void AdamW::step(std::vector<float>& params, const std::vector<float>& grads, double lr) {
+void AdamW::step(std::vector<float>& params, const std::vector<float>& grads, double lr, int threads) {
     if (params.size() != m_.size() || grads.size() != m_.size())
         fail("AdamW: ", params.size(), " parameters and ", grads.size(), " gradients for an optimiser of ", m_.size());
     ++t_;
@@ -26,13 +27,15 @@ void AdamW::step(std::vector<float>& params, const std::vector<float>& grads, do
     const float rate = static_cast<float>(lr), eps = static_cast<float>(config_.eps);
     for (const auto& t : tensors_) {
         const float decay = t.matrix ? static_cast<float>(config_.weight_decay) : 0.0f;
-        for (int64_t i = t.offset; i < t.offset + t.numel; ++i) {
-            const float g = grads[i];
-            m_[i] = b1 * m_[i] + (1.0f - b1) * g;
-            v_[i] = b2 * v_[i] + (1.0f - b2) * g * g;
-            const float m_hat = m_[i] / c1, v_hat = v_[i] / c2;
-            params[i] -= rate * (m_hat / (std::sqrt(v_hat) + eps) + decay * params[i]);
-        }
+        parallel_for(t.numel, 1 << 14, threads, [&](int64_t begin, int64_t end) {
+            for (int64_t i = t.offset + begin; i < t.offset + end; ++i) {
+                const float g = grads[i];
+                m_[i] = b1 * m_[i] + (1.0f - b1) * g;
+                v_[i] = b2 * v_[i] + (1.0f - b2) * g * g;
+                const float m_hat = m_[i] / c1, v_hat = v_[i] / c2;
+                params[i] -= rate * (m_hat / (std::sqrt(v_hat) + eps) + decay * params[i]);
+            }
+        });
     }
 }
 
@@ -60,7 +63,7 @@ StepResult train_step(Network<float>& network, AdamW& optimizer, const Batch& ba
     if (!std::isfinite(r.loss) || !std::isfinite(r.grad_norm))
         fail("policy training: loss ", r.loss, ", gradient norm ", r.grad_norm, " at step ", optimizer.steps() + 1,
              " (diverged; lower the learning rate)");
-    optimizer.step(network.parameters(), network.gradients(), lr);
+    optimizer.step(network.parameters(), network.gradients(), lr, threads);
     return r;
 }
 

@@ -25,8 +25,9 @@ public:
 
     // One update of every parameter: with t the step count after it, m and v the moving averages
     // of g and g^2, p -= lr * (m / (1 - beta1^t) / (sqrt(v / (1 - beta2^t)) + eps) + wd * p),
-    // the wd term on matrices only. `grads` is not modified.
-    void step(std::vector<float>& params, const std::vector<float>& grads, double lr);
+    // the wd term on matrices only. `grads` is not modified. Every entry is updated alone, so
+    // `threads` cannot change the result.
+    void step(std::vector<float>& params, const std::vector<float>& grads, double lr, int threads = 1);
 
     const AdamWConfig& config() const { return config_; }
     int64_t steps() const { return t_; }
