@@ -306,7 +306,8 @@ double cross_entropy_forward(T* probs, const T* logits, const int64_t* targets, 
             const T inv = static_cast<T>(1.0 / sum);
             for (int64_t i = 0; i < V; ++i) p[i] *= inv;
             // -log p[target] from the logits, not from the rounded probability.
-            if (targets[r] >= 0) row_loss[r] = (weights ? weights[r] : 1.0) * (std::log(sum) - double(z[targets[r]] - m));
+            if (targets[r] >= 0)
+                row_loss[r] = (weights ? weights[r] : 1.0) * (std::log(sum) - double(z[targets[r]] - m));
         }
     });
     double loss = 0;
@@ -354,8 +355,7 @@ void cross_entropy_backward(T* dlogits, const T* probs, const int64_t* targets, 
     template void residual_forward<T>(T*, const T*, const T*, int64_t);                                          \
     template void residual_backward<T>(T*, T*, const T*, int64_t);                                               \
     template double cross_entropy_forward<T>(T*, const T*, const int64_t*, const float*, int64_t, int64_t, int); \
-    template void cross_entropy_backward<T>(T*, const T*, const int64_t*, const float*, int64_t, int64_t, double, \
-                                            int);
+    template void cross_entropy_backward<T>(T*, const T*, const int64_t*, const float*, int64_t, int64_t, double, int);
 
 INTERP_POLICY_OPS(float)
 INTERP_POLICY_OPS(double)
