@@ -160,3 +160,35 @@ TEST_CASE("policy network: float gradients agree with double ones, and are ident
     CHECK(std::memcmp(two.gradients().data(), fast.gradients().data(), fast.gradients().size() * sizeof(float)) == 0);
     CHECK(std::memcmp(two.logits().data(), fast.logits().data(), fast.logits().size() * sizeof(float)) == 0);
 }
+
+TEST_CASE("policy network: backward accumulates, so two half batches add up to the whole batch's gradient") {
+    const NetworkConfig c = tiny_config();
+    Batch whole = tiny_batch(c);
+    whole.weights.clear();
+    whole.targets[13] = 4;  // five targets in each sequence, so each half's mean weighs alike
+    Network<double> net(c);
+    net.parameters() = generic_parameters(net, 8);
+    const double loss = net.forward(whole);
+    net.backward();
+    const std::vector<double> full = net.gradients();
+
+    net.zero_gradients();
+    double half_losses = 0;
+    for (int64_t s = 0; s < 2; ++s) {
+        Batch half;
+        half.size = 1;
+        half.length = whole.length;
+        half.tokens.assign(whole.tokens.begin() + s * 7, whole.tokens.begin() + (s + 1) * 7);
+        half.targets.assign(whole.targets.begin() + s * 7, whole.targets.begin() + (s + 1) * 7);
+        half.observations.assign(whole.observations.begin() + s * 6, whole.observations.begin() + (s + 1) * 6);
+        half_losses += 0.5 * net.forward(half);
+        net.backward(1, 0.5);
+    }
+    CHECK(half_losses == doctest::Approx(loss).epsilon(1e-12));
+    double err = 0, norm = 0;
+    for (size_t i = 0; i < full.size(); ++i) {
+        err = std::max(err, std::abs(net.gradients()[i] - full[i]));
+        norm = std::max(norm, std::abs(full[i]));
+    }
+    CHECK(err <= 1e-12 * norm);
+}
