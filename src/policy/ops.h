@@ -9,9 +9,10 @@
 // rotary pairs, SiLU as g / (1 + e^-g)), so a model trained here runs the same in the engine.
 // Everything is instantiated for float (training) and double (finite-difference gradient checks).
 // Matrix products go through OpenBLAS (sgemm / dgemm), one single-threaded call per fixed block of
-// output rows; element-wise loops are serial, and attention hands whole (sequence, KV head) groups
-// to threads. Which thread computes a block varies, what a block computes does not, so results
-// are identical for any thread count.
+// output rows; SwiGLU and the softmax rows go out in fixed blocks too, the loss is summed in row
+// order, attention hands whole (sequence, KV head) groups to threads, and the sums over rows
+// (RMSNorm's weight gradient, embedding scatter) stay serial. Which thread computes a block
+// varies, what a block computes does not, so results are identical for any thread count.
 #pragma once
 
 #include <cstdint>
