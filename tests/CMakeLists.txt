@@ -1,6 +1,10 @@
 # The test suite: one doctest executable whose test cases mirror the source folders, discovered
-# into CTest one case at a time, plus a short libFuzzer run of the safetensors parser.
-find_package(doctest REQUIRED)
+# into CTest one case at a time, plus short libFuzzer runs of the loaders (fuzz/).
+#
+# doctest 2.4.9 is the first whose doctest_discover_tests escapes commas in test names (before it,
+# "a, b" became a filter that matched nothing). main.cpp guards the rule: a run in which no test
+# case passed the filters fails, so no CTest entry can pass having run nothing.
+find_package(doctest 2.4.9 REQUIRED)
 include(doctest)
 
 add_executable(interp_tests
@@ -41,7 +45,8 @@ target_compile_definitions(interp_tests PRIVATE
   INTERP_TESTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
   INTERP_PYTHON="/usr/bin/python3")
 add_dependencies(interp_tests interp)
-doctest_discover_tests(interp_tests)
+# A case that calls test::skip (a missing tool or CPU feature) exits 77: CTest shows it as skipped.
+doctest_discover_tests(interp_tests PROPERTIES SKIP_RETURN_CODE 77)
 
 # Fuzzing needs clang's libFuzzer: a separate small build of the parser, run for a few seconds.
 add_test(NAME fuzz.safetensors

@@ -7,6 +7,7 @@
 #include <sstream>
 #include <sys/wait.h>
 
+#include <doctest/doctest.h>
 #include <stb_image.h>
 
 #include "core/error.h"
@@ -89,6 +90,26 @@ std::string error_of(const std::function<void()>& fn) {
         return e.what();
     }
     return "";
+}
+
+nlohmann::json projection_oracle(const fs::path& cache, const fs::path& model) {
+    const RunResult r = run(std::string(INTERP_PYTHON) + " " + quote(INTERP_TESTS_DIR "/interp/projection_oracle.py") + " " +
+                            quote(cache.string()) + " " + quote(model.string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    return nlohmann::json::parse(r.out);
+}
+
+nlohmann::json check_projection_against_oracle(const fs::path& cache, const fs::path& model, double sem_tolerance) {
+    const nlohmann::json j = projection_oracle(cache, model);
+    const nlohmann::json& worst = j.at("worst");
+    CAPTURE(j.dump());
+    CHECK(j.at("rows_checked").get<int64_t>() > 0);
+    CHECK(worst.at("tie_gap").get<double>() <= 1e-6);
+    CHECK(worst.at("prob_rel").get<double>() <= 1e-5);
+    CHECK(worst.at("lse_rel").get<double>() <= 1e-5);
+    CHECK(worst.at("sem_norm_rel").get<double>() <= 1e-4);
+    CHECK(worst.at("sem_rel").get<double>() <= sem_tolerance);
+    return j;
 }
 
 int line_count(const std::string& s) {

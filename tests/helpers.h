@@ -5,7 +5,10 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <source_location>
 #include <string>
+
+#include <nlohmann/json.hpp>
 
 #include "model/synth.h"
 
@@ -55,6 +58,22 @@ std::string error_of(const std::function<void()>& fn);
 // Decodes a PNG (as RGB) and returns the variance of its pixel values: 0 for a blank image, -1
 // when the file is not a readable PNG. Sets its width and height.
 double png_pixel_variance(const std::string& path, int& width, int& height);
+
+// Runs the independent numpy oracle (interp/projection_oracle.py) on a projection cache and the
+// model it was computed from, and checks the cache within the tolerances it promises: top-k ids
+// equal except between probabilities within 1e-6 of each other, probabilities within 1e-5
+// relative, log-sum-exp within 1e-5 relative (at least 1 absolute), |sem| within 1e-4 relative, and
+// stored sem within `sem_tolerance` relative (f32 1e-4; f16 storage rounds to 2^-11). Returns the
+// oracle's report (metadata, shapes, the planted neurons' top tokens). projection_oracle runs it
+// without checking.
+nlohmann::json projection_oracle(const fs::path& cache, const fs::path& model);
+nlohmann::json check_projection_against_oracle(const fs::path& cache, const fs::path& model, double sem_tolerance = 1e-4);
+
+// Marks the running test case as skipped, for a missing tool or CPU feature, and logs why; the
+// caller returns at once (`return test::skip("...")`). When every test case of a run skipped and
+// none failed, interp_tests exits with kSkipExitCode, which CTest reports as skipped (main.cpp).
+constexpr int kSkipExitCode = 77;
+void skip(const std::string& reason, std::source_location where = std::source_location::current());
 
 // Number of lines in a string (a trailing newline does not start a new one).
 int line_count(const std::string& s);

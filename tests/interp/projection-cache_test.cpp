@@ -1,6 +1,10 @@
 #include "interp/projection-cache.h"
 
+#include <csignal>
 #include <cstring>
+#include <map>
+#include <sys/stat.h>
+
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
 
@@ -57,29 +61,53 @@ TEST_CASE("projection cache: the CLI's file holds each layer's projection, row f
     CHECK(cache.topk_id(1 * 64 + 60, 0) == *ck.tokenizer().find_word("left"));
 }
 
-TEST_CASE("projection cache: numpy reads it, and a layer range keeps flat-index rows") {
+TEST_CASE("projection cache: a layer range keeps flat-index rows, checked by the numpy oracle") {
     test::TempDir dir;
     SynthParams p = test::small_params();
     p.layers = 4;
-    p.plants = synth_parse_plants("down@2:9,right@3:0");
+    p.plants = synth_parse_plants("down@2:9,right@3:0,up@0:1");
     test::synth(dir / "m", p);
     project_cli(dir / "m", dir / "c.safetensors", "--layers 2-3 --store-sem f16 --k 8");
-    auto r = test::run(std::string(INTERP_PYTHON) + " " + test::quote(INTERP_TESTS_DIR "/interp/read_cache.py") + " " +
-                       test::quote((dir / "c.safetensors").string()) + " " + test::quote((dir / "m").string()));
-    REQUIRE_MESSAGE(r.status == 0, r.err);
-    auto j = nlohmann::json::parse(r.out);
+    const nlohmann::json j = test::check_projection_against_oracle(dir / "c.safetensors", dir / "m", 1e-3);
     CHECK(j["metadata"]["layer_begin"] == "2");
+    CHECK(j["metadata"]["layer_end"] == "4");
     CHECK(j["metadata"]["k"] == "8");
+    CHECK(j["rows_checked"] == 128);
     CHECK(j["shapes"]["topk_ids"] == nlohmann::json({128, 8}));
     CHECK(j["shapes"]["sem"] == nlohmann::json({128, 32}));
     CHECK(j["prob_sums_max"].get<double>() <= 1.0 + 1e-6);
+    REQUIRE(j["planted"].size() == 2);  // up@0:1 lies outside the range
     for (const auto& planted : j["planted"]) {
-        CHECK(planted["top"] == planted["expected"]);
-        CHECK(planted["p"].get<double>() > 0.9);
+        CHECK(planted["top"] == planted["tokens"][0]);
+        CHECK(planted["mass"].get<double>() > 0.9);
     }
 }
 
-TEST_CASE("projection cache: killed mid-run, --resume gives a bit-identical file") {
+namespace {
+
+// What identifies a file on disk: a rewrite through an atomic rename changes the inode.
+struct FileIdentity {
+    ino_t inode = 0;
+    int64_t mtime_ns = 0;
+    std::string bytes;
+    bool operator==(const FileIdentity&) const = default;
+};
+
+FileIdentity identity_of(const test::fs::path& path) {
+    struct stat st {};
+    REQUIRE(::stat(path.c_str(), &st) == 0);
+    return {st.st_ino, int64_t(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec, test::read_file(path)};
+}
+
+std::map<std::string, FileIdentity> parts_of(const test::fs::path& parts) {
+    std::map<std::string, FileIdentity> found;
+    for (const auto& e : test::fs::directory_iterator(parts)) found[e.path().filename().string()] = identity_of(e.path());
+    return found;
+}
+
+}  // namespace
+
+TEST_CASE("projection cache: killed between layers and mid-write, --resume reuses the finished layers untouched") {
     test::TempDir dir;
     SynthParams p = test::small_params();
     p.layers = 6;
@@ -93,15 +121,19 @@ TEST_CASE("projection cache: killed mid-run, --resume gives a bit-identical file
     const auto out = dir / "resumed.safetensors";
     const auto parts = dir / "resumed.safetensors.parts";
     const std::string command = test::quote(INTERP_BINARY) + " project " + test::quote((dir / "m").string()) +
-                                " --kernel f32 --quiet --out " + test::quote(out.string());
-    // Start a run and SIGKILL it once its second layer is saved.
-    // (The wait is bounded, so a run that fails early cannot hang the test.)
+                                " --kernel f32 --out " + test::quote(out.string());
+    // Start a run and SIGKILL it once its second layer is saved; it must still be running then
+    // (status 137). The wait is bounded, so a run that fails early cannot hang the test.
     auto killed = test::run("(" + command + " & pid=$!; for i in $(seq 6000); do [ -e " +
                             test::quote((parts / "layer-00001.safetensors").string()) +
-                            " ] && break; sleep 0.01; done; kill -9 $pid; wait $pid; echo killed)");
-    CHECK(killed.out.find("killed") != std::string::npos);
+                            " ] && break; sleep 0.01; done; kill -9 $pid; wait $pid; echo \"status $?\")");
+    CHECK(killed.out == "status 137\n");
     CHECK_FALSE(test::fs::exists(out));
-    REQUIRE(test::fs::exists(parts / "layer-00000.safetensors"));
+    const std::map<std::string, FileIdentity> finished = parts_of(parts);
+    const int done = static_cast<int>(finished.size());
+    REQUIRE(finished.count("layer-00000.safetensors") == 1);
+    REQUIRE(finished.count("layer-00001.safetensors") == 1);
+    REQUIRE(done < 6);  // the kill came before the last layer
 
     // Without --resume the leftovers are not silently overwritten.
     auto again = test::run(command);
@@ -119,9 +151,31 @@ TEST_CASE("projection cache: killed mid-run, --resume gives a bit-identical file
     auto options = test::run(command + " --resume --k 5");
     CHECK(options.status == 1);
     CHECK(options.err.find("made with other options") != std::string::npos);
+    CHECK(parts_of(parts) == finished);
+
+    // Resume under a file-size limit that each part (0.7 MB) fits under and the whole cache
+    // (4.1 MB) does not: the kernel stops the run with SIGXFSZ in the middle of writing the cache.
+    auto cut = test::run("prlimit --fsize=2000000 " + command + " --resume");
+    CHECK(cut.status == 128 + SIGXFSZ);
+    CHECK(cut.err.find("project: resuming, " + std::to_string(done) + " of 6 layers already done") != std::string::npos);
+    CHECK_FALSE(test::fs::exists(out));
+    const std::string temp = out.string() + ".tmp-";  // the torn write, left behind as AtomicFile documents
+    bool torn = false;
+    for (const auto& e : test::fs::directory_iterator(dir.path()))
+        if (e.path().string().rfind(temp, 0) == 0) torn = e.file_size() == 2000000;
+    CHECK(torn);
+    // The layers finished before the first kill were reused, not recomputed: same inode, time, bytes.
+    const std::map<std::string, FileIdentity> all = parts_of(parts);
+    CHECK(all.size() == 6);
+    for (const auto& [name, id] : finished) {
+        CAPTURE(name);
+        REQUIRE(all.count(name) == 1);
+        CHECK(all.at(name) == id);
+    }
 
     auto resumed = test::run(command + " --resume");
     REQUIRE_MESSAGE(resumed.status == 0, resumed.err);
+    CHECK(resumed.err.find("project: resuming, 6 of 6 layers already done") != std::string::npos);
     CHECK_FALSE(test::fs::exists(parts));
     CHECK(test::read_file(out) == test::read_file(dir / "whole.safetensors"));
 }

@@ -1,101 +1,32 @@
+// The projection against the independent numpy oracle (tests/interp/projection_oracle.py, which
+// decodes the safetensors bytes itself), the planted neurons, and the kernel rules.
 #include "interp/projection.h"
 
 #include <algorithm>
-#include <cmath>
-#include <numeric>
+#include <cstring>
+#include <type_traits>
 
 #include <doctest/doctest.h>
 
 #include "core/gemm-bf16.h"
+#include "core/safetensors.h"
+#include "interp/projection-cache.h"
 #include "helpers.h"
 
 using namespace interp;
 
 namespace {
 
-// The reference: one neuron at a time, in double precision, the obvious way.
-struct Reference {
-    std::vector<int32_t> ids;   // top-k
-    std::vector<double> probs;  // of ids
-    std::vector<double> all;    // every token's probability
-    double lse = 0;
-    std::vector<double> sem;
-};
-
-Reference reference(const Checkpoint& ck, int64_t layer, int64_t neuron, int k, bool final_norm, Unembed unembed) {
-    const int64_t d = ck.config().d_model;
-    const WeightView& w = unembed == Unembed::lm_head ? ck.lm_head() : ck.embed_tokens();
-    std::vector<float> v(d), row(d), g(d);
-    ck.layer(layer, LayerWeight::down_proj).column_to_f32(neuron, v.data());
-    std::vector<double> x(v.begin(), v.end());
-    if (final_norm) {
-        convert_to_f32(ck.final_norm().dtype, ck.final_norm().data, g.data(), d);
-        double ms = 0;
-        for (double e : x) ms += e * e;
-        const double scale = 1.0 / std::sqrt(ms / d + ck.config().rms_norm_eps);
-        for (int64_t j = 0; j < d; ++j) x[j] = x[j] * scale * g[j];
-    }
-    Reference r;
-    std::vector<double> z(w.rows());
-    for (int64_t t = 0; t < w.rows(); ++t) {
-        w.row_to_f32(t, row.data());
-        z[t] = 0;
-        for (int64_t j = 0; j < d; ++j) z[t] += double(row[j]) * x[j];
-    }
-    const double m = *std::max_element(z.begin(), z.end());
-    double s = 0;
-    for (double e : z) s += std::exp(e - m);
-    r.lse = m + std::log(s);
-    r.all.resize(z.size());
-    for (size_t t = 0; t < z.size(); ++t) r.all[t] = std::exp(z[t] - r.lse);
-    std::vector<int32_t> order(z.size());
-    std::iota(order.begin(), order.end(), 0);
-    std::stable_sort(order.begin(), order.end(), [&](int32_t a, int32_t b) { return z[a] > z[b]; });
-    r.ids.assign(order.begin(), order.begin() + k);
-    r.sem.assign(d, 0.0);
-    for (int32_t id : r.ids) {
-        r.probs.push_back(r.all[id]);
-        ck.embed_tokens().row_to_f32(id, row.data());
-        for (int64_t j = 0; j < d; ++j) r.sem[j] += r.all[id] * row[j];
-    }
-    return r;
-}
-
-// Compares the projection of every neuron of `layer` with the reference, within the tolerances
-// the cache promises: top-k ids equal except between probabilities within 1e-6 of each other,
-// probabilities within 1e-5 relative, sem and its norm within 1e-4 relative.
-void check_layer(const Checkpoint& ck, int64_t layer, const ProjectionOptions& o) {
-    const LayerProjection p = project_layer(ck, layer, o);
-    const int k = static_cast<int>(p.k);
-    const int64_t d = ck.config().d_model;
-    int id_swaps = 0;
-    for (int64_t i = 0; i < p.neurons; ++i) {
-        const Reference r = reference(ck, layer, i, k, o.final_norm, o.unembed);
-        CAPTURE(i);
-        for (int j = 0; j < k; ++j) {
-            const int32_t id = p.topk_ids[i * k + j];
-            if (id != r.ids[j]) {
-                ++id_swaps;
-                REQUIRE(std::abs(r.all[id] - r.probs[j]) <= 1e-6);
-            }
-            const double prob = p.topk_probs[i * k + j];
-            REQUIRE(std::abs(prob - r.all[id]) <= 1e-5 * r.all[id]);
-        }
-        REQUIRE(std::abs(p.lse[i] - r.lse) <= 1e-5 * std::max(1.0, std::abs(r.lse)));
-        double norm2 = 0, diff2 = 0;
-        for (int64_t j = 0; j < d; ++j) {
-            norm2 += r.sem[j] * r.sem[j];
-            if (!p.sem.empty()) diff2 += (p.sem[i * d + j] - r.sem[j]) * (p.sem[i * d + j] - r.sem[j]);
-        }
-        REQUIRE(std::abs(p.sem_norm[i] - std::sqrt(norm2)) <= 1e-4 * std::sqrt(norm2));
-        if (!p.sem.empty()) REQUIRE(std::sqrt(diff2) <= 1e-4 * std::sqrt(norm2));
-    }
-    MESSAGE("layer ", layer, ": ", id_swaps, " top-k positions differ, all between near-ties");
+// Projects `layers` [begin, end) of the model into a cache and checks it against the numpy oracle.
+void check_cache(const Checkpoint& ck, const test::fs::path& model, const test::fs::path& cache, ProjectionCacheParams params) {
+    params.quiet = true;
+    projection_cache_write(ck, cache.string(), params);
+    test::check_projection_against_oracle(cache, model, params.store_sem == SemStorage::f16 ? 1e-3 : 1e-4);
 }
 
 }  // namespace
 
-TEST_CASE("projection: f32 and bf16 checkpoints match a double-precision reference") {
+TEST_CASE("projection: caches of f32, bf16 and f16 checkpoints match an independent numpy oracle") {
     struct Shape {
         int64_t d_model, d_ff, heads, vocab;
         DType dtype;
@@ -107,6 +38,7 @@ TEST_CASE("projection: f32 and bf16 checkpoints match a double-precision referen
         {48, 100, 2, 600, DType::F16, false},
     };
     for (const auto& s : shapes) {
+        CAPTURE(std::string(dtype_name(s.dtype)));
         test::TempDir dir;
         SynthParams p = test::small_params();
         p.d_model = s.d_model;
@@ -118,25 +50,22 @@ TEST_CASE("projection: f32 and bf16 checkpoints match a double-precision referen
         p.plants = synth_parse_plants("up@1:7,down+left@0:3");
         test::synth(dir / "m", p);
         Checkpoint ck((dir / "m").string());
-        for (bool final_norm : {false, true}) {
-            CAPTURE(final_norm);
-            CAPTURE(std::string(dtype_name(s.dtype)));
-            ProjectionOptions o;
-            o.final_norm = final_norm;
-            o.keep_sem = true;
-            check_layer(ck, 1, o);
-            o.kernel = ProjectionKernel::f32;
-            o.unembed = Unembed::embed_tokens;
-            check_layer(ck, 0, o);
-        }
+        ProjectionCacheParams plain;  // lm_head, no final norm, the default kernel (bf16 where it applies)
+        plain.store_sem = SemStorage::f32;
+        check_cache(ck, dir / "m", dir / "plain.safetensors", plain);
+        ProjectionCacheParams other;  // every other option: final norm, embed_tokens, f32 path, k 7, one layer
+        other.projection.final_norm = true;
+        other.projection.unembed = Unembed::embed_tokens;
+        other.projection.kernel = ProjectionKernel::f32;
+        other.projection.k = 7;
+        other.layer_begin = 1;
+        other.store_sem = SemStorage::f16;
+        check_cache(ck, dir / "m", dir / "other.safetensors", other);
     }
 }
 
-TEST_CASE("projection: the bf16 kernel matches the reference and the f32 path on bf16 weights") {
-    if (!gemm_bf16_available()) {
-        MESSAGE("skipped: this CPU lacks AVX512-BF16");
-        return;
-    }
+TEST_CASE("projection: the bf16 kernel and the f32 path on bf16 weights both match the numpy oracle") {
+    if (!gemm_bf16_available()) return test::skip("this CPU lacks AVX512-BF16");
     test::TempDir dir;
     SynthParams p = test::small_params();
     p.d_model = 128;
@@ -146,16 +75,45 @@ TEST_CASE("projection: the bf16 kernel matches the reference and the f32 path on
     p.plants = synth_parse_plants("forward@0:199");
     test::synth(dir / "m", p);
     Checkpoint ck((dir / "m").string());
-    ProjectionOptions o;
-    o.kernel = ProjectionKernel::bf16;
-    o.keep_sem = true;
     CHECK(projection_kernel(ck, ProjectionOptions{}) == ProjectionKernel::bf16);
-    check_layer(ck, 0, o);
-    o.kernel = ProjectionKernel::f32;
-    const LayerProjection a = project_layer(ck, 1, o);
-    o.kernel = ProjectionKernel::bf16;
-    const LayerProjection b = project_layer(ck, 1, o);
-    for (size_t i = 0; i < a.lse.size(); ++i) CHECK(std::abs(a.lse[i] - b.lse[i]) < 1e-5);
+    for (ProjectionKernel kernel : {ProjectionKernel::bf16, ProjectionKernel::f32}) {
+        CAPTURE(projection_kernel_name(kernel));
+        ProjectionCacheParams params;
+        params.projection.kernel = kernel;
+        params.store_sem = SemStorage::f32;
+        check_cache(ck, dir / "m", dir / (std::string(projection_kernel_name(kernel)) + ".safetensors"), params);
+    }
+}
+
+TEST_CASE("projection: the numpy oracle notices a probability, a log-sum-exp or an id off in one row") {
+    test::TempDir dir;
+    SynthParams p = test::small_params();
+    p.layers = 1;
+    test::synth(dir / "m", p);
+    Checkpoint ck((dir / "m").string());
+    ProjectionCacheParams params;
+    check_cache(ck, dir / "m", dir / "c.safetensors", params);
+    const std::string good = test::read_file(dir / "c.safetensors");
+    const SafetensorsHeader h = safetensors_parse(reinterpret_cast<const uint8_t*>(good.data()), good.size(), "c.safetensors");
+    auto corrupt = [&](const char* tensor, int64_t element, auto change) {
+        std::string bad = good;
+        for (const auto& t : h.tensors)
+            if (t.name == tensor) {
+                char* at = bad.data() + h.data_start + t.begin + element * 4;
+                if constexpr (std::is_same_v<decltype(change(0.0f)), float>) {
+                    float v;
+                    std::memcpy(&v, at, 4), v = change(v), std::memcpy(at, &v, 4);
+                } else {
+                    int32_t v;
+                    std::memcpy(&v, at, 4), v = change(v), std::memcpy(at, &v, 4);
+                }
+            }
+        test::write_file(dir / "bad.safetensors", bad);
+        return test::projection_oracle(dir / "bad.safetensors", dir / "m").at("worst");
+    };
+    CHECK(corrupt("topk_probs", 37, [](float v) { return v * 1.001f; })["prob_rel"].get<double>() > 1e-5);
+    CHECK(corrupt("lse", 5, [](float v) { return v + 0.01f; })["lse_rel"].get<double>() > 1e-5);
+    CHECK(corrupt("topk_ids", 20, [](int32_t v) { return (v + 1) % 512; })["prob_rel"].get<double>() > 1e-5);
 }
 
 TEST_CASE("projection: planted neurons rank their tokens first, polysemantic ones share the mass") {

@@ -139,10 +139,7 @@ TEST_CASE("report: the folder appears whole, replaces an older report, and never
 }
 
 TEST_CASE("report: a headless Chromium screenshot of a report shows the page") {
-    if (test::run("command -v chromium").status != 0) {
-        MESSAGE("skipped: chromium is not installed (scripts/setup.sh installs it)");
-        return;
-    }
+    if (test::run("command -v chromium").status != 0) return test::skip("chromium is not installed (scripts/setup.sh installs it)");
     test::TempDir dir;
     report_write((dir / "report").string(), fixture(), "candidates.json");
     const auto shot = dir / "shot.png";

@@ -176,10 +176,7 @@ TEST_CASE("ui: bad input gets one line naming the file and the thing wrong — e
 }
 
 TEST_CASE("ui window: starts in a GLFW window under Xvfb and its framebuffer is not blank") {
-    if (std::system("command -v xvfb-run >/dev/null 2>&1") != 0) {
-        MESSAGE("skipped: xvfb-run is not installed (apt-get install xvfb)");
-        return;
-    }
+    if (std::system("command -v xvfb-run >/dev/null 2>&1") != 0) return test::skip("xvfb-run is not installed (apt-get install xvfb)");
     Workbench w;
     const auto out = w.dir / "window.png";
     auto r = test::run("INTERP=" + quote(INTERP_BINARY) + " " + quote(INTERP_TESTS_DIR "/../scripts/ui-window-check.sh") + " " +
