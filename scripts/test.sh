@@ -1,7 +1,6 @@
 #!/usr/bin/env bash
 # Sets up a fresh Debian 12 machine (scripts/setup.sh), builds interp and runs the whole test
-# suite through CTest: the doctest cases one by one, and a 30-second libFuzzer run of the
-# safetensors parser.
+# suite through CTest: the doctest cases one by one, and short libFuzzer runs of the loaders.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh

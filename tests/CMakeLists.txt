@@ -48,7 +48,20 @@ add_dependencies(interp_tests interp)
 # A case that calls test::skip (a missing tool or CPU feature) exits 77: CTest shows it as skipped.
 doctest_discover_tests(interp_tests PROPERTIES SKIP_RETURN_CODE 77)
 
-# Fuzzing needs clang's libFuzzer: a separate small build of the parser, run for a few seconds.
-add_test(NAME fuzz.safetensors
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh ${CMAKE_BINARY_DIR}/fuzz 30)
-set_tests_properties(fuzz.safetensors PROPERTIES TIMEOUT 600)
+# Fuzzing needs clang's libFuzzer: a separate build of the loaders (fuzz/CMakeLists.txt), made
+# once by the fuzz.build entry, then a short run of each target from its seeds: 20 s for the
+# safetensors parser, 6 s for each other loader. Without clang++ they show as skipped.
+set(fuzz_build ${CMAKE_BINARY_DIR}/fuzz)
+set(fuzz_run ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh)
+add_test(NAME fuzz.build COMMAND ${fuzz_run} ${fuzz_build} 0)
+set_tests_properties(fuzz.build PROPERTIES FIXTURES_SETUP fuzz_targets SKIP_RETURN_CODE 77 TIMEOUT 1800)
+function(add_fuzz_run target seconds)
+  add_test(NAME fuzz.${target} COMMAND ${fuzz_run} --no-build ${fuzz_build} ${seconds} ${target})
+  set_tests_properties(fuzz.${target} PROPERTIES FIXTURES_REQUIRED fuzz_targets SKIP_RETURN_CODE 77 TIMEOUT 300)
+endfunction()
+add_fuzz_run(safetensors 20)
+add_fuzz_run(config 6)
+add_fuzz_run(shard-index 6)
+add_fuzz_run(projection-cache 6)
+add_fuzz_run(ui-session 6)
+add_fuzz_run(suite 6)

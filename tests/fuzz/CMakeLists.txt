@@ -1,19 +1,62 @@
-# A standalone build of the safetensors parser under libFuzzer, AddressSanitizer and UBSan.
-# Configured and run by run.sh with clang++; the main build (g++) does not include it.
+# libFuzzer targets for every loader a user's file reaches, built apart from the main build (g++)
+# with clang, AddressSanitizer and UBSan: the library sources they need are compiled once into
+# interp_fuzz_libs, and each <name>_fuzz.cpp links it. Configured, built and run by run.sh.
 cmake_minimum_required(VERSION 3.25)
 project(interp_fuzz LANGUAGES CXX)
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
+find_package(PkgConfig REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
-set(src ${CMAKE_CURRENT_SOURCE_DIR}/../../src)
-add_executable(safetensors_fuzz
-  safetensors_fuzz.cpp
-  ${src}/core/safetensors.cpp
-  ${src}/core/dtype.cpp
-  ${src}/core/error.cpp
-  ${src}/core/mapped-file.cpp
-  ${src}/core/atomic-file.cpp)
-target_include_directories(safetensors_fuzz PRIVATE ${src})
-target_link_libraries(safetensors_fuzz PRIVATE nlohmann_json::nlohmann_json)
-target_compile_options(safetensors_fuzz PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all)
-target_link_options(safetensors_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+find_package(Threads REQUIRED)
+pkg_check_modules(SENTENCEPIECE REQUIRED IMPORTED_TARGET sentencepiece)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+set(BLA_VENDOR OpenBLAS)
+find_package(BLAS REQUIRED)
+find_package(mujoco CONFIG REQUIRED)
+set_target_properties(mujoco::mujoco PROPERTIES INTERFACE_INCLUDE_DIRECTORIES /usr/include)  # as the main build
+find_package(Eigen3 REQUIRED NO_MODULE)
+
+set(root ${CMAKE_CURRENT_SOURCE_DIR}/../..)
+set(sanitizers -fsanitize=address,undefined -fno-sanitize-recover=all)
+add_library(interp_fuzz_libs STATIC
+  ${root}/src/core/error.cpp
+  ${root}/src/core/mapped-file.cpp
+  ${root}/src/core/dtype.cpp
+  ${root}/src/core/safetensors.cpp
+  ${root}/src/core/atomic-file.cpp
+  ${root}/src/core/json-file.cpp
+  ${root}/src/core/progress.cpp
+  ${root}/src/core/hash.cpp
+  ${root}/src/core/gemm-bf16.cpp
+  ${root}/src/model/config.cpp
+  ${root}/src/model/checkpoint.cpp
+  ${root}/src/model/tokenizer.cpp
+  ${root}/embeddings/mixture-search.cpp
+  ${root}/interp/projection.cpp
+  ${root}/interp/projection-cache.cpp
+  ${root}/interp/neuron-set.cpp
+  ${root}/ui/state.cpp
+  ${root}/src/sim/scene.cpp
+  ${root}/src/sim/env.cpp
+  ${root}/src/sim/suite.cpp)
+target_include_directories(interp_fuzz_libs PUBLIC ${root}/src ${root})
+target_compile_definitions(interp_fuzz_libs PRIVATE INTERP_SIM_DIR="${root}/src/sim")
+target_compile_options(interp_fuzz_libs PUBLIC -g -O1 -march=native ${sanitizers} PRIVATE -fsanitize=fuzzer-no-link)
+target_link_libraries(interp_fuzz_libs PUBLIC nlohmann_json::nlohmann_json PkgConfig::SENTENCEPIECE PkgConfig::XXHASH
+  ${BLAS_LIBRARIES} Threads::Threads mujoco::mujoco Eigen3::Eigen)
+
+# add_fuzz_target(NAME): NAME_fuzz from NAME_fuzz.cpp; run.sh runs it on seeds/NAME/ (and NAME.dict).
+function(add_fuzz_target name)
+  add_executable(${name}_fuzz ${name}_fuzz.cpp)
+  target_link_libraries(${name}_fuzz PRIVATE interp_fuzz_libs)
+  target_compile_definitions(${name}_fuzz PRIVATE INTERP_FUZZ_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
+  target_compile_options(${name}_fuzz PRIVATE -fsanitize=fuzzer)
+  target_link_options(${name}_fuzz PRIVATE -fsanitize=fuzzer ${sanitizers})
+endfunction()
+
+add_fuzz_target(safetensors)
+add_fuzz_target(config)
+add_fuzz_target(shard-index)
+add_fuzz_target(projection-cache)
+add_fuzz_target(ui-session)
+add_fuzz_target(suite)

@@ -1,19 +1,46 @@
 #!/usr/bin/env bash
-# Builds the safetensors fuzz target with clang and runs it for SECONDS (default 30) from the
-# seed corpus beside this script. Exit status non-zero if the fuzzer finds a crash, a leak or
-# undefined behaviour; the reproducer is left in BUILD_DIR/crash-*.
-#   usage: tests/fuzz/run.sh BUILD_DIR [SECONDS]
+# Builds the fuzz targets (CMakeLists.txt beside this script) with clang into BUILD_DIR and runs
+# each named TARGET (default: all of them) for SECONDS (default 30) from its seed corpus
+# seeds/TARGET/, with TARGET.dict when there is one. Exit status 1 if the fuzzer finds a crash, an
+# exception other than interp::Error, a leak, undefined behaviour or a hang (the reproducer is left
+# in BUILD_DIR/crash-* or timeout-*); 77 (CTest's "skipped") when clang++ is not installed.
+#   usage: tests/fuzz/run.sh [--no-build] BUILD_DIR [SECONDS [TARGET...]]
+#   --no-build: the targets are built already (CTest builds them once, in its fuzz.build entry)
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
-build=$(mkdir -p "${1:?usage: run.sh BUILD_DIR [SECONDS]}" && cd "$1" && pwd)
+build_first=1
+if [ "${1:-}" = --no-build ]; then build_first=0; shift; fi
+build=$(mkdir -p "${1:?usage: run.sh [--no-build] BUILD_DIR [SECONDS [TARGET...]]}" && cd "$1" && pwd)
 seconds=${2:-30}
-if ! command -v clang++ >/dev/null; then
-  echo "fuzz: clang++ not found (scripts/setup.sh installs clang and libclang-rt-14-dev)" >&2
-  exit 1
+shift $(($# < 2 ? $# : 2))
+targets=("$@")
+if [ ${#targets[@]} -eq 0 ]; then
+  targets=($(sed -n 's/^add_fuzz_target(\(.*\))$/\1/p' "$here/CMakeLists.txt"))
 fi
-cmake -S "$here" -B "$build" -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
-cmake --build "$build" >/dev/null
-mkdir -p "$build/corpus"
+if ! command -v clang++ >/dev/null; then
+  echo "fuzz: skipped: clang++ not found (scripts/setup.sh installs clang and libclang-rt-14-dev)" >&2
+  exit 77
+fi
+if [ $build_first = 1 ]; then
+  launcher=()
+  command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+  cmake -S "$here" -B "$build" -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo "${launcher[@]}" >/dev/null
+  cmake --build "$build" >/dev/null
+fi
+[ "$seconds" -gt 0 ] || exit 0
 cd "$build"
-./safetensors_fuzz -max_total_time="$seconds" -max_len=4096 -print_final_stats=1 \
-  -dict="$here/safetensors.dict" -artifact_prefix="$build/" corpus "$here/seeds" 2>&1 | tail -n 12
+for target in "${targets[@]}"; do
+  mkdir -p "corpus/$target"
+  dict=()
+  [ -f "$here/$target.dict" ] && dict=(-dict="$here/$target.dict")
+  echo "== $target, $seconds s"
+  # libFuzzer exits 77 on a crash by default: CTest would read that as skipped.
+  if ! "./${target}_fuzz" -max_total_time="$seconds" -max_len=8192 -timeout=10 -error_exitcode=1 -timeout_exitcode=1 \
+      -print_final_stats=1 "${dict[@]}" -artifact_prefix="$build/" "corpus/$target" "$here/seeds/$target" \
+      >"$target.log" 2>&1; then
+    tail -n 60 "$target.log"
+    echo "fuzz: $target failed (log: $build/$target.log)" >&2
+    exit 1
+  fi
+  tail -n 12 "$target.log"
+done

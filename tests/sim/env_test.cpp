@@ -60,7 +60,7 @@ TEST_CASE("sim.env: commands are clipped to 2 cm per step and the target to the 
     CHECK(env.ee_target()[1] == doctest::Approx(kWorkspaceLow[1]));
 }
 
-TEST_CASE("sim.env: the gripper opens to 8 cm and closes — observations are in metres and cm/s") {
+TEST_CASE("sim.env: the gripper opens to 8 cm and closes; speed is in cm/s and height above the table top") {
     Suite suite = Suite::named("object");
     Env env(*suite.scene);
     Action close;
@@ -75,6 +75,10 @@ TEST_CASE("sim.env: the gripper opens to 8 cm and closes — observations are in
     for (int i = 0; i < 10; ++i) env.step(down);
     Observation o = env.observe();
     CHECK(o.speed_cm_s == doctest::Approx(20.0).epsilon(0.1));
-    CHECK(o.ee_height == doctest::Approx(o.ee_pos[2]));
+    // Height is measured from the table's top face as the scene defines it, not from z = 0.
+    const mjModel* m = suite.scene->model();
+    const int top = mj_name2id(m, mjOBJ_GEOM, "table_top");
+    REQUIRE(top >= 0);
+    CHECK(o.ee_height == doctest::Approx(o.ee_pos[2] - (m->geom_pos[3 * top + 2] + m->geom_size[3 * top + 2])));
     CHECK(o.objects.size() == 8);  // seven objects and the basket
 }
