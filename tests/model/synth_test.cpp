@@ -24,7 +24,7 @@ TEST_CASE("synth: plant specs") {
     }
 }
 
-TEST_CASE("synth: the same seed writes the same bytes") {
+TEST_CASE("synth: the same seed writes the same bytes, another seed other weights") {
     test::TempDir dir;
     SynthParams p = test::small_params();
     p.plants = synth_parse_plants("up@1:1");
@@ -33,6 +33,9 @@ TEST_CASE("synth: the same seed writes the same bytes") {
     CHECK(test::read_file(dir / "a" / "model.safetensors") == test::read_file(dir / "b" / "model.safetensors"));
     CHECK(test::read_file(dir / "a" / "tokenizer.model") == test::read_file(dir / "b" / "tokenizer.model"));
     CHECK(test::read_file(dir / "a" / "config.json") == test::read_file(dir / "b" / "config.json"));
+    p.seed = 1;  // and the seed is what decides them
+    test::synth(dir / "c", p);
+    CHECK(test::read_file(dir / "a" / "model.safetensors") != test::read_file(dir / "c" / "model.safetensors"));
 }
 
 TEST_CASE("synth: the openvla-7b preset has OpenVLA's shapes") {

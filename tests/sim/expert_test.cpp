@@ -61,8 +61,17 @@ TEST_CASE("sim.expert: with action noise it still mostly succeeds, and the noise
     ExpertParams noisy;
     noisy.noise = 0.002;
     std::vector<int> tasks = {suite.task_index("red_cube_on_plate"), suite.task_index("open_drawer")};
-    int a = expert_successes(suite, env, tasks, 3, noisy);
-    int b = expert_successes(suite, env, tasks, 3, noisy);
-    CHECK(a == b);
-    CHECK(a >= 5);
+    CHECK(expert_successes(suite, env, tasks, 3, noisy) >= 5);
+    // Equal success counts would not show it: the same noise seed gives the same trajectory to the
+    // bit, and another seed (or no noise) a different one.
+    auto final_position = [&](ExpertParams params) {
+        Expert expert(suite.tasks[tasks[0]], params);
+        run_episode(suite, suite.tasks[tasks[0]], env, 1, [&](const Env& e) { return expert.act(e); });
+        return env.ee_pos();
+    };
+    ExpertParams reseeded = noisy;
+    reseeded.seed = 1;
+    CHECK(final_position(noisy) == final_position(noisy));
+    CHECK(final_position(noisy) != final_position(reseeded));
+    CHECK(final_position(noisy) != final_position(ExpertParams{}));
 }
