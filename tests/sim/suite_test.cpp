@@ -2,6 +2,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <set>
 
 #include "helpers.h"
 #include "sim/suite.h"
@@ -36,10 +37,15 @@ TEST_CASE("sim.suites: the four shipped suites load, each with at least 5 tasks,
         CHECK(s.name == name);
         CHECK(s.tasks.size() >= 5);
         CHECK(s.eval_seeds == 50);
+        std::set<std::string> names, instructions;
         for (const Task& t : s.tasks) {
             CHECK(!t.instruction.empty());
             CHECK(!t.goal.empty());
+            names.insert(t.name);
+            instructions.insert(t.instruction);
         }
+        CHECK(names.size() == s.tasks.size());
+        CHECK(instructions.size() == s.tasks.size());
     }
     CHECK(Suite::named("long").tasks[0].goal.size() == 2);  // two-stage
 }
