@@ -47,6 +47,10 @@ target_compile_definitions(interp_tests PRIVATE
 add_dependencies(interp_tests interp)
 # A case that calls test::skip (a missing tool or CPU feature) exits 77: CTest shows it as skipped.
 doctest_discover_tests(interp_tests PROPERTIES SKIP_RETURN_CODE 77)
+# The guard guarded: a filter that matches no test case must fail with main.cpp's message.
+add_test(NAME tests.a-filter-matching-nothing-fails COMMAND interp_tests --test-case=no-such-test-case)
+set_tests_properties(tests.a-filter-matching-nothing-fails PROPERTIES
+  PASS_REGULAR_EXPRESSION "no test case passed the filters")
 
 # Fuzzing needs clang's libFuzzer: a separate build of the loaders (fuzz/CMakeLists.txt), made
 # once by the fuzz.build entry, then a short run of each target from its seeds: 20 s for the
