@@ -17,7 +17,8 @@ using namespace interp;
 
 namespace {
 
-// Projects `layers` [begin, end) of the model into a cache and checks it against the numpy oracle.
+// Writes the projection cache `params` ask for and checks it against the numpy oracle (sem stored
+// as f16 is rounded to 11 bits, hence its looser tolerance).
 void check_cache(const Checkpoint& ck, const test::fs::path& model, const test::fs::path& cache, ProjectionCacheParams params) {
     params.quiet = true;
     projection_cache_write(ck, cache.string(), params);
