@@ -3,7 +3,8 @@
 #
 # doctest 2.4.9 is the first whose doctest_discover_tests escapes commas in test names (before it,
 # "a, b" became a filter that matched nothing). main.cpp guards the rule: a run in which no test
-# case passed the filters fails, so no CTest entry can pass having run nothing.
+# case passed the filters fails, so no CTest entry can pass having run nothing (it also catches a
+# ';' in a test name, which CMake reads as a list separator: name tests without one).
 find_package(doctest 2.4.9 REQUIRED)
 include(doctest)
 

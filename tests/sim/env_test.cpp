@@ -60,7 +60,7 @@ TEST_CASE("sim.env: commands are clipped to 2 cm per step and the target to the 
     CHECK(env.ee_target()[1] == doctest::Approx(kWorkspaceLow[1]));
 }
 
-TEST_CASE("sim.env: the gripper opens to 8 cm and closes; speed is in cm/s and height above the table top") {
+TEST_CASE("sim.env: the gripper opens to 8 cm and closes, speed is in cm/s, height is above the table top") {
     Suite suite = Suite::named("object");
     Env env(*suite.scene);
     Action close;
