@@ -1,6 +1,8 @@
 #include "embeddings/mixture-search.h"
 
+#include <algorithm>
 #include <cmath>
+#include <functional>
 #include <random>
 
 #include <doctest/doctest.h>
@@ -29,7 +31,12 @@ TEST_CASE("mixture search: cosines from the mixture equal cosines of the materia
         scores[t] = static_cast<float>(s / std::sqrt(qq));
     }
     mixture_cosines(w.rows(), scores.data(), cos.data(), 2);
-    for (int64_t n = 0; n < w.N; ++n) REQUIRE(cos[n] == doctest::Approx(cosine(w.materialise(n), q, w.d)).epsilon(1e-5));
+    std::vector<double> reference(w.N);
+    for (int64_t n = 0; n < w.N; ++n) {
+        reference[n] = cosine(w.materialise(n), q, w.d);
+        REQUIRE(cos[n] == doctest::Approx(reference[n]).epsilon(1e-5));
+    }
+    std::sort(reference.begin(), reference.end(), std::greater<>());
 
     // exact_search agrees with sorting the reference cosines; rerank_exact of all rows is the same.
     const auto hits = exact_search(w.rows(), w.tokens(), q, 10, 2);
@@ -40,6 +47,7 @@ TEST_CASE("mixture search: cosines from the mixture equal cosines of the materia
     for (size_t i = 0; i < hits.size(); ++i) {
         CHECK(hits[i].row == reranked[i].row);
         CHECK(hits[i].score == doctest::Approx(cosine(w.materialise(hits[i].row), q, w.d)).epsilon(1e-5));
+        CHECK(hits[i].score == doctest::Approx(reference[i]).epsilon(1e-5));  // no better row left out
         if (i) CHECK(hits[i - 1].score >= hits[i].score);
     }
 }
