@@ -1,6 +1,11 @@
 # The test suite: one doctest executable whose test cases mirror the source folders, discovered
-# into CTest one case at a time, plus a short libFuzzer run of the safetensors parser.
-find_package(doctest REQUIRED)
+# into CTest one case at a time, plus short libFuzzer runs of the loaders (fuzz/).
+#
+# doctest 2.4.9 is the first whose doctest_discover_tests escapes commas in test names (before it,
+# "a, b" became a filter that matched nothing). main.cpp guards the rule: a run in which no test
+# case passed the filters fails, so no CTest entry can pass having run nothing (it also catches a
+# ';' in a test name, which CMake reads as a list separator: name tests without one).
+find_package(doctest 2.4.9 REQUIRED)
 include(doctest)
 
 add_executable(interp_tests
@@ -57,15 +62,28 @@ target_compile_definitions(interp_tests PRIVATE
   INTERP_TESTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
   INTERP_PYTHON="/usr/bin/python3")
 add_dependencies(interp_tests interp)
-doctest_discover_tests(interp_tests)
+# A case that calls test::skip (a missing tool or CPU feature) exits 77: CTest shows it as skipped.
+doctest_discover_tests(interp_tests PROPERTIES SKIP_RETURN_CODE 77)
+# The guard guarded: a filter that matches no test case must fail with main.cpp's message.
+add_test(NAME tests.a-filter-matching-nothing-fails COMMAND interp_tests --test-case=no-such-test-case)
+set_tests_properties(tests.a-filter-matching-nothing-fails PROPERTIES
+  PASS_REGULAR_EXPRESSION "no test case passed the filters")
 
-# Fuzzing needs clang's libFuzzer: a separate small build of the parser, run for a few seconds.
-add_test(NAME fuzz.safetensors
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh ${CMAKE_BINARY_DIR}/fuzz 30)
-set_tests_properties(fuzz.safetensors PROPERTIES TIMEOUT 600)
-add_test(NAME fuzz.neuron_files
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh ${CMAKE_BINARY_DIR}/fuzz-neuron-files 30 neuron-files)
-set_tests_properties(fuzz.neuron_files PROPERTIES TIMEOUT 600)
-add_test(NAME fuzz.ui_session
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh ${CMAKE_BINARY_DIR}/fuzz-ui-session 30 ui-session)
-set_tests_properties(fuzz.ui_session PROPERTIES TIMEOUT 600)
+# Fuzzing needs clang's libFuzzer: a separate build of the loaders (fuzz/CMakeLists.txt), made
+# once by the fuzz.build entry, then a short run of each target from its seeds: 20 s for the
+# safetensors parser, 6 s for each other loader. Without clang++ they show as skipped.
+set(fuzz_build ${CMAKE_BINARY_DIR}/fuzz)
+set(fuzz_run ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh)
+add_test(NAME fuzz.build COMMAND ${fuzz_run} ${fuzz_build} 0)
+set_tests_properties(fuzz.build PROPERTIES FIXTURES_SETUP fuzz_targets SKIP_RETURN_CODE 77 TIMEOUT 1800)
+function(add_fuzz_run target seconds)
+  add_test(NAME fuzz.${target} COMMAND ${fuzz_run} --no-build ${fuzz_build} ${seconds} ${target})
+  set_tests_properties(fuzz.${target} PROPERTIES FIXTURES_REQUIRED fuzz_targets SKIP_RETURN_CODE 77 TIMEOUT 300)
+endfunction()
+add_fuzz_run(safetensors 20)
+add_fuzz_run(config 6)
+add_fuzz_run(shard-index 6)
+add_fuzz_run(projection-cache 6)
+add_fuzz_run(ui-session 6)
+add_fuzz_run(neuron-files 6)
+add_fuzz_run(suite 6)
