@@ -31,9 +31,9 @@ void Env::reset() {
     const mjModel* m = scene_.model();
     mj_resetData(m, data_);
     for (int j = 0; j < kArmJoints; ++j) {
-        data_->qpos[scene_.arm_qpos[j]] = kHomePosture[j];
-        q_cmd_[j] = kHomePosture[j];
-        data_->ctrl[scene_.arm_actuator[j]] = kHomePosture[j];
+        data_->qpos[scene_.arm_qpos[j]] = kStartPosture[j];
+        q_cmd_[j] = kStartPosture[j];
+        data_->ctrl[scene_.arm_actuator[j]] = kStartPosture[j];
     }
     for (int f = 0; f < 2; ++f) data_->qpos[scene_.finger_qpos[f]] = 0.04;
     data_->ctrl[scene_.gripper_actuator] = kSqueeze;  // open

@@ -100,7 +100,13 @@ private:
     int steps_ = 0;
 };
 
-// The home posture (rad): the gripper points down 0.47 m above the table in front of the base.
+// The home posture (rad): the gripper pointing down 0.43 m above the table in front of the base.
+// The IK pulls the arm's redundant degree of freedom toward it.
 inline constexpr double kHomePosture[kArmJoints] = {0, -0.5, 0, -2.3, 0, 1.8, 0.785};
+// Where every episode starts (rad): the same arm lowered to put the tool 0.20 m above the table,
+// 0.40 m in front of the base. Height steering aims at c* = 2·h0 (CTRL-STEER), which must stay
+// inside the reachable range (kReachHigh) and above the unsteered trajectories; from home, 2·h0
+// would be out of reach.
+inline constexpr double kStartPosture[kArmJoints] = {0, -0.2250, 0, -2.6943, 0, 2.4692, 0.785};
 
 }  // namespace interp::sim

@@ -141,6 +141,22 @@ TEST_CASE("sim.layout: a seed fixes the layout — objects stand apart on their 
     CHECK(predicate_holds(make(PredicateKind::On, "cube_1", "plate"), env2));
 }
 
+TEST_CASE("sim.layout: episodes start with the tool 0.20 m up, so 2·h0 is reachable — objects under the hand land on the table") {
+    Suite suite = Suite::named("goal");
+    Env env(*suite.scene);
+    Task task = suite.tasks[suite.task_index("red_cube_on_plate")];
+    for (Placement& p : task.layout)
+        if (p.object == "red_cube") p.x[0] = p.x[1] = 0.40, p.y[0] = p.y[1] = 0.0, p.yaw[0] = p.yaw[1] = 0.0;
+    task_reset(task, suite, env, 0);
+    const double h0 = env.observe().ee_height;
+    CHECK(h0 == doctest::Approx(0.20).epsilon(0.01));
+    CHECK(2 * h0 <= kReachHigh);
+    // The cube's spot is right under the fingers: it must stand on the table, not ride on the hand.
+    const SceneBody& red = suite.scene->body("red_cube", "t");
+    CHECK(env.data()->xpos[3 * red.body] == doctest::Approx(0.40).epsilon(0.01));
+    CHECK(std::fabs(env.box(red.body).lo[2]) < 0.003);
+}
+
 TEST_CASE("sim.errors: malformed scene and suite files get one clear error naming the file") {
     test::TempDir dir;
     auto suite_with = [&](const std::string& tasks, const std::string& extra = "") {
