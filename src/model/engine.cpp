@@ -175,17 +175,6 @@ struct Pass {
     std::vector<float> k = std::vector<float>(T * kvdim), v = std::vector<float>(T * kvdim);
     std::vector<float> gate = std::vector<float>(T * c.d_ff), up = std::vector<float>(T * c.d_ff);
 
-    // The input rows: the first id, the prefix vectors, the other ids.
-    void embed(const std::vector<int64_t>& ids, const float* prefix, int64_t n_prefix) {
-        const int64_t d = c.d_model;
-        for (int64_t t = 0, next = 0; t < T; ++t) {
-            if (t >= 1 && t <= n_prefix)
-                std::copy(prefix + (t - 1) * d, prefix + t * d, x.begin() + t * d);
-            else
-                ck.embed_tokens().row_to_f32(ids[next++], x.data() + t * d);
-        }
-    }
-
     void norm(const WeightView& weight, const float* in, int64_t rows, float* result) const {
         rms_norm(in, rows, c.d_model, vector_of(weight).data(), c.rms_norm_eps, result);
     }
@@ -302,17 +291,24 @@ EngineState Engine::new_state() const {
     return s;
 }
 
-void Engine::check_call(const EngineState& st, const std::vector<int64_t>& ids, int64_t n_prefix) const {
+std::vector<float> Engine::embed(const std::vector<int64_t>& ids) const {
+    const WeightView& table = ck_.embed_tokens();
+    std::vector<float> rows(ids.size() * ck_.config().d_model);
+    for (size_t t = 0; t < ids.size(); ++t) {
+        if (ids[t] < 0 || ids[t] >= table.rows())
+            fail("forward: token id ", ids[t], " outside the vocabulary [0, ", table.rows(), ")");
+        table.row_to_f32(ids[t], rows.data() + t * ck_.config().d_model);
+    }
+    return rows;
+}
+
+void Engine::check_call(const EngineState& st, int64_t T) const {
     const LlamaConfig& c = ck_.config();
-    const int64_t T = static_cast<int64_t>(ids.size()) + n_prefix, end = st.position + T;
-    if (T == 0) fail("forward: nothing to run (no ids)");
-    if (n_prefix > 0 && ids.empty()) fail("forward: prefix embeddings go after a first id (BOS); give at least one id");
+    const int64_t end = st.position + T;
+    if (T == 0) fail("forward: nothing to run (no positions)");
     // Dynamic NTK scaling exists to run past max_position_embeddings; the other kinds stop there.
     if (end > c.max_positions && c.rope_scaling.type != RopeScalingType::dynamic)
         fail("forward: ", end, " positions exceed max_position_embeddings = ", c.max_positions, " of ", ck_.dir());
-    for (int64_t id : ids)
-        if (id < 0 || id >= ck_.embed_tokens().rows())
-            fail("forward: token id ", id, " outside the vocabulary [0, ", ck_.embed_tokens().rows(), ")");
     const FfnHook& hook = st.hook;
     if (hook.layers.size() != hook.neurons.size() ||
         (hook.mode != HookMode::none && hook.alpha.size() != hook.neurons.size()))
@@ -323,12 +319,13 @@ void Engine::check_call(const EngineState& st, const std::vector<int64_t>& ids, 
                  c.n_layers, " layers of ", c.d_ff, " neurons)");
 }
 
-std::vector<float> Engine::forward(EngineState& st, const std::vector<int64_t>& ids, bool all_logits,
-                                   const float* prefix, int64_t n_prefix) const {
-    check_call(st, ids, n_prefix);
-    const int64_t T = static_cast<int64_t>(ids.size()) + n_prefix;
+std::vector<float> Engine::forward_embeddings(EngineState& st, std::span<const float> embeddings, bool all_logits) const {
+    const int64_t d = ck_.config().d_model, T = static_cast<int64_t>(embeddings.size()) / d;
+    if (static_cast<int64_t>(embeddings.size()) != T * d)
+        fail("forward: ", embeddings.size(), " input embedding values are not whole rows of d_model = ", d);
+    check_call(st, T);
     Pass pass{ck_, ck_.config(), st, threads_, T, st.position};
-    pass.embed(ids, prefix, n_prefix);
+    std::copy(embeddings.begin(), embeddings.end(), pass.x.begin());
     if (st.hook.record) st.recorded.assign(st.hook.neurons.size(), 0.0f);
     for (int64_t l = 0; l < ck_.config().n_layers; ++l) {
         pass.attention(l);
@@ -336,6 +333,10 @@ std::vector<float> Engine::forward(EngineState& st, const std::vector<int64_t>& 
     }
     st.position += T;
     return pass.logits(all_logits ? T : 1);
+}
+
+std::vector<float> Engine::forward(EngineState& st, const std::vector<int64_t>& ids, bool all_logits) const {
+    return forward_embeddings(st, embed(ids), all_logits);
 }
 
 }  // namespace interp

@@ -15,6 +15,7 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "model/checkpoint.h"
@@ -32,7 +33,7 @@ struct FfnHook {
 
 // Everything one sequence's run changes.
 struct EngineState {
-    int64_t position = 0;                      // tokens (and prefix vectors) consumed so far
+    int64_t position = 0;                      // positions (tokens or input embeddings) consumed so far
     std::vector<std::vector<float>> keys, values;  // per layer, [max_positions, n_kv_heads * head_dim]
     FfnHook hook;
     std::vector<float> recorded;               // per neuron of the set, at the last position of the last call
@@ -47,19 +48,27 @@ public:
     const Checkpoint& checkpoint() const { return ck_; }
     EngineState new_state() const;
 
-    // Runs `ids` through the model after what `state` holds, appending to its KV cache, and
+    // The input embeddings of `ids`: their embed_tokens rows as f32, [ids.size(), d_model]
+    // row-major, the rows a caller assembles with its own vectors (OpenVLA's projected image
+    // patches after BOS) for forward_embeddings. Throws Error for ids outside the vocabulary.
+    std::vector<float> embed(const std::vector<int64_t>& ids) const;
+
+    // Runs T new positions, given as input embeddings ([T, d_model] row-major: transformers'
+    // inputs_embeds), through the model after what `state` holds, appending to its KV cache, and
     // returns the logits of every new position ([T, vocab rows] row-major), or of the last one
-    // only when `all_logits` is false. When `prefix` is given (n_prefix x d_model values), those
-    // vectors enter right after the first id, in place of tokens (OpenVLA's image patches).
-    // Throws Error for ids outside the vocabulary, a sequence past max_position_embeddings (unless
+    // only when `all_logits` is false. The hook acts on every new position. Throws Error for
+    // input that is not whole rows of d_model, a sequence past max_position_embeddings (unless
     // rope_scaling is dynamic, whose frequencies follow the length each call reaches, as in
     // transformers: keys already cached keep their rotation), or a hook naming neurons the model
-    // does not have.
-    std::vector<float> forward(EngineState& state, const std::vector<int64_t>& ids, bool all_logits = true,
-                               const float* prefix = nullptr, int64_t n_prefix = 0) const;
+    // does not have. A state starts a new sequence with `position = 0`, reusing its cache memory.
+    std::vector<float> forward_embeddings(EngineState& state, std::span<const float> embeddings,
+                                          bool all_logits = true) const;
+
+    // forward_embeddings of embed(ids).
+    std::vector<float> forward(EngineState& state, const std::vector<int64_t>& ids, bool all_logits = true) const;
 
 private:
-    void check_call(const EngineState& state, const std::vector<int64_t>& ids, int64_t n_prefix) const;
+    void check_call(const EngineState& state, int64_t T) const;
 
     const Checkpoint& ck_;
     int threads_;

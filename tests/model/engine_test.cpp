@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <functional>
+#include <span>
 
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
@@ -83,10 +85,8 @@ TEST_CASE("engine: logits match an independent numpy forward pass, prefill and K
         test::synth(dir / "m", p);
         Checkpoint ck((dir / "m").string());
         Engine engine(ck, 2);
-        const int64_t V = ck.lm_head().rows(), d = s.d_model;
+        const int64_t V = ck.lm_head().rows();
         const std::vector<int64_t> ids = {1, 17, 250, 3, 99, 511, 42};
-        std::vector<float> prefix(2 * d);
-        for (size_t i = 0; i < prefix.size(); ++i) prefix[i] = 0.05f * std::sin(0.7f * i);
 
         for (HookMode mode : {HookMode::none, HookMode::replace, HookMode::add, HookMode::scale}) {
             CAPTURE(static_cast<int>(mode));
@@ -116,13 +116,113 @@ TEST_CASE("engine: logits match an independent numpy forward pass, prefill and K
             for (size_t t = 3; t < ids.size(); ++t) check_rows(engine.forward(dec, {ids[t]}, false), ref.logits, t, V);
             for (int n = 0; n < 2; ++n) CHECK(dec.recorded[n] == doctest::Approx(ref.recorded[n]).epsilon(1e-4));
         }
+    }
+}
 
-        // Prefix embeddings after the first id.
-        json request = {{"ids", ids}, {"prefix", {std::vector<float>(prefix.begin(), prefix.begin() + d),
-                                                  std::vector<float>(prefix.begin() + d, prefix.end())}}};
+TEST_CASE("engine: input embeddings (BOS, prefix vectors, tokens) match the numpy reference, in one chunk and in mixed "
+          "chunk and KV-cache sequences, hook on every position") {
+    // The policy's sequence: BOS, three observation vectors, instruction tokens and a separator,
+    // then one word per call; the last call feeds a vector again. Each model runs it as one chunk
+    // and as chunks of [BOS + prefix], [tokens], then single positions through the cache.
+    struct Model {
+        const char* what;
+        std::function<void(const test::fs::path&)> write;
+    };
+    const std::vector<Model> models = {
+        {"synth f32, 4 heads", [](const test::fs::path& m) { test::synth(m, test::small_params()); }},
+        {"synth bf16 OpenVLA layout, 8 heads over 2 key/value heads",
+         [](const test::fs::path& m) {
+             SynthParams p = test::small_params();
+             p.d_model = 64;
+             p.n_heads = 8;
+             p.n_kv_heads = 2;
+             p.dtype = DType::BF16;
+             p.layout = SynthLayout::openvla;
+             test::synth(m, p);
+         }},
+        {"numpy writer, biases, gelu, rope_scaling dynamic past max_position_embeddings 6",
+         [](const test::fs::path& m) {
+             write_checkpoint(m, "bf16", 2, "openvla",
+                              {{"head_dim", 8}, {"attention_bias", true}, {"mlp_bias", true}, {"hidden_act", "gelu"},
+                               {"max_position_embeddings", 6}, {"rope_scaling", {{"rope_type", "dynamic"}, {"factor", 2.0}}}});
+         }},
+    };
+    const std::vector<int64_t> instruction = {17, 50, 3, 9, 61};  // the separator last
+    const std::vector<int64_t> words = {42, 5};
+    FfnHook hook{HookMode::replace, {0, 1}, {5, 17}, {2.5f, -1.5f}, true};
+    const json hook_json = {{"mode", "replace"}, {"layers", hook.layers}, {"neurons", hook.neurons}, {"alpha", hook.alpha}};
+    for (const Model& model : models) {
+        const std::string what = model.what;
+        CAPTURE(what);
+        test::TempDir dir;
+        model.write(dir / "m");
+        Checkpoint ck((dir / "m").string());
+        Engine engine(ck, 2);
+        const int64_t V = ck.lm_head().rows(), d = ck.config().d_model;
+        auto vector = [&](int k) {  // a prefix vector, larger than the embedding rows
+            std::vector<float> v(d);
+            for (int64_t i = 0; i < d; ++i) v[i] = 0.8f * std::sin(0.37f * float(i + 1) * float(k + 1) + float(k));
+            return v;
+        };
+        // The whole sequence: as the reference's inputs, and as the engine's rows.
+        json inputs = json::array({1});
+        std::vector<float> rows = engine.embed({1});
+        auto add_vector = [&](int k) {
+            inputs.push_back(vector(k));
+            const auto v = vector(k);
+            rows.insert(rows.end(), v.begin(), v.end());
+        };
+        auto add_tokens = [&](const std::vector<int64_t>& ids) {
+            for (int64_t id : ids) inputs.push_back(id);
+            const auto e = engine.embed(ids);
+            rows.insert(rows.end(), e.begin(), e.end());
+        };
+        for (int k = 0; k < 3; ++k) add_vector(k);
+        add_tokens(instruction);
+        add_tokens(words);
+        add_vector(3);
+        const int64_t T = static_cast<int64_t>(inputs.size()), prefix_rows = 4, tokens_end = prefix_rows + 5;
+        REQUIRE(static_cast<int64_t>(rows.size()) == T * d);
+        auto row_span = [&](int64_t begin, int64_t end) {
+            return std::span<const float>(rows.data() + begin * d, static_cast<size_t>((end - begin) * d));
+        };
+
+        // One chunk.
         EngineState st = engine.new_state();
-        check_rows(engine.forward(st, ids, true, prefix.data(), 2), reference(dir / "m", request, dir).logits, 0, V);
-        CHECK(st.position == static_cast<int64_t>(ids.size()) + 2);
+        st.hook = hook;
+        const Reference one = reference(dir / "m", {{"inputs", inputs}, {"hook", hook_json}}, dir);
+        const std::vector<float> logits = engine.forward_embeddings(st, rows);
+        check_rows(logits, one.logits, 0, V);
+        CHECK(st.position == T);
+        for (int n = 0; n < 2; ++n) CHECK(st.recorded[n] == doctest::Approx(one.recorded[n]).epsilon(1e-4));
+
+        // The hook acts on the prefix rows: without it their logits move by more than the tolerance.
+        EngineState plain = engine.new_state();
+        const std::vector<float> unhooked = engine.forward_embeddings(plain, row_span(0, prefix_rows));
+        for (int64_t t = 1; t < prefix_rows; ++t) {
+            double moved = 0;
+            for (int64_t w = 0; w < V; ++w) moved = std::max(moved, double(std::abs(unhooked[t * V + w] - logits[t * V + w])));
+            CHECK(moved > 1e-2);
+        }
+
+        // Chunks: [BOS + prefix] as embeddings, the instruction as ids, each word as an id through
+        // the cache, the last vector as a one-row chunk.
+        std::vector<int64_t> chunks = {prefix_rows, tokens_end - prefix_rows};
+        chunks.resize(chunks.size() + T - tokens_end, 1);
+        const Reference steps = reference(dir / "m", {{"inputs", inputs}, {"hook", hook_json}, {"chunks", chunks}}, dir);
+        EngineState dec = engine.new_state();
+        dec.hook = hook;
+        check_rows(engine.forward_embeddings(dec, row_span(0, prefix_rows)), steps.logits, 0, V);
+        check_rows(engine.forward(dec, instruction), steps.logits, prefix_rows, V);
+        for (size_t w = 0; w < words.size(); ++w)
+            check_rows(engine.forward(dec, {words[w]}, false), steps.logits, tokens_end + static_cast<int64_t>(w), V);
+        check_rows(engine.forward_embeddings(dec, row_span(T - 1, T), false), steps.logits, T - 1, V);
+        CHECK(dec.position == T);
+        for (int n = 0; n < 2; ++n) CHECK(dec.recorded[n] == doctest::Approx(steps.recorded[n]).epsilon(1e-4));
+
+        // A new sequence in the same state (position 0) reuses the cache memory and gives the same logits.
+        dec.position = 0;
+        CHECK(engine.forward_embeddings(dec, rows) == logits);
     }
 }
 
@@ -164,7 +264,10 @@ TEST_CASE("engine: bad input is refused with a clear error") {
     Engine engine(ck);
     EngineState st = engine.new_state();
     CHECK(test::error_of([&] { engine.forward(st, {1, 512}); }) == "forward: token id 512 outside the vocabulary [0, 512)");
-    CHECK(test::error_of([&] { engine.forward(st, {}); }) == "forward: nothing to run (no ids)");
+    CHECK(test::error_of([&] { engine.forward(st, {}); }) == "forward: nothing to run (no positions)");
+    CHECK(test::error_of([&] { engine.embed({3, -1}); }) == "forward: token id -1 outside the vocabulary [0, 512)");
+    CHECK(test::error_of([&] { engine.forward_embeddings(st, std::vector<float>(40)); }) ==
+          "forward: 40 input embedding values are not whole rows of d_model = 32");
     st.hook = {HookMode::replace, {2}, {0}, {1.0f}, false};
     CHECK(test::error_of([&] { engine.forward(st, {1}); }).find("hook neuron 2:0 does not exist") != std::string::npos);
     st.hook = {};

@@ -7,7 +7,8 @@ attention_bias, mlp_bias, hidden_act (silu, gelu, gelu_pytorch_tanh, relu). Read
 with numpy alone.
 
 usage: reference_forward.py MODEL_DIR REQUEST.json OUT.f64
-REQUEST: {"ids": [...], "prefix": [[d floats], ...] (optional, inserted after the first id),
+REQUEST: {"ids": [...], or "inputs": [...] whose items are token ids or input embeddings of d floats
+          (transformers' inputs_embeds, some rows looked up in embed_tokens: BOS, prefix vectors, ...),
           "hook": {"mode": "replace|add|scale|none", "layers": [...], "neurons": [...], "alpha": [...]},
           "chunks": [n1, n2, ...] (optional: the positions of each forward call, for dynamic RoPE,
                     whose frequencies follow the length a call reaches while cached keys keep theirs)}
@@ -59,9 +60,9 @@ theta = scaling.get("rope_theta", theta)
 rope_type = scaling.get("rope_type", scaling.get("type", "default"))
 embed = W["model.embed_tokens.weight"]
 lm_head = W.get("lm_head.weight", embed)
-ids = req["ids"]
-rows = [embed[ids[0]]] + [np.array(p, dtype=np.float64) for p in req.get("prefix", [])] + [embed[i] for i in ids[1:]]
-x = np.stack(rows)
+inputs = req["inputs"] if "inputs" in req else req["ids"]
+x = np.stack([embed[item] if isinstance(item, int) else np.array(item, dtype=np.float64) for item in inputs])
+assert x.shape[1] == d, "an input embedding must have d_model values"
 T = x.shape[0]
 hook = req.get("hook", {"mode": "none", "layers": [], "neurons": [], "alpha": []})
 
