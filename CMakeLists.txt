@@ -22,6 +22,7 @@ find_package(PkgConfig REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(Eigen3 REQUIRED NO_MODULE)
 pkg_check_modules(SENTENCEPIECE REQUIRED IMPORTED_TARGET sentencepiece)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 set(BLA_VENDOR OpenBLAS)
@@ -53,7 +54,7 @@ add_library(interp_model STATIC
   src/model/engine.cpp
   src/model/norm.cpp
   src/model/actions.cpp)
-target_link_libraries(interp_model PUBLIC interp_core PRIVATE PkgConfig::SENTENCEPIECE ${BLAS_LIBRARIES} Threads::Threads)
+target_link_libraries(interp_model PUBLIC interp_core PRIVATE PkgConfig::SENTENCEPIECE ${BLAS_LIBRARIES} Threads::Threads Eigen3::Eigen)
 
 # embeddings/: neuron-embedding search, exact and approximate (core only).
 # hnswlib is header-only and defines non-inline functions: only neuron-index.cpp includes it.
@@ -96,7 +97,6 @@ find_package(mujoco CONFIG REQUIRED)
 # Debian's mujoco config names /usr/include/libqhull_r, which only libqhull-dev provides; the
 # headers we use live under /usr/include/mujoco.
 set_target_properties(mujoco::mujoco PROPERTIES INTERFACE_INCLUDE_DIRECTORIES /usr/include)
-find_package(Eigen3 REQUIRED NO_MODULE)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 add_library(interp_sim STATIC
   src/sim/scene.cpp

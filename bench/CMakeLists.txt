@@ -29,3 +29,8 @@ add_executable(bench_sim sim.cpp)
 target_link_libraries(bench_sim PRIVATE interp_sim)
 set_target_properties(bench_sim PROPERTIES OUTPUT_NAME sim)
 target_include_directories(bench_sim PRIVATE ${PROJECT_SOURCE_DIR})
+
+add_executable(bench_policy_step policy_step.cpp)
+target_link_libraries(bench_policy_step PRIVATE interp_model ${BLAS_LIBRARIES})
+set_target_properties(bench_policy_step PROPERTIES OUTPUT_NAME policy_step)
+target_include_directories(bench_policy_step PRIVATE ${PROJECT_SOURCE_DIR})

@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <utility>
 
+#include <Eigen/Core>
 #include <cblas.h>
 #include <immintrin.h>
 
@@ -81,35 +83,53 @@ std::vector<double> rope_frequencies(const LlamaConfig& c, int64_t positions) {
     return inv_freq;
 }
 
+// The rotations of a call's T positions from p0 on: cos and sin of (p0 + t) * inv_freq[i] for
+// each new position t and frequency i, [T, head_dim / 2] each, shared by every layer's queries
+// and keys.
+struct Rotations {
+    std::vector<float> cos, sin;
+    Rotations(int64_t T, int64_t p0, const std::vector<double>& inv_freq) {
+        const int64_t half = static_cast<int64_t>(inv_freq.size());
+        cos.resize(T * half);
+        sin.resize(T * half);
+        for (int64_t t = 0; t < T; ++t)
+            for (int64_t i = 0; i < half; ++i) {
+                const double angle = double(p0 + t) * inv_freq[i];
+                cos[t * half + i] = static_cast<float>(std::cos(angle));
+                sin[t * half + i] = static_cast<float>(std::sin(angle));
+            }
+    }
+};
+
 // Rotary embedding in place, rotate_half pairing: dimension i turns with i + head_dim / 2.
-void rope(float* x, int64_t T, int64_t heads, int64_t hd, int64_t p0, const std::vector<double>& inv_freq) {
+void rope(float* x, int64_t T, int64_t heads, int64_t hd, const Rotations& r) {
     const int64_t half = hd / 2;
     for (int64_t t = 0; t < T; ++t)
-        for (int64_t i = 0; i < half; ++i) {
-            const double angle = double(p0 + t) * inv_freq[i];
-            const float c = static_cast<float>(std::cos(angle)), s = static_cast<float>(std::sin(angle));
-            for (int64_t h = 0; h < heads; ++h) {
-                float* v = x + (t * heads + h) * hd;
+        for (int64_t h = 0; h < heads; ++h) {
+            float* v = x + (t * heads + h) * hd;
+            const float* c = r.cos.data() + t * half;
+            const float* s = r.sin.data() + t * half;
+            for (int64_t i = 0; i < half; ++i) {
                 const float a = v[i], b = v[i + half];
-                v[i] = a * c - b * s;
-                v[i + half] = b * c + a * s;
+                v[i] = a * c[i] - b * s[i];
+                v[i + half] = b * c[i] + a * s[i];
             }
         }
 }
 
-// m = act(gate) * up, in place in gate: the activation the FFN hook acts on.
+// m = act(gate) * up, in place in gate: the activation the FFN hook acts on. Eigen's vectorised
+// exp and tanh keep the activation from costing as much as a small model's matrix products.
 void gated_activation(Activation act, float* gate, const float* up, int64_t n) {
     constexpr float kSqrtHalf = 0.70710678118654752f, kSqrtTwoOverPi = 0.79788456080286536f;
-    for (int64_t i = 0; i < n; ++i) {
-        const float g = gate[i];
-        float a = 0;
-        switch (act) {
-            case Activation::silu: a = g / (1.0f + std::exp(-g)); break;
-            case Activation::gelu: a = 0.5f * g * (1.0f + std::erf(g * kSqrtHalf)); break;
-            case Activation::gelu_tanh: a = 0.5f * g * (1.0f + std::tanh(kSqrtTwoOverPi * (g + 0.044715f * g * g * g))); break;
-            case Activation::relu: a = g > 0 ? g : 0.0f; break;
-        }
-        gate[i] = a * up[i];
+    Eigen::Map<Eigen::ArrayXf> g(gate, n);
+    const Eigen::Map<const Eigen::ArrayXf> u(up, n);
+    switch (act) {
+        case Activation::silu: g = g / (1.0f + (-g).exp()) * u; break;
+        case Activation::gelu:
+            for (int64_t i = 0; i < n; ++i) gate[i] = 0.5f * gate[i] * (1.0f + std::erf(gate[i] * kSqrtHalf)) * up[i];
+            break;
+        case Activation::gelu_tanh: g = 0.5f * g * (1.0f + (kSqrtTwoOverPi * (g + 0.044715f * g.cube())).tanh()) * u; break;
+        case Activation::relu: g = g.max(0.0f) * u; break;
     }
 }
 
@@ -122,6 +142,12 @@ void gated_activation(Activation act, float* gate, const float* up, int64_t n) {
 void linear(const WeightView& W, const float* x, int64_t T, float* y, int threads) {
     const int64_t out = W.rows(), in = W.cols();
     const bool direct = W.dtype == DType::F32 && reinterpret_cast<uintptr_t>(W.data) % 4 == 0;
+    if (direct && T == 1) {  // one position over f32 weights: OpenBLAS's matrix-vector kernel
+        openblas_set_num_threads(threads);
+        cblas_sgemv(CblasRowMajor, CblasNoTrans, static_cast<int>(out), static_cast<int>(in), 1.0f,
+                    reinterpret_cast<const float*>(W.data), static_cast<int>(in), x, 1, 0.0f, y, 1);
+        return;
+    }
     if (T <= 4) {  // decoding: every weight is read once, so the product runs at memory speed
         const size_t row_bytes = in * dtype_size(W.dtype);
         parallel_for(out, 64, threads, [&](int64_t b, int64_t e) {
@@ -168,12 +194,20 @@ struct Pass {
     const int threads;
     const int64_t T, p0;                         // new positions, and those already in the cache
     const int64_t qdim = c.n_heads * c.head_dim, kvdim = c.n_kv_heads * c.head_dim;
-    const std::vector<double> inv_freq = rope_frequencies(c, p0 + T);
-    std::vector<float> x = std::vector<float>(T * c.d_model);  // the residual stream
-    std::vector<float> h = std::vector<float>(T * c.d_model), out = std::vector<float>(T * c.d_model);
-    std::vector<float> q = std::vector<float>(T * qdim), attn = std::vector<float>(T * qdim);
-    std::vector<float> k = std::vector<float>(T * kvdim), v = std::vector<float>(T * kvdim);
-    std::vector<float> gate = std::vector<float>(T * c.d_ff), up = std::vector<float>(T * c.d_ff);
+    const Rotations rotations{T, p0, rope_frequencies(c, p0 + T)};
+    // The activations of the T new positions, carved from the state's scratch buffer.
+    float *x, *h, *out, *q, *attn, *k, *v, *gate, *up;
+
+    Pass(const Checkpoint& ck, EngineState& st, int threads, int64_t T)
+        : ck(ck), c(ck.config()), st(st), threads(threads), T(T), p0(st.position) {
+        const int64_t d = c.d_model, sizes[] = {d, d, d, qdim, qdim, kvdim, kvdim, c.d_ff, c.d_ff};
+        float** parts[] = {&x, &h, &out, &q, &attn, &k, &v, &gate, &up};
+        int64_t total = 0;
+        for (int64_t size : sizes) total += T * size;
+        if (static_cast<int64_t>(st.scratch.size()) < total) st.scratch.resize(total);
+        float* next = st.scratch.data();
+        for (int i = 0; i < 9; ++i) *parts[i] = std::exchange(next, next + T * sizes[i]);
+    }
 
     void norm(const WeightView& weight, const float* in, int64_t rows, float* result) const {
         rms_norm(in, rows, c.d_model, vector_of(weight).data(), c.rms_norm_eps, result);
@@ -191,33 +225,33 @@ struct Pass {
     }
 
     void add_to_residual() {
-        for (size_t i = 0; i < x.size(); ++i) x[i] += out[i];
+        for (int64_t i = 0; i < T * c.d_model; ++i) x[i] += out[i];
     }
 
     // Self-attention of layer l: the new keys and values join the cache, every new query attends
     // to the positions up to its own.
     void attention(int64_t l) {
         const int64_t hd = c.head_dim, nh = c.n_heads, group = c.n_heads / c.n_kv_heads;
-        norm(ck.layer(l, LayerWeight::attn_norm), x.data(), T, h.data());
-        project(l, LayerWeight::q_proj, h.data(), q.data());
-        project(l, LayerWeight::k_proj, h.data(), k.data());
-        project(l, LayerWeight::v_proj, h.data(), v.data());
-        rope(q.data(), T, nh, hd, p0, inv_freq);
-        rope(k.data(), T, c.n_kv_heads, hd, p0, inv_freq);
+        norm(ck.layer(l, LayerWeight::attn_norm), x, T, h);
+        project(l, LayerWeight::q_proj, h, q);
+        project(l, LayerWeight::k_proj, h, k);
+        project(l, LayerWeight::v_proj, h, v);
+        rope(q, T, nh, hd, rotations);
+        rope(k, T, c.n_kv_heads, hd, rotations);
         auto& keys = st.keys[l];
         auto& values = st.values[l];
         if (static_cast<int64_t>(keys.size()) < (p0 + T) * kvdim) {
             keys.resize((p0 + T) * kvdim);
             values.resize((p0 + T) * kvdim);
         }
-        std::copy(k.begin(), k.end(), keys.begin() + p0 * kvdim);
-        std::copy(v.begin(), v.end(), values.begin() + p0 * kvdim);
+        std::copy(k, k + T * kvdim, keys.begin() + p0 * kvdim);
+        std::copy(v, v + T * kvdim, values.begin() + p0 * kvdim);
         const float scale = static_cast<float>(1.0 / std::sqrt(double(hd)));
         parallel_for(T * nh, 1, threads, [&](int64_t b, int64_t e) {
             std::vector<float> scores(p0 + T);
             for (int64_t job = b; job < e; ++job) {
                 const int64_t t = job / nh, head = job % nh, kvh = head / group, len = p0 + t + 1;
-                const float* qv = q.data() + (t * nh + head) * hd;
+                const float* qv = q + (t * nh + head) * hd;
                 float m = -INFINITY;
                 for (int64_t s = 0; s < len; ++s) {
                     scores[s] = dot_f32(qv, keys.data() + s * kvdim + kvh * hd, hd) * scale;
@@ -225,7 +259,7 @@ struct Pass {
                 }
                 double sum = 0;
                 for (int64_t s = 0; s < len; ++s) sum += (scores[s] = std::exp(scores[s] - m));
-                float* o = attn.data() + (t * nh + head) * hd;
+                float* o = attn + (t * nh + head) * hd;
                 std::fill(o, o + hd, 0.0f);
                 for (int64_t s = 0; s < len; ++s) {
                     const float p = static_cast<float>(scores[s] / sum);
@@ -234,7 +268,7 @@ struct Pass {
                 }
             }
         });
-        project(l, LayerWeight::o_proj, attn.data(), out.data());
+        project(l, LayerWeight::o_proj, attn, out);
         add_to_residual();
     }
 
@@ -260,20 +294,20 @@ struct Pass {
 
     // Gated FFN of layer l, with the hook at the input of down_proj.
     void feed_forward(int64_t l) {
-        norm(ck.layer(l, LayerWeight::ffn_norm), x.data(), T, h.data());
-        project(l, LayerWeight::gate_proj, h.data(), gate.data());
-        project(l, LayerWeight::up_proj, h.data(), up.data());
-        gated_activation(c.activation, gate.data(), up.data(), T * c.d_ff);
+        norm(ck.layer(l, LayerWeight::ffn_norm), x, T, h);
+        project(l, LayerWeight::gate_proj, h, gate);
+        project(l, LayerWeight::up_proj, h, up);
+        gated_activation(c.activation, gate, up, T * c.d_ff);
         hook(l);
-        project(l, LayerWeight::down_proj, gate.data(), out.data());
+        project(l, LayerWeight::down_proj, gate, out);
         add_to_residual();
     }
 
     // Final norm and lm_head for the last `rows` positions.
     std::vector<float> logits(int64_t rows) {
-        norm(ck.final_norm(), x.data() + (T - rows) * c.d_model, rows, h.data());
+        norm(ck.final_norm(), x + (T - rows) * c.d_model, rows, h);
         std::vector<float> result(rows * ck.lm_head().rows());
-        linear(ck.lm_head(), h.data(), rows, result.data(), threads);
+        linear(ck.lm_head(), h, rows, result.data(), threads);
         return result;
     }
 };
@@ -324,8 +358,8 @@ std::vector<float> Engine::forward_embeddings(EngineState& st, std::span<const f
     if (static_cast<int64_t>(embeddings.size()) != T * d)
         fail("forward: ", embeddings.size(), " input embedding values are not whole rows of d_model = ", d);
     check_call(st, T);
-    Pass pass{ck_, ck_.config(), st, threads_, T, st.position};
-    std::copy(embeddings.begin(), embeddings.end(), pass.x.begin());
+    Pass pass(ck_, st, threads_, T);
+    std::copy(embeddings.begin(), embeddings.end(), pass.x);
     if (st.hook.record) st.recorded.assign(st.hook.neurons.size(), 0.0f);
     for (int64_t l = 0; l < ck_.config().n_layers; ++l) {
         pass.attention(l);

@@ -37,6 +37,9 @@ struct EngineState {
     std::vector<std::vector<float>> keys, values;  // per layer, [max_positions, n_kv_heads * head_dim]
     FfnHook hook;
     std::vector<float> recorded;               // per neuron of the set, at the last position of the last call
+    // The buffer a call's activations are carved from, kept between calls: a step of a small model
+    // would otherwise spend much of its time faulting fresh pages in.
+    std::vector<float> scratch;
 };
 
 class Engine {

@@ -1,0 +1,150 @@
+// bench/policy_step: the embedded policy's cost per control step (issue #13's budget: 2 ms on one
+// core) on a model of its shape. One step is what the policy runs through the engine: one forward
+// over BOS, the observation's prefix vectors, the instruction and a separator, given as input
+// embeddings, then the action phrase's words one at a time through the KV cache, each returning
+// the last position's logits. The floor is the step's FLOPs (every matrix product, attention and
+// lm_head included) at the single-thread sgemm rate measured in the same run. Not a test.
+//
+//   build/bench/policy_step [MODEL_DIR ...] [--prefix K] [--instruction N] [--words N] [--repeats R]
+//   (default models: synthetic 4 layers x d_model 128 x d_ff 512, 4 heads, 1024 pieces, written as
+//    f32 and bf16 under build/bench-models/)
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <cblas.h>
+
+#include "bench/median.h"
+#include "model/engine.h"
+#include "model/synth.h"
+
+using namespace interp;
+
+namespace {
+
+struct StepShape {
+    int64_t prefix = 8;        // observation vectors after BOS
+    int64_t instruction = 15;  // instruction tokens, the separator included
+    int64_t words = 5;         // action-phrase words fed one at a time
+};
+
+// FLOPs of one step: per position, every projection (2 x its weights), attention over the
+// positions up to it (scores and weighted sum, 2 x 2 x len x head_dim per head), and lm_head for
+// each call's last position.
+double step_flops(const LlamaConfig& c, int64_t vocab_rows, const StepShape& s) {
+    const double qdim = double(c.n_heads * c.head_dim), kvdim = double(c.n_kv_heads * c.head_dim);
+    const double per_position = 2.0 * c.d_model * (2 * qdim + 2 * kvdim) + 2.0 * 3 * c.d_model * c.d_ff;
+    const int64_t T = 1 + s.prefix + s.instruction + s.words;
+    double flops = 0;
+    for (int64_t p = 0; p < T; ++p) flops += c.n_layers * (per_position + 4.0 * double(p + 1) * qdim);
+    return flops + 2.0 * c.d_model * double(vocab_rows) * double(1 + s.words);
+}
+
+std::string synthetic(const std::string& dir, DType dtype) {
+    if (!std::filesystem::exists(dir)) {
+        SynthParams p;
+        p.layers = 4;
+        p.d_model = 128;
+        p.d_ff = 512;
+        p.n_heads = 4;
+        p.vocab = 1024;
+        p.dtype = dtype;
+        p.quiet = true;
+        std::filesystem::create_directories(std::filesystem::path(dir).parent_path());
+        synth_write(dir, p, true);
+    }
+    return dir;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    StepShape shape;
+    int repeats = 301;
+    std::vector<std::string> dirs;
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        auto value = [&] {
+            if (i + 1 >= argc) {
+                std::fprintf(stderr, "policy_step: %s needs a value\n", a.c_str());
+                std::exit(2);
+            }
+            return std::atoll(argv[++i]);
+        };
+        if (a == "--prefix") shape.prefix = value();
+        else if (a == "--instruction") shape.instruction = value();
+        else if (a == "--words") shape.words = value();
+        else if (a == "--repeats") repeats = static_cast<int>(value());
+        else dirs.push_back(a);
+    }
+    if (dirs.empty())
+        dirs = {synthetic("build/bench-models/policy-4x128-f32", DType::F32),
+                synthetic("build/bench-models/policy-4x128-bf16", DType::BF16)};
+
+    // The single-thread sgemm rate, at a shape large enough to reach it (512 x 512 x 512).
+    const int n = 512;
+    std::vector<float> a(n * n, 0.5f), b(n * n, 0.25f), c(n * n);
+    openblas_set_num_threads(1);
+    const double gemm_s = bench::median_seconds(21, [&] {
+        cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, n, n, n, 1.0f, a.data(), n, b.data(), n, 0.0f, c.data(), n);
+    });
+    const double gemm_rate = 2.0 * n * n * n / gemm_s;
+    std::printf("sgemm 512 x 512 x 512, 1 thread: %.1f GFLOP/s (OpenBLAS core %s)\n", gemm_rate / 1e9,
+                openblas_get_corename());
+    std::printf("step: BOS + %lld prefix vectors + %lld instruction tokens in one forward, then %lld cached words; "
+                "median of %d steps, 1 thread\n",
+                static_cast<long long>(shape.prefix), static_cast<long long>(shape.instruction),
+                static_cast<long long>(shape.words), repeats);
+    std::printf("%-24s %6s %8s %10s %10s %10s %10s %10s %7s %8s\n", "model", "dtype", "MFLOP", "floor ms", "prefill ms",
+                "word ms", "step ms", "GFLOP/s", "ratio", "budget");
+
+    for (const auto& dir : dirs) {
+        Checkpoint ck(dir);
+        Engine engine(ck, 1);
+        const LlamaConfig& cfg = ck.config();
+        const int64_t d = cfg.d_model;
+        // The first forward's rows: BOS, prefix vectors (the projector's output, here fixed
+        // values of an embedding's scale), instruction tokens; then the words' ids.
+        std::vector<float> rows = engine.embed({1});
+        for (int64_t k = 0; k < shape.prefix; ++k)
+            for (int64_t i = 0; i < d; ++i) rows.push_back(0.02f * float((k * 31 + i * 7) % 13) - 0.12f);
+        std::vector<int64_t> instruction(shape.instruction);
+        for (int64_t t = 0; t < shape.instruction; ++t) instruction[t] = 3 + (t * 37) % 900;
+        const std::vector<float> tokens = engine.embed(instruction);
+        rows.insert(rows.end(), tokens.begin(), tokens.end());
+
+        EngineState st = engine.new_state();
+        double prefill_s = 0, words_s = 0;
+        auto step = [&] {
+            st.position = 0;
+            const auto t0 = std::chrono::steady_clock::now();
+            engine.forward_embeddings(st, rows, false);
+            const auto t1 = std::chrono::steady_clock::now();
+            for (int64_t w = 0; w < shape.words; ++w) engine.forward(st, {10 + w}, false);
+            const auto t2 = std::chrono::steady_clock::now();
+            prefill_s = std::chrono::duration<double>(t1 - t0).count();
+            words_s = std::chrono::duration<double>(t2 - t1).count();
+        };
+        for (int i = 0; i < 20; ++i) step();  // warm the caches and the allocator
+        std::vector<double> prefills, words;
+        const double step_s = bench::median_seconds(repeats, [&] {
+            step();
+            prefills.push_back(prefill_s);
+            words.push_back(words_s);
+        });
+        std::sort(prefills.begin(), prefills.end());
+        std::sort(words.begin(), words.end());
+        const double flops = step_flops(cfg, ck.lm_head().rows(), shape), floor_s = flops / gemm_rate;
+        std::printf("%-24s %6s %8.2f %10.3f %10.3f %10.4f %10.3f %10.1f %7.2f %8s\n",
+                    std::filesystem::path(dir).filename().c_str(), std::string(dtype_name(ck.dtype())).c_str(), flops / 1e6,
+                    floor_s * 1e3, prefills[prefills.size() / 2] * 1e3, words[words.size() / 2] / shape.words * 1e3,
+                    step_s * 1e3, flops / step_s / 1e9, step_s / floor_s, step_s <= 2e-3 ? "<= 2 ms" : "OVER");
+    }
+    std::printf("(floor: the step's FLOPs at the single-thread sgemm rate; ratio: step time over the floor;\n"
+                " prefill ms and word ms are medians of their own, word ms per word)\n");
+    return 0;
+}
