@@ -60,6 +60,11 @@ std::string synthetic(const std::string& dir, DType dtype) {
     return dir;
 }
 
+double median(std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -85,22 +90,23 @@ int main(int argc, char** argv) {
         dirs = {synthetic("build/bench-models/policy-4x128-f32", DType::F32),
                 synthetic("build/bench-models/policy-4x128-bf16", DType::BF16)};
 
-    // The single-thread sgemm rate, at a shape large enough to reach it (512 x 512 x 512).
-    const int n = 512;
+    // The single-thread sgemm rate, at a shape large enough to reach it (384 x 384 x 384), timed
+    // between the steps so that both see the same load on a shared machine.
+    const int n = 384;
     std::vector<float> a(n * n, 0.5f), b(n * n, 0.25f), c(n * n);
-    openblas_set_num_threads(1);
-    const double gemm_s = bench::median_seconds(21, [&] {
+    auto sgemm = [&] {
+        openblas_set_num_threads(1);
         cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, n, n, n, 1.0f, a.data(), n, b.data(), n, 0.0f, c.data(), n);
-    });
-    const double gemm_rate = 2.0 * n * n * n / gemm_s;
-    std::printf("sgemm 512 x 512 x 512, 1 thread: %.1f GFLOP/s (OpenBLAS core %s)\n", gemm_rate / 1e9,
+    };
+    const double gemm_flops = 2.0 * n * n * n;
+    std::printf("floor: sgemm %d x %d x %d, 1 thread (OpenBLAS core %s), timed between the steps\n", n, n, n,
                 openblas_get_corename());
     std::printf("step: BOS + %lld prefix vectors + %lld instruction tokens in one forward, then %lld cached words; "
                 "median of %d steps, 1 thread\n",
                 static_cast<long long>(shape.prefix), static_cast<long long>(shape.instruction),
                 static_cast<long long>(shape.words), repeats);
-    std::printf("%-24s %6s %8s %10s %10s %10s %10s %10s %7s %8s\n", "model", "dtype", "MFLOP", "floor ms", "prefill ms",
-                "word ms", "step ms", "GFLOP/s", "ratio", "budget");
+    std::printf("%-22s %5s %7s %9s %9s %10s %9s %9s %9s %6s %8s\n", "model", "dtype", "MFLOP", "sgemm", "floor ms",
+                "prefill ms", "word ms", "step ms", "GFLOP/s", "ratio", "budget");
 
     for (const auto& dir : dirs) {
         Checkpoint ck(dir);
@@ -129,22 +135,24 @@ int main(int argc, char** argv) {
             prefill_s = std::chrono::duration<double>(t1 - t0).count();
             words_s = std::chrono::duration<double>(t2 - t1).count();
         };
-        for (int i = 0; i < 20; ++i) step();  // warm the caches and the allocator
-        std::vector<double> prefills, words;
-        const double step_s = bench::median_seconds(repeats, [&] {
+        for (int i = 0; i < 20; ++i) step(), sgemm();  // warm the caches and the allocator
+        std::vector<double> prefills, words, steps, gemms;
+        for (int i = 0; i < repeats; ++i) {
             step();
             prefills.push_back(prefill_s);
             words.push_back(words_s);
-        });
-        std::sort(prefills.begin(), prefills.end());
-        std::sort(words.begin(), words.end());
+            steps.push_back(prefill_s + words_s);
+            gemms.push_back(bench::median_seconds(1, sgemm));
+        }
+        const double step_s = median(steps);
+        const double gemm_rate = gemm_flops / median(gemms);
         const double flops = step_flops(cfg, ck.lm_head().rows(), shape), floor_s = flops / gemm_rate;
-        std::printf("%-24s %6s %8.2f %10.3f %10.3f %10.4f %10.3f %10.1f %7.2f %8s\n",
+        std::printf("%-22s %5s %7.2f %9.1f %9.3f %10.3f %9.4f %9.3f %9.1f %6.2f %8s\n",
                     std::filesystem::path(dir).filename().c_str(), std::string(dtype_name(ck.dtype())).c_str(), flops / 1e6,
-                    floor_s * 1e3, prefills[prefills.size() / 2] * 1e3, words[words.size() / 2] / shape.words * 1e3,
-                    step_s * 1e3, flops / step_s / 1e9, step_s / floor_s, step_s <= 2e-3 ? "<= 2 ms" : "OVER");
+                    gemm_rate / 1e9, floor_s * 1e3, median(prefills) * 1e3, median(words) / shape.words * 1e3, step_s * 1e3,
+                    flops / step_s / 1e9, step_s / floor_s, step_s <= 2e-3 ? "<= 2 ms" : "OVER");
     }
-    std::printf("(floor: the step's FLOPs at the single-thread sgemm rate; ratio: step time over the floor;\n"
-                " prefill ms and word ms are medians of their own, word ms per word)\n");
+    std::printf("(sgemm: GFLOP/s, median over the run; floor: the step's FLOPs at that rate; ratio: step time over the\n"
+                " floor; prefill ms and word ms are medians of their own, word ms per word)\n");
     return 0;
 }
