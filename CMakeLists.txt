@@ -53,7 +53,8 @@ add_library(interp_model STATIC
   src/model/synth-corpus.cpp
   src/model/engine.cpp
   src/model/norm.cpp
-  src/model/actions.cpp)
+  src/model/actions.cpp
+  src/model/vocab-train.cpp)
 target_link_libraries(interp_model PUBLIC interp_core PRIVATE PkgConfig::SENTENCEPIECE ${BLAS_LIBRARIES} Threads::Threads Eigen3::Eigen)
 
 # embeddings/: neuron-embedding search, exact and approximate (core only).

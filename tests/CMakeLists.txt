@@ -16,6 +16,7 @@ add_executable(interp_tests
   model/synth_test.cpp
   model/engine_test.cpp
   model/actions_test.cpp
+  model/vocab-train_test.cpp
   interp/projection_test.cpp
   interp/projection-cache_test.cpp
   interp/match_test.cpp
