@@ -4,10 +4,8 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <thread>
 
 #include <nlohmann/json.hpp>
-#include <sentencepiece_trainer.h>
 
 #include "core/atomic-file.h"
 #include "core/error.h"
@@ -19,6 +17,7 @@
 #include "model/checkpoint.h"
 #include "model/synth-corpus.h"
 #include "model/tokenizer.h"
+#include "model/vocab-train.h"
 
 namespace fs = std::filesystem;
 
@@ -107,50 +106,17 @@ std::string dtype_torch_name(DType t) {
     }
 }
 
-// Trains the BPE tokenizer (LLaMA's settings: byte fallback, identity normalisation, ids 0/1/2 for
-// <unk>/<s>/</s>) and returns the serialised model.
+// Trains the BPE tokenizer (model/vocab-train.h: LLaMA's settings, the concept words as whole
+// pieces) and returns the serialised model.
 std::string train_tokenizer(const SynthParams& p) {
-    class Lines : public sentencepiece::SentenceIterator {
-    public:
-        explicit Lines(std::vector<std::string> lines) : lines_(std::move(lines)) {}
-        bool done() const override { return i_ >= lines_.size(); }
-        void Next() override { ++i_; }
-        const std::string& value() const override { return lines_[i_]; }
-        sentencepiece::util::Status status() const override { return {}; }
-
-    private:
-        std::vector<std::string> lines_;
-        size_t i_ = 0;
-    } lines(synth_corpus(p.vocab, p.seed));
-
-    std::string symbols;
-    for (const auto& w : synth_concept_words()) {
-        if (!symbols.empty()) symbols += ',';
-        symbols += "\xe2\x96\x81";  // U+2581, SentencePiece's word-start marker
-        symbols += w;
+    VocabParams vocab;
+    vocab.vocab_size = p.vocab;
+    for (const auto& w : synth_concept_words()) vocab.user_symbols.push_back("\xe2\x96\x81" + w);  // U+2581: word start
+    try {
+        return vocab_train(synth_corpus(p.vocab, p.seed), vocab);
+    } catch (const Error& e) {
+        fail("synth: cannot train a tokenizer of ", p.vocab, " pieces: ", e.what(), " (try another --vocab)");
     }
-    const std::unordered_map<std::string, std::string> args = {
-        {"model_type", "bpe"},
-        {"vocab_size", std::to_string(p.vocab)},
-        {"character_coverage", "1.0"},
-        {"byte_fallback", "true"},
-        {"split_digits", "true"},
-        {"normalization_rule_name", "identity"},
-        {"remove_extra_whitespaces", "false"},
-        {"unk_id", "0"},
-        {"bos_id", "1"},
-        {"eos_id", "2"},
-        {"pad_id", "-1"},
-        {"user_defined_symbols", symbols},
-        {"num_threads", std::to_string(std::max(1u, std::thread::hardware_concurrency()))},
-        {"minloglevel", "2"},
-    };
-    std::string model;
-    auto status = sentencepiece::SentencePieceTrainer::Train(args, &lines, &model);
-    if (!status.ok())
-        fail("synth: cannot train a tokenizer of ", p.vocab, " pieces: ", status.message(),
-             " (try another --vocab)");
-    return model;
 }
 
 void check_params(const SynthParams& p) {
