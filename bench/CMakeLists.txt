@@ -34,3 +34,8 @@ add_executable(bench_train train.cpp)
 target_link_libraries(bench_train PRIVATE interp_policy ${BLAS_LIBRARIES})
 set_target_properties(bench_train PROPERTIES OUTPUT_NAME train)
 target_include_directories(bench_train PRIVATE ${PROJECT_SOURCE_DIR})
+
+add_executable(bench_policy_step policy_step.cpp)
+target_link_libraries(bench_policy_step PRIVATE interp_model ${BLAS_LIBRARIES})
+set_target_properties(bench_policy_step PROPERTIES OUTPUT_NAME policy_step)
+target_include_directories(bench_policy_step PRIVATE ${PROJECT_SOURCE_DIR})

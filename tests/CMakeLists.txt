@@ -24,6 +24,7 @@ add_executable(interp_tests
   model/ffn-hook_test.cpp
   model/generate_test.cpp
   model/actions_test.cpp
+  model/vocab-train_test.cpp
   interp/projection_test.cpp
   interp/projection-cache_test.cpp
   interp/match_test.cpp

@@ -176,13 +176,20 @@ TEST_CASE("policy checkpoint: the engine's logits on the saved folder equal the 
         Engine engine(ck, 1);
         std::vector<int64_t> ids = {1};
         ids.insert(ids.end(), words.begin(), words.end());
+        // BOS's embedding, the projected prefix, then the embeddings of `tokens`.
+        auto inputs = [&](const std::vector<int64_t>& tokens) {
+            std::vector<float> rows = engine.embed({1});
+            rows.insert(rows.end(), prefix.begin(), prefix.end());
+            const std::vector<float> rest = engine.embed(tokens);
+            rows.insert(rows.end(), rest.begin(), rest.end());
+            return rows;
+        };
         EngineState all = engine.new_state();
-        check_parity(train, 0, engine.forward(all, ids, true, prefix.data(), n_prefix), 512);
+        check_parity(train, 0, engine.forward_embeddings(all, inputs(words), true), 512);
 
         // Prefill of BOS, prefix and 5 tokens, then one token at a time through the KV cache.
         EngineState step = engine.new_state();
-        const std::vector<int64_t> head(ids.begin(), ids.begin() + 6);
-        check_parity(train, 0, engine.forward(step, head, true, prefix.data(), n_prefix), 512);
+        check_parity(train, 0, engine.forward_embeddings(step, inputs({words.begin(), words.begin() + 5}), true), 512);
         for (size_t i = 6; i < ids.size(); ++i)
             check_parity(train, n_prefix + static_cast<int64_t>(i), engine.forward(step, {ids[i]}, true), 512);
     }
