@@ -59,6 +59,10 @@ std::vector<Product> step_products(const NetworkConfig& c, int64_t B, int64_t T)
 
 int main(int argc, char** argv) {
     const int64_t B = argc > 1 ? std::atoll(argv[1]) : 32, T = argc > 2 ? std::atoll(argv[2]) : 64;
+    if (B < 1 || T < 2) {
+        std::fprintf(stderr, "usage: %s [BATCH (default 32) [LENGTH (default 64)]]\n", argv[0]);
+        return 2;
+    }
     NetworkConfig c;
     c.vocab = 1024;
     c.d_model = 128;

@@ -293,8 +293,8 @@ TEST_CASE("cli: inspect shows rope scaling, biases and activation in text and --
     }
 }
 
-TEST_CASE("cli: every forward-pass field or tensor interp does not compute is refused in one line by inspect and forward; "
-          "project warns once and goes on") {
+TEST_CASE("cli: every forward-pass field or tensor interp does not compute is refused in one line by inspect and forward, "
+          "while project warns once and goes on") {
     struct Case {
         const char* what;
         std::function<void(const path& m)> change;

@@ -31,7 +31,7 @@ TEST_CASE("generate: logits_top orders the highest logits, ties to the lower id,
     CHECK(logits_top(large.data(), 2, 1)[0].probability == doctest::Approx(1 / (1 + std::exp(-1.0))));
 }
 
-TEST_CASE("generate: greedy tokens are those a fresh forward pass over the whole sequence ranks first; the hook steers them") {
+TEST_CASE("generate: greedy tokens are those a fresh forward pass over the whole sequence ranks first, and the hook steers them") {
     const test::PlantedUp model;
     const Engine& engine = model.engine;
     const int64_t up = model.up, V = model.vocab;

@@ -9,7 +9,7 @@
 
 using namespace interp::sim;
 
-TEST_CASE("sim.rollout: the expert's episode stops at success; the trace holds what the policy saw and did") {
+TEST_CASE("sim.rollout: the expert's episode stops at success and the trace holds what the policy saw and did") {
     Suite suite = Suite::named("goal");
     const Task& task = suite.tasks[suite.task_index("lift_blue_cube")];
     Env env(*suite.scene);
@@ -45,7 +45,8 @@ TEST_CASE("sim.rollout: the expert's episode stops at success; the trace holds w
     double lowest = 1;
     for (const StepRecord& s : r.trace) lowest = std::min(lowest, s.ee_height);
     CHECK(lowest < 0.06);
-    CHECK(r.trace.front().ee_height > 0.3);
+    CHECK(r.trace.front().ee_height == doctest::Approx(0.20).epsilon(0.01));  // the start posture
+    CHECK(r.trace.back().ee_height > lowest + 0.05);
 
     // The same seed and policy give the same episode.
     Expert again(task);
@@ -54,7 +55,7 @@ TEST_CASE("sim.rollout: the expert's episode stops at success; the trace holds w
     for (size_t i = 0; i < r.trace.size(); ++i) CHECK(r2.trace[i].ee_height == r.trace[i].ee_height);
 }
 
-TEST_CASE("sim.rollout: a policy that never solves the task runs the suite's max_steps; height and speed follow its moves") {
+TEST_CASE("sim.rollout: a policy that never solves the task runs the suite's max_steps, and height and speed follow its moves") {
     Suite suite = Suite::named("object");
     const Task& task = suite.tasks[0];
     Env env(*suite.scene);
