@@ -92,8 +92,18 @@ nlohmann::json network_policy_config(const std::string& dir) {
 Network<float> network_load(const std::string& dir) {
     const std::string config_path = (fs::path(dir) / "config.json").string();
     const LlamaConfig llama = config_load(config_path);
+    // The training network computes plain LLaMA only: whatever the engine would refuse, or honour
+    // but this network does not compute, is refused here too, never trained or run wrongly.
+    if (!llama.forward_refusal.empty()) fail(llama.forward_refusal);
     if (llama.tie_embeddings)
         fail(config_path, ": tie_word_embeddings is true; the policy network has an untied lm_head");
+    if (llama.activation != Activation::silu)
+        fail(config_path, ": hidden_act '", activation_name(llama.activation), "': the policy network computes silu only");
+    if (llama.rope_scaling.type != RopeScalingType::none)
+        fail(config_path, ": rope_scaling '", rope_scaling_name(llama.rope_scaling.type),
+             "': the policy network computes unscaled rope only");
+    if (llama.attention_bias) fail(config_path, ": attention_bias is true; the policy network has no biases");
+    if (llama.mlp_bias) fail(config_path, ": mlp_bias is true; the policy network has no biases");
     NetworkConfig c;
     c.vocab = llama.vocab_size;
     c.d_model = llama.d_model;

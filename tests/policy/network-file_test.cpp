@@ -10,6 +10,7 @@
 
 #include <doctest/doctest.h>
 
+#include "core/json-file.h"
 #include "core/safetensors.h"
 #include "helpers.h"
 #include "model/engine.h"
@@ -125,6 +126,41 @@ TEST_CASE(
                         test::fs::copy_options::overwrite_existing);
     CHECK(test::error_of([&] { network_load((dir / "q").string()); }).find("missing tensor 'projector.fc1.weight'") !=
           std::string::npos);
+}
+
+TEST_CASE("policy checkpoint: a config the network does not compute is refused in one line naming the field") {
+    test::TempDir dir;
+    Network<float> net(small_config(0));
+    net.init(1);
+    SaveOptions options;
+    options.tokenizer = tokenizer_path();
+    network_save(net, (dir / "p").string(), options);
+    const std::string config_path = (dir / "p" / "config.json").string();
+    const nlohmann::json original = json_read_file(config_path);
+    struct Variant {
+        const char* field;
+        nlohmann::json value;
+        const char* expected;  // in the error line
+    };
+    const Variant variants[] = {
+        {"hidden_act", "gelu", "hidden_act 'gelu'"},
+        {"rope_scaling", {{"type", "linear"}, {"factor", 2.0}}, "rope_scaling 'linear'"},
+        {"rope_scaling", {{"rope_type", "yarn"}, {"factor", 2.0}}, "yarn"},
+        {"attention_bias", true, "attention_bias"},
+        {"mlp_bias", true, "mlp_bias"},
+    };
+    for (const Variant& v : variants) {
+        CAPTURE(v.field);
+        nlohmann::json edited = original;
+        edited[v.field] = v.value;
+        json_write_file(config_path, edited);
+        const std::string error = test::error_of([&] { network_load((dir / "p").string()); });
+        CHECK(error.find(config_path) == 0);
+        CHECK(error.find(v.expected) != std::string::npos);
+        CHECK(error.find('\n') == std::string::npos);
+    }
+    json_write_file(config_path, original);
+    CHECK_NOTHROW(network_load((dir / "p").string()));
 }
 
 // max |training logit - engine logit| over each row, relative to the row's largest logit. Both are
