@@ -59,6 +59,13 @@ void write_checkpoint(const test::fs::path& dir, const char* dtype, int shards, 
     REQUIRE_MESSAGE(r.status == 0, r.err);
 }
 
+// The hook the parity cases run with (replace two neurons of layers 0 and 1, recording), and its
+// form for reference_forward.py.
+FfnHook parity_hook() { return {HookMode::replace, {0, 1}, {5, 17}, {2.5f, -1.5f}, true}; }
+json hook_reference_json(const FfnHook& hook) {
+    return {{"mode", "replace"}, {"layers", hook.layers}, {"neurons", hook.neurons}, {"alpha", hook.alpha}};
+}
+
 }  // namespace
 
 TEST_CASE("engine: logits match an independent numpy forward pass, prefill and KV-cache decoding, every hook mode") {
@@ -149,8 +156,8 @@ TEST_CASE("engine: input embeddings (BOS, prefix vectors, tokens) match the nump
     };
     const std::vector<int64_t> instruction = {17, 50, 3, 9, 61};  // the separator last
     const std::vector<int64_t> words = {42, 5};
-    FfnHook hook{HookMode::replace, {0, 1}, {5, 17}, {2.5f, -1.5f}, true};
-    const json hook_json = {{"mode", "replace"}, {"layers", hook.layers}, {"neurons", hook.neurons}, {"alpha", hook.alpha}};
+    const FfnHook hook = parity_hook();
+    const json hook_json = hook_reference_json(hook);
     for (const Model& model : models) {
         const std::string what = model.what;
         CAPTURE(what);
@@ -311,8 +318,8 @@ TEST_CASE("engine: every forward-pass field transformers honours matches the num
          "bf16", 2, "openvla"},
     };
     const std::vector<int64_t> ids = {1, 17, 50, 3, 9, 61, 42, 5, 33, 68, 20, 11};
-    FfnHook hook{HookMode::replace, {0, 1}, {5, 17}, {2.5f, -1.5f}, true};
-    const json hook_json = {{"mode", "replace"}, {"layers", hook.layers}, {"neurons", hook.neurons}, {"alpha", hook.alpha}};
+    const FfnHook hook = parity_hook();
+    const json hook_json = hook_reference_json(hook);
     for (const Variant& variant : variants) {
         const std::string what = variant.what;
         CAPTURE(what);
