@@ -15,10 +15,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         fuzz::write_tiny_weights(d);
         return d;
     }();
-    fuzz::write_file(dir / "config.json", data, size);
-    try {
-        fuzz::open_checkpoint(dir.string());
-    } catch (const interp::Error&) {
-    }
+    fuzz::open_with_file(dir, "config.json", data, size);
     return 0;
 }

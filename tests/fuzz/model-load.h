@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "core/error.h"
+#include "fuzz-files.h"
 #include "model/checkpoint.h"
 
 namespace fuzz {
@@ -20,6 +22,16 @@ inline void open_checkpoint(const std::string& dir) {
         if (w->shape.size() == 2) w->column_to_f32(w->cols() - 1, buffer.data());
     }
     (void)ck.fingerprint();
+}
+
+// Writes the fuzzed bytes as `file` of the model folder `dir` and opens it; interp::Error is a
+// clean refusal, anything else escapes and fails the run.
+inline void open_with_file(const std::filesystem::path& dir, const char* file, const uint8_t* data, size_t size) {
+    write_file(dir / file, data, size);
+    try {
+        open_checkpoint(dir.string());
+    } catch (const interp::Error&) {
+    }
 }
 
 }  // namespace fuzz

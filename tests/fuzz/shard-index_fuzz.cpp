@@ -16,10 +16,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         fuzz::write_file(d / "config.json", fuzz::kTinyConfig);
         return d;
     }();
-    fuzz::write_file(dir / "model.safetensors.index.json", data, size);
-    try {
-        fuzz::open_checkpoint(dir.string());
-    } catch (const interp::Error&) {
-    }
+    fuzz::open_with_file(dir, "model.safetensors.index.json", data, size);
     return 0;
 }
