@@ -122,20 +122,15 @@ NeuronIndex& NeuronIndex::operator=(NeuronIndex&&) noexcept = default;
 const NeuronIndexParams& NeuronIndex::params() const { return impl_->params; }
 int64_t NeuronIndex::size() const { return impl_->rows; }
 
-NeuronIndex NeuronIndex::build(const MixtureRows& m, const TokenEmbeddings& e, const NeuronIndexParams& params,
-                               int threads, const std::function<void(int64_t)>& progress) {
-    auto impl = std::make_unique<Impl>();
-    Impl& x = *impl;
-    x.params = params;
-    x.vocab = e.rows;
-    x.rows = m.rows;
-    const int64_t r = params.sketch_dim, d = e.dim, V = e.rows;
-    if (r < 2 || params.M < 2 || params.ef_construction < 1) fail("index: sketch_dim, M and ef_construction must be positive");
+namespace {
 
-    // The vocabulary's sketches, T = E R, and Gram matrix, G = E E^T, a block of token rows at a time.
-    const std::vector<float> R = make_projection(d, r, params.seed);
-    x.sketch_own.resize(V * r);
-    x.gram_own.resize(V * V);
+// The vocabulary's sketches, T = E R (V x r), and f16 Gram matrix, G = E E^T (V x V), a block of
+// token rows at a time.
+void sketch_and_gram(const TokenEmbeddings& e, const std::vector<float>& R, int64_t r, int threads,
+                     std::vector<float>& sketch, std::vector<uint16_t>& gram) {
+    const int64_t d = e.dim, V = e.rows;
+    sketch.resize(V * r);
+    gram.resize(V * V);
     const bool bf16 = e.dtype == DType::BF16 && gemm_bf16_available();
     std::vector<float> e32;
     if (!bf16) {
@@ -150,7 +145,7 @@ NeuronIndex NeuronIndex::build(const MixtureRows& m, const TokenEmbeddings& e, c
         for (int64_t w = b; w < b + n; ++w) e.row(w, block32.data() + (w - b) * d);
         cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, static_cast<int>(n), static_cast<int>(r),
                     static_cast<int>(d), 1.0f, block32.data(), static_cast<int>(d), R.data(), static_cast<int>(r), 0.0f,
-                    x.sketch_own.data() + b * r, static_cast<int>(r));
+                    sketch.data() + b * r, static_cast<int>(r));
         if (bf16) {
             const auto* rows16 = reinterpret_cast<const uint16_t*>(e.data);
             gemm_bf16_abt(n, V, d, rows16 + b * d, d, rows16, d, gram32.data(), V, threads);
@@ -159,32 +154,55 @@ NeuronIndex NeuronIndex::build(const MixtureRows& m, const TokenEmbeddings& e, c
                         static_cast<int>(d), 1.0f, e32.data() + b * d, static_cast<int>(d), e32.data(),
                         static_cast<int>(d), 0.0f, gram32.data(), static_cast<int>(V));
         }
-        convert_from_f32(DType::F16, gram32.data(), x.gram_own.data() + b * V, n * V);
+        convert_from_f32(DType::F16, gram32.data(), gram.data() + b * V, n * V);
     }
+}
 
-    // Posting lists, token -> rows, in CSR form.
-    x.offsets_own.assign(V + 1, 0);
-    for (int64_t i = 0; i < m.rows * m.k; ++i) ++x.offsets_own[m.ids[i] + 1];
-    for (int64_t w = 0; w < V; ++w) x.offsets_own[w + 1] += x.offsets_own[w];
-    x.postings_own.resize(m.rows * m.k);
-    std::vector<int64_t> fill(x.offsets_own.begin(), x.offsets_own.end() - 1);
+// Posting lists, token -> the rows whose top tokens hold it, in CSR form (offsets has V + 1 entries).
+void posting_lists(const MixtureRows& m, int64_t V, std::vector<int64_t>& offsets, std::vector<int32_t>& postings) {
+    offsets.assign(V + 1, 0);
+    for (int64_t i = 0; i < m.rows * m.k; ++i) ++offsets[m.ids[i] + 1];
+    for (int64_t w = 0; w < V; ++w) offsets[w + 1] += offsets[w];
+    postings.resize(m.rows * m.k);
+    std::vector<int64_t> fill(offsets.begin(), offsets.end() - 1);
     for (int64_t n = 0; n < m.rows; ++n)
-        for (int64_t j = 0; j < m.k; ++j) x.postings_own[fill[m.ids[n * m.k + j]]++] = static_cast<int32_t>(n);
+        for (int64_t j = 0; j < m.k; ++j) postings[fill[m.ids[n * m.k + j]]++] = static_cast<int32_t>(n);
+}
+
+// A row's sketch: the p-weighted sum of its top tokens' sketches, normalised.
+void row_sketch(const MixtureRows& m, int64_t n, const float* token_sketch, int64_t r, std::vector<float>& s) {
+    std::fill(s.begin(), s.end(), 0.0f);
+    for (int64_t j = 0; j < m.k; ++j) {
+        const float p = m.probs[n * m.k + j];
+        const float* t = token_sketch + static_cast<int64_t>(m.ids[n * m.k + j]) * r;
+        for (int64_t c = 0; c < r; ++c) s[c] += p * t[c];
+    }
+    normalise(s.data(), r);
+}
+
+}  // namespace
+
+NeuronIndex NeuronIndex::build(const MixtureRows& m, const TokenEmbeddings& e, const NeuronIndexParams& params,
+                               int threads, const std::function<void(int64_t)>& progress) {
+    auto impl = std::make_unique<Impl>();
+    Impl& x = *impl;
+    x.params = params;
+    x.vocab = e.rows;
+    x.rows = m.rows;
+    const int64_t r = params.sketch_dim;
+    if (r < 2 || params.M < 2 || params.ef_construction < 1) fail("index: sketch_dim, M and ef_construction must be positive");
+    sketch_and_gram(e, make_projection(e.dim, r, params.seed), r, threads, x.sketch_own, x.gram_own);
+    posting_lists(m, e.rows, x.offsets_own, x.postings_own);
     x.point_at_owned();
 
+    // The HNSW graph over the rows' sketches.
     x.space = std::make_unique<hnswlib::InnerProductSpace>(r);
     x.graph = std::make_unique<hnswlib::HierarchicalNSW<float>>(x.space.get(), std::max<int64_t>(1, m.rows), params.M,
                                                                 params.ef_construction, params.seed);
     parallel_for(m.rows, 1024, threads, [&](int64_t b, int64_t end) {
         std::vector<float> s(r);
         for (int64_t n = b; n < end; ++n) {
-            std::fill(s.begin(), s.end(), 0.0f);
-            for (int64_t j = 0; j < m.k; ++j) {
-                const float p = m.probs[n * m.k + j];
-                const float* t = x.sketch + static_cast<int64_t>(m.ids[n * m.k + j]) * r;
-                for (int64_t c = 0; c < r; ++c) s[c] += p * t[c];
-            }
-            normalise(s.data(), r);
+            row_sketch(m, n, x.sketch, r, s);
             x.graph->addPoint(s.data(), static_cast<hnswlib::labeltype>(n));
         }
         if (progress) progress(end - b);

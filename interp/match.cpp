@@ -55,69 +55,100 @@ std::unique_ptr<NeuronSearch> search_open(SearchChoice choice, const ProjectionC
                               thread_count(threads));
 }
 
+namespace {
+
+// The cache rows nearest to any query, k per query, in row order.
+std::vector<int64_t> nearest_rows(const NeuronSearch& search, const std::vector<ConceptQuery>& queries, int64_t k) {
+    std::map<int64_t, bool> chosen;
+    for (const auto& q : queries)
+        for (const Hit& h : search.nearest(query_mixture(q), k)) chosen[h.row] = true;
+    std::vector<int64_t> rows;
+    for (const auto& [row, unused] : chosen) rows.push_back(row);
+    return rows;
+}
+
+// Token scores of every query and the norms of every token embedding (see token_scores).
+struct QueryScores {
+    std::vector<std::vector<float>> scores;
+    std::vector<float> norms;
+};
+
+// The candidate's exact cosine to every query (by query key) and the query it is nearest to.
+void score_against_queries(Neuron& c, int64_t row, const MixtureRows& rows, const QueryScores& s,
+                           const std::vector<ConceptQuery>& queries) {
+    const int64_t Q = static_cast<int64_t>(queries.size());
+    std::vector<float> cosines(Q);
+    int64_t best = 0;
+    for (int64_t q = 0; q < Q; ++q) {
+        double dot = 0;
+        for (int64_t j = 0; j < rows.k; ++j) dot += double(rows.probs[row * rows.k + j]) * s.scores[q][rows.ids[row * rows.k + j]];
+        cosines[q] = rows.norms[row] > 0 ? static_cast<float>(dot / rows.norms[row]) : 0.0f;
+        if (cosines[q] > cosines[best]) best = q;
+    }
+    for (int64_t q = 0; q < Q; ++q) {  // case variants of a word may share a key: the last one counts
+        const std::string key = query_key(queries[q]);
+        auto it = std::find_if(c.cosines.begin(), c.cosines.end(), [&](const auto& kv) { return kv.first == key; });
+        if (it == c.cosines.end()) c.cosines.emplace_back(key, cosines[q]);
+        else it->second = cosines[q];
+    }
+    c.matched_token = queries[best].word;
+    c.cosine = cosines[best];
+}
+
+// The candidate's top tokens, each marked when it is close to a query, and the purity they give.
+void read_top_tokens(Neuron& c, int64_t row, const ProjectionCache& cache, const Tokenizer& tok, const QueryScores& s,
+                     float token_cosine) {
+    double on = 0, all = 0;
+    for (int64_t j = 0; j < cache.k(); ++j) {
+        TopToken t;
+        t.id = cache.topk_id(row, j);
+        t.prob = cache.topk_prob(row, j);
+        t.piece = tok.piece(t.id);
+        for (size_t q = 0; q < s.scores.size(); ++q)
+            t.on_concept = t.on_concept || (s.norms[t.id] > 0 && s.scores[q][t.id] / s.norms[t.id] >= token_cosine);
+        all += t.prob;
+        if (t.on_concept) on += t.prob;
+        c.top_tokens.push_back(std::move(t));
+    }
+    c.purity = all > 0 ? static_cast<float>(on / all) : 0.0f;
+}
+
+// Best cosine first (ties by flat index), ranks from 1.
+void rank_by_cosine(std::vector<Neuron>& candidates) {
+    std::sort(candidates.begin(), candidates.end(), [](const Neuron& a, const Neuron& b) {
+        return a.cosine != b.cosine ? a.cosine > b.cosine : a.flat < b.flat;
+    });
+    for (size_t i = 0; i < candidates.size(); ++i) candidates[i].rank = static_cast<int64_t>(i) + 1;
+}
+
+}  // namespace
+
 MatchResult match_concept(const ProjectionCache& cache, const Checkpoint& ck, const NeuronSearch& search,
                           const Concept& subject, const MatchParams& params) {
     cache.check_model(ck);
     if (params.k < 1) fail("match: --k must be at least 1");
-    const int threads = thread_count(params.threads);
     MatchResult result;
     result.subject = subject;
     result.params = params;
     result.search = search.kind();
     result.queries = concept_queries(subject, ck);
-    const int64_t Q = static_cast<int64_t>(result.queries.size());
-
-    std::map<int64_t, bool> chosen;  // cache rows, ordered
-    for (const auto& q : result.queries)
-        for (const Hit& h : search.nearest(query_mixture(q), params.k)) chosen[h.row] = true;
+    const std::vector<int64_t> chosen = nearest_rows(search, result.queries, params.k);
 
     // Every candidate's exact cosine to every query, and its tokens' closeness to the concept.
-    std::vector<std::vector<float>> scores;
-    std::vector<float> norms;
-    token_scores(ck.embed_tokens(), result.queries, threads, scores, norms);
+    QueryScores s;
+    token_scores(ck.embed_tokens(), result.queries, thread_count(params.threads), s.scores, s.norms);
     const MixtureRows rows = cache.mixture();
-    const Tokenizer& tok = ck.tokenizer();
-    for (const auto& [row, unused] : chosen) {
+    for (const int64_t row : chosen) {
         Neuron c;
         c.layer = cache.layer_begin() + row / cache.d_ff();
         c.index = row % cache.d_ff();
         c.flat = c.layer * cache.d_ff() + c.index;
-        std::vector<float> cosines(Q);
-        int64_t best = 0;
-        for (int64_t q = 0; q < Q; ++q) {
-            double dot = 0;
-            for (int64_t j = 0; j < rows.k; ++j) dot += double(rows.probs[row * rows.k + j]) * scores[q][rows.ids[row * rows.k + j]];
-            cosines[q] = rows.norms[row] > 0 ? static_cast<float>(dot / rows.norms[row]) : 0.0f;
-            if (cosines[q] > cosines[best]) best = q;
-        }
-        for (int64_t q = 0; q < Q; ++q) {  // case variants of a word may share a key: the last one counts
-            const std::string key = query_key(result.queries[q]);
-            auto it = std::find_if(c.cosines.begin(), c.cosines.end(), [&](const auto& kv) { return kv.first == key; });
-            if (it == c.cosines.end()) c.cosines.emplace_back(key, cosines[q]);
-            else it->second = cosines[q];
-        }
-        c.matched_token = result.queries[best].word;
-        c.cosine = cosines[best];
-        double on = 0, all = 0;
-        for (int64_t j = 0; j < cache.k(); ++j) {
-            TopToken t;
-            t.id = cache.topk_id(row, j);
-            t.prob = cache.topk_prob(row, j);
-            t.piece = tok.piece(t.id);
-            for (int64_t q = 0; q < Q; ++q)
-                t.on_concept = t.on_concept || (norms[t.id] > 0 && scores[q][t.id] / norms[t.id] >= params.token_cosine);
-            all += t.prob;
-            if (t.on_concept) on += t.prob;
-            c.top_tokens.push_back(std::move(t));
-        }
-        c.purity = all > 0 ? static_cast<float>(on / all) : 0.0f;
+        score_against_queries(c, row, rows, s, result.queries);
+        read_top_tokens(c, row, cache, ck.tokenizer(), s, params.token_cosine);
         c.suggest_keep = c.purity >= params.keep_purity && c.cosine >= params.keep_cosine;
         result.candidates.push_back(std::move(c));
     }
-    std::sort(result.candidates.begin(), result.candidates.end(), [](const Neuron& a, const Neuron& b) {
-        return a.cosine != b.cosine ? a.cosine > b.cosine : a.flat < b.flat;
-    });
-    for (size_t i = 0; i < result.candidates.size(); ++i) result.candidates[i].rank = static_cast<int64_t>(i) + 1;
+    rank_by_cosine(result.candidates);
     return result;
 }
 

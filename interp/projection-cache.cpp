@@ -74,19 +74,9 @@ std::unique_ptr<SafetensorsFile> open_part(const std::string& path, const std::s
     return part;
 }
 
-}  // namespace
-
-void projection_cache_write(const Checkpoint& ck, const std::string& out_path, const ProjectionCacheParams& p) {
-    const LlamaConfig& c = ck.config();
-    const int64_t begin = p.layer_begin, end = p.layer_end < 0 ? c.n_layers : p.layer_end;
-    if (begin < 0 || begin >= end || end > c.n_layers)
-        fail("project: --layers ", begin, "-", end - 1, " is not a range within [0, ", c.n_layers - 1, "]");
-    const std::string key = options_key(ck, p);
-    const fs::path parts = out_path + ".parts";
-    if (fs::exists(parts) && !p.resume)
-        fail(parts.string(), ": holds layers of an interrupted run; pass --resume to continue it, or delete the folder");
-    fs::create_directories(parts);
-
+// The layers that still need projecting; a part a resumed run already wrote is checked, not redone.
+std::vector<int64_t> layers_to_project(const Checkpoint& ck, const fs::path& parts, int64_t begin, int64_t end,
+                                       const ProjectionCacheParams& p, const std::string& key) {
     std::vector<int64_t> todo;
     for (int64_t l = begin; l < end; ++l) {
         if (p.resume && fs::exists(part_path(parts, l)))
@@ -97,23 +87,25 @@ void projection_cache_write(const Checkpoint& ck, const std::string& out_path, c
     if (!p.quiet && todo.size() < static_cast<size_t>(end - begin))
         std::fprintf(stderr, "project: resuming, %lld of %lld layers already done\n",
                      static_cast<long long>(end - begin - todo.size()), static_cast<long long>(end - begin));
+    return todo;
+}
 
+// Projects each layer of todo and writes it as a part file, so an interrupted run loses at most one layer.
+void project_into_parts(const Checkpoint& ck, const fs::path& parts, const std::vector<int64_t>& todo,
+                        const ProjectionCacheParams& p, const std::string& key) {
     ProjectionOptions options = p.projection;
     options.keep_sem = p.store_sem != SemStorage::none;
-    {
-        Progress progress(cat("project (", projection_kernel_name(projection_kernel(ck, options)), ")"),
-                          todo.size() * c.d_ff, "neurons", 1.0, p.quiet);
-        for (int64_t l : todo) {
-            LayerProjection r = project_layer(ck, l, options, [&](int64_t n) { progress.advance(n); });
-            write_part(part_path(parts, l), r, p.store_sem, ck.fingerprint(), key);
-        }
+    Progress progress(cat("project (", projection_kernel_name(projection_kernel(ck, options)), ")"),
+                      todo.size() * ck.config().d_ff, "neurons", 1.0, p.quiet);
+    for (int64_t l : todo) {
+        LayerProjection r = project_layer(ck, l, options, [&](int64_t n) { progress.advance(n); });
+        write_part(part_path(parts, l), r, p.store_sem, ck.fingerprint(), key);
     }
+}
 
-    // Assemble the cache from the parts, tensor by tensor, a layer at a time.
-    std::vector<std::unique_ptr<SafetensorsFile>> files;
-    for (int64_t l = begin; l < end; ++l) files.push_back(open_part(part_path(parts, l), ck.fingerprint(), key, l));
-    const int64_t rows = (end - begin) * c.d_ff;
-    SafetensorsWriter w;
+void set_cache_metadata(SafetensorsWriter& w, const Checkpoint& ck, int64_t begin, int64_t end,
+                        const ProjectionCacheParams& p, const std::string& key) {
+    const LlamaConfig& c = ck.config();
     w.set_metadata("schema", kSchema);
     w.set_metadata("fingerprint", ck.fingerprint());
     w.set_metadata("options", key);
@@ -124,6 +116,11 @@ void projection_cache_write(const Checkpoint& ck, const std::string& out_path, c
     w.set_metadata("d_model", std::to_string(c.d_model));
     w.set_metadata("vocab_rows", std::to_string(c.vocab_size));
     w.set_metadata("flat_index", "row r is neuron layer_begin * d_ff + r; flat = layer * d_ff + neuron");
+}
+
+// Each tensor of the cache streams the parts' tensors of that name one after another, a layer at a time.
+void add_concatenated_tensors(SafetensorsWriter& w, const std::vector<std::unique_ptr<SafetensorsFile>>& files,
+                              int64_t rows) {
     for (const char* name : {"topk_ids", "topk_probs", "lse", "sem_norm", "sem"}) {
         const TensorInfo* first = files.front()->find(name);
         if (!first) continue;
@@ -137,8 +134,33 @@ void projection_cache_write(const Checkpoint& ck, const std::string& out_path, c
             }
         });
     }
+}
+
+// Assembles the cache from the parts, tensor by tensor, a layer at a time.
+void assemble_cache(const Checkpoint& ck, const fs::path& parts, const std::string& out_path, int64_t begin,
+                    int64_t end, const ProjectionCacheParams& p, const std::string& key) {
+    std::vector<std::unique_ptr<SafetensorsFile>> files;
+    for (int64_t l = begin; l < end; ++l) files.push_back(open_part(part_path(parts, l), ck.fingerprint(), key, l));
+    SafetensorsWriter w;
+    set_cache_metadata(w, ck, begin, end, p, key);
+    add_concatenated_tensors(w, files, (end - begin) * ck.config().d_ff);
     w.write(out_path);
-    files.clear();
+}
+
+}  // namespace
+
+void projection_cache_write(const Checkpoint& ck, const std::string& out_path, const ProjectionCacheParams& p) {
+    const LlamaConfig& c = ck.config();
+    const int64_t begin = p.layer_begin, end = p.layer_end < 0 ? c.n_layers : p.layer_end;
+    if (begin < 0 || begin >= end || end > c.n_layers)
+        fail("project: --layers ", begin, "-", end - 1, " is not a range within [0, ", c.n_layers - 1, "]");
+    const std::string key = options_key(ck, p);
+    const fs::path parts = out_path + ".parts";
+    if (fs::exists(parts) && !p.resume)
+        fail(parts.string(), ": holds layers of an interrupted run; pass --resume to continue it, or delete the folder");
+    fs::create_directories(parts);
+    project_into_parts(ck, parts, layers_to_project(ck, parts, begin, end, p, key), p, key);
+    assemble_cache(ck, parts, out_path, begin, end, p, key);  // closes the parts before they are removed
     fs::remove_all(parts);
 }
 

@@ -63,6 +63,131 @@ std::vector<double> mean_trace(const std::vector<const std::vector<double>*>& tr
     return m;
 }
 
+// How the steered quantity is measured: height (m) with its threshold, or speed (cm/s).
+struct Measure {
+    bool height = false;
+    double dt = 0.05, threshold = 0.0;
+
+    const std::vector<double>& quantity(const Episode& e) const { return height ? e.height : e.speed; }
+};
+
+Episode read_episode(const nlohmann::json& e, const std::string& where, bool height) {
+    if (!e.is_object() || !e.contains("method") || !e.contains("suite") || !e.contains("success") || !e.contains("trace"))
+        fail(where, ": needs 'suite', 'method', 'success' and 'trace'");
+    Episode ep;
+    ep.suite = e["suite"].get<std::string>();
+    ep.method = e["method"].get<std::string>();
+    ep.success = e["success"].get<bool>();
+    ep.height = numbers(e["trace"], "height_m", where);
+    ep.speed = numbers(e["trace"], "speed_cm_s", where);
+    ep.alpha = numbers(e["trace"], "alpha", where);
+    if ((height ? ep.height : ep.speed).empty())
+        fail(where, ": trace '", height ? "height_m" : "speed_cm_s", "' is missing or empty");
+    return ep;
+}
+
+std::vector<Episode> read_episodes(const nlohmann::json& eval, const std::string& path, bool height) {
+    if (!eval.contains("episodes") || !eval["episodes"].is_array() || eval["episodes"].empty())
+        fail(path, ": 'episodes' must be a non-empty list");
+    std::vector<Episode> episodes;
+    for (size_t i = 0; i < eval["episodes"].size(); ++i)
+        episodes.push_back(read_episode(eval["episodes"][i], cat(path, ": episodes[", i, "]"), height));
+    return episodes;
+}
+
+// The distinct values of a field, in order of first appearance.
+std::vector<std::string> in_order_of_appearance(const std::vector<Episode>& episodes, std::string Episode::*field) {
+    std::vector<std::string> seen;
+    for (const auto& e : episodes)
+        if (std::find(seen.begin(), seen.end(), e.*field) == seen.end()) seen.push_back(e.*field);
+    return seen;
+}
+
+// One method's row of a suite's table (mean ± std over its episodes); empty when it has none there.
+std::vector<std::string> method_row(const std::vector<Episode>& episodes, const std::string& suite,
+                                    const std::string& method, const Measure& m) {
+    std::vector<double> a, b, c, sr;
+    for (const auto& e : episodes) {
+        if (e.suite != suite || e.method != method) continue;
+        if (m.height) {
+            a.push_back(mean(e.height));
+            b.push_back(percentile95(e.height));
+            double area = 0;
+            for (double h : e.height) area += std::max(0.0, h - m.threshold) * m.dt;
+            c.push_back(area);
+        } else {
+            a.push_back(mean(e.speed));
+            std::vector<double> above;
+            for (double s : e.speed)
+                if (s > 20.0) above.push_back(s - 20.0);
+            b.push_back(mean(above));
+        }
+        sr.push_back(e.success ? 100.0 : 0.0);
+    }
+    if (sr.empty()) return {};
+    std::vector<std::string> row = {method, mean_std(a, m.height ? 3 : 1), mean_std(b, m.height ? 3 : 1)};
+    if (m.height) row.push_back(mean_std(c, 3));
+    row.push_back(mean_std(sr, 0));
+    return row;
+}
+
+SteeringTable suite_table(const std::vector<Episode>& episodes, const std::string& suite,
+                          const std::vector<std::string>& methods, const Measure& m) {
+    SteeringTable t;
+    t.suite = suite;
+    t.columns = m.height ? std::vector<std::string>{"Height (m)", "95th pct (m)", "AAT (m·s)", "SR (%)"}
+                         : std::vector<std::string>{"Speed (cm/s)", "SAT (cm/s)", "SR (%)"};
+    for (const auto& method : methods)
+        if (std::vector<std::string> row = method_row(episodes, suite, method, m); !row.empty()) t.rows.push_back(row);
+    return t;
+}
+
+// The series of the figures, one per method over all suites.
+struct FigureSeries {
+    std::vector<Series> quantity, alpha, tradeoff;  // mean trace, mean alpha, success against level
+};
+
+FigureSeries figure_series(const std::vector<Episode>& episodes, const std::vector<std::string>& methods,
+                           const Measure& measure) {
+    FigureSeries out;
+    for (size_t m = 0; m < methods.size(); ++m) {
+        const std::string& method = methods[m];
+        std::vector<const std::vector<double>*> q, a;
+        double succ = 0, level = 0, n = 0;
+        for (const auto& e : episodes) {
+            if (e.method != method) continue;
+            q.push_back(&measure.quantity(e));
+            if (!e.alpha.empty()) a.push_back(&e.alpha);
+            succ += e.success, level += mean(measure.quantity(e)), ++n;
+        }
+        auto with_time = [&](std::vector<double> y) {
+            Series s{method, {}, std::move(y), static_cast<int>(m)};
+            for (size_t i = 0; i < s.y.size(); ++i) s.x.push_back(i * measure.dt);
+            return s;
+        };
+        out.quantity.push_back(with_time(mean_trace(q)));
+        if (a.size() == q.size()) out.alpha.push_back(with_time(mean_trace(a)));
+        out.tradeoff.push_back({method, {level / n}, {succ / n}, static_cast<int>(m)});
+    }
+    return out;
+}
+
+// The steered quantity and alpha over time, and success against the quantity, with captions.
+void add_figures(SteeringSection& out, const FigureSeries& f, bool height, const std::string& dir,
+                 const std::string& tag) {
+    const std::string unit = height ? "height (m)" : "speed (cm/s)";
+    out.figures.push_back(figure_lines(dir, tag + "-trace.png", f.quantity, "time (s)", unit,
+                                       cat(out.concept_name, " over time, mean across episodes")));
+    out.captions.push_back(cat("End-effector ", out.concept_name, " over time per method (mean across episodes)."));
+    if (!f.alpha.empty()) {
+        out.figures.push_back(figure_lines(dir, tag + "-alpha.png", f.alpha, "time (s)", "alpha", "steering coefficient over time"));
+        out.captions.push_back("The steering coefficient α(t) per controller (mean across episodes).");
+    }
+    out.figures.push_back(figure_points(dir, tag + "-tradeoff.png", f.tradeoff, cat("mean ", unit), "success rate",
+                                        "success against steering"));
+    out.captions.push_back(cat("Success rate against the mean ", out.concept_name, " reached, one point per method."));
+}
+
 }  // namespace
 
 SteeringSection steering_section(const nlohmann::json& eval, const std::string& path, const std::string& dir,
@@ -74,100 +199,12 @@ SteeringSection steering_section(const nlohmann::json& eval, const std::string& 
     out.concept_name = eval.value("concept", "");
     if (out.concept_name != "height" && out.concept_name != "speed")
         fail(path, ": 'concept' must be \"height\" or \"speed\"");
-    const bool height = out.concept_name == "height";
-    const double dt = eval.value("dt_s", 0.05), threshold = eval.value("height_threshold_m", 0.0);
-    if (!eval.contains("episodes") || !eval["episodes"].is_array() || eval["episodes"].empty())
-        fail(path, ": 'episodes' must be a non-empty list");
-
-    std::vector<Episode> episodes;
-    for (size_t i = 0; i < eval["episodes"].size(); ++i) {
-        const auto& e = eval["episodes"][i];
-        const std::string where = cat(path, ": episodes[", i, "]");
-        if (!e.is_object() || !e.contains("method") || !e.contains("suite") || !e.contains("success") || !e.contains("trace"))
-            fail(where, ": needs 'suite', 'method', 'success' and 'trace'");
-        Episode ep;
-        ep.suite = e["suite"].get<std::string>();
-        ep.method = e["method"].get<std::string>();
-        ep.success = e["success"].get<bool>();
-        ep.height = numbers(e["trace"], "height_m", where);
-        ep.speed = numbers(e["trace"], "speed_cm_s", where);
-        ep.alpha = numbers(e["trace"], "alpha", where);
-        if ((height ? ep.height : ep.speed).empty())
-            fail(where, ": trace '", height ? "height_m" : "speed_cm_s", "' is missing or empty");
-        episodes.push_back(std::move(ep));
-    }
-
-    // Methods and suites in order of first appearance.
-    std::vector<std::string> methods, suites;
-    for (const auto& e : episodes) {
-        if (std::find(methods.begin(), methods.end(), e.method) == methods.end()) methods.push_back(e.method);
-        if (std::find(suites.begin(), suites.end(), e.suite) == suites.end()) suites.push_back(e.suite);
-    }
-    for (const auto& suite : suites) {
-        SteeringTable t;
-        t.suite = suite;
-        t.columns = height ? std::vector<std::string>{"Height (m)", "95th pct (m)", "AAT (m·s)", "SR (%)"}
-                           : std::vector<std::string>{"Speed (cm/s)", "SAT (cm/s)", "SR (%)"};
-        for (const auto& method : methods) {
-            std::vector<double> a, b, c, sr;
-            for (const auto& e : episodes) {
-                if (e.suite != suite || e.method != method) continue;
-                if (height) {
-                    a.push_back(mean(e.height));
-                    b.push_back(percentile95(e.height));
-                    double area = 0;
-                    for (double h : e.height) area += std::max(0.0, h - threshold) * dt;
-                    c.push_back(area);
-                } else {
-                    a.push_back(mean(e.speed));
-                    std::vector<double> above;
-                    for (double s : e.speed)
-                        if (s > 20.0) above.push_back(s - 20.0);
-                    b.push_back(mean(above));
-                }
-                sr.push_back(e.success ? 100.0 : 0.0);
-            }
-            if (sr.empty()) continue;
-            std::vector<std::string> row = {method, mean_std(a, height ? 3 : 1), mean_std(b, height ? 3 : 1)};
-            if (height) row.push_back(mean_std(c, 3));
-            row.push_back(mean_std(sr, 0));
-            t.rows.push_back(row);
-        }
-        out.tables.push_back(std::move(t));
-    }
-
-    // Figures over all suites: the steered quantity and alpha over time, success against the quantity.
-    std::vector<Series> quantity, alpha, tradeoff;
-    for (size_t m = 0; m < methods.size(); ++m) {
-        const std::string& method = methods[m];
-        std::vector<const std::vector<double>*> q, a;
-        double succ = 0, level = 0, n = 0;
-        for (const auto& e : episodes) {
-            if (e.method != method) continue;
-            q.push_back(height ? &e.height : &e.speed);
-            if (!e.alpha.empty()) a.push_back(&e.alpha);
-            succ += e.success, level += mean(height ? e.height : e.speed), ++n;
-        }
-        auto with_time = [&](std::vector<double> y) {
-            Series s{method, {}, std::move(y), static_cast<int>(m)};
-            for (size_t i = 0; i < s.y.size(); ++i) s.x.push_back(i * dt);
-            return s;
-        };
-        quantity.push_back(with_time(mean_trace(q)));
-        if (a.size() == q.size()) alpha.push_back(with_time(mean_trace(a)));
-        tradeoff.push_back({method, {level / n}, {succ / n}, static_cast<int>(m)});
-    }
-    const std::string unit = height ? "height (m)" : "speed (cm/s)";
-    out.figures.push_back(figure_lines(dir, tag + "-trace.png", quantity, "time (s)", unit,
-                                       cat(out.concept_name, " over time, mean across episodes")));
-    out.captions.push_back(cat("End-effector ", out.concept_name, " over time per method (mean across episodes)."));
-    if (!alpha.empty()) {
-        out.figures.push_back(figure_lines(dir, tag + "-alpha.png", alpha, "time (s)", "alpha", "steering coefficient over time"));
-        out.captions.push_back("The steering coefficient α(t) per controller (mean across episodes).");
-    }
-    out.figures.push_back(figure_points(dir, tag + "-tradeoff.png", tradeoff, cat("mean ", unit), "success rate",
-                                        "success against steering"));
-    out.captions.push_back(cat("Success rate against the mean ", out.concept_name, " reached, one point per method."));
+    const Measure measure{out.concept_name == "height", eval.value("dt_s", 0.05), eval.value("height_threshold_m", 0.0)};
+    const std::vector<Episode> episodes = read_episodes(eval, path, measure.height);
+    const std::vector<std::string> methods = in_order_of_appearance(episodes, &Episode::method);
+    for (const auto& suite : in_order_of_appearance(episodes, &Episode::suite))
+        out.tables.push_back(suite_table(episodes, suite, methods, measure));
+    add_figures(out, figure_series(episodes, methods, measure), measure.height, dir, tag);
     return out;
 }
 

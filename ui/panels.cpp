@@ -418,84 +418,217 @@ void Panels::panel_candidates() {
     candidate_table(ImGui::GetContentRegionAvail().y);
 }
 
-void Panels::candidate_table(float height) {
-    const ImGuiTableFlags flags = ImGuiTableFlags_ScrollY | ImGuiTableFlags_RowBg | ImGuiTableFlags_Sortable |
-                                  ImGuiTableFlags_BordersInnerV | ImGuiTableFlags_SizingFixedFit | ImGuiTableFlags_NoSavedSettings;
-    if (!ImGui::BeginTable("candidates", 7, flags, ImVec2(0, height))) return;
-    const ViewParams& p = state_.view_params();
-    auto sort_flags = [&](SortKey k, bool prefer_descending) {
-        ImGuiTableColumnFlags f = prefer_descending ? ImGuiTableColumnFlags_PreferSortDescending : 0;
-        if (p.sort == k) f |= ImGuiTableColumnFlags_DefaultSort | (p.descending ? ImGuiTableColumnFlags_PreferSortDescending : 0);
-        return f;
-    };
+namespace {
+
+ImGuiTableColumnFlags sort_flags(const ViewParams& p, SortKey k, bool prefer_descending) {
+    ImGuiTableColumnFlags f = prefer_descending ? ImGuiTableColumnFlags_PreferSortDescending : 0;
+    if (p.sort == k) f |= ImGuiTableColumnFlags_DefaultSort | (p.descending ? ImGuiTableColumnFlags_PreferSortDescending : 0);
+    return f;
+}
+
+void setup_candidate_columns(const ViewParams& p) {
     ImGui::TableSetupScrollFreeze(0, 1);
-    ImGui::TableSetupColumn("#", sort_flags(SortKey::rank, false), 0, static_cast<ImGuiID>(SortKey::rank));
-    ImGui::TableSetupColumn("Neuron", sort_flags(SortKey::layer, false), 0, static_cast<ImGuiID>(SortKey::layer));
-    ImGui::TableSetupColumn("Decision", sort_flags(SortKey::decision, false), 0, static_cast<ImGuiID>(SortKey::decision));
+    ImGui::TableSetupColumn("#", sort_flags(p, SortKey::rank, false), 0, static_cast<ImGuiID>(SortKey::rank));
+    ImGui::TableSetupColumn("Neuron", sort_flags(p, SortKey::layer, false), 0, static_cast<ImGuiID>(SortKey::layer));
+    ImGui::TableSetupColumn("Decision", sort_flags(p, SortKey::decision, false), 0, static_cast<ImGuiID>(SortKey::decision));
     ImGui::TableSetupColumn("Token", ImGuiTableColumnFlags_NoSort);
-    ImGui::TableSetupColumn("Cosine", sort_flags(SortKey::cosine, true), 0, static_cast<ImGuiID>(SortKey::cosine));
-    ImGui::TableSetupColumn("Purity", sort_flags(SortKey::purity, true), 0, static_cast<ImGuiID>(SortKey::purity));
+    ImGui::TableSetupColumn("Cosine", sort_flags(p, SortKey::cosine, true), 0, static_cast<ImGuiID>(SortKey::cosine));
+    ImGui::TableSetupColumn("Purity", sort_flags(p, SortKey::purity, true), 0, static_cast<ImGuiID>(SortKey::purity));
     ImGui::TableSetupColumn("Top tokens", ImGuiTableColumnFlags_NoSort | ImGuiTableColumnFlags_WidthStretch);
+}
+
+// A click on a header leaves a new sort in the table's sort specs; the view follows it.
+void follow_sort_specs(State& state) {
+    ImGuiTableSortSpecs* specs = ImGui::TableGetSortSpecs();
+    if (!specs || !specs->SpecsDirty) return;
+    if (specs->SpecsCount > 0) {
+        const ViewParams& p = state.view_params();
+        ViewParams q = p;
+        q.sort = static_cast<SortKey>(specs->Specs[0].ColumnUserID);
+        q.descending = specs->Specs[0].SortDirection == ImGuiSortDirection_Descending;
+        if (q.sort != p.sort || q.descending != p.descending) state.set_view(q);
+    }
+    specs->SpecsDirty = false;
+}
+
+// The first four top tokens, as the list's last column shows them.
+std::string top_tokens_line(const Neuron& r) {
+    std::string top;
+    for (size_t j = 0; j < std::min<size_t>(r.top_tokens.size(), 4); ++j)
+        top += (j ? "  " : "") + piece_display(r.top_tokens[j].piece);
+    return top;
+}
+
+// The focused neuron's name, and for a candidate its decision and match figures.
+void neuron_heading(int64_t layer, int64_t index, const Neuron* r) {
+    const ImVec4 colour = r ? verdict_colour(r->decision) : kMuted;
+    ImGui::TextColored(colour, "L%lld:%lld", static_cast<long long>(layer), static_cast<long long>(index));
+    ImGui::SameLine();
+    if (!r) {
+        ImGui::TextDisabled("not a candidate (from a search): read only");
+        return;
+    }
+    ImGui::TextColored(colour, "%s", verdict_label(r->decision));
+    ImGui::SameLine();
+    ImGui::TextDisabled("flat %lld   nearest to", static_cast<long long>(r->flat));
+    ImGui::SameLine();
+    text_mono(r->matched_token, &kAccent);
+    ImGui::SameLine();
+    ImGui::Text("cosine %.3f   purity %.2f   suggested: %s", r->cosine, r->purity, r->suggest_keep ? "keep" : "drop");
+}
+
+struct ShownToken {
+    std::string piece;
+    float p;
+    bool on;  // on the concept
+};
+
+// A candidate's top tokens, or those of a searched neuron (which has no concept to be on).
+std::vector<ShownToken> shown_tokens(const Neuron* r, const std::vector<PieceProb>& searched) {
+    std::vector<ShownToken> shown;
+    if (r) {
+        for (const TopToken& t : r->top_tokens) shown.push_back({t.piece, t.prob, t.on_concept});
+    } else {
+        for (const auto& t : searched) shown.push_back({t.piece, t.prob, false});
+    }
+    return shown;
+}
+
+// Piece, a bar scaled to the largest probability, and the probability; blue when on the concept.
+void probability_table(const std::vector<ShownToken>& shown) {
+    float max_p = 1e-9f;
+    for (const auto& s : shown) max_p = std::max(max_p, s.p);
+    if (!ImGui::BeginTable("top", 3, ImGuiTableFlags_SizingFixedFit)) return;
+    ImGui::TableSetupColumn("piece", ImGuiTableColumnFlags_WidthFixed, 120);
+    ImGui::TableSetupColumn("bar", ImGuiTableColumnFlags_WidthStretch);
+    ImGui::TableSetupColumn("p", ImGuiTableColumnFlags_WidthFixed, 50);
+    for (const auto& s : shown) {
+        ImGui::TableNextRow();
+        ImGui::TableSetColumnIndex(0);
+        text_mono(piece_display(s.piece), s.on ? &kAccent : nullptr);
+        ImGui::TableSetColumnIndex(1);
+        ImGui::PushStyleColor(ImGuiCol_PlotHistogram, s.on ? kAccent : kMuted);
+        ImGui::ProgressBar(s.p / max_p, ImVec2(-1, ImGui::GetTextLineHeight() * 0.8f), "");
+        ImGui::PopStyleColor();
+        ImGui::TableSetColumnIndex(2);
+        ImGui::Text("%.3f", s.p);
+    }
+    ImGui::EndTable();
+}
+
+// The candidate's cosine to each concept token, the matched one in blue.
+void concept_cosines(const Neuron& r) {
+    ImGui::TextDisabled("cosine to each concept token");
+    for (const auto& [token, cosine] : r.cosines) {
+        text_mono(piece_display(token));
+        ImGui::SameLine(90);
+        ImGui::PushStyleColor(ImGuiCol_PlotHistogram, token == r.matched_token || piece_display(token) == "\xc2\xb7" + r.matched_token ? kAccent : kMuted);
+        ImGui::ProgressBar(std::max(0.0f, cosine), ImVec2(-50, ImGui::GetTextLineHeight() * 0.8f), "");
+        ImGui::PopStyleColor();
+        ImGui::SameLine();
+        ImGui::Text("%.3f", cosine);
+    }
+    ImGui::Spacing();
+}
+
+}  // namespace
+
+// TableHeadersRow, with each header recorded for scripted clicks.
+void Panels::tracked_headers(int columns) {
     ImGui::TableNextRow(ImGuiTableRowFlags_Headers);
-    for (int c = 0; c < 7; ++c) {  // TableHeadersRow, with each header recorded for scripted clicks
+    for (int c = 0; c < columns; ++c) {
         if (!ImGui::TableSetColumnIndex(c)) continue;
         ImGui::TableHeader(ImGui::TableGetColumnName(c));
         track(ImGui::TableGetColumnName(c));
     }
-    if (ImGuiTableSortSpecs* specs = ImGui::TableGetSortSpecs(); specs && specs->SpecsDirty) {
-        if (specs->SpecsCount > 0) {
-            ViewParams q = p;
-            q.sort = static_cast<SortKey>(specs->Specs[0].ColumnUserID);
-            q.descending = specs->Specs[0].SortDirection == ImGuiSortDirection_Descending;
-            if (q.sort != p.sort || q.descending != p.descending) state_.set_view(q);
-        }
-        specs->SpecsDirty = false;
+}
+
+// Once asked (a scripted select, a key), scrolls so the selection is in view.
+void Panels::scroll_list_to_selection(float row_h, float height) {
+    if (!scroll_to_selection_) return;
+    scroll_to_selection_ = false;
+    const int64_t at = state_.selected_position();
+    if (at >= 0) {
+        const float y = at * row_h, top = ImGui::GetScrollY(), visible = height - row_h * 2;
+        if (y < top || y + row_h > top + visible) ImGui::SetScrollY(std::max(0.0f, y - visible * 0.4f));
     }
+}
+
+void Panels::candidate_row(int32_t ri, float row_h) {
+    const Neuron& r = state_.rows()[ri];
+    const std::string name = row_name(r);
+    ImGui::TableNextRow(0, row_h);
+    ImGui::TableSetColumnIndex(0);
+    char rank[16];
+    std::snprintf(rank, sizeof rank, "%d", ri + 1);
+    ImGui::PushID(ri);
+    if (ImGui::Selectable(rank, ri == state_.selected(), ImGuiSelectableFlags_SpanAllColumns)) state_.select(ri);
+    ImGui::PopID();
+    track(name);
+    ImGui::TableSetColumnIndex(1);
+    ImGui::TextColored(verdict_colour(r.decision), "%s", name.c_str());
+    ImGui::TableSetColumnIndex(2);
+    ImGui::TextColored(verdict_colour(r.decision), "%s", r.decision == Verdict::undecided ? "\xe2\x97\x8b" : verdict_label(r.decision));
+    ImGui::TableSetColumnIndex(3);
+    text_mono(r.matched_token);
+    ImGui::TableSetColumnIndex(4);
+    ImGui::Text("%.3f", r.cosine);
+    ImGui::TableSetColumnIndex(5);
+    ImGui::TextColored(r.suggest_keep ? kKeep : kUndecided, "%.2f", r.purity);
+    ImGui::TableSetColumnIndex(6);
+    text_mono(top_tokens_line(r));
+}
+
+void Panels::candidate_table(float height) {
+    const ImGuiTableFlags flags = ImGuiTableFlags_ScrollY | ImGuiTableFlags_RowBg | ImGuiTableFlags_Sortable |
+                                  ImGuiTableFlags_BordersInnerV | ImGuiTableFlags_SizingFixedFit | ImGuiTableFlags_NoSavedSettings;
+    if (!ImGui::BeginTable("candidates", 7, flags, ImVec2(0, height))) return;
+    setup_candidate_columns(state_.view_params());
+    tracked_headers(7);
+    follow_sort_specs(state_);
 
     const std::vector<int32_t>& view = state_.view();
     const float row_h = ImGui::GetTextLineHeight() + ImGui::GetStyle().CellPadding.y * 2;
-    if (scroll_to_selection_) {
-        scroll_to_selection_ = false;
-        const int64_t at = state_.selected_position();
-        if (at >= 0) {
-            const float y = at * row_h, top = ImGui::GetScrollY(), visible = height - row_h * 2;
-            if (y < top || y + row_h > top + visible) ImGui::SetScrollY(std::max(0.0f, y - visible * 0.4f));
-        }
-    }
-    const std::vector<Neuron>& rows = state_.rows();
-    ImGuiListClipper clipper;
+    scroll_list_to_selection(row_h, height);
+    ImGuiListClipper clipper;  // draws only the visible rows
     clipper.Begin(static_cast<int>(view.size()), row_h);
-    while (clipper.Step()) {
-        for (int i = clipper.DisplayStart; i < clipper.DisplayEnd; ++i) {
-            const int32_t ri = view[i];
-            const Neuron& r = rows[ri];
-            const std::string name = row_name(r);
-            ImGui::TableNextRow(0, row_h);
-            ImGui::TableSetColumnIndex(0);
-            char rank[16];
-            std::snprintf(rank, sizeof rank, "%d", ri + 1);
-            ImGui::PushID(ri);
-            if (ImGui::Selectable(rank, ri == state_.selected(), ImGuiSelectableFlags_SpanAllColumns)) state_.select(ri);
-            ImGui::PopID();
-            track(name);
-            ImGui::TableSetColumnIndex(1);
-            ImGui::TextColored(verdict_colour(r.decision), "%s", name.c_str());
-            ImGui::TableSetColumnIndex(2);
-            ImGui::TextColored(verdict_colour(r.decision), "%s", r.decision == Verdict::undecided ? "\xe2\x97\x8b" : verdict_label(r.decision));
-            ImGui::TableSetColumnIndex(3);
-            text_mono(r.matched_token);
-            ImGui::TableSetColumnIndex(4);
-            ImGui::Text("%.3f", r.cosine);
-            ImGui::TableSetColumnIndex(5);
-            ImGui::TextColored(r.suggest_keep ? kKeep : kUndecided, "%.2f", r.purity);
-            ImGui::TableSetColumnIndex(6);
-            std::string top;
-            for (size_t j = 0; j < std::min<size_t>(r.top_tokens.size(), 4); ++j)
-                top += (j ? "  " : "") + piece_display(r.top_tokens[j].piece);
-            text_mono(top);
-        }
-    }
+    while (clipper.Step())
+        for (int i = clipper.DisplayStart; i < clipper.DisplayEnd; ++i) candidate_row(view[i], row_h);
     ImGui::EndTable();
+}
+
+void Panels::decision_buttons() {
+    ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.20f, 0.45f, 0.26f, 1));
+    if (ImGui::Button("Keep")) apply_decision(Verdict::keep);
+    track("Keep");
+    ImGui::PopStyleColor();
+    ImGui::SameLine();
+    ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.55f, 0.20f, 0.20f, 1));
+    if (ImGui::Button("Drop")) apply_decision(Verdict::reject);
+    track("Drop");
+    ImGui::PopStyleColor();
+    ImGui::SameLine();
+    if (ImGui::Button("Undecide")) apply_decision(Verdict::undecided);
+    track("Undecide");
+    ImGui::SameLine();
+    if (ImGui::Button("Next undecided")) state_.select_next_undecided();
+    track("Next undecided");
+}
+
+// The reason of the decision on r, stored on Enter or when the field loses focus after an edit.
+void Panels::reason_field(const Neuron& r) {
+    ImGui::TextUnformatted("Reason");
+    ImGui::SameLine();
+    ImGui::SetNextItemWidth(-1);
+    if (focus_reason_) ImGui::SetKeyboardFocusHere(), focus_reason_ = false;
+    const bool entered = ImGui::InputTextWithHint("##reason", "why (Enter stores it)", &reason_buffer_, ImGuiInputTextFlags_EnterReturnsTrue);
+    track("Reason");
+    if (!entered && !ImGui::IsItemDeactivatedAfterEdit()) return;
+    if (r.decision == Verdict::undecided) set_status("decide first (K keep, D drop); the reason is used then");
+    else {
+        state_.set_reason(focus_.row, reason_buffer_);
+        set_status(cat(row_name(r), ": reason stored"));
+    }
 }
 
 void Panels::panel_detail() {
@@ -505,104 +638,23 @@ void Panels::panel_detail() {
         return;
     }
     const Neuron* r = focus_.row >= 0 ? &state_.rows()[focus_.row] : nullptr;
-    const ImVec4 colour = r ? verdict_colour(r->decision) : kMuted;
-    ImGui::TextColored(colour, "L%lld:%lld", static_cast<long long>(focus_.layer), static_cast<long long>(focus_.index));
-    ImGui::SameLine();
+    neuron_heading(focus_.layer, focus_.index, r);
     if (r) {
-        ImGui::TextColored(colour, "%s", verdict_label(r->decision));
+        decision_buttons();
         ImGui::SameLine();
-        ImGui::TextDisabled("flat %lld   nearest to", static_cast<long long>(r->flat));
-        ImGui::SameLine();
-        text_mono(r->matched_token, &kAccent);
-        ImGui::SameLine();
-        ImGui::Text("cosine %.3f   purity %.2f   suggested: %s", r->cosine, r->purity, r->suggest_keep ? "keep" : "drop");
-    } else {
-        ImGui::TextDisabled("not a candidate (from a search): read only");
-    }
-
-    if (r) {
-        ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.20f, 0.45f, 0.26f, 1));
-        if (ImGui::Button("Keep")) apply_decision(Verdict::keep);
-        track("Keep");
-        ImGui::PopStyleColor();
-        ImGui::SameLine();
-        ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.55f, 0.20f, 0.20f, 1));
-        if (ImGui::Button("Drop")) apply_decision(Verdict::reject);
-        track("Drop");
-        ImGui::PopStyleColor();
-        ImGui::SameLine();
-        if (ImGui::Button("Undecide")) apply_decision(Verdict::undecided);
-        track("Undecide");
-        ImGui::SameLine();
-        if (ImGui::Button("Next undecided")) state_.select_next_undecided();
-        track("Next undecided");
-        ImGui::SameLine();
-        ImGui::TextUnformatted("Reason");
-        ImGui::SameLine();
-        ImGui::SetNextItemWidth(-1);
-        if (focus_reason_) ImGui::SetKeyboardFocusHere(), focus_reason_ = false;
-        const bool entered = ImGui::InputTextWithHint("##reason", "why (Enter stores it)", &reason_buffer_, ImGuiInputTextFlags_EnterReturnsTrue);
-        track("Reason");
-        if (entered || ImGui::IsItemDeactivatedAfterEdit()) {
-            if (r->decision == Verdict::undecided) set_status("decide first (K keep, D drop); the reason is used then");
-            else {
-                state_.set_reason(focus_.row, reason_buffer_);
-                set_status(cat(row_name(*r), ": reason stored"));
-            }
-        }
+        reason_field(*r);
     }
     ImGui::Separator();
 
-    // Top tokens with probability bars, and the cosine to each concept query.
+    // Top tokens with probability bars; beside them the cosine to each concept query and the neighbours.
     const float avail = ImGui::GetContentRegionAvail().x;
     ImGui::BeginChild("tokens", ImVec2(avail * 0.58f, 0), false);
     ImGui::TextDisabled("top tokens (probability; blue: on the concept)");
-    struct Shown {
-        std::string piece;
-        float p;
-        bool on;
-    };
-    std::vector<Shown> shown;
-    if (r) {
-        for (const TopToken& t : r->top_tokens) shown.push_back({t.piece, t.prob, t.on_concept});
-    } else {
-        for (const auto& t : focus_tokens_) shown.push_back({t.piece, t.prob, false});
-    }
-    float max_p = 1e-9f;
-    for (const auto& s : shown) max_p = std::max(max_p, s.p);
-    if (ImGui::BeginTable("top", 3, ImGuiTableFlags_SizingFixedFit)) {
-        ImGui::TableSetupColumn("piece", ImGuiTableColumnFlags_WidthFixed, 120);
-        ImGui::TableSetupColumn("bar", ImGuiTableColumnFlags_WidthStretch);
-        ImGui::TableSetupColumn("p", ImGuiTableColumnFlags_WidthFixed, 50);
-        for (const auto& s : shown) {
-            ImGui::TableNextRow();
-            ImGui::TableSetColumnIndex(0);
-            text_mono(piece_display(s.piece), s.on ? &kAccent : nullptr);
-            ImGui::TableSetColumnIndex(1);
-            ImGui::PushStyleColor(ImGuiCol_PlotHistogram, s.on ? kAccent : kMuted);
-            ImGui::ProgressBar(s.p / max_p, ImVec2(-1, ImGui::GetTextLineHeight() * 0.8f), "");
-            ImGui::PopStyleColor();
-            ImGui::TableSetColumnIndex(2);
-            ImGui::Text("%.3f", s.p);
-        }
-        ImGui::EndTable();
-    }
+    probability_table(shown_tokens(r, focus_tokens_));
     ImGui::EndChild();
     ImGui::SameLine();
     ImGui::BeginChild("side", ImVec2(0, 0), false);
-    if (r && !r->cosines.empty()) {
-        ImGui::TextDisabled("cosine to each concept token");
-        for (const auto& [token, cosine] : r->cosines) {
-            text_mono(piece_display(token));
-            ImGui::SameLine(90);
-            ImGui::PushStyleColor(ImGuiCol_PlotHistogram, token == r->matched_token || piece_display(token) == "\xc2\xb7" + r->matched_token ? kAccent : kMuted);
-            ImGui::ProgressBar(std::max(0.0f, cosine), ImVec2(-50, ImGui::GetTextLineHeight() * 0.8f), "");
-            ImGui::PopStyleColor();
-            ImGui::SameLine();
-            ImGui::Text("%.3f", cosine);
-        }
-        ImGui::Spacing();
-    }
+    if (r && !r->cosines.empty()) concept_cosines(*r);
     ImGui::TextDisabled("nearest neurons%s", ws_ ? "" : " (no model)");
     hit_list("near", neighbours_);
     ImGui::EndChild();

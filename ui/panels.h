@@ -56,7 +56,12 @@ private:
     void panel_concept();
     void panel_candidates();
     void candidate_table(float height);
+    void tracked_headers(int columns);
+    void scroll_list_to_selection(float row_h, float height);
+    void candidate_row(int32_t row, float row_h);
     void panel_detail();
+    void decision_buttons();
+    void reason_field(const Neuron& r);
     void panel_search();
     void panel_export();
     void status_bar();
