@@ -246,6 +246,21 @@ void NeuronIndex::save(const std::string& prefix, const std::string& identity) c
                                        {"tokens_hash", sampled_hash(tables_path)}});
 }
 
+namespace {
+
+// The graph and the token tables must be there and hold what the metadata recorded when they were written.
+void check_index_files(const nlohmann::json& j, const std::string& meta_path, const std::string& graph_path,
+                       const std::string& tables_path) {
+    for (const auto& path : {graph_path, tables_path}) {
+        if (!fs::exists(path)) fail(path, ": missing (rebuild the index with interp index build)");
+        const bool same = path == graph_path ? hex64(full_hash(path)) == json_get_string(j, "graph_xxh3", meta_path)
+                                             : sampled_hash(path) == json_get_string(j, "tokens_hash", meta_path);
+        if (!same) fail(path, ": damaged (its contents differ from what ", meta_path, " records); rebuild it with interp index build");
+    }
+}
+
+}  // namespace
+
 NeuronIndex NeuronIndex::load(const std::string& prefix, const std::string& identity) {
     const std::string meta_path = prefix + ".json", graph_path = prefix + ".hnsw",
                       tables_path = prefix + ".tokens.safetensors";
@@ -264,12 +279,7 @@ NeuronIndex NeuronIndex::load(const std::string& prefix, const std::string& iden
     x.params.seed = static_cast<uint64_t>(json_get_int(j, "seed", meta_path));
     x.rows = json_get_int(j, "rows", meta_path);
     x.vocab = json_get_int(j, "vocab_rows", meta_path);
-    for (const auto& path : {graph_path, tables_path}) {
-        if (!fs::exists(path)) fail(path, ": missing (rebuild the index with interp index build)");
-        const bool same = path == graph_path ? hex64(full_hash(path)) == json_get_string(j, "graph_xxh3", meta_path)
-                                             : sampled_hash(path) == json_get_string(j, "tokens_hash", meta_path);
-        if (!same) fail(path, ": damaged (its contents differ from what ", meta_path, " records); rebuild it with interp index build");
-    }
+    check_index_files(j, meta_path, graph_path, tables_path);
     x.tables = std::make_unique<SafetensorsFile>(tables_path);
     const int64_t V = x.vocab, r = x.params.sketch_dim;
     auto table = [&](const char* name, DType dtype, std::vector<int64_t> shape) {
@@ -291,54 +301,56 @@ NeuronIndex NeuronIndex::load(const std::string& prefix, const std::string& iden
     return NeuronIndex(std::move(impl));
 }
 
-std::vector<Hit> NeuronIndex::search(const MixtureRows& m, const TokenMixture& q, int64_t k, int64_t graph_candidates,
-                                     int64_t posting_cap) const {
-    const Impl& x = *impl_;
-    const int64_t V = x.vocab, r = x.params.sketch_dim;
-    if (m.rows != x.rows) fail("index: built over ", x.rows, " rows, asked about ", m.rows);
-    for (int32_t t : q.ids)
-        if (t < 0 || t >= V) fail("index: query token ", t, " outside the vocabulary [0, ", V, ")");
+namespace {
 
-    // s[w] = e(w) . q / |q|, from rows of G; |q|^2 = a^T G a.
+// s[w] = e(w) . q / |q| for every token w, from rows of G; |q|^2 = a^T G a.
+std::vector<float> query_token_scores(const TokenMixture& q, const uint16_t* gram, int64_t V) {
     std::vector<float> s(V, 0.0f);
     double qq = 0;
     for (size_t i = 0; i < q.ids.size(); ++i) {
-        add_scaled_f16(q.weights[i], x.gram + static_cast<int64_t>(q.ids[i]) * V, s.data(), V);
+        add_scaled_f16(q.weights[i], gram + static_cast<int64_t>(q.ids[i]) * V, s.data(), V);
         for (size_t j = 0; j < q.ids.size(); ++j)
-            qq += double(q.weights[i]) * q.weights[j] * f16_to_f32(x.gram[static_cast<int64_t>(q.ids[i]) * V + q.ids[j]]);
+            qq += double(q.weights[i]) * q.weights[j] * f16_to_f32(gram[static_cast<int64_t>(q.ids[i]) * V + q.ids[j]]);
     }
     const float inv = qq > 0 ? static_cast<float>(1.0 / std::sqrt(qq)) : 0.0f;
     for (float& v : s) v *= inv;
+    return s;
+}
 
-    // Candidates: the graph's nearest in sketch space, then the rows holding the query's tokens
-    // (heaviest first) and the 8 tokens nearest to it.
-    std::vector<int64_t> candidates;
-    std::vector<bool> seen(m.rows, false);
-    auto take = [&](int64_t row) {
-        if (!seen[row]) seen[row] = true, candidates.push_back(row);
-    };
-    {
-        std::vector<float> sketch(r, 0.0f);
-        for (size_t i = 0; i < q.ids.size(); ++i)
-            for (int64_t c = 0; c < r; ++c) sketch[c] += q.weights[i] * x.sketch[static_cast<int64_t>(q.ids[i]) * r + c];
-        normalise(sketch.data(), r);
-        std::lock_guard<std::mutex> lock(impl_->search_mutex);
-        x.graph->setEf(static_cast<size_t>(std::max<int64_t>(graph_candidates, k)));
-        auto found = x.graph->searchKnn(sketch.data(), static_cast<size_t>(std::max<int64_t>(graph_candidates, k)));
-        for (; !found.empty(); found.pop()) take(static_cast<int64_t>(found.top().second));
-    }
+// The query's sketch: its tokens' sketches, weighted, normalised.
+std::vector<float> query_sketch(const TokenMixture& q, const float* token_sketch, int64_t r) {
+    std::vector<float> sketch(r, 0.0f);
+    for (size_t i = 0; i < q.ids.size(); ++i)
+        for (int64_t c = 0; c < r; ++c) sketch[c] += q.weights[i] * token_sketch[static_cast<int64_t>(q.ids[i]) * r + c];
+    normalise(sketch.data(), r);
+    return sketch;
+}
+
+// The tokens whose posting lists are read: the query's own, heaviest first, then the 8 nearest to it.
+std::vector<int32_t> posting_tokens(const TokenMixture& q, const std::vector<float>& s) {
     std::vector<size_t> own(q.ids.size());
     for (size_t i = 0; i < own.size(); ++i) own[i] = i;
     std::stable_sort(own.begin(), own.end(), [&](size_t a, size_t b) { return q.weights[a] > q.weights[b]; });
     std::vector<int32_t> tokens;
     for (size_t i : own) tokens.push_back(q.ids[i]);
-    for (const Hit& h : top_hits(s.data(), V, 8)) tokens.push_back(static_cast<int32_t>(h.row));
-    const size_t from_graph = candidates.size();
-    for (int32_t t : tokens)
-        for (int64_t i = x.offsets[t];
-             i < x.offsets[t + 1] && static_cast<int64_t>(candidates.size() - from_graph) < posting_cap; ++i)
-            take(x.postings[i]);
+    for (const Hit& h : top_hits(s.data(), static_cast<int64_t>(s.size()), 8)) tokens.push_back(static_cast<int32_t>(h.row));
+    return tokens;
+}
 
+// Rows to score exactly, each once, in the order they were found.
+struct CandidateRows {
+    std::vector<int64_t> rows;
+    std::vector<bool> seen;
+
+    explicit CandidateRows(int64_t n) : seen(n, false) {}
+    void take(int64_t row) {
+        if (!seen[row]) seen[row] = true, rows.push_back(row);
+    }
+};
+
+// The k best candidates by their exact cosine, k lookups into s each.
+std::vector<Hit> best_by_cosine(const MixtureRows& m, const std::vector<float>& s, const std::vector<int64_t>& candidates,
+                                int64_t k) {
     std::vector<float> scores(candidates.size());
     for (size_t i = 0; i < candidates.size(); ++i) {
         const int64_t n = candidates[i];
@@ -349,6 +361,34 @@ std::vector<Hit> NeuronIndex::search(const MixtureRows& m, const TokenMixture& q
     std::vector<Hit> hits = top_hits(scores.data(), static_cast<int64_t>(scores.size()), k);
     for (auto& h : hits) h.row = candidates[h.row];
     return hits;
+}
+
+}  // namespace
+
+std::vector<Hit> NeuronIndex::search(const MixtureRows& m, const TokenMixture& q, int64_t k, int64_t graph_candidates,
+                                     int64_t posting_cap) const {
+    const Impl& x = *impl_;
+    const int64_t V = x.vocab, r = x.params.sketch_dim;
+    if (m.rows != x.rows) fail("index: built over ", x.rows, " rows, asked about ", m.rows);
+    for (int32_t t : q.ids)
+        if (t < 0 || t >= V) fail("index: query token ", t, " outside the vocabulary [0, ", V, ")");
+    const std::vector<float> s = query_token_scores(q, x.gram, V);
+
+    // Candidates: the graph's nearest in sketch space, then the rows holding the posting tokens.
+    CandidateRows candidates(m.rows);
+    {
+        const std::vector<float> sketch = query_sketch(q, x.sketch, r);
+        std::lock_guard<std::mutex> lock(impl_->search_mutex);
+        x.graph->setEf(static_cast<size_t>(std::max<int64_t>(graph_candidates, k)));
+        auto found = x.graph->searchKnn(sketch.data(), static_cast<size_t>(std::max<int64_t>(graph_candidates, k)));
+        for (; !found.empty(); found.pop()) candidates.take(static_cast<int64_t>(found.top().second));
+    }
+    const size_t from_graph = candidates.rows.size();
+    for (int32_t t : posting_tokens(q, s))
+        for (int64_t i = x.offsets[t];
+             i < x.offsets[t + 1] && static_cast<int64_t>(candidates.rows.size() - from_graph) < posting_cap; ++i)
+            candidates.take(x.postings[i]);
+    return best_by_cosine(m, s, candidates.rows, k);
 }
 
 }  // namespace interp

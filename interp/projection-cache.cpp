@@ -164,6 +164,25 @@ void projection_cache_write(const Checkpoint& ck, const std::string& out_path, c
     fs::remove_all(parts);
 }
 
+namespace {
+
+// A cache tensor of the expected dtype (sem may also be f16) and shape; null when an optional one is absent.
+const TensorInfo* checked_tensor(const SafetensorsFile& file, const std::string& path, const char* name, DType dtype,
+                                 const std::vector<int64_t>& shape, bool required) {
+    const TensorInfo* t = file.find(name);
+    if (!t) {
+        if (required) fail(path, ": tensor '", name, "' is missing");
+        return nullptr;
+    }
+    if (t->dtype != dtype && !(std::string(name) == "sem" && t->dtype == DType::F16))
+        fail(path, ": tensor '", name, "': dtype ", dtype_name(t->dtype), ", expected ", dtype_name(dtype));
+    if (t->shape != shape)
+        fail(path, ": tensor '", name, "': shape ", shape_string(t->shape), ", expected ", shape_string(shape));
+    return t;
+}
+
+}  // namespace
+
 ProjectionCache::ProjectionCache(const std::string& path) : file_(path) {
     const auto& m = file_.metadata();
     auto get = [&](const char* key) {
@@ -184,17 +203,8 @@ ProjectionCache::ProjectionCache(const std::string& path) : file_(path) {
         fail(path, ": metadata 'k', 'layer_begin', 'layer_end', 'd_ff' and 'd_model' must be integers");
     }
     rows_ = (layer_end_ - layer_begin_) * d_ff_;
-    auto tensor = [&](const char* name, DType dtype, std::vector<int64_t> shape, bool required) -> const TensorInfo* {
-        const TensorInfo* t = file_.find(name);
-        if (!t) {
-            if (required) fail(path, ": tensor '", name, "' is missing");
-            return nullptr;
-        }
-        if (t->dtype != dtype && !(std::string(name) == "sem" && t->dtype == DType::F16))
-            fail(path, ": tensor '", name, "': dtype ", dtype_name(t->dtype), ", expected ", dtype_name(dtype));
-        if (t->shape != shape)
-            fail(path, ": tensor '", name, "': shape ", shape_string(t->shape), ", expected ", shape_string(shape));
-        return t;
+    auto tensor = [&](const char* name, DType dtype, std::vector<int64_t> shape, bool required) {
+        return checked_tensor(file_, path, name, dtype, shape, required);
     };
     ids_ = tensor("topk_ids", DType::I32, {rows_, k_}, true);
     probs_ = tensor("topk_probs", DType::F32, {rows_, k_}, true);
