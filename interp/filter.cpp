@@ -2,10 +2,10 @@
 
 #include <cstdio>
 #include <map>
+#include <set>
 #include <utility>
 
 #include "core/error.h"
-#include "core/json-file.h"
 
 namespace interp {
 
@@ -24,43 +24,24 @@ std::string automatic_reason(const Neuron& n, const MatchSettings& match) {
                match.keep_cosine, ")");
 }
 
-void check_decisions_are_candidates(const Candidates& cand, const std::string& path, const std::vector<Decision>& decisions,
-                                    const std::string& decisions_path) {
-    for (const auto& d : decisions) {
-        bool found = false;
-        for (const auto& n : cand.neurons) found = found || (n.layer == d.layer && n.index == d.index);
-        if (!found) fail(decisions_path, ": neuron ", neuron_name(d.layer, d.index), " is not among the candidates in ", path);
-    }
-}
-
 }  // namespace
 
-std::vector<Decision> decisions_load(const std::string& path) {
-    const nlohmann::json j = json_read_file(path);
-    if (!j.is_array()) fail(path, ": not a JSON list of decisions ([{\"layer\": 17, \"index\": 3, \"decision\": \"reject\", \"reason\": \"...\"}])");
-    std::vector<Decision> out;
-    std::map<std::pair<int64_t, int64_t>, size_t> seen;
-    for (size_t i = 0; i < j.size(); ++i) {
-        const std::string where = cat(path, ": entry ", i + 1);
-        Decision d;
-        d.layer = json_get_int(j[i], "layer", where);
-        d.index = json_get_int(j[i], "index", where);
-        const std::string verdict = json_get_string(j[i], "decision", where);
-        if (verdict != "keep" && verdict != "reject")
-            fail(where, ": decision '", verdict, "' must be \"keep\" or \"reject\"");
-        d.keep = verdict == "keep";
-        if (j[i].contains("reason")) d.reason = json_get_string(j[i], "reason", where);
-        auto [it, inserted] = seen.emplace(std::make_pair(d.layer, d.index), i + 1);
-        if (!inserted) fail(where, ": neuron ", neuron_name(d.layer, d.index), " already decided in entry ", it->second);
-        out.push_back(std::move(d));
-    }
-    return out;
+std::vector<Decision> decisions_load(const std::string& path) { return decisions_read(path); }
+
+void decisions_check_candidates(const std::vector<Decision>& decisions, const std::string& decisions_path,
+                                const Candidates& candidates, const std::string& candidates_path) {
+    std::set<std::pair<int64_t, int64_t>> known;
+    for (const auto& n : candidates.neurons) known.emplace(n.layer, n.index);
+    for (size_t i = 0; i < decisions.size(); ++i)
+        if (!known.count({decisions[i].layer, decisions[i].index}))
+            fail(decisions_path, ": decisions[", i, "]: neuron ", neuron_name(decisions[i].layer, decisions[i].index),
+                 " is not among the candidates in ", candidates_path);
 }
 
 NeuronSet filter_candidates(const Candidates& cand, const std::string& path, const std::vector<Decision>& decisions,
                             const FilterParams& p) {
     if (p.keep < 1) fail("filter: --keep must be at least 1");
-    check_decisions_are_candidates(cand, path, decisions, p.decisions_path);
+    decisions_check_candidates(decisions, p.decisions_path, cand, path);
     if (decisions.empty() && !p.automatic) fail("filter: give --decisions FILE, --auto, or both");
     std::map<std::pair<int64_t, int64_t>, const Decision*> by_neuron;
     for (const auto& d : decisions) by_neuron[{d.layer, d.index}] = &d;

@@ -10,8 +10,13 @@
 
 namespace interp {
 
-// Reads a decisions file (a JSON list); throws Error naming the file and the entry at fault.
+// decisions_read (interp/neuron-set.h) by its former name, while src/cli/filter.cpp still calls it.
 std::vector<Decision> decisions_load(const std::string& path);
+
+// Throws Error "DECISIONS_PATH: decisions[i]: neuron L:N is not among the candidates in
+// CANDIDATES_PATH" for the first decision on a neuron that is not a candidate.
+void decisions_check_candidates(const std::vector<Decision>& decisions, const std::string& decisions_path,
+                                const Candidates& candidates, const std::string& candidates_path);
 
 struct FilterParams {
     int64_t keep = 10;            // neurons in the set (the paper keeps 10)

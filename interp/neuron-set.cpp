@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <tuple>
 
 #include "core/error.h"
 #include "core/json-file.h"
@@ -159,16 +160,26 @@ MatchSettings match_settings_read(const Fields& f) {
     return s;
 }
 
-// A neuron entry; `position` (0-based) gives the default rank, `d_ff` the default flat index.
+// The "layer" and "index" of a neuron entry or a decision: non-negative, and within int32 (the
+// engine's neuron ids).
+std::pair<int64_t, int64_t> position_read(const Fields& f) {
+    const int64_t layer = f.count("layer"), index = f.count("index");
+    if (layer > std::numeric_limits<int32_t>::max() || index > std::numeric_limits<int32_t>::max())
+        f.wrong(f.name(layer > index ? "layer" : "index"), "out of range");
+    return {layer, index};
+}
+
+// A neuron entry; `position` (0-based) gives the default rank, `d_ff` (when known) the flat index,
+// which a stored `flat` must agree with.
 Neuron neuron_read(const Json& j, const std::string& file, const std::string& at, size_t position, int64_t d_ff) {
     const Fields f(j, file, at);
     Neuron n;
     n.rank = f.integer("rank", static_cast<int64_t>(position) + 1);
-    n.layer = f.count("layer");
-    n.index = f.count("index");
-    if (n.layer > std::numeric_limits<int32_t>::max() || n.index > std::numeric_limits<int32_t>::max())
-        f.wrong(f.name(n.layer > n.index ? "layer" : "index"), "out of range");
-    n.flat = f.integer("flat", d_ff > 0 ? n.layer * d_ff + n.index : -1);
+    std::tie(n.layer, n.index) = position_read(f);
+    const int64_t flat = d_ff > 0 ? n.layer * d_ff + n.index : -1;
+    n.flat = f.integer("flat", flat);
+    if (d_ff > 0 && n.flat != flat)
+        f.wrong(f.name("flat"), cat(n.flat, " is not neuron ", neuron_name(n.layer, n.index), " (layer * d_ff + index = ", flat, ")"));
     n.matched_token = f.text("matched_token", "");
     n.cosine = f.real("cosine");
     if (f.has("cosines")) {
@@ -195,6 +206,17 @@ Neuron neuron_read(const Json& j, const std::string& file, const std::string& at
     n.decided_by = f.text("decided_by", "");
     n.in_set = f.flag("in_set", false);
     return n;
+}
+
+Decision decision_read(const Fields& f) {
+    Decision d;
+    std::tie(d.layer, d.index) = position_read(f);
+    const std::string verdict = f.text("decision");
+    if (verdict != "keep" && verdict != "reject") f.wrong(f.name("decision"), cat("'", verdict, "' must be \"keep\" or \"reject\""));
+    d.keep = verdict == "keep";
+    d.reason = f.text("reason", "");
+    d.time = f.text("time", "");
+    return d;
 }
 
 std::vector<Neuron> neurons_read(const Fields& f, const char* key, bool required, int64_t d_ff) {
@@ -298,16 +320,32 @@ NeuronSet neuron_set_from_json(const Json& j, const std::string& path) {
     s.neurons = neurons_read(f, "neurons", true, s.model.d_ff);
     for (Neuron& n : s.neurons) n.in_set = true;
     s.considered = neurons_read(f, "considered", false, s.model.d_ff);
-    f.each("manual_decisions", false, [&](const Json& dj, const std::string& at) {
-        const Fields d(dj, path, at);
-        const Verdict v = verdict_from(d, "decision");
-        if (v == Verdict::undecided) d.wrong(d.name("decision"), "expected \"keep\" or \"reject\"");
-        s.manual_decisions.push_back({d.count("layer"), d.count("index"), v == Verdict::keep, d.text("reason", "")});
-    });
+    if (const Json* manual = f.find("manual_decisions")) s.manual_decisions = decisions_from_json(*manual, path, "manual_decisions");
     return s;
 }
 
 NeuronSet neuron_set_read(const std::string& path) { return neuron_set_from_json(json_read_file_ordered(path), path); }
+
+std::vector<Decision> decisions_from_json(const Json& list, const std::string& path, const std::string& at) {
+    if (!list.is_array()) fail(path, ": ", at, ": expected a list");
+    std::vector<Decision> out;
+    std::map<std::pair<int64_t, int64_t>, std::string> seen;  // neuron -> the entry that decided it
+    for (size_t i = 0; i < list.size(); ++i) {
+        const std::string entry = cat(at, "[", i, "]");
+        Decision d = decision_read(Fields(list[i], path, entry));
+        auto [it, fresh] = seen.emplace(std::make_pair(d.layer, d.index), entry);
+        if (!fresh) fail(path, ": ", entry, ": neuron ", neuron_name(d.layer, d.index), " already decided in ", it->second);
+        out.push_back(std::move(d));
+    }
+    return out;
+}
+
+std::vector<Decision> decisions_read(const std::string& path) {
+    const Json j = json_read_file_ordered(path);
+    if (!j.is_array())
+        fail(path, ": not a JSON list of decisions ([{\"layer\": 17, \"index\": 3, \"decision\": \"reject\", \"reason\": \"...\"}])");
+    return decisions_from_json(j, path, "decisions");
+}
 
 Json candidates_to_json(const Candidates& c) {
     std::map<int64_t, int64_t> histogram;
@@ -328,9 +366,6 @@ void candidates_write(const std::string& path, const Candidates& c) { json_write
 Json neuron_set_to_json(const NeuronSet& s) {
     int64_t undecided = 0;
     for (const auto& n : s.considered) undecided += n.decision == Verdict::undecided;
-    Json manual = Json::array();
-    for (const auto& d : s.manual_decisions)
-        manual.push_back({{"layer", d.layer}, {"index", d.index}, {"decision", d.keep ? "keep" : "reject"}, {"reason", d.reason}});
     return {{"schema", "interp.neuron_set/1"},
             {"model", model_json(s.model)},
             {"concept", concept_json(s.subject, s.queries)},
@@ -339,10 +374,20 @@ Json neuron_set_to_json(const NeuronSet& s) {
             {"summary", {{"candidates", s.considered.size()}, {"in_set", s.neurons.size()}, {"undecided", undecided}}},
             {"neurons", neurons_json(s.neurons, true, false)},
             {"considered", neurons_json(s.considered, true, true)},
-            {"manual_decisions", manual}};
+            {"manual_decisions", decisions_to_json(s.manual_decisions)}};
 }
 
 void neuron_set_write(const std::string& path, const NeuronSet& s) { json_write_file(path, neuron_set_to_json(s)); }
+
+Json decisions_to_json(const std::vector<Decision>& decisions) {
+    Json out = Json::array();
+    for (const auto& d : decisions) {
+        Json j = {{"layer", d.layer}, {"index", d.index}, {"decision", d.keep ? "keep" : "reject"}, {"reason", d.reason}};
+        if (!d.time.empty()) j["time"] = d.time;
+        out.push_back(std::move(j));
+    }
+    return out;
+}
 
 void neurons_check_fit(const ModelInfo& made_for, const std::vector<Neuron>& neurons, const std::string& path,
                        const ModelInfo& actual) {

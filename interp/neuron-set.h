@@ -89,11 +89,14 @@ struct Candidates {
     bool operator==(const Candidates&) const = default;
 };
 
-// A person's verdict on one neuron: {"layer", "index", "decision": "keep"|"reject", "reason"}.
+// A person's verdict on one neuron, as decisions files, a set's manual_decisions and workbench
+// sessions hold it: {"layer", "index", "decision": "keep"|"reject", "reason", "time"} (reason and
+// time optional; time is ISO 8601 UTC, "" when not recorded).
 struct Decision {
     int64_t layer = 0, index = 0;
     bool keep = false;
     std::string reason;
+    std::string time;
     bool operator==(const Decision&) const = default;
 };
 
@@ -117,12 +120,20 @@ Candidates candidates_from_json(const nlohmann::ordered_json& j, const std::stri
 Candidates candidates_read(const std::string& path);
 NeuronSet neuron_set_from_json(const nlohmann::ordered_json& j, const std::string& path);
 NeuronSet neuron_set_read(const std::string& path);
+// A list of decisions named `at` inside `path` ("manual_decisions", a session's "decisions"):
+// errors name the field ("d.json: decisions[1].layer: expected an integer"), and a neuron decided
+// twice is one.
+std::vector<Decision> decisions_from_json(const nlohmann::ordered_json& list, const std::string& path, const std::string& at);
+// A decisions file, the plain list a person writes (README, `interp filter --decisions`); its
+// entries are named decisions[i].
+std::vector<Decision> decisions_read(const std::string& path);
 
 // Writers: the JSON, and the file (atomically).
 nlohmann::ordered_json candidates_to_json(const Candidates& c);
 void candidates_write(const std::string& path, const Candidates& c);
 nlohmann::ordered_json neuron_set_to_json(const NeuronSet& s);
 void neuron_set_write(const std::string& path, const NeuronSet& s);
+nlohmann::ordered_json decisions_to_json(const std::vector<Decision>& decisions);
 
 // Throws Error naming `path` unless the file was made for `actual` (same fingerprint) and every
 // one of `neurons` exists in it.

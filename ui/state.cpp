@@ -150,8 +150,10 @@ int64_t State::count(Verdict v) const {
 
 std::vector<Decision> State::decisions() const {
     std::vector<Decision> out;
-    for (const Neuron& n : rows())
-        if (n.decision != Verdict::undecided) out.push_back({n.layer, n.index, n.decision == Verdict::keep, n.reason});
+    for (size_t i = 0; i < rows().size(); ++i) {
+        const Neuron& n = rows()[i];
+        if (n.decision != Verdict::undecided) out.push_back({n.layer, n.index, n.decision == Verdict::keep, n.reason, decided_at_[i]});
+    }
     return out;
 }
 
@@ -220,19 +222,12 @@ void State::select_next_undecided() {
 }
 
 nlohmann::ordered_json State::session_json() const {
-    nlohmann::ordered_json decisions = nlohmann::ordered_json::array();
-    for (size_t i = 0; i < rows().size(); ++i) {
-        const Neuron& n = rows()[i];
-        if (n.decision != Verdict::undecided)
-            decisions.push_back({{"layer", n.layer}, {"index", n.index}, {"decision", verdict_name(n.decision)},
-                                 {"reason", n.reason}, {"time", decided_at_[i]}});
-    }
     const ViewParams& p = params_;
     return {{"schema", "interp.ui_session/1"},
             {"model", {{"fingerprint", fingerprint()}}},
             {"candidates", candidates_path_},
             {"export", export_path_},
-            {"decisions", decisions},
+            {"decisions", decisions_to_json(decisions())},
             {"unexported_changes", unexported_},
             {"ui", {{"selected", selected_ >= 0 ? row_name(rows()[selected_]) : ""},
                     {"sort", sort_name(p.sort)},
@@ -258,21 +253,17 @@ void State::session_load(const std::string& path) {
     if (fingerprint != this->fingerprint())
         fail(path, ": session made for another model (fingerprint ", fingerprint, "; the candidates ", candidates_path_,
              " are for ", this->fingerprint(), ")");
-    if (!j.contains("decisions") || !j["decisions"].is_array()) fail(path, ": no 'decisions' list");
+    if (!j.contains("decisions")) fail(path, ": decisions: missing");
+    const std::vector<Decision> decided = decisions_from_json(nlohmann::ordered_json(j["decisions"]), path, "decisions");
+    decisions_check_candidates(decided, path, candidates_, candidates_path_);
     std::vector<Neuron> rows = this->rows();
     std::vector<std::string> times(rows.size());
     for (Neuron& r : rows) r.decision = Verdict::undecided, r.reason.clear();
-    for (size_t i = 0; i < j["decisions"].size(); ++i) {
-        const auto& d = j["decisions"][i];
-        const std::string where = cat(path, ": decisions[", i, "]");
-        const int64_t layer = json_get_int(d, "layer", where), index = json_get_int(d, "index", where);
-        const std::string verdict = json_get_string(d, "decision", where);
-        if (verdict != "keep" && verdict != "reject") fail(where, ": decision '", verdict, "' must be \"keep\" or \"reject\"");
-        const int64_t row = find(layer, index);
-        if (row < 0) fail(where, ": neuron L", layer, ":", index, " is not among the candidates in ", candidates_path_);
-        rows[row].decision = verdict == "keep" ? Verdict::keep : Verdict::reject;
-        rows[row].reason = d.contains("reason") ? json_get_string(d, "reason", where) : "";
-        times[row] = d.contains("time") ? json_get_string(d, "time", where) : "";
+    for (const Decision& d : decided) {
+        const int64_t row = find(d.layer, d.index);
+        rows[row].decision = d.keep ? Verdict::keep : Verdict::reject;
+        rows[row].reason = d.reason;
+        times[row] = d.time;
     }
     ViewParams p;
     int64_t selected = selected_;

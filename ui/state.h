@@ -4,7 +4,8 @@
 //
 // Session file (JSON, schema "interp.ui_session/1"):
 //   {"schema", "model": {"fingerprint"}, "candidates": PATH, "export": PATH,
-//    "decisions": [{"layer", "index", "decision": "keep"|"reject", "reason", "time"}],   (candidate order)
+//    "decisions": [{"layer", "index", "decision": "keep"|"reject", "reason", "time"}],   (candidate order;
+//                 interp::decisions_from_json reads them, as it reads decisions files and a set's manual_decisions)
 //    "unexported_changes": bool, "ui": {"selected": "L9:117", "sort", "descending", "filter", "layers": [a, b], "show"}}
 // Every change of a decision rewrites it atomically (autosave). A session made for another model
 // is refused. The exported neuron set is interp::filter_candidates over the candidates with these
@@ -60,7 +61,7 @@ public:
     void decide(int64_t row, Verdict v, const std::string& reason);
     void set_reason(int64_t row, const std::string& reason);  // keeps the verdict; ignored when undecided
     int64_t count(Verdict v) const;
-    std::vector<Decision> decisions() const;  // in candidate order
+    std::vector<Decision> decisions() const;  // in candidate order, each with the time of its last change
     bool unexported_changes() const { return unexported_; }
 
     // The list as shown: row numbers sorted and filtered by the view parameters. Recomputed only

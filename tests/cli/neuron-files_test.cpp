@@ -77,9 +77,59 @@ TEST_CASE("cli: neuron files of another model, or naming neurons it lacks, are r
         CHECK_FALSE(test::fs::exists(f.out));
     }
     const auto missing = f.dir / "missing-set.json";
-    edit(f.set, missing, [](auto& j) { j["neurons"][0]["index"] = 128; });
+    edit(f.set, missing, [](auto& j) {
+        j["neurons"][0]["index"] = 128;
+        j["neurons"][0]["flat"] = j["neurons"][0]["layer"].template get<int64_t>() * 128 + 128;  // consistent, but past d_ff
+    });
     const auto r = test::run_interp("forward " + quote(f.model.string()) + " --ids 1,5 --set " + quote(missing.string()));
     CHECK(r.status == 1);
     CHECK(r.err == "interp: " + missing.string() + ": neuron " + std::to_string(interp::json_read_file(missing.string())["neurons"][0]["layer"].get<int>()) +
                        ":128 does not exist in " + f.model.string() + " (8 layers of 128 neurons)\n");
+}
+
+TEST_CASE("cli: a malformed decision gives the same one line through filter --decisions, a set's manual_decisions and ui --session") {
+    Files f;
+    const nlohmann::ordered_json bad = {{"layer", "four"}, {"index", 10}, {"decision", "keep"}};
+    const auto decisions = f.dir / "bad-decisions.json", set = f.dir / "bad-manual-set.json", session = f.dir / "bad.session.json";
+    interp::json_write_file(decisions.string(), nlohmann::ordered_json::array({bad}));
+    edit(f.set, set, [&](auto& j) { j["manual_decisions"] = nlohmann::ordered_json::array({bad}); });
+    const std::string fp = interp::json_read_file(f.candidates.string())["model"]["fingerprint"];
+    const nlohmann::ordered_json session_json = {{"schema", "interp.ui_session/1"}, {"model", {{"fingerprint", fp}}},
+                                                 {"decisions", nlohmann::ordered_json::array({bad})}};
+    interp::json_write_file(session.string(), session_json);
+    const std::string session_text = test::read_file(session);
+    const std::string m = " --model " + quote(f.model.string()), o = quote(f.out.string());
+    const std::vector<std::pair<std::string, std::string>> cases = {
+        {"filter " + quote(f.candidates.string()) + " --decisions " + quote(decisions.string()) + " --out " + o,
+         decisions.string() + ": decisions[0].layer: expected an integer"},
+        {"report" + m + " --set " + quote(set.string()) + " --out " + o, set.string() + ": manual_decisions[0].layer: expected an integer"},
+        {"forward " + quote(f.model.string()) + " --ids 1,5,9 --set " + quote(set.string()) + " --out " + o,
+         set.string() + ": manual_decisions[0].layer: expected an integer"},
+        {"ui --headless --frames 1" + m + " --cache " + quote(f.cache.string()) + " --candidates " + quote(f.candidates.string()) +
+             " --session " + quote(session.string()) + " --out " + o + "-set --screenshot " + o + ".png",
+         session.string() + ": decisions[0].layer: expected an integer"},
+    };
+    for (const auto& [args, error] : cases) {
+        CAPTURE(args);
+        const auto r = test::run_interp(args);
+        CHECK(r.status == 1);
+        CHECK(r.err == "interp: " + error + "\n");
+        CHECK(r.out.empty());
+        for (const char* suffix : {"", "-set", ".png"}) CHECK_FALSE(test::fs::exists(f.out.string() + suffix));
+    }
+    CHECK(test::read_file(session) == session_text);  // the session refused is not rewritten
+}
+
+TEST_CASE("cli: a neuron whose flat index disagrees with its layer and index is refused by every reader") {
+    Files f;
+    const auto cand = f.dir / "flat-cand.json", set = f.dir / "flat-set.json";
+    edit(f.candidates, cand, [](auto& j) { j["neurons"][2]["flat"] = 12345; });
+    edit(f.set, set, [](auto& j) { j["neurons"][2]["flat"] = 12345; });
+    const auto neuron = [](const test::fs::path& p) {
+        const auto n = interp::json_read_file(p.string())["neurons"][2];
+        const int64_t layer = n["layer"], index = n["index"];
+        return std::to_string(layer) + ":" + std::to_string(index) + " (layer * d_ff + index = " + std::to_string(layer * 128 + index) + ")";
+    };
+    f.expect_refused(cand, set, cand.string() + ": neurons[2].flat: 12345 is not neuron " + neuron(cand),
+                     set.string() + ": neurons[2].flat: 12345 is not neuron " + neuron(set));
 }

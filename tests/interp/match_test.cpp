@@ -110,6 +110,7 @@ TEST_CASE("match and filter: bad input gets one line, exit status 1, and nothing
                              test::quote(cand.string())).status == 0);
     test::write_file(f.dir / "notlist.json", R"({"layer": 1})");
     test::write_file(f.dir / "nofield.json", R"([{"layer": 1, "decision": "keep"}])");
+    test::write_file(f.dir / "layer.json", R"([{"layer": 4, "index": 10, "decision": "keep"}, {"layer": "x", "index": 10, "decision": "keep"}])");
     test::write_file(f.dir / "verdict.json", R"([{"layer": 4, "index": 10, "decision": "maybe"}])");
     test::write_file(f.dir / "twice.json", R"([{"layer": 4, "index": 10, "decision": "keep"}, {"layer": 4, "index": 10, "decision": "reject"}])");
     test::write_file(f.dir / "stranger.json", R"([{"layer": 0, "index": 0, "decision": "keep"}])");
@@ -122,10 +123,12 @@ TEST_CASE("match and filter: bad input gets one line, exit status 1, and nothing
         {"match --cache " + test::quote(f.cache.string()) + " --model " + test::quote((f.dir / "other").string()) + " --concept motion --out " + test::quote(out.string()),
          "cache.safetensors: computed from another model"},
         {filter + " --decisions " + test::quote((f.dir / "notlist.json").string()), "notlist.json: not a JSON list of decisions"},
-        {filter + " --decisions " + test::quote((f.dir / "nofield.json").string()), "nofield.json: entry 1: 'index' is missing"},
-        {filter + " --decisions " + test::quote((f.dir / "verdict.json").string()), "verdict.json: entry 1: decision 'maybe' must be"},
-        {filter + " --decisions " + test::quote((f.dir / "twice.json").string()), "twice.json: entry 2: neuron 4:10 already decided in entry 1"},
-        {filter + " --decisions " + test::quote((f.dir / "stranger.json").string()), "stranger.json: neuron 0:0 is not among the candidates"},
+        {filter + " --decisions " + test::quote((f.dir / "nofield.json").string()), "nofield.json: decisions[0].index: missing"},
+        {filter + " --decisions " + test::quote((f.dir / "layer.json").string()), "layer.json: decisions[1].layer: expected an integer"},
+        {filter + " --decisions " + test::quote((f.dir / "verdict.json").string()),
+         "verdict.json: decisions[0].decision: 'maybe' must be \"keep\" or \"reject\""},
+        {filter + " --decisions " + test::quote((f.dir / "twice.json").string()), "twice.json: decisions[1]: neuron 4:10 already decided in decisions[0]"},
+        {filter + " --decisions " + test::quote((f.dir / "stranger.json").string()), "stranger.json: decisions[0]: neuron 0:0 is not among the candidates"},
         {filter, "filter: give --decisions FILE, --auto, or both"},
         {"filter " + test::quote(f.cache.string()) + " --auto --out " + test::quote(out.string()), "cache.safetensors: not valid JSON"},
     };

@@ -35,7 +35,7 @@ TEST_CASE("neuron files: candidates and a neuron set read back as the structs wr
     p.automatic = true;
     p.keep = 4;
     p.decisions_path = "d.json";
-    const NeuronSet s = filter_candidates(c, cpath, {{3, 50, true, "kept by hand"}, {4, 10, false, "no"}}, p);
+    const NeuronSet s = filter_candidates(c, cpath, {{3, 50, true, "kept by hand", "2026-12-13T10:04:05Z"}, {4, 10, false, "no", ""}}, p);
     CHECK(s.neurons.size() == 4);
     CHECK(s.considered.size() == c.neurons.size());
     const std::string spath = (f.dir / "s.json").string(), spath2 = (f.dir / "s2.json").string();
@@ -43,6 +43,7 @@ TEST_CASE("neuron files: candidates and a neuron set read back as the structs wr
     const NeuronSet sback = neuron_set_read(spath);
     CHECK(sback == s);
     CHECK(sback.manual_decisions[0].reason == "kept by hand");
+    CHECK(sback.manual_decisions[0].time == "2026-12-13T10:04:05Z");
     neuron_set_write(spath2, sback);
     CHECK(test::read_file(spath) == test::read_file(spath2));
     CHECK(test::error_of([&] { candidates_read(spath); }) == spath + ": schema 'interp.neuron_set/1', expected 'interp.candidates/1'");
@@ -87,7 +88,19 @@ TEST_CASE("neuron files: each malformed field is one error naming the file and t
         {base + R"({"layer": 1, "index": 2, "cosine": 0.5, "decision": "maybe"}]})", "set.json: neurons[0].decision: 'maybe' must be"},
         {base + R"({"layer": 1, "index": 2, "cosine": 0.5, "suggested": true}]})", "set.json: neurons[0].suggested: expected a string"},
         {base + R"(], "considered": [3]})", "set.json: considered[0]: expected an object"},
-        {base + R"(], "manual_decisions": [{"layer": 1, "index": 2}]})", "set.json: manual_decisions[0].decision: expected \"keep\" or \"reject\""},
+        {base + R"(], "manual_decisions": [{"layer": 1, "index": 2}]})", "set.json: manual_decisions[0].decision: missing"},
+        {base + R"(], "manual_decisions": [{"layer": 1, "index": 2, "decision": "maybe"}]})",
+         "set.json: manual_decisions[0].decision: 'maybe' must be \"keep\" or \"reject\""},
+        {base + R"(], "manual_decisions": [{"layer": 1, "index": 2, "decision": "keep"}, {"layer": "x", "index": 2, "decision": "keep"}]})",
+         "set.json: manual_decisions[1].layer: expected an integer"},
+        {base + R"(], "manual_decisions": [{"layer": 1, "index": 2, "decision": "keep", "time": 3}]})", "set.json: manual_decisions[0].time: expected a string"},
+        {base + R"(], "manual_decisions": [{"layer": 1, "index": 2, "decision": "keep"}, {"layer": 1, "index": 2, "decision": "reject"}]})",
+         "set.json: manual_decisions[1]: neuron 1:2 already decided in manual_decisions[0]"},
+        {base + R"(], "manual_decisions": {}})", "set.json: manual_decisions: expected a list"},
+        {R"({"schema": "interp.neuron_set/1", "model": {"fingerprint": "fp", "d_ff": 128}, "neurons": [{"layer": 1, "index": 5, "flat": 12345, "cosine": 0.5}]})",
+         "set.json: neurons[0].flat: 12345 is not neuron 1:5 (layer * d_ff + index = 133)"},
+        {R"({"schema": "interp.neuron_set/1", "model": {"fingerprint": "fp", "d_ff": 128}, "neurons": [], "considered": [{"layer": 1, "index": 5, "flat": 5, "cosine": 0.5}]})",
+         "set.json: considered[0].flat: 5 is not neuron 1:5 (layer * d_ff + index = 133)"},
         {base + R"(], "parameters": {"keep": true}})", "set.json: parameters.keep: expected an integer"},
         {base + R"(], "concept": {"queries": [{"word": "up", "ids": [1, "x"]}]}})", "set.json: concept.queries[0].ids[1]: expected an integer"},
     };
@@ -97,6 +110,35 @@ TEST_CASE("neuron files: each malformed field is one error naming the file and t
         CHECK_MESSAGE(err.rfind(c.message, 0) == 0, err);
         CHECK(err.find('\n') == std::string::npos);
     }
+}
+
+TEST_CASE("neuron files: a flat index is checked only where the model's d_ff is known") {
+    const std::string neurons = R"("neurons": [{"layer": 1, "index": 5, "flat": 133, "cosine": 0.5}]})";
+    CHECK(candidates_from_json(Json::parse(R"({"schema": "interp.candidates/1", "model": {"fingerprint": "fp", "d_ff": 128}, )" + neurons),
+                               "c.json").neurons[0].flat == 133);
+    const std::string unknown = R"({"schema": "interp.candidates/1", "model": {"fingerprint": "fp"}, "neurons": [{"layer": 1, "index": 5, "flat": 12345, "cosine": 0.5}]})";
+    CHECK(candidates_from_json(Json::parse(unknown), "c.json").neurons[0].flat == 12345);  // nothing to check it against
+}
+
+TEST_CASE("neuron files: a decisions file in the README's shape reads, writes back and reads the same") {
+    test::TempDir dir;
+    const std::string path = (dir / "d.json").string(), again = (dir / "d2.json").string();
+    test::write_file(path, R"([{"layer": 12, "index": 77, "decision": "reject", "reason": "half of its mass is on ▁open"},
+                              {"layer": 9, "index": 117, "decision": "keep"},
+                              {"layer": 3, "index": 4, "decision": "keep", "reason": "", "time": "2026-12-13T10:04:05Z"}])");
+    const std::vector<Decision> d = decisions_read(path);
+    REQUIRE(d.size() == 3);
+    CHECK(d[0] == Decision{12, 77, false, "half of its mass is on \xe2\x96\x81open", ""});
+    CHECK(d[1] == Decision{9, 117, true, "", ""});
+    CHECK(d[2].time == "2026-12-13T10:04:05Z");
+    json_write_file(again, decisions_to_json(d));
+    CHECK(decisions_read(again) == d);
+    test::write_file(path, R"({"layer": 1})");
+    CHECK(test::error_of([&] { decisions_read(path); }).rfind(path + ": not a JSON list of decisions", 0) == 0);
+    test::write_file(path, R"([{"layer": 1, "index": 2, "decision": "keep"}, 7])");
+    CHECK(test::error_of([&] { decisions_read(path); }) == path + ": decisions[1]: expected an object");
+    test::write_file(path, R"([{"layer": 1, "index": 4294967296, "decision": "keep"}])");
+    CHECK(test::error_of([&] { decisions_read(path); }) == path + ": decisions[0].index: out of range");
 }
 
 TEST_CASE("neuron files: a set for another model, or naming a neuron the model lacks, is refused with one line") {

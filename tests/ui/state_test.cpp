@@ -108,6 +108,7 @@ TEST_CASE("ui state: selection moves along the view — decisions are counted an
 TEST_CASE("ui state: the session round-trips decisions and view — autosave on every decision — other models refused") {
     test::TempDir dir;
     const std::string session = (dir / "c.session.json").string();
+    std::string decided_at;
     {
         State s;
         s.set_candidates(candidates(), "c.json");
@@ -127,7 +128,8 @@ TEST_CASE("ui state: the session round-trips decisions and view — autosave on 
         CHECK(j["model"]["fingerprint"] == "fp:a");
         CHECK(j["decisions"].size() == 2);
         CHECK(j["decisions"][1]["reason"] == "newline");
-        CHECK(j["decisions"][1]["time"].get<std::string>().size() == 20);
+        decided_at = j["decisions"][1]["time"];
+        CHECK(decided_at.size() == 20);
         CHECK(j["unexported_changes"] == true);
     }
     State r;
@@ -136,6 +138,7 @@ TEST_CASE("ui state: the session round-trips decisions and view — autosave on 
     CHECK(r.rows()[2].decision == Verdict::keep);
     CHECK(r.rows()[2].reason == "pure");
     CHECK(r.rows()[3].decision == Verdict::reject);
+    CHECK(r.decisions()[1].time == decided_at);  // and the export records it
     CHECK(r.count(Verdict::undecided) == 3);
     CHECK(r.selected() == 3);
     CHECK(r.view_params().sort == SortKey::purity);
@@ -169,9 +172,14 @@ TEST_CASE("ui state: malformed sessions and candidates give one line naming the 
     check("[]", "interp.ui_session/1");
     check(R"({"schema": "interp.ui_session/1", "model": {"fingerprint": "fp:a"}})", "decisions");
     check(R"({"schema": "interp.ui_session/1", "model": {"fingerprint": "fp:a"}, "decisions": [{"layer": 9, "index": 117, "decision": "maybe"}]})",
-          "decisions[0]: decision 'maybe'");
+          "decisions[0].decision: 'maybe' must be \"keep\" or \"reject\"");
+    check(R"({"schema": "interp.ui_session/1", "model": {"fingerprint": "fp:a"}, "decisions": [{"layer": 9, "index": 117, "decision": "keep"}, {"layer": "x", "index": 3, "decision": "keep"}]})",
+          "decisions[1].layer: expected an integer");
+    check(R"({"schema": "interp.ui_session/1", "model": {"fingerprint": "fp:a"}, "decisions": [{"layer": 9, "index": 117, "decision": "keep"}, {"layer": 9, "index": 117, "decision": "reject"}]})",
+          "decisions[1]: neuron 9:117 already decided in decisions[0]");
+    check(R"({"schema": "interp.ui_session/1", "model": {"fingerprint": "fp:a"}, "decisions": {}})", "decisions: expected a list");
     check(R"({"schema": "interp.ui_session/1", "model": {"fingerprint": "fp:a"}, "decisions": [{"layer": 1, "index": 2, "decision": "keep"}]})",
-          "L1:2 is not among the candidates");
+          "decisions[0]: neuron 1:2 is not among the candidates in c.json");
     check(R"({"schema": "interp.ui_session/1", "model": {"fingerprint": "fp:a"}, "decisions": [], "ui": {"sort": "colour"}})",
           "ui.sort: unknown value 'colour'");
     check(R"({"schema": "interp.ui_session/1", "model": {"fingerprint": "fp:a"}, "decisions": [], "ui": {"sort": 3}})",
@@ -181,7 +189,7 @@ TEST_CASE("ui state: malformed sessions and candidates give one line naming the 
     check(R"({"schema": "interp.ui_session/1", "model": {"fingerprint": "fp:a"}, "decisions": [], "unexported_changes": 1})",
           "'unexported_changes' must be true or false");
     check(R"({"schema": "interp.ui_session/1", "model": {"fingerprint": "fp:a"}, "decisions": [{"layer": 9, "index": 117, "decision": "keep", "time": 5}]})",
-          "decisions[0]: 'time' must be a string");
+          "decisions[0].time: expected a string");
     nlohmann::ordered_json c = candidates_json();
     c["neurons"][1].erase("cosine");
     CHECK(test::error_of([&] { candidates_from_json(c, "cand.json"); }) == "cand.json: neurons[1].cosine: missing");
