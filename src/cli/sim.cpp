@@ -1,5 +1,6 @@
 // interp sim: run the MuJoCo task suites (src/sim) with the scripted expert or a random policy;
-// print per-task success, write camera frames, or record demonstrations for training.
+// print per-task success, episode length and tool height and speed (sim/rollout.h evaluates),
+// write camera frames, or record demonstrations for training. Parsing and printing only.
 #include <cstdio>
 #include <memory>
 
@@ -27,16 +28,81 @@ struct Options {
     double noise = 0, height_offset = 0;
 };
 
-struct TaskStats {
-    int episodes = 0, successes = 0;
-    double steps = 0;
-};
-
 void print_tasks(const sim::Suite& suite) {
     std::printf("suite %s (%s): %zu tasks, %d steps, %d evaluation seeds\n", suite.name.c_str(), suite.path.c_str(),
                 suite.tasks.size(), suite.max_steps, suite.eval_seeds);
     for (size_t i = 0; i < suite.tasks.size(); ++i)
         std::printf("  %2zu  %s  %s\n", i, pad(suite.tasks[i].name, 32).c_str(), suite.tasks[i].instruction.c_str());
+}
+
+std::vector<int> selected_tasks(const Options& o, const sim::Suite& suite) {
+    if (!o.task.empty()) return {suite.task_index(o.task)};
+    std::vector<int> tasks;
+    for (size_t i = 0; i < suite.tasks.size(); ++i) tasks.push_back(static_cast<int>(i));
+    return tasks;
+}
+
+std::vector<uint64_t> selected_seeds(const Options& o, const sim::Suite& suite) {
+    if (o.one_seed) return {static_cast<uint64_t>(o.seed)};
+    std::vector<uint64_t> seeds;
+    for (int64_t s = 0; s < (o.episodes > 0 ? o.episodes : suite.eval_seeds); ++s) seeds.push_back(static_cast<uint64_t>(s));
+    return seeds;
+}
+
+// A fresh expert or random policy per episode; the expert plans from the env's privileged state.
+sim::PolicyMaker policy_maker(const Options& o, sim::Env& env) {
+    if (o.policy == "random")
+        return [](const sim::Task&, uint64_t seed) -> sim::Policy {
+            return [random = sim::RandomPolicy(seed)](const sim::Observation&) mutable { return random.act(); };
+        };
+    return [&o, &env](const sim::Task& task, uint64_t seed) -> sim::Policy {
+        sim::ExpertParams params;
+        params.noise = o.noise;
+        params.height_offset = o.height_offset;
+        params.seed = seed;
+        return [expert = sim::Expert(task, params), &env](const sim::Observation&) mutable { return expert.act(env); };
+    };
+}
+
+// The figures `--json` prints for a task and for the suite, beside their names.
+void add_stats(nlohmann::ordered_json& out, const sim::RolloutStats& s) {
+    out["success_rate"] = s.success_rate;
+    out["episodes"] = s.episodes;
+    out["mean_steps"] = s.mean_steps;
+    out["height_mean"] = s.height_mean;
+    out["height_p95"] = s.height_p95;
+    out["height_max"] = s.height_max;
+    out["speed_mean"] = s.speed_mean;
+}
+
+void print_json(const Options& o, const sim::Suite& suite, const sim::SuiteEvaluation& e) {
+    nlohmann::ordered_json out = {{"suite", suite.name}, {"policy", o.policy}};
+    add_stats(out, e.stats);
+    out["tasks"] = nlohmann::ordered_json::array();
+    for (const sim::TaskEvaluation& t : e.tasks) {
+        nlohmann::ordered_json task = {{"name", suite.tasks[t.task].name}, {"instruction", suite.tasks[t.task].instruction}};
+        add_stats(task, t.stats);
+        out["tasks"].push_back(task);
+    }
+    std::printf("%s\n", out.dump(2).c_str());
+}
+
+void print_table(const Options& o, const sim::Suite& suite, const sim::SuiteEvaluation& e) {
+    std::printf("%s  %s  %s  %s  %s\n", pad("task", 32).c_str(), pad("success", 13).c_str(), pad("mean steps", 10).c_str(),
+                pad("height mean/max", 15).c_str(), "instruction");
+    for (const sim::TaskEvaluation& t : e.tasks) {
+        const sim::RolloutStats& s = t.stats;
+        char success[32], steps[16], height[32];
+        std::snprintf(success, sizeof success, "%3d/%-3d %4.0f%%", s.successes, s.episodes, 100.0 * s.success_rate);
+        std::snprintf(steps, sizeof steps, "%10.1f", s.mean_steps);
+        std::snprintf(height, sizeof height, "%.3f/%.3f m", s.height_mean, s.height_max);
+        std::printf("%s  %s  %s  %s  %s\n", pad(suite.tasks[t.task].name, 32).c_str(), pad(success, 13).c_str(), steps,
+                    pad(height, 15).c_str(), suite.tasks[t.task].instruction.c_str());
+    }
+    const sim::RolloutStats& s = e.stats;
+    std::printf("%s  %d/%d = %.1f%% (%s policy, at most %d steps of 50 ms); tool height mean %.3f m, max %.3f m\n",
+                pad(cat("suite ", suite.name), 32).c_str(), s.successes, s.episodes, 100.0 * s.success_rate, o.policy.c_str(),
+                suite.max_steps, s.height_mean, s.height_max);
 }
 
 void run(const Options& o) {
@@ -45,15 +111,8 @@ void run(const Options& o) {
     const Size size = parse_size("--size", o.size);
     sim::Suite suite = o.suite_file.empty() ? sim::Suite::named(o.suite) : sim::Suite::load(o.suite_file);
     if (o.list) return print_tasks(suite);
-    std::vector<int> tasks;
-    if (o.task.empty())
-        for (size_t i = 0; i < suite.tasks.size(); ++i) tasks.push_back(static_cast<int>(i));
-    else
-        tasks.push_back(suite.task_index(o.task));
-    std::vector<uint64_t> seeds;
-    if (o.one_seed) seeds.push_back(static_cast<uint64_t>(o.seed));
-    else
-        for (int64_t s = 0; s < (o.episodes > 0 ? o.episodes : suite.eval_seeds); ++s) seeds.push_back(static_cast<uint64_t>(s));
+    const std::vector<int> tasks = selected_tasks(o, suite);
+    const std::vector<uint64_t> seeds = selected_seeds(o, suite);
     if (!o.frames.empty() && tasks.size() * seeds.size() != 1) usage_fail("--frames", "records one episode: give --task and --seed");
 
     sim::Env env(*suite.scene);
@@ -61,59 +120,22 @@ void run(const Options& o) {
     if (!o.frames.empty()) camera = std::make_unique<sim::Camera>(*suite.scene, size.width, size.height);
     std::vector<sim::Image> frames;
     std::string demos;
-    std::vector<TaskStats> stats(suite.tasks.size());
     Progress progress(cat("sim ", suite.name), tasks.size() * seeds.size(), "episodes", 1.0, !o.frames.empty());
-    for (int t : tasks) {
-        const sim::Task& task = suite.tasks[t];
-        for (uint64_t seed : seeds) {
-            sim::ExpertParams params;
-            params.noise = o.noise;
-            params.height_offset = o.height_offset;
-            params.seed = seed;
-            sim::Expert expert(task, params);
-            sim::RandomPolicy random(seed);
-            auto policy = [&](const sim::Observation&) { return o.policy == "random" ? random.act() : expert.act(env); };
-            auto on_step = [&](const sim::Observation& observation, const sim::Action& action) {
-                if (camera && observation.step % o.frame_every == 0) frames.push_back(camera->render(env, o.view));
-                if (!o.record.empty()) demos += sim::demonstration_line(suite, task, seed, observation, action);
-            };
-            const sim::EpisodeResult r = sim::run_episode(suite, task, env, seed, policy, on_step);
-            if (camera) frames.push_back(camera->render(env, o.view));
-            stats[t].episodes += 1;
-            stats[t].successes += r.success;
-            stats[t].steps += r.steps();
-            progress.advance();
-        }
-    }
+    auto on_step = [&](const sim::Task& task, uint64_t seed, const sim::Observation& observation, const sim::Action& action) {
+        if (camera && observation.step % o.frame_every == 0) frames.push_back(camera->render(env, o.view));
+        if (!o.record.empty()) demos += sim::demonstration_line(suite, task, seed, observation, action);
+    };
+    auto on_end = [&](const sim::Task&, uint64_t, const sim::EpisodeResult&) {
+        if (camera) frames.push_back(camera->render(env, o.view));
+        progress.advance();
+    };
+    const sim::SuiteEvaluation evaluation = sim::evaluate_suite(suite, env, tasks, seeds, policy_maker(o, env), on_step, on_end);
     progress.finish();
     if (camera) sim::frames_write(o.frames, frames);
     if (!o.record.empty()) write_file_atomic(o.record, demos);
 
-    int total = 0, successes = 0;
-    for (int t : tasks) total += stats[t].episodes, successes += stats[t].successes;
-    double rate = total ? static_cast<double>(successes) / total : 0.0;
-    if (o.json) {
-        nlohmann::ordered_json out = {{"suite", suite.name}, {"policy", o.policy}, {"success_rate", rate}, {"tasks", nlohmann::ordered_json::array()}};
-        for (int t : tasks)
-            out["tasks"].push_back({{"name", suite.tasks[t].name},
-                                    {"instruction", suite.tasks[t].instruction},
-                                    {"success_rate", static_cast<double>(stats[t].successes) / stats[t].episodes},
-                                    {"episodes", stats[t].episodes},
-                                    {"mean_steps", stats[t].steps / stats[t].episodes}});
-        std::printf("%s\n", out.dump(2).c_str());
-        return;
-    }
-    std::printf("%s  %s  %s  %s\n", pad("task", 32).c_str(), pad("success", 13).c_str(), pad("mean steps", 10).c_str(), "instruction");
-    for (int t : tasks) {
-        const TaskStats& s = stats[t];
-        char success[32], steps[16];
-        std::snprintf(success, sizeof success, "%3d/%-3d %4.0f%%", s.successes, s.episodes, 100.0 * s.successes / s.episodes);
-        std::snprintf(steps, sizeof steps, "%10.1f", s.steps / s.episodes);
-        std::printf("%s  %s  %s  %s\n", pad(suite.tasks[t].name, 32).c_str(), pad(success, 13).c_str(), steps,
-                    suite.tasks[t].instruction.c_str());
-    }
-    std::printf("%s  %d/%d = %.1f%% (%s policy, at most %d steps of 50 ms)\n", pad(cat("suite ", suite.name), 32).c_str(),
-                successes, total, 100.0 * rate, o.policy.c_str(), suite.max_steps);
+    if (o.json) return print_json(o, suite, evaluation);
+    print_table(o, suite, evaluation);
     if (!o.frames.empty()) std::printf("wrote %zu frames and contact_sheet.png to %s\n", frames.size(), o.frames.c_str());
     if (!o.record.empty()) std::printf("wrote demonstrations to %s\n", o.record.c_str());
 }

@@ -1,5 +1,8 @@
-// The episode loop and the demonstration records.
+// The episode loop, the suite evaluation over it, and the demonstration records.
 #include "sim/rollout.h"
+
+#include <algorithm>
+#include <cmath>
 
 namespace interp::sim {
 
@@ -19,6 +22,71 @@ EpisodeResult run_episode(const Suite& suite, const Task& task, Env& env, uint64
         }
     }
     return result;
+}
+
+namespace {
+
+// numpy.percentile(v, q) with its default (linear) interpolation; v not empty.
+double percentile_linear(std::vector<double> v, double q) {
+    std::sort(v.begin(), v.end());
+    const double rank = q / 100.0 * static_cast<double>(v.size() - 1);
+    const size_t below = static_cast<size_t>(std::floor(rank));
+    const size_t above = std::min(below + 1, v.size() - 1);
+    return v[below] + (rank - static_cast<double>(below)) * (v[above] - v[below]);
+}
+
+}  // namespace
+
+RolloutStats rollout_stats(const std::vector<const EpisodeResult*>& episodes) {
+    RolloutStats s;
+    std::vector<double> heights;
+    double speed_sum = 0;
+    for (const EpisodeResult* e : episodes) {
+        s.episodes += 1;
+        s.successes += e->success;
+        for (const StepRecord& step : e->trace) {
+            heights.push_back(step.ee_height);
+            speed_sum += step.speed_cm_s;
+        }
+    }
+    if (s.episodes == 0) return s;
+    const double steps = static_cast<double>(heights.size());
+    s.success_rate = static_cast<double>(s.successes) / s.episodes;
+    s.mean_steps = steps / s.episodes;
+    if (heights.empty()) return s;
+    double height_sum = 0;
+    for (double h : heights) height_sum += h;
+    s.height_mean = height_sum / steps;
+    s.speed_mean = speed_sum / steps;
+    s.height_max = *std::max_element(heights.begin(), heights.end());
+    s.height_p95 = percentile_linear(std::move(heights), 95);
+    return s;
+}
+
+SuiteEvaluation evaluate_suite(const Suite& suite, Env& env, const std::vector<int>& tasks, const std::vector<uint64_t>& seeds,
+                               const PolicyMaker& make_policy, const EpisodeStepObserver& on_step,
+                               const EpisodeEndObserver& on_end) {
+    SuiteEvaluation evaluation;
+    std::vector<const EpisodeResult*> every;
+    for (int t : tasks) {
+        const Task& task = suite.tasks.at(static_cast<size_t>(t));
+        TaskEvaluation& task_evaluation = evaluation.tasks.emplace_back();
+        task_evaluation.task = t;
+        for (uint64_t seed : seeds) {
+            StepObserver observe;
+            if (on_step) observe = [&](const Observation& o, const Action& a) { on_step(task, seed, o, a); };
+            task_evaluation.episodes.push_back(run_episode(suite, task, env, seed, make_policy(task, seed), observe));
+            if (on_end) on_end(task, seed, task_evaluation.episodes.back());
+        }
+    }
+    for (TaskEvaluation& te : evaluation.tasks) {
+        std::vector<const EpisodeResult*> episodes;
+        for (const EpisodeResult& e : te.episodes) episodes.push_back(&e);
+        te.stats = rollout_stats(episodes);
+        every.insert(every.end(), episodes.begin(), episodes.end());
+    }
+    evaluation.stats = rollout_stats(every);
+    return evaluation;
 }
 
 nlohmann::ordered_json observation_json(const Observation& o) {

@@ -11,7 +11,7 @@
 
 using test::run_interp;
 
-TEST_CASE("cli.sim: --json prints per-task success and mean episode length") {
+TEST_CASE("cli.sim: --json prints per-task and per-suite success, episode length, tool height and speed") {
     auto r = run_interp("sim --suite goal --task red_cube_on_plate --expert --episodes 2 --json");
     REQUIRE(r.status == 0);
     auto j = nlohmann::json::parse(r.out);
@@ -23,14 +23,33 @@ TEST_CASE("cli.sim: --json prints per-task success and mean episode length") {
     CHECK(j["tasks"][0]["episodes"] == 2);
     CHECK(j["tasks"][0]["mean_steps"].get<double>() > 50);
     CHECK(j["tasks"][0]["mean_steps"].get<double>() < 300);
+    // The tool starts 0.20 m up, goes down to the cube and carries it: heights in m, speed in cm/s.
+    const auto& task = j["tasks"][0];
+    CHECK(task["height_max"].get<double>() == doctest::Approx(0.20).epsilon(0.02));
+    CHECK(task["height_p95"].get<double>() <= task["height_max"].get<double>());
+    CHECK(task["height_mean"].get<double>() < task["height_p95"].get<double>());
+    CHECK(task["height_mean"].get<double>() > 0.02);
+    CHECK(task["speed_mean"].get<double>() > 2);
+    CHECK(task["speed_mean"].get<double>() < 24);  // the expert's top speed
+    for (const char* key : {"success_rate", "episodes", "mean_steps", "height_mean", "height_p95", "height_max", "speed_mean"}) {
+        CAPTURE(key);
+        CHECK(j[key] == task[key]);  // one task: the suite's figures are the task's
+    }
 
     auto table = run_interp("sim --suite goal --task 0 --seed 1");
     REQUIRE(table.status == 0);
     CHECK(table.out.find("open_drawer") != std::string::npos);
     CHECK(table.out.find("1/1") != std::string::npos);
+    CHECK(table.out.find("height mean/max") != std::string::npos);
+    CHECK(table.out.find("tool height mean ") != std::string::npos);
     auto random = run_interp("sim --suite goal --task 0 --episodes 2 --policy random --json");
     REQUIRE(random.status == 0);
-    CHECK(nlohmann::json::parse(random.out)["success_rate"] == 0.0);
+    const auto rj = nlohmann::json::parse(random.out);
+    CHECK(rj["success_rate"] == 0.0);
+    CHECK(rj["episodes"] == 2);
+    CHECK(rj["mean_steps"] == 300);
+    CHECK(rj["tasks"][0]["height_max"].get<double>() > 0);
+    CHECK(rj["tasks"][0]["speed_mean"].get<double>() > 0);
 }
 
 TEST_CASE("cli.sim: --frames writes PNG frames and a contact sheet of one episode") {
