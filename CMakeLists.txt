@@ -78,6 +78,7 @@ add_library(interp_neurons STATIC
   interp/concepts.cpp
   interp/match.cpp
   interp/neuron-set.cpp
+  interp/neuron-hook.cpp
   interp/filter.cpp)
 target_include_directories(interp_neurons PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(interp_neurons PUBLIC interp_model interp_embeddings PRIVATE ${BLAS_LIBRARIES} Threads::Threads)

@@ -29,6 +29,7 @@ add_executable(interp_tests
   interp/projection-cache_test.cpp
   interp/match_test.cpp
   interp/neuron-set_test.cpp
+  interp/neuron-hook_test.cpp
   embeddings/mixture-search_test.cpp
   embeddings/neuron-index_test.cpp
   embeddings/recall_test.cpp
