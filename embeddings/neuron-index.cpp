@@ -88,6 +88,67 @@ std::string sampled_hash(const std::string& path) {
     return hex64(h.digest());
 }
 
+// hnswlib reads its file trusting every size and link in it, so a truncated or foreign .hnsw
+// would be read out of bounds (or make hnswlib throw std::runtime_error). Checks the layout
+// save() writes for `rows` sketches of `r` floats and M links: the header, every link list inside
+// the file, neighbours, labels and levels among the rows.
+void check_graph_file(const std::string& path, int64_t rows, int64_t r, int64_t M) {
+    struct Header {
+        uint64_t offset_level0, max_elements, count, element_size, label_offset, data_offset;
+        int32_t max_level;
+        uint32_t entry;
+        uint64_t max_m, max_m0, m;
+        double mult;
+        uint64_t ef_construction;
+    } h;
+    static_assert(sizeof(Header) == 96);
+    const MappedFile f(path);
+    auto bad = [&](const char* what) { fail(path, ": not the graph of this index (", what, "); rebuild it with interp index build"); };
+    if (f.size() < sizeof h) bad("shorter than its header");
+    std::memcpy(&h, f.data(), sizeof h);
+    const uint64_t links0 = 2 * M * 4 + 4, links = M * 4 + 4, element = links0 + r * 4 + 8;
+    if (h.offset_level0 != 0 || h.count != static_cast<uint64_t>(rows) ||
+        h.max_elements != static_cast<uint64_t>(std::max<int64_t>(1, rows)) || h.max_m != static_cast<uint64_t>(M) ||
+        h.m != static_cast<uint64_t>(M) || h.max_m0 != static_cast<uint64_t>(2 * M) || h.data_offset != links0 ||
+        h.label_offset != links0 + r * 4 || h.element_size != element)
+        bad("header sizes");
+    if (rows > 0 && (h.max_level < 0 || h.entry >= rows)) bad("entry point");
+    if (static_cast<uint64_t>(rows) > (f.size() - sizeof h) / element) bad("truncated");
+    auto u32 = [&](size_t at) {
+        uint32_t v;
+        std::memcpy(&v, f.data() + at, 4);
+        return v;
+    };
+    auto neighbours_ok = [&](size_t at, uint64_t most, const std::function<bool(uint32_t)>& ok) {
+        const uint16_t n = static_cast<uint16_t>(u32(at) & 0xffff);
+        if (n > most) return false;
+        for (uint16_t i = 0; i < n; ++i)
+            if (!ok(u32(at + 4 + 4 * i))) return false;
+        return true;
+    };
+    std::vector<int64_t> level(rows), upper(rows);  // levels above 0, and where their lists start
+    size_t at = sizeof h + rows * element;
+    for (int64_t i = 0; i < rows; ++i) {
+        if (at + 4 > f.size()) bad("truncated");
+        const uint32_t bytes = u32(at);
+        if (bytes % links != 0 || bytes / links > static_cast<uint64_t>(h.max_level) || bytes > f.size() - at - 4)
+            bad("link lists");
+        level[i] = bytes / links, upper[i] = at + 4, at += 4 + bytes;
+    }
+    if (at != f.size()) bad("size");
+    if (rows > 0 && level[h.entry] != h.max_level) bad("entry point");
+    for (int64_t i = 0; i < rows; ++i) {
+        const size_t base = sizeof h + i * element;
+        uint64_t label;
+        std::memcpy(&label, f.data() + base + h.label_offset, 8);
+        if (label >= static_cast<uint64_t>(rows) || !neighbours_ok(base, 2 * M, [&](uint32_t n) { return n < rows; }))
+            bad("level 0 links");
+        for (int64_t l = 1; l <= level[i]; ++l)
+            if (!neighbours_ok(upper[i] + (l - 1) * links, M, [&](uint32_t n) { return n < rows && level[n] >= l; }))
+                bad("upper level links");
+    }
+}
+
 }  // namespace
 
 struct NeuronIndex::Impl {
@@ -252,8 +313,10 @@ NeuronIndex NeuronIndex::load(const std::string& prefix, const std::string& iden
                                              : sampled_hash(path) == json_get_string(j, "tokens_hash", meta_path);
         if (!same) fail(path, ": damaged (its contents differ from what ", meta_path, " records); rebuild it with interp index build");
     }
-    x.tables = std::make_unique<SafetensorsFile>(tables_path);
     const int64_t V = x.vocab, r = x.params.sketch_dim;
+    if (V < 1 || V > (int64_t(1) << 31) || r < 2 || r > 65536 || x.params.M < 2 || x.params.M > 10000 || x.rows < 0)
+        fail(meta_path, ": vocab_rows, sketch_dim, M or rows out of range (rebuild it with interp index build)");
+    x.tables = std::make_unique<SafetensorsFile>(tables_path);
     auto table = [&](const char* name, DType dtype, std::vector<int64_t> shape) {
         const TensorInfo* t = x.tables->find(name);
         if (!t || t->dtype != dtype || (!shape.empty() && t->shape != shape))
@@ -267,9 +330,12 @@ NeuronIndex NeuronIndex::load(const std::string& prefix, const std::string& iden
     x.postings = reinterpret_cast<const int32_t*>(table("postings", DType::I32, {}));
     x.gram = reinterpret_cast<const uint16_t*>(table("gram", DType::F16, {V, V}));
     x.space = std::make_unique<hnswlib::InnerProductSpace>(r);
-    x.graph = std::make_unique<hnswlib::HierarchicalNSW<float>>(x.space.get(), graph_path);
-    if (static_cast<int64_t>(x.graph->cur_element_count) != x.rows)
-        fail(graph_path, ": holds ", x.graph->cur_element_count, " rows, ", meta_path, " says ", x.rows);
+    check_graph_file(graph_path, x.rows, r, x.params.M);
+    try {
+        x.graph = std::make_unique<hnswlib::HierarchicalNSW<float>>(x.space.get(), graph_path);
+    } catch (const std::exception& e) {
+        fail(graph_path, ": ", e.what());
+    }
     return NeuronIndex(std::move(impl));
 }
 

@@ -6,6 +6,7 @@
 #include <map>
 
 #include "core/error.h"
+#include "core/json-file.h"
 
 namespace interp {
 
@@ -67,15 +68,20 @@ std::vector<double> mean_trace(const std::vector<const std::vector<double>*>& tr
 
 SteeringSection steering_section(const nlohmann::json& eval, const std::string& path, const std::string& dir,
                                  const std::string& tag) {
-    if (!eval.is_object() || eval.value("schema", "") != "interp.eval/1")
-        fail(path, ": not evaluation results (schema '", eval.is_object() ? eval.value("schema", "") : "", "', expected interp.eval/1)");
+    // A field of another type reads as absent here, so the checks below name it.
+    auto text = [&](const char* key) {
+        return eval.is_object() && eval.contains(key) && eval[key].is_string() ? eval[key].get<std::string>() : "";
+    };
+    if (text("schema") != "interp.eval/1")
+        fail(path, ": not evaluation results (schema '", text("schema"), "', expected interp.eval/1)");
     SteeringSection out;
     out.source = path;
-    out.concept_name = eval.value("concept", "");
+    out.concept_name = text("concept");
     if (out.concept_name != "height" && out.concept_name != "speed")
         fail(path, ": 'concept' must be \"height\" or \"speed\"");
     const bool height = out.concept_name == "height";
-    const double dt = eval.value("dt_s", 0.05), threshold = eval.value("height_threshold_m", 0.0);
+    const double dt = eval.contains("dt_s") ? json_get_number(eval, "dt_s", path) : 0.05,
+                 threshold = eval.contains("height_threshold_m") ? json_get_number(eval, "height_threshold_m", path) : 0.0;
     if (!eval.contains("episodes") || !eval["episodes"].is_array() || eval["episodes"].empty())
         fail(path, ": 'episodes' must be a non-empty list");
 
@@ -86,9 +92,9 @@ SteeringSection steering_section(const nlohmann::json& eval, const std::string& 
         if (!e.is_object() || !e.contains("method") || !e.contains("suite") || !e.contains("success") || !e.contains("trace"))
             fail(where, ": needs 'suite', 'method', 'success' and 'trace'");
         Episode ep;
-        ep.suite = e["suite"].get<std::string>();
-        ep.method = e["method"].get<std::string>();
-        ep.success = e["success"].get<bool>();
+        ep.suite = json_get_string(e, "suite", where);
+        ep.method = json_get_string(e, "method", where);
+        ep.success = json_get_bool(e, "success", where);
         ep.height = numbers(e["trace"], "height_m", where);
         ep.speed = numbers(e["trace"], "speed_cm_s", where);
         ep.alpha = numbers(e["trace"], "alpha", where);

@@ -71,8 +71,8 @@ set_tests_properties(tests.a-filter-matching-nothing-fails PROPERTIES
   PASS_REGULAR_EXPRESSION "no test case passed the filters")
 
 # Fuzzing needs clang's libFuzzer: a separate build of the loaders (fuzz/CMakeLists.txt), made
-# once by the fuzz.build entry, then a short run of each target from its seeds: 20 s for the
-# safetensors parser, 6 s for each other loader. Without clang++ they show as skipped.
+# once by the fuzz.build entry, then a short run of each target from its seeds: 16 s for the
+# safetensors parser, 6 s for each other loader (88 s in all). Without clang++ they show as skipped.
 set(fuzz_build ${CMAKE_BINARY_DIR}/fuzz)
 set(fuzz_run ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh)
 add_test(NAME fuzz.build COMMAND ${fuzz_run} ${fuzz_build} 0)
@@ -81,10 +81,16 @@ function(add_fuzz_run target seconds)
   add_test(NAME fuzz.${target} COMMAND ${fuzz_run} --no-build ${fuzz_build} ${seconds} ${target})
   set_tests_properties(fuzz.${target} PROPERTIES FIXTURES_REQUIRED fuzz_targets SKIP_RETURN_CODE 77 TIMEOUT 300)
 endfunction()
-add_fuzz_run(safetensors 20)
+add_fuzz_run(safetensors 16)
 add_fuzz_run(config 6)
 add_fuzz_run(shard-index 6)
 add_fuzz_run(projection-cache 6)
 add_fuzz_run(ui-session 6)
 add_fuzz_run(neuron-files 6)
 add_fuzz_run(suite 6)
+add_fuzz_run(concept 6)
+add_fuzz_run(eval 6)
+add_fuzz_run(ui-script 6)
+add_fuzz_run(neuron-index 6)
+add_fuzz_run(policy-config 6)
+add_fuzz_run(decisions 6)

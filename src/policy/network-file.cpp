@@ -126,9 +126,10 @@ Network<float> network_load(const std::string& dir) {
         fail(config_path, ": ", e.what());
     }
 
-    Network<float> network(c);
+    // config.json alone sizes the network: check the file against it before allocating.
     const SafetensorsFile file((fs::path(dir) / "model.safetensors").string());
-    for (const auto& t : network.tensors()) {
+    const std::vector<TensorEntry> tensors = network_layout(c);
+    for (const auto& t : tensors) {
         const TensorInfo* info = file.find(t.name);
         if (!info) fail(file.path(), ": missing tensor '", t.name, "'");
         if (info->dtype != DType::F32)
@@ -136,8 +137,10 @@ Network<float> network_load(const std::string& dir) {
         if (info->shape != t.shape)
             fail(file.path(), ": tensor '", t.name, "': shape ", shape_string(info->shape),
                  ", but config.json implies ", shape_string(t.shape));
-        std::memcpy(network.parameters().data() + t.offset, file.data(*info), t.numel * sizeof(float));
     }
+    Network<float> network(c);
+    for (const auto& t : tensors)
+        std::memcpy(network.parameters().data() + t.offset, file.data(*file.find(t.name)), t.numel * sizeof(float));
     return network;
 }
 

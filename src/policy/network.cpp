@@ -13,7 +13,9 @@ namespace {
 
 constexpr int64_t kLayerTensors = 9;  // per layer, in LayerWeight order (model/checkpoint.h)
 
-std::vector<TensorEntry> layout(const NetworkConfig& c) {
+}  // namespace
+
+std::vector<TensorEntry> network_layout(const NetworkConfig& c) {
     const int64_t d = c.d_model, qdim = c.n_heads * c.head_dim(), kvdim = c.n_kv_heads * c.head_dim();
     std::vector<TensorEntry> t;
     auto add = [&](std::string name, std::vector<int64_t> shape) {
@@ -49,6 +51,8 @@ std::vector<TensorEntry> layout(const NetworkConfig& c) {
     }
     return t;
 }
+
+namespace {
 
 // Pointers to every tensor of one flat buffer (the parameters or the gradients).
 template <typename P>
@@ -139,6 +143,12 @@ void network_config_check(const NetworkConfig& c) {
     } else if (c.obs_dim != 0 || c.projector_hidden != 0) {
         fail("policy network: obs_dim and projector_hidden are set but n_prefix is 0 (no projector)");
     }
+    // Bounds far above any policy network, so that no product of sizes overflows and no table
+    // sized by config.json alone (rotary tables: max_positions) asks for more memory than exists.
+    for (int64_t v : {c.vocab, c.d_model, c.d_ff, c.obs_dim, c.projector_hidden})
+        if (v > (int64_t(1) << 24)) fail("policy network: a size of ", v, " is more than 16777216");
+    if (c.n_layers > 1024 || c.max_positions > (int64_t(1) << 20) || c.n_prefix > (int64_t(1) << 20))
+        fail("policy network: n_layers above 1024, or max_positions or n_prefix above 1048576");
     if (c.max_positions < c.n_prefix + 2)
         fail("policy network: max_positions ", c.max_positions, " leaves no room after BOS and ", c.n_prefix,
              " prefix slots");
@@ -194,7 +204,7 @@ void Network<T>::ActivationsDeleter::operator()(Activations* a) const {
 template <typename T>
 Network<T>::Network(const NetworkConfig& config) : config_(config), acts_(new Activations) {
     network_config_check(config_);
-    tensors_ = layout(config_);
+    tensors_ = network_layout(config_);
     const int64_t n = tensors_.back().offset + tensors_.back().numel;
     params_.assign(n, T(0));
     grads_.assign(n, T(0));

@@ -46,6 +46,9 @@ struct TensorEntry {
     bool matrix = false;  // 2-D: the tensors weight decay applies to
 };
 
+// The tensors of a network of this config, in the order of its flat buffer.
+std::vector<TensorEntry> network_layout(const NetworkConfig& config);
+
 // One training (or evaluation) batch: B sequences of T positions each. A sequence is BOS, then
 // n_prefix slots holding -1 (filled by the projector from `observations`), then tokens; padding
 // at the end needs no mask, since attention is causal and padded positions have no target.

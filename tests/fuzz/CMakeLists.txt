@@ -10,6 +10,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 pkg_check_modules(SENTENCEPIECE REQUIRED IMPORTED_TARGET sentencepiece)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+pkg_check_modules(PLPLOT REQUIRED IMPORTED_TARGET plplot)
 set(BLA_VENDOR OpenBLAS)
 find_package(BLAS REQUIRED)
 find_package(mujoco CONFIG REQUIRED)
@@ -34,20 +35,28 @@ add_library(interp_fuzz_libs STATIC
   ${root}/src/model/norm.cpp
   ${root}/src/model/neuron-id.cpp
   ${root}/embeddings/mixture-search.cpp
+  ${root}/embeddings/neuron-index.cpp
+  ${root}/interp/concepts.cpp
   ${root}/interp/projection.cpp
   ${root}/interp/projection-cache.cpp
   ${root}/interp/neuron-set.cpp
   ${root}/interp/filter.cpp
   ${root}/ui/state.cpp
+  ${root}/ui/script.cpp
+  ${root}/reports/figures.cpp
+  ${root}/reports/steering.cpp
+  ${root}/src/policy/ops.cpp
+  ${root}/src/policy/network.cpp
+  ${root}/src/policy/network-file.cpp
   ${root}/src/sim/scene.cpp
   ${root}/src/sim/mujoco-messages.cpp
   ${root}/src/sim/env.cpp
   ${root}/src/sim/suite.cpp)
 target_include_directories(interp_fuzz_libs PUBLIC ${root}/src ${root})
-target_compile_definitions(interp_fuzz_libs PRIVATE INTERP_SIM_DIR="${root}/src/sim")
+target_compile_definitions(interp_fuzz_libs PRIVATE INTERP_SIM_DIR="${root}/src/sim" INTERP_CONCEPTS_DIR="${root}/concepts")
 target_compile_options(interp_fuzz_libs PUBLIC -g -O1 -march=native ${sanitizers} PRIVATE -fsanitize=fuzzer-no-link)
 target_link_libraries(interp_fuzz_libs PUBLIC nlohmann_json::nlohmann_json PkgConfig::SENTENCEPIECE PkgConfig::XXHASH
-  ${BLAS_LIBRARIES} Threads::Threads mujoco::mujoco Eigen3::Eigen)
+  ${BLAS_LIBRARIES} Threads::Threads mujoco::mujoco Eigen3::Eigen PRIVATE PkgConfig::PLPLOT)
 
 # add_fuzz_target(NAME): NAME_fuzz from NAME_fuzz.cpp; run.sh runs it on seeds/NAME/ (and NAME.dict).
 function(add_fuzz_target name)
@@ -65,3 +74,9 @@ add_fuzz_target(projection-cache)
 add_fuzz_target(ui-session)
 add_fuzz_target(neuron-files)
 add_fuzz_target(suite)
+add_fuzz_target(concept)
+add_fuzz_target(eval)
+add_fuzz_target(ui-script)
+add_fuzz_target(neuron-index)
+add_fuzz_target(policy-config)
+add_fuzz_target(decisions)

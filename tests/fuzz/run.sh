@@ -29,6 +29,7 @@ if [ $build_first = 1 ]; then
 fi
 [ "$seconds" -gt 0 ] || exit 0
 cd "$build"
+export LSAN_OPTIONS="suppressions=$here/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
 for target in "${targets[@]}"; do
   mkdir -p "corpus/$target"
   dict=()
