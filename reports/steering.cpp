@@ -6,6 +6,7 @@
 #include <map>
 
 #include "core/error.h"
+#include "core/json-file.h"
 
 namespace interp {
 
@@ -75,9 +76,9 @@ Episode read_episode(const nlohmann::json& e, const std::string& where, bool hei
     if (!e.is_object() || !e.contains("method") || !e.contains("suite") || !e.contains("success") || !e.contains("trace"))
         fail(where, ": needs 'suite', 'method', 'success' and 'trace'");
     Episode ep;
-    ep.suite = e["suite"].get<std::string>();
-    ep.method = e["method"].get<std::string>();
-    ep.success = e["success"].get<bool>();
+    ep.suite = json_get_string(e, "suite", where);
+    ep.method = json_get_string(e, "method", where);
+    ep.success = json_get_bool(e, "success", where);
     ep.height = numbers(e["trace"], "height_m", where);
     ep.speed = numbers(e["trace"], "speed_cm_s", where);
     ep.alpha = numbers(e["trace"], "alpha", where);
@@ -192,14 +193,20 @@ void add_figures(SteeringSection& out, const FigureSeries& f, bool height, const
 
 SteeringSection steering_section(const nlohmann::json& eval, const std::string& path, const std::string& dir,
                                  const std::string& tag) {
-    if (!eval.is_object() || eval.value("schema", "") != "interp.eval/1")
-        fail(path, ": not evaluation results (schema '", eval.is_object() ? eval.value("schema", "") : "", "', expected interp.eval/1)");
+    // A field of another type reads as absent here, so the checks below name it.
+    auto text = [&](const char* key) {
+        return eval.is_object() && eval.contains(key) && eval[key].is_string() ? eval[key].get<std::string>() : "";
+    };
+    if (text("schema") != "interp.eval/1")
+        fail(path, ": not evaluation results (schema '", text("schema"), "', expected interp.eval/1)");
     SteeringSection out;
     out.source = path;
-    out.concept_name = eval.value("concept", "");
+    out.concept_name = text("concept");
     if (out.concept_name != "height" && out.concept_name != "speed")
         fail(path, ": 'concept' must be \"height\" or \"speed\"");
-    const Measure measure{out.concept_name == "height", eval.value("dt_s", 0.05), eval.value("height_threshold_m", 0.0)};
+    const double dt = eval.contains("dt_s") ? json_get_number(eval, "dt_s", path) : 0.05,
+                 threshold = eval.contains("height_threshold_m") ? json_get_number(eval, "height_threshold_m", path) : 0.0;
+    const Measure measure{out.concept_name == "height", dt, threshold};
     const std::vector<Episode> episodes = read_episodes(eval, path, measure.height);
     const std::vector<std::string> methods = in_order_of_appearance(episodes, &Episode::method);
     for (const auto& suite : in_order_of_appearance(episodes, &Episode::suite))
