@@ -43,7 +43,7 @@ int main(int argc, char** argv) {
         double contacts = 0;
         for (const Task& task : suite.tasks) {
             Expert expert(task);
-            Episode e{&task, {}};
+            Episode e{&task, {}, {}};
             run_episode(suite, task, env, 0, [&](const Observation&) { return expert.act(env); },
                         [&](const Observation&, const Action& a) {
                             const mjData* s = env.data();

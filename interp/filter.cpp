@@ -26,7 +26,6 @@ std::string automatic_reason(const Neuron& n, const MatchSettings& match) {
 
 }  // namespace
 
-std::vector<Decision> decisions_load(const std::string& path) { return decisions_read(path); }
 
 void decisions_check_candidates(const std::vector<Decision>& decisions, const std::string& decisions_path,
                                 const Candidates& candidates, const std::string& candidates_path) {

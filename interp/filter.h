@@ -10,9 +10,6 @@
 
 namespace interp {
 
-// decisions_read (interp/neuron-set.h) by its former name, while src/cli/filter.cpp still calls it.
-std::vector<Decision> decisions_load(const std::string& path);
-
 // Throws Error "DECISIONS_PATH: decisions[i]: neuron L:N is not among the candidates in
 // CANDIDATES_PATH" for the first decision on a neuron that is not a candidate.
 void decisions_check_candidates(const std::vector<Decision>& decisions, const std::string& decisions_path,

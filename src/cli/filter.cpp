@@ -47,7 +47,7 @@ void add_filter_command(CLI::App& app) {
     cmd->callback([] {
         const Candidates candidates = candidates_read(o.candidates);
         std::vector<Decision> decisions;
-        if (!o.decisions.empty()) decisions = decisions_load(o.decisions);
+        if (!o.decisions.empty()) decisions = decisions_read(o.decisions);
         o.params.decisions_path = o.decisions;
         const NeuronSet set = filter_candidates(candidates, o.candidates, decisions, o.params);
         neuron_set_write(o.out, set);
