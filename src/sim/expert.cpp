@@ -12,13 +12,12 @@ namespace {
 
 constexpr double kCeilingClearance = 0.27;  // m from the tool centre to the top of the wrist, plus 1 cm
 constexpr double kNear = 0.05;              // m: the "near an object" band where the expert slows
-const mjtByte kObjectGroups[mjNGROUP] = {1, 0, 1, 1, 1, 1};  // rays skip the arm (group 1)
 
 // Height of the first surface above (x, y, z), or +inf; `exclude` is a body rays pass through.
 double ceiling_above(const Env& env, double x, double y, double z, int exclude) {
     mjtNum from[3] = {x, y, z}, up[3] = {0, 0, 1};
     int geom = -1;
-    mjtNum d = mj_ray(env.scene().model(), env.data(), from, up, kObjectGroups, 1, exclude, &geom);
+    mjtNum d = mj_ray(env.scene().model(), env.data(), from, up, kRayGroupsWithoutArm, 1, exclude, &geom);
     return d < 0 ? INFINITY : z + d;
 }
 
@@ -40,7 +39,7 @@ std::array<double, 3> drop_point(const Env& env, int c, double r, int held) {
             for (const auto& o : offsets) {
                 mjtNum from[3] = {x + o[0], y + o[1], 0.30}, down[3] = {0, 0, -1};
                 int geom = -1;
-                mjtNum d = mj_ray(m, env.data(), from, down, kObjectGroups, 1, held, &geom);
+                mjtNum d = mj_ray(m, env.data(), from, down, kRayGroupsWithoutArm, 1, held, &geom);
                 if (d < 0 || m->geom_bodyid[geom] != c || 0.30 - d > box.lo[2] + 0.03) {
                     open = false;
                     break;

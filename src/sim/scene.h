@@ -14,6 +14,9 @@
 namespace interp::sim {
 
 inline constexpr int kArmJoints = 7;
+// Geom groups for mj_ray that see everything but the arm (robot.xml puts the arm's geoms in
+// group 1): rays cast to find objects, supports and ceilings pass through the arm.
+inline constexpr mjtByte kRayGroupsWithoutArm[mjNGROUP] = {1, 0, 1, 1, 1, 1};
 
 // A named body the tasks talk about: a movable object (free joint), a drawer (slide joint) or a
 // fixed fixture (no joint).

@@ -199,10 +199,6 @@ bool task_success(const Task& task, const Env& env) {
     return std::all_of(task.goal.begin(), task.goal.end(), [&](const Predicate& p) { return predicate_holds(p, env); });
 }
 
-// Geom groups a layout ray may land on: all but the arm's (group 1), which at the start posture
-// hangs below the rays' origin and would otherwise catch objects laid out under the hand.
-const mjtByte kSupportGroups[mjNGROUP] = {1, 0, 1, 1, 1, 1};
-
 void task_reset(const Task& task, const Suite& suite, Env& env, uint64_t seed) {
     const Scene& scene = env.scene();
     std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull ^ name_hash(task.name));
@@ -228,7 +224,9 @@ void task_reset(const Task& task, const Suite& suite, Env& env, uint64_t seed) {
             mjtNum from[3] = {x, y, 0.30}, down[3] = {0, 0, -1};
             int geom = -1;
             env.place(body, x, y, yaw, -10.0);  // out of its own ray's way
-            mjtNum distance = mj_ray(m, env.data(), from, down, kSupportGroups, 1, body.body, &geom);
+            // Not the arm: at the start posture it hangs below the ray's origin and would catch
+            // an object laid out under the hand.
+            mjtNum distance = mj_ray(m, env.data(), from, down, kRayGroupsWithoutArm, 1, body.body, &geom);
             env.place(body, x, y, yaw, distance < 0 ? 0.0 : 0.30 - distance);
             if (geom >= 0) supports.emplace_back(body.body, m->geom_bodyid[geom]);
         }
