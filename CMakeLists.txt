@@ -127,6 +127,18 @@ add_library(interp_policy STATIC
   src/policy/network-file.cpp)
 target_link_libraries(interp_policy PUBLIC interp_core interp_model PRIVATE ${BLAS_LIBRARIES} Threads::Threads)
 
+# src/vla: the embedded vision-free VLA on top of the policy network: the observation encoding,
+# the action grammar, the prompt layout, demonstrations, training and the acting policy (policy,
+# sim, neurons).
+add_library(interp_vla STATIC
+  src/vla/observation.cpp
+  src/vla/grammar.cpp
+  src/vla/prompt.cpp
+  src/vla/policy.cpp
+  src/vla/demos.cpp
+  src/vla/train.cpp)
+target_link_libraries(interp_vla PUBLIC interp_policy interp_sim interp_neurons PRIVATE Threads::Threads)
+
 # ui/: the Dear ImGui workbench (core, interp, embeddings). Dear ImGui 1.86 from libimgui-dev, whose
 # static library carries the GLFW, OpenGL2 and OpenGL3 backends; OSMesa before GL on the link line
 # so that the headless renderer's GL calls reach OSMesa.
@@ -158,8 +170,9 @@ add_executable(interp
   src/cli/forward.cpp
   src/cli/report.cpp
   src/cli/sim.cpp
+  src/cli/train-policy.cpp
   src/cli/ui.cpp)
-target_link_libraries(interp PRIVATE interp_neurons interp_reports interp_sim interp_ui CLI11::CLI11)
+target_link_libraries(interp PRIVATE interp_neurons interp_reports interp_sim interp_vla interp_ui CLI11::CLI11)
 
 add_subdirectory(bench)
 

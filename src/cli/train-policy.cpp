@@ -1,0 +1,1 @@
+// interp train-policy: being written (issue #13).

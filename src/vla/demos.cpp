@@ -1,0 +1,1 @@
+// src/vla/demos.cpp: being written (issue #13).

@@ -1,0 +1,1 @@
+// src/vla/policy.cpp: being written (issue #13).

@@ -1,0 +1,1 @@
+// src/vla/train.cpp: being written (issue #13).
