@@ -202,11 +202,17 @@ struct Pass {
         : ck(ck), c(ck.config()), st(st), threads(threads), T(T), p0(st.position) {
         const int64_t d = c.d_model, sizes[] = {d, d, d, qdim, qdim, kvdim, kvdim, c.d_ff, c.d_ff};
         float** parts[] = {&x, &h, &out, &q, &attn, &k, &v, &gate, &up};
-        int64_t total = 0;
-        for (int64_t size : sizes) total += T * size;
+        // Every part starts on a 64-byte boundary. Eigen's vectorised loops do an unaligned head
+        // in scalar code (std::exp, not its packet exp, in the activation), so otherwise the
+        // results would depend on where the heap put the buffer: they differed between threads.
+        constexpr int64_t kAlign = 64 / sizeof(float);
+        auto aligned = [](int64_t n) { return (n + kAlign - 1) / kAlign * kAlign; };
+        int64_t total = kAlign;
+        for (int64_t size : sizes) total += aligned(T * size);
         if (static_cast<int64_t>(st.scratch.size()) < total) st.scratch.resize(total);
         float* next = st.scratch.data();
-        for (int i = 0; i < 9; ++i) *parts[i] = std::exchange(next, next + T * sizes[i]);
+        next += (kAlign - reinterpret_cast<uintptr_t>(next) / sizeof(float) % kAlign) % kAlign;
+        for (int i = 0; i < 9; ++i) *parts[i] = std::exchange(next, next + aligned(T * sizes[i]));
     }
 
     void norm(const WeightView& weight, const float* in, int64_t rows, float* result) const {
