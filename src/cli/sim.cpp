@@ -1,7 +1,11 @@
-// interp sim: run the MuJoCo task suites (src/sim) with the scripted expert or a random policy;
-// print per-task success, episode length and tool height and speed (sim/rollout.h evaluates),
-// write camera frames, or record demonstrations for training. Parsing and printing only.
+// interp sim: run the MuJoCo task suites (src/sim) with the scripted expert, a random policy or a
+// learned policy folder (src/vla/policy.h, optionally steered by a neuron set's FFN hook); print
+// per-task success, episode length and tool height and speed (sim/rollout.h evaluates), write
+// camera frames, or record demonstrations for training. Episodes run side by side over
+// --threads, each in an Env of its own, gathered in the order of the tasks and seeds, so the
+// results do not depend on the thread count. Parsing and printing only.
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include <nlohmann/json.hpp>
@@ -12,9 +16,12 @@
 #include "core/atomic-file.h"
 #include "core/error.h"
 #include "core/progress.h"
+#include "core/threads.h"
+#include "interp/neuron-hook.h"
 #include "sim/expert.h"
 #include "sim/frames.h"
 #include "sim/rollout.h"
+#include "vla/policy.h"
 
 namespace interp::cli {
 
@@ -22,10 +29,21 @@ namespace {
 
 struct Options {
     std::string suite = "goal", suite_file, task, policy = "expert", frames, record, size = "320x240", view = "front";
+    std::string seeds, set, mode = "replace";
     int64_t seed = 0, episodes = 0, frame_every = 5;
+    int threads = 1;
     bool one_seed = false;  // --seed given
     bool expert = false, json = false, list = false;
     double noise = 0, height_offset = 0;
+    float alpha = 0;
+
+    bool learned() const { return policy != "expert" && policy != "random"; }
+};
+
+// A learned policy and the hook its episodes run with (mode none without --set).
+struct Learned {
+    std::unique_ptr<vla::VlaModel> model;
+    FfnHook hook;
 };
 
 void print_tasks(const sim::Suite& suite) {
@@ -44,13 +62,22 @@ std::vector<int> selected_tasks(const Options& o, const sim::Suite& suite) {
 
 std::vector<uint64_t> selected_seeds(const Options& o, const sim::Suite& suite) {
     if (o.one_seed) return {static_cast<uint64_t>(o.seed)};
+    IndexRange range{0, o.episodes > 0 ? o.episodes : suite.eval_seeds};
+    if (!o.seeds.empty()) range = parse_range("--seeds", o.seeds);
     std::vector<uint64_t> seeds;
-    for (int64_t s = 0; s < (o.episodes > 0 ? o.episodes : suite.eval_seeds); ++s) seeds.push_back(static_cast<uint64_t>(s));
+    for (int64_t s = range.begin; s < range.end; ++s) seeds.push_back(static_cast<uint64_t>(s));
     return seeds;
 }
 
-// A fresh expert or random policy per episode; the expert plans from the env's privileged state.
-sim::PolicyMaker policy_maker(const Options& o, sim::Env& env) {
+// A fresh policy per episode: the learned one with its own KV cache and the hook, the random one
+// from the seed, the expert planning from the env's privileged state.
+sim::PolicyMaker policy_maker(const Options& o, const Learned& learned, sim::Env& env) {
+    if (learned.model)
+        return [&learned](const sim::Task& task, uint64_t) -> sim::Policy {
+            vla::VlaPolicy policy(*learned.model, task.instruction);
+            policy.hook() = learned.hook;
+            return [policy](const sim::Observation& observation) mutable { return policy.act(observation); };
+        };
     if (o.policy == "random")
         return [](const sim::Task&, uint64_t seed) -> sim::Policy {
             return [random = sim::RandomPolicy(seed)](const sim::Observation&) mutable { return random.act(); };
@@ -75,8 +102,17 @@ void add_stats(nlohmann::ordered_json& out, const sim::RolloutStats& s) {
     out["speed_mean"] = s.speed_mean;
 }
 
-void print_json(const Options& o, const sim::Suite& suite, const sim::SuiteEvaluation& e) {
-    nlohmann::ordered_json out = {{"suite", suite.name}, {"policy", o.policy}};
+void print_json(const Options& o, const Learned& learned, const sim::Suite& suite, const std::vector<uint64_t>& seeds,
+                const sim::SuiteEvaluation& e) {
+    nlohmann::ordered_json out = {{"suite", suite.name}, {"policy", o.learned() ? "learned" : o.policy}};
+    if (learned.model) {
+        out["policy_folder"] = std::filesystem::absolute(learned.model->dir()).lexically_normal().string();
+        out["fingerprint"] = learned.model->checkpoint().fingerprint();
+        out["hook"] = nullptr;
+        if (!o.set.empty())
+            out["hook"] = {{"set", o.set}, {"mode", o.mode}, {"alpha", o.alpha}, {"neurons", learned.hook.neurons.size()}};
+    }
+    out["seeds"] = {{"first", seeds.front()}, {"last", seeds.back()}, {"count", seeds.size()}};
     add_stats(out, e.stats);
     out["tasks"] = nlohmann::ordered_json::array();
     for (const sim::TaskEvaluation& t : e.tasks) {
@@ -105,45 +141,105 @@ void print_table(const Options& o, const sim::Suite& suite, const sim::SuiteEval
                 suite.max_steps, s.height_mean, s.height_max);
 }
 
-void run(const Options& o) {
-    if (o.policy != "expert" && o.policy != "random") usage_fail("--policy", "'", o.policy, "': expected expert or random");
+// Bad usage, found before anything loads.
+void check_usage(const Options& o) {
+    if (o.learned() && !std::filesystem::is_directory(o.policy))
+        usage_fail("--policy", "'", o.policy, "': expected expert, random or a policy folder");
     if (o.expert && o.policy != "expert") usage_fail("--expert", "contradicts --policy ", o.policy);
+    if (!o.set.empty() && !o.learned()) usage_fail("--set", "steers a learned policy: give --policy DIR");
+}
+
+// The policy folder, checked against the suite, and the neuron set's hook.
+Learned learned_policy(const Options& o, const sim::Suite& suite) {
+    Learned learned;
+    if (!o.learned()) return learned;
+    learned.model = std::make_unique<vla::VlaModel>(o.policy);
+    learned.model->check_suite(suite);
+    if (!o.set.empty())
+        learned.hook = ffn_hook_from_set(neuron_set_read(o.set), o.set, learned.model->checkpoint(), *hook_mode_from_name(o.mode),
+                                         o.alpha);
+    return learned;
+}
+
+// What the episodes leave beside their results: camera frames (one episode) and demonstrations.
+struct EpisodeOutputs {
+    std::vector<sim::Image> frames;
+    std::string demos;
+};
+
+// Every (task, seed) episode, spread over --threads, each in an Env of its own; the episodes and
+// their demonstrations are gathered in the order of the tasks, then the seeds.
+sim::SuiteEvaluation run_episodes(const Options& o, const Learned& learned, const sim::Suite& suite, const std::vector<int>& tasks,
+                                  const std::vector<uint64_t>& seeds, sim::Camera* camera, EpisodeOutputs& outputs) {
+    const int64_t n_seeds = static_cast<int64_t>(seeds.size()), n = static_cast<int64_t>(tasks.size()) * n_seeds;
+    std::vector<sim::EpisodeResult> episodes(n);
+    std::vector<std::string> demos(n);
+    Progress progress(cat("sim ", suite.name), n, "episodes", 1.0, camera != nullptr);
+    parallel_for(n, 1, camera ? 1 : o.threads, [&](int64_t begin, int64_t end) {
+        for (int64_t j = begin; j < end; ++j) {
+            sim::Env env(*suite.scene);
+            auto on_step = [&](const sim::Task& task, uint64_t seed, const sim::Observation& observation, const sim::Action& action) {
+                if (camera && observation.step % o.frame_every == 0) outputs.frames.push_back(camera->render(env, o.view));
+                if (!o.record.empty()) demos[j] += sim::demonstration_line(suite, task, seed, observation, action);
+            };
+            auto on_end = [&](const sim::Task&, uint64_t, const sim::EpisodeResult&) {
+                if (camera) outputs.frames.push_back(camera->render(env, o.view));
+                progress.advance();
+            };
+            sim::SuiteEvaluation one = sim::evaluate_suite(suite, env, {tasks[j / n_seeds]}, {seeds[j % n_seeds]},
+                                                           policy_maker(o, learned, env), on_step, on_end);
+            episodes[j] = std::move(one.tasks.front().episodes.front());
+        }
+    });
+    progress.finish();
+    for (std::string& d : demos) outputs.demos += d;
+
+    sim::SuiteEvaluation evaluation;
+    std::vector<const sim::EpisodeResult*> every;
+    for (size_t t = 0; t < tasks.size(); ++t) {
+        sim::TaskEvaluation& te = evaluation.tasks.emplace_back();
+        te.task = tasks[t];
+        te.episodes.assign(std::make_move_iterator(episodes.begin() + t * n_seeds),
+                           std::make_move_iterator(episodes.begin() + (t + 1) * n_seeds));
+    }
+    for (sim::TaskEvaluation& te : evaluation.tasks) {
+        std::vector<const sim::EpisodeResult*> mine;
+        for (const sim::EpisodeResult& e : te.episodes) mine.push_back(&e);
+        te.stats = sim::rollout_stats(mine);
+        every.insert(every.end(), mine.begin(), mine.end());
+    }
+    evaluation.stats = sim::rollout_stats(every);
+    return evaluation;
+}
+
+void run(const Options& o) {
+    check_usage(o);
     const Size size = parse_size("--size", o.size);
     sim::Suite suite = o.suite_file.empty() ? sim::Suite::named(o.suite) : sim::Suite::load(o.suite_file);
     if (o.list) return print_tasks(suite);
     const std::vector<int> tasks = selected_tasks(o, suite);
     const std::vector<uint64_t> seeds = selected_seeds(o, suite);
     if (!o.frames.empty() && tasks.size() * seeds.size() != 1) usage_fail("--frames", "records one episode: give --task and --seed");
+    const Learned learned = learned_policy(o, suite);
 
-    sim::Env env(*suite.scene);
     std::unique_ptr<sim::Camera> camera;
     if (!o.frames.empty()) camera = std::make_unique<sim::Camera>(*suite.scene, size.width, size.height);
-    std::vector<sim::Image> frames;
-    std::string demos;
-    Progress progress(cat("sim ", suite.name), tasks.size() * seeds.size(), "episodes", 1.0, !o.frames.empty());
-    auto on_step = [&](const sim::Task& task, uint64_t seed, const sim::Observation& observation, const sim::Action& action) {
-        if (camera && observation.step % o.frame_every == 0) frames.push_back(camera->render(env, o.view));
-        if (!o.record.empty()) demos += sim::demonstration_line(suite, task, seed, observation, action);
-    };
-    auto on_end = [&](const sim::Task&, uint64_t, const sim::EpisodeResult&) {
-        if (camera) frames.push_back(camera->render(env, o.view));
-        progress.advance();
-    };
-    const sim::SuiteEvaluation evaluation = sim::evaluate_suite(suite, env, tasks, seeds, policy_maker(o, env), on_step, on_end);
-    progress.finish();
-    if (camera) sim::frames_write(o.frames, frames);
-    if (!o.record.empty()) write_file_atomic(o.record, demos);
+    EpisodeOutputs outputs;
+    const sim::SuiteEvaluation evaluation = run_episodes(o, learned, suite, tasks, seeds, camera.get(), outputs);
+    if (camera) sim::frames_write(o.frames, outputs.frames);
+    if (!o.record.empty()) write_file_atomic(o.record, outputs.demos);
 
-    if (o.json) return print_json(o, suite, evaluation);
+    if (o.json) return print_json(o, learned, suite, seeds, evaluation);
     print_table(o, suite, evaluation);
-    if (!o.frames.empty()) std::printf("wrote %zu frames and contact_sheet.png to %s\n", frames.size(), o.frames.c_str());
+    if (!o.frames.empty()) std::printf("wrote %zu frames and contact_sheet.png to %s\n", outputs.frames.size(), o.frames.c_str());
     if (!o.record.empty()) std::printf("wrote demonstrations to %s\n", o.record.c_str());
 }
 
 }  // namespace
 
 void add_sim_command(CLI::App& app) {
-    auto* cmd = app.add_subcommand("sim", "Run the MuJoCo task suites (spatial, object, goal, long) with the scripted expert or a random policy");
+    auto* cmd = app.add_subcommand("sim", "Run the MuJoCo task suites (spatial, object, goal, long) with the scripted expert, a random "
+                                          "policy or a learned policy folder");
     static Options o;
     cmd->add_option("--suite", o.suite, "Suite: spatial, object, goal or long")->capture_default_str();
     cmd->add_option("--suite-file", o.suite_file, "A suite file of your own (interp.suite/1, see src/sim/suite.h)");
@@ -151,11 +247,20 @@ void add_sim_command(CLI::App& app) {
     auto* seed = cmd->add_option("--seed", o.seed, "One episode from this seed (default: the suite's evaluation seeds)")
                      ->check(CLI::NonNegativeNumber)
                      ->each([](const std::string&) { o.one_seed = true; });
-    cmd->add_option("--episodes", o.episodes, "Episodes per task: seeds 0..N-1 (default: the suite's eval_seeds, 50)")
-        ->check(CLI::PositiveNumber)
-        ->excludes(seed);
+    auto* episodes = cmd->add_option("--episodes", o.episodes, "Episodes per task: seeds 0..N-1 (default: the suite's eval_seeds, 50)")
+                         ->check(CLI::PositiveNumber)
+                         ->excludes(seed);
+    cmd->add_option("--seeds", o.seeds, "Episodes from the seeds A-B (inclusive) or one seed A")->excludes(seed)->excludes(episodes);
     cmd->add_flag("--expert", o.expert, "Act with the scripted expert (the default policy)");
-    cmd->add_option("--policy", o.policy, "expert or random")->capture_default_str();
+    cmd->add_option("--policy", o.policy, "expert, random, or a policy folder (interp train-policy writes one)")->capture_default_str();
+    cmd->add_option("--set", o.set, "Neuron set (interp.neuron_set/1) whose FFN hook steers the learned policy");
+    cmd->add_option("--mode", o.mode, "What the hook does to each neuron's activation m: replace (m = alpha), add, scale")
+        ->check(CLI::IsMember({"replace", "add", "scale"}))
+        ->capture_default_str();
+    cmd->add_option("--alpha", o.alpha, "The hook's coefficient, the same for every neuron of the set")->capture_default_str();
+    cmd->add_option("--threads", o.threads, "Episodes run side by side (the results do not depend on it)")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
     cmd->add_option("--noise", o.noise, "Std of Gaussian noise on the expert's moves (m per step)");
     cmd->add_option("--height-offset", o.height_offset, "Carry objects this much higher than the expert would (m)");
     cmd->add_flag("--json", o.json, "Print the results as JSON");
@@ -171,7 +276,9 @@ void add_sim_command(CLI::App& app) {
         "  interp sim --suite long --expert --json                     # every task, the 50 evaluation seeds\n"
         "  interp sim --suite goal --task 3 --seed 7 --frames frames/  # PNG frames and contact_sheet.png\n"
         "  interp sim --suite spatial --height-offset 0.15            # the expert flying 15 cm too high\n"
-        "  interp sim --suite object --episodes 20 --noise 0.002 --record demos.jsonl\n");
+        "  interp sim --suite object --episodes 20 --noise 0.002 --record demos.jsonl\n"
+        "  interp sim --suite goal --policy models/minivla --seeds 0-49 --threads 2 --json\n"
+        "  interp sim --suite goal --policy models/minivla --set up.json --mode replace --alpha 10\n");
     cmd->callback([] { run(o); });
 }
 

@@ -1,1 +1,181 @@
-// src/vla/policy.cpp: being written (issue #13).
+// The acting policy: a policy folder loaded once, then one control step per act() (policy.h).
+#include "vla/policy.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include "core/error.h"
+#include "core/json-file.h"
+#include "core/safetensors.h"
+#include "policy/ops.h"
+
+namespace fs = std::filesystem;
+
+namespace interp::vla {
+
+namespace {
+
+constexpr const char* kSchema = "interp.policy/1";
+
+// A projector tensor, as f32, from whichever file of the checkpoint holds it.
+struct ProjectorTensor {
+    std::vector<int64_t> shape;
+    std::vector<float> values;
+};
+
+ProjectorTensor projector_tensor(const Checkpoint& ck, const std::string& name) {
+    for (const ShardInfo& shard : ck.shards()) {
+        const SafetensorsFile file(shard.path);
+        const TensorInfo* t = file.find(name);
+        if (!t) continue;
+        if (!dtype_is_float_weight(t->dtype))
+            fail(shard.path, ": tensor '", name, "': dtype ", dtype_name(t->dtype), ", expected F32, F16 or BF16");
+        ProjectorTensor out{t->shape, std::vector<float>(t->numel())};
+        convert_to_f32(t->dtype, file.data(*t), out.values.data(), out.values.size());
+        return out;
+    }
+    const std::string where = ck.sharded() ? (fs::path(ck.dir()) / "model.safetensors.index.json").string()
+                                           : ck.shards().front().path;
+    fail(where, ": no tensor '", name, "': a policy folder holds its observation projector (projector.fc1/fc2) beside the "
+                "LLaMA tensors");
+}
+
+const nlohmann::json& policy_entry(const nlohmann::json& policy, const char* key, const std::string& where) {
+    const auto it = policy.find(key);
+    if (it == policy.end())
+        fail(where, ": interp_policy has no \"", key, "\" (a policy folder written by interp train-policy has one)");
+    return *it;
+}
+
+// softmax(logits[ids]) in double.
+std::vector<double> softmax_over(const float* logits, const std::vector<int64_t>& ids) {
+    double top = -INFINITY, sum = 0;
+    for (int64_t id : ids) top = std::max(top, double(logits[id]));
+    std::vector<double> p(ids.size());
+    for (size_t i = 0; i < ids.size(); ++i) sum += p[i] = std::exp(double(logits[ids[i]]) - top);
+    for (double& v : p) v /= sum;
+    return p;
+}
+
+}  // namespace
+
+struct VlaModel::Impl {
+    std::string dir, config_path;
+    Checkpoint ck;
+    Engine engine;
+    Grammar grammar;
+    ObservationLayout layout;
+    PhraseTokens phrase;
+    int64_t hidden = 0;
+    ProjectorTensor fc1_w, fc1_b, fc2_w, fc2_b;
+
+    explicit Impl(const std::string& folder)
+        : dir(folder), config_path((fs::path(folder) / "config.json").string()), ck(folder), engine(ck, 1) {
+        const nlohmann::json& raw = ck.config().raw;
+        const auto policy = raw.find("interp_policy");
+        if (policy == raw.end() || !policy->is_object())
+            fail(config_path, ": no \"interp_policy\" object: not a policy folder (interp train-policy writes one)");
+        if (json_get_string(*policy, "schema", config_path + ": interp_policy") != kSchema)
+            fail(config_path, ": interp_policy.schema '", (*policy)["schema"].get<std::string>(), "', expected '", kSchema, "'");
+        const nlohmann::json& projector = policy_entry(*policy, "projector", config_path);
+        layout = ObservationLayout::from_json(policy_entry(*policy, "observation", config_path),
+                                              config_path + ": interp_policy.observation");
+        grammar = Grammar::from_json(policy_entry(*policy, "grammar", config_path), config_path + ": interp_policy.grammar");
+        if (!ck.tokenizer().available()) fail(dir, ": no tokenizer.model (the policy's words need it)");
+        phrase = phrase_tokens(ck.tokenizer(), grammar, (fs::path(dir) / "tokenizer.model").string());
+        load_projector(projector);
+    }
+
+    void load_projector(const nlohmann::json& projector) {
+        const std::string where = config_path + ": interp_policy.projector";
+        const int64_t prefix = json_get_int(projector, "prefix_vectors", where);
+        const int64_t input = json_get_int(projector, "input_size", where);
+        hidden = json_get_int(projector, "hidden_size", where);
+        if (json_get_string(projector, "activation", where) != "gelu") fail(where, ": activation must be \"gelu\"");
+        if (prefix != layout.slots)
+            fail(where, ": prefix_vectors ", prefix, ", but the observation layout has ", layout.slots, " slots");
+        if (input != layout.dim())
+            fail(where, ": input_size ", input, ", but the observation layout's vectors have ", layout.dim(), " values");
+        const int64_t d = ck.config().d_model;
+        auto load = [&](const std::string& name, std::vector<int64_t> shape) {
+            ProjectorTensor t = projector_tensor(ck, name);
+            if (t.shape != shape)
+                fail(ck.shards().front().path, ": tensor '", name, "': shape ", shape_string(t.shape), ", but config.json implies ",
+                     shape_string(shape));
+            return t;
+        };
+        fc1_w = load("projector.fc1.weight", {hidden, input});
+        fc1_b = load("projector.fc1.bias", {hidden});
+        fc2_w = load("projector.fc2.weight", {d, hidden});
+        fc2_b = load("projector.fc2.bias", {d});
+    }
+};
+
+VlaModel::VlaModel(const std::string& dir) : impl_(std::make_unique<Impl>(dir)) {}
+VlaModel::~VlaModel() = default;
+
+const std::string& VlaModel::dir() const { return impl_->dir; }
+const Checkpoint& VlaModel::checkpoint() const { return impl_->ck; }
+const Engine& VlaModel::engine() const { return impl_->engine; }
+const Grammar& VlaModel::grammar() const { return impl_->grammar; }
+const ObservationLayout& VlaModel::layout() const { return impl_->layout; }
+const PhraseTokens& VlaModel::phrase() const { return impl_->phrase; }
+
+void VlaModel::check_suite(const sim::Suite& suite) const {
+    layout_check(impl_->layout, *suite.scene, impl_->config_path);
+    const int64_t words = static_cast<int64_t>(impl_->grammar.slots.size());
+    for (const sim::Task& task : suite.tasks) {
+        const int64_t positions = step_length(impl_->layout.slots,
+                                              static_cast<int64_t>(instruction_tokens(impl_->ck.tokenizer(), task.instruction).size()),
+                                              words);
+        if (positions > impl_->ck.config().max_positions)
+            fail(impl_->config_path, ": task '", task.name, "' of suite ", suite.name, " needs ", positions,
+                 " positions a step, more than max_position_embeddings = ", impl_->ck.config().max_positions);
+    }
+}
+
+void VlaModel::project(const float* observation, float* out) const {
+    const Impl& m = *impl_;
+    const int64_t n = m.layout.slots, hidden = m.hidden, d = m.ck.config().d_model;
+    std::vector<float> pre(n * hidden), activated(n * hidden);
+    policy::linear_forward<float>(pre.data(), observation, m.fc1_w.values.data(), m.fc1_b.values.data(), n, m.layout.dim(), hidden);
+    policy::gelu_forward<float>(activated.data(), pre.data(), n * hidden);
+    policy::linear_forward<float>(out, activated.data(), m.fc2_w.values.data(), m.fc2_b.values.data(), n, hidden, d);
+}
+
+VlaPolicy::VlaPolicy(const VlaModel& model, const std::string& instruction)
+    : model_(model), state_(model.engine().new_state()) {
+    const Engine& engine = model.engine();
+    const int64_t d = model.checkpoint().config().d_model, slots = model.layout().slots;
+    std::vector<int64_t> tail = instruction_tokens(model.checkpoint().tokenizer(), instruction);
+    tail.push_back(model.phrase().separator);
+    rows_ = engine.embed({model.checkpoint().tokenizer().bos_id()});
+    rows_.resize((1 + slots) * d);
+    const std::vector<float> rest = engine.embed(tail);
+    rows_.insert(rows_.end(), rest.begin(), rest.end());
+    observation_.resize(slots * model.layout().dim());
+}
+
+sim::Action VlaPolicy::act(const sim::Observation& observation) {
+    const Engine& engine = model_.engine();
+    const int64_t d = model_.checkpoint().config().d_model;
+    const std::vector<std::vector<int64_t>>& slot_words = model_.phrase().slot_words;
+    encode_observation(model_.layout(), observation, previous_, observation_.data());
+    model_.project(observation_.data(), rows_.data() + d);
+
+    state_.position = 0;
+    std::vector<float> logits = engine.forward_embeddings(state_, rows_, false);
+    probabilities_.resize(slot_words.size());
+    words_.resize(slot_words.size());
+    for (size_t s = 0; s < slot_words.size(); ++s) {
+        probabilities_[s] = softmax_over(logits.data(), slot_words[s]);
+        const size_t best = std::max_element(probabilities_[s].begin(), probabilities_[s].end()) - probabilities_[s].begin();
+        words_[s] = slot_words[s][best];
+        if (s + 1 < slot_words.size()) logits = engine.forward(state_, {words_[s]}, false);
+    }
+    previous_ = action_from_probabilities(model_.grammar(), probabilities_);
+    return previous_;
+}
+
+}  // namespace interp::vla

@@ -110,7 +110,7 @@ TEST_CASE("cli.sim: unknown suites and tasks, and malformed suite files, get one
 TEST_CASE("cli.sim: bad usage (a policy, a frame size, --frames over many episodes) exits 2 before any episode runs") {
     auto policy = run_interp("sim --suite goal --policy clever");
     CHECK(policy.status == 2);
-    CHECK(policy.err.rfind("--policy: 'clever': expected expert or random\n", 0) == 0);
+    CHECK(policy.err.rfind("--policy: 'clever': expected expert, random or a policy folder\n", 0) == 0);
     CHECK(policy.out.empty());
     auto both = run_interp("sim --suite goal --expert --policy random");
     CHECK(both.status == 2);

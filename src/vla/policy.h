@@ -1,0 +1,96 @@
+// The embedded VLA acting: a policy folder (policy/network-file.h wrote it; config.json's
+// "interp_policy" holds the projector's shape, the observation layout and the action grammar)
+// run through the engine, one control step at a time.
+//
+// A step (vla/prompt.h's layout): the observation is encoded (vla/observation.h) with the
+// previous action, the projector (Linear - GELU - Linear, the same operations training uses)
+// turns its vectors into the prefix rows after BOS, then the instruction's pieces and the
+// separator; one forward over all of them gives the first slot's logits. Each slot's words are
+// softmaxed over that slot's words only, the most probable word is fed as the next position
+// (through the KV cache; the last slot's word is not fed), and the slots' probabilities become
+// the continuous command (vla/grammar.h). Every step is a new sequence (position 0), and the FFN
+// hook acts on every position of every forward, as the engine's hook does.
+//
+// VlaModel is read-only after load and shared by every episode and thread (MuJoCo's mjModel);
+// VlaPolicy is one episode's run state (KV cache, hook, previous action: mjData).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "model/checkpoint.h"
+#include "model/engine.h"
+#include "sim/env.h"
+#include "sim/suite.h"
+#include "vla/grammar.h"
+#include "vla/observation.h"
+#include "vla/prompt.h"
+
+namespace interp::vla {
+
+class VlaModel {
+public:
+    // Opens a policy folder. Throws Error, one line naming the file and the problem, for a folder
+    // the engine cannot run, a config.json without interp_policy's projector, observation or
+    // grammar, projector tensors that are missing or of the wrong shape, or a tokenizer without a
+    // single piece for each grammar word.
+    explicit VlaModel(const std::string& dir);
+    ~VlaModel();
+    VlaModel(const VlaModel&) = delete;
+    VlaModel& operator=(const VlaModel&) = delete;
+
+    const std::string& dir() const;
+    const Checkpoint& checkpoint() const;
+    const Engine& engine() const;  // one thread: episodes run side by side instead
+    const Grammar& grammar() const;
+    const ObservationLayout& layout() const;
+    const PhraseTokens& phrase() const;
+
+    // Throws Error naming config.json when a scene of `suite` does not fit the observation layout
+    // (an object the model was not trained on, or more objects than its prefix slots). Call once
+    // before the suite's episodes.
+    void check_suite(const sim::Suite& suite) const;
+
+    // The projector: layout().slots encoded vectors of layout().dim() values to as many rows of
+    // d_model, written to `out`.
+    void project(const float* observation, float* out) const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+class VlaPolicy {
+public:
+    // One episode of `instruction` (the task's words, tokenized once). `model` must outlive it.
+    VlaPolicy(const VlaModel& model, const std::string& instruction);
+
+    // One control step: the action the model says for this observation (see the top of the file).
+    sim::Action act(const sim::Observation& observation);
+
+    // The FFN hook of every forward from now on (ffn_hook_from_set makes one; change alpha
+    // freely between steps). Mode none: no hook.
+    FfnHook& hook() { return state_.hook; }
+    const EngineState& state() const { return state_; }  // recorded activations, with hook().record
+
+    // The last step's: per slot, the probability of each of its words (the grammar's order), and
+    // the piece id of the word chosen (fed to the next slot, except the last).
+    const std::vector<std::vector<double>>& probabilities() const { return probabilities_; }
+    const std::vector<int64_t>& words() const { return words_; }
+    // The action of the last step, which the next observation is encoded with (the gripper open
+    // and no motion before the first step).
+    const sim::Action& previous() const { return previous_; }
+
+private:
+    const VlaModel& model_;
+    EngineState state_;
+    std::vector<float> rows_;         // BOS, the prefix rows (refilled each step), instruction, separator
+    std::vector<float> observation_;  // the encoded observation, slots x dim
+    sim::Action previous_;
+    std::vector<std::vector<double>> probabilities_;
+    std::vector<int64_t> words_;
+};
+
+}  // namespace interp::vla

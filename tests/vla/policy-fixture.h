@@ -1,0 +1,28 @@
+// A tiny policy folder for the acting policy's tests, made the way the trainer makes the real one:
+// a SentencePiece vocabulary trained here on the suites' instructions with the grammar's words as
+// whole pieces, a seeded policy::Network<float> with an observation projector, and config.json's
+// interp_policy keys (the observation layout, the grammar, the suites). Options leave out or spoil
+// one thing at a time, for the bad-input cases.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "policy/network.h"
+
+namespace test {
+
+struct TinyPolicyOptions {
+    uint64_t seed = 1000;
+    std::vector<std::string> suites = {"spatial", "object", "goal", "long"};  // the layout covers their scenes
+    bool observation = true, grammar = true;  // write interp_policy.observation / .grammar
+    bool projector_tensors = true;            // false: model.safetensors without projector.*
+    std::string grammar_word;                 // not empty: the z slot's "up" renamed to this in config.json
+};
+
+// Writes the folder and returns the network it holds.
+interp::policy::Network<float> tiny_policy_write(const std::filesystem::path& dir, const TinyPolicyOptions& options = {});
+
+}  // namespace test
