@@ -40,6 +40,7 @@ add_executable(interp_tests
   cli/inspect_test.cpp
   cli/synth_test.cpp
   cli/sim_test.cpp
+  cli/sim-policy_test.cpp
   cli/args_test.cpp
   sim/suite_test.cpp
   sim/env_test.cpp
