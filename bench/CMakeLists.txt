@@ -36,6 +36,6 @@ set_target_properties(bench_train PROPERTIES OUTPUT_NAME train)
 target_include_directories(bench_train PRIVATE ${PROJECT_SOURCE_DIR})
 
 add_executable(bench_policy_step policy_step.cpp)
-target_link_libraries(bench_policy_step PRIVATE interp_model ${BLAS_LIBRARIES})
+target_link_libraries(bench_policy_step PRIVATE interp_vla ${BLAS_LIBRARIES})
 set_target_properties(bench_policy_step PROPERTIES OUTPUT_NAME policy_step)
 target_include_directories(bench_policy_step PRIVATE ${PROJECT_SOURCE_DIR})

@@ -3,11 +3,19 @@
 // over BOS, the observation's prefix vectors, the instruction and a separator, given as input
 // embeddings, then the action phrase's words one at a time through the KV cache, each returning
 // the last position's logits. The floor is the step's FLOPs (every matrix product, attention and
-// lm_head included) at the single-thread sgemm rate measured in the same run. Not a test.
+// lm_head included) at the single-thread sgemm rate measured in the same run.
+//
+// A policy folder (config.json with "interp_policy", as interp train-policy writes) is run as it
+// acts instead: whole closed-loop episodes of a suite on one core, each step's VlaPolicy::act
+// (encoding, projector, forward, phrase) timed beside the simulator's share (sim::Env::step, the
+// success check and the next observation), and the whole episodes' control steps per second.
+// Budget (issue #13): act <= 2 ms, whole episodes >= 200 steps/s per core. Not a test.
 //
 //   build/bench/policy_step [MODEL_DIR ...] [--prefix K] [--instruction N] [--words N] [--repeats R]
+//                           [--suite S] [--episodes N]
 //   (default models: synthetic 4 layers x d_model 128 x d_ff 512, 4 heads, 1024 pieces, written as
-//    f32 and bf16 under build/bench-models/)
+//    f32 and bf16 under build/bench-models/; --suite, default goal, and --episodes, default 1 per
+//    task, for policy folders)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -19,8 +27,12 @@
 #include <cblas.h>
 
 #include "bench/median.h"
+#include "core/error.h"
 #include "model/engine.h"
 #include "model/synth.h"
+#include "policy/network-file.h"
+#include "sim/rollout.h"
+#include "vla/policy.h"
 
 using namespace interp;
 
@@ -65,12 +77,63 @@ double median(std::vector<double> v) {
     return v[v.size() / 2];
 }
 
+double percentile_95(std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[std::min(v.size() - 1, v.size() * 95 / 100)];
+}
+
+using Clock = std::chrono::steady_clock;
+double seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+// Whole episodes of `suite` with the policy folder's model on this thread: `episodes` of them,
+// task after task (seed k for the task's k-th), every step timed.
+void time_policy_folder(const std::string& dir, const std::string& suite_name, int episodes) {
+    const vla::VlaModel model(dir);
+    const sim::Suite suite = sim::Suite::named(suite_name);
+    model.check_suite(suite);
+    sim::Env env(*suite.scene);
+    std::vector<double> act_s, sim_s;
+    double wall = 0;
+    int64_t steps = 0, successes = 0;
+    for (int e = 0; e < episodes; ++e) {
+        const sim::Task& task = suite.tasks[e % suite.tasks.size()];
+        vla::VlaPolicy policy(model, task.instruction);
+        // The simulator's share of a step: from the action's return to the next call for one.
+        Clock::time_point acted{};
+        auto timed = [&](const sim::Observation& observation) {
+            const auto start = Clock::now();
+            if (acted != Clock::time_point{}) sim_s.push_back(seconds(acted, start));
+            const sim::Action action = policy.act(observation);
+            acted = Clock::now();
+            act_s.push_back(seconds(start, acted));
+            return action;
+        };
+        const auto start = Clock::now();
+        const sim::EpisodeResult result = sim::run_episode(suite, task, env, static_cast<uint64_t>(e / suite.tasks.size()), timed);
+        const auto end = Clock::now();
+        sim_s.push_back(seconds(acted, end));
+        wall += seconds(start, end);
+        steps += result.steps();
+        successes += result.success;
+    }
+    const double act_ms = median(act_s) * 1e3, rate = double(steps) / wall;
+    std::printf("%-22s %-8s %8d %8lld %9.3f %9.3f %9.4f %10.1f %8s %8s  (%lld successes)\n",
+                std::filesystem::path(dir).filename().c_str(), suite.name.c_str(), episodes, static_cast<long long>(steps), act_ms,
+                percentile_95(act_s) * 1e3, median(sim_s) * 1e3, rate, act_ms <= 2.0 ? "<= 2 ms" : "OVER",
+                rate >= 200 ? ">= 200/s" : "UNDER", static_cast<long long>(successes));
+}
+
+bool is_policy_folder(const std::string& dir) {
+    return std::filesystem::exists(std::filesystem::path(dir) / "config.json") && !policy::network_policy_config(dir).empty();
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
     StepShape shape;
-    int repeats = 301;
-    std::vector<std::string> dirs;
+    int repeats = 301, episodes = 0;
+    std::string suite = "goal";
+    std::vector<std::string> dirs, policies;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         auto value = [&] {
@@ -84,7 +147,25 @@ int main(int argc, char** argv) {
         else if (a == "--instruction") shape.instruction = value();
         else if (a == "--words") shape.words = value();
         else if (a == "--repeats") repeats = static_cast<int>(value());
-        else dirs.push_back(a);
+        else if (a == "--episodes") episodes = static_cast<int>(value());
+        else if (a == "--suite") suite = argv[i + 1 < argc ? ++i : i];
+        else (is_policy_folder(a) ? policies : dirs).push_back(a);
+    }
+    if (!policies.empty()) {
+        openblas_set_num_threads(1);
+        std::printf("policy folders: whole episodes on 1 thread; act = VlaPolicy::act (encode, projector, forward, phrase), "
+                    "sim = Env::step + success check + observe\n");
+        std::printf("%-22s %-8s %8s %8s %9s %9s %9s %10s %8s %8s\n", "model", "suite", "episodes", "steps", "act ms",
+                    "act p95", "sim ms", "steps/s", "budget", "rate");
+        try {
+            for (const auto& dir : policies)
+                time_policy_folder(dir, suite, episodes > 0 ? episodes : static_cast<int>(sim::Suite::named(suite).tasks.size()));
+        } catch (const Error& e) {
+            std::fprintf(stderr, "policy_step: %s\n", e.what());
+            return 1;
+        }
+        std::printf("(act ms, sim ms: medians over every step; steps/s: control steps over the episodes' whole wall time)\n");
+        if (dirs.empty()) return 0;
     }
     if (dirs.empty())
         dirs = {synthetic("build/bench-models/policy-4x128-f32", DType::F32),

@@ -17,16 +17,6 @@ using test::run_interp;
 
 namespace {
 
-// The tiny folder, written once for the cases that only read it.
-const std::string& tiny_policy() {
-    static test::TempDir dir;
-    static const std::string path = [] {
-        test::tiny_policy_write(dir / "policy");
-        return (dir / "policy").string();
-    }();
-    return path;
-}
-
 // A neuron set of every neuron of layer 1 of the model in `model_dir`, for that model, or with
 // `fingerprint` when it is given (a set made for another model).
 void write_set(const std::string& path, const std::string& model_dir, const std::string& fingerprint = "") {
@@ -47,12 +37,12 @@ void write_set(const std::string& path, const std::string& model_dir, const std:
 }  // namespace
 
 TEST_CASE("cli.sim: --policy DIR runs a learned policy; the JSON names the folder, the seeds and the hook; --threads changes nothing") {
-    const std::string policy = quote(tiny_policy());
+    const std::string policy = quote(test::tiny_policy());
     auto r = run_interp("sim --suite goal --policy " + policy + " --seeds 3-5 --json");
     REQUIRE(r.status == 0);
     const auto j = nlohmann::json::parse(r.out);
     CHECK(j["policy"] == "learned");
-    CHECK(j["policy_folder"] == tiny_policy());
+    CHECK(j["policy_folder"] == test::tiny_policy());
     CHECK(j["fingerprint"].get<std::string>().rfind("xxh3:", 0) == 0);
     CHECK(j["hook"].is_null());
     CHECK(j["seeds"] == nlohmann::json{{"first", 3}, {"last", 5}, {"count", 3}});
@@ -81,8 +71,8 @@ TEST_CASE("cli.sim: --policy DIR runs a learned policy; the JSON names the folde
 TEST_CASE("cli.sim: --set steers the learned policy with the set's hook, recorded in the JSON") {
     test::TempDir dir;
     const std::string set = (dir / "layer1.json").string();
-    write_set(set, tiny_policy());
-    const std::string base = "sim --suite goal --task 2 --policy " + quote(tiny_policy()) + " --seeds 0-1 --json";
+    write_set(set, test::tiny_policy());
+    const std::string base = "sim --suite goal --task 2 --policy " + quote(test::tiny_policy()) + " --seeds 0-1 --json";
     auto plain = run_interp(base);
     auto steered = run_interp(base + " --set " + quote(set) + " --mode replace --alpha 4");
     REQUIRE(plain.status == 0);
@@ -97,7 +87,7 @@ TEST_CASE("cli.sim: --set steers the learned policy with the set's hook, recorde
 
 TEST_CASE("cli.sim: --record and --frames work for a learned policy as for the expert") {
     test::TempDir dir;
-    const std::string policy = quote(tiny_policy());
+    const std::string policy = quote(test::tiny_policy());
     auto r = run_interp("sim --suite goal --task 0 --seed 0 --policy " + policy + " --record " + quote((dir / "d.jsonl").string()));
     REQUIRE(r.status == 0);
     CHECK(test::line_count(test::read_file(dir / "d.jsonl")) == 300);  // the tiny policy never succeeds
@@ -135,22 +125,24 @@ TEST_CASE("cli.sim: a policy folder, suite or neuron set that does not fit is on
     CHECK(c.err.find((dir / "c" / "config.json").string() + ": the observation layout has no object") != std::string::npos);
 
     const std::string other = (dir / "other.json").string();
-    write_set(other, tiny_policy(), "xxh3:0");
-    auto s = run_interp("sim --suite goal --policy " + quote(tiny_policy()) + " --set " + quote(other));
+    write_set(other, test::tiny_policy(), "xxh3:0");
+    auto s = run_interp("sim --suite goal --policy " + quote(test::tiny_policy()) + " --set " + quote(other));
     CHECK(one_line(s));
     CHECK(s.err.rfind("interp: " + other + ": made for another model (fingerprint xxh3:0; ", 0) == 0);
 }
 
 TEST_CASE("cli.sim: --set without a learned policy, a bad --seeds range or --seeds beside --seed is bad usage (exit 2)") {
-    auto set = run_interp("sim --suite goal --set s.json");
-    CHECK(set.status == 2);
-    CHECK(set.err.rfind("--set: steers a learned policy: give --policy DIR\n", 0) == 0);
-    auto range = run_interp("sim --suite goal --seeds 5-2");
-    CHECK(range.status == 2);
-    CHECK(range.err.rfind("--seeds: '5-2' is not A-B (A <= B) or A", 0) == 0);
-    auto both = run_interp("sim --suite goal --seeds 0-4 --seed 2");
-    CHECK(both.status == 2);
-    auto folder = run_interp("sim --suite goal --policy /no/such/folder");
-    CHECK(folder.status == 2);
-    CHECK(folder.err.rfind("--policy: '/no/such/folder': expected expert, random or a policy folder\n", 0) == 0);
+    const std::pair<const char*, const char*> cases[] = {
+        {"--set s.json", "--set: steers a learned policy: give --policy DIR\n"},
+        {"--seeds 5-2", "--seeds: '5-2' is not A-B (A <= B) or A"},
+        {"--seeds 0-4 --seed 2", "--seed excludes --seeds\n"},
+        {"--policy /no/such/folder", "--policy: '/no/such/folder': expected expert, random or a policy folder\n"},
+    };
+    for (const auto& [args, message] : cases) {
+        CAPTURE(args);
+        const auto r = run_interp(std::string("sim --suite goal ") + args);
+        CHECK(r.status == 2);
+        CHECK(r.out.empty());
+        CHECK(r.err.rfind(message, 0) == 0);
+    }
 }

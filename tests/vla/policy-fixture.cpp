@@ -3,6 +3,7 @@
 #include <cstring>
 
 #include "core/safetensors.h"
+#include "helpers.h"
 #include "model/tokenizer.h"
 #include "model/vocab-train.h"
 #include "policy/network-file.h"
@@ -92,6 +93,15 @@ policy::Network<float> tiny_policy_write(const fs::path& dir, const TinyPolicyOp
     fs::remove(tokenizer);
     if (!options.projector_tensors) drop_projector_tensors(dir);
     return network;
+}
+
+const std::string& tiny_policy() {
+    static TempDir dir;
+    static const std::string path = [] {
+        tiny_policy_write(dir / "policy");
+        return (dir / "policy").string();
+    }();
+    return path;
 }
 
 }  // namespace test

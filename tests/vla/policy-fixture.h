@@ -25,4 +25,7 @@ struct TinyPolicyOptions {
 // Writes the folder and returns the network it holds.
 interp::policy::Network<float> tiny_policy_write(const std::filesystem::path& dir, const TinyPolicyOptions& options = {});
 
+// A folder of the default options, written once per run for the cases that only read it.
+const std::string& tiny_policy();
+
 }  // namespace test

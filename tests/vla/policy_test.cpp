@@ -29,16 +29,6 @@ std::vector<double> hand_softmax(const float* logits, const std::vector<int64_t>
     return p;
 }
 
-// The tiny folder, written once for the cases that only read it.
-const std::string& tiny_policy() {
-    static test::TempDir dir;
-    static const std::string path = [] {
-        test::tiny_policy_write(dir / "policy");
-        return (dir / "policy").string();
-    }();
-    return path;
-}
-
 }  // namespace
 
 TEST_CASE("vla policy: each step's action is the training network's logits on the same sequence, read as the grammar says") {
@@ -100,7 +90,7 @@ TEST_CASE("vla policy: each step's action is the training network's logits on th
 }
 
 TEST_CASE("vla policy: the FFN hook acts on every forward of a step and changes the action; without it the action comes back") {
-    const vla::VlaModel model(tiny_policy());
+    const vla::VlaModel model(test::tiny_policy());
     const sim::Suite suite = sim::Suite::named("goal");
     sim::Env env(*suite.scene);
     sim::task_reset(suite.tasks.at(0), suite, env, 0);
@@ -126,7 +116,7 @@ TEST_CASE("vla policy: the FFN hook acts on every forward of a step and changes 
 }
 
 TEST_CASE("vla policy: an episode acts the same on any thread (episodes run side by side in interp sim)") {
-    const vla::VlaModel model(tiny_policy());
+    const vla::VlaModel model(test::tiny_policy());
     const sim::Suite suite = sim::Suite::named("goal");
     auto episode = [&] {
         sim::Env env(*suite.scene);
