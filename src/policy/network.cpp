@@ -54,6 +54,32 @@ std::vector<TensorEntry> network_layout(const NetworkConfig& c) {
 
 namespace {
 
+// A batch's soft targets are whole compressed rows over its positions, with tokens in the
+// vocabulary, finite non-negative masses, and no hard target on the same position.
+void check_soft_targets(const Batch& batch, int64_t rows, int64_t vocab) {
+    if (batch.soft_begin.empty()) {
+        if (!batch.soft_tokens.empty() || !batch.soft_mass.empty())
+            fail("policy batch: soft targets without soft_begin");
+        return;
+    }
+    const auto& begin = batch.soft_begin;
+    if (static_cast<int64_t>(begin.size()) != rows + 1 || begin[0] != 0 ||
+        begin[rows] != static_cast<int64_t>(batch.soft_tokens.size()) || batch.soft_tokens.size() != batch.soft_mass.size())
+        fail("policy batch: soft_begin needs ", rows + 1, " entries from 0 to the ", batch.soft_tokens.size(),
+             " soft tokens (and as many masses)");
+    for (int64_t r = 0; r < rows; ++r) {
+        if (begin[r + 1] < begin[r]) fail("policy batch: soft_begin decreases at position ", r);
+        if (begin[r + 1] > begin[r] && batch.targets[r] != -1)
+            fail("policy batch: position ", r, " has both a target and soft targets");
+    }
+    for (size_t j = 0; j < batch.soft_tokens.size(); ++j) {
+        if (batch.soft_tokens[j] < 0 || batch.soft_tokens[j] >= vocab)
+            fail("policy batch: soft target token ", batch.soft_tokens[j], " outside [0, ", vocab, ")");
+        if (!(batch.soft_mass[j] >= 0) || !std::isfinite(batch.soft_mass[j]))
+            fail("policy batch: soft target mass ", batch.soft_mass[j], " (must be finite and >= 0)");
+    }
+}
+
 // Pointers to every tensor of one flat buffer (the parameters or the gradients).
 template <typename P>
 struct Tensors {
@@ -162,6 +188,12 @@ struct Network<T>::Activations {
     int64_t B = 0, T_ = 0;
     std::vector<int64_t> ids, targets;
     std::vector<float> weights;
+    std::vector<int64_t> soft_begin, soft_tokens;
+    std::vector<float> soft_mass;
+    SoftTargets soft() const {
+        if (soft_begin.empty()) return {};
+        return {soft_begin.data(), soft_tokens.data(), soft_mass.data()};
+    }
     std::vector<T> obs, pre1, hidden1, prefix;  // projector: inputs, fc1 out, GELU out, embeddings
     std::vector<Layer> layers;
     std::vector<T> x_final, rstd_final, h_final, probs;
@@ -267,6 +299,7 @@ double Network<T>::forward(const Batch& batch, int threads) {
              "), not ", batch.observations.size());
     for (float w : batch.weights)
         if (!(w >= 0) || !std::isfinite(w)) fail("policy batch: loss weight ", w, " (weights must be finite and >= 0)");
+    check_soft_targets(batch, rows, c.vocab);
     for (int64_t r = 0; r < rows; ++r) {
         const int64_t t = r % T_, id = batch.tokens[r], target = batch.targets[r];
         const bool slot = t >= 1 && t <= P;
@@ -283,6 +316,9 @@ double Network<T>::forward(const Batch& batch, int threads) {
     a.ids = batch.tokens;
     a.targets = batch.targets;
     a.weights = batch.weights;
+    a.soft_begin = batch.soft_begin;
+    a.soft_tokens = batch.soft_tokens;
+    a.soft_mass = batch.soft_mass;
     const auto W = tensors_in<const T>(params_.data(), tensors_, c);
     const int64_t d = c.d_model, f = c.d_ff, hd = c.head_dim();
     const int64_t qdim = c.n_heads * hd, kvdim = c.n_kv_heads * hd;
@@ -320,7 +356,7 @@ double Network<T>::forward(const Batch& batch, int threads) {
     logits_.resize(rows * c.vocab);
     linear_forward<T>(logits_.data(), a.h_final.data(), W.lm_head, nullptr, rows, d, c.vocab, threads);
     return cross_entropy_forward<T>(a.probs.data(), logits_.data(), a.targets.data(),
-                                    a.weights.empty() ? nullptr : a.weights.data(), rows, c.vocab, threads);
+                                    a.weights.empty() ? nullptr : a.weights.data(), rows, c.vocab, threads, a.soft());
 }
 
 template <typename T>
@@ -336,7 +372,7 @@ void Network<T>::backward(int threads, double dloss) {
 
     zero(a.dlogits);
     cross_entropy_backward<T>(a.dlogits.data(), a.probs.data(), a.targets.data(),
-                              a.weights.empty() ? nullptr : a.weights.data(), rows, c.vocab, dloss, threads);
+                              a.weights.empty() ? nullptr : a.weights.data(), rows, c.vocab, dloss, threads, a.soft());
     zero(a.dh);
     linear_backward<T>(a.dh.data(), G.lm_head, nullptr, a.dlogits.data(), a.h_final.data(), W.lm_head, rows, d, c.vocab,
                        threads);

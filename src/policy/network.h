@@ -59,6 +59,11 @@ struct Batch {
     std::vector<float> observations;  // [B * n_prefix * obs_dim]
     std::vector<int64_t> targets;     // [B*T]: the next token to predict at a position, -1 for none
     std::vector<float> weights;       // [B*T] loss weight of each target; empty: all 1
+    // Target distributions for some positions instead of one token (ops.h SoftTargets): position
+    // r's are soft_tokens / soft_mass [soft_begin[r], soft_begin[r+1]); soft_begin has B*T + 1
+    // entries, or none when no position has any. Such a position's `targets` entry is -1.
+    std::vector<int64_t> soft_begin, soft_tokens;
+    std::vector<float> soft_mass;
 };
 
 template <typename T>

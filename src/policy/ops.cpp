@@ -283,10 +283,10 @@ void residual_backward(T* da, T* db, const T* dout, int64_t n) {
 
 namespace {
 
-double selected_weight(const int64_t* targets, const float* weights, int64_t rows) {
+double selected_weight(const int64_t* targets, const float* weights, int64_t rows, const SoftTargets& soft) {
     double total = 0;
     for (int64_t r = 0; r < rows; ++r)
-        if (targets[r] >= 0) total += weights ? weights[r] : 1.0;
+        if (targets[r] >= 0 || soft.has(r)) total += weights ? weights[r] : 1.0;
     return total;
 }
 
@@ -294,7 +294,7 @@ double selected_weight(const int64_t* targets, const float* weights, int64_t row
 
 template <typename T>
 double cross_entropy_forward(T* probs, const T* logits, const int64_t* targets, const float* weights, int64_t rows,
-                             int64_t V, int threads) {
+                             int64_t V, int threads, const SoftTargets& soft) {
     std::vector<double> row_loss(rows, 0.0);  // summed in row order below, whoever computed them
     parallel_for(rows, kSoftmaxRows, threads, [&](int64_t begin, int64_t end) {
         for (int64_t r = begin; r < end; ++r) {
@@ -305,30 +305,40 @@ double cross_entropy_forward(T* probs, const T* logits, const int64_t* targets, 
             for (int64_t i = 0; i < V; ++i) sum += (p[i] = std::exp(z[i] - m));
             const T inv = static_cast<T>(1.0 / sum);
             for (int64_t i = 0; i < V; ++i) p[i] *= inv;
-            // -log p[target] from the logits, not from the rounded probability.
-            if (targets[r] >= 0)
-                row_loss[r] = (weights ? weights[r] : 1.0) * (std::log(sum) - double(z[targets[r]] - m));
+            // -log p[token] from the logits, not from the rounded probability.
+            const double log_sum = std::log(sum), w = weights ? weights[r] : 1.0;
+            if (targets[r] >= 0) row_loss[r] = w * (log_sum - double(z[targets[r]] - m));
+            if (soft.has(r))
+                for (int64_t j = soft.begin[r]; j < soft.begin[r + 1]; ++j)
+                    row_loss[r] += w * soft.mass[j] * (log_sum - double(z[soft.tokens[j]] - m));
         }
     });
     double loss = 0;
     for (double l : row_loss) loss += l;
-    const double total = selected_weight(targets, weights, rows);
+    const double total = selected_weight(targets, weights, rows, soft);
     return total > 0 ? loss / total : 0.0;
 }
 
 template <typename T>
 void cross_entropy_backward(T* dlogits, const T* probs, const int64_t* targets, const float* weights, int64_t rows,
-                            int64_t V, double dloss, int threads) {
-    const double total = selected_weight(targets, weights, rows);
+                            int64_t V, double dloss, int threads, const SoftTargets& soft) {
+    const double total = selected_weight(targets, weights, rows, soft);
     if (total <= 0) return;
     parallel_for(rows, kSoftmaxRows, threads, [&](int64_t begin, int64_t end) {
         for (int64_t r = begin; r < end; ++r) {
-            if (targets[r] < 0) continue;
-            const T scale = static_cast<T>(dloss * (weights ? weights[r] : 1.0) / total);
+            if (targets[r] < 0 && !soft.has(r)) continue;
+            const double scale = dloss * (weights ? weights[r] : 1.0) / total;
+            double mass = targets[r] >= 0 ? 1.0 : 0.0;
+            if (soft.has(r))
+                for (int64_t j = soft.begin[r]; j < soft.begin[r + 1]; ++j) mass += soft.mass[j];
             const T* p = probs + r * V;
             T* d = dlogits + r * V;
-            for (int64_t i = 0; i < V; ++i) d[i] += scale * p[i];
-            d[targets[r]] -= scale;
+            const T scaled_mass = static_cast<T>(scale * mass);
+            for (int64_t i = 0; i < V; ++i) d[i] += scaled_mass * p[i];
+            if (targets[r] >= 0) d[targets[r]] -= static_cast<T>(scale);
+            if (soft.has(r))
+                for (int64_t j = soft.begin[r]; j < soft.begin[r + 1]; ++j)
+                    d[soft.tokens[j]] -= static_cast<T>(scale * soft.mass[j]);
         }
     });
 }
@@ -354,8 +364,10 @@ void cross_entropy_backward(T* dlogits, const T* probs, const int64_t* targets, 
     template void gelu_backward<T>(T*, const T*, const T*, int64_t);                                             \
     template void residual_forward<T>(T*, const T*, const T*, int64_t);                                          \
     template void residual_backward<T>(T*, T*, const T*, int64_t);                                               \
-    template double cross_entropy_forward<T>(T*, const T*, const int64_t*, const float*, int64_t, int64_t, int); \
-    template void cross_entropy_backward<T>(T*, const T*, const int64_t*, const float*, int64_t, int64_t, double, int);
+    template double cross_entropy_forward<T>(T*, const T*, const int64_t*, const float*, int64_t, int64_t, int,    \
+                                             const SoftTargets&);                                             \
+    template void cross_entropy_backward<T>(T*, const T*, const int64_t*, const float*, int64_t, int64_t, double, int, \
+                                           const SoftTargets&);
 
 INTERP_POLICY_OPS(float)
 INTERP_POLICY_OPS(double)

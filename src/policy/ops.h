@@ -93,15 +93,28 @@ void residual_forward(T* out, const T* a, const T* b, int64_t n);
 template <typename T>
 void residual_backward(T* da, T* db, const T* dout, int64_t n);
 
-// Softmax cross-entropy over selected rows: probs = softmax(logits) row by row; the loss is
-// sum_r w_r * -log probs[r][targets[r]] / sum_r w_r over the rows with targets[r] >= 0, w_r =
-// weights[r] (or 1 when weights is null). Returns 0 when no row is selected. Backward writes
-// dlogits += dloss * w_r / sum w * (probs[r] - onehot(targets[r])) on the selected rows.
+// Soft targets: a target distribution for some rows, as compressed rows: row r's tokens and
+// masses are tokens[begin[r] .. begin[r+1]) and mass[...] (begin has rows + 1 entries). A row
+// with entries must have no hard target (targets[r] == -1). The embedded VLA's action words are
+// trained this way, so that the expected command over a slot's words reproduces the expert's.
+struct SoftTargets {
+    const int64_t* begin = nullptr;
+    const int64_t* tokens = nullptr;
+    const float* mass = nullptr;
+    bool has(int64_t r) const { return begin && begin[r + 1] > begin[r]; }
+};
+
+// Softmax cross-entropy over selected rows: probs = softmax(logits) row by row; a row is selected
+// when it has a hard target (targets[r] >= 0) or soft targets. The loss is sum_r w_r * l_r /
+// sum_r w_r over the selected rows, w_r = weights[r] (or 1 when weights is null), l_r =
+// -log probs[r][targets[r]] for a hard target and -sum_j mass_j log probs[r][token_j] for soft
+// ones. Returns 0 when no row is selected. Backward writes dlogits += dloss * w_r / sum w *
+// (probs[r] * sum_j mass_j - sum_j mass_j onehot(token_j)), a hard target being mass 1.
 template <typename T>
 double cross_entropy_forward(T* probs, const T* logits, const int64_t* targets, const float* weights, int64_t rows,
-                             int64_t V, int threads = 1);
+                             int64_t V, int threads = 1, const SoftTargets& soft = {});
 template <typename T>
 void cross_entropy_backward(T* dlogits, const T* probs, const int64_t* targets, const float* weights, int64_t rows,
-                            int64_t V, double dloss, int threads = 1);
+                            int64_t V, double dloss, int threads = 1, const SoftTargets& soft = {});
 
 }  // namespace interp::policy

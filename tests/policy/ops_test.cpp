@@ -207,3 +207,30 @@ TEST_CASE("policy ops: softmax cross-entropy over selected, weighted rows") {
     const std::vector<int64_t> none(rows, -1);
     CHECK(cross_entropy_forward<double>(probs.data(), logits.data(), none.data(), nullptr, rows, V) == 0.0);
 }
+
+TEST_CASE("policy ops: cross-entropy with soft targets beside hard ones") {
+    // Row 1 has no hard target but a distribution over three tokens; row 3 a distribution whose
+    // masses do not sum to 1 (the general formula); the others hard targets or nothing.
+    const int64_t rows = 4, V = 5;
+    const std::vector<int64_t> targets = {2, -1, -1, -1};
+    const std::vector<float> weights = {1.0f, 3.0f, 7.0f, 0.5f};
+    const std::vector<int64_t> begin = {0, 0, 3, 3, 5}, tokens = {0, 4, 2, 1, 3};
+    const std::vector<float> mass = {0.25f, 0.5f, 0.25f, 0.75f, 0.5f};
+    const SoftTargets soft{begin.data(), tokens.data(), mass.data()};
+    Vec logits = test::random_values(rows * V, 17, 2.0), dlogits, probs(rows * V);
+    auto log_p = [&](int64_t r, int64_t i) {
+        double sum = 0;
+        for (int64_t j = 0; j < V; ++j) sum += std::exp(logits[r * V + j]);
+        return logits[r * V + i] - std::log(sum);
+    };
+    const double want = (1.0 * -log_p(0, 2) + 3.0 * -(0.25 * log_p(1, 0) + 0.5 * log_p(1, 4) + 0.25 * log_p(1, 2)) +
+                         0.5 * -(0.75 * log_p(3, 1) + 0.5 * log_p(3, 3))) /
+                        (1.0 + 3.0 + 0.5);
+    auto forward = [&] {
+        return Vec{cross_entropy_forward<double>(probs.data(), logits.data(), targets.data(), weights.data(), rows, V, 1, soft)};
+    };
+    CHECK(forward()[0] == doctest::Approx(want).epsilon(1e-12));
+    check_op("soft cross-entropy", {{"logits", &logits, &dlogits}}, forward, [&](const Vec& dout) {
+        cross_entropy_backward<double>(dlogits.data(), probs.data(), targets.data(), weights.data(), rows, V, dout[0], 1, soft);
+    });
+}
