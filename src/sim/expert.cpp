@@ -183,6 +183,7 @@ Action Expert::act(const Env& env) {
         from_ = target;
         ++next_;
     }
+    clean_ = a;
     if (params_.noise > 0) {
         std::normal_distribution<double> noise(0.0, params_.noise);
         a.dx += noise(rng_), a.dy += noise(rng_), a.dz += noise(rng_);

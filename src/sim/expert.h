@@ -32,6 +32,9 @@ public:
     Expert(const Task& task, ExpertParams params = {});
     // The next action for the env's current state.
     Action act(const Env& env);
+    // The last action act() returned, before its noise: the label of a noise-injected (DART)
+    // demonstration, whose noisy action is what the env executes.
+    const Action& clean_action() const { return clean_; }
     // Index of the goal predicate being worked on (== goal size once every stage has finished).
     size_t stage() const { return stage_; }
 
@@ -55,6 +58,7 @@ private:
     std::array<double, 3> from_{};
     int dwelt_ = 0, stuck_ = 0, regrasps_ = 0;
     double gripper_ = -1;
+    Action clean_;
     double grasp_offset_ = 0;   // tool centre height above the held object's bottom (m)
 };
 

@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <memory>
 #include <mutex>
-#include <random>
 
 #include "core/error.h"
 #include "core/threads.h"
@@ -31,25 +30,24 @@ struct EpisodeSamples {
 EpisodeSamples run_demo(const sim::Suite& suite, const Episode& e, sim::Env& env, const ObservationLayout& layout,
                         const Grammar& grammar) {
     const sim::Task& task = suite.tasks[static_cast<size_t>(e.task)];
-    sim::Expert expert(task);
-    // The noise stream depends on the episode only, so any thread draws the same numbers.
-    std::mt19937_64 rng(e.seed * 1000003u + static_cast<uint64_t>(e.task) * 7919u + e.suite);
-    std::normal_distribution<double> gauss(0.0, 1.0);
+    // The expert adds the noise itself (it also widens its waypoint tolerance by it); its stream
+    // depends on the episode only, so any thread draws the same numbers.
+    sim::ExpertParams params;
+    params.noise = e.noise;
+    params.seed = e.seed * 1000003u + static_cast<uint64_t>(e.task) * 7919u + e.suite;
+    sim::Expert expert(task, params);
     const int64_t per_sample = layout.slots * layout.dim();
     EpisodeSamples out;
     sim::Action previous;  // no motion, gripper open: what the env did before the first step
     const sim::Policy policy = [&](const sim::Observation& o) {
-        const sim::Action label = expert.act(env);
+        sim::Action executed = expert.act(env);
         out.observations.resize(out.observations.size() + per_sample);
         encode_observation(layout, o, previous, out.observations.data() + out.observations.size() - per_sample);
-        for (const SlotLabel& slot : action_labels(grammar, label))
+        for (const SlotLabel& slot : action_labels(grammar, expert.clean_action()))
             for (double p : slot) out.labels.push_back(static_cast<float>(p));
-        sim::Action executed = label;
-        if (e.noise > 0) {
-            executed.dx = std::clamp(executed.dx + e.noise * gauss(rng), -sim::kMaxStep, sim::kMaxStep);
-            executed.dy = std::clamp(executed.dy + e.noise * gauss(rng), -sim::kMaxStep, sim::kMaxStep);
-            executed.dz = std::clamp(executed.dz + e.noise * gauss(rng), -sim::kMaxStep, sim::kMaxStep);
-        }
+        executed.dx = std::clamp(executed.dx, -sim::kMaxStep, sim::kMaxStep);
+        executed.dy = std::clamp(executed.dy, -sim::kMaxStep, sim::kMaxStep);
+        executed.dz = std::clamp(executed.dz, -sim::kMaxStep, sim::kMaxStep);
         previous = executed;
         ++out.steps;
         return executed;
