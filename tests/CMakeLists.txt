@@ -55,8 +55,10 @@ add_executable(interp_tests
   policy/ops_test.cpp
   policy/network_test.cpp
   policy/optimizer_test.cpp
-  policy/network-file_test.cpp)
-target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports interp_sim interp_ui interp_policy PkgConfig::STB
+  policy/network-file_test.cpp
+  vla/grammar_test.cpp
+  vla/train_test.cpp)
+target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports interp_sim interp_ui interp_policy interp_vla PkgConfig::STB
   doctest::doctest)
 target_include_directories(interp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(interp_tests PRIVATE

@@ -1,0 +1,86 @@
+// Training the embedded VLA end to end at a tiny size: the folder it writes, determinism for a
+// seed (byte-identical weights on one thread, and on two), and the training seeds' guard.
+#include <doctest/doctest.h>
+
+#include "helpers.h"
+#include "model/checkpoint.h"
+#include "policy/network-file.h"
+#include "vla/train.h"
+
+using namespace interp;
+using namespace interp::vla;
+namespace fs = std::filesystem;
+
+namespace {
+
+TrainParams tiny(int threads) {
+    TrainParams p;
+    p.network = minivla_shape();
+    p.network.d_model = 32;
+    p.network.n_layers = 2;
+    p.network.n_heads = 2;
+    p.network.n_kv_heads = 2;
+    p.network.d_ff = 64;
+    p.network.projector_hidden = 32;
+    p.demos.suites = {"goal"};
+    p.demos.episodes_per_task = 1;
+    p.demos.threads = threads;
+    p.vocab_size = 400;
+    p.steps = 40;
+    p.lr = 1e-2;
+    p.batch = 8;
+    p.warmup = 5;
+    p.threads = threads;
+    return p;
+}
+
+}  // namespace
+
+TEST_CASE("vla train: a short training writes a policy folder, the same bytes for a seed on 1 and 2 threads") {
+    test::TempDir tmp;
+    std::vector<TrainProgress> seen;
+    const TrainSummary a = train_policy(tiny(1), (tmp / "a").string(), false, [&](const TrainProgress& p) {
+        if (p.stage == TrainProgress::Stage::training) seen.push_back(p);
+    });
+    train_policy(tiny(1), (tmp / "b").string(), false);
+    train_policy(tiny(2), (tmp / "c").string(), false);
+    for (const char* f : {"model.safetensors", "config.json", "tokenizer.model"}) {
+        CAPTURE(f);
+        CHECK(test::read_file(tmp / "a" / f) == test::read_file(tmp / "b" / f));
+        CHECK(test::read_file(tmp / "a" / f) == test::read_file(tmp / "c" / f));
+    }
+    CHECK(a.episodes == 10);
+    CHECK(a.kept >= 9);
+    CHECK(a.samples > 500);
+    // It learns: the loss of the last reported steps is well under the first's.
+    REQUIRE(seen.size() >= 2);
+    CHECK(seen.back().loss < 0.7 * seen.front().loss);
+
+    // The folder is a LLaMA checkpoint with the projector beside it and the policy's description.
+    const Checkpoint ck((tmp / "a").string());
+    CHECK(ck.forward_refusal().empty());
+    const nlohmann::json policy = policy::network_policy_config((tmp / "a").string());
+    CHECK(policy["observation"]["slots"] == 6);
+    CHECK(policy["grammar"]["slots"].size() == 5);
+    CHECK(policy["suites"] == nlohmann::json::array({"goal"}));
+    for (const char* word : {"up", "down", "left", "right", "forward", "backward", "fast", "slow", "open", "close", "hold"})
+        CHECK_MESSAGE(ck.tokenizer().find_word(word).has_value(), word);
+}
+
+TEST_CASE("vla train: evaluation and reserved seeds are never trained on, and bad parameters are refused") {
+    test::TempDir tmp;
+    TrainParams p = tiny(1);
+    p.demos.first_seed = 999;
+    CHECK(test::error_of([&] { train_policy(p, (tmp / "x").string(), false); }) ==
+          "demonstrations: first seed 999 is below 1000 (seeds 0-49 are for evaluation, 50-999 reserved)");
+    CHECK(!fs::exists(tmp / "x"));
+    p = tiny(1);
+    p.steps = 0;
+    CHECK(test::error_of([&] { train_policy(p, (tmp / "x").string(), false); }) ==
+          "train-policy: steps must be at least 1, not 0");
+    fs::create_directories(tmp / "full");
+    test::write_file(tmp / "full" / "keep.txt", "x");
+    CHECK(test::error_of([&] { train_policy(tiny(1), (tmp / "full").string(), false); })
+              .find("exists and is not empty (use --force to replace it)") != std::string::npos);
+    CHECK(test::read_file(tmp / "full" / "keep.txt") == "x");
+}
