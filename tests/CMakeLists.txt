@@ -40,6 +40,7 @@ add_executable(interp_tests
   cli/inspect_test.cpp
   cli/synth_test.cpp
   cli/sim_test.cpp
+  cli/sim-policy_test.cpp
   cli/args_test.cpp
   sim/suite_test.cpp
   sim/env_test.cpp
@@ -57,7 +58,9 @@ add_executable(interp_tests
   policy/optimizer_test.cpp
   policy/network-file_test.cpp
   vla/grammar_test.cpp
-  vla/train_test.cpp)
+  vla/train_test.cpp
+  vla/policy-fixture.cpp
+  vla/policy_test.cpp)
 target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports interp_sim interp_ui interp_policy interp_vla PkgConfig::STB
   doctest::doctest)
 target_include_directories(interp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
