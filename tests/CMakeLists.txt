@@ -57,6 +57,8 @@ add_executable(interp_tests
   policy/network_test.cpp
   policy/optimizer_test.cpp
   policy/network-file_test.cpp
+  vla/grammar_test.cpp
+  vla/train_test.cpp
   vla/policy-fixture.cpp
   vla/policy_test.cpp)
 target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports interp_sim interp_ui interp_policy interp_vla PkgConfig::STB
