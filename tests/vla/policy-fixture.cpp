@@ -95,6 +95,27 @@ policy::Network<float> tiny_policy_write(const fs::path& dir, const TinyPolicyOp
     return network;
 }
 
+interp::vla::TrainParams tiny_train_params(int threads) {
+    vla::TrainParams p;
+    p.network = vla::minivla_shape();
+    p.network.d_model = 32;
+    p.network.n_layers = 2;
+    p.network.n_heads = 2;
+    p.network.n_kv_heads = 2;
+    p.network.d_ff = 64;
+    p.network.projector_hidden = 32;
+    p.demos.suites = {"goal"};
+    p.demos.episodes_per_task = 1;
+    p.demos.threads = threads;
+    p.vocab_size = 400;
+    p.steps = 40;
+    p.lr = 1e-2;
+    p.batch = 8;
+    p.warmup = 5;
+    p.threads = threads;
+    return p;
+}
+
 const std::string& tiny_policy() {
     static TempDir dir;
     static const std::string path = [] {

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "policy/network.h"
+#include "vla/train.h"
 
 namespace test {
 
@@ -27,5 +28,9 @@ interp::policy::Network<float> tiny_policy_write(const std::filesystem::path& di
 
 // A folder of the default options, written once per run for the cases that only read it.
 const std::string& tiny_policy();
+
+// A training of minivla's layout at a tiny size (2 layers, d_model 32, d_ff 64) on the goal
+// suite, one demonstration per task, 40 steps of 8 samples: a second or so.
+interp::vla::TrainParams tiny_train_params(int threads);
 
 }  // namespace test

@@ -144,6 +144,32 @@ TEST_CASE("vla policy: an episode acts the same on any thread (episodes run side
     CHECK(again == here);
 }
 
+TEST_CASE("vla policy: a folder from the trainer opens and acts: every slot a distribution, every command within the grammar's range") {
+    test::TempDir dir;
+    vla::train_policy(test::tiny_train_params(1), (dir / "trained").string(), false);
+
+    const vla::VlaModel model((dir / "trained").string());
+    const sim::Suite suite = sim::Suite::named("goal");
+    model.check_suite(suite);
+    double v_fast = 0;
+    for (const vla::Slot& slot : model.grammar().slots)
+        if (slot.name == "speed") v_fast = *std::max_element(slot.values.begin(), slot.values.end());
+    sim::Env env(*suite.scene);
+    sim::task_reset(suite.tasks.at(4), suite, env, 0);
+    vla::VlaPolicy policy(model, suite.tasks.at(4).instruction);
+    for (int step = 0; step < 10; ++step) {
+        const sim::Action a = policy.act(env.observe());
+        for (const std::vector<double>& slot : policy.probabilities()) {
+            double sum = 0;
+            for (double q : slot) sum += q;
+            CHECK(sum == doctest::Approx(1.0).epsilon(1e-12));
+        }
+        for (double delta : {a.dx, a.dy, a.dz}) CHECK(std::fabs(delta) <= v_fast + 1e-12);
+        CHECK(std::fabs(a.gripper) <= 1.0);
+        env.step(a);
+    }
+}
+
 TEST_CASE("vla policy: a folder without the projector, the grammar or the observation layout, or with a grammar word that is not one piece, is one error naming the file") {
     test::TempDir dir;
     auto error = [&](const std::string& name, const test::TinyPolicyOptions& options) {

@@ -5,6 +5,7 @@
 #include "helpers.h"
 #include "model/checkpoint.h"
 #include "policy/network-file.h"
+#include "vla/policy-fixture.h"
 #include "vla/train.h"
 
 using namespace interp;
@@ -13,26 +14,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-TrainParams tiny(int threads) {
-    TrainParams p;
-    p.network = minivla_shape();
-    p.network.d_model = 32;
-    p.network.n_layers = 2;
-    p.network.n_heads = 2;
-    p.network.n_kv_heads = 2;
-    p.network.d_ff = 64;
-    p.network.projector_hidden = 32;
-    p.demos.suites = {"goal"};
-    p.demos.episodes_per_task = 1;
-    p.demos.threads = threads;
-    p.vocab_size = 400;
-    p.steps = 40;
-    p.lr = 1e-2;
-    p.batch = 8;
-    p.warmup = 5;
-    p.threads = threads;
-    return p;
-}
+TrainParams tiny(int threads) { return test::tiny_train_params(threads); }
 
 }  // namespace
 
