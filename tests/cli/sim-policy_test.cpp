@@ -91,6 +91,12 @@ TEST_CASE("cli.sim: --record and --frames work for a learned policy as for the e
     auto r = run_interp("sim --suite goal --task 0 --seed 0 --policy " + policy + " --record " + quote((dir / "d.jsonl").string()));
     REQUIRE(r.status == 0);
     CHECK(test::line_count(test::read_file(dir / "d.jsonl")) == 300);  // the tiny policy never succeeds
+    // Episodes side by side record their steps in the same order as one after the other.
+    const std::string many = "sim --suite goal --task 1 --seeds 0-2 --policy " + policy + " --record ";
+    REQUIRE(run_interp(many + quote((dir / "one.jsonl").string())).status == 0);
+    REQUIRE(run_interp(many + quote((dir / "two.jsonl").string()) + " --threads 2").status == 0);
+    CHECK(test::line_count(test::read_file(dir / "one.jsonl")) == 900);
+    CHECK(test::read_file(dir / "one.jsonl") == test::read_file(dir / "two.jsonl"));
     auto f = run_interp("sim --suite goal --task 0 --seed 0 --policy " + policy + " --frames " + quote((dir / "f").string()) +
                         " --frame-every 100 --size 80x60");
     REQUIRE(f.status == 0);
