@@ -36,7 +36,7 @@ void write_set(const std::string& path, const std::string& model_dir, const std:
 
 }  // namespace
 
-TEST_CASE("cli.sim: --policy DIR runs a learned policy; the JSON names the folder, the seeds and the hook; --threads changes nothing") {
+TEST_CASE("cli.sim: --policy DIR runs a learned policy, the JSON names the folder, the seeds and the hook, and --threads changes nothing") {
     const std::string policy = quote(test::tiny_policy());
     auto r = run_interp("sim --suite goal --policy " + policy + " --seeds 3-5 --json");
     REQUIRE(r.status == 0);

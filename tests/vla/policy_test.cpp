@@ -89,7 +89,7 @@ TEST_CASE("vla policy: each step's action is the training network's logits on th
     CHECK(decided > 0);
 }
 
-TEST_CASE("vla policy: the FFN hook acts on every forward of a step and changes the action; without it the action comes back") {
+TEST_CASE("vla policy: the FFN hook acts on every forward of a step and changes the action, and without it the action comes back") {
     const vla::VlaModel model(test::tiny_policy());
     const sim::Suite suite = sim::Suite::named("goal");
     sim::Env env(*suite.scene);
