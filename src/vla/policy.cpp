@@ -18,22 +18,21 @@ namespace {
 
 constexpr const char* kSchema = "interp.policy/1";
 
-// A projector tensor, as f32, from whichever file of the checkpoint holds it.
-struct ProjectorTensor {
-    std::vector<int64_t> shape;
-    std::vector<float> values;
-};
-
-ProjectorTensor projector_tensor(const Checkpoint& ck, const std::string& name) {
-    for (const ShardInfo& shard : ck.shards()) {
-        const SafetensorsFile file(shard.path);
+// A projector tensor as f32, read from whichever file of the checkpoint holds it, checked against
+// the shape config.json implies.
+std::vector<float> projector_tensor(const Checkpoint& ck, const std::vector<SafetensorsFile>& files, const std::string& name,
+                                    const std::vector<int64_t>& shape) {
+    for (const SafetensorsFile& file : files) {
         const TensorInfo* t = file.find(name);
         if (!t) continue;
         if (!dtype_is_float_weight(t->dtype))
-            fail(shard.path, ": tensor '", name, "': dtype ", dtype_name(t->dtype), ", expected F32, F16 or BF16");
-        ProjectorTensor out{t->shape, std::vector<float>(t->numel())};
-        convert_to_f32(t->dtype, file.data(*t), out.values.data(), out.values.size());
-        return out;
+            fail(file.path(), ": tensor '", name, "': dtype ", dtype_name(t->dtype), ", expected F32, F16 or BF16");
+        if (t->shape != shape)
+            fail(file.path(), ": tensor '", name, "': shape ", shape_string(t->shape), ", but config.json implies ",
+                 shape_string(shape));
+        std::vector<float> values(t->numel());
+        convert_to_f32(t->dtype, file.data(*t), values.data(), values.size());
+        return values;
     }
     const std::string where = ck.sharded() ? (fs::path(ck.dir()) / "model.safetensors.index.json").string()
                                            : ck.shards().front().path;
@@ -68,7 +67,7 @@ struct VlaModel::Impl {
     ObservationLayout layout;
     PhraseTokens phrase;
     int64_t hidden = 0;
-    ProjectorTensor fc1_w, fc1_b, fc2_w, fc2_b;
+    std::vector<float> fc1_w, fc1_b, fc2_w, fc2_b;  // the projector, f32
 
     explicit Impl(const std::string& folder)
         : dir(folder), config_path((fs::path(folder) / "config.json").string()), ck(folder), engine(ck, 1) {
@@ -98,13 +97,9 @@ struct VlaModel::Impl {
         if (input != layout.dim())
             fail(where, ": input_size ", input, ", but the observation layout's vectors have ", layout.dim(), " values");
         const int64_t d = ck.config().d_model;
-        auto load = [&](const std::string& name, std::vector<int64_t> shape) {
-            ProjectorTensor t = projector_tensor(ck, name);
-            if (t.shape != shape)
-                fail(ck.shards().front().path, ": tensor '", name, "': shape ", shape_string(t.shape), ", but config.json implies ",
-                     shape_string(shape));
-            return t;
-        };
+        std::vector<SafetensorsFile> files;
+        for (const ShardInfo& shard : ck.shards()) files.emplace_back(shard.path);
+        auto load = [&](const char* name, std::vector<int64_t> shape) { return projector_tensor(ck, files, name, shape); };
         fc1_w = load("projector.fc1.weight", {hidden, input});
         fc1_b = load("projector.fc1.bias", {hidden});
         fc2_w = load("projector.fc2.weight", {d, hidden});
@@ -139,9 +134,9 @@ void VlaModel::project(const float* observation, float* out) const {
     const Impl& m = *impl_;
     const int64_t n = m.layout.slots, hidden = m.hidden, d = m.ck.config().d_model;
     std::vector<float> pre(n * hidden), activated(n * hidden);
-    policy::linear_forward<float>(pre.data(), observation, m.fc1_w.values.data(), m.fc1_b.values.data(), n, m.layout.dim(), hidden);
+    policy::linear_forward<float>(pre.data(), observation, m.fc1_w.data(), m.fc1_b.data(), n, m.layout.dim(), hidden);
     policy::gelu_forward<float>(activated.data(), pre.data(), n * hidden);
-    policy::linear_forward<float>(out, activated.data(), m.fc2_w.values.data(), m.fc2_b.values.data(), n, hidden, d);
+    policy::linear_forward<float>(out, activated.data(), m.fc2_w.data(), m.fc2_b.data(), n, hidden, d);
 }
 
 VlaPolicy::VlaPolicy(const VlaModel& model, const std::string& instruction)

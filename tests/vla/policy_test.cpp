@@ -193,6 +193,22 @@ TEST_CASE("vla policy: a folder without the projector, the grammar or the observ
     split_word.grammar_word = "upward";
     CHECK(error("d", split_word) == root + "/d/tokenizer.model: the tokenizer has no single piece for the grammar word 'upward'");
 
+    // config.json's projector shape against the tensors and the layout.
+    test::tiny_policy_write(dir / "e");
+    const test::fs::path config = dir / "e" / "config.json";
+    const std::string original = test::read_file(config);
+    auto with_projector = [&](const char* key, int64_t value) {
+        nlohmann::json j = nlohmann::json::parse(original);
+        j["interp_policy"]["projector"][key] = value;
+        test::write_file(config, j.dump());
+        return test::error_of([&] { vla::VlaModel model((dir / "e").string()); });
+    };
+    const std::string dim = nlohmann::json::parse(original)["interp_policy"]["observation"]["dim"].dump();
+    CHECK(with_projector("hidden_size", 25) == root + "/e/model.safetensors: tensor 'projector.fc1.weight': shape [24, " + dim +
+                                                   "], but config.json implies [25, " + dim + "]");
+    CHECK(with_projector("prefix_vectors", 2).rfind(root + "/e/config.json: interp_policy.projector: prefix_vectors 2, but the "
+                                                           "observation layout has ", 0) == 0);
+
     // A plain LLaMA checkpoint, not a policy.
     test::synth(dir / "plain", test::small_params());
     CHECK(test::error_of([&] { vla::VlaModel model((dir / "plain").string()); }) ==
