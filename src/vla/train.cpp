@@ -306,6 +306,7 @@ TrainSummary train_policy(const TrainParams& p, const std::string& out, bool rep
                      {"steps", p.steps},
                      {"batch", p.batch},
                      {"lr", p.lr},
+                     {"weight_decay", p.adamw.weight_decay},
                      {"lm_weight", p.lm_weight},
                      {"demonstrations",
                       {{"episodes_per_task", p.demos.episodes_per_task},
