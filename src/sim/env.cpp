@@ -13,6 +13,11 @@ namespace {
 constexpr double kIkDamping = 0.02;    // λ of damped least squares (m, rad)
 constexpr double kPostureGain = 0.05;  // pull of the redundant DoF toward the home posture per step
 constexpr double kSqueeze = 1.0;       // |ctrl| of the gripper motor at full command
+// How far the target may run ahead of the tool (m, per axis). An arm blocked by furniture would
+// otherwise pile up commands into a target far from where it is, the IK would follow it into
+// another arm configuration, and once free the arm would swing through the furniture to get
+// there (a policy that pushed against the shelf flipped the arm over it, 1 m above the table).
+constexpr double kMaxLead = 0.05;
 
 }  // namespace
 
@@ -117,9 +122,11 @@ void Env::solve_ik() {
 void Env::step(const Action& action) {
     const mjModel* m = scene_.model();
     double delta[3] = {action.dx, action.dy, action.dz};
+    const std::array<double, 3> ee = ee_pos();
     for (int a = 0; a < 3; ++a) {
         double d = std::isfinite(delta[a]) ? std::clamp(delta[a], -kMaxStep, kMaxStep) : 0.0;
-        target_[a] = std::clamp(target_[a] + d, kWorkspaceLow[a], kWorkspaceHigh[a]);
+        target_[a] = std::clamp(target_[a] + d, ee[a] - kMaxLead, ee[a] + kMaxLead);
+        target_[a] = std::clamp(target_[a], kWorkspaceLow[a], kWorkspaceHigh[a]);
     }
     solve_ik();
     for (int j = 0; j < kArmJoints; ++j) data_->ctrl[scene_.arm_actuator[j]] = q_cmd_[j];

@@ -2,7 +2,8 @@
 //
 // Control runs at 20 Hz, LIBERO's rate: each step takes a 4-D command (Δx, Δy, Δz of the tool
 // centre point in metres, clipped to ±kMaxStep, and a gripper command in [-1, 1], -1 open,
-// +1 close), moves the end-effector target by it (kept inside the workspace box), turns the target
+// +1 close), moves the end-effector target by it (kept inside the workspace box and within 5 cm of
+// the tool, so that an arm blocked by furniture does not wind up), turns the target
 // into joint-servo set points by damped least squares on mj_jacSite (the gripper kept pointing
 // down, the redundant DoF pulled toward the home posture), and advances the physics 5 steps of
 // 10 ms. The arm's weight is compensated, as a real Panda's controller does. (LIBERO steps 2 ms;
