@@ -247,7 +247,7 @@ Network<T>::Network(const NetworkConfig& config) : config_(config), acts_(new Ac
 }
 
 template <typename T>
-void Network<T>::init(uint64_t seed) {
+void Network<T>::init(uint64_t seed, double embedding_std) {
     Normal normal(seed);
     const double residual_scale = 1.0 / std::sqrt(2.0 * config_.n_layers);
     for (const auto& t : tensors_) {
@@ -256,6 +256,7 @@ void Network<T>::init(uint64_t seed) {
         double std = 0.02;
         if (t.name.ends_with("o_proj.weight") || t.name.ends_with("down_proj.weight")) std *= residual_scale;
         if (t.name == "projector.fc1.weight") std = 1.0 / std::sqrt(double(config_.obs_dim));
+        if (t.name == "model.embed_tokens.weight") std = embedding_std;
         for (int64_t i = 0; i < t.numel; ++i) p[i] = norm ? T(1) : bias ? T(0) : static_cast<T>(std * normal.next());
     }
 }

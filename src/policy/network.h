@@ -71,10 +71,11 @@ class Network {
 public:
     explicit Network(const NetworkConfig& config);  // parameters zero; throws Error for a bad config
 
-    // Seeded initialisation: normal(0, 0.02) for embeddings and matrices, the residual outputs
-    // (o_proj, down_proj) scaled by 1/sqrt(2 n_layers), projector fc1 by 1/sqrt(obs_dim), norms 1,
-    // biases 0. The same seed gives the same bytes on every machine.
-    void init(uint64_t seed);
+    // Seeded initialisation: normal(0, 0.02) for matrices, the residual outputs (o_proj,
+    // down_proj) scaled by 1/sqrt(2 n_layers), projector fc1 by 1/sqrt(obs_dim), normal(0,
+    // embedding_std) for embed_tokens, norms 1, biases 0. The same seed gives the same bytes on
+    // every machine.
+    void init(uint64_t seed, double embedding_std = 0.02);
 
     const NetworkConfig& config() const { return config_; }
     const std::vector<TensorEntry>& tensors() const { return tensors_; }

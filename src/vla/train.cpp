@@ -245,7 +245,7 @@ TrainSummary train_policy(const TrainParams& p, const std::string& out, bool rep
     const BatchBuilder builder(demos, layout, tasks, phrase, tokenizer.bos_id(), tokenizer.eos_id(), p.lm_weight);
     shape.max_positions = builder.longest();
     policy::Network<float> network(shape);
-    network.init(p.seed);
+    network.init(p.seed, p.embedding_std);
     policy::AdamW optimizer(p.adamw, network.tensors());
 
     // 4. Behaviour cloning over shuffled passes through the samples.
@@ -307,6 +307,7 @@ TrainSummary train_policy(const TrainParams& p, const std::string& out, bool rep
                      {"batch", p.batch},
                      {"lr", p.lr},
                      {"weight_decay", p.adamw.weight_decay},
+                     {"embedding_std", p.embedding_std},
                      {"lm_weight", p.lm_weight},
                      {"demonstrations",
                       {{"episodes_per_task", p.demos.episodes_per_task},

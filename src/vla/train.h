@@ -27,6 +27,7 @@ struct TrainParams {
     double lr_floor = 0.05;
     int64_t warmup = 200;
     double lm_weight = 0.1;    // loss weight of an instruction token against one phrase word's
+    double embedding_std = 0.02;  // initial std of embed_tokens (policy::Network::init)
     policy::AdamWConfig adamw;
     uint64_t seed = 1000;      // initialisation and batch order
     int threads = 1;
