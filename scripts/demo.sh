@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# The main job on the embedded default. There are no real weights on a fresh machine, so the
-# default model is SYNTHETIC: an OpenVLA-shaped LLaMA checkpoint (bf16, two shards, padded
-# vocabulary) with random weights and motion neurons planted at known places. The job writes it
-# to demo/model, inspects it, projects every neuron into vocabulary space, matches the motion
-# concept and filters the candidates into a neuron set; with a real checkpoint, run the same
-# commands on its folder.
+# The main job on the embedded default model, models/minivla: a small LLaMA-architecture VLA
+# trained here (interp train-policy) that acts in the MuJoCo suites by saying its motions in
+# words. The job inspects it, projects every FFN neuron into vocabulary space, matches the motion
+# concept, filters the candidates into a neuron set, writes a report, and runs the policy on a
+# task without and with the set's activations replaced. With a real checkpoint (OpenVLA-7B),
+# run the same discovery commands on its folder.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -12,43 +12,42 @@ cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build
 
 interp=build/interp
-model=demo/model
-# Six motion neurons in the second half of the network (where the paper finds them), two of
-# them polysemantic (motion mixed with other words), for the curation step to catch.
-plants="up@9:117,down@10:802,left@11:33,right@12:610,forward@13:1001,backward@14:256"
-plants+=",up+open@12:77,down+fast@15:500"
+model=models/minivla
+out=demo
+mkdir -p "$out"
 
-echo "== interp synth: writing a SYNTHETIC checkpoint with planted motion neurons to $model"
-$interp synth "$model" --layout openvla --dtype bf16 --shards 2 --layers 16 --d-model 256 --d-ff 1024 \
-  --heads 8 --vocab 4096 --seed 1 --plant "$plants" --force
-echo
 echo "== interp inspect $model"
 $interp inspect "$model"
 echo
-echo "== interp project: top-20 tokens of every FFN neuron -> demo/projection.safetensors"
-$interp project "$model" --out demo/projection.safetensors
+echo "== interp project: top-20 tokens of every FFN neuron -> $out/projection.safetensors"
+$interp project "$model" --out "$out/projection.safetensors"
 echo
-echo "== interp match --concept motion: the 5 nearest neurons to each motion word -> demo/candidates.json"
-$interp match --cache demo/projection.safetensors --model "$model" --concept motion --out demo/candidates.json
+echo "== interp match --concept motion: the 5 nearest neurons to each motion word -> $out/candidates.json"
+# Purity thresholds for a 512-piece vocabulary (model card): a neuron's top 20 tokens can hold
+# only the six motion words, so 0.2 means at least four of them.
+$interp match --cache "$out/projection.safetensors" --model "$model" --concept motion \
+  --keep-purity 0.2 --keep-cosine 0.5 --out "$out/candidates.json"
 echo
-echo "== interp filter --auto: drop polysemantic candidates, keep the strongest 10 -> demo/motion-set.json"
-$interp filter demo/candidates.json --auto --keep 10 --out demo/motion-set.json
+echo "== interp filter --auto: drop polysemantic candidates, keep the strongest 10 -> $out/motion-set.json"
+$interp filter "$out/candidates.json" --auto --keep 10 --out "$out/motion-set.json"
 echo
-echo "== interp report: an HTML page with figures -> demo/report/index.html"
-$interp report --model "$model" --cache demo/projection.safetensors --set demo/motion-set.json --out demo/report
+echo "== interp report: an HTML page with figures -> $out/report/index.html"
+$interp report --model "$model" --cache "$out/projection.safetensors" --set "$out/motion-set.json" --out "$out/report"
 echo
-echo "== interp forward: the model on a prompt, first as it is, then with the set's activations replaced"
-$interp forward "$model" --text "move the arm" --generate 4
-$interp forward "$model" --text "move the arm" --set demo/motion-set.json --mode replace --alpha 0.01 --generate 4
+echo "== interp sim: the policy on the goal suite's seeds 0-2, as it is"
+$interp sim --suite goal --policy "$model" --seeds 0-2 --threads 2
 echo
-echo "== interp ui --headless: the curation workbench rendered offscreen -> demo/ui.png"
-rm -f demo/ui-session.json  # a fresh session each run: the demo model is rewritten above
-$interp ui --model "$model" --cache demo/projection.safetensors --candidates demo/candidates.json \
-  --session demo/ui-session.json --out demo/ui-set.json --headless --screenshot demo/ui.png
+echo "== interp sim: the same seeds with the motion set's activations replaced by 10"
+$interp sim --suite goal --policy "$model" --seeds 0-2 --threads 2 --set "$out/motion-set.json" --mode replace --alpha 10
 echo
-echo "== interp sim: where steering is validated — the scripted expert on a MuJoCo task -> demo/sim/"
-$interp sim --suite goal --task red_cube_in_bowl --seed 7 --expert --frames demo/sim --frame-every 10
+echo "== interp ui --headless: the curation workbench rendered offscreen -> $out/ui.png"
+rm -f "$out/ui-session.json"
+$interp ui --model "$model" --cache "$out/projection.safetensors" --candidates "$out/candidates.json" \
+  --session "$out/ui-session.json" --out "$out/ui-set.json" --headless --screenshot "$out/ui.png"
 echo
-echo "Open demo/report/index.html in a browser to read the neurons found; run the same interp ui"
+echo "== interp sim --frames: one episode of the policy -> $out/sim/contact_sheet.png"
+$interp sim --suite goal --task red_cube_in_bowl --seed 7 --policy "$model" --frames "$out/sim" --frame-every 10
+echo
+echo "Open $out/report/index.html in a browser to read the neurons found; run the same interp ui"
 echo "command without --headless --screenshot to curate the candidates in a window;"
-echo "demo/sim/contact_sheet.png shows the robot's episode."
+echo "$out/sim/contact_sheet.png shows the policy's episode."

@@ -54,7 +54,7 @@ std::vector<TensorEntry> network_layout(const NetworkConfig& c) {
 
 namespace {
 
-// A batch's soft targets are whole compressed rows over its positions, with tokens in the
+// A batch's soft targets are whole compressed rows over its positions, with distinct tokens in the
 // vocabulary, finite non-negative masses, and no hard target on the same position.
 void check_soft_targets(const Batch& batch, int64_t rows, int64_t vocab) {
     if (batch.soft_begin.empty()) {
@@ -69,6 +69,10 @@ void check_soft_targets(const Batch& batch, int64_t rows, int64_t vocab) {
              " soft tokens (and as many masses)");
     for (int64_t r = 0; r < rows; ++r) {
         if (begin[r + 1] < begin[r]) fail("policy batch: soft_begin decreases at position ", r);
+        for (int64_t i = begin[r]; i < begin[r + 1]; ++i)
+            for (int64_t j = begin[r]; j < i; ++j)
+                if (batch.soft_tokens[i] == batch.soft_tokens[j])
+                    fail("policy batch: position ", r, " lists soft target token ", batch.soft_tokens[i], " twice");
         if (begin[r + 1] > begin[r] && batch.targets[r] != -1)
             fail("policy batch: position ", r, " has both a target and soft targets");
     }

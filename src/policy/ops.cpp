@@ -300,17 +300,30 @@ double cross_entropy_forward(T* probs, const T* logits, const int64_t* targets, 
         for (int64_t r = begin; r < end; ++r) {
             const T* z = logits + r * V;
             T* p = probs + r * V;
+            const double w = weights ? weights[r] : 1.0;
+            if (soft.has(r)) {  // softmax over the row's choices
+                const int64_t* choice = soft.tokens + soft.begin[r];
+                const int64_t n = soft.begin[r + 1] - soft.begin[r];
+                T m = z[choice[0]];
+                for (int64_t j = 1; j < n; ++j) m = std::max(m, z[choice[j]]);
+                double sum = 0;
+                for (int64_t j = 0; j < n; ++j) sum += std::exp(double(z[choice[j]] - m));
+                std::fill(p, p + V, T(0));
+                const double log_sum = std::log(sum);
+                for (int64_t j = 0; j < n; ++j) {
+                    const double log_p = double(z[choice[j]] - m) - log_sum;
+                    p[choice[j]] = static_cast<T>(std::exp(log_p));
+                    row_loss[r] -= w * soft.mass[soft.begin[r] + j] * log_p;
+                }
+                continue;
+            }
             const T m = *std::max_element(z, z + V);
             double sum = 0;
             for (int64_t i = 0; i < V; ++i) sum += (p[i] = std::exp(z[i] - m));
             const T inv = static_cast<T>(1.0 / sum);
             for (int64_t i = 0; i < V; ++i) p[i] *= inv;
-            // -log p[token] from the logits, not from the rounded probability.
-            const double log_sum = std::log(sum), w = weights ? weights[r] : 1.0;
-            if (targets[r] >= 0) row_loss[r] = w * (log_sum - double(z[targets[r]] - m));
-            if (soft.has(r))
-                for (int64_t j = soft.begin[r]; j < soft.begin[r + 1]; ++j)
-                    row_loss[r] += w * soft.mass[j] * (log_sum - double(z[soft.tokens[j]] - m));
+            // -log p[target] from the logits, not from the rounded probability.
+            if (targets[r] >= 0) row_loss[r] = w * (std::log(sum) - double(z[targets[r]] - m));
         }
     });
     double loss = 0;
@@ -326,19 +339,19 @@ void cross_entropy_backward(T* dlogits, const T* probs, const int64_t* targets, 
     if (total <= 0) return;
     parallel_for(rows, kSoftmaxRows, threads, [&](int64_t begin, int64_t end) {
         for (int64_t r = begin; r < end; ++r) {
-            if (targets[r] < 0 && !soft.has(r)) continue;
             const double scale = dloss * (weights ? weights[r] : 1.0) / total;
-            double mass = targets[r] >= 0 ? 1.0 : 0.0;
-            if (soft.has(r))
-                for (int64_t j = soft.begin[r]; j < soft.begin[r + 1]; ++j) mass += soft.mass[j];
             const T* p = probs + r * V;
             T* d = dlogits + r * V;
-            const T scaled_mass = static_cast<T>(scale * mass);
-            for (int64_t i = 0; i < V; ++i) d[i] += scaled_mass * p[i];
-            if (targets[r] >= 0) d[targets[r]] -= static_cast<T>(scale);
-            if (soft.has(r))
+            if (soft.has(r)) {
+                double mass = 0;
+                for (int64_t j = soft.begin[r]; j < soft.begin[r + 1]; ++j) mass += soft.mass[j];
                 for (int64_t j = soft.begin[r]; j < soft.begin[r + 1]; ++j)
-                    d[soft.tokens[j]] -= static_cast<T>(scale * soft.mass[j]);
+                    d[soft.tokens[j]] += static_cast<T>(scale * (mass * double(p[soft.tokens[j]]) - soft.mass[j]));
+                continue;
+            }
+            if (targets[r] < 0) continue;
+            for (int64_t i = 0; i < V; ++i) d[i] += static_cast<T>(scale) * p[i];
+            d[targets[r]] -= static_cast<T>(scale);
         }
     });
 }

@@ -93,10 +93,12 @@ void residual_forward(T* out, const T* a, const T* b, int64_t n);
 template <typename T>
 void residual_backward(T* da, T* db, const T* dout, int64_t n);
 
-// Soft targets: a target distribution for some rows, as compressed rows: row r's tokens and
-// masses are tokens[begin[r] .. begin[r+1]) and mass[...] (begin has rows + 1 entries). A row
-// with entries must have no hard target (targets[r] == -1). The embedded VLA's action words are
-// trained this way, so that the expected command over a slot's words reproduces the expert's.
+// Soft targets: a target distribution over a few choices for some rows, as compressed rows: row
+// r's choices and their masses are tokens[begin[r] .. begin[r+1]) and mass[...] (begin has rows +
+// 1 entries; a row's tokens are distinct, masses may be 0). A row with choices has no hard target
+// (targets[r] == -1), and its softmax runs over its choices only: the embedded VLA decodes each
+// slot of its action phrase under the grammar (a slot's words are its only choices), and trains
+// the same way, so that the expected command over a slot's words reproduces the expert's.
 struct SoftTargets {
     const int64_t* begin = nullptr;
     const int64_t* tokens = nullptr;
@@ -104,12 +106,14 @@ struct SoftTargets {
     bool has(int64_t r) const { return begin && begin[r + 1] > begin[r]; }
 };
 
-// Softmax cross-entropy over selected rows: probs = softmax(logits) row by row; a row is selected
-// when it has a hard target (targets[r] >= 0) or soft targets. The loss is sum_r w_r * l_r /
-// sum_r w_r over the selected rows, w_r = weights[r] (or 1 when weights is null), l_r =
-// -log probs[r][targets[r]] for a hard target and -sum_j mass_j log probs[r][token_j] for soft
-// ones. Returns 0 when no row is selected. Backward writes dlogits += dloss * w_r / sum w *
-// (probs[r] * sum_j mass_j - sum_j mass_j onehot(token_j)), a hard target being mass 1.
+// Softmax cross-entropy over selected rows; a row is selected when it has a hard target
+// (targets[r] >= 0) or soft targets. probs = softmax(logits) row by row, over the whole row for
+// a hard target (and for unselected rows), over the row's choices for soft targets (0 elsewhere).
+// The loss is sum_r w_r * l_r / sum_r w_r over the selected rows, w_r = weights[r] (or 1 when
+// weights is null), l_r = -log probs[r][targets[r]] for a hard target and -sum_j mass_j log
+// probs[r][token_j] for soft ones. Returns 0 when no row is selected. Backward writes dlogits +=
+// dloss * w_r / sum w * (probs[r] - onehot(targets[r])) on hard rows and, on soft rows, at each
+// choice j, dloss * w_r / sum w * (probs[r][token_j] * sum_i mass_i - mass_j).
 template <typename T>
 double cross_entropy_forward(T* probs, const T* logits, const int64_t* targets, const float* weights, int64_t rows,
                              int64_t V, int threads = 1, const SoftTargets& soft = {});

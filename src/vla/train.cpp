@@ -137,8 +137,7 @@ public:
                 const int64_t k = r / T, s = soft_rows[next].second;
                 const float* label = demos_.labels.data() + samples[k] * width_;
                 for (int64_t q = 0; q < s; ++q) label += static_cast<int64_t>(phrase_.slot_words[q].size());
-                for (size_t w = 0; w < phrase_.slot_words[s].size(); ++w) {
-                    if (label[w] <= 0) continue;
+                for (size_t w = 0; w < phrase_.slot_words[s].size(); ++w) {  // every word: the slot's choices
                     b.soft_tokens.push_back(phrase_.slot_words[s][w]);
                     b.soft_mass.push_back(label[w]);
                 }

@@ -208,9 +208,10 @@ TEST_CASE("policy ops: softmax cross-entropy over selected, weighted rows") {
     CHECK(cross_entropy_forward<double>(probs.data(), logits.data(), none.data(), nullptr, rows, V) == 0.0);
 }
 
-TEST_CASE("policy ops: cross-entropy with soft targets beside hard ones") {
-    // Row 1 has no hard target but a distribution over three tokens; row 3 a distribution whose
-    // masses do not sum to 1 (the general formula); the others hard targets or nothing.
+TEST_CASE("policy ops: cross-entropy with soft targets over a row's choices beside hard ones") {
+    // Row 1 has no hard target but a distribution over three choices; row 3 two choices whose
+    // masses do not sum to 1 (the general formula); the others a hard target or nothing. A soft
+    // row's softmax runs over its choices only.
     const int64_t rows = 4, V = 5;
     const std::vector<int64_t> targets = {2, -1, -1, -1};
     const std::vector<float> weights = {1.0f, 3.0f, 7.0f, 0.5f};
@@ -218,18 +219,25 @@ TEST_CASE("policy ops: cross-entropy with soft targets beside hard ones") {
     const std::vector<float> mass = {0.25f, 0.5f, 0.25f, 0.75f, 0.5f};
     const SoftTargets soft{begin.data(), tokens.data(), mass.data()};
     Vec logits = test::random_values(rows * V, 17, 2.0), dlogits, probs(rows * V);
-    auto log_p = [&](int64_t r, int64_t i) {
+    // log softmax of row r at token i, over `over` (every token when empty).
+    auto log_p = [&](int64_t r, int64_t i, std::vector<int64_t> over) {
+        if (over.empty())
+            for (int64_t j = 0; j < V; ++j) over.push_back(j);
         double sum = 0;
-        for (int64_t j = 0; j < V; ++j) sum += std::exp(logits[r * V + j]);
+        for (int64_t j : over) sum += std::exp(logits[r * V + j]);
         return logits[r * V + i] - std::log(sum);
     };
-    const double want = (1.0 * -log_p(0, 2) + 3.0 * -(0.25 * log_p(1, 0) + 0.5 * log_p(1, 4) + 0.25 * log_p(1, 2)) +
-                         0.5 * -(0.75 * log_p(3, 1) + 0.5 * log_p(3, 3))) /
+    const std::vector<int64_t> c1 = {0, 4, 2}, c3 = {1, 3};
+    const double want = (1.0 * -log_p(0, 2, {}) +
+                         3.0 * -(0.25 * log_p(1, 0, c1) + 0.5 * log_p(1, 4, c1) + 0.25 * log_p(1, 2, c1)) +
+                         0.5 * -(0.75 * log_p(3, 1, c3) + 0.5 * log_p(3, 3, c3))) /
                         (1.0 + 3.0 + 0.5);
     auto forward = [&] {
         return Vec{cross_entropy_forward<double>(probs.data(), logits.data(), targets.data(), weights.data(), rows, V, 1, soft)};
     };
     CHECK(forward()[0] == doctest::Approx(want).epsilon(1e-12));
+    CHECK(probs[1 * V + 1] == 0.0);  // not a choice of row 1
+    CHECK(probs[1 * V + 0] + probs[1 * V + 4] + probs[1 * V + 2] == doctest::Approx(1.0));
     check_op("soft cross-entropy", {{"logits", &logits, &dlogits}}, forward, [&](const Vec& dout) {
         cross_entropy_backward<double>(dlogits.data(), probs.data(), targets.data(), weights.data(), rows, V, dout[0], 1, soft);
     });

@@ -1,0 +1,70 @@
+// The committed embedded model, models/minivla, through the binary: every discovery command runs
+// on it unchanged, and steering the neurons `interp match` finds for "up" raises the tool (mean
+// and 95th-percentile height over the same seeds), while the neurons of an unrelated word do
+// not. The numbers are deterministic for the committed weights; bench/RESULTS.md has the larger run.
+#include <doctest/doctest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "helpers.h"
+
+using test::quote;
+using test::run_interp;
+
+namespace {
+
+const std::string kModel = INTERP_TESTS_DIR "/../models/minivla";
+
+struct Heights {
+    double mean = 0, p95 = 0, success = 0;
+};
+
+// The goal suite's tasks over three evaluation seeds, unsteered or with `set` replaced by alpha.
+Heights rollout(const std::string& set, double alpha) {
+    std::string args = "sim --suite goal --policy " + quote(kModel) + " --seeds 0-2 --threads 2 --json";
+    if (!set.empty()) args += " --set " + quote(set) + " --mode replace --alpha " + std::to_string(alpha);
+    const test::RunResult r = run_interp(args);
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const nlohmann::json j = nlohmann::json::parse(r.out);
+    return {j["height_mean"].get<double>(), j["height_p95"].get<double>(), j["success_rate"].get<double>()};
+}
+
+// The k=5 candidates `interp match` finds for one word, all kept, as a neuron set.
+std::string word_set(const test::TempDir& tmp, const std::string& cache, const std::string& word) {
+    const std::string candidates = (tmp / (word + "-candidates.json")).string(), set = (tmp / (word + "-set.json")).string();
+    auto r = run_interp("match --cache " + quote(cache) + " --model " + quote(kModel) + " --tokens " + word + " -q --out " +
+                        quote(candidates));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    nlohmann::json decisions = nlohmann::json::array();
+    for (const auto& n : nlohmann::json::parse(test::read_file(candidates))["neurons"])
+        decisions.push_back({{"layer", n["layer"]}, {"index", n["index"]}, {"decision", "keep"}, {"reason", "k-NN of " + word}});
+    test::write_file(tmp / (word + "-decisions.json"), decisions.dump());
+    r = run_interp("filter " + quote(candidates) + " --decisions " + quote((tmp / (word + "-decisions.json")).string()) +
+                   " -q --out " + quote(set));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    return set;
+}
+
+}  // namespace
+
+TEST_CASE("minivla: inspect and project read it, and replacing the up neurons raises the tool while an unrelated word's do not") {
+    test::TempDir tmp;
+    auto r = run_interp("inspect " + quote(kModel));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(r.out.find("other tensors") != std::string::npos);
+    const std::string cache = (tmp / "projection.safetensors").string();
+    r = run_interp("project " + quote(kModel) + " --out " + quote(cache) + " --threads 2");
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+
+    const Heights plain = rollout("", 0);
+    const Heights up = rollout(word_set(tmp, cache, "up"), 10);
+    const Heights plate = rollout(word_set(tmp, cache, "plate"), 10);
+    MESSAGE("unsteered: height mean ", plain.mean, " p95 ", plain.p95, " success ", plain.success);
+    MESSAGE("up x10:    height mean ", up.mean, " p95 ", up.p95, " success ", up.success);
+    MESSAGE("plate x10: height mean ", plate.mean, " p95 ", plate.p95, " success ", plate.success);
+    CHECK(plain.success >= 0.5);
+    CHECK(up.mean > plain.mean + 0.01);
+    CHECK(up.p95 > plain.p95);
+    CHECK(plate.mean < plain.mean + 0.005);
+    CHECK(plate.p95 < plain.p95 + 0.005);
+}
