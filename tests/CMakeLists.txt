@@ -60,7 +60,8 @@ add_executable(interp_tests
   vla/grammar_test.cpp
   vla/train_test.cpp
   vla/policy-fixture.cpp
-  vla/policy_test.cpp)
+  vla/policy_test.cpp
+  vla/minivla_test.cpp)
 target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports interp_sim interp_ui interp_policy interp_vla PkgConfig::STB
   doctest::doctest)
 target_include_directories(interp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

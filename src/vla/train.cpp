@@ -186,14 +186,7 @@ struct ScratchDir {
 }  // namespace
 
 policy::NetworkConfig minivla_shape() {
-    policy::NetworkConfig c;
-    c.d_model = 128;
-    c.n_layers = 4;
-    c.n_heads = 4;
-    c.n_kv_heads = 4;
-    c.d_ff = 512;
-    c.projector_hidden = 256;
-    return c;
+    return {.d_model = 128, .n_layers = 4, .n_heads = 4, .n_kv_heads = 4, .d_ff = 512, .projector_hidden = 256};
 }
 
 TrainSummary train_policy(const TrainParams& p, const std::string& out, bool replace, const TrainObserver& observe) {

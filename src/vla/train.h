@@ -21,7 +21,7 @@ struct TrainParams {
     policy::NetworkConfig network;  // vocab, n_prefix, obs_dim and max_positions are filled in
     DemoParams demos;
     int64_t vocab_size = 512;
-    int64_t steps = 4000;
+    int64_t steps = 5000;
     int64_t batch = 64;        // step samples per optimiser step
     double lr = 2e-3;          // peak; linear warm-up, then cosine down to lr * lr_floor
     double lr_floor = 0.05;
