@@ -13,11 +13,6 @@ namespace {
 constexpr double kIkDamping = 0.02;    // λ of damped least squares (m, rad)
 constexpr double kPostureGain = 0.05;  // pull of the redundant DoF toward the home posture per step
 constexpr double kSqueeze = 1.0;       // |ctrl| of the gripper motor at full command
-// How far the target may run ahead of the tool (m, per axis). An arm blocked by furniture would
-// otherwise pile up commands into a target far from where it is, the IK would follow it into
-// another arm configuration, and once free the arm would swing through the furniture to get
-// there (a policy that pushed against the shelf flipped the arm over it, 1 m above the table).
-constexpr double kMaxLead = 0.05;
 
 }  // namespace
 

@@ -23,6 +23,11 @@ namespace interp::sim {
 inline constexpr double kControlHz = 20.0;
 inline constexpr int kPhysicsStepsPerControl = 5;  // of the scene's 10 ms timestep
 inline constexpr double kMaxStep = 0.02;           // m per control step (40 cm/s)
+// How far the target may run ahead of the tool (m, per axis). An arm blocked by furniture would
+// otherwise pile commands up into a target far from where it is, the IK would follow it into
+// another arm configuration, and once free the arm would swing through the furniture to get
+// there (a policy pushing against the shelf flipped the arm over it, 1.26 m above the table).
+inline constexpr double kMaxLead = 0.05;
 inline constexpr double kWorkspaceLow[3] = {0.22, -0.42, 0.005};   // m, tool centre point
 inline constexpr double kWorkspaceHigh[3] = {0.80, 0.42, 0.45};
 // The tool centre point's reachable height above the table (m): the AAT threshold h_th is its midpoint.

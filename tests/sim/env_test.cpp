@@ -45,7 +45,7 @@ TEST_CASE("sim.env: the tool centre point follows 4-D commands across the worksp
     CHECK(R[8] < -0.99);
 }
 
-TEST_CASE("sim.env: commands are clipped to 2 cm per step and the target to the workspace box") {
+TEST_CASE("sim.env: commands are clipped to 2 cm per step and the target to the workspace box and near the tool") {
     Suite suite = Suite::named("object");
     Env env(*suite.scene);
     auto before = env.ee_target();
@@ -56,9 +56,20 @@ TEST_CASE("sim.env: commands are clipped to 2 cm per step and the target to the 
     CHECK(after[0] - before[0] == doctest::Approx(kMaxStep));
     CHECK(after[1] - before[1] == doctest::Approx(-kMaxStep));
     CHECK(after[2] == before[2]);  // NaN is no motion
-    for (int i = 0; i < 60; ++i) env.step(big);
-    CHECK(env.ee_target()[0] == doctest::Approx(kWorkspaceHigh[0]));
+    // Toward a corner the arm cannot reach: the target stops at the box and at most kMaxLead
+    // ahead of the tool, so a blocked arm does not wind it up.
+    for (int i = 0; i < 60; ++i) {
+        env.step(big);
+        const auto target = env.ee_target(), ee = env.ee_pos();
+        for (int a = 0; a < 3; ++a) {
+            CHECK(target[a] >= kWorkspaceLow[a]);
+            CHECK(target[a] <= kWorkspaceHigh[a]);
+        }
+        CHECK(target[0] - ee[0] <= kMaxLead + kMaxStep);
+        CHECK(ee[1] - target[1] <= kMaxLead + kMaxStep);
+    }
     CHECK(env.ee_target()[1] == doctest::Approx(kWorkspaceLow[1]));
+    CHECK(env.ee_target()[0] < kWorkspaceHigh[0]);  // held back by the lead: the arm lags there
 }
 
 TEST_CASE("sim.env: the gripper opens to 8 cm and closes, speed is in cm/s, height is above the table top") {
