@@ -74,6 +74,9 @@ void add_train_policy_command(CLI::App& app) {
     cmd->add_option("--lr", p.lr, "Peak learning rate (warm-up, then cosine decay)")->capture_default_str();
     cmd->add_option("--weight-decay", p.adamw.weight_decay, "AdamW weight decay on the matrices")->capture_default_str();
     cmd->add_option("--embedding-std", p.embedding_std, "Initial std of the token embeddings")->capture_default_str();
+    cmd->add_option("--text-fraction", p.text_fraction, "Share of each batch given to sentences about motion (co-training)")
+        ->capture_default_str();
+    cmd->add_option("--text-weight", p.text_weight, "Loss weight of a co-training sentence's piece")->capture_default_str();
     cmd->add_option("--lm-weight", p.lm_weight, "Loss weight of an instruction token against one action word")
         ->capture_default_str();
     cmd->add_option("--episodes", p.demos.episodes_per_task, "Expert episodes per task (training seeds 1000 and up)")

@@ -49,11 +49,35 @@ constexpr const char* kEnglish[] = {
     "The basket is wide and deep, and every object fits inside it.",
 };
 
+// Sentences about motion for co-training the language head (as RT-2 co-trains on web text beside
+// robot data): the motion words in ordinary English, so that their rows mean the words in any
+// context, not only in the action phrase. Built from templates, the same every time.
+std::vector<std::string> motion_sentences() {
+    const char* directions[] = {"up", "down", "left", "right", "forward", "backward"};
+    const char* opposite[] = {"down", "up", "right", "left", "backward", "forward"};
+    const char* things[] = {"the arm", "the gripper", "the hand", "the robot"};
+    const char* manners[] = {"slowly", "quickly", "a little", "all the way"};
+    std::vector<std::string> out;
+    for (int d = 0; d < 6; ++d) {
+        for (const char* thing : things) {
+            out.push_back(cat("move ", thing, " ", directions[d]));
+            out.push_back(cat(thing, " moves ", directions[d], " and stops"));
+        }
+        for (const char* manner : manners) out.push_back(cat("go ", directions[d], " ", manner));
+        out.push_back(cat(directions[d], " is the opposite of ", opposite[d]));
+        out.push_back(cat("first move ", directions[d], ", then move ", opposite[d], " again"));
+        for (int e = 0; e < 6; ++e)
+            if (e / 2 != d / 2) out.push_back(cat("move ", directions[d], " and ", directions[e], " at the same time"));
+    }
+    return out;
+}
+
 struct TaskTokens {
     std::vector<int64_t> instruction;
 };
 
-std::vector<std::string> vocabulary_sentences(const Demos& demos, const Grammar& grammar) {
+std::vector<std::string> vocabulary_sentences(const Demos& demos, const Grammar& grammar,
+                                              const std::vector<std::string>& text) {
     std::vector<std::string> sentences;
     for (const DemoTask& t : demos.tasks) sentences.push_back(t.instruction);
     // Every phrase the grammar can say, after its separator.
@@ -66,50 +90,69 @@ std::vector<std::string> vocabulary_sentences(const Demos& demos, const Grammar&
     }
     sentences.insert(sentences.end(), phrases.begin(), phrases.end());
     for (const char* e : kEnglish) sentences.emplace_back(e);
+    sentences.insert(sentences.end(), text.begin(), text.end());
     return sentences;
 }
 
 // Builds the batch of the given samples: the prompt layout of vla/prompt.h, the instruction's
 // tokens and the separator as language-modelling targets, each slot's label as soft targets
-// over its words, the most probable label word fed at the next position.
+// over its words, the most probable label word fed at the next position. Sample indices past
+// the demonstrations are co-training sentences: BOS, the prefix slots holding the empty (all
+// zero) observation, the sentence, every piece a language-modelling target.
 class BatchBuilder {
 public:
     BatchBuilder(const Demos& demos, const ObservationLayout& layout, const std::vector<TaskTokens>& tasks,
-                 const PhraseTokens& phrase, int64_t bos, int64_t pad, double lm_weight)
-        : demos_(demos), layout_(layout), tasks_(tasks), phrase_(phrase), bos_(bos), pad_(pad), lm_weight_(lm_weight) {
+                 const PhraseTokens& phrase, const std::vector<std::vector<int64_t>>& texts, int64_t bos, int64_t pad,
+                 double lm_weight, double text_weight)
+        : demos_(demos), layout_(layout), tasks_(tasks), phrase_(phrase), texts_(texts), bos_(bos), pad_(pad),
+          lm_weight_(lm_weight), text_weight_(text_weight) {
         for (const auto& w : phrase_.slot_words) width_ += static_cast<int64_t>(w.size());
     }
 
     int64_t longest() const {
-        size_t n = 0;
-        for (const TaskTokens& t : tasks_) n = std::max(n, t.instruction.size());
-        return step_length(layout_.slots, static_cast<int64_t>(n), static_cast<int64_t>(phrase_.slot_words.size()));
+        int64_t n = 0;
+        for (int64_t i = 0; i < static_cast<int64_t>(tasks_.size()); ++i)
+            n = std::max(n, step_length(layout_.slots, static_cast<int64_t>(tasks_[i].instruction.size()),
+                                        static_cast<int64_t>(phrase_.slot_words.size())));
+        for (const auto& t : texts_) n = std::max(n, 1 + layout_.slots + static_cast<int64_t>(t.size()));
+        return n;
     }
 
     void build(const std::vector<int64_t>& samples, policy::Batch& b) const {
         const int64_t P = layout_.slots, S = static_cast<int64_t>(phrase_.slot_words.size());
-        const int64_t per_obs = P * layout_.dim();
+        const int64_t per_obs = P * layout_.dim(), demos = demos_.size();
+        auto text_of = [&](int64_t i) -> const std::vector<int64_t>& { return texts_[static_cast<size_t>(i - demos)]; };
         int64_t T = 0;
         for (int64_t i : samples)
-            T = std::max(T, step_length(P, static_cast<int64_t>(tasks_[demos_.task[i]].instruction.size()), S));
+            T = std::max(T, i >= demos ? 1 + P + static_cast<int64_t>(text_of(i).size())
+                                       : step_length(P, static_cast<int64_t>(tasks_[demos_.task[i]].instruction.size()), S));
         const int64_t B = static_cast<int64_t>(samples.size()), rows = B * T;
         b.size = B;
         b.length = T;
         b.tokens.assign(rows, pad_);
         b.targets.assign(rows, -1);
         b.weights.assign(rows, 0.0f);
-        b.observations.resize(B * per_obs);
+        b.observations.assign(B * per_obs, 0.0f);
         b.soft_begin.assign(rows + 1, 0);
         b.soft_tokens.clear();
         b.soft_mass.clear();
         std::vector<std::pair<int64_t, int64_t>> soft_rows;  // (row, sample's slot) in row order
         for (int64_t k = 0; k < B; ++k) {
             const int64_t i = samples[k], base = k * T;
+            b.tokens[base] = bos_;
+            for (int64_t t = 1; t <= P; ++t) b.tokens[base + t] = -1;
+            if (i >= demos) {
+                const std::vector<int64_t>& text = text_of(i);
+                for (size_t j = 0; j < text.size(); ++j) {
+                    b.tokens[base + P + 1 + j] = text[j];
+                    b.targets[base + P + j] = text[j];
+                    b.weights[base + P + j] = static_cast<float>(text_weight_);
+                }
+                continue;
+            }
             const std::vector<int64_t>& instr = tasks_[demos_.task[i]].instruction;
             const int64_t n = static_cast<int64_t>(instr.size());
             std::copy_n(demos_.observations.begin() + i * per_obs, per_obs, b.observations.begin() + k * per_obs);
-            b.tokens[base] = bos_;
-            for (int64_t t = 1; t <= P; ++t) b.tokens[base + t] = -1;
             for (int64_t j = 0; j < n; ++j) b.tokens[base + P + 1 + j] = instr[j];
             b.tokens[base + P + 1 + n] = phrase_.separator;
             // Language modelling: the last prefix slot predicts the first instruction piece, and
@@ -152,8 +195,9 @@ private:
     const ObservationLayout& layout_;
     const std::vector<TaskTokens>& tasks_;
     const PhraseTokens& phrase_;
+    const std::vector<std::vector<int64_t>>& texts_;
     int64_t bos_, pad_, width_ = 0;
-    double lm_weight_;
+    double lm_weight_, text_weight_;
 };
 
 double learning_rate(const TrainParams& p, int64_t step) {
@@ -223,18 +267,22 @@ TrainSummary train_policy(const TrainParams& p, const std::string& out, bool rep
     VocabParams vocab;
     vocab.vocab_size = p.vocab_size;
     for (const std::string& w : grammar.words()) vocab.user_symbols.push_back("\xe2\x96\x81" + w);
-    vocab_train_file(tokenizer_path, vocabulary_sentences(demos, grammar), vocab);
+    const std::vector<std::string> text = p.text_fraction > 0 ? motion_sentences() : std::vector<std::string>{};
+    vocab_train_file(tokenizer_path, vocabulary_sentences(demos, grammar, text), vocab);
     const Tokenizer tokenizer = Tokenizer::load(tokenizer_path);
     const PhraseTokens phrase = phrase_tokens(tokenizer, grammar, tokenizer_path);
     std::vector<TaskTokens> tasks;
     for (const DemoTask& t : demos.tasks) tasks.push_back({instruction_tokens(tokenizer, t.instruction)});
+    std::vector<std::vector<int64_t>> texts;
+    for (const std::string& t : text) texts.push_back(tokenizer.encode(t));
 
     // 3. The network.
     policy::NetworkConfig shape = p.network;
     shape.vocab = tokenizer.size();
     shape.n_prefix = layout.slots;
     shape.obs_dim = layout.dim();
-    const BatchBuilder builder(demos, layout, tasks, phrase, tokenizer.bos_id(), tokenizer.eos_id(), p.lm_weight);
+    const BatchBuilder builder(demos, layout, tasks, phrase, texts, tokenizer.bos_id(), tokenizer.eos_id(), p.lm_weight,
+                               p.text_weight);
     shape.max_positions = builder.longest();
     policy::Network<float> network(shape);
     network.init(p.seed, p.embedding_std);
@@ -254,6 +302,10 @@ TrainSummary train_policy(const TrainParams& p, const std::string& out, bool rep
     int64_t window = 0;
     for (int64_t step = 0; step < p.steps; ++step) {
         picked.clear();
+        // Co-training sentences take their share of every batch, drawn at random.
+        const int64_t sentences = texts.empty() ? 0 : static_cast<int64_t>(std::llround(p.text_fraction * p.batch));
+        for (int64_t k = 0; k < sentences; ++k)
+            picked.push_back(demos.size() + static_cast<int64_t>(rng() % texts.size()));
         while (static_cast<int64_t>(picked.size()) < p.batch) {
             if (cursor == order.size()) std::shuffle(order.begin(), order.end(), rng), cursor = 0;
             picked.push_back(order[cursor++]);
@@ -309,6 +361,9 @@ TrainSummary train_policy(const TrainParams& p, const std::string& out, bool rep
                        {"kept", demos.kept},
                        {"samples", demos.size()}}},
                      {"final_loss", summary.final_loss}}}};
+    if (p.text_fraction > 0)
+        save.policy["training"]["co_training_text"] = {
+            {"fraction", p.text_fraction}, {"weight", p.text_weight}, {"sentences", texts.size()}};
     policy::network_save(network, out, save);
     summary.seconds = elapsed();
     return summary;

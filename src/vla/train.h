@@ -28,6 +28,10 @@ struct TrainParams {
     int64_t warmup = 200;
     double lm_weight = 0.1;    // loss weight of an instruction token against one phrase word's
     double embedding_std = 0.02;  // initial std of embed_tokens (policy::Network::init)
+    // Co-training on sentences about motion (RT-2 co-trains on web text): this share of every
+    // batch, each piece a language-modelling target of this weight; 0: none.
+    double text_fraction = 0.0;
+    double text_weight = 0.3;
     policy::AdamWConfig adamw;
     uint64_t seed = 1000;      // initialisation and batch order
     int threads = 1;
