@@ -66,3 +66,18 @@ TEST_CASE("vla train: evaluation and reserved seeds are never trained on, and ba
               .find("exists and is not empty (use --force to replace it)") != std::string::npos);
     CHECK(test::read_file(tmp / "full" / "keep.txt") == "x");
 }
+
+TEST_CASE("vla train: co-training on sentences about motion is recorded and the same bytes on 1 and 2 threads") {
+    test::TempDir tmp;
+    TrainParams one = tiny(1), two = tiny(2);
+    one.text_fraction = two.text_fraction = 0.25;
+    train_policy(one, (tmp / "a").string(), false);
+    train_policy(two, (tmp / "b").string(), false);
+    train_policy(tiny(1), (tmp / "plain").string(), false);
+    CHECK(test::read_file(tmp / "a" / "model.safetensors") == test::read_file(tmp / "b" / "model.safetensors"));
+    CHECK(test::read_file(tmp / "a" / "model.safetensors") != test::read_file(tmp / "plain" / "model.safetensors"));
+    const nlohmann::json training = policy::network_policy_config((tmp / "a").string())["training"];
+    CHECK(training["co_training_text"]["fraction"] == 0.25);
+    CHECK(training["co_training_text"]["sentences"] == 108);
+    CHECK(!policy::network_policy_config((tmp / "plain").string())["training"].contains("co_training_text"));
+}
