@@ -213,6 +213,73 @@ std::vector<const sim::Scene*> scenes_of(const std::vector<sim::Suite>& suites) 
     return scenes;
 }
 
+// Optimiser steps over shuffled passes through the demonstrations (indices [0, demos)), each
+// batch also holding its share of the `sentences` co-training sentences (indices after them);
+// reports every 25 steps. Returns the loss of every step.
+std::vector<double> behaviour_cloning(const TrainParams& p, const BatchBuilder& builder, int64_t demos, int64_t sentences,
+                                      policy::Network<float>& network, TrainProgress& progress,
+                                      const std::function<void()>& report) {
+    policy::AdamW optimizer(p.adamw, network.tensors());
+    progress.total = p.steps;
+    std::mt19937_64 rng(p.seed ^ 0x5eedb47c4ull);
+    std::vector<int64_t> order(static_cast<size_t>(demos));
+    std::iota(order.begin(), order.end(), 0);
+    size_t cursor = order.size();
+    policy::Batch batch;
+    std::vector<int64_t> picked;
+    std::vector<double> losses;
+    const int64_t per_batch = sentences == 0 ? 0 : static_cast<int64_t>(std::llround(p.text_fraction * p.batch));
+    auto window_start = std::chrono::steady_clock::now();
+    double window_loss = 0, window_norm = 0;
+    int64_t window = 0;
+    for (int64_t step = 0; step < p.steps; ++step) {
+        picked.clear();
+        for (int64_t k = 0; k < per_batch; ++k) picked.push_back(demos + static_cast<int64_t>(rng() % static_cast<uint64_t>(sentences)));
+        while (static_cast<int64_t>(picked.size()) < p.batch) {
+            if (cursor == order.size()) std::shuffle(order.begin(), order.end(), rng), cursor = 0;
+            picked.push_back(order[cursor++]);
+        }
+        builder.build(picked, batch);
+        const policy::StepResult r = policy::train_step(network, optimizer, batch, learning_rate(p, step), p.threads);
+        if (!std::isfinite(r.loss)) fail("train-policy: the loss became ", r.loss, " at step ", step + 1, " (try a lower --lr)");
+        losses.push_back(r.loss);
+        window_loss += r.loss, window_norm += r.grad_norm, ++window;
+        if (window == 25 || step + 1 == p.steps) {
+            const auto now = std::chrono::steady_clock::now();
+            const double seconds = std::chrono::duration<double>(now - window_start).count();
+            progress.done = step + 1;
+            progress.loss = window_loss / static_cast<double>(window);
+            progress.grad_norm = window_norm / static_cast<double>(window);
+            progress.samples_per_second = static_cast<double>(window * p.batch) / std::max(1e-9, seconds);
+            report();
+            window_loss = window_norm = 0, window = 0, window_start = now;
+        }
+    }
+    return losses;
+}
+
+// config.json's interp_policy.training: the recipe and the data it saw.
+nlohmann::ordered_json training_record(const TrainParams& p, const Demos& demos, int64_t sentences, double final_loss) {
+    nlohmann::ordered_json record = {{"seed", p.seed},
+                                     {"steps", p.steps},
+                                     {"batch", p.batch},
+                                     {"lr", p.lr},
+                                     {"weight_decay", p.adamw.weight_decay},
+                                     {"embedding_std", p.embedding_std},
+                                     {"lm_weight", p.lm_weight},
+                                     {"demonstrations",
+                                      {{"episodes_per_task", p.demos.episodes_per_task},
+                                       {"first_seed", p.demos.first_seed},
+                                       {"noise", p.demos.noise},
+                                       {"episodes", demos.episodes},
+                                       {"kept", demos.kept},
+                                       {"samples", demos.size()}}},
+                                     {"final_loss", final_loss}};
+    if (p.text_fraction > 0)
+        record["co_training_text"] = {{"fraction", p.text_fraction}, {"weight", p.text_weight}, {"sentences", sentences}};
+    return record;
+}
+
 // A scratch folder for the tokenizer while the model trains, removed however the function ends.
 struct ScratchDir {
     fs::path path;
@@ -286,45 +353,11 @@ TrainSummary train_policy(const TrainParams& p, const std::string& out, bool rep
     shape.max_positions = builder.longest();
     policy::Network<float> network(shape);
     network.init(p.seed, p.embedding_std);
-    policy::AdamW optimizer(p.adamw, network.tensors());
 
-    // 4. Behaviour cloning over shuffled passes through the samples.
+    // 4. Behaviour cloning.
     progress.stage = TrainProgress::Stage::training;
-    progress.total = p.steps;
-    std::mt19937_64 rng(p.seed ^ 0x5eedb47c4ull);
-    std::vector<int64_t> order(static_cast<size_t>(demos.size()));
-    std::iota(order.begin(), order.end(), 0);
-    size_t cursor = order.size();
-    policy::Batch batch;
-    std::vector<int64_t> picked;
-    std::vector<double> losses;
-    double window_loss = 0, window_norm = 0, window_start = elapsed();
-    int64_t window = 0;
-    for (int64_t step = 0; step < p.steps; ++step) {
-        picked.clear();
-        // Co-training sentences take their share of every batch, drawn at random.
-        const int64_t sentences = texts.empty() ? 0 : static_cast<int64_t>(std::llround(p.text_fraction * p.batch));
-        for (int64_t k = 0; k < sentences; ++k)
-            picked.push_back(demos.size() + static_cast<int64_t>(rng() % texts.size()));
-        while (static_cast<int64_t>(picked.size()) < p.batch) {
-            if (cursor == order.size()) std::shuffle(order.begin(), order.end(), rng), cursor = 0;
-            picked.push_back(order[cursor++]);
-        }
-        builder.build(picked, batch);
-        const policy::StepResult r = policy::train_step(network, optimizer, batch, learning_rate(p, step), p.threads);
-        if (!std::isfinite(r.loss)) fail("train-policy: the loss became ", r.loss, " at step ", step + 1, " (try a lower --lr)");
-        losses.push_back(r.loss);
-        window_loss += r.loss, window_norm += r.grad_norm, ++window;
-        if (window == 25 || step + 1 == p.steps) {
-            const double now = elapsed();
-            progress.done = step + 1;
-            progress.loss = window_loss / static_cast<double>(window);
-            progress.grad_norm = window_norm / static_cast<double>(window);
-            progress.samples_per_second = static_cast<double>(window * p.batch) / std::max(1e-9, now - window_start);
-            report();
-            window_loss = window_norm = 0, window = 0, window_start = now;
-        }
-    }
+    const std::vector<double> losses = behaviour_cloning(p, builder, demos.size(), static_cast<int64_t>(texts.size()),
+                                                         network, progress, report);
 
     // 5. The folder.
     progress.stage = TrainProgress::Stage::saving;
@@ -345,25 +378,7 @@ TrainSummary train_policy(const TrainParams& p, const std::string& out, bool rep
     save.policy = {{"observation", layout.to_json()},
                    {"grammar", grammar.to_json()},
                    {"suites", suite_names},
-                   {"training",
-                    {{"seed", p.seed},
-                     {"steps", p.steps},
-                     {"batch", p.batch},
-                     {"lr", p.lr},
-                     {"weight_decay", p.adamw.weight_decay},
-                     {"embedding_std", p.embedding_std},
-                     {"lm_weight", p.lm_weight},
-                     {"demonstrations",
-                      {{"episodes_per_task", p.demos.episodes_per_task},
-                       {"first_seed", p.demos.first_seed},
-                       {"noise", p.demos.noise},
-                       {"episodes", demos.episodes},
-                       {"kept", demos.kept},
-                       {"samples", demos.size()}}},
-                     {"final_loss", summary.final_loss}}}};
-    if (p.text_fraction > 0)
-        save.policy["training"]["co_training_text"] = {
-            {"fraction", p.text_fraction}, {"weight", p.text_weight}, {"sentences", texts.size()}};
+                   {"training", training_record(p, demos, static_cast<int64_t>(texts.size()), summary.final_loss)}};
     policy::network_save(network, out, save);
     summary.seconds = elapsed();
     return summary;
