@@ -19,7 +19,7 @@ void print_neuron_rows(const std::vector<Neuron>& neurons, bool with_decision) {
         std::string tokens;
         for (size_t j = 0; j < std::min<size_t>(5, n.top_tokens.size()); ++j) {
             char p[16];
-            std::snprintf(p, sizeof p, "%.2f", n.top_tokens[j].prob);
+            std::snprintf(p, sizeof p, "%.3g", n.top_tokens[j].prob);  // small models: 0.00214
             tokens += (tokens.empty() ? "" : "  ") + visible_piece(n.top_tokens[j].piece) + " " + p;
         }
         const char* verdict = with_decision ? verdict_name(n.decision) : n.suggest_keep ? "keep" : "reject";
