@@ -136,7 +136,6 @@ public:
         b.soft_begin.assign(rows + 1, 0);
         b.soft_tokens.clear();
         b.soft_mass.clear();
-        std::vector<std::pair<int64_t, int64_t>> soft_rows;  // (row, sample's slot) in row order
         for (int64_t k = 0; k < B; ++k) {
             const int64_t i = samples[k], base = k * T;
             b.tokens[base] = bos_;
@@ -165,7 +164,13 @@ public:
             for (int64_t s = 0; s < S; ++s) {
                 const int64_t row = base + P + 1 + n + s, words = static_cast<int64_t>(phrase_.slot_words[s].size());
                 b.weights[row] = 1.0f;
-                soft_rows.push_back({row, s});
+                // The slot's soft targets: every one of its words (its choices), counted at the
+                // row; the rows come in increasing order, so the compressed rows are their sums.
+                for (int64_t w = 0; w < words; ++w) {
+                    b.soft_tokens.push_back(phrase_.slot_words[s][w]);
+                    b.soft_mass.push_back(label[w]);
+                }
+                b.soft_begin[row + 1] = words;
                 if (s + 1 < S) {
                     const SlotLabel slot(label, label + words);
                     b.tokens[row + 1] = phrase_.slot_words[s][label_word(slot)];
@@ -173,21 +178,7 @@ public:
                 label += words;
             }
         }
-        // Soft targets as compressed rows, rows in increasing order.
-        size_t next = 0;
-        for (int64_t r = 0; r < rows; ++r) {
-            if (next < soft_rows.size() && soft_rows[next].first == r) {
-                const int64_t k = r / T, s = soft_rows[next].second;
-                const float* label = demos_.labels.data() + samples[k] * width_;
-                for (int64_t q = 0; q < s; ++q) label += static_cast<int64_t>(phrase_.slot_words[q].size());
-                for (size_t w = 0; w < phrase_.slot_words[s].size(); ++w) {  // every word: the slot's choices
-                    b.soft_tokens.push_back(phrase_.slot_words[s][w]);
-                    b.soft_mass.push_back(label[w]);
-                }
-                ++next;
-            }
-            b.soft_begin[r + 1] = static_cast<int64_t>(b.soft_tokens.size());
-        }
+        for (int64_t r = 0; r < rows; ++r) b.soft_begin[r + 1] += b.soft_begin[r];
     }
 
 private:
