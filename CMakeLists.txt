@@ -39,7 +39,8 @@ add_library(interp_core STATIC
   src/core/progress.cpp
   src/core/hash.cpp
   src/core/gemm-bf16.cpp
-  src/core/png.cpp)
+  src/core/png.cpp
+  src/core/stats.cpp)
 target_include_directories(interp_core PUBLIC src)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
 target_link_libraries(interp_core PUBLIC nlohmann_json::nlohmann_json PRIVATE PkgConfig::XXHASH PkgConfig::STB)
@@ -84,6 +85,10 @@ target_include_directories(interp_neurons PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(interp_neurons PUBLIC interp_model interp_embeddings PRIVATE ${BLAS_LIBRARIES} Threads::Threads)
 target_compile_definitions(interp_neurons PRIVATE INTERP_CONCEPTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/concepts")
 
+# src/steer/metrics: CTRL-STEER's metrics, shared by the steering runner and the report (core).
+add_library(interp_steer_metrics STATIC src/steer/metrics.cpp)
+target_link_libraries(interp_steer_metrics PUBLIC interp_core)
+
 # reports/: HTML pages with PLplot figures (core; reads candidates and neuron sets as JSON).
 pkg_check_modules(PLPLOT REQUIRED IMPORTED_TARGET plplot)
 find_path(MUSTACHE_INCLUDE_DIR kainjow/mustache.hpp REQUIRED)
@@ -98,7 +103,7 @@ add_library(interp_reports STATIC
   reports/report.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/report-template.cpp)
 target_include_directories(interp_reports PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${MUSTACHE_INCLUDE_DIR})
-target_link_libraries(interp_reports PUBLIC interp_neurons PRIVATE PkgConfig::PLPLOT)
+target_link_libraries(interp_reports PUBLIC interp_neurons interp_steer_metrics PRIVATE PkgConfig::PLPLOT)
 
 # src/sim: MuJoCo scenes, task suites, success predicates, scripted expert, offscreen camera (core only).
 find_package(mujoco CONFIG REQUIRED)
@@ -139,6 +144,14 @@ add_library(interp_vla STATIC
   src/vla/train.cpp)
 target_link_libraries(interp_vla PUBLIC interp_policy interp_sim interp_neurons PRIVATE Threads::Threads)
 
+# src/steer: the steering runner: controllers, episodes steered through the FFN hook, evaluation
+# files (core, model, sim, vla).
+add_library(interp_steer STATIC
+  src/steer/controller.cpp
+  src/steer/runner.cpp
+  src/steer/eval-file.cpp)
+target_link_libraries(interp_steer PUBLIC interp_steer_metrics interp_vla PRIVATE Threads::Threads)
+
 # ui/: the Dear ImGui workbench (core, interp, embeddings). Dear ImGui 1.86 from libimgui-dev, whose
 # static library carries the GLFW, OpenGL2 and OpenGL3 backends; OSMesa before GL on the link line
 # so that the headless renderer's GL calls reach OSMesa.
@@ -171,8 +184,9 @@ add_executable(interp
   src/cli/report.cpp
   src/cli/sim.cpp
   src/cli/train-policy.cpp
+  src/cli/eval.cpp
   src/cli/ui.cpp)
-target_link_libraries(interp PRIVATE interp_neurons interp_reports interp_sim interp_vla interp_ui CLI11::CLI11)
+target_link_libraries(interp PRIVATE interp_neurons interp_reports interp_sim interp_vla interp_steer interp_ui CLI11::CLI11)
 
 add_subdirectory(bench)
 

@@ -7,6 +7,8 @@
 
 #include "core/error.h"
 #include "core/json-file.h"
+#include "core/stats.h"
+#include "steer/metrics.h"
 
 namespace interp {
 
@@ -27,30 +29,6 @@ std::vector<double> numbers(const nlohmann::json& trace, const char* key, const 
         v.push_back(x.get<double>());
     }
     return v;
-}
-
-double mean(const std::vector<double>& v) {
-    double s = 0;
-    for (double x : v) s += x;
-    return v.empty() ? 0 : s / v.size();
-}
-
-double percentile95(std::vector<double> v) {
-    if (v.empty()) return 0;
-    std::sort(v.begin(), v.end());
-    const double pos = 0.95 * (v.size() - 1);
-    const size_t i = static_cast<size_t>(pos);
-    return i + 1 < v.size() ? v[i] + (pos - i) * (v[i + 1] - v[i]) : v[i];
-}
-
-std::string mean_std(const std::vector<double>& v, int digits) {
-    const double m = mean(v);
-    double var = 0;
-    for (double x : v) var += (x - m) * (x - m);
-    const double sd = v.size() > 1 ? std::sqrt(var / (v.size() - 1)) : 0.0;
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%.*f ± %.*f", digits, m, digits, sd);
-    return buf;
 }
 
 // The mean over episodes of a trace, step by step, as far as every episode reaches.
@@ -104,32 +82,29 @@ std::vector<std::string> in_order_of_appearance(const std::vector<Episode>& epis
     return seen;
 }
 
-// One method's row of a suite's table (mean ± std over its episodes); empty when it has none there.
+// "mean ± std" with `digits` decimals.
+std::string mean_std(const steer::MeanStd& v, int digits) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.*f ± %.*f", digits, v.mean, digits, v.std);
+    return buf;
+}
+
+// One method's row of a suite's table (mean ± std over its episodes, steer/metrics.h); empty when
+// it has none there.
 std::vector<std::string> method_row(const std::vector<Episode>& episodes, const std::string& suite,
                                     const std::string& method, const Measure& m) {
-    std::vector<double> a, b, c, sr;
-    for (const auto& e : episodes) {
-        if (e.suite != suite || e.method != method) continue;
-        if (m.height) {
-            a.push_back(mean(e.height));
-            b.push_back(percentile95(e.height));
-            double area = 0;
-            for (double h : e.height) area += std::max(0.0, h - m.threshold) * m.dt;
-            c.push_back(area);
-        } else {
-            a.push_back(mean(e.speed));
-            std::vector<double> above;
-            for (double s : e.speed)
-                if (s > 20.0) above.push_back(s - 20.0);
-            b.push_back(mean(above));
-        }
-        sr.push_back(e.success ? 100.0 : 0.0);
-    }
-    if (sr.empty()) return {};
-    std::vector<std::string> row = {method, mean_std(a, m.height ? 3 : 1), mean_std(b, m.height ? 3 : 1)};
-    if (m.height) row.push_back(mean_std(c, 3));
-    row.push_back(mean_std(sr, 0));
-    return row;
+    std::vector<steer::EpisodeMetrics> metrics;
+    for (const auto& e : episodes)
+        if (e.suite == suite && e.method == method)
+            metrics.push_back(steer::episode_metrics(e.height, e.speed, e.success, m.dt, m.threshold));
+    if (metrics.empty()) return {};
+    const steer::MetricsSummary s = steer::summarize(metrics);
+    std::vector<double> success;
+    for (const auto& e : metrics) success.push_back(e.success ? 100.0 : 0.0);
+    const steer::MeanStd sr{mean_of(success), sample_std(success)};
+    if (m.height)
+        return {method, mean_std(s.height_mean, 3), mean_std(s.height_p95, 3), mean_std(s.aat, 3), mean_std(sr, 0)};
+    return {method, mean_std(s.speed_mean, 1), mean_std(s.sat, 1), mean_std(sr, 0)};
 }
 
 SteeringTable suite_table(const std::vector<Episode>& episodes, const std::string& suite,
@@ -159,7 +134,7 @@ FigureSeries figure_series(const std::vector<Episode>& episodes, const std::vect
             if (e.method != method) continue;
             q.push_back(&measure.quantity(e));
             if (!e.alpha.empty()) a.push_back(&e.alpha);
-            succ += e.success, level += mean(measure.quantity(e)), ++n;
+            succ += e.success, level += mean_of(measure.quantity(e)), ++n;
         }
         auto with_time = [&](std::vector<double> y) {
             Series s{method, {}, std::move(y), static_cast<int>(m)};

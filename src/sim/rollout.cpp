@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/stats.h"
+
 namespace interp::sim {
 
 EpisodeResult run_episode(const Suite& suite, const Task& task, Env& env, uint64_t seed, const Policy& policy,
@@ -23,19 +25,6 @@ EpisodeResult run_episode(const Suite& suite, const Task& task, Env& env, uint64
     }
     return result;
 }
-
-namespace {
-
-// numpy.percentile(v, q) with its default (linear) interpolation; v not empty.
-double percentile_linear(std::vector<double> v, double q) {
-    std::sort(v.begin(), v.end());
-    const double rank = q / 100.0 * static_cast<double>(v.size() - 1);
-    const size_t below = static_cast<size_t>(std::floor(rank));
-    const size_t above = std::min(below + 1, v.size() - 1);
-    return v[below] + (rank - static_cast<double>(below)) * (v[above] - v[below]);
-}
-
-}  // namespace
 
 RolloutStats rollout_stats(const std::vector<const EpisodeResult*>& episodes) {
     RolloutStats s;

@@ -1,0 +1,226 @@
+// interp eval: headless evaluation of neuron sets by closed-loop steering (src/steer): the
+// embedded policy acts in a suite while a controller (none, static, PID or a trained RL
+// controller) sets the activations of a set's neurons at every step; prints the CTRL-STEER metrics
+// per method and writes them, with every episode's traces, as interp.eval/1. --paper-table runs
+// every method of the paper's Tables 2 and 3 for both concepts. Parsing and printing only.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "cli/args.h"
+#include "cli/commands.h"
+#include "cli/table.h"
+#include "core/error.h"
+#include "core/json-file.h"
+#include "core/progress.h"
+#include "interp/neuron-hook.h"
+#include "steer/eval-file.h"
+#include "steer/runner.h"
+#include "vla/policy.h"
+
+namespace interp::cli {
+
+namespace {
+
+struct Options {
+    std::string policy, suite = "goal", task, seeds = "0-19", out;
+    std::vector<std::string> sets, concepts, controllers;
+    steer::PidParams pid;
+    int threads = 2;
+    bool timings = false, quiet = false;
+};
+
+// A --controller value: none, static:C, pid or rl:PATH.
+struct ControllerSpec {
+    enum Kind { none, fixed, pid, rl } kind = none;
+    double c = 0;
+    std::string path;
+};
+
+ControllerSpec parse_controller(const std::string& text) {
+    ControllerSpec s;
+    if (text == "none") return s;
+    if (text == "pid") return s.kind = ControllerSpec::pid, s;
+    if (text.rfind("static:", 0) == 0) {
+        s.kind = ControllerSpec::fixed;
+        try {
+            size_t used = 0;
+            s.c = std::stod(text.substr(7), &used);
+            if (used == text.size() - 7 && std::isfinite(s.c)) return s;
+        } catch (const std::exception&) {
+        }
+        usage_fail("--controller", "'", text, "': static:C needs a number C, e.g. static:10");
+    }
+    if (text.rfind("rl:", 0) == 0 && text.size() > 3) return s.kind = ControllerSpec::rl, s.path = text.substr(3), s;
+    usage_fail("--controller", "'", text, "' is not a controller: none, static:C, pid or rl:PATH");
+}
+
+// The method's name as the paper's tables print it.
+std::string method_name(const ControllerSpec& s) {
+    switch (s.kind) {
+        case ControllerSpec::none: return "unsteered";
+        case ControllerSpec::fixed: return cat("C=", s.c);
+        case ControllerSpec::pid: return "CTRL-STEER(PID)";
+        case ControllerSpec::rl: return "CTRL-STEER(RL)";
+    }
+    return "";
+}
+
+steer::ControllerMaker controller_maker(const ControllerSpec& s, const steer::PidParams& pid) {
+    switch (s.kind) {
+        case ControllerSpec::none: return [](int) { return std::make_unique<steer::NoSteering>(); };
+        case ControllerSpec::fixed: return [c = s.c](int) { return std::make_unique<steer::StaticController>(c); };
+        case ControllerSpec::pid: return [pid](int) { return std::make_unique<steer::PidController>(pid); };
+        case ControllerSpec::rl: fail(s.path, ": RL controllers are not available yet");
+    }
+    return {};
+}
+
+std::vector<uint64_t> parse_seeds(const std::string& text) {
+    const IndexRange range = parse_range("--seeds", text);
+    if (range.end > 1000)
+        usage_fail("--seeds", "'", text, "': seeds 1000 and up are the policy's training seeds; evaluate on 0-999 (0-49 are the evaluation seeds)");
+    std::vector<uint64_t> seeds;
+    for (int64_t s = range.begin; s < range.end; ++s) seeds.push_back(static_cast<uint64_t>(s));
+    return seeds;
+}
+
+void check_usage(const Options& o, const std::vector<ControllerSpec>& specs) {
+    if (!std::filesystem::is_directory(o.policy)) usage_fail("--policy", "'", o.policy, "' is not a policy folder");
+    if (o.sets.empty()) usage_fail("--set", "give the neuron set to steer (interp filter writes one)");
+    if (o.concepts.size() != o.sets.size())
+        usage_fail("--concept", "give one --concept per --set (", o.concepts.size(), " concepts for ", o.sets.size(), " sets)");
+    for (const std::string& c : o.concepts)
+        if (!steer::concept_from_name(c)) usage_fail("--concept", "'", c, "' is not a concept: height or speed");
+    if (specs.size() != 1 && specs.size() != o.sets.size())
+        usage_fail("--controller", "give one controller, or one per --set (", specs.size(), " for ", o.sets.size(), " sets)");
+    if (o.sets.size() > 1)
+        for (const ControllerSpec& s : specs)
+            if (s.kind == ControllerSpec::none)
+                usage_fail("--controller", "'none' steers nothing: it cannot be combined with other concepts");
+}
+
+struct Steering {
+    std::vector<steer::Channel> channels;
+    steer::EvalInfo info;
+    std::string method;
+};
+
+Steering steering(const Options& o, const vla::VlaModel& model, const std::vector<ControllerSpec>& specs,
+                  const std::vector<uint64_t>& seeds) {
+    Steering s;
+    s.info.policy_folder = std::filesystem::absolute(model.dir()).lexically_normal().string();
+    s.info.policy_fingerprint = model.checkpoint().fingerprint();
+    s.info.seeds = seeds;
+    s.info.timings = o.timings;
+    for (size_t i = 0; i < o.sets.size(); ++i) {
+        const FfnHook hook = ffn_hook_from_set(neuron_set_read(o.sets[i]), o.sets[i], model.checkpoint(), HookMode::replace, 0);
+        const ControllerSpec& spec = specs.size() == 1 ? specs[0] : specs[i];
+        steer::Channel& c = s.channels.emplace_back();
+        c.quantity = *steer::concept_from_name(o.concepts[i]);
+        c.layers = hook.layers;
+        c.neurons = hook.neurons;
+        c.make_controller = controller_maker(spec, o.pid);
+        steer::SetInfo& info = s.info.sets.emplace_back();
+        info.quantity = c.quantity;
+        info.path = o.sets[i];
+        for (size_t n = 0; n < hook.neurons.size(); ++n) info.neurons.emplace_back(hook.layers[n], hook.neurons[n]);
+        s.method += (i ? " + " : "") + method_name(spec);
+    }
+    return s;
+}
+
+std::string mean_std(const steer::MeanStd& v, int digits) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.*f ± %.*f", digits, v.mean, digits, v.std);
+    return buf;
+}
+
+void print_table(const std::vector<steer::MethodRun>& runs) {
+    std::printf("%s  %s  %s  %s  %s  %s  %s  %s  %s\n", pad("suite", 8).c_str(), pad("method", 22).c_str(), pad("SR", 6).c_str(),
+                pad("height (m)", 15).c_str(), pad("p95 (m)", 15).c_str(), pad("AAT (m·s)", 15).c_str(),
+                pad("speed (cm/s)", 13).c_str(), pad("SAT (cm/s)", 13).c_str(), "ms/step policy+ctrl+sim");
+    for (const steer::MethodRun& run : runs) {
+        const steer::MetricsSummary s = steer::summarize_run(run);
+        const steer::TimeSplit t = steer::time_split(run.episodes);
+        char sr[16], times[64];
+        std::snprintf(sr, sizeof sr, "%5.1f%%", 100.0 * s.success_rate);
+        std::snprintf(times, sizeof times, "%.3f + %.4f + %.3f", t.policy_ms, t.controller_ms, t.sim_ms);
+        std::printf("%s  %s  %s  %s  %s  %s  %s  %s  %s\n", pad(run.suite->name, 8).c_str(), pad(run.method, 22).c_str(), sr,
+                    pad(mean_std(s.height_mean, 3), 15).c_str(), pad(mean_std(s.height_p95, 3), 15).c_str(),
+                    pad(mean_std(s.aat, 3), 15).c_str(), pad(mean_std(s.speed_mean, 1), 13).c_str(),
+                    pad(mean_std(s.sat, 1), 13).c_str(), times);
+    }
+}
+
+std::vector<int> selected_tasks(const std::string& task, const sim::Suite& suite) {
+    if (!task.empty()) return {suite.task_index(task)};
+    std::vector<int> tasks;
+    for (size_t i = 0; i < suite.tasks.size(); ++i) tasks.push_back(static_cast<int>(i));
+    return tasks;
+}
+
+void run(const Options& o) {
+    std::vector<ControllerSpec> specs;
+    for (const std::string& c : o.controllers.empty() ? std::vector<std::string>{"pid"} : o.controllers)
+        specs.push_back(parse_controller(c));
+    check_usage(o, specs);
+    const std::vector<uint64_t> seeds = parse_seeds(o.seeds);
+    const std::vector<std::string> suite_names = o.suite == "all" ? sim::Suite::names() : std::vector<std::string>{o.suite};
+    if (suite_names.size() > 1 && !o.task.empty()) usage_fail("--task", "names a task of one suite: give --suite too");
+    std::vector<sim::Suite> suites;
+    for (const std::string& name : suite_names) suites.push_back(sim::Suite::named(name));
+
+    const vla::VlaModel model(o.policy);
+    for (const sim::Suite& suite : suites) model.check_suite(suite);
+    Steering s = steering(o, model, specs, seeds);
+
+    std::vector<steer::MethodRun> runs;
+    for (const sim::Suite& suite : suites) {
+        const std::vector<int> tasks = selected_tasks(o.task, suite);
+        Progress progress(cat("eval ", suite.name, " ", s.method), tasks.size() * seeds.size(), "episodes", 1.0, o.quiet);
+        steer::MethodRun& r = runs.emplace_back();
+        r.method = s.method;
+        r.suite = &suite;
+        r.episodes = steer::evaluate_steering(model, suite, tasks, seeds, s.channels, o.threads, [&] { progress.advance(); });
+        progress.finish();
+    }
+    if (!o.out.empty()) json_write_file(o.out, steer::eval_json(s.info, runs));
+    print_table(runs);
+    if (!o.out.empty()) std::printf("wrote %s\n", o.out.c_str());
+}
+
+}  // namespace
+
+void add_eval_command(CLI::App& app) {
+    auto* cmd = app.add_subcommand("eval", "Evaluate neuron sets by steering the embedded policy in the MuJoCo suites "
+                                           "(open loop, PID or RL; CTRL-STEER's metrics)");
+    static Options o;
+    cmd->add_option("--policy", o.policy, "Policy folder (models/minivla, or one interp train-policy wrote)")->required();
+    cmd->add_option("--set", o.sets, "Neuron set to steer (interp.neuron_set/1); repeat with --concept for several concepts");
+    cmd->add_option("--concept", o.concepts, "What its set steers: height (c* = 2·h0) or speed (c* = 30 cm/s); one per --set");
+    cmd->add_option("--controller", o.controllers, "none, static:C (alpha = C), pid, or rl:PATH (interp train-rl); one, or one per --set [pid]");
+    cmd->add_option("--suite", o.suite, "Suite: spatial, object, goal, long, or all")->capture_default_str();
+    cmd->add_option("--task", o.task, "One task, by name or 0-based index (default: every task)");
+    cmd->add_option("--seeds", o.seeds, "Episodes from the seeds A-B (inclusive), below 1000")->capture_default_str();
+    cmd->add_option("--threads", o.threads, "Episodes run side by side (the results do not depend on it)")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
+    cmd->add_option("--kp", o.pid.kp, "PID proportional gain")->capture_default_str();
+    cmd->add_option("--ki", o.pid.ki, "PID integral gain")->capture_default_str();
+    cmd->add_option("--kd", o.pid.kd, "PID derivative gain")->capture_default_str();
+    cmd->add_option("--window", o.pid.window, "Steps the PID integral sums over")->capture_default_str()->check(CLI::PositiveNumber);
+    cmd->add_option("--alpha-max", o.pid.hi, "The PID's alpha ceiling (its floor is 0)")->capture_default_str()->check(CLI::NonNegativeNumber);
+    cmd->add_option("-o,--out", o.out, "Write the results, with every episode's traces, to this file (interp.eval/1)");
+    cmd->add_flag("--timings", o.timings, "Also write each episode's time split (policy, controller, simulation) into the file; "
+                                          "the file then differs from run to run");
+    cmd->add_flag("-q,--quiet", o.quiet, "No progress bar");
+    cmd->footer(
+        "\nExamples:\n"
+        "  interp eval --policy models/minivla --set set.json --concept height --controller pid --suite goal --out pid.json\n"
+        "  interp eval --policy models/minivla --set set.json --concept speed --controller static:20 --suite all\n"
+        "  interp eval --policy models/minivla --set up.json --concept height --set fast.json --concept speed --controller pid\n");
+    cmd->callback([] { run(o); });
+}
+
+}  // namespace interp::cli

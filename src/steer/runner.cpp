@@ -1,0 +1,156 @@
+#include "steer/runner.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <mutex>
+
+#include "core/error.h"
+#include "core/threads.h"
+#include "sim/rollout.h"
+
+namespace interp::steer {
+
+std::optional<SteerConcept> concept_from_name(std::string_view name) {
+    if (name == "height") return SteerConcept::height;
+    if (name == "speed") return SteerConcept::speed;
+    return std::nullopt;
+}
+
+const char* concept_name(SteerConcept quantity) { return quantity == SteerConcept::height ? "height" : "speed"; }
+
+double concept_value(SteerConcept quantity, const sim::Observation& observation) {
+    return quantity == SteerConcept::height ? observation.ee_height : observation.speed_cm_s;
+}
+
+double concept_target(SteerConcept quantity, double first_value) {
+    return quantity == SteerConcept::height ? kHeightTargetFactor * first_value : kSpeedTargetCmS;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Traces keep micrometres and 1e-4 cm/s: far below what the metrics resolve, and the eval file
+// stays a fraction of the size full doubles would make it (the metrics are computed from the
+// rounded values, so a file's summary and a report recomputed from its traces agree).
+double rounded(double x, double scale) { return std::round(x * scale) / scale; }
+
+double seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+// Every channel's neurons in one hook, channel after channel; `offsets` says where each begins.
+FfnHook combined_hook(const std::vector<Channel>& channels, std::vector<size_t>& offsets) {
+    FfnHook hook;
+    hook.record = true;
+    for (const Channel& c : channels) {
+        offsets.push_back(hook.neurons.size());
+        hook.layers.insert(hook.layers.end(), c.layers.begin(), c.layers.end());
+        hook.neurons.insert(hook.neurons.end(), c.neurons.begin(), c.neurons.end());
+    }
+    offsets.push_back(hook.neurons.size());
+    hook.alpha.assign(hook.neurons.size(), 0.0f);
+    return hook;
+}
+
+}  // namespace
+
+SteeredEpisode run_steered_episode(const vla::VlaModel& model, const sim::Suite& suite, int task, uint64_t seed,
+                                   sim::Env& env, const std::vector<Channel>& channels,
+                                   const std::vector<Controller*>& controllers) {
+    if (controllers.size() != channels.size()) fail("steer: ", controllers.size(), " controllers for ", channels.size(), " channels");
+    const sim::Task& t = suite.tasks.at(task);
+    SteeredEpisode ep;
+    ep.task = task;
+    ep.seed = seed;
+    ep.channels.resize(channels.size());
+    for (Controller* c : controllers) c->reset();
+
+    vla::VlaPolicy policy(model, t.instruction);
+    std::vector<size_t> offsets;
+    policy.hook() = combined_hook(channels, offsets);
+    const int horizon = std::max(1, suite.max_steps - kWarmupSteps);
+    Clock::time_point last_end{};
+
+    auto act = [&](const sim::Observation& observation) -> sim::Action {
+        const Clock::time_point start = Clock::now();
+        const int step = observation.step - kWarmupSteps;
+        if (step >= 0) {
+            if (step > 0) ep.times.sim_s += seconds(last_end, start);
+            ep.height_m.push_back(rounded(observation.ee_height, 1e6));
+            ep.speed_cm_s.push_back(rounded(observation.speed_cm_s, 1e4));
+            FfnHook& hook = policy.hook();
+            const std::vector<float>& recorded = policy.state().recorded;
+            int steering = 0;
+            for (size_t c = 0; c < channels.size(); ++c) {
+                ChannelTrace& trace = ep.channels[c];
+                const double value = concept_value(channels[c].quantity, observation);
+                if (step == 0) trace.first_value = value, trace.target = concept_target(channels[c].quantity, value);
+                const size_t begin = offsets[c], n = offsets[c + 1] - offsets[c];
+                std::vector<float> seen(n, 0.0f);
+                if (recorded.size() == hook.neurons.size()) std::copy_n(recorded.begin() + begin, n, seen.begin());
+                std::span<float> alpha(hook.alpha.data() + begin, n);
+                const bool steers = controllers[c]->control({value, trace.target, seen, step, horizon}, alpha);
+                if (!steers) std::fill(alpha.begin(), alpha.end(), 0.0f);
+                steering += steers;
+                trace.alpha.insert(trace.alpha.end(), alpha.begin(), alpha.end());
+                trace.activations.insert(trace.activations.end(), seen.begin(), seen.end());
+                trace.steered.push_back(steers);
+            }
+            // One hook mode for every neuron: a channel left alone beside a steered one would
+            // need a per-neuron "leave it" the engine does not have.
+            if (steering != 0 && steering != static_cast<int>(channels.size()))
+                fail("steer: one channel steers while another does not; 'none' cannot be combined with another controller");
+            hook.mode = steering ? HookMode::replace : HookMode::none;
+        }
+        const Clock::time_point controlled = Clock::now();
+        const sim::Action action = policy.act(observation);
+        last_end = Clock::now();
+        if (step >= 0) {
+            ep.times.controller_s += seconds(start, controlled);
+            ep.times.policy_s += seconds(controlled, last_end);
+        }
+        return action;
+    };
+    const sim::EpisodeResult result = sim::run_episode(suite, t, env, seed, act);
+    ep.success = result.success;
+    ep.steps = result.steps();
+    const sim::Observation last = env.observe();
+    for (size_t c = 0; c < channels.size(); ++c) controllers[c]->finish(ep.success, concept_value(channels[c].quantity, last));
+    return ep;
+}
+
+std::vector<SteeredEpisode> evaluate_steering(const vla::VlaModel& model, const sim::Suite& suite,
+                                              const std::vector<int>& tasks, const std::vector<uint64_t>& seeds,
+                                              const std::vector<Channel>& channels, int threads,
+                                              const std::function<void()>& on_episode) {
+    const int64_t n_seeds = static_cast<int64_t>(seeds.size()), n = static_cast<int64_t>(tasks.size()) * n_seeds;
+    std::vector<SteeredEpisode> episodes(n);
+    std::exception_ptr error;
+    std::mutex error_mutex;
+    parallel_for(n, 1, threads, [&](int64_t begin, int64_t end) {
+        for (int64_t j = begin; j < end; ++j) {
+            try {
+                const int task = tasks[j / n_seeds];
+                sim::Env env(*suite.scene);
+                std::vector<std::unique_ptr<Controller>> owned;
+                std::vector<Controller*> controllers;
+                for (const Channel& c : channels) controllers.push_back(owned.emplace_back(c.make_controller(task)).get());
+                episodes[j] = run_steered_episode(model, suite, task, seeds[j % n_seeds], env, channels, controllers);
+                if (on_episode) on_episode();
+            } catch (...) {
+                std::lock_guard<std::mutex> lock(error_mutex);
+                if (!error) error = std::current_exception();
+                return;
+            }
+        }
+    });
+    if (error) std::rethrow_exception(error);
+    return episodes;
+}
+
+EpisodeMetrics episode_metrics(const SteeredEpisode& episode) {
+    return episode_metrics(episode.height_m, episode.speed_cm_s, episode.success, kStepSeconds, kHeightThreshold);
+}
+
+}  // namespace interp::steer

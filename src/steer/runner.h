@@ -1,0 +1,102 @@
+// The steering runner: the embedded policy acting in a suite while controllers steer neuron sets
+// through the FFN hook (CTRL-STEER's closed loop), one episode at a time or a whole evaluation
+// spread over threads.
+//
+// An episode: the task's seed layout (sim::task_reset), then kWarmupSteps steps with the policy
+// acting unsteered, then execution until the task succeeds or the suite's step limit (warm-up
+// included, so an unsteered evaluation is `interp sim --policy`'s, step for step). At every
+// execution step t, for each channel: the concept's value c_t is read from the observation
+// (c* is fixed at t = 0: 2·h0 for height, h0 the height then; 30 cm/s for speed), the controller
+// turns (c_t, c*, the set's pre-intervention activations at the last forward, t) into alpha, the
+// hook replaces the set's activations by alpha at every position of the step's forward passes,
+// and the simulation steps with the action the policy said. Every channel's neurons are recorded
+// at every forward (the warm-up's too, so step 0's controller sees real activations).
+//
+// Traces hold one value per execution step, of the state the action was chosen from. Time is
+// measured per step in three parts: the policy's forward passes, the controllers, and the rest
+// of the step (the simulation and the observation).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "model/engine.h"
+#include "sim/env.h"
+#include "sim/suite.h"
+#include "steer/controller.h"
+#include "steer/metrics.h"
+#include "vla/policy.h"
+
+namespace interp::steer {
+
+inline constexpr int kWarmupSteps = 20;
+inline constexpr double kSpeedTargetCmS = 30.0;
+inline constexpr double kHeightTargetFactor = 2.0;  // c* = 2·h0
+// AAT's h_th: the midpoint of the tool's reachable height range (m).
+inline constexpr double kHeightThreshold = 0.5 * (sim::kReachLow + sim::kReachHigh);
+inline constexpr double kStepSeconds = 1.0 / sim::kControlHz;
+
+enum class SteerConcept { height, speed };
+std::optional<SteerConcept> concept_from_name(std::string_view name);  // "height", "speed"
+const char* concept_name(SteerConcept quantity);
+// c_t: the tool's height above the table (m) or its speed (cm/s).
+double concept_value(SteerConcept quantity, const sim::Observation& observation);
+// c* from the value at the first execution step.
+double concept_target(SteerConcept quantity, double first_value);
+
+// Makes an episode's controller for a task (index into the suite's tasks).
+using ControllerMaker = std::function<std::unique_ptr<Controller>(int task)>;
+
+// One concept steered through one neuron set by one kind of controller.
+struct Channel {
+    SteerConcept quantity = SteerConcept::height;
+    std::vector<int64_t> layers, neurons;  // the set: neuron i is (layers[i], neurons[i])
+    ControllerMaker make_controller;
+};
+
+struct ChannelTrace {
+    double first_value = 0, target = 0;  // c_0 and c*
+    std::vector<float> alpha;            // [steps x set size], 0 where the controller steered nothing
+    std::vector<float> activations;      // [steps x set size], what the controller observed
+    std::vector<uint8_t> steered;        // per step: whether the hook acted
+};
+
+struct StepTimes {
+    double policy_s = 0, controller_s = 0, sim_s = 0;  // summed over the execution steps
+};
+
+struct SteeredEpisode {
+    int task = 0;
+    uint64_t seed = 0;
+    bool success = false;
+    int steps = 0;                    // every control step, the warm-up included
+    std::vector<double> height_m;     // per execution step
+    std::vector<double> speed_cm_s;   // per execution step
+    std::vector<ChannelTrace> channels;
+    StepTimes times;
+    int execution_steps() const { return static_cast<int>(height_m.size()); }
+};
+
+// One episode of `task` from `seed` in `env` (a scene of `suite`), with one controller per
+// channel (controllers[i] steers channels[i]; reset here).
+SteeredEpisode run_steered_episode(const vla::VlaModel& model, const sim::Suite& suite, int task, uint64_t seed,
+                                   sim::Env& env, const std::vector<Channel>& channels,
+                                   const std::vector<Controller*>& controllers);
+
+// Every (task, seed) episode, tasks outermost, spread over `threads` (each episode in an Env and
+// with controllers of its own), returned in that order: the same for any thread count.
+// `on_episode` (optional) is called after each episode, from the thread that ran it.
+std::vector<SteeredEpisode> evaluate_steering(const vla::VlaModel& model, const sim::Suite& suite,
+                                              const std::vector<int>& tasks, const std::vector<uint64_t>& seeds,
+                                              const std::vector<Channel>& channels, int threads,
+                                              const std::function<void()>& on_episode = {});
+
+// The metrics of an episode (steer/metrics.h) over its execution steps.
+EpisodeMetrics episode_metrics(const SteeredEpisode& episode);
+
+}  // namespace interp::steer
