@@ -61,8 +61,12 @@ add_executable(interp_tests
   vla/train_test.cpp
   vla/policy-fixture.cpp
   vla/policy_test.cpp
-  vla/minivla_test.cpp)
-target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports interp_sim interp_ui interp_policy interp_vla PkgConfig::STB
+  vla/minivla_test.cpp
+  steer/controller_test.cpp
+  steer/metrics_test.cpp
+  steer/runner_test.cpp
+  cli/eval_test.cpp)
+target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports interp_sim interp_ui interp_policy interp_vla interp_steer PkgConfig::STB
   doctest::doctest)
 target_include_directories(interp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(interp_tests PRIVATE

@@ -30,7 +30,8 @@ struct Options {
     bool timings = false, quiet = false;
 };
 
-// A --controller value: none, static:C, pid or rl:PATH.
+// A --controller value: none, static:C, pid or rl:PATH. A controller, concept or seed range that
+// does not exist is bad input (one line, exit 1), like a set that does not fit the model.
 struct ControllerSpec {
     enum Kind { none, fixed, pid, rl } kind = none;
     double c = 0;
@@ -49,10 +50,10 @@ ControllerSpec parse_controller(const std::string& text) {
             if (used == text.size() - 7 && std::isfinite(s.c)) return s;
         } catch (const std::exception&) {
         }
-        usage_fail("--controller", "'", text, "': static:C needs a number C, e.g. static:10");
+        fail("--controller: '", text, "': static:C needs a number C, e.g. static:10");
     }
     if (text.rfind("rl:", 0) == 0 && text.size() > 3) return s.kind = ControllerSpec::rl, s.path = text.substr(3), s;
-    usage_fail("--controller", "'", text, "' is not a controller: none, static:C, pid or rl:PATH");
+    fail("--controller: '", text, "' is not a controller: none, static:C, pid or rl:PATH");
 }
 
 // The method's name as the paper's tables print it.
@@ -79,7 +80,7 @@ steer::ControllerMaker controller_maker(const ControllerSpec& s, const steer::Pi
 std::vector<uint64_t> parse_seeds(const std::string& text) {
     const IndexRange range = parse_range("--seeds", text);
     if (range.end > 1000)
-        usage_fail("--seeds", "'", text, "': seeds 1000 and up are the policy's training seeds; evaluate on 0-999 (0-49 are the evaluation seeds)");
+        fail("--seeds: '", text, "': seeds 1000 and up are the policy's training seeds; evaluate on 0-999 (0-49 are the evaluation seeds)");
     std::vector<uint64_t> seeds;
     for (int64_t s = range.begin; s < range.end; ++s) seeds.push_back(static_cast<uint64_t>(s));
     return seeds;
@@ -91,7 +92,7 @@ void check_usage(const Options& o, const std::vector<ControllerSpec>& specs) {
     if (o.concepts.size() != o.sets.size())
         usage_fail("--concept", "give one --concept per --set (", o.concepts.size(), " concepts for ", o.sets.size(), " sets)");
     for (const std::string& c : o.concepts)
-        if (!steer::concept_from_name(c)) usage_fail("--concept", "'", c, "' is not a concept: height or speed");
+        if (!steer::concept_from_name(c)) fail("--concept: '", c, "' is not a concept: height or speed");
     if (specs.size() != 1 && specs.size() != o.sets.size())
         usage_fail("--controller", "give one controller, or one per --set (", specs.size(), " for ", o.sets.size(), " sets)");
     if (o.sets.size() > 1)

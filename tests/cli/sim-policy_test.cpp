@@ -20,18 +20,9 @@ namespace {
 // A neuron set of every neuron of layer 1 of the model in `model_dir`, for that model, or with
 // `fingerprint` when it is given (a set made for another model).
 void write_set(const std::string& path, const std::string& model_dir, const std::string& fingerprint = "") {
-    const interp::Checkpoint ck(model_dir);
-    interp::NeuronSet set;
-    set.model = interp::model_info(ck);
-    if (!fingerprint.empty()) set.model.fingerprint = fingerprint;
-    for (int64_t i = 0; i < ck.config().d_ff; ++i) {
-        interp::Neuron n;
-        n.layer = 1;
-        n.index = i;
-        n.flat = ck.config().d_ff + i;
-        set.neurons.push_back(n);
-    }
-    interp::neuron_set_write(path, set);
+    std::vector<std::pair<int64_t, int64_t>> neurons;
+    for (int64_t i = 0; i < interp::Checkpoint(model_dir).config().d_ff; ++i) neurons.emplace_back(1, i);
+    test::write_neuron_set(path, model_dir, neurons, fingerprint);
 }
 
 }  // namespace

@@ -3,6 +3,9 @@
 #include <cstring>
 
 #include "core/safetensors.h"
+#include "interp/match.h"
+#include "interp/neuron-set.h"
+#include "model/checkpoint.h"
 #include "helpers.h"
 #include "model/tokenizer.h"
 #include "model/vocab-train.h"
@@ -123,6 +126,22 @@ const std::string& tiny_policy() {
         return (dir / "policy").string();
     }();
     return path;
+}
+
+void write_neuron_set(const std::string& path, const std::string& model_dir,
+                      const std::vector<std::pair<int64_t, int64_t>>& neurons, const std::string& fingerprint) {
+    const interp::Checkpoint ck(model_dir);
+    interp::NeuronSet set;
+    set.model = interp::model_info(ck);
+    if (!fingerprint.empty()) set.model.fingerprint = fingerprint;
+    for (const auto& [layer, index] : neurons) {
+        interp::Neuron n;
+        n.layer = layer;
+        n.index = index;
+        n.flat = layer * ck.config().d_ff + index;
+        set.neurons.push_back(n);
+    }
+    interp::neuron_set_write(path, set);
 }
 
 }  // namespace test

@@ -29,6 +29,11 @@ interp::policy::Network<float> tiny_policy_write(const std::filesystem::path& di
 // A folder of the default options, written once per run for the cases that only read it.
 const std::string& tiny_policy();
 
+// A neuron set (interp.neuron_set/1) of `neurons` (layer, index) for the model in `model_dir`, or
+// with `fingerprint` when it is given (a set made for another model).
+void write_neuron_set(const std::string& path, const std::string& model_dir,
+                      const std::vector<std::pair<int64_t, int64_t>>& neurons, const std::string& fingerprint = "");
+
 // A training of minivla's layout at a tiny size (2 layers, d_model 32, d_ff 64) on the goal
 // suite, one demonstration per task, 40 steps of 8 samples: a second or so.
 interp::vla::TrainParams tiny_train_params(int threads);

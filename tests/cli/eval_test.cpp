@@ -1,0 +1,81 @@
+// interp eval through the binary: a steered evaluation of the committed policy writes
+// interp.eval/1 with the summary fields per suite and task, which `interp report` renders; bad
+// input (a set for another model or with neurons the model lacks, an unknown concept or
+// controller, training seeds) is one error line, exit 1, and leaves no output file.
+#include <doctest/doctest.h>
+
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "helpers.h"
+#include "vla/policy-fixture.h"
+
+using test::quote;
+using test::run_interp;
+
+namespace {
+
+const std::string kModel = INTERP_TESTS_DIR "/../models/minivla";
+
+}  // namespace
+
+TEST_CASE("cli.eval: a static run writes the summary per suite and task and every episode's traces, and report renders it") {
+    test::TempDir tmp;
+    const std::string set = (tmp / "set.json").string(), out = (tmp / "eval.json").string();
+    test::write_neuron_set(set, kModel, {{1, 10}, {2, 300}, {3, 77}});
+    auto r = run_interp("eval --policy " + quote(kModel) + " --set " + quote(set) +
+                        " --concept height --controller static:5 --suite goal --task 1 --seeds 0-1 -q --out " + quote(out));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(r.out.find("C=5") != std::string::npos);
+    const nlohmann::json j = nlohmann::json::parse(test::read_file(out));
+    CHECK(j["schema"] == "interp.eval/1");
+    CHECK(j["concept"] == "height");
+    REQUIRE(j["summary"].size() == 1);
+    const nlohmann::json& s = j["summary"][0];
+    CHECK(s["method"] == "C=5");
+    for (const char* key : {"success_rate", "height_mean", "height_p95", "aat", "speed_mean", "sat"}) {
+        CAPTURE(key);
+        CHECK(s[key].is_number());
+        CHECK(s["tasks"][0][key].is_number());
+    }
+    REQUIRE(j["episodes"].size() == 2);
+    const nlohmann::json& e = j["episodes"][0];
+    CHECK(e["trace"]["height_m"].size() == e["steps"].get<size_t>() - 20);
+    CHECK(e["trace"]["alpha"][0] == 5.0);
+    CHECK(!e.contains("timing_s"));
+
+    r = run_interp("report --model " + quote(kModel) + " --set " + quote(set) + " --eval " + quote(out) + " --out " +
+                   quote((tmp / "report").string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(test::read_file(tmp / "report" / "index.html").find("C=5") != std::string::npos);
+}
+
+TEST_CASE("cli.eval: bad input is one line naming the thing, exit 1, and no output file") {
+    test::TempDir tmp;
+    const std::string policy = test::tiny_policy(), set = (tmp / "set.json").string(), other = (tmp / "other.json").string(),
+                      missing = (tmp / "missing.json").string(), out = (tmp / "eval.json").string();
+    test::write_neuron_set(set, policy, {{0, 1}, {1, 2}});
+    test::write_neuron_set(other, policy, {{0, 1}}, "xxh3:0");
+    test::write_neuron_set(missing, policy, {{0, 1}, {99, 2}});
+    const std::string base = "eval -q --policy " + quote(policy) + " --suite goal --task 0 --out " + quote(out);
+    const struct {
+        std::string args, says;
+    } cases[] = {
+        {" --set " + quote(other) + " --concept height", "other.json"},
+        {" --set " + quote(missing) + " --concept height", "missing.json"},
+        {" --set " + quote(set) + " --concept width", "'width' is not a concept"},
+        {" --set " + quote(set) + " --concept height --controller lqr", "'lqr' is not a controller"},
+        {" --set " + quote(set) + " --concept height --controller static:x", "static:C needs a number"},
+        {" --set " + quote(set) + " --concept height --seeds 998-1001", "training seeds"},
+    };
+    for (const auto& c : cases) {
+        CAPTURE(c.args);
+        const bool seeds = c.args.find("--seeds") != std::string::npos;
+        const test::RunResult r = run_interp(base + c.args + (seeds ? "" : " --seeds 0"));
+        CHECK(r.status == 1);
+        CHECK(test::line_count(r.err) == 1);
+        CHECK(r.err.find(c.says) != std::string::npos);
+        CHECK_FALSE(std::filesystem::exists(out));
+    }
+}

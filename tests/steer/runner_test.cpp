@@ -1,0 +1,97 @@
+// The steering runner on the committed policy (models/minivla): unsteered it is `interp sim
+// --policy`'s rollout step for step; a controller's alpha reaches the hook after the warm-up; and
+// an evaluation's file is byte-identical whatever the thread count.
+#include <doctest/doctest.h>
+
+#include <memory>
+
+#include "sim/rollout.h"
+#include "steer/eval-file.h"
+#include "steer/runner.h"
+#include "vla/policy.h"
+
+using namespace interp;
+
+namespace {
+
+const std::string kModel = INTERP_TESTS_DIR "/../models/minivla";
+
+const vla::VlaModel& model() {
+    static const vla::VlaModel m(kModel);
+    return m;
+}
+
+steer::Channel channel(steer::SteerConcept quantity, steer::ControllerMaker make) {
+    steer::Channel c;
+    c.quantity = quantity;
+    c.layers = {0, 1, 3};
+    c.neurons = {17, 200, 505};
+    c.make_controller = std::move(make);
+    return c;
+}
+
+steer::ControllerMaker pid() {
+    return [](int) { return std::make_unique<steer::PidController>(); };
+}
+
+}  // namespace
+
+TEST_CASE("steer/runner: unsteered, an episode is the policy's own rollout, the warm-up left out of the traces") {
+    const sim::Suite suite = sim::Suite::named("goal");
+    sim::Env env(*suite.scene);
+    const std::vector<steer::Channel> channels = {
+        channel(steer::SteerConcept::height, [](int) { return std::make_unique<steer::NoSteering>(); })};
+    for (int task : {0, 3}) {
+        const sim::SuiteEvaluation plain = sim::evaluate_suite(suite, env, {task}, {1}, [](const sim::Task& t, uint64_t) -> sim::Policy {
+            return [policy = std::make_shared<vla::VlaPolicy>(model(), t.instruction)](const sim::Observation& o) { return policy->act(o); };
+        });
+        const sim::EpisodeResult& reference = plain.tasks[0].episodes[0];
+        steer::NoSteering none;
+        const steer::SteeredEpisode e = steer::run_steered_episode(model(), suite, task, 1, env, channels, {&none});
+        CHECK(e.success == reference.success);
+        REQUIRE(e.steps == reference.steps());
+        REQUIRE(e.execution_steps() == e.steps - steer::kWarmupSteps);
+        for (int t = 0; t < e.execution_steps(); ++t)
+            CHECK(e.height_m[t] == doctest::Approx(reference.trace[t + steer::kWarmupSteps].ee_height).epsilon(1e-5));
+        for (uint8_t steered : e.channels[0].steered) CHECK_FALSE(steered);
+    }
+}
+
+TEST_CASE("steer/runner: a static controller's alpha is the hook's at every execution step, and c* = 2 h0 for height") {
+    const sim::Suite suite = sim::Suite::named("goal");
+    sim::Env env(*suite.scene);
+    const std::vector<steer::Channel> channels = {
+        channel(steer::SteerConcept::height, [](int) { return std::make_unique<steer::StaticController>(6.0); })};
+    steer::StaticController six(6.0);
+    const steer::SteeredEpisode e = steer::run_steered_episode(model(), suite, 0, 2, env, channels, {&six});
+    const steer::ChannelTrace& c = e.channels[0];
+    REQUIRE(e.execution_steps() > 0);
+    CHECK(c.alpha.size() == 3u * e.execution_steps());
+    for (float a : c.alpha) CHECK(a == 6.0f);
+    for (uint8_t steered : c.steered) CHECK(steered);
+    CHECK(c.first_value == doctest::Approx(e.height_m[0]).epsilon(1e-5));
+    CHECK(c.target == doctest::Approx(2.0 * c.first_value));
+    // the warm-up recorded the set's activations, so step 0's controller saw real values
+    CHECK((c.activations[0] != 0.0f || c.activations[1] != 0.0f || c.activations[2] != 0.0f));
+    CHECK(steer::concept_target(steer::SteerConcept::speed, 3.0) == steer::kSpeedTargetCmS);
+}
+
+TEST_CASE("steer/runner: an evaluation file is byte-identical on 1 and 2 threads") {
+    const sim::Suite suite = sim::Suite::named("goal");
+    const std::vector<steer::Channel> channels = {channel(steer::SteerConcept::height, pid()),
+                                                  channel(steer::SteerConcept::speed, pid())};
+    steer::EvalInfo info;
+    info.policy_folder = kModel;
+    info.seeds = {0, 1};
+    for (const steer::Channel& c : channels) info.sets.push_back({c.quantity, "set.json", {{0, 17}, {1, 200}, {3, 505}}});
+    std::string files[2];
+    for (int threads : {1, 2}) {
+        steer::MethodRun run{"CTRL-STEER(PID)", &suite, steer::evaluate_steering(model(), suite, {0, 5}, info.seeds, channels, threads)};
+        files[threads - 1] = steer::eval_json(info, {run}).dump(1);
+    }
+    CHECK(files[0] == files[1]);
+    const nlohmann::json j = nlohmann::json::parse(files[0]);
+    CHECK(j["episodes"].size() == 4);
+    CHECK(j["summary"][0]["tasks"].size() == 2);
+    CHECK(j["episodes"][0]["trace"]["alpha_neurons"][0].size() == 6);  // both channels' neurons
+}
