@@ -149,7 +149,8 @@ target_link_libraries(interp_vla PUBLIC interp_policy interp_sim interp_neurons 
 add_library(interp_steer STATIC
   src/steer/controller.cpp
   src/steer/runner.cpp
-  src/steer/eval-file.cpp)
+  src/steer/eval-file.cpp
+  src/steer/paper-table.cpp)
 target_link_libraries(interp_steer PUBLIC interp_steer_metrics interp_vla PRIVATE Threads::Threads)
 
 # ui/: the Dear ImGui workbench (core, interp, embeddings). Dear ImGui 1.86 from libimgui-dev, whose

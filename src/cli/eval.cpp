@@ -15,6 +15,7 @@
 #include "core/progress.h"
 #include "interp/neuron-hook.h"
 #include "steer/eval-file.h"
+#include "steer/paper-table.h"
 #include "steer/runner.h"
 #include "vla/policy.h"
 
@@ -27,7 +28,7 @@ struct Options {
     std::vector<std::string> sets, concepts, controllers;
     steer::PidParams pid;
     int threads = 2;
-    bool timings = false, quiet = false;
+    bool timings = false, quiet = false, paper_table = false;
 };
 
 // A --controller value: none, static:C, pid or rl:PATH. A controller, concept or seed range that
@@ -161,7 +162,69 @@ std::vector<int> selected_tasks(const std::string& task, const sim::Suite& suite
     return tasks;
 }
 
+// A table of the paper's layout from the summaries of the eval files of one concept.
+void print_paper_table(const std::vector<std::pair<std::string, nlohmann::ordered_json>>& files, const std::string& quantity) {
+    const bool height = quantity == "height";
+    std::printf("\n%s steering (%s)\n", height ? "Height" : "Speed", height ? "CTRL-STEER Table 2" : "CTRL-STEER Table 3");
+    if (height)
+        std::printf("%s  %s  %s  %s  %s  %s\n", pad("suite", 8).c_str(), pad("method", 18).c_str(), pad("Height (m)", 15).c_str(),
+                    pad("95th percentile", 15).c_str(), pad("AAT (m·s)", 15).c_str(), "SR (%)");
+    else
+        std::printf("%s  %s  %s  %s  %s\n", pad("suite", 8).c_str(), pad("method", 18).c_str(), pad("Speed (cm/s)", 15).c_str(),
+                    pad("SAT (cm/s)", 15).c_str(), "SR (%)");
+    for (const auto& [path, file] : files) {
+        if (file["concept"] != quantity) continue;
+        for (const auto& row : file["summary"]) {
+            auto cell = [&](const char* key, int digits) {
+                return mean_std({row[key].get<double>(), row[std::string(key) + "_std"].get<double>()}, digits);
+            };
+            const std::string suite = row["suite"], method = row["method"];
+            char sr[16];
+            std::snprintf(sr, sizeof sr, "%6.2f", 100.0 * row["success_rate"].get<double>());
+            if (height)
+                std::printf("%s  %s  %s  %s  %s  %s\n", pad(suite, 8).c_str(), pad(method, 18).c_str(),
+                            pad(cell("height_mean", 3), 15).c_str(), pad(cell("height_p95", 3), 15).c_str(),
+                            pad(cell("aat", 3), 15).c_str(), sr);
+            else
+                std::printf("%s  %s  %s  %s  %s\n", pad(suite, 8).c_str(), pad(method, 18).c_str(),
+                            pad(cell("speed_mean", 2), 15).c_str(), pad(cell("sat", 2), 15).c_str(), sr);
+        }
+    }
+}
+
+void run_paper_table(const Options& o) {
+    if (!std::filesystem::is_directory(o.policy)) usage_fail("--policy", "'", o.policy, "' is not a policy folder");
+    if (o.sets.size() != 1) usage_fail("--set", "--paper-table steers one neuron set (the motion set) for both concepts");
+    if (o.out.empty()) usage_fail("--out", "--paper-table writes a folder: give --out DIR");
+    if (!o.concepts.empty() || !o.controllers.empty() || !o.task.empty())
+        usage_fail("--paper-table", "runs every concept, controller and task itself: leave out --concept, --controller and --task");
+    const std::vector<uint64_t> seeds = parse_seeds(o.seeds);
+    const std::vector<std::string> names = o.suite == "all" ? sim::Suite::names() : std::vector<std::string>{o.suite};
+    std::vector<sim::Suite> suites;
+    for (const std::string& name : names) suites.push_back(sim::Suite::named(name));
+    const vla::VlaModel model(o.policy);
+    steer::PaperTableJob job;
+    job.model = &model;
+    for (const sim::Suite& suite : suites) {
+        model.check_suite(suite);
+        job.suites.push_back(&suite);
+    }
+    const FfnHook hook = ffn_hook_from_set(neuron_set_read(o.sets[0]), o.sets[0], model.checkpoint(), HookMode::replace, 0);
+    job.set.path = o.sets[0];
+    for (size_t n = 0; n < hook.neurons.size(); ++n) job.set.neurons.emplace_back(hook.layers[n], hook.neurons[n]);
+    job.seeds = seeds;
+    job.threads = o.threads;
+    job.out_dir = o.out;
+    job.quiet = o.quiet;
+    const steer::PaperTable table = steer::run_paper_table(job, steer::paper_methods(o.pid));
+    print_paper_table(table.files, "height");
+    print_paper_table(table.files, "speed");
+    std::printf("\n");
+    for (const auto& [path, file] : table.files) std::printf("wrote %s\n", path.c_str());
+}
+
 void run(const Options& o) {
+    if (o.paper_table) return run_paper_table(o);
     std::vector<ControllerSpec> specs;
     for (const std::string& c : o.controllers.empty() ? std::vector<std::string>{"pid"} : o.controllers)
         specs.push_back(parse_controller(c));
@@ -215,12 +278,16 @@ void add_eval_command(CLI::App& app) {
     cmd->add_option("-o,--out", o.out, "Write the results, with every episode's traces, to this file (interp.eval/1)");
     cmd->add_flag("--timings", o.timings, "Also write each episode's time split (policy, controller, simulation) into the file; "
                                           "the file then differs from run to run");
+    cmd->add_flag("--paper-table", o.paper_table, "Run every method of CTRL-STEER's Tables 2 and 3 (unsteered, static 5/10/20, "
+                                                  "PID, RL) for height and speed on --suite (or all) with --set; --out DIR gets "
+                                                  "the eval files, resumable");
     cmd->add_flag("-q,--quiet", o.quiet, "No progress bar");
     cmd->footer(
         "\nExamples:\n"
         "  interp eval --policy models/minivla --set set.json --concept height --controller pid --suite goal --out pid.json\n"
         "  interp eval --policy models/minivla --set set.json --concept speed --controller static:20 --suite all\n"
-        "  interp eval --policy models/minivla --set up.json --concept height --set fast.json --concept speed --controller pid\n");
+        "  interp eval --policy models/minivla --set up.json --concept height --set fast.json --concept speed --controller pid\n"
+        "  interp eval --paper-table --policy models/minivla --set set.json --suite all --out paper/\n");
     cmd->callback([] { run(o); });
 }
 

@@ -79,3 +79,35 @@ TEST_CASE("cli.eval: bad input is one line naming the thing, exit 1, and no outp
         CHECK_FALSE(std::filesystem::exists(out));
     }
 }
+
+TEST_CASE("cli.eval: --paper-table writes one file per concept with every method, and resumes from its parts to the same bytes") {
+    test::TempDir tmp;
+    const std::string policy = test::tiny_policy(), set = (tmp / "set.json").string(), out = (tmp / "paper").string();
+    test::write_neuron_set(set, policy, {{0, 3}, {1, 5}});
+    const std::string args = "eval --paper-table -q --policy " + quote(policy) + " --set " + quote(set) +
+                             " --suite spatial --seeds 0 --threads 2 --out " + quote(out);
+    auto r = run_interp(args);
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(r.out.find("CTRL-STEER Table 2") != std::string::npos);
+    CHECK(r.out.find("CTRL-STEER Table 3") != std::string::npos);
+    const std::string height = test::read_file(tmp / "paper" / "height-spatial.json");
+    const nlohmann::json j = nlohmann::json::parse(height);
+    CHECK(j["concept"] == "height");
+    std::vector<std::string> methods;
+    for (const auto& row : j["summary"]) methods.push_back(row["method"]);
+    CHECK(methods == std::vector<std::string>{"unsteered", "C=5", "C=10", "C=20", "CTRL-STEER(PID)"});
+    CHECK(nlohmann::json::parse(test::read_file(tmp / "paper" / "speed-spatial.json"))["concept"] == "speed");
+
+    // An interrupted job: the PID part and the final files gone; the rerun makes the same bytes.
+    std::filesystem::remove(tmp / "paper" / "parts" / "spatial-height-pid.json");
+    std::filesystem::remove(tmp / "paper" / "height-spatial.json");
+    r = run_interp(args);
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(test::read_file(tmp / "paper" / "height-spatial.json") == height);
+
+    // Parts made with other seeds are not mixed in.
+    r = run_interp("eval --paper-table -q --policy " + quote(policy) + " --set " + quote(set) + " --suite spatial --seeds 1 --out " +
+                   quote(out));
+    CHECK(r.status == 1);
+    CHECK(r.err.find("another policy, neuron set or seeds") != std::string::npos);
+}

@@ -1,0 +1,109 @@
+#include "steer/paper-table.h"
+
+#include <filesystem>
+#include <memory>
+
+#include "core/error.h"
+#include "core/json-file.h"
+#include "core/progress.h"
+
+namespace interp::steer {
+
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::ordered_json;
+
+const SteerConcept kConcepts[] = {SteerConcept::height, SteerConcept::speed};
+
+EvalInfo info_for(const PaperTableJob& job, SteerConcept quantity) {
+    EvalInfo info;
+    info.policy_folder = fs::absolute(job.model->dir()).lexically_normal().string();
+    info.policy_fingerprint = job.model->checkpoint().fingerprint();
+    info.sets = {job.set};
+    info.sets[0].quantity = quantity;
+    info.seeds = job.seeds;
+    return info;
+}
+
+// A part made by this job's policy, set and seeds: the same header eval_json writes.
+bool same_run(const Json& part, const Json& expected) {
+    for (const char* key : {"policy", "sets", "seeds"})
+        if (!part.contains(key) || part[key] != expected[key]) return false;
+    return true;
+}
+
+// The part of `method` on `suite` (for `quantity`), read when it is there, run and written when not.
+Json part(const PaperTableJob& job, const sim::Suite& suite, const PaperMethod& method, SteerConcept quantity) {
+    const std::string slug = method.per_concept ? cat(concept_name(quantity), "-", method.slug) : method.slug;
+    const std::string path = (fs::path(job.out_dir) / "parts" / cat(suite.name, "-", slug, ".json")).string();
+    const EvalInfo info = info_for(job, quantity);
+    const Json header = eval_json(info, {});
+    if (fs::exists(path)) {
+        Json existing = json_read_file_ordered(path);
+        if (!same_run(existing, header))
+            fail(path, ": made with another policy, neuron set or seeds; remove it or give another --out folder");
+        return existing;
+    }
+    Channel channel;
+    channel.quantity = quantity;
+    for (const auto& [layer, index] : job.set.neurons) channel.layers.push_back(layer), channel.neurons.push_back(index);
+    channel.make_controller = method.make(suite, quantity);
+    std::vector<int> tasks;
+    for (size_t t = 0; t < suite.tasks.size(); ++t) tasks.push_back(static_cast<int>(t));
+    Progress progress(cat("paper table ", suite.name, " ", method.per_concept ? cat(concept_name(quantity), " ") : "", method.name),
+                      tasks.size() * job.seeds.size(), "episodes", 1.0, job.quiet);
+    MethodRun run{method.name, &suite, evaluate_steering(*job.model, suite, tasks, job.seeds, {channel}, job.threads,
+                                                         [&] { progress.advance(); })};
+    progress.finish();
+    Json out = eval_json(info, {run});
+    fs::create_directories(fs::path(path).parent_path());
+    json_write_file(path, out);
+    return out;
+}
+
+}  // namespace
+
+std::vector<PaperMethod> paper_methods(const PidParams& pid) {
+    std::vector<PaperMethod> methods;
+    methods.push_back({"unsteered", "unsteered", false,
+                       [](const sim::Suite&, SteerConcept) -> ControllerMaker { return [](int) { return std::make_unique<NoSteering>(); }; }});
+    for (double c : {5.0, 10.0, 20.0})
+        methods.push_back({cat("C=", c), cat("static-", c), false, [c](const sim::Suite&, SteerConcept) -> ControllerMaker {
+                               return [c](int) { return std::make_unique<StaticController>(c); };
+                           }});
+    methods.push_back({"CTRL-STEER(PID)", "pid", true, [pid](const sim::Suite&, SteerConcept) -> ControllerMaker {
+                           return [pid](int) { return std::make_unique<PidController>(pid); };
+                       }});
+    return methods;
+}
+
+PaperTable run_paper_table(const PaperTableJob& job, const std::vector<PaperMethod>& methods) {
+    // Every part first (the concept-free ones once), so that a failure leaves no final file behind.
+    std::vector<std::vector<std::vector<Json>>> parts(2);  // [concept][suite][method]
+    for (const sim::Suite* suite : job.suites) {
+        std::vector<Json> shared(methods.size());
+        for (size_t m = 0; m < methods.size(); ++m)
+            if (!methods[m].per_concept) shared[m] = part(job, *suite, methods[m], SteerConcept::height);
+        for (int c = 0; c < 2; ++c) {
+            std::vector<Json>& row = parts[c].emplace_back();
+            for (size_t m = 0; m < methods.size(); ++m)
+                row.push_back(methods[m].per_concept ? part(job, *suite, methods[m], kConcepts[c]) : shared[m]);
+        }
+    }
+    PaperTable table;
+    for (int c = 0; c < 2; ++c)
+        for (size_t s = 0; s < job.suites.size(); ++s) {
+            Json merged = eval_json(info_for(job, kConcepts[c]), {});
+            for (const Json& p : parts[c][s]) {
+                for (const Json& row : p["summary"]) merged["summary"].push_back(row);
+                for (const Json& e : p["episodes"]) merged["episodes"].push_back(e);
+            }
+            const std::string path = (fs::path(job.out_dir) / cat(concept_name(kConcepts[c]), "-", job.suites[s]->name, ".json")).string();
+            json_write_file(path, merged);
+            table.files.emplace_back(path, std::move(merged));
+        }
+    return table;
+}
+
+}  // namespace interp::steer

@@ -1,0 +1,54 @@
+// CTRL-STEER's Tables 2 (height) and 3 (speed) as one resumable job: for each suite, every method
+// of the tables — unsteered, static C = 5, 10, 20, PID, and the RL controllers — on the same seeds,
+// written as one interp.eval/1 file per concept and suite (DIR/height-SUITE.json,
+// DIR/speed-SUITE.json) that `interp report --eval` renders.
+//
+// The unsteered and static runs do not depend on the concept (the hook writes the same alpha
+// whatever is measured), so they run once and appear in both files. Each method's run is kept as
+// a file of its own (DIR/parts/SUITE-METHOD.json) the moment it ends; a job started again over
+// the same folder reuses the parts made with the same policy, set and seeds (and refuses parts
+// made otherwise), so an interrupted job loses at most the run it was in.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "steer/eval-file.h"
+#include "steer/runner.h"
+
+namespace interp::steer {
+
+// One row of the tables: a method and how to make its controllers for a concept.
+struct PaperMethod {
+    std::string name;  // "unsteered", "C=5", ..., "CTRL-STEER(PID)", "CTRL-STEER(RL)"
+    std::string slug;  // its part's file name: "unsteered", "static-5", "pid", "rl"
+    bool per_concept = true;
+    // The controllers of `suite` for `quantity` (called when the part is not there yet: an RL
+    // method trains its controllers here).
+    std::function<ControllerMaker(const sim::Suite& suite, SteerConcept quantity)> make;
+};
+
+// The static and PID rows with the paper's parameters (PID gains from `pid`).
+std::vector<PaperMethod> paper_methods(const PidParams& pid);
+
+struct PaperTableJob {
+    const vla::VlaModel* model = nullptr;
+    std::vector<const sim::Suite*> suites;
+    SetInfo set;  // the neurons both concepts steer (its concept is ignored)
+    std::vector<uint64_t> seeds;
+    int threads = 1;
+    std::string out_dir;
+    bool quiet = false;
+};
+
+// The eval files, concept outermost ("height" then "speed"), suite next, as written.
+struct PaperTable {
+    std::vector<std::pair<std::string, nlohmann::ordered_json>> files;  // path, contents
+};
+
+PaperTable run_paper_table(const PaperTableJob& job, const std::vector<PaperMethod>& methods);
+
+}  // namespace interp::steer
