@@ -70,9 +70,9 @@ std::string method_name(const ControllerSpec& s) {
 
 steer::ControllerMaker controller_maker(const ControllerSpec& s, const steer::PidParams& pid) {
     switch (s.kind) {
-        case ControllerSpec::none: return [](int) { return std::make_unique<steer::NoSteering>(); };
-        case ControllerSpec::fixed: return [c = s.c](int) { return std::make_unique<steer::StaticController>(c); };
-        case ControllerSpec::pid: return [pid](int) { return std::make_unique<steer::PidController>(pid); };
+        case ControllerSpec::none: return [](int, uint64_t) { return std::make_unique<steer::NoSteering>(); };
+        case ControllerSpec::fixed: return [c = s.c](int, uint64_t) { return std::make_unique<steer::StaticController>(c); };
+        case ControllerSpec::pid: return [pid](int, uint64_t) { return std::make_unique<steer::PidController>(pid); };
         case ControllerSpec::rl: fail(s.path, ": RL controllers are not available yet");
     }
     return {};

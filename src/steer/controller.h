@@ -36,9 +36,10 @@ public:
     // Writes alpha per neuron (alpha.size() == input.activations.size()); false: steer nothing
     // this step (alpha untouched).
     virtual bool control(const ControlInput& input, std::span<float> alpha) = 0;
-    // Told how the episode ended (after its last control call); learning controllers take their
-    // last reward here.
-    virtual void finish(bool /*success*/, double /*final_value*/) {}
+    // Told how the episode ended, after its last control call: `last` is what the controller
+    // would have observed next (the final state's value, the last forward's activations, the
+    // step count); learning controllers take their last reward and bootstrap value here.
+    virtual void finish(const ControlInput& /*last*/, bool /*success*/) {}
 };
 
 class NoSteering final : public Controller {

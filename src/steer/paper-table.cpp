@@ -67,13 +67,13 @@ Json part(const PaperTableJob& job, const sim::Suite& suite, const PaperMethod& 
 std::vector<PaperMethod> paper_methods(const PidParams& pid) {
     std::vector<PaperMethod> methods;
     methods.push_back({"unsteered", "unsteered", false,
-                       [](const sim::Suite&, SteerConcept) -> ControllerMaker { return [](int) { return std::make_unique<NoSteering>(); }; }});
+                       [](const sim::Suite&, SteerConcept) -> ControllerMaker { return [](int, uint64_t) { return std::make_unique<NoSteering>(); }; }});
     for (double c : {5.0, 10.0, 20.0})
         methods.push_back({cat("C=", c), cat("static-", c), false, [c](const sim::Suite&, SteerConcept) -> ControllerMaker {
-                               return [c](int) { return std::make_unique<StaticController>(c); };
+                               return [c](int, uint64_t) { return std::make_unique<StaticController>(c); };
                            }});
     methods.push_back({"CTRL-STEER(PID)", "pid", true, [pid](const sim::Suite&, SteerConcept) -> ControllerMaker {
-                           return [pid](int) { return std::make_unique<PidController>(pid); };
+                           return [pid](int, uint64_t) { return std::make_unique<PidController>(pid); };
                        }});
     return methods;
 }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <atomic>
 #include <exception>
 #include <mutex>
 
@@ -116,37 +117,54 @@ SteeredEpisode run_steered_episode(const vla::VlaModel& model, const sim::Suite&
     ep.success = result.success;
     ep.steps = result.steps();
     const sim::Observation last = env.observe();
-    for (size_t c = 0; c < channels.size(); ++c) controllers[c]->finish(ep.success, concept_value(channels[c].quantity, last));
+    const std::vector<float>& recorded = policy.state().recorded;
+    for (size_t c = 0; c < channels.size(); ++c) {
+        const size_t begin = offsets[c], n = offsets[c + 1] - offsets[c];
+        std::vector<float> seen(n, 0.0f);
+        if (recorded.size() == offsets.back()) std::copy_n(recorded.begin() + begin, n, seen.begin());
+        const ChannelTrace& trace = ep.channels[c];
+        controllers[c]->finish({concept_value(channels[c].quantity, last), trace.target, seen, ep.execution_steps(), horizon},
+                               ep.success);
+    }
     return ep;
+}
+
+std::vector<SteeredEpisode> run_episodes(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<EpisodeKey>& keys,
+                                         const std::vector<Channel>& channels, int threads,
+                                         const std::function<void()>& on_episode) {
+    std::vector<SteeredEpisode> episodes(keys.size());
+    std::exception_ptr error;
+    std::mutex error_mutex;
+    std::atomic<bool> failed{false};
+    parallel_for(static_cast<int64_t>(keys.size()), 1, threads, [&](int64_t begin, int64_t end) {
+        for (int64_t j = begin; j < end && !failed; ++j) {
+            try {
+                const auto [task, seed] = keys[j];
+                sim::Env env(*suite.scene);
+                std::vector<std::unique_ptr<Controller>> owned;
+                std::vector<Controller*> controllers;
+                for (const Channel& c : channels) controllers.push_back(owned.emplace_back(c.make_controller(task, seed)).get());
+                episodes[j] = run_steered_episode(model, suite, task, seed, env, channels, controllers);
+                if (on_episode) on_episode();
+            } catch (...) {
+                std::lock_guard<std::mutex> lock(error_mutex);
+                if (!error) error = std::current_exception();
+                failed = true;
+            }
+        }
+    });
+    if (error) std::rethrow_exception(error);
+    return episodes;
 }
 
 std::vector<SteeredEpisode> evaluate_steering(const vla::VlaModel& model, const sim::Suite& suite,
                                               const std::vector<int>& tasks, const std::vector<uint64_t>& seeds,
                                               const std::vector<Channel>& channels, int threads,
                                               const std::function<void()>& on_episode) {
-    const int64_t n_seeds = static_cast<int64_t>(seeds.size()), n = static_cast<int64_t>(tasks.size()) * n_seeds;
-    std::vector<SteeredEpisode> episodes(n);
-    std::exception_ptr error;
-    std::mutex error_mutex;
-    parallel_for(n, 1, threads, [&](int64_t begin, int64_t end) {
-        for (int64_t j = begin; j < end; ++j) {
-            try {
-                const int task = tasks[j / n_seeds];
-                sim::Env env(*suite.scene);
-                std::vector<std::unique_ptr<Controller>> owned;
-                std::vector<Controller*> controllers;
-                for (const Channel& c : channels) controllers.push_back(owned.emplace_back(c.make_controller(task)).get());
-                episodes[j] = run_steered_episode(model, suite, task, seeds[j % n_seeds], env, channels, controllers);
-                if (on_episode) on_episode();
-            } catch (...) {
-                std::lock_guard<std::mutex> lock(error_mutex);
-                if (!error) error = std::current_exception();
-                return;
-            }
-        }
-    });
-    if (error) std::rethrow_exception(error);
-    return episodes;
+    std::vector<EpisodeKey> keys;
+    for (int task : tasks)
+        for (uint64_t seed : seeds) keys.emplace_back(task, seed);
+    return run_episodes(model, suite, keys, channels, threads, on_episode);
 }
 
 EpisodeMetrics episode_metrics(const SteeredEpisode& episode) {

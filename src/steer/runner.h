@@ -49,8 +49,8 @@ double concept_value(SteerConcept quantity, const sim::Observation& observation)
 // c* from the value at the first execution step.
 double concept_target(SteerConcept quantity, double first_value);
 
-// Makes an episode's controller for a task (index into the suite's tasks).
-using ControllerMaker = std::function<std::unique_ptr<Controller>(int task)>;
+// Makes the controller of one episode: of a task (index into the suite's tasks) from a seed.
+using ControllerMaker = std::function<std::unique_ptr<Controller>(int task, uint64_t seed)>;
 
 // One concept steered through one neuron set by one kind of controller.
 struct Channel {
@@ -88,9 +88,16 @@ SteeredEpisode run_steered_episode(const vla::VlaModel& model, const sim::Suite&
                                    sim::Env& env, const std::vector<Channel>& channels,
                                    const std::vector<Controller*>& controllers);
 
-// Every (task, seed) episode, tasks outermost, spread over `threads` (each episode in an Env and
-// with controllers of its own), returned in that order: the same for any thread count.
-// `on_episode` (optional) is called after each episode, from the thread that ran it.
+// The episodes (task, seed) spread over `threads`, each in an Env and with controllers of its own,
+// returned in the order given: the same for any thread count. `on_episode` (optional) is called
+// after each episode, from the thread that ran it. The first error of any episode is rethrown
+// once every thread has stopped.
+using EpisodeKey = std::pair<int, uint64_t>;
+std::vector<SteeredEpisode> run_episodes(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<EpisodeKey>& keys,
+                                         const std::vector<Channel>& channels, int threads,
+                                         const std::function<void()>& on_episode = {});
+
+// Every (task, seed) episode, tasks outermost (run_episodes).
 std::vector<SteeredEpisode> evaluate_steering(const vla::VlaModel& model, const sim::Suite& suite,
                                               const std::vector<int>& tasks, const std::vector<uint64_t>& seeds,
                                               const std::vector<Channel>& channels, int threads,
