@@ -127,6 +127,12 @@ add_library(interp_policy STATIC
   src/policy/network-file.cpp)
 target_link_libraries(interp_policy PUBLIC interp_core interp_model PRIVATE ${BLAS_LIBRARIES} Threads::Threads)
 
+# src/steer's PPO core: actor-critic, normalisers, rollout buffer, clipped-objective update,
+# behaviour cloning, the controller file (core, policy's operations; Eigen for the orthogonal init).
+add_library(interp_ppo STATIC src/steer/ppo.cpp)
+target_include_directories(interp_ppo PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(interp_ppo PUBLIC interp_core interp_policy PRIVATE Eigen3::Eigen)
+
 # src/vla: the embedded vision-free VLA on top of the policy network: the observation encoding,
 # the action grammar, the prompt layout, demonstrations, training and the acting policy (policy,
 # sim, neurons).

@@ -61,8 +61,9 @@ add_executable(interp_tests
   vla/train_test.cpp
   vla/policy-fixture.cpp
   vla/policy_test.cpp
-  vla/minivla_test.cpp)
-target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports interp_sim interp_ui interp_policy interp_vla PkgConfig::STB
+  vla/minivla_test.cpp
+  steer/ppo_test.cpp)
+target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports interp_sim interp_ui interp_policy interp_vla interp_ppo PkgConfig::STB
   doctest::doctest)
 target_include_directories(interp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(interp_tests PRIVATE
