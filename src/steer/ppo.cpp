@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <tuple>
 #include <utility>
 
 #include <Eigen/Dense>
@@ -127,9 +128,16 @@ struct NamedTensor {
     int64_t offset, numel;
 };
 
-std::vector<NamedTensor> named_tensors(const ActorCritic& net) {
+// The actor's and the critic's layouts, one after the other from offset 0.
+std::pair<MlpLayout, MlpLayout> actor_critic_layouts(int64_t obs_dim, int64_t act_dim, int64_t hidden) {
+    const MlpLayout actor{obs_dim, hidden, act_dim, 0};
+    return {actor, MlpLayout{obs_dim, hidden, 1, actor.size()}};
+}
+
+// In buffer order, contiguous from 0: the actor, the critic, the log-std.
+std::vector<NamedTensor> named_tensors(const MlpLayout& actor, const MlpLayout& critic) {
     std::vector<NamedTensor> t;
-    for (const auto& [prefix, l] : {std::pair{"actor_mean", net.actor()}, std::pair{"critic", net.critic()}}) {
+    for (const auto& [prefix, l] : {std::pair{"actor_mean", actor}, std::pair{"critic", critic}}) {
         const MlpOffsets o(l);
         const std::string p = prefix;
         t.push_back({p + ".0.weight", o.w1, l.hidden * l.in});
@@ -139,7 +147,7 @@ std::vector<NamedTensor> named_tensors(const ActorCritic& net) {
         t.push_back({p + ".4.weight", o.w3, l.out * l.hidden});
         t.push_back({p + ".4.bias", o.b3, l.out});
     }
-    t.push_back({"actor_logstd", net.log_std_offset(), net.act_dim()});
+    t.push_back({"actor_logstd", critic.offset + critic.size(), actor.out});
     return t;
 }
 
@@ -147,9 +155,10 @@ nlohmann::ordered_json moments_json(const RunningMoments& m) {
     return {{"mean", m.mean}, {"var", m.var}, {"count", m.count}};
 }
 
-// obj[key] as exactly n finite numbers, into out; errors name `where` and the key.
+// obj[key] as exactly n finite numbers, appended to out (only once the file has shown that it
+// holds them, so that a forged size cannot make it allocate); errors name `where` and the key.
 void read_numbers(const nlohmann::json& obj, const std::string& key, int64_t n, const std::string& where,
-                  double* out) {
+                  std::vector<double>& out) {
     if (!obj.is_object()) fail(where, ": not a JSON object");
     const auto it = obj.find(key);
     if (it == obj.end()) fail(where, ": '", key, "' is missing");
@@ -160,7 +169,7 @@ void read_numbers(const nlohmann::json& obj, const std::string& key, int64_t n, 
         const auto& v = (*it)[size_t(i)];
         if (!v.is_number() || !std::isfinite(v.get<double>()))
             fail(where, ": '", key, "' entry ", i, " must be a finite number, not ", v.dump());
-        out[i] = v.get<double>();
+        out.push_back(v.get<double>());
     }
 }
 
@@ -168,8 +177,10 @@ void read_moments(const nlohmann::json& file, const std::string& key, RunningMom
     const auto it = file.find(key);
     if (it == file.end()) fail(path, ": '", key, "' is missing");
     const std::string where = cat(path, ": ", key);
-    read_numbers(*it, "mean", int64_t(m.mean.size()), where, m.mean.data());
-    read_numbers(*it, "var", int64_t(m.var.size()), where, m.var.data());
+    const int64_t n = int64_t(m.mean.size());
+    m.mean.clear(), m.var.clear();
+    read_numbers(*it, "mean", n, where, m.mean);
+    read_numbers(*it, "var", n, where, m.var);
     m.count = json_get_number(*it, "count", where);
     if (!(m.count > 0) || !std::isfinite(m.count)) fail(where, ": 'count' must be positive, not ", m.count);
     for (double v : m.var)
@@ -300,23 +311,33 @@ void value_loss_backward(double* dvalue, const double* value, const double* old_
 // ---- the networks ----
 
 ActorCritic::ActorCritic(int64_t obs_dim, int64_t act_dim, int64_t hidden, uint64_t seed)
-    : actor_{obs_dim, hidden, act_dim, 0} {
+{
     if (obs_dim < 1 || act_dim < 1 || hidden < 1)
         fail("PPO: observation, action and hidden sizes must be positive, not ", obs_dim, ", ", act_dim, ", ", hidden);
-    critic_ = {obs_dim, hidden, 1, actor_.size()};
+    std::tie(actor_, critic_) = actor_critic_layouts(obs_dim, act_dim, hidden);
     params_.assign(log_std_offset() + act_dim, 0.0);
     std::mt19937_64 rng(seed);
     mlp_init(params_.data(), actor_, 0.01, rng);
     mlp_init(params_.data(), critic_, 1.0, rng);
 }
 
+namespace {
+
+void check_width(std::span<const double> x, int64_t expected, const char* what) {
+    if (int64_t(x.size()) != expected) fail("PPO: ", what, " of ", x.size(), " values for a policy of ", expected);
+}
+
+}  // namespace
+
 std::vector<double> ActorCritic::mean(std::span<const double> obs) const {
+    check_width(obs, obs_dim(), "an observation");
     MlpActivations a;
     mlp_forward(params_.data(), actor_, obs.data(), 1, a);
     return a.out;
 }
 
 double ActorCritic::value(std::span<const double> obs) const {
+    check_width(obs, obs_dim(), "an observation");
     MlpActivations a;
     mlp_forward(params_.data(), critic_, obs.data(), 1, a);
     return a.out[0];
@@ -325,14 +346,16 @@ double ActorCritic::value(std::span<const double> obs) const {
 ActorCritic::Sample ActorCritic::sample(std::span<const double> obs, std::mt19937_64& rng) const {
     std::normal_distribution<double> normal(0.0, 1.0);
     Sample s;
-    s.action = mean(obs);
+    const std::vector<double> m = mean(obs);
     const auto ls = log_std();
+    s.action = m;
     for (int64_t j = 0; j < act_dim(); ++j) s.action[j] += std::exp(ls[j]) * normal(rng);
-    s.log_prob = log_prob(obs, s.action);
+    gaussian_log_prob_forward(&s.log_prob, s.action.data(), m.data(), ls.data(), 1, act_dim());
     return s;
 }
 
 double ActorCritic::log_prob(std::span<const double> obs, std::span<const double> action) const {
+    check_width(action, act_dim(), "an action");
     const std::vector<double> m = mean(obs);
     double lp = 0;
     gaussian_log_prob_forward(&lp, action.data(), m.data(), log_std().data(), 1, act_dim());
@@ -342,6 +365,7 @@ double ActorCritic::log_prob(std::span<const double> obs, std::span<const double
 // ---- normalisers ----
 
 void RunningMoments::update(std::span<const double> x) {
+    check_width(x, int64_t(mean.size()), "a sample");
     const double total = count + 1;
     for (size_t i = 0; i < mean.size(); ++i) {
         const double delta = x[i] - mean[i];
@@ -357,6 +381,7 @@ std::vector<double> ObservationNormaliser::normalise(std::span<const double> x, 
 }
 
 std::vector<double> ObservationNormaliser::normalise(std::span<const double> x) const {
+    check_width(x, int64_t(moments_.mean.size()), "an observation");
     std::vector<double> out(x.size());
     for (size_t i = 0; i < x.size(); ++i)
         out[i] = clip_norm((x[i] - moments_.mean[i]) / std::sqrt(moments_.var[i] + kNormEps));
@@ -593,7 +618,7 @@ void PpoTrainer::save(const std::string& path, const nlohmann::json& meta) const
     file["hidden"] = net_.actor().hidden;
     nlohmann::ordered_json params = nlohmann::ordered_json::object();
     const auto& p = net_.parameters();
-    for (const auto& t : named_tensors(net_))
+    for (const auto& t : named_tensors(net_.actor(), net_.critic()))
         params[t.name] = std::vector<double>(p.begin() + t.offset, p.begin() + t.offset + t.numel);
     file["parameters"] = std::move(params);
     file["observation_moments"] = moments_json(obs_norm_.moments());
@@ -608,14 +633,17 @@ PpoTrainer::Loaded PpoTrainer::load(const std::string& path, const PpoConfig& co
     const std::string schema = json_get_string(file, "schema", path);
     if (schema != kSchema) fail(path, ": 'schema' is '", schema, "', expected '", kSchema, "'");
     PpoConfig c = config;
+    const int64_t obs_dim = read_size(file, "obs_dim", path), act_dim = read_size(file, "act_dim", path);
     c.hidden = read_size(file, "hidden", path);
-    Loaded out{PpoTrainer(read_size(file, "obs_dim", path), read_size(file, "act_dim", path), c, seed), {}};
-    PpoTrainer& t = out.trainer;
     const auto params = file.find("parameters");
     if (params == file.end()) fail(path, ": 'parameters' is missing");
-    for (const auto& tensor : named_tensors(t.net_))
-        read_numbers(*params, tensor.name, tensor.numel, cat(path, ": parameters"),
-                     t.net_.parameters().data() + tensor.offset);
+    std::vector<double> flat;
+    const auto [actor, critic] = actor_critic_layouts(obs_dim, act_dim, c.hidden);
+    for (const auto& tensor : named_tensors(actor, critic))
+        read_numbers(*params, tensor.name, tensor.numel, cat(path, ": parameters"), flat);
+    Loaded out{PpoTrainer(obs_dim, act_dim, c, seed), {}};
+    PpoTrainer& t = out.trainer;
+    t.net_.parameters() = std::move(flat);
     read_moments(file, "observation_moments", t.obs_norm_.moments(), path);
     read_moments(file, "reward_moments", t.reward_scale_.moments(), path);
     const auto meta = file.find("meta");

@@ -415,3 +415,100 @@ TEST_CASE("ppo: save and load round trip, and bad controller files refused with 
     j["act_dim"] = 0;
     CHECK(refusal(j.dump()).find("act_dim") != std::string::npos);
 }
+
+TEST_CASE("ppo: orthogonal initialisation with CleanRL's gains, log-std 0, a pure function of the seed") {
+    const ActorCritic net(3, 2, 8, 1);
+    const auto& p = net.parameters();
+    // W^T W = gain^2 I for a tall matrix (the first layer, [8, 3]), W W^T = gain^2 I for a wide one
+    // (the actor's head, [2, 8]).
+    auto gram = [&](int64_t at, int64_t rows, int64_t cols, bool tall, int64_t i, int64_t j) {
+        double s = 0;
+        if (tall)
+            for (int64_t r = 0; r < rows; ++r) s += p[at + r * cols + i] * p[at + r * cols + j];
+        else
+            for (int64_t c = 0; c < cols; ++c) s += p[at + i * cols + c] * p[at + j * cols + c];
+        return s;
+    };
+    const int64_t w1 = net.actor().offset, w3 = w1 + 8 * 3 + 8 + 8 * 8 + 8;
+    for (int64_t i = 0; i < 3; ++i)
+        for (int64_t j = 0; j < 3; ++j) CHECK(gram(w1, 8, 3, true, i, j) == doctest::Approx(i == j ? 2.0 : 0.0).epsilon(1e-12));
+    for (int64_t i = 0; i < 2; ++i)
+        for (int64_t j = 0; j < 2; ++j) CHECK(gram(w3, 2, 8, false, i, j) == doctest::Approx(i == j ? 1e-4 : 0.0).epsilon(1e-12));
+    CHECK(p[w1 + 8 * 3] == 0.0);  // biases start at 0
+    for (double ls : net.log_std()) CHECK(ls == 0.0);
+    CHECK(ActorCritic(3, 2, 8, 1).parameters() == p);
+    CHECK(ActorCritic(3, 2, 8, 2).parameters() != p);
+}
+
+namespace {
+
+// A point on a line, to be driven to 0: observation [position, t / T], action the velocity
+// clipped to [-1, 1] (the buffer keeps it unclipped), position += 0.25 * action, reward
+// -|position|. An episode is truncated after 8 steps, or ends terminal (reward +1) once within
+// 0.05 of the target. The optimum is full speed toward 0.
+struct Point {
+    std::mt19937_64 rng{91};
+    double position = 0;
+    int step = 0;
+    static constexpr int kHorizon = 8;
+    void reset() {
+        position = std::uniform_real_distribution<double>(-1.5, 1.5)(rng);
+        step = 0;
+    }
+    Vec observe() const { return {position, double(step) / kHorizon}; }
+    // Returns the reward; sets `end`.
+    double act(double action, StepEnd& end) {
+        position += 0.25 * std::clamp(action, -1.0, 1.0);
+        ++step;
+        const bool reached = std::abs(position) < 0.05;
+        end = reached ? StepEnd::terminal : step == kHorizon ? StepEnd::truncated : StepEnd::none;
+        return reached ? 1.0 : -std::abs(position);
+    }
+};
+
+}  // namespace
+
+TEST_CASE("ppo: drives a point to its target over episodes cut by success and by the step limit") {
+    PpoConfig config = bandit_config();
+    config.steps_per_rollout = 512;
+    config.minibatches = 8;
+    PpoTrainer trainer(2, 1, config, 6);
+    Point point;
+    point.reset();
+    RolloutBuffer buf(2, 1);
+    const int iterations = 30;
+    std::vector<double> episode_returns;
+    double episode_return = 0, first = 0, last = 0;
+    int terminal = 0, truncated = 0;
+    for (int it = 0; it < iterations; ++it) {
+        buf.clear();
+        episode_returns.clear();
+        for (int64_t i = 0; i < config.steps_per_rollout; ++i) {
+            const auto c = trainer.explore(point.observe());
+            StepEnd end;
+            const double r = point.act(c.action[0], end);
+            episode_return += r;
+            const double next_value = trainer.value(point.observe());
+            buf.add(c.obs, c.action, c.log_prob, c.value, trainer.rewards().scale(r, end != StepEnd::none), end,
+                    next_value);
+            if (end != StepEnd::none) {
+                terminal += end == StepEnd::terminal, truncated += end == StepEnd::truncated;
+                episode_returns.push_back(episode_return);
+                episode_return = 0;
+                point.reset();
+            }
+        }
+        trainer.update(buf, double(it) / iterations);
+        double mean = 0;
+        for (double r : episode_returns) mean += r / double(episode_returns.size());
+        (it == 0 ? first : last) = mean;
+    }
+    const double far = trainer.act(Vec{1.2, 0.0})[0], near_left = trainer.act(Vec{-1.0, 0.25})[0];
+    MESSAGE("point: episode return ", first, " -> ", last, ", action at +1.2: ", far, ", at -1.0: ", near_left,
+            ", episodes ended by success ", terminal, ", by the step limit ", truncated);
+    CHECK(terminal > 100);  // both kinds of episode end occur
+    CHECK(truncated > 100);
+    CHECK(last > first + 1.0);
+    CHECK(far < -0.8);  // full speed toward 0 (the clip makes anything below -1 the same)
+    CHECK(near_left > 0.8);
+}
