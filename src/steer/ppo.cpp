@@ -58,6 +58,10 @@ void mlp_init(double* params, const MlpLayout& l, double head_gain, std::mt19937
 
 double clip_norm(double x) { return std::clamp(x, -kNormClip, kNormClip); }
 
+void check_width(std::span<const double> x, int64_t expected, const char* what) {
+    if (int64_t(x.size()) != expected) fail("PPO: ", what, " of ", x.size(), " values where ", expected, " belong");
+}
+
 // One step of PyTorch's Adam (betas 0.9 / 0.999, bias-corrected, no weight decay).
 void adam_step(AdamState& s, std::vector<double>& params, const std::vector<double>& grads, double lr, double eps) {
     constexpr double b1 = 0.9, b2 = 0.999;
@@ -224,8 +228,8 @@ void mlp_backward(double* dparams, double* dx, const double* dout, const double*
     const MlpOffsets o(l);
     const int64_t n = a.rows * l.hidden;
     std::vector<double> dh2(n, 0.0), dz2(n, 0.0), dh1(n, 0.0), dz1(n, 0.0);
-    policy::linear_backward<double>(dh2.data(), dparams + o.w3, dparams + o.b3, dout, a.h2.data(), params + o.w3, a.rows,
-                                    l.hidden, l.out);
+    policy::linear_backward<double>(dh2.data(), dparams + o.w3, dparams + o.b3, dout, a.h2.data(), params + o.w3,
+                                    a.rows, l.hidden, l.out);
     tanh_backward(dz2.data(), dh2.data(), a.h2.data(), n);
     policy::linear_backward<double>(dh1.data(), dparams + o.w2, dparams + o.b2, dz2.data(), a.h1.data(), params + o.w2,
                                     a.rows, l.hidden, l.hidden);
@@ -310,8 +314,7 @@ void value_loss_backward(double* dvalue, const double* value, const double* old_
 
 // ---- the networks ----
 
-ActorCritic::ActorCritic(int64_t obs_dim, int64_t act_dim, int64_t hidden, uint64_t seed)
-{
+ActorCritic::ActorCritic(int64_t obs_dim, int64_t act_dim, int64_t hidden, uint64_t seed) {
     if (obs_dim < 1 || act_dim < 1 || hidden < 1)
         fail("PPO: observation, action and hidden sizes must be positive, not ", obs_dim, ", ", act_dim, ", ", hidden);
     std::tie(actor_, critic_) = actor_critic_layouts(obs_dim, act_dim, hidden);
@@ -320,14 +323,6 @@ ActorCritic::ActorCritic(int64_t obs_dim, int64_t act_dim, int64_t hidden, uint6
     mlp_init(params_.data(), actor_, 0.01, rng);
     mlp_init(params_.data(), critic_, 1.0, rng);
 }
-
-namespace {
-
-void check_width(std::span<const double> x, int64_t expected, const char* what) {
-    if (int64_t(x.size()) != expected) fail("PPO: ", what, " of ", x.size(), " values for a policy of ", expected);
-}
-
-}  // namespace
 
 std::vector<double> ActorCritic::mean(std::span<const double> obs) const {
     check_width(obs, obs_dim(), "an observation");
@@ -516,8 +511,8 @@ PpoStats PpoTrainer::update(RolloutBuffer& buffer, double progress) {
     const int64_t n = buffer.size();
     if (n == 0) fail("PPO: update on an empty rollout");
     if (buffer.obs_dim() != net_.obs_dim() || buffer.act_dim() != net_.act_dim())
-        fail("PPO: a rollout of ", buffer.obs_dim(), " observations and ", buffer.act_dim(), " actions for a policy of ",
-             net_.obs_dim(), " and ", net_.act_dim());
+        fail("PPO: a rollout of ", buffer.obs_dim(), " observations and ", buffer.act_dim(),
+             " actions for a policy of ", net_.obs_dim(), " and ", net_.act_dim());
     buffer.compute_advantages(config_.gamma, config_.gae_lambda);
     PpoStats stats;
     stats.explained_variance = explained_variance(buffer.values(), buffer.returns());

@@ -236,10 +236,11 @@ public:
     PpoStats update(RolloutBuffer& buffer, double progress);
 
     // Behaviour cloning: fits the actor's mean to `targets` [rows, act_dim] by mean squared error
-    // on the raw `observations` [rows, obs_dim] (folded into the normaliser first, so that PPO
-    // starts from the statistics the clone was fitted on), and, when `returns` [rows] is not
+    // on the raw `observations` [rows, obs_dim] (folded into the normaliser first, by every call,
+    // so that PPO starts from the statistics the clone was fitted on), and, when `returns` [rows] is not
     // empty, the critic to them (in the scaled reward's units). Shuffled minibatches of 64, a
-    // fresh Adam at `lr`. Returns the actor's final MSE over all rows.
+    // fresh Adam at `lr`, the config's gradient clip; the log-std is left as it is. Returns the
+    // actor's final MSE over all rows.
     double imitate(std::span<const double> observations, std::span<const double> targets, int64_t epochs, double lr,
                    std::span<const double> returns = {});
 

@@ -98,10 +98,12 @@ TEST_CASE("ppo ops: Gaussian log-prob gradients, mean and log-std") {
         return lp;
     };
     check_op("log-prob: dmean", mean, forward, [&](const Vec& dout, Vec& g) {
-        gaussian_log_prob_backward(g.data(), nullptr, dout.data(), action.data(), mean.data(), log_std.data(), rows, dim);
+        gaussian_log_prob_backward(g.data(), nullptr, dout.data(), action.data(), mean.data(), log_std.data(), rows,
+                                   dim);
     });
     check_op("log-prob: dlog_std", log_std, forward, [&](const Vec& dout, Vec& g) {
-        gaussian_log_prob_backward(nullptr, g.data(), dout.data(), action.data(), mean.data(), log_std.data(), rows, dim);
+        gaussian_log_prob_backward(nullptr, g.data(), dout.data(), action.data(), mean.data(), log_std.data(), rows,
+                                   dim);
     });
     // And the value itself: log N(1; 0, e^2) in one dimension.
     double one = 0;
@@ -169,7 +171,8 @@ TEST_CASE("ppo loss: gradient w.r.t. every parameter (actor, critic, log-std), w
     const Vec lp_shift = offsets_off_kinks(rows, 18, {std::log(0.8), std::log(1.2)});
     const Vec v_shift = offsets_off_kinks(rows, 19, {-0.2, 0.2});
     for (int64_t r = 0; r < rows; ++r) {
-        const std::span<const double> o(b.obs.data() + r * obs_dim, obs_dim), a(b.actions.data() + r * act_dim, act_dim);
+        const std::span<const double> o(b.obs.data() + r * obs_dim, obs_dim),
+            a(b.actions.data() + r * act_dim, act_dim);
         b.old_log_probs.push_back(net.log_prob(o, a) - lp_shift[r]);
         b.old_values.push_back(net.value(o) - v_shift[r]);
     }
@@ -431,9 +434,11 @@ TEST_CASE("ppo: orthogonal initialisation with CleanRL's gains, log-std 0, a pur
     };
     const int64_t w1 = net.actor().offset, w3 = w1 + 8 * 3 + 8 + 8 * 8 + 8;
     for (int64_t i = 0; i < 3; ++i)
-        for (int64_t j = 0; j < 3; ++j) CHECK(gram(w1, 8, 3, true, i, j) == doctest::Approx(i == j ? 2.0 : 0.0).epsilon(1e-12));
+        for (int64_t j = 0; j < 3; ++j)
+            CHECK(gram(w1, 8, 3, true, i, j) == doctest::Approx(i == j ? 2.0 : 0.0).epsilon(1e-12));
     for (int64_t i = 0; i < 2; ++i)
-        for (int64_t j = 0; j < 2; ++j) CHECK(gram(w3, 2, 8, false, i, j) == doctest::Approx(i == j ? 1e-4 : 0.0).epsilon(1e-12));
+        for (int64_t j = 0; j < 2; ++j)
+            CHECK(gram(w3, 2, 8, false, i, j) == doctest::Approx(i == j ? 1e-4 : 0.0).epsilon(1e-12));
     CHECK(p[w1 + 8 * 3] == 0.0);  // biases start at 0
     for (double ls : net.log_std()) CHECK(ls == 0.0);
     CHECK(ActorCritic(3, 2, 8, 1).parameters() == p);
