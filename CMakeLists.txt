@@ -132,6 +132,12 @@ add_library(interp_policy STATIC
   src/policy/network-file.cpp)
 target_link_libraries(interp_policy PUBLIC interp_core interp_model PRIVATE ${BLAS_LIBRARIES} Threads::Threads)
 
+# src/steer's PPO core: actor-critic, normalisers, rollout buffer, clipped-objective update,
+# behaviour cloning, the controller file (core, policy's operations; Eigen for the orthogonal init).
+add_library(interp_ppo STATIC src/steer/ppo.cpp)
+target_include_directories(interp_ppo PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(interp_ppo PUBLIC interp_core interp_policy PRIVATE Eigen3::Eigen)
+
 # src/vla: the embedded vision-free VLA on top of the policy network: the observation encoding,
 # the action grammar, the prompt layout, demonstrations, training and the acting policy (policy,
 # sim, neurons).
@@ -150,8 +156,9 @@ add_library(interp_steer STATIC
   src/steer/controller.cpp
   src/steer/runner.cpp
   src/steer/eval-file.cpp
-  src/steer/paper-table.cpp)
-target_link_libraries(interp_steer PUBLIC interp_steer_metrics interp_vla PRIVATE Threads::Threads)
+  src/steer/paper-table.cpp
+  src/steer/rl.cpp)
+target_link_libraries(interp_steer PUBLIC interp_steer_metrics interp_ppo interp_vla PRIVATE Threads::Threads)
 
 # ui/: the Dear ImGui workbench (core, interp, embeddings). Dear ImGui 1.86 from libimgui-dev, whose
 # static library carries the GLFW, OpenGL2 and OpenGL3 backends; OSMesa before GL on the link line

@@ -128,12 +128,6 @@ RlIteration iteration_record(int iteration, const std::vector<SteeredEpisode>& e
     return it;
 }
 
-std::vector<std::pair<int64_t, int64_t>> neuron_pairs(const std::vector<int64_t>& layers, const std::vector<int64_t>& neurons) {
-    std::vector<std::pair<int64_t, int64_t>> out;
-    for (size_t i = 0; i < neurons.size(); ++i) out.emplace_back(layers[i], neurons[i]);
-    return out;
-}
-
 }  // namespace
 
 nlohmann::json RlMeta::json() const {

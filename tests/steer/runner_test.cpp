@@ -31,7 +31,7 @@ steer::Channel channel(steer::SteerConcept quantity, steer::ControllerMaker make
 }
 
 steer::ControllerMaker pid() {
-    return [](int) { return std::make_unique<steer::PidController>(); };
+    return [](int, uint64_t) { return std::make_unique<steer::PidController>(); };
 }
 
 }  // namespace
@@ -40,7 +40,7 @@ TEST_CASE("steer/runner: unsteered, an episode is the policy's own rollout, the 
     const sim::Suite suite = sim::Suite::named("goal");
     sim::Env env(*suite.scene);
     const std::vector<steer::Channel> channels = {
-        channel(steer::SteerConcept::height, [](int) { return std::make_unique<steer::NoSteering>(); })};
+        channel(steer::SteerConcept::height, [](int, uint64_t) { return std::make_unique<steer::NoSteering>(); })};
     for (int task : {0, 3}) {
         const sim::SuiteEvaluation plain = sim::evaluate_suite(suite, env, {task}, {1}, [](const sim::Task& t, uint64_t) -> sim::Policy {
             return [policy = std::make_shared<vla::VlaPolicy>(model(), t.instruction)](const sim::Observation& o) { return policy->act(o); };
@@ -61,7 +61,7 @@ TEST_CASE("steer/runner: a static controller's alpha is the hook's at every exec
     const sim::Suite suite = sim::Suite::named("goal");
     sim::Env env(*suite.scene);
     const std::vector<steer::Channel> channels = {
-        channel(steer::SteerConcept::height, [](int) { return std::make_unique<steer::StaticController>(6.0); })};
+        channel(steer::SteerConcept::height, [](int, uint64_t) { return std::make_unique<steer::StaticController>(6.0); })};
     steer::StaticController six(6.0);
     const steer::SteeredEpisode e = steer::run_steered_episode(model(), suite, 0, 2, env, channels, {&six});
     const steer::ChannelTrace& c = e.channels[0];
