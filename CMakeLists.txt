@@ -193,6 +193,8 @@ add_executable(interp
   src/cli/sim.cpp
   src/cli/train-policy.cpp
   src/cli/eval.cpp
+  src/cli/train-rl.cpp
+  src/cli/steer-set.cpp
   src/cli/ui.cpp)
 target_link_libraries(interp PRIVATE interp_neurons interp_reports interp_sim interp_vla interp_steer interp_ui CLI11::CLI11)
 

@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
     interp::cli::add_sim_command(app);
     interp::cli::add_train_policy_command(app);
     interp::cli::add_eval_command(app);
+    interp::cli::add_train_rl_command(app);
     interp::cli::add_ui_command(app);
     try {
         app.parse(argc, argv);

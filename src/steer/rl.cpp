@@ -1,6 +1,8 @@
 #include "steer/rl.h"
 
 #include <algorithm>
+#include <cmath>
+#include <filesystem>
 
 #include "core/error.h"
 #include "core/json-file.h"
@@ -279,6 +281,24 @@ nlohmann::ordered_json rl_curve_json(const std::vector<RlIteration>& curve, cons
                                                                                            : nlohmann::ordered_json(nullptr)},
                         {"imitation_mse", it.imitation_mse}});
     return {{"schema", "interp.rl_curve/1"}, {"meta", nlohmann::ordered_json::parse(meta.json().dump())}, {"iterations", rows}};
+}
+
+std::string rl_curve_path(const std::string& path) {
+    const std::filesystem::path p(path);
+    return (p.parent_path() / (p.stem().string() + ".curve.json")).string();
+}
+
+RlPolicy train_rl_file(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<int>& tasks, RlMeta meta,
+                       const std::vector<int64_t>& layers, const std::vector<int64_t>& neurons, const RlTrainParams& params,
+                       const std::string& path, const std::function<void(const RlIteration&)>& on_iteration) {
+    const RlTraining training = train_rl(model, suite, tasks, meta.quantity, layers, neurons, params, on_iteration);
+    meta.iterations = params.iterations;
+    meta.seed = params.seed;
+    meta.lambda = params.lambda;
+    meta.pid_init = params.pid_init;
+    training.trainer->save(path, meta.json());
+    json_write_file(rl_curve_path(path), rl_curve_json(training.curve, meta));
+    return {training.trainer, meta, path};
 }
 
 }  // namespace interp::steer

@@ -103,7 +103,16 @@ RlTraining train_rl(const vla::VlaModel& model, const sim::Suite& suite, const s
                     const std::vector<int64_t>& layers, const std::vector<int64_t>& neurons, const RlTrainParams& params,
                     const std::function<void(const RlIteration&)>& on_iteration = {});
 
-// The learning curve as JSON: {"schema": "interp.rl_curve/1", "iterations": [...]}.
+// The learning curve as JSON: {"schema": "interp.rl_curve/1", "meta", "iterations": [...]}.
 nlohmann::ordered_json rl_curve_json(const std::vector<RlIteration>& curve, const RlMeta& meta);
+
+// Where the learning curve of the controller file `path` goes: rl.json -> rl.curve.json.
+std::string rl_curve_path(const std::string& path);
+
+// train_rl, then the controller written to `path` with `meta` (its iterations and seed filled in
+// here) and the learning curve beside it, both atomically; returns the controller as rl_load would.
+RlPolicy train_rl_file(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<int>& tasks, RlMeta meta,
+                       const std::vector<int64_t>& layers, const std::vector<int64_t>& neurons, const RlTrainParams& params,
+                       const std::string& path, const std::function<void(const RlIteration&)>& on_iteration = {});
 
 }  // namespace interp::steer
