@@ -334,7 +334,7 @@ TEST_CASE("ppo: learns a contextual bandit's known optimal action") {
     CHECK(std::isfinite(stats.explained_variance));
 }
 
-TEST_CASE("ppo: imitate() fits the actor mean to a linear mapping") {
+TEST_CASE("ppo: imitate() fits the actor mean to a linear mapping, and the critic to given returns") {
     PpoTrainer trainer(3, 2, PpoConfig{}, 11);
     const int64_t rows = 512;
     const Vec x = uniform_values(rows * 3, 21, -2, 5);
@@ -344,8 +344,10 @@ TEST_CASE("ppo: imitate() fits the actor mean to a linear mapping") {
         const Vec t = target_of(&x[r * 3]);
         targets.insert(targets.end(), t.begin(), t.end());
     }
+    Vec returns;  // and the critic to returns linear in the observation
+    for (int64_t r = 0; r < rows; ++r) returns.push_back(0.5 * x[r * 3] - 1);
     const double before = trainer.imitate(x, targets, 1, 1e-9);  // a negligible step: the start
-    const double mse = trainer.imitate(x, targets, 150, 1e-3);
+    const double mse = trainer.imitate(x, targets, 150, 1e-3, returns);
     MESSAGE("imitate: MSE ", before, " -> ", mse);
     CHECK(before > 0.1);
     CHECK(mse < 1e-3);
@@ -354,6 +356,7 @@ TEST_CASE("ppo: imitate() fits the actor mean to a linear mapping") {
         const Vec a = trainer.act(std::span<const double>(&fresh[i * 3], 3)), t = target_of(&fresh[i * 3]);
         CHECK(std::abs(a[0] - t[0]) < 0.08);
         CHECK(std::abs(a[1] - t[1]) < 0.08);
+        CHECK(std::abs(trainer.value(std::span<const double>(&fresh[i * 3], 3)) - (0.5 * fresh[i * 3] - 1)) < 0.1);
     }
 }
 
