@@ -13,9 +13,10 @@
 #include "core/error.h"
 #include "core/json-file.h"
 #include "core/progress.h"
-#include "interp/neuron-hook.h"
+#include "cli/steer-set.h"
 #include "steer/eval-file.h"
 #include "steer/paper-table.h"
+#include "steer/rl.h"
 #include "steer/runner.h"
 #include "vla/policy.h"
 
@@ -27,6 +28,8 @@ struct Options {
     std::string policy, suite = "goal", task, seeds = "0-19", out;
     std::vector<std::string> sets, concepts, controllers;
     steer::PidParams pid;
+    steer::RlTrainParams rl;
+    bool rl_per_suite = false, ablation = false;
     int threads = 2;
     bool timings = false, quiet = false, paper_table = false;
 };
@@ -57,25 +60,42 @@ ControllerSpec parse_controller(const std::string& text) {
     fail("--controller: '", text, "' is not a controller: none, static:C, pid or rl:PATH");
 }
 
-// The method's name as the paper's tables print it.
-std::string method_name(const ControllerSpec& s) {
+// The method's name as the paper's tables print it (an RL controller's from its file).
+std::string method_name(const ControllerSpec& s, const steer::RlPolicy* rl = nullptr) {
     switch (s.kind) {
         case ControllerSpec::none: return "unsteered";
         case ControllerSpec::fixed: return cat("C=", s.c);
         case ControllerSpec::pid: return "CTRL-STEER(PID)";
-        case ControllerSpec::rl: return "CTRL-STEER(RL)";
+        case ControllerSpec::rl: return rl && !rl->meta.pid_init ? "RL (no PID init)" : "CTRL-STEER(RL)";
     }
     return "";
 }
 
-steer::ControllerMaker controller_maker(const ControllerSpec& s, const steer::PidParams& pid) {
+steer::ControllerMaker controller_maker(const ControllerSpec& s, const steer::PidParams& pid, const steer::RlPolicy* rl) {
     switch (s.kind) {
         case ControllerSpec::none: return [](int, uint64_t) { return std::make_unique<steer::NoSteering>(); };
         case ControllerSpec::fixed: return [c = s.c](int, uint64_t) { return std::make_unique<steer::StaticController>(c); };
         case ControllerSpec::pid: return [pid](int, uint64_t) { return std::make_unique<steer::PidController>(pid); };
-        case ControllerSpec::rl: fail(s.path, ": RL controllers are not available yet");
+        case ControllerSpec::rl: return steer::rl_controller_maker(*rl);
     }
     return {};
+}
+
+// An RL controller file for this channel: trained for its concept, set and policy, and for the
+// suite and task evaluated (a per-task controller steers its own task only).
+steer::RlPolicy rl_for(const ControllerSpec& spec, steer::SteerConcept quantity, const SteerSet& set, const vla::VlaModel& model,
+                       const std::vector<const sim::Suite*>& suites, const std::string& task) {
+    steer::RlPolicy rl = steer::rl_load(spec.path);
+    steer::rl_check_fit(rl, quantity, set.pairs(), model.checkpoint().fingerprint());
+    for (const sim::Suite* suite : suites) {
+        if (suite->name != rl.meta.suite)
+            fail(spec.path, ": trained on the ", rl.meta.suite, " suite, not ", suite->name, "; train one with interp train-rl --suite ",
+                 suite->name);
+        if (rl.meta.task != "all" && (task.empty() || suite->tasks[suite->task_index(task)].name != rl.meta.task))
+            fail(spec.path, ": trained on task ", rl.meta.task, " alone; evaluate it with --task ", rl.meta.task,
+                 ", or train one for the whole suite with --task all");
+    }
+    return rl;
 }
 
 std::vector<uint64_t> parse_seeds(const std::string& text) {
@@ -109,25 +129,24 @@ struct Steering {
 };
 
 Steering steering(const Options& o, const vla::VlaModel& model, const std::vector<ControllerSpec>& specs,
-                  const std::vector<uint64_t>& seeds) {
+                  const std::vector<uint64_t>& seeds, const std::vector<const sim::Suite*>& suites) {
     Steering s;
     s.info.policy_folder = std::filesystem::absolute(model.dir()).lexically_normal().string();
     s.info.policy_fingerprint = model.checkpoint().fingerprint();
     s.info.seeds = seeds;
     s.info.timings = o.timings;
     for (size_t i = 0; i < o.sets.size(); ++i) {
-        const FfnHook hook = ffn_hook_from_set(neuron_set_read(o.sets[i]), o.sets[i], model.checkpoint(), HookMode::replace, 0);
+        const SteerSet set = steer_set_read(o.sets[i], model);
         const ControllerSpec& spec = specs.size() == 1 ? specs[0] : specs[i];
         steer::Channel& c = s.channels.emplace_back();
         c.quantity = *steer::concept_from_name(o.concepts[i]);
-        c.layers = hook.layers;
-        c.neurons = hook.neurons;
-        c.make_controller = controller_maker(spec, o.pid);
-        steer::SetInfo& info = s.info.sets.emplace_back();
-        info.quantity = c.quantity;
-        info.path = o.sets[i];
-        for (size_t n = 0; n < hook.neurons.size(); ++n) info.neurons.emplace_back(hook.layers[n], hook.neurons[n]);
-        s.method += (i ? " + " : "") + method_name(spec);
+        c.layers = set.layers;
+        c.neurons = set.neurons;
+        std::optional<steer::RlPolicy> rl;
+        if (spec.kind == ControllerSpec::rl) rl = rl_for(spec, c.quantity, set, model, suites, o.task);
+        c.make_controller = controller_maker(spec, o.pid, rl ? &*rl : nullptr);
+        s.info.sets.push_back({c.quantity, o.sets[i], set.pairs()});
+        s.method += (i ? " + " : "") + method_name(spec, rl ? &*rl : nullptr);
     }
     return s;
 }
@@ -153,13 +172,6 @@ void print_table(const std::vector<steer::MethodRun>& runs) {
                     pad(mean_std(s.aat, 3), 15).c_str(), pad(mean_std(s.speed_mean, 1), 13).c_str(),
                     pad(mean_std(s.sat, 1), 13).c_str(), times);
     }
-}
-
-std::vector<int> selected_tasks(const std::string& task, const sim::Suite& suite) {
-    if (!task.empty()) return {suite.task_index(task)};
-    std::vector<int> tasks;
-    for (size_t i = 0; i < suite.tasks.size(); ++i) tasks.push_back(static_cast<int>(i));
-    return tasks;
 }
 
 // A table of the paper's layout from the summaries of the eval files of one concept.
@@ -209,14 +221,16 @@ void run_paper_table(const Options& o) {
         model.check_suite(suite);
         job.suites.push_back(&suite);
     }
-    const FfnHook hook = ffn_hook_from_set(neuron_set_read(o.sets[0]), o.sets[0], model.checkpoint(), HookMode::replace, 0);
+    const SteerSet set = steer_set_read(o.sets[0], model);
     job.set.path = o.sets[0];
-    for (size_t n = 0; n < hook.neurons.size(); ++n) job.set.neurons.emplace_back(hook.layers[n], hook.neurons[n]);
+    job.set.neurons = set.pairs();
     job.seeds = seeds;
     job.threads = o.threads;
     job.out_dir = o.out;
     job.quiet = o.quiet;
-    const steer::PaperTable table = steer::run_paper_table(job, steer::paper_methods(o.pid));
+    std::vector<steer::PaperMethod> methods = steer::paper_methods(o.pid);
+    for (steer::PaperMethod& m : steer::paper_rl_methods(job, o.rl, !o.rl_per_suite, o.ablation)) methods.push_back(std::move(m));
+    const steer::PaperTable table = steer::run_paper_table(job, methods);
     print_paper_table(table.files, "height");
     print_paper_table(table.files, "speed");
     std::printf("\n");
@@ -236,8 +250,9 @@ void run(const Options& o) {
     for (const std::string& name : suite_names) suites.push_back(sim::Suite::named(name));
 
     const vla::VlaModel model(o.policy);
-    for (const sim::Suite& suite : suites) model.check_suite(suite);
-    Steering s = steering(o, model, specs, seeds);
+    std::vector<const sim::Suite*> checked;
+    for (const sim::Suite& suite : suites) model.check_suite(suite), checked.push_back(&suite);
+    Steering s = steering(o, model, specs, seeds, checked);
 
     std::vector<steer::MethodRun> runs;
     for (const sim::Suite& suite : suites) {
@@ -281,6 +296,11 @@ void add_eval_command(CLI::App& app) {
     cmd->add_flag("--paper-table", o.paper_table, "Run every method of CTRL-STEER's Tables 2 and 3 (unsteered, static 5/10/20, "
                                                   "PID, RL) for height and speed on --suite (or all) with --set; --out DIR gets "
                                                   "the eval files, resumable");
+    cmd->add_option("--lambda", o.rl.lambda, "--paper-table's RL reward weight of task success")->capture_default_str();
+    cmd->add_option("--rl-iterations", o.rl.iterations, "--paper-table's PPO iterations per controller")->capture_default_str();
+    cmd->add_option("--rl-episodes", o.rl.episodes_per_iteration, "--paper-table's episodes per PPO iteration")->capture_default_str();
+    cmd->add_flag("--rl-per-suite", o.rl_per_suite, "--paper-table trains one task-agnostic RL controller per suite, not one per task");
+    cmd->add_flag("--ablation", o.ablation, "--paper-table adds RL trained without the PID warm start");
     cmd->add_flag("-q,--quiet", o.quiet, "No progress bar");
     cmd->footer(
         "\nExamples:\n"

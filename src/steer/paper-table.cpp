@@ -106,4 +106,55 @@ PaperTable run_paper_table(const PaperTableJob& job, const std::vector<PaperMeth
     return table;
 }
 
+std::vector<PaperMethod> paper_rl_methods(const PaperTableJob& job, const RlTrainParams& params, bool per_task, bool ablation) {
+    std::vector<PaperMethod> methods;
+    for (bool pid_init : {true, false}) {
+        if (!pid_init && !ablation) continue;
+        RlTrainParams p = params;
+        p.pid_init = pid_init;
+        p.threads = job.threads;
+        auto make = [&job, p, per_task](const sim::Suite& suite, SteerConcept quantity) -> ControllerMaker {
+            std::vector<int64_t> layers, neurons;
+            for (const auto& [layer, index] : job.set.neurons) layers.push_back(layer), neurons.push_back(index);
+            // One controller per task (or one for all), trained or read back.
+            std::vector<RlPolicy> controllers;
+            const size_t groups = per_task ? suite.tasks.size() : 1;
+            for (size_t g = 0; g < groups; ++g) {
+                const std::string task = per_task ? suite.tasks[g].name : "all";
+                const std::string path = (fs::path(job.out_dir) / "rl" /
+                                          cat(suite.name, "-", concept_name(quantity), "-", task, p.pid_init ? "" : "-nopid", ".json"))
+                                             .string();
+                RlPolicy rl;
+                if (fs::exists(path)) {
+                    rl = rl_load(path);
+                    rl_check_fit(rl, quantity, job.set.neurons, job.model->checkpoint().fingerprint());
+                } else {
+                    RlMeta meta;
+                    meta.quantity = quantity;
+                    meta.neurons = job.set.neurons;
+                    meta.policy_fingerprint = job.model->checkpoint().fingerprint();
+                    meta.suite = suite.name;
+                    meta.task = task;
+                    std::vector<int> tasks;
+                    if (per_task) tasks = {static_cast<int>(g)};
+                    else
+                        for (size_t t = 0; t < suite.tasks.size(); ++t) tasks.push_back(static_cast<int>(t));
+                    fs::create_directories(fs::path(path).parent_path());
+                    Progress progress(cat("train-rl ", suite.name, " ", concept_name(quantity), " ", task, p.pid_init ? "" : " (no PID init)"),
+                                      p.iterations + (p.pid_init ? 1 : 0), "iterations", 1.0, job.quiet);
+                    rl = train_rl_file(*job.model, suite, tasks, meta, layers, neurons, p, path,
+                                       [&](const RlIteration&) { progress.advance(); });
+                    progress.finish();
+                }
+                controllers.push_back(std::move(rl));
+            }
+            return [controllers](int task, uint64_t seed) {
+                return rl_controller_maker(controllers[controllers.size() == 1 ? 0 : task])(task, seed);
+            };
+        };
+        methods.push_back({pid_init ? "CTRL-STEER(RL)" : "RL (no PID init)", pid_init ? "rl" : "rl-nopid", true, make});
+    }
+    return methods;
+}
+
 }  // namespace interp::steer

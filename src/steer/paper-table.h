@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "steer/eval-file.h"
+#include "steer/rl.h"
 #include "steer/runner.h"
 
 namespace interp::steer {
@@ -50,5 +51,11 @@ struct PaperTable {
 };
 
 PaperTable run_paper_table(const PaperTableJob& job, const std::vector<PaperMethod>& methods);
+
+// The RL rows: "CTRL-STEER(RL)" (warm-started from PID) and, with `ablation`, "RL (no PID init)".
+// Their controllers are trained (train_rl_file) per task, as the paper does, or one per suite
+// when `per_task` is false, into DIR/rl/SUITE-CONCEPT-TASK[-nopid].json, and reused from there
+// when a job is started again (a file trained for another policy or set is refused).
+std::vector<PaperMethod> paper_rl_methods(const PaperTableJob& job, const RlTrainParams& params, bool per_task, bool ablation);
 
 }  // namespace interp::steer
