@@ -66,6 +66,7 @@ add_executable(interp_tests
   steer/metrics_test.cpp
   steer/runner_test.cpp
   steer/ppo_test.cpp
+  steer/rl_test.cpp
   cli/eval_test.cpp)
 target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports interp_sim interp_ui interp_policy interp_vla interp_steer PkgConfig::STB
   doctest::doctest)

@@ -111,3 +111,38 @@ TEST_CASE("cli.eval: --paper-table writes one file per concept with every method
     CHECK(r.status == 1);
     CHECK(r.err.find("another policy, neuron set or seeds") != std::string::npos);
 }
+
+TEST_CASE("cli.train-rl: writes a controller and its curve; eval refuses it for another set, concept or task") {
+    test::TempDir tmp;
+    const std::string policy = test::tiny_policy(), set = (tmp / "set.json").string(), other = (tmp / "other.json").string(),
+                      rl = (tmp / "rl.json").string(), out = (tmp / "eval.json").string();
+    test::write_neuron_set(set, policy, {{0, 1}, {1, 2}});
+    test::write_neuron_set(other, policy, {{0, 1}, {1, 3}});
+    auto r = run_interp("train-rl -q --policy " + quote(policy) + " --set " + quote(set) +
+                        " --concept height --suite goal --task 0 --iterations 1 --episodes 2 --warm-episodes 2 --out " + quote(rl));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const nlohmann::json curve = nlohmann::json::parse(test::read_file(tmp / "rl.curve.json"));
+    CHECK(curve["iterations"].size() == 2);
+    CHECK(curve["meta"]["concept"] == "height");
+
+    const std::string base = "eval -q --policy " + quote(policy) + " --suite goal --seeds 0 --controller rl:" + quote(rl) + " --out " + quote(out);
+    r = run_interp(base + " --set " + quote(set) + " --concept height --task 0");
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(r.out.find("CTRL-STEER(RL)") != std::string::npos);
+    std::filesystem::remove(out);
+    const struct {
+        std::string args, says;
+    } cases[] = {
+        {" --set " + quote(other) + " --concept height --task 0", "another neuron set"},
+        {" --set " + quote(set) + " --concept speed --task 0", "not speed"},
+        {" --set " + quote(set) + " --concept height --task 1", "trained on task"},
+    };
+    for (const auto& c : cases) {
+        CAPTURE(c.args);
+        r = run_interp(base + c.args);
+        CHECK(r.status == 1);
+        CHECK(test::line_count(r.err) == 1);
+        CHECK(r.err.find(c.says) != std::string::npos);
+        CHECK_FALSE(std::filesystem::exists(out));
+    }
+}
