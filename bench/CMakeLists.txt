@@ -39,3 +39,8 @@ add_executable(bench_policy_step policy_step.cpp)
 target_link_libraries(bench_policy_step PRIVATE interp_vla ${BLAS_LIBRARIES})
 set_target_properties(bench_policy_step PROPERTIES OUTPUT_NAME policy_step)
 target_include_directories(bench_policy_step PRIVATE ${PROJECT_SOURCE_DIR})
+
+add_executable(bench_steer_step steer_step.cpp)
+target_link_libraries(bench_steer_step PRIVATE interp_steer)
+set_target_properties(bench_steer_step PROPERTIES OUTPUT_NAME steer_step)
+target_include_directories(bench_steer_step PRIVATE ${PROJECT_SOURCE_DIR})
