@@ -32,7 +32,7 @@ void begin(const std::string& path, int width, int height) {
 }
 
 // Distinct line colours (cmap0 indices 4..), set on the current page.
-const int kPalette[][3] = {{52, 101, 164}, {204, 0, 0}, {78, 154, 6}, {245, 121, 0}, {117, 80, 123}, {193, 125, 17}, {0, 0, 0}, {85, 87, 83}};
+const int kPalette[][3] = {{52, 101, 164}, {204, 0, 0}, {78, 154, 6}, {245, 121, 0}, {117, 80, 123}, {0, 150, 150}, {0, 0, 0}, {85, 87, 83}};
 
 void set_palette() {
     for (int i = 0; i < 8; ++i) plscol0(4 + i, kPalette[i][0], kPalette[i][1], kPalette[i][2]);
