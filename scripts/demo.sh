@@ -2,9 +2,10 @@
 # The main job on the embedded default model, models/minivla: a small LLaMA-architecture VLA
 # trained here (interp train-policy) that acts in the MuJoCo suites by saying its motions in
 # words. The job inspects it, projects every FFN neuron into vocabulary space, matches the motion
-# concept, filters the candidates into a neuron set, writes a report, and runs the policy on a
-# task without and with the set's activations replaced. With a real checkpoint (OpenVLA-7B),
-# run the same discovery commands on its folder.
+# concept, filters the candidates into a neuron set, runs the policy on a suite without and with
+# the set's activations replaced, evaluates the set by steering height open loop and closed loop
+# (PID), and writes a report with the steering section. With a real checkpoint (OpenVLA-7B), run
+# the same discovery commands on its folder.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -31,14 +32,21 @@ echo
 echo "== interp filter --auto: drop polysemantic candidates, keep the strongest 10 -> $out/motion-set.json"
 $interp filter "$out/candidates.json" --auto --keep 10 --out "$out/motion-set.json"
 echo
-echo "== interp report: an HTML page with figures -> $out/report/index.html"
-$interp report --model "$model" --cache "$out/projection.safetensors" --set "$out/motion-set.json" --out "$out/report"
-echo
 echo "== interp sim: the policy on the goal suite's seeds 0-2, as it is"
 $interp sim --suite goal --policy "$model" --seeds 0-2 --threads 2
 echo
 echo "== interp sim: the same seeds with the motion set's activations replaced by 10"
 $interp sim --suite goal --policy "$model" --seeds 0-2 --threads 2 --set "$out/motion-set.json" --mode replace --alpha 10
+echo
+echo "== interp eval: steering height with the set, open loop (static alpha 20) and closed loop (PID), seeds 0-2"
+for c in static:20 pid; do
+  $interp eval --policy "$model" --set "$out/motion-set.json" --concept height --controller $c --suite goal --seeds 0-2 \
+    --threads 2 -q --out "$out/eval-${c/:/}.json"
+done
+echo
+echo "== interp report: an HTML page with figures and the steering section -> $out/report/index.html"
+$interp report --model "$model" --cache "$out/projection.safetensors" --set "$out/motion-set.json" \
+  --eval "$out/eval-static20.json" --eval "$out/eval-pid.json" --out "$out/report"
 echo
 echo "== interp ui --headless: the curation workbench rendered offscreen -> $out/ui.png"
 rm -f "$out/ui-session.json"
