@@ -29,6 +29,7 @@ add_library(interp_fuzz_libs STATIC
   ${root}/src/core/progress.cpp
   ${root}/src/core/hash.cpp
   ${root}/src/core/gemm-bf16.cpp
+  ${root}/src/core/stats.cpp
   ${root}/src/model/config.cpp
   ${root}/src/model/checkpoint.cpp
   ${root}/src/model/tokenizer.cpp
@@ -45,6 +46,7 @@ add_library(interp_fuzz_libs STATIC
   ${root}/ui/script.cpp
   ${root}/reports/figures.cpp
   ${root}/reports/steering.cpp
+  ${root}/src/steer/metrics.cpp
   ${root}/src/policy/ops.cpp
   ${root}/src/policy/network.cpp
   ${root}/src/policy/network-file.cpp
