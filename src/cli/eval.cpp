@@ -24,11 +24,22 @@ namespace interp::cli {
 
 namespace {
 
+// --paper-table's RL budget per controller: 10 PPO iterations of 8 episodes after a warm start of
+// 8 PID episodes. A suite trains one controller per task and concept (twice that with
+// --ablation), and its whole table must stay within the hour on two cores (bench/RESULTS.md).
+steer::RlTrainParams paper_rl_defaults() {
+    steer::RlTrainParams p;
+    p.iterations = 10;
+    p.episodes_per_iteration = 8;
+    p.imitation_episodes = 8;
+    return p;
+}
+
 struct Options {
     std::string policy, suite = "goal", task, seeds = "0-19", out;
     std::vector<std::string> sets, concepts, controllers;
     steer::PidParams pid;
-    steer::RlTrainParams rl;
+    steer::RlTrainParams rl = paper_rl_defaults();
     bool rl_per_suite = false, ablation = false;
     int threads = 2;
     bool timings = false, quiet = false, paper_table = false;

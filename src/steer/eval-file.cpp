@@ -70,7 +70,7 @@ Json episode_json(const EvalInfo& info, const MethodRun& run, const SteeredEpiso
     trace["activations"] = per_neuron(e, &ChannelTrace::activations);
     Json channels = Json::array();
     for (size_t c = 0; c < e.channels.size(); ++c)
-        channels.push_back({{"concept", c < info.sets.size() ? concept_name(info.sets[c].quantity) : "height"},
+        channels.push_back({{"concept", concept_name(info.sets.at(c).quantity)},
                             {"first_value", e.channels[c].first_value},
                             {"target", e.channels[c].target}});
     Json out = {{"suite", run.suite->name},

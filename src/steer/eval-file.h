@@ -45,7 +45,7 @@ struct SetInfo {
 
 struct EvalInfo {
     std::string policy_folder, policy_fingerprint;
-    std::vector<SetInfo> sets;  // one per channel
+    std::vector<SetInfo> sets;  // one per channel, in the channels' order
     std::vector<uint64_t> seeds;
     bool timings = false;
 };

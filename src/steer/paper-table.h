@@ -4,7 +4,8 @@
 // DIR/speed-SUITE.json) that `interp report --eval` renders.
 //
 // The unsteered and static runs do not depend on the concept (the hook writes the same alpha
-// whatever is measured), so they run once and appear in both files. Each method's run is kept as
+// whatever is measured), so they run once and appear in both files (their episodes' channel
+// records, c_0 and c*, are height's in both). Each method's run is kept as
 // a file of its own (DIR/parts/SUITE-METHOD.json) the moment it ends; a job started again over
 // the same folder reuses the parts made with the same policy, set and seeds (and refuses parts
 // made otherwise), so an interrupted job loses at most the run it was in.
