@@ -85,7 +85,8 @@ TEST_CASE("cli.eval: --paper-table writes one file per concept with every method
     const std::string policy = test::tiny_policy(), set = (tmp / "set.json").string(), out = (tmp / "paper").string();
     test::write_neuron_set(set, policy, {{0, 3}, {1, 5}});
     const std::string args = "eval --paper-table -q --policy " + quote(policy) + " --set " + quote(set) +
-                             " --suite spatial --seeds 0 --threads 2 --out " + quote(out);
+                             " --suite spatial --seeds 0 --threads 2 --rl-per-suite --rl-iterations 1 --rl-episodes 2"
+                             " --rl-warm-episodes 2 --out " + quote(out);
     auto r = run_interp(args);
     REQUIRE_MESSAGE(r.status == 0, r.err);
     CHECK(r.out.find("CTRL-STEER Table 2") != std::string::npos);
@@ -95,7 +96,8 @@ TEST_CASE("cli.eval: --paper-table writes one file per concept with every method
     CHECK(j["concept"] == "height");
     std::vector<std::string> methods;
     for (const auto& row : j["summary"]) methods.push_back(row["method"]);
-    CHECK(methods == std::vector<std::string>{"unsteered", "C=5", "C=10", "C=20", "CTRL-STEER(PID)"});
+    CHECK(methods == std::vector<std::string>{"unsteered", "C=5", "C=10", "C=20", "CTRL-STEER(PID)", "CTRL-STEER(RL)"});
+    CHECK(std::filesystem::exists(tmp / "paper" / "rl" / "spatial-height-all.json"));
     CHECK(nlohmann::json::parse(test::read_file(tmp / "paper" / "speed-spatial.json"))["concept"] == "speed");
 
     // An interrupted job: the PID part and the final files gone; the rerun makes the same bytes.
@@ -106,13 +108,13 @@ TEST_CASE("cli.eval: --paper-table writes one file per concept with every method
     CHECK(test::read_file(tmp / "paper" / "height-spatial.json") == height);
 
     // Parts made with other seeds are not mixed in.
-    r = run_interp("eval --paper-table -q --policy " + quote(policy) + " --set " + quote(set) + " --suite spatial --seeds 1 --out " +
-                   quote(out));
+    r = run_interp("eval --paper-table -q --policy " + quote(policy) + " --set " + quote(set) +
+                   " --suite spatial --seeds 1 --rl-per-suite --out " + quote(out));
     CHECK(r.status == 1);
     CHECK(r.err.find("another policy, neuron set or seeds") != std::string::npos);
 }
 
-TEST_CASE("cli.train-rl: writes a controller and its curve; eval refuses it for another set, concept or task") {
+TEST_CASE("cli.train-rl: writes a controller and its curve, and eval refuses it for another set, concept or task") {
     test::TempDir tmp;
     const std::string policy = test::tiny_policy(), set = (tmp / "set.json").string(), other = (tmp / "other.json").string(),
                       rl = (tmp / "rl.json").string(), out = (tmp / "eval.json").string();

@@ -68,7 +68,7 @@ TEST_CASE("steer/pid: a window under one step or an empty range is refused") {
     CHECK(test::error_of([&] { PidController c(p); }).find("range") != std::string::npos);
 }
 
-TEST_CASE("steer/static and none: alpha = C every step; none leaves the hook off") {
+TEST_CASE("steer/static and none: alpha = C every step, and none leaves the hook off") {
     StaticController fixed(7.5);
     for (double a : run(fixed, 0.3, {0.1, 0.9, 0.2})) CHECK(a == 7.5);
     NoSteering none;
