@@ -33,6 +33,7 @@ struct Options {
     int64_t seed = 0, episodes = 0, frame_every = 5;
     int threads = 1;
     bool one_seed = false;  // --seed given
+    bool hook_options = false;  // --mode or --alpha given
     bool expert = false, json = false, list = false;
     double noise = 0, height_offset = 0;
     float alpha = 0;
@@ -147,6 +148,7 @@ void check_usage(const Options& o) {
         usage_fail("--policy", "'", o.policy, "': expected expert, random or a policy folder");
     if (o.expert && o.policy != "expert") usage_fail("--expert", "contradicts --policy ", o.policy);
     if (!o.set.empty() && !o.learned()) usage_fail("--set", "steers a learned policy: give --policy DIR");
+    if (o.hook_options && o.set.empty()) usage_fail("--alpha", "--mode and --alpha set the hook of a neuron set: give --set S.json");
 }
 
 // The policy folder, checked against the suite, and the neuron set's hook.
@@ -256,8 +258,11 @@ void add_sim_command(CLI::App& app) {
     cmd->add_option("--set", o.set, "Neuron set (interp.neuron_set/1) whose FFN hook steers the learned policy");
     cmd->add_option("--mode", o.mode, "What the hook does to each neuron's activation m: replace (m = alpha), add, scale")
         ->check(CLI::IsMember({"replace", "add", "scale"}))
-        ->capture_default_str();
-    cmd->add_option("--alpha", o.alpha, "The hook's coefficient, the same for every neuron of the set")->capture_default_str();
+        ->capture_default_str()
+        ->each([](const std::string&) { o.hook_options = true; });
+    cmd->add_option("--alpha", o.alpha, "The hook's coefficient, the same for every neuron of the set")
+        ->capture_default_str()
+        ->each([](const std::string&) { o.hook_options = true; });
     cmd->add_option("--threads", o.threads, "Episodes run side by side (the results do not depend on it)")
         ->capture_default_str()
         ->check(CLI::PositiveNumber);

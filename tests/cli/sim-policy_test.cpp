@@ -128,9 +128,10 @@ TEST_CASE("cli.sim: a policy folder, suite or neuron set that does not fit is on
     CHECK(s.err.rfind("interp: " + other + ": made for another model (fingerprint xxh3:0; ", 0) == 0);
 }
 
-TEST_CASE("cli.sim: --set without a learned policy, a bad --seeds range or --seeds beside --seed is bad usage (exit 2)") {
+TEST_CASE("cli.sim: --set without a learned policy, --alpha without --set, a bad --seeds range or --seeds beside --seed is bad usage (exit 2)") {
     const std::pair<const char*, const char*> cases[] = {
         {"--set s.json", "--set: steers a learned policy: give --policy DIR\n"},
+        {"--alpha 5", "--alpha: --mode and --alpha set the hook of a neuron set: give --set S.json\n"},
         {"--seeds 5-2", "--seeds: '5-2' is not A-B (A <= B) or A"},
         {"--seeds 0-4 --seed 2", "--seed excludes --seeds\n"},
         {"--policy /no/such/folder", "--policy: '/no/such/folder': expected expert, random or a policy folder\n"},
