@@ -148,3 +148,27 @@ TEST_CASE("cli.train-rl: writes a controller and its curve, and eval refuses it 
         CHECK_FALSE(std::filesystem::exists(out));
     }
 }
+
+TEST_CASE("cli.eval: two concepts steer two sets at once, each with its controller") {
+    test::TempDir tmp;
+    const std::string policy = test::tiny_policy(), up = (tmp / "up.json").string(), fast = (tmp / "fast.json").string(),
+                      out = (tmp / "eval.json").string();
+    test::write_neuron_set(up, policy, {{0, 1}, {1, 2}});
+    test::write_neuron_set(fast, policy, {{1, 7}});
+    auto r = run_interp("eval -q --policy " + quote(policy) + " --suite goal --task 0 --seeds 0-1 --set " + quote(up) +
+                        " --concept height --controller pid --set " + quote(fast) + " --concept speed --controller static:3 --out " +
+                        quote(out));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const nlohmann::json j = nlohmann::json::parse(test::read_file(out));
+    CHECK(j["concepts"] == nlohmann::json{"height", "speed"});
+    CHECK(j["summary"][0]["method"] == "CTRL-STEER(PID) + C=3");
+    const nlohmann::json& e = j["episodes"][0];
+    CHECK(e["channels"][1]["target"] == 30.0);
+    CHECK(e["trace"]["alpha_neurons"][0].size() == 3);
+    CHECK(e["trace"]["alpha_neurons"][0][2] == 3.0);  // the speed set's neuron, after the height set's two
+
+    r = run_interp("eval -q --policy " + quote(policy) + " --suite goal --task 0 --seeds 0 --set " + quote(up) +
+                   " --concept height --controller none --set " + quote(fast) + " --concept speed --controller pid");
+    CHECK(r.status == 2);
+    CHECK(r.err.find("'none' steers nothing") != std::string::npos);
+}
