@@ -275,7 +275,7 @@ void run(const Options& o) {
         r.episodes = steer::evaluate_steering(model, suite, tasks, seeds, s.channels, o.threads, [&] { progress.advance(); });
         progress.finish();
     }
-    if (!o.out.empty()) json_write_file(o.out, steer::eval_json(s.info, runs));
+    if (!o.out.empty()) steer::eval_write(o.out, steer::eval_json(s.info, runs));
     print_table(runs);
     if (!o.out.empty()) std::printf("wrote %s\n", o.out.c_str());
 }

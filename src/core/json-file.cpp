@@ -41,8 +41,8 @@ nlohmann::ordered_json json_parse_ordered(const std::string& text, const std::st
 
 nlohmann::ordered_json json_read_file_ordered(const std::string& path) { return json_parse_ordered(file_text(path), path); }
 
-void json_write_file(const std::string& path, const nlohmann::ordered_json& value) {
-    write_file_atomic(path, value.dump(2) + "\n");
+void json_write_file(const std::string& path, const nlohmann::ordered_json& value, int indent) {
+    write_file_atomic(path, value.dump(indent) + "\n");
 }
 
 namespace {

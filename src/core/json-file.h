@@ -14,8 +14,9 @@ nlohmann::json json_read_file(const std::string& path);
 nlohmann::ordered_json json_read_file_ordered(const std::string& path);
 nlohmann::ordered_json json_parse_ordered(const std::string& text, const std::string& path);
 
-// Writes `value` pretty-printed (2-space indent, trailing newline), atomically.
-void json_write_file(const std::string& path, const nlohmann::ordered_json& value);
+// Writes `value` pretty-printed (2-space indent, or `indent`; -1: on one line), with a trailing
+// newline, atomically.
+void json_write_file(const std::string& path, const nlohmann::ordered_json& value, int indent = 2);
 
 // Field access that reports "path: 'key' is missing" or "path: 'key' must be an integer".
 // `where` names the file (and the object inside it, e.g. "config.json: text_config").

@@ -1,5 +1,7 @@
 #include "steer/eval-file.h"
 
+#include "core/json-file.h"
+
 #include <algorithm>
 #include <charconv>
 
@@ -155,5 +157,7 @@ nlohmann::ordered_json eval_json(const EvalInfo& info, const std::vector<MethodR
     out["episodes"] = std::move(episodes);
     return out;
 }
+
+void eval_write(const std::string& path, const nlohmann::ordered_json& eval) { json_write_file(path, eval, -1); }
 
 }  // namespace interp::steer

@@ -58,7 +58,7 @@ Json part(const PaperTableJob& job, const sim::Suite& suite, const PaperMethod& 
     progress.finish();
     Json out = eval_json(info, {run});
     fs::create_directories(fs::path(path).parent_path());
-    json_write_file(path, out);
+    eval_write(path, out);
     return out;
 }
 
@@ -100,7 +100,7 @@ PaperTable run_paper_table(const PaperTableJob& job, const std::vector<PaperMeth
                 for (const Json& e : p["episodes"]) merged["episodes"].push_back(e);
             }
             const std::string path = (fs::path(job.out_dir) / cat(concept_name(kConcepts[c]), "-", job.suites[s]->name, ".json")).string();
-            json_write_file(path, merged);
+            eval_write(path, merged);
             table.files.emplace_back(path, std::move(merged));
         }
     return table;
