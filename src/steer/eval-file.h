@@ -59,8 +59,8 @@ TimeSplit time_split(const std::vector<SteeredEpisode>& episodes);
 
 nlohmann::ordered_json eval_json(const EvalInfo& info, const std::vector<MethodRun>& runs);
 
-// Writes an eval file atomically, on one line: its per-step traces pretty-printed would be four
-// times the size (a suite's paper table, 100+ MB a file).
+// Writes an eval file atomically, on one line: its per-step traces pretty-printed take 2.4 times
+// the room (a suite's paper-table file was 60-145 MB so).
 void eval_write(const std::string& path, const nlohmann::ordered_json& eval);
 
 // The summary of one method's episodes (those of `task` only, or all with task -1).
