@@ -1,8 +1,10 @@
 // interp train-rl: trains CTRL-STEER's RL steering controller (steer/rl.h) for one concept and
 // neuron set on a task of a suite, or one task-agnostic controller for the whole suite (--task
 // all), and writes it with its learning curve beside it. Parsing and printing only.
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 
 #include "cli/args.h"
 #include "cli/commands.h"

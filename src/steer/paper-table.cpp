@@ -128,6 +128,9 @@ std::vector<PaperMethod> paper_rl_methods(const PaperTableJob& job, const RlTrai
                 if (fs::exists(path)) {
                     rl = rl_load(path);
                     rl_check_fit(rl, quantity, job.set.neurons, job.model->checkpoint().fingerprint());
+                    if (rl.meta.lambda != p.lambda || rl.meta.iterations != p.iterations || rl.meta.seed != p.seed)
+                        fail(path, ": trained with other RL parameters (lambda ", rl.meta.lambda, ", ", rl.meta.iterations,
+                             " iterations, seed ", rl.meta.seed, "); remove it or give another --out folder");
                 } else {
                     RlMeta meta;
                     meta.quantity = quantity;
