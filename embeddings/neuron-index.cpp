@@ -327,7 +327,8 @@ NeuronIndex NeuronIndex::load(const std::string& prefix, const std::string& iden
                       tables_path = prefix + ".tokens.safetensors";
     if (!fs::exists(meta_path)) fail(meta_path, ": no index here (build one with interp index build)");
     const nlohmann::json j = json_read_file(meta_path);
-    if (!j.is_object() || j.value("schema", "") != kSchema)
+    // value() would throw nlohmann's type_error for a schema that is not a string
+    if (!j.is_object() || !j.contains("schema") || !j["schema"].is_string() || j["schema"].get<std::string>() != kSchema)
         fail(meta_path, ": not an interp index of schema ", kSchema, " (rebuild it with interp index build)");
     if (json_get_string(j, "identity", meta_path) != identity)
         fail(meta_path, ": stale: built for another cache or model (", j["identity"].get<std::string>(),

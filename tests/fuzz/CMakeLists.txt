@@ -54,6 +54,11 @@ add_library(interp_fuzz_libs STATIC
   ${root}/src/sim/mujoco-messages.cpp
   ${root}/src/sim/env.cpp
   ${root}/src/sim/suite.cpp)
+# hnswlib's SSE search prefetches the element named by the slot after a node's last link, which
+# may hold any value (a full list's next int is the first float of the node's vector): pointer
+# arithmetic on it is undefined behaviour, though a prefetch never reads or faults. Without
+# manual vectorization hnswlib has no prefetches, so UBSan and ASan judge the reads that are real.
+set_source_files_properties(${root}/embeddings/neuron-index.cpp PROPERTIES COMPILE_DEFINITIONS NO_MANUAL_VECTORIZATION)
 target_include_directories(interp_fuzz_libs PUBLIC ${root}/src ${root})
 target_compile_definitions(interp_fuzz_libs PRIVATE INTERP_SIM_DIR="${root}/src/sim" INTERP_CONCEPTS_DIR="${root}/concepts")
 target_compile_options(interp_fuzz_libs PUBLIC -g -O1 -march=native ${sanitizers} PRIVATE -fsanitize=fuzzer-no-link)
