@@ -82,13 +82,6 @@ std::vector<std::string> in_order_of_appearance(const std::vector<Episode>& epis
     return seen;
 }
 
-// "mean ± std" with `digits` decimals.
-std::string mean_std(const steer::MeanStd& v, int digits) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%.*f ± %.*f", digits, v.mean, digits, v.std);
-    return buf;
-}
-
 // One method's row of a suite's table (mean ± std over its episodes, steer/metrics.h); empty when
 // it has none there.
 std::vector<std::string> method_row(const std::vector<Episode>& episodes, const std::string& suite,
@@ -103,8 +96,8 @@ std::vector<std::string> method_row(const std::vector<Episode>& episodes, const 
     for (const auto& e : metrics) success.push_back(e.success ? 100.0 : 0.0);
     const steer::MeanStd sr{mean_of(success), sample_std(success)};
     if (m.height)
-        return {method, mean_std(s.height_mean, 3), mean_std(s.height_p95, 3), mean_std(s.aat, 3), mean_std(sr, 0)};
-    return {method, mean_std(s.speed_mean, 1), mean_std(s.sat, 1), mean_std(sr, 0)};
+        return {method, steer::format_mean_std(s.height_mean, 3), steer::format_mean_std(s.height_p95, 3), steer::format_mean_std(s.aat, 3), steer::format_mean_std(sr, 0)};
+    return {method, steer::format_mean_std(s.speed_mean, 1), steer::format_mean_std(s.sat, 1), steer::format_mean_std(sr, 0)};
 }
 
 SteeringTable suite_table(const std::vector<Episode>& episodes, const std::string& suite,

@@ -162,12 +162,6 @@ Steering steering(const Options& o, const vla::VlaModel& model, const std::vecto
     return s;
 }
 
-std::string mean_std(const steer::MeanStd& v, int digits) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%.*f ± %.*f", digits, v.mean, digits, v.std);
-    return buf;
-}
-
 void print_table(const std::vector<steer::MethodRun>& runs) {
     std::printf("%s  %s  %s  %s  %s  %s  %s  %s  %s\n", pad("suite", 8).c_str(), pad("method", 22).c_str(), pad("SR", 6).c_str(),
                 pad("height (m)", 15).c_str(), pad("p95 (m)", 15).c_str(), pad("AAT (m·s)", 15).c_str(),
@@ -179,9 +173,9 @@ void print_table(const std::vector<steer::MethodRun>& runs) {
         std::snprintf(sr, sizeof sr, "%5.1f%%", 100.0 * s.success_rate);
         std::snprintf(times, sizeof times, "%.3f + %.4f + %.3f", t.policy_ms, t.controller_ms, t.sim_ms);
         std::printf("%s  %s  %s  %s  %s  %s  %s  %s  %s\n", pad(run.suite->name, 8).c_str(), pad(run.method, 22).c_str(), sr,
-                    pad(mean_std(s.height_mean, 3), 15).c_str(), pad(mean_std(s.height_p95, 3), 15).c_str(),
-                    pad(mean_std(s.aat, 3), 15).c_str(), pad(mean_std(s.speed_mean, 1), 13).c_str(),
-                    pad(mean_std(s.sat, 1), 13).c_str(), times);
+                    pad(steer::format_mean_std(s.height_mean, 3), 15).c_str(), pad(steer::format_mean_std(s.height_p95, 3), 15).c_str(),
+                    pad(steer::format_mean_std(s.aat, 3), 15).c_str(), pad(steer::format_mean_std(s.speed_mean, 1), 13).c_str(),
+                    pad(steer::format_mean_std(s.sat, 1), 13).c_str(), times);
     }
 }
 
@@ -199,7 +193,7 @@ void print_paper_table(const std::vector<std::pair<std::string, nlohmann::ordere
         if (file["concept"] != quantity) continue;
         for (const auto& row : file["summary"]) {
             auto cell = [&](const char* key, int digits) {
-                return mean_std({row[key].get<double>(), row[std::string(key) + "_std"].get<double>()}, digits);
+                return steer::format_mean_std({row[key].get<double>(), row[std::string(key) + "_std"].get<double>()}, digits);
             };
             const std::string suite = row["suite"], method = row["method"];
             char sr[16];

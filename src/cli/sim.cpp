@@ -12,6 +12,7 @@
 
 #include "cli/args.h"
 #include "cli/commands.h"
+#include "cli/steer-set.h"
 #include "cli/table.h"
 #include "core/atomic-file.h"
 #include "core/error.h"
@@ -52,13 +53,6 @@ void print_tasks(const sim::Suite& suite) {
                 suite.tasks.size(), suite.max_steps, suite.eval_seeds);
     for (size_t i = 0; i < suite.tasks.size(); ++i)
         std::printf("  %2zu  %s  %s\n", i, pad(suite.tasks[i].name, 32).c_str(), suite.tasks[i].instruction.c_str());
-}
-
-std::vector<int> selected_tasks(const Options& o, const sim::Suite& suite) {
-    if (!o.task.empty()) return {suite.task_index(o.task)};
-    std::vector<int> tasks;
-    for (size_t i = 0; i < suite.tasks.size(); ++i) tasks.push_back(static_cast<int>(i));
-    return tasks;
 }
 
 std::vector<uint64_t> selected_seeds(const Options& o, const sim::Suite& suite) {
@@ -219,7 +213,7 @@ void run(const Options& o) {
     const Size size = parse_size("--size", o.size);
     sim::Suite suite = o.suite_file.empty() ? sim::Suite::named(o.suite) : sim::Suite::load(o.suite_file);
     if (o.list) return print_tasks(suite);
-    const std::vector<int> tasks = selected_tasks(o, suite);
+    const std::vector<int> tasks = selected_tasks(o.task, suite);
     const std::vector<uint64_t> seeds = selected_seeds(o, suite);
     if (!o.frames.empty() && tasks.size() * seeds.size() != 1) usage_fail("--frames", "records one episode: give --task and --seed");
     const Learned learned = learned_policy(o, suite);

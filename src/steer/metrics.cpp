@@ -1,6 +1,7 @@
 #include "steer/metrics.h"
 
 #include <algorithm>
+#include <cstdio>
 
 #include "core/stats.h"
 
@@ -19,6 +20,12 @@ EpisodeMetrics episode_metrics(std::span<const double> heights, std::span<const 
         if (s > kSatThresholdCmS) above.push_back(s - kSatThresholdCmS);
     m.sat = mean_of(above);
     return m;
+}
+
+std::string format_mean_std(const MeanStd& v, int digits) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.*f ± %.*f", digits, v.mean, digits, v.std);
+    return buf;
 }
 
 MetricsSummary summarize(std::span<const EpisodeMetrics> episodes) {

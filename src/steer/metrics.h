@@ -15,6 +15,7 @@
 #pragma once
 
 #include <span>
+#include <string>
 #include <vector>
 
 namespace interp::steer {
@@ -41,5 +42,8 @@ struct MetricsSummary {
 };
 
 MetricsSummary summarize(std::span<const EpisodeMetrics> episodes);
+
+// "mean ± std" with `digits` decimals, as the tables print it.
+std::string format_mean_std(const MeanStd& v, int digits);
 
 }  // namespace interp::steer

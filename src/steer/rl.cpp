@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "core/json-file.h"
+#include "core/stats.h"
 
 namespace interp::steer {
 
@@ -120,9 +121,7 @@ RlIteration iteration_record(int iteration, const std::vector<SteeredEpisode>& e
         it.return_mean += ret / episodes.size();
         it.success_rate += (e.success ? 1.0 : 0.0) / episodes.size();
         const std::vector<double>& trace = quantity == SteerConcept::height ? e.height_m : e.speed_cm_s;
-        double m = 0;
-        for (double x : trace) m += x;
-        it.metric_mean += (trace.empty() ? 0.0 : m / trace.size()) / episodes.size();
+        it.metric_mean += mean_of(trace) / episodes.size();
         it.steps += e.execution_steps();
         for (float a : e.channels[0].alpha) alpha_sum += a, ++alpha_count;
     }

@@ -72,6 +72,14 @@ SteeredEpisode run_steered_episode(const vla::VlaModel& model, const sim::Suite&
     policy.hook() = combined_hook(channels, offsets);
     const int horizon = std::max(1, suite.max_steps - kWarmupSteps);
     Clock::time_point last_end{};
+    // Channel c's neurons as the last forward recorded them, before the hook acted (zeros before
+    // the first forward).
+    auto recorded_of = [&](size_t c) {
+        const std::vector<float>& recorded = policy.state().recorded;
+        std::vector<float> seen(offsets[c + 1] - offsets[c], 0.0f);
+        if (recorded.size() == offsets.back()) std::copy_n(recorded.begin() + offsets[c], seen.size(), seen.begin());
+        return seen;
+    };
 
     auto act = [&](const sim::Observation& observation) -> sim::Action {
         const Clock::time_point start = Clock::now();
@@ -81,15 +89,13 @@ SteeredEpisode run_steered_episode(const vla::VlaModel& model, const sim::Suite&
             ep.height_m.push_back(rounded(observation.ee_height, 1e6));
             ep.speed_cm_s.push_back(rounded(observation.speed_cm_s, 1e4));
             FfnHook& hook = policy.hook();
-            const std::vector<float>& recorded = policy.state().recorded;
             int steering = 0;
             for (size_t c = 0; c < channels.size(); ++c) {
                 ChannelTrace& trace = ep.channels[c];
                 const double value = concept_value(channels[c].quantity, observation);
                 if (step == 0) trace.first_value = value, trace.target = concept_target(channels[c].quantity, value);
                 const size_t begin = offsets[c], n = offsets[c + 1] - offsets[c];
-                std::vector<float> seen(n, 0.0f);
-                if (recorded.size() == hook.neurons.size()) std::copy_n(recorded.begin() + begin, n, seen.begin());
+                const std::vector<float> seen = recorded_of(c);
                 std::span<float> alpha(hook.alpha.data() + begin, n);
                 const bool steers = controllers[c]->control({value, trace.target, seen, step, horizon}, alpha);
                 if (!steers) std::fill(alpha.begin(), alpha.end(), 0.0f);
@@ -117,15 +123,10 @@ SteeredEpisode run_steered_episode(const vla::VlaModel& model, const sim::Suite&
     ep.success = result.success;
     ep.steps = result.steps();
     const sim::Observation last = env.observe();
-    const std::vector<float>& recorded = policy.state().recorded;
-    for (size_t c = 0; c < channels.size(); ++c) {
-        const size_t begin = offsets[c], n = offsets[c + 1] - offsets[c];
-        std::vector<float> seen(n, 0.0f);
-        if (recorded.size() == offsets.back()) std::copy_n(recorded.begin() + begin, n, seen.begin());
-        const ChannelTrace& trace = ep.channels[c];
-        controllers[c]->finish({concept_value(channels[c].quantity, last), trace.target, seen, ep.execution_steps(), horizon},
-                               ep.success);
-    }
+    for (size_t c = 0; c < channels.size(); ++c)
+        controllers[c]->finish(
+            {concept_value(channels[c].quantity, last), ep.channels[c].target, recorded_of(c), ep.execution_steps(), horizon},
+            ep.success);
     return ep;
 }
 
