@@ -12,6 +12,7 @@ endif()
 
 option(INTERP_NATIVE "Tune for this CPU (-march=native: AVX-512 kernels, hnswlib distances)" ON)
 option(INTERP_TESTS "Build the test suite" ON)
+option(INTERP_MPI "Build with MPI, so that mpirun -n N interp ... splits project, index build, sim and eval over ranks" ON)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 if(INTERP_NATIVE)
@@ -44,6 +45,16 @@ add_library(interp_core STATIC
 target_include_directories(interp_core PUBLIC src)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
 target_link_libraries(interp_core PUBLIC nlohmann_json::nlohmann_json PRIVATE PkgConfig::XXHASH PkgConfig::STB)
+
+# src/dist: ranks under MPI (mpirun, srun) or one process: shares of work, results gathered on
+# rank 0, errors agreed (core; Open MPI's C library from libopenmpi-dev when INTERP_MPI is on).
+add_library(interp_dist STATIC src/dist/cluster.cpp)
+target_link_libraries(interp_dist PUBLIC interp_core PRIVATE CLI11::CLI11 Threads::Threads)
+if(INTERP_MPI)
+  find_package(MPI REQUIRED COMPONENTS C)
+  target_link_libraries(interp_dist PRIVATE MPI::MPI_C)
+  target_compile_definitions(interp_dist PRIVATE INTERP_HAVE_MPI)
+endif()
 
 # src/model: LLaMA config, checkpoint views, tokenizer, synthetic checkpoints.
 add_library(interp_model STATIC
@@ -82,7 +93,7 @@ add_library(interp_neurons STATIC
   interp/neuron-hook.cpp
   interp/filter.cpp)
 target_include_directories(interp_neurons PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(interp_neurons PUBLIC interp_model interp_embeddings PRIVATE ${BLAS_LIBRARIES} Threads::Threads)
+target_link_libraries(interp_neurons PUBLIC interp_model interp_embeddings PRIVATE interp_dist ${BLAS_LIBRARIES} Threads::Threads)
 target_compile_definitions(interp_neurons PRIVATE INTERP_CONCEPTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/concepts")
 
 # src/steer/metrics: CTRL-STEER's metrics, shared by the steering runner and the report (core).
@@ -196,7 +207,7 @@ add_executable(interp
   src/cli/train-rl.cpp
   src/cli/steer-set.cpp
   src/cli/ui.cpp)
-target_link_libraries(interp PRIVATE interp_neurons interp_reports interp_sim interp_vla interp_steer interp_ui CLI11::CLI11)
+target_link_libraries(interp PRIVATE interp_dist interp_neurons interp_reports interp_sim interp_vla interp_steer interp_ui CLI11::CLI11)
 
 add_subdirectory(bench)
 

@@ -9,6 +9,8 @@
 #include "core/error.h"
 #include "core/hash.h"
 #include "core/progress.h"
+#include "dist/cluster.h"
+#include "dist/wire.h"
 
 namespace fs = std::filesystem;
 
@@ -90,17 +92,82 @@ std::vector<int64_t> layers_to_project(const Checkpoint& ck, const fs::path& par
     return todo;
 }
 
-// Projects each layer of todo and writes it as a part file, so an interrupted run loses at most one layer.
+// A piece of a layer's projection on its way to rank 0.
+std::string pack(const LayerProjection& r) {
+    dist::Packer out;
+    out.put(r.layer).put(r.first_neuron).put(r.neurons).put(r.k).put(r.d_model);
+    out.put(r.topk_ids).put(r.topk_probs).put(r.lse).put(r.sem_norm).put(r.sem);
+    return out.take();
+}
+
+LayerProjection unpack(const std::string& bytes) {
+    dist::Unpacker in(bytes);
+    LayerProjection r;
+    in.get(r.layer), in.get(r.first_neuron), in.get(r.neurons), in.get(r.k), in.get(r.d_model);
+    in.get(r.topk_ids), in.get(r.topk_probs), in.get(r.lse), in.get(r.sem_norm), in.get(r.sem);
+    return r;
+}
+
+// Copies a piece into the rows of its layer.
+void place(const LayerProjection& piece, LayerProjection& layer) {
+    const int64_t row = piece.first_neuron, k = piece.k;
+    std::copy(piece.topk_ids.begin(), piece.topk_ids.end(), layer.topk_ids.begin() + row * k);
+    std::copy(piece.topk_probs.begin(), piece.topk_probs.end(), layer.topk_probs.begin() + row * k);
+    std::copy(piece.lse.begin(), piece.lse.end(), layer.lse.begin() + row);
+    std::copy(piece.sem_norm.begin(), piece.sem_norm.end(), layer.sem_norm.begin() + row);
+    std::copy(piece.sem.begin(), piece.sem.end(), layer.sem.begin() + row * piece.d_model);
+}
+
+// Projects the layers of todo, cut into pieces of kProjectionBlock neurons that are shared out
+// over the ranks by their count of neurons (dist::gather); rank 0 puts each layer together and
+// writes it as a part file, so an interrupted run loses at most the layers in flight.
 void project_into_parts(const Checkpoint& ck, const fs::path& parts, const std::vector<int64_t>& todo,
                         const ProjectionCacheParams& p, const std::string& key) {
     ProjectionOptions options = p.projection;
     options.keep_sem = p.store_sem != SemStorage::none;
-    Progress progress(cat("project (", projection_kernel_name(projection_kernel(ck, options)), ")"),
-                      todo.size() * ck.config().d_ff, "neurons", 1.0, p.quiet);
-    for (int64_t l : todo) {
-        LayerProjection r = project_layer(ck, l, options, [&](int64_t n) { progress.advance(n); });
-        write_part(part_path(parts, l), r, p.store_sem, ck.fingerprint(), key);
-    }
+    const int64_t d_ff = ck.config().d_ff;
+    struct Piece {
+        int64_t layer, begin, end;
+    };
+    std::vector<Piece> pieces;
+    std::vector<double> costs;
+    for (int64_t l : todo)
+        for (int64_t b = 0; b < d_ff; b += kProjectionBlock) {
+            pieces.push_back({l, b, std::min(d_ff, b + kProjectionBlock)});
+            costs.push_back(static_cast<double>(pieces.back().end - b));
+        }
+    Progress progress(cat("project (", projection_kernel_name(projection_kernel(ck, options)), ")"), todo.size() * d_ff, "neurons",
+                      1.0, p.quiet || !dist::is_root());
+    struct Assembly {
+        LayerProjection layer;
+        int64_t filled = 0;
+    };
+    std::map<int64_t, Assembly> assembling;  // rank 0: the layers some of whose pieces have arrived
+    dist::gather(
+        costs,
+        [&](int64_t begin, int64_t end, const dist::Emit& emit) {
+            for (int64_t u = begin; u < end; ++u)
+                emit(u, pack(project_neurons(ck, pieces[u].layer, pieces[u].begin, pieces[u].end, options)));
+        },
+        [&](int64_t, std::string&& bytes) {
+            const LayerProjection piece = unpack(bytes);
+            Assembly& a = assembling[piece.layer];
+            if (a.filled == 0) {
+                a.layer = piece;
+                a.layer.first_neuron = 0, a.layer.neurons = d_ff;
+                a.layer.topk_ids.resize(d_ff * piece.k), a.layer.topk_probs.resize(d_ff * piece.k);
+                a.layer.lse.resize(d_ff), a.layer.sem_norm.resize(d_ff);
+                a.layer.sem.resize(options.keep_sem ? d_ff * piece.d_model : 0);
+            }
+            place(piece, a.layer);
+            a.filled += piece.neurons;
+            progress.advance(piece.neurons);
+            if (a.filled == d_ff) {
+                write_part(part_path(parts, piece.layer), a.layer, p.store_sem, ck.fingerprint(), key);
+                assembling.erase(piece.layer);
+            }
+        });
+    progress.finish();
 }
 
 void set_cache_metadata(SafetensorsWriter& w, const Checkpoint& ck, int64_t begin, int64_t end,
@@ -152,14 +219,25 @@ void assemble_cache(const Checkpoint& ck, const fs::path& parts, const std::stri
 void projection_cache_write(const Checkpoint& ck, const std::string& out_path, const ProjectionCacheParams& p) {
     const LlamaConfig& c = ck.config();
     const int64_t begin = p.layer_begin, end = p.layer_end < 0 ? c.n_layers : p.layer_end;
-    if (begin < 0 || begin >= end || end > c.n_layers)
-        fail("project: --layers ", begin, "-", end - 1, " is not a range within [0, ", c.n_layers - 1, "]");
-    const std::string key = options_key(ck, p);
     const fs::path parts = out_path + ".parts";
-    if (fs::exists(parts) && !p.resume)
-        fail(parts.string(), ": holds layers of an interrupted run; pass --resume to continue it, or delete the folder");
-    fs::create_directories(parts);
-    project_into_parts(ck, parts, layers_to_project(ck, parts, begin, end, p, key), p, key);
+    std::string key;
+    std::vector<int64_t> todo;
+    // Rank 0 alone holds the parts of an interrupted run; it says which layers remain.
+    dist::collective([&] {
+        if (begin < 0 || begin >= end || end > c.n_layers)
+            fail("project: --layers ", begin, "-", end - 1, " is not a range within [0, ", c.n_layers - 1, "]");
+        key = options_key(ck, p);
+        if (!dist::is_root()) return;
+        if (fs::exists(parts) && !p.resume)
+            fail(parts.string(), ": holds layers of an interrupted run; pass --resume to continue it, or delete the folder");
+        fs::create_directories(parts);
+        todo = layers_to_project(ck, parts, begin, end, p, key);
+    });
+    dist::Packer todo_bytes;
+    todo_bytes.put(todo);
+    dist::Unpacker(dist::broadcast(todo_bytes.take())).get(todo);
+    project_into_parts(ck, parts, todo, p, key);
+    if (!dist::is_root()) return;
     assemble_cache(ck, parts, out_path, begin, end, p, key);  // closes the parts before they are removed
     fs::remove_all(parts);
 }

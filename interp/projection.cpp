@@ -22,8 +22,8 @@ namespace interp {
 
 namespace {
 
-constexpr int64_t kNeuronBlock = 2048;  // neurons per GEMM: amortises packing W_out (about 2% of the work)
-constexpr int64_t kVocabTile = 8192;    // W_out rows per GEMM: the logits tile is kNeuronBlock x 8192 f32
+constexpr int64_t kVocabTile = 8192;    // W_out rows per GEMM: the logits tile is kProjectionBlock x 8192 f32
+constexpr int64_t kTokenSlice = 512;    // f32 path: W_out rows per single-threaded sgemm
 
 // Running softmax statistics and top-k of one neuron, folded tile by tile over the vocabulary.
 struct NeuronState {
@@ -142,7 +142,7 @@ LayerWork::LayerWork(const Checkpoint& ck, int64_t layer, const ProjectionOption
       d(ck.config().d_model),
       d_ff(ck.config().d_ff),
       vocab(w_out.rows()),
-      block(std::min(kNeuronBlock, d_ff)),
+      block(std::min(kProjectionBlock, d_ff)),
       tile(std::min(kVocabTile, vocab)),
       final_norm(o.final_norm),
       w_direct(w_out.dtype == DType::F32 && reinterpret_cast<uintptr_t>(w_out.data) % 4 == 0),
@@ -210,23 +210,28 @@ void logits_tile(LayerWork& w, int64_t nb, int64_t r0, int64_t vt) {
         });
         rows = w.w32.data();
     }
-    cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(nb), static_cast<int>(vt), static_cast<int>(d),
-                1.0f, w.a32.data(), static_cast<int>(d), rows, static_cast<int>(d), 0.0f, w.logits.data(),
-                static_cast<int>(vt));
+    // Single-threaded products over fixed slices of the tile's tokens, so that each logit is summed
+    // the same way for any thread count (OpenBLAS's own threading splits the work by it).
+    parallel_for(vt, kTokenSlice, w.threads, [&](int64_t b, int64_t e) {
+        cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(nb), static_cast<int>(e - b), static_cast<int>(d),
+                    1.0f, w.a32.data(), static_cast<int>(d), rows + b * d, static_cast<int>(d), 0.0f, w.logits.data() + b,
+                    static_cast<int>(vt));
+    });
 }
 
-// Folds the tile of logits (token ids r0 ..) into each neuron's softmax statistics and top-k.
-void logits_fold(LayerWork& w, int64_t i0, int64_t nb, int64_t r0, int64_t vt, LayerProjection& out) {
+// Folds the tile of logits (token ids r0 ..) into each neuron's softmax statistics and top-k; the
+// block's neurons are rows row0 .. of out.
+void logits_fold(LayerWork& w, int64_t row0, int64_t nb, int64_t r0, int64_t vt, LayerProjection& out) {
     parallel_for(nb, 16, w.threads, [&](int64_t b, int64_t e) {
         for (int64_t i = b; i < e; ++i)
             fold_tile(w.logits.data() + i * vt, vt, static_cast<int32_t>(r0), w.k, w.states[i], w.top_vals.data() + i * w.k,
-                      out.topk_ids.data() + (i0 + i) * w.k);
+                      out.topk_ids.data() + (row0 + i) * w.k);
     });
 }
 
 // Once the whole vocabulary is folded: each neuron's log-sum-exp, top-k probabilities and
 // semantic embedding sem = sum_topk p(w) e(w) (its norm, and the vector when kept).
-void block_finish(const LayerWork& w, int64_t i0, int64_t nb, bool keep_sem, LayerProjection& out) {
+void block_finish(const LayerWork& w, int64_t row0, int64_t nb, bool keep_sem, LayerProjection& out) {
     const int64_t d = w.d;
     const int k = w.k;
     parallel_for(nb, 16, w.threads, [&](int64_t b, int64_t e) {
@@ -234,33 +239,34 @@ void block_finish(const LayerWork& w, int64_t i0, int64_t nb, bool keep_sem, Lay
         for (int64_t i = b; i < e; ++i) {
             const NeuronState& st = w.states[i];
             const double lse = st.max + std::log(st.sum);
-            out.lse[i0 + i] = static_cast<float>(lse);
+            out.lse[row0 + i] = static_cast<float>(lse);
             std::fill(sem.begin(), sem.end(), 0.0f);
             for (int j = 0; j < k; ++j) {
                 const float p = static_cast<float>(std::exp(double(w.top_vals[i * k + j]) - lse));
-                out.topk_probs[(i0 + i) * k + j] = p;
-                w.embed.row_to_f32(out.topk_ids[(i0 + i) * k + j], row.data());
+                out.topk_probs[(row0 + i) * k + j] = p;
+                w.embed.row_to_f32(out.topk_ids[(row0 + i) * k + j], row.data());
                 for (int64_t x = 0; x < d; ++x) sem[x] += p * row[x];
             }
             double norm2 = 0;
             for (float x : sem) norm2 += double(x) * x;
-            out.sem_norm[i0 + i] = static_cast<float>(std::sqrt(norm2));
-            if (keep_sem) std::copy(sem.begin(), sem.end(), out.sem.begin() + (i0 + i) * d);
+            out.sem_norm[row0 + i] = static_cast<float>(std::sqrt(norm2));
+            if (keep_sem) std::copy(sem.begin(), sem.end(), out.sem.begin() + (row0 + i) * d);
         }
     });
 }
 
-LayerProjection layer_projection_alloc(const LayerWork& w, int64_t layer, bool keep_sem) {
+LayerProjection layer_projection_alloc(const LayerWork& w, int64_t layer, int64_t first, int64_t count, bool keep_sem) {
     LayerProjection out;
     out.layer = layer;
-    out.neurons = w.d_ff;
+    out.first_neuron = first;
+    out.neurons = count;
     out.k = w.k;
     out.d_model = w.d;
-    out.topk_ids.resize(w.d_ff * w.k);
-    out.topk_probs.resize(w.d_ff * w.k);
-    out.lse.resize(w.d_ff);
-    out.sem_norm.resize(w.d_ff);
-    if (keep_sem) out.sem.resize(w.d_ff * w.d);
+    out.topk_ids.resize(count * w.k);
+    out.topk_probs.resize(count * w.k);
+    out.lse.resize(count);
+    out.sem_norm.resize(count);
+    if (keep_sem) out.sem.resize(count * w.d);
     return out;
 }
 
@@ -288,29 +294,36 @@ ProjectionKernel projection_kernel(const Checkpoint& ck, const ProjectionOptions
     return ProjectionKernel::f32;
 }
 
-LayerProjection project_layer(const Checkpoint& ck, int64_t layer, const ProjectionOptions& o,
-                              const std::function<void(int64_t)>& progress) {
+LayerProjection project_neurons(const Checkpoint& ck, int64_t layer, int64_t begin, int64_t end, const ProjectionOptions& o,
+                                const std::function<void(int64_t)>& progress) {
     const LlamaConfig& c = ck.config();
     if (layer < 0 || layer >= c.n_layers) fail("project: layer ", layer, " out of range [0, ", c.n_layers, ")");
+    if (end < 0) end = c.d_ff;
+    if (begin < 0 || begin >= end || end > c.d_ff) fail("project: neurons ", begin, "-", end - 1, " out of range [0, ", c.d_ff, ")");
     if (o.k < 1) fail("project: --k must be at least 1");
     LayerWork w(ck, layer, o);
-    openblas_set_num_threads(w.threads);
-    LayerProjection out = layer_projection_alloc(w, layer, o.keep_sem);
+    openblas_set_num_threads(1);  // parallel over token slices instead (logits_tile)
+    LayerProjection out = layer_projection_alloc(w, layer, begin, end - begin, o.keep_sem);
     // Neurons in blocks, the vocabulary in tiles: a tile of logits is folded while it is in cache.
-    for (int64_t i0 = 0; i0 < w.d_ff; i0 += w.block) {
-        const int64_t nb = std::min(w.block, w.d_ff - i0);
+    for (int64_t i0 = begin; i0 < end; i0 += w.block) {
+        const int64_t nb = std::min(w.block, end - i0);
         value_vectors_load(w, i0, nb);
         std::fill(w.states.begin(), w.states.end(), NeuronState{});
         for (int64_t r0 = 0; r0 < w.vocab; r0 += w.tile) {
             const int64_t vt = std::min(w.tile, w.vocab - r0);
             logits_tile(w, nb, r0, vt);
-            logits_fold(w, i0, nb, r0, vt, out);
+            logits_fold(w, i0 - begin, nb, r0, vt, out);
         }
-        block_finish(w, i0, nb, o.keep_sem, out);
+        block_finish(w, i0 - begin, nb, o.keep_sem, out);
         if (progress) progress(nb);
     }
     w.down.release();
     return out;
+}
+
+LayerProjection project_layer(const Checkpoint& ck, int64_t layer, const ProjectionOptions& o,
+                              const std::function<void(int64_t)>& progress) {
+    return project_neurons(ck, layer, 0, -1, o, progress);
 }
 
 }  // namespace interp

@@ -34,9 +34,14 @@ struct ProjectionOptions {
     bool keep_sem = false;                       // also return the semantic embeddings themselves
 };
 
-// The projection of one layer's d_ff neurons, rows in neuron order.
+// Neurons go through the matrix product this many at a time. A layer cut into ranges at multiples
+// of it projects to the same bits as the whole layer (the blocks are the same).
+inline constexpr int64_t kProjectionBlock = 2048;
+
+// The projection of neurons first_neuron .. first_neuron + neurons - 1 of one layer (all d_ff of
+// them from project_layer), rows in neuron order.
 struct LayerProjection {
-    int64_t layer = 0, neurons = 0, k = 0, d_model = 0;
+    int64_t layer = 0, first_neuron = 0, neurons = 0, k = 0, d_model = 0;
     std::vector<int32_t> topk_ids;   // [neurons, k], by descending probability (ties: lower id first)
     std::vector<float> topk_probs;   // [neurons, k]
     std::vector<float> lse;          // [neurons] log-sum-exp of the logits
@@ -52,5 +57,8 @@ const char* projection_kernel_name(ProjectionKernel k);  // "f32", "bf16"
 // Projects every neuron of `layer`. `progress(n)` is called as blocks of n neurons finish.
 LayerProjection project_layer(const Checkpoint& ck, int64_t layer, const ProjectionOptions& options,
                               const std::function<void(int64_t)>& progress = {});
+// Projects neurons [begin, end) of `layer` (end -1: through the last).
+LayerProjection project_neurons(const Checkpoint& ck, int64_t layer, int64_t begin, int64_t end, const ProjectionOptions& options,
+                                const std::function<void(int64_t)>& progress = {});
 
 }  // namespace interp

@@ -8,6 +8,8 @@ packages=(
   g++ cmake ninja-build pkg-config make clang libclang-rt-14-dev
   # numerics and search
   libeigen3-dev libopenblas-dev libhnswlib-dev
+  # processes across cores and machines: mpirun -n N interp ...
+  libopenmpi-dev openmpi-bin
   # model files and formats
   libsentencepiece-dev nlohmann-json3-dev libxxhash-dev libcli11-dev
   # tests

@@ -1,12 +1,30 @@
 // The interp executable: one subcommand per pipeline stage (DESIGN.md). Errors reach the user as
-// a single line on stderr and a non-zero exit status: 1 for bad input, 2 for bad usage.
+// a single line on stderr and a non-zero exit status: 1 for bad input, 2 for bad usage. Under
+// mpirun or srun the same binary runs as one of N ranks (src/dist/cluster.h): the subcommands
+// that split their work do so, the others refuse to run as more than one process.
 #include <cstdio>
 #include <exception>
+#include <set>
+#include <string>
 
 #include "cli/commands.h"
 #include "core/error.h"
+#include "dist/cluster.h"
 
-int main(int argc, char** argv) {
+namespace {
+
+// The subcommands (and subcommand paths) whose work splits over ranks.
+bool distributed(int argc, char** argv) {
+    static const std::set<std::string> split = {"project", "index build", "sim", "eval", "train-rl"};
+    std::string path;
+    for (int i = 1; i < argc && argv[i][0] != '-'; ++i) {
+        path += (path.empty() ? "" : " ") + std::string(argv[i]);
+        if (split.count(path)) return true;
+    }
+    return argc < 2 || argv[1][0] == '-';  // --help, --version
+}
+
+int run(int argc, char** argv) {
     CLI::App app{"interp: find, curate and validate concept neurons in LLaMA-family models (OpenVLA, LLaMA-2)"};
     app.name("interp");
     app.set_version_flag("--version", "interp 0.1.0");
@@ -24,16 +42,35 @@ int main(int argc, char** argv) {
     interp::cli::add_eval_command(app);
     interp::cli::add_train_rl_command(app);
     interp::cli::add_ui_command(app);
+    const bool root = interp::dist::is_root();
     try {
+        if (interp::dist::ranks() > 1 && !distributed(argc, argv))
+            interp::dist::collective([&] {
+                interp::fail("'", argc > 1 ? argv[1] : "", "' runs as one process: start it without mpirun or srun "
+                             "(project, index build, sim, eval and train-rl split over ranks)");
+            });
         app.parse(argc, argv);
+    } catch (const interp::dist::Reported& e) {
+        return e.status;  // rank 0 has said what went wrong
     } catch (const CLI::ParseError& e) {
+        if (!root) return e.get_exit_code() == 0 ? 0 : 2;  // every rank parsed the same words; rank 0 prints them
         return app.exit(e) == 0 ? 0 : 2;  // --help and --version exit 0, every usage error 2
-    } catch (const interp::Error& e) {
-        std::fprintf(stderr, "interp: %s\n", e.what());
-        return 1;
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "interp: error: %s\n", e.what());
-        return 1;
+        const bool ours = dynamic_cast<const interp::Error*>(&e) != nullptr;
+        if (interp::dist::ranks() == 1 || root) {
+            std::fprintf(stderr, ours ? "interp: %s\n" : "interp: error: %s\n", e.what());
+            return 1;
+        }
+        // An error outside the collective steps: the other ranks cannot learn of it, so all stop.
+        std::fprintf(stderr, "interp: rank %d: %s\n", interp::dist::rank(), e.what());
+        interp::dist::abort_all(1);
     }
     return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    interp::dist::init(&argc, &argv);
+    return interp::dist::finish(run(argc, argv));
 }

@@ -1,10 +1,12 @@
 // interp project MODEL_DIR --out CACHE.safetensors: the vocabulary projection of every FFN neuron
 // (interp/projection.h), saved as a projection cache (interp/projection-cache.h).
 #include <cstdio>
+#include <optional>
 
 #include "cli/args.h"
 #include "cli/commands.h"
 #include "core/error.h"
+#include "dist/cluster.h"
 #include "interp/projection-cache.h"
 
 namespace interp::cli {
@@ -35,8 +37,12 @@ void add_project_command(CLI::App& app) {
         ->capture_default_str();
     cmd->add_flag("--resume", o.resume, "Continue an interrupted run from the layers it finished (OUT.parts/)");
     cmd->add_flag("-q,--quiet", o.quiet, "No progress output");
+    cmd->footer("\nUnder mpirun or srun the layers are shared out over the ranks (each reads MODEL_DIR at the same path);\n"
+                "rank 0 writes the cache, the same bytes as one process writes.");
     cmd->callback([] {
-        Checkpoint ck(o.model);
+        std::optional<Checkpoint> opened;
+        dist::collective([&] { opened.emplace(o.model); });
+        const Checkpoint& ck = *opened;
         // The projection reads only down_proj, lm_head, embed_tokens and model.norm, which such a
         // model has as usual; the forward pass (forward, the policy) refuses it.
         if (!ck.forward_refusal().empty())
@@ -58,7 +64,7 @@ void add_project_command(CLI::App& app) {
         p.resume = o.resume;
         p.quiet = o.quiet;
         projection_cache_write(ck, o.out, p);
-        if (!o.quiet) std::fprintf(stderr, "project: wrote %s\n", o.out.c_str());
+        if (!o.quiet && dist::is_root()) std::fprintf(stderr, "project: wrote %s\n", o.out.c_str());
     });
 }
 

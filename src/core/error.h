@@ -28,7 +28,9 @@ template <typename... Args>
     throw Error(cat(std::forward<Args>(args)...));
 }
 
-// Prints "interp: warning: <message>" on stderr.
+// Prints "interp: warning: <message>" on stderr, unless warnings are off.
 void warn(const std::string& message);
+// Turns warnings on or off for the whole process (under MPI only rank 0 shows them: one copy each).
+void show_warnings(bool shown);
 
 }  // namespace interp
