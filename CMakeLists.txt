@@ -81,7 +81,7 @@ add_library(interp_embeddings STATIC
   embeddings/neuron-search.cpp
   embeddings/recall.cpp)
 target_include_directories(interp_embeddings PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${HNSWLIB_INCLUDE_DIR})
-target_link_libraries(interp_embeddings PUBLIC interp_core PRIVATE ${BLAS_LIBRARIES} Threads::Threads)
+target_link_libraries(interp_embeddings PUBLIC interp_core PRIVATE interp_dist ${BLAS_LIBRARIES} Threads::Threads)
 
 # interp/: vocabulary projection, semantic embeddings, matching (core, model, embeddings).
 add_library(interp_neurons STATIC

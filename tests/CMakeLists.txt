@@ -75,6 +75,9 @@ target_compile_definitions(interp_tests PRIVATE
   INTERP_BINARY="$<TARGET_FILE:interp>"
   INTERP_TESTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
   INTERP_PYTHON="/usr/bin/python3")
+if(INTERP_MPI)
+  target_compile_definitions(interp_tests PRIVATE INTERP_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+endif()
 add_dependencies(interp_tests interp)
 # A case that calls test::skip (a missing tool or CPU feature) exits 77: CTest shows it as skipped.
 doctest_discover_tests(interp_tests PROPERTIES SKIP_RETURN_CODE 77)

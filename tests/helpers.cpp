@@ -6,6 +6,7 @@
 #include <random>
 #include <sstream>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <doctest/doctest.h>
 #include <stb_image.h>
@@ -62,6 +63,25 @@ RunResult run(const std::string& command) {
 }
 
 RunResult run_interp(const std::string& args) { return run(quote(INTERP_BINARY) + " " + args); }
+
+bool mpi_available() {
+#ifdef INTERP_MPIEXEC
+    return fs::exists(INTERP_MPIEXEC);
+#else
+    return false;
+#endif
+}
+
+RunResult run_interp_mpi(int ranks, const std::string& args) {
+#ifdef INTERP_MPIEXEC
+    const std::string launcher = quote(INTERP_MPIEXEC) + " -n " + std::to_string(ranks) + " --oversubscribe" +
+                                 (::geteuid() == 0 ? " --allow-run-as-root" : "");
+    return run(launcher + " " + quote(INTERP_BINARY) + " " + args);
+#else
+    (void)ranks, (void)args;
+    throw std::logic_error("run_interp_mpi: this build has no MPI (check mpi_available() first)");
+#endif
+}
 
 std::string safetensors_bytes(const std::string& header, const std::string& data) {
     std::string bytes(8, '\0');

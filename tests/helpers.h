@@ -39,6 +39,11 @@ struct RunResult {
 RunResult run(const std::string& command);
 // Runs the interp binary built beside the tests with the given (shell-quoted) arguments.
 RunResult run_interp(const std::string& args);
+// Whether this build has MPI and its mpirun (tests that need them skip without).
+bool mpi_available();
+// Runs the interp binary as `ranks` ranks under mpirun: oversubscribed (more ranks than cores is
+// fine for a test) and, when the tests run as root (as CI does), allowed to.
+RunResult run_interp_mpi(int ranks, const std::string& args);
 // Single-quotes a string for /bin/sh.
 std::string quote(const std::string& s);
 

@@ -30,6 +30,7 @@ add_library(interp_fuzz_libs STATIC
   ${root}/src/core/hash.cpp
   ${root}/src/core/gemm-bf16.cpp
   ${root}/src/core/stats.cpp
+  ${root}/src/dist/cluster.cpp
   ${root}/src/model/config.cpp
   ${root}/src/model/checkpoint.cpp
   ${root}/src/model/tokenizer.cpp
