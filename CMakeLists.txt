@@ -169,7 +169,7 @@ add_library(interp_steer STATIC
   src/steer/eval-file.cpp
   src/steer/paper-table.cpp
   src/steer/rl.cpp)
-target_link_libraries(interp_steer PUBLIC interp_steer_metrics interp_ppo interp_vla PRIVATE Threads::Threads)
+target_link_libraries(interp_steer PUBLIC interp_steer_metrics interp_ppo interp_vla PRIVATE interp_dist Threads::Threads)
 
 # ui/: the Dear ImGui workbench (core, interp, embeddings). Dear ImGui 1.86 from libimgui-dev, whose
 # static library carries the GLFW, OpenGL2 and OpenGL3 backends; OSMesa before GL on the link line

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 
 #include "cli/args.h"
 #include "cli/commands.h"
@@ -14,6 +15,7 @@
 #include "core/json-file.h"
 #include "core/progress.h"
 #include "cli/steer-set.h"
+#include "dist/cluster.h"
 #include "steer/eval-file.h"
 #include "steer/paper-table.h"
 #include "steer/rl.h"
@@ -244,31 +246,40 @@ void run_paper_table(const Options& o) {
 
 void run(const Options& o) {
     if (o.paper_table) return run_paper_table(o);
-    std::vector<ControllerSpec> specs;
-    for (const std::string& c : o.controllers.empty() ? std::vector<std::string>{"pid"} : o.controllers)
-        specs.push_back(parse_controller(c));
-    check_usage(o, specs);
-    const std::vector<uint64_t> seeds = parse_seeds(o.seeds);
-    const std::vector<std::string> suite_names = o.suite == "all" ? sim::Suite::names() : std::vector<std::string>{o.suite};
-    if (suite_names.size() > 1 && !o.task.empty()) usage_fail("--task", "names a task of one suite: give --suite too");
+    // Every rank reads the policy, the sets and any RL file at the same paths; a failure on any is said once.
+    std::vector<uint64_t> seeds;
     std::vector<sim::Suite> suites;
-    for (const std::string& name : suite_names) suites.push_back(sim::Suite::named(name));
+    std::optional<vla::VlaModel> model;
+    Steering s;
+    dist::collective([&] {
+        std::vector<ControllerSpec> specs;
+        for (const std::string& c : o.controllers.empty() ? std::vector<std::string>{"pid"} : o.controllers)
+            specs.push_back(parse_controller(c));
+        check_usage(o, specs);
+        seeds = parse_seeds(o.seeds);
+        const std::vector<std::string> suite_names = o.suite == "all" ? sim::Suite::names() : std::vector<std::string>{o.suite};
+        if (suite_names.size() > 1 && !o.task.empty()) usage_fail("--task", "names a task of one suite: give --suite too");
+        for (const std::string& name : suite_names) suites.push_back(sim::Suite::named(name));
+        model.emplace(o.policy);
+        std::vector<const sim::Suite*> checked;
+        for (const sim::Suite& suite : suites) model->check_suite(suite), checked.push_back(&suite);
+        s = steering(o, *model, specs, seeds, checked);
+        for (const sim::Suite& suite : suites) selected_tasks(o.task, suite);
+    });
 
-    const vla::VlaModel model(o.policy);
-    std::vector<const sim::Suite*> checked;
-    for (const sim::Suite& suite : suites) model.check_suite(suite), checked.push_back(&suite);
-    Steering s = steering(o, model, specs, seeds, checked);
-
+    // The episodes are shared out over the ranks; rank 0 gathers them, prints and writes.
     std::vector<steer::MethodRun> runs;
     for (const sim::Suite& suite : suites) {
         const std::vector<int> tasks = selected_tasks(o.task, suite);
-        Progress progress(cat("eval ", suite.name, " ", s.method), tasks.size() * seeds.size(), "episodes", 1.0, o.quiet);
+        Progress progress(cat("eval ", suite.name, " ", s.method), tasks.size() * seeds.size(), "episodes", 1.0,
+                          o.quiet || !dist::is_root());
         steer::MethodRun& r = runs.emplace_back();
         r.method = s.method;
         r.suite = &suite;
-        r.episodes = steer::evaluate_steering(model, suite, tasks, seeds, s.channels, o.threads, [&] { progress.advance(); });
+        r.episodes = steer::evaluate_steering(*model, suite, tasks, seeds, s.channels, o.threads, [&] { progress.advance(); });
         progress.finish();
     }
+    if (!dist::is_root()) return;
     if (!o.out.empty()) steer::eval_write(o.out, steer::eval_json(s.info, runs));
     print_table(runs);
     if (!o.out.empty()) std::printf("wrote %s\n", o.out.c_str());

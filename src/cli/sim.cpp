@@ -18,6 +18,8 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "core/threads.h"
+#include "dist/cluster.h"
+#include "dist/wire.h"
 #include "interp/neuron-hook.h"
 #include "sim/expert.h"
 #include "sim/frames.h"
@@ -163,31 +165,50 @@ struct EpisodeOutputs {
     std::string demos;
 };
 
-// Every (task, seed) episode, spread over --threads, each in an Env of its own; the episodes and
-// their demonstrations are gathered in the order of the tasks, then the seeds.
+// An episode and the demonstration lines it recorded, on their way to rank 0.
+std::string pack(const sim::EpisodeResult& episode, const std::string& demos) {
+    dist::Packer out;
+    out.put(episode.success).put(episode.trace).put(demos);
+    return out.take();
+}
+
+// Every (task, seed) episode, shared out over the ranks (dist::gather) and within a rank over
+// --threads, each in an Env of its own; rank 0 gathers the episodes and their demonstrations in
+// the order of the tasks, then the seeds (other ranks return an empty evaluation).
 sim::SuiteEvaluation run_episodes(const Options& o, const Learned& learned, const sim::Suite& suite, const std::vector<int>& tasks,
                                   const std::vector<uint64_t>& seeds, sim::Camera* camera, EpisodeOutputs& outputs) {
     const int64_t n_seeds = static_cast<int64_t>(seeds.size()), n = static_cast<int64_t>(tasks.size()) * n_seeds;
     std::vector<sim::EpisodeResult> episodes(n);
     std::vector<std::string> demos(n);
-    Progress progress(cat("sim ", suite.name), n, "episodes", 1.0, camera != nullptr);
-    parallel_for(n, 1, camera ? 1 : o.threads, [&](int64_t begin, int64_t end) {
-        for (int64_t j = begin; j < end; ++j) {
-            sim::Env env(*suite.scene);
-            auto on_step = [&](const sim::Task& task, uint64_t seed, const sim::Observation& observation, const sim::Action& action) {
-                if (camera && observation.step % o.frame_every == 0) outputs.frames.push_back(camera->render(env, o.view));
-                if (!o.record.empty()) demos[j] += sim::demonstration_line(suite, task, seed, observation, action);
-            };
-            auto on_end = [&](const sim::Task&, uint64_t, const sim::EpisodeResult&) {
-                if (camera) outputs.frames.push_back(camera->render(env, o.view));
-                progress.advance();
-            };
-            sim::SuiteEvaluation one = sim::evaluate_suite(suite, env, {tasks[j / n_seeds]}, {seeds[j % n_seeds]},
-                                                           policy_maker(o, learned, env), on_step, on_end);
-            episodes[j] = std::move(one.tasks.front().episodes.front());
-        }
-    });
+    Progress progress(cat("sim ", suite.name), n, "episodes", 1.0, camera != nullptr || !dist::is_root());
+    dist::gather(
+        std::vector<double>(n, 1.0),  // a suite's episodes share its step limit: shares by count
+        [&](int64_t first, int64_t last, const dist::Emit& emit) {
+            parallel_for(last - first, 1, camera ? 1 : o.threads, [&](int64_t begin, int64_t end) {
+                for (int64_t j = first + begin; j < first + end; ++j) {
+                    sim::Env env(*suite.scene);
+                    std::string recorded;
+                    auto on_step = [&](const sim::Task& task, uint64_t seed, const sim::Observation& observation,
+                                       const sim::Action& action) {
+                        if (camera && observation.step % o.frame_every == 0) outputs.frames.push_back(camera->render(env, o.view));
+                        if (!o.record.empty()) recorded += sim::demonstration_line(suite, task, seed, observation, action);
+                    };
+                    auto on_end = [&](const sim::Task&, uint64_t, const sim::EpisodeResult&) {
+                        if (camera) outputs.frames.push_back(camera->render(env, o.view));
+                    };
+                    sim::SuiteEvaluation one = sim::evaluate_suite(suite, env, {tasks[j / n_seeds]}, {seeds[j % n_seeds]},
+                                                                   policy_maker(o, learned, env), on_step, on_end);
+                    emit(j, pack(one.tasks.front().episodes.front(), recorded));
+                }
+            });
+        },
+        [&](int64_t j, std::string&& bytes) {
+            dist::Unpacker in(bytes);
+            in.get(episodes[j].success), in.get(episodes[j].trace), in.get(demos[j]);
+            progress.advance();
+        });
     progress.finish();
+    if (!dist::is_root()) return {};
     for (std::string& d : demos) outputs.demos += d;
 
     sim::SuiteEvaluation evaluation;
@@ -211,17 +232,30 @@ sim::SuiteEvaluation run_episodes(const Options& o, const Learned& learned, cons
 void run(const Options& o) {
     check_usage(o);
     const Size size = parse_size("--size", o.size);
-    sim::Suite suite = o.suite_file.empty() ? sim::Suite::named(o.suite) : sim::Suite::load(o.suite_file);
-    if (o.list) return print_tasks(suite);
-    const std::vector<int> tasks = selected_tasks(o.task, suite);
-    const std::vector<uint64_t> seeds = selected_seeds(o, suite);
-    if (!o.frames.empty() && tasks.size() * seeds.size() != 1) usage_fail("--frames", "records one episode: give --task and --seed");
-    const Learned learned = learned_policy(o, suite);
+    if (!o.frames.empty() && dist::ranks() > 1) usage_fail("--frames", "records one episode: run it without mpirun");
+    // Every rank reads the suite, the policy and the set at the same paths; a failure on any is said once.
+    sim::Suite suite;
+    std::vector<int> tasks;
+    std::vector<uint64_t> seeds;
+    Learned learned;
+    dist::collective([&] {
+        suite = o.suite_file.empty() ? sim::Suite::named(o.suite) : sim::Suite::load(o.suite_file);
+        if (o.list) return;
+        tasks = selected_tasks(o.task, suite);
+        seeds = selected_seeds(o, suite);
+        if (!o.frames.empty() && tasks.size() * seeds.size() != 1) usage_fail("--frames", "records one episode: give --task and --seed");
+        learned = learned_policy(o, suite);
+    });
+    if (o.list) {
+        if (dist::is_root()) print_tasks(suite);
+        return;
+    }
 
     std::unique_ptr<sim::Camera> camera;
     if (!o.frames.empty()) camera = std::make_unique<sim::Camera>(*suite.scene, size.width, size.height);
     EpisodeOutputs outputs;
     const sim::SuiteEvaluation evaluation = run_episodes(o, learned, suite, tasks, seeds, camera.get(), outputs);
+    if (!dist::is_root()) return;
     if (camera) sim::frames_write(o.frames, outputs.frames);
     if (!o.record.empty()) write_file_atomic(o.record, outputs.demos);
 

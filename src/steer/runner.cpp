@@ -9,6 +9,8 @@
 
 #include "core/error.h"
 #include "core/threads.h"
+#include "dist/cluster.h"
+#include "dist/wire.h"
 #include "sim/rollout.h"
 
 namespace interp::steer {
@@ -131,8 +133,7 @@ SteeredEpisode run_steered_episode(const vla::VlaModel& model, const sim::Suite&
 }
 
 std::vector<SteeredEpisode> run_episodes(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<EpisodeKey>& keys,
-                                         const std::vector<Channel>& channels, int threads,
-                                         const std::function<void()>& on_episode) {
+                                         const std::vector<Channel>& channels, int threads, const EpisodeDone& on_episode) {
     std::vector<SteeredEpisode> episodes(keys.size());
     std::exception_ptr error;
     std::mutex error_mutex;
@@ -146,7 +147,7 @@ std::vector<SteeredEpisode> run_episodes(const vla::VlaModel& model, const sim::
                 std::vector<Controller*> controllers;
                 for (const Channel& c : channels) controllers.push_back(owned.emplace_back(c.make_controller(task, seed)).get());
                 episodes[j] = run_steered_episode(model, suite, task, seed, env, channels, controllers);
-                if (on_episode) on_episode();
+                if (on_episode) on_episode(static_cast<size_t>(j), episodes[j]);
             } catch (...) {
                 std::lock_guard<std::mutex> lock(error_mutex);
                 if (!error) error = std::current_exception();
@@ -158,6 +159,47 @@ std::vector<SteeredEpisode> run_episodes(const vla::VlaModel& model, const sim::
     return episodes;
 }
 
+namespace {
+
+std::string pack(const SteeredEpisode& e) {
+    dist::Packer out;
+    out.put(e.task).put(e.seed).put(e.success).put(e.steps).put(e.height_m).put(e.speed_cm_s).put(e.times);
+    out.put<uint64_t>(e.channels.size());
+    for (const ChannelTrace& c : e.channels) out.put(c.first_value).put(c.target).put(c.alpha).put(c.activations).put(c.steered);
+    return out.take();
+}
+
+SteeredEpisode unpack(const std::string& bytes) {
+    dist::Unpacker in(bytes);
+    SteeredEpisode e;
+    in.get(e.task), in.get(e.seed), in.get(e.success), in.get(e.steps), in.get(e.height_m), in.get(e.speed_cm_s), in.get(e.times);
+    e.channels.resize(in.get<uint64_t>());
+    for (ChannelTrace& c : e.channels) in.get(c.first_value), in.get(c.target), in.get(c.alpha), in.get(c.activations), in.get(c.steered);
+    return e;
+}
+
+}  // namespace
+
+std::vector<SteeredEpisode> run_episodes_on_ranks(const vla::VlaModel& model, const sim::Suite& suite,
+                                                  const std::vector<EpisodeKey>& keys, const std::vector<Channel>& channels,
+                                                  int threads, const std::function<void()>& on_episode) {
+    // The episodes of a suite share its step limit: they cost alike, and shares are by count.
+    const std::vector<double> costs(keys.size(), 1.0);
+    std::vector<SteeredEpisode> episodes(dist::is_root() ? keys.size() : 0);
+    dist::gather(
+        costs,
+        [&](int64_t begin, int64_t end, const dist::Emit& emit) {
+            const std::vector<EpisodeKey> mine(keys.begin() + begin, keys.begin() + end);
+            run_episodes(model, suite, mine, channels, threads,
+                         [&](size_t j, const SteeredEpisode& episode) { emit(begin + static_cast<int64_t>(j), pack(episode)); });
+        },
+        [&](int64_t unit, std::string&& bytes) {
+            episodes[unit] = unpack(bytes);
+            if (on_episode) on_episode();
+        });
+    return episodes;
+}
+
 std::vector<SteeredEpisode> evaluate_steering(const vla::VlaModel& model, const sim::Suite& suite,
                                               const std::vector<int>& tasks, const std::vector<uint64_t>& seeds,
                                               const std::vector<Channel>& channels, int threads,
@@ -165,7 +207,7 @@ std::vector<SteeredEpisode> evaluate_steering(const vla::VlaModel& model, const 
     std::vector<EpisodeKey> keys;
     for (int task : tasks)
         for (uint64_t seed : seeds) keys.emplace_back(task, seed);
-    return run_episodes(model, suite, keys, channels, threads, on_episode);
+    return run_episodes_on_ranks(model, suite, keys, channels, threads, on_episode);
 }
 
 EpisodeMetrics episode_metrics(const SteeredEpisode& episode) {

@@ -90,14 +90,22 @@ SteeredEpisode run_steered_episode(const vla::VlaModel& model, const sim::Suite&
 
 // The episodes (task, seed) spread over `threads`, each in an Env and with controllers of its own,
 // returned in the order given: the same for any thread count. `on_episode` (optional) is called
-// after each episode, from the thread that ran it. The first error of any episode is rethrown
-// once every thread has stopped.
+// with each episode's index in keys as it ends, from the thread that ran it. The first error of
+// any episode is rethrown once every thread has stopped.
 using EpisodeKey = std::pair<int, uint64_t>;
+using EpisodeDone = std::function<void(size_t index, const SteeredEpisode& episode)>;
 std::vector<SteeredEpisode> run_episodes(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<EpisodeKey>& keys,
-                                         const std::vector<Channel>& channels, int threads,
-                                         const std::function<void()>& on_episode = {});
+                                         const std::vector<Channel>& channels, int threads, const EpisodeDone& on_episode = {});
 
-// Every (task, seed) episode, tasks outermost (run_episodes).
+// run_episodes over the ranks of an MPI job (src/dist): each rank runs its share of the keys over
+// `threads`; rank 0 gathers every episode and returns them in the order given, the same bytes as
+// one process would; other ranks return nothing. `on_episode` is called on rank 0 as each
+// episode arrives. Every rank must call it.
+std::vector<SteeredEpisode> run_episodes_on_ranks(const vla::VlaModel& model, const sim::Suite& suite,
+                                                  const std::vector<EpisodeKey>& keys, const std::vector<Channel>& channels,
+                                                  int threads, const std::function<void()>& on_episode = {});
+
+// Every (task, seed) episode, tasks outermost (run_episodes_on_ranks: all of them on rank 0).
 std::vector<SteeredEpisode> evaluate_steering(const vla::VlaModel& model, const sim::Suite& suite,
                                               const std::vector<int>& tasks, const std::vector<uint64_t>& seeds,
                                               const std::vector<Channel>& channels, int threads,
