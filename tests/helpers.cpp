@@ -72,16 +72,16 @@ bool mpi_available() {
 #endif
 }
 
-RunResult run_interp_mpi(int ranks, const std::string& args) {
+std::string mpirun_command(int ranks) {
 #ifdef INTERP_MPIEXEC
-    const std::string launcher = quote(INTERP_MPIEXEC) + " -n " + std::to_string(ranks) + " --oversubscribe" +
-                                 (::geteuid() == 0 ? " --allow-run-as-root" : "");
-    return run(launcher + " " + quote(INTERP_BINARY) + " " + args);
+    return quote(INTERP_MPIEXEC) + " -n " + std::to_string(ranks) + " --oversubscribe" + (::geteuid() == 0 ? " --allow-run-as-root" : "");
 #else
-    (void)ranks, (void)args;
-    throw std::logic_error("run_interp_mpi: this build has no MPI (check mpi_available() first)");
+    (void)ranks;
+    throw std::logic_error("mpirun_command: this build has no MPI (check mpi_available() first)");
 #endif
 }
+
+RunResult run_interp_mpi(int ranks, const std::string& args) { return run(mpirun_command(ranks) + " " + quote(INTERP_BINARY) + " " + args); }
 
 std::string safetensors_bytes(const std::string& header, const std::string& data) {
     std::string bytes(8, '\0');

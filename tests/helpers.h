@@ -41,8 +41,10 @@ RunResult run(const std::string& command);
 RunResult run_interp(const std::string& args);
 // Whether this build has MPI and its mpirun (tests that need them skip without).
 bool mpi_available();
-// Runs the interp binary as `ranks` ranks under mpirun: oversubscribed (more ranks than cores is
+// The mpirun command line that starts `ranks` processes: oversubscribed (more ranks than cores is
 // fine for a test) and, when the tests run as root (as CI does), allowed to.
+std::string mpirun_command(int ranks);
+// Runs the interp binary as `ranks` ranks under mpirun_command.
 RunResult run_interp_mpi(int ranks, const std::string& args);
 // Single-quotes a string for /bin/sh.
 std::string quote(const std::string& s);

@@ -217,20 +217,22 @@ void run_paper_table(const Options& o) {
     if (o.out.empty()) usage_fail("--out", "--paper-table writes a folder: give --out DIR");
     if (!o.concepts.empty() || !o.controllers.empty() || !o.task.empty())
         usage_fail("--paper-table", "runs every concept, controller and task itself: leave out --concept, --controller and --task");
-    const std::vector<uint64_t> seeds = parse_seeds(o.seeds);
-    const std::vector<std::string> names = o.suite == "all" ? sim::Suite::names() : std::vector<std::string>{o.suite};
+    std::vector<uint64_t> seeds;
     std::vector<sim::Suite> suites;
-    for (const std::string& name : names) suites.push_back(sim::Suite::named(name));
-    const vla::VlaModel model(o.policy);
+    std::optional<vla::VlaModel> model;
     steer::PaperTableJob job;
-    job.model = &model;
-    for (const sim::Suite& suite : suites) {
-        model.check_suite(suite);
-        job.suites.push_back(&suite);
-    }
-    const SteerSet set = steer_set_read(o.sets[0], model);
-    job.set.path = o.sets[0];
-    job.set.neurons = set.pairs();
+    dist::collective([&] {
+        seeds = parse_seeds(o.seeds);
+        const std::vector<std::string> names = o.suite == "all" ? sim::Suite::names() : std::vector<std::string>{o.suite};
+        for (const std::string& name : names) suites.push_back(sim::Suite::named(name));
+        model.emplace(o.policy);
+        for (const sim::Suite& suite : suites) model->check_suite(suite);
+        const SteerSet set = steer_set_read(o.sets[0], *model);
+        job.set.path = o.sets[0];
+        job.set.neurons = set.pairs();
+    });
+    job.model = &*model;
+    for (const sim::Suite& suite : suites) job.suites.push_back(&suite);
     job.seeds = seeds;
     job.threads = o.threads;
     job.out_dir = o.out;
@@ -238,6 +240,7 @@ void run_paper_table(const Options& o) {
     std::vector<steer::PaperMethod> methods = steer::paper_methods(o.pid);
     for (steer::PaperMethod& m : steer::paper_rl_methods(job, o.rl, !o.rl_per_suite, o.ablation)) methods.push_back(std::move(m));
     const steer::PaperTable table = steer::run_paper_table(job, methods);
+    if (!dist::is_root()) return;
     print_paper_table(table.files, "height");
     print_paper_table(table.files, "speed");
     std::printf("\n");

@@ -5,12 +5,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <optional>
+#include <string>
 
 #include "cli/args.h"
 #include "cli/commands.h"
 #include "cli/steer-set.h"
 #include "core/error.h"
 #include "core/progress.h"
+#include "dist/cluster.h"
 #include "steer/rl.h"
 
 namespace interp::cli {
@@ -36,26 +38,58 @@ void print_iteration(const steer::RlIteration& it, int iterations, const char* u
                      it.metric_mean, unit, it.alpha_mean, it.stats.approx_kl, it.stats.clip_fraction, format_duration(eta).c_str());
 }
 
+// --task each: one controller per task, OUT's name with the task's before the extension.
+std::string per_task_path(const std::string& out, const std::string& task) {
+    const std::filesystem::path p(out);
+    return (p.parent_path() / cat(p.stem().string(), "-", task, p.extension().string())).string();
+}
+
 void run(Options o) {
     if (!std::filesystem::is_directory(o.policy)) usage_fail("--policy", "'", o.policy, "' is not a policy folder");
-    const std::optional<steer::SteerConcept> quantity = steer::concept_from_name(o.quantity);
-    if (!quantity) fail("--concept: '", o.quantity, "' is not a concept: height or speed");
+    const bool each = o.task == "each";
+    if (!each && dist::ranks() > 1)
+        usage_fail("--task", "one controller trains in one process: start it without mpirun, or train one per task across "
+                             "the ranks with --task each");
     o.params.pid_init = !o.no_pid_init;
-    const sim::Suite suite = sim::Suite::named(o.suite);
-    const std::vector<int> tasks = selected_tasks(o.task == "all" ? "" : o.task, suite);
-    const vla::VlaModel model(o.policy);
-    model.check_suite(suite);
-    const SteerSet set = steer_set_read(o.set, model);
+    std::optional<steer::SteerConcept> quantity;
+    sim::Suite suite;
+    std::vector<int> tasks;
+    std::optional<vla::VlaModel> model;
+    SteerSet set;
+    // Every rank reads the policy and the set at the same paths; a failure on any is said once.
+    dist::collective([&] {
+        quantity = steer::concept_from_name(o.quantity);
+        if (!quantity) fail("--concept: '", o.quantity, "' is not a concept: height or speed");
+        suite = sim::Suite::named(o.suite);
+        tasks = selected_tasks(o.task == "all" || each ? "" : o.task, suite);
+        model.emplace(o.policy);
+        model->check_suite(suite);
+        set = steer_set_read(o.set, *model);
+    });
 
     steer::RlMeta meta;
     meta.quantity = *quantity;
     meta.neurons = set.pairs();
-    meta.policy_fingerprint = model.checkpoint().fingerprint();
+    meta.policy_fingerprint = model->checkpoint().fingerprint();
     meta.suite = suite.name;
+    if (each) {
+        std::vector<steer::RlJob> jobs;
+        for (int t : tasks) {
+            meta.task = suite.tasks[t].name;
+            jobs.push_back({{t}, meta, per_task_path(o.out, meta.task)});
+        }
+        Progress progress(cat("train-rl ", suite.name, " ", o.quantity, " (a controller per task)"), jobs.size(), "controllers", 1.0,
+                          o.quiet || !dist::is_root());
+        steer::train_rl_jobs(*model, suite, jobs, set.layers, set.neurons, o.params, [&](size_t) { progress.advance(); });
+        progress.finish();
+        if (dist::is_root())
+            for (const steer::RlJob& job : jobs) std::printf("wrote %s and %s\n", job.path.c_str(), steer::rl_curve_path(job.path).c_str());
+        return;
+    }
     meta.task = o.task == "all" ? "all" : suite.tasks[tasks[0]].name;
     const char* unit = *quantity == steer::SteerConcept::height ? "m" : "cm/s";
     const auto start = std::chrono::steady_clock::now();
-    steer::train_rl_file(model, suite, tasks, meta, set.layers, set.neurons, o.params, o.out, [&](const steer::RlIteration& it) {
+    steer::train_rl_file(*model, suite, tasks, meta, set.layers, set.neurons, o.params, o.out, [&](const steer::RlIteration& it) {
         if (!o.quiet)
             print_iteration(it, o.params.iterations, unit,
                             std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
@@ -73,7 +107,9 @@ void add_train_rl_command(CLI::App& app) {
     cmd->add_option("--set", o.set, "Neuron set to steer (interp.neuron_set/1)")->required();
     cmd->add_option("--concept", o.quantity, "What it steers: height (reward h_t, m) or speed (reward s_t, cm/s)")->required();
     cmd->add_option("--suite", o.suite, "Suite: spatial, object, goal or long")->capture_default_str();
-    cmd->add_option("--task", o.task, "The task, by name or 0-based index, or all: one task-agnostic controller")->required();
+    cmd->add_option("--task", o.task, "The task, by name or 0-based index; all: one task-agnostic controller; each: one "
+                                      "controller per task, OUT-TASK.json (under mpirun, tasks on different ranks)")
+        ->required();
     cmd->add_option("--lambda", o.params.lambda, "Weight of task success in the reward (the paper tries 100, 200, 500, 1000)")
         ->capture_default_str()
         ->check(CLI::NonNegativeNumber);
@@ -95,6 +131,7 @@ void add_train_rl_command(CLI::App& app) {
         "\nExamples:\n"
         "  interp train-rl --policy models/minivla --set set.json --concept height --suite goal --task 0 --out rl.json\n"
         "  interp train-rl --policy models/minivla --set set.json --concept speed --suite goal --task all --lambda 200 --out rl.json\n"
+        "  mpirun -n 4 interp train-rl --policy models/minivla --set set.json --concept height --suite goal --task each --out rl.json\n"
         "  interp eval --policy models/minivla --set set.json --concept height --controller rl:rl.json --suite goal --task 0\n");
     cmd->callback([] { run(o); });
 }

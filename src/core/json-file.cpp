@@ -10,15 +10,15 @@
 
 namespace interp {
 
-namespace {
-
-std::string file_text(const std::string& path) {
+std::string read_text_file(const std::string& path) {
     std::ifstream in(path, std::ios::binary);
     if (!in) fail(path, ": cannot open: ", std::strerror(errno));
     std::stringstream buffer;
     buffer << in.rdbuf();
     return buffer.str();
 }
+
+namespace {
 
 template <typename Json>
 Json parse_named(const std::string& text, const std::string& path) {
@@ -33,16 +33,20 @@ Json parse_named(const std::string& text, const std::string& path) {
 
 }  // namespace
 
-nlohmann::json json_read_file(const std::string& path) { return parse_named<nlohmann::json>(file_text(path), path); }
+nlohmann::json json_parse(const std::string& text, const std::string& path) { return parse_named<nlohmann::json>(text, path); }
+
+nlohmann::json json_read_file(const std::string& path) { return json_parse(read_text_file(path), path); }
 
 nlohmann::ordered_json json_parse_ordered(const std::string& text, const std::string& path) {
     return parse_named<nlohmann::ordered_json>(text, path);
 }
 
-nlohmann::ordered_json json_read_file_ordered(const std::string& path) { return json_parse_ordered(file_text(path), path); }
+nlohmann::ordered_json json_read_file_ordered(const std::string& path) { return json_parse_ordered(read_text_file(path), path); }
+
+std::string json_file_text(const nlohmann::ordered_json& value, int indent) { return value.dump(indent) + "\n"; }
 
 void json_write_file(const std::string& path, const nlohmann::ordered_json& value, int indent) {
-    write_file_atomic(path, value.dump(indent) + "\n");
+    write_file_atomic(path, json_file_text(value, indent));
 }
 
 namespace {

@@ -2,10 +2,12 @@
 
 #include <filesystem>
 #include <memory>
+#include <optional>
 
 #include "core/error.h"
 #include "core/json-file.h"
 #include "core/progress.h"
+#include "dist/cluster.h"
 
 namespace interp::steer {
 
@@ -34,17 +36,20 @@ bool same_run(const Json& part, const Json& expected) {
 }
 
 // The part of `method` on `suite` (for `quantity`), read when it is there, run and written when not.
+// Rank 0 alone holds the folder and says whether the part is done; the episodes are shared out
+// over the ranks. Other ranks return null.
 Json part(const PaperTableJob& job, const sim::Suite& suite, const PaperMethod& method, SteerConcept quantity) {
     const std::string slug = method.per_concept ? cat(concept_name(quantity), "-", method.slug) : method.slug;
     const std::string path = (fs::path(job.out_dir) / "parts" / cat(suite.name, "-", slug, ".json")).string();
     const EvalInfo info = info_for(job, quantity);
-    const Json header = eval_json(info, {});
-    if (fs::exists(path)) {
-        Json existing = json_read_file_ordered(path);
-        if (!same_run(existing, header))
+    Json existing;
+    dist::collective([&] {
+        if (!dist::is_root() || !fs::exists(path)) return;
+        existing = json_read_file_ordered(path);
+        if (!same_run(existing, eval_json(info, {})))
             fail(path, ": made with another policy, neuron set or seeds; remove it or give another --out folder");
-        return existing;
-    }
+    });
+    if (dist::broadcast(existing.is_null() ? "run" : "done") == "done") return existing;
     Channel channel;
     channel.quantity = quantity;
     for (const auto& [layer, index] : job.set.neurons) channel.layers.push_back(layer), channel.neurons.push_back(index);
@@ -52,13 +57,72 @@ Json part(const PaperTableJob& job, const sim::Suite& suite, const PaperMethod& 
     std::vector<int> tasks;
     for (size_t t = 0; t < suite.tasks.size(); ++t) tasks.push_back(static_cast<int>(t));
     Progress progress(cat("paper table ", suite.name, " ", method.per_concept ? cat(concept_name(quantity), " ") : "", method.name),
-                      tasks.size() * job.seeds.size(), "episodes", 1.0, job.quiet);
+                      tasks.size() * job.seeds.size(), "episodes", 1.0, job.quiet || !dist::is_root());
     MethodRun run{method.name, &suite, evaluate_steering(*job.model, suite, tasks, job.seeds, {channel}, job.threads,
                                                          [&] { progress.advance(); })};
     progress.finish();
+    if (!dist::is_root()) return nullptr;
     Json out = eval_json(info, {run});
     fs::create_directories(fs::path(path).parent_path());
     eval_write(path, out);
+    return out;
+}
+
+// The RL controllers of one method on a suite for a concept: one per task (or one for all), read
+// back where the folder has them, the others trained, a controller per rank at a time.
+std::vector<RlPolicy> rl_controllers(const PaperTableJob& job, const RlTrainParams& p, bool per_task, const sim::Suite& suite,
+                                     SteerConcept quantity) {
+    const size_t groups = per_task ? suite.tasks.size() : 1;
+    std::vector<RlJob> jobs(groups);
+    std::vector<std::string> texts(groups);  // rank 0: the controllers already in the folder
+    for (size_t g = 0; g < groups; ++g) {
+        RlJob& j = jobs[g];
+        j.meta.quantity = quantity;
+        j.meta.neurons = job.set.neurons;
+        j.meta.policy_fingerprint = job.model->checkpoint().fingerprint();
+        j.meta.suite = suite.name;
+        j.meta.task = per_task ? suite.tasks[g].name : "all";
+        if (per_task) j.tasks = {static_cast<int>(g)};
+        else
+            for (size_t t = 0; t < suite.tasks.size(); ++t) j.tasks.push_back(static_cast<int>(t));
+        j.path = (fs::path(job.out_dir) / "rl" / cat(suite.name, "-", concept_name(quantity), "-", j.meta.task, p.pid_init ? "" : "-nopid", ".json"))
+                     .string();
+    }
+    dist::collective([&] {
+        if (!dist::is_root()) return;
+        fs::create_directories(fs::path(job.out_dir) / "rl");
+        for (size_t g = 0; g < groups; ++g)
+            if (fs::exists(jobs[g].path)) texts[g] = read_text_file(jobs[g].path);
+    });
+    for (std::string& text : texts) text = dist::broadcast(text);
+    std::vector<std::optional<RlPolicy>> controllers(groups);
+    std::vector<RlJob> missing;
+    dist::collective([&] {
+        for (size_t g = 0; g < groups; ++g) {
+            if (texts[g].empty()) {
+                missing.push_back(jobs[g]);
+                continue;
+            }
+            RlPolicy rl = rl_parse(texts[g], jobs[g].path);
+            rl_check_fit(rl, quantity, job.set.neurons, job.model->checkpoint().fingerprint());
+            if (rl.meta.lambda != p.lambda || rl.meta.iterations != p.iterations || rl.meta.seed != p.seed)
+                fail(jobs[g].path, ": trained with other RL parameters (lambda ", rl.meta.lambda, ", ", rl.meta.iterations,
+                     " iterations, seed ", rl.meta.seed, "); remove it or give another --out folder");
+            controllers[g] = std::move(rl);
+        }
+    });
+    if (!missing.empty()) {
+        std::vector<int64_t> layers, neurons;
+        for (const auto& [layer, index] : job.set.neurons) layers.push_back(layer), neurons.push_back(index);
+        Progress progress(cat("train-rl ", suite.name, " ", concept_name(quantity), p.pid_init ? "" : " (no PID init)"), missing.size(),
+                          "controllers", 1.0, job.quiet || !dist::is_root());
+        std::vector<RlPolicy> trained = train_rl_jobs(*job.model, suite, missing, layers, neurons, p, [&](size_t) { progress.advance(); });
+        progress.finish();
+        for (size_t g = 0, m = 0; g < groups; ++g)
+            if (!controllers[g]) controllers[g] = std::move(trained[m++]);
+    }
+    std::vector<RlPolicy> out;
+    for (auto& c : controllers) out.push_back(std::move(*c));
     return out;
 }
 
@@ -92,6 +156,7 @@ PaperTable run_paper_table(const PaperTableJob& job, const std::vector<PaperMeth
         }
     }
     PaperTable table;
+    if (!dist::is_root()) return table;
     for (int c = 0; c < 2; ++c)
         for (size_t s = 0; s < job.suites.size(); ++s) {
             Json merged = eval_json(info_for(job, kConcepts[c]), {});
@@ -114,44 +179,7 @@ std::vector<PaperMethod> paper_rl_methods(const PaperTableJob& job, const RlTrai
         p.pid_init = pid_init;
         p.threads = job.threads;
         auto make = [&job, p, per_task](const sim::Suite& suite, SteerConcept quantity) -> ControllerMaker {
-            std::vector<int64_t> layers, neurons;
-            for (const auto& [layer, index] : job.set.neurons) layers.push_back(layer), neurons.push_back(index);
-            // One controller per task (or one for all), trained or read back.
-            std::vector<RlPolicy> controllers;
-            const size_t groups = per_task ? suite.tasks.size() : 1;
-            for (size_t g = 0; g < groups; ++g) {
-                const std::string task = per_task ? suite.tasks[g].name : "all";
-                const std::string path = (fs::path(job.out_dir) / "rl" /
-                                          cat(suite.name, "-", concept_name(quantity), "-", task, p.pid_init ? "" : "-nopid", ".json"))
-                                             .string();
-                RlPolicy rl;
-                if (fs::exists(path)) {
-                    rl = rl_load(path);
-                    rl_check_fit(rl, quantity, job.set.neurons, job.model->checkpoint().fingerprint());
-                    if (rl.meta.lambda != p.lambda || rl.meta.iterations != p.iterations || rl.meta.seed != p.seed)
-                        fail(path, ": trained with other RL parameters (lambda ", rl.meta.lambda, ", ", rl.meta.iterations,
-                             " iterations, seed ", rl.meta.seed, "); remove it or give another --out folder");
-                } else {
-                    RlMeta meta;
-                    meta.quantity = quantity;
-                    meta.neurons = job.set.neurons;
-                    meta.policy_fingerprint = job.model->checkpoint().fingerprint();
-                    meta.suite = suite.name;
-                    meta.task = task;
-                    std::vector<int> tasks;
-                    if (per_task) tasks = {static_cast<int>(g)};
-                    else
-                        for (size_t t = 0; t < suite.tasks.size(); ++t) tasks.push_back(static_cast<int>(t));
-                    fs::create_directories(fs::path(path).parent_path());
-                    Progress progress(cat("train-rl ", suite.name, " ", concept_name(quantity), " ", task, p.pid_init ? "" : " (no PID init)"),
-                                      p.iterations + (p.pid_init ? 1 : 0), "iterations", 1.0, job.quiet);
-                    rl = train_rl_file(*job.model, suite, tasks, meta, layers, neurons, p, path,
-                                       [&](const RlIteration&) { progress.advance(); });
-                    progress.finish();
-                }
-                controllers.push_back(std::move(rl));
-            }
-            return [controllers](int task, uint64_t seed) {
+            return [controllers = rl_controllers(job, p, per_task, suite, quantity)](int task, uint64_t seed) {
                 return rl_controller_maker(controllers[controllers.size() == 1 ? 0 : task])(task, seed);
             };
         };

@@ -9,6 +9,9 @@
 // a file of its own (DIR/parts/SUITE-METHOD.json) the moment it ends; a job started again over
 // the same folder reuses the parts made with the same policy, set and seeds (and refuses parts
 // made otherwise), so an interrupted job loses at most the run it was in.
+//
+// Under MPI every rank runs the job: rank 0 alone reads and writes the folder and says what is
+// done; each run's episodes and the RL controllers to train are shared out over the ranks.
 #pragma once
 
 #include <functional>
@@ -46,7 +49,8 @@ struct PaperTableJob {
     bool quiet = false;
 };
 
-// The eval files, concept outermost ("height" then "speed"), suite next, as written.
+// The eval files, concept outermost ("height" then "speed"), suite next, as written (on rank 0;
+// none on the other ranks).
 struct PaperTable {
     std::vector<std::pair<std::string, nlohmann::ordered_json>> files;  // path, contents
 };
@@ -54,9 +58,10 @@ struct PaperTable {
 PaperTable run_paper_table(const PaperTableJob& job, const std::vector<PaperMethod>& methods);
 
 // The RL rows: "CTRL-STEER(RL)" (warm-started from PID) and, with `ablation`, "RL (no PID init)".
-// Their controllers are trained (train_rl_file) per task, as the paper does, or one per suite
-// when `per_task` is false, into DIR/rl/SUITE-CONCEPT-TASK[-nopid].json, and reused from there
-// when a job is started again (a file trained for another policy or set is refused).
+// Their controllers are trained (train_rl_jobs: under MPI, on different ranks) per task, as the
+// paper does, or one per suite when `per_task` is false, into DIR/rl/SUITE-CONCEPT-TASK[-nopid].json,
+// and reused from there when a job is started again (a file trained for another policy or set is
+// refused).
 std::vector<PaperMethod> paper_rl_methods(const PaperTableJob& job, const RlTrainParams& params, bool per_task, bool ablation);
 
 }  // namespace interp::steer

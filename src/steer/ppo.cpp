@@ -604,7 +604,9 @@ double PpoTrainer::imitate(std::span<const double> observations, std::span<const
 
 // ---- the file ----
 
-void PpoTrainer::save(const std::string& path, const nlohmann::json& meta) const {
+void PpoTrainer::save(const std::string& path, const nlohmann::json& meta) const { write_file_atomic(path, file_text(meta, path)); }
+
+std::string PpoTrainer::file_text(const nlohmann::json& meta, const std::string& path) const {
     if (!meta.is_object()) fail(path, ": the controller's meta must be a JSON object");
     nlohmann::ordered_json file;
     file["schema"] = kSchema;
@@ -619,11 +621,14 @@ void PpoTrainer::save(const std::string& path, const nlohmann::json& meta) const
     file["observation_moments"] = moments_json(obs_norm_.moments());
     file["reward_moments"] = moments_json(reward_scale_.moments());
     file["meta"] = nlohmann::ordered_json::parse(meta.dump());
-    json_write_file(path, file);
+    return json_file_text(file);
 }
 
 PpoTrainer::Loaded PpoTrainer::load(const std::string& path, const PpoConfig& config, uint64_t seed) {
-    const nlohmann::json file = json_read_file(path);
+    return from_json(json_read_file(path), path, config, seed);
+}
+
+PpoTrainer::Loaded PpoTrainer::from_json(const nlohmann::json& file, const std::string& path, const PpoConfig& config, uint64_t seed) {
     if (!file.is_object()) fail(path, ": not a JSON object");
     const std::string schema = json_get_string(file, "schema", path);
     if (schema != kSchema) fail(path, ": 'schema' is '", schema, "', expected '", kSchema, "'");

@@ -248,9 +248,12 @@ public:
     // normaliser and reward-scale moments, and `meta`, the caller's free-form object), written
     // atomically. Adam's moments are not kept: a loaded trainer acts, or trains afresh.
     void save(const std::string& path, const nlohmann::json& meta) const;
+    std::string file_text(const nlohmann::json& meta, const std::string& path) const;  // the bytes save writes
     struct Loaded;
     // Throws Error "path: <field>: what is wrong" for a file that is not such a controller.
     static Loaded load(const std::string& path, const PpoConfig& config = {}, uint64_t seed = 0);
+    // The same from the file's JSON, read already (from another rank); `path` names it in errors.
+    static Loaded from_json(const nlohmann::json& file, const std::string& path, const PpoConfig& config = {}, uint64_t seed = 0);
 
 private:
     PpoConfig config_;

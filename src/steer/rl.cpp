@@ -4,9 +4,12 @@
 #include <cmath>
 #include <filesystem>
 
+#include "core/atomic-file.h"
 #include "core/error.h"
 #include "core/json-file.h"
 #include "core/stats.h"
+#include "dist/cluster.h"
+#include "dist/wire.h"
 
 namespace interp::steer {
 
@@ -162,8 +165,10 @@ RlMeta RlMeta::from_json(const nlohmann::json& meta, const std::string& path) {
     return m;
 }
 
-RlPolicy rl_load(const std::string& path) {
-    PpoTrainer::Loaded loaded = PpoTrainer::load(path);
+RlPolicy rl_load(const std::string& path) { return rl_parse(read_text_file(path), path); }
+
+RlPolicy rl_parse(const std::string& text, const std::string& path) {
+    PpoTrainer::Loaded loaded = PpoTrainer::from_json(json_parse(text, path), path);
     RlPolicy rl;
     rl.meta = RlMeta::from_json(loaded.meta, path);
     const int64_t k = static_cast<int64_t>(rl.meta.neurons.size());
@@ -287,17 +292,64 @@ std::string rl_curve_path(const std::string& path) {
     return (p.parent_path() / (p.stem().string() + ".curve.json")).string();
 }
 
-RlPolicy train_rl_file(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<int>& tasks, RlMeta meta,
-                       const std::vector<int64_t>& layers, const std::vector<int64_t>& neurons, const RlTrainParams& params,
-                       const std::string& path, const std::function<void(const RlIteration&)>& on_iteration) {
-    const RlTraining training = train_rl(model, suite, tasks, meta.quantity, layers, neurons, params, on_iteration);
+namespace {
+
+// A trained controller's two files as text: the controller (meta completed from params) and its
+// learning curve.
+std::pair<std::string, std::string> trained_files(const vla::VlaModel& model, const sim::Suite& suite, const RlJob& job,
+                                                  const std::vector<int64_t>& layers, const std::vector<int64_t>& neurons,
+                                                  const RlTrainParams& params,
+                                                  const std::function<void(const RlIteration&)>& on_iteration) {
+    const RlTraining training = train_rl(model, suite, job.tasks, job.meta.quantity, layers, neurons, params, on_iteration);
+    RlMeta meta = job.meta;
     meta.iterations = params.iterations;
     meta.seed = params.seed;
     meta.lambda = params.lambda;
     meta.pid_init = params.pid_init;
-    training.trainer->save(path, meta.json());
-    json_write_file(rl_curve_path(path), rl_curve_json(training.curve, meta));
-    return {training.trainer, meta, path};
+    return {training.trainer->file_text(meta.json(), job.path), json_file_text(rl_curve_json(training.curve, meta))};
+}
+
+void write_trained(const RlJob& job, const std::pair<std::string, std::string>& files) {
+    write_file_atomic(job.path, files.first);
+    write_file_atomic(rl_curve_path(job.path), files.second);
+}
+
+}  // namespace
+
+RlPolicy train_rl_file(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<int>& tasks, RlMeta meta,
+                       const std::vector<int64_t>& layers, const std::vector<int64_t>& neurons, const RlTrainParams& params,
+                       const std::string& path, const std::function<void(const RlIteration&)>& on_iteration) {
+    const RlJob job{tasks, std::move(meta), path};
+    const auto files = trained_files(model, suite, job, layers, neurons, params, on_iteration);
+    write_trained(job, files);
+    return rl_parse(files.first, path);
+}
+
+std::vector<RlPolicy> train_rl_jobs(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<RlJob>& jobs,
+                                    const std::vector<int64_t>& layers, const std::vector<int64_t>& neurons,
+                                    const RlTrainParams& params, const std::function<void(size_t)>& on_done) {
+    std::vector<std::string> texts(jobs.size());  // rank 0: each controller as written
+    dist::gather(
+        std::vector<double>(jobs.size(), 1.0),  // every job has the same budget of episodes
+        [&](int64_t begin, int64_t end, const dist::Emit& emit) {
+            for (int64_t j = begin; j < end; ++j) {
+                const auto [controller, curve] = trained_files(model, suite, jobs[j], layers, neurons, params, {});
+                dist::Packer out;
+                out.put(controller).put(curve);
+                emit(j, out.take());
+            }
+        },
+        [&](int64_t j, std::string&& bytes) {
+            std::pair<std::string, std::string> files;
+            dist::Unpacker in(bytes);
+            in.get(files.first), in.get(files.second);
+            write_trained(jobs[j], files);
+            texts[j] = std::move(files.first);
+            if (on_done) on_done(static_cast<size_t>(j));
+        });
+    std::vector<RlPolicy> controllers;
+    for (size_t j = 0; j < jobs.size(); ++j) controllers.push_back(rl_parse(dist::broadcast(texts[j]), jobs[j].path));
+    return controllers;
 }
 
 }  // namespace interp::steer

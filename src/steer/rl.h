@@ -59,6 +59,8 @@ struct RlPolicy {
 // Reads an interp.rl/1 file. Throws Error naming the file when it is not one, or (given) when it
 // was trained for another concept, neuron set or policy.
 RlPolicy rl_load(const std::string& path);
+// The same from the file's text, read already (on another rank); `path` names it in errors.
+RlPolicy rl_parse(const std::string& text, const std::string& path);
 void rl_check_fit(const RlPolicy& rl, SteerConcept quantity, const std::vector<std::pair<int64_t, int64_t>>& neurons,
                   const std::string& policy_fingerprint);
 
@@ -109,10 +111,26 @@ nlohmann::ordered_json rl_curve_json(const std::vector<RlIteration>& curve, cons
 // Where the learning curve of the controller file `path` goes: rl.json -> rl.curve.json.
 std::string rl_curve_path(const std::string& path);
 
-// train_rl, then the controller written to `path` with `meta` (its iterations and seed filled in
-// here) and the learning curve beside it, both atomically; returns the controller as rl_load would.
+// train_rl, then the controller written to `path` with `meta` (its iterations, seed, lambda and
+// warm start filled in from params) and the learning curve beside it, both atomically; returns the
+// controller as rl_load reads it back.
 RlPolicy train_rl_file(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<int>& tasks, RlMeta meta,
                        const std::vector<int64_t>& layers, const std::vector<int64_t>& neurons, const RlTrainParams& params,
                        const std::string& path, const std::function<void(const RlIteration&)>& on_iteration = {});
+
+// One controller to train: over `tasks`, described by `meta`, written to `path`.
+struct RlJob {
+    std::vector<int> tasks;
+    RlMeta meta;
+    std::string path;
+};
+
+// train_rl_file for each job, the jobs shared out over the ranks of an MPI job (src/dist): a job
+// trains on one rank, its episodes over params.threads. Rank 0 writes each controller and its
+// curve as it arrives and calls on_done(job's index); every rank returns every controller, in the
+// order of the jobs. Every rank must call it.
+std::vector<RlPolicy> train_rl_jobs(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<RlJob>& jobs,
+                                    const std::vector<int64_t>& layers, const std::vector<int64_t>& neurons,
+                                    const RlTrainParams& params, const std::function<void(size_t)>& on_done = {});
 
 }  // namespace interp::steer
