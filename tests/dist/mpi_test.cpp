@@ -41,7 +41,7 @@ void synth_slow(const std::filesystem::path& dir) {
     p.layers = 8;
     p.d_model = 128;
     p.d_ff = 4096;
-    p.vocab = 8000;
+    p.vocab = 4000;
     test::synth(dir, p);
 }
 
@@ -62,14 +62,15 @@ TEST_CASE("dist: mpirun -n 2 interp project writes the one-process cache byte fo
     // Kill rank 1 once rank 0 has written its first part; mpirun then ends the job.
     const auto parts = resumed.string() + ".parts";
     const std::string script =
-        "( " + test::mpirun_command(2) + " " + quote(INTERP_BINARY) + " project " + quote(model.string()) + " --threads 1 -q --out " +
-        quote(resumed.string()) + " & ) ; "
+        test::mpirun_command(2) + " " + quote(INTERP_BINARY) + " project " + quote(model.string()) + " --threads 1 -q --out " +
+        quote(resumed.string()) + " & job=$!; "
         "for i in $(seq 1 1500); do ls " + quote(parts) + "/*.safetensors >/dev/null 2>&1 && break; sleep 0.02; done; "
         "for p in $(pgrep -f -- " + quote(resumed.string()) + "); do "
         "  tr '\\0' '\\n' < /proc/$p/environ 2>/dev/null | grep -qx OMPI_COMM_WORLD_RANK=1 && kill -9 $p && echo killed; done; "
-        "for i in $(seq 1 1500); do pgrep -f -- " + quote(resumed.string()) + " >/dev/null || break; sleep 0.02; done";
+        "wait $job";
     r = test::run("bash -c " + quote(script));
-    REQUIRE_MESSAGE(r.out.find("killed") != std::string::npos, "no rank 1 to kill: " + r.out + r.err);
+    INFO("no rank 1 to kill: ", r.out, r.err);
+    REQUIRE(r.out.find("killed") != std::string::npos);
     CHECK(!std::filesystem::exists(resumed));  // no cache from a job that died
     int done = 0;
     for (const auto& e : std::filesystem::directory_iterator(parts)) done += e.path().extension() == ".safetensors";
@@ -115,6 +116,8 @@ TEST_CASE("dist: mpirun -n 2 interp train-rl --task each trains a controller per
     test::write_neuron_set(set, policy, {{0, 1}, {1, 2}});
     const std::string train = "train-rl --policy " + quote(policy) + " --set " + quote(set) +
                               " --concept height --suite goal --task each --iterations 1 --episodes 2 --warm-episodes 2 -q --out ";
+    std::filesystem::create_directories(tmp / "one");
+    std::filesystem::create_directories(tmp / "two");
     auto r = run_interp(train + quote((tmp / "one" / "rl.json").string()));
     REQUIRE_MESSAGE(r.status == 0, r.err);
     r = run_interp_mpi(2, train + quote((tmp / "two" / "rl.json").string()));
