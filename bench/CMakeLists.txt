@@ -44,3 +44,8 @@ add_executable(bench_steer_step steer_step.cpp)
 target_link_libraries(bench_steer_step PRIVATE interp_steer)
 set_target_properties(bench_steer_step PROPERTIES OUTPUT_NAME steer_step)
 target_include_directories(bench_steer_step PRIVATE ${PROJECT_SOURCE_DIR})
+
+add_executable(bench_scale_model scale_model.cpp)
+target_link_libraries(bench_scale_model PRIVATE interp_dist interp_neurons CLI11::CLI11)
+set_target_properties(bench_scale_model PROPERTIES OUTPUT_NAME scale_model)
+target_include_directories(bench_scale_model PRIVATE ${PROJECT_SOURCE_DIR})
