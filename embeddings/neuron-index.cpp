@@ -20,6 +20,8 @@
 #include "core/mapped-file.h"
 #include "core/safetensors.h"
 #include "core/threads.h"
+#include "dist/cluster.h"
+#include "dist/wire.h"
 
 namespace fs = std::filesystem;
 
@@ -185,49 +187,159 @@ int64_t NeuronIndex::size() const { return impl_->rows; }
 
 namespace {
 
-// The vocabulary's sketches, T = E R (V x r), and f16 Gram matrix, G = E E^T (V x V), a block of
-// token rows at a time.
-void sketch_and_gram(const TokenEmbeddings& e, const std::vector<float>& R, int64_t r, int threads,
-                     std::vector<float>& sketch, std::vector<uint16_t>& gram) {
-    const int64_t d = e.dim, V = e.rows;
-    sketch.resize(V * r);
-    gram.resize(V * V);
-    const bool bf16 = e.dtype == DType::BF16 && gemm_bf16_available();
-    std::vector<float> e32;
-    if (!bf16) {
-        e32.resize(V * d);
-        for (int64_t w = 0; w < V; ++w) e.row(w, e32.data() + w * d);
+constexpr int64_t kTokenBlock = 512;     // token rows of the tables per unit of work (shared over ranks)
+constexpr int64_t kSketchSlice = 64;     // sketch rows per single-threaded product
+constexpr int64_t kGramSlice = 1024;     // Gram columns per single-threaded product
+constexpr int64_t kPostingBlock = 4096;  // mixture rows per unit of the posting lists' work
+
+// The vocabulary's embeddings as the products read them: bf16 as stored when the bf16 kernel
+// runs, else every row converted to f32 once.
+struct TokenMatrix {
+    const TokenEmbeddings& e;
+    bool bf16;
+    std::vector<float> f32;  // V x d, when !bf16
+
+    TokenMatrix(const TokenEmbeddings& embeddings, int threads)
+        : e(embeddings), bf16(e.dtype == DType::BF16 && gemm_bf16_available()) {
+        if (bf16) return;
+        f32.resize(e.rows * e.dim);
+        parallel_for(e.rows, 1024, threads, [&](int64_t b, int64_t end) {
+            for (int64_t w = b; w < end; ++w) e.row(w, f32.data() + w * e.dim);
+        });
     }
-    openblas_set_num_threads(threads);
-    const int64_t block = 512;
-    std::vector<float> block32(block * d), gram32(block * V);
-    for (int64_t b = 0; b < V; b += block) {
-        const int64_t n = std::min(block, V - b);
-        for (int64_t w = b; w < b + n; ++w) e.row(w, block32.data() + (w - b) * d);
-        cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, static_cast<int>(n), static_cast<int>(r),
-                    static_cast<int>(d), 1.0f, block32.data(), static_cast<int>(d), R.data(), static_cast<int>(r), 0.0f,
-                    sketch.data() + b * r, static_cast<int>(r));
-        if (bf16) {
-            const auto* rows16 = reinterpret_cast<const uint16_t*>(e.data);
-            gemm_bf16_abt(n, V, d, rows16 + b * d, d, rows16, d, gram32.data(), V, threads);
-        } else {
-            cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(n), static_cast<int>(V),
-                        static_cast<int>(d), 1.0f, e32.data() + b * d, static_cast<int>(d), e32.data(),
-                        static_cast<int>(d), 0.0f, gram32.data(), static_cast<int>(V));
-        }
-        convert_from_f32(DType::F16, gram32.data(), gram.data() + b * V, n * V);
+};
+
+// Token rows [b, b + n) of the sketches T = E R (n x r) and of the f16 Gram matrix G = E E^T
+// (n x V). Each element is summed the same way for any thread count, so the tables do not depend
+// on it: OpenBLAS runs single-threaded on fixed slices (its own threading splits the sums by the
+// thread count), and gemm_bf16_abt splits its work without changing any sum.
+void token_rows(const TokenMatrix& t, const std::vector<float>& R, int64_t r, int64_t b, int64_t n, int threads,
+                std::vector<float>& sketch, std::vector<uint16_t>& gram) {
+    const int64_t d = t.e.dim, V = t.e.rows;
+    std::vector<float> converted, gram32(n * V);
+    if (t.bf16) {
+        converted.resize(n * d);
+        for (int64_t w = b; w < b + n; ++w) t.e.row(w, converted.data() + (w - b) * d);
     }
+    const float* rows32 = t.bf16 ? converted.data() : t.f32.data() + b * d;
+    sketch.resize(n * r);
+    openblas_set_num_threads(1);  // parallel over slices instead
+    parallel_for(n, kSketchSlice, threads, [&](int64_t i0, int64_t i1) {
+        cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, static_cast<int>(i1 - i0), static_cast<int>(r),
+                    static_cast<int>(d), 1.0f, rows32 + i0 * d, static_cast<int>(d), R.data(), static_cast<int>(r), 0.0f,
+                    sketch.data() + i0 * r, static_cast<int>(r));
+    });
+    if (t.bf16) {
+        const auto* rows16 = reinterpret_cast<const uint16_t*>(t.e.data);
+        gemm_bf16_abt(n, V, d, rows16 + b * d, d, rows16, d, gram32.data(), V, threads);
+    } else {
+        parallel_for(V, kGramSlice, threads, [&](int64_t c0, int64_t c1) {
+            cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(n), static_cast<int>(c1 - c0),
+                        static_cast<int>(d), 1.0f, rows32, static_cast<int>(d), t.f32.data() + c0 * d, static_cast<int>(d),
+                        0.0f, gram32.data() + c0, static_cast<int>(V));
+        });
+    }
+    gram.resize(n * V);
+    convert_from_f32(DType::F16, gram32.data(), gram.data(), n * V);
 }
 
-// Posting lists, token -> the rows whose top tokens hold it, in CSR form (offsets has V + 1 entries).
+// Units of `block` rows over [0, n), each costing its rows times `weight`.
+std::vector<double> block_costs(int64_t n, int64_t block, double weight) {
+    std::vector<double> costs;
+    for (int64_t b = 0; b < n; b += block) costs.push_back(static_cast<double>(std::min(block, n - b)) * weight);
+    return costs;
+}
+
+// The vocabulary's sketches and f16 Gram matrix, in blocks of token rows shared out over the
+// ranks (dist::gather); rank 0 places each block's rows, the other ranks keep nothing.
+void token_tables(const TokenEmbeddings& e, const std::vector<float>& R, int64_t r, int threads, std::vector<float>& sketch,
+                  std::vector<uint16_t>& gram) {
+    const int64_t V = e.rows;
+    if (dist::is_root()) sketch.resize(V * r), gram.resize(V * V);
+    dist::gather(
+        block_costs(V, kTokenBlock, static_cast<double>(V)),
+        [&](int64_t begin, int64_t end, const dist::Emit& emit) {
+            if (begin == end) return;
+            const TokenMatrix t(e, threads);
+            std::vector<float> s;
+            std::vector<uint16_t> g;
+            for (int64_t u = begin; u < end; ++u) {
+                const int64_t b = u * kTokenBlock;
+                token_rows(t, R, r, b, std::min(kTokenBlock, V - b), threads, s, g);
+                emit(u, dist::Packer().put(s).put(g).take());
+            }
+        },
+        [&](int64_t u, std::string&& bytes) {
+            const int64_t b = u * kTokenBlock, n = std::min(kTokenBlock, V - b);
+            dist::Unpacker in(bytes);
+            std::vector<float> s;
+            std::vector<uint16_t> g;
+            in.get(s), in.get(g);
+            if (static_cast<int64_t>(s.size()) != n * r || static_cast<int64_t>(g.size()) != n * V)
+                fail("index: token rows ", b, "-", b + n - 1, " arrived misshapen from another rank");
+            std::copy(s.begin(), s.end(), sketch.begin() + b * r);
+            std::copy(g.begin(), g.end(), gram.begin() + b * V);
+        });
+}
+
+// The posting lists of rows [begin, end): how many of them hold each token, then the rows
+// holding token 0, those holding token 1, ..., each in row order.
+struct RowPostings {
+    std::vector<int32_t> counts;  // V
+    std::vector<int32_t> rows;
+};
+
+RowPostings row_postings(const MixtureRows& m, int64_t V, int64_t begin, int64_t end) {
+    RowPostings p;
+    p.counts.assign(V, 0);
+    for (int64_t i = begin * m.k; i < end * m.k; ++i) {
+        const int32_t w = m.ids[i];
+        if (w < 0 || w >= V) fail("index: row ", i / m.k, " of the cache holds token ", w, ", outside the vocabulary [0, ", V, ")");
+        ++p.counts[w];
+    }
+    std::vector<int64_t> fill(V, 0);
+    for (int64_t w = 1; w < V; ++w) fill[w] = fill[w - 1] + p.counts[w - 1];
+    p.rows.resize((end - begin) * m.k);
+    for (int64_t n = begin; n < end; ++n)
+        for (int64_t j = 0; j < m.k; ++j) p.rows[fill[m.ids[n * m.k + j]]++] = static_cast<int32_t>(n);
+    return p;
+}
+
+// Posting lists, token -> the rows whose top tokens hold it, in CSR form (offsets has V + 1
+// entries), from blocks of rows shared out over the ranks (dist::gather; cheap, one thread each).
+// Rank 0 joins the blocks in row order, so each token's rows come out ascending, as one pass over
+// every row would list them; the other ranks keep nothing.
 void posting_lists(const MixtureRows& m, int64_t V, std::vector<int64_t>& offsets, std::vector<int32_t>& postings) {
+    std::vector<RowPostings> blocks((m.rows + kPostingBlock - 1) / kPostingBlock);
+    dist::gather(
+        block_costs(m.rows, kPostingBlock, 1.0),
+        [&](int64_t begin, int64_t end, const dist::Emit& emit) {
+            for (int64_t u = begin; u < end; ++u) {
+                const RowPostings p = row_postings(m, V, u * kPostingBlock, std::min(m.rows, (u + 1) * kPostingBlock));
+                emit(u, dist::Packer().put(p.counts).put(p.rows).take());
+            }
+        },
+        [&](int64_t u, std::string&& bytes) {
+            dist::Unpacker in(bytes);
+            in.get(blocks[u].counts), in.get(blocks[u].rows);
+            const int64_t rows = std::min(m.rows, (u + 1) * kPostingBlock) - u * kPostingBlock;
+            if (static_cast<int64_t>(blocks[u].counts.size()) != V || static_cast<int64_t>(blocks[u].rows.size()) != rows * m.k)
+                fail("index: the posting lists of rows from ", u * kPostingBlock, " arrived misshapen from another rank");
+        });
+    if (!dist::is_root()) return;
     offsets.assign(V + 1, 0);
-    for (int64_t i = 0; i < m.rows * m.k; ++i) ++offsets[m.ids[i] + 1];
+    for (const RowPostings& p : blocks)
+        for (int64_t w = 0; w < V; ++w) offsets[w + 1] += p.counts[w];
     for (int64_t w = 0; w < V; ++w) offsets[w + 1] += offsets[w];
-    postings.resize(m.rows * m.k);
+    postings.resize(offsets[V]);
     std::vector<int64_t> fill(offsets.begin(), offsets.end() - 1);
-    for (int64_t n = 0; n < m.rows; ++n)
-        for (int64_t j = 0; j < m.k; ++j) postings[fill[m.ids[n * m.k + j]]++] = static_cast<int32_t>(n);
+    for (const RowPostings& p : blocks) {
+        auto from = p.rows.begin();
+        for (int64_t w = 0; w < V; ++w) {
+            std::copy(from, from + p.counts[w], postings.begin() + fill[w]);
+            from += p.counts[w], fill[w] += p.counts[w];
+        }
+    }
 }
 
 // A row's sketch: the p-weighted sum of its top tokens' sketches, normalised.
@@ -251,9 +363,12 @@ NeuronIndex NeuronIndex::build(const MixtureRows& m, const TokenEmbeddings& e, c
     x.vocab = e.rows;
     x.rows = m.rows;
     const int64_t r = params.sketch_dim;
-    if (r < 2 || params.M < 2 || params.ef_construction < 1) fail("index: sketch_dim, M and ef_construction must be positive");
-    sketch_and_gram(e, make_projection(e.dim, r, params.seed), r, threads, x.sketch_own, x.gram_own);
+    dist::collective([&] {
+        if (r < 2 || params.M < 2 || params.ef_construction < 1) fail("index: sketch_dim, M and ef_construction must be positive");
+    });
+    token_tables(e, make_projection(e.dim, r, params.seed), r, threads, x.sketch_own, x.gram_own);
     posting_lists(m, e.rows, x.offsets_own, x.postings_own);
+    if (!dist::is_root()) return NeuronIndex(std::move(impl));  // rank 0 builds the graph
     x.point_at_owned();
 
     // The HNSW graph over the rows' sketches.
@@ -271,8 +386,17 @@ NeuronIndex NeuronIndex::build(const MixtureRows& m, const TokenEmbeddings& e, c
     return NeuronIndex(std::move(impl));
 }
 
+namespace {
+
+void check_has_graph(const hnswlib::HierarchicalNSW<float>* graph) {
+    if (!graph) fail("index: this process built no graph (under MPI only rank 0's build has one: save and search there)");
+}
+
+}  // namespace
+
 void NeuronIndex::save(const std::string& prefix, const std::string& identity) const {
     const Impl& x = *impl_;
+    check_has_graph(x.graph.get());
     const int64_t V = x.vocab, r = x.params.sketch_dim, nnz = x.offsets[V];
     const std::string graph_path = prefix + ".hnsw", tables_path = prefix + ".tokens.safetensors";
     const std::string graph_temp = graph_path + cat(".tmp-", ::getpid());
@@ -435,6 +559,7 @@ std::vector<Hit> best_by_cosine(const MixtureRows& m, const std::vector<float>& 
 std::vector<Hit> NeuronIndex::search(const MixtureRows& m, const TokenMixture& q, int64_t k, int64_t graph_candidates,
                                      int64_t posting_cap) const {
     const Impl& x = *impl_;
+    check_has_graph(x.graph.get());
     const int64_t V = x.vocab, r = x.params.sketch_dim;
     if (m.rows != x.rows) fail("index: built over ", x.rows, " rows, asked about ", m.rows);
     for (int32_t t : q.ids)

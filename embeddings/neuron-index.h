@@ -15,6 +15,11 @@
 // Persisted as PREFIX.hnsw (hnswlib's format), PREFIX.tokens.safetensors (sketches, Gram matrix,
 // posting lists) and PREFIX.json (schema interp.index/1, parameters, the identity of the cache
 // indexed, sizes and hashes). An index made for another cache is refused as stale.
+//
+// The token tables (sketches, Gram matrix, posting lists) are the same bytes for any thread count
+// and any number of MPI ranks: under MPI (src/dist) they are computed in blocks shared out over the
+// ranks and gathered on rank 0, which alone builds the graph. The graph is reproducible at one
+// thread; with more, hnswlib inserts rows in parallel, and the links it makes depend on timing.
 #pragma once
 
 #include <cstdint>
@@ -41,6 +46,9 @@ public:
     NeuronIndex& operator=(NeuronIndex&&) noexcept;
 
     // Builds the index over every row. `progress(n)` is told as rows are added to the graph.
+    // Under MPI every rank calls it (its steps are collective, dist::collective and dist::gather)
+    // and shares the tables' work; rank 0 gets the index, every other rank an index without a
+    // graph, which save() and search() refuse.
     static NeuronIndex build(const MixtureRows& m, const TokenEmbeddings& e, const NeuronIndexParams& params,
                              int threads, const std::function<void(int64_t)>& progress = {});
 
