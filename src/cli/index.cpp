@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 
 #include "cli/args.h"
 #include "cli/commands.h"
@@ -11,6 +12,7 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "core/threads.h"
+#include "dist/cluster.h"
 #include "embeddings/neuron-index.h"
 #include "embeddings/recall.h"
 #include "interp/match.h"
@@ -26,10 +28,10 @@ struct Common {
     int threads = 0;
 };
 
-void add_common(CLI::App* cmd, Common& c) {
+void add_common(CLI::App* cmd, Common& c, const std::string& threads_help = "Threads (default: every core)") {
     cmd->add_option("--cache", c.cache, "Projection cache (the index lives beside it as CACHE.index.hnsw/.json)")->required();
     cmd->add_option("--model", c.model, "The checkpoint the cache was computed from")->required();
-    cmd->add_option("--threads", c.threads, "Threads (default: every core)");
+    cmd->add_option("--threads", c.threads, threads_help);
 }
 
 // The checkpoint and its cache, checked to belong together.
@@ -59,14 +61,19 @@ struct BuildOptions {
     NeuronIndexParams params;
 };
 
+// Every rank opens the cache and the checkpoint and shares the token tables' work; rank 0 builds
+// the graph and writes the files (NeuronIndex::build).
 void build_run(const BuildOptions& o) {
-    const Opened x(o.common);
+    std::optional<Opened> opened;
+    dist::collective([&] { opened.emplace(o.common); });
+    const Opened& x = *opened;
     const auto start = Clock::now();
     NeuronIndex idx = [&] {
-        Progress progress("index", x.cache.rows(), "neurons");
+        Progress progress("index", x.cache.rows(), "neurons", 1.0, !dist::is_root());
         return NeuronIndex::build(x.cache.mixture(), token_embeddings(x.ck), o.params, thread_count(o.common.threads),
                                   [&](int64_t n) { progress.advance(n); });
     }();
+    if (!dist::is_root()) return;
     const std::string prefix = x.index_prefix();
     idx.save(prefix, x.cache.identity());
     std::printf("index of %lld neurons (sketch %lld dims, M %lld) built in %.1f s: %s.hnsw (%.1f MiB), %s.json\n",
@@ -78,10 +85,16 @@ void build_run(const BuildOptions& o) {
 void add_build(CLI::App* index) {
     static BuildOptions o;
     auto* build = index->add_subcommand("build", "Build the index for a cache: CACHE.index.hnsw and CACHE.index.json");
-    add_common(build, o.common);
+    add_common(build, o.common,
+               "Threads per process (default: every core); the graph comes out the same from run to run only at 1 "
+               "(hnswlib's parallel insertion depends on timing)");
     build->add_option("--sketch-dim", o.params.sketch_dim, "Dimensions of the random sketch the graph is built on")->capture_default_str();
     build->add_option("--M", o.params.M, "HNSW links per node")->capture_default_str();
     build->add_option("--ef-construction", o.params.ef_construction, "HNSW build-time beam")->capture_default_str();
+    build->footer("\nUnder mpirun or srun the sketches, Gram matrix and posting lists are computed in blocks across the ranks\n"
+                  "(each reads --cache and --model at the same paths); rank 0 builds the graph and writes the files. They\n"
+                  "are the bytes one process writes at the same --threads: the token tables for any --threads, the graph\n"
+                  "at --threads 1 (with more threads it differs from run to run, even in one process).");
     build->callback([] { build_run(o); });
 }
 
