@@ -1,6 +1,7 @@
 // interp index build / recall / query through the binary.
 #include <doctest/doctest.h>
 
+#include "cli/index-files.h"
 #include "helpers.h"
 
 TEST_CASE("cli: index build, recall and query on a projected synthetic model") {
@@ -38,4 +39,32 @@ TEST_CASE("cli: index build, recall and query on a projected synthetic model") {
     r = test::run_interp("index query" + common + " --neuron 3:9");
     CHECK(r.status == 1);
     CHECK(r.err.find("stale") != std::string::npos);
+}
+
+TEST_CASE("cli: index build writes the same token tables for any --threads, and the same files twice at --threads 1") {
+    for (const char* dtype : {"f32", "bf16"}) {
+        CAPTURE(dtype);
+        test::TempDir dir;
+        auto p = test::small_params();
+        p.layers = 3;
+        p.d_model = 64;
+        p.d_ff = 256;
+        p.vocab = 1024;
+        p.dtype = std::string(dtype) == "bf16" ? interp::DType::BF16 : interp::DType::F32;
+        test::synth(dir / "m", p);
+        const std::string model = test::quote((dir / "m").string());
+        REQUIRE(test::run_interp("project " + model + " --quiet --out " + test::quote((dir / "c").string())).status == 0);
+        auto build = [&](const std::string& name, int threads) {
+            const std::string cache = test::cache_copy(dir / "c", name);
+            const auto r = test::run_interp("index build --cache " + test::quote(cache) + " --model " + model +
+                                            " --sketch-dim 32 --threads " + std::to_string(threads));
+            REQUIRE_MESSAGE(r.status == 0, r.err);
+            return test::index_files(cache);
+        };
+        const test::IndexFiles one = build("one", 1), again = build("again", 1), two = build("two", 2);
+        CHECK(one.tokens == two.tokens);  // the graph at 2 threads depends on timing
+        CHECK(one.graph == again.graph);
+        CHECK(one.tokens == again.tokens);
+        CHECK(one.meta == again.meta);
+    }
 }
