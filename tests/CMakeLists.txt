@@ -68,7 +68,8 @@ add_executable(interp_tests
   steer/ppo_test.cpp
   steer/rl_test.cpp
   cli/eval_test.cpp
-  dist/mpi_test.cpp)
+  dist/mpi_test.cpp
+  dist/index-mpi_test.cpp)
 target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports interp_sim interp_ui interp_policy interp_vla interp_steer PkgConfig::STB
   doctest::doctest)
 target_include_directories(interp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
