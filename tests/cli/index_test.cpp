@@ -45,13 +45,13 @@ TEST_CASE("cli: index build writes the same token tables for any --threads, and 
     for (const char* dtype : {"f32", "bf16"}) {
         CAPTURE(dtype);
         test::TempDir dir;
-        auto p = test::small_params();
-        p.layers = 3;
-        p.d_model = 64;
-        p.d_ff = 256;
-        p.vocab = 1024;
-        p.dtype = std::string(dtype) == "bf16" ? interp::DType::BF16 : interp::DType::F32;
-        test::synth(dir / "m", p);
+        test::synth(dir / "m", {.layers = 3,
+                                .d_model = 64,
+                                .d_ff = 256,
+                                .vocab = 1024,
+                                .dtype = std::string(dtype) == "bf16" ? interp::DType::BF16 : interp::DType::F32,
+                                .plants = {},
+                                .quiet = true});
         const std::string model = test::quote((dir / "m").string());
         REQUIRE(test::run_interp("project " + model + " --quiet --out " + test::quote((dir / "c").string())).status == 0);
         auto build = [&](const std::string& name, int threads) {

@@ -23,12 +23,8 @@ int interp_error_lines(const std::string& err) {
 TEST_CASE("mpirun -n 2 index build writes the one-process index byte for byte") {
     if (!test::mpi_available()) return test::skip("this build has no MPI (libopenmpi-dev and openmpi-bin)");
     test::TempDir dir;
-    auto p = test::small_params();
-    p.layers = 3;
-    p.d_model = 64;
-    p.d_ff = 2048;   // 6144 rows: posting lists in two blocks
-    p.vocab = 1500;  // token tables in three blocks
-    test::synth(dir / "m", p);
+    // 6144 rows (posting lists in two blocks), 1500 tokens (token tables in three blocks)
+    test::synth(dir / "m", {.layers = 3, .d_model = 64, .d_ff = 2048, .vocab = 1500, .plants = {}, .quiet = true});
     const std::string model = test::quote((dir / "m").string());
     REQUIRE(test::run_interp("project " + model + " --quiet --out " + test::quote((dir / "c").string())).status == 0);
     auto args = [&](const std::string& cache) {
