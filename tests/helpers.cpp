@@ -72,6 +72,13 @@ bool mpi_available() {
 #endif
 }
 
+int interp_lines(const std::string& err) {
+    std::istringstream in(err);
+    int n = 0;
+    for (std::string line; std::getline(in, line);) n += line.rfind("interp:", 0) == 0;
+    return n;
+}
+
 std::string mpirun_command(int ranks) {
 #ifdef INTERP_MPIEXEC
     return quote(INTERP_MPIEXEC) + " -n " + std::to_string(ranks) + " --oversubscribe" + (::geteuid() == 0 ? " --allow-run-as-root" : "");

@@ -46,6 +46,9 @@ bool mpi_available();
 std::string mpirun_command(int ranks);
 // Runs the interp binary as `ranks` ranks under mpirun_command.
 RunResult run_interp_mpi(int ranks, const std::string& args);
+// The lines of a run's stderr that interp wrote, starting "interp:" (under mpirun, the launcher
+// adds banners of its own).
+int interp_lines(const std::string& err);
 // Single-quotes a string for /bin/sh.
 std::string quote(const std::string& s);
 

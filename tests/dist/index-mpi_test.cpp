@@ -1,7 +1,6 @@
 // mpirun -n 2 interp index build: the token tables computed in blocks across two ranks, the graph
 // on rank 0, and the files the same bytes as one process writes (at --threads 1, where the graph
 // is reproducible); a bad input is one error line, printed once.
-#include <sstream>
 
 #include <doctest/doctest.h>
 
@@ -11,13 +10,6 @@
 namespace {
 
 // Lines of stderr that interp wrote (mpirun adds banners of its own).
-int interp_error_lines(const std::string& err) {
-    std::istringstream in(err);
-    int n = 0;
-    for (std::string line; std::getline(in, line);) n += line.rfind("interp:", 0) == 0;
-    return n;
-}
-
 }  // namespace
 
 TEST_CASE("mpirun -n 2 index build writes the one-process index byte for byte") {
@@ -51,6 +43,6 @@ TEST_CASE("mpirun -n 2 index build of a missing cache: exit status 1 and one err
     const auto r = test::run_interp_mpi(2, "index build --cache " + test::quote((dir / "missing").string()) + " --model " +
                                                test::quote((dir / "m").string()) + " --threads 1");
     CHECK(r.status == 1);
-    CHECK(interp_error_lines(r.err) == 1);
+    CHECK(test::interp_lines(r.err) == 1);
     CHECK(r.err.find("missing: cannot open") != std::string::npos);
 }

@@ -5,7 +5,6 @@
 #include <doctest/doctest.h>
 
 #include <filesystem>
-#include <sstream>
 
 #include "helpers.h"
 #include "vla/policy-fixture.h"
@@ -17,14 +16,6 @@ using test::run_interp_mpi;
 namespace {
 
 const std::string kModel = INTERP_TESTS_DIR "/../models/minivla";
-
-// The lines of stderr that interp wrote (mpirun adds banners of its own).
-int interp_lines(const std::string& err) {
-    std::istringstream in(err);
-    int n = 0;
-    for (std::string line; std::getline(in, line);) n += line.rfind("interp:", 0) == 0;
-    return n;
-}
 
 int count_of(const std::string& text, const std::string& what) {
     int n = 0;
@@ -136,14 +127,14 @@ TEST_CASE("dist: under mpirun -n 2 an error is one line with exit 1, a usage err
     test::TempDir tmp;
     auto r = run_interp_mpi(2, "project " + quote((tmp / "missing").string()) + " -q --out " + quote((tmp / "c.safetensors").string()));
     CHECK(r.status == 1);
-    CHECK_MESSAGE(interp_lines(r.err) == 1, r.err);
+    CHECK_MESSAGE(test::interp_lines(r.err) == 1, r.err);
     CHECK(r.err.find((tmp / "missing").string()) != std::string::npos);
     CHECK(!std::filesystem::exists(tmp / "c.safetensors"));
 
     r = run_interp_mpi(2, "eval --policy " + quote(kModel) + " --set " + quote((tmp / "none.json").string()) +
                               " --concept height --suite goal -q --out " + quote((tmp / "e.json").string()));
     CHECK(r.status == 1);
-    CHECK_MESSAGE(interp_lines(r.err) == 1, r.err);
+    CHECK_MESSAGE(test::interp_lines(r.err) == 1, r.err);
     CHECK(!std::filesystem::exists(tmp / "e.json"));
 
     r = run_interp_mpi(2, "sim --suite goal --seeds 9-1");
@@ -152,6 +143,6 @@ TEST_CASE("dist: under mpirun -n 2 an error is one line with exit 1, a usage err
 
     r = run_interp_mpi(2, "match --help");
     CHECK(r.status == 1);
-    CHECK_MESSAGE(interp_lines(r.err) == 1, r.err);
+    CHECK_MESSAGE(test::interp_lines(r.err) == 1, r.err);
     CHECK(r.err.find("runs as one process") != std::string::npos);
 }
