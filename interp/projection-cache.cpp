@@ -120,7 +120,9 @@ void place(const LayerProjection& piece, LayerProjection& layer) {
 
 // Projects the layers of todo, cut into pieces of kProjectionBlock neurons that are shared out
 // over the ranks by their count of neurons (dist::gather); rank 0 puts each layer together and
-// writes it as a part file, so an interrupted run loses at most the layers in flight.
+// writes it as a part file, so an interrupted run loses at most the layers in flight. A rank
+// projects each run of one layer's pieces in its share in one pass (one setup, the layer's
+// down_proj read once) and sends it as one message, under its first piece's number.
 void project_into_parts(const Checkpoint& ck, const fs::path& parts, const std::vector<int64_t>& todo,
                         const ProjectionCacheParams& p, const std::string& key) {
     ProjectionOptions options = p.projection;
@@ -138,6 +140,8 @@ void project_into_parts(const Checkpoint& ck, const fs::path& parts, const std::
         }
     Progress progress(cat("project (", projection_kernel_name(projection_kernel(ck, options)), ")"), todo.size() * d_ff, "neurons",
                       1.0, p.quiet || !dist::is_root());
+    // Rank 0 counts its own neurons block by block as they are projected, the others' as they arrive.
+    const auto [own_begin, own_end] = dist::share(costs, 0, dist::ranks());
     struct Assembly {
         LayerProjection layer;
         int64_t filled = 0;
@@ -146,10 +150,13 @@ void project_into_parts(const Checkpoint& ck, const fs::path& parts, const std::
     dist::gather(
         costs,
         [&](int64_t begin, int64_t end, const dist::Emit& emit) {
-            for (int64_t u = begin; u < end; ++u)
-                emit(u, pack(project_neurons(ck, pieces[u].layer, pieces[u].begin, pieces[u].end, options)));
+            for (int64_t u = begin, run_end; u < end; u = run_end) {
+                for (run_end = u + 1; run_end < end && pieces[run_end].layer == pieces[u].layer;) ++run_end;
+                emit(u, pack(project_neurons(ck, pieces[u].layer, pieces[u].begin, pieces[run_end - 1].end, options,
+                                             [&](int64_t n) { progress.advance(n); })));
+            }
         },
-        [&](int64_t, std::string&& bytes) {
+        [&](int64_t unit, std::string&& bytes) {
             const LayerProjection piece = unpack(bytes);
             Assembly& a = assembling[piece.layer];
             if (a.filled == 0) {
@@ -161,7 +168,7 @@ void project_into_parts(const Checkpoint& ck, const fs::path& parts, const std::
             }
             place(piece, a.layer);
             a.filled += piece.neurons;
-            progress.advance(piece.neurons);
+            if (unit < own_begin || unit >= own_end) progress.advance(piece.neurons);
             if (a.filled == d_ff) {
                 write_part(part_path(parts, piece.layer), a.layer, p.store_sem, ck.fingerprint(), key);
                 assembling.erase(piece.layer);

@@ -65,7 +65,8 @@ struct Stopped : std::exception {
 };
 
 // The distributed map, called on every rank: work(begin, end, emit) computes the rank's share
-// (share(costs, ...)) and emits each unit once. On rank 0, deliver(unit, bytes) receives every unit
+// (share(costs, ...)) and emits each unit's result once (or the results of a run of its units as
+// one, under any of their numbers). On rank 0, deliver(unit, bytes) receives every unit
 // of every rank, one call at a time, in the order they arrive (its own as they are emitted, the
 // others' from a receiving thread); on other ranks it is never called. An error in work or deliver
 // stops every rank's work and is agreed as in collective().
