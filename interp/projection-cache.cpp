@@ -141,7 +141,7 @@ void project_into_parts(const Checkpoint& ck, const fs::path& parts, const std::
     Progress progress(cat("project (", projection_kernel_name(projection_kernel(ck, options)), ")"), todo.size() * d_ff, "neurons",
                       1.0, p.quiet || !dist::is_root());
     // Rank 0 counts its own neurons block by block as they are projected, the others' as they arrive.
-    const auto [own_begin, own_end] = dist::share(costs, 0, dist::ranks());
+    const std::pair<int64_t, int64_t> own = dist::share(costs, 0, dist::ranks());
     struct Assembly {
         LayerProjection layer;
         int64_t filled = 0;
@@ -168,7 +168,7 @@ void project_into_parts(const Checkpoint& ck, const fs::path& parts, const std::
             }
             place(piece, a.layer);
             a.filled += piece.neurons;
-            if (unit < own_begin || unit >= own_end) progress.advance(piece.neurons);
+            if (unit < own.first || unit >= own.second) progress.advance(piece.neurons);
             if (a.filled == d_ff) {
                 write_part(part_path(parts, piece.layer), a.layer, p.store_sem, ck.fingerprint(), key);
                 assembling.erase(piece.layer);
