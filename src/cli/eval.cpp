@@ -328,7 +328,10 @@ void add_eval_command(CLI::App& app) {
         "  interp eval --policy models/minivla --set set.json --concept height --controller pid --suite goal --out pid.json\n"
         "  interp eval --policy models/minivla --set set.json --concept speed --controller static:20 --suite all\n"
         "  interp eval --policy models/minivla --set up.json --concept height --set fast.json --concept speed --controller pid\n"
-        "  interp eval --paper-table --policy models/minivla --set set.json --suite all --out paper/\n");
+        "  interp eval --paper-table --policy models/minivla --set set.json --suite all --out paper/\n"
+        "  mpirun -n 8 interp eval --paper-table --policy models/minivla --set set.json --suite all --threads 2 --out paper/\n"
+        "\nUnder mpirun or srun the episodes (and the paper table's RL controllers) are shared out over the ranks; each\n"
+        "reads the policy, sets and RL files at the same paths, and rank 0 writes the same bytes one process writes.\n");
     cmd->callback([] { run(o); });
 }
 

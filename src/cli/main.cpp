@@ -29,6 +29,8 @@ int run(int argc, char** argv) {
     app.name("interp");
     app.set_version_flag("--version", "interp 0.1.0");
     app.require_subcommand(1);
+    app.footer("\nUnder mpirun or srun, project, index build, sim, eval and train-rl --task each split their work over the\n"
+               "ranks, and rank 0 writes what one process would (README, \"Scale-out\").");
     interp::cli::add_inspect_command(app);
     interp::cli::add_synth_command(app);
     interp::cli::add_project_command(app);

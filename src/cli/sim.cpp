@@ -311,7 +311,8 @@ void add_sim_command(CLI::App& app) {
         "  interp sim --suite spatial --height-offset 0.15            # the expert flying 15 cm too high\n"
         "  interp sim --suite object --episodes 20 --noise 0.002 --record demos.jsonl\n"
         "  interp sim --suite goal --policy models/minivla --seeds 0-49 --threads 2 --json\n"
-        "  interp sim --suite goal --policy models/minivla --set up.json --mode replace --alpha 10\n");
+        "  interp sim --suite goal --policy models/minivla --set up.json --mode replace --alpha 10\n"
+        "  mpirun -n 4 interp sim --suite long --policy models/minivla --seeds 0-49 --json   # episodes shared over ranks\n");
     cmd->callback([] { run(o); });
 }
 
