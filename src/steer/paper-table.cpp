@@ -85,8 +85,8 @@ std::vector<RlPolicy> rl_controllers(const PaperTableJob& job, const RlTrainPara
         if (per_task) j.tasks = {static_cast<int>(g)};
         else
             for (size_t t = 0; t < suite.tasks.size(); ++t) j.tasks.push_back(static_cast<int>(t));
-        j.path = (fs::path(job.out_dir) / "rl" / cat(suite.name, "-", concept_name(quantity), "-", j.meta.task, p.pid_init ? "" : "-nopid", ".json"))
-                     .string();
+        const std::string name = cat(suite.name, "-", concept_name(quantity), "-", j.meta.task, p.pid_init ? "" : "-nopid", ".json");
+        j.path = (fs::path(job.out_dir) / "rl" / name).string();
     }
     dist::collective([&] {
         if (!dist::is_root()) return;
