@@ -160,11 +160,11 @@ void project_into_parts(const Checkpoint& ck, const fs::path& parts, const std::
             const LayerProjection piece = unpack(bytes);
             Assembly& a = assembling[piece.layer];
             if (a.filled == 0) {
-                a.layer = piece;
-                a.layer.first_neuron = 0, a.layer.neurons = d_ff;
-                a.layer.topk_ids.resize(d_ff * piece.k), a.layer.topk_probs.resize(d_ff * piece.k);
-                a.layer.lse.resize(d_ff), a.layer.sem_norm.resize(d_ff);
-                a.layer.sem.resize(options.keep_sem ? d_ff * piece.d_model : 0);
+                LayerProjection& l = a.layer;
+                l.layer = piece.layer, l.first_neuron = 0, l.neurons = d_ff, l.k = piece.k, l.d_model = piece.d_model;
+                l.topk_ids.resize(d_ff * piece.k), l.topk_probs.resize(d_ff * piece.k);
+                l.lse.resize(d_ff), l.sem_norm.resize(d_ff);
+                l.sem.resize(options.keep_sem ? d_ff * piece.d_model : 0);
             }
             place(piece, a.layer);
             a.filled += piece.neurons;

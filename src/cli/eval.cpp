@@ -267,7 +267,7 @@ void run(const Options& o) {
         std::vector<const sim::Suite*> checked;
         for (const sim::Suite& suite : suites) model->check_suite(suite), checked.push_back(&suite);
         s = steering(o, *model, specs, seeds, checked);
-        for (const sim::Suite& suite : suites) selected_tasks(o.task, suite);
+        for (const sim::Suite& suite : suites) selected_tasks(o.task, suite);  // a --task no suite has fails here, agreed
     });
 
     // The episodes are shared out over the ranks; rank 0 gathers them, prints and writes.

@@ -55,7 +55,7 @@ int run(int argc, char** argv) {
     } catch (const interp::dist::Reported& e) {
         return e.status;  // rank 0 has said what went wrong
     } catch (const CLI::ParseError& e) {
-        if (!root) return e.get_exit_code() == 0 ? 0 : 2;  // every rank parsed the same words; rank 0 prints them
+        if (!root) return interp::dist::status_of(std::current_exception());  // every rank parsed the same words; rank 0 prints them
         return app.exit(e) == 0 ? 0 : 2;  // --help and --version exit 0, every usage error 2
     } catch (const std::exception& e) {
         const bool ours = dynamic_cast<const interp::Error*>(&e) != nullptr;
