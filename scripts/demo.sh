@@ -2,10 +2,10 @@
 # The main job on the embedded default model, models/minivla: a small LLaMA-architecture VLA
 # trained here (interp train-policy) that acts in the MuJoCo suites by saying its motions in
 # words. The job inspects it, projects every FFN neuron into vocabulary space, matches the motion
-# concept, filters the candidates into a neuron set, runs the policy on a suite without and with
-# the set's activations replaced, evaluates the set by steering height open loop and closed loop
-# (PID), and writes a report with the steering section. With a real checkpoint (OpenVLA-7B), run
-# the same discovery commands on its folder.
+# concept and reports the candidates, filters them into a neuron set, runs the policy on a suite
+# without and with the set's activations replaced, evaluates the set by steering height open loop
+# and closed loop (PID), and writes a report with the steering section. With a real checkpoint
+# (OpenVLA-7B), run the same discovery commands on its folder.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -20,14 +20,18 @@ mkdir -p "$out"
 echo "== interp inspect $model"
 $interp inspect "$model"
 echo
-echo "== interp project: top-20 tokens of every FFN neuron -> $out/projection.safetensors"
-$interp project "$model" --out "$out/projection.safetensors"
+echo "== interp project --final-norm: top-20 tokens of every FFN neuron -> $out/projection.safetensors"
+# minivla keeps its output scale in model.norm: read raw, its value vectors project to nearly
+# uniform distributions (project says so); through model.norm, as the model reads its last
+# layer, they are peaked (model card, "Its neurons").
+$interp project "$model" --final-norm --out "$out/projection.safetensors"
 echo
 echo "== interp match --concept motion: the 5 nearest neurons to each motion word -> $out/candidates.json"
-# Purity thresholds for a 512-piece vocabulary (model card): a neuron's top 20 tokens can hold
-# only the six motion words, so 0.2 means at least four of them.
-$interp match --cache "$out/projection.safetensors" --model "$model" --concept motion \
-  --keep-purity 0.2 --keep-cosine 0.5 --out "$out/candidates.json"
+$interp match --cache "$out/projection.safetensors" --model "$model" --concept motion --out "$out/candidates.json"
+echo
+echo "== interp report --candidates: every candidate's top tokens -> $out/candidates-report/index.html"
+$interp report --model "$model" --cache "$out/projection.safetensors" --candidates "$out/candidates.json" \
+  --out "$out/candidates-report"
 echo
 echo "== interp filter --auto: drop polysemantic candidates, keep the strongest 10 -> $out/motion-set.json"
 $interp filter "$out/candidates.json" --auto --keep 10 --out "$out/motion-set.json"
@@ -56,6 +60,7 @@ echo
 echo "== interp sim --frames: one episode of the policy -> $out/sim/contact_sheet.png"
 $interp sim --suite goal --task red_cube_in_bowl --seed 7 --policy "$model" --frames "$out/sim" --frame-every 10
 echo
-echo "Open $out/report/index.html in a browser to read the neurons found; run the same interp ui"
+echo "Open $out/candidates-report/index.html in a browser to read the neurons found and"
+echo "$out/report/index.html for the set and its steering; run the same interp ui"
 echo "command without --headless --screenshot to curate the candidates in a window;"
 echo "$out/sim/contact_sheet.png shows the policy's episode."

@@ -6,10 +6,32 @@
 #include "cli/args.h"
 #include "cli/commands.h"
 #include "core/error.h"
+#include "core/stats.h"
 #include "dist/cluster.h"
 #include "interp/projection-cache.h"
 
 namespace interp::cli {
+
+namespace {
+
+// How peaked the projections came out: the median and largest top-1 probability beside uniform.
+// A model that keeps its output scale in model.norm (a small one trained with weight decay, say)
+// has value vectors small beside lm_head, and its raw projections are nearly uniform; the line
+// says so and names the reading that fits such a model.
+void print_sharpness(const std::string& cache_path, int64_t vocab, bool final_norm) {
+    const ProjectionCache cache(cache_path);
+    std::vector<double> top1(static_cast<size_t>(cache.rows()));
+    for (int64_t r = 0; r < cache.rows(); ++r) top1[static_cast<size_t>(r)] = cache.topk_prob(r, 0);
+    const double median = percentile_linear(top1, 50), largest = percentile_linear(top1, 100), uniform = 1.0 / double(vocab);
+    std::fprintf(stderr, "project: top-1 probability median %.3g, largest %.3g (uniform over %lld tokens: %.3g)\n", median,
+                 largest, static_cast<long long>(vocab), uniform);
+    if (!final_norm && median < 4 * uniform)
+        std::fprintf(stderr,
+                     "project: the projections are nearly uniform: the value vectors are small beside lm_head. If the model keeps\n"
+                     "         its scale in model.norm, --final-norm reads them through it, as the model reads its last layer\n");
+}
+
+}  // namespace
 
 void add_project_command(CLI::App& app) {
     auto* cmd = app.add_subcommand("project", "Project every FFN neuron's value vector into vocabulary space (top-k tokens, "
@@ -64,7 +86,10 @@ void add_project_command(CLI::App& app) {
         p.resume = o.resume;
         p.quiet = o.quiet;
         projection_cache_write(ck, o.out, p);
-        if (!o.quiet && dist::is_root()) std::fprintf(stderr, "project: wrote %s\n", o.out.c_str());
+        if (!o.quiet && dist::is_root()) {
+            std::fprintf(stderr, "project: wrote %s\n", o.out.c_str());
+            print_sharpness(o.out, ck.config().vocab_size, o.final_norm);
+        }
     });
 }
 
