@@ -37,6 +37,7 @@ add_library(interp_core STATIC
   src/core/safetensors.cpp
   src/core/atomic-file.cpp
   src/core/json-file.cpp
+  src/core/json-fields.cpp
   src/core/progress.cpp
   src/core/hash.cpp
   src/core/gemm-bf16.cpp
@@ -97,7 +98,7 @@ target_link_libraries(interp_neurons PUBLIC interp_model interp_embeddings PRIVA
 target_compile_definitions(interp_neurons PRIVATE INTERP_CONCEPTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/concepts")
 
 # src/steer/metrics: CTRL-STEER's metrics, shared by the steering runner and the report (core).
-add_library(interp_steer_metrics STATIC src/steer/metrics.cpp)
+add_library(interp_steer_metrics STATIC src/steer/metrics.cpp src/steer/eval-read.cpp)
 target_link_libraries(interp_steer_metrics PUBLIC interp_core)
 
 # reports/: HTML pages with PLplot figures (core; reads candidates and neuron sets as JSON).
@@ -168,6 +169,7 @@ add_library(interp_steer STATIC
   src/steer/runner.cpp
   src/steer/eval-file.cpp
   src/steer/paper-table.cpp
+  src/steer/selection.cpp
   src/steer/rl.cpp)
 target_link_libraries(interp_steer PUBLIC interp_steer_metrics interp_ppo interp_vla PRIVATE interp_dist Threads::Threads)
 
@@ -181,6 +183,7 @@ add_library(interp_ui STATIC
   ui/state.cpp
   ui/workspace.cpp
   ui/script.cpp
+  ui/input-queue.cpp
   ui/panels.cpp
   ui/workbench.cpp
   ui/backend.cpp
@@ -205,7 +208,6 @@ add_executable(interp
   src/cli/train-policy.cpp
   src/cli/eval.cpp
   src/cli/train-rl.cpp
-  src/cli/steer-set.cpp
   src/cli/ui.cpp)
 target_link_libraries(interp PRIVATE interp_dist interp_neurons interp_reports interp_sim interp_vla interp_steer interp_ui CLI11::CLI11)
 

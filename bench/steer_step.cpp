@@ -71,7 +71,7 @@ int main(int argc, char** argv) {
     for (const auto& ctl : controllers) {
         steer::Channel channel;
         channel.quantity = steer::SteerConcept::height;
-        for (int i = 0; i < k; ++i) channel.layers.push_back(c.n_layers - 1), channel.neurons.push_back(i);
+        for (int i = 0; i < k; ++i) channel.neurons.push_back({c.n_layers - 1, i});
         channel.make_controller = ctl.make;
         std::vector<double> policy, control, simulation;
         int64_t steps = 0;

@@ -1,4 +1,4 @@
-// Polysemantic filtering (DESIGN.md step 4): candidates -> neuron set, by a person's decisions,
+// Polysemantic filtering (docs/DESIGN.md, pipeline stage 4): candidates -> neuron set, by a person's decisions,
 // the automatic purity suggestion, or both (a person's decision wins). The strongest accepted
 // candidates (at most `keep`) form the set; every candidate is kept in `considered`.
 #pragma once

@@ -1,4 +1,4 @@
-// Concept matching (DESIGN.md step 3): for each query of a concept, the k neurons whose semantic
+// Concept matching (docs/DESIGN.md, pipeline stage 3): for each query of a concept, the k neurons whose semantic
 // embeddings are nearest by cosine, over every projected layer; the candidates are their union,
 // ranked by cosine. Each candidate also gets a purity score: the share of its top-k probability
 // mass on tokens close to the concept (cosine of the token's embedding to a query >= a threshold),

@@ -1,12 +1,11 @@
 #include "interp/neuron-set.h"
 
-#include <cfloat>
-#include <cmath>
 #include <limits>
 #include <map>
 #include <tuple>
 
 #include "core/error.h"
+#include "core/json-fields.h"
 #include "core/json-file.h"
 
 namespace interp {
@@ -15,93 +14,11 @@ using Json = nlohmann::ordered_json;
 
 namespace {
 
-// One JSON object of a neuron file, read field by field: every error names the file and the
-// field's path inside it ("set.json: neurons[3].layer: expected an integer").
-class Fields {
-public:
-    Fields(const Json& j, const std::string& file, std::string at) : j_(j), file_(file), at_(std::move(at)) {
-        if (!j.is_object()) wrong(at_.empty() ? "top level" : at_, "expected an object");
-    }
-    [[noreturn]] void wrong(const std::string& field, const std::string& what) const { fail(file_, ": ", field, ": ", what); }
-    std::string name(const std::string& key) const { return at_.empty() ? key : at_ + "." + key; }
-    const Json* find(const char* key) const {
-        auto it = j_.find(key);
-        return it == j_.end() ? nullptr : &*it;
-    }
-    const Json& need(const char* key) const {
-        if (const Json* v = find(key)) return *v;
-        wrong(name(key), "missing");
-    }
+using Fields = JsonFields;
 
-    int64_t integer(const char* key) const { return as_integer(need(key), name(key)); }
-    int64_t integer(const char* key, int64_t fallback) const {
-        const Json* v = find(key);
-        return v ? as_integer(*v, name(key)) : fallback;
-    }
-    int64_t count(const char* key) const {  // a non-negative integer
-        const int64_t n = integer(key);
-        if (n < 0) wrong(name(key), "must not be negative");
-        return n;
-    }
-    double number(const char* key, double fallback) const {
-        const Json* v = find(key);
-        return v ? as_number(*v, name(key)) : fallback;
-    }
-    float real(const char* key) const { return as_float(need(key), name(key)); }
-    float real(const char* key, float fallback) const {
-        const Json* v = find(key);
-        return v ? as_float(*v, name(key)) : fallback;
-    }
-    std::string text(const char* key) const { return as_text(need(key), name(key)); }
-    std::string text(const char* key, const std::string& fallback) const {
-        const Json* v = find(key);
-        return v ? as_text(*v, name(key)) : fallback;
-    }
-    bool flag(const char* key, bool fallback) const {
-        const Json* v = find(key);
-        if (!v) return fallback;
-        if (!v->is_boolean()) wrong(name(key), "expected true or false");
-        return v->get<bool>();
-    }
-    // An object field, or nothing when it is absent and not required.
-    Fields object(const char* key) const { return Fields(need(key), file_, name(key)); }
-    bool has(const char* key) const { return find(key) != nullptr; }
-    // Calls fn(element, "key[i]") for each element of a list field (absent: none, unless required).
-    template <typename Fn>
-    void each(const char* key, bool required, Fn fn) const {
-        const Json* v = required ? &need(key) : find(key);
-        if (!v) return;
-        if (!v->is_array()) wrong(name(key), "expected a list");
-        for (size_t i = 0; i < v->size(); ++i) fn((*v)[i], cat(name(key), "[", i, "]"));
-    }
-    const Json& json() const { return j_; }
-    const std::string& file() const { return file_; }
-
-    int64_t as_integer(const Json& v, const std::string& field) const {
-        if (!v.is_number_integer()) wrong(field, "expected an integer");
-        if (v.is_number_unsigned() && v.get<uint64_t>() > uint64_t(std::numeric_limits<int64_t>::max()))
-            wrong(field, "out of range");
-        return v.get<int64_t>();
-    }
-    double as_number(const Json& v, const std::string& field) const {
-        if (!v.is_number()) wrong(field, "expected a number");
-        return v.get<double>();
-    }
-    float as_float(const Json& v, const std::string& field) const {
-        const double x = as_number(v, field);
-        if (!(std::fabs(x) <= FLT_MAX)) wrong(field, "out of range");
-        return static_cast<float>(x);
-    }
-    std::string as_text(const Json& v, const std::string& field) const {
-        if (!v.is_string()) wrong(field, "expected a string");
-        return v.get<std::string>();
-    }
-
-private:
-    const Json& j_;
-    const std::string& file_;
-    std::string at_;
-};
+// The ranges of the numbers a neuron file holds: cosines are within [-1, 1] up to the float
+// rounding of the dot product that made them; purities and probabilities are fractions.
+constexpr double kCosineBound = 1.001;
 
 void check_schema(const Json& j, const std::string& path, const std::string& schema) {
     if (!j.is_object() || !j.contains("schema")) fail(path, ": not an interp file (no 'schema')");
@@ -152,11 +69,11 @@ void concept_read(const Fields& file, Concept& subject, std::vector<ConceptQuery
 
 MatchSettings match_settings_read(const Fields& f) {
     MatchSettings s;
-    s.k = f.integer("k", s.k);
+    s.k = f.integer("k", 1, 1 << 20, s.k);
     s.search = f.text("search", s.search);
-    s.token_cosine = f.number("token_cosine", s.token_cosine);
-    s.keep_purity = f.number("keep_purity", s.keep_purity);
-    s.keep_cosine = f.number("keep_cosine", s.keep_cosine);
+    s.token_cosine = f.number("token_cosine", -kCosineBound, kCosineBound, s.token_cosine);
+    s.keep_purity = f.number("keep_purity", 0, 1, s.keep_purity);
+    s.keep_cosine = f.number("keep_cosine", -kCosineBound, kCosineBound, s.keep_cosine);
     return s;
 }
 
@@ -181,12 +98,13 @@ Neuron neuron_read(const Json& j, const std::string& file, const std::string& at
     if (d_ff > 0 && n.flat != flat)
         f.wrong(f.name("flat"), cat(n.flat, " is not neuron ", neuron_name(n.layer, n.index), " (layer * d_ff + index = ", flat, ")"));
     n.matched_token = f.text("matched_token", "");
-    n.cosine = f.real("cosine");
+    n.cosine = f.real("cosine", -kCosineBound, kCosineBound);
     if (f.has("cosines")) {
         const Fields c = f.object("cosines");
-        for (const auto& [key, value] : c.json().items()) n.cosines.emplace_back(key, c.as_float(value, c.name(key)));
+        for (const auto& [key, value] : c.json().items())
+            n.cosines.emplace_back(key, c.as_float(value, c.name(key), -kCosineBound, kCosineBound));
     }
-    n.purity = f.real("purity", 0.0f);
+    n.purity = f.real("purity", 0, 1, 0.0f);
     const std::string suggested = f.text("suggested", "reject");
     if (suggested != "keep" && suggested != "reject") f.wrong(f.name("suggested"), "expected \"keep\" or \"reject\"");
     n.suggest_keep = suggested == "keep";
@@ -197,7 +115,7 @@ Neuron neuron_read(const Json& j, const std::string& file, const std::string& at
         if (id > std::numeric_limits<int32_t>::max()) t.wrong(t.name("id"), "out of range");
         tok.id = static_cast<int32_t>(id);
         tok.piece = t.text("piece", "");
-        tok.prob = t.real("p", 0.0f);
+        tok.prob = t.real("p", 0, 1, 0.0f);
         tok.on_concept = t.flag("on_concept", false);
         n.top_tokens.push_back(std::move(tok));
     });

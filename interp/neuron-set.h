@@ -1,4 +1,4 @@
-// The neuron files (DESIGN.md formats) as typed structs, with one reader and one writer each.
+// The neuron files (docs/DESIGN.md, "File formats") as typed structs, with one reader and one writer each.
 //
 //   interp.candidates/1  the output of matching: model fingerprint and shape, the cache matched,
 //                        the concept and its queries, parameters, and `neurons` (rank, layer,

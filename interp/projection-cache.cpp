@@ -1,6 +1,7 @@
 #include "interp/projection-cache.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cstring>
 #include <filesystem>
 #include <memory>
@@ -278,15 +279,20 @@ ProjectionCache::ProjectionCache(const std::string& path) : file_(path) {
     if (get("schema") != kSchema)
         fail(path, ": schema '", get("schema"), "', expected '", kSchema, "' (written by another interp version?)");
     fingerprint_ = get("fingerprint");
-    try {
-        k_ = std::stoll(get("k"));
-        layer_begin_ = std::stoll(get("layer_begin"));
-        layer_end_ = std::stoll(get("layer_end"));
-        d_ff_ = std::stoll(get("d_ff"));
-        d_model_ = std::stoll(get("d_model"));
-    } catch (const std::logic_error&) {
-        fail(path, ": metadata 'k', 'layer_begin', 'layer_end', 'd_ff' and 'd_model' must be integers");
-    }
+    // Each size within what a checkpoint can have, so that the products below cannot overflow.
+    auto integer = [&](const char* key, int64_t lo, int64_t hi) {
+        const std::string text = get(key);
+        int64_t v = 0;
+        const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+        if (ec != std::errc() || end != text.data() + text.size() || v < lo || v > hi)
+            fail(path, ": metadata '", key, "': expected an integer in [", lo, ", ", hi, "], got '", text, "'");
+        return v;
+    };
+    k_ = integer("k", 1, 1 << 20);
+    layer_begin_ = integer("layer_begin", 0, 1 << 16);
+    layer_end_ = integer("layer_end", layer_begin_ + 1, 1 << 16);
+    d_ff_ = integer("d_ff", 1, 1 << 24);
+    d_model_ = integer("d_model", 1, 1 << 20);
     rows_ = (layer_end_ - layer_begin_) * d_ff_;
     auto tensor = [&](const char* name, DType dtype, std::vector<int64_t> shape, bool required) {
         return checked_tensor(file_, path, name, dtype, shape, required);

@@ -239,6 +239,10 @@ void block_finish(const LayerWork& w, int64_t row0, int64_t nb, bool keep_sem, L
         for (int64_t i = b; i < e; ++i) {
             const NeuronState& st = w.states[i];
             const double lse = st.max + std::log(st.sum);
+            // NaN or infinity in the weights makes every probability meaningless: refuse the file.
+            if (!std::isfinite(lse))
+                fail(w.down.file, ": neuron ", out.layer, ":", out.first_neuron + row0 + i, " projects to non-finite logits (",
+                     w.down.name, "'s column ", out.first_neuron + row0 + i, ", or ", w.w_out.name, ", holds NaN or infinity)");
             out.lse[row0 + i] = static_cast<float>(lse);
             std::fill(sem.begin(), sem.end(), 0.0f);
             for (int j = 0; j < k; ++j) {

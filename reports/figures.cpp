@@ -38,20 +38,59 @@ void set_palette() {
     for (int i = 0; i < 8; ++i) plscol0(4 + i, kPalette[i][0], kPalette[i][1], kPalette[i][2]);
 }
 
-// Axis ranges covering every series, with a margin.
+// The largest magnitude an axis shows: beyond it a span overflows to infinity and PLplot's tick
+// arithmetic fails. Readers refuse such values long before (an eval file's heights stay within
+// +-100 m); the figures do not rely on them.
+constexpr double kAxisLimit = 1e30;
+
+// An axis range PLplot accepts for data seen within [lo, hi] (lo > hi: no data): finite, ordered,
+// and wide enough to be told apart at double precision, padded by `pad` of its span on each side.
+// A constant series gets a margin relative to its size: +-0.5 around 9e18 is still one number, and
+// PLplot, given plwind(x, x), prints "Invalid window limits" and never returns.
+void axis_range(double& lo, double& hi, double pad) {
+    if (!(lo <= hi)) lo = 0, hi = 1;
+    lo = std::clamp(lo, -kAxisLimit, kAxisLimit), hi = std::clamp(hi, -kAxisLimit, kAxisLimit);
+    const double size = std::max(std::fabs(lo), std::fabs(hi));
+    if (hi - lo < 1e-12 || hi - lo <= 1e-9 * size) {
+        const double half = std::max(0.5, 1e-6 * size);
+        lo -= half, hi += half;
+    }
+    const double margin = pad * (hi - lo);
+    lo -= margin, hi += margin;
+}
+
+bool plottable(double x, double y) { return std::isfinite(x) && std::isfinite(y) && std::fabs(x) <= kAxisLimit && std::fabs(y) <= kAxisLimit; }
+
+// The series' points PLplot can draw: non-finite or out-of-range points are left out (and counted,
+// so the figure says so).
+std::vector<Series> plottable_series(const std::vector<Series>& series, int64_t& left_out) {
+    std::vector<Series> out;
+    left_out = 0;
+    for (const Series& s : series) {
+        Series& kept = out.emplace_back(Series{s.label, {}, {}, s.colour});
+        for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i)
+            if (plottable(s.x[i], s.y[i])) kept.x.push_back(s.x[i]), kept.y.push_back(s.y[i]);
+            else ++left_out;
+    }
+    return out;
+}
+
+// Axis ranges covering every series (of plottable points), x unpadded and y with a margin.
 void ranges(const std::vector<Series>& series, double& x0, double& x1, double& y0, double& y1) {
-    x0 = y0 = 1e300;
-    x1 = y1 = -1e300;
+    x0 = y0 = HUGE_VAL;
+    x1 = y1 = -HUGE_VAL;
     for (const auto& s : series)
         for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
             x0 = std::min(x0, s.x[i]), x1 = std::max(x1, s.x[i]);
             y0 = std::min(y0, s.y[i]), y1 = std::max(y1, s.y[i]);
         }
-    if (x0 > x1) x0 = 0, x1 = 1, y0 = 0, y1 = 1;
-    if (x1 - x0 < 1e-12) x0 -= 0.5, x1 += 0.5;
-    if (y1 - y0 < 1e-12) y0 -= 0.5, y1 += 0.5;
-    const double pad = 0.06 * (y1 - y0);
-    y0 -= pad, y1 += pad;
+    axis_range(x0, x1, 0.0);
+    axis_range(y0, y1, 0.06);
+}
+
+// The title, with a note when points were left out.
+std::string titled(const std::string& title, int64_t left_out) {
+    return left_out ? cat(title, " (", left_out, " non-finite or out-of-range points left out)") : title;
 }
 
 // Grid lines, a framed box with ticks and numbers, axis labels and the title, on the current window.
@@ -101,6 +140,7 @@ Figure figure_heatmap(const std::string& dir, const std::string& file, const std
                       const std::string& title, double lo, double hi) {
     std::lock_guard<std::mutex> lock(plplot_mutex);
     const int rows = static_cast<int>(values.size()), cols = rows ? static_cast<int>(values[0].size()) : 0;
+    axis_range(lo, hi, 0.0);  // a colour scale PLplot's colour bar accepts
     const Figure fig{file, std::clamp(160 + 22 * cols, 480, 1400), std::clamp(190 + 28 * rows, 300, 900)};
     const std::string path = (std::filesystem::path(dir) / file).string();
     begin(path, fig.width, fig.height);
@@ -112,7 +152,8 @@ Figure figure_heatmap(const std::string& dir, const std::string& file, const std
     // One filled cell per value (first row on top), coloured on the map from lo to hi.
     for (int rr = 0; rr < rows; ++rr)
         for (int c = 0; c < cols; ++c) {
-            plcol1((std::clamp(values[rr][c], lo, hi) - lo) / (hi - lo));
+            const double v = std::isfinite(values[rr][c]) ? std::clamp(values[rr][c], lo, hi) : lo;
+            plcol1((v - lo) / (hi - lo));
             const double y0 = rows - 1 - rr;
             PLFLT x[4] = {double(c), double(c), c + 1.0, c + 1.0}, y[4] = {y0, y0 + 1, y0 + 1, y0};
             plfill(4, x, y);
@@ -141,9 +182,11 @@ Figure figure_heatmap(const std::string& dir, const std::string& file, const std
     return fig;
 }
 
-Figure figure_lines(const std::string& dir, const std::string& file, const std::vector<Series>& series,
+Figure figure_lines(const std::string& dir, const std::string& file, const std::vector<Series>& given,
                     const std::string& x_label, const std::string& y_label, const std::string& title) {
     std::lock_guard<std::mutex> lock(plplot_mutex);
+    int64_t left_out = 0;
+    const std::vector<Series> series = plottable_series(given, left_out);
     const Figure fig{file, 760, 380};
     const std::string path = (std::filesystem::path(dir) / file).string();
     begin(path, fig.width, fig.height);
@@ -152,7 +195,7 @@ Figure figure_lines(const std::string& dir, const std::string& file, const std::
     ranges(series, x0, x1, y0, y1);
     plvpor(0.1, 0.72, 0.14, 0.88);
     plwind(x0, x1, y0, y1);
-    framed_axes(x_label, y_label, title);
+    framed_axes(x_label, y_label, titled(title, left_out));
     std::vector<PLINT> opts, colours, styles;
     std::vector<PLFLT> widths;
     std::vector<const char*> texts;
@@ -181,20 +224,24 @@ Figure figure_lines(const std::string& dir, const std::string& file, const std::
     return fig;
 }
 
-Figure figure_points(const std::string& dir, const std::string& file, const std::vector<Series>& points,
+Figure figure_points(const std::string& dir, const std::string& file, const std::vector<Series>& given,
                      const std::string& x_label, const std::string& y_label, const std::string& title) {
     std::lock_guard<std::mutex> lock(plplot_mutex);
+    int64_t left_out = 0;
+    const std::vector<Series> points = plottable_series(given, left_out);
     const Figure fig{file, 640, 400};
     const std::string path = (std::filesystem::path(dir) / file).string();
     begin(path, fig.width, fig.height);
     set_palette();
     double x0, x1, y0, y1;
     ranges(points, x0, x1, y0, y1);
-    const double xpad = 0.12 * (x1 - x0);
+    // x padded for the labels; y from 0 (success rates are fractions) to at least 1, with room above.
+    double xlo = x0, xhi = x1, ylo = std::min(y0, 0.0), yhi = std::max(y1, 1.0) * 1.08;
+    axis_range(xlo, xhi, 0.12);
+    axis_range(ylo, yhi, 0.0);
     plvpor(0.12, 0.95, 0.14, 0.88);
-    const double ylo = std::min(y0, 0.0), yhi = std::max(y1, 1.0) * 1.08;
-    plwind(x0 - xpad, x1 + xpad, ylo, yhi);
-    framed_axes(x_label, y_label, title);
+    plwind(xlo, xhi, ylo, yhi);
+    framed_axes(x_label, y_label, titled(title, left_out));
     for (size_t i = 0; i < points.size(); ++i) {
         if (points[i].x.empty() || points[i].y.empty()) continue;
         plcol0(4 + (points[i].colour >= 0 ? points[i].colour : static_cast<int>(i)) % 8);
@@ -204,7 +251,7 @@ Figure figure_points(const std::string& dir, const std::string& file, const std:
         plcol0(1);
         const double dy = (i % 2 ? -0.06 : 0.035) * (yhi - ylo);
         const bool right_half = points[i].x[0] > 0.5 * (x0 + x1);  // labels grow away from the nearer edge
-        const double dx = (right_half ? -0.01 : 0.01) * (x1 - x0 + 2 * xpad);
+        const double dx = (right_half ? -0.01 : 0.01) * (xhi - xlo);
         plptex(points[i].x[0] + dx, points[i].y[0] + dy, 1, 0, right_half ? 1.0 : 0.0, points[i].label.c_str());
     }
     end(path);

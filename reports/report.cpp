@@ -124,7 +124,7 @@ data steering_table_data(const SteeringTable& t) {
 kainjow::mustache::list steering_data(const std::vector<EvalFile>& evals, const std::string& dir) {
     kainjow::mustache::list steering;
     for (size_t i = 0; i < evals.size(); ++i) {
-        const SteeringSection sec = steering_section(evals[i].first, evals[i].second, dir, cat("steer", i + 1));
+        const SteeringSection sec = steering_section(evals[i], dir, cat("steer", i + 1));
         data d;
         d.set("concept", sec.concept_name);
         d.set("source", sec.source);

@@ -7,12 +7,10 @@
 #pragma once
 
 #include <string>
-#include <utility>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "interp/neuron-set.h"
+#include "steer/eval-read.h"
 
 namespace interp {
 
@@ -23,8 +21,8 @@ struct ReportParams {
 // Writes OUT_DIR/index.html and its figures, atomically (a folder built beside OUT_DIR and renamed
 // into place; an existing report there is replaced, any other non-empty folder refused), from
 // candidates or a neuron set read from `path` (interp/neuron-set.h); `evals` are evaluation
-// results (interp.eval/1, reports/steering.h) with their paths, for the steering section.
-using EvalFile = std::pair<nlohmann::json, std::string>;
+// results (interp.eval/1, read by steer/eval-read.h), for the steering section.
+using steer::EvalFile;
 void report_write(const std::string& out_dir, const Candidates& candidates, const std::string& path,
                   const std::vector<EvalFile>& evals = {}, const ReportParams& params = {});
 void report_write(const std::string& out_dir, const NeuronSet& set, const std::string& path,

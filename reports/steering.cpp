@@ -14,22 +14,7 @@ namespace interp {
 
 namespace {
 
-struct Episode {
-    std::string suite, method;
-    bool success = false;
-    std::vector<double> height, speed, alpha;
-};
-
-std::vector<double> numbers(const nlohmann::json& trace, const char* key, const std::string& where) {
-    if (!trace.contains(key)) return {};
-    if (!trace[key].is_array()) fail(where, ": trace '", key, "' must be a list of numbers");
-    std::vector<double> v;
-    for (const auto& x : trace[key]) {
-        if (!x.is_number()) fail(where, ": trace '", key, "' must be a list of numbers");
-        v.push_back(x.get<double>());
-    }
-    return v;
-}
+using steer::EvalEpisode;
 
 // The mean over episodes of a trace, step by step, as far as every episode reaches.
 std::vector<double> mean_trace(const std::vector<const std::vector<double>*>& traces) {
@@ -47,35 +32,11 @@ struct Measure {
     bool height = false;
     double dt = 0.05, threshold = 0.0;
 
-    const std::vector<double>& quantity(const Episode& e) const { return height ? e.height : e.speed; }
+    const std::vector<double>& quantity(const EvalEpisode& e) const { return height ? e.height_m : e.speed_cm_s; }
 };
 
-Episode read_episode(const nlohmann::json& e, const std::string& where, bool height) {
-    if (!e.is_object() || !e.contains("method") || !e.contains("suite") || !e.contains("success") || !e.contains("trace"))
-        fail(where, ": needs 'suite', 'method', 'success' and 'trace'");
-    Episode ep;
-    ep.suite = json_get_string(e, "suite", where);
-    ep.method = json_get_string(e, "method", where);
-    ep.success = json_get_bool(e, "success", where);
-    ep.height = numbers(e["trace"], "height_m", where);
-    ep.speed = numbers(e["trace"], "speed_cm_s", where);
-    ep.alpha = numbers(e["trace"], "alpha", where);
-    if ((height ? ep.height : ep.speed).empty())
-        fail(where, ": trace '", height ? "height_m" : "speed_cm_s", "' is missing or empty");
-    return ep;
-}
-
-std::vector<Episode> read_episodes(const nlohmann::json& eval, const std::string& path, bool height) {
-    if (!eval.contains("episodes") || !eval["episodes"].is_array() || eval["episodes"].empty())
-        fail(path, ": 'episodes' must be a non-empty list");
-    std::vector<Episode> episodes;
-    for (size_t i = 0; i < eval["episodes"].size(); ++i)
-        episodes.push_back(read_episode(eval["episodes"][i], cat(path, ": episodes[", i, "]"), height));
-    return episodes;
-}
-
 // The distinct values of a field, in order of first appearance.
-std::vector<std::string> in_order_of_appearance(const std::vector<Episode>& episodes, std::string Episode::*field) {
+std::vector<std::string> in_order_of_appearance(const std::vector<EvalEpisode>& episodes, std::string EvalEpisode::*field) {
     std::vector<std::string> seen;
     for (const auto& e : episodes)
         if (std::find(seen.begin(), seen.end(), e.*field) == seen.end()) seen.push_back(e.*field);
@@ -84,12 +45,12 @@ std::vector<std::string> in_order_of_appearance(const std::vector<Episode>& epis
 
 // One method's row of a suite's table (mean ± std over its episodes, steer/metrics.h); empty when
 // it has none there.
-std::vector<std::string> method_row(const std::vector<Episode>& episodes, const std::string& suite,
+std::vector<std::string> method_row(const std::vector<EvalEpisode>& episodes, const std::string& suite,
                                     const std::string& method, const Measure& m) {
     std::vector<steer::EpisodeMetrics> metrics;
     for (const auto& e : episodes)
         if (e.suite == suite && e.method == method)
-            metrics.push_back(steer::episode_metrics(e.height, e.speed, e.success, m.dt, m.threshold));
+            metrics.push_back(steer::episode_metrics(e.height_m, e.speed_cm_s, e.success, m.dt, m.threshold));
     if (metrics.empty()) return {};
     const steer::MetricsSummary s = steer::summarize(metrics);
     std::vector<double> success;
@@ -100,7 +61,7 @@ std::vector<std::string> method_row(const std::vector<Episode>& episodes, const 
     return {method, steer::format_mean_std(s.speed_mean, 1), steer::format_mean_std(s.sat, 1), steer::format_mean_std(sr, 0)};
 }
 
-SteeringTable suite_table(const std::vector<Episode>& episodes, const std::string& suite,
+SteeringTable suite_table(const std::vector<EvalEpisode>& episodes, const std::string& suite,
                           const std::vector<std::string>& methods, const Measure& m) {
     SteeringTable t;
     t.suite = suite;
@@ -116,7 +77,7 @@ struct FigureSeries {
     std::vector<Series> quantity, alpha, tradeoff;  // mean trace, mean alpha, success against level
 };
 
-FigureSeries figure_series(const std::vector<Episode>& episodes, const std::vector<std::string>& methods,
+FigureSeries figure_series(const std::vector<EvalEpisode>& episodes, const std::vector<std::string>& methods,
                            const Measure& measure) {
     FigureSeries out;
     for (size_t m = 0; m < methods.size(); ++m) {
@@ -159,27 +120,15 @@ void add_figures(SteeringSection& out, const FigureSeries& f, bool height, const
 
 }  // namespace
 
-SteeringSection steering_section(const nlohmann::json& eval, const std::string& path, const std::string& dir,
-                                 const std::string& tag) {
-    // A field of another type reads as absent here, so the checks below name it.
-    auto text = [&](const char* key) {
-        return eval.is_object() && eval.contains(key) && eval[key].is_string() ? eval[key].get<std::string>() : "";
-    };
-    if (text("schema") != "interp.eval/1")
-        fail(path, ": not evaluation results (schema '", text("schema"), "', expected interp.eval/1)");
+SteeringSection steering_section(const steer::EvalFile& eval, const std::string& dir, const std::string& tag) {
     SteeringSection out;
-    out.source = path;
-    out.concept_name = text("concept");
-    if (out.concept_name != "height" && out.concept_name != "speed")
-        fail(path, ": 'concept' must be \"height\" or \"speed\"");
-    const double dt = eval.contains("dt_s") ? json_get_number(eval, "dt_s", path) : 0.05,
-                 threshold = eval.contains("height_threshold_m") ? json_get_number(eval, "height_threshold_m", path) : 0.0;
-    const Measure measure{out.concept_name == "height", dt, threshold};
-    const std::vector<Episode> episodes = read_episodes(eval, path, measure.height);
-    const std::vector<std::string> methods = in_order_of_appearance(episodes, &Episode::method);
-    for (const auto& suite : in_order_of_appearance(episodes, &Episode::suite))
-        out.tables.push_back(suite_table(episodes, suite, methods, measure));
-    add_figures(out, figure_series(episodes, methods, measure), measure.height, dir, tag);
+    out.source = eval.path;
+    out.concept_name = eval.concept_name;
+    const Measure measure{out.concept_name == "height", eval.dt_s, eval.height_threshold_m};
+    const std::vector<std::string> methods = in_order_of_appearance(eval.episodes, &EvalEpisode::method);
+    for (const auto& suite : in_order_of_appearance(eval.episodes, &EvalEpisode::suite))
+        out.tables.push_back(suite_table(eval.episodes, suite, methods, measure));
+    add_figures(out, figure_series(eval.episodes, methods, measure), measure.height, dir, tag);
     return out;
 }
 

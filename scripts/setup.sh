@@ -16,7 +16,7 @@ packages=(
   doctest-dev python3-numpy
   # simulation and rendering
   libmujoco-dev libqhull-dev libosmesa6-dev libgl-dev libglfw3-dev libimgui-dev libstb-dev
-  fonts-dejavu-core xvfb xauth
+  fonts-dejavu-core xvfb xauth xdotool
   # reports: figures, HTML templates, and a browser to look at them
   libplplot-dev plplot-driver-cairo libkainjow-mustache-dev chromium
 )

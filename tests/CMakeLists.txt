@@ -15,6 +15,7 @@ add_executable(interp_tests
   core/safetensors_test.cpp
   core/atomic-file_test.cpp
   core/progress_test.cpp
+  core/threads_test.cpp
   model/config_test.cpp
   model/tokenizer_test.cpp
   model/checkpoint_test.cpp
@@ -40,6 +41,7 @@ add_executable(interp_tests
   cli/inspect_test.cpp
   cli/synth_test.cpp
   cli/sim_test.cpp
+  cli/workers_test.cpp
   cli/sim-policy_test.cpp
   cli/args_test.cpp
   sim/suite_test.cpp
@@ -51,6 +53,7 @@ add_executable(interp_tests
   sim/mujoco-messages_test.cpp
   ui/state_test.cpp
   ui/script_test.cpp
+  ui/input-queue_test.cpp
   ui/workbench_test.cpp
   policy/gradcheck.cpp
   policy/ops_test.cpp
@@ -108,6 +111,8 @@ add_fuzz_run(neuron-files 6)
 add_fuzz_run(suite 6)
 add_fuzz_run(concept 6)
 add_fuzz_run(eval 6)
+add_fuzz_run(report 6)
+add_fuzz_run(rl 6)
 add_fuzz_run(ui-script 6)
 add_fuzz_run(neuron-index 6)
 add_fuzz_run(policy-config 6)

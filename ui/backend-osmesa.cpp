@@ -45,6 +45,7 @@ public:
         io.DisplaySize = ImVec2(static_cast<float>(width_), static_cast<float>(height_));
         io.DisplayFramebufferScale = ImVec2(1, 1);
         io.DeltaTime = 1.0f / 60;  // frames are events, not wall time: runs are reproducible
+        input_apply(input_.next_frame(), io);  // what the script player or a test queued, as in the window
         ImGui_ImplOpenGL2_NewFrame();
         return true;
     }

@@ -57,6 +57,20 @@ bool key_parse(const std::string& name, int& code, bool& ctrl, bool& shift) {
     return false;
 }
 
+void input_queue(InputQueue& queue, const InputFrame& in) {
+    if (in.mouse_set) queue.mouse_pos(in.mouse_x, in.mouse_y);
+    queue.mouse_button(0, in.mouse_down);
+    if (in.key) {
+        if (in.ctrl) queue.key(key::left_control, true);
+        if (in.shift) queue.key(key::left_shift, true);
+        queue.key(in.key, true);
+        queue.key(in.key, false);
+        if (in.shift) queue.key(key::left_shift, false);
+        if (in.ctrl) queue.key(key::left_control, false);
+    }
+    if (!in.text.empty()) queue.text(in.text);
+}
+
 ScriptPlayer ScriptPlayer::load(const std::string& path) {
     const nlohmann::json j = json_read_file(path);
     if (!j.is_array())

@@ -7,21 +7,25 @@
 //                             text fields ("Reason", "Filter", "Token", "Concept tokens"), tabs
 //   {"select": "L9:117"}      select a candidate and scroll the list to it (1 frame)
 //   {"type": "too many colours"}  type text into the focused field (2 frames)
-//   {"key": "Enter"}          press and release a key (2 frames): a letter or digit, Enter, Escape,
+//   {"key": "Enter"}          press and release a key (2 frames: both are queued in the first, and the
+//                             input queue holds the release back to the second): a letter or digit, Enter, Escape,
 //                             Tab, Backspace, Delete, Space, Up, Down, Left, Right, PageUp, PageDown,
 //                             Home, End; with modifiers "Ctrl+E", "Shift+Tab"
 //   {"wait": 2}               let frames pass
 // A click on a label that is not on screen, or a select of a neuron that is not a candidate, is an
 // error naming the script file, the event and the label.
 //
-// The player has no ImGui include: it fills an InputFrame that the caller copies into ImGuiIO,
-// and it reads widget rectangles from a WidgetMap that the panels fill as they draw.
+// The player has no ImGui include: it fills an InputFrame that input_queue records as events into
+// the backend's InputQueue (ui/input-queue.h), the queue the window's own input goes through, and
+// it reads widget rectangles from a WidgetMap that the panels fill as they draw.
 #pragma once
 
 #include <functional>
 #include <string>
 #include <unordered_map>
 #include <vector>
+
+#include "ui/input-queue.h"
 
 namespace interp::ui {
 
@@ -62,6 +66,11 @@ struct InputFrame {
     bool ctrl = false, shift = false;
     std::string text;
 };
+
+// Records a scripted frame's input as the events a person's hands would make: the mouse moving,
+// the left button changing, modifiers down, the key down and up again, modifiers up, the text's
+// characters. The queue spreads them over frames (a press and its release never share one).
+void input_queue(InputQueue& queue, const InputFrame& in);
 
 class ScriptPlayer {
 public:

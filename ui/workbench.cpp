@@ -20,18 +20,6 @@ std::string stem_beside(const std::string& path, const std::string& suffix) {
     return (p.parent_path() / (p.stem().string() + suffix)).string();
 }
 
-// Copies a scripted frame's input into ImGui (after the backend's own input, so it wins).
-void input_apply(const InputFrame& in, int& held_key) {
-    ImGuiIO& io = ImGui::GetIO();
-    if (held_key) io.KeysDown[held_key] = false, held_key = 0;
-    if (in.mouse_set) io.MousePos = ImVec2(in.mouse_x, in.mouse_y);
-    io.MouseDown[0] = in.mouse_down;
-    io.KeyCtrl = in.ctrl;
-    io.KeyShift = in.shift;
-    if (in.key) io.KeysDown[in.key] = true, held_key = in.key;
-    if (!in.text.empty()) io.AddInputCharactersUTF8(in.text.c_str());
-}
-
 }  // namespace
 
 std::string default_session_path(const std::string& candidates) { return stem_beside(candidates, ".session.json"); }
@@ -73,15 +61,19 @@ void workbench_run(const WorkbenchOptions& o) {
     std::unique_ptr<Backend> backend = o.headless ? backend_osmesa(o.width, o.height) : backend_glfw(o.width, o.height, "interp ui");
     Panels panels(state, &ws);
 
-    int held_key = 0, frame = 0, after_script = 0;
+    int frame = 0, after_script = 0;
     for (;;) {
+        panels.widgets().begin_frame();
+        // The script's input joins the queue before begin_frame polls the window and applies it:
+        // behind what earlier frames held back, so scripted keys act in order too.
+        if (!o.script.empty()) {
+            const auto select = [&](const std::string& n) { return panels.select_name(n); };
+            input_queue(backend->input(), script.next_frame(panels.widgets(), select));
+        }
         if (!backend->begin_frame()) {
             panels.request_quit();
             if (!panels.quitting()) backend->cancel_close();
         }
-        panels.widgets().begin_frame();
-        if (!o.script.empty())
-            input_apply(script.next_frame(panels.widgets(), [&](const std::string& n) { return panels.select_name(n); }), held_key);
         ImGui::NewFrame();
         panels.draw();
         ImGui::Render();

@@ -14,12 +14,12 @@
 #include "core/error.h"
 #include "core/json-file.h"
 #include "core/progress.h"
-#include "cli/steer-set.h"
 #include "dist/cluster.h"
 #include "steer/eval-file.h"
 #include "steer/paper-table.h"
 #include "steer/rl.h"
 #include "steer/runner.h"
+#include "steer/selection.h"
 #include "vla/policy.h"
 
 namespace interp::cli {
@@ -38,7 +38,7 @@ steer::RlTrainParams paper_rl_defaults() {
 }
 
 struct Options {
-    std::string policy, suite = "goal", task, seeds = "0-19", out;
+    std::string policy, suite = "goal", suite_file, task, seeds = "0-19", out;
     std::vector<std::string> sets, concepts, controllers;
     steer::PidParams pid;
     steer::RlTrainParams rl = paper_rl_defaults();
@@ -96,10 +96,10 @@ steer::ControllerMaker controller_maker(const ControllerSpec& s, const steer::Pi
 
 // An RL controller file for this channel: trained for its concept, set and policy, and for the
 // suite and task evaluated (a per-task controller steers its own task only).
-steer::RlPolicy rl_for(const ControllerSpec& spec, steer::SteerConcept quantity, const SteerSet& set, const vla::VlaModel& model,
+steer::RlPolicy rl_for(const ControllerSpec& spec, steer::SteerConcept quantity, const steer::SteerSet& set, const vla::VlaModel& model,
                        const std::vector<const sim::Suite*>& suites, const std::string& task) {
     steer::RlPolicy rl = steer::rl_load(spec.path);
-    steer::rl_check_fit(rl, quantity, set.pairs(), model.checkpoint().fingerprint());
+    steer::rl_check_fit(rl, quantity, set.neurons, model.checkpoint().fingerprint());
     for (const sim::Suite* suite : suites) {
         if (suite->name != rl.meta.suite)
             fail(spec.path, ": trained on the ", rl.meta.suite, " suite, not ", suite->name, "; train one with interp train-rl --suite ",
@@ -149,16 +149,15 @@ Steering steering(const Options& o, const vla::VlaModel& model, const std::vecto
     s.info.seeds = seeds;
     s.info.timings = o.timings;
     for (size_t i = 0; i < o.sets.size(); ++i) {
-        const SteerSet set = steer_set_read(o.sets[i], model);
+        const steer::SteerSet set = steer::steer_set_read(o.sets[i], model);
         const ControllerSpec& spec = specs.size() == 1 ? specs[0] : specs[i];
         steer::Channel& c = s.channels.emplace_back();
         c.quantity = *steer::concept_from_name(o.concepts[i]);
-        c.layers = set.layers;
         c.neurons = set.neurons;
         std::optional<steer::RlPolicy> rl;
         if (spec.kind == ControllerSpec::rl) rl = rl_for(spec, c.quantity, set, model, suites, o.task);
         c.make_controller = controller_maker(spec, o.pid, rl ? &*rl : nullptr);
-        s.info.sets.push_back({c.quantity, o.sets[i], set.pairs()});
+        s.info.sets.push_back({c.quantity, o.sets[i], set.neurons});
         s.method += (i ? " + " : "") + method_name(spec, rl ? &*rl : nullptr);
     }
     return s;
@@ -182,7 +181,7 @@ void print_table(const std::vector<steer::MethodRun>& runs) {
 }
 
 // A table of the paper's layout from the summaries of the eval files of one concept.
-void print_paper_table(const std::vector<std::pair<std::string, nlohmann::ordered_json>>& files, const std::string& quantity) {
+void print_paper_table(const std::vector<steer::EvalFile>& files, const std::string& quantity) {
     const bool height = quantity == "height";
     std::printf("\n%s steering (%s)\n", height ? "Height" : "Speed", height ? "CTRL-STEER Table 2" : "CTRL-STEER Table 3");
     if (height)
@@ -191,22 +190,19 @@ void print_paper_table(const std::vector<std::pair<std::string, nlohmann::ordere
     else
         std::printf("%s  %s  %s  %s  %s\n", pad("suite", 8).c_str(), pad("method", 18).c_str(), pad("Speed (cm/s)", 15).c_str(),
                     pad("SAT (cm/s)", 15).c_str(), "SR (%)");
-    for (const auto& [path, file] : files) {
-        if (file["concept"] != quantity) continue;
-        for (const auto& row : file["summary"]) {
-            auto cell = [&](const char* key, int digits) {
-                return steer::format_mean_std({row[key].get<double>(), row[std::string(key) + "_std"].get<double>()}, digits);
-            };
-            const std::string suite = row["suite"], method = row["method"];
+    for (const steer::EvalFile& file : files) {
+        if (file.concept_name != quantity) continue;
+        for (const steer::EvalSummaryRow& row : file.summary) {
+            const steer::MetricsSummary& m = row.metrics;
             char sr[16];
-            std::snprintf(sr, sizeof sr, "%6.2f", 100.0 * row["success_rate"].get<double>());
+            std::snprintf(sr, sizeof sr, "%6.2f", 100.0 * m.success_rate);
             if (height)
-                std::printf("%s  %s  %s  %s  %s  %s\n", pad(suite, 8).c_str(), pad(method, 18).c_str(),
-                            pad(cell("height_mean", 3), 15).c_str(), pad(cell("height_p95", 3), 15).c_str(),
-                            pad(cell("aat", 3), 15).c_str(), sr);
+                std::printf("%s  %s  %s  %s  %s  %s\n", pad(row.suite, 8).c_str(), pad(row.method, 18).c_str(),
+                            pad(steer::format_mean_std(m.height_mean, 3), 15).c_str(),
+                            pad(steer::format_mean_std(m.height_p95, 3), 15).c_str(), pad(steer::format_mean_std(m.aat, 3), 15).c_str(), sr);
             else
-                std::printf("%s  %s  %s  %s  %s\n", pad(suite, 8).c_str(), pad(method, 18).c_str(),
-                            pad(cell("speed_mean", 2), 15).c_str(), pad(cell("sat", 2), 15).c_str(), sr);
+                std::printf("%s  %s  %s  %s  %s\n", pad(row.suite, 8).c_str(), pad(row.method, 18).c_str(),
+                            pad(steer::format_mean_std(m.speed_mean, 2), 15).c_str(), pad(steer::format_mean_std(m.sat, 2), 15).c_str(), sr);
         }
     }
 }
@@ -215,6 +211,7 @@ void run_paper_table(const Options& o) {
     if (!std::filesystem::is_directory(o.policy)) usage_fail("--policy", "'", o.policy, "' is not a policy folder");
     if (o.sets.size() != 1) usage_fail("--set", "--paper-table steers one neuron set (the motion set) for both concepts");
     if (o.out.empty()) usage_fail("--out", "--paper-table writes a folder: give --out DIR");
+    if (!o.suite_file.empty()) usage_fail("--suite-file", "--paper-table runs the named suites (--suite NAME or all)");
     if (!o.concepts.empty() || !o.controllers.empty() || !o.task.empty())
         usage_fail("--paper-table", "runs every concept, controller and task itself: leave out --concept, --controller and --task");
     std::vector<uint64_t> seeds;
@@ -227,9 +224,9 @@ void run_paper_table(const Options& o) {
         for (const std::string& name : names) suites.push_back(sim::Suite::named(name));
         model.emplace(o.policy);
         for (const sim::Suite& suite : suites) model->check_suite(suite);
-        const SteerSet set = steer_set_read(o.sets[0], *model);
+        const steer::SteerSet set = steer::steer_set_read(o.sets[0], *model);
         job.set.path = o.sets[0];
-        job.set.neurons = set.pairs();
+        job.set.neurons = set.neurons;
     });
     job.model = &*model;
     for (const sim::Suite& suite : suites) job.suites.push_back(&suite);
@@ -244,7 +241,7 @@ void run_paper_table(const Options& o) {
     print_paper_table(table.files, "height");
     print_paper_table(table.files, "speed");
     std::printf("\n");
-    for (const auto& [path, file] : table.files) std::printf("wrote %s\n", path.c_str());
+    for (const steer::EvalFile& file : table.files) std::printf("wrote %s\n", file.path.c_str());
 }
 
 void run(const Options& o) {
@@ -261,19 +258,22 @@ void run(const Options& o) {
         check_usage(o, specs);
         seeds = parse_seeds(o.seeds);
         const std::vector<std::string> suite_names = o.suite == "all" ? sim::Suite::names() : std::vector<std::string>{o.suite};
-        if (suite_names.size() > 1 && !o.task.empty()) usage_fail("--task", "names a task of one suite: give --suite too");
-        for (const std::string& name : suite_names) suites.push_back(sim::Suite::named(name));
+        if (suite_names.size() > 1 && !o.task.empty() && o.suite_file.empty())
+            usage_fail("--task", "names a task of one suite: give --suite too");
+        if (!o.suite_file.empty()) suites.push_back(sim::Suite::load(o.suite_file));
+        else
+            for (const std::string& name : suite_names) suites.push_back(sim::Suite::named(name));
         model.emplace(o.policy);
         std::vector<const sim::Suite*> checked;
         for (const sim::Suite& suite : suites) model->check_suite(suite), checked.push_back(&suite);
         s = steering(o, *model, specs, seeds, checked);
-        for (const sim::Suite& suite : suites) selected_tasks(o.task, suite);  // a --task no suite has fails here, agreed
+        for (const sim::Suite& suite : suites) steer::selected_tasks(o.task, suite);  // a --task no suite has fails here, agreed
     });
 
     // The episodes are shared out over the ranks; rank 0 gathers them, prints and writes.
     std::vector<steer::MethodRun> runs;
     for (const sim::Suite& suite : suites) {
-        const std::vector<int> tasks = selected_tasks(o.task, suite);
+        const std::vector<int> tasks = steer::selected_tasks(o.task, suite);
         Progress progress(cat("eval ", suite.name, " ", s.method), tasks.size() * seeds.size(), "episodes", 1.0,
                           o.quiet || !dist::is_root());
         steer::MethodRun& r = runs.emplace_back();
@@ -298,7 +298,8 @@ void add_eval_command(CLI::App& app) {
     cmd->add_option("--set", o.sets, "Neuron set to steer (interp.neuron_set/1); repeat with --concept for several concepts");
     cmd->add_option("--concept", o.concepts, "What its set steers: height (c* = 2·h0) or speed (c* = 30 cm/s); one per --set");
     cmd->add_option("--controller", o.controllers, "none, static:C (alpha = C), pid, or rl:PATH (interp train-rl); one, or one per --set [pid]");
-    cmd->add_option("--suite", o.suite, "Suite: spatial, object, goal, long, or all")->capture_default_str();
+    auto* suite = cmd->add_option("--suite", o.suite, "Suite: spatial, object, goal, long, or all")->capture_default_str();
+    cmd->add_option("--suite-file", o.suite_file, "A suite file of your own (interp.suite/1, see src/sim/suite.h)")->excludes(suite);
     cmd->add_option("--task", o.task, "One task, by name or 0-based index (default: every task)");
     cmd->add_option("--seeds", o.seeds, "Episodes from the seeds A-B (inclusive), below 1000")->capture_default_str();
     cmd->add_option("--threads", o.threads, "Episodes run side by side (the results do not depend on it)")

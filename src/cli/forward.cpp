@@ -11,6 +11,7 @@
 #include "core/safetensors.h"
 #include "interp/neuron-hook.h"
 #include "model/engine.h"
+#include "model/ffn-hook.h"
 #include "model/generate.h"
 
 namespace interp::cli {
@@ -70,7 +71,7 @@ void run(const Options& o) {
     if (!o.text.empty()) tokens = text_tokens(ck, o.text);
     Engine engine(ck, o.threads);
     EngineState state = engine.new_state();
-    if (!o.set.empty()) state.hook = ffn_hook_from_set(neuron_set_read(o.set), o.set, ck, *hook_mode_from_name(o.mode), o.alpha, o.record);
+    if (!o.set.empty()) state.hook = ffn_hook_make(neuron_set_ids(neuron_set_read(o.set), o.set, ck), *hook_mode_from_name(o.mode), o.alpha, o.record);
     const std::vector<float> logits = engine.forward(state, tokens);
     if (!o.out.empty()) write_logits(o, ck, tokens, logits, state);
 

@@ -1,4 +1,4 @@
-// The interp executable: one subcommand per pipeline stage (DESIGN.md). Errors reach the user as
+// The interp executable: one subcommand per pipeline stage (docs/DESIGN.md, "Pipeline"). Errors reach the user as
 // a single line on stderr and a non-zero exit status: 1 for bad input, 2 for bad usage. Under
 // mpirun or srun the same binary runs as one of N ranks (src/dist/cluster.h): the subcommands
 // that split their work do so, the others refuse to run as more than one process.

@@ -3,7 +3,6 @@
 
 #include "cli/commands.h"
 #include "core/error.h"
-#include "core/json-file.h"
 #include "interp/match.h"
 #include "reports/report.h"
 
@@ -27,7 +26,7 @@ void add_report_command(CLI::App& app) {
         Checkpoint ck(o.model);
         if (!o.cache.empty()) ProjectionCache(o.cache).check_model(ck);
         std::vector<EvalFile> evals;
-        for (const auto& e : o.evals) evals.emplace_back(json_read_file(e), e);
+        for (const auto& e : o.evals) evals.push_back(steer::eval_read(e));
         if (!o.set.empty()) {
             const NeuronSet set = neuron_set_read(o.set);
             neurons_check_fit(set.model, set.considered, o.set, model_info(ck));

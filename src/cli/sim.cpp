@@ -12,7 +12,6 @@
 
 #include "cli/args.h"
 #include "cli/commands.h"
-#include "cli/steer-set.h"
 #include "cli/table.h"
 #include "core/atomic-file.h"
 #include "core/error.h"
@@ -20,10 +19,11 @@
 #include "core/threads.h"
 #include "dist/cluster.h"
 #include "dist/wire.h"
-#include "interp/neuron-hook.h"
+#include "model/ffn-hook.h"
 #include "sim/expert.h"
 #include "sim/frames.h"
 #include "sim/rollout.h"
+#include "steer/selection.h"
 #include "vla/policy.h"
 
 namespace interp::cli {
@@ -154,8 +154,7 @@ Learned learned_policy(const Options& o, const sim::Suite& suite) {
     learned.model = std::make_unique<vla::VlaModel>(o.policy);
     learned.model->check_suite(suite);
     if (!o.set.empty())
-        learned.hook = ffn_hook_from_set(neuron_set_read(o.set), o.set, learned.model->checkpoint(), *hook_mode_from_name(o.mode),
-                                         o.alpha);
+        learned.hook = ffn_hook_make(steer::steer_set_read(o.set, *learned.model).neurons, *hook_mode_from_name(o.mode), o.alpha);
     return learned;
 }
 
@@ -241,7 +240,7 @@ void run(const Options& o) {
     dist::collective([&] {
         suite = o.suite_file.empty() ? sim::Suite::named(o.suite) : sim::Suite::load(o.suite_file);
         if (o.list) return;
-        tasks = selected_tasks(o.task, suite);
+        tasks = steer::selected_tasks(o.task, suite);
         seeds = selected_seeds(o, suite);
         if (!o.frames.empty() && tasks.size() * seeds.size() != 1) usage_fail("--frames", "records one episode: give --task and --seed");
         learned = learned_policy(o, suite);

@@ -9,18 +9,18 @@
 
 #include "cli/args.h"
 #include "cli/commands.h"
-#include "cli/steer-set.h"
 #include "core/error.h"
 #include "core/progress.h"
 #include "dist/cluster.h"
 #include "steer/rl.h"
+#include "steer/selection.h"
 
 namespace interp::cli {
 
 namespace {
 
 struct Options {
-    std::string policy, set, quantity, suite = "goal", task, out;
+    std::string policy, set, quantity, suite = "goal", suite_file, task, out;
     steer::RlTrainParams params;
     bool no_pid_init = false, quiet = false;
 };
@@ -55,21 +55,21 @@ void run(Options o) {
     sim::Suite suite;
     std::vector<int> tasks;
     std::optional<vla::VlaModel> model;
-    SteerSet set;
+    steer::SteerSet set;
     // Every rank reads the policy and the set at the same paths; a failure on any is said once.
     dist::collective([&] {
         quantity = steer::concept_from_name(o.quantity);
         if (!quantity) fail("--concept: '", o.quantity, "' is not a concept: height or speed");
-        suite = sim::Suite::named(o.suite);
-        tasks = selected_tasks(o.task == "all" || each ? "" : o.task, suite);
+        suite = o.suite_file.empty() ? sim::Suite::named(o.suite) : sim::Suite::load(o.suite_file);
+        tasks = steer::selected_tasks(o.task == "all" || each ? "" : o.task, suite);
         model.emplace(o.policy);
         model->check_suite(suite);
-        set = steer_set_read(o.set, *model);
+        set = steer::steer_set_read(o.set, *model);
     });
 
     steer::RlMeta meta;
     meta.quantity = *quantity;
-    meta.neurons = set.pairs();
+    meta.neurons = set.neurons;
     meta.policy_fingerprint = model->checkpoint().fingerprint();
     meta.suite = suite.name;
     if (each) {
@@ -80,7 +80,7 @@ void run(Options o) {
         }
         Progress progress(cat("train-rl ", suite.name, " ", o.quantity, " (a controller per task)"), jobs.size(), "controllers", 1.0,
                           o.quiet || !dist::is_root());
-        steer::train_rl_jobs(*model, suite, jobs, set.layers, set.neurons, o.params, [&](size_t) { progress.advance(); });
+        steer::train_rl_jobs(*model, suite, jobs, o.params, [&](size_t) { progress.advance(); });
         progress.finish();
         if (dist::is_root())
             for (const steer::RlJob& job : jobs) std::printf("wrote %s and %s\n", job.path.c_str(), steer::rl_curve_path(job.path).c_str());
@@ -89,7 +89,7 @@ void run(Options o) {
     meta.task = o.task == "all" ? "all" : suite.tasks[tasks[0]].name;
     const char* unit = *quantity == steer::SteerConcept::height ? "m" : "cm/s";
     const auto start = std::chrono::steady_clock::now();
-    steer::train_rl_file(*model, suite, tasks, meta, set.layers, set.neurons, o.params, o.out, [&](const steer::RlIteration& it) {
+    steer::train_rl_file(*model, suite, tasks, meta, o.params, o.out, [&](const steer::RlIteration& it) {
         if (!o.quiet)
             print_iteration(it, o.params.iterations, unit,
                             std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
@@ -106,7 +106,8 @@ void add_train_rl_command(CLI::App& app) {
     cmd->add_option("--policy", o.policy, "Policy folder (models/minivla, or one interp train-policy wrote)")->required();
     cmd->add_option("--set", o.set, "Neuron set to steer (interp.neuron_set/1)")->required();
     cmd->add_option("--concept", o.quantity, "What it steers: height (reward h_t, m) or speed (reward s_t, cm/s)")->required();
-    cmd->add_option("--suite", o.suite, "Suite: spatial, object, goal or long")->capture_default_str();
+    auto* suite = cmd->add_option("--suite", o.suite, "Suite: spatial, object, goal or long")->capture_default_str();
+    cmd->add_option("--suite-file", o.suite_file, "A suite file of your own (interp.suite/1, see src/sim/suite.h)")->excludes(suite);
     cmd->add_option("--task", o.task, "The task, by name or 0-based index; all: one task-agnostic controller; each: one "
                                       "controller per task, OUT-TASK.json (under mpirun, tasks on different ranks)")
         ->required();

@@ -1,6 +1,7 @@
 #include "core/json-file.h"
 
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -68,8 +69,14 @@ int64_t json_get_int(const nlohmann::json& obj, const std::string& key, const st
 
 double json_get_number(const nlohmann::json& obj, const std::string& key, const std::string& where) {
     const auto& v = field(obj, key, where);
-    if (!v.is_number()) fail(where, ": '", key, "' must be a number, not ", v.dump());
+    if (!v.is_number() || !std::isfinite(v.get<double>())) fail(where, ": '", key, "' must be a finite number, not ", v.dump());
     return v.get<double>();
+}
+
+double json_get_number(const nlohmann::json& obj, const std::string& key, const std::string& where, double lo, double hi) {
+    const double x = json_get_number(obj, key, where);
+    if (x < lo || x > hi) fail(where, ": '", key, "' must be a finite number in [", lo, ", ", hi, "], not ", field(obj, key, where).dump());
+    return x;
 }
 
 std::string json_get_string(const nlohmann::json& obj, const std::string& key, const std::string& where) {

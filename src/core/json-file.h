@@ -23,10 +23,12 @@ void json_write_file(const std::string& path, const nlohmann::ordered_json& valu
 // The bytes json_write_file writes.
 std::string json_file_text(const nlohmann::ordered_json& value, int indent = 2);
 
-// Field access that reports "path: 'key' is missing" or "path: 'key' must be an integer".
+// Field access that reports "path: 'key' is missing" or "path: 'key' must be an integer". Numbers
+// must be finite (1e999 parses as infinity), and within [lo, hi] where a range is given.
 // `where` names the file (and the object inside it, e.g. "config.json: text_config").
 int64_t json_get_int(const nlohmann::json& obj, const std::string& key, const std::string& where);
 double json_get_number(const nlohmann::json& obj, const std::string& key, const std::string& where);
+double json_get_number(const nlohmann::json& obj, const std::string& key, const std::string& where, double lo, double hi);
 std::string json_get_string(const nlohmann::json& obj, const std::string& key, const std::string& where);
 bool json_get_bool(const nlohmann::json& obj, const std::string& key, const std::string& where);
 

@@ -1,10 +1,17 @@
 // The one way work is spread over cores: parallel_for hands out [begin, end) ranges in fixed-size
 // blocks to `threads` workers. Which thread runs a block varies; what a block computes must not.
+// A block that throws stops the hand-out: the workers finish the blocks they hold, are joined, and
+// the exception of the earliest failing block is rethrown on the calling thread. Blocks are handed
+// out in order, so every block before it has run: that is the block one thread would have failed
+// on, and a failure reads the same on any number of threads (an exception escaping a std::thread
+// would call std::terminate instead).
 #pragma once
 
 #include <algorithm>
 #include <atomic>
 #include <cstdint>
+#include <exception>
+#include <mutex>
 #include <thread>
 #include <vector>
 
@@ -16,6 +23,7 @@ inline int thread_count(int requested) {
 }
 
 // Runs fn(begin, end) over [0, n) in blocks of `block`, on `threads` threads (the caller's among them).
+// Rethrows the exception of the earliest block that threw, after every worker has stopped.
 template <typename Fn>
 void parallel_for(int64_t n, int64_t block, int threads, Fn&& fn) {
     if (n <= 0) return;
@@ -23,13 +31,26 @@ void parallel_for(int64_t n, int64_t block, int threads, Fn&& fn) {
     const int64_t blocks = (n + block - 1) / block;
     const int workers = static_cast<int>(std::min<int64_t>(std::max(1, threads), blocks));
     std::atomic<int64_t> next{0};
+    std::exception_ptr error;
+    int64_t error_block = blocks;
+    std::mutex error_mutex;
     auto work = [&] {
-        for (int64_t b; (b = next.fetch_add(1)) < blocks;) fn(b * block, std::min(n, (b + 1) * block));
+        for (int64_t b; (b = next.fetch_add(1)) < blocks;) {
+            try {
+                fn(b * block, std::min(n, (b + 1) * block));
+            } catch (...) {
+                next = blocks;  // hand out no more blocks
+                std::lock_guard<std::mutex> lock(error_mutex);
+                if (b < error_block) error = std::current_exception(), error_block = b;
+                return;
+            }
+        }
     };
     std::vector<std::thread> pool;
     for (int t = 1; t < workers; ++t) pool.emplace_back(work);
     work();
     for (auto& t : pool) t.join();
+    if (error) std::rethrow_exception(error);
 }
 
 }  // namespace interp

@@ -53,9 +53,17 @@ ActionStats action_stats(const Checkpoint& ck, const std::string& dataset) {
     const auto& a = all[key].value("action", nlohmann::json());
     if (!a.contains("q01") || !a.contains("q99")) fail(where, ": norm_stats['", key, "']['action'] lacks q01/q99");
     ActionStats s;
-    s.q01 = a["q01"].get<std::vector<double>>();
-    s.q99 = a["q99"].get<std::vector<double>>();
-    s.mask = a.contains("mask") ? a["mask"].get<std::vector<bool>>() : std::vector<bool>(s.q01.size(), true);
+    const std::string at = cat(where, ": norm_stats['", key, "']['action']");
+    try {
+        s.q01 = a["q01"].get<std::vector<double>>();
+        s.q99 = a["q99"].get<std::vector<double>>();
+        s.mask = a.contains("mask") ? a["mask"].get<std::vector<bool>>() : std::vector<bool>(s.q01.size(), true);
+    } catch (const nlohmann::json::exception&) {
+        fail(at, ": q01 and q99 must be lists of numbers, mask a list of true/false");
+    }
+    for (size_t i = 0; i < s.q01.size() && i < s.q99.size(); ++i)
+        if (!std::isfinite(s.q01[i]) || !std::isfinite(s.q99[i]) || s.q01[i] > s.q99[i])
+            fail(at, ": q01[", i, "] and q99[", i, "] must be finite numbers with q01 <= q99");
     if (s.q99.size() != s.q01.size() || s.mask.size() != s.q01.size())
         fail(where, ": norm_stats['", key, "']['action']: q01, q99 and mask differ in length");
     return s;

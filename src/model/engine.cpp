@@ -283,8 +283,8 @@ struct Pass {
         const FfnHook& hook = st.hook;
         const int64_t f = c.d_ff;
         for (size_t n = 0; n < hook.neurons.size(); ++n) {
-            if (hook.layers[n] != l) continue;
-            const int64_t i = hook.neurons[n];
+            if (hook.neurons[n].layer != l) continue;
+            const int64_t i = hook.neurons[n].index;
             if (hook.record) st.recorded[n] = gate[(T - 1) * f + i];
             for (int64_t t = 0; t < T; ++t) {
                 float& m = gate[t * f + i];
@@ -350,13 +350,12 @@ void Engine::check_call(const EngineState& st, int64_t T) const {
     if (end > c.max_positions && c.rope_scaling.type != RopeScalingType::dynamic)
         fail("forward: ", end, " positions exceed max_position_embeddings = ", c.max_positions, " of ", ck_.dir());
     const FfnHook& hook = st.hook;
-    if (hook.layers.size() != hook.neurons.size() ||
-        (hook.mode != HookMode::none && hook.alpha.size() != hook.neurons.size()))
-        fail("forward: the hook needs one layer, one neuron and (unless mode none) one alpha per entry");
-    for (size_t i = 0; i < hook.layers.size(); ++i)
-        if (hook.layers[i] < 0 || hook.layers[i] >= c.n_layers || hook.neurons[i] < 0 || hook.neurons[i] >= c.d_ff)
-            fail("forward: hook neuron ", hook.layers[i], ":", hook.neurons[i], " does not exist in ", ck_.dir(), " (",
-                 c.n_layers, " layers of ", c.d_ff, " neurons)");
+    if (hook.mode != HookMode::none && hook.alpha.size() != hook.neurons.size())
+        fail("forward: the hook needs (unless mode none) one alpha per neuron");
+    for (const NeuronId& n : hook.neurons)
+        if (n.layer < 0 || n.layer >= c.n_layers || n.index < 0 || n.index >= c.d_ff)
+            fail("forward: hook neuron ", n.layer, ":", n.index, " does not exist in ", ck_.dir(), " (", c.n_layers, " layers of ",
+                 c.d_ff, " neurons)");
 }
 
 std::vector<float> Engine::forward_embeddings(EngineState& st, std::span<const float> embeddings, bool all_logits) const {

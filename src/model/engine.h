@@ -19,15 +19,17 @@
 #include <vector>
 
 #include "model/checkpoint.h"
+#include "model/neuron-id.h"
 
 namespace interp {
 
 enum class HookMode { none, replace, add, scale };
 
+// Made by ffn_hook_make (model/ffn-hook.h).
 struct FfnHook {
     HookMode mode = HookMode::none;
-    std::vector<int64_t> layers, neurons;  // the set: neuron i is (layers[i], neurons[i])
-    std::vector<float> alpha;              // one per neuron of the set; change freely between calls
+    std::vector<NeuronId> neurons;  // the set, in its order
+    std::vector<float> alpha;       // one per neuron of the set; change freely between calls
     bool record = false;                   // keep the set's pre-intervention activations
 };
 

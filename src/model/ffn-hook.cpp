@@ -23,11 +23,8 @@ FfnHook ffn_hook_make(const std::vector<NeuronId>& neurons, HookMode mode, float
     FfnHook hook;
     hook.mode = mode;
     hook.record = record;
-    for (const NeuronId& n : neurons) {
-        hook.layers.push_back(n.layer);
-        hook.neurons.push_back(n.index);
-        hook.alpha.push_back(alpha);
-    }
+    hook.neurons = neurons;
+    hook.alpha.assign(neurons.size(), alpha);
     return hook;
 }
 

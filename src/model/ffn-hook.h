@@ -1,6 +1,6 @@
 // Making the engine's FFN hook (model/engine.h) for a list of neurons: the one place that turns
-// "these neurons, this mode, this alpha" into an FfnHook, for `interp forward` and the rollouts
-// that steer a neuron set.
+// "these neurons, this mode, this alpha" into an FfnHook, for `interp forward`, `interp sim` and
+// the steering runner. A neuron set's ids come checked from neuron_set_ids (interp/neuron-hook.h).
 #pragma once
 
 #include <optional>

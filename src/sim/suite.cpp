@@ -30,8 +30,9 @@ void read_range(const nlohmann::json& j, const char* key, double out[2], const s
         return;
     }
     const nlohmann::json& r = j[key];
-    if (!r.is_array() || r.size() != 2 || !r[0].is_number() || !r[1].is_number() || r[0].get<double>() > r[1].get<double>())
-        fail(where, ": '", key, "' must be a range [low, high] of numbers");
+    auto finite = [](const nlohmann::json& x) { return x.is_number() && std::isfinite(x.get<double>()); };
+    if (!r.is_array() || r.size() != 2 || !finite(r[0]) || !finite(r[1]) || r[0].get<double>() > r[1].get<double>())
+        fail(where, ": '", key, "' must be a range [low, high] of finite numbers");
     out[0] = r[0].get<double>();
     out[1] = r[1].get<double>();
 }
@@ -93,7 +94,8 @@ Task read_task(const nlohmann::json& j, const nlohmann::json& suite_layout, cons
         for (const auto& [name, value] : j["joints"].items()) {
             const SceneBody& body = scene.body(name, here);
             if (!body.movable() || scene.model()->jnt_type[body.joint] != mjJNT_SLIDE) fail(here, ": joints '", name, "' is not a drawer");
-            if (!value.is_number()) fail(here, ": joints '", name, "' must be a number (m)");
+            if (!value.is_number() || !std::isfinite(value.get<double>()) || std::fabs(value.get<double>()) > 10)
+                fail(here, ": joints '", name, "' must be a finite number in [-10, 10] (m)");
             t.joints.emplace_back(name, value.get<double>());
         }
     }

@@ -1,7 +1,7 @@
 // Steering controllers: at every execution step, what a controller observes (the concept's value
 // and target, the neuron set's pre-intervention activations at the previous forward pass, the
 // step) becomes one steering coefficient alpha per neuron of the set, which the FFN hook writes in
-// place of those neurons' activations for the next forward pass (CTRL-STEER, DESIGN.md step 5).
+// place of those neurons' activations for the next forward pass (CTRL-STEER, docs/DESIGN.md, pipeline stage 5).
 //
 //   none     no intervention: the hook is off
 //   static   alpha = C for every neuron, every step (Haon et al.'s open loop)

@@ -40,7 +40,7 @@ struct MethodRun {
 struct SetInfo {
     SteerConcept quantity = SteerConcept::height;
     std::string path;
-    std::vector<std::pair<int64_t, int64_t>> neurons;  // (layer, index)
+    std::vector<NeuronId> neurons;
 };
 
 struct EvalInfo {

@@ -45,15 +45,12 @@ Json part(const PaperTableJob& job, const sim::Suite& suite, const PaperMethod& 
     Json existing;
     dist::collective([&] {
         if (!dist::is_root() || !fs::exists(path)) return;
-        existing = json_read_file_ordered(path);
+        existing = eval_read(path).document;
         if (!same_run(existing, eval_json(info, {})))
             fail(path, ": made with another policy, neuron set or seeds; remove it or give another --out folder");
     });
     if (dist::broadcast(existing.is_null() ? "run" : "done") == "done") return existing;
-    Channel channel;
-    channel.quantity = quantity;
-    for (const auto& [layer, index] : job.set.neurons) channel.layers.push_back(layer), channel.neurons.push_back(index);
-    channel.make_controller = method.make(suite, quantity);
+    const Channel channel{quantity, job.set.neurons, method.make(suite, quantity)};
     std::vector<int> tasks;
     for (size_t t = 0; t < suite.tasks.size(); ++t) tasks.push_back(static_cast<int>(t));
     Progress progress(cat("paper table ", suite.name, " ", method.per_concept ? cat(concept_name(quantity), " ") : "", method.name),
@@ -112,11 +109,9 @@ std::vector<RlPolicy> rl_controllers(const PaperTableJob& job, const RlTrainPara
         }
     });
     if (!missing.empty()) {
-        std::vector<int64_t> layers, neurons;
-        for (const auto& [layer, index] : job.set.neurons) layers.push_back(layer), neurons.push_back(index);
         Progress progress(cat("train-rl ", suite.name, " ", concept_name(quantity), p.pid_init ? "" : " (no PID init)"), missing.size(),
                           "controllers", 1.0, job.quiet || !dist::is_root());
-        std::vector<RlPolicy> trained = train_rl_jobs(*job.model, suite, missing, layers, neurons, p, [&](size_t) { progress.advance(); });
+        std::vector<RlPolicy> trained = train_rl_jobs(*job.model, suite, missing, p, [&](size_t) { progress.advance(); });
         progress.finish();
         for (size_t g = 0, m = 0; g < groups; ++g)
             if (!controllers[g]) controllers[g] = std::move(trained[m++]);
@@ -166,7 +161,7 @@ PaperTable run_paper_table(const PaperTableJob& job, const std::vector<PaperMeth
             }
             const std::string path = (fs::path(job.out_dir) / cat(concept_name(kConcepts[c]), "-", job.suites[s]->name, ".json")).string();
             eval_write(path, merged);
-            table.files.emplace_back(path, std::move(merged));
+            table.files.push_back(eval_from_json(std::move(merged), path));
         }
     return table;
 }

@@ -21,6 +21,7 @@
 #include <nlohmann/json.hpp>
 
 #include "steer/eval-file.h"
+#include "steer/eval-read.h"
 #include "steer/rl.h"
 #include "steer/runner.h"
 
@@ -52,7 +53,7 @@ struct PaperTableJob {
 // The eval files, concept outermost ("height" then "speed"), suite next, as written (on rank 0;
 // none on the other ranks).
 struct PaperTable {
-    std::vector<std::pair<std::string, nlohmann::ordered_json>> files;  // path, contents
+    std::vector<EvalFile> files;
 };
 
 PaperTable run_paper_table(const PaperTableJob& job, const std::vector<PaperMethod>& methods);

@@ -1,5 +1,5 @@
 // PPO for a continuous action vector (Schulman et al. 2017, with CleanRL's ppo_continuous_action
-// recipe and defaults, shared/REFERENCE.md): the learning core of the RL steering controller. It
+// recipe and defaults, docs/DESIGN.md "Method facts"): the learning core of the RL steering controller. It
 // knows nothing of the simulator: the caller builds observations, applies (clipped) actions,
 // computes rewards and decides when episodes end; this module turns those into a policy.
 //

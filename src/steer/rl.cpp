@@ -136,7 +136,7 @@ RlIteration iteration_record(int iteration, const std::vector<SteeredEpisode>& e
 
 nlohmann::json RlMeta::json() const {
     nlohmann::json set = nlohmann::json::array();
-    for (const auto& [layer, index] : neurons) set.push_back({layer, index});
+    for (const NeuronId& n : neurons) set.push_back({n.layer, n.index});
     return {{"concept", concept_name(quantity)}, {"neurons", set}, {"policy_fingerprint", policy_fingerprint},
             {"suite", suite}, {"task", task}, {"lambda", lambda}, {"pid_init", pid_init}, {"seed", seed},
             {"iterations", iterations}};
@@ -153,12 +153,12 @@ RlMeta RlMeta::from_json(const nlohmann::json& meta, const std::string& path) {
     for (const auto& n : meta["neurons"]) {
         if (!n.is_array() || n.size() != 2 || !n[0].is_number_integer() || !n[1].is_number_integer())
             fail(where, ": 'neurons' must be a list of [layer, index]");
-        m.neurons.emplace_back(n[0].get<int64_t>(), n[1].get<int64_t>());
+        m.neurons.push_back({n[0].get<int64_t>(), n[1].get<int64_t>()});
     }
     m.policy_fingerprint = json_get_string(meta, "policy_fingerprint", where);
     m.suite = json_get_string(meta, "suite", where);
     m.task = json_get_string(meta, "task", where);
-    m.lambda = json_get_number(meta, "lambda", where);
+    m.lambda = json_get_number(meta, "lambda", where, 0, 1e6);
     m.pid_init = json_get_bool(meta, "pid_init", where);
     m.seed = static_cast<uint64_t>(json_get_int(meta, "seed", where));
     m.iterations = static_cast<int>(json_get_int(meta, "iterations", where));
@@ -180,7 +180,7 @@ RlPolicy rl_parse(const std::string& text, const std::string& path) {
     return rl;
 }
 
-void rl_check_fit(const RlPolicy& rl, SteerConcept quantity, const std::vector<std::pair<int64_t, int64_t>>& neurons,
+void rl_check_fit(const RlPolicy& rl, SteerConcept quantity, const std::vector<NeuronId>& neurons,
                   const std::string& policy_fingerprint) {
     if (rl.meta.quantity != quantity)
         fail(rl.path, ": trained to steer ", concept_name(rl.meta.quantity), ", not ", concept_name(quantity));
@@ -198,7 +198,7 @@ ControllerMaker rl_controller_maker(const RlPolicy& rl) {
 }
 
 RlTraining train_rl(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<int>& tasks, SteerConcept quantity,
-                    const std::vector<int64_t>& layers, const std::vector<int64_t>& neurons, const RlTrainParams& params,
+                    const std::vector<NeuronId>& neurons, const RlTrainParams& params,
                     const std::function<void(const RlIteration&)>& on_iteration) {
     if (tasks.empty() || neurons.empty()) fail("train-rl: no task or no neuron to train for");
     const int64_t k = static_cast<int64_t>(neurons.size());
@@ -213,7 +213,7 @@ RlTraining train_rl(const vla::VlaModel& model, const sim::Suite& suite, const s
         for (int j = 0; j < n; ++j) keys.emplace_back(tasks[j % tasks.size()], next_seed++);
         logs.assign(n, {});
         const uint64_t first = keys.front().second;
-        Channel channel{quantity, layers, neurons, [&](int, uint64_t seed) -> std::unique_ptr<Controller> {
+        Channel channel{quantity, neurons, [&](int, uint64_t seed) -> std::unique_ptr<Controller> {
                             RlEpisodeLog* log = &logs[seed - first];
                             std::unique_ptr<Controller> teacher;
                             if (mode == RlMode::imitate) teacher = std::make_unique<PidController>(params.pid);
@@ -297,10 +297,9 @@ namespace {
 // A trained controller's two files as text: the controller (meta completed from params) and its
 // learning curve.
 std::pair<std::string, std::string> trained_files(const vla::VlaModel& model, const sim::Suite& suite, const RlJob& job,
-                                                  const std::vector<int64_t>& layers, const std::vector<int64_t>& neurons,
                                                   const RlTrainParams& params,
                                                   const std::function<void(const RlIteration&)>& on_iteration) {
-    const RlTraining training = train_rl(model, suite, job.tasks, job.meta.quantity, layers, neurons, params, on_iteration);
+    const RlTraining training = train_rl(model, suite, job.tasks, job.meta.quantity, job.meta.neurons, params, on_iteration);
     RlMeta meta = job.meta;
     meta.iterations = params.iterations;
     meta.seed = params.seed;
@@ -317,23 +316,21 @@ void write_trained(const RlJob& job, const std::pair<std::string, std::string>& 
 }  // namespace
 
 RlPolicy train_rl_file(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<int>& tasks, RlMeta meta,
-                       const std::vector<int64_t>& layers, const std::vector<int64_t>& neurons, const RlTrainParams& params,
-                       const std::string& path, const std::function<void(const RlIteration&)>& on_iteration) {
+                       const RlTrainParams& params, const std::string& path, const std::function<void(const RlIteration&)>& on_iteration) {
     const RlJob job{tasks, std::move(meta), path};
-    const auto files = trained_files(model, suite, job, layers, neurons, params, on_iteration);
+    const auto files = trained_files(model, suite, job, params, on_iteration);
     write_trained(job, files);
     return rl_parse(files.first, path);
 }
 
 std::vector<RlPolicy> train_rl_jobs(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<RlJob>& jobs,
-                                    const std::vector<int64_t>& layers, const std::vector<int64_t>& neurons,
                                     const RlTrainParams& params, const std::function<void(size_t)>& on_done) {
     std::vector<std::string> texts(jobs.size());  // rank 0: each controller as written
     dist::gather(
         std::vector<double>(jobs.size(), 1.0),  // every job has the same budget of episodes
         [&](int64_t begin, int64_t end, const dist::Emit& emit) {
             for (int64_t j = begin; j < end; ++j) {
-                const auto [controller, curve] = trained_files(model, suite, jobs[j], layers, neurons, params, {});
+                const auto [controller, curve] = trained_files(model, suite, jobs[j], params, {});
                 dist::Packer out;
                 out.put(controller).put(curve);
                 emit(j, out.take());

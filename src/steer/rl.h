@@ -39,8 +39,8 @@ double action_from_alpha(double alpha);
 // What an RL controller learned for: checked when a file is applied.
 struct RlMeta {
     SteerConcept quantity = SteerConcept::height;
-    std::vector<std::pair<int64_t, int64_t>> neurons;  // the set, (layer, index)
-    std::string policy_fingerprint, suite, task;       // task: a task's name, or "all"
+    std::vector<NeuronId> neurons;                // the set, in its order
+    std::string policy_fingerprint, suite, task;  // task: a task's name, or "all"
     double lambda = 500;
     bool pid_init = true;
     uint64_t seed = 0;
@@ -61,7 +61,7 @@ struct RlPolicy {
 RlPolicy rl_load(const std::string& path);
 // The same from the file's text, read already (on another rank); `path` names it in errors.
 RlPolicy rl_parse(const std::string& text, const std::string& path);
-void rl_check_fit(const RlPolicy& rl, SteerConcept quantity, const std::vector<std::pair<int64_t, int64_t>>& neurons,
+void rl_check_fit(const RlPolicy& rl, SteerConcept quantity, const std::vector<NeuronId>& neurons,
                   const std::string& policy_fingerprint);
 
 // The episodes' controllers of an evaluation: the mean action of `rl`.
@@ -99,10 +99,10 @@ struct RlTraining {
     std::vector<RlIteration> curve;
 };
 
-// Trains a controller for `quantity` on the set (layers/neurons) over `tasks` of `suite` (one task:
+// Trains a controller for `quantity` on the set `neurons` over `tasks` of `suite` (one task:
 // per-task; several: one task-agnostic controller, episodes cycling through the tasks).
 RlTraining train_rl(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<int>& tasks, SteerConcept quantity,
-                    const std::vector<int64_t>& layers, const std::vector<int64_t>& neurons, const RlTrainParams& params,
+                    const std::vector<NeuronId>& neurons, const RlTrainParams& params,
                     const std::function<void(const RlIteration&)>& on_iteration = {});
 
 // The learning curve as JSON: {"schema": "interp.rl_curve/1", "meta", "iterations": [...]}.
@@ -111,12 +111,11 @@ nlohmann::ordered_json rl_curve_json(const std::vector<RlIteration>& curve, cons
 // Where the learning curve of the controller file `path` goes: rl.json -> rl.curve.json.
 std::string rl_curve_path(const std::string& path);
 
-// train_rl, then the controller written to `path` with `meta` (its iterations, seed, lambda and
+// train_rl on meta's neurons, then the controller written to `path` with `meta` (its iterations, seed, lambda and
 // warm start filled in from params) and the learning curve beside it, both atomically; returns the
 // controller as rl_load reads it back.
 RlPolicy train_rl_file(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<int>& tasks, RlMeta meta,
-                       const std::vector<int64_t>& layers, const std::vector<int64_t>& neurons, const RlTrainParams& params,
-                       const std::string& path, const std::function<void(const RlIteration&)>& on_iteration = {});
+                       const RlTrainParams& params, const std::string& path, const std::function<void(const RlIteration&)>& on_iteration = {});
 
 // One controller to train: over `tasks`, described by `meta`, written to `path`.
 struct RlJob {
@@ -125,12 +124,11 @@ struct RlJob {
     std::string path;
 };
 
-// train_rl_file for each job, the jobs shared out over the ranks of an MPI job (src/dist): a job
+// train_rl_file for each job (on its meta's neurons), the jobs shared out over the ranks of an MPI job (src/dist): a job
 // trains on one rank, its episodes over params.threads. Rank 0 writes each controller and its
 // curve as it arrives and calls on_done(job's index); every rank returns every controller, in the
 // order of the jobs. Every rank must call it.
 std::vector<RlPolicy> train_rl_jobs(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<RlJob>& jobs,
-                                    const std::vector<int64_t>& layers, const std::vector<int64_t>& neurons,
                                     const RlTrainParams& params, const std::function<void(size_t)>& on_done = {});
 
 }  // namespace interp::steer

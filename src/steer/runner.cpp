@@ -3,14 +3,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <atomic>
-#include <exception>
-#include <mutex>
 
 #include "core/error.h"
 #include "core/threads.h"
 #include "dist/cluster.h"
 #include "dist/wire.h"
+#include "model/ffn-hook.h"
 #include "sim/rollout.h"
 
 namespace interp::steer {
@@ -44,16 +42,13 @@ double seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::d
 
 // Every channel's neurons in one hook, channel after channel; `offsets` says where each begins.
 FfnHook combined_hook(const std::vector<Channel>& channels, std::vector<size_t>& offsets) {
-    FfnHook hook;
-    hook.record = true;
+    std::vector<NeuronId> neurons;
     for (const Channel& c : channels) {
-        offsets.push_back(hook.neurons.size());
-        hook.layers.insert(hook.layers.end(), c.layers.begin(), c.layers.end());
-        hook.neurons.insert(hook.neurons.end(), c.neurons.begin(), c.neurons.end());
+        offsets.push_back(neurons.size());
+        neurons.insert(neurons.end(), c.neurons.begin(), c.neurons.end());
     }
-    offsets.push_back(hook.neurons.size());
-    hook.alpha.assign(hook.neurons.size(), 0.0f);
-    return hook;
+    offsets.push_back(neurons.size());
+    return ffn_hook_make(neurons, HookMode::none, 0.0f, true);  // the mode is set step by step
 }
 
 }  // namespace
@@ -135,27 +130,15 @@ SteeredEpisode run_steered_episode(const vla::VlaModel& model, const sim::Suite&
 std::vector<SteeredEpisode> run_episodes(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<EpisodeKey>& keys,
                                          const std::vector<Channel>& channels, int threads, const EpisodeDone& on_episode) {
     std::vector<SteeredEpisode> episodes(keys.size());
-    std::exception_ptr error;
-    std::mutex error_mutex;
-    std::atomic<bool> failed{false};
-    parallel_for(static_cast<int64_t>(keys.size()), 1, threads, [&](int64_t begin, int64_t end) {
-        for (int64_t j = begin; j < end && !failed; ++j) {
-            try {
-                const auto [task, seed] = keys[j];
-                sim::Env env(*suite.scene);
-                std::vector<std::unique_ptr<Controller>> owned;
-                std::vector<Controller*> controllers;
-                for (const Channel& c : channels) controllers.push_back(owned.emplace_back(c.make_controller(task, seed)).get());
-                episodes[j] = run_steered_episode(model, suite, task, seed, env, channels, controllers);
-                if (on_episode) on_episode(static_cast<size_t>(j), episodes[j]);
-            } catch (...) {
-                std::lock_guard<std::mutex> lock(error_mutex);
-                if (!error) error = std::current_exception();
-                failed = true;
-            }
-        }
+    parallel_for(static_cast<int64_t>(keys.size()), 1, threads, [&](int64_t j, int64_t) {
+        const auto [task, seed] = keys[j];
+        sim::Env env(*suite.scene);
+        std::vector<std::unique_ptr<Controller>> owned;
+        std::vector<Controller*> controllers;
+        for (const Channel& c : channels) controllers.push_back(owned.emplace_back(c.make_controller(task, seed)).get());
+        episodes[j] = run_steered_episode(model, suite, task, seed, env, channels, controllers);
+        if (on_episode) on_episode(static_cast<size_t>(j), episodes[j]);
     });
-    if (error) std::rethrow_exception(error);
     return episodes;
 }
 

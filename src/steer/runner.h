@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "model/engine.h"
+#include "model/neuron-id.h"
 #include "sim/env.h"
 #include "sim/suite.h"
 #include "steer/controller.h"
@@ -55,7 +56,7 @@ using ControllerMaker = std::function<std::unique_ptr<Controller>(int task, uint
 // One concept steered through one neuron set by one kind of controller.
 struct Channel {
     SteerConcept quantity = SteerConcept::height;
-    std::vector<int64_t> layers, neurons;  // the set: neuron i is (layers[i], neurons[i])
+    std::vector<NeuronId> neurons;  // the set, in its order
     ControllerMaker make_controller;
 };
 
@@ -90,8 +91,9 @@ SteeredEpisode run_steered_episode(const vla::VlaModel& model, const sim::Suite&
 
 // The episodes (task, seed) spread over `threads`, each in an Env and with controllers of its own,
 // returned in the order given: the same for any thread count. `on_episode` (optional) is called
-// with each episode's index in keys as it ends, from the thread that ran it. The first error of
-// any episode is rethrown once every thread has stopped.
+// with each episode's index in keys as it ends, from the thread that ran it. Once every thread has
+// stopped, the error of the earliest failing episode in keys' order is rethrown: the one a single
+// thread would have met (core/threads.h).
 using EpisodeKey = std::pair<int, uint64_t>;
 using EpisodeDone = std::function<void(size_t index, const SteeredEpisode& episode)>;
 std::vector<SteeredEpisode> run_episodes(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<EpisodeKey>& keys,

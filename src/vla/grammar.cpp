@@ -78,6 +78,8 @@ Grammar Grammar::from_json(const nlohmann::json& j, const std::string& where) {
         }
         if (slot.words.size() < 2 || slot.words.size() != slot.values.size())
             fail(at, ": expected at least two words and one value per word");
+        for (double v : slot.values)
+            if (!std::isfinite(v) || std::fabs(v) > 1e3) fail(at, ".values: expected finite numbers in [-1000, 1000]");
         g.slots.push_back(std::move(slot));
     }
     for (const char* name : {"z", "x", "y", "speed", "gripper"})

@@ -70,7 +70,7 @@ public:
     // One control step: the action the model says for this observation (see the top of the file).
     sim::Action act(const sim::Observation& observation);
 
-    // The FFN hook of every forward from now on (ffn_hook_from_set makes one; change alpha
+    // The FFN hook of every forward from now on (ffn_hook_make makes one; change alpha
     // freely between steps). Mode none: no hook.
     FfnHook& hook() { return state_.hook; }
     const EngineState& state() const { return state_; }  // recorded activations, with hook().record

@@ -5,6 +5,7 @@
 #include <doctest/doctest.h>
 
 #include <filesystem>
+#include <limits>
 
 #include <nlohmann/json.hpp>
 
@@ -20,7 +21,8 @@ const std::string kModel = INTERP_TESTS_DIR "/../models/minivla";
 
 }  // namespace
 
-TEST_CASE("cli.eval: a static run writes the summary per suite and task and every episode's traces, and report renders it") {
+TEST_CASE("cli.eval: a static run writes the summary per suite and task and every episode's traces, and report renders it "
+          "(and refuses it damaged)") {
     test::TempDir tmp;
     const std::string set = (tmp / "set.json").string(), out = (tmp / "eval.json").string();
     test::write_neuron_set(set, kModel, {{1, 10}, {2, 300}, {3, 77}});
@@ -49,6 +51,18 @@ TEST_CASE("cli.eval: a static run writes the summary per suite and task and ever
                    quote((tmp / "report").string()));
     REQUIRE_MESSAGE(r.status == 0, r.err);
     CHECK(test::read_file(tmp / "report" / "index.html").find("C=5") != std::string::npos);
+
+    // The same file with one trace value damaged to -2^63 (as fuzzing the demo's eval-pid.json
+    // made it, where PLplot was left spinning on an empty window): one line and exit 1, at once.
+    nlohmann::ordered_json damaged = nlohmann::ordered_json::parse(test::read_file(out));
+    damaged["episodes"][1]["trace"]["height_m"][7] = std::numeric_limits<int64_t>::min();
+    const std::string bad = (tmp / "damaged.json").string();
+    test::write_file(bad, damaged.dump());
+    r = run_interp("report --model " + quote(kModel) + " --set " + quote(set) + " --eval " + quote(bad) + " --out " +
+                   quote((tmp / "report2").string()));
+    CHECK(r.status == 1);
+    CHECK(r.err == "interp: " + bad + ": episodes[1].trace.height_m[7]: expected a finite number in [-100, 100], got -9223372036854775808\n");
+    CHECK_FALSE(std::filesystem::exists(tmp / "report2"));
 }
 
 TEST_CASE("cli.eval: bad input is one line naming the thing, exit 1, and no output file") {

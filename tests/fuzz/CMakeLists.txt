@@ -18,6 +18,13 @@ set_target_properties(mujoco::mujoco PROPERTIES INTERFACE_INCLUDE_DIRECTORIES /u
 find_package(Eigen3 REQUIRED NO_MODULE)
 
 set(root ${CMAKE_CURRENT_SOURCE_DIR}/../..)
+find_path(MUSTACHE_INCLUDE_DIR kainjow/mustache.hpp REQUIRED)
+# The report's page template, built into the code as in the main build.
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/report-template.cpp
+  COMMAND ${CMAKE_COMMAND} -DINPUT=${root}/reports/report.html.mustache
+          -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/report-template.cpp -P ${root}/reports/embed-template.cmake
+  DEPENDS ${root}/reports/report.html.mustache ${root}/reports/embed-template.cmake)
 set(sanitizers -fsanitize=address,undefined -fno-sanitize-recover=all)
 add_library(interp_fuzz_libs STATIC
   ${root}/src/core/error.cpp
@@ -26,6 +33,7 @@ add_library(interp_fuzz_libs STATIC
   ${root}/src/core/safetensors.cpp
   ${root}/src/core/atomic-file.cpp
   ${root}/src/core/json-file.cpp
+  ${root}/src/core/json-fields.cpp
   ${root}/src/core/progress.cpp
   ${root}/src/core/hash.cpp
   ${root}/src/core/gemm-bf16.cpp
@@ -45,22 +53,41 @@ add_library(interp_fuzz_libs STATIC
   ${root}/interp/filter.cpp
   ${root}/ui/state.cpp
   ${root}/ui/script.cpp
+  ${root}/ui/input-queue.cpp
   ${root}/reports/figures.cpp
   ${root}/reports/steering.cpp
+  ${root}/reports/report.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/report-template.cpp
   ${root}/src/steer/metrics.cpp
+  ${root}/src/steer/eval-read.cpp
   ${root}/src/policy/ops.cpp
   ${root}/src/policy/network.cpp
   ${root}/src/policy/network-file.cpp
   ${root}/src/sim/scene.cpp
   ${root}/src/sim/mujoco-messages.cpp
   ${root}/src/sim/env.cpp
-  ${root}/src/sim/suite.cpp)
+  ${root}/src/sim/suite.cpp
+  # RL controller files (steer/rl.h) and what their reader's library reaches: the runner, the
+  # embedded policy, the engine and the rollout.
+  ${root}/src/steer/ppo.cpp
+  ${root}/src/steer/rl.cpp
+  ${root}/src/steer/controller.cpp
+  ${root}/src/steer/runner.cpp
+  ${root}/src/sim/rollout.cpp
+  ${root}/src/sim/expert.cpp
+  ${root}/src/model/engine.cpp
+  ${root}/src/model/ffn-hook.cpp
+  ${root}/src/model/actions.cpp
+  ${root}/src/vla/policy.cpp
+  ${root}/src/vla/observation.cpp
+  ${root}/src/vla/grammar.cpp
+  ${root}/src/vla/prompt.cpp)
 # hnswlib's SSE search prefetches the element named by the slot after a node's last link, which
 # may hold any value (a full list's next int is the first float of the node's vector): pointer
 # arithmetic on it is undefined behaviour, though a prefetch never reads or faults. Without
 # manual vectorization hnswlib has no prefetches, so UBSan and ASan judge the reads that are real.
 set_source_files_properties(${root}/embeddings/neuron-index.cpp PROPERTIES COMPILE_DEFINITIONS NO_MANUAL_VECTORIZATION)
-target_include_directories(interp_fuzz_libs PUBLIC ${root}/src ${root})
+target_include_directories(interp_fuzz_libs PUBLIC ${root}/src ${root} PRIVATE ${MUSTACHE_INCLUDE_DIR})
 target_compile_definitions(interp_fuzz_libs PRIVATE INTERP_SIM_DIR="${root}/src/sim" INTERP_CONCEPTS_DIR="${root}/concepts")
 target_compile_options(interp_fuzz_libs PUBLIC -g -O1 -march=native ${sanitizers} PRIVATE -fsanitize=fuzzer-no-link)
 target_link_libraries(interp_fuzz_libs PUBLIC nlohmann_json::nlohmann_json PkgConfig::SENTENCEPIECE PkgConfig::XXHASH
@@ -84,6 +111,8 @@ add_fuzz_target(neuron-files)
 add_fuzz_target(suite)
 add_fuzz_target(concept)
 add_fuzz_target(eval)
+add_fuzz_target(report)
+add_fuzz_target(rl)
 add_fuzz_target(ui-script)
 add_fuzz_target(neuron-index)
 add_fuzz_target(policy-config)

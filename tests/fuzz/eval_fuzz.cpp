@@ -1,14 +1,14 @@
 // libFuzzer target for evaluation results (interp.eval/1) as `interp report --eval` reads them:
-// the file is parsed and given to steering_section (reports/steering.h), which checks it and draws
-// its figures. Any input must give a section or throw interp::Error; another exception or a crash
-// is a bug.
+// the file is read by steer::eval_read (steer/eval-read.h) and given to steering_section
+// (reports/steering.h), which draws its figures. Any input must give a section or throw
+// interp::Error, within run.sh's time limit; another exception, a crash or a hang is a bug.
 #include <cstddef>
 #include <cstdint>
 
 #include "core/error.h"
-#include "core/json-file.h"
 #include "fuzz-files.h"
 #include "reports/steering.h"
+#include "steer/eval-read.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     static const std::filesystem::path figures = [] {
@@ -20,7 +20,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     fuzz::write_file(path, data, size);
     try {
         const interp::SteeringSection s =
-            interp::steering_section(interp::json_read_file(path.string()), path.string(), figures.string(), "steering-0");
+            interp::steering_section(interp::steer::eval_read(path.string()), figures.string(), "steering-0");
         if (s.tables.empty() || s.figures.size() != s.captions.size()) __builtin_trap();
     } catch (const interp::Error&) {
     }

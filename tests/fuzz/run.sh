@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Builds the fuzz targets (CMakeLists.txt beside this script) with clang into BUILD_DIR and runs
 # each named TARGET (default: all of them) for SECONDS (default 30) from its seed corpus
-# seeds/TARGET/, with TARGET.dict when there is one. Exit status 1 if the fuzzer finds a crash, an
+# seeds/TARGET/, with TARGET.dict when there is one. Every input runs under a 10 s limit: one that
+# takes longer is a hang, and fails the run as a crash does. Exit status 1 if the fuzzer finds a crash, an
 # exception other than interp::Error, a leak, undefined behaviour or a hang (the reproducer is left
 # in BUILD_DIR/crash-* or timeout-*); 77 (CTest's "skipped") when clang++ is not installed.
 #   usage: tests/fuzz/run.sh [--no-build] BUILD_DIR [SECONDS [TARGET...]]
@@ -34,9 +35,12 @@ for target in "${targets[@]}"; do
   mkdir -p "corpus/$target"
   dict=()
   [ -f "$here/$target.dict" ] && dict=(-dict="$here/$target.dict")
+  # Inputs as long as the longest seed (a real eval file's traces), and at least 8 KiB.
+  max_len=$(find "$here/seeds/$target" -type f -printf '%s\n' | sort -n | tail -1)
+  max_len=$(( ${max_len:-0} > 8192 ? max_len : 8192 ))
   echo "== $target, $seconds s"
   # libFuzzer exits 77 on a crash by default: CTest would read that as skipped.
-  if ! "./${target}_fuzz" -max_total_time="$seconds" -max_len=8192 -timeout=10 -error_exitcode=1 -timeout_exitcode=1 \
+  if ! "./${target}_fuzz" -max_total_time="$seconds" -max_len="$max_len" -timeout=10 -error_exitcode=1 -timeout_exitcode=1 \
       -print_final_stats=1 "${dict[@]}" -artifact_prefix="$build/" "corpus/$target" "$here/seeds/$target" \
       >"$target.log" 2>&1; then
     tail -n 60 "$target.log"

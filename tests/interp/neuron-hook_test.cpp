@@ -7,6 +7,7 @@
 #include "helpers.h"
 #include "interp/match.h"
 #include "model/engine.h"
+#include "model/ffn-hook.h"
 
 using namespace interp;
 
@@ -21,7 +22,7 @@ Neuron neuron(int64_t layer, int64_t index) {
 
 }  // namespace
 
-TEST_CASE("neuron hook: a set that fits becomes a hook on its neurons that the engine applies") {
+TEST_CASE("neuron hook: a set that fits gives its neuron ids, in order, and a hook on them acts in the engine") {
     test::TempDir dir;
     test::synth(dir / "m", test::small_params());  // 2 layers of 64 neurons
     const Checkpoint ck((dir / "m").string());
@@ -30,20 +31,16 @@ TEST_CASE("neuron hook: a set that fits becomes a hook on its neurons that the e
     set.neurons = {neuron(1, 17), neuron(0, 63)};
     set.considered = {neuron(0, 5)};  // considered but not in the set: not hooked
 
-    const FfnHook hook = ffn_hook_from_set(set, "set.json", ck, HookMode::replace, 3.5f, true);
-    CHECK(hook.mode == HookMode::replace);
-    CHECK(hook.layers == std::vector<int64_t>{1, 0});
-    CHECK(hook.neurons == std::vector<int64_t>{17, 63});
-    CHECK(hook.alpha == std::vector<float>{3.5f, 3.5f});
-    CHECK(hook.record);
-    CHECK_FALSE(ffn_hook_from_set(set, "set.json", ck, HookMode::add, 0).record);
+    const std::vector<NeuronId> ids = neuron_set_ids(set, "set.json", ck);
+    CHECK(ids == std::vector<NeuronId>{{1, 17}, {0, 63}});
+    const FfnHook hook = ffn_hook_make(ids, HookMode::replace, 3.5f, true);
 
     // The engine applies it: recorded activations, one per neuron, and different logits.
     Engine engine(ck, 1);
     EngineState plain = engine.new_state(), steered = engine.new_state();
     steered.hook = hook;
-    const std::vector<int64_t> ids = {1, 40, 41};
-    const std::vector<float> a = engine.forward(plain, ids), b = engine.forward(steered, ids);
+    const std::vector<int64_t> prompt = {1, 40, 41};
+    const std::vector<float> a = engine.forward(plain, prompt), b = engine.forward(steered, prompt);
     CHECK(steered.recorded.size() == 2);
     CHECK(a != b);
 }
@@ -55,13 +52,13 @@ TEST_CASE("neuron hook: a set for another model or with a neuron the model lacks
     NeuronSet set;
     set.model = model_info(ck);
     set.neurons = {neuron(1, 64)};
-    CHECK(test::error_of([&] { ffn_hook_from_set(set, "s.json", ck, HookMode::replace, 1); }) ==
+    CHECK(test::error_of([&] { neuron_set_ids(set, "s.json", ck); }) ==
           "s.json: neuron 1:64 does not exist in " + ck.dir() + " (2 layers of 64 neurons)");
     set.neurons = {neuron(2, 0)};
-    CHECK(test::error_of([&] { ffn_hook_from_set(set, "s.json", ck, HookMode::replace, 1); }) ==
+    CHECK(test::error_of([&] { neuron_set_ids(set, "s.json", ck); }) ==
           "s.json: neuron 2:0 does not exist in " + ck.dir() + " (2 layers of 64 neurons)");
     set.neurons = {neuron(0, 1)};
     set.model.fingerprint = "xxh3:0";
-    CHECK(test::error_of([&] { ffn_hook_from_set(set, "s.json", ck, HookMode::replace, 1); }) ==
+    CHECK(test::error_of([&] { neuron_set_ids(set, "s.json", ck); }) ==
           "s.json: made for another model (fingerprint xxh3:0; " + ck.dir() + " is " + ck.fingerprint() + ")");
 }

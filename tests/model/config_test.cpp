@@ -140,7 +140,7 @@ TEST_CASE("config: a forward-pass value interp does not compute is kept as the r
     CHECK(refusal(R"("rope_scaling":{"factor":4.0})") == "config.json: rope_scaling: no 'rope_type' (or 'type')");
     CHECK(refusal(R"("rope_scaling":"linear")") == "config.json: rope_scaling \"linear\" is not a JSON object");
     CHECK(refusal(R"("rope_scaling":{"type":"linear","factor":"big"})") ==
-          "config.json: rope_scaling: 'factor' must be a number, not \"big\"");
+          "config.json: rope_scaling: 'factor' must be a finite number, not \"big\"");
     CHECK(refusal(R"("rope_scaling":{"rope_type":"llama3","factor":8,"low_freq_factor":4,"high_freq_factor":1,
                      "original_max_position_embeddings":8192})") ==
           "config.json: rope_scaling: 'high_freq_factor' 1 must exceed 'low_freq_factor' 4");

@@ -61,9 +61,18 @@ void write_checkpoint(const test::fs::path& dir, const char* dtype, int shards, 
 
 // The hook the parity cases run with (replace two neurons of layers 0 and 1, recording), and its
 // form for reference_forward.py.
-FfnHook parity_hook() { return {HookMode::replace, {0, 1}, {5, 17}, {2.5f, -1.5f}, true}; }
+FfnHook parity_hook() { return {HookMode::replace, {{0, 5}, {1, 17}}, {2.5f, -1.5f}, true}; }
+// The hook's neurons as reference_forward.py takes them: their layers and indices as two lists.
+json hook_neurons_json(const FfnHook& hook) {
+    json layers = json::array(), indices = json::array();
+    for (const NeuronId& n : hook.neurons) layers.push_back(n.layer), indices.push_back(n.index);
+    return {{"layers", layers}, {"neurons", indices}};
+}
 json hook_reference_json(const FfnHook& hook) {
-    return {{"mode", "replace"}, {"layers", hook.layers}, {"neurons", hook.neurons}, {"alpha", hook.alpha}};
+    json j = hook_neurons_json(hook);
+    j["mode"] = "replace";
+    j["alpha"] = hook.alpha;
+    return j;
 }
 
 }  // namespace
@@ -99,14 +108,14 @@ TEST_CASE("engine: logits match an independent numpy forward pass, prefill and K
             CAPTURE(static_cast<int>(mode));
             FfnHook hook;
             hook.mode = mode;
-            hook.layers = {0, 1};
-            hook.neurons = {5, 17};
+            hook.neurons = {{0, 5}, {1, 17}};
             hook.alpha = {mode == HookMode::scale ? 3.0f : 2.5f, mode == HookMode::scale ? -2.0f : 7.0f};
             hook.record = true;
             const char* names[] = {"none", "replace", "add", "scale"};
             json request = {{"ids", ids},
-                            {"hook", {{"mode", names[static_cast<int>(mode)]}, {"layers", hook.layers},
-                                      {"neurons", hook.neurons}, {"alpha", hook.alpha}}}};
+                            {"hook", hook_neurons_json(hook)}};
+            request["hook"]["mode"] = names[static_cast<int>(mode)];
+            request["hook"]["alpha"] = hook.alpha;
 
             // Prefill of the whole sequence.
             EngineState st = engine.new_state();
@@ -246,7 +255,7 @@ TEST_CASE("engine: replacing a planted up neuron's activation raises the logit o
     // the logit saturate: rising strictly below that, the argmax above it.
     auto up_logit = [&](float alpha, int64_t* argmax) {
         EngineState st = engine.new_state();
-        st.hook = {HookMode::replace, {1}, {17}, {alpha}, false};
+        st.hook = {HookMode::replace, {{1, 17}}, {alpha}, false};
         const auto logits = engine.forward(st, {1, 40, 41, 42}, false);
         REQUIRE(static_cast<int64_t>(logits.size()) == V);
         if (argmax) *argmax = std::max_element(logits.begin(), logits.end()) - logits.begin();
@@ -275,7 +284,7 @@ TEST_CASE("engine: bad input is refused with a clear error") {
     CHECK(test::error_of([&] { engine.embed({3, -1}); }) == "forward: token id -1 outside the vocabulary [0, 512)");
     CHECK(test::error_of([&] { engine.forward_embeddings(st, std::vector<float>(40)); }) ==
           "forward: 40 input embedding values are not whole rows of d_model = 32");
-    st.hook = {HookMode::replace, {2}, {0}, {1.0f}, false};
+    st.hook = {HookMode::replace, {{2, 0}}, {1.0f}, false};
     CHECK(test::error_of([&] { engine.forward(st, {1}); }).find("hook neuron 2:0 does not exist") != std::string::npos);
     st.hook = {};
     st.position = 2047;

@@ -13,11 +13,10 @@ TEST_CASE("ffn hook: mode names, and a hook for a list of neurons with one alpha
     CHECK_FALSE(hook_mode_from_name("Replace").has_value());
     const FfnHook hook = ffn_hook_make({{1, 17}, {0, 3}, {1, 2}}, HookMode::add, 2.5f, true);
     CHECK(hook.mode == HookMode::add);
-    CHECK(hook.layers == std::vector<int64_t>{1, 0, 1});
-    CHECK(hook.neurons == std::vector<int64_t>{17, 3, 2});
+    CHECK(hook.neurons == std::vector<NeuronId>{{1, 17}, {0, 3}, {1, 2}});
     CHECK(hook.alpha == std::vector<float>{2.5f, 2.5f, 2.5f});
     CHECK(hook.record);
-    CHECK(ffn_hook_make({}, HookMode::replace, 1.0f).layers.empty());
+    CHECK(ffn_hook_make({}, HookMode::replace, 1.0f).neurons.empty());
 }
 
 TEST_CASE("ffn hook: the engine replaces, adds to or scales the set's activations and records them before") {

@@ -5,10 +5,21 @@
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
 
+#include "core/error.h"
 #include "helpers.h"
+#include "reports/figures.h"
 
 using namespace interp;
 using nlohmann::json;
+
+namespace {
+
+// An eval document read as `interp report --eval` reads a file.
+steer::EvalFile eval_of(const json& j, const std::string& path) {
+    return steer::eval_from_json(nlohmann::ordered_json::parse(j.dump()), path);
+}
+
+}  // namespace
 
 namespace {
 
@@ -67,7 +78,7 @@ json check_html(const test::fs::path& page) {
 TEST_CASE("report: well-formed HTML, every figure present at its stated size and not blank, tokens escaped") {
     test::TempDir dir;
     const auto out = dir / "report";
-    report_write(out.string(), fixture(), "candidates.json", {{eval_fixture(), "eval.json"}});
+    report_write(out.string(), fixture(), "candidates.json", {eval_of(eval_fixture(), "eval.json")});
     const json page = check_html(out / "index.html");
     CHECK_MESSAGE(page["ok"] == true, page["errors"].dump());
     REQUIRE(page["images"].size() == 5);  // histogram, heat map, height over time, alpha over time, trade-off
@@ -103,7 +114,7 @@ TEST_CASE("report: steering metrics follow CTRL-STEER's definitions") {
     json eval = {{"schema", "interp.eval/1"}, {"concept", "height"}, {"dt_s", 0.1}, {"height_threshold_m", 0.2},
                  {"episodes", {{{"suite", "s"}, {"method", "PID"}, {"success", true}, {"trace", {{"height_m", h}, {"alpha", h}}}}}}};
     test::TempDir dir;
-    report_write((dir / "r").string(), fixture(), "c.json", {{eval, "e.json"}});
+    report_write((dir / "r").string(), fixture(), "c.json", {eval_of(eval, "e.json")});
     const std::string html = test::read_file(dir / "r" / "index.html");
     CHECK(html.find("<td class=\"num\">0.200 ± 0.000</td>") != std::string::npos);  // mean height
     CHECK(html.find("<td class=\"num\">0.300 ± 0.000</td>") != std::string::npos);  // 95th percentile
@@ -113,15 +124,46 @@ TEST_CASE("report: steering metrics follow CTRL-STEER's definitions") {
     json speed = {{"schema", "interp.eval/1"}, {"concept", "speed"}, {"dt_s", 0.05},
                   {"episodes", {{{"suite", "s"}, {"method", "static"}, {"success", false},
                                  {"trace", {{"speed_cm_s", {10.0, 25.0, 35.0, 15.0}}}}}}}};
-    report_write((dir / "r2").string(), fixture(), "c.json", {{speed, "s.json"}});
+    report_write((dir / "r2").string(), fixture(), "c.json", {eval_of(speed, "s.json")});
     const std::string html2 = test::read_file(dir / "r2" / "index.html");
     CHECK(html2.find("<td class=\"num\">21.2 ± 0.0</td>") != std::string::npos);  // mean speed (21.25 rounded)
     CHECK(html2.find("<td class=\"num\">10.0 ± 0.0</td>") != std::string::npos);  // SAT = mean(5, 15)
     json bad = eval;
     bad["episodes"][0].erase("trace");
-    CHECK(test::error_of([&] { report_write((dir / "r3").string(), fixture(), "c.json", {{bad, "bad.json"}}); })
-              .find("bad.json: episodes[0]: needs 'suite', 'method', 'success' and 'trace'") == 0);
+    CHECK(test::error_of([&] { report_write((dir / "r3").string(), fixture(), "c.json", {eval_of(bad, "bad.json")}); }) ==
+          "bad.json: episodes[0].trace: missing");
     CHECK_FALSE(test::fs::exists(dir / "r3"));
+}
+
+TEST_CASE("report: figures draw any series PLplot is given: huge, constant, non-finite and empty") {
+    // A constant series at 9.2e18 once left PLplot on plwind(x, x): "Invalid window limits", and
+    // no return. Every case here must come back with a PNG that is not blank.
+    test::TempDir dir;
+    const double huge = 9.2e18, inf = HUGE_VAL, nan = std::nan("");
+    const std::vector<std::vector<Series>> cases = {
+        {{"huge", {0, 1, 2}, {huge, huge, huge}}},
+        {{"a", {huge}, {0.5}}, {"b", {huge}, {0.5}}},
+        {{"mixed", {0, 1, 2, 3}, {0.1, inf, nan, -huge}}},
+        {{"all bad", {nan, inf}, {nan, -inf}}},
+        {{"empty", {}, {}}},
+        {{"flat", {0, 1}, {0.25, 0.25}}, {"tiny", {0, 1}, {1e-300, 2e-300}}},
+        {{"wide", {-1.7e308, 1.7e308}, {-1.7e308, 1.7e308}}},
+    };
+    for (size_t i = 0; i < cases.size(); ++i) {
+        CAPTURE(i);
+        for (const bool lines : {true, false}) {
+            const std::string file = cat(lines ? "lines-" : "points-", i, ".png");
+            const Figure f = lines ? figure_lines(dir.path().string(), file, cases[i], "x", "y", "t")
+                                   : figure_points(dir.path().string(), file, cases[i], "x", "y", "t");
+            int w = 0, h = 0;
+            CHECK(test::png_pixel_variance((dir / file).string(), w, h) > 0);
+            CHECK(w == f.width);
+        }
+    }
+    const Figure heat = figure_heatmap(dir.path().string(), "heat.png", {{0.5, nan}, {inf, -1}}, {"r0", "r1"}, {"c0", "c1"}, "t", 0.3, 0.3);
+    int w = 0, h = 0;
+    CHECK(test::png_pixel_variance((dir / "heat.png").string(), w, h) > 0);
+    CHECK(w == heat.width);
 }
 
 TEST_CASE("report: the folder appears whole, replaces an older report, and never overwrites other files") {

@@ -22,7 +22,7 @@ steer::RlTrainParams small_params(int threads) {
     return p;
 }
 
-const std::vector<int64_t> kLayers = {0, 1}, kNeurons = {3, 5};
+const std::vector<NeuronId> kNeurons = {{0, 3}, {1, 5}};
 
 }  // namespace
 
@@ -40,7 +40,7 @@ TEST_CASE("steer/rl: training is the same on 1 and 2 threads, and the warm start
     const sim::Suite suite = sim::Suite::named("goal");
     steer::RlTraining runs[2];
     for (int threads : {1, 2})
-        runs[threads - 1] = steer::train_rl(model, suite, {0, 4}, steer::SteerConcept::height, kLayers, kNeurons, small_params(threads));
+        runs[threads - 1] = steer::train_rl(model, suite, {0, 4}, steer::SteerConcept::height, kNeurons, small_params(threads));
     CHECK(runs[0].trainer->policy().parameters() == runs[1].trainer->policy().parameters());
     REQUIRE(runs[0].curve.size() == 3);  // the warm start, then two iterations
     for (size_t i = 0; i < 3; ++i) {
@@ -55,7 +55,7 @@ TEST_CASE("steer/rl: training is the same on 1 and 2 threads, and the warm start
 
     steer::RlTrainParams scratch = small_params(2);
     scratch.pid_init = false;
-    const steer::RlTraining cold = steer::train_rl(model, suite, {0}, steer::SteerConcept::speed, kLayers, kNeurons, scratch);
+    const steer::RlTraining cold = steer::train_rl(model, suite, {0}, steer::SteerConcept::speed, kNeurons, scratch);
     CHECK(cold.curve.size() == 2);  // no warm start
     CHECK(cold.curve[0].iteration == 1);
 }
@@ -66,14 +66,14 @@ TEST_CASE("steer/rl: a controller file names its concept, set, policy and task, 
     const sim::Suite suite = sim::Suite::named("goal");
     steer::RlMeta meta;
     meta.quantity = steer::SteerConcept::speed;
-    meta.neurons = {{0, 3}, {1, 5}};
+    meta.neurons = kNeurons;
     meta.policy_fingerprint = model.checkpoint().fingerprint();
     meta.suite = "goal";
     meta.task = suite.tasks[2].name;
     steer::RlTrainParams p = small_params(2);
     p.iterations = 1;
     const std::string path = (tmp / "rl.json").string();
-    steer::train_rl_file(model, suite, {2}, meta, kLayers, kNeurons, p, path);
+    steer::train_rl_file(model, suite, {2}, meta, p, path);
     CHECK(std::filesystem::exists(tmp / "rl.curve.json"));
     const steer::RlPolicy rl = steer::rl_load(path);
     CHECK(rl.meta.task == suite.tasks[2].name);

@@ -5,6 +5,7 @@
 
 #include <memory>
 
+#include "core/error.h"
 #include "sim/rollout.h"
 #include "steer/eval-file.h"
 #include "steer/runner.h"
@@ -24,8 +25,7 @@ const vla::VlaModel& model() {
 steer::Channel channel(steer::SteerConcept quantity, steer::ControllerMaker make) {
     steer::Channel c;
     c.quantity = quantity;
-    c.layers = {0, 1, 3};
-    c.neurons = {17, 200, 505};
+    c.neurons = {{0, 17}, {1, 200}, {3, 505}};
     c.make_controller = std::move(make);
     return c;
 }
@@ -94,4 +94,36 @@ TEST_CASE("steer/runner: an evaluation file is byte-identical on 1 and 2 threads
     CHECK(j["episodes"].size() == 4);
     CHECK(j["summary"][0]["tasks"].size() == 2);
     CHECK(j["episodes"][0]["trace"]["alpha_neurons"][0].size() == 6);  // both channels' neurons
+}
+
+TEST_CASE("steer/runner: an episode failing on a worker thread is rethrown on the caller, the same on 1, 2 and 4 threads") {
+    // A controller that fails at step 3 of the episodes of seeds 2 and 3 (of 0-5): eval and
+    // train-rl run their episodes through run_episodes, so this is their failure on a worker.
+    class Failing final : public steer::Controller {
+    public:
+        explicit Failing(uint64_t seed) : seed_(seed) {}
+        void reset() override {}
+        bool control(const steer::ControlInput& input, std::span<float>) override {
+            if (seed_ >= 2 && seed_ <= 3 && input.step == 3) interp::fail("controller of seed ", seed_, ": step 3 failed");
+            return false;
+        }
+
+    private:
+        uint64_t seed_;
+    };
+    const sim::Suite suite = sim::Suite::named("goal");
+    const std::vector<steer::Channel> channels = {
+        channel(steer::SteerConcept::height, [](int, uint64_t seed) { return std::make_unique<Failing>(seed); })};
+    std::vector<steer::EpisodeKey> keys;
+    for (uint64_t seed = 0; seed < 6; ++seed) keys.push_back({0, seed});
+    for (int threads : {1, 2, 4}) {
+        CAPTURE(threads);
+        std::string message;
+        try {
+            steer::run_episodes(model(), suite, keys, channels, threads);
+        } catch (const interp::Error& e) {
+            message = e.what();
+        }
+        CHECK(message == "controller of seed 2: step 3 failed");
+    }
 }

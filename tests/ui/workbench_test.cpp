@@ -188,3 +188,21 @@ TEST_CASE("ui window: starts in a GLFW window under Xvfb and its framebuffer is 
     CHECK(width == 1000);
     CHECK(height == 640);
 }
+
+TEST_CASE("ui window: keys pressed and released between two frames act once under Xvfb — keep, export, quit by xdotool") {
+    if (std::system("command -v xvfb-run >/dev/null 2>&1") != 0) return test::skip("xvfb-run is not installed (apt-get install xvfb)");
+    if (std::system("command -v xdotool >/dev/null 2>&1") != 0) return test::skip("xdotool is not installed (apt-get install xdotool)");
+    Workbench w;
+    const auto script = w.dir / "select.json";
+    test::write_file(script, R"([{"select": "L4:10"}, {"wait": 2}])");
+    auto r = test::run("bash " + quote(INTERP_TESTS_DIR "/ui/window-keys.sh") + " " + quote(INTERP_BINARY) + " " +
+                       quote(w.model.string()) + " " + quote(w.cache.string()) + " " + quote(w.candidates.string()) + " " +
+                       quote(w.session.string()) + " " + quote(w.set.string()) + " " + quote(script.string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);  // 4: Ctrl+Q was lost and the window did not quit
+    const json session = interp::json_read_file(w.session.string());
+    CHECK(decided(session["decisions"]) == std::vector<std::tuple<int, int, std::string, std::string>>{{4, 10, "keep", ""}});
+    CHECK(session["unexported_changes"] == false);
+    REQUIRE(test::fs::exists(w.set));
+    const json set = interp::json_read_file(w.set.string());
+    CHECK(decided(set["manual_decisions"]) == std::vector<std::tuple<int, int, std::string, std::string>>{{4, 10, "keep", ""}});
+}

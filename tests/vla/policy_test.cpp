@@ -104,8 +104,7 @@ TEST_CASE("vla policy: the FFN hook acts on every forward of a step and changes 
     FfnHook steer;
     steer.mode = HookMode::replace;
     for (int64_t i = 0; i < 64; ++i) {
-        steer.layers.push_back(1);
-        steer.neurons.push_back(i);
+        steer.neurons.push_back({1, i});
         steer.alpha.push_back(4.0f);
     }
     const std::vector<double> plain = act({}), steered = act(steer);

@@ -1,21 +1,20 @@
-// What `interp eval` and `interp train-rl` both read from the command line: a neuron set checked
-// against the policy it steers, and a suite's task selection.
+// What `interp eval`, `interp sim` and `interp train-rl` select before they steer: a neuron set
+// checked against the policy it steers, as the list of ids the runner, the hook and the eval and
+// RL files take, and a suite's tasks.
 #pragma once
 
-#include <cstdint>
 #include <string>
-#include <utility>
 #include <vector>
 
+#include "model/neuron-id.h"
 #include "sim/suite.h"
 #include "vla/policy.h"
 
-namespace interp::cli {
+namespace interp::steer {
 
 struct SteerSet {
     std::string path;
-    std::vector<int64_t> layers, neurons;               // in the set's order
-    std::vector<std::pair<int64_t, int64_t>> pairs() const;  // (layer, index)
+    std::vector<NeuronId> neurons;  // in the set's order
 };
 
 // Reads a neuron set (interp.neuron_set/1). Throws Error naming `path` when it was made for
@@ -25,4 +24,4 @@ SteerSet steer_set_read(const std::string& path, const vla::VlaModel& model);
 // One task by name or index, or every task of the suite when `task` is empty.
 std::vector<int> selected_tasks(const std::string& task, const sim::Suite& suite);
 
-}  // namespace interp::cli
+}  // namespace interp::steer

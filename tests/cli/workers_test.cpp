@@ -1,0 +1,86 @@
+// Work that runs on worker threads or on other MPI ranks fails as it fails on one thread: the
+// command's one error line and exit status 1, never std::terminate (exit 134) or a second line.
+// Each command here meets a fault only its workers see: the scripted expert's episode in a suite
+// whose drawer lost its handle (sim), a value vector holding NaN (project). eval and train-rl run
+// their episodes through the steering runner, whose failing worker steer/runner_test.cpp covers;
+// every one of them spreads work through parallel_for (core/threads_test.cpp).
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstring>
+#include <functional>
+
+#include <nlohmann/json.hpp>
+
+#include "helpers.h"
+
+using test::quote;
+using test::run_interp;
+
+namespace {
+
+// The goal suite in `dir` with its drawer's handle renamed: the expert fails each drawer task as it
+// starts.
+std::string broken_suite(const test::TempDir& dir) {
+    for (const auto& entry : test::fs::directory_iterator(INTERP_TESTS_DIR "/../src/sim/assets"))
+        test::fs::copy_file(entry.path(), dir / entry.path().filename().string());
+    test::fs::copy_file(INTERP_TESTS_DIR "/../src/sim/suites/goal.json", dir / "goal.json");
+    std::string drawer = test::read_file(dir / "drawer.xml");
+    for (size_t at; (at = drawer.find("drawer_handle")) != std::string::npos;) drawer.replace(at, 13, "drawer_knob");
+    test::write_file(dir / "drawer.xml", drawer);
+    return (dir / "goal.json").string();
+}
+
+// Overwrites element `index` of tensor `name` in a one-file safetensors checkpoint or cache.
+template <typename T>
+void poke(const test::fs::path& file, const std::string& name, int64_t index, T value) {
+    std::string bytes = test::read_file(file);
+    uint64_t header = 0;
+    std::memcpy(&header, bytes.data(), 8);
+    const nlohmann::json h = nlohmann::json::parse(bytes.substr(8, header));
+    const int64_t begin = h.at(name).at("data_offsets")[0].get<int64_t>();
+    std::memcpy(bytes.data() + 8 + header + begin + index * sizeof(T), &value, sizeof(T));
+    test::write_file(file, bytes);
+}
+
+// The command fails with `expected` in its one line and exit 1 on 1 and 2 threads, and under
+// mpirun -n 2 where the build has MPI; `before` runs before each run.
+void fails_the_same_everywhere(const std::string& args, const std::string& expected, const std::function<void()>& before = {}) {
+    for (const char* threads : {" --threads 1", " --threads 2"}) {
+        CAPTURE(threads);
+        if (before) before();
+        const auto r = run_interp(args + threads);
+        CHECK_MESSAGE(r.status == 1, r.out, r.err);  // not 134: std::terminate on a worker thread
+        CHECK_MESSAGE(r.err.find(expected) != std::string::npos, r.err);
+        CHECK(test::interp_lines(r.err) == 1);
+    }
+    if (!test::mpi_available()) return test::skip("this build has no MPI (libopenmpi-dev): the mpirun -n 2 run did not happen");
+    if (before) before();
+    const auto r = test::run_interp_mpi(2, args + " --threads 2");
+    CHECK(r.status == 1);
+    CHECK_MESSAGE(r.err.find(expected) != std::string::npos, r.err);
+    CHECK(test::interp_lines(r.err) == 1);
+}
+
+}  // namespace
+
+TEST_CASE("workers: the expert's episodes failing on a worker thread or rank are one line and exit 1 (sim)") {
+    test::TempDir dir;
+    const std::string suite = broken_suite(dir);
+    fails_the_same_everywhere("sim --suite-file " + quote(suite) + " --task 0 --seeds 0-3",
+                              (dir / "goal.xml").string() + ": drawer 'drawer' has no geom 'drawer_handle'");
+}
+
+TEST_CASE("workers: project refuses a value vector holding NaN in one line, on any thread count and rank count") {
+    test::TempDir dir;
+    const auto model = dir / "model";
+    test::synth(model, test::small_params());
+    // Neuron 1:37, in the third block of 16 of its layer: down_proj [d_model, d_ff], row 5.
+    poke(model / "model.safetensors", "model.layers.1.mlp.down_proj.weight", 5 * 64 + 37, std::nanf(""));
+    // The layers before the fault are kept as parts to resume from (README, project): remove them
+    // so that each run meets the fault afresh.
+    const auto cache = dir / "cache.safetensors";
+    fails_the_same_everywhere("project " + quote(model.string()) + " -q --out " + quote(cache.string()),
+                              "neuron 1:37 projects to non-finite logits", [&] { test::fs::remove_all(cache.string() + ".parts"); });
+    CHECK_FALSE(test::fs::exists(cache));
+}
