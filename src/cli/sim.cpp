@@ -16,7 +16,6 @@
 #include "core/atomic-file.h"
 #include "core/error.h"
 #include "core/progress.h"
-#include "core/threads.h"
 #include "dist/cluster.h"
 #include "dist/wire.h"
 #include "model/ffn-hook.h"
@@ -171,35 +170,30 @@ std::string pack(const sim::EpisodeResult& episode, const std::string& demos) {
     return out.take();
 }
 
-// Every (task, seed) episode, shared out over the ranks (dist::gather) and within a rank over
-// --threads, each in an Env of its own; rank 0 gathers the episodes and their demonstrations in
-// the order of the tasks, then the seeds (other ranks return an empty evaluation).
+// Every (task, seed) episode through the episode farm (dist::gather_units: over the ranks, and
+// within a rank over --threads), each in an Env of its own; rank 0 gathers the episodes and their
+// demonstrations in the order of the tasks, then the seeds (other ranks return an empty evaluation).
 sim::SuiteEvaluation run_episodes(const Options& o, const Learned& learned, const sim::Suite& suite, const std::vector<int>& tasks,
                                   const std::vector<uint64_t>& seeds, sim::Camera* camera, EpisodeOutputs& outputs) {
     const int64_t n_seeds = static_cast<int64_t>(seeds.size()), n = static_cast<int64_t>(tasks.size()) * n_seeds;
     std::vector<sim::EpisodeResult> episodes(n);
     std::vector<std::string> demos(n);
     Progress progress(cat("sim ", suite.name), n, "episodes", 1.0, camera != nullptr || !dist::is_root());
-    dist::gather(
-        std::vector<double>(n, 1.0),  // a suite's episodes share its step limit: shares by count
-        [&](int64_t first, int64_t last, const dist::Emit& emit) {
-            parallel_for(last - first, 1, camera ? 1 : o.threads, [&](int64_t begin, int64_t end) {
-                for (int64_t j = first + begin; j < first + end; ++j) {
-                    sim::Env env(*suite.scene);
-                    std::string recorded;
-                    auto on_step = [&](const sim::Task& task, uint64_t seed, const sim::Observation& observation,
-                                       const sim::Action& action) {
-                        if (camera && observation.step % o.frame_every == 0) outputs.frames.push_back(camera->render(env, o.view));
-                        if (!o.record.empty()) recorded += sim::demonstration_line(suite, task, seed, observation, action);
-                    };
-                    auto on_end = [&](const sim::Task&, uint64_t, const sim::EpisodeResult&) {
-                        if (camera) outputs.frames.push_back(camera->render(env, o.view));
-                    };
-                    sim::SuiteEvaluation one = sim::evaluate_suite(suite, env, {tasks[j / n_seeds]}, {seeds[j % n_seeds]},
-                                                                   policy_maker(o, learned, env), on_step, on_end);
-                    emit(j, pack(one.tasks.front().episodes.front(), recorded));
-                }
-            });
+    dist::gather_units(
+        n, camera ? 1 : o.threads,  // frames are one episode's, in order
+        [&](int64_t j) {
+            sim::Env env(*suite.scene);
+            std::string recorded;
+            auto on_step = [&](const sim::Task& task, uint64_t seed, const sim::Observation& observation, const sim::Action& action) {
+                if (camera && observation.step % o.frame_every == 0) outputs.frames.push_back(camera->render(env, o.view));
+                if (!o.record.empty()) recorded += sim::demonstration_line(suite, task, seed, observation, action);
+            };
+            auto on_end = [&](const sim::Task&, uint64_t, const sim::EpisodeResult&) {
+                if (camera) outputs.frames.push_back(camera->render(env, o.view));
+            };
+            sim::SuiteEvaluation one = sim::evaluate_suite(suite, env, {tasks[j / n_seeds]}, {seeds[j % n_seeds]},
+                                                           policy_maker(o, learned, env), on_step, on_end);
+            return pack(one.tasks.front().episodes.front(), recorded);
         },
         [&](int64_t j, std::string&& bytes) {
             dist::Unpacker in(bytes);
@@ -210,22 +204,14 @@ sim::SuiteEvaluation run_episodes(const Options& o, const Learned& learned, cons
     if (!dist::is_root()) return {};
     for (std::string& d : demos) outputs.demos += d;
 
-    sim::SuiteEvaluation evaluation;
-    std::vector<const sim::EpisodeResult*> every;
+    std::vector<sim::TaskEvaluation> evaluated;
     for (size_t t = 0; t < tasks.size(); ++t) {
-        sim::TaskEvaluation& te = evaluation.tasks.emplace_back();
+        sim::TaskEvaluation& te = evaluated.emplace_back();
         te.task = tasks[t];
         te.episodes.assign(std::make_move_iterator(episodes.begin() + t * n_seeds),
                            std::make_move_iterator(episodes.begin() + (t + 1) * n_seeds));
     }
-    for (sim::TaskEvaluation& te : evaluation.tasks) {
-        std::vector<const sim::EpisodeResult*> mine;
-        for (const sim::EpisodeResult& e : te.episodes) mine.push_back(&e);
-        te.stats = sim::rollout_stats(mine);
-        every.insert(every.end(), mine.begin(), mine.end());
-    }
-    evaluation.stats = sim::rollout_stats(every);
-    return evaluation;
+    return sim::suite_evaluation(std::move(evaluated));
 }
 
 void run(const Options& o) {

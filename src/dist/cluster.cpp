@@ -11,6 +11,7 @@
 #include <CLI/CLI.hpp>
 
 #include "core/error.h"
+#include "core/threads.h"
 
 #ifdef INTERP_HAVE_MPI
 // The C interface only: MPI's C++ bindings are deprecated (and live in another library).
@@ -341,6 +342,16 @@ std::pair<int64_t, int64_t> share(const std::vector<double>& costs, int rank, in
         return i;
     };
     return {cut(rank), cut(rank + 1)};
+}
+
+void gather_units(int64_t n, int threads, const std::function<std::string(int64_t)>& unit,
+                  const std::function<void(int64_t, std::string&&)>& deliver) {
+    gather(
+        std::vector<double>(n, 1.0),
+        [&](int64_t begin, int64_t end, const Emit& emit) {
+            parallel_for(end - begin, 1, threads, [&](int64_t j, int64_t) { emit(begin + j, unit(begin + j)); });
+        },
+        deliver);
 }
 
 void gather(const std::vector<double>& costs, const std::function<void(int64_t, int64_t, const Emit&)>& work,

@@ -73,4 +73,12 @@ struct Stopped : std::exception {
 void gather(const std::vector<double>& costs, const std::function<void(int64_t begin, int64_t end, const Emit& emit)>& work,
             const std::function<void(int64_t unit, std::string&& bytes)>& deliver);
 
+// The episode farm of `interp sim`, `eval` and `train-rl`: gather over `n` units of equal cost
+// (a suite's episodes share its step limit), each rank's share spread over `threads` threads one
+// unit at a time (parallel_for), unit(j) computing unit j's bytes. The same results, delivered in
+// any order, for any number of ranks and threads; the earliest failing unit's error on one rank
+// reads as on one thread.
+void gather_units(int64_t n, int threads, const std::function<std::string(int64_t unit)>& unit,
+                  const std::function<void(int64_t unit, std::string&& bytes)>& deliver);
+
 }  // namespace interp::dist

@@ -52,22 +52,10 @@ RolloutStats rollout_stats(const std::vector<const EpisodeResult*>& episodes) {
     return s;
 }
 
-SuiteEvaluation evaluate_suite(const Suite& suite, Env& env, const std::vector<int>& tasks, const std::vector<uint64_t>& seeds,
-                               const PolicyMaker& make_policy, const EpisodeStepObserver& on_step,
-                               const EpisodeEndObserver& on_end) {
+SuiteEvaluation suite_evaluation(std::vector<TaskEvaluation> tasks) {
     SuiteEvaluation evaluation;
+    evaluation.tasks = std::move(tasks);
     std::vector<const EpisodeResult*> every;
-    for (int t : tasks) {
-        const Task& task = suite.tasks.at(static_cast<size_t>(t));
-        TaskEvaluation& task_evaluation = evaluation.tasks.emplace_back();
-        task_evaluation.task = t;
-        for (uint64_t seed : seeds) {
-            StepObserver observe;
-            if (on_step) observe = [&](const Observation& o, const Action& a) { on_step(task, seed, o, a); };
-            task_evaluation.episodes.push_back(run_episode(suite, task, env, seed, make_policy(task, seed), observe));
-            if (on_end) on_end(task, seed, task_evaluation.episodes.back());
-        }
-    }
     for (TaskEvaluation& te : evaluation.tasks) {
         std::vector<const EpisodeResult*> episodes;
         for (const EpisodeResult& e : te.episodes) episodes.push_back(&e);
@@ -76,6 +64,24 @@ SuiteEvaluation evaluate_suite(const Suite& suite, Env& env, const std::vector<i
     }
     evaluation.stats = rollout_stats(every);
     return evaluation;
+}
+
+SuiteEvaluation evaluate_suite(const Suite& suite, Env& env, const std::vector<int>& tasks, const std::vector<uint64_t>& seeds,
+                               const PolicyMaker& make_policy, const EpisodeStepObserver& on_step,
+                               const EpisodeEndObserver& on_end) {
+    std::vector<TaskEvaluation> evaluated;
+    for (int t : tasks) {
+        const Task& task = suite.tasks.at(static_cast<size_t>(t));
+        TaskEvaluation& task_evaluation = evaluated.emplace_back();
+        task_evaluation.task = t;
+        for (uint64_t seed : seeds) {
+            StepObserver observe;
+            if (on_step) observe = [&](const Observation& o, const Action& a) { on_step(task, seed, o, a); };
+            task_evaluation.episodes.push_back(run_episode(suite, task, env, seed, make_policy(task, seed), observe));
+            if (on_end) on_end(task, seed, task_evaluation.episodes.back());
+        }
+    }
+    return suite_evaluation(std::move(evaluated));
 }
 
 nlohmann::ordered_json observation_json(const Observation& o) {

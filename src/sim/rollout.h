@@ -73,6 +73,10 @@ struct SuiteEvaluation {
     RolloutStats stats;                 // every episode of every task
 };
 
+// An evaluation of the tasks' episodes (each task's in the order of its seeds) with each task's
+// stats and the suite's: how evaluate_suite and `interp sim` aggregate.
+SuiteEvaluation suite_evaluation(std::vector<TaskEvaluation> tasks);
+
 // Makes the policy of one episode, a fresh one each time (the scripted expert plans per task and
 // seed; a learned policy starts with an empty KV cache). Called before the env is reset.
 using PolicyMaker = std::function<Policy(const Task& task, uint64_t seed)>;

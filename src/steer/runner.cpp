@@ -127,16 +127,26 @@ SteeredEpisode run_steered_episode(const vla::VlaModel& model, const sim::Suite&
     return ep;
 }
 
+namespace {
+
+// One episode in an Env and with controllers of its own.
+SteeredEpisode run_keyed_episode(const vla::VlaModel& model, const sim::Suite& suite, const EpisodeKey& key,
+                                 const std::vector<Channel>& channels) {
+    const auto [task, seed] = key;
+    sim::Env env(*suite.scene);
+    std::vector<std::unique_ptr<Controller>> owned;
+    std::vector<Controller*> controllers;
+    for (const Channel& c : channels) controllers.push_back(owned.emplace_back(c.make_controller(task, seed)).get());
+    return run_steered_episode(model, suite, task, seed, env, channels, controllers);
+}
+
+}  // namespace
+
 std::vector<SteeredEpisode> run_episodes(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<EpisodeKey>& keys,
                                          const std::vector<Channel>& channels, int threads, const EpisodeDone& on_episode) {
     std::vector<SteeredEpisode> episodes(keys.size());
     parallel_for(static_cast<int64_t>(keys.size()), 1, threads, [&](int64_t j, int64_t) {
-        const auto [task, seed] = keys[j];
-        sim::Env env(*suite.scene);
-        std::vector<std::unique_ptr<Controller>> owned;
-        std::vector<Controller*> controllers;
-        for (const Channel& c : channels) controllers.push_back(owned.emplace_back(c.make_controller(task, seed)).get());
-        episodes[j] = run_steered_episode(model, suite, task, seed, env, channels, controllers);
+        episodes[j] = run_keyed_episode(model, suite, keys[j], channels);
         if (on_episode) on_episode(static_cast<size_t>(j), episodes[j]);
     });
     return episodes;
@@ -166,16 +176,9 @@ SteeredEpisode unpack(const std::string& bytes) {
 std::vector<SteeredEpisode> run_episodes_on_ranks(const vla::VlaModel& model, const sim::Suite& suite,
                                                   const std::vector<EpisodeKey>& keys, const std::vector<Channel>& channels,
                                                   int threads, const std::function<void()>& on_episode) {
-    // The episodes of a suite share its step limit: they cost alike, and shares are by count.
-    const std::vector<double> costs(keys.size(), 1.0);
     std::vector<SteeredEpisode> episodes(dist::is_root() ? keys.size() : 0);
-    dist::gather(
-        costs,
-        [&](int64_t begin, int64_t end, const dist::Emit& emit) {
-            const std::vector<EpisodeKey> mine(keys.begin() + begin, keys.begin() + end);
-            run_episodes(model, suite, mine, channels, threads,
-                         [&](size_t j, const SteeredEpisode& episode) { emit(begin + static_cast<int64_t>(j), pack(episode)); });
-        },
+    dist::gather_units(
+        static_cast<int64_t>(keys.size()), threads, [&](int64_t j) { return pack(run_keyed_episode(model, suite, keys[j], channels)); },
         [&](int64_t unit, std::string&& bytes) {
             episodes[unit] = unpack(bytes);
             if (on_episode) on_episode();
