@@ -4,11 +4,11 @@ target_link_libraries(bench_checkpoint PRIVATE interp_model)
 set_target_properties(bench_checkpoint PROPERTIES OUTPUT_NAME checkpoint)
 
 add_executable(bench_projection projection.cpp)
-target_link_libraries(bench_projection PRIVATE interp_neurons ${BLAS_LIBRARIES})
+target_link_libraries(bench_projection PRIVATE interp ${BLAS_LIBRARIES})
 set_target_properties(bench_projection PROPERTIES OUTPUT_NAME projection)
 
 add_executable(bench_search search.cpp)
-target_link_libraries(bench_search PRIVATE interp_neurons)
+target_link_libraries(bench_search PRIVATE interp)
 set_target_properties(bench_search PROPERTIES OUTPUT_NAME search)
 
 foreach(b bench_checkpoint bench_projection bench_search)
@@ -46,6 +46,6 @@ set_target_properties(bench_steer_step PROPERTIES OUTPUT_NAME steer_step)
 target_include_directories(bench_steer_step PRIVATE ${PROJECT_SOURCE_DIR})
 
 add_executable(bench_scale_model scale_model.cpp)
-target_link_libraries(bench_scale_model PRIVATE interp_dist interp_neurons CLI11::CLI11)
+target_link_libraries(bench_scale_model PRIVATE interp_dist interp CLI11::CLI11)
 set_target_properties(bench_scale_model PROPERTIES OUTPUT_NAME scale_model)
 target_include_directories(bench_scale_model PRIVATE ${PROJECT_SOURCE_DIR})

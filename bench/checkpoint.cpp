@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "bench/median.h"
-#include "model/checkpoint.h"
-#include "model/synth.h"
+#include "src/model/checkpoint.h"
+#include "src/model/synth.h"
 
 using namespace interp;
 using Clock = std::chrono::steady_clock;

@@ -16,9 +16,9 @@
 #include <cblas.h>
 
 #include "bench/median.h"
-#include "core/threads.h"
-#include "model/engine.h"
-#include "model/synth.h"
+#include "src/core/threads.h"
+#include "src/model/engine.h"
+#include "src/model/synth.h"
 
 using namespace interp;
 

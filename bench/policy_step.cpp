@@ -27,12 +27,12 @@
 #include <cblas.h>
 
 #include "bench/median.h"
-#include "core/error.h"
-#include "model/engine.h"
-#include "model/synth.h"
-#include "policy/network-file.h"
-#include "sim/rollout.h"
-#include "vla/policy.h"
+#include "src/core/error.h"
+#include "src/model/engine.h"
+#include "src/model/synth.h"
+#include "src/policy/network-file.h"
+#include "src/sim/rollout.h"
+#include "src/vla/policy.h"
 
 using namespace interp;
 

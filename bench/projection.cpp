@@ -20,9 +20,9 @@
 #include <cblas.h>
 
 #include "bench/median.h"
-#include "core/gemm-bf16.h"
 #include "interp/projection.h"
-#include "model/synth.h"
+#include "src/core/gemm-bf16.h"
+#include "src/model/synth.h"
 
 using namespace interp;
 using Clock = std::chrono::steady_clock;

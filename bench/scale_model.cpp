@@ -10,9 +10,9 @@
 
 #include <CLI/CLI.hpp>
 
-#include "core/progress.h"
-#include "dist/cluster.h"
 #include "interp/projection.h"
+#include "src/core/progress.h"
+#include "src/dist/cluster.h"
 
 namespace {
 

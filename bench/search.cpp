@@ -17,11 +17,11 @@
 #include <string>
 #include <vector>
 
-#include "core/threads.h"
 #include "embeddings/mixture-search.h"
 #include "embeddings/neuron-index.h"
 #include "embeddings/recall.h"
 #include "interp/match.h"
+#include "src/core/threads.h"
 
 using namespace interp;
 using Clock = std::chrono::steady_clock;

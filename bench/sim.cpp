@@ -15,8 +15,8 @@
 #include <vector>
 
 #include "bench/median.h"
-#include "sim/expert.h"
-#include "sim/rollout.h"
+#include "src/sim/expert.h"
+#include "src/sim/rollout.h"
 
 using namespace interp::sim;
 

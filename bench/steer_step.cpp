@@ -16,8 +16,8 @@
 #include <string>
 #include <vector>
 
-#include "steer/eval-file.h"
-#include "steer/rl.h"
+#include "src/steer/eval-file.h"
+#include "src/steer/rl.h"
 
 using namespace interp;
 

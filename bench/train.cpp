@@ -13,8 +13,8 @@
 #include <cblas.h>
 
 #include "bench/median.h"
-#include "core/threads.h"
-#include "policy/optimizer.h"
+#include "src/core/threads.h"
+#include "src/policy/optimizer.h"
 
 using namespace interp;
 using namespace interp::policy;

@@ -4,9 +4,9 @@
 #include <cmath>
 #include <unordered_map>
 
-#include "core/dot.h"
-#include "core/error.h"
-#include "core/threads.h"
+#include "src/core/dot.h"
+#include "src/core/error.h"
+#include "src/core/threads.h"
 
 namespace interp {
 

@@ -9,7 +9,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "core/dtype.h"
+#include "src/core/dtype.h"
 
 namespace interp {
 

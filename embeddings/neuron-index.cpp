@@ -13,15 +13,15 @@
 #include <immintrin.h>
 #include <nlohmann/json.hpp>
 
-#include "core/error.h"
-#include "core/gemm-bf16.h"
-#include "core/hash.h"
-#include "core/json-file.h"
-#include "core/mapped-file.h"
-#include "core/safetensors.h"
-#include "core/threads.h"
-#include "dist/cluster.h"
-#include "dist/wire.h"
+#include "src/core/error.h"
+#include "src/core/gemm-bf16.h"
+#include "src/core/hash.h"
+#include "src/core/json-file.h"
+#include "src/core/mapped-file.h"
+#include "src/core/safetensors.h"
+#include "src/core/threads.h"
+#include "src/dist/cluster.h"
+#include "src/dist/wire.h"
 
 namespace fs = std::filesystem;
 

@@ -2,8 +2,8 @@
 
 #include <filesystem>
 
-#include "core/error.h"
 #include "embeddings/neuron-index.h"
+#include "src/core/error.h"
 
 namespace interp {
 

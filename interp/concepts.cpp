@@ -4,8 +4,8 @@
 #include <cstdlib>
 #include <filesystem>
 
-#include "core/error.h"
-#include "core/json-file.h"
+#include "src/core/error.h"
+#include "src/core/json-file.h"
 
 namespace interp {
 

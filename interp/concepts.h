@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "embeddings/mixture-search.h"
-#include "model/checkpoint.h"
+#include "src/model/checkpoint.h"
 
 namespace interp {
 

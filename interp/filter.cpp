@@ -5,7 +5,7 @@
 #include <set>
 #include <utility>
 
-#include "core/error.h"
+#include "src/core/error.h"
 
 namespace interp {
 

@@ -6,8 +6,8 @@
 
 #include <cblas.h>
 
-#include "core/error.h"
-#include "core/threads.h"
+#include "src/core/error.h"
+#include "src/core/threads.h"
 
 namespace interp {
 

@@ -14,7 +14,7 @@
 #include "interp/concepts.h"
 #include "interp/neuron-set.h"
 #include "interp/projection-cache.h"
-#include "model/checkpoint.h"
+#include "src/model/checkpoint.h"
 
 namespace interp {
 

@@ -6,8 +6,8 @@
 #include <vector>
 
 #include "interp/neuron-set.h"
-#include "model/checkpoint.h"
-#include "model/neuron-id.h"
+#include "src/model/checkpoint.h"
+#include "src/model/neuron-id.h"
 
 namespace interp {
 

@@ -4,9 +4,9 @@
 #include <map>
 #include <tuple>
 
-#include "core/error.h"
-#include "core/json-fields.h"
-#include "core/json-file.h"
+#include "src/core/error.h"
+#include "src/core/json-fields.h"
+#include "src/core/json-file.h"
 
 namespace interp {
 

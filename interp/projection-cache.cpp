@@ -7,11 +7,11 @@
 #include <memory>
 #include <vector>
 
-#include "core/error.h"
-#include "core/hash.h"
-#include "core/progress.h"
-#include "dist/cluster.h"
-#include "dist/wire.h"
+#include "src/core/error.h"
+#include "src/core/hash.h"
+#include "src/core/progress.h"
+#include "src/dist/cluster.h"
+#include "src/dist/wire.h"
 
 namespace fs = std::filesystem;
 

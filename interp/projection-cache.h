@@ -15,10 +15,10 @@
 #include <vector>
 #include <string>
 
-#include "core/safetensors.h"
 #include "embeddings/mixture-search.h"
 #include "interp/projection.h"
-#include "model/checkpoint.h"
+#include "src/core/safetensors.h"
+#include "src/model/checkpoint.h"
 
 namespace interp {
 

@@ -9,10 +9,10 @@
 #include <cblas.h>
 #include <immintrin.h>
 
-#include "core/error.h"
-#include "core/gemm-bf16.h"
-#include "core/threads.h"
-#include "model/norm.h"
+#include "src/core/error.h"
+#include "src/core/gemm-bf16.h"
+#include "src/core/threads.h"
+#include "src/model/norm.h"
 
 // GCC 12's AVX-512 headers trip its own uninitialised-value warnings (_mm512_undefined_ps).
 #pragma GCC diagnostic ignored "-Wuninitialized"

@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "model/checkpoint.h"
+#include "src/model/checkpoint.h"
 
 namespace interp {
 

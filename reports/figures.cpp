@@ -7,7 +7,7 @@
 
 #include <plplot.h>
 
-#include "core/error.h"
+#include "src/core/error.h"
 
 namespace interp {
 

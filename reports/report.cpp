@@ -6,10 +6,10 @@
 
 #include <kainjow/mustache.hpp>
 
-#include "core/atomic-file.h"
-#include "core/error.h"
 #include "reports/figures.h"
 #include "reports/steering.h"
+#include "src/core/atomic-file.h"
+#include "src/core/error.h"
 
 namespace fs = std::filesystem;
 using kainjow::mustache::data;

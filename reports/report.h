@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "interp/neuron-set.h"
-#include "steer/eval-read.h"
+#include "src/steer/eval-read.h"
 
 namespace interp {
 

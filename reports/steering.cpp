@@ -5,10 +5,10 @@
 #include <cstdio>
 #include <map>
 
-#include "core/error.h"
-#include "core/json-file.h"
-#include "core/stats.h"
-#include "steer/metrics.h"
+#include "src/core/error.h"
+#include "src/core/json-file.h"
+#include "src/core/stats.h"
+#include "src/steer/metrics.h"
 
 namespace interp {
 

@@ -73,19 +73,23 @@ add_executable(interp_tests
   cli/eval_test.cpp
   dist/mpi_test.cpp
   dist/index-mpi_test.cpp)
-target_link_libraries(interp_tests PRIVATE interp_neurons interp_reports interp_sim interp_ui interp_policy interp_vla interp_steer PkgConfig::STB
+target_link_libraries(interp_tests PRIVATE interp interp_reports interp_sim interp_ui interp_policy interp_vla interp_steer PkgConfig::STB
   doctest::doctest)
 target_include_directories(interp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(interp_tests PRIVATE
-  INTERP_BINARY="$<TARGET_FILE:interp>"
+  INTERP_BINARY="$<TARGET_FILE:interp_cli>"
   INTERP_TESTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
   INTERP_PYTHON="/usr/bin/python3")
 if(INTERP_MPI)
   target_compile_definitions(interp_tests PRIVATE INTERP_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 endif()
-add_dependencies(interp_tests interp)
+add_dependencies(interp_tests interp_cli)
 # A case that calls test::skip (a missing tool or CPU feature) exits 77: CTest shows it as skipped.
 doctest_discover_tests(interp_tests PROPERTIES SKIP_RETURN_CODE 77)
+# Folders, libraries and includes agree (docs/DESIGN.md, "Layers"), and the check itself finds a
+# planted fault.
+add_test(NAME layers.includes-match-links COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check-layers.py ${PROJECT_SOURCE_DIR})
+add_test(NAME layers.the-check-finds-planted-faults COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check-layers-test.sh)
 # The guard guarded: a filter that matches no test case must fail with main.cpp's message.
 add_test(NAME tests.a-filter-matching-nothing-fails COMMAND interp_tests --test-case=no-such-test-case)
 set_tests_properties(tests.a-filter-matching-nothing-fails PROPERTIES

@@ -11,7 +11,7 @@
 #include <doctest/doctest.h>
 #include <stb_image.h>
 
-#include "core/error.h"
+#include "src/core/error.h"
 
 namespace test {
 

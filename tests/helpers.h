@@ -10,7 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "model/synth.h"
+#include "src/model/synth.h"
 
 namespace test {
 

@@ -5,7 +5,7 @@
 #include <backends/imgui_impl_opengl2.h>
 #include <imgui.h>
 
-#include "core/error.h"
+#include "src/core/error.h"
 #include "ui/backend.h"
 
 namespace interp::ui {

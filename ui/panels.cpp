@@ -7,7 +7,7 @@
 #include <imgui.h>
 #include <imgui_stdlib.h>
 
-#include "core/error.h"
+#include "src/core/error.h"
 #include "ui/backend.h"
 
 namespace interp::ui {

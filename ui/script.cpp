@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cctype>
 
-#include "core/error.h"
-#include "core/json-file.h"
+#include "src/core/error.h"
+#include "src/core/json-file.h"
 #include "ui/backend.h"
 
 namespace interp::ui {

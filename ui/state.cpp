@@ -4,10 +4,10 @@
 #include <cstdio>
 #include <ctime>
 
-#include "core/error.h"
-#include "core/json-file.h"
-#include "model/neuron-id.h"
-#include "model/tokenizer.h"
+#include "src/core/error.h"
+#include "src/core/json-file.h"
+#include "src/model/neuron-id.h"
+#include "src/model/tokenizer.h"
 
 namespace interp::ui {
 

@@ -4,8 +4,8 @@
 
 #include <imgui.h>
 
-#include "core/error.h"
-#include "core/png.h"
+#include "src/core/error.h"
+#include "src/core/png.h"
 #include "ui/backend.h"
 #include "ui/panels.h"
 

@@ -1,6 +1,6 @@
 #include "ui/workspace.h"
 
-#include "core/error.h"
+#include "src/core/error.h"
 
 namespace interp::ui {
 

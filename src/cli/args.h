@@ -9,8 +9,8 @@
 
 #include <CLI/CLI.hpp>
 
-#include "core/error.h"
-#include "model/neuron-id.h"
+#include "src/core/error.h"
+#include "src/model/neuron-id.h"
 
 namespace interp::cli {
 

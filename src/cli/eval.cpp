@@ -8,19 +8,19 @@
 #include <memory>
 #include <optional>
 
-#include "cli/args.h"
-#include "cli/commands.h"
-#include "cli/table.h"
-#include "core/error.h"
-#include "core/json-file.h"
-#include "core/progress.h"
-#include "dist/cluster.h"
-#include "steer/eval-file.h"
-#include "steer/paper-table.h"
-#include "steer/rl.h"
-#include "steer/runner.h"
-#include "steer/selection.h"
-#include "vla/policy.h"
+#include "src/cli/args.h"
+#include "src/cli/commands.h"
+#include "src/cli/table.h"
+#include "src/core/error.h"
+#include "src/core/json-file.h"
+#include "src/core/progress.h"
+#include "src/dist/cluster.h"
+#include "src/steer/eval-file.h"
+#include "src/steer/paper-table.h"
+#include "src/steer/rl.h"
+#include "src/steer/runner.h"
+#include "src/steer/selection.h"
+#include "src/vla/policy.h"
 
 namespace interp::cli {
 

@@ -2,10 +2,10 @@
 // suggestion, or both (decisions first). interp set show: print a neuron set.
 #include <cstdio>
 
-#include "cli/commands.h"
-#include "core/error.h"
 #include "interp/filter.h"
 #include "interp/match.h"
+#include "src/cli/commands.h"
+#include "src/core/error.h"
 
 namespace interp::cli {
 

@@ -3,16 +3,16 @@
 #include <cstdio>
 #include <cstring>
 
-#include "cli/args.h"
-#include "cli/commands.h"
-#include "cli/table.h"
-#include "core/error.h"
-#include "core/json-file.h"
-#include "core/safetensors.h"
 #include "interp/neuron-hook.h"
-#include "model/engine.h"
-#include "model/ffn-hook.h"
-#include "model/generate.h"
+#include "src/cli/args.h"
+#include "src/cli/commands.h"
+#include "src/cli/table.h"
+#include "src/core/error.h"
+#include "src/core/json-file.h"
+#include "src/core/safetensors.h"
+#include "src/model/engine.h"
+#include "src/model/ffn-hook.h"
+#include "src/model/generate.h"
 
 namespace interp::cli {
 

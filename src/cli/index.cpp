@@ -6,16 +6,16 @@
 #include <filesystem>
 #include <optional>
 
-#include "cli/args.h"
-#include "cli/commands.h"
-#include "cli/table.h"
-#include "core/error.h"
-#include "core/progress.h"
-#include "core/threads.h"
-#include "dist/cluster.h"
 #include "embeddings/neuron-index.h"
 #include "embeddings/recall.h"
 #include "interp/match.h"
+#include "src/cli/args.h"
+#include "src/cli/commands.h"
+#include "src/cli/table.h"
+#include "src/core/error.h"
+#include "src/core/progress.h"
+#include "src/core/threads.h"
+#include "src/dist/cluster.h"
 
 namespace interp::cli {
 

@@ -4,9 +4,9 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "cli/commands.h"
-#include "core/error.h"
-#include "model/checkpoint.h"
+#include "src/cli/commands.h"
+#include "src/core/error.h"
+#include "src/model/checkpoint.h"
 
 namespace interp::cli {
 

@@ -7,9 +7,9 @@
 #include <set>
 #include <string>
 
-#include "cli/commands.h"
-#include "core/error.h"
-#include "dist/cluster.h"
+#include "src/cli/commands.h"
+#include "src/core/error.h"
+#include "src/dist/cluster.h"
 
 namespace {
 

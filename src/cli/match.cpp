@@ -4,10 +4,10 @@
 #include <cstdio>
 #include <map>
 
-#include "cli/commands.h"
-#include "cli/table.h"
-#include "core/error.h"
 #include "interp/match.h"
+#include "src/cli/commands.h"
+#include "src/cli/table.h"
+#include "src/core/error.h"
 
 namespace interp::cli {
 

@@ -3,12 +3,12 @@
 #include <cstdio>
 #include <optional>
 
-#include "cli/args.h"
-#include "cli/commands.h"
-#include "core/error.h"
-#include "core/stats.h"
-#include "dist/cluster.h"
 #include "interp/projection-cache.h"
+#include "src/cli/args.h"
+#include "src/cli/commands.h"
+#include "src/core/error.h"
+#include "src/core/stats.h"
+#include "src/dist/cluster.h"
 
 namespace interp::cli {
 

@@ -1,10 +1,10 @@
 // interp report: an HTML page with PNG figures from candidates or a neuron set (reports/report.h).
 #include <cstdio>
 
-#include "cli/commands.h"
-#include "core/error.h"
 #include "interp/match.h"
 #include "reports/report.h"
+#include "src/cli/commands.h"
+#include "src/core/error.h"
 
 namespace interp::cli {
 

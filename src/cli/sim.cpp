@@ -10,20 +10,20 @@
 
 #include <nlohmann/json.hpp>
 
-#include "cli/args.h"
-#include "cli/commands.h"
-#include "cli/table.h"
-#include "core/atomic-file.h"
-#include "core/error.h"
-#include "core/progress.h"
-#include "dist/cluster.h"
-#include "dist/wire.h"
-#include "model/ffn-hook.h"
-#include "sim/expert.h"
-#include "sim/frames.h"
-#include "sim/rollout.h"
-#include "steer/selection.h"
-#include "vla/policy.h"
+#include "src/cli/args.h"
+#include "src/cli/commands.h"
+#include "src/cli/table.h"
+#include "src/core/atomic-file.h"
+#include "src/core/error.h"
+#include "src/core/progress.h"
+#include "src/dist/cluster.h"
+#include "src/dist/wire.h"
+#include "src/model/ffn-hook.h"
+#include "src/sim/expert.h"
+#include "src/sim/frames.h"
+#include "src/sim/rollout.h"
+#include "src/steer/selection.h"
+#include "src/vla/policy.h"
 
 namespace interp::cli {
 

@@ -2,9 +2,9 @@
 // fixture of tests, benchmarks and the README's demo. See src/model/synth.h for what is planted.
 #include <cstdio>
 
-#include "cli/commands.h"
-#include "core/error.h"
-#include "model/synth.h"
+#include "src/cli/commands.h"
+#include "src/core/error.h"
+#include "src/model/synth.h"
 
 namespace interp::cli {
 

@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <string>
 
-#include "model/tokenizer.h"
+#include "src/model/tokenizer.h"
 
 namespace interp::cli {
 

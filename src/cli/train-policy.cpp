@@ -2,10 +2,10 @@
 // the work; this file parses options and prints progress and the summary.
 #include <cstdio>
 
-#include "cli/commands.h"
-#include "core/error.h"
-#include "core/progress.h"
-#include "vla/train.h"
+#include "src/cli/commands.h"
+#include "src/core/error.h"
+#include "src/core/progress.h"
+#include "src/vla/train.h"
 
 namespace interp::cli {
 

@@ -7,13 +7,13 @@
 #include <optional>
 #include <string>
 
-#include "cli/args.h"
-#include "cli/commands.h"
-#include "core/error.h"
-#include "core/progress.h"
-#include "dist/cluster.h"
-#include "steer/rl.h"
-#include "steer/selection.h"
+#include "src/cli/args.h"
+#include "src/cli/commands.h"
+#include "src/core/error.h"
+#include "src/core/progress.h"
+#include "src/dist/cluster.h"
+#include "src/steer/rl.h"
+#include "src/steer/selection.h"
 
 namespace interp::cli {
 

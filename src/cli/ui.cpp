@@ -2,9 +2,9 @@
 // headless through OSMesa with scripted input and a screenshot.
 #include <cstdio>
 
-#include "cli/args.h"
-#include "cli/commands.h"
-#include "core/error.h"
+#include "src/cli/args.h"
+#include "src/cli/commands.h"
+#include "src/core/error.h"
 #include "ui/workbench.h"
 
 namespace interp::cli {

@@ -1,11 +1,11 @@
-#include "core/atomic-file.h"
+#include "src/core/atomic-file.h"
 
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
 #include <unistd.h>
 
-#include "core/error.h"
+#include "src/core/error.h"
 
 namespace interp {
 

@@ -1,4 +1,4 @@
-#include "core/dtype.h"
+#include "src/core/dtype.h"
 
 #include <bit>
 #include <cassert>

@@ -1,6 +1,6 @@
-#include "core/gemm-bf16.h"
+#include "src/core/gemm-bf16.h"
 
-#include "core/threads.h"
+#include "src/core/threads.h"
 
 #include <algorithm>
 #include <cstring>

@@ -1,4 +1,4 @@
-#include "core/hash.h"
+#include "src/core/hash.h"
 
 #include <cstdio>
 

@@ -1,11 +1,11 @@
-#include "core/json-fields.h"
+#include "src/core/json-fields.h"
 
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
 #include <limits>
 
-#include "core/error.h"
+#include "src/core/error.h"
 
 namespace interp {
 

@@ -1,4 +1,4 @@
-#include "core/json-file.h"
+#include "src/core/json-file.h"
 
 #include <cerrno>
 #include <cmath>
@@ -6,8 +6,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "core/atomic-file.h"
-#include "core/error.h"
+#include "src/core/atomic-file.h"
+#include "src/core/error.h"
 
 namespace interp {
 

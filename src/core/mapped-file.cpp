@@ -1,4 +1,4 @@
-#include "core/mapped-file.h"
+#include "src/core/mapped-file.h"
 
 #include <cerrno>
 #include <cstring>
@@ -7,7 +7,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "core/error.h"
+#include "src/core/error.h"
 
 namespace interp {
 

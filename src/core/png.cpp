@@ -1,10 +1,10 @@
 // PNG encoding into memory, then one atomic write.
-#include "core/png.h"
+#include "src/core/png.h"
 
 #include <stb_image_write.h>
 
-#include "core/atomic-file.h"
-#include "core/error.h"
+#include "src/core/atomic-file.h"
+#include "src/core/error.h"
 
 namespace interp {
 

@@ -1,4 +1,4 @@
-#include "core/progress.h"
+#include "src/core/progress.h"
 
 #include <cstdio>
 #include <unistd.h>

@@ -1,4 +1,4 @@
-#include "core/safetensors.h"
+#include "src/core/safetensors.h"
 
 #include <algorithm>
 #include <cstring>
@@ -7,8 +7,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/atomic-file.h"
-#include "core/error.h"
+#include "src/core/atomic-file.h"
+#include "src/core/error.h"
 
 namespace interp {
 

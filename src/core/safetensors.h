@@ -12,8 +12,8 @@
 #include <unordered_map>
 #include <vector>
 
-#include "core/dtype.h"
-#include "core/mapped-file.h"
+#include "src/core/dtype.h"
+#include "src/core/mapped-file.h"
 
 namespace interp {
 

@@ -1,4 +1,4 @@
-#include "core/stats.h"
+#include "src/core/stats.h"
 
 #include <algorithm>
 #include <cmath>

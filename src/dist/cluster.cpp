@@ -1,4 +1,4 @@
-#include "dist/cluster.h"
+#include "src/dist/cluster.h"
 
 #include <algorithm>
 #include <atomic>
@@ -10,8 +10,8 @@
 
 #include <CLI/CLI.hpp>
 
-#include "core/error.h"
-#include "core/threads.h"
+#include "src/core/error.h"
+#include "src/core/threads.h"
 
 #ifdef INTERP_HAVE_MPI
 // The C interface only: MPI's C++ bindings are deprecated (and live in another library).

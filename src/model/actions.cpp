@@ -1,10 +1,10 @@
-#include "model/actions.h"
+#include "src/model/actions.h"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-#include "core/error.h"
+#include "src/core/error.h"
 
 namespace interp {
 

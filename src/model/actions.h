@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "model/checkpoint.h"
+#include "src/model/checkpoint.h"
 
 namespace interp {
 

@@ -1,4 +1,4 @@
-#include "model/checkpoint.h"
+#include "src/model/checkpoint.h"
 
 #include <algorithm>
 #include <array>
@@ -8,11 +8,11 @@
 #include <set>
 #include <unordered_map>
 
-#include "core/error.h"
-#include "core/hash.h"
-#include "core/json-file.h"
-#include "core/mapped-file.h"
-#include "core/safetensors.h"
+#include "src/core/error.h"
+#include "src/core/hash.h"
+#include "src/core/json-file.h"
+#include "src/core/mapped-file.h"
+#include "src/core/safetensors.h"
 
 namespace fs = std::filesystem;
 

@@ -15,9 +15,9 @@
 #include <string>
 #include <vector>
 
-#include "core/dtype.h"
-#include "model/config.h"
-#include "model/tokenizer.h"
+#include "src/core/dtype.h"
+#include "src/model/config.h"
+#include "src/model/tokenizer.h"
 
 namespace interp {
 

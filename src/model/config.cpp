@@ -1,7 +1,7 @@
-#include "model/config.h"
+#include "src/model/config.h"
 
-#include "core/error.h"
-#include "core/json-file.h"
+#include "src/core/error.h"
+#include "src/core/json-file.h"
 
 namespace interp {
 

@@ -1,4 +1,4 @@
-#include "model/engine.h"
+#include "src/model/engine.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,10 +9,10 @@
 #include <cblas.h>
 #include <immintrin.h>
 
-#include "core/error.h"
-#include "core/dot.h"
-#include "core/threads.h"
-#include "model/norm.h"
+#include "src/core/dot.h"
+#include "src/core/error.h"
+#include "src/core/threads.h"
+#include "src/model/norm.h"
 
 namespace interp {
 

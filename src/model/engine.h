@@ -18,8 +18,8 @@
 #include <span>
 #include <vector>
 
-#include "model/checkpoint.h"
-#include "model/neuron-id.h"
+#include "src/model/checkpoint.h"
+#include "src/model/neuron-id.h"
 
 namespace interp {
 

@@ -1,4 +1,4 @@
-#include "model/ffn-hook.h"
+#include "src/model/ffn-hook.h"
 
 namespace interp {
 

@@ -7,8 +7,8 @@
 #include <string_view>
 #include <vector>
 
-#include "model/engine.h"
-#include "model/neuron-id.h"
+#include "src/model/engine.h"
+#include "src/model/neuron-id.h"
 
 namespace interp {
 

@@ -1,4 +1,4 @@
-#include "model/generate.h"
+#include "src/model/generate.h"
 
 #include <algorithm>
 #include <cassert>

@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "model/engine.h"
+#include "src/model/engine.h"
 
 namespace interp {
 

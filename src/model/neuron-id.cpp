@@ -1,4 +1,4 @@
-#include "model/neuron-id.h"
+#include "src/model/neuron-id.h"
 
 #include <charconv>
 

@@ -1,4 +1,4 @@
-#include "model/norm.h"
+#include "src/model/norm.h"
 
 #include <cmath>
 

@@ -1,4 +1,4 @@
-#include "model/synth-corpus.h"
+#include "src/model/synth-corpus.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "model/synth.h"
+#include "src/model/synth.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,18 +7,18 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/atomic-file.h"
-#include "core/error.h"
-#include "core/hash.h"
-#include "core/json-file.h"
-#include "core/progress.h"
-#include "core/safetensors.h"
-#include "core/threads.h"
-#include "model/checkpoint.h"
-#include "model/neuron-id.h"
-#include "model/synth-corpus.h"
-#include "model/tokenizer.h"
-#include "model/vocab-train.h"
+#include "src/core/atomic-file.h"
+#include "src/core/error.h"
+#include "src/core/hash.h"
+#include "src/core/json-file.h"
+#include "src/core/progress.h"
+#include "src/core/safetensors.h"
+#include "src/core/threads.h"
+#include "src/model/checkpoint.h"
+#include "src/model/neuron-id.h"
+#include "src/model/synth-corpus.h"
+#include "src/model/tokenizer.h"
+#include "src/model/vocab-train.h"
 
 namespace fs = std::filesystem;
 

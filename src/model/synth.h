@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "core/dtype.h"
+#include "src/core/dtype.h"
 
 namespace interp {
 

@@ -1,10 +1,10 @@
-#include "model/tokenizer.h"
+#include "src/model/tokenizer.h"
 
 #include <cstdio>
 
 #include <sentencepiece_processor.h>
 
-#include "core/error.h"
+#include "src/core/error.h"
 
 namespace interp {
 

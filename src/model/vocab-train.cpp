@@ -1,4 +1,4 @@
-#include "model/vocab-train.h"
+#include "src/model/vocab-train.h"
 
 #include <algorithm>
 #include <set>
@@ -7,8 +7,8 @@
 
 #include <sentencepiece_trainer.h>
 
-#include "core/atomic-file.h"
-#include "core/error.h"
+#include "src/core/atomic-file.h"
+#include "src/core/error.h"
 
 namespace interp {
 

@@ -1,14 +1,14 @@
-#include "policy/network-file.h"
+#include "src/policy/network-file.h"
 
 #include <cstring>
 #include <filesystem>
 
-#include "core/atomic-file.h"
-#include "core/error.h"
-#include "core/json-file.h"
-#include "core/safetensors.h"
-#include "model/checkpoint.h"
-#include "model/config.h"
+#include "src/core/atomic-file.h"
+#include "src/core/error.h"
+#include "src/core/json-file.h"
+#include "src/core/safetensors.h"
+#include "src/model/checkpoint.h"
+#include "src/model/config.h"
 
 namespace fs = std::filesystem;
 

@@ -11,7 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "policy/network.h"
+#include "src/policy/network.h"
 
 namespace interp::policy {
 

@@ -1,11 +1,11 @@
-#include "policy/network.h"
+#include "src/policy/network.h"
 
 #include <algorithm>
 #include <cmath>
 #include <random>
 
-#include "core/error.h"
-#include "policy/ops.h"
+#include "src/core/error.h"
+#include "src/policy/ops.h"
 
 namespace interp::policy {
 

@@ -1,4 +1,4 @@
-#include "policy/ops.h"
+#include "src/policy/ops.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,7 @@
 
 #include <cblas.h>
 
-#include "core/threads.h"
+#include "src/core/threads.h"
 
 namespace interp::policy {
 

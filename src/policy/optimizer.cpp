@@ -1,9 +1,9 @@
-#include "policy/optimizer.h"
+#include "src/policy/optimizer.h"
 
 #include <cmath>
 
-#include "core/error.h"
-#include "core/threads.h"
+#include "src/core/error.h"
+#include "src/core/threads.h"
 
 namespace interp::policy {
 

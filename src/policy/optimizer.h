@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "policy/network.h"
+#include "src/policy/network.h"
 
 namespace interp::policy {
 

@@ -1,12 +1,12 @@
 // OSMesa context + mjrContext; frames read back and flipped to top-down rows.
-#include "sim/camera.h"
+#include "src/sim/camera.h"
 
 #include <GL/osmesa.h>
 
 #include <algorithm>
 #include <cstring>
 
-#include "core/error.h"
+#include "src/core/error.h"
 
 namespace interp::sim {
 

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "sim/env.h"
+#include "src/sim/env.h"
 
 namespace interp::sim {
 

@@ -1,5 +1,5 @@
 // The env: reset, placing objects, the 20 Hz end-effector controller, and state queries.
-#include "sim/env.h"
+#include "src/sim/env.h"
 
 #include <algorithm>
 #include <cmath>

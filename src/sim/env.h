@@ -16,7 +16,7 @@
 
 #include <mujoco/mujoco.h>
 
-#include "sim/scene.h"
+#include "src/sim/scene.h"
 
 namespace interp::sim {
 

@@ -1,10 +1,10 @@
 // The scripted expert's planner and waypoint follower.
-#include "sim/expert.h"
+#include "src/sim/expert.h"
 
 #include <algorithm>
 #include <cmath>
 
-#include "core/error.h"
+#include "src/core/error.h"
 
 namespace interp::sim {
 

@@ -13,8 +13,8 @@
 #include <random>
 #include <vector>
 
-#include "sim/env.h"
-#include "sim/suite.h"
+#include "src/sim/env.h"
+#include "src/sim/suite.h"
 
 namespace interp::sim {
 

@@ -1,12 +1,12 @@
 // Contact sheets and frame folders.
-#include "sim/frames.h"
+#include "src/sim/frames.h"
 
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
 
-#include "core/atomic-file.h"
-#include "core/png.h"
+#include "src/core/atomic-file.h"
+#include "src/core/png.h"
 
 namespace interp::sim {
 

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "sim/camera.h"
+#include "src/sim/camera.h"
 
 namespace interp::sim {
 

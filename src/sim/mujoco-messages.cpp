@@ -1,11 +1,11 @@
-#include "sim/mujoco-messages.h"
+#include "src/sim/mujoco-messages.h"
 
 #include <mutex>
 #include <string>
 
 #include <mujoco/mujoco.h>
 
-#include "core/error.h"
+#include "src/core/error.h"
 
 namespace interp::sim {
 

@@ -1,10 +1,10 @@
 // The episode loop, the suite evaluation over it, and the demonstration records.
-#include "sim/rollout.h"
+#include "src/sim/rollout.h"
 
 #include <algorithm>
 #include <cmath>
 
-#include "core/stats.h"
+#include "src/core/stats.h"
 
 namespace interp::sim {
 

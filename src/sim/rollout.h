@@ -15,8 +15,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "sim/env.h"
-#include "sim/suite.h"
+#include "src/sim/env.h"
+#include "src/sim/suite.h"
 
 namespace interp::sim {
 

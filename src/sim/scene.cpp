@@ -1,12 +1,12 @@
 // Loads a scene and resolves the names the rest of src/sim relies on.
-#include "sim/scene.h"
+#include "src/sim/scene.h"
 
 #include <cmath>
 #include <filesystem>
 
-#include "core/error.h"
-#include "sim/env.h"
-#include "sim/mujoco-messages.h"
+#include "src/core/error.h"
+#include "src/sim/env.h"
+#include "src/sim/mujoco-messages.h"
 
 namespace interp::sim {
 

@@ -1,13 +1,13 @@
 // Suite files, seeded layouts, and the success predicates.
-#include "sim/suite.h"
+#include "src/sim/suite.h"
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <random>
 
-#include "core/error.h"
-#include "core/json-file.h"
+#include "src/core/error.h"
+#include "src/core/json-file.h"
 
 namespace interp::sim {
 

@@ -27,8 +27,8 @@
 #include <string>
 #include <vector>
 
-#include "sim/env.h"
-#include "sim/scene.h"
+#include "src/sim/env.h"
+#include "src/sim/scene.h"
 
 namespace interp::sim {
 

@@ -1,8 +1,8 @@
-#include "steer/controller.h"
+#include "src/steer/controller.h"
 
 #include <algorithm>
 
-#include "core/error.h"
+#include "src/core/error.h"
 
 namespace interp::steer {
 

@@ -1,6 +1,6 @@
-#include "steer/eval-file.h"
+#include "src/steer/eval-file.h"
 
-#include "core/json-file.h"
+#include "src/core/json-file.h"
 
 #include <algorithm>
 #include <charconv>

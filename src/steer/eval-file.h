@@ -25,8 +25,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "sim/suite.h"
-#include "steer/runner.h"
+#include "src/sim/suite.h"
+#include "src/steer/runner.h"
 
 namespace interp::steer {
 

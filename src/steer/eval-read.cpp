@@ -1,8 +1,8 @@
-#include "steer/eval-read.h"
+#include "src/steer/eval-read.h"
 
-#include "core/error.h"
-#include "core/json-fields.h"
-#include "core/json-file.h"
+#include "src/core/error.h"
+#include "src/core/json-fields.h"
+#include "src/core/json-file.h"
 
 namespace interp::steer {
 

@@ -15,7 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "steer/metrics.h"
+#include "src/steer/metrics.h"
 
 namespace interp::steer {
 

@@ -1,9 +1,9 @@
-#include "steer/metrics.h"
+#include "src/steer/metrics.h"
 
 #include <algorithm>
 #include <cstdio>
 
-#include "core/stats.h"
+#include "src/core/stats.h"
 
 namespace interp::steer {
 

@@ -1,13 +1,13 @@
-#include "steer/paper-table.h"
+#include "src/steer/paper-table.h"
 
 #include <filesystem>
 #include <memory>
 #include <optional>
 
-#include "core/error.h"
-#include "core/json-file.h"
-#include "core/progress.h"
-#include "dist/cluster.h"
+#include "src/core/error.h"
+#include "src/core/json-file.h"
+#include "src/core/progress.h"
+#include "src/dist/cluster.h"
 
 namespace interp::steer {
 

@@ -20,10 +20,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "steer/eval-file.h"
-#include "steer/eval-read.h"
-#include "steer/rl.h"
-#include "steer/runner.h"
+#include "src/steer/eval-file.h"
+#include "src/steer/eval-read.h"
+#include "src/steer/rl.h"
+#include "src/steer/runner.h"
 
 namespace interp::steer {
 

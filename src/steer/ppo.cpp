@@ -1,4 +1,4 @@
-#include "steer/ppo.h"
+#include "src/steer/ppo.h"
 
 #include <algorithm>
 #include <cmath>
@@ -8,10 +8,10 @@
 
 #include <Eigen/Dense>
 
-#include "core/atomic-file.h"
-#include "core/error.h"
-#include "core/json-file.h"
-#include "policy/ops.h"
+#include "src/core/atomic-file.h"
+#include "src/core/error.h"
+#include "src/core/json-file.h"
+#include "src/policy/ops.h"
 
 namespace interp::steer {
 

@@ -1,15 +1,15 @@
-#include "steer/rl.h"
+#include "src/steer/rl.h"
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 
-#include "core/atomic-file.h"
-#include "core/error.h"
-#include "core/json-file.h"
-#include "core/stats.h"
-#include "dist/cluster.h"
-#include "dist/wire.h"
+#include "src/core/atomic-file.h"
+#include "src/core/error.h"
+#include "src/core/json-file.h"
+#include "src/core/stats.h"
+#include "src/dist/cluster.h"
+#include "src/dist/wire.h"
 
 namespace interp::steer {
 

@@ -24,9 +24,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "steer/controller.h"
-#include "steer/ppo.h"
-#include "steer/runner.h"
+#include "src/steer/controller.h"
+#include "src/steer/ppo.h"
+#include "src/steer/runner.h"
 
 namespace interp::steer {
 

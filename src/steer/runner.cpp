@@ -1,15 +1,15 @@
-#include "steer/runner.h"
+#include "src/steer/runner.h"
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 
-#include "core/error.h"
-#include "core/threads.h"
-#include "dist/cluster.h"
-#include "dist/wire.h"
-#include "model/ffn-hook.h"
-#include "sim/rollout.h"
+#include "src/core/error.h"
+#include "src/core/threads.h"
+#include "src/dist/cluster.h"
+#include "src/dist/wire.h"
+#include "src/model/ffn-hook.h"
+#include "src/sim/rollout.h"
 
 namespace interp::steer {
 

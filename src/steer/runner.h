@@ -25,13 +25,13 @@
 #include <string_view>
 #include <vector>
 
-#include "model/engine.h"
-#include "model/neuron-id.h"
-#include "sim/env.h"
-#include "sim/suite.h"
-#include "steer/controller.h"
-#include "steer/metrics.h"
-#include "vla/policy.h"
+#include "src/model/engine.h"
+#include "src/model/neuron-id.h"
+#include "src/sim/env.h"
+#include "src/sim/suite.h"
+#include "src/steer/controller.h"
+#include "src/steer/metrics.h"
+#include "src/vla/policy.h"
 
 namespace interp::steer {
 

@@ -1,4 +1,4 @@
-#include "steer/selection.h"
+#include "src/steer/selection.h"
 
 #include "interp/neuron-hook.h"
 

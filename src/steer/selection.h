@@ -6,9 +6,9 @@
 #include <string>
 #include <vector>
 
-#include "model/neuron-id.h"
-#include "sim/suite.h"
-#include "vla/policy.h"
+#include "src/model/neuron-id.h"
+#include "src/sim/suite.h"
+#include "src/vla/policy.h"
 
 namespace interp::steer {
 

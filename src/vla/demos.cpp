@@ -1,14 +1,14 @@
 // Expert demonstrations with DART noise (see demos.h).
-#include "vla/demos.h"
+#include "src/vla/demos.h"
 
 #include <algorithm>
 #include <memory>
 #include <mutex>
 
-#include "core/error.h"
-#include "core/threads.h"
-#include "sim/expert.h"
-#include "sim/rollout.h"
+#include "src/core/error.h"
+#include "src/core/threads.h"
+#include "src/sim/expert.h"
+#include "src/sim/rollout.h"
 
 namespace interp::vla {
 

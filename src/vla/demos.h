@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "vla/grammar.h"
-#include "vla/observation.h"
+#include "src/vla/grammar.h"
+#include "src/vla/observation.h"
 
 namespace interp::vla {
 

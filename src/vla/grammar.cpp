@@ -1,10 +1,10 @@
 // The action phrase: its slots, their soft labels and the command their probabilities mean.
-#include "vla/grammar.h"
+#include "src/vla/grammar.h"
 
 #include <algorithm>
 #include <cmath>
 
-#include "core/error.h"
+#include "src/core/error.h"
 
 namespace interp::vla {
 

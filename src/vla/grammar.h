@@ -19,7 +19,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "sim/env.h"
+#include "src/sim/env.h"
 
 namespace interp::vla {
 

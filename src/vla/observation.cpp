@@ -1,10 +1,10 @@
 // The prefix encoding of an observation (see observation.h for the layout of a vector).
-#include "vla/observation.h"
+#include "src/vla/observation.h"
 
 #include <algorithm>
 #include <cmath>
 
-#include "core/error.h"
+#include "src/core/error.h"
 
 namespace interp::vla {
 

@@ -20,8 +20,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "sim/env.h"
-#include "sim/scene.h"
+#include "src/sim/env.h"
+#include "src/sim/scene.h"
 
 namespace interp::vla {
 

@@ -1,14 +1,14 @@
 // The acting policy: a policy folder loaded once, then one control step per act() (policy.h).
-#include "vla/policy.h"
+#include "src/vla/policy.h"
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 
-#include "core/error.h"
-#include "core/json-file.h"
-#include "core/safetensors.h"
-#include "policy/ops.h"
+#include "src/core/error.h"
+#include "src/core/json-file.h"
+#include "src/core/safetensors.h"
+#include "src/policy/ops.h"
 
 namespace fs = std::filesystem;
 

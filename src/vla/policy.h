@@ -20,13 +20,13 @@
 #include <string>
 #include <vector>
 
-#include "model/checkpoint.h"
-#include "model/engine.h"
-#include "sim/env.h"
-#include "sim/suite.h"
-#include "vla/grammar.h"
-#include "vla/observation.h"
-#include "vla/prompt.h"
+#include "src/model/checkpoint.h"
+#include "src/model/engine.h"
+#include "src/sim/env.h"
+#include "src/sim/suite.h"
+#include "src/vla/grammar.h"
+#include "src/vla/observation.h"
+#include "src/vla/prompt.h"
 
 namespace interp::vla {
 

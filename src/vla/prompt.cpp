@@ -1,6 +1,6 @@
-#include "vla/prompt.h"
+#include "src/vla/prompt.h"
 
-#include "core/error.h"
+#include "src/core/error.h"
 
 namespace interp::vla {
 

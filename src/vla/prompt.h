@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "model/tokenizer.h"
-#include "vla/grammar.h"
+#include "src/model/tokenizer.h"
+#include "src/vla/grammar.h"
 
 namespace interp::vla {
 

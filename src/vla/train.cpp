@@ -1,5 +1,5 @@
 // Behaviour cloning of the embedded VLA (see train.h).
-#include "vla/train.h"
+#include "src/vla/train.h"
 
 #include <algorithm>
 #include <chrono>
@@ -10,13 +10,13 @@
 
 #include <unistd.h>
 
-#include "core/error.h"
-#include "model/tokenizer.h"
-#include "model/vocab-train.h"
-#include "policy/network-file.h"
-#include "sim/expert.h"
-#include "sim/suite.h"
-#include "vla/prompt.h"
+#include "src/core/error.h"
+#include "src/model/tokenizer.h"
+#include "src/model/vocab-train.h"
+#include "src/policy/network-file.h"
+#include "src/sim/expert.h"
+#include "src/sim/suite.h"
+#include "src/vla/prompt.h"
 
 namespace fs = std::filesystem;
 

@@ -11,9 +11,9 @@
 #include <functional>
 #include <string>
 
-#include "policy/network.h"
-#include "policy/optimizer.h"
-#include "vla/demos.h"
+#include "src/policy/network.h"
+#include "src/policy/optimizer.h"
+#include "src/vla/demos.h"
 
 namespace interp::vla {
 

@@ -2,9 +2,9 @@
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
 
-#include "core/safetensors.h"
 #include "helpers.h"
-#include "model/checkpoint.h"
+#include "src/core/safetensors.h"
+#include "src/model/checkpoint.h"
 
 TEST_CASE("cli: forward writes every position's logits and the recorded activations of a set") {
     test::TempDir dir;

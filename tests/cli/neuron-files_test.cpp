@@ -3,9 +3,9 @@
 // write nothing.
 #include <doctest/doctest.h>
 
-#include "core/json-file.h"
 #include "helpers.h"
 #include "interp/motion-fixture.h"
+#include "src/core/json-file.h"
 
 using test::quote;
 

@@ -9,7 +9,7 @@
 #include "helpers.h"
 #include "interp/match.h"
 #include "interp/neuron-set.h"
-#include "model/checkpoint.h"
+#include "src/model/checkpoint.h"
 #include "vla/policy-fixture.h"
 
 using test::quote;

@@ -1,9 +1,9 @@
-#include "core/atomic-file.h"
+#include "src/core/atomic-file.h"
 
 #include <doctest/doctest.h>
 
-#include "core/error.h"
 #include "helpers.h"
+#include "src/core/error.h"
 
 using namespace interp;
 

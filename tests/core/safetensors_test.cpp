@@ -1,11 +1,11 @@
-#include "core/safetensors.h"
+#include "src/core/safetensors.h"
 
 #include <cstring>
 
 #include <doctest/doctest.h>
 
-#include "core/error.h"
 #include "helpers.h"
+#include "src/core/error.h"
 
 using namespace interp;
 

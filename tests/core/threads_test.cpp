@@ -8,7 +8,7 @@
 #include <string>
 #include <thread>
 
-#include "core/threads.h"
+#include "src/core/threads.h"
 
 using interp::parallel_for;
 

@@ -87,7 +87,7 @@ add_library(interp_fuzz_libs STATIC
 # arithmetic on it is undefined behaviour, though a prefetch never reads or faults. Without
 # manual vectorization hnswlib has no prefetches, so UBSan and ASan judge the reads that are real.
 set_source_files_properties(${root}/embeddings/neuron-index.cpp PROPERTIES COMPILE_DEFINITIONS NO_MANUAL_VECTORIZATION)
-target_include_directories(interp_fuzz_libs PUBLIC ${root}/src ${root} PRIVATE ${MUSTACHE_INCLUDE_DIR})
+target_include_directories(interp_fuzz_libs PUBLIC ${root} PRIVATE ${MUSTACHE_INCLUDE_DIR})
 target_compile_definitions(interp_fuzz_libs PRIVATE INTERP_SIM_DIR="${root}/src/sim" INTERP_CONCEPTS_DIR="${root}/concepts")
 target_compile_options(interp_fuzz_libs PUBLIC -g -O1 -march=native ${sanitizers} PRIVATE -fsanitize=fuzzer-no-link)
 target_link_libraries(interp_fuzz_libs PUBLIC nlohmann_json::nlohmann_json PkgConfig::SENTENCEPIECE PkgConfig::XXHASH

@@ -4,9 +4,9 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "core/error.h"
 #include "fuzz-files.h"
 #include "model-load.h"
+#include "src/core/error.h"
 #include "tiny-model.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

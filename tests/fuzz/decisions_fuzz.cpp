@@ -6,9 +6,9 @@
 #include <set>
 #include <utility>
 
-#include "core/error.h"
 #include "fuzz-files.h"
 #include "interp/neuron-set.h"
+#include "src/core/error.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const std::filesystem::path path = fuzz::temp_dir() / "decisions.json";

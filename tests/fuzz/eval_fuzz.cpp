@@ -5,10 +5,10 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "core/error.h"
 #include "fuzz-files.h"
 #include "reports/steering.h"
-#include "steer/eval-read.h"
+#include "src/core/error.h"
+#include "src/steer/eval-read.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     static const std::filesystem::path figures = [] {

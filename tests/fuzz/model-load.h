@@ -6,9 +6,9 @@
 #include <string>
 #include <vector>
 
-#include "core/error.h"
 #include "fuzz-files.h"
-#include "model/checkpoint.h"
+#include "src/core/error.h"
+#include "src/model/checkpoint.h"
 
 namespace fuzz {
 

@@ -5,9 +5,9 @@
 #include <cstdint>
 #include <string>
 
-#include "core/error.h"
-#include "core/json-file.h"
 #include "interp/neuron-set.h"
+#include "src/core/error.h"
+#include "src/core/json-file.h"
 
 namespace {
 

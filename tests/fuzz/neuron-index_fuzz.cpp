@@ -10,11 +10,11 @@
 #include <string>
 #include <vector>
 
-#include "core/error.h"
-#include "core/hash.h"
-#include "core/json-file.h"
 #include "embeddings/neuron-index.h"
 #include "fuzz-files.h"
+#include "src/core/error.h"
+#include "src/core/hash.h"
+#include "src/core/json-file.h"
 
 namespace {
 

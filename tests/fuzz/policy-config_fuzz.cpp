@@ -5,9 +5,9 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "core/error.h"
 #include "fuzz-files.h"
-#include "policy/network-file.h"
+#include "src/core/error.h"
+#include "src/policy/network-file.h"
 
 namespace {
 

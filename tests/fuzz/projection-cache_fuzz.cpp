@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
-#include "core/error.h"
 #include "fuzz-files.h"
 #include "interp/projection-cache.h"
+#include "src/core/error.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const std::filesystem::path path = fuzz::temp_dir() / "cache.safetensors";

@@ -6,11 +6,11 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "core/error.h"
 #include "fuzz-files.h"
 #include "interp/neuron-set.h"
 #include "reports/report.h"
-#include "steer/eval-read.h"
+#include "src/core/error.h"
+#include "src/steer/eval-read.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     static const interp::Candidates candidates = interp::candidates_read(INTERP_FUZZ_FIXTURES "/candidates.json");

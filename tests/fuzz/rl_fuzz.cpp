@@ -6,8 +6,8 @@
 #include <cstdint>
 #include <string>
 
-#include "core/error.h"
-#include "steer/rl.h"
+#include "src/core/error.h"
+#include "src/steer/rl.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     try {

@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "core/safetensors.h"
 #include "fuzz-files.h"
+#include "src/core/safetensors.h"
 
 namespace fuzz {
 

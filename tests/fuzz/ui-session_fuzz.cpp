@@ -10,8 +10,8 @@
 #include <fstream>
 #include <string>
 
-#include "core/error.h"
-#include "core/json-file.h"
+#include "src/core/error.h"
+#include "src/core/json-file.h"
 #include "ui/state.h"
 
 namespace {

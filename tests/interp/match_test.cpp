@@ -5,10 +5,10 @@
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
 
-#include "core/json-file.h"
 #include "helpers.h"
 #include "interp/motion-fixture.h"
 #include "interp/neuron-set.h"
+#include "src/core/json-file.h"
 
 using namespace interp;
 using test::MotionFixture;

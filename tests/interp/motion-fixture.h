@@ -7,7 +7,7 @@
 #include "helpers.h"
 #include <doctest/doctest.h>
 
-#include "model/synth.h"
+#include "src/model/synth.h"
 
 namespace test {
 

@@ -6,8 +6,8 @@
 
 #include "helpers.h"
 #include "interp/match.h"
-#include "model/engine.h"
-#include "model/ffn-hook.h"
+#include "src/model/engine.h"
+#include "src/model/ffn-hook.h"
 
 using namespace interp;
 

@@ -5,11 +5,11 @@
 
 #include <doctest/doctest.h>
 
-#include "core/json-file.h"
 #include "helpers.h"
 #include "interp/filter.h"
 #include "interp/match.h"
 #include "interp/motion-fixture.h"
+#include "src/core/json-file.h"
 
 using namespace interp;
 using Json = nlohmann::ordered_json;

@@ -8,10 +8,10 @@
 
 #include <doctest/doctest.h>
 
-#include "core/gemm-bf16.h"
-#include "core/safetensors.h"
-#include "interp/projection-cache.h"
 #include "helpers.h"
+#include "interp/projection-cache.h"
+#include "src/core/gemm-bf16.h"
+#include "src/core/safetensors.h"
 
 using namespace interp;
 

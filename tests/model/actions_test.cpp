@@ -1,4 +1,4 @@
-#include "model/actions.h"
+#include "src/model/actions.h"
 
 #include <cmath>
 

@@ -1,12 +1,12 @@
-#include "model/checkpoint.h"
+#include "src/model/checkpoint.h"
 
 #include <algorithm>
 #include <cmath>
 
 #include <doctest/doctest.h>
 
-#include "core/json-file.h"
 #include "helpers.h"
+#include "src/core/json-file.h"
 
 using namespace interp;
 

@@ -1,10 +1,10 @@
-#include "model/config.h"
+#include "src/model/config.h"
 
 #include <algorithm>
 
 #include <doctest/doctest.h>
 
-#include "core/error.h"
+#include "src/core/error.h"
 
 using namespace interp;
 using nlohmann::json;

@@ -1,4 +1,4 @@
-#include "model/engine.h"
+#include "src/model/engine.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,9 +1,9 @@
 // The hook builder: the hook it makes for a list of neurons, and that the engine acts with it.
 #include <doctest/doctest.h>
 
-#include "model/ffn-hook.h"
-#include "model/generate.h"
 #include "model/planted-up.h"
+#include "src/model/ffn-hook.h"
+#include "src/model/generate.h"
 
 using namespace interp;
 

@@ -3,9 +3,9 @@
 
 #include <cmath>
 
-#include "model/ffn-hook.h"
-#include "model/generate.h"
 #include "model/planted-up.h"
+#include "src/model/ffn-hook.h"
+#include "src/model/generate.h"
 
 using namespace interp;
 

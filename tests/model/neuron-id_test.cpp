@@ -1,7 +1,7 @@
 // The one parser of neuron names "LAYER:NEURON".
 #include <doctest/doctest.h>
 
-#include "model/neuron-id.h"
+#include "src/model/neuron-id.h"
 
 using interp::NeuronId;
 using interp::neuron_id_parse;

@@ -3,7 +3,7 @@
 #pragma once
 
 #include "helpers.h"
-#include "model/engine.h"
+#include "src/model/engine.h"
 
 namespace test {
 

@@ -1,9 +1,9 @@
-#include "model/synth.h"
+#include "src/model/synth.h"
 
 #include <doctest/doctest.h>
 
-#include "core/error.h"
 #include "helpers.h"
+#include "src/core/error.h"
 
 using namespace interp;
 

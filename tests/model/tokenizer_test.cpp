@@ -1,9 +1,9 @@
-#include "model/tokenizer.h"
+#include "src/model/tokenizer.h"
 
 #include <doctest/doctest.h>
 
-#include "core/error.h"
 #include "helpers.h"
+#include "src/core/error.h"
 
 using namespace interp;
 

@@ -1,11 +1,11 @@
-#include "model/vocab-train.h"
+#include "src/model/vocab-train.h"
 
 #include <algorithm>
 #include <doctest/doctest.h>
 
 #include "helpers.h"
-#include "model/synth-corpus.h"
-#include "model/tokenizer.h"
+#include "src/model/synth-corpus.h"
+#include "src/model/tokenizer.h"
 
 using namespace interp;
 

@@ -2,7 +2,7 @@
 // with the projector among the other tensors, and the engine (src/model/engine.h) computes the
 // same logits from it as the training forward pass did, for tokens alone and with the projected
 // prefix, in one prefill and with KV-cache decoding.
-#include "policy/network-file.h"
+#include "src/policy/network-file.h"
 
 #include <algorithm>
 #include <cmath>
@@ -10,11 +10,11 @@
 
 #include <doctest/doctest.h>
 
-#include "core/json-file.h"
-#include "core/safetensors.h"
 #include "helpers.h"
-#include "model/engine.h"
 #include "policy/gradcheck.h"
+#include "src/core/json-file.h"
+#include "src/core/safetensors.h"
+#include "src/model/engine.h"
 
 using namespace interp;
 using namespace interp::policy;

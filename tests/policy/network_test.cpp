@@ -2,7 +2,7 @@
 // (tolerances in gradcheck.h): every parameter tensor, a sample of its entries, on a tiny model
 // with grouped-query attention, a projected prefix and weighted targets. Then the float network
 // the trainer uses against the double one, and its thread-count independence.
-#include "policy/network.h"
+#include "src/policy/network.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,6 +1,6 @@
 // Every operation of src/policy/ops.h against central finite differences in double precision
 // (tolerances in gradcheck.h), each on its own, with every entry of every input checked.
-#include "policy/ops.h"
+#include "src/policy/ops.h"
 
 #include <cmath>
 #include <functional>

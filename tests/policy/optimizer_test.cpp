@@ -1,7 +1,7 @@
 // AdamW against its formula evaluated in double, gradient clipping, and short trainings of the
 // policy network: the loss falls on a toy task that needs both the tokens and the projected
 // prefix, and one seed gives byte-identical weights run after run, and on 1 or 2 threads.
-#include "policy/optimizer.h"
+#include "src/policy/optimizer.h"
 
 #include <cmath>
 #include <cstring>

@@ -5,9 +5,9 @@
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
 
-#include "core/error.h"
 #include "helpers.h"
 #include "reports/figures.h"
+#include "src/core/error.h"
 
 using namespace interp;
 using nlohmann::json;

@@ -1,8 +1,8 @@
 // The offscreen camera renders the scene (OSMesa, no display needed).
 #include <doctest/doctest.h>
 
-#include "sim/camera.h"
-#include "sim/suite.h"
+#include "src/sim/camera.h"
+#include "src/sim/suite.h"
 
 using namespace interp::sim;
 

@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "sim/suite.h"
+#include "src/sim/suite.h"
 
 using namespace interp::sim;
 

@@ -2,8 +2,8 @@
 // (The ≥ 95% figure over all 50 evaluation seeds is measured with `interp sim`; see bench/RESULTS.md.)
 #include <doctest/doctest.h>
 
-#include "sim/expert.h"
-#include "sim/rollout.h"
+#include "src/sim/expert.h"
+#include "src/sim/rollout.h"
 
 using namespace interp::sim;
 

@@ -1,9 +1,9 @@
 // Contact sheets and frame folders (`interp sim --frames`).
 #include <doctest/doctest.h>
 
-#include "core/error.h"
 #include "helpers.h"
-#include "sim/frames.h"
+#include "src/core/error.h"
+#include "src/sim/frames.h"
 
 using namespace interp::sim;
 

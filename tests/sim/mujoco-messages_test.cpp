@@ -8,9 +8,9 @@
 #include <fcntl.h>
 #include <unistd.h>
 
-#include "core/error.h"
 #include "helpers.h"
-#include "sim/suite.h"
+#include "src/core/error.h"
+#include "src/sim/suite.h"
 
 using namespace interp::sim;
 

@@ -4,8 +4,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "sim/expert.h"
-#include "sim/rollout.h"
+#include "src/sim/expert.h"
+#include "src/sim/rollout.h"
 
 using namespace interp::sim;
 

@@ -5,7 +5,7 @@
 #include <set>
 
 #include "helpers.h"
-#include "sim/suite.h"
+#include "src/sim/suite.h"
 
 using namespace interp::sim;
 

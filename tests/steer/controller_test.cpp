@@ -4,7 +4,7 @@
 #include <vector>
 
 #include "helpers.h"
-#include "steer/controller.h"
+#include "src/steer/controller.h"
 
 using namespace interp::steer;
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <vector>
 
-#include "steer/metrics.h"
+#include "src/steer/metrics.h"
 
 using namespace interp::steer;
 

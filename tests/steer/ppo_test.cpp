@@ -2,7 +2,7 @@
 // tests/policy/gradcheck.h), GAE and the normalisers against hand computation, and PPO itself on
 // a contextual bandit whose optimal action is known; then behaviour cloning, determinism and the
 // controller file.
-#include "steer/ppo.h"
+#include "src/steer/ppo.h"
 
 #include <cmath>
 #include <functional>
@@ -12,9 +12,9 @@
 
 #include <doctest/doctest.h>
 
-#include "core/error.h"
 #include "helpers.h"
 #include "policy/gradcheck.h"
+#include "src/core/error.h"
 
 using namespace interp::steer;
 using Vec = std::vector<double>;

@@ -4,7 +4,7 @@
 #include <doctest/doctest.h>
 
 #include "helpers.h"
-#include "steer/rl.h"
+#include "src/steer/rl.h"
 #include "vla/policy-fixture.h"
 
 using namespace interp;

@@ -5,11 +5,11 @@
 
 #include <memory>
 
-#include "core/error.h"
-#include "sim/rollout.h"
-#include "steer/eval-file.h"
-#include "steer/runner.h"
-#include "vla/policy.h"
+#include "src/core/error.h"
+#include "src/sim/rollout.h"
+#include "src/steer/eval-file.h"
+#include "src/steer/runner.h"
+#include "src/vla/policy.h"
 
 using namespace interp;
 

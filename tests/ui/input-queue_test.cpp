@@ -6,8 +6,8 @@
 #include <doctest/doctest.h>
 #include <imgui.h>
 
-#include "core/json-file.h"
 #include "helpers.h"
+#include "src/core/json-file.h"
 #include "ui/backend.h"
 #include "ui/panels.h"
 #include "ui/script.h"

@@ -3,8 +3,8 @@
 
 #include <doctest/doctest.h>
 
-#include "core/json-file.h"
 #include "helpers.h"
+#include "src/core/json-file.h"
 
 using namespace interp;
 using namespace interp::ui;

@@ -6,9 +6,9 @@
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
 
-#include "core/json-file.h"
 #include "helpers.h"
 #include "interp/motion-fixture.h"
+#include "src/core/json-file.h"
 
 using nlohmann::json;
 using test::quote;

@@ -6,10 +6,10 @@
 #include <random>
 
 #include "helpers.h"
-#include "sim/expert.h"
-#include "sim/suite.h"
-#include "vla/grammar.h"
-#include "vla/observation.h"
+#include "src/sim/expert.h"
+#include "src/sim/suite.h"
+#include "src/vla/grammar.h"
+#include "src/vla/observation.h"
 
 using namespace interp;
 using namespace interp::vla;

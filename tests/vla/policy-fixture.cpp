@@ -2,18 +2,18 @@
 
 #include <cstring>
 
-#include "core/safetensors.h"
+#include "helpers.h"
 #include "interp/match.h"
 #include "interp/neuron-set.h"
-#include "model/checkpoint.h"
-#include "helpers.h"
-#include "model/tokenizer.h"
-#include "model/vocab-train.h"
-#include "policy/network-file.h"
-#include "sim/env.h"
-#include "sim/suite.h"
-#include "vla/grammar.h"
-#include "vla/observation.h"
+#include "src/core/safetensors.h"
+#include "src/model/checkpoint.h"
+#include "src/model/tokenizer.h"
+#include "src/model/vocab-train.h"
+#include "src/policy/network-file.h"
+#include "src/sim/env.h"
+#include "src/sim/suite.h"
+#include "src/vla/grammar.h"
+#include "src/vla/observation.h"
 
 namespace fs = std::filesystem;
 using namespace interp;

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "policy/network.h"
-#include "vla/train.h"
+#include "src/policy/network.h"
+#include "src/vla/train.h"
 
 namespace test {
 

@@ -3,7 +3,7 @@
 // and the training network agree, so this checks the assembly order and the feedback of the
 // previous action); the FFN hook changes the action; a folder or suite that does not fit is one
 // error line naming the file.
-#include "vla/policy.h"
+#include "src/vla/policy.h"
 
 #include <algorithm>
 #include <cmath>

@@ -3,10 +3,10 @@
 #include <doctest/doctest.h>
 
 #include "helpers.h"
-#include "model/checkpoint.h"
-#include "policy/network-file.h"
+#include "src/model/checkpoint.h"
+#include "src/policy/network-file.h"
+#include "src/vla/train.h"
 #include "vla/policy-fixture.h"
-#include "vla/train.h"
 
 using namespace interp;
 using namespace interp::vla;

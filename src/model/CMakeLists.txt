@@ -1,0 +1,16 @@
+# interp_model: LLaMA config, checkpoint views, tokenizer, synthetic checkpoints, the forward
+# engine and its FFN hook, OpenVLA's action tokens (core).
+add_library(interp_model STATIC
+  config.cpp
+  checkpoint.cpp
+  tokenizer.cpp
+  synth.cpp
+  synth-corpus.cpp
+  engine.cpp
+  norm.cpp
+  neuron-id.cpp
+  ffn-hook.cpp
+  generate.cpp
+  actions.cpp
+  vocab-train.cpp)
+target_link_libraries(interp_model PUBLIC interp_core PRIVATE PkgConfig::SENTENCEPIECE ${BLAS_LIBRARIES} Eigen3::Eigen)
