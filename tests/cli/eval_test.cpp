@@ -186,3 +186,21 @@ TEST_CASE("cli.eval: two concepts steer two sets at once, each with its controll
     CHECK(r.status == 2);
     CHECK(r.err.find("'none' steers nothing") != std::string::npos);
 }
+
+TEST_CASE("cli.eval: --suite-file runs a suite file as --suite runs the shipped one, to the same episodes") {
+    test::TempDir tmp;
+    const std::string set = (tmp / "set.json").string();
+    test::write_neuron_set(set, kModel, {{1, 10}, {2, 300}});
+    const std::string common = "eval --policy " + quote(kModel) + " --set " + quote(set) + " --concept height --controller static:5 "
+                               "--task 1 --seeds 0 -q --out ";
+    const std::string named = (tmp / "named.json").string(), file = (tmp / "file.json").string();
+    auto r = run_interp(common + quote(named) + " --suite goal");
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    r = run_interp(common + quote(file) + " --suite-file " + quote(INTERP_TESTS_DIR "/../src/sim/suites/goal.json"));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const nlohmann::json a = nlohmann::json::parse(test::read_file(named)), b = nlohmann::json::parse(test::read_file(file));
+    CHECK(a["episodes"] == b["episodes"]);
+    CHECK(a["summary"] == b["summary"]);
+    r = run_interp(common + quote(file) + " --suite goal --suite-file x.json");
+    CHECK(r.status == 2);  // one or the other
+}

@@ -1,7 +1,9 @@
 // Work that runs on worker threads or on other MPI ranks fails as it fails on one thread: the
 // command's one error line and exit status 1, never std::terminate (exit 134) or a second line.
 // Each command here meets a fault only its workers see: the scripted expert's episode in a suite
-// whose drawer lost its handle (sim), a value vector holding NaN (project). eval and train-rl run
+// whose drawer lost its handle (sim), a value vector holding NaN (project), a projection cache
+// naming a token outside the vocabulary in its last rows (index build's posting lists, on whichever
+// rank holds them). eval and train-rl run
 // their episodes through the steering runner, whose failing worker steer/runner_test.cpp covers;
 // every one of them spreads work through parallel_for (core/threads_test.cpp).
 #include <doctest/doctest.h>
@@ -83,4 +85,18 @@ TEST_CASE("workers: project refuses a value vector holding NaN in one line, on a
     fails_the_same_everywhere("project " + quote(model.string()) + " -q --out " + quote(cache.string()),
                               "neuron 1:37 projects to non-finite logits", [&] { test::fs::remove_all(cache.string() + ".parts"); });
     CHECK_FALSE(test::fs::exists(cache));
+}
+
+TEST_CASE("workers: index build refuses a cache naming a token outside the vocabulary, on any rank count") {
+    test::TempDir dir;
+    const auto model = dir / "model", cache = dir / "c.safetensors";
+    interp::SynthParams p = test::small_params();  // 2 layers, 512 pieces
+    p.d_ff = 4096;  // 8192 rows: two blocks of the posting lists (4096 rows each), one per rank
+    test::synth(model, p);
+    REQUIRE(run_interp("project " + quote(model.string()) + " --quiet --k 5 --out " + quote(cache.string())).status == 0);
+    // The last neuron's third top token: in the second block, rank 1's share under mpirun -n 2.
+    poke(cache, "topk_ids", 8192 * 5 - 3, int32_t{999999});
+    fails_the_same_everywhere("index build --cache " + quote(cache.string()) + " --model " + quote(model.string()) + " --sketch-dim 32",
+                              "holds token 999999, outside the vocabulary [0, 512)");
+    CHECK_FALSE(test::fs::exists(dir / "c.safetensors.index.json"));
 }
