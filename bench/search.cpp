@@ -34,12 +34,12 @@ struct Cache {
     int64_t rows = 0, k = 20;
     std::vector<int32_t> ids;
     std::vector<float> probs, norms;
-    MixtureRows view() const { return {rows, k, ids.data(), probs.data(), norms.data()}; }
+    embeddings::MixtureRows view() const { return {rows, k, ids.data(), probs.data(), norms.data()}; }
 };
 
 // Rows of k tokens with weights; structured rows put 30-90% of their mass on an anchor token and
 // draw half of the rest from that anchor's 40 companion tokens.
-Cache make_cache(int64_t rows, const TokenEmbeddings& e, bool structured, uint64_t seed) {
+Cache make_cache(int64_t rows, const embeddings::TokenEmbeddings& e, bool structured, uint64_t seed) {
     Cache c;
     c.rows = rows;
     c.ids.resize(rows * c.k);
@@ -70,9 +70,9 @@ Cache make_cache(int64_t rows, const TokenEmbeddings& e, bool structured, uint64
     // |sem_n|, exactly: materialise each row's sem once.
     parallel_for(rows, 256, thread_count(0), [&](int64_t b, int64_t end) {
         std::vector<float> sem(e.dim);
-        const MixtureRows m = c.view();
+        const embeddings::MixtureRows m = c.view();
         for (int64_t n = b; n < end; ++n) {
-            mixture_vector(m, e, n, sem.data());
+            embeddings::mixture_vector(m, e, n, sem.data());
             double n2 = 0;
             for (float x : sem) n2 += double(x) * x;
             c.norms[n] = static_cast<float>(std::sqrt(n2));
@@ -93,7 +93,7 @@ int main(int argc, char** argv) {
             dir = argv[i];
     }
     Checkpoint ck(dir);
-    const TokenEmbeddings e = token_embeddings(ck);
+    const embeddings::TokenEmbeddings e = token_embeddings(ck);
     const int64_t rows = 32 * 11008;
     const int threads = thread_count(0);
 
@@ -124,33 +124,33 @@ int main(int argc, char** argv) {
         const char* name = structured ? "structured" : "random";
         t0 = Clock::now();
         const Cache cache = make_cache(rows, e, structured, structured ? 11 : 12);
-        const MixtureRows m = cache.view();
+        const embeddings::MixtureRows m = cache.view();
         std::printf("\n[%s cache] generated in %.1f s\n", name, ms_since(t0) / 1e3);
 
         t0 = Clock::now();
-        std::vector<std::vector<Hit>> exact_motion;
-        for (const auto& q : motion) exact_motion.push_back(exact_search(m, e, q.data(), 5, threads));
+        std::vector<std::vector<embeddings::Hit>> exact_motion;
+        for (const auto& q : motion) exact_motion.push_back(embeddings::exact_search(m, e, q.data(), 5, threads));
         const double exact6 = ms_since(t0);
         const double floor6 = 6 * bytes / (read_gbs * 1e9) * 1e3;
         std::printf("exact search, six motion queries: %.0f ms (memory floor %.0f ms, ratio %.2f)\n", exact6, floor6,
                     exact6 / floor6);
 
         t0 = Clock::now();
-        NeuronIndexParams params;
-        const auto idx = std::make_shared<const NeuronIndex>(NeuronIndex::build(m, e, params, threads));
+        embeddings::NeuronIndexParams params;
+        const auto idx = std::make_shared<const embeddings::NeuronIndex>(embeddings::NeuronIndex::build(m, e, params, threads));
         std::printf("index build (sketch %lld, M %lld, ef_construction %lld): %.1f s\n",
                     static_cast<long long>(params.sketch_dim), static_cast<long long>(params.M),
                     static_cast<long long>(params.ef_construction), ms_since(t0) / 1e3);
 
-        std::vector<TokenMixture> qs = sample_token_queries(queries / 2, ck.tokenizer().size(), 7);
-        for (auto& q : sample_row_queries(m, queries - queries / 2, 8)) qs.push_back(std::move(q));
-        const Answers truth = answers_of(*exact_neuron_search(m, e, threads), qs, 5);
+        std::vector<embeddings::TokenMixture> qs = embeddings::sample_token_queries(queries / 2, ck.tokenizer().size(), 7);
+        for (auto& q : embeddings::sample_row_queries(m, queries - queries / 2, 8)) qs.push_back(std::move(q));
+        const embeddings::Answers truth = embeddings::answers_of(*embeddings::exact_neuron_search(m, e, threads), qs, 5);
         std::printf("%-16s %12s %12s %12s %14s\n", "graph candidates", "recall@5", "min recall", "ms p50", "ms p95");
         for (int64_t candidates : {16, 64, 128}) {
-            const Answers found = answers_of(*index_neuron_search(idx, m, candidates), qs, 5);
-            const Recall r = recall_of(found, truth);
+            const embeddings::Answers found = embeddings::answers_of(*embeddings::index_neuron_search(idx, m, candidates), qs, 5);
+            const embeddings::Recall r = embeddings::recall_of(found, truth);
             std::printf("%-16lld %12.4f %12.2f %12.3f %14.3f\n", static_cast<long long>(candidates), r.mean, r.min,
-                        percentile(found.ms, 0.5), percentile(found.ms, 0.95));
+                        embeddings::percentile(found.ms, 0.5), embeddings::percentile(found.ms, 0.95));
         }
     }
     std::printf("\n(queries: %lld, half single tokens, half neurons' own top tokens; index ms: scoring the query,\n"

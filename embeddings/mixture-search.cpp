@@ -8,7 +8,7 @@
 #include "src/core/error.h"
 #include "src/core/threads.h"
 
-namespace interp {
+namespace interp::embeddings {
 
 namespace {
 
@@ -109,4 +109,4 @@ void mixture_vector(const MixtureRows& m, const TokenEmbeddings& e, int64_t row,
     std::copy(v.begin(), v.end(), out);
 }
 
-}  // namespace interp
+}  // namespace interp::embeddings

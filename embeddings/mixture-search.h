@@ -11,7 +11,7 @@
 
 #include "src/core/dtype.h"
 
-namespace interp {
+namespace interp::embeddings {
 
 // The token embedding matrix e (rows = vocabulary, dim = d_model) as stored: a view into the
 // checkpoint's memory map, in its own dtype.
@@ -69,4 +69,4 @@ void mixture_vector(const MixtureRows& m, const TokenEmbeddings& e, int64_t row,
 std::vector<Hit> rerank_exact(const MixtureRows& m, const TokenEmbeddings& e, const float* q,
                               const std::vector<int64_t>& rows, int64_t k);
 
-}  // namespace interp
+}  // namespace interp::embeddings

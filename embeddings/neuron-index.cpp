@@ -25,7 +25,7 @@
 
 namespace fs = std::filesystem;
 
-namespace interp {
+namespace interp::embeddings {
 
 namespace {
 
@@ -583,4 +583,4 @@ std::vector<Hit> NeuronIndex::search(const MixtureRows& m, const TokenMixture& q
     return best_by_cosine(m, s, candidates.rows, k);
 }
 
-}  // namespace interp
+}  // namespace interp::embeddings

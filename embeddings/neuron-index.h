@@ -30,7 +30,7 @@
 
 #include "embeddings/mixture-search.h"
 
-namespace interp {
+namespace interp::embeddings {
 
 struct NeuronIndexParams {
     int64_t sketch_dim = 256;      // r
@@ -73,4 +73,4 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace interp
+}  // namespace interp::embeddings

@@ -5,7 +5,7 @@
 #include "embeddings/neuron-index.h"
 #include "src/core/error.h"
 
-namespace interp {
+namespace interp::embeddings {
 
 namespace {
 
@@ -65,4 +65,4 @@ std::unique_ptr<NeuronSearch> neuron_search_open(SearchChoice choice, const Mixt
     }
 }
 
-}  // namespace interp
+}  // namespace interp::embeddings

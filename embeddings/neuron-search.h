@@ -11,7 +11,7 @@
 
 #include "embeddings/mixture-search.h"
 
-namespace interp {
+namespace interp::embeddings {
 
 class NeuronIndex;
 
@@ -42,4 +42,4 @@ enum class SearchChoice {
 std::unique_ptr<NeuronSearch> neuron_search_open(SearchChoice choice, const MixtureRows& m, const TokenEmbeddings& e,
                                                  const std::string& index_prefix, const std::string& identity, int threads);
 
-}  // namespace interp
+}  // namespace interp::embeddings

@@ -4,7 +4,7 @@
 #include <chrono>
 #include <random>
 
-namespace interp {
+namespace interp::embeddings {
 
 std::vector<TokenMixture> sample_token_queries(int64_t count, int64_t tokens, uint64_t seed) {
     std::mt19937_64 rng(seed);
@@ -55,4 +55,4 @@ double percentile(std::vector<double> v, double q) {
     return v[std::min(v.size() - 1, static_cast<size_t>(q * v.size()))];
 }
 
-}  // namespace interp
+}  // namespace interp::embeddings

@@ -8,7 +8,7 @@
 
 #include "embeddings/neuron-search.h"
 
-namespace interp {
+namespace interp::embeddings {
 
 // `count` single-token queries drawn uniformly from tokens [0, tokens), with `seed`.
 std::vector<TokenMixture> sample_token_queries(int64_t count, int64_t tokens, uint64_t seed);
@@ -31,4 +31,4 @@ Recall recall_of(const Answers& found, const Answers& reference);
 // The q-quantile (0..1) of a sample, by nearest rank; 0 for an empty one.
 double percentile(std::vector<double> v, double q);
 
-}  // namespace interp
+}  // namespace interp::embeddings

@@ -15,9 +15,9 @@ bool is_byte_piece(const std::string& piece) { return piece.size() == 6 && piece
 
 }  // namespace
 
-TokenEmbeddings token_embeddings(const Checkpoint& ck) {
+embeddings::TokenEmbeddings token_embeddings(const Checkpoint& ck) {
     const WeightView& e = ck.embed_tokens();
-    return TokenEmbeddings{e.data, e.dtype, e.rows(), e.cols()};
+    return embeddings::TokenEmbeddings{e.data, e.dtype, e.rows(), e.cols()};
 }
 
 std::string concepts_dir() {
@@ -104,15 +104,15 @@ std::vector<ConceptQuery> concept_queries(const Concept& c, const Checkpoint& ck
                          " (it encodes only to byte pieces or <unk>)");
             }
             for (int64_t i : q.ids) q.pieces.push_back(tok.piece(i));
-            q.embedding = token_mixture_vector(token_embeddings(ck), query_mixture(q));
+            q.embedding = embeddings::token_mixture_vector(token_embeddings(ck), query_mixture(q));
             queries.push_back(std::move(q));
         }
     }
     return queries;
 }
 
-TokenMixture query_mixture(const ConceptQuery& q) {
-    TokenMixture mix;
+embeddings::TokenMixture query_mixture(const ConceptQuery& q) {
+    embeddings::TokenMixture mix;
     for (int64_t id : q.ids) mix.ids.push_back(static_cast<int32_t>(id));
     mix.weights.assign(mix.ids.size(), mix.ids.empty() ? 0.0f : 1.0f / static_cast<float>(mix.ids.size()));
     return mix;

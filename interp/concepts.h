@@ -44,9 +44,9 @@ struct ConceptQuery {
 std::vector<ConceptQuery> concept_queries(const Concept& subject, const Checkpoint& ck);
 
 // The checkpoint's embed_tokens as the embeddings module sees it.
-TokenEmbeddings token_embeddings(const Checkpoint& ck);
+embeddings::TokenEmbeddings token_embeddings(const Checkpoint& ck);
 
 // A query as every search asks it: its pieces, weighted equally (the mean of their embeddings).
-TokenMixture query_mixture(const ConceptQuery& q);
+embeddings::TokenMixture query_mixture(const ConceptQuery& q);
 
 }  // namespace interp

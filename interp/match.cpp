@@ -49,19 +49,20 @@ std::string query_key(const ConceptQuery& q) { return q.pieces.size() == 1 ? q.p
 
 }  // namespace
 
-std::unique_ptr<NeuronSearch> search_open(SearchChoice choice, const ProjectionCache& cache, const Checkpoint& ck, int threads) {
+std::unique_ptr<embeddings::NeuronSearch> search_open(embeddings::SearchChoice choice, const ProjectionCache& cache,
+                                                      const Checkpoint& ck, int threads) {
     cache.check_model(ck);
-    return neuron_search_open(choice, cache.mixture(), token_embeddings(ck), cache.path() + ".index", cache.identity(),
+    return embeddings::neuron_search_open(choice, cache.mixture(), token_embeddings(ck), cache.path() + ".index", cache.identity(),
                               thread_count(threads));
 }
 
 namespace {
 
 // The cache rows nearest to any query, k per query, in row order.
-std::vector<int64_t> nearest_rows(const NeuronSearch& search, const std::vector<ConceptQuery>& queries, int64_t k) {
+std::vector<int64_t> nearest_rows(const embeddings::NeuronSearch& search, const std::vector<ConceptQuery>& queries, int64_t k) {
     std::map<int64_t, bool> chosen;
     for (const auto& q : queries)
-        for (const Hit& h : search.nearest(query_mixture(q), k)) chosen[h.row] = true;
+        for (const embeddings::Hit& h : search.nearest(query_mixture(q), k)) chosen[h.row] = true;
     std::vector<int64_t> rows;
     for (const auto& [row, unused] : chosen) rows.push_back(row);
     return rows;
@@ -74,7 +75,7 @@ struct QueryScores {
 };
 
 // The candidate's exact cosine to every query (by query key) and the query it is nearest to.
-void score_against_queries(Neuron& c, int64_t row, const MixtureRows& rows, const QueryScores& s,
+void score_against_queries(Neuron& c, int64_t row, const embeddings::MixtureRows& rows, const QueryScores& s,
                            const std::vector<ConceptQuery>& queries) {
     const int64_t Q = static_cast<int64_t>(queries.size());
     std::vector<float> cosines(Q);
@@ -123,7 +124,7 @@ void rank_by_cosine(std::vector<Neuron>& candidates) {
 
 }  // namespace
 
-MatchResult match_concept(const ProjectionCache& cache, const Checkpoint& ck, const NeuronSearch& search,
+MatchResult match_concept(const ProjectionCache& cache, const Checkpoint& ck, const embeddings::NeuronSearch& search,
                           const Concept& subject, const MatchParams& params) {
     cache.check_model(ck);
     if (params.k < 1) fail("match: --k must be at least 1");
@@ -137,7 +138,7 @@ MatchResult match_concept(const ProjectionCache& cache, const Checkpoint& ck, co
     // Every candidate's exact cosine to every query, and its tokens' closeness to the concept.
     QueryScores s;
     token_scores(ck.embed_tokens(), result.queries, thread_count(params.threads), s.scores, s.norms);
-    const MixtureRows rows = cache.mixture();
+    const embeddings::MixtureRows rows = cache.mixture();
     for (const int64_t row : chosen) {
         Neuron c;
         c.layer = cache.layer_begin() + row / cache.d_ff();

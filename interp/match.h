@@ -36,11 +36,12 @@ struct MatchResult {
 
 // The search over a cache's neurons, chosen once when the cache is opened (embeddings/neuron-search.h):
 // the index beside it is CACHE.index.*. The search refers to `cache`, which must outlive it.
-std::unique_ptr<NeuronSearch> search_open(SearchChoice choice, const ProjectionCache& cache, const Checkpoint& ck, int threads = 0);
+std::unique_ptr<embeddings::NeuronSearch> search_open(embeddings::SearchChoice choice, const ProjectionCache& cache,
+                                                      const Checkpoint& ck, int threads = 0);
 
 // The candidates of `subject`: the k nearest neurons of each query as `search` finds them, with
 // their exact cosines to every query and their purity. `search` must be over `cache`.
-MatchResult match_concept(const ProjectionCache& cache, const Checkpoint& ck, const NeuronSearch& search,
+MatchResult match_concept(const ProjectionCache& cache, const Checkpoint& ck, const embeddings::NeuronSearch& search,
                           const Concept& subject, const MatchParams& params);
 
 // The model a file is made for, as the neuron files record it.

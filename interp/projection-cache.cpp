@@ -312,8 +312,8 @@ ProjectionCache::ProjectionCache(const std::string& path) : file_(path) {
     copy_if_unaligned(norm_, norms_copy_);
 }
 
-MixtureRows ProjectionCache::mixture() const {
-    MixtureRows m;
+embeddings::MixtureRows ProjectionCache::mixture() const {
+    embeddings::MixtureRows m;
     m.rows = rows_;
     m.k = k_;
     m.ids = ids_copy_.empty() ? reinterpret_cast<const int32_t*>(file_.data(*ids_)) : ids_copy_.data();

@@ -60,7 +60,7 @@ public:
     // Row r of sem converted to f32 (d_model values); requires has_sem().
     void sem_row(int64_t row, float* out) const;
     // The rows as mixtures of token embeddings, for embeddings/mixture-search.h.
-    MixtureRows mixture() const;
+    embeddings::MixtureRows mixture() const;
     // "model=<fingerprint> cache=<hash>": names this cache's contents (its header and samples of
     // its data), so that an index built from it can tell when it is stale.
     std::string identity() const;

@@ -9,7 +9,7 @@
 
 #include "src/core/error.h"
 
-namespace interp {
+namespace interp::reports {
 
 namespace {
 
@@ -258,4 +258,4 @@ Figure figure_points(const std::string& dir, const std::string& file, const std:
     return fig;
 }
 
-}  // namespace interp
+}  // namespace interp::reports

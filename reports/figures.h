@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-namespace interp {
+namespace interp::reports {
 
 struct Figure {
     std::string file;  // name within the report folder
@@ -34,4 +34,4 @@ Figure figure_lines(const std::string& dir, const std::string& file, const std::
 Figure figure_points(const std::string& dir, const std::string& file, const std::vector<Series>& points,
                      const std::string& x_label, const std::string& y_label, const std::string& title);
 
-}  // namespace interp
+}  // namespace interp::reports

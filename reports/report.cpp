@@ -15,7 +15,7 @@ namespace fs = std::filesystem;
 using kainjow::mustache::data;
 using kainjow::mustache::mustache;
 
-namespace interp {
+namespace interp::reports {
 
 extern const char* const kReportTemplate;  // report-template.cpp, generated from report.html.mustache
 
@@ -121,7 +121,7 @@ data steering_table_data(const SteeringTable& t) {
     return td;
 }
 
-kainjow::mustache::list steering_data(const std::vector<EvalFile>& evals, const std::string& dir) {
+kainjow::mustache::list steering_data(const std::vector<steer::EvalFile>& evals, const std::string& dir) {
     kainjow::mustache::list steering;
     for (size_t i = 0; i < evals.size(); ++i) {
         const SteeringSection sec = steering_section(evals[i], dir, cat("steer", i + 1));
@@ -184,7 +184,7 @@ void render_page(const data& page, const std::string& dir) {
     write_file_atomic((fs::path(dir) / "index.html").string(), tmpl.render(page));
 }
 
-void write_report(const std::string& out_dir, const Listing& l, const std::string& path, const std::vector<EvalFile>& evals,
+void write_report(const std::string& out_dir, const Listing& l, const std::string& path, const std::vector<steer::EvalFile>& evals,
                   const ReportParams& params) {
     const fs::path out = fs::absolute(out_dir).lexically_normal();
     if (fs::exists(out) && !fs::is_empty(out) && !fs::exists(out / "index.html"))
@@ -210,14 +210,14 @@ void write_report(const std::string& out_dir, const Listing& l, const std::strin
 
 }  // namespace
 
-void report_write(const std::string& out_dir, const Candidates& c, const std::string& path, const std::vector<EvalFile>& evals,
+void report_write(const std::string& out_dir, const Candidates& c, const std::string& path, const std::vector<steer::EvalFile>& evals,
                   const ReportParams& params) {
     write_report(out_dir, Listing{false, c.model, c.subject, c.neurons, 0}, path, evals, params);
 }
 
-void report_write(const std::string& out_dir, const NeuronSet& s, const std::string& path, const std::vector<EvalFile>& evals,
+void report_write(const std::string& out_dir, const NeuronSet& s, const std::string& path, const std::vector<steer::EvalFile>& evals,
                   const ReportParams& params) {
     write_report(out_dir, Listing{true, s.model, s.subject, s.considered.empty() ? s.neurons : s.considered, s.neurons.size()}, path, evals, params);
 }
 
-}  // namespace interp
+}  // namespace interp::reports

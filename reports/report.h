@@ -12,7 +12,7 @@
 #include "interp/neuron-set.h"
 #include "src/steer/eval-read.h"
 
-namespace interp {
+namespace interp::reports {
 
 struct ReportParams {
     int heatmap_neurons = 40;  // columns of the heat map: the best-ranked neurons
@@ -22,10 +22,9 @@ struct ReportParams {
 // into place; an existing report there is replaced, any other non-empty folder refused), from
 // candidates or a neuron set read from `path` (interp/neuron-set.h); `evals` are evaluation
 // results (interp.eval/1, read by steer/eval-read.h), for the steering section.
-using steer::EvalFile;
 void report_write(const std::string& out_dir, const Candidates& candidates, const std::string& path,
-                  const std::vector<EvalFile>& evals = {}, const ReportParams& params = {});
+                  const std::vector<steer::EvalFile>& evals = {}, const ReportParams& params = {});
 void report_write(const std::string& out_dir, const NeuronSet& set, const std::string& path,
-                  const std::vector<EvalFile>& evals = {}, const ReportParams& params = {});
+                  const std::vector<steer::EvalFile>& evals = {}, const ReportParams& params = {});
 
-}  // namespace interp
+}  // namespace interp::reports

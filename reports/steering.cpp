@@ -10,7 +10,7 @@
 #include "src/core/stats.h"
 #include "src/steer/metrics.h"
 
-namespace interp {
+namespace interp::reports {
 
 namespace {
 
@@ -132,4 +132,4 @@ SteeringSection steering_section(const steer::EvalFile& eval, const std::string&
     return out;
 }
 
-}  // namespace interp
+}  // namespace interp::reports

@@ -12,7 +12,7 @@
 #include "reports/figures.h"
 #include "src/steer/eval-read.h"
 
-namespace interp {
+namespace interp::reports {
 
 struct SteeringTable {
     std::string suite;
@@ -31,4 +31,4 @@ struct SteeringSection {
 // The tables of `eval`, and its figures drawn into `dir` with names prefixed by `tag`.
 SteeringSection steering_section(const steer::EvalFile& eval, const std::string& dir, const std::string& tag);
 
-}  // namespace interp
+}  // namespace interp::reports

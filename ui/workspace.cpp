@@ -7,16 +7,16 @@ namespace interp::ui {
 struct Workspace::Impl {
     Checkpoint ck;
     ProjectionCache cache;
-    std::unique_ptr<NeuronSearch> search;
+    std::unique_ptr<embeddings::NeuronSearch> search;
 
     Impl(const std::string& model, const std::string& cache_path)
-        : ck(model), cache(cache_path), search(search_open(SearchChoice::index_if_built, cache, ck)) {}
+        : ck(model), cache(cache_path), search(search_open(embeddings::SearchChoice::index_if_built, cache, ck)) {}
 
     int64_t row(int64_t layer, int64_t i) const { return (layer - cache.layer_begin()) * cache.d_ff() + i; }
 
-    std::vector<NeuronHit> hits(const std::vector<Hit>& found, int64_t skip_row, int64_t k) const {
+    std::vector<NeuronHit> hits(const std::vector<embeddings::Hit>& found, int64_t skip_row, int64_t k) const {
         std::vector<NeuronHit> out;
-        for (const Hit& h : found) {
+        for (const embeddings::Hit& h : found) {
             if (h.row == skip_row || static_cast<int64_t>(out.size()) == k) continue;
             out.push_back({cache.layer_begin() + h.row / cache.d_ff(), h.row % cache.d_ff(), h.score});
         }
@@ -52,7 +52,7 @@ std::vector<NeuronHit> Workspace::neighbours(int64_t layer, int64_t index, int64
     if (!in_cache(layer, index)) return {};
     const Impl& w = *impl_;
     const int64_t r = w.row(layer, index);
-    return w.hits(w.search->nearest(token_mixture_of_row(w.cache.mixture(), r), k + 1), r, k);
+    return w.hits(w.search->nearest(embeddings::token_mixture_of_row(w.cache.mixture(), r), k + 1), r, k);
 }
 
 std::vector<NeuronHit> Workspace::token_search(const std::string& word, int64_t k) const {

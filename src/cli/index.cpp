@@ -58,7 +58,7 @@ std::string top_tokens_text(const ProjectionCache& cache, const Tokenizer& tok, 
 
 struct BuildOptions {
     Common common;
-    NeuronIndexParams params;
+    embeddings::NeuronIndexParams params;
 };
 
 // Every rank opens the cache and the checkpoint and shares the token tables' work; rank 0 builds
@@ -68,9 +68,9 @@ void build_run(const BuildOptions& o) {
     dist::collective([&] { opened.emplace(o.common); });
     const Opened& x = *opened;
     const auto start = Clock::now();
-    NeuronIndex idx = [&] {
+    embeddings::NeuronIndex idx = [&] {
         Progress progress("index", x.cache.rows(), "neurons", 1.0, !dist::is_root());
-        return NeuronIndex::build(x.cache.mixture(), token_embeddings(x.ck), o.params, thread_count(o.common.threads),
+        return embeddings::NeuronIndex::build(x.cache.mixture(), token_embeddings(x.ck), o.params, thread_count(o.common.threads),
                                   [&](int64_t n) { progress.advance(n); });
     }();
     if (!dist::is_root()) return;
@@ -108,20 +108,20 @@ struct RecallOptions {
 
 void recall_run(const RecallOptions& o) {
     const Opened x(o.common);
-    const MixtureRows m = x.cache.mixture();
-    const auto exact = exact_neuron_search(m, token_embeddings(x.ck), thread_count(o.common.threads));
-    const auto index = index_neuron_search(std::make_shared<const NeuronIndex>(NeuronIndex::load(x.index_prefix(), x.cache.identity())), m,
-                                           o.candidates);
+    const embeddings::MixtureRows m = x.cache.mixture();
+    const auto exact = embeddings::exact_neuron_search(m, token_embeddings(x.ck), thread_count(o.common.threads));
+    auto loaded = std::make_shared<const embeddings::NeuronIndex>(embeddings::NeuronIndex::load(x.index_prefix(), x.cache.identity()));
+    const auto index = embeddings::index_neuron_search(std::move(loaded), m, o.candidates);
     const int64_t pieces = x.ck.tokenizer().available() ? x.ck.tokenizer().size() : x.ck.embed_tokens().rows();
     std::printf("%-8s %8s %10s %10s %12s %12s %12s\n", "queries", "count", "recall@k", "min", "index ms p50", "index ms p95",
                 "exact ms p50");
-    const std::pair<const char*, std::vector<TokenMixture>> kinds[] = {
-        {"tokens", sample_token_queries(o.queries, pieces, o.seed)}, {"neurons", sample_row_queries(m, o.queries, o.seed + 1)}};
+    const std::pair<const char*, std::vector<embeddings::TokenMixture>> kinds[] = {
+        {"tokens", embeddings::sample_token_queries(o.queries, pieces, o.seed)}, {"neurons", embeddings::sample_row_queries(m, o.queries, o.seed + 1)}};
     for (const auto& [kind, queries] : kinds) {
-        const Answers truth = answers_of(*exact, queries, o.k), found = answers_of(*index, queries, o.k);
-        const Recall r = recall_of(found, truth);
+        const embeddings::Answers truth = embeddings::answers_of(*exact, queries, o.k), found = embeddings::answers_of(*index, queries, o.k);
+        const embeddings::Recall r = embeddings::recall_of(found, truth);
         std::printf("%-8s %8lld %10.4f %10.2f %12.3f %12.3f %12.2f\n", kind, static_cast<long long>(o.queries), r.mean, r.min,
-                    percentile(found.ms, 0.5), percentile(found.ms, 0.95), percentile(truth.ms, 0.5));
+                    embeddings::percentile(found.ms, 0.5), embeddings::percentile(found.ms, 0.95), embeddings::percentile(truth.ms, 0.5));
     }
     std::printf("(k %lld; %lld graph candidates plus posting lists, scored exactly)\n", static_cast<long long>(o.k),
                 static_cast<long long>(o.candidates));
@@ -148,7 +148,7 @@ struct QueryOptions {
 };
 
 // The query a --token word or a --neuron LAYER:NEURON names.
-TokenMixture query_of(const QueryOptions& o, const Opened& x) {
+embeddings::TokenMixture query_of(const QueryOptions& o, const Opened& x) {
     if (!o.token.empty()) return query_mixture(concept_queries(concept_from_words(o.token), x.ck).front());
     if (o.neuron.empty()) fail("index query: give --token WORD or --neuron LAYER:NEURON");
     const auto [layer, neuron] = parse_neuron("--neuron", o.neuron);
@@ -156,14 +156,14 @@ TokenMixture query_of(const QueryOptions& o, const Opened& x) {
     if (layer < cache.layer_begin() || layer >= cache.layer_end() || neuron < 0 || neuron >= cache.d_ff())
         fail("--neuron: ", o.neuron, " is not in the cache (layers ", cache.layer_begin(), "-", cache.layer_end() - 1, ", ",
              cache.d_ff(), " neurons each)");
-    return token_mixture_of_row(cache.mixture(), (layer - cache.layer_begin()) * cache.d_ff() + neuron);
+    return embeddings::token_mixture_of_row(cache.mixture(), (layer - cache.layer_begin()) * cache.d_ff() + neuron);
 }
 
 void query_run(const QueryOptions& o) {
     const Opened x(o.common);
-    const TokenMixture q = query_of(o, x);
+    const embeddings::TokenMixture q = query_of(o, x);
     const auto start = Clock::now();
-    const auto search = search_open(o.exact ? SearchChoice::exact : SearchChoice::index, x.cache, x.ck, o.common.threads);
+    const auto search = search_open(o.exact ? embeddings::SearchChoice::exact : embeddings::SearchChoice::index, x.cache, x.ck, o.common.threads);
     const auto hits = search->nearest(q, o.k);
     const double ms = ms_since(start);
     std::printf("%4s %5s %7s %7s  %s\n", "rank", "layer", "neuron", "cosine", "top tokens (probability)");

@@ -79,7 +79,8 @@ void add_match_command(CLI::App& app) {
                                                           : concept_from_words(o.tokens);
         Checkpoint ck(o.model);
         ProjectionCache cache(o.cache);
-        const auto search = search_open(o.index ? SearchChoice::index_if_built : SearchChoice::exact, cache, ck, o.params.threads);
+        const auto choice = o.index ? embeddings::SearchChoice::index_if_built : embeddings::SearchChoice::exact;
+        const auto search = search_open(choice, cache, ck, o.params.threads);
         const MatchResult m = match_concept(cache, ck, *search, subject, o.params);
         if (!o.out.empty()) candidates_write(o.out, candidates_of(m, ck, cache));
         if (o.quiet) return;

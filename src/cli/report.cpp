@@ -25,17 +25,17 @@ void add_report_command(CLI::App& app) {
         if (o.candidates.empty() && o.set.empty()) fail("report: give --candidates or --set");
         Checkpoint ck(o.model);
         if (!o.cache.empty()) ProjectionCache(o.cache).check_model(ck);
-        std::vector<EvalFile> evals;
+        std::vector<steer::EvalFile> evals;
         for (const auto& e : o.evals) evals.push_back(steer::eval_read(e));
         if (!o.set.empty()) {
             const NeuronSet set = neuron_set_read(o.set);
             neurons_check_fit(set.model, set.considered, o.set, model_info(ck));
             neurons_check_fit(set.model, set.neurons, o.set, model_info(ck));
-            report_write(o.out, set, o.set, evals);
+            reports::report_write(o.out, set, o.set, evals);
         } else {
             const Candidates candidates = candidates_read(o.candidates);
             neurons_check_fit(candidates.model, candidates.neurons, o.candidates, model_info(ck));
-            report_write(o.out, candidates, o.candidates, evals);
+            reports::report_write(o.out, candidates, o.candidates, evals);
         }
         std::printf("wrote %s/index.html\n", o.out.c_str());
     });

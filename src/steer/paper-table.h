@@ -5,10 +5,11 @@
 //
 // The unsteered and static runs do not depend on the concept (the hook writes the same alpha
 // whatever is measured), so they run once and appear in both files (their episodes' channel
-// records, c_0 and c*, are height's in both). Each method's run is kept as
-// a file of its own (DIR/parts/SUITE-METHOD.json) the moment it ends; a job started again over
-// the same folder reuses the parts made with the same policy, set and seeds (and refuses parts
-// made otherwise), so an interrupted job loses at most the run it was in.
+// records, c_0 and c*, are height's in both). Each method's run is kept as a file of its own
+// (DIR/parts/SUITE-SLUG.json, or SUITE-CONCEPT-SLUG.json for a method per concept) the moment it
+// ends; a job started again over the same folder reuses the parts made with the same policy, set
+// and seeds (and refuses parts made otherwise), so an interrupted job loses at most the run it was
+// in.
 //
 // Under MPI every rank runs the job: rank 0 alone reads and writes the folder and says what is
 // done; each run's episodes and the RL controllers to train are shared out over the ranks.

@@ -10,6 +10,7 @@
 #include "embeddings/world.h"
 
 using namespace interp;
+using namespace interp::embeddings;
 
 namespace {
 

@@ -8,6 +8,7 @@
 #include "helpers.h"
 
 using namespace interp;
+using namespace interp::embeddings;
 
 namespace {
 

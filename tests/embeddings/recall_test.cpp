@@ -9,6 +9,7 @@
 #include "embeddings/world.h"
 
 using namespace interp;
+using namespace interp::embeddings;
 
 TEST_CASE("recall: exact against exact is 1 — the index on clustered rows is above 0.9 — partial overlaps count per hit") {
     const test::World w(400, 64, 3000, 8, true, 5);

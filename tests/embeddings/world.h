@@ -38,10 +38,10 @@ struct World {
             norms[n] = static_cast<float>(std::sqrt(n2));
         }
     }
-    interp::TokenEmbeddings tokens() const {
+    interp::embeddings::TokenEmbeddings tokens() const {
         return {reinterpret_cast<const uint8_t*>(embed.data()), interp::DType::F32, V, d};
     }
-    interp::MixtureRows rows() const { return {N, k, ids.data(), probs.data(), norms.data()}; }
+    interp::embeddings::MixtureRows rows() const { return {N, k, ids.data(), probs.data(), norms.data()}; }
     // sem of row n, computed the plain way.
     std::vector<float> materialise(int64_t n) const {
         std::vector<float> sem(d, 0.0f);

@@ -19,8 +19,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const std::filesystem::path path = fuzz::temp_dir() / "eval.json";
     fuzz::write_file(path, data, size);
     try {
-        const interp::SteeringSection s =
-            interp::steering_section(interp::steer::eval_read(path.string()), figures.string(), "steering-0");
+        const interp::reports::SteeringSection s =
+            interp::reports::steering_section(interp::steer::eval_read(path.string()), figures.string(), "steering-0");
         if (s.tables.empty() || s.figures.size() != s.captions.size()) __builtin_trap();
     } catch (const interp::Error&) {
     }

@@ -31,15 +31,15 @@ struct TinyIndex {
         for (int i = 0; i < 8 * 4; ++i) embeddings.push_back(static_cast<float>((i * 7) % 5) - 2.0f);
         for (int n = 0; n < 6; ++n) ids.push_back(n), ids.push_back((n + 3) % 8), probs.push_back(0.75f), probs.push_back(0.25f);
         norms.assign(6, 1.0f);
-        interp::NeuronIndexParams p;
+        interp::embeddings::NeuronIndexParams p;
         p.sketch_dim = 4, p.M = 4, p.ef_construction = 8;
-        interp::NeuronIndex::build(rows(), {reinterpret_cast<const uint8_t*>(embeddings.data()), interp::DType::F32, 8, 4}, p, 1)
+        interp::embeddings::NeuronIndex::build(rows(), {reinterpret_cast<const uint8_t*>(embeddings.data()), interp::DType::F32, 8, 4}, p, 1)
             .save(prefix, kIdentity);
         meta = interp::json_read_file(prefix + ".json");
         std::ifstream in(prefix + ".hnsw", std::ios::binary);
         graph.assign(std::istreambuf_iterator<char>(in), {});
     }
-    interp::MixtureRows rows() const { return {6, 2, ids.data(), probs.data(), norms.data()}; }
+    interp::embeddings::MixtureRows rows() const { return {6, 2, ids.data(), probs.data(), norms.data()}; }
 };
 
 }  // namespace
@@ -59,7 +59,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         interp::json_write_file(tiny.prefix + ".json", meta);
     }
     try {
-        const interp::NeuronIndex index = interp::NeuronIndex::load(tiny.prefix, kIdentity);
+        const interp::embeddings::NeuronIndex index = interp::embeddings::NeuronIndex::load(tiny.prefix, kIdentity);
         index.search(tiny.rows(), {{1, 4}, {0.5f, 0.5f}}, 3);
     } catch (const interp::Error&) {
     }

@@ -17,7 +17,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const std::filesystem::path path = fuzz::temp_dir() / "eval.json", out = fuzz::temp_dir() / "report";
     fuzz::write_file(path, data, size);
     try {
-        interp::report_write(out.string(), candidates, "candidates.json", {interp::steer::eval_read(path.string())});
+        interp::reports::report_write(out.string(), candidates, "candidates.json", {interp::steer::eval_read(path.string())});
         if (!std::filesystem::exists(out / "index.html")) __builtin_trap();
     } catch (const interp::Error&) {
     }

@@ -18,7 +18,7 @@ TEST_CASE("neuron files: candidates and a neuron set read back as the structs wr
     test::MotionFixture f;
     const Checkpoint ck(f.model.string());
     const ProjectionCache cache(f.cache.string());
-    const auto search = search_open(SearchChoice::exact, cache, ck, 2);
+    const auto search = search_open(embeddings::SearchChoice::exact, cache, ck, 2);
     const Candidates c = candidates_of(match_concept(cache, ck, *search, concept_named("motion"), MatchParams{}), ck, cache);
     REQUIRE(c.neurons.size() >= 8);
     REQUIRE(c.queries.size() == 6);

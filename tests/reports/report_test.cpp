@@ -10,6 +10,7 @@
 #include "src/core/error.h"
 
 using namespace interp;
+using namespace interp::reports;
 using nlohmann::json;
 
 namespace {
