@@ -49,3 +49,8 @@ add_executable(bench_scale_model scale_model.cpp)
 target_link_libraries(bench_scale_model PRIVATE interp_dist interp CLI11::CLI11)
 set_target_properties(bench_scale_model PROPERTIES OUTPUT_NAME scale_model)
 target_include_directories(bench_scale_model PRIVATE ${PROJECT_SOURCE_DIR})
+
+# Every benchmark takes --help and refuses an option it does not know (CLI11).
+foreach(b bench_checkpoint bench_projection bench_search bench_engine bench_ui bench_sim bench_train bench_policy_step bench_steer_step)
+  target_link_libraries(${b} PRIVATE CLI11::CLI11)
+endforeach()

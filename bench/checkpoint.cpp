@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
+
 #include "bench/median.h"
 #include "src/model/checkpoint.h"
 #include "src/model/synth.h"
@@ -21,8 +23,13 @@ using namespace interp;
 using Clock = std::chrono::steady_clock;
 
 int main(int argc, char** argv) {
-    std::string dir = argc > 1 ? argv[1] : "build/bench-models/openvla-7b-2";
-    if (argc <= 1 && !std::filesystem::exists(dir)) {
+    std::string dir;
+    CLI::App app("bench/checkpoint: opening a checkpoint and streaming its weights as f32, against memory bandwidth");
+    app.add_option("MODEL_DIR", dir, "The checkpoint (default: a synthetic 2-layer OpenVLA-7B, written on first use)");
+    CLI11_PARSE(app, argc, argv);
+    const bool synthetic = dir.empty();
+    if (synthetic) dir = "build/bench-models/openvla-7b-2";
+    if (synthetic && !std::filesystem::exists(dir)) {
         std::fprintf(stderr, "bench: writing %s (synthetic, openvla-7b shapes, 2 layers)\n", dir.c_str());
         SynthParams p = synth_preset("openvla-7b");
         p.layers = 2;

@@ -15,6 +15,8 @@
 
 #include <cblas.h>
 
+#include <CLI/CLI.hpp>
+
 #include "bench/median.h"
 #include "src/core/threads.h"
 #include "src/model/engine.h"
@@ -24,7 +26,9 @@ using namespace interp;
 
 int main(int argc, char** argv) {
     std::vector<std::string> dirs;
-    for (int i = 1; i < argc; ++i) dirs.push_back(argv[i]);
+    CLI::App app("bench/engine: the forward pass's prefill and decode against the sgemm rate and memory bandwidth");
+    app.add_option("MODEL_DIR", dirs, "Checkpoints (default: synthetic 8x1024, 8x2048 and 2-layer OpenVLA-7B, written on first use)");
+    CLI11_PARSE(app, argc, argv);
     if (dirs.empty()) {
         dirs = {"build/bench-models/small-8x1024", "build/bench-models/medium-8x2048", "build/bench-models/openvla-7b-2"};
         const int64_t widths[] = {1024, 2048};

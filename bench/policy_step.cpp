@@ -26,6 +26,8 @@
 
 #include <cblas.h>
 
+#include <CLI/CLI.hpp>
+
 #include "bench/median.h"
 #include "src/core/error.h"
 #include "src/model/engine.h"
@@ -133,24 +135,17 @@ int main(int argc, char** argv) {
     StepShape shape;
     int repeats = 301, episodes = 0;
     std::string suite = "goal";
-    std::vector<std::string> dirs, policies;
-    for (int i = 1; i < argc; ++i) {
-        const std::string a = argv[i];
-        auto value = [&] {
-            if (i + 1 >= argc) {
-                std::fprintf(stderr, "policy_step: %s needs a value\n", a.c_str());
-                std::exit(2);
-            }
-            return std::atoll(argv[++i]);
-        };
-        if (a == "--prefix") shape.prefix = value();
-        else if (a == "--instruction") shape.instruction = value();
-        else if (a == "--words") shape.words = value();
-        else if (a == "--repeats") repeats = static_cast<int>(value());
-        else if (a == "--episodes") episodes = static_cast<int>(value());
-        else if (a == "--suite") suite = argv[i + 1 < argc ? ++i : i];
-        else (is_policy_folder(a) ? policies : dirs).push_back(a);
-    }
+    std::vector<std::string> dirs, policies, given;
+    CLI::App app("bench/policy_step: a policy step (prompt, phrase) and whole episodes, against the sgemm rate and the 2 ms budget");
+    app.add_option("DIR", given, "Checkpoints (a step of that shape) or policy folders (whole episodes)");
+    app.add_option("--prefix", shape.prefix, "Observation vectors of the prompt")->capture_default_str();
+    app.add_option("--instruction", shape.instruction, "Instruction tokens of the prompt")->capture_default_str();
+    app.add_option("--words", shape.words, "Phrase tokens decoded")->capture_default_str();
+    app.add_option("--repeats", repeats, "Steps timed per checkpoint")->capture_default_str();
+    app.add_option("--episodes", episodes, "Episodes per policy folder (0: one per task)")->capture_default_str();
+    app.add_option("--suite", suite, "Suite of the episodes")->capture_default_str();
+    CLI11_PARSE(app, argc, argv);
+    for (const std::string& a : given) (is_policy_folder(a) ? policies : dirs).push_back(a);
     if (!policies.empty()) {
         openblas_set_num_threads(1);
         std::printf("policy folders: whole episodes on 1 thread; act = VlaPolicy::act (encode, projector, forward, phrase), "

@@ -19,6 +19,8 @@
 
 #include <cblas.h>
 
+#include <CLI/CLI.hpp>
+
 #include "bench/median.h"
 #include "interp/projection.h"
 #include "src/core/gemm-bf16.h"
@@ -66,11 +68,11 @@ double child_peak_rss_mib(const std::string& interp, const std::string& model, c
 int main(int argc, char** argv) {
     int repeats = 3;
     std::string bf16_dir = "build/bench-models/openvla-7b-2", f32_dir = "build/bench-models/openvla-7b-f32-1";
-    for (int i = 1; i + 1 < argc; i += 2) {
-        if (!std::strcmp(argv[i], "--repeats")) repeats = std::atoi(argv[i + 1]);
-        if (!std::strcmp(argv[i], "--bf16-model")) bf16_dir = argv[i + 1];
-        if (!std::strcmp(argv[i], "--f32-model")) f32_dir = argv[i + 1];
-    }
+    CLI::App app("bench/projection: one 7B-shaped layer's vocabulary projection per kernel, against the same run's bare sgemm");
+    app.add_option("--repeats", repeats, "Runs per row (the median is shown)")->capture_default_str();
+    app.add_option("--bf16-model", bf16_dir, "BF16 checkpoint (written on first use)")->capture_default_str();
+    app.add_option("--f32-model", f32_dir, "F32 checkpoint (written on first use)")->capture_default_str();
+    CLI11_PARSE(app, argc, argv);
     const std::string interp = (std::filesystem::path(argv[0]).parent_path().parent_path() / "interp").string();
     Checkpoint bf16_model(ensure_model(bf16_dir, DType::BF16, 2));
     Checkpoint f32_model(ensure_model(f32_dir, DType::F32, 1));

@@ -17,6 +17,8 @@
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
+
 #include "embeddings/mixture-search.h"
 #include "embeddings/neuron-index.h"
 #include "embeddings/recall.h"
@@ -86,12 +88,10 @@ Cache make_cache(int64_t rows, const embeddings::TokenEmbeddings& e, bool struct
 int main(int argc, char** argv) {
     std::string dir = "build/bench-models/openvla-7b-2";
     int64_t queries = 200;
-    for (int i = 1; i < argc; ++i) {
-        if (!std::strcmp(argv[i], "--queries") && i + 1 < argc)
-            queries = std::atoll(argv[++i]);
-        else
-            dir = argv[i];
-    }
+    CLI::App app("bench/search: exact and index neuron search on 7B-shaped caches, against memory bandwidth");
+    app.add_option("MODEL_DIR", dir, "Checkpoint whose embeddings the queries use")->capture_default_str();
+    app.add_option("--queries", queries, "Queries timed")->capture_default_str();
+    CLI11_PARSE(app, argc, argv);
     Checkpoint ck(dir);
     const embeddings::TokenEmbeddings e = token_embeddings(ck);
     const int64_t rows = 32 * 11008;

@@ -14,6 +14,8 @@
 #include <cstdlib>
 #include <vector>
 
+#include <CLI/CLI.hpp>
+
 #include "bench/median.h"
 #include "src/sim/expert.h"
 #include "src/sim/rollout.h"
@@ -31,7 +33,10 @@ struct Episode {
 }  // namespace
 
 int main(int argc, char** argv) {
-    int repeats = argc > 1 ? std::atoi(argv[1]) : 5;
+    int repeats = 5;
+    CLI::App app("bench/sim: control steps per second of each suite's simulator, against MuJoCo's bare mj_step");
+    app.add_option("REPEATS", repeats, "Runs per suite (the median is shown)")->capture_default_str();
+    CLI11_PARSE(app, argc, argv);
     constexpr double kTarget = 2000;  // control steps per second per core (issue #8)
     std::printf("%-8s %7s %6s %8s | %16s %16s %9s | %9s\n", "suite", "bodies", "steps", "contacts", "physics only /s",
                 "physics+ctrl /s", "ctrl cost", "vs 2000/s");

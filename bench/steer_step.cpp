@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
+
 #include "src/steer/eval-file.h"
 #include "src/steer/rl.h"
 
@@ -33,15 +35,13 @@ double median(std::vector<double> v) {
 int main(int argc, char** argv) {
     std::string dir = "models/minivla", suite_name = "goal";
     int seeds = 1, k = 10, repeats = 3;
-    for (int i = 1; i < argc; ++i) {
-        const std::string a = argv[i];
-        auto next = [&] { return i + 1 < argc ? std::string(argv[++i]) : std::string(); };
-        if (a == "--suite") suite_name = next();
-        else if (a == "--seeds") seeds = std::atoi(next().c_str());
-        else if (a == "--neurons") k = std::atoi(next().c_str());
-        else if (a == "--repeats") repeats = std::atoi(next().c_str());
-        else dir = a;
-    }
+    CLI::App app("bench/steer_step: a steered control step's time split into policy, controller and simulation");
+    app.add_option("POLICY_DIR", dir, "Policy folder")->capture_default_str();
+    app.add_option("--suite", suite_name, "Suite")->capture_default_str();
+    app.add_option("--seeds", seeds, "Seeds per task")->capture_default_str();
+    app.add_option("--neurons", k, "Neurons steered (the last layer's first k)")->capture_default_str();
+    app.add_option("--repeats", repeats, "Runs (the median is shown)")->capture_default_str();
+    CLI11_PARSE(app, argc, argv);
     const vla::VlaModel model(dir);
     const sim::Suite suite = sim::Suite::named(suite_name);
     model.check_suite(suite);

@@ -12,6 +12,8 @@
 
 #include <cblas.h>
 
+#include <CLI/CLI.hpp>
+
 #include "bench/median.h"
 #include "src/core/threads.h"
 #include "src/policy/optimizer.h"
@@ -58,11 +60,12 @@ std::vector<Product> step_products(const NetworkConfig& c, int64_t B, int64_t T)
 }  // namespace
 
 int main(int argc, char** argv) {
-    const int64_t B = argc > 1 ? std::atoll(argv[1]) : 32, T = argc > 2 ? std::atoll(argv[2]) : 64;
-    if (B < 1 || T < 2) {
-        std::fprintf(stderr, "usage: %s [BATCH (default 32) [LENGTH (default 64)]]\n", argv[0]);
-        return 2;
-    }
+    int64_t B = 32, T = 64;
+    CLI::App app("bench/train: a training step of the embedded policy's network, against the sgemm rate");
+    app.add_option("BATCH", B, "Sequences per step")->capture_default_str()->check(CLI::PositiveNumber);
+    // BOS and the 8 observation slots come first: a sequence needs room for a token after them.
+    app.add_option("LENGTH", T, "Positions per sequence (at least 10)")->capture_default_str()->check(CLI::Range(int64_t{10}, int64_t{1} << 20));
+    CLI11_PARSE(app, argc, argv);
     NetworkConfig c;
     c.vocab = 1024;
     c.d_model = 128;

@@ -14,6 +14,8 @@
 
 #include <imgui.h>
 
+#include <CLI/CLI.hpp>
+
 #include "ui/backend.h"
 #include "ui/panels.h"
 
@@ -71,7 +73,10 @@ void fill(State& state) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    const int frames = argc > 1 ? std::atoi(argv[1]) : 200;
+    int frames = 200;
+    CLI::App app("bench/ui: CPU time of a workbench frame over a 7B-sized candidate list, against an empty frame and 16 ms");
+    app.add_option("FRAMES", frames, "Frames drawn")->capture_default_str()->check(CLI::PositiveNumber);
+    CLI11_PARSE(app, argc, argv);
     const int width = 1280, height = 800;
     State state;
     double t0 = cpu_ms(CLOCK_PROCESS_CPUTIME_ID);
