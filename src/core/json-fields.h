@@ -68,7 +68,7 @@ public:
 
 private:
     const Json& j_;
-    const std::string& file_;
+    std::string file_;  // a copy: a field reader may outlive the string it was named with
     std::string at_;
 };
 
