@@ -6,6 +6,8 @@
 
 #include <Eigen/Dense>
 
+#include "src/core/error.h"
+
 namespace interp::sim {
 
 namespace {
@@ -26,6 +28,18 @@ Env::~Env() {
     mj_deleteData(scratch_);
     mj_deleteData(data_);
 }
+
+namespace {
+
+// MuJoCo's error handler (sim/mujoco-messages.h) knows no model: name the scene whose simulation
+// failed, and what to do about the failure a scene file can cause.
+[[noreturn]] void simulation_failed(const Scene& scene, const Error& e) {
+    const std::string what = e.what();
+    fail(scene.path(), ": ", what, " while simulating",
+         what.find("Stack overflow") != std::string::npos ? " (raise <size nstack=\"...\"/> in the scene)" : "");
+}
+
+}  // namespace
 
 void Env::reset() {
     const mjModel* m = scene_.model();
@@ -69,9 +83,13 @@ void Env::set_joint(const SceneBody& body, double position) {
 void Env::settle(double seconds) {
     const mjModel* m = scene_.model();
     int n = static_cast<int>(seconds / m->opt.timestep);
-    for (int i = 0; i < n; ++i) {
-        for (int j = 0; j < kArmJoints; ++j) data_->qfrc_applied[scene_.arm_dof[j]] = data_->qfrc_bias[scene_.arm_dof[j]];
-        mj_step(m, data_);
+    try {
+        for (int i = 0; i < n; ++i) {
+            for (int j = 0; j < kArmJoints; ++j) data_->qfrc_applied[scene_.arm_dof[j]] = data_->qfrc_bias[scene_.arm_dof[j]];
+            mj_step(m, data_);
+        }
+    } catch (const Error& e) {
+        simulation_failed(scene_, e);
     }
     last_ee_ = ee_pos();
 }
@@ -127,9 +145,13 @@ void Env::step(const Action& action) {
     for (int j = 0; j < kArmJoints; ++j) data_->ctrl[scene_.arm_actuator[j]] = q_cmd_[j];
     double grip = std::isfinite(action.gripper) ? std::clamp(action.gripper, -1.0, 1.0) : -1.0;
     data_->ctrl[scene_.gripper_actuator] = -grip * kSqueeze;
-    for (int s = 0; s < kPhysicsStepsPerControl; ++s) {
-        for (int j = 0; j < kArmJoints; ++j) data_->qfrc_applied[scene_.arm_dof[j]] = data_->qfrc_bias[scene_.arm_dof[j]];
-        mj_step(m, data_);
+    try {
+        for (int s = 0; s < kPhysicsStepsPerControl; ++s) {
+            for (int j = 0; j < kArmJoints; ++j) data_->qfrc_applied[scene_.arm_dof[j]] = data_->qfrc_bias[scene_.arm_dof[j]];
+            mj_step(m, data_);
+        }
+    } catch (const Error& e) {
+        simulation_failed(scene_, e);
     }
     std::array<double, 3> now = ee_pos();
     for (int a = 0; a < 3; ++a) ee_vel_[a] = (now[a] - last_ee_[a]) * kControlHz;

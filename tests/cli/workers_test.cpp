@@ -3,9 +3,10 @@
 // Each command here meets a fault only its workers see: the scripted expert's episode in a suite
 // whose drawer lost its handle (sim), a value vector holding NaN (project), a projection cache
 // naming a token outside the vocabulary in its last rows (index build's posting lists, on whichever
-// rank holds them). eval and train-rl run
-// their episodes through the steering runner, whose failing worker steer/runner_test.cpp covers;
-// every one of them spreads work through parallel_for (core/threads_test.cpp).
+// rank holds them), a scene whose MuJoCo stack is just big enough to load but not to simulate its
+// contacts (eval and train-rl, whose learned policy needs no handle). Every one of them spreads
+// work through parallel_for (core/threads_test.cpp; a controller failing mid-episode:
+// steer/runner_test.cpp).
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -15,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "helpers.h"
+#include "vla/policy-fixture.h"
 
 using test::quote;
 using test::run_interp;
@@ -31,6 +33,21 @@ std::string broken_suite(const test::TempDir& dir) {
     for (size_t at; (at = drawer.find("drawer_handle")) != std::string::npos;) drawer.replace(at, 13, "drawer_knob");
     test::write_file(dir / "drawer.xml", drawer);
     return (dir / "goal.json").string();
+}
+
+// The goal suite in `dir` with the smallest MuJoCo stack (<size nstack>, in steps of 250) its scene
+// loads with: the first contacts of an episode overflow it.
+std::string starved_suite(const test::TempDir& dir) {
+    broken_suite(dir);
+    test::fs::copy_file(INTERP_TESTS_DIR "/../src/sim/assets/drawer.xml", dir / "drawer.xml", test::fs::copy_options::overwrite_existing);
+    const std::string scene = test::read_file(dir / "goal.xml"), suite = (dir / "goal.json").string();
+    const size_t root = scene.find('>', scene.find("<mujoco")) + 1;
+    for (int nstack = 1000; nstack <= 50000; nstack += 250) {
+        test::write_file(dir / "goal.xml", scene.substr(0, root) + "\n  <size nstack=\"" + std::to_string(nstack) + "\"/>" + scene.substr(root));
+        if (run_interp("sim --suite-file " + quote(suite) + " --list").status == 0) return suite;
+    }
+    FAIL("no <size nstack> up to 50000 loads the goal scene");
+    return suite;
 }
 
 // Overwrites element `index` of tensor `name` in a one-file safetensors checkpoint or cache.
@@ -71,6 +88,19 @@ TEST_CASE("workers: the expert's episodes failing on a worker thread or rank are
     const std::string suite = broken_suite(dir);
     fails_the_same_everywhere("sim --suite-file " + quote(suite) + " --task 0 --seeds 0-3",
                               (dir / "goal.xml").string() + ": drawer 'drawer' has no geom 'drawer_handle'");
+}
+
+TEST_CASE("workers: eval's and train-rl's episodes failing in the simulation on a worker thread or rank are one line and exit 1") {
+    test::TempDir dir;
+    const std::string suite = starved_suite(dir), set = (dir / "set.json").string();
+    test::write_neuron_set(set, INTERP_TESTS_DIR "/../models/minivla", {{1, 10}, {2, 300}});
+    const std::string expected = (dir / "goal.xml").string() + ": MuJoCo: Stack overflow while simulating (raise <size nstack=";
+    const std::string policy = " --policy " + quote(INTERP_TESTS_DIR "/../models/minivla") + " --set " + quote(set) + " --concept height";
+    fails_the_same_everywhere("eval" + policy + " --controller static:5 --suite-file " + quote(suite) + " --task 0 --seeds 0-3 -q", expected);
+    fails_the_same_everywhere("train-rl" + policy + " --suite-file " + quote(suite) + " --task each --iterations 1 --episodes 2 "
+                              "--warm-episodes 2 --out " + quote((dir / "rl.json").string()),
+                              expected);
+    CHECK_FALSE(test::fs::exists(dir / "rl-open_drawer.json"));
 }
 
 TEST_CASE("workers: project refuses a value vector holding NaN in one line, on any thread count and rank count") {
