@@ -82,7 +82,12 @@ void Env::set_joint(const SceneBody& body, double position) {
 
 void Env::settle(double seconds) {
     const mjModel* m = scene_.model();
-    int n = static_cast<int>(seconds / m->opt.timestep);
+    physics_steps(static_cast<int>(seconds / m->opt.timestep));
+    last_ee_ = ee_pos();
+}
+
+void Env::physics_steps(int n) {
+    const mjModel* m = scene_.model();
     try {
         for (int i = 0; i < n; ++i) {
             for (int j = 0; j < kArmJoints; ++j) data_->qfrc_applied[scene_.arm_dof[j]] = data_->qfrc_bias[scene_.arm_dof[j]];
@@ -91,7 +96,6 @@ void Env::settle(double seconds) {
     } catch (const Error& e) {
         simulation_failed(scene_, e);
     }
-    last_ee_ = ee_pos();
 }
 
 void Env::solve_ik() {
@@ -133,7 +137,6 @@ void Env::solve_ik() {
 }
 
 void Env::step(const Action& action) {
-    const mjModel* m = scene_.model();
     double delta[3] = {action.dx, action.dy, action.dz};
     const std::array<double, 3> ee = ee_pos();
     for (int a = 0; a < 3; ++a) {
@@ -145,14 +148,7 @@ void Env::step(const Action& action) {
     for (int j = 0; j < kArmJoints; ++j) data_->ctrl[scene_.arm_actuator[j]] = q_cmd_[j];
     double grip = std::isfinite(action.gripper) ? std::clamp(action.gripper, -1.0, 1.0) : -1.0;
     data_->ctrl[scene_.gripper_actuator] = -grip * kSqueeze;
-    try {
-        for (int s = 0; s < kPhysicsStepsPerControl; ++s) {
-            for (int j = 0; j < kArmJoints; ++j) data_->qfrc_applied[scene_.arm_dof[j]] = data_->qfrc_bias[scene_.arm_dof[j]];
-            mj_step(m, data_);
-        }
-    } catch (const Error& e) {
-        simulation_failed(scene_, e);
-    }
+    physics_steps(kPhysicsStepsPerControl);
     std::array<double, 3> now = ee_pos();
     for (int a = 0; a < 3; ++a) ee_vel_[a] = (now[a] - last_ee_[a]) * kControlHz;
     last_ee_ = now;

@@ -94,6 +94,8 @@ public:
 
 private:
     void solve_ik();
+    // `n` physics steps with gravity compensation on the arm (its bias forces applied).
+    void physics_steps(int n);
 
     const Scene& scene_;
     mjData* data_ = nullptr;
