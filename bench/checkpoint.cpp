@@ -20,6 +20,7 @@
 #include "src/model/synth.h"
 
 using namespace interp;
+using namespace interp::model;
 using Clock = std::chrono::steady_clock;
 
 int main(int argc, char** argv) {

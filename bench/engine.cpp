@@ -23,6 +23,7 @@
 #include "src/model/synth.h"
 
 using namespace interp;
+using namespace interp::model;
 
 int main(int argc, char** argv) {
     std::vector<std::string> dirs;

@@ -37,6 +37,7 @@
 #include "src/vla/policy.h"
 
 using namespace interp;
+using namespace interp::model;
 
 namespace {
 

@@ -26,6 +26,7 @@
 #include "src/core/threads.h"
 
 using namespace interp;
+using namespace interp::model;
 using Clock = std::chrono::steady_clock;
 
 namespace {

@@ -22,6 +22,7 @@
 #include "src/steer/rl.h"
 
 using namespace interp;
+using namespace interp::model;
 
 namespace {
 

@@ -15,8 +15,8 @@ bool is_byte_piece(const std::string& piece) { return piece.size() == 6 && piece
 
 }  // namespace
 
-embeddings::TokenEmbeddings token_embeddings(const Checkpoint& ck) {
-    const WeightView& e = ck.embed_tokens();
+embeddings::TokenEmbeddings token_embeddings(const model::Checkpoint& ck) {
+    const model::WeightView& e = ck.embed_tokens();
     return embeddings::TokenEmbeddings{e.data, e.dtype, e.rows(), e.cols()};
 }
 
@@ -71,8 +71,8 @@ Concept concept_from_words(const std::string& list) {
     return c;
 }
 
-std::vector<ConceptQuery> concept_queries(const Concept& c, const Checkpoint& ck) {
-    const Tokenizer& tok = ck.tokenizer();
+std::vector<ConceptQuery> concept_queries(const Concept& c, const model::Checkpoint& ck) {
+    const model::Tokenizer& tok = ck.tokenizer();
     if (!tok.available()) fail(ck.dir(), ": no tokenizer.model, so words cannot be mapped to tokens");
     std::vector<ConceptQuery> queries;
     for (const auto& word : c.words) {

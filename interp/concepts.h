@@ -41,10 +41,10 @@ struct ConceptQuery {
 
 // The queries of `subject` on `ck` (case variants, when enabled, are queries of the same word).
 // Throws Error naming a word the vocabulary lacks, or when the model has no tokenizer.
-std::vector<ConceptQuery> concept_queries(const Concept& subject, const Checkpoint& ck);
+std::vector<ConceptQuery> concept_queries(const Concept& subject, const model::Checkpoint& ck);
 
 // The checkpoint's embed_tokens as the embeddings module sees it.
-embeddings::TokenEmbeddings token_embeddings(const Checkpoint& ck);
+embeddings::TokenEmbeddings token_embeddings(const model::Checkpoint& ck);
 
 // A query as every search asks it: its pieces, weighted equally (the mean of their embeddings).
 embeddings::TokenMixture query_mixture(const ConceptQuery& q);

@@ -15,7 +15,7 @@ namespace {
 
 // scores[q][w] = e(w) . q / |q| for every token w, and norms[w] = |e(w)|: one pass over the
 // embedding matrix, converted to f32 a block of rows at a time.
-void token_scores(const WeightView& embed, const std::vector<ConceptQuery>& queries, int threads,
+void token_scores(const model::WeightView& embed, const std::vector<ConceptQuery>& queries, int threads,
                   std::vector<std::vector<float>>& scores, std::vector<float>& norms) {
     const int64_t V = embed.rows(), d = embed.cols(), Q = static_cast<int64_t>(queries.size());
     std::vector<float> unit(Q * d);
@@ -50,7 +50,7 @@ std::string query_key(const ConceptQuery& q) { return q.pieces.size() == 1 ? q.p
 }  // namespace
 
 std::unique_ptr<embeddings::NeuronSearch> search_open(embeddings::SearchChoice choice, const ProjectionCache& cache,
-                                                      const Checkpoint& ck, int threads) {
+                                                      const model::Checkpoint& ck, int threads) {
     cache.check_model(ck);
     return embeddings::neuron_search_open(choice, cache.mixture(), token_embeddings(ck), cache.path() + ".index", cache.identity(),
                               thread_count(threads));
@@ -97,7 +97,7 @@ void score_against_queries(Neuron& c, int64_t row, const embeddings::MixtureRows
 }
 
 // The candidate's top tokens, each marked when it is close to a query, and the purity they give.
-void read_top_tokens(Neuron& c, int64_t row, const ProjectionCache& cache, const Tokenizer& tok, const QueryScores& s,
+void read_top_tokens(Neuron& c, int64_t row, const ProjectionCache& cache, const model::Tokenizer& tok, const QueryScores& s,
                      float token_cosine) {
     double on = 0, all = 0;
     for (int64_t j = 0; j < cache.k(); ++j) {
@@ -124,7 +124,7 @@ void rank_by_cosine(std::vector<Neuron>& candidates) {
 
 }  // namespace
 
-MatchResult match_concept(const ProjectionCache& cache, const Checkpoint& ck, const embeddings::NeuronSearch& search,
+MatchResult match_concept(const ProjectionCache& cache, const model::Checkpoint& ck, const embeddings::NeuronSearch& search,
                           const Concept& subject, const MatchParams& params) {
     cache.check_model(ck);
     if (params.k < 1) fail("match: --k must be at least 1");
@@ -153,12 +153,12 @@ MatchResult match_concept(const ProjectionCache& cache, const Checkpoint& ck, co
     return result;
 }
 
-ModelInfo model_info(const Checkpoint& ck) {
-    const LlamaConfig& c = ck.config();
+ModelInfo model_info(const model::Checkpoint& ck) {
+    const model::LlamaConfig& c = ck.config();
     return {ck.fingerprint(), ck.dir(), c.n_layers, c.d_model, c.d_ff, c.vocab_size};
 }
 
-Candidates candidates_of(const MatchResult& m, const Checkpoint& ck, const ProjectionCache& cache) {
+Candidates candidates_of(const MatchResult& m, const model::Checkpoint& ck, const ProjectionCache& cache) {
     Candidates c;
     c.model = model_info(ck);
     c.cache = {cache.path(), cache.layer_begin(), cache.layer_end(), cache.k()};

@@ -37,16 +37,16 @@ struct MatchResult {
 // The search over a cache's neurons, chosen once when the cache is opened (embeddings/neuron-search.h):
 // the index beside it is CACHE.index.*. The search refers to `cache`, which must outlive it.
 std::unique_ptr<embeddings::NeuronSearch> search_open(embeddings::SearchChoice choice, const ProjectionCache& cache,
-                                                      const Checkpoint& ck, int threads = 0);
+                                                      const model::Checkpoint& ck, int threads = 0);
 
 // The candidates of `subject`: the k nearest neurons of each query as `search` finds them, with
 // their exact cosines to every query and their purity. `search` must be over `cache`.
-MatchResult match_concept(const ProjectionCache& cache, const Checkpoint& ck, const embeddings::NeuronSearch& search,
+MatchResult match_concept(const ProjectionCache& cache, const model::Checkpoint& ck, const embeddings::NeuronSearch& search,
                           const Concept& subject, const MatchParams& params);
 
 // The model a file is made for, as the neuron files record it.
-ModelInfo model_info(const Checkpoint& ck);
+ModelInfo model_info(const model::Checkpoint& ck);
 // A match as the candidates file holds it.
-Candidates candidates_of(const MatchResult& match, const Checkpoint& ck, const ProjectionCache& cache);
+Candidates candidates_of(const MatchResult& match, const model::Checkpoint& ck, const ProjectionCache& cache);
 
 }  // namespace interp

@@ -4,9 +4,9 @@
 
 namespace interp {
 
-std::vector<NeuronId> neuron_set_ids(const NeuronSet& set, const std::string& path, const Checkpoint& ck) {
+std::vector<model::NeuronId> neuron_set_ids(const NeuronSet& set, const std::string& path, const model::Checkpoint& ck) {
     neurons_check_fit(set.model, set.neurons, path, model_info(ck));
-    std::vector<NeuronId> ids;
+    std::vector<model::NeuronId> ids;
     ids.reserve(set.neurons.size());
     for (const Neuron& n : set.neurons) ids.push_back({n.layer, n.index});
     return ids;

@@ -25,7 +25,7 @@ constexpr const char* kPartSchema = "interp.projection-part/1";
 const char* sem_storage_name(SemStorage s) { return s == SemStorage::f16 ? "f16" : s == SemStorage::f32 ? "f32" : "none"; }
 
 // Everything that changes the numbers in a cache; a part made under other options is not reused.
-std::string options_key(const Checkpoint& ck, const ProjectionCacheParams& p) {
+std::string options_key(const model::Checkpoint& ck, const ProjectionCacheParams& p) {
     const auto& o = p.projection;
     return cat("k=", o.k, " final_norm=", o.final_norm, " unembed=", o.unembed == Unembed::lm_head ? "lm_head" : "embed_tokens",
                " kernel=", projection_kernel_name(projection_kernel(ck, o)), " sem=", sem_storage_name(p.store_sem));
@@ -78,7 +78,7 @@ std::unique_ptr<SafetensorsFile> open_part(const std::string& path, const std::s
 }
 
 // The layers that still need projecting; a part a resumed run already wrote is checked, not redone.
-std::vector<int64_t> layers_to_project(const Checkpoint& ck, const fs::path& parts, int64_t begin, int64_t end,
+std::vector<int64_t> layers_to_project(const model::Checkpoint& ck, const fs::path& parts, int64_t begin, int64_t end,
                                        const ProjectionCacheParams& p, const std::string& key) {
     std::vector<int64_t> todo;
     for (int64_t l = begin; l < end; ++l) {
@@ -124,7 +124,7 @@ void place(const LayerProjection& piece, LayerProjection& layer) {
 // writes it as a part file, so an interrupted run loses at most the layers in flight. A rank
 // projects each run of one layer's pieces in its share in one pass (one setup, the layer's
 // down_proj read once) and sends it as one message, under its first piece's number.
-void project_into_parts(const Checkpoint& ck, const fs::path& parts, const std::vector<int64_t>& todo,
+void project_into_parts(const model::Checkpoint& ck, const fs::path& parts, const std::vector<int64_t>& todo,
                         const ProjectionCacheParams& p, const std::string& key) {
     ProjectionOptions options = p.projection;
     options.keep_sem = p.store_sem != SemStorage::none;
@@ -178,9 +178,9 @@ void project_into_parts(const Checkpoint& ck, const fs::path& parts, const std::
     progress.finish();
 }
 
-void set_cache_metadata(SafetensorsWriter& w, const Checkpoint& ck, int64_t begin, int64_t end,
+void set_cache_metadata(SafetensorsWriter& w, const model::Checkpoint& ck, int64_t begin, int64_t end,
                         const ProjectionCacheParams& p, const std::string& key) {
-    const LlamaConfig& c = ck.config();
+    const model::LlamaConfig& c = ck.config();
     w.set_metadata("schema", kSchema);
     w.set_metadata("fingerprint", ck.fingerprint());
     w.set_metadata("options", key);
@@ -212,7 +212,7 @@ void add_concatenated_tensors(SafetensorsWriter& w, const std::vector<std::uniqu
 }
 
 // Assembles the cache from the parts, tensor by tensor, a layer at a time.
-void assemble_cache(const Checkpoint& ck, const fs::path& parts, const std::string& out_path, int64_t begin,
+void assemble_cache(const model::Checkpoint& ck, const fs::path& parts, const std::string& out_path, int64_t begin,
                     int64_t end, const ProjectionCacheParams& p, const std::string& key) {
     std::vector<std::unique_ptr<SafetensorsFile>> files;
     for (int64_t l = begin; l < end; ++l) files.push_back(open_part(part_path(parts, l), ck.fingerprint(), key, l));
@@ -224,8 +224,8 @@ void assemble_cache(const Checkpoint& ck, const fs::path& parts, const std::stri
 
 }  // namespace
 
-void projection_cache_write(const Checkpoint& ck, const std::string& out_path, const ProjectionCacheParams& p) {
-    const LlamaConfig& c = ck.config();
+void projection_cache_write(const model::Checkpoint& ck, const std::string& out_path, const ProjectionCacheParams& p) {
+    const model::LlamaConfig& c = ck.config();
     const int64_t begin = p.layer_begin, end = p.layer_end < 0 ? c.n_layers : p.layer_end;
     const fs::path parts = out_path + ".parts";
     std::string key;
@@ -334,7 +334,7 @@ std::string ProjectionCache::identity() const {
     return cat("model=", fingerprint_, " cache=xxh3:", hex64(h.digest()));
 }
 
-void ProjectionCache::check_model(const Checkpoint& ck) const {
+void ProjectionCache::check_model(const model::Checkpoint& ck) const {
     if (ck.fingerprint() != fingerprint_)
         fail(path(), ": computed from another model (fingerprint ", fingerprint_, "; ", ck.dir(), " is ", ck.fingerprint(),
              "); run interp project on this model");

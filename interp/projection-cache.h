@@ -33,7 +33,7 @@ struct ProjectionCacheParams {
     bool quiet = false;                  // no progress output
 };
 
-void projection_cache_write(const Checkpoint& ck, const std::string& out_path, const ProjectionCacheParams& params);
+void projection_cache_write(const model::Checkpoint& ck, const std::string& out_path, const ProjectionCacheParams& params);
 
 // A projection cache opened for reading (memory-mapped).
 class ProjectionCache {
@@ -41,7 +41,7 @@ public:
     explicit ProjectionCache(const std::string& path);  // throws Error on a file that is not one
 
     // Throws Error unless the cache was computed from this checkpoint (same fingerprint).
-    void check_model(const Checkpoint& ck) const;
+    void check_model(const model::Checkpoint& ck) const;
 
     const std::string& path() const { return file_.path(); }
     const std::string& fingerprint() const { return fingerprint_; }

@@ -115,9 +115,9 @@ void fold_tile(const float* z, int64_t n, int32_t first_id, int k, NeuronState& 
 // One layer's projection in progress: what it reads, how, and the buffers of one block of
 // neurons (value vectors A, a tile of logits, the running top-k and softmax statistics).
 struct LayerWork {
-    const WeightView& down;   // layers.l.mlp.down_proj [d, d_ff]
-    const WeightView& w_out;  // the unembedding [vocab, d]
-    const WeightView& embed;  // embed_tokens, for the semantic embeddings
+    const model::WeightView& down;   // layers.l.mlp.down_proj [d, d_ff]
+    const model::WeightView& w_out;  // the unembedding [vocab, d]
+    const model::WeightView& embed;  // embed_tokens, for the semantic embeddings
     ProjectionKernel kernel;
     int threads, k;
     int64_t d, d_ff, vocab;
@@ -129,11 +129,11 @@ struct LayerWork {
     std::vector<float> a32, w32, logits, top_vals;
     std::vector<NeuronState> states;
 
-    LayerWork(const Checkpoint& ck, int64_t layer, const ProjectionOptions& o);
+    LayerWork(const model::Checkpoint& ck, int64_t layer, const ProjectionOptions& o);
 };
 
-LayerWork::LayerWork(const Checkpoint& ck, int64_t layer, const ProjectionOptions& o)
-    : down(ck.layer(layer, LayerWeight::down_proj)),
+LayerWork::LayerWork(const model::Checkpoint& ck, int64_t layer, const ProjectionOptions& o)
+    : down(ck.layer(layer, model::LayerWeight::down_proj)),
       w_out(o.unembed == Unembed::lm_head ? ck.lm_head() : ck.embed_tokens()),
       embed(ck.embed_tokens()),
       kernel(projection_kernel(ck, o)),
@@ -158,7 +158,7 @@ LayerWork::LayerWork(const Checkpoint& ck, int64_t layer, const ProjectionOption
 }
 
 // The model's final RMSNorm applied to one value vector in place (--final-norm).
-void final_norm_apply(const LayerWork& w, float* row) { rms_norm(row, 1, w.d, w.norm_weight.data(), w.eps, row); }
+void final_norm_apply(const LayerWork& w, float* row) { model::rms_norm(row, 1, w.d, w.norm_weight.data(), w.eps, row); }
 
 // The value vectors of neurons [i0, i0 + nb) as rows of A (a16 for the bf16 kernel, else a32):
 // the columns of down_proj, transposed 64 neurons at a time so that down_proj is read in
@@ -278,11 +278,11 @@ LayerProjection layer_projection_alloc(const LayerWork& w, int64_t layer, int64_
 
 const char* projection_kernel_name(ProjectionKernel k) { return k == ProjectionKernel::bf16 ? "bf16" : "f32"; }
 
-ProjectionKernel projection_kernel(const Checkpoint& ck, const ProjectionOptions& o) {
-    const WeightView& w_out = o.unembed == Unembed::lm_head ? ck.lm_head() : ck.embed_tokens();
+ProjectionKernel projection_kernel(const model::Checkpoint& ck, const ProjectionOptions& o) {
+    const model::WeightView& w_out = o.unembed == Unembed::lm_head ? ck.lm_head() : ck.embed_tokens();
     bool bf16_weights = w_out.dtype == DType::BF16;
     for (int64_t l = 0; l < ck.config().n_layers; ++l)
-        bf16_weights = bf16_weights && ck.layer(l, LayerWeight::down_proj).dtype == DType::BF16;
+        bf16_weights = bf16_weights && ck.layer(l, model::LayerWeight::down_proj).dtype == DType::BF16;
     switch (o.kernel) {
         case ProjectionKernel::f32: return ProjectionKernel::f32;
         case ProjectionKernel::bf16:
@@ -298,9 +298,9 @@ ProjectionKernel projection_kernel(const Checkpoint& ck, const ProjectionOptions
     return ProjectionKernel::f32;
 }
 
-LayerProjection project_neurons(const Checkpoint& ck, int64_t layer, int64_t begin, int64_t end, const ProjectionOptions& o,
+LayerProjection project_neurons(const model::Checkpoint& ck, int64_t layer, int64_t begin, int64_t end, const ProjectionOptions& o,
                                 const std::function<void(int64_t)>& progress) {
-    const LlamaConfig& c = ck.config();
+    const model::LlamaConfig& c = ck.config();
     if (layer < 0 || layer >= c.n_layers) fail("project: layer ", layer, " out of range [0, ", c.n_layers, ")");
     if (end < 0) end = c.d_ff;
     if (begin < 0 || begin >= end || end > c.d_ff) fail("project: neurons ", begin, "-", end - 1, " out of range [0, ", c.d_ff, ")");
@@ -325,7 +325,7 @@ LayerProjection project_neurons(const Checkpoint& ck, int64_t layer, int64_t beg
     return out;
 }
 
-LayerProjection project_layer(const Checkpoint& ck, int64_t layer, const ProjectionOptions& o,
+LayerProjection project_layer(const model::Checkpoint& ck, int64_t layer, const ProjectionOptions& o,
                               const std::function<void(int64_t)>& progress) {
     return project_neurons(ck, layer, 0, -1, o, progress);
 }

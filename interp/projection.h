@@ -51,14 +51,14 @@ struct LayerProjection {
 
 // The kernel `options` resolve to for this checkpoint (automatic -> bf16 or f32). Throws Error
 // when bf16 is asked for but the weights or the CPU do not allow it.
-ProjectionKernel projection_kernel(const Checkpoint& ck, const ProjectionOptions& options);
+ProjectionKernel projection_kernel(const model::Checkpoint& ck, const ProjectionOptions& options);
 const char* projection_kernel_name(ProjectionKernel k);  // "f32", "bf16"
 
 // Projects every neuron of `layer`. `progress(n)` is called as blocks of n neurons finish.
-LayerProjection project_layer(const Checkpoint& ck, int64_t layer, const ProjectionOptions& options,
+LayerProjection project_layer(const model::Checkpoint& ck, int64_t layer, const ProjectionOptions& options,
                               const std::function<void(int64_t)>& progress = {});
 // Projects neurons [begin, end) of `layer` (end -1: through the last).
-LayerProjection project_neurons(const Checkpoint& ck, int64_t layer, int64_t begin, int64_t end, const ProjectionOptions& options,
+LayerProjection project_neurons(const model::Checkpoint& ck, int64_t layer, int64_t begin, int64_t end, const ProjectionOptions& options,
                                 const std::function<void(int64_t)>& progress = {});
 
 }  // namespace interp

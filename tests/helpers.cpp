@@ -97,8 +97,8 @@ std::string safetensors_bytes(const std::string& header, const std::string& data
     return bytes + header + data;
 }
 
-interp::SynthParams small_params() {
-    interp::SynthParams p;
+interp::model::SynthParams small_params() {
+    interp::model::SynthParams p;
     p.layers = 2;
     p.d_model = 32;
     p.d_ff = 64;
@@ -108,7 +108,7 @@ interp::SynthParams small_params() {
     return p;
 }
 
-void synth(const fs::path& dir, const interp::SynthParams& params) { interp::synth_write(dir.string(), params, true); }
+void synth(const fs::path& dir, const interp::model::SynthParams& params) { interp::model::synth_write(dir.string(), params, true); }
 
 std::string error_of(const std::function<void()>& fn) {
     try {

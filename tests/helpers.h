@@ -59,8 +59,8 @@ void write_file(const fs::path& path, const std::string& bytes);
 std::string safetensors_bytes(const std::string& header, const std::string& data);
 
 // Small synthetic checkpoints for tests: 2 layers, d_model 32, d_ff 64, 4 heads, 512 pieces.
-interp::SynthParams small_params();
-void synth(const fs::path& dir, const interp::SynthParams& params);
+interp::model::SynthParams small_params();
+void synth(const fs::path& dir, const interp::model::SynthParams& params);
 
 // The message of the interp::Error that fn throws, or "" when it throws none.
 std::string error_of(const std::function<void()>& fn);

@@ -327,8 +327,8 @@ void Panels::panel_model() {
         ImGui::TextDisabled("no model loaded");
         return;
     }
-    const Checkpoint& ck = ws_->checkpoint();
-    const LlamaConfig& c = ck.config();
+    const model::Checkpoint& ck = ws_->checkpoint();
+    const model::LlamaConfig& c = ck.config();
     const ProjectionCache& cache = ws_->cache();
     ImGui::Text("%s", ck.dir().c_str());
     ImGui::SameLine();

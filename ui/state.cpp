@@ -74,7 +74,7 @@ std::string piece_display(const std::string& piece) {
         else if (c == '\t') out += "\xe2\x86\x92";
         else out += static_cast<char>(c);
     }
-    return piece_escape_controls(out);  // the remaining control bytes as \xNN
+    return model::piece_escape_controls(out);  // the remaining control bytes as \xNN
 }
 
 std::string row_name(const Neuron& n) { return "L" + neuron_name(n.layer, n.index); }
@@ -123,7 +123,7 @@ int64_t State::find(int64_t layer, int64_t index) const {
 }
 
 int64_t State::find_name(const std::string& name) const {
-    const auto neuron = neuron_id_parse(name);
+    const auto neuron = model::neuron_id_parse(name);
     return neuron ? find(neuron->layer, neuron->index) : -1;
 }
 

@@ -5,7 +5,7 @@
 namespace interp::ui {
 
 struct Workspace::Impl {
-    Checkpoint ck;
+    model::Checkpoint ck;
     ProjectionCache cache;
     std::unique_ptr<embeddings::NeuronSearch> search;
 
@@ -28,7 +28,7 @@ Workspace::Workspace(const std::string& model_dir, const std::string& cache_path
     : impl_(std::make_unique<Impl>(model_dir, cache_path)) {}
 Workspace::~Workspace() = default;
 
-const Checkpoint& Workspace::checkpoint() const { return impl_->ck; }
+const model::Checkpoint& Workspace::checkpoint() const { return impl_->ck; }
 const ProjectionCache& Workspace::cache() const { return impl_->cache; }
 std::string Workspace::search_mode() const { return impl_->search->kind(); }
 

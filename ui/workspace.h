@@ -33,7 +33,7 @@ public:
     Workspace(const std::string& model_dir, const std::string& cache_path);
     ~Workspace();
 
-    const Checkpoint& checkpoint() const;
+    const model::Checkpoint& checkpoint() const;
     const ProjectionCache& cache() const;
     // "index" or "exact": how nearest-neuron queries are answered.
     std::string search_mode() const;

@@ -27,8 +27,8 @@ Size parse_size(const std::string& option, const std::string& text) {
     return {static_cast<int>(*width), static_cast<int>(*height)};
 }
 
-NeuronId parse_neuron(const std::string& option, const std::string& text) {
-    const auto neuron = neuron_id_parse(text);
+model::NeuronId parse_neuron(const std::string& option, const std::string& text) {
+    const auto neuron = model::neuron_id_parse(text);
     if (!neuron) usage_fail(option, "'", text, "' is not LAYER:NEURON (for example 9:117 or L9:117)");
     return *neuron;
 }

@@ -27,7 +27,7 @@ struct Size {
 Size parse_size(const std::string& option, const std::string& text);
 
 // "LAYER:NEURON", optionally after an L: "9:117" or "L9:117" (model/neuron-id.h).
-NeuronId parse_neuron(const std::string& option, const std::string& text);
+model::NeuronId parse_neuron(const std::string& option, const std::string& text);
 
 // An inclusive range "A-B" or a single "A" of non-negative integers, as [begin, end): layers
 // (--layers 16-31), seeds.

@@ -62,7 +62,7 @@ void add_filter_command(CLI::App& app) {
     show->add_option("--model", model, "Check the set against this checkpoint (fingerprint and shape)");
     show->callback([] {
         const NeuronSet set = neuron_set_read(set_path);
-        if (!model.empty()) neurons_check_fit(set.model, set.neurons, set_path, model_info(Checkpoint(model)));
+        if (!model.empty()) neurons_check_fit(set.model, set.neurons, set_path, model_info(model::Checkpoint(model)));
         print_set(set, set_path);
     });
 }

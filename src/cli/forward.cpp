@@ -26,15 +26,15 @@ struct Options {
 };
 
 // `text` tokenized after a BOS.
-std::vector<int64_t> text_tokens(const Checkpoint& ck, const std::string& text) {
+std::vector<int64_t> text_tokens(const model::Checkpoint& ck, const std::string& text) {
     std::vector<int64_t> tokens = ck.tokenizer().encode(text);
     tokens.insert(tokens.begin(), ck.tokenizer().bos_id());
     return tokens;
 }
 
 // The logits (F32 [T, V]) and, with --record, the recorded activations, as one safetensors file.
-void write_logits(const Options& o, const Checkpoint& ck, const std::vector<int64_t>& tokens, const std::vector<float>& logits,
-                  const EngineState& state) {
+void write_logits(const Options& o, const model::Checkpoint& ck, const std::vector<int64_t>& tokens, const std::vector<float>& logits,
+                  const model::EngineState& state) {
     SafetensorsWriter w;
     w.set_metadata("schema", "interp.forward/1");
     w.set_metadata("fingerprint", ck.fingerprint());
@@ -49,11 +49,11 @@ void write_logits(const Options& o, const Checkpoint& ck, const std::vector<int6
 }
 
 // The most likely next tokens after the last position, and the recorded activations.
-void print_next_tokens(const Options& o, const Checkpoint& ck, int64_t positions, const std::vector<float>& last,
-                       const EngineState& state) {
+void print_next_tokens(const Options& o, const model::Checkpoint& ck, int64_t positions, const std::vector<float>& last,
+                       const model::EngineState& state) {
     std::printf("%lld positions%s; next token after the last:\n", static_cast<long long>(positions),
                 o.set.empty() ? "" : cat(", hook ", o.mode, " alpha ", o.alpha, " on ", state.hook.neurons.size(), " neurons").c_str());
-    for (const TokenProbability& t : logits_top(last.data(), static_cast<int64_t>(last.size()), 5))
+    for (const model::TokenProbability& t : model::logits_top(last.data(), static_cast<int64_t>(last.size()), 5))
         std::printf("  %7lld  %s %.4f\n", static_cast<long long>(t.id), pad(visible_piece(ck.tokenizer().piece(t.id)), 16).c_str(),
                     t.probability);
     if (o.record) {
@@ -67,18 +67,18 @@ void run(const Options& o) {
     if (o.ids.empty() && o.text.empty()) usage_fail("forward", "give --ids or --text");
     if (o.record && o.set.empty()) usage_fail("--record", "needs --set (the neurons to record)");
     std::vector<int64_t> tokens = parse_integers("--ids", o.ids);  // bad usage is found before the model loads
-    Checkpoint ck(o.model);
+    model::Checkpoint ck(o.model);
     if (!o.text.empty()) tokens = text_tokens(ck, o.text);
-    Engine engine(ck, o.threads);
-    EngineState state = engine.new_state();
-    if (!o.set.empty()) state.hook = ffn_hook_make(neuron_set_ids(neuron_set_read(o.set), o.set, ck), *hook_mode_from_name(o.mode), o.alpha, o.record);
+    model::Engine engine(ck, o.threads);
+    model::EngineState state = engine.new_state();
+    if (!o.set.empty()) state.hook = model::ffn_hook_make(neuron_set_ids(neuron_set_read(o.set), o.set, ck), *model::hook_mode_from_name(o.mode), o.alpha, o.record);
     const std::vector<float> logits = engine.forward(state, tokens);
     if (!o.out.empty()) write_logits(o, ck, tokens, logits, state);
 
     const std::vector<float> last(logits.end() - ck.lm_head().rows(), logits.end());
     print_next_tokens(o, ck, static_cast<int64_t>(tokens.size()), last, state);
     if (o.generate > 0) {
-        const std::vector<int64_t> generated = generate_greedy(engine, state, last, o.generate);
+        const std::vector<int64_t> generated = model::generate_greedy(engine, state, last, o.generate);
         std::printf("greedy continuation: %s\n", visible_piece(ck.tokenizer().decode(generated)).c_str());
     }
     if (!o.out.empty()) std::printf("wrote %s\n", o.out.c_str());

@@ -36,7 +36,7 @@ void add_common(CLI::App* cmd, Common& c, const std::string& threads_help = "Thr
 
 // The checkpoint and its cache, checked to belong together.
 struct Opened {
-    Checkpoint ck;
+    model::Checkpoint ck;
     ProjectionCache cache;
     explicit Opened(const Common& c) : ck(c.model), cache(c.cache) { cache.check_model(ck); }
     std::string index_prefix() const { return cache.path() + ".index"; }
@@ -44,7 +44,7 @@ struct Opened {
 
 double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
-std::string top_tokens_text(const ProjectionCache& cache, const Tokenizer& tok, int64_t row) {
+std::string top_tokens_text(const ProjectionCache& cache, const model::Tokenizer& tok, int64_t row) {
     std::string s;
     for (int64_t j = 0; j < std::min<int64_t>(5, cache.k()); ++j) {
         char p[16];

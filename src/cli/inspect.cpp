@@ -35,28 +35,28 @@ std::string human_bytes(uint64_t n) {
 }
 
 // "llama3 ×8 (low 1, high 4, original 8192)", "linear ×4", "none".
-std::string rope_scaling_text(const LlamaConfig& c) {
-    const RopeScaling& r = c.rope_scaling;
-    std::string s = rope_scaling_name(r.type);
-    if (r.type != RopeScalingType::none) s += cat(" ×", r.factor);
-    if (r.type == RopeScalingType::dynamic) s += cat(" (NTK past max_position_embeddings ", c.max_positions, ")");
-    if (r.type == RopeScalingType::llama3)
+std::string rope_scaling_text(const model::LlamaConfig& c) {
+    const model::RopeScaling& r = c.rope_scaling;
+    std::string s = model::rope_scaling_name(r.type);
+    if (r.type != model::RopeScalingType::none) s += cat(" ×", r.factor);
+    if (r.type == model::RopeScalingType::dynamic) s += cat(" (NTK past max_position_embeddings ", c.max_positions, ")");
+    if (r.type == model::RopeScalingType::llama3)
         s += cat(" (low ", r.low_freq_factor, ", high ", r.high_freq_factor, ", original ", r.original_max_positions, ")");
     return s;
 }
 
-std::vector<std::string> bias_names(const LlamaConfig& c) {
+std::vector<std::string> bias_names(const model::LlamaConfig& c) {
     std::vector<std::string> names;
     if (c.attention_bias) names.push_back("attention");
     if (c.mlp_bias) names.push_back("mlp");
     return names;
 }
 
-nlohmann::ordered_json rope_scaling_json(const LlamaConfig& c) {
-    const RopeScaling& r = c.rope_scaling;
-    if (r.type == RopeScalingType::none) return nullptr;
-    nlohmann::ordered_json j = {{"type", rope_scaling_name(r.type)}, {"factor", r.factor}};
-    if (r.type == RopeScalingType::llama3) {
+nlohmann::ordered_json rope_scaling_json(const model::LlamaConfig& c) {
+    const model::RopeScaling& r = c.rope_scaling;
+    if (r.type == model::RopeScalingType::none) return nullptr;
+    nlohmann::ordered_json j = {{"type", model::rope_scaling_name(r.type)}, {"factor", r.factor}};
+    if (r.type == model::RopeScalingType::llama3) {
         j["low_freq_factor"] = r.low_freq_factor;
         j["high_freq_factor"] = r.high_freq_factor;
         j["original_max_position_embeddings"] = r.original_max_positions;
@@ -64,8 +64,8 @@ nlohmann::ordered_json rope_scaling_json(const LlamaConfig& c) {
     return j;
 }
 
-nlohmann::ordered_json inspect_json(const Checkpoint& ck) {
-    const LlamaConfig& c = ck.config();
+nlohmann::ordered_json inspect_json(const model::Checkpoint& ck) {
+    const model::LlamaConfig& c = ck.config();
     nlohmann::ordered_json shards = nlohmann::ordered_json::array();
     for (const auto& s : ck.shards())
         shards.push_back({{"file", std::filesystem::path(s.path).filename().string()}, {"bytes", s.bytes},
@@ -93,7 +93,7 @@ nlohmann::ordered_json inspect_json(const Checkpoint& ck) {
         {"max_position_embeddings", c.max_positions},
         {"rope_scaling", rope_scaling_json(c)},
         {"biases", bias_names(c)},
-        {"activation", activation_name(c.activation)},
+        {"activation", model::activation_name(c.activation)},
         {"defaulted_fields", c.defaulted},
         {"shards", shards},
         {"fingerprint", ck.fingerprint()},
@@ -103,8 +103,8 @@ nlohmann::ordered_json inspect_json(const Checkpoint& ck) {
     return j;
 }
 
-void print_text(const Checkpoint& ck) {
-    const LlamaConfig& c = ck.config();
+void print_text(const model::Checkpoint& ck) {
+    const model::LlamaConfig& c = ck.config();
     auto row = [](const char* key, const std::string& value) { std::printf("%-13s %s\n", key, value.c_str()); };
     std::string model = ck.dir();
     if (c.raw.contains("interp_synthetic")) model += "  (synthetic: seeded random weights with planted neurons)";
@@ -131,7 +131,7 @@ void print_text(const Checkpoint& ck) {
     std::string biases;
     for (const auto& n : bias_names(c)) biases += (biases.empty() ? "" : ", ") + n;
     row("biases", biases.empty() ? "none" : biases);
-    row("activation", activation_name(c.activation));
+    row("activation", model::activation_name(c.activation));
     row("tokenizer", ck.tokenizer().available() ? cat("tokenizer.model, ", pieces, " pieces")
                                                 : std::string("none (ids print as <id>)"));
     if (!c.defaulted.empty()) {
@@ -157,7 +157,7 @@ void add_inspect_command(CLI::App& app) {
     cmd->add_option("MODEL_DIR", dir, "Checkpoint folder (config.json, *.safetensors, tokenizer.model)")->required();
     cmd->add_flag("--json", json, "Print one JSON object instead of the table");
     cmd->callback([] {
-        Checkpoint ck(dir);
+        model::Checkpoint ck(dir);
         if (!ck.forward_refusal().empty()) fail(ck.forward_refusal());
         if (json)
             std::printf("%s\n", inspect_json(ck).dump(2).c_str());

@@ -77,7 +77,7 @@ void add_match_command(CLI::App& app) {
         const Concept subject = !o.concept_name.empty()  ? concept_named(o.concept_name)
                                 : !o.concept_file.empty() ? concept_load(o.concept_file)
                                                           : concept_from_words(o.tokens);
-        Checkpoint ck(o.model);
+        model::Checkpoint ck(o.model);
         ProjectionCache cache(o.cache);
         const auto choice = o.index ? embeddings::SearchChoice::index_if_built : embeddings::SearchChoice::exact;
         const auto search = search_open(choice, cache, ck, o.params.threads);

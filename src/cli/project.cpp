@@ -62,9 +62,9 @@ void add_project_command(CLI::App& app) {
     cmd->footer("\nUnder mpirun or srun the layers are shared out over the ranks (each reads MODEL_DIR at the same path);\n"
                 "rank 0 writes the cache, the same bytes as one process writes.");
     cmd->callback([] {
-        std::optional<Checkpoint> opened;
+        std::optional<model::Checkpoint> opened;
         dist::collective([&] { opened.emplace(o.model); });
-        const Checkpoint& ck = *opened;
+        const model::Checkpoint& ck = *opened;
         // The projection reads only down_proj, lm_head, embed_tokens and model.norm, which such a
         // model has as usual; the forward pass (forward, the policy) refuses it.
         if (!ck.forward_refusal().empty())

@@ -23,7 +23,7 @@ void add_report_command(CLI::App& app) {
     cmd->add_option("-o,--out", o.out, "Folder to write (index.html and *.png)")->required();
     cmd->callback([] {
         if (o.candidates.empty() && o.set.empty()) fail("report: give --candidates or --set");
-        Checkpoint ck(o.model);
+        model::Checkpoint ck(o.model);
         if (!o.cache.empty()) ProjectionCache(o.cache).check_model(ck);
         std::vector<steer::EvalFile> evals;
         for (const auto& e : o.evals) evals.push_back(steer::eval_read(e));

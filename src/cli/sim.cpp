@@ -46,7 +46,7 @@ struct Options {
 // A learned policy and the hook its episodes run with (mode none without --set).
 struct Learned {
     std::unique_ptr<vla::VlaModel> model;
-    FfnHook hook;
+    model::FfnHook hook;
 };
 
 void print_tasks(const sim::Suite& suite) {
@@ -153,7 +153,7 @@ Learned learned_policy(const Options& o, const sim::Suite& suite) {
     learned.model = std::make_unique<vla::VlaModel>(o.policy);
     learned.model->check_suite(suite);
     if (!o.set.empty())
-        learned.hook = ffn_hook_make(steer::steer_set_read(o.set, *learned.model).neurons, *hook_mode_from_name(o.mode), o.alpha);
+        learned.hook = model::ffn_hook_make(steer::steer_set_read(o.set, *learned.model).neurons, *model::hook_mode_from_name(o.mode), o.alpha);
     return learned;
 }
 

@@ -41,7 +41,7 @@ void add_synth_command(CLI::App& app) {
     cmd->add_flag("--force", o.force, "Replace OUT_DIR if it exists");
     cmd->add_flag("-q,--quiet", o.quiet, "No progress output");
     cmd->callback([] {
-        SynthParams p = synth_preset(o.preset);
+        model::SynthParams p = model::synth_preset(o.preset);
         if (o.layers) p.layers = o.layers;
         if (o.d_model) p.d_model = o.d_model;
         if (o.d_ff) p.d_ff = o.d_ff;
@@ -50,16 +50,16 @@ void add_synth_command(CLI::App& app) {
         if (o.vocab) p.vocab = o.vocab;
         if (o.shards) p.shards = o.shards;
         if (!o.dtype.empty()) p.dtype = o.dtype == "bf16" ? DType::BF16 : o.dtype == "f16" ? DType::F16 : DType::F32;
-        if (!o.layout.empty()) p.layout = o.layout == "openvla" ? SynthLayout::openvla : SynthLayout::llama;
+        if (!o.layout.empty()) p.layout = o.layout == "openvla" ? model::SynthLayout::openvla : model::SynthLayout::llama;
         p.tie_embeddings = o.tie;
         p.seed = o.seed;
         try {
-            p.plants = synth_parse_plants(o.plant);
+            p.plants = model::synth_parse_plants(o.plant);
         } catch (const Error& e) {
             throw CLI::ValidationError(e.what());  // a malformed --plant is bad usage (exit 2)
         }
         p.quiet = o.quiet;
-        synth_write(o.out, p, o.force);
+        model::synth_write(o.out, p, o.force);
         if (!o.quiet)
             std::fprintf(stderr, "synth: wrote %s (%lld layers, d_model %lld, d_ff %lld, %zu planted neurons)\n",
                          o.out.c_str(), static_cast<long long>(p.layers), static_cast<long long>(p.d_model),

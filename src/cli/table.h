@@ -30,6 +30,6 @@ inline std::string pad(const std::string& s, size_t width) {
 }
 
 // A token piece for display: newlines, tabs and other control bytes as \n, \t, \xNN.
-inline std::string visible_piece(const std::string& piece) { return piece_escape_controls(piece); }
+inline std::string visible_piece(const std::string& piece) { return model::piece_escape_controls(piece); }
 
 }  // namespace interp::cli

@@ -85,10 +85,10 @@ void add_train_policy_command(CLI::App& app) {
     cmd->add_option("--noise", p.demos.noise, "DART noise levels (m per step), cycled over the episodes")
         ->capture_default_str()
         ->delimiter(',');
-    cmd->add_option("--suites", p.demos.suites, "Suites to learn (comma-separated)")->capture_default_str()->delimiter(',');
+    cmd->add_option("--suites", p.demos.suites, "Suites to learn, comma-separated: shipped names or interp.suite/1 files (*.json)")->capture_default_str()->delimiter(',');
     cmd->add_option("--vocab", p.vocab_size, "Vocabulary size in pieces")->capture_default_str();
     cmd->add_flag("--force", o.force, "Replace an existing folder");
-    cmd->add_flag("--quiet", o.quiet, "No progress on stderr");
+    cmd->add_flag("-q,--quiet", o.quiet, "No progress on stderr");
     cmd->footer(
         "\nExamples:\n"
         "  interp train-policy --out models/minivla --threads 2     # the committed model\n"

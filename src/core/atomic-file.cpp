@@ -7,7 +7,7 @@
 
 #include "src/core/error.h"
 
-namespace interp {
+namespace interp::inline core {
 
 AtomicFile::AtomicFile(std::string path) : path_(std::move(path)) {
     temp_path_ = cat(path_, ".tmp-", ::getpid());
@@ -83,4 +83,4 @@ void AtomicFolder::commit() {
     committed_ = true;
 }
 
-}  // namespace interp
+}  // namespace interp::core

@@ -9,7 +9,7 @@
 #include <string>
 #include <string_view>
 
-namespace interp {
+namespace interp::inline core {
 
 class AtomicFile {
 public:
@@ -49,4 +49,4 @@ private:
     bool committed_ = false;
 };
 
-}  // namespace interp
+}  // namespace interp::core

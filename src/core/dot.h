@@ -4,7 +4,7 @@
 
 #include <cstdint>
 
-namespace interp {
+namespace interp::inline core {
 
 inline float dot_f32(const float* a, const float* b, int64_t n) {
     float lanes[16] = {};
@@ -17,4 +17,4 @@ inline float dot_f32(const float* a, const float* b, int64_t n) {
     return s;
 }
 
-}  // namespace interp
+}  // namespace interp::core

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <cstring>
 
-namespace interp {
+namespace interp::inline core {
 
 namespace {
 
@@ -127,4 +127,4 @@ void convert_from_f32(DType dst_type, const float* src, void* dst, size_t n) {
     }
 }
 
-}  // namespace interp
+}  // namespace interp::core

@@ -7,7 +7,7 @@
 #include <optional>
 #include <string_view>
 
-namespace interp {
+namespace interp::inline core {
 
 // Every dtype the safetensors format defines, so that any valid file's header parses.
 enum class DType { BOOL, U8, I8, U16, I16, F16, BF16, U32, I32, F32, U64, I64, F64, F8_E4M3, F8_E5M2 };
@@ -27,4 +27,4 @@ void convert_to_f32(DType src_type, const void* src, float* dst, size_t n);
 // Converts n f32 values to a float weight dtype (F32, F16 or BF16) at dst.
 void convert_from_f32(DType dst_type, const float* src, void* dst, size_t n);
 
-}  // namespace interp
+}  // namespace interp::core

@@ -3,7 +3,7 @@
 #include <atomic>
 #include <cstdio>
 
-namespace interp {
+namespace interp::inline core {
 
 namespace {
 std::atomic<bool> warnings_shown{true};
@@ -15,4 +15,4 @@ void warn(const std::string& message) {
 
 void show_warnings(bool shown) { warnings_shown = shown; }
 
-}  // namespace interp
+}  // namespace interp::core

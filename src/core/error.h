@@ -8,7 +8,7 @@
 #include <string>
 #include <utility>
 
-namespace interp {
+namespace interp::inline core {
 
 class Error : public std::runtime_error {
 public:
@@ -33,4 +33,4 @@ void warn(const std::string& message);
 // Turns warnings on or off for the whole process (under MPI only rank 0 shows them: one copy each).
 void show_warnings(bool shown);
 
-}  // namespace interp
+}  // namespace interp::core

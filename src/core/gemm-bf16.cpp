@@ -10,7 +10,7 @@
 
 #include <immintrin.h>
 
-namespace interp {
+namespace interp::inline core {
 
 namespace {
 
@@ -135,4 +135,4 @@ void gemm_bf16_abt(int64_t M, int64_t N, int64_t K, const uint16_t* A, int64_t l
     }
 }
 
-}  // namespace interp
+}  // namespace interp::core

@@ -8,7 +8,7 @@
 
 #include <cstdint>
 
-namespace interp {
+namespace interp::inline core {
 
 // True when this CPU executes AVX512-BF16 (checked at run time, once).
 bool gemm_bf16_available();
@@ -20,4 +20,4 @@ bool gemm_bf16_available();
 void gemm_bf16_abt(int64_t M, int64_t N, int64_t K, const uint16_t* A, int64_t lda, const uint16_t* B, int64_t ldb,
                    float* C, int64_t ldc, int threads);
 
-}  // namespace interp
+}  // namespace interp::core

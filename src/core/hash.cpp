@@ -4,7 +4,7 @@
 
 #include <xxhash.h>
 
-namespace interp {
+namespace interp::inline core {
 
 struct Hasher::State {
     XXH3_state_t* xxh = XXH3_createState();
@@ -23,4 +23,4 @@ std::string hex64(uint64_t value) {
     return buf;
 }
 
-}  // namespace interp
+}  // namespace interp::core

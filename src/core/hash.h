@@ -8,7 +8,7 @@
 #include <string>
 #include <string_view>
 
-namespace interp {
+namespace interp::inline core {
 
 class Hasher {
 public:
@@ -28,4 +28,4 @@ private:
 
 std::string hex64(uint64_t value);  // "0123456789abcdef"
 
-}  // namespace interp
+}  // namespace interp::core

@@ -7,7 +7,7 @@
 
 #include "src/core/error.h"
 
-namespace interp {
+namespace interp::inline core {
 
 namespace {
 
@@ -118,4 +118,4 @@ std::string JsonFields::as_text(const Json& v, const std::string& field) const {
     return v.get<std::string>();
 }
 
-}  // namespace interp
+}  // namespace interp::core

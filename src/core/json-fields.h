@@ -14,7 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
-namespace interp {
+namespace interp::inline core {
 
 class JsonFields {
 public:
@@ -75,4 +75,4 @@ private:
 // The range of a number that may be anything finite.
 inline constexpr double kAnyFinite = 1.7976931348623157e308;
 
-}  // namespace interp
+}  // namespace interp::core

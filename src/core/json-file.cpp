@@ -9,7 +9,7 @@
 #include "src/core/atomic-file.h"
 #include "src/core/error.h"
 
-namespace interp {
+namespace interp::inline core {
 
 std::string read_text_file(const std::string& path) {
     std::ifstream in(path, std::ios::binary);
@@ -91,4 +91,4 @@ bool json_get_bool(const nlohmann::json& obj, const std::string& key, const std:
     return v.get<bool>();
 }
 
-}  // namespace interp
+}  // namespace interp::core

@@ -5,7 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
-namespace interp {
+namespace interp::inline core {
 
 // The whole of `path`; throws Error "path: cannot open: ...".
 std::string read_text_file(const std::string& path);
@@ -32,4 +32,4 @@ double json_get_number(const nlohmann::json& obj, const std::string& key, const 
 std::string json_get_string(const nlohmann::json& obj, const std::string& key, const std::string& where);
 bool json_get_bool(const nlohmann::json& obj, const std::string& key, const std::string& where);
 
-}  // namespace interp
+}  // namespace interp::core

@@ -9,7 +9,7 @@
 
 #include "src/core/error.h"
 
-namespace interp {
+namespace interp::inline core {
 
 MappedFile::MappedFile(const std::string& path) : path_(path) {
     int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
@@ -70,4 +70,4 @@ void MappedFile::release() {
     size_ = 0;
 }
 
-}  // namespace interp
+}  // namespace interp::core

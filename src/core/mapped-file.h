@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <string>
 
-namespace interp {
+namespace interp::inline core {
 
 class MappedFile {
 public:
@@ -35,4 +35,4 @@ private:
 // Long passes over a model call it on each weight they finish, keeping peak RSS to the working set.
 void release_pages(const void* data, size_t n);
 
-}  // namespace interp
+}  // namespace interp::core

@@ -6,7 +6,7 @@
 #include "src/core/atomic-file.h"
 #include "src/core/error.h"
 
-namespace interp {
+namespace interp::inline core {
 
 void png_write(const std::string& path, int width, int height, const std::vector<uint8_t>& rgb) {
     if (width <= 0 || height <= 0 || rgb.size() != static_cast<size_t>(width) * height * 3)
@@ -17,4 +17,4 @@ void png_write(const std::string& path, int width, int height, const std::vector
     write_file_atomic(path, png);
 }
 
-}  // namespace interp
+}  // namespace interp::core

@@ -5,9 +5,9 @@
 #include <string>
 #include <vector>
 
-namespace interp {
+namespace interp::inline core {
 
 // Throws Error "path: cannot write PNG" when encoding or writing fails.
 void png_write(const std::string& path, int width, int height, const std::vector<uint8_t>& rgb);
 
-}  // namespace interp
+}  // namespace interp::core

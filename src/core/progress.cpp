@@ -3,7 +3,7 @@
 #include <cstdio>
 #include <unistd.h>
 
-namespace interp {
+namespace interp::inline core {
 
 std::string format_duration(double seconds) {
     if (seconds < 0 || seconds > 1e8) return "?";
@@ -75,4 +75,4 @@ void Progress::draw(bool final) {
     std::fflush(stderr);
 }
 
-}  // namespace interp
+}  // namespace interp::core

@@ -8,7 +8,7 @@
 #include <mutex>
 #include <string>
 
-namespace interp {
+namespace interp::inline core {
 
 class Progress {
 public:
@@ -37,4 +37,4 @@ private:
 // "1:05", "12:30:00"
 std::string format_duration(double seconds);
 
-}  // namespace interp
+}  // namespace interp::core

@@ -10,7 +10,7 @@
 #include "src/core/atomic-file.h"
 #include "src/core/error.h"
 
-namespace interp {
+namespace interp::inline core {
 
 namespace {
 
@@ -210,4 +210,4 @@ void SafetensorsWriter::write(const std::string& path) const {
     out.commit();
 }
 
-}  // namespace interp
+}  // namespace interp::core

@@ -15,7 +15,7 @@
 #include "src/core/dtype.h"
 #include "src/core/mapped-file.h"
 
-namespace interp {
+namespace interp::inline core {
 
 struct TensorInfo {
     std::string name;
@@ -88,4 +88,4 @@ private:
     uint64_t data_size_ = 0;
 };
 
-}  // namespace interp
+}  // namespace interp::core

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace interp {
+namespace interp::inline core {
 
 double mean_of(std::span<const double> values) {
     double sum = 0;
@@ -28,4 +28,4 @@ double percentile_linear(std::vector<double> values, double q) {
     return values[below] + (rank - static_cast<double>(below)) * (values[above] - values[below]);
 }
 
-}  // namespace interp
+}  // namespace interp::core

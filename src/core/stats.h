@@ -5,7 +5,7 @@
 #include <span>
 #include <vector>
 
-namespace interp {
+namespace interp::inline core {
 
 // Arithmetic mean; 0 for no values.
 double mean_of(std::span<const double> values);
@@ -18,4 +18,4 @@ double sample_std(std::span<const double> values);
 // x[j] + f * (x[j+1] - x[j]) where j + f = q / 100 * (n - 1), j whole. 0 for no values.
 double percentile_linear(std::vector<double> values, double q);
 
-}  // namespace interp
+}  // namespace interp::core

@@ -15,7 +15,7 @@
 #include <thread>
 #include <vector>
 
-namespace interp {
+namespace interp::inline core {
 
 // Cores to use when the user gives 0 ("all of them").
 inline int thread_count(int requested) {
@@ -53,4 +53,4 @@ void parallel_for(int64_t n, int64_t block, int threads, Fn&& fn) {
     if (error) std::rethrow_exception(error);
 }
 
-}  // namespace interp
+}  // namespace interp::core

@@ -6,7 +6,7 @@
 
 #include "src/core/error.h"
 
-namespace interp {
+namespace interp::model {
 
 ActionTokenizer::ActionTokenizer(int64_t vocab, int bins) : vocab_(vocab), bins_(bins) {
     if (bins < 2 || vocab <= bins) fail("action tokenizer: ", bins, " bins do not fit a vocabulary of ", vocab);
@@ -97,4 +97,4 @@ double decode_expected(const float* logits, const std::vector<int64_t>& tokens, 
     return expected / sum;
 }
 
-}  // namespace interp
+}  // namespace interp::model

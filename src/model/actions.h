@@ -12,7 +12,7 @@
 
 #include "src/model/checkpoint.h"
 
-namespace interp {
+namespace interp::model {
 
 struct ActionStats {
     std::vector<double> q01, q99;
@@ -49,4 +49,4 @@ int64_t decode_greedy(const float* logits, const std::vector<int64_t>& tokens);
 // sum_i softmax(logits[tokens])_i * values[i]: the probability-weighted value over a token set.
 double decode_expected(const float* logits, const std::vector<int64_t>& tokens, const std::vector<double>& values);
 
-}  // namespace interp
+}  // namespace interp::model

@@ -16,7 +16,7 @@
 
 namespace fs = std::filesystem;
 
-namespace interp {
+namespace interp::model {
 
 namespace {
 
@@ -353,4 +353,4 @@ int64_t Checkpoint::other_tensors() const {
     return static_cast<int64_t>(impl_->tensors.size()) - required_tensors();
 }
 
-}  // namespace interp
+}  // namespace interp::model

@@ -19,7 +19,7 @@
 #include "src/model/config.h"
 #include "src/model/tokenizer.h"
 
-namespace interp {
+namespace interp::model {
 
 // The tensors of a LLaMA layer, in Hugging Face naming order.
 enum class LayerWeight { attn_norm, q_proj, k_proj, v_proj, o_proj, ffn_norm, gate_proj, up_proj, down_proj };
@@ -98,4 +98,4 @@ private:
 
 const char* layer_weight_name(LayerWeight w);  // "mlp.down_proj"
 
-}  // namespace interp
+}  // namespace interp::model

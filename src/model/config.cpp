@@ -3,7 +3,7 @@
 #include "src/core/error.h"
 #include "src/core/json-file.h"
 
-namespace interp {
+namespace interp::model {
 
 namespace {
 
@@ -276,4 +276,4 @@ std::string config_canonical(const LlamaConfig& c) {
                forward_canonical(c));
 }
 
-}  // namespace interp
+}  // namespace interp::model

@@ -18,7 +18,7 @@
 
 #include <nlohmann/json.hpp>
 
-namespace interp {
+namespace interp::model {
 
 // The FFN activation of hidden_act: m = act(gate) * up.
 enum class Activation { silu, gelu, gelu_tanh, relu };
@@ -67,4 +67,4 @@ LlamaConfig config_parse(const nlohmann::json& json, const std::string& path);
 // The architecture-defining fields as one stable line, for fingerprints.
 std::string config_canonical(const LlamaConfig& config);
 
-}  // namespace interp
+}  // namespace interp::model

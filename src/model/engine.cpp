@@ -14,7 +14,7 @@
 #include "src/core/threads.h"
 #include "src/model/norm.h"
 
-namespace interp {
+namespace interp::model {
 
 namespace {
 
@@ -378,4 +378,4 @@ std::vector<float> Engine::forward(EngineState& st, const std::vector<int64_t>& 
     return forward_embeddings(st, embed(ids), all_logits);
 }
 
-}  // namespace interp
+}  // namespace interp::model

@@ -21,7 +21,7 @@
 #include "src/model/checkpoint.h"
 #include "src/model/neuron-id.h"
 
-namespace interp {
+namespace interp::model {
 
 enum class HookMode { none, replace, add, scale };
 
@@ -83,4 +83,4 @@ private:
 // conversion and sgemm for many rows, a bandwidth-bound matrix-vector product for few.
 void linear(const WeightView& W, const float* x, int64_t T, float* y, int threads);
 
-}  // namespace interp
+}  // namespace interp::model

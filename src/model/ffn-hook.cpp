@@ -1,6 +1,6 @@
 #include "src/model/ffn-hook.h"
 
-namespace interp {
+namespace interp::model {
 
 std::optional<HookMode> hook_mode_from_name(std::string_view name) {
     if (name == "replace") return HookMode::replace;
@@ -28,4 +28,4 @@ FfnHook ffn_hook_make(const std::vector<NeuronId>& neurons, HookMode mode, float
     return hook;
 }
 
-}  // namespace interp
+}  // namespace interp::model

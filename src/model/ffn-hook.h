@@ -10,7 +10,7 @@
 #include "src/model/engine.h"
 #include "src/model/neuron-id.h"
 
-namespace interp {
+namespace interp::model {
 
 // "replace", "add" or "scale" (the command-line names); nullopt for anything else.
 std::optional<HookMode> hook_mode_from_name(std::string_view name);
@@ -21,4 +21,4 @@ const char* hook_mode_name(HookMode mode);  // "none", "replace", "add", "scale"
 // The engine refuses, on use, neurons its model lacks.
 FfnHook ffn_hook_make(const std::vector<NeuronId>& neurons, HookMode mode, float alpha, bool record = false);
 
-}  // namespace interp
+}  // namespace interp::model

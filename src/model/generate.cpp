@@ -5,7 +5,7 @@
 #include <cmath>
 #include <numeric>
 
-namespace interp {
+namespace interp::model {
 
 std::vector<TokenProbability> logits_top(const float* logits, int64_t vocab, int64_t k) {
     k = std::min(k, vocab);
@@ -36,4 +36,4 @@ std::vector<int64_t> generate_greedy(const Engine& engine, EngineState& state, c
     return tokens;
 }
 
-}  // namespace interp
+}  // namespace interp::model

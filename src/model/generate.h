@@ -7,7 +7,7 @@
 
 #include "src/model/engine.h"
 
-namespace interp {
+namespace interp::model {
 
 struct TokenProbability {
     int64_t id = 0;
@@ -25,4 +25,4 @@ std::vector<TokenProbability> logits_top(const float* logits, int64_t vocab, int
 std::vector<int64_t> generate_greedy(const Engine& engine, EngineState& state, const std::vector<float>& logits,
                                      int count);
 
-}  // namespace interp
+}  // namespace interp::model

@@ -2,7 +2,7 @@
 
 #include <charconv>
 
-namespace interp {
+namespace interp::model {
 
 namespace {
 
@@ -27,4 +27,4 @@ std::optional<NeuronId> neuron_id_parse(std::string_view text) {
     return NeuronId{*layer, *index};
 }
 
-}  // namespace interp
+}  // namespace interp::model

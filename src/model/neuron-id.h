@@ -7,7 +7,7 @@
 #include <optional>
 #include <string_view>
 
-namespace interp {
+namespace interp::model {
 
 struct NeuronId {
     int64_t layer = 0;
@@ -19,4 +19,4 @@ struct NeuronId {
 // nullopt for anything else.
 std::optional<NeuronId> neuron_id_parse(std::string_view text);
 
-}  // namespace interp
+}  // namespace interp::model

@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-namespace interp {
+namespace interp::model {
 
 void rms_norm(const float* x, int64_t rows, int64_t d, const float* weight, double eps, float* y) {
     for (int64_t t = 0; t < rows; ++t) {
@@ -15,4 +15,4 @@ void rms_norm(const float* x, int64_t rows, int64_t d, const float* weight, doub
     }
 }
 
-}  // namespace interp
+}  // namespace interp::model

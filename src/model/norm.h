@@ -5,9 +5,9 @@
 
 #include <cstdint>
 
-namespace interp {
+namespace interp::model {
 
 // `rows` rows of `d` values from x into y (y may be x); `weight` has d values.
 void rms_norm(const float* x, int64_t rows, int64_t d, const float* weight, double eps, float* y);
 
-}  // namespace interp
+}  // namespace interp::model

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <random>
 
-namespace interp {
+namespace interp::model {
 
 namespace {
 
@@ -91,4 +91,4 @@ std::vector<std::string> synth_corpus(int64_t vocab_size, uint64_t seed) {
     return lines;
 }
 
-}  // namespace interp
+}  // namespace interp::model

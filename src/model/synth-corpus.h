@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-namespace interp {
+namespace interp::model {
 
 // Words every synthetic tokenizer holds as single pieces ("▁up"), so concepts and plants find them.
 const std::vector<std::string>& synth_concept_words();
@@ -16,4 +16,4 @@ const std::vector<std::string>& synth_concept_words();
 // Training sentences for a tokenizer of `vocab_size` pieces (two per piece).
 std::vector<std::string> synth_corpus(int64_t vocab_size, uint64_t seed);
 
-}  // namespace interp
+}  // namespace interp::model

@@ -22,7 +22,7 @@
 
 namespace fs = std::filesystem;
 
-namespace interp {
+namespace interp::model {
 
 namespace {
 
@@ -461,4 +461,4 @@ void synth_write(const std::string& out_dir, const SynthParams& p, bool replace)
     folder.commit();
 }
 
-}  // namespace interp
+}  // namespace interp::model

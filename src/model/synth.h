@@ -13,7 +13,7 @@
 
 #include "src/core/dtype.h"
 
-namespace interp {
+namespace interp::model {
 
 enum class SynthLayout {
     llama,    // plain LlamaForCausalLM
@@ -57,4 +57,4 @@ int64_t synth_vocab_rows(const SynthParams& params);
 // renamed into place. An existing non-empty `out_dir` is refused unless `replace` is set.
 void synth_write(const std::string& out_dir, const SynthParams& params, bool replace);
 
-}  // namespace interp
+}  // namespace interp::model

@@ -6,7 +6,7 @@
 
 #include "src/core/error.h"
 
-namespace interp {
+namespace interp::model {
 
 struct Tokenizer::Impl {
     sentencepiece::SentencePieceProcessor sp;
@@ -94,4 +94,4 @@ std::string piece_escape_controls(std::string_view piece) {
     return out;
 }
 
-}  // namespace interp
+}  // namespace interp::model

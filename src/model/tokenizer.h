@@ -10,7 +10,7 @@
 #include <string_view>
 #include <vector>
 
-namespace interp {
+namespace interp::model {
 
 class Tokenizer {
 public:
@@ -42,4 +42,4 @@ private:
 // control bytes as \xNN; everything else (UTF-8 included) as it is.
 std::string piece_escape_controls(std::string_view piece);
 
-}  // namespace interp
+}  // namespace interp::model

@@ -10,7 +10,7 @@
 #include "src/core/atomic-file.h"
 #include "src/core/error.h"
 
-namespace interp {
+namespace interp::model {
 
 namespace {
 
@@ -114,4 +114,4 @@ void vocab_train_file(const std::string& path, const std::vector<std::string>& s
     write_file_atomic(path, vocab_train(sentences, params));
 }
 
-}  // namespace interp
+}  // namespace interp::model

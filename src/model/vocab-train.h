@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-namespace interp {
+namespace interp::model {
 
 enum class VocabModel { bpe, unigram };
 
@@ -36,4 +36,4 @@ std::string vocab_train(const std::vector<std::string>& sentences, const VocabPa
 // vocab_train, written to `path` atomically (nothing is written when training fails).
 void vocab_train_file(const std::string& path, const std::vector<std::string>& sentences, const VocabParams& params);
 
-}  // namespace interp
+}  // namespace interp::model

@@ -77,7 +77,7 @@ void network_save(const Network<float>& network, const std::string& dir, const S
     json_write_file((temp / "config.json").string(), config);
     if (!options.tokenizer.empty()) fs::copy_file(options.tokenizer, temp / "tokenizer.model");
 
-    Checkpoint check(temp.string());  // what the engine and every command will open
+    model::Checkpoint check(temp.string());  // what the engine and every command will open
     if (check.other_tensors() != (network.config().n_prefix > 0 ? 4 : 0))
         fail(dir, ": internal error: the projector tensors did not come out as other tensors");
     folder.commit();
@@ -91,16 +91,16 @@ nlohmann::json network_policy_config(const std::string& dir) {
 
 Network<float> network_load(const std::string& dir) {
     const std::string config_path = (fs::path(dir) / "config.json").string();
-    const LlamaConfig llama = config_load(config_path);
+    const model::LlamaConfig llama = model::config_load(config_path);
     // The training network computes plain LLaMA only: whatever the engine would refuse, or honour
     // but this network does not compute, is refused here too, never trained or run wrongly.
     if (!llama.forward_refusal.empty()) fail(llama.forward_refusal);
     if (llama.tie_embeddings)
         fail(config_path, ": tie_word_embeddings is true; the policy network has an untied lm_head");
-    if (llama.activation != Activation::silu)
-        fail(config_path, ": hidden_act '", activation_name(llama.activation), "': the policy network computes silu only");
-    if (llama.rope_scaling.type != RopeScalingType::none)
-        fail(config_path, ": rope_scaling '", rope_scaling_name(llama.rope_scaling.type),
+    if (llama.activation != model::Activation::silu)
+        fail(config_path, ": hidden_act '", model::activation_name(llama.activation), "': the policy network computes silu only");
+    if (llama.rope_scaling.type != model::RopeScalingType::none)
+        fail(config_path, ": rope_scaling '", model::rope_scaling_name(llama.rope_scaling.type),
              "': the policy network computes unscaled rope only");
     if (llama.attention_bias) fail(config_path, ": attention_bias is true; the policy network has no biases");
     if (llama.mlp_bias) fail(config_path, ": mlp_bias is true; the policy network has no biases");

@@ -163,6 +163,10 @@ Suite Suite::named(const std::string& name) {
     return load(sim_suites_dir() + "/" + name + ".json");
 }
 
+Suite Suite::open(const std::string& name_or_path) {
+    return name_or_path.ends_with(".json") ? load(name_or_path) : named(name_or_path);
+}
+
 int Suite::task_index(const std::string& key) const {
     for (size_t i = 0; i < tasks.size(); ++i)
         if (tasks[i].name == key) return static_cast<int>(i);

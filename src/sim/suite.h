@@ -64,6 +64,8 @@ struct Suite {
     static Suite load(const std::string& path);
     // The suite called `name` among the shipped ones (spatial, object, goal, long).
     static Suite named(const std::string& name);
+    // A shipped suite's name, or a suite file's path (anything ending in .json).
+    static Suite open(const std::string& name_or_path);
     static std::vector<std::string> names();
 
     // The task called `name`, or by 0-based index given as digits; throws Error listing the tasks.

@@ -116,7 +116,7 @@ nlohmann::ordered_json eval_json(const EvalInfo& info, const std::vector<MethodR
     for (const SetInfo& s : info.sets) {
         concepts.push_back(concept_name(s.quantity));
         Json neurons = Json::array();
-        for (const NeuronId& n : s.neurons) neurons.push_back({n.layer, n.index});
+        for (const model::NeuronId& n : s.neurons) neurons.push_back({n.layer, n.index});
         sets.push_back({{"concept", concept_name(s.quantity)}, {"path", s.path}, {"neurons", std::move(neurons)}});
     }
     Json out = {{"schema", "interp.eval/1"},

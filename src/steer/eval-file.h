@@ -40,7 +40,7 @@ struct MethodRun {
 struct SetInfo {
     SteerConcept quantity = SteerConcept::height;
     std::string path;
-    std::vector<NeuronId> neurons;
+    std::vector<model::NeuronId> neurons;
 };
 
 struct EvalInfo {

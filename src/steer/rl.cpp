@@ -136,7 +136,7 @@ RlIteration iteration_record(int iteration, const std::vector<SteeredEpisode>& e
 
 nlohmann::json RlMeta::json() const {
     nlohmann::json set = nlohmann::json::array();
-    for (const NeuronId& n : neurons) set.push_back({n.layer, n.index});
+    for (const model::NeuronId& n : neurons) set.push_back({n.layer, n.index});
     return {{"concept", concept_name(quantity)}, {"neurons", set}, {"policy_fingerprint", policy_fingerprint},
             {"suite", suite}, {"task", task}, {"lambda", lambda}, {"pid_init", pid_init}, {"seed", seed},
             {"iterations", iterations}};
@@ -180,7 +180,7 @@ RlPolicy rl_parse(const std::string& text, const std::string& path) {
     return rl;
 }
 
-void rl_check_fit(const RlPolicy& rl, SteerConcept quantity, const std::vector<NeuronId>& neurons,
+void rl_check_fit(const RlPolicy& rl, SteerConcept quantity, const std::vector<model::NeuronId>& neurons,
                   const std::string& policy_fingerprint) {
     if (rl.meta.quantity != quantity)
         fail(rl.path, ": trained to steer ", concept_name(rl.meta.quantity), ", not ", concept_name(quantity));
@@ -198,7 +198,7 @@ ControllerMaker rl_controller_maker(const RlPolicy& rl) {
 }
 
 RlTraining train_rl(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<int>& tasks, SteerConcept quantity,
-                    const std::vector<NeuronId>& neurons, const RlTrainParams& params,
+                    const std::vector<model::NeuronId>& neurons, const RlTrainParams& params,
                     const std::function<void(const RlIteration&)>& on_iteration) {
     if (tasks.empty() || neurons.empty()) fail("train-rl: no task or no neuron to train for");
     const int64_t k = static_cast<int64_t>(neurons.size());

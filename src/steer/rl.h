@@ -39,7 +39,7 @@ double action_from_alpha(double alpha);
 // What an RL controller learned for: checked when a file is applied.
 struct RlMeta {
     SteerConcept quantity = SteerConcept::height;
-    std::vector<NeuronId> neurons;                // the set, in its order
+    std::vector<model::NeuronId> neurons;                // the set, in its order
     std::string policy_fingerprint, suite, task;  // task: a task's name, or "all"
     double lambda = 500;
     bool pid_init = true;
@@ -61,7 +61,7 @@ struct RlPolicy {
 RlPolicy rl_load(const std::string& path);
 // The same from the file's text, read already (on another rank); `path` names it in errors.
 RlPolicy rl_parse(const std::string& text, const std::string& path);
-void rl_check_fit(const RlPolicy& rl, SteerConcept quantity, const std::vector<NeuronId>& neurons,
+void rl_check_fit(const RlPolicy& rl, SteerConcept quantity, const std::vector<model::NeuronId>& neurons,
                   const std::string& policy_fingerprint);
 
 // The episodes' controllers of an evaluation: the mean action of `rl`.
@@ -102,7 +102,7 @@ struct RlTraining {
 // Trains a controller for `quantity` on the set `neurons` over `tasks` of `suite` (one task:
 // per-task; several: one task-agnostic controller, episodes cycling through the tasks).
 RlTraining train_rl(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<int>& tasks, SteerConcept quantity,
-                    const std::vector<NeuronId>& neurons, const RlTrainParams& params,
+                    const std::vector<model::NeuronId>& neurons, const RlTrainParams& params,
                     const std::function<void(const RlIteration&)>& on_iteration = {});
 
 // The learning curve as JSON: {"schema": "interp.rl_curve/1", "meta", "iterations": [...]}.

@@ -41,14 +41,14 @@ double rounded(double x, double scale) { return std::round(x * scale) / scale; }
 double seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
 
 // Every channel's neurons in one hook, channel after channel; `offsets` says where each begins.
-FfnHook combined_hook(const std::vector<Channel>& channels, std::vector<size_t>& offsets) {
-    std::vector<NeuronId> neurons;
+model::FfnHook combined_hook(const std::vector<Channel>& channels, std::vector<size_t>& offsets) {
+    std::vector<model::NeuronId> neurons;
     for (const Channel& c : channels) {
         offsets.push_back(neurons.size());
         neurons.insert(neurons.end(), c.neurons.begin(), c.neurons.end());
     }
     offsets.push_back(neurons.size());
-    return ffn_hook_make(neurons, HookMode::none, 0.0f, true);  // the mode is set step by step
+    return model::ffn_hook_make(neurons, model::HookMode::none, 0.0f, true);  // the mode is set step by step
 }
 
 }  // namespace
@@ -85,7 +85,7 @@ SteeredEpisode run_steered_episode(const vla::VlaModel& model, const sim::Suite&
             if (step > 0) ep.times.sim_s += seconds(last_end, start);
             ep.height_m.push_back(rounded(observation.ee_height, 1e6));
             ep.speed_cm_s.push_back(rounded(observation.speed_cm_s, 1e4));
-            FfnHook& hook = policy.hook();
+            model::FfnHook& hook = policy.hook();
             int steering = 0;
             for (size_t c = 0; c < channels.size(); ++c) {
                 ChannelTrace& trace = ep.channels[c];
@@ -105,7 +105,7 @@ SteeredEpisode run_steered_episode(const vla::VlaModel& model, const sim::Suite&
             // need a per-neuron "leave it" the engine does not have.
             if (steering != 0 && steering != static_cast<int>(channels.size()))
                 fail("steer: one channel steers while another does not; 'none' cannot be combined with another controller");
-            hook.mode = steering ? HookMode::replace : HookMode::none;
+            hook.mode = steering ? model::HookMode::replace : model::HookMode::none;
         }
         const Clock::time_point controlled = Clock::now();
         const sim::Action action = policy.act(observation);

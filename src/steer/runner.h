@@ -56,7 +56,7 @@ using ControllerMaker = std::function<std::unique_ptr<Controller>(int task, uint
 // One concept steered through one neuron set by one kind of controller.
 struct Channel {
     SteerConcept quantity = SteerConcept::height;
-    std::vector<NeuronId> neurons;  // the set, in its order
+    std::vector<model::NeuronId> neurons;  // the set, in its order
     ControllerMaker make_controller;
 };
 

@@ -14,7 +14,7 @@ namespace interp::steer {
 
 struct SteerSet {
     std::string path;
-    std::vector<NeuronId> neurons;  // in the set's order
+    std::vector<model::NeuronId> neurons;  // in the set's order
 };
 
 // Reads a neuron set (interp.neuron_set/1). Throws Error naming `path` when it was made for

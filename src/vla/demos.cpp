@@ -74,7 +74,7 @@ Demos collect_demos(const DemoParams& params, const ObservationLayout& layout, c
     std::vector<sim::Suite> suites;
     std::vector<Episode> episodes;
     for (const std::string& name : params.suites) {
-        sim::Suite& suite = suites.emplace_back(sim::Suite::named(name));
+        sim::Suite& suite = suites.emplace_back(sim::Suite::open(name));
         layout_check(layout, *suite.scene, cat("suite ", name));
         for (size_t t = 0; t < suite.tasks.size(); ++t) {
             demos.tasks.push_back({suite.name, suite.tasks[t].name, suite.tasks[t].instruction});

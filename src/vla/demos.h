@@ -21,7 +21,7 @@ namespace interp::vla {
 inline constexpr uint64_t kFirstTrainingSeed = 1000;
 
 struct DemoParams {
-    std::vector<std::string> suites = {"spatial", "object", "goal", "long"};
+    std::vector<std::string> suites = {"spatial", "object", "goal", "long"};  // names or suite files (sim::Suite::open)
     int64_t episodes_per_task = 30;                   // seeds first_seed, first_seed + 1, ...
     uint64_t first_seed = kFirstTrainingSeed;
     std::vector<double> noise = {0.0, 0.002, 0.004};  // m per step, per episode, cycled over the seeds

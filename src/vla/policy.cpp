@@ -20,7 +20,7 @@ constexpr const char* kSchema = "interp.policy/1";
 
 // A projector tensor as f32, read from whichever file of the checkpoint holds it, checked against
 // the shape config.json implies.
-std::vector<float> projector_tensor(const Checkpoint& ck, const std::vector<SafetensorsFile>& files, const std::string& name,
+std::vector<float> projector_tensor(const model::Checkpoint& ck, const std::vector<SafetensorsFile>& files, const std::string& name,
                                     const std::vector<int64_t>& shape) {
     for (const SafetensorsFile& file : files) {
         const TensorInfo* t = file.find(name);
@@ -61,8 +61,8 @@ std::vector<double> softmax_over(const float* logits, const std::vector<int64_t>
 
 struct VlaModel::Impl {
     std::string dir, config_path;
-    Checkpoint ck;
-    Engine engine;
+    model::Checkpoint ck;
+    model::Engine engine;
     Grammar grammar;
     ObservationLayout layout;
     PhraseTokens phrase;
@@ -98,7 +98,7 @@ struct VlaModel::Impl {
             fail(where, ": input_size ", input, ", but the observation layout's vectors have ", layout.dim(), " values");
         const int64_t d = ck.config().d_model;
         std::vector<SafetensorsFile> files;
-        for (const ShardInfo& shard : ck.shards()) files.emplace_back(shard.path);
+        for (const model::ShardInfo& shard : ck.shards()) files.emplace_back(shard.path);
         auto load = [&](const char* name, std::vector<int64_t> shape) { return projector_tensor(ck, files, name, shape); };
         fc1_w = load("projector.fc1.weight", {hidden, input});
         fc1_b = load("projector.fc1.bias", {hidden});
@@ -111,8 +111,8 @@ VlaModel::VlaModel(const std::string& dir) : impl_(std::make_unique<Impl>(dir)) 
 VlaModel::~VlaModel() = default;
 
 const std::string& VlaModel::dir() const { return impl_->dir; }
-const Checkpoint& VlaModel::checkpoint() const { return impl_->ck; }
-const Engine& VlaModel::engine() const { return impl_->engine; }
+const model::Checkpoint& VlaModel::checkpoint() const { return impl_->ck; }
+const model::Engine& VlaModel::engine() const { return impl_->engine; }
 const Grammar& VlaModel::grammar() const { return impl_->grammar; }
 const ObservationLayout& VlaModel::layout() const { return impl_->layout; }
 const PhraseTokens& VlaModel::phrase() const { return impl_->phrase; }
@@ -141,7 +141,7 @@ void VlaModel::project(const float* observation, float* out) const {
 
 VlaPolicy::VlaPolicy(const VlaModel& model, const std::string& instruction)
     : model_(model), state_(model.engine().new_state()) {
-    const Engine& engine = model.engine();
+    const model::Engine& engine = model.engine();
     const int64_t d = model.checkpoint().config().d_model, slots = model.layout().slots;
     std::vector<int64_t> tail = instruction_tokens(model.checkpoint().tokenizer(), instruction);
     tail.push_back(model.phrase().separator);
@@ -153,7 +153,7 @@ VlaPolicy::VlaPolicy(const VlaModel& model, const std::string& instruction)
 }
 
 sim::Action VlaPolicy::act(const sim::Observation& observation) {
-    const Engine& engine = model_.engine();
+    const model::Engine& engine = model_.engine();
     const int64_t d = model_.checkpoint().config().d_model;
     const std::vector<std::vector<int64_t>>& slot_words = model_.phrase().slot_words;
     encode_observation(model_.layout(), observation, previous_, observation_.data());

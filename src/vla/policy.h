@@ -42,8 +42,8 @@ public:
     VlaModel& operator=(const VlaModel&) = delete;
 
     const std::string& dir() const;
-    const Checkpoint& checkpoint() const;
-    const Engine& engine() const;  // one thread: episodes run side by side instead
+    const model::Checkpoint& checkpoint() const;
+    const model::Engine& engine() const;  // one thread: episodes run side by side instead
     const Grammar& grammar() const;
     const ObservationLayout& layout() const;
     const PhraseTokens& phrase() const;
@@ -72,8 +72,8 @@ public:
 
     // The FFN hook of every forward from now on (ffn_hook_make makes one; change alpha
     // freely between steps). Mode none: no hook.
-    FfnHook& hook() { return state_.hook; }
-    const EngineState& state() const { return state_; }  // recorded activations, with hook().record
+    model::FfnHook& hook() { return state_.hook; }
+    const model::EngineState& state() const { return state_; }  // recorded activations, with hook().record
 
     // The last step's: per slot, the probability of each of its words (the grammar's order), and
     // the piece id of the word chosen (fed to the next slot, except the last).
@@ -85,7 +85,7 @@ public:
 
 private:
     const VlaModel& model_;
-    EngineState state_;
+    model::EngineState state_;
     std::vector<float> rows_;         // BOS, the prefix rows (refilled each step), instruction, separator
     std::vector<float> observation_;  // the encoded observation, slots x dim
     sim::Action previous_;

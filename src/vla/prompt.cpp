@@ -4,7 +4,7 @@
 
 namespace interp::vla {
 
-PhraseTokens phrase_tokens(const Tokenizer& tokenizer, const Grammar& grammar, const std::string& where) {
+PhraseTokens phrase_tokens(const model::Tokenizer& tokenizer, const Grammar& grammar, const std::string& where) {
     auto word = [&](const std::string& w) {
         const auto id = tokenizer.find_word(w);
         if (!id) fail(where, ": the tokenizer has no single piece for the grammar word '", w, "'");
@@ -19,7 +19,7 @@ PhraseTokens phrase_tokens(const Tokenizer& tokenizer, const Grammar& grammar, c
     return out;
 }
 
-std::vector<int64_t> instruction_tokens(const Tokenizer& tokenizer, const std::string& instruction) {
+std::vector<int64_t> instruction_tokens(const model::Tokenizer& tokenizer, const std::string& instruction) {
     return tokenizer.encode(instruction);
 }
 

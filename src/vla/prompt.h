@@ -24,10 +24,10 @@ struct PhraseTokens {
 
 // The grammar's words as pieces of `tokenizer`. Throws Error "`where`: ..." naming the first word
 // that is not one piece (a vocabulary trained without the grammar).
-PhraseTokens phrase_tokens(const Tokenizer& tokenizer, const Grammar& grammar, const std::string& where);
+PhraseTokens phrase_tokens(const model::Tokenizer& tokenizer, const Grammar& grammar, const std::string& where);
 
 // The instruction's pieces (SentencePiece's encoding of the text, no BOS).
-std::vector<int64_t> instruction_tokens(const Tokenizer& tokenizer, const std::string& instruction);
+std::vector<int64_t> instruction_tokens(const model::Tokenizer& tokenizer, const std::string& instruction);
 
 // Positions of one step: 1 + slots + instruction + 1 (separator) + slots of the phrase - 1.
 inline int64_t step_length(int64_t prefix_slots, int64_t instruction, int64_t phrase_slots) {

@@ -304,7 +304,7 @@ TrainSummary train_policy(const TrainParams& p, const std::string& out, bool rep
     };
 
     std::vector<sim::Suite> suites;
-    for (const std::string& name : p.demos.suites) suites.push_back(sim::Suite::named(name));
+    for (const std::string& name : p.demos.suites) suites.push_back(sim::Suite::open(name));
     const ObservationLayout layout = layout_for(scenes_of(suites));
     const sim::ExpertParams expert;
     const Grammar grammar = Grammar::standard(expert.fast, expert.slow);
@@ -322,12 +322,12 @@ TrainSummary train_policy(const TrainParams& p, const std::string& out, bool rep
     report();
     const ScratchDir scratch(out);
     const std::string tokenizer_path = (scratch.path / "tokenizer.model").string();
-    VocabParams vocab;
+    model::VocabParams vocab;
     vocab.vocab_size = p.vocab_size;
     for (const std::string& w : grammar.words()) vocab.user_symbols.push_back("\xe2\x96\x81" + w);
     const std::vector<std::string> text = p.text_fraction > 0 ? motion_sentences() : std::vector<std::string>{};
-    vocab_train_file(tokenizer_path, vocabulary_sentences(demos, grammar, text), vocab);
-    const Tokenizer tokenizer = Tokenizer::load(tokenizer_path);
+    model::vocab_train_file(tokenizer_path, vocabulary_sentences(demos, grammar, text), vocab);
+    const model::Tokenizer tokenizer = model::Tokenizer::load(tokenizer_path);
     const PhraseTokens phrase = phrase_tokens(tokenizer, grammar, tokenizer_path);
     std::vector<TaskTokens> tasks;
     for (const DemoTask& t : demos.tasks) tasks.push_back({instruction_tokens(tokenizer, t.instruction)});

@@ -27,7 +27,7 @@ void check_usage_errors(const std::vector<Usage>& cases, const test::TempDir& di
 TEST_CASE("cli.args: malformed sizes, neurons, ranges and ids exit 2 in every subcommand that takes them") {
     test::TempDir dir;
     auto p = test::small_params();
-    p.plants = interp::synth_parse_plants("up@1:9");
+    p.plants = interp::model::synth_parse_plants("up@1:9");
     test::synth(dir / "m", p);
     const std::string model = test::quote((dir / "m").string()), cache = test::quote((dir / "c.safetensors").string());
     REQUIRE(test::run_interp("project " + model + " --quiet --out " + cache).status == 0);

@@ -9,9 +9,9 @@
 TEST_CASE("cli: forward writes every position's logits and the recorded activations of a set") {
     test::TempDir dir;
     auto p = test::small_params();
-    p.plants = interp::synth_parse_plants("up@1:17");
+    p.plants = interp::model::synth_parse_plants("up@1:17");
     test::synth(dir / "m", p);
-    const std::string fingerprint = interp::Checkpoint((dir / "m").string()).fingerprint();
+    const std::string fingerprint = interp::model::Checkpoint((dir / "m").string()).fingerprint();
     const auto set = dir / "set.json", other = dir / "other.json", out = dir / "out.safetensors";
     auto neurons = nlohmann::json::array({{{"layer", 1}, {"index", 17}, {"cosine", 1.0}}});
     test::write_file(set, nlohmann::json({{"schema", "interp.neuron_set/1"}, {"model", {{"fingerprint", fingerprint}}},

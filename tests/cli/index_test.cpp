@@ -10,7 +10,7 @@ TEST_CASE("cli: index build, recall and query on a projected synthetic model") {
     p.layers = 4;
     p.d_model = 64;
     p.d_ff = 256;
-    p.plants = interp::synth_parse_plants("up@3:9");
+    p.plants = interp::model::synth_parse_plants("up@3:9");
     test::synth(dir / "m", p);
     const std::string model = test::quote((dir / "m").string()), cache = test::quote((dir / "c.safetensors").string());
     REQUIRE(test::run_interp("project " + model + " --quiet --out " + cache).status == 0);

@@ -212,7 +212,7 @@ TEST_CASE("cli: every bad input gets one line naming the file and the fault, and
     test::TempDir dir;
     auto plain = test::small_params();
     auto sharded = test::small_params();
-    sharded.layout = interp::SynthLayout::openvla;
+    sharded.layout = interp::model::SynthLayout::openvla;
     sharded.shards = 3;
     test::synth(dir / "plain", plain);
     test::synth(dir / "sharded", sharded);
@@ -381,7 +381,7 @@ TEST_CASE("cli: every forward-pass field or tensor interp does not compute is re
 
     // The LLaMA config under OpenVLA's text_config is named as such.
     auto vla = test::small_params();
-    vla.layout = interp::SynthLayout::openvla;
+    vla.layout = interp::model::SynthLayout::openvla;
     test::synth(dir / "vla", vla);
     edit_json(dir / "vla" / "config.json", [](json& c) { c["text_config"]["hidden_act"] = "gelu_new"; });
     auto r = test::run_interp("inspect " + test::quote((dir / "vla").string()));

@@ -21,7 +21,7 @@ namespace {
 // `fingerprint` when it is given (a set made for another model).
 void write_set(const std::string& path, const std::string& model_dir, const std::string& fingerprint = "") {
     std::vector<std::pair<int64_t, int64_t>> neurons;
-    for (int64_t i = 0; i < interp::Checkpoint(model_dir).config().d_ff; ++i) neurons.emplace_back(1, i);
+    for (int64_t i = 0; i < interp::model::Checkpoint(model_dir).config().d_ff; ++i) neurons.emplace_back(1, i);
     test::write_neuron_set(path, model_dir, neurons, fingerprint);
 }
 

@@ -4,7 +4,8 @@
 // whose drawer lost its handle (sim), a value vector holding NaN (project), a projection cache
 // naming a token outside the vocabulary in its last rows (index build's posting lists, on whichever
 // rank holds them), a scene whose MuJoCo stack is just big enough to load but not to simulate its
-// contacts (eval and train-rl, whose learned policy needs no handle). Every one of them spreads
+// contacts (eval and train-rl, whose learned policy needs no handle), and train-policy's
+// demonstrations in the handleless suite (threads only: train-policy runs as one rank). Every one of them spreads
 // work through parallel_for (core/threads_test.cpp; a controller failing mid-episode:
 // steer/runner_test.cpp).
 #include <doctest/doctest.h>
@@ -90,6 +91,20 @@ TEST_CASE("workers: the expert's episodes failing on a worker thread or rank are
                               (dir / "goal.xml").string() + ": drawer 'drawer' has no geom 'drawer_handle'");
 }
 
+TEST_CASE("workers: train-policy's demonstrations failing on a worker thread are one line and exit 1, and write nothing") {
+    test::TempDir dir;
+    const std::string suite = broken_suite(dir);
+    const auto out = dir / "policy";
+    for (const char* threads : {" --threads 1", " --threads 2"}) {
+        CAPTURE(threads);
+        const auto r = run_interp("train-policy --suites " + quote(suite) + " --episodes 4 --steps 1 -q --out " + quote(out.string()) + threads);
+        CHECK_MESSAGE(r.status == 1, r.out, r.err);
+        CHECK_MESSAGE(r.err.find((dir / "goal.xml").string() + ": drawer 'drawer' has no geom 'drawer_handle'") != std::string::npos, r.err);
+        CHECK(test::interp_lines(r.err) == 1);
+        CHECK_FALSE(test::fs::exists(out));
+    }
+}
+
 TEST_CASE("workers: eval's and train-rl's episodes failing in the simulation on a worker thread or rank are one line and exit 1") {
     test::TempDir dir;
     const std::string suite = starved_suite(dir), set = (dir / "set.json").string();
@@ -120,7 +135,7 @@ TEST_CASE("workers: project refuses a value vector holding NaN in one line, on a
 TEST_CASE("workers: index build refuses a cache naming a token outside the vocabulary, on any rank count") {
     test::TempDir dir;
     const auto model = dir / "model", cache = dir / "c.safetensors";
-    interp::SynthParams p = test::small_params();  // 2 layers, 512 pieces
+    interp::model::SynthParams p = test::small_params();  // 2 layers, 512 pieces
     p.d_ff = 4096;  // 8192 rows: two blocks of the posting lists (4096 rows each), one per rank
     test::synth(model, p);
     REQUIRE(run_interp("project " + quote(model.string()) + " --quiet --k 5 --out " + quote(cache.string())).status == 0);

@@ -28,7 +28,7 @@ bool same_bytes(const std::filesystem::path& a, const std::filesystem::path& b) 
 // A checkpoint whose projection takes a few seconds on 2 ranks: 8 layers of 4096 neurons, two
 // pieces of 2048 each, so that a layer is put together from pieces of different ranks.
 void synth_slow(const std::filesystem::path& dir) {
-    interp::SynthParams p = test::small_params();
+    interp::model::SynthParams p = test::small_params();
     p.layers = 8;
     p.d_model = 128;
     p.d_ff = 4096;

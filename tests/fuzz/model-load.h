@@ -13,9 +13,9 @@
 namespace fuzz {
 
 inline void open_checkpoint(const std::string& dir) {
-    interp::Checkpoint ck(dir);
+    interp::model::Checkpoint ck(dir);
     std::vector<float> buffer;
-    for (const interp::WeightView* w : ck.weights()) {
+    for (const interp::model::WeightView* w : ck.weights()) {
         if (w->numel() == 0) continue;
         buffer.resize(std::max(w->rows(), w->cols()));
         w->row_to_f32(w->rows() - 1, buffer.data());

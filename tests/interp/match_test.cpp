@@ -11,6 +11,7 @@
 #include "src/core/json-file.h"
 
 using namespace interp;
+using namespace interp::model;
 using test::MotionFixture;
 using test::fixture_params;
 using nlohmann::json;

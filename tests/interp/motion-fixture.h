@@ -12,8 +12,8 @@
 namespace test {
 
 // The fixture's shape: 8 layers of 128 x 128, 1024 pieces, bf16.
-inline interp::SynthParams fixture_params() {
-    interp::SynthParams p = small_params();
+inline interp::model::SynthParams fixture_params() {
+    interp::model::SynthParams p = small_params();
     p.layers = 8;
     p.d_model = 128;
     p.d_ff = 128;
@@ -28,8 +28,8 @@ struct MotionFixture {
     TempDir dir;
     fs::path model = dir / "m", cache = dir / "cache.safetensors";
     MotionFixture() {
-        interp::SynthParams p = fixture_params();
-        p.plants = interp::synth_parse_plants(
+        interp::model::SynthParams p = fixture_params();
+        p.plants = interp::model::synth_parse_plants(
             "up@4:10,down@5:20,left@6:30,right@6:31,forward@7:40,backward@7:127,"  // the concept
             "left+bowl@3:50,up+cube@5:60,"                                            // polysemantic
             "cube@2:70,plate@1:80");                                                  // unrelated

@@ -10,6 +10,7 @@
 #include "src/model/ffn-hook.h"
 
 using namespace interp;
+using namespace interp::model;
 
 namespace {
 

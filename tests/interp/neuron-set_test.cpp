@@ -12,6 +12,7 @@
 #include "src/core/json-file.h"
 
 using namespace interp;
+using namespace interp::model;
 using Json = nlohmann::ordered_json;
 
 TEST_CASE("neuron files: candidates and a neuron set read back as the structs written, byte for byte on disk") {

@@ -11,6 +11,7 @@
 #include "helpers.h"
 
 using namespace interp;
+using namespace interp::model;
 
 namespace {
 

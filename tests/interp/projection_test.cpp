@@ -14,6 +14,7 @@
 #include "src/core/safetensors.h"
 
 using namespace interp;
+using namespace interp::model;
 
 namespace {
 

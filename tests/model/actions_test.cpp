@@ -8,6 +8,7 @@
 #include "helpers.h"
 
 using namespace interp;
+using namespace interp::model;
 
 TEST_CASE("actions: OpenVLA's 256 action tokens are the last ids of the 32000-piece vocabulary") {
     ActionTokenizer a(32000);

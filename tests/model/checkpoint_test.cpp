@@ -9,6 +9,7 @@
 #include "src/core/json-file.h"
 
 using namespace interp;
+using namespace interp::model;
 
 namespace {
 

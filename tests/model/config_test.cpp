@@ -7,6 +7,7 @@
 #include "src/core/error.h"
 
 using namespace interp;
+using namespace interp::model;
 using nlohmann::json;
 
 namespace {

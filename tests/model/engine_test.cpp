@@ -12,6 +12,7 @@
 #include "helpers.h"
 
 using namespace interp;
+using namespace interp::model;
 using nlohmann::json;
 
 namespace {

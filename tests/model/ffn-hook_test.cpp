@@ -6,6 +6,7 @@
 #include "src/model/generate.h"
 
 using namespace interp;
+using namespace interp::model;
 
 TEST_CASE("ffn hook: mode names, and a hook for a list of neurons with one alpha each") {
     for (HookMode m : {HookMode::replace, HookMode::add, HookMode::scale}) CHECK(hook_mode_from_name(hook_mode_name(m)) == m);

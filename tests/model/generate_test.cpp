@@ -8,6 +8,7 @@
 #include "src/model/generate.h"
 
 using namespace interp;
+using namespace interp::model;
 
 TEST_CASE("generate: logits_top orders the highest logits, ties to the lower id, with softmax probabilities") {
     const std::vector<float> logits = {1, 3, 3, -1, 2};

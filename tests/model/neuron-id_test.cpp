@@ -3,8 +3,8 @@
 
 #include "src/model/neuron-id.h"
 
-using interp::NeuronId;
-using interp::neuron_id_parse;
+using interp::model::NeuronId;
+using interp::model::neuron_id_parse;
 
 TEST_CASE("neuron id: LAYER:NEURON with an optional L, non-negative integers and nothing else") {
     CHECK(neuron_id_parse("9:117") == NeuronId{9, 117});

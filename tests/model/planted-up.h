@@ -9,16 +9,16 @@ namespace test {
 
 struct PlantedUp {
     TempDir dir;
-    interp::Checkpoint ck;
-    interp::Engine engine;
+    interp::model::Checkpoint ck;
+    interp::model::Engine engine;
     int64_t up, vocab;  // the token id of `up`, the rows of lm_head
 
     PlantedUp() : ck(write(dir)), engine(ck), up(*ck.tokenizer().find_word("up")), vocab(ck.lm_head().rows()) {}
 
 private:
     static std::string write(const TempDir& dir) {
-        interp::SynthParams p = small_params();
-        p.plants = interp::synth_parse_plants("up@1:17");
+        interp::model::SynthParams p = small_params();
+        p.plants = interp::model::synth_parse_plants("up@1:17");
         synth(dir / "m", p);
         return (dir / "m").string();
     }

@@ -6,6 +6,7 @@
 #include "src/core/error.h"
 
 using namespace interp;
+using namespace interp::model;
 
 using test::error_of;
 

@@ -6,6 +6,7 @@
 #include "src/core/error.h"
 
 using namespace interp;
+using namespace interp::model;
 
 TEST_CASE("tokenizer: the synthetic tokenizer holds concept words as single pieces") {
     test::TempDir dir;

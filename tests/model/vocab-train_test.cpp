@@ -8,6 +8,7 @@
 #include "src/model/tokenizer.h"
 
 using namespace interp;
+using namespace interp::model;
 
 namespace {
 

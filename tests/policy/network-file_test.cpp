@@ -17,6 +17,7 @@
 #include "src/model/engine.h"
 
 using namespace interp;
+using namespace interp::model;
 using namespace interp::policy;
 
 namespace {

@@ -8,6 +8,7 @@
 #include "vla/policy-fixture.h"
 
 using namespace interp;
+using namespace interp::model;
 
 namespace {
 

@@ -17,7 +17,7 @@ namespace {
 
 const std::string kModel = INTERP_TESTS_DIR "/../models/minivla";
 
-const vla::VlaModel& model() {
+const vla::VlaModel& minivla() {
     static const vla::VlaModel m(kModel);
     return m;
 }
@@ -43,11 +43,11 @@ TEST_CASE("steer/runner: unsteered, an episode is the policy's own rollout, the 
         channel(steer::SteerConcept::height, [](int, uint64_t) { return std::make_unique<steer::NoSteering>(); })};
     for (int task : {0, 3}) {
         const sim::SuiteEvaluation plain = sim::evaluate_suite(suite, env, {task}, {1}, [](const sim::Task& t, uint64_t) -> sim::Policy {
-            return [policy = std::make_shared<vla::VlaPolicy>(model(), t.instruction)](const sim::Observation& o) { return policy->act(o); };
+            return [policy = std::make_shared<vla::VlaPolicy>(minivla(), t.instruction)](const sim::Observation& o) { return policy->act(o); };
         });
         const sim::EpisodeResult& reference = plain.tasks[0].episodes[0];
         steer::NoSteering none;
-        const steer::SteeredEpisode e = steer::run_steered_episode(model(), suite, task, 1, env, channels, {&none});
+        const steer::SteeredEpisode e = steer::run_steered_episode(minivla(), suite, task, 1, env, channels, {&none});
         CHECK(e.success == reference.success);
         REQUIRE(e.steps == reference.steps());
         REQUIRE(e.execution_steps() == e.steps - steer::kWarmupSteps);
@@ -63,7 +63,7 @@ TEST_CASE("steer/runner: a static controller's alpha is the hook's at every exec
     const std::vector<steer::Channel> channels = {
         channel(steer::SteerConcept::height, [](int, uint64_t) { return std::make_unique<steer::StaticController>(6.0); })};
     steer::StaticController six(6.0);
-    const steer::SteeredEpisode e = steer::run_steered_episode(model(), suite, 0, 2, env, channels, {&six});
+    const steer::SteeredEpisode e = steer::run_steered_episode(minivla(), suite, 0, 2, env, channels, {&six});
     const steer::ChannelTrace& c = e.channels[0];
     REQUIRE(e.execution_steps() > 0);
     CHECK(c.alpha.size() == 3u * e.execution_steps());
@@ -86,7 +86,7 @@ TEST_CASE("steer/runner: an evaluation file is byte-identical on 1 and 2 threads
     for (const steer::Channel& c : channels) info.sets.push_back({c.quantity, "set.json", {{0, 17}, {1, 200}, {3, 505}}});
     std::string files[2];
     for (int threads : {1, 2}) {
-        steer::MethodRun run{"CTRL-STEER(PID)", &suite, steer::evaluate_steering(model(), suite, {0, 5}, info.seeds, channels, threads)};
+        steer::MethodRun run{"CTRL-STEER(PID)", &suite, steer::evaluate_steering(minivla(), suite, {0, 5}, info.seeds, channels, threads)};
         files[threads - 1] = steer::eval_json(info, {run}).dump(1);
     }
     CHECK(files[0] == files[1]);
@@ -120,7 +120,7 @@ TEST_CASE("steer/runner: an episode failing on a worker thread is rethrown on th
         CAPTURE(threads);
         std::string message;
         try {
-            steer::run_episodes(model(), suite, keys, channels, threads);
+            steer::run_episodes(minivla(), suite, keys, channels, threads);
         } catch (const interp::Error& e) {
             message = e.what();
         }

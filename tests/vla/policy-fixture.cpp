@@ -17,6 +17,7 @@
 
 namespace fs = std::filesystem;
 using namespace interp;
+using namespace interp::model;
 
 namespace test {
 
@@ -130,7 +131,7 @@ const std::string& tiny_policy() {
 
 void write_neuron_set(const std::string& path, const std::string& model_dir,
                       const std::vector<std::pair<int64_t, int64_t>>& neurons, const std::string& fingerprint) {
-    const interp::Checkpoint ck(model_dir);
+    const interp::model::Checkpoint ck(model_dir);
     interp::NeuronSet set;
     set.model = interp::model_info(ck);
     if (!fingerprint.empty()) set.model.fingerprint = fingerprint;

@@ -15,6 +15,7 @@
 #include "vla/policy-fixture.h"
 
 using namespace interp;
+using namespace interp::model;
 
 namespace {
 

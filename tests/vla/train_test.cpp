@@ -9,6 +9,7 @@
 #include "vla/policy-fixture.h"
 
 using namespace interp;
+using namespace interp::model;
 using namespace interp::vla;
 namespace fs = std::filesystem;
 
