@@ -47,6 +47,7 @@ add_subdirectory(src/core)
 add_subdirectory(src/dist)
 add_subdirectory(src/model)
 add_subdirectory(src/policy)
+add_subdirectory(src/vision)
 add_subdirectory(src/sim)
 add_subdirectory(embeddings)
 add_subdirectory(interp libinterp)  # build/interp is the executable

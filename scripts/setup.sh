@@ -14,6 +14,8 @@ packages=(
   libsentencepiece-dev nlohmann-json3-dev libxxhash-dev libcli11-dev
   # tests
   doctest-dev python3-numpy
+  # independent references: float64 torch for the vision towers, Pillow for the resize
+  python3-torch python3-pil
   # simulation and rendering
   libmujoco-dev libqhull-dev libosmesa6-dev libgl-dev libglfw3-dev libimgui-dev libstb-dev
   fonts-dejavu-core xvfb xauth xdotool

@@ -55,6 +55,7 @@ add_executable(interp_tests
   ui/script_test.cpp
   ui/input-queue_test.cpp
   ui/workbench_test.cpp
+  vision/openvla-vision_test.cpp
   policy/gradcheck.cpp
   policy/ops_test.cpp
   policy/network_test.cpp
@@ -65,6 +66,7 @@ add_executable(interp_tests
   vla/policy-fixture.cpp
   vla/policy_test.cpp
   vla/minivla_test.cpp
+  vla/openvla_test.cpp
   steer/controller_test.cpp
   steer/metrics_test.cpp
   steer/runner_test.cpp
@@ -73,7 +75,7 @@ add_executable(interp_tests
   cli/eval_test.cpp
   dist/mpi_test.cpp
   dist/index-mpi_test.cpp)
-target_link_libraries(interp_tests PRIVATE interp interp_reports interp_sim interp_ui interp_policy interp_vla interp_steer PkgConfig::STB
+target_link_libraries(interp_tests PRIVATE interp interp_reports interp_sim interp_ui interp_policy interp_vision interp_vla interp_steer PkgConfig::STB
   doctest::doctest)
 target_include_directories(interp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(interp_tests PRIVATE

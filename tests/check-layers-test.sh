@@ -12,7 +12,7 @@ printf '#include "src/steer/metrics.h"\n' >> "$tmp/ui/state.cpp"
 if out=$(/usr/bin/python3 "$root/tests/check-layers.py" "$tmp"); then echo "an include of a library ui does not link passed" >&2; exit 1; fi
 grep -q '^ui/state.cpp:[0-9]*: includes "src/steer/metrics.h", but interp_ui does not link interp_steer' <<<"$out"
 rm -rf "$tmp"/* && copy
-sed -i 's/target_link_libraries(interp_vla PUBLIC interp_core interp_model interp_policy interp_sim)/& \ntarget_link_libraries(interp_vla PUBLIC interp_dist)/' "$tmp/src/vla/CMakeLists.txt"
+printf 'target_link_libraries(interp_vla PUBLIC interp_dist)\n' >> "$tmp/src/vla/CMakeLists.txt"
 if out=$(/usr/bin/python3 "$root/tests/check-layers.py" "$tmp"); then echo "a library linked but never included passed" >&2; exit 1; fi
 grep -q 'interp_vla links interp_dist, but no file of src/vla/ includes a header of src/dist/' <<<"$out"
 echo "check-layers: both planted faults found"

@@ -14,7 +14,7 @@ import os
 import re
 import sys
 
-FOLDERS = ["src/core", "src/dist", "src/model", "src/policy", "src/sim", "embeddings", "interp", "src/vla",
+FOLDERS = ["src/core", "src/dist", "src/model", "src/policy", "src/vision", "src/sim", "embeddings", "interp", "src/vla",
            "src/steer", "reports", "ui", "src/cli"]
 
 

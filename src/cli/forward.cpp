@@ -1,5 +1,7 @@
 // interp forward: run the model (src/model/engine.h) on ids or text, optionally steering a neuron
-// set, and write the logits of every position (and the recorded activations) as safetensors.
+// set, and write the logits of every position (and the recorded activations) as safetensors; or,
+// on an OpenVLA checkpoint given --image and --instruction, the action it predicts for that frame
+// (src/vla/openvla.h).
 #include <cstdio>
 #include <cstring>
 
@@ -13,17 +15,56 @@
 #include "src/model/engine.h"
 #include "src/model/ffn-hook.h"
 #include "src/model/generate.h"
+#include "src/vla/openvla.h"
 
 namespace interp::cli {
 
 namespace {
 
 struct Options {
-    std::string model, ids, text, set, mode = "replace", out;
+    std::string model, ids, text, set, mode = "replace", out, image, instruction, unnorm_key;
     float alpha = 0;
-    bool record = false;
+    bool record = false, json = false;
     int generate = 0, threads = 0;
 };
+
+// One frame through OpenVLA: the 7 action tokens, their bins and the action.
+void run_image(const Options& o) {
+    if (o.instruction.empty()) usage_fail("--image", "needs --instruction (what the robot is asked to do)");
+    if (o.record) usage_fail("--record", "is not available with --image yet");
+    const vision::RgbImage image = vision::png_read_rgb(o.image);
+    const vla::OpenVlaModel vla(o.model, o.threads);
+    const model::Checkpoint& ck = vla.checkpoint();
+    model::EngineState state = vla.engine().new_state();
+    if (!o.set.empty()) state.hook = model::ffn_hook_make(neuron_set_ids(neuron_set_read(o.set), o.set, ck), *model::hook_mode_from_name(o.mode), o.alpha);
+    const vla::OpenVlaStep step = vla.act(state, image, o.instruction, o.unnorm_key);
+    if (!o.out.empty()) {
+        SafetensorsWriter w;
+        w.set_metadata("schema", "interp.forward/1");
+        w.set_metadata("fingerprint", ck.fingerprint());
+        w.set_metadata("hook", o.set.empty() ? "none" : cat(o.mode, " alpha=", o.alpha, " set=", o.set));
+        w.add("action_logits", DType::F32, {vla::kActionDims, ck.lm_head().rows()},
+              [&](uint8_t* dst) { std::memcpy(dst, step.action_logits.data(), step.action_logits.size() * 4); });
+        w.write(o.out);
+    }
+    if (o.json) {
+        nlohmann::ordered_json j = {{"action_tokens", step.tokens}, {"bins", step.bins}, {"normalized", step.normalized},
+                                    {"action", step.action}, {"unnorm_key", step.unnorm_key}, {"positions", step.prompt_positions}};
+        std::printf("%s\n", j.dump(2).c_str());
+        return;
+    }
+    std::printf("%lld positions (BOS, %lld image patches, %lld prompt tokens)%s; action (norm_stats '%s'):\n",
+                static_cast<long long>(step.prompt_positions), static_cast<long long>(vla.vision().patches()),
+                static_cast<long long>(step.prompt_positions - 1 - vla.vision().patches()),
+                o.set.empty() ? "" : cat(", hook ", o.mode, " alpha ", o.alpha, " on ", state.hook.neurons.size(), " neurons").c_str(),
+                step.unnorm_key.c_str());
+    const char* names[vla::kActionDims] = {"x", "y", "z", "roll", "pitch", "yaw", "gripper"};
+    std::printf("  %-8s %7s %4s %9s %11s\n", "dim", "token", "bin", "value", "action");
+    for (int k = 0; k < vla::kActionDims; ++k)
+        std::printf("  %-8s %7lld %4lld %9.5f %11.6f\n", names[k], static_cast<long long>(step.tokens[k]),
+                    static_cast<long long>(step.bins[k]), step.normalized[k], step.action[k]);
+    if (!o.out.empty()) std::printf("wrote %s\n", o.out.c_str());
+}
 
 // `text` tokenized after a BOS.
 std::vector<int64_t> text_tokens(const model::Checkpoint& ck, const std::string& text) {
@@ -64,6 +105,7 @@ void print_next_tokens(const Options& o, const model::Checkpoint& ck, int64_t po
 }
 
 void run(const Options& o) {
+    if (!o.image.empty()) return run_image(o);
     if (o.ids.empty() && o.text.empty()) usage_fail("forward", "give --ids or --text");
     if (o.record && o.set.empty()) usage_fail("--record", "needs --set (the neurons to record)");
     std::vector<int64_t> tokens = parse_integers("--ids", o.ids);  // bad usage is found before the model loads
@@ -101,6 +143,12 @@ void add_forward_command(CLI::App& app) {
     cmd->add_flag("--record", o.record, "Also write the set's activations at the last position, before the hook");
     cmd->add_option("-o,--out", o.out, "Write logits (F32 [T, V]) and recordings here (safetensors)");
     cmd->add_option("--generate", o.generate, "Print this many greedy continuation tokens");
+    auto* image = cmd->add_option("--image", o.image, "An OpenVLA checkpoint's camera frame (8-bit PNG): print the action it predicts")
+                      ->excludes(ids);
+    cmd->add_option("--instruction", o.instruction, "With --image: the task, as OpenVLA's prompt takes it")->needs(image);
+    cmd->add_option("--unnorm-key", o.unnorm_key, "With --image: the norm_stats dataset that un-normalises the action "
+                                                  "(default: the only one)")->needs(image);
+    cmd->add_flag("--json", o.json, "With --image: print one JSON object (action_tokens, bins, action, unnorm_key)")->needs(image);
     cmd->add_option("--threads", o.threads, "Threads (default: every core)");
     cmd->callback([] { run(o); });
 }

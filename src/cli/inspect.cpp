@@ -3,10 +3,13 @@
 // as is a model the forward pass would refuse (a config field or tensor it does not compute).
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 
 #include "src/cli/commands.h"
 #include "src/core/error.h"
+#include "src/model/actions.h"
 #include "src/model/checkpoint.h"
+#include "src/vision/openvla-vision.h"
 
 namespace interp::cli {
 
@@ -62,6 +65,60 @@ nlohmann::ordered_json rope_scaling_json(const model::LlamaConfig& c) {
         j["original_max_position_embeddings"] = r.original_max_positions;
     }
     return j;
+}
+
+// "DINOv2-like" towers are told apart by what they hold, not by name.
+std::string tower_text(const vision::VitTower& t) {
+    const vision::VitShape& s = t.shape();
+    std::string prefix_tokens = s.class_token ? "class token" : "no class token";
+    if (s.registers > 0) prefix_tokens += cat(" + ", s.registers, " registers");
+    return cat(t.prefix(), ": width ", s.width, ", ", s.depth, " blocks (reads block ", s.read_block, "), ", s.heads, " heads, MLP ",
+               s.mlp, ", patch ", s.patch, ", ", prefix_tokens, s.layer_scale ? ", LayerScale" : "");
+}
+
+nlohmann::ordered_json tower_json(const vision::VitTower& t) {
+    const vision::VitShape& s = t.shape();
+    return {{"prefix", t.prefix()}, {"width", s.width}, {"depth", s.depth}, {"read_block", s.read_block}, {"heads", s.heads},
+            {"mlp", s.mlp}, {"patch", s.patch}, {"class_token", s.class_token}, {"registers", s.registers},
+            {"layer_scale", s.layer_scale}, {"gflop", s.flops() / 1e9}};
+}
+
+std::vector<std::string> norm_stats_keys(const model::Checkpoint& ck) {
+    std::vector<std::string> keys;
+    const auto& raw = ck.config().raw;
+    if (raw.contains("norm_stats") && raw["norm_stats"].is_object())
+        for (const auto& [k, v] : raw["norm_stats"].items()) keys.push_back(k);
+    return keys;
+}
+
+nlohmann::ordered_json vision_json(const model::Checkpoint& ck, const vision::OpenVlaVision& v) {
+    const model::ActionTokenizer actions = model::ActionTokenizer::for_checkpoint(ck);
+    const int64_t fused = v.featurizer().shape().width + v.fused_featurizer().shape().width;
+    return {{"image", v.image()},
+            {"patches", v.patches()},
+            {"towers", {tower_json(v.featurizer()), tower_json(v.fused_featurizer())}},
+            {"projector", {fused, v.projector_hidden(), v.width(), v.width()}},
+            {"projector_gflop", v.projector_flops() / 1e9},
+            {"unused_tensors", v.unused()},
+            {"action_bins", actions.bins()},
+            {"action_tokens", {actions.first_token(), actions.first_token() + actions.bins() - 1}},
+            {"norm_stats", norm_stats_keys(ck)}};
+}
+
+void print_vision(const model::Checkpoint& ck, const vision::OpenVlaVision& v) {
+    auto row = [](const char* key, const std::string& value) { std::printf("%-13s %s\n", key, value.c_str()); };
+    row("image", cat(v.image(), " x ", v.image(), " pixels, ", v.patches(), " patches"));
+    row("vision", tower_text(v.featurizer()));
+    row("", tower_text(v.fused_featurizer()));
+    const int64_t fused = v.featurizer().shape().width + v.fused_featurizer().shape().width;
+    row("projector", cat(fused, " -> ", v.projector_hidden(), " -> ", v.width(), " -> ", v.width(), " (GELU between)"));
+    const std::vector<std::string> unused = v.unused();
+    row("unused", unused.empty() ? std::string("none") : cat(unused.size(), " tensors the image path does not read (final norms, pooling head, last blocks), first ", unused.front()));
+    const model::ActionTokenizer actions = model::ActionTokenizer::for_checkpoint(ck);
+    row("actions", cat(actions.bins(), " bins, tokens ", actions.first_token(), "-", actions.first_token() + actions.bins() - 1));
+    std::string keys;
+    for (const auto& k : norm_stats_keys(ck)) keys += (keys.empty() ? "" : ", ") + k;
+    row("norm_stats", keys.empty() ? std::string("none") : keys);
 }
 
 nlohmann::ordered_json inspect_json(const model::Checkpoint& ck) {
@@ -159,10 +216,16 @@ void add_inspect_command(CLI::App& app) {
     cmd->callback([] {
         model::Checkpoint ck(dir);
         if (!ck.forward_refusal().empty()) fail(ck.forward_refusal());
-        if (json)
-            std::printf("%s\n", inspect_json(ck).dump(2).c_str());
-        else
+        // An OpenVLA checkpoint's image path is checked too: every tower and projector tensor.
+        const std::optional<vision::OpenVlaVision> v = vision::has_vision(ck) ? std::optional<vision::OpenVlaVision>(std::in_place, ck) : std::nullopt;
+        if (json) {
+            nlohmann::ordered_json j = inspect_json(ck);
+            if (v) j["vision"] = vision_json(ck, *v);
+            std::printf("%s\n", j.dump(2).c_str());
+        } else {
             print_text(ck);
+            if (v) print_vision(ck, *v);
+        }
     });
 }
 

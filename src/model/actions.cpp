@@ -49,7 +49,11 @@ ActionStats action_stats(const Checkpoint& ck, const std::string& dataset) {
         }
         key = all.begin().key();
     }
-    if (!all.contains(key)) fail(where, ": norm_stats has no dataset '", key, "'");
+    if (!all.contains(key)) {
+        std::string names;
+        for (const auto& [k, v] : all.items()) names += (names.empty() ? "" : ", ") + k;
+        fail(where, ": norm_stats has no dataset '", key, "' (it has ", names, ")");
+    }
     const auto& a = all[key].value("action", nlohmann::json());
     if (!a.contains("q01") || !a.contains("q99")) fail(where, ": norm_stats['", key, "']['action'] lacks q01/q99");
     ActionStats s;

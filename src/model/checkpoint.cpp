@@ -353,4 +353,24 @@ int64_t Checkpoint::other_tensors() const {
     return static_cast<int64_t>(impl_->tensors.size()) - required_tensors();
 }
 
+std::vector<std::string> Checkpoint::other_tensor_names() const {
+    std::set<std::string> read;
+    for (const WeightView* w : impl_->all_views()) read.insert(w->name);
+    read.insert(impl_->lm_head.name);
+    std::vector<std::string> names;
+    for (const auto& [name, located] : impl_->tensors)
+        if (!read.count(name)) names.push_back(name);
+    std::sort(names.begin(), names.end());
+    return names;
+}
+
+std::optional<WeightView> Checkpoint::other_tensor(const std::string& name) const {
+    auto it = impl_->tensors.find(name);
+    if (it == impl_->tensors.end() || name == impl_->lm_head.name) return std::nullopt;
+    for (const WeightView* w : impl_->all_views())
+        if (w->name == name) return std::nullopt;  // the LLaMA part's: read through its accessors
+    const auto& [file, info] = it->second;
+    return WeightView{name, file->path(), info->dtype, info->shape, file->data(*info)};
+}
+
 }  // namespace interp::model

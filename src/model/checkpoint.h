@@ -12,6 +12,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -84,6 +85,10 @@ public:
     uint64_t parameter_count() const;     // LLaMA weights (lm_head counted once when tied)
     uint64_t weight_bytes() const;
     int64_t other_tensors() const;        // tensors outside the LLaMA part (OpenVLA's vision tower)
+    // The names of the tensors outside the LLaMA part, sorted, and one of them by its full name
+    // (nullopt when the checkpoint has none of that name).
+    std::vector<std::string> other_tensor_names() const;
+    std::optional<WeightView> other_tensor(const std::string& name) const;
     int64_t required_tensors() const;     // tensors the pipeline reads and checked
 
     // "xxh3:0123456789abcdef": hash of the architecture, every LLaMA tensor's name (without

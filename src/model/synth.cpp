@@ -135,6 +135,13 @@ void check_params(const SynthParams& p) {
     if (p.vocab < 400) fail("synth: --vocab ", p.vocab, " is too small (byte fallback alone needs 259 pieces; use 400 or more)");
     if (!dtype_is_float_weight(p.dtype)) fail("synth: dtype must be f32, f16 or bf16");
     if (p.shards < 1) fail("synth: --shards must be at least 1");
+    if (p.layout == SynthLayout::openvla) {
+        if (p.towers.size() != 2) fail("synth: the openvla layout has two vision towers, not ", p.towers.size());
+        for (const SynthTower& t : p.towers)
+            if (t.width < 1 || t.heads < 1 || t.width % t.heads != 0 || t.depth < 2 || t.mlp < 1 || t.registers < 0)
+                fail("synth: vision tower of width ", t.width, ", ", t.heads, " heads, depth ", t.depth,
+                     ": needs heads dividing the width and at least 2 blocks");
+    }
     for (const auto& plant : p.plants) {
         if (plant.layer < 0 || plant.layer >= p.layers)
             fail("synth: plant @", plant.layer, ":", plant.index, ": layer out of range [0, ", p.layers, ")");
@@ -213,7 +220,9 @@ public:
 
     // The f32 values of `s`, row-major; valid until the next call.
     const float* fill(const TensorSpec& s) {
-        const int64_t r = s.shape[0], c = s.shape.size() > 1 ? s.shape[1] : 1;
+        int64_t c = 1;  // every dimension after the first, as one row
+        for (size_t i = 1; i < s.shape.size(); ++i) c *= s.shape[i];
+        const int64_t r = s.shape[0];
         if (scratch_.size() < static_cast<size_t>(r * c)) scratch_.resize(static_cast<size_t>(r * c));
         float* values = scratch_.data();
         const uint64_t seed = tensor_seed(p_.seed, s.name);
@@ -277,16 +286,70 @@ std::vector<int> shards_assign(const std::vector<TensorSpec>& specs, DType dtype
     return shard_of;
 }
 
-// OpenVLA's layout: a small stand-in for its vision-to-language projector, so readers meet
-// tensors outside the LLaMA part as they do in the real checkpoint.
-std::vector<TensorSpec> projector_specs(const SynthParams& p) {
+constexpr int64_t kSynthImage = 224, kSynthPatch = 14;
+const char* const kTowerPrefixes[2] = {"vision_backbone.featurizer.", "vision_backbone.fused_featurizer."};
+
+// OpenVLA's vision backbone and projector under their real names: each tower's patch embedding,
+// tokens, position embeddings, blocks (all of them, though the path reads up to the second-to-last)
+// and final norm, SigLIP's attention-pool head where a tower has no class token, then the
+// projector. Matrices are drawn with std 1/sqrt(inputs) and LayerScale near 0.5, so that every
+// part changes the features (random weights at std 0.02 would leave attention uniform).
+std::vector<TensorSpec> vision_specs(const SynthParams& p) {
     if (p.layout != SynthLayout::openvla) return {};
-    const int64_t d = p.d_model;
-    return {{"projector.fc1.weight", {2 * d, 32}}, {"projector.fc2.weight", {d, 2 * d}}, {"projector.fc3.weight", {d, d}}};
+    std::vector<TensorSpec> specs;
+    auto matrix = [&](const std::string& name, int64_t out, int64_t in) {
+        specs.push_back({name, {out, in}, 0.0, 1.0 / std::sqrt(static_cast<double>(in))});
+    };
+    auto linear = [&](const std::string& name, int64_t out, int64_t in) {
+        matrix(name + ".weight", out, in);
+        specs.push_back({name + ".bias", {out}, 0.0, 0.02});
+    };
+    auto norm = [&](const std::string& name, int64_t d) {
+        specs.push_back({name + ".weight", {d}, 1.0, 0.1});
+        specs.push_back({name + ".bias", {d}, 0.0, 0.02});
+    };
+    const int64_t grid = kSynthImage / kSynthPatch;
+    int64_t fused = 0;
+    for (size_t k = 0; k < p.towers.size(); ++k) {
+        const SynthTower& t = p.towers[k];
+        const std::string pre = kTowerPrefixes[k];
+        const int64_t W = t.width;
+        fused += W;
+        if (t.class_token) specs.push_back({pre + "cls_token", {1, 1, W}, 0.0, 1.0});
+        if (t.registers > 0) specs.push_back({pre + "reg_token", {1, t.registers, W}, 0.0, 1.0});
+        specs.push_back({pre + "pos_embed", {1, grid * grid, W}, 0.0, 0.5});
+        specs.push_back({pre + "patch_embed.proj.weight", {W, 3, kSynthPatch, kSynthPatch}, 0.0, 1.0 / std::sqrt(3.0 * kSynthPatch * kSynthPatch)});
+        specs.push_back({pre + "patch_embed.proj.bias", {W}, 0.0, 0.02});
+        for (int64_t b = 0; b < t.depth; ++b) {
+            const std::string blk = cat(pre, "blocks.", b, ".");
+            norm(blk + "norm1", W);
+            linear(blk + "attn.qkv", 3 * W, W);
+            linear(blk + "attn.proj", W, W);
+            if (t.layer_scale) specs.push_back({blk + "ls1.scale_factor", {W}, 0.5, 0.2});
+            norm(blk + "norm2", W);
+            linear(blk + "mlp.fc1", t.mlp, W);
+            linear(blk + "mlp.fc2", W, t.mlp);
+            if (t.layer_scale) specs.push_back({blk + "ls2.scale_factor", {W}, 0.5, 0.2});
+        }
+        norm(pre + "norm", W);
+        if (!t.class_token) {  // SigLIP's pooling head, which OpenVLA does not use
+            specs.push_back({pre + "attn_pool.latent", {1, 1, W}, 0.0, 1.0});
+            linear(pre + "attn_pool.q", W, W);
+            linear(pre + "attn_pool.kv", 2 * W, W);
+            linear(pre + "attn_pool.proj", W, W);
+            norm(pre + "attn_pool.norm", W);
+            linear(pre + "attn_pool.mlp.fc1", t.mlp, W);
+            linear(pre + "attn_pool.mlp.fc2", W, t.mlp);
+        }
+    }
+    linear("projector.fc1", 4 * fused, fused);
+    linear("projector.fc2", p.d_model, 4 * fused);
+    linear("projector.fc3", p.d_model, p.d_model);
+    return specs;
 }
 
 // Writes the tensors into `dir`: model.safetensors, or shards (shards_assign) and
-// model.safetensors.index.json; the projector, if any, goes into the last file.
+// model.safetensors.index.json; the vision towers and projector, if any, go into the last file.
 void weights_write(const SynthParams& p, const std::vector<TensorSpec>& specs, TensorValues& values, const fs::path& dir) {
     const std::string prefix = p.layout == SynthLayout::openvla ? "language_model." : "";
     const std::vector<int> shard_of = shards_assign(specs, p.dtype, p.shards);
@@ -295,7 +358,7 @@ void weights_write(const SynthParams& p, const std::vector<TensorSpec>& specs, T
     Progress progress("synth", total_bytes, "MiB", 1 << 20, p.quiet);
     auto fill_for = [&](const TensorSpec& s) -> SafetensorsWriter::Fill {
         return [&, s](uint8_t* dst) {
-            const int64_t r = s.shape[0], c = s.shape.size() > 1 ? s.shape[1] : 1;
+            const int64_t r = s.shape[0], c = static_cast<int64_t>(spec_bytes(s, p.dtype) / dtype_size(p.dtype)) / r;
             const float* v = values.fill(s);
             const size_t esize = dtype_size(p.dtype);
             parallel_for(r, 64, thread_count(0), [&](int64_t b, int64_t e) {
@@ -316,7 +379,7 @@ void weights_write(const SynthParams& p, const std::vector<TensorSpec>& specs, T
         writers[shard_of[i]].add(prefix + specs[i].name, p.dtype, specs[i].shape, fill_for(specs[i]));
         weight_map[prefix + specs[i].name] = shard_names[shard_of[i]];
     }
-    for (const TensorSpec& s : projector_specs(p)) {
+    for (const TensorSpec& s : vision_specs(p)) {
         writers.back().add(s.name, p.dtype, s.shape, fill_for(s));
         weight_map[s.name] = shard_names.back();
     }
@@ -372,6 +435,11 @@ nlohmann::ordered_json config_json(const SynthParams& p, const std::vector<std::
                   {"model_type", "openvla"},
                   {"text_config", llama},
                   {"n_action_bins", 256},
+                  {"use_fused_vision_backbone", true},
+                  {"vision_backbone_id", "dinosiglip-vit-so-224px"},
+                  {"image_resize_strategy", "resize-naive"},
+                  {"image_sizes", {kSynthImage, kSynthImage}},
+                  {"arch_specifier", "no-align+fused-gelu-mlp"},
                   {"pad_to_multiple_of", 64},
                   {"pad_token_id", p.vocab},
                   {"torch_dtype", dtype_torch_name(p.dtype)},
@@ -379,6 +447,15 @@ nlohmann::ordered_json config_json(const SynthParams& p, const std::vector<std::
                    {{"synthetic", {{"action", {{"q01", std::vector<double>(dims, -0.5)},
                                                {"q99", std::vector<double>(dims, 0.5)},
                                                {"mask", {true, true, true, true, true, true, false}}}}}}}}};
+        nlohmann::ordered_json ids = nlohmann::ordered_json::array(), heads = nlohmann::ordered_json::array();
+        bool named = true;
+        for (size_t k = 0; k < p.towers.size(); ++k) {
+            ids.push_back(p.towers[k].timm_id.empty() ? cat("interp_synthetic_tower_", k) : p.towers[k].timm_id);
+            heads.push_back(p.towers[k].heads);
+            named = named && !p.towers[k].timm_id.empty();
+        }
+        config["timm_model_ids"] = ids;
+        if (!named) config["vision_heads"] = heads;  // the real towers' heads follow from their timm ids
     } else {
         config = llama;
         config["architectures"] = {"LlamaForCausalLM"};
@@ -430,6 +507,8 @@ SynthParams synth_preset(const std::string& name) {
         p.dtype = DType::BF16;
         p.shards = 3;
         p.layout = SynthLayout::openvla;
+        p.towers = {{1024, 24, 16, 4096, 4, true, true, "vit_large_patch14_reg4_dinov2.lvd142m"},
+                    {1152, 27, 16, 4304, 0, false, false, "vit_so400m_patch14_siglip_224"}};
         return p;
     }
     fail("synth: unknown preset '", name, "' (known: tiny, openvla-7b)");

@@ -27,6 +27,13 @@ struct Plant {
     int64_t index = 0;  // neuron within the layer's d_ff
 };
 
+// One vision tower of the openvla layout, in timm's tensor names (vision/vit.h reads them).
+struct SynthTower {
+    int64_t width = 32, depth = 3, heads = 2, mlp = 64, registers = 0;
+    bool class_token = false, layer_scale = false;
+    std::string timm_id;  // config.json's timm_model_ids entry; "" writes vision_heads instead
+};
+
 struct SynthParams {
     int64_t layers = 4;
     int64_t d_model = 64;
@@ -37,6 +44,10 @@ struct SynthParams {
     DType dtype = DType::F32;
     int shards = 1;
     SynthLayout layout = SynthLayout::llama;
+    // openvla: the fused backbone (DINOv2-like first, SigLIP-like second) at 224 pixels in 14-pixel
+    // patches, and the projector fc1 (4 × their widths) -> fc2 -> fc3 into d_model.
+    //                           width depth heads mlp registers class_token layer_scale timm_id
+    std::vector<SynthTower> towers = {{32, 3, 2, 64, 4, true, true, ""}, {48, 3, 3, 96, 0, false, false, ""}};
     bool tie_embeddings = false;
     uint64_t seed = 0;
     std::vector<Plant> plants;
@@ -47,7 +58,8 @@ struct SynthParams {
 std::vector<Plant> synth_parse_plants(const std::string& spec);
 
 // Named shapes: "openvla-7b" (32 layers of 4096 x 11008, 32 heads, 32000 pieces padded to 32064
-// rows, bf16, 3 shards, OpenVLA layout) and "tiny" (the defaults above).
+// rows, bf16, 3 shards, OpenVLA layout with DINOv2 ViT-L/14-reg4 and SigLIP SO400M/14 towers) and
+// "tiny" (the defaults above).
 SynthParams synth_preset(const std::string& name);
 
 // Rows of the embedding matrices for `params` (the tokenizer's pieces, plus padding for openvla).

@@ -93,7 +93,10 @@ TEST_CASE("cli: inspect a sharded bf16 OpenVLA-style checkpoint written by inter
     CHECK(j["tokenizer_pieces"] == 512);
     CHECK(j["dtype"] == "BF16");
     CHECK(j["shards"].size() == 3);
-    CHECK(j["other_tensors"] == 3);
+    // The image path: DINOv2-like 5 + 3 blocks x 14 + final norm 2 = 49; SigLIP-like 3 + 3 x 12 +
+    // 2 + attention pool 13 = 54; projector 6.
+    CHECK(j["other_tensors"] == 109);
+    CHECK(j["vision"]["unused_tensors"].size() == 43);  // both final norms, the pool, each tower's last block
     CHECK(j["synthetic"] == true);
     r = test::run_interp("inspect " + test::quote(m.string()));
     CHECK(r.out.find("512 tokenizer pieces + 64 padding rows") != std::string::npos);

@@ -77,7 +77,14 @@ TEST_CASE("checkpoint: OpenVLA layout, bf16, three shards, padded vocabulary") {
     CHECK(ck.tokenizer().size() == 512);
     CHECK(ck.embed_tokens().rows() == 576);
     CHECK(ck.dtype() == DType::BF16);
-    CHECK(ck.other_tensors() == 3);  // the projector stand-in
+    CHECK(ck.other_tensors() == 109);  // the two towers and the projector (cli/inspect_test.cpp counts them)
+    const std::vector<std::string> others = ck.other_tensor_names();
+    CHECK(static_cast<int64_t>(others.size()) == ck.other_tensors());
+    CHECK(std::is_sorted(others.begin(), others.end()));
+    CHECK(ck.other_tensor("projector.fc3.bias").has_value());
+    CHECK(ck.other_tensor("projector.fc3.bias")->shape == std::vector<int64_t>{32});
+    CHECK_FALSE(ck.other_tensor("language_model.model.norm.weight").has_value());  // the LLaMA part's own
+    CHECK_FALSE(ck.other_tensor("projector.fc4.weight").has_value());
     CHECK(ck.layer(0, LayerWeight::up_proj).name == "language_model.model.layers.0.mlp.up_proj.weight");
     CHECK(top_token(ck, 1, 5) == *ck.tokenizer().find_word("forward"));
 }

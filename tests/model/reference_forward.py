@@ -17,10 +17,12 @@ the last position are printed as JSON."""
 import json
 import math
 import os
-import struct
 import sys
 
 import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from reference_tensors import read_tensors  # noqa: E402
 
 model, request, out_path = sys.argv[1:4]
 req = json.load(open(request))
@@ -28,29 +30,7 @@ config = json.load(open(os.path.join(model, "config.json")))
 cfg = config.get("text_config", config)
 
 
-def load_all():
-    tensors = {}
-    for name in sorted(os.listdir(model)):
-        if not name.endswith(".safetensors"):
-            continue
-        raw = open(os.path.join(model, name), "rb").read()
-        n = struct.unpack("<Q", raw[:8])[0]
-        header = json.loads(raw[8:8 + n])
-        header.pop("__metadata__", None)
-        for key, info in header.items():
-            a, b = info["data_offsets"]
-            data = raw[8 + n + a:8 + n + b]
-            if info["dtype"] == "BF16":
-                x = (np.frombuffer(data, dtype="<u2").astype(np.uint32) << 16).view(np.float32)
-            elif info["dtype"] == "F16":
-                x = np.frombuffer(data, dtype="<f2")
-            else:
-                x = np.frombuffer(data, dtype="<f4")
-            tensors[key.removeprefix("language_model.")] = x.astype(np.float64).reshape(info["shape"])
-    return tensors
-
-
-W = load_all()
+W = {name.removeprefix("language_model."): x for name, x in read_tensors(model).items()}
 L, d, H = cfg["num_hidden_layers"], cfg["hidden_size"], cfg["num_attention_heads"]
 KV = cfg.get("num_key_value_heads") or H
 hd, eps, theta = cfg.get("head_dim") or d // H, cfg.get("rms_norm_eps", 1e-6), cfg.get("rope_theta", 10000.0)

@@ -1,0 +1,137 @@
+#include "src/vision/image.h"
+
+#include <stb_image.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+
+#include "src/core/error.h"
+#include "src/core/mapped-file.h"
+
+namespace interp::vision {
+
+namespace {
+
+// Pillow's bicubic kernel (a = −0.5), support 2.
+double bicubic(double x) {
+    constexpr double a = -0.5;
+    x = std::fabs(x);
+    if (x < 1.0) return ((a + 2.0) * x - (a + 3.0)) * x * x + 1.0;
+    if (x < 2.0) return (((x - 5.0) * x + 8.0) * x - 4.0) * a;
+    return 0.0;
+}
+
+constexpr int kPrecisionBits = 32 - 8 - 2;
+
+// One pass's filter for `in` samples to `out`: per output sample the first input sample it reads
+// and its fixed-point weights (Pillow's precompute_coeffs and normalize_coeffs_8bpc).
+struct Coefficients {
+    int64_t ksize = 0;
+    std::vector<int64_t> first, count;
+    std::vector<int32_t> weights;  // out × ksize
+};
+
+Coefficients coefficients(int64_t in, int64_t out) {
+    const double scale = static_cast<double>(in) / static_cast<double>(out);
+    const double filterscale = std::max(scale, 1.0), support = 2.0 * filterscale;
+    Coefficients c;
+    c.ksize = static_cast<int64_t>(std::ceil(support)) * 2 + 1;
+    c.first.resize(out);
+    c.count.resize(out);
+    c.weights.assign(out * c.ksize, 0);
+    std::vector<double> k(c.ksize);
+    for (int64_t o = 0; o < out; ++o) {
+        const double center = (static_cast<double>(o) + 0.5) * scale;
+        const int64_t lo = std::max<int64_t>(0, static_cast<int64_t>(center - support + 0.5));
+        const int64_t hi = std::min<int64_t>(in, static_cast<int64_t>(center + support + 0.5));
+        double sum = 0.0;
+        for (int64_t i = lo; i < hi; ++i) sum += (k[i - lo] = bicubic((static_cast<double>(i) - center + 0.5) / filterscale));
+        for (int64_t i = lo; i < hi; ++i) {
+            const double w = sum != 0.0 ? k[i - lo] / sum : k[i - lo];
+            c.weights[o * c.ksize + (i - lo)] = static_cast<int32_t>(w < 0 ? -0.5 + w * (1 << kPrecisionBits) : 0.5 + w * (1 << kPrecisionBits));
+        }
+        c.first[o] = lo;
+        c.count[o] = hi - lo;
+    }
+    return c;
+}
+
+uint8_t clip8(int64_t v) {
+    v >>= kPrecisionBits;
+    return static_cast<uint8_t>(std::clamp<int64_t>(v, 0, 255));
+}
+
+// Resamples along one axis: `lines` lines of `in` pixels, a pixel `step` bytes from the next
+// along the axis and a line `line_step` from the next, into `out`'s layout likewise.
+void resample(const uint8_t* src, int64_t src_pixel, int64_t src_line, uint8_t* dst, int64_t dst_pixel, int64_t dst_line,
+              int64_t lines, const Coefficients& c, int64_t out) {
+    for (int64_t l = 0; l < lines; ++l)
+        for (int64_t o = 0; o < out; ++o) {
+            const int32_t* w = c.weights.data() + o * c.ksize;
+            for (int ch = 0; ch < 3; ++ch) {
+                int64_t acc = int64_t{1} << (kPrecisionBits - 1);
+                const uint8_t* s = src + l * src_line + c.first[o] * src_pixel + ch;
+                for (int64_t i = 0; i < c.count[o]; ++i) acc += static_cast<int64_t>(s[i * src_pixel]) * w[i];
+                dst[l * dst_line + o * dst_pixel + ch] = clip8(acc);
+            }
+        }
+}
+
+}  // namespace
+
+RgbImage png_read_rgb(const std::string& path) {
+    const MappedFile file(path);
+    const auto* bytes = static_cast<const uint8_t*>(file.data());
+    const int64_t size = static_cast<int64_t>(file.size());
+    static const uint8_t signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+    if (size < 33 || !std::equal(signature, signature + 8, bytes) || std::string(bytes + 12, bytes + 16) != "IHDR")
+        fail(path, ": not a PNG file");
+    const int depth = bytes[24], colour = bytes[25];
+    if (colour == 3) fail(path, ": a palette PNG; give 8-bit grey, RGB or RGBA (convert it first)");
+    if (depth != 8) fail(path, ": a ", depth, "-bit PNG; give 8-bit grey, RGB or RGBA (convert it first)");
+    if (colour != 0 && colour != 2 && colour != 4 && colour != 6) fail(path, ": PNG colour type ", colour, " is not grey, RGB or RGBA");
+    int w = 0, h = 0, channels = 0;
+    std::unique_ptr<uint8_t, void (*)(void*)> pixels(stbi_load_from_memory(bytes, static_cast<int>(size), &w, &h, &channels, 3),
+                                                     stbi_image_free);
+    if (!pixels) fail(path, ": cannot decode the PNG (", stbi_failure_reason(), ")");
+    RgbImage image{w, h, {}};
+    image.rgb.assign(pixels.get(), pixels.get() + static_cast<size_t>(w) * h * 3);
+    return image;
+}
+
+RgbImage resize_bicubic(const RgbImage& image, int64_t width, int64_t height) {
+    if (width < 1 || height < 1 || image.width < 1 || image.height < 1) fail("resize: empty image");
+    RgbImage current = image;
+    // Horizontal first, then vertical, as Pillow (which runs the first pass over only the rows the
+    // second reads: the same values).
+    if (width != current.width) {
+        const Coefficients c = coefficients(current.width, width);
+        RgbImage next{width, current.height, std::vector<uint8_t>(static_cast<size_t>(width * current.height * 3))};
+        resample(current.rgb.data(), 3, current.width * 3, next.rgb.data(), 3, width * 3, current.height, c, width);
+        current = std::move(next);
+    }
+    if (height != current.height) {
+        const Coefficients c = coefficients(current.height, height);
+        RgbImage next{current.width, height, std::vector<uint8_t>(static_cast<size_t>(current.width * height * 3))};
+        resample(current.rgb.data(), current.width * 3, 3, next.rgb.data(), current.width * 3, 3, current.width, c, height);
+        current = std::move(next);
+    }
+    return current;
+}
+
+std::vector<float> openvla_pixels(const RgbImage& image) {
+    const double mean[6] = {0.485, 0.456, 0.406, 0.5, 0.5, 0.5}, stdev[6] = {0.229, 0.224, 0.225, 0.5, 0.5, 0.5};
+    const int64_t plane = image.width * image.height;
+    std::vector<float> out(6 * plane);
+    for (int c = 0; c < 6; ++c)
+        for (int64_t i = 0; i < plane; ++i)
+            out[c * plane + i] = static_cast<float>((image.rgb[i * 3 + c % 3] / 255.0 - mean[c]) / stdev[c]);
+    return out;
+}
+
+std::vector<float> openvla_preprocess(const RgbImage& image, int64_t side) {
+    return openvla_pixels(image.width == side && image.height == side ? image : resize_bicubic(image, side, side));
+}
+
+}  // namespace interp::vision

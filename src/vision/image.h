@@ -1,0 +1,38 @@
+// What OpenVLA's image processor does to a picture before the towers see it (its
+// "resize-naive" strategy): the RGB image resized to the towers' side with Pillow's antialiased
+// bicubic filter, then scaled to [0, 1] and normalised twice, once per tower, into six channels.
+//
+// The resize is Pillow's (libImaging/Resample.c, Image.resize(BICUBIC)) computed the same way, so
+// it gives the same bytes: a separable filter (a = −0.5) whose support widens by the downscale
+// factor (the antialiasing), coefficients rounded to 22-bit fixed point, the horizontal pass
+// first and rounded to 8 bits, then the vertical pass.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace interp::vision {
+
+struct RgbImage {
+    int64_t width = 0, height = 0;
+    std::vector<uint8_t> rgb;  // rows top-down, 3 bytes per pixel
+};
+
+// Reads a PNG of 8-bit grey, grey + alpha, RGB or RGBA as RGB (grey replicated, alpha dropped,
+// as Pillow's convert("RGB")). Throws Error "path: ..." for a file that cannot be read, is not
+// a PNG, or is a 16-bit or palette image (convert it to 8-bit RGB first).
+RgbImage png_read_rgb(const std::string& path);
+
+// Pillow's Image.resize((width, height), BICUBIC) of an RGB image.
+RgbImage resize_bicubic(const RgbImage& image, int64_t width, int64_t height);
+
+// The six normalised channels the towers read (vision/openvla-vision.h), channel-major, from an
+// image of side × side: channels 0-2 with ImageNet's mean (0.485, 0.456, 0.406) and std (0.229,
+// 0.224, 0.225) for DINOv2, channels 3-5 with mean 0.5 and std 0.5 for SigLIP.
+std::vector<float> openvla_pixels(const RgbImage& image);
+
+// An image as OpenVLA's processor hands it to the towers: resized to side × side, normalised.
+std::vector<float> openvla_preprocess(const RgbImage& image, int64_t side);
+
+}  // namespace interp::vision

@@ -1,0 +1,211 @@
+#include "src/vision/vit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+#include "src/core/dot.h"
+#include "src/core/dtype.h"
+#include "src/core/error.h"
+#include "src/core/safetensors.h"
+#include "src/core/threads.h"
+#include "src/model/engine.h"
+
+namespace interp::vision {
+
+namespace {
+
+// Looks tensors up under one tower's prefix and remembers which were read.
+class TowerTensors {
+public:
+    TowerTensors(const model::Checkpoint& ck, const std::string& prefix) : ck_(ck), prefix_(prefix) {}
+
+    bool has(const std::string& name) const { return ck_.other_tensor(prefix_ + name).has_value(); }
+
+    // The tensor, floating point and of `shape` (an empty shape takes any, and the caller checks).
+    model::WeightView get(const std::string& name, const std::vector<int64_t>& shape, const std::string& why) {
+        const std::string full = prefix_ + name;
+        const auto w = ck_.other_tensor(full);
+        if (!w) fail(ck_.dir(), ": missing tensor '", full, "'");
+        if (!dtype_is_float_weight(w->dtype))
+            fail(w->file, ": tensor '", full, "': dtype ", dtype_name(w->dtype), ", expected F32, F16 or BF16");
+        if (!shape.empty() && w->shape != shape)
+            fail(w->file, ": tensor '", full, "': shape ", shape_string(w->shape), ", but ", why, " implies ", shape_string(shape));
+        read_.insert(full);
+        return *w;
+    }
+    std::vector<float> vector(const std::string& name, int64_t n, const std::string& why) {
+        return tensor_f32(get(name, {n}, why));
+    }
+    std::vector<std::string> unread() const {
+        std::vector<std::string> names;
+        for (const std::string& n : ck_.other_tensor_names())
+            if (n.rfind(prefix_, 0) == 0 && !read_.count(n)) names.push_back(n);
+        return names;
+    }
+
+private:
+    const model::Checkpoint& ck_;
+    std::string prefix_;
+    std::set<std::string> read_;
+};
+
+}  // namespace
+
+double VitShape::flops() const {
+    const double T = static_cast<double>(tokens()), W = static_cast<double>(width), M = static_cast<double>(mlp);
+    const double embed = 2.0 * static_cast<double>(patches()) * W * 3.0 * static_cast<double>(patch * patch);
+    const double block = 2.0 * T * (3 * W * W + W * W + 2 * W * M) + 4.0 * T * T * W;
+    return embed + static_cast<double>(read_block + 1) * block;
+}
+
+std::vector<float> tensor_f32(const model::WeightView& w) {
+    std::vector<float> v(w.numel());
+    convert_to_f32(w.dtype, w.data, v.data(), static_cast<int64_t>(v.size()));
+    return v;
+}
+
+void linear_bias(const model::WeightView& W, const std::vector<float>& b, const float* x, int64_t T, float* y, int threads) {
+    model::linear(W, x, T, y, threads);
+    const int64_t out = W.rows();
+    for (int64_t t = 0; t < T; ++t)
+        for (int64_t o = 0; o < out; ++o) y[t * out + o] += b[o];
+}
+
+void layer_norm(const float* x, int64_t rows, int64_t d, const float* weight, const float* bias, float* y) {
+    for (int64_t r = 0; r < rows; ++r) {
+        const float* xr = x + r * d;
+        double mean = 0, var = 0;
+        for (int64_t i = 0; i < d; ++i) mean += xr[i];
+        mean /= static_cast<double>(d);
+        for (int64_t i = 0; i < d; ++i) var += (xr[i] - mean) * (xr[i] - mean);
+        const double inv = 1.0 / std::sqrt(var / static_cast<double>(d) + 1e-6);
+        for (int64_t i = 0; i < d; ++i) y[r * d + i] = static_cast<float>((xr[i] - mean) * inv) * weight[i] + bias[i];
+    }
+}
+
+void gelu_erf(float* x, int64_t n) {
+    for (int64_t i = 0; i < n; ++i) x[i] = static_cast<float>(0.5 * x[i] * (1.0 + std::erf(x[i] / std::sqrt(2.0))));
+}
+
+VitTower::VitTower(const model::Checkpoint& ck, const std::string& prefix, int64_t heads, int64_t image) : prefix_(prefix) {
+    TowerTensors t(ck, prefix);
+    VitShape& s = shape_;
+    const model::WeightView conv = t.get("patch_embed.proj.weight", {}, "");
+    if (conv.shape.size() != 4 || conv.shape[1] != 3 || conv.shape[2] != conv.shape[3] || conv.shape[2] < 1)
+        fail(conv.file, ": tensor '", conv.name, "': shape ", shape_string(conv.shape), ", expected [width, 3, patch, patch]");
+    s.width = conv.shape[0];
+    s.patch = conv.shape[2];
+    s.image = image;
+    if (image % s.patch != 0) fail(conv.file, ": tensor '", conv.name, "': patch ", s.patch, " does not divide the image side ", image);
+    s.grid = image / s.patch;
+    if (heads < 1 || s.width % heads != 0) fail(ck.dir(), ": tower '", prefix, "': ", heads, " heads do not divide its width ", s.width);
+    s.heads = heads;
+    patch_w_ = conv;
+    patch_w_.shape = {s.width, 3 * s.patch * s.patch};
+    const std::string conv_why = cat("patch_embed.proj.weight ", shape_string(conv.shape));
+    patch_b_ = t.vector("patch_embed.proj.bias", s.width, conv_why);
+
+    s.class_token = t.has("cls_token");
+    if (s.class_token) prefix_rows_ = tensor_f32(t.get("cls_token", {1, 1, s.width}, conv_why));
+    if (t.has("reg_token")) {
+        const model::WeightView reg = t.get("reg_token", {}, "");
+        if (reg.shape.size() != 3 || reg.shape[0] != 1 || reg.shape[2] != s.width)
+            fail(reg.file, ": tensor '", reg.name, "': shape ", shape_string(reg.shape), ", expected [1, registers, ", s.width, "]");
+        s.registers = reg.shape[1];
+        const std::vector<float> r = tensor_f32(reg);
+        prefix_rows_.insert(prefix_rows_.end(), r.begin(), r.end());
+    }
+    pos_ = tensor_f32(t.get("pos_embed", {1, s.patches(), s.width}, cat("a ", image, "-pixel image in patches of ", s.patch)));
+
+    while (t.has(cat("blocks.", s.depth, ".norm1.weight"))) ++s.depth;
+    if (s.depth < 2) fail(ck.dir(), ": tower '", prefix, "' has ", s.depth, " blocks (blocks.N.norm1.weight); OpenVLA reads the second-to-last, so it needs 2 or more");
+    s.read_block = s.depth - 2;
+    s.layer_scale = t.has("blocks.0.ls1.scale_factor");
+    const model::WeightView fc1 = t.get("blocks.0.mlp.fc1.weight", {}, "");
+    if (fc1.shape.size() != 2 || fc1.shape[1] != s.width)
+        fail(fc1.file, ": tensor '", fc1.name, "': shape ", shape_string(fc1.shape), ", expected [mlp, ", s.width, "]");
+    s.mlp = fc1.shape[0];
+
+    const int64_t W = s.width, M = s.mlp;
+    const std::string why = cat("width ", W, " and MLP width ", M);
+    for (int64_t b = 0; b <= s.read_block; ++b) {
+        const std::string p = cat("blocks.", b, ".");
+        Block& k = blocks_.emplace_back();
+        k.norm1_w = t.vector(p + "norm1.weight", W, why);
+        k.norm1_b = t.vector(p + "norm1.bias", W, why);
+        k.qkv = t.get(p + "attn.qkv.weight", {3 * W, W}, why);
+        k.qkv_b = t.vector(p + "attn.qkv.bias", 3 * W, why);
+        k.proj = t.get(p + "attn.proj.weight", {W, W}, why);
+        k.proj_b = t.vector(p + "attn.proj.bias", W, why);
+        k.norm2_w = t.vector(p + "norm2.weight", W, why);
+        k.norm2_b = t.vector(p + "norm2.bias", W, why);
+        k.fc1 = t.get(p + "mlp.fc1.weight", {M, W}, why);
+        k.fc1_b = t.vector(p + "mlp.fc1.bias", M, why);
+        k.fc2 = t.get(p + "mlp.fc2.weight", {W, M}, why);
+        k.fc2_b = t.vector(p + "mlp.fc2.bias", W, why);
+        k.ls1 = s.layer_scale ? t.vector(p + "ls1.scale_factor", W, why) : std::vector<float>(W, 1.0f);
+        k.ls2 = s.layer_scale ? t.vector(p + "ls2.scale_factor", W, why) : std::vector<float>(W, 1.0f);
+    }
+    unused_ = t.unread();
+}
+
+std::vector<float> VitTower::forward(const float* pixels, int threads) const {
+    const VitShape& s = shape_;
+    const int64_t W = s.width, M = s.mlp, P = s.patch, S = s.image, N = s.patches(), T = s.tokens(), pre = s.prefix();
+    const int64_t K = 3 * P * P, heads = s.heads, hd = W / heads;
+
+    // Patches in row-major order, each as (channel, row, column), the convolution weight's order.
+    std::vector<float> patches(N * K);
+    for (int64_t n = 0; n < N; ++n) {
+        const int64_t py = n / s.grid, px = n % s.grid;
+        for (int64_t c = 0; c < 3; ++c)
+            for (int64_t ky = 0; ky < P; ++ky)
+                std::copy_n(pixels + c * S * S + (py * P + ky) * S + px * P, P, patches.data() + n * K + (c * P + ky) * P);
+    }
+    std::vector<float> x(T * W), h(T * W), qkv(T * 3 * W), attn(T * W), out(T * W), mlp(T * M);
+    std::copy(prefix_rows_.begin(), prefix_rows_.end(), x.begin());
+    linear_bias(patch_w_, patch_b_, patches.data(), N, x.data() + pre * W, threads);
+    for (int64_t i = 0; i < N * W; ++i) x[pre * W + i] += pos_[i];
+
+    const float scale = static_cast<float>(1.0 / std::sqrt(static_cast<double>(hd)));
+    auto add_scaled = [&](const std::vector<float>& ls) {
+        for (int64_t t = 0; t < T; ++t)
+            for (int64_t i = 0; i < W; ++i) x[t * W + i] += ls[i] * out[t * W + i];
+    };
+    for (const Block& b : blocks_) {
+        layer_norm(x.data(), T, W, b.norm1_w.data(), b.norm1_b.data(), h.data());
+        linear_bias(b.qkv, b.qkv_b, h.data(), T, qkv.data(), threads);
+        parallel_for(T * heads, 8, threads, [&](int64_t begin, int64_t end) {
+            std::vector<float> scores(T);
+            for (int64_t job = begin; job < end; ++job) {
+                const int64_t t = job / heads, head = job % heads;
+                const float* q = qkv.data() + t * 3 * W + head * hd;
+                float m = -INFINITY;
+                for (int64_t u = 0; u < T; ++u) {
+                    scores[u] = dot_f32(q, qkv.data() + u * 3 * W + W + head * hd, hd) * scale;
+                    m = std::max(m, scores[u]);
+                }
+                double sum = 0;
+                for (int64_t u = 0; u < T; ++u) sum += (scores[u] = std::exp(scores[u] - m));
+                float* o = attn.data() + t * W + head * hd;
+                std::fill(o, o + hd, 0.0f);
+                for (int64_t u = 0; u < T; ++u) {
+                    const float p = static_cast<float>(scores[u] / sum);
+                    const float* v = qkv.data() + u * 3 * W + 2 * W + head * hd;
+                    for (int64_t i = 0; i < hd; ++i) o[i] += p * v[i];
+                }
+            }
+        });
+        linear_bias(b.proj, b.proj_b, attn.data(), T, out.data(), threads);
+        add_scaled(b.ls1);
+        layer_norm(x.data(), T, W, b.norm2_w.data(), b.norm2_b.data(), h.data());
+        linear_bias(b.fc1, b.fc1_b, h.data(), T, mlp.data(), threads);
+        gelu_erf(mlp.data(), T * M);
+        linear_bias(b.fc2, b.fc2_b, mlp.data(), T, out.data(), threads);
+        add_scaled(b.ls2);
+    }
+    return std::vector<float>(x.begin() + pre * W, x.end());
+}
+
+}  // namespace interp::vision

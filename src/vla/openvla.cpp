@@ -1,0 +1,77 @@
+#include "src/vla/openvla.h"
+
+#include <algorithm>
+#include <cctype>
+
+#include "src/core/error.h"
+
+namespace interp::vla {
+
+namespace {
+
+vision::OpenVlaVision vision_of(const model::Checkpoint& ck) {
+    if (!vision::has_vision(ck))
+        fail(ck.dir(), ": no image path (no tensor '", vision::kFeaturizer,
+             "patch_embed.proj.weight'): --image needs an OpenVLA checkpoint with its vision towers");
+    return vision::OpenVlaVision(ck);
+}
+
+std::string lower(std::string s) {
+    std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    return s;
+}
+
+int64_t argmax(const float* v, int64_t n) { return std::max_element(v, v + n) - v; }
+
+}  // namespace
+
+OpenVlaModel::OpenVlaModel(const std::string& dir, int threads)
+    : ck_(dir), engine_(ck_, threads), vision_(vision_of(ck_)), actions_(model::ActionTokenizer::for_checkpoint(ck_)),
+      threads_(threads) {
+    if (!ck_.tokenizer().available()) fail(dir, ": no tokenizer.model (the prompt is text)");
+}
+
+std::vector<int64_t> OpenVlaModel::prompt_tokens(const std::string& instruction) const {
+    const model::Tokenizer& tok = ck_.tokenizer();
+    std::vector<int64_t> ids = tok.encode("In: What action should the robot take to " + lower(instruction) + "?\nOut:");
+    const auto space = tok.find_piece("\xe2\x96\x81");  // "▁", which predict_action appends
+    if (!space) fail(ck_.dir(), ": tokenizer.model has no piece \"\xe2\x96\x81\" (OpenVLA's prompt ends with it)");
+    if (ids.empty() || ids.back() != *space) ids.push_back(*space);
+    return ids;
+}
+
+OpenVlaStep OpenVlaModel::act(model::EngineState& state, const vision::RgbImage& image, const std::string& instruction,
+                              const std::string& key) const {
+    const model::ActionStats stats = model::action_stats(ck_, key);
+    if (stats.q01.size() != kActionDims)
+        fail(ck_.dir(), "/config.json: norm_stats action statistics have ", stats.q01.size(), " dimensions, not ", kActionDims);
+    const std::vector<float> pixels = vision::openvla_preprocess(image, vision_.image());
+    const std::vector<float> patches = vision_.project(vision_.features(pixels.data(), threads_), threads_);
+
+    const int64_t d = ck_.config().d_model, rows = ck_.lm_head().rows();
+    const std::vector<int64_t> prompt = prompt_tokens(instruction);
+    std::vector<float> inputs = engine_.embed({ck_.tokenizer().bos_id()});
+    inputs.insert(inputs.end(), patches.begin(), patches.end());
+    const std::vector<float> text = engine_.embed(prompt);
+    inputs.insert(inputs.end(), text.begin(), text.end());
+
+    OpenVlaStep step;
+    step.prompt_positions = static_cast<int64_t>(inputs.size()) / d;
+    step.unnorm_key = key.empty() ? ck_.config().raw["norm_stats"].begin().key() : key;
+    state.position = 0;
+    std::vector<float> logits = engine_.forward_embeddings(state, inputs, false);
+    for (int k = 0; k < kActionDims; ++k) {
+        const int64_t token = argmax(logits.data(), rows);
+        step.tokens.push_back(token);
+        step.action_logits.insert(step.action_logits.end(), logits.begin(), logits.end());
+        if (k + 1 < kActionDims) logits = engine_.forward(state, {token}, false);
+    }
+    for (int64_t t : step.tokens) {
+        step.normalized.push_back(actions_.value_of(t));
+        step.bins.push_back(std::clamp<int64_t>(actions_.first_token() + actions_.bins() - t - 1, 0, actions_.bins() - 2));
+    }
+    step.action = model::unnormalize_action(step.normalized, stats);
+    return step;
+}
+
+}  // namespace interp::vla

@@ -1,0 +1,70 @@
+// OpenVLA acting on one frame, as its predict_action does: the image through the vision path
+// (vision/openvla-vision.h), the prompt
+//
+//   BOS, the 256 projected patches, "In: What action should the robot take to {instruction,
+//   lower-cased}?\nOut:", then "▁" (29871 in LLaMA-2's tokenizer) unless the prompt ends with it,
+//
+// one forward over all of it, then 7 action tokens chosen greedily over every logit row, each fed
+// back through the KV cache (the last is not fed). Each token's bin is clip(V − id − 1, 0, 254)
+// (model/actions.h), its value that bin's centre, and the action un-normalised with
+// norm_stats[KEY].action where the mask is set.
+//
+// OpenVlaModel is read-only after load and may be shared by threads; an EngineState is one run's.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "src/model/actions.h"
+#include "src/model/checkpoint.h"
+#include "src/model/engine.h"
+#include "src/vision/image.h"
+#include "src/vision/openvla-vision.h"
+
+namespace interp::vla {
+
+inline constexpr int kActionDims = 7;
+
+struct OpenVlaStep {
+    std::vector<int64_t> tokens;       // the 7 action tokens
+    std::vector<int64_t> bins;         // their bins, 0..254
+    std::vector<double> normalized;    // bin centres in [-1, 1]
+    std::vector<double> action;        // un-normalised with norm_stats[unnorm_key]
+    std::string unnorm_key;
+    std::vector<float> action_logits;  // 7 × vocabulary rows: the logits each token was chosen from
+    int64_t prompt_positions = 0;      // BOS + patches + prompt tokens
+};
+
+class OpenVlaModel {
+public:
+    // Opens an OpenVLA checkpoint: the LLaMA part, the image path and the action tokenizer. Throws
+    // Error, one line, for a checkpoint without towers ("no image path"), or any fault the parts find.
+    OpenVlaModel(const std::string& dir, int threads);
+    OpenVlaModel(const OpenVlaModel&) = delete;  // the engine refers to the checkpoint
+    OpenVlaModel& operator=(const OpenVlaModel&) = delete;
+
+    const model::Checkpoint& checkpoint() const { return ck_; }
+    const model::Engine& engine() const { return engine_; }
+    const vision::OpenVlaVision& vision() const { return vision_; }
+    int threads() const { return threads_; }
+
+    // The prompt's token ids after BOS (BOS itself is the first row, the patches follow it).
+    std::vector<int64_t> prompt_tokens(const std::string& instruction) const;
+    // The statistics for `key` (empty: the only one). Throws Error listing the known keys.
+    model::ActionStats stats(const std::string& key) const { return model::action_stats(ck_, key); }
+
+    // One frame: `image` any size (resized as the processor does), `state` a fresh or reused
+    // state whose hook acts on every position. `key` chooses the norm_stats entry.
+    OpenVlaStep act(model::EngineState& state, const vision::RgbImage& image, const std::string& instruction,
+                    const std::string& key) const;
+
+private:
+    model::Checkpoint ck_;
+    model::Engine engine_;
+    vision::OpenVlaVision vision_;
+    model::ActionTokenizer actions_;
+    int threads_;
+};
+
+}  // namespace interp::vla

@@ -1,0 +1,133 @@
+// OpenVLA acting on a frame (src/vla/openvla.h) on a synthetic OpenVLA-layout checkpoint: the
+// language model's logits at every decoded position against the independent numpy forward pass
+// (tests/model/reference_forward.py) fed the same rows (BOS, the projected patches, whose own
+// parity tests/vision/openvla-vision_test.cpp checks, and the prompt), the 7 greedy tokens and the
+// action they decode to; and `interp forward --image` end to end with its faults.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include <nlohmann/json.hpp>
+
+#include "helpers.h"
+#include "src/core/png.h"
+#include "src/model/synth.h"
+#include "src/vision/image.h"
+#include "src/vla/openvla.h"
+
+using namespace interp;
+using test::quote;
+using test::run_interp;
+
+namespace {
+
+model::SynthParams openvla_params() {
+    model::SynthParams p = test::small_params();
+    p.layout = model::SynthLayout::openvla;
+    return p;
+}
+
+vision::RgbImage test_image(int64_t w, int64_t h) {
+    vision::RgbImage im{w, h, std::vector<uint8_t>(static_cast<size_t>(w * h * 3))};
+    for (int64_t y = 0; y < h; ++y)
+        for (int64_t x = 0; x < w; ++x)
+            for (int c = 0; c < 3; ++c) im.rgb[(y * w + x) * 3 + c] = static_cast<uint8_t>((x * (c + 1) + y * 2 + (x * y) % 17) % 256);
+    return im;
+}
+
+}  // namespace
+
+TEST_CASE("openvla: the action tokens and their logits match an independent forward pass over the same rows") {
+    test::TempDir dir;
+    const auto model_dir = dir / "openvla";
+    test::synth(model_dir, openvla_params());
+    const vla::OpenVlaModel vla(model_dir.string(), 2);
+    const vision::RgbImage image = test_image(256, 256);
+    model::EngineState state = vla.engine().new_state();
+    const vla::OpenVlaStep step = vla.act(state, image, "Open the Drawer", "");
+    REQUIRE(step.tokens.size() == 7);
+    const int64_t rows = vla.checkpoint().lm_head().rows(), d = vla.checkpoint().config().d_model;
+    CHECK(step.prompt_positions == 1 + 256 + static_cast<int64_t>(vla.prompt_tokens("open the drawer").size()));
+    CHECK(vla.prompt_tokens("Open the Drawer") == vla.prompt_tokens("open the drawer"));  // lower-cased
+
+    // The reference's inputs: BOS, the projected patches, the prompt, then the first six tokens.
+    const std::vector<float> pixels = vision::openvla_preprocess(image, 224);
+    const std::vector<float> patches = vla.vision().project(vla.vision().features(pixels.data(), 1), 1);
+    nlohmann::json inputs = nlohmann::json::array({vla.checkpoint().tokenizer().bos_id()});
+    for (int64_t p = 0; p < 256; ++p) inputs.push_back(std::vector<double>(patches.begin() + p * d, patches.begin() + (p + 1) * d));
+    for (int64_t id : vla.prompt_tokens("open the drawer")) inputs.push_back(id);
+    for (int k = 0; k < 6; ++k) inputs.push_back(step.tokens[k]);
+    const auto request = dir / "request.json", out = dir / "logits.f64";
+    test::write_file(request, nlohmann::json({{"inputs", inputs}}).dump());
+    const auto r = test::run(std::string(INTERP_PYTHON) + " " + quote(INTERP_TESTS_DIR "/model/reference_forward.py") + " " +
+                             quote(model_dir.string()) + " " + quote(request.string()) + " " + quote(out.string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const std::string bytes = test::read_file(out);
+    std::vector<double> want(bytes.size() / 8);
+    std::memcpy(want.data(), bytes.data(), bytes.size());
+    const int64_t T = static_cast<int64_t>(want.size()) / rows;
+    for (int k = 0; k < 7; ++k) {
+        CAPTURE(k);
+        const double* row = want.data() + (T - 7 + k) * rows;
+        double err = 0, scale = 0;
+        for (int64_t v = 0; v < rows; ++v) {
+            err = std::max(err, std::abs(step.action_logits[k * rows + v] - row[v]));
+            scale = std::max(scale, std::abs(row[v]));
+        }
+        CHECK(err <= 1e-4 * scale);
+        CHECK(std::max_element(row, row + rows) - row == step.tokens[k]);
+    }
+    // Bins and values as OpenVLA decodes them: V = the tokenizer's pieces, bin = clip(V - id - 1, 0, 254).
+    const int64_t V = vla.checkpoint().tokenizer().size();
+    const model::ActionStats stats = vla.stats("");
+    for (int k = 0; k < 7; ++k) {
+        CHECK(step.bins[k] == std::clamp<int64_t>(V - step.tokens[k] - 1, 0, 254));
+        const double centre = -1.0 + (2.0 * step.bins[k] + 1.0) / 255.0;
+        CHECK(step.normalized[k] == doctest::Approx(centre).epsilon(1e-12));
+        const double want_action = stats.mask[k] ? 0.5 * (centre + 1) * (stats.q99[k] - stats.q01[k]) + stats.q01[k] : centre;
+        CHECK(step.action[k] == doctest::Approx(want_action).epsilon(1e-12));
+    }
+}
+
+TEST_CASE("cli.forward: --image prints the action an OpenVLA checkpoint predicts, and refuses what it cannot use in one line") {
+    test::TempDir dir;
+    const auto model_dir = dir / "openvla", llama = dir / "llama";
+    test::synth(model_dir, openvla_params());
+    const auto png = dir / "frame.png", out = dir / "action.safetensors";
+    const vision::RgbImage image = test_image(256, 256);
+    png_write(png.string(), 256, 256, image.rgb);
+    const std::string base = "forward " + quote(model_dir.string()) + " --image " + quote(png.string()) + " --instruction 'open the drawer'";
+    const auto r = run_interp(base + " --json --out " + quote(out.string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const auto j = nlohmann::json::parse(r.out);
+    CHECK(j["action_tokens"].size() == 7);
+    CHECK(j["action"].size() == 7);
+    CHECK(j["unnorm_key"] == "synthetic");
+    CHECK(test::fs::exists(out));
+    // The same action as the library gives, on any thread count.
+    const auto r1 = run_interp(base + " --json --threads 1");
+    CHECK(nlohmann::json::parse(r1.out)["action_tokens"] == j["action_tokens"]);
+    const auto text = run_interp(base);
+    CHECK(text.status == 0);
+    CHECK(text.out.find("gripper") != std::string::npos);
+
+    const auto unknown = run_interp(base + " --unnorm-key bridge_orig");
+    CHECK(unknown.status == 1);
+    CHECK(unknown.err.find("norm_stats has no dataset 'bridge_orig' (it has synthetic)") != std::string::npos);
+    CHECK(test::interp_lines(unknown.err) == 1);
+
+    test::synth(llama, test::small_params());
+    const auto plain = run_interp("forward " + quote(llama.string()) + " --image " + quote(png.string()) + " --instruction 'open the drawer'");
+    CHECK(plain.status == 1);
+    CHECK(plain.err.find(": no image path (no tensor 'vision_backbone.featurizer.patch_embed.proj.weight')") != std::string::npos);
+    CHECK(test::interp_lines(plain.err) == 1);
+
+    const auto inspect = run_interp("inspect " + quote(model_dir.string()) + " --json");
+    REQUIRE(inspect.status == 0);
+    const auto v = nlohmann::json::parse(inspect.out)["vision"];
+    CHECK(v["patches"] == 256);
+    CHECK(v["towers"][0]["registers"] == 4);
+    CHECK(v["towers"][1]["class_token"] == false);
+    CHECK(v["norm_stats"] == nlohmann::json::array({"synthetic"}));
+}
