@@ -40,6 +40,11 @@ target_link_libraries(bench_policy_step PRIVATE interp_vla ${BLAS_LIBRARIES})
 set_target_properties(bench_policy_step PROPERTIES OUTPUT_NAME policy_step)
 target_include_directories(bench_policy_step PRIVATE ${PROJECT_SOURCE_DIR})
 
+add_executable(bench_openvla_step openvla_step.cpp)
+target_link_libraries(bench_openvla_step PRIVATE interp_vla ${BLAS_LIBRARIES})
+set_target_properties(bench_openvla_step PROPERTIES OUTPUT_NAME openvla_step)
+target_include_directories(bench_openvla_step PRIVATE ${PROJECT_SOURCE_DIR})
+
 add_executable(bench_steer_step steer_step.cpp)
 target_link_libraries(bench_steer_step PRIVATE interp_steer)
 set_target_properties(bench_steer_step PROPERTIES OUTPUT_NAME steer_step)
@@ -51,6 +56,7 @@ set_target_properties(bench_scale_model PROPERTIES OUTPUT_NAME scale_model)
 target_include_directories(bench_scale_model PRIVATE ${PROJECT_SOURCE_DIR})
 
 # Every benchmark takes --help and refuses an option it does not know (CLI11).
-foreach(b bench_checkpoint bench_projection bench_search bench_engine bench_ui bench_sim bench_train bench_policy_step bench_steer_step)
+foreach(b bench_checkpoint bench_projection bench_search bench_engine bench_ui bench_sim bench_train bench_policy_step bench_openvla_step
+    bench_steer_step)
   target_link_libraries(${b} PRIVATE CLI11::CLI11)
 endforeach()

@@ -1,0 +1,165 @@
+// bench/openvla_step: one OpenVLA action (src/vla/openvla.h) stage by stage at the 7B shapes, each
+// against its floor measured in the same run. The towers, the projector and the prefill are matrix
+// products: their floor is their FLOPs at this machine's sgemm rate (the f32 path they take now),
+// with the BF16 GEMM rate printed beside it where the CPU has AVX512-BF16. Decoding reads every
+// weight once per token: its floor is those bytes at the read bandwidth. Not a test.
+//
+// The default model is build/bench-models/openvla-7b-vision: the real towers and projector with 2
+// of the 32 LLaMA layers (bf16), written on first use. The language model's rows are per layer
+// and extrapolated to 32 layers, which is what a full checkpoint runs.
+//
+//   build/bench/openvla_step [MODEL_DIR] [--repeats N]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <cblas.h>
+
+#include <CLI/CLI.hpp>
+
+#include "bench/median.h"
+#include "src/core/error.h"
+#include "src/core/gemm-bf16.h"
+#include "src/core/threads.h"
+#include "src/model/synth.h"
+#include "src/vision/image.h"
+#include "src/vla/openvla.h"
+
+using namespace interp;
+
+namespace {
+
+std::string cpu_name() {
+    FILE* f = std::fopen("/proc/cpuinfo", "r");
+    char line[512];
+    std::string name = "unknown CPU";
+    while (f && std::fgets(line, sizeof line, f))
+        if (std::strncmp(line, "model name", 10) == 0) {
+            name = std::strchr(line, ':') + 2;
+            name.pop_back();
+            break;
+        }
+    if (f) std::fclose(f);
+    return name;
+}
+
+void row(const char* stage, double seconds, double floor_seconds, const std::string& note) {
+    std::printf("%-34s %10.3f %10.3f %7.2f   %s\n", stage, seconds, floor_seconds, seconds / floor_seconds, note.c_str());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    std::string dir = "build/bench-models/openvla-7b-vision";
+    int repeats = 3;
+    CLI::App app("bench/openvla_step: one OpenVLA action, stage by stage, against the sgemm rate and the read bandwidth");
+    app.add_option("MODEL_DIR", dir, "An OpenVLA checkpoint (default: the 7B towers with 2 LLaMA layers, written on first use)");
+    app.add_option("--repeats", repeats, "Runs per stage; the median is printed")->check(CLI::PositiveNumber);
+    CLI11_PARSE(app, argc, argv);
+    if (!std::filesystem::exists(dir)) {
+        model::SynthParams p = model::synth_preset("openvla-7b");
+        p.layers = 2;
+        p.shards = 1;
+        std::filesystem::create_directories(std::filesystem::path(dir).parent_path());
+        model::synth_write(dir, p, true);
+    }
+    const int threads = thread_count(0);
+    const vla::OpenVlaModel vla(dir, threads);
+    const model::Checkpoint& ck = vla.checkpoint();
+    const vision::OpenVlaVision& v = vla.vision();
+
+    // Floors, measured now: sgemm (and the BF16 kernel) at a tower-like shape, and the read bandwidth.
+    const int64_t M = 256, N = 4096, K = 1024;
+    std::vector<float> a(M * K, 0.5f), b(N * K, 0.25f), c(M * N);
+    openblas_set_num_threads(threads);
+    const double sgemm_rate = 2.0 * M * N * K / bench::median_seconds(7, [&] {
+        cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, M, N, K, 1.0f, a.data(), K, b.data(), K, 0.0f, c.data(), N);
+    });
+    double bf16_rate = 0;
+    if (gemm_bf16_available()) {
+        std::vector<uint16_t> ab(M * K, 0x3f00), bb(N * K, 0x3e80);
+        bf16_rate = 2.0 * M * N * K / bench::median_seconds(7, [&] {
+            gemm_bf16_abt(M, N, K, ab.data(), K, bb.data(), K, c.data(), N, threads);
+        });
+    }
+    std::vector<const model::WeightView*> llama;
+    uint64_t layer_bytes = 0, layer_params = 0;
+    for (const model::WeightView* w : ck.weights())
+        if (w != &ck.embed_tokens() && w != &ck.lm_head() && w != &ck.final_norm())
+            llama.push_back(w), layer_bytes += w->numel() * dtype_size(w->dtype), layer_params += w->numel();
+    layer_bytes /= static_cast<uint64_t>(ck.config().n_layers);
+    layer_params /= static_cast<uint64_t>(ck.config().n_layers);
+    volatile uint64_t sink = 0;
+    const double read_s = bench::median_seconds(5, [&] {
+        for (const model::WeightView* w : llama) {
+            const int64_t n = static_cast<int64_t>(w->numel() * dtype_size(w->dtype) / 8);
+            parallel_for(n, 1 << 16, threads, [&](int64_t s, int64_t e) {
+                uint64_t acc = 0;
+                for (int64_t i = s; i < e; ++i) {
+                    uint64_t x;
+                    std::memcpy(&x, w->data + 8 * i, 8);
+                    acc += x;
+                }
+                sink = sink + acc;
+            });
+        }
+    });
+    const double bandwidth = static_cast<double>(layer_bytes * ck.config().n_layers) / read_s;
+    std::printf("%s, %d threads; OpenBLAS core %s\n", cpu_name().c_str(), threads, openblas_get_corename());
+    std::printf("floors: sgemm %.0f GFLOP/s at %lld x %lld x %lld; BF16 GEMM %s; weight reads %.1f GB/s\n", sgemm_rate / 1e9,
+                static_cast<long long>(M), static_cast<long long>(N), static_cast<long long>(K),
+                bf16_rate > 0 ? cat(static_cast<int>(bf16_rate / 1e9), " GFLOP/s").c_str() : "not on this CPU", bandwidth / 1e9);
+
+    // The stages of one action, on a 256 x 256 frame.
+    vision::RgbImage frame{256, 256, std::vector<uint8_t>(256 * 256 * 3)};
+    for (size_t i = 0; i < frame.rgb.size(); ++i) frame.rgb[i] = static_cast<uint8_t>(i * 2654435761u >> 24);
+    std::vector<float> pixels, features, patches;
+    const double resize_s = bench::median_seconds(repeats, [&] { pixels = vision::openvla_preprocess(frame, v.image()); });
+    const int64_t plane = v.image() * v.image();
+    const double dino_s = bench::median_seconds(repeats, [&] { v.featurizer().forward(pixels.data(), threads); });
+    const double siglip_s = bench::median_seconds(repeats, [&] { v.fused_featurizer().forward(pixels.data() + 3 * plane, threads); });
+    features = v.features(pixels.data(), threads);
+    const double proj_s = bench::median_seconds(repeats, [&] { patches = v.project(features, threads); });
+
+    const std::vector<int64_t> prompt = vla.prompt_tokens("put the bowl on the plate");
+    const int64_t positions = 1 + v.patches() + static_cast<int64_t>(prompt.size());
+    std::vector<float> inputs = vla.engine().embed({ck.tokenizer().bos_id()});
+    inputs.insert(inputs.end(), patches.begin(), patches.end());
+    const std::vector<float> text = vla.engine().embed(prompt);
+    inputs.insert(inputs.end(), text.begin(), text.end());
+    model::EngineState state = vla.engine().new_state();
+    const double prefill_s = bench::median_seconds(repeats, [&] {
+        state.position = 0;
+        vla.engine().forward_embeddings(state, inputs, false);
+    });
+    const double decode_s = bench::median_seconds(repeats, [&] {
+        state.position = positions;
+        for (int k = 0; k < 6; ++k) vla.engine().forward(state, {ck.tokenizer().bos_id()}, false);
+    });
+
+    const double L = static_cast<double>(ck.config().n_layers), full = 32.0;
+    const double dino_f = v.featurizer().shape().flops(), siglip_f = v.fused_featurizer().shape().flops(), proj_f = v.projector_flops();
+    const double prefill_f = 2.0 * static_cast<double>(positions) * static_cast<double>(layer_params);  // per layer
+    const double lm_head_bytes = static_cast<double>(ck.lm_head().numel() * dtype_size(ck.lm_head().dtype));
+    std::printf("\n%-34s %10s %10s %7s\n", "stage", "seconds", "floor", "ratio");
+    row("resize + normalise", resize_s, resize_s, "(no floor: bytes, not FLOPs)");
+    row("DINOv2 tower", dino_s, dino_f / sgemm_rate, cat(dino_f / 1e9, " GFLOP to block ", v.featurizer().shape().read_block));
+    row("SigLIP tower", siglip_s, siglip_f / sgemm_rate, cat(siglip_f / 1e9, " GFLOP to block ", v.fused_featurizer().shape().read_block));
+    row("projector", proj_s, proj_f / sgemm_rate, cat(proj_f / 1e9, " GFLOP"));
+    row("prefill, per LLaMA layer", prefill_s / L, prefill_f / sgemm_rate, cat(positions, " positions, ", prefill_f / 1e9, " GFLOP"));
+    // Each decode step reads every layer and the lm_head once.
+    const double step_floor = (static_cast<double>(layer_bytes) * L + lm_head_bytes) / bandwidth;
+    row("6 decode steps (2 layers + head)", decode_s, 6 * step_floor, cat(6 * (layer_bytes * L + lm_head_bytes) / 1e9, " GB read"));
+    // At 32 layers: the prefill per layer times 32, and decoding at the ratio to its floor measured here.
+    const double vision_s = resize_s + dino_s + siglip_s + proj_s;
+    const double decode_32 = decode_s / (6 * step_floor) * 6 * (static_cast<double>(layer_bytes) * full + lm_head_bytes) / bandwidth;
+    std::printf("\none action at 32 layers: vision %.2f s + prefill %.2f s + decoding %.2f s = %.1f s\n", vision_s,
+                prefill_s / L * full, decode_32, vision_s + prefill_s / L * full + decode_32);
+    std::printf("(floors: FLOPs at the sgemm rate above; decoding: bytes at the read bandwidth; attention left out of the\n"
+                " prefill floor; the BF16 rate is what the towers and prefill could reach on a BF16 kernel)\n");
+    return 0;
+}
