@@ -72,19 +72,27 @@ int main(int argc, char** argv) {
     const model::Checkpoint& ck = vla.checkpoint();
     const vision::OpenVlaVision& v = vla.vision();
 
-    // Floors, measured now: sgemm (and the BF16 kernel) at a tower-like shape, and the read bandwidth.
-    const int64_t M = 256, N = 4096, K = 1024;
-    std::vector<float> a(M * K, 0.5f), b(N * K, 0.25f), c(M * N);
+    // Floors, measured now: the best sgemm rate over the stages' shapes (a tower's MLP, the projector's
+    // fc1, a prefill's FFN), the BF16 kernel's at the same shapes, and the read bandwidth.
+    struct Shape {
+        int64_t M, N, K;
+    };
+    const Shape shapes[] = {{261, 4096, 1024}, {256, 8704, 2176}, {278, 11008, 4096}};
+    double sgemm_rate = 0, bf16_rate = 0;
+    std::string sgemm_at;
     openblas_set_num_threads(threads);
-    const double sgemm_rate = 2.0 * M * N * K / bench::median_seconds(7, [&] {
-        cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, M, N, K, 1.0f, a.data(), K, b.data(), K, 0.0f, c.data(), N);
-    });
-    double bf16_rate = 0;
-    if (gemm_bf16_available()) {
-        std::vector<uint16_t> ab(M * K, 0x3f00), bb(N * K, 0x3e80);
-        bf16_rate = 2.0 * M * N * K / bench::median_seconds(7, [&] {
-            gemm_bf16_abt(M, N, K, ab.data(), K, bb.data(), K, c.data(), N, threads);
+    for (const auto [M, N, K] : shapes) {
+        std::vector<float> a(M * K, 0.5f), b(N * K, 0.25f), c(M * N);
+        const double rate = 2.0 * M * N * K / bench::median_seconds(5, [&] {
+            cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, M, N, K, 1.0f, a.data(), K, b.data(), K, 0.0f, c.data(), N);
         });
+        if (rate > sgemm_rate) sgemm_rate = rate, sgemm_at = cat(M, " x ", N, " x ", K);
+        if (gemm_bf16_available()) {
+            std::vector<uint16_t> ab(M * K, 0x3f00), bb(N * K, 0x3e80);
+            bf16_rate = std::max(bf16_rate, 2.0 * M * N * K / bench::median_seconds(5, [&] {
+                gemm_bf16_abt(M, N, K, ab.data(), K, bb.data(), K, c.data(), N, threads);
+            }));
+        }
     }
     std::vector<const model::WeightView*> llama;
     uint64_t layer_bytes = 0, layer_params = 0;
@@ -110,9 +118,8 @@ int main(int argc, char** argv) {
     });
     const double bandwidth = static_cast<double>(layer_bytes * ck.config().n_layers) / read_s;
     std::printf("%s, %d threads; OpenBLAS core %s\n", cpu_name().c_str(), threads, openblas_get_corename());
-    std::printf("floors: sgemm %.0f GFLOP/s at %lld x %lld x %lld; BF16 GEMM %s; weight reads %.1f GB/s\n", sgemm_rate / 1e9,
-                static_cast<long long>(M), static_cast<long long>(N), static_cast<long long>(K),
-                bf16_rate > 0 ? cat(static_cast<int>(bf16_rate / 1e9), " GFLOP/s").c_str() : "not on this CPU", bandwidth / 1e9);
+    std::printf("floors: sgemm %.0f GFLOP/s (best, at %s); BF16 GEMM %s; weight reads %.1f GB/s\n", sgemm_rate / 1e9,
+                sgemm_at.c_str(), bf16_rate > 0 ? cat(static_cast<int>(bf16_rate / 1e9), " GFLOP/s").c_str() : "not on this CPU", bandwidth / 1e9);
 
     // The stages of one action, on a 256 x 256 frame.
     vision::RgbImage frame{256, 256, std::vector<uint8_t>(256 * 256 * 3)};

@@ -353,8 +353,10 @@ std::vector<TensorSpec> vision_specs(const SynthParams& p) {
 void weights_write(const SynthParams& p, const std::vector<TensorSpec>& specs, TensorValues& values, const fs::path& dir) {
     const std::string prefix = p.layout == SynthLayout::openvla ? "language_model." : "";
     const std::vector<int> shard_of = shards_assign(specs, p.dtype, p.shards);
+    const std::vector<TensorSpec> vision = vision_specs(p);
     uint64_t total_bytes = 0;
     for (const auto& s : specs) total_bytes += spec_bytes(s, p.dtype);
+    for (const auto& s : vision) total_bytes += spec_bytes(s, p.dtype);
     Progress progress("synth", total_bytes, "MiB", 1 << 20, p.quiet);
     auto fill_for = [&](const TensorSpec& s) -> SafetensorsWriter::Fill {
         return [&, s](uint8_t* dst) {
@@ -379,7 +381,7 @@ void weights_write(const SynthParams& p, const std::vector<TensorSpec>& specs, T
         writers[shard_of[i]].add(prefix + specs[i].name, p.dtype, specs[i].shape, fill_for(specs[i]));
         weight_map[prefix + specs[i].name] = shard_names[shard_of[i]];
     }
-    for (const TensorSpec& s : vision_specs(p)) {
+    for (const TensorSpec& s : vision) {
         writers.back().add(s.name, p.dtype, s.shape, fill_for(s));
         weight_map[s.name] = shard_names.back();
     }

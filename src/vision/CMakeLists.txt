@@ -5,4 +5,4 @@ add_library(interp_vision STATIC
   image.cpp
   vit.cpp
   openvla-vision.cpp)
-target_link_libraries(interp_vision PUBLIC interp_core interp_model PRIVATE PkgConfig::STB)
+target_link_libraries(interp_vision PUBLIC interp_core interp_model PRIVATE PkgConfig::STB ${BLAS_LIBRARIES})

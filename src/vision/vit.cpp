@@ -4,7 +4,8 @@
 #include <cmath>
 #include <set>
 
-#include "src/core/dot.h"
+#include <cblas.h>
+
 #include "src/core/dtype.h"
 #include "src/core/error.h"
 #include "src/core/safetensors.h"
@@ -163,12 +164,13 @@ std::vector<float> VitTower::forward(const float* pixels, int threads) const {
             for (int64_t ky = 0; ky < P; ++ky)
                 std::copy_n(pixels + c * S * S + (py * P + ky) * S + px * P, P, patches.data() + n * K + (c * P + ky) * P);
     }
-    std::vector<float> x(T * W), h(T * W), qkv(T * 3 * W), attn(T * W), out(T * W), mlp(T * M);
+    std::vector<float> x(T * W), h(T * W), qkv(T * 3 * W), attn(T * W), out(T * W), mlp(T * M), scores(T * T);
     std::copy(prefix_rows_.begin(), prefix_rows_.end(), x.begin());
     linear_bias(patch_w_, patch_b_, patches.data(), N, x.data() + pre * W, threads);
     for (int64_t i = 0; i < N * W; ++i) x[pre * W + i] += pos_[i];
 
     const float scale = static_cast<float>(1.0 / std::sqrt(static_cast<double>(hd)));
+    openblas_set_num_threads(threads);
     auto add_scaled = [&](const std::vector<float>& ls) {
         for (int64_t t = 0; t < T; ++t)
             for (int64_t i = 0; i < W; ++i) x[t * W + i] += ls[i] * out[t * W + i];
@@ -176,32 +178,29 @@ std::vector<float> VitTower::forward(const float* pixels, int threads) const {
     for (const Block& b : blocks_) {
         layer_norm(x.data(), T, W, b.norm1_w.data(), b.norm1_b.data(), h.data());
         linear_bias(b.qkv, b.qkv_b, h.data(), T, qkv.data(), threads);
-        parallel_for(T * heads, 8, threads, [&](int64_t begin, int64_t end) {
-            std::vector<float> scores(T);
-            for (int64_t job = begin; job < end; ++job) {
-                const int64_t t = job / heads, head = job % heads;
-                const float* q = qkv.data() + t * 3 * W + head * hd;
-                float m = -INFINITY;
-                for (int64_t u = 0; u < T; ++u) {
-                    scores[u] = dot_f32(q, qkv.data() + u * 3 * W + W + head * hd, hd) * scale;
-                    m = std::max(m, scores[u]);
-                }
+        // Per head, as two matrix products with a softmax between: OpenBLAS runs them on its own
+        // threads (work of ours on other threads meanwhile would compete with its waiting ones).
+        for (int64_t head = 0; head < heads; ++head) {
+            const float* q = qkv.data() + head * hd;
+            cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(T), static_cast<int>(T), static_cast<int>(hd),
+                        scale, q, static_cast<int>(3 * W), q + W, static_cast<int>(3 * W), 0.0f, scores.data(), static_cast<int>(T));
+            for (int64_t t = 0; t < T; ++t) {
+                float* row = scores.data() + t * T;
+                const float m = *std::max_element(row, row + T);
                 double sum = 0;
-                for (int64_t u = 0; u < T; ++u) sum += (scores[u] = std::exp(scores[u] - m));
-                float* o = attn.data() + t * W + head * hd;
-                std::fill(o, o + hd, 0.0f);
-                for (int64_t u = 0; u < T; ++u) {
-                    const float p = static_cast<float>(scores[u] / sum);
-                    const float* v = qkv.data() + u * 3 * W + 2 * W + head * hd;
-                    for (int64_t i = 0; i < hd; ++i) o[i] += p * v[i];
-                }
+                for (int64_t u = 0; u < T; ++u) sum += (row[u] = std::exp(row[u] - m));
+                const float inv = static_cast<float>(1.0 / sum);
+                for (int64_t u = 0; u < T; ++u) row[u] *= inv;
             }
-        });
+            cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, static_cast<int>(T), static_cast<int>(hd), static_cast<int>(T), 1.0f,
+                        scores.data(), static_cast<int>(T), q + 2 * W, static_cast<int>(3 * W), 0.0f, attn.data() + head * hd,
+                        static_cast<int>(W));
+        }
         linear_bias(b.proj, b.proj_b, attn.data(), T, out.data(), threads);
         add_scaled(b.ls1);
         layer_norm(x.data(), T, W, b.norm2_w.data(), b.norm2_b.data(), h.data());
         linear_bias(b.fc1, b.fc1_b, h.data(), T, mlp.data(), threads);
-        gelu_erf(mlp.data(), T * M);
+        parallel_for(T, 16, threads, [&](int64_t b0, int64_t b1) { gelu_erf(mlp.data() + b0 * M, (b1 - b0) * M); });
         linear_bias(b.fc2, b.fc2_b, mlp.data(), T, out.data(), threads);
         add_scaled(b.ls2);
     }
