@@ -20,6 +20,7 @@
 
 #include "src/steer/eval-file.h"
 #include "src/steer/rl.h"
+#include "src/vla/policy.h"
 
 using namespace interp;
 using namespace interp::model;

@@ -20,7 +20,7 @@
 #include "src/steer/rl.h"
 #include "src/steer/runner.h"
 #include "src/steer/selection.h"
-#include "src/vla/policy.h"
+#include "src/vla/policy-model.h"
 
 namespace interp::cli {
 
@@ -96,7 +96,7 @@ steer::ControllerMaker controller_maker(const ControllerSpec& s, const steer::Pi
 
 // An RL controller file for this channel: trained for its concept, set and policy, and for the
 // suite and task evaluated (a per-task controller steers its own task only).
-steer::RlPolicy rl_for(const ControllerSpec& spec, steer::SteerConcept quantity, const steer::SteerSet& set, const vla::VlaModel& model,
+steer::RlPolicy rl_for(const ControllerSpec& spec, steer::SteerConcept quantity, const steer::SteerSet& set, const vla::PolicyModel& model,
                        const std::vector<const sim::Suite*>& suites, const std::string& task) {
     steer::RlPolicy rl = steer::rl_load(spec.path);
     steer::rl_check_fit(rl, quantity, set.neurons, model.checkpoint().fingerprint());
@@ -141,7 +141,7 @@ struct Steering {
     std::string method;
 };
 
-Steering steering(const Options& o, const vla::VlaModel& model, const std::vector<ControllerSpec>& specs,
+Steering steering(const Options& o, const vla::PolicyModel& model, const std::vector<ControllerSpec>& specs,
                   const std::vector<uint64_t>& seeds, const std::vector<const sim::Suite*>& suites) {
     Steering s;
     s.info.policy_folder = std::filesystem::absolute(model.dir()).lexically_normal().string();
@@ -216,13 +216,13 @@ void run_paper_table(const Options& o) {
         usage_fail("--paper-table", "runs every concept, controller and task itself: leave out --concept, --controller and --task");
     std::vector<uint64_t> seeds;
     std::vector<sim::Suite> suites;
-    std::optional<vla::VlaModel> model;
+    std::unique_ptr<vla::PolicyModel> model;
     steer::PaperTableJob job;
     dist::collective([&] {
         seeds = parse_seeds(o.seeds);
         const std::vector<std::string> names = o.suite == "all" ? sim::Suite::names() : std::vector<std::string>{o.suite};
         for (const std::string& name : names) suites.push_back(sim::Suite::named(name));
-        model.emplace(o.policy);
+        model = vla::policy_open(o.policy);
         for (const sim::Suite& suite : suites) model->check_suite(suite);
         const steer::SteerSet set = steer::steer_set_read(o.sets[0], *model);
         job.set.path = o.sets[0];
@@ -249,7 +249,7 @@ void run(const Options& o) {
     // Every rank reads the policy, the sets and any RL file at the same paths; a failure on any is said once.
     std::vector<uint64_t> seeds;
     std::vector<sim::Suite> suites;
-    std::optional<vla::VlaModel> model;
+    std::unique_ptr<vla::PolicyModel> model;
     Steering s;
     dist::collective([&] {
         std::vector<ControllerSpec> specs;
@@ -263,7 +263,7 @@ void run(const Options& o) {
         if (!o.suite_file.empty()) suites.push_back(sim::Suite::load(o.suite_file));
         else
             for (const std::string& name : suite_names) suites.push_back(sim::Suite::named(name));
-        model.emplace(o.policy);
+        model = vla::policy_open(o.policy);
         std::vector<const sim::Suite*> checked;
         for (const sim::Suite& suite : suites) model->check_suite(suite), checked.push_back(&suite);
         s = steering(o, *model, specs, seeds, checked);
@@ -294,7 +294,7 @@ void add_eval_command(CLI::App& app) {
     auto* cmd = app.add_subcommand("eval", "Evaluate neuron sets by steering the embedded policy in the MuJoCo suites "
                                            "(open loop, PID or RL; CTRL-STEER's metrics)");
     static Options o;
-    cmd->add_option("--policy", o.policy, "Policy folder (models/minivla, or one interp train-policy wrote)")->required();
+    cmd->add_option("--policy", o.policy, "Policy folder (models/minivla, one interp train-policy wrote, or an OpenVLA checkpoint)")->required();
     cmd->add_option("--set", o.sets, "Neuron set to steer (interp.neuron_set/1); repeat with --concept for several concepts");
     cmd->add_option("--concept", o.concepts, "What its set steers: height (c* = 2·h0) or speed (c* = 30 cm/s); one per --set");
     cmd->add_option("--controller", o.controllers, "none, static:C (alpha = C), pid, or rl:PATH (interp train-rl); one, or one per --set [pid]");

@@ -23,7 +23,7 @@
 #include "src/sim/frames.h"
 #include "src/sim/rollout.h"
 #include "src/steer/selection.h"
-#include "src/vla/policy.h"
+#include "src/vla/policy-model.h"
 
 namespace interp::cli {
 
@@ -45,7 +45,7 @@ struct Options {
 
 // A learned policy and the hook its episodes run with (mode none without --set).
 struct Learned {
-    std::unique_ptr<vla::VlaModel> model;
+    std::unique_ptr<vla::PolicyModel> model;
     model::FfnHook hook;
 };
 
@@ -69,10 +69,10 @@ std::vector<uint64_t> selected_seeds(const Options& o, const sim::Suite& suite) 
 // from the seed, the expert planning from the env's privileged state.
 sim::PolicyMaker policy_maker(const Options& o, const Learned& learned, sim::Env& env) {
     if (learned.model)
-        return [&learned](const sim::Task& task, uint64_t) -> sim::Policy {
-            vla::VlaPolicy policy(*learned.model, task.instruction);
-            policy.hook() = learned.hook;
-            return [policy](const sim::Observation& observation) mutable { return policy.act(observation); };
+        return [&learned, &env](const sim::Task& task, uint64_t) -> sim::Policy {
+            std::shared_ptr<vla::PolicyRun> run = learned.model->start(task.instruction);
+            run->hook() = learned.hook;
+            return [run, &env](const sim::Observation& observation) { return run->act(observation, env); };
         };
     if (o.policy == "random")
         return [](const sim::Task&, uint64_t seed) -> sim::Policy {
@@ -150,7 +150,7 @@ void check_usage(const Options& o) {
 Learned learned_policy(const Options& o, const sim::Suite& suite) {
     Learned learned;
     if (!o.learned()) return learned;
-    learned.model = std::make_unique<vla::VlaModel>(o.policy);
+    learned.model = vla::policy_open(o.policy);
     learned.model->check_suite(suite);
     if (!o.set.empty())
         learned.hook = model::ffn_hook_make(steer::steer_set_read(o.set, *learned.model).neurons, *model::hook_mode_from_name(o.mode), o.alpha);
@@ -267,7 +267,7 @@ void add_sim_command(CLI::App& app) {
                          ->excludes(seed);
     cmd->add_option("--seeds", o.seeds, "Episodes from the seeds A-B (inclusive) or one seed A")->excludes(seed)->excludes(episodes);
     cmd->add_flag("--expert", o.expert, "Act with the scripted expert (the default policy)");
-    cmd->add_option("--policy", o.policy, "expert, random, or a policy folder (interp train-policy writes one)")->capture_default_str();
+    cmd->add_option("--policy", o.policy, "expert, random, a policy folder (interp train-policy writes one) or an OpenVLA checkpoint")->capture_default_str();
     cmd->add_option("--set", o.set, "Neuron set (interp.neuron_set/1) whose FFN hook steers the learned policy");
     cmd->add_option("--mode", o.mode, "What the hook does to each neuron's activation m: replace (m = alpha), add, scale")
         ->check(CLI::IsMember({"replace", "add", "scale"}))

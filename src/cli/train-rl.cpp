@@ -54,7 +54,7 @@ void run(Options o) {
     std::optional<steer::SteerConcept> quantity;
     sim::Suite suite;
     std::vector<int> tasks;
-    std::optional<vla::VlaModel> model;
+    std::unique_ptr<vla::PolicyModel> model;
     steer::SteerSet set;
     // Every rank reads the policy and the set at the same paths; a failure on any is said once.
     dist::collective([&] {
@@ -62,7 +62,7 @@ void run(Options o) {
         if (!quantity) fail("--concept: '", o.quantity, "' is not a concept: height or speed");
         suite = o.suite_file.empty() ? sim::Suite::named(o.suite) : sim::Suite::load(o.suite_file);
         tasks = steer::selected_tasks(o.task == "all" || each ? "" : o.task, suite);
-        model.emplace(o.policy);
+        model = vla::policy_open(o.policy);
         model->check_suite(suite);
         set = steer::steer_set_read(o.set, *model);
     });
@@ -103,7 +103,7 @@ void add_train_rl_command(CLI::App& app) {
     auto* cmd = app.add_subcommand("train-rl", "Train CTRL-STEER's RL (PPO) steering controller for a neuron set on a task, "
                                                "or one for a whole suite");
     static Options o;
-    cmd->add_option("--policy", o.policy, "Policy folder (models/minivla, or one interp train-policy wrote)")->required();
+    cmd->add_option("--policy", o.policy, "Policy folder (models/minivla, one interp train-policy wrote, or an OpenVLA checkpoint)")->required();
     cmd->add_option("--set", o.set, "Neuron set to steer (interp.neuron_set/1)")->required();
     cmd->add_option("--concept", o.quantity, "What it steers: height (reward h_t, m) or speed (reward s_t, cm/s)")->required();
     auto* suite = cmd->add_option("--suite", o.suite, "Suite: spatial, object, goal or long")->capture_default_str();

@@ -42,7 +42,7 @@ struct PaperMethod {
 std::vector<PaperMethod> paper_methods(const PidParams& pid);
 
 struct PaperTableJob {
-    const vla::VlaModel* model = nullptr;
+    const vla::PolicyModel* model = nullptr;
     std::vector<const sim::Suite*> suites;
     SetInfo set;  // the neurons both concepts steer (its concept is ignored)
     std::vector<uint64_t> seeds;

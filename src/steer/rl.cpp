@@ -197,7 +197,7 @@ ControllerMaker rl_controller_maker(const RlPolicy& rl) {
     };
 }
 
-RlTraining train_rl(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<int>& tasks, SteerConcept quantity,
+RlTraining train_rl(const vla::PolicyModel& model, const sim::Suite& suite, const std::vector<int>& tasks, SteerConcept quantity,
                     const std::vector<model::NeuronId>& neurons, const RlTrainParams& params,
                     const std::function<void(const RlIteration&)>& on_iteration) {
     if (tasks.empty() || neurons.empty()) fail("train-rl: no task or no neuron to train for");
@@ -296,7 +296,7 @@ namespace {
 
 // A trained controller's two files as text: the controller (meta completed from params) and its
 // learning curve.
-std::pair<std::string, std::string> trained_files(const vla::VlaModel& model, const sim::Suite& suite, const RlJob& job,
+std::pair<std::string, std::string> trained_files(const vla::PolicyModel& model, const sim::Suite& suite, const RlJob& job,
                                                   const RlTrainParams& params,
                                                   const std::function<void(const RlIteration&)>& on_iteration) {
     const RlTraining training = train_rl(model, suite, job.tasks, job.meta.quantity, job.meta.neurons, params, on_iteration);
@@ -315,7 +315,7 @@ void write_trained(const RlJob& job, const std::pair<std::string, std::string>& 
 
 }  // namespace
 
-RlPolicy train_rl_file(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<int>& tasks, RlMeta meta,
+RlPolicy train_rl_file(const vla::PolicyModel& model, const sim::Suite& suite, const std::vector<int>& tasks, RlMeta meta,
                        const RlTrainParams& params, const std::string& path, const std::function<void(const RlIteration&)>& on_iteration) {
     const RlJob job{tasks, std::move(meta), path};
     const auto files = trained_files(model, suite, job, params, on_iteration);
@@ -323,7 +323,7 @@ RlPolicy train_rl_file(const vla::VlaModel& model, const sim::Suite& suite, cons
     return rl_parse(files.first, path);
 }
 
-std::vector<RlPolicy> train_rl_jobs(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<RlJob>& jobs,
+std::vector<RlPolicy> train_rl_jobs(const vla::PolicyModel& model, const sim::Suite& suite, const std::vector<RlJob>& jobs,
                                     const RlTrainParams& params, const std::function<void(size_t)>& on_done) {
     std::vector<std::string> texts(jobs.size());  // rank 0: each controller as written
     dist::gather(

@@ -101,7 +101,7 @@ struct RlTraining {
 
 // Trains a controller for `quantity` on the set `neurons` over `tasks` of `suite` (one task:
 // per-task; several: one task-agnostic controller, episodes cycling through the tasks).
-RlTraining train_rl(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<int>& tasks, SteerConcept quantity,
+RlTraining train_rl(const vla::PolicyModel& model, const sim::Suite& suite, const std::vector<int>& tasks, SteerConcept quantity,
                     const std::vector<model::NeuronId>& neurons, const RlTrainParams& params,
                     const std::function<void(const RlIteration&)>& on_iteration = {});
 
@@ -114,7 +114,7 @@ std::string rl_curve_path(const std::string& path);
 // train_rl on meta's neurons, then the controller written to `path` with `meta` (its iterations, seed, lambda and
 // warm start filled in from params) and the learning curve beside it, both atomically; returns the
 // controller as rl_load reads it back.
-RlPolicy train_rl_file(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<int>& tasks, RlMeta meta,
+RlPolicy train_rl_file(const vla::PolicyModel& model, const sim::Suite& suite, const std::vector<int>& tasks, RlMeta meta,
                        const RlTrainParams& params, const std::string& path, const std::function<void(const RlIteration&)>& on_iteration = {});
 
 // One controller to train: over `tasks`, described by `meta`, written to `path`.
@@ -128,7 +128,7 @@ struct RlJob {
 // trains on one rank, its episodes over params.threads. Rank 0 writes each controller and its
 // curve as it arrives and calls on_done(job's index); every rank returns every controller, in the
 // order of the jobs. Every rank must call it.
-std::vector<RlPolicy> train_rl_jobs(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<RlJob>& jobs,
+std::vector<RlPolicy> train_rl_jobs(const vla::PolicyModel& model, const sim::Suite& suite, const std::vector<RlJob>& jobs,
                                     const RlTrainParams& params, const std::function<void(size_t)>& on_done = {});
 
 }  // namespace interp::steer

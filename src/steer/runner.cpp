@@ -53,7 +53,7 @@ model::FfnHook combined_hook(const std::vector<Channel>& channels, std::vector<s
 
 }  // namespace
 
-SteeredEpisode run_steered_episode(const vla::VlaModel& model, const sim::Suite& suite, int task, uint64_t seed,
+SteeredEpisode run_steered_episode(const vla::PolicyModel& model, const sim::Suite& suite, int task, uint64_t seed,
                                    sim::Env& env, const std::vector<Channel>& channels,
                                    const std::vector<Controller*>& controllers) {
     if (controllers.size() != channels.size()) fail("steer: ", controllers.size(), " controllers for ", channels.size(), " channels");
@@ -64,7 +64,8 @@ SteeredEpisode run_steered_episode(const vla::VlaModel& model, const sim::Suite&
     ep.channels.resize(channels.size());
     for (Controller* c : controllers) c->reset();
 
-    vla::VlaPolicy policy(model, t.instruction);
+    const std::unique_ptr<vla::PolicyRun> run = model.start(t.instruction);
+    vla::PolicyRun& policy = *run;
     std::vector<size_t> offsets;
     policy.hook() = combined_hook(channels, offsets);
     const int horizon = std::max(1, suite.max_steps - kWarmupSteps);
@@ -108,7 +109,7 @@ SteeredEpisode run_steered_episode(const vla::VlaModel& model, const sim::Suite&
             hook.mode = steering ? model::HookMode::replace : model::HookMode::none;
         }
         const Clock::time_point controlled = Clock::now();
-        const sim::Action action = policy.act(observation);
+        const sim::Action action = policy.act(observation, env);
         last_end = Clock::now();
         if (step >= 0) {
             ep.times.controller_s += seconds(start, controlled);
@@ -130,7 +131,7 @@ SteeredEpisode run_steered_episode(const vla::VlaModel& model, const sim::Suite&
 namespace {
 
 // One episode in an Env and with controllers of its own.
-SteeredEpisode run_keyed_episode(const vla::VlaModel& model, const sim::Suite& suite, const EpisodeKey& key,
+SteeredEpisode run_keyed_episode(const vla::PolicyModel& model, const sim::Suite& suite, const EpisodeKey& key,
                                  const std::vector<Channel>& channels) {
     const auto [task, seed] = key;
     sim::Env env(*suite.scene);
@@ -142,7 +143,7 @@ SteeredEpisode run_keyed_episode(const vla::VlaModel& model, const sim::Suite& s
 
 }  // namespace
 
-std::vector<SteeredEpisode> run_episodes(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<EpisodeKey>& keys,
+std::vector<SteeredEpisode> run_episodes(const vla::PolicyModel& model, const sim::Suite& suite, const std::vector<EpisodeKey>& keys,
                                          const std::vector<Channel>& channels, int threads, const EpisodeDone& on_episode) {
     std::vector<SteeredEpisode> episodes(keys.size());
     parallel_for(static_cast<int64_t>(keys.size()), 1, threads, [&](int64_t j, int64_t) {
@@ -173,7 +174,7 @@ SteeredEpisode unpack(const std::string& bytes) {
 
 }  // namespace
 
-std::vector<SteeredEpisode> run_episodes_on_ranks(const vla::VlaModel& model, const sim::Suite& suite,
+std::vector<SteeredEpisode> run_episodes_on_ranks(const vla::PolicyModel& model, const sim::Suite& suite,
                                                   const std::vector<EpisodeKey>& keys, const std::vector<Channel>& channels,
                                                   int threads, const std::function<void()>& on_episode) {
     std::vector<SteeredEpisode> episodes(dist::is_root() ? keys.size() : 0);
@@ -186,7 +187,7 @@ std::vector<SteeredEpisode> run_episodes_on_ranks(const vla::VlaModel& model, co
     return episodes;
 }
 
-std::vector<SteeredEpisode> evaluate_steering(const vla::VlaModel& model, const sim::Suite& suite,
+std::vector<SteeredEpisode> evaluate_steering(const vla::PolicyModel& model, const sim::Suite& suite,
                                               const std::vector<int>& tasks, const std::vector<uint64_t>& seeds,
                                               const std::vector<Channel>& channels, int threads,
                                               const std::function<void()>& on_episode) {

@@ -31,7 +31,7 @@
 #include "src/sim/suite.h"
 #include "src/steer/controller.h"
 #include "src/steer/metrics.h"
-#include "src/vla/policy.h"
+#include "src/vla/policy-model.h"
 
 namespace interp::steer {
 
@@ -85,7 +85,7 @@ struct SteeredEpisode {
 
 // One episode of `task` from `seed` in `env` (a scene of `suite`), with one controller per
 // channel (controllers[i] steers channels[i]; reset here).
-SteeredEpisode run_steered_episode(const vla::VlaModel& model, const sim::Suite& suite, int task, uint64_t seed,
+SteeredEpisode run_steered_episode(const vla::PolicyModel& model, const sim::Suite& suite, int task, uint64_t seed,
                                    sim::Env& env, const std::vector<Channel>& channels,
                                    const std::vector<Controller*>& controllers);
 
@@ -96,19 +96,19 @@ SteeredEpisode run_steered_episode(const vla::VlaModel& model, const sim::Suite&
 // thread would have met (core/threads.h).
 using EpisodeKey = std::pair<int, uint64_t>;
 using EpisodeDone = std::function<void(size_t index, const SteeredEpisode& episode)>;
-std::vector<SteeredEpisode> run_episodes(const vla::VlaModel& model, const sim::Suite& suite, const std::vector<EpisodeKey>& keys,
+std::vector<SteeredEpisode> run_episodes(const vla::PolicyModel& model, const sim::Suite& suite, const std::vector<EpisodeKey>& keys,
                                          const std::vector<Channel>& channels, int threads, const EpisodeDone& on_episode = {});
 
 // run_episodes over the ranks of an MPI job (src/dist): each rank runs its share of the keys over
 // `threads`; rank 0 gathers every episode and returns them in the order given, the same bytes as
 // one process would; other ranks return nothing. `on_episode` is called on rank 0 as each
 // episode arrives. Every rank must call it.
-std::vector<SteeredEpisode> run_episodes_on_ranks(const vla::VlaModel& model, const sim::Suite& suite,
+std::vector<SteeredEpisode> run_episodes_on_ranks(const vla::PolicyModel& model, const sim::Suite& suite,
                                                   const std::vector<EpisodeKey>& keys, const std::vector<Channel>& channels,
                                                   int threads, const std::function<void()>& on_episode = {});
 
 // Every (task, seed) episode, tasks outermost (run_episodes_on_ranks: all of them on rank 0).
-std::vector<SteeredEpisode> evaluate_steering(const vla::VlaModel& model, const sim::Suite& suite,
+std::vector<SteeredEpisode> evaluate_steering(const vla::PolicyModel& model, const sim::Suite& suite,
                                               const std::vector<int>& tasks, const std::vector<uint64_t>& seeds,
                                               const std::vector<Channel>& channels, int threads,
                                               const std::function<void()>& on_episode = {});

@@ -4,7 +4,7 @@
 
 namespace interp::steer {
 
-SteerSet steer_set_read(const std::string& path, const vla::VlaModel& model) {
+SteerSet steer_set_read(const std::string& path, const vla::PolicyModel& model) {
     return {path, neuron_set_ids(neuron_set_read(path), path, model.checkpoint())};
 }
 

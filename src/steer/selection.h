@@ -8,7 +8,7 @@
 
 #include "src/model/neuron-id.h"
 #include "src/sim/suite.h"
-#include "src/vla/policy.h"
+#include "src/vla/policy-model.h"
 
 namespace interp::steer {
 
@@ -19,7 +19,7 @@ struct SteerSet {
 
 // Reads a neuron set (interp.neuron_set/1). Throws Error naming `path` when it was made for
 // another model or names a neuron the policy lacks.
-SteerSet steer_set_read(const std::string& path, const vla::VlaModel& model);
+SteerSet steer_set_read(const std::string& path, const vla::PolicyModel& model);
 
 // One task by name or index, or every task of the suite when `task` is empty.
 std::vector<int> selected_tasks(const std::string& task, const sim::Suite& suite);

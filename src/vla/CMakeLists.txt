@@ -8,5 +8,6 @@ add_library(interp_vla STATIC
   policy.cpp
   demos.cpp
   train.cpp
-  openvla.cpp)
+  openvla.cpp
+  policy-model.cpp)
 target_link_libraries(interp_vla PUBLIC interp_core interp_model interp_policy interp_sim interp_vision)

@@ -4,6 +4,7 @@
 #include <cctype>
 
 #include "src/core/error.h"
+#include "src/sim/camera.h"
 
 namespace interp::vla {
 
@@ -23,12 +24,55 @@ std::string lower(std::string s) {
 
 int64_t argmax(const float* v, int64_t n) { return std::max_element(v, v + n) - v; }
 
+
+// One episode: its own KV cache and hook, and a camera made on the thread that acts.
+class OpenVlaRun : public PolicyRun {
+public:
+    OpenVlaRun(const OpenVlaModel& model, std::string instruction, std::string key)
+        : model_(model), instruction_(std::move(instruction)), key_(std::move(key)), state_(model.engine().new_state()) {}
+
+    sim::Action act(const sim::Observation&, sim::Env& env) override {
+        if (!camera_) camera_ = std::make_unique<sim::Camera>(env.scene(), kOpenVlaFrame, kOpenVlaFrame);
+        sim::Image frame = camera_->render(env, "front");
+        const vision::RgbImage image{frame.width, frame.height, std::move(frame.rgb)};
+        return openvla_command(model_.act(state_, image, instruction_, key_).action);
+    }
+    model::FfnHook& hook() override { return state_.hook; }
+    const model::EngineState& state() const override { return state_; }
+
+private:
+    const OpenVlaModel& model_;
+    std::string instruction_, key_;
+    model::EngineState state_;
+    std::unique_ptr<sim::Camera> camera_;
+};
+
 }  // namespace
 
-OpenVlaModel::OpenVlaModel(const std::string& dir, int threads)
+sim::Action openvla_command(const std::vector<double>& a) {
+    if (a.size() != kActionDims) fail("openvla: an action of ", a.size(), " dimensions, not ", kActionDims);
+    sim::Action command;
+    command.dx = std::clamp(a[0], -1.0, 1.0) * kOpenVlaMaxStep;
+    command.dy = std::clamp(a[1], -1.0, 1.0) * kOpenVlaMaxStep;
+    command.dz = std::clamp(a[2], -1.0, 1.0) * kOpenVlaMaxStep;
+    const double g = 2.0 * a[6] - 1.0;
+    command.gripper = g > 0 ? -1.0 : g < 0 ? 1.0 : 0.0;
+    return command;
+}
+
+OpenVlaModel::OpenVlaModel(const std::string& dir, int threads, const std::string& unnorm_key)
     : ck_(dir), engine_(ck_, threads), vision_(vision_of(ck_)), actions_(model::ActionTokenizer::for_checkpoint(ck_)),
-      threads_(threads) {
+      threads_(threads), unnorm_key_(unnorm_key) {
     if (!ck_.tokenizer().available()) fail(dir, ": no tokenizer.model (the prompt is text)");
+}
+
+void OpenVlaModel::check_suite(const sim::Suite& suite) const {
+    (void)model::action_stats(ck_, unnorm_key_);
+    const sim::Camera probe(*suite.scene, kOpenVlaFrame, kOpenVlaFrame);  // the scene's offscreen buffer holds the frame
+}
+
+std::unique_ptr<PolicyRun> OpenVlaModel::start(const std::string& instruction) const {
+    return std::make_unique<OpenVlaRun>(*this, instruction, unnorm_key_);
 }
 
 std::vector<int64_t> OpenVlaModel::prompt_tokens(const std::string& instruction) const {

@@ -9,6 +9,12 @@
 // (model/actions.h), its value that bin's centre, and the action un-normalised with
 // norm_stats[KEY].action where the mask is set.
 //
+// Acting in the simulator (vla/policy-model.h): each step renders the episode's env from the
+// scene's "front" camera at 256 × 256 (LIBERO's agentview size; our renders are upright, which
+// is what LIBERO's 180° flip of robosuite's frames gives), and the action becomes the command by
+// openvla_command below. LIBERO's JPEG round trip and its 10 wait steps are not reproduced; the
+// runner's 20 unsteered warm-up steps are the policy acting.
+//
 // OpenVlaModel is read-only after load and may be shared by threads; an EngineState is one run's.
 #pragma once
 
@@ -21,10 +27,13 @@
 #include "src/model/engine.h"
 #include "src/vision/image.h"
 #include "src/vision/openvla-vision.h"
+#include "src/vla/policy-model.h"
 
 namespace interp::vla {
 
 inline constexpr int kActionDims = 7;
+inline constexpr int kOpenVlaFrame = 256;       // the rendered frame's side, pixels
+inline constexpr double kOpenVlaMaxStep = 0.02;  // m per control step at |Δ| = 1: the simulator's limit
 
 struct OpenVlaStep {
     std::vector<int64_t> tokens;       // the 7 action tokens
@@ -36,15 +45,27 @@ struct OpenVlaStep {
     int64_t prompt_positions = 0;      // BOS + patches + prompt tokens
 };
 
-class OpenVlaModel {
+// The simulator's command for an un-normalised OpenVLA action: the position deltas clipped to
+// [-1, 1] and scaled by kOpenVlaMaxStep (LIBERO's controller reads them in [-1, 1] as well); the
+// rotation deltas dropped (the simulated arm keeps its orientation); the gripper g (OpenVLA: 1
+// open, 0 closed) as LIBERO maps it, -sign(2g - 1) (-1 open, +1 close).
+sim::Action openvla_command(const std::vector<double>& action);
+
+class OpenVlaModel : public PolicyModel {
 public:
     // Opens an OpenVLA checkpoint: the LLaMA part, the image path and the action tokenizer. Throws
     // Error, one line, for a checkpoint without towers ("no image path"), or any fault the parts find.
-    OpenVlaModel(const std::string& dir, int threads);
+    // `unnorm_key` is the norm_stats entry episodes un-normalise with ("": the only one).
+    OpenVlaModel(const std::string& dir, int threads, const std::string& unnorm_key = "");
     OpenVlaModel(const OpenVlaModel&) = delete;  // the engine refers to the checkpoint
     OpenVlaModel& operator=(const OpenVlaModel&) = delete;
 
-    const model::Checkpoint& checkpoint() const { return ck_; }
+    const std::string& dir() const override { return ck_.dir(); }
+    const model::Checkpoint& checkpoint() const override { return ck_; }
+    // Checks the scene can be rendered at kOpenVlaFrame and the norm_stats key exists.
+    void check_suite(const sim::Suite& suite) const override;
+    // An episode's run: a frame rendered and acted on at every step.
+    std::unique_ptr<PolicyRun> start(const std::string& instruction) const override;
     const model::Engine& engine() const { return engine_; }
     const vision::OpenVlaVision& vision() const { return vision_; }
     int threads() const { return threads_; }
@@ -65,6 +86,7 @@ private:
     vision::OpenVlaVision vision_;
     model::ActionTokenizer actions_;
     int threads_;
+    std::string unnorm_key_;
 };
 
 }  // namespace interp::vla

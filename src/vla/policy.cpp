@@ -117,6 +117,10 @@ const Grammar& VlaModel::grammar() const { return impl_->grammar; }
 const ObservationLayout& VlaModel::layout() const { return impl_->layout; }
 const PhraseTokens& VlaModel::phrase() const { return impl_->phrase; }
 
+std::unique_ptr<PolicyRun> VlaModel::start(const std::string& instruction) const {
+    return std::make_unique<VlaPolicy>(*this, instruction);
+}
+
 void VlaModel::check_suite(const sim::Suite& suite) const {
     layout_check(impl_->layout, *suite.scene, impl_->config_path);
     const int64_t words = static_cast<int64_t>(impl_->grammar.slots.size());

@@ -26,23 +26,24 @@
 #include "src/sim/suite.h"
 #include "src/vla/grammar.h"
 #include "src/vla/observation.h"
+#include "src/vla/policy-model.h"
 #include "src/vla/prompt.h"
 
 namespace interp::vla {
 
-class VlaModel {
+class VlaModel : public PolicyModel {
 public:
     // Opens a policy folder. Throws Error, one line naming the file and the problem, for a folder
     // the engine cannot run, a config.json without interp_policy's projector, observation or
     // grammar, projector tensors that are missing or of the wrong shape, or a tokenizer without a
     // single piece for each grammar word.
     explicit VlaModel(const std::string& dir);
-    ~VlaModel();
+    ~VlaModel() override;
     VlaModel(const VlaModel&) = delete;
     VlaModel& operator=(const VlaModel&) = delete;
 
-    const std::string& dir() const;
-    const model::Checkpoint& checkpoint() const;
+    const std::string& dir() const override;
+    const model::Checkpoint& checkpoint() const override;
     const model::Engine& engine() const;  // one thread: episodes run side by side instead
     const Grammar& grammar() const;
     const ObservationLayout& layout() const;
@@ -51,7 +52,9 @@ public:
     // Throws Error naming config.json when a scene of `suite` does not fit the observation layout
     // (an object the model was not trained on, or more objects than its prefix slots). Call once
     // before the suite's episodes.
-    void check_suite(const sim::Suite& suite) const;
+    void check_suite(const sim::Suite& suite) const override;
+    // A VlaPolicy of `instruction`.
+    std::unique_ptr<PolicyRun> start(const std::string& instruction) const override;
 
     // The projector: layout().slots encoded vectors of layout().dim() values to as many rows of
     // d_model, written to `out`.
@@ -62,18 +65,19 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
-class VlaPolicy {
+class VlaPolicy : public PolicyRun {
 public:
     // One episode of `instruction` (the task's words, tokenized once). `model` must outlive it.
     VlaPolicy(const VlaModel& model, const std::string& instruction);
 
     // One control step: the action the model says for this observation (see the top of the file).
     sim::Action act(const sim::Observation& observation);
+    sim::Action act(const sim::Observation& observation, sim::Env&) override { return act(observation); }
 
     // The FFN hook of every forward from now on (ffn_hook_make makes one; change alpha
     // freely between steps). Mode none: no hook.
-    model::FfnHook& hook() { return state_.hook; }
-    const model::EngineState& state() const { return state_; }  // recorded activations, with hook().record
+    model::FfnHook& hook() override { return state_.hook; }
+    const model::EngineState& state() const override { return state_; }  // recorded activations, with hook().record
 
     // The last step's: per slot, the probability of each of its words (the grammar's order), and
     // the piece id of the word chosen (fed to the next slot, except the last).

@@ -5,6 +5,7 @@
 
 #include "helpers.h"
 #include "src/steer/rl.h"
+#include "src/vla/policy.h"
 #include "vla/policy-fixture.h"
 
 using namespace interp;

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "helpers.h"
+#include "vla/policy-fixture.h"
 #include "src/core/png.h"
 #include "src/model/synth.h"
 #include "src/vision/image.h"
@@ -130,4 +131,42 @@ TEST_CASE("cli.forward: --image prints the action an OpenVLA checkpoint predicts
     CHECK(v["towers"][0]["registers"] == 4);
     CHECK(v["towers"][1]["class_token"] == false);
     CHECK(v["norm_stats"] == nlohmann::json::array({"synthetic"}));
+}
+
+TEST_CASE("openvla: an action becomes the simulator's command: deltas clipped and scaled, the gripper as LIBERO maps it") {
+    const sim::Action a = vla::openvla_command({0.5, -2.0, 0.1, 0.3, 0.3, 0.3, 1.0});
+    CHECK(a.dx == doctest::Approx(0.5 * vla::kOpenVlaMaxStep));
+    CHECK(a.dy == doctest::Approx(-vla::kOpenVlaMaxStep));  // clipped to -1
+    CHECK(a.dz == doctest::Approx(0.1 * vla::kOpenVlaMaxStep));
+    CHECK(a.gripper == -1.0);  // OpenVLA's 1 is open; the simulator's -1 is open
+    CHECK(vla::openvla_command({0, 0, 0, 0, 0, 0, 0.0}).gripper == 1.0);
+    CHECK(vla::openvla_command({0, 0, 0, 0, 0, 0, 0.5}).gripper == 0.0);  // -sign(0), as numpy
+    CHECK_THROWS_WITH(vla::openvla_command({0, 0, 0}), "openvla: an action of 3 dimensions, not 7");
+}
+
+TEST_CASE("openvla: sim and eval act with an OpenVLA checkpoint through MuJoCo renders and the hook, and the report renders the eval") {
+    test::TempDir dir;
+    const auto model_dir = dir / "openvla";
+    test::synth(model_dir, openvla_params());
+    const std::string policy = " --policy " + quote(model_dir.string());
+    const auto sim = run_interp("sim" + policy + " --suite goal --task 0 --seeds 0-1 --json --threads 2");
+    REQUIRE_MESSAGE(sim.status == 0, sim.err);
+    const auto j = nlohmann::json::parse(sim.out);
+    CHECK(j["policy"] == "learned");
+    CHECK(j["episodes"] == 2);
+    CHECK(j["tasks"][0]["mean_steps"].get<double>() > 0);
+    CHECK(j["fingerprint"] == nlohmann::json::parse(run_interp("inspect " + quote(model_dir.string()) + " --json").out)["fingerprint"]);
+
+    const auto set = (dir / "set.json").string(), eval = (dir / "eval.json").string();
+    test::write_neuron_set(set, model_dir.string(), {{0, 5}, {1, 17}});
+    const auto e = run_interp("eval" + policy + " --set " + quote(set) + " --concept height --controller static:5 --suite goal --task 0 "
+                              "--seeds 0-1 -q --threads 2 --out " + quote(eval));
+    REQUIRE_MESSAGE(e.status == 0, e.err);
+    const auto file = nlohmann::json::parse(test::read_file(eval));
+    CHECK(file["schema"] == "interp.eval/1");
+    const auto report = dir / "report";
+    const auto r = run_interp("report --model " + quote(model_dir.string()) + " --set " + quote(set) + " --eval " + quote(eval) +
+                              " --out " + quote(report.string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(test::fs::exists(report / "index.html"));
 }

@@ -1,0 +1,45 @@
+// What the simulator's episodes and the steering runner drive: a policy model, read-only and
+// shared by every episode and thread (MuJoCo's mjModel), that starts one run per episode (mjData:
+// its KV cache, hook and memory of the last step). Two kinds implement it: the embedded VLA
+// (vla/policy.h), which reads the simulator's state as prefix vectors, and OpenVLA
+// (vla/openvla.h), which reads a camera frame rendered from the episode's env.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "src/model/checkpoint.h"
+#include "src/model/engine.h"
+#include "src/sim/env.h"
+#include "src/sim/suite.h"
+
+namespace interp::vla {
+
+class PolicyRun {
+public:
+    virtual ~PolicyRun() = default;
+    // One control step in `env`, whose state `observation` describes.
+    virtual sim::Action act(const sim::Observation& observation, sim::Env& env) = 0;
+    // The FFN hook of every forward from now on (model::ffn_hook_make makes one; change alpha
+    // freely between steps). Mode none: no hook.
+    virtual model::FfnHook& hook() = 0;
+    virtual const model::EngineState& state() const = 0;  // recorded activations, with hook().record
+};
+
+class PolicyModel {
+public:
+    virtual ~PolicyModel() = default;
+    virtual const std::string& dir() const = 0;
+    virtual const model::Checkpoint& checkpoint() const = 0;
+    // Throws Error naming the model's folder when it cannot act in `suite`'s scenes. Call once
+    // before the suite's episodes.
+    virtual void check_suite(const sim::Suite& suite) const = 0;
+    // One episode of `instruction`. The model must outlive the run.
+    virtual std::unique_ptr<PolicyRun> start(const std::string& instruction) const = 0;
+};
+
+// The policy in `dir`: OpenVLA when the checkpoint holds vision towers, else a policy folder of
+// the embedded VLA. Throws Error, one line, as the chosen kind's loader does.
+std::unique_ptr<PolicyModel> policy_open(const std::string& dir);
+
+}  // namespace interp::vla
