@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <string>
@@ -45,6 +46,17 @@ std::string cpu_name() {
         }
     if (f) std::fclose(f);
     return name;
+}
+
+// VmHWM from /proc/self/status: the most memory this process has held resident.
+double resident_peak_bytes() {
+    FILE* f = std::fopen("/proc/self/status", "r");
+    char line[256];
+    double kib = 0;
+    while (f && std::fgets(line, sizeof line, f))
+        if (std::strncmp(line, "VmHWM:", 6) == 0) kib = std::atof(line + 6);
+    if (f) std::fclose(f);
+    return kib * 1024.0;
 }
 
 void row(const char* stage, double seconds, double floor_seconds, const std::string& note) {
@@ -166,6 +178,11 @@ int main(int argc, char** argv) {
     const double decode_32 = decode_s / (6 * step_floor) * 6 * (static_cast<double>(layer_bytes) * full + lm_head_bytes) / bandwidth;
     std::printf("\none action at 32 layers: vision %.2f s + prefill %.2f s + decoding %.2f s = %.1f s\n", vision_s,
                 prefill_s / L * full, decode_32, vision_s + prefill_s / L * full + decode_32);
+    uint64_t mapped = 0;
+    for (const model::ShardInfo& shard : ck.shards()) mapped += shard.bytes;
+    const double peak = resident_peak_bytes();
+    std::printf("resident peak %.2f GiB against %.2f GiB of mapped checkpoint: %.2f (the floors' test matrices, ~0.3 GiB, included)\n",
+                peak / (1 << 30), mapped / double(1 << 30), peak / static_cast<double>(mapped));
     std::printf("(floors: FLOPs at the sgemm rate above; decoding: bytes at the read bandwidth; attention left out of the\n"
                 " prefill floor; the BF16 rate is what the towers and prefill could reach on a BF16 kernel)\n");
     return 0;

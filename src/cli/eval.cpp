@@ -38,7 +38,7 @@ steer::RlTrainParams paper_rl_defaults() {
 }
 
 struct Options {
-    std::string policy, suite = "goal", suite_file, task, seeds = "0-19", out;
+    std::string policy, suite = "goal", suite_file, task, seeds = "0-19", out, unnorm_key;
     std::vector<std::string> sets, concepts, controllers;
     steer::PidParams pid;
     steer::RlTrainParams rl = paper_rl_defaults();
@@ -222,7 +222,7 @@ void run_paper_table(const Options& o) {
         seeds = parse_seeds(o.seeds);
         const std::vector<std::string> names = o.suite == "all" ? sim::Suite::names() : std::vector<std::string>{o.suite};
         for (const std::string& name : names) suites.push_back(sim::Suite::named(name));
-        model = vla::policy_open(o.policy);
+        model = vla::policy_open(o.policy, o.unnorm_key);
         for (const sim::Suite& suite : suites) model->check_suite(suite);
         const steer::SteerSet set = steer::steer_set_read(o.sets[0], *model);
         job.set.path = o.sets[0];
@@ -263,7 +263,7 @@ void run(const Options& o) {
         if (!o.suite_file.empty()) suites.push_back(sim::Suite::load(o.suite_file));
         else
             for (const std::string& name : suite_names) suites.push_back(sim::Suite::named(name));
-        model = vla::policy_open(o.policy);
+        model = vla::policy_open(o.policy, o.unnorm_key);
         std::vector<const sim::Suite*> checked;
         for (const sim::Suite& suite : suites) model->check_suite(suite), checked.push_back(&suite);
         s = steering(o, *model, specs, seeds, checked);
@@ -294,6 +294,7 @@ void add_eval_command(CLI::App& app) {
     auto* cmd = app.add_subcommand("eval", "Evaluate neuron sets by steering the embedded policy in the MuJoCo suites "
                                            "(open loop, PID or RL; CTRL-STEER's metrics)");
     static Options o;
+    cmd->add_option("--unnorm-key", o.unnorm_key, "With an OpenVLA --policy: the norm_stats dataset that un-normalises its actions (default: the only one)");
     cmd->add_option("--policy", o.policy, "Policy folder (models/minivla, one interp train-policy wrote, or an OpenVLA checkpoint)")->required();
     cmd->add_option("--set", o.sets, "Neuron set to steer (interp.neuron_set/1); repeat with --concept for several concepts");
     cmd->add_option("--concept", o.concepts, "What its set steers: height (c* = 2·h0) or speed (c* = 30 cm/s); one per --set");

@@ -31,7 +31,7 @@ namespace {
 
 struct Options {
     std::string suite = "goal", suite_file, task, policy = "expert", frames, record, size = "320x240", view = "front";
-    std::string seeds, set, mode = "replace";
+    std::string seeds, set, mode = "replace", unnorm_key;
     int64_t seed = 0, episodes = 0, frame_every = 5;
     int threads = 1;
     bool one_seed = false;  // --seed given
@@ -149,8 +149,9 @@ void check_usage(const Options& o) {
 // The policy folder, checked against the suite, and the neuron set's hook.
 Learned learned_policy(const Options& o, const sim::Suite& suite) {
     Learned learned;
+    if (!o.learned() && !o.unnorm_key.empty()) usage_fail("--unnorm-key", "un-normalises an OpenVLA --policy's actions: give --policy DIR");
     if (!o.learned()) return learned;
-    learned.model = vla::policy_open(o.policy);
+    learned.model = vla::policy_open(o.policy, o.unnorm_key);
     learned.model->check_suite(suite);
     if (!o.set.empty())
         learned.hook = model::ffn_hook_make(steer::steer_set_read(o.set, *learned.model).neurons, *model::hook_mode_from_name(o.mode), o.alpha);
@@ -268,6 +269,7 @@ void add_sim_command(CLI::App& app) {
     cmd->add_option("--seeds", o.seeds, "Episodes from the seeds A-B (inclusive) or one seed A")->excludes(seed)->excludes(episodes);
     cmd->add_flag("--expert", o.expert, "Act with the scripted expert (the default policy)");
     cmd->add_option("--policy", o.policy, "expert, random, a policy folder (interp train-policy writes one) or an OpenVLA checkpoint")->capture_default_str();
+    cmd->add_option("--unnorm-key", o.unnorm_key, "With an OpenVLA --policy: the norm_stats dataset that un-normalises its actions (default: the only one)");
     cmd->add_option("--set", o.set, "Neuron set (interp.neuron_set/1) whose FFN hook steers the learned policy");
     cmd->add_option("--mode", o.mode, "What the hook does to each neuron's activation m: replace (m = alpha), add, scale")
         ->check(CLI::IsMember({"replace", "add", "scale"}))

@@ -149,13 +149,22 @@ TEST_CASE("openvla: sim and eval act with an OpenVLA checkpoint through MuJoCo r
     const auto model_dir = dir / "openvla";
     test::synth(model_dir, openvla_params());
     const std::string policy = " --policy " + quote(model_dir.string());
-    const auto sim = run_interp("sim" + policy + " --suite goal --task 0 --seeds 0-1 --json --threads 2");
+    const auto sim = run_interp("sim" + policy + " --suite goal --task 0 --seeds 0-1 --json --threads 2 --unnorm-key synthetic");
     REQUIRE_MESSAGE(sim.status == 0, sim.err);
     const auto j = nlohmann::json::parse(sim.out);
     CHECK(j["policy"] == "learned");
     CHECK(j["episodes"] == 2);
     CHECK(j["tasks"][0]["mean_steps"].get<double>() > 0);
     CHECK(j["fingerprint"] == nlohmann::json::parse(run_interp("inspect " + quote(model_dir.string()) + " --json").out)["fingerprint"]);
+
+    // Episodes un-normalise with a key the checkpoint has, or refuse before any episode runs.
+    const auto bad_key = run_interp("sim" + policy + " --suite goal --task 0 --seeds 0 --unnorm-key bridge_orig");
+    CHECK(bad_key.status == 1);
+    CHECK(bad_key.err.find("norm_stats has no dataset 'bridge_orig' (it has synthetic)") != std::string::npos);
+    CHECK(test::interp_lines(bad_key.err) == 1);
+    const auto minivla_key = run_interp("sim --policy " + quote(INTERP_TESTS_DIR "/../models/minivla") + " --suite goal --task 0 --seeds 0 --unnorm-key synthetic");
+    CHECK(minivla_key.status == 1);
+    CHECK(minivla_key.err.find("--unnorm-key chooses an OpenVLA checkpoint's norm_stats") != std::string::npos);
 
     const auto set = (dir / "set.json").string(), eval = (dir / "eval.json").string();
     test::write_neuron_set(set, model_dir.string(), {{0, 5}, {1, 17}});
