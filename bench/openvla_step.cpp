@@ -92,20 +92,24 @@ int main(int argc, char** argv) {
     const Shape shapes[] = {{261, 4096, 1024}, {256, 8704, 2176}, {278, 11008, 4096}};
     double sgemm_rate = 0, bf16_rate = 0;
     std::string sgemm_at;
-    openblas_set_num_threads(threads);
-    for (const auto [M, N, K] : shapes) {
-        std::vector<float> a(M * K, 0.5f), b(N * K, 0.25f), c(M * N);
-        const double rate = 2.0 * M * N * K / bench::median_seconds(5, [&] {
-            cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, M, N, K, 1.0f, a.data(), K, b.data(), K, 0.0f, c.data(), N);
-        });
-        if (rate > sgemm_rate) sgemm_rate = rate, sgemm_at = cat(M, " x ", N, " x ", K);
-        if (gemm_bf16_available()) {
-            std::vector<uint16_t> ab(M * K, 0x3f00), bb(N * K, 0x3e80);
-            bf16_rate = std::max(bf16_rate, 2.0 * M * N * K / bench::median_seconds(5, [&] {
-                gemm_bf16_abt(M, N, K, ab.data(), K, bb.data(), K, c.data(), N, threads);
-            }));
+    // Measured before and after the stages, the best kept: this shared machine's rate drifts.
+    auto measure_gemm_floors = [&] {
+        openblas_set_num_threads(threads);
+        for (const auto [M, N, K] : shapes) {
+            std::vector<float> a(M * K, 0.5f), b(N * K, 0.25f), c(M * N);
+            const double rate = 2.0 * M * N * K / bench::median_seconds(5, [&] {
+                cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, M, N, K, 1.0f, a.data(), K, b.data(), K, 0.0f, c.data(), N);
+            });
+            if (rate > sgemm_rate) sgemm_rate = rate, sgemm_at = cat(M, " x ", N, " x ", K);
+            if (gemm_bf16_available()) {
+                std::vector<uint16_t> ab(M * K, 0x3f00), bb(N * K, 0x3e80);
+                bf16_rate = std::max(bf16_rate, 2.0 * M * N * K / bench::median_seconds(5, [&] {
+                    gemm_bf16_abt(M, N, K, ab.data(), K, bb.data(), K, c.data(), N, threads);
+                }));
+            }
         }
-    }
+    };
+    measure_gemm_floors();
     std::vector<const model::WeightView*> llama;
     uint64_t layer_bytes = 0, layer_params = 0;
     for (const model::WeightView* w : ck.weights())
@@ -129,10 +133,6 @@ int main(int argc, char** argv) {
         }
     });
     const double bandwidth = static_cast<double>(layer_bytes * ck.config().n_layers) / read_s;
-    std::printf("%s, %d threads; OpenBLAS core %s\n", cpu_name().c_str(), threads, openblas_get_corename());
-    std::printf("floors: sgemm %.0f GFLOP/s (best, at %s); BF16 GEMM %s; weight reads %.1f GB/s\n", sgemm_rate / 1e9,
-                sgemm_at.c_str(), bf16_rate > 0 ? cat(static_cast<int>(bf16_rate / 1e9), " GFLOP/s").c_str() : "not on this CPU", bandwidth / 1e9);
-
     // The stages of one action, on a 256 x 256 frame.
     vision::RgbImage frame{256, 256, std::vector<uint8_t>(256 * 256 * 3)};
     for (size_t i = 0; i < frame.rgb.size(); ++i) frame.rgb[i] = static_cast<uint8_t>(i * 2654435761u >> 24);
@@ -159,6 +159,11 @@ int main(int argc, char** argv) {
         state.position = positions;
         for (int k = 0; k < 6; ++k) vla.engine().forward(state, {ck.tokenizer().bos_id()}, false);
     });
+
+    measure_gemm_floors();
+    std::printf("%s, %d threads; OpenBLAS core %s\n", cpu_name().c_str(), threads, openblas_get_corename());
+    std::printf("floors (best of before and after the stages): sgemm %.0f GFLOP/s at %s; BF16 GEMM %s; weight reads %.1f GB/s\n", sgemm_rate / 1e9,
+                sgemm_at.c_str(), bf16_rate > 0 ? cat(static_cast<int>(bf16_rate / 1e9), " GFLOP/s").c_str() : "not on this CPU", bandwidth / 1e9);
 
     const double L = static_cast<double>(ck.config().n_layers), full = 32.0;
     const double dino_f = v.featurizer().shape().flops(), siglip_f = v.fused_featurizer().shape().flops(), proj_f = v.projector_flops();
