@@ -31,12 +31,13 @@ struct Options {
 // One frame through OpenVLA: the 7 action tokens, their bins and the action.
 void run_image(const Options& o) {
     if (o.instruction.empty()) usage_fail("--image", "needs --instruction (what the robot is asked to do)");
-    if (o.record) usage_fail("--record", "is not available with --image yet");
+    if (o.record && o.out.empty()) usage_fail("--record", "with --image writes every FFN activation to --out: give --out F.safetensors");
     const vision::RgbImage image = vision::png_read_rgb(o.image);
     const vla::OpenVlaModel vla(o.model, o.threads);
     const model::Checkpoint& ck = vla.checkpoint();
     model::EngineState state = vla.engine().new_state();
     if (!o.set.empty()) state.hook = model::ffn_hook_make(neuron_set_ids(neuron_set_read(o.set), o.set, ck), *model::hook_mode_from_name(o.mode), o.alpha);
+    state.record_all = o.record;
     const vla::OpenVlaStep step = vla.act(state, image, o.instruction, o.unnorm_key);
     if (!o.out.empty()) {
         SafetensorsWriter w;
@@ -45,6 +46,15 @@ void run_image(const Options& o) {
         w.set_metadata("hook", o.set.empty() ? "none" : cat(o.mode, " alpha=", o.alpha, " set=", o.set));
         w.add("action_logits", DType::F32, {vla::kActionDims, ck.lm_head().rows()},
               [&](uint8_t* dst) { std::memcpy(dst, step.action_logits.data(), step.action_logits.size() * 4); });
+        if (o.record) {  // [layers, positions, d_ff]: BOS, the patches, the prompt, the 6 tokens fed back
+            const int64_t f = ck.config().d_ff, positions = static_cast<int64_t>(state.activations[0].size()) / f;
+            w.set_metadata("positions", cat("BOS 0, patches 1-", vla.vision().patches(), ", prompt to ", step.prompt_positions - 1,
+                                            ", action tokens fed back ", step.prompt_positions, "-", positions - 1));
+            w.add("activations", DType::F32, {ck.config().n_layers, positions, f}, [&](uint8_t* dst) {
+                for (const std::vector<float>& layer : state.activations)
+                    dst = static_cast<uint8_t*>(std::memcpy(dst, layer.data(), layer.size() * 4)) + layer.size() * 4;
+            });
+        }
         w.write(o.out);
     }
     if (o.json) {
@@ -140,7 +150,8 @@ void add_forward_command(CLI::App& app) {
         ->check(CLI::IsMember({"replace", "add", "scale"}))
         ->capture_default_str();
     cmd->add_option("--alpha", o.alpha, "The hook's coefficient, the same for every neuron of the set")->capture_default_str();
-    cmd->add_flag("--record", o.record, "Also write the set's activations at the last position, before the hook");
+    cmd->add_flag("--record", o.record, "Also write the set's activations at the last position, before the hook "
+                                        "(with --image: every FFN activation at every position, to --out)");
     cmd->add_option("-o,--out", o.out, "Write logits (F32 [T, V]) and recordings here (safetensors)");
     cmd->add_option("--generate", o.generate, "Print this many greedy continuation tokens");
     auto* image = cmd->add_option("--image", o.image, "An OpenVLA checkpoint's camera frame (8-bit PNG): print the action it predicts")

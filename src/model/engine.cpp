@@ -282,6 +282,11 @@ struct Pass {
     void hook(int64_t l) {
         const FfnHook& hook = st.hook;
         const int64_t f = c.d_ff;
+        if (st.record_all) {
+            std::vector<float>& all = st.activations[l];
+            all.resize((p0 + T) * f);
+            std::copy(gate, gate + T * f, all.begin() + p0 * f);
+        }
         for (size_t n = 0; n < hook.neurons.size(); ++n) {
             if (hook.neurons[n].layer != l) continue;
             const int64_t i = hook.neurons[n].index;
@@ -366,6 +371,7 @@ std::vector<float> Engine::forward_embeddings(EngineState& st, std::span<const f
     Pass pass(ck_, st, threads_, T);
     std::copy(embeddings.begin(), embeddings.end(), pass.x);
     if (st.hook.record) st.recorded.assign(st.hook.neurons.size(), 0.0f);
+    if (st.record_all) st.activations.resize(ck_.config().n_layers);
     for (int64_t l = 0; l < ck_.config().n_layers; ++l) {
         pass.attention(l);
         pass.feed_forward(l);

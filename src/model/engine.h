@@ -39,6 +39,10 @@ struct EngineState {
     std::vector<std::vector<float>> keys, values;  // per layer, [max_positions, n_kv_heads * head_dim]
     FfnHook hook;
     std::vector<float> recorded;               // per neuron of the set, at the last position of the last call
+    // With record_all: every layer's pre-hook m at every position since position 0, [positions, d_ff]
+    // per layer (what `forward --image --record` writes; L × positions × d_ff floats).
+    bool record_all = false;
+    std::vector<std::vector<float>> activations;
     // The buffer a call's activations are carved from, kept between calls: a step of a small model
     // would otherwise spend much of its time faulting fresh pages in.
     std::vector<float> scratch;

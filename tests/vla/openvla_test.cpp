@@ -46,6 +46,7 @@ TEST_CASE("openvla: the action tokens and their logits match an independent forw
     const vla::OpenVlaModel vla(model_dir.string(), 2);
     const vision::RgbImage image = test_image(256, 256);
     model::EngineState state = vla.engine().new_state();
+    state.record_all = true;
     const vla::OpenVlaStep step = vla.act(state, image, "Open the Drawer", "");
     REQUIRE(step.tokens.size() == 7);
     const int64_t rows = vla.checkpoint().lm_head().rows(), d = vla.checkpoint().config().d_model;
@@ -60,7 +61,11 @@ TEST_CASE("openvla: the action tokens and their logits match an independent forw
     for (int64_t id : vla.prompt_tokens("open the drawer")) inputs.push_back(id);
     for (int k = 0; k < 6; ++k) inputs.push_back(step.tokens[k]);
     const auto request = dir / "request.json", out = dir / "logits.f64";
-    test::write_file(request, nlohmann::json({{"inputs", inputs}}).dump());
+    // The reference records these neurons at the last position (the hook itself does nothing).
+    const std::vector<std::pair<int64_t, int64_t>> watched = {{0, 3}, {1, 17}, {1, 63}};
+    nlohmann::json hook = {{"mode", "none"}, {"layers", nlohmann::json::array()}, {"neurons", nlohmann::json::array()}, {"alpha", nlohmann::json::array()}};
+    for (const auto& [l, i] : watched) hook["layers"].push_back(l), hook["neurons"].push_back(i), hook["alpha"].push_back(0.0);
+    test::write_file(request, nlohmann::json({{"inputs", inputs}, {"hook", hook}}).dump());
     const auto r = test::run(std::string(INTERP_PYTHON) + " " + quote(INTERP_TESTS_DIR "/model/reference_forward.py") + " " +
                              quote(model_dir.string()) + " " + quote(request.string()) + " " + quote(out.string()));
     REQUIRE_MESSAGE(r.status == 0, r.err);
@@ -68,6 +73,15 @@ TEST_CASE("openvla: the action tokens and their logits match an independent forw
     std::vector<double> want(bytes.size() / 8);
     std::memcpy(want.data(), bytes.data(), bytes.size());
     const int64_t T = static_cast<int64_t>(want.size()) / rows;
+    // Every position's activations were recorded: the last one's agree with the reference's.
+    const int64_t f = vla.checkpoint().config().d_ff;
+    const std::vector<double> recorded = nlohmann::json::parse(r.out)["recorded"].get<std::vector<double>>();
+    REQUIRE(recorded.size() == watched.size());
+    for (size_t n = 0; n < watched.size(); ++n) {
+        const auto [l, i] = watched[n];
+        REQUIRE(static_cast<int64_t>(state.activations[l].size()) == T * f);
+        CHECK(state.activations[l][(T - 1) * f + i] == doctest::Approx(recorded[n]).epsilon(1e-4).scale(1.0));
+    }
     for (int k = 0; k < 7; ++k) {
         CAPTURE(k);
         const double* row = want.data() + (T - 7 + k) * rows;
@@ -106,6 +120,18 @@ TEST_CASE("cli.forward: --image prints the action an OpenVLA checkpoint predicts
     CHECK(j["action"].size() == 7);
     CHECK(j["unnorm_key"] == "synthetic");
     CHECK(test::fs::exists(out));
+    // --record: every FFN activation at every position beside the action logits.
+    const auto recorded = run_interp(base + " --record --out " + quote(out.string()));
+    REQUIRE_MESSAGE(recorded.status == 0, recorded.err);
+    const std::string bytes = test::read_file(out);
+    uint64_t n = 0;
+    std::memcpy(&n, bytes.data(), 8);
+    const auto header = nlohmann::json::parse(bytes.substr(8, n));
+    CHECK(header["activations"]["shape"] == nlohmann::json::array({2, j["positions"].get<int64_t>() + 6, 64}));
+    CHECK(header["action_logits"]["shape"][0] == 7);
+    const auto nowhere = run_interp(base + " --record");  // a usage error: nowhere to write them
+    CHECK(nowhere.status == 2);
+    CHECK(nowhere.err.find("--record: with --image writes every FFN activation to --out") != std::string::npos);
     // The same action as the library gives, on any thread count.
     const auto r1 = run_interp(base + " --json --threads 1");
     CHECK(nlohmann::json::parse(r1.out)["action_tokens"] == j["action_tokens"]);
