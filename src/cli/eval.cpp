@@ -44,7 +44,7 @@ struct Options {
     steer::RlTrainParams rl = paper_rl_defaults();
     bool rl_per_suite = false, ablation = false;
     int threads = 2;
-    bool timings = false, quiet = false, paper_table = false;
+    bool timings = false, quiet = false, paper_table = false, center_crop = false;
 };
 
 // A --controller value: none, static:C, pid or rl:PATH. A controller, concept or seed range that
@@ -222,7 +222,7 @@ void run_paper_table(const Options& o) {
         seeds = parse_seeds(o.seeds);
         const std::vector<std::string> names = o.suite == "all" ? sim::Suite::names() : std::vector<std::string>{o.suite};
         for (const std::string& name : names) suites.push_back(sim::Suite::named(name));
-        model = vla::policy_open(o.policy, o.unnorm_key);
+        model = vla::policy_open(o.policy, o.unnorm_key, o.center_crop);
         for (const sim::Suite& suite : suites) model->check_suite(suite);
         const steer::SteerSet set = steer::steer_set_read(o.sets[0], *model);
         job.set.path = o.sets[0];
@@ -263,7 +263,7 @@ void run(const Options& o) {
         if (!o.suite_file.empty()) suites.push_back(sim::Suite::load(o.suite_file));
         else
             for (const std::string& name : suite_names) suites.push_back(sim::Suite::named(name));
-        model = vla::policy_open(o.policy, o.unnorm_key);
+        model = vla::policy_open(o.policy, o.unnorm_key, o.center_crop);
         std::vector<const sim::Suite*> checked;
         for (const sim::Suite& suite : suites) model->check_suite(suite), checked.push_back(&suite);
         s = steering(o, *model, specs, seeds, checked);
@@ -294,6 +294,7 @@ void add_eval_command(CLI::App& app) {
     auto* cmd = app.add_subcommand("eval", "Evaluate neuron sets by steering the embedded policy in the MuJoCo suites "
                                            "(open loop, PID or RL; CTRL-STEER's metrics)");
     static Options o;
+    cmd->add_flag("--center-crop", o.center_crop, "With an OpenVLA --policy: LIBERO's evaluation crop (area 0.9, resized back), for models trained with image augmentation");
     cmd->add_option("--unnorm-key", o.unnorm_key, "With an OpenVLA --policy: the norm_stats dataset that un-normalises its actions (default: the only one)");
     cmd->add_option("--policy", o.policy, "Policy folder (models/minivla, one interp train-policy wrote, or an OpenVLA checkpoint)")->required();
     cmd->add_option("--set", o.sets, "Neuron set to steer (interp.neuron_set/1); repeat with --concept for several concepts");

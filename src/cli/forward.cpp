@@ -24,7 +24,7 @@ namespace {
 struct Options {
     std::string model, ids, text, set, mode = "replace", out, image, instruction, unnorm_key;
     float alpha = 0;
-    bool record = false, json = false;
+    bool record = false, json = false, center_crop = false;
     int generate = 0, threads = 0;
 };
 
@@ -33,7 +33,7 @@ void run_image(const Options& o) {
     if (o.instruction.empty()) usage_fail("--image", "needs --instruction (what the robot is asked to do)");
     if (o.record && o.out.empty()) usage_fail("--record", "with --image writes every FFN activation to --out: give --out F.safetensors");
     const vision::RgbImage image = vision::png_read_rgb(o.image);
-    const vla::OpenVlaModel vla(o.model, o.threads);
+    const vla::OpenVlaModel vla(o.model, o.threads, o.unnorm_key, o.center_crop);
     const model::Checkpoint& ck = vla.checkpoint();
     model::EngineState state = vla.engine().new_state();
     if (!o.set.empty()) state.hook = model::ffn_hook_make(neuron_set_ids(neuron_set_read(o.set), o.set, ck), *model::hook_mode_from_name(o.mode), o.alpha);
@@ -159,6 +159,8 @@ void add_forward_command(CLI::App& app) {
     cmd->add_option("--instruction", o.instruction, "With --image: the task, as OpenVLA's prompt takes it")->needs(image);
     cmd->add_option("--unnorm-key", o.unnorm_key, "With --image: the norm_stats dataset that un-normalises the action "
                                                   "(default: the only one)")->needs(image);
+    cmd->add_flag("--center-crop", o.center_crop, "With --image: LIBERO's evaluation crop (area 0.9, resized back), for models "
+                                                  "trained with image augmentation")->needs(image);
     cmd->add_flag("--json", o.json, "With --image: print one JSON object (action_tokens, bins, action, unnorm_key)")->needs(image);
     cmd->add_option("--threads", o.threads, "Threads (default: every core)");
     cmd->callback([] { run(o); });

@@ -36,7 +36,7 @@ struct Options {
     int threads = 1;
     bool one_seed = false;  // --seed given
     bool hook_options = false;  // --mode or --alpha given
-    bool expert = false, json = false, list = false;
+    bool expert = false, json = false, list = false, center_crop = false;
     double noise = 0, height_offset = 0;
     float alpha = 0;
 
@@ -150,8 +150,9 @@ void check_usage(const Options& o) {
 Learned learned_policy(const Options& o, const sim::Suite& suite) {
     Learned learned;
     if (!o.learned() && !o.unnorm_key.empty()) usage_fail("--unnorm-key", "un-normalises an OpenVLA --policy's actions: give --policy DIR");
+    if (!o.learned() && o.center_crop) usage_fail("--center-crop", "crops an OpenVLA --policy's frames: give --policy DIR");
     if (!o.learned()) return learned;
-    learned.model = vla::policy_open(o.policy, o.unnorm_key);
+    learned.model = vla::policy_open(o.policy, o.unnorm_key, o.center_crop);
     learned.model->check_suite(suite);
     if (!o.set.empty())
         learned.hook = model::ffn_hook_make(steer::steer_set_read(o.set, *learned.model).neurons, *model::hook_mode_from_name(o.mode), o.alpha);
@@ -269,6 +270,7 @@ void add_sim_command(CLI::App& app) {
     cmd->add_option("--seeds", o.seeds, "Episodes from the seeds A-B (inclusive) or one seed A")->excludes(seed)->excludes(episodes);
     cmd->add_flag("--expert", o.expert, "Act with the scripted expert (the default policy)");
     cmd->add_option("--policy", o.policy, "expert, random, a policy folder (interp train-policy writes one) or an OpenVLA checkpoint")->capture_default_str();
+    cmd->add_flag("--center-crop", o.center_crop, "With an OpenVLA --policy: LIBERO's evaluation crop (area 0.9, resized back), for models trained with image augmentation");
     cmd->add_option("--unnorm-key", o.unnorm_key, "With an OpenVLA --policy: the norm_stats dataset that un-normalises its actions (default: the only one)");
     cmd->add_option("--set", o.set, "Neuron set (interp.neuron_set/1) whose FFN hook steers the learned policy");
     cmd->add_option("--mode", o.mode, "What the hook does to each neuron's activation m: replace (m = alpha), add, scale")

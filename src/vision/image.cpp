@@ -120,6 +120,37 @@ RgbImage resize_bicubic(const RgbImage& image, int64_t width, int64_t height) {
     return current;
 }
 
+RgbImage center_crop(const RgbImage& image, double area) {
+    if (!(area > 0 && area <= 1)) fail("center crop: area ", area, " is not in (0, 1]");
+    const int64_t W = image.width, H = image.height;
+    const double side = std::sqrt(area), offset = (1 - side) / 2;
+    // Where each of an axis's n output samples reads: in = y1 (n − 1) + i (y2 − y1)(n − 1)/(n − 1)
+    // with the box [offset, offset + side] and as many samples out as in.
+    auto positions = [&](int64_t n) {
+        std::vector<double> at(n);
+        for (int64_t i = 0; i < n; ++i) at[i] = offset * static_cast<double>(n - 1) + static_cast<double>(i) * side;
+        return at;
+    };
+    const std::vector<double> ys = positions(H), xs = positions(W);
+    RgbImage out{W, H, std::vector<uint8_t>(image.rgb.size())};
+    auto at = [&](int64_t y, int64_t x, int c) { return static_cast<float>(image.rgb[(y * W + x) * 3 + c]) * (1.0f / 255.0f); };
+    for (int64_t y = 0; y < H; ++y) {
+        const int64_t top = static_cast<int64_t>(std::floor(ys[y])), bottom = std::min<int64_t>(H - 1, static_cast<int64_t>(std::ceil(ys[y])));
+        const float dy = static_cast<float>(ys[y] - static_cast<double>(top));
+        for (int64_t x = 0; x < W; ++x) {
+            const int64_t left = static_cast<int64_t>(std::floor(xs[x])), right = std::min<int64_t>(W - 1, static_cast<int64_t>(std::ceil(xs[x])));
+            const float dx = static_cast<float>(xs[x] - static_cast<double>(left));
+            for (int c = 0; c < 3; ++c) {
+                const float t = at(top, left, c) + (at(top, right, c) - at(top, left, c)) * dx;
+                const float b = at(bottom, left, c) + (at(bottom, right, c) - at(bottom, left, c)) * dx;
+                const float v = std::clamp(t + (b - t) * dy, 0.0f, 1.0f);
+                out.rgb[(y * W + x) * 3 + c] = static_cast<uint8_t>(v * 255.5f);
+            }
+        }
+    }
+    return out;
+}
+
 std::vector<float> openvla_pixels(const RgbImage& image) {
     const double mean[6] = {0.485, 0.456, 0.406, 0.5, 0.5, 0.5}, stdev[6] = {0.229, 0.224, 0.225, 0.5, 0.5, 0.5};
     const int64_t plane = image.width * image.height;

@@ -35,4 +35,12 @@ std::vector<float> openvla_pixels(const RgbImage& image);
 // An image as OpenVLA's processor hands it to the towers: resized to side × side, normalised.
 std::vector<float> openvla_preprocess(const RgbImage& image, int64_t side);
 
+// OpenVLA's LIBERO evaluation crop for models trained with image augmentation (its
+// crop_and_resize with crop_scale = area): the central square of sqrt(area) of each side, resized
+// back to the image's own size as TensorFlow's crop_and_resize does (bilinear, box corners on the
+// first and last samples, in_y = y1 (H − 1) + y (y2 − y1)(H − 1)/(out − 1)), on [0, 1] floats
+// (x / 255), then clipped and converted back to bytes as convert_image_dtype does, x · 255.5
+// truncated.
+RgbImage center_crop(const RgbImage& image, double area);
+
 }  // namespace interp::vision

@@ -60,9 +60,9 @@ sim::Action openvla_command(const std::vector<double>& a) {
     return command;
 }
 
-OpenVlaModel::OpenVlaModel(const std::string& dir, int threads, const std::string& unnorm_key)
+OpenVlaModel::OpenVlaModel(const std::string& dir, int threads, const std::string& unnorm_key, bool center_crop)
     : ck_(dir), engine_(ck_, threads), vision_(vision_of(ck_)), actions_(model::ActionTokenizer::for_checkpoint(ck_)),
-      threads_(threads), unnorm_key_(unnorm_key) {
+      threads_(threads), unnorm_key_(unnorm_key), center_crop_(center_crop) {
     if (!ck_.tokenizer().available()) fail(dir, ": no tokenizer.model (the prompt is text)");
 }
 
@@ -89,7 +89,10 @@ OpenVlaStep OpenVlaModel::act(model::EngineState& state, const vision::RgbImage&
     const model::ActionStats stats = model::action_stats(ck_, key);
     if (stats.q01.size() != kActionDims)
         fail(ck_.dir(), "/config.json: norm_stats action statistics have ", stats.q01.size(), " dimensions, not ", kActionDims);
-    const std::vector<float> pixels = vision::openvla_preprocess(image, vision_.image());
+    const int64_t side = vision_.image();
+    vision::RgbImage sized = image.width == side && image.height == side ? image : vision::resize_bicubic(image, side, side);
+    if (center_crop_) sized = vision::center_crop(sized, kCenterCropArea);
+    const std::vector<float> pixels = vision::openvla_pixels(sized);
     const std::vector<float> patches = vision_.project(vision_.features(pixels.data(), threads_), threads_);
 
     const int64_t d = ck_.config().d_model, rows = ck_.lm_head().rows();

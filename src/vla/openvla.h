@@ -34,6 +34,7 @@ namespace interp::vla {
 inline constexpr int kActionDims = 7;
 inline constexpr int kOpenVlaFrame = 256;       // the rendered frame's side, pixels
 inline constexpr double kOpenVlaMaxStep = 0.02;  // m per control step at |Δ| = 1: the simulator's limit
+inline constexpr double kCenterCropArea = 0.9;   // OpenVLA's LIBERO evaluation: crop_scale
 
 struct OpenVlaStep {
     std::vector<int64_t> tokens;       // the 7 action tokens
@@ -55,8 +56,10 @@ class OpenVlaModel : public PolicyModel {
 public:
     // Opens an OpenVLA checkpoint: the LLaMA part, the image path and the action tokenizer. Throws
     // Error, one line, for a checkpoint without towers ("no image path"), or any fault the parts find.
-    // `unnorm_key` is the norm_stats entry episodes un-normalise with ("": the only one).
-    OpenVlaModel(const std::string& dir, int threads, const std::string& unnorm_key = "");
+    // `unnorm_key` is the norm_stats entry episodes un-normalise with ("": the only one);
+    // `center_crop` applies LIBERO's evaluation crop (vision::center_crop, area kCenterCropArea)
+    // after the resize, as OpenVLA's evaluation does for models trained with image augmentation.
+    OpenVlaModel(const std::string& dir, int threads, const std::string& unnorm_key = "", bool center_crop = false);
     OpenVlaModel(const OpenVlaModel&) = delete;  // the engine refers to the checkpoint
     OpenVlaModel& operator=(const OpenVlaModel&) = delete;
 
@@ -87,6 +90,7 @@ private:
     model::ActionTokenizer actions_;
     int threads_;
     std::string unnorm_key_;
+    bool center_crop_;
 };
 
 }  // namespace interp::vla

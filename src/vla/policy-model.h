@@ -40,7 +40,8 @@ public:
 
 // The policy in `dir`: OpenVLA when the checkpoint holds vision towers, else a policy folder of
 // the embedded VLA. `unnorm_key` names OpenVLA's norm_stats entry ("": the only one); the embedded
-// VLA has none and refuses one. Throws Error, one line, as the chosen kind's loader does.
-std::unique_ptr<PolicyModel> policy_open(const std::string& dir, const std::string& unnorm_key = "");
+// VLA has none and refuses one; so with `center_crop` (OpenVLA's LIBERO crop, vla/openvla.h).
+// Throws Error, one line, as the chosen kind's loader does.
+std::unique_ptr<PolicyModel> policy_open(const std::string& dir, const std::string& unnorm_key = "", bool center_crop = false);
 
 }  // namespace interp::vla

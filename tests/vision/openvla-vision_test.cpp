@@ -197,3 +197,28 @@ TEST_CASE("vision: PNGs of grey, grey and alpha, RGB and RGBA read as RGB, and 1
     test::write_file(dir / "not.png", "GIF89a and more bytes than the header of a PNG would need");
     CHECK_THROWS_WITH(png_read_rgb((dir / "not.png").string()), doctest::Contains("not.png: not a PNG file"));
 }
+
+TEST_CASE("vision: LIBERO's center crop samples the central square bilinearly, as TensorFlow's crop_and_resize") {
+    const int64_t W = 224, H = 224;
+    RgbImage ramp{W, H, std::vector<uint8_t>(W * H * 3)};
+    for (int64_t y = 0; y < H; ++y)
+        for (int64_t x = 0; x < W; ++x)
+            for (int c = 0; c < 3; ++c) ramp.rgb[(y * W + x) * 3 + c] = static_cast<uint8_t>(c == 0 ? x : c == 1 ? y : 200);
+    // Area 1 is the whole image: every byte back as it was (x / 255 · 255.5 truncates to x).
+    CHECK(center_crop(ramp, 1.0).rgb == ramp.rgb);
+    // Bilinear sampling of a ramp is the ramp: output column x reads in_x = offset (W − 1) + x side.
+    const RgbImage out = center_crop(ramp, 0.9);
+    const double side = std::sqrt(0.9), offset = (1 - side) / 2;
+    int worst = 0, changed = 0;
+    for (int64_t y = 0; y < H; ++y)
+        for (int64_t x = 0; x < W; ++x) {
+            const double in_x = offset * (W - 1) + x * side, in_y = offset * (H - 1) + y * side;
+            worst = std::max(worst, std::abs(out.rgb[(y * W + x) * 3] - static_cast<int>(in_x / 255.0 * 255.5)));
+            worst = std::max(worst, std::abs(out.rgb[(y * W + x) * 3 + 1] - static_cast<int>(in_y / 255.0 * 255.5)));
+            changed += out.rgb[(y * W + x) * 3 + 2] != 200;
+        }
+    CHECK(changed == 0);  // a constant stays itself
+    CHECK(worst <= 1);  // f32 rounding at a truncation boundary
+    CHECK(out.rgb[0] == static_cast<int>(offset * (W - 1) / 255.0 * 255.5));  // the corner reads the box's corner
+    CHECK_THROWS_WITH(center_crop(ramp, 0.0), "center crop: area 0 is not in (0, 1]");
+}
