@@ -5,6 +5,8 @@
 // action they decode to; and `interp forward --image` end to end with its faults.
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 
@@ -13,6 +15,7 @@
 #include "helpers.h"
 #include "vla/policy-fixture.h"
 #include "src/core/png.h"
+#include "src/model/ffn-hook.h"
 #include "src/model/synth.h"
 #include "src/vision/image.h"
 #include "src/vla/openvla.h"
@@ -39,69 +42,83 @@ vision::RgbImage test_image(int64_t w, int64_t h) {
 
 }  // namespace
 
-TEST_CASE("openvla: the action tokens and their logits match an independent forward pass over the same rows") {
+TEST_CASE("openvla: the action tokens and their logits match an independent forward pass over the same rows, with and without the hook") {
     test::TempDir dir;
     const auto model_dir = dir / "openvla";
     test::synth(model_dir, openvla_params());
     const vla::OpenVlaModel vla(model_dir.string(), 2);
-    const vision::RgbImage image = test_image(256, 256);
-    model::EngineState state = vla.engine().new_state();
-    state.record_all = true;
-    const vla::OpenVlaStep step = vla.act(state, image, "Open the Drawer", "");
-    REQUIRE(step.tokens.size() == 7);
-    const int64_t rows = vla.checkpoint().lm_head().rows(), d = vla.checkpoint().config().d_model;
-    CHECK(step.prompt_positions == 1 + 256 + static_cast<int64_t>(vla.prompt_tokens("open the drawer").size()));
-    CHECK(vla.prompt_tokens("Open the Drawer") == vla.prompt_tokens("open the drawer"));  // lower-cased
-
-    // The reference's inputs: BOS, the projected patches, the prompt, then the first six tokens.
-    const std::vector<float> pixels = vision::openvla_preprocess(image, 224);
-    const std::vector<float> patches = vla.vision().project(vla.vision().features(pixels.data(), 1), 1);
-    nlohmann::json inputs = nlohmann::json::array({vla.checkpoint().tokenizer().bos_id()});
-    for (int64_t p = 0; p < 256; ++p) inputs.push_back(std::vector<double>(patches.begin() + p * d, patches.begin() + (p + 1) * d));
-    for (int64_t id : vla.prompt_tokens("open the drawer")) inputs.push_back(id);
-    for (int k = 0; k < 6; ++k) inputs.push_back(step.tokens[k]);
-    const auto request = dir / "request.json", out = dir / "logits.f64";
-    // The reference records these neurons at the last position (the hook itself does nothing).
+    // The reference records these neurons at the last position; in the second case they are also replaced.
     const std::vector<std::pair<int64_t, int64_t>> watched = {{0, 3}, {1, 17}, {1, 63}};
-    nlohmann::json hook = {{"mode", "none"}, {"layers", nlohmann::json::array()}, {"neurons", nlohmann::json::array()}, {"alpha", nlohmann::json::array()}};
-    for (const auto& [l, i] : watched) hook["layers"].push_back(l), hook["neurons"].push_back(i), hook["alpha"].push_back(0.0);
-    test::write_file(request, nlohmann::json({{"inputs", inputs}, {"hook", hook}}).dump());
-    const auto r = test::run(std::string(INTERP_PYTHON) + " " + quote(INTERP_TESTS_DIR "/model/reference_forward.py") + " " +
-                             quote(model_dir.string()) + " " + quote(request.string()) + " " + quote(out.string()));
-    REQUIRE_MESSAGE(r.status == 0, r.err);
-    const std::string bytes = test::read_file(out);
-    std::vector<double> want(bytes.size() / 8);
-    std::memcpy(want.data(), bytes.data(), bytes.size());
-    const int64_t T = static_cast<int64_t>(want.size()) / rows;
-    // Every position's activations were recorded: the last one's agree with the reference's.
-    const int64_t f = vla.checkpoint().config().d_ff;
-    const std::vector<double> recorded = nlohmann::json::parse(r.out)["recorded"].get<std::vector<double>>();
-    REQUIRE(recorded.size() == watched.size());
-    for (size_t n = 0; n < watched.size(); ++n) {
-        const auto [l, i] = watched[n];
-        REQUIRE(static_cast<int64_t>(state.activations[l].size()) == T * f);
-        CHECK(state.activations[l][(T - 1) * f + i] == doctest::Approx(recorded[n]).epsilon(1e-4).scale(1.0));
-    }
-    for (int k = 0; k < 7; ++k) {
-        CAPTURE(k);
-        const double* row = want.data() + (T - 7 + k) * rows;
-        double err = 0, scale = 0;
-        for (int64_t v = 0; v < rows; ++v) {
-            err = std::max(err, std::abs(step.action_logits[k * rows + v] - row[v]));
-            scale = std::max(scale, std::abs(row[v]));
+    struct Case {
+        vision::RgbImage image;
+        std::string instruction;
+        bool hooked;
+    };
+    const Case cases[] = {{test_image(256, 256), "Open the Drawer", false}, {test_image(320, 240), "put the bowl on the plate", true}};
+    for (const Case& c : cases) {
+        CAPTURE(c.instruction);
+        const vision::RgbImage& image = c.image;
+        std::string lowered = c.instruction;
+        for (char& ch : lowered) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+        model::EngineState state = vla.engine().new_state();
+        state.record_all = true;
+        std::vector<model::NeuronId> ids;
+        for (const auto& [l, i] : watched) ids.push_back({l, i});
+        if (c.hooked) state.hook = model::ffn_hook_make(ids, model::HookMode::replace, 2.5f);
+        const vla::OpenVlaStep step = vla.act(state, image, c.instruction, "");
+        REQUIRE(step.tokens.size() == 7);
+        const int64_t rows = vla.checkpoint().lm_head().rows(), d = vla.checkpoint().config().d_model;
+        CHECK(step.prompt_positions == 1 + 256 + static_cast<int64_t>(vla.prompt_tokens(lowered).size()));
+        CHECK(vla.prompt_tokens(c.instruction) == vla.prompt_tokens(lowered));  // lower-cased
+
+        // The reference's inputs: BOS, the projected patches, the prompt, then the first six tokens.
+        const std::vector<float> pixels = vision::openvla_preprocess(image, 224);
+        const std::vector<float> patches = vla.vision().project(vla.vision().features(pixels.data(), 1), 1);
+        nlohmann::json inputs = nlohmann::json::array({vla.checkpoint().tokenizer().bos_id()});
+        for (int64_t p = 0; p < 256; ++p) inputs.push_back(std::vector<double>(patches.begin() + p * d, patches.begin() + (p + 1) * d));
+        for (int64_t id : vla.prompt_tokens(lowered)) inputs.push_back(id);
+        for (int k = 0; k < 6; ++k) inputs.push_back(step.tokens[k]);
+        const auto request = dir / "request.json", out = dir / "logits.f64";
+        nlohmann::json hook = {{"mode", c.hooked ? "replace" : "none"}, {"layers", nlohmann::json::array()}, {"neurons", nlohmann::json::array()}, {"alpha", nlohmann::json::array()}};
+        for (const auto& [l, i] : watched) hook["layers"].push_back(l), hook["neurons"].push_back(i), hook["alpha"].push_back(2.5);
+        test::write_file(request, nlohmann::json({{"inputs", inputs}, {"hook", hook}}).dump());
+        const auto r = test::run(std::string(INTERP_PYTHON) + " " + quote(INTERP_TESTS_DIR "/model/reference_forward.py") + " " +
+                                 quote(model_dir.string()) + " " + quote(request.string()) + " " + quote(out.string()));
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+        const std::string bytes = test::read_file(out);
+        std::vector<double> want(bytes.size() / 8);
+        std::memcpy(want.data(), bytes.data(), bytes.size());
+        const int64_t T = static_cast<int64_t>(want.size()) / rows;
+        // Every position's activations were recorded: the last one's agree with the reference's.
+        const int64_t f = vla.checkpoint().config().d_ff;
+        const std::vector<double> recorded = nlohmann::json::parse(r.out)["recorded"].get<std::vector<double>>();
+        REQUIRE(recorded.size() == watched.size());
+        for (size_t n = 0; n < watched.size(); ++n) {
+            const auto [l, i] = watched[n];
+            REQUIRE(static_cast<int64_t>(state.activations[l].size()) == T * f);
+            CHECK(state.activations[l][(T - 1) * f + i] == doctest::Approx(recorded[n]).epsilon(1e-4).scale(1.0));
         }
-        CHECK(err <= 1e-4 * scale);
-        CHECK(std::max_element(row, row + rows) - row == step.tokens[k]);
-    }
-    // Bins and values as OpenVLA decodes them: V = the tokenizer's pieces, bin = clip(V - id - 1, 0, 254).
-    const int64_t V = vla.checkpoint().tokenizer().size();
-    const model::ActionStats stats = vla.stats("");
-    for (int k = 0; k < 7; ++k) {
-        CHECK(step.bins[k] == std::clamp<int64_t>(V - step.tokens[k] - 1, 0, 254));
-        const double centre = -1.0 + (2.0 * step.bins[k] + 1.0) / 255.0;
-        CHECK(step.normalized[k] == doctest::Approx(centre).epsilon(1e-12));
-        const double want_action = stats.mask[k] ? 0.5 * (centre + 1) * (stats.q99[k] - stats.q01[k]) + stats.q01[k] : centre;
-        CHECK(step.action[k] == doctest::Approx(want_action).epsilon(1e-12));
+        for (int k = 0; k < 7; ++k) {
+            CAPTURE(k);
+            const double* row = want.data() + (T - 7 + k) * rows;
+            double err = 0, scale = 0;
+            for (int64_t v = 0; v < rows; ++v) {
+                err = std::max(err, std::abs(step.action_logits[k * rows + v] - row[v]));
+                scale = std::max(scale, std::abs(row[v]));
+            }
+            CHECK(err <= 1e-4 * scale);
+            CHECK(std::max_element(row, row + rows) - row == step.tokens[k]);
+        }
+        // Bins and values as OpenVLA decodes them: V = the tokenizer's pieces, bin = clip(V - id - 1, 0, 254).
+        const int64_t V = vla.checkpoint().tokenizer().size();
+        const model::ActionStats stats = vla.stats("");
+        for (int k = 0; k < 7; ++k) {
+            CHECK(step.bins[k] == std::clamp<int64_t>(V - step.tokens[k] - 1, 0, 254));
+            const double centre = -1.0 + (2.0 * step.bins[k] + 1.0) / 255.0;
+            CHECK(step.normalized[k] == doctest::Approx(centre).epsilon(1e-12));
+            const double want_action = stats.mask[k] ? 0.5 * (centre + 1) * (stats.q99[k] - stats.q01[k]) + stats.q01[k] : centre;
+            CHECK(step.action[k] == doctest::Approx(want_action).epsilon(1e-12));
+        }
     }
 }
 
