@@ -24,7 +24,6 @@ std::string lower(std::string s) {
 
 int64_t argmax(const float* v, int64_t n) { return std::max_element(v, v + n) - v; }
 
-
 // One episode: its own KV cache and hook, and a camera made on the thread that acts.
 class OpenVlaRun : public PolicyRun {
 public:
