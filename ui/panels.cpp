@@ -333,9 +333,12 @@ void Panels::panel_model() {
     ImGui::Text("%s", ck.dir().c_str());
     ImGui::SameLine();
     ImGui::TextDisabled("%s", ck.fingerprint().c_str());
-    ImGui::Text("%lld layers  d_model %lld  d_ff %lld  vocab %lld  %s  %.2f B parameters", static_cast<long long>(c.n_layers),
+    const double parameters = static_cast<double>(ck.parameter_count());
+    const bool billions = parameters >= 1e9;  // a small model's count would read "0.00 B"
+    ImGui::Text("%lld layers  d_model %lld  d_ff %lld  vocab %lld  %s  %.2f %s parameters", static_cast<long long>(c.n_layers),
                 static_cast<long long>(c.d_model), static_cast<long long>(c.d_ff), static_cast<long long>(c.vocab_size),
-                ck.mixed_dtypes() ? "mixed dtypes" : std::string(dtype_name(ck.dtype())).c_str(), ck.parameter_count() / 1e9);
+                ck.mixed_dtypes() ? "mixed dtypes" : std::string(dtype_name(ck.dtype())).c_str(),
+                parameters / (billions ? 1e9 : 1e6), billions ? "B" : "M");
     ImGui::Text("cache %s: %s neurons, layers %lld-%lld, top-%lld", short_path(cache.path()).c_str(),
                 with_commas(cache.rows()).c_str(), static_cast<long long>(cache.layer_begin()),
                 static_cast<long long>(cache.layer_end() - 1), static_cast<long long>(cache.k()));
