@@ -8,7 +8,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <cstring>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -18,6 +17,7 @@
 #include <CLI/CLI.hpp>
 
 #include "bench/median.h"
+#include "bench/read-floor.h"
 #include "src/core/threads.h"
 #include "src/model/engine.h"
 #include "src/model/synth.h"
@@ -78,21 +78,7 @@ int main(int argc, char** argv) {
         uint64_t bytes = 0, params = 0;
         for (const auto* w : views) bytes += w->numel() * dtype_size(w->dtype), params += w->numel();
         // Floor for decoding: two threads reading every weight byte once.
-        volatile uint64_t sink = 0;
-        const double read_s = bench::median_seconds(7, [&] {
-            for (const auto* w : views) {
-                const size_t n = w->numel() * dtype_size(w->dtype) / 8;
-                parallel_for(static_cast<int64_t>(n), 1 << 16, threads, [&](int64_t s, int64_t e) {
-                    uint64_t acc = 0;
-                    for (int64_t i = s; i < e; ++i) {
-                        uint64_t x;
-                        std::memcpy(&x, w->data + 8 * i, 8);
-                        acc += x;
-                    }
-                    sink = sink + acc;
-                });
-            }
-        });
+        const double read_s = bench::read_seconds(views, threads, 7);
         Engine engine(ck, threads);
         std::vector<int64_t> prompt(128);
         for (size_t i = 0; i < prompt.size(); ++i) prompt[i] = 1 + static_cast<int64_t>(i * 7919 % 300);

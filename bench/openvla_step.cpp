@@ -23,6 +23,7 @@
 #include <CLI/CLI.hpp>
 
 #include "bench/median.h"
+#include "bench/read-floor.h"
 #include "src/core/error.h"
 #include "src/core/gemm-bf16.h"
 #include "src/core/threads.h"
@@ -117,21 +118,7 @@ int main(int argc, char** argv) {
             llama.push_back(w), layer_bytes += w->numel() * dtype_size(w->dtype), layer_params += w->numel();
     layer_bytes /= static_cast<uint64_t>(ck.config().n_layers);
     layer_params /= static_cast<uint64_t>(ck.config().n_layers);
-    volatile uint64_t sink = 0;
-    const double read_s = bench::median_seconds(5, [&] {
-        for (const model::WeightView* w : llama) {
-            const int64_t n = static_cast<int64_t>(w->numel() * dtype_size(w->dtype) / 8);
-            parallel_for(n, 1 << 16, threads, [&](int64_t s, int64_t e) {
-                uint64_t acc = 0;
-                for (int64_t i = s; i < e; ++i) {
-                    uint64_t x;
-                    std::memcpy(&x, w->data + 8 * i, 8);
-                    acc += x;
-                }
-                sink = sink + acc;
-            });
-        }
-    });
+    const double read_s = bench::read_seconds(llama, threads, 5);
     const double bandwidth = static_cast<double>(layer_bytes * ck.config().n_layers) / read_s;
     // The stages of one action, on a 256 x 256 frame.
     vision::RgbImage frame{256, 256, std::vector<uint8_t>(256 * 256 * 3)};

@@ -28,6 +28,12 @@ struct Options {
     int generate = 0, threads = 0;
 };
 
+// The hook of --set (checked against the model), or none without it.
+model::FfnHook set_hook(const Options& o, const model::Checkpoint& ck, bool record) {
+    if (o.set.empty()) return {};
+    return model::ffn_hook_make(neuron_set_ids(neuron_set_read(o.set), o.set, ck), *model::hook_mode_from_name(o.mode), o.alpha, record);
+}
+
 // One frame through OpenVLA: the 7 action tokens, their bins and the action.
 void run_image(const Options& o) {
     if (o.instruction.empty()) usage_fail("--image", "needs --instruction (what the robot is asked to do)");
@@ -36,7 +42,7 @@ void run_image(const Options& o) {
     const vla::OpenVlaModel vla(o.model, o.threads, o.unnorm_key, o.center_crop);
     const model::Checkpoint& ck = vla.checkpoint();
     model::EngineState state = vla.engine().new_state();
-    if (!o.set.empty()) state.hook = model::ffn_hook_make(neuron_set_ids(neuron_set_read(o.set), o.set, ck), *model::hook_mode_from_name(o.mode), o.alpha);
+    state.hook = set_hook(o, ck, false);
     state.record_all = o.record;
     const vla::OpenVlaStep step = vla.act(state, image, o.instruction, o.unnorm_key);
     if (!o.out.empty()) {
@@ -123,7 +129,7 @@ void run(const Options& o) {
     if (!o.text.empty()) tokens = text_tokens(ck, o.text);
     model::Engine engine(ck, o.threads);
     model::EngineState state = engine.new_state();
-    if (!o.set.empty()) state.hook = model::ffn_hook_make(neuron_set_ids(neuron_set_read(o.set), o.set, ck), *model::hook_mode_from_name(o.mode), o.alpha, o.record);
+    state.hook = set_hook(o, ck, o.record);
     const std::vector<float> logits = engine.forward(state, tokens);
     if (!o.out.empty()) write_logits(o, ck, tokens, logits, state);
 

@@ -300,7 +300,7 @@ std::vector<TensorSpec> vision_specs(const SynthParams& p) {
     auto matrix = [&](const std::string& name, int64_t out, int64_t in) {
         specs.push_back({name, {out, in}, 0.0, 1.0 / std::sqrt(static_cast<double>(in))});
     };
-    auto linear = [&](const std::string& name, int64_t out, int64_t in) {
+    auto dense = [&](const std::string& name, int64_t out, int64_t in) {  // weight and bias
         matrix(name + ".weight", out, in);
         specs.push_back({name + ".bias", {out}, 0.0, 0.02});
     };
@@ -323,28 +323,28 @@ std::vector<TensorSpec> vision_specs(const SynthParams& p) {
         for (int64_t b = 0; b < t.depth; ++b) {
             const std::string blk = cat(pre, "blocks.", b, ".");
             norm(blk + "norm1", W);
-            linear(blk + "attn.qkv", 3 * W, W);
-            linear(blk + "attn.proj", W, W);
+            dense(blk + "attn.qkv", 3 * W, W);
+            dense(blk + "attn.proj", W, W);
             if (t.layer_scale) specs.push_back({blk + "ls1.scale_factor", {W}, 0.5, 0.2});
             norm(blk + "norm2", W);
-            linear(blk + "mlp.fc1", t.mlp, W);
-            linear(blk + "mlp.fc2", W, t.mlp);
+            dense(blk + "mlp.fc1", t.mlp, W);
+            dense(blk + "mlp.fc2", W, t.mlp);
             if (t.layer_scale) specs.push_back({blk + "ls2.scale_factor", {W}, 0.5, 0.2});
         }
         norm(pre + "norm", W);
         if (!t.class_token) {  // SigLIP's pooling head, which OpenVLA does not use
             specs.push_back({pre + "attn_pool.latent", {1, 1, W}, 0.0, 1.0});
-            linear(pre + "attn_pool.q", W, W);
-            linear(pre + "attn_pool.kv", 2 * W, W);
-            linear(pre + "attn_pool.proj", W, W);
+            dense(pre + "attn_pool.q", W, W);
+            dense(pre + "attn_pool.kv", 2 * W, W);
+            dense(pre + "attn_pool.proj", W, W);
             norm(pre + "attn_pool.norm", W);
-            linear(pre + "attn_pool.mlp.fc1", t.mlp, W);
-            linear(pre + "attn_pool.mlp.fc2", W, t.mlp);
+            dense(pre + "attn_pool.mlp.fc1", t.mlp, W);
+            dense(pre + "attn_pool.mlp.fc2", W, t.mlp);
         }
     }
-    linear("projector.fc1", 4 * fused, fused);
-    linear("projector.fc2", p.d_model, 4 * fused);
-    linear("projector.fc3", p.d_model, p.d_model);
+    dense("projector.fc1", 4 * fused, fused);
+    dense("projector.fc2", p.d_model, 4 * fused);
+    dense("projector.fc3", p.d_model, p.d_model);
     return specs;
 }
 
