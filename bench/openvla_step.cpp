@@ -121,7 +121,7 @@ int main(int argc, char** argv) {
     const double read_s = bench::read_seconds(llama, threads, 5);
     const double bandwidth = static_cast<double>(layer_bytes * ck.config().n_layers) / read_s;
     // The stages of one action, on a 256 x 256 frame.
-    vision::RgbImage frame{256, 256, std::vector<uint8_t>(256 * 256 * 3)};
+    RgbImage frame{256, 256, std::vector<uint8_t>(256 * 256 * 3)};
     for (size_t i = 0; i < frame.rgb.size(); ++i) frame.rgb[i] = static_cast<uint8_t>(i * 2654435761u >> 24);
     std::vector<float> pixels, features, patches;
     const double resize_s = bench::median_seconds(repeats, [&] { pixels = vision::openvla_preprocess(frame, v.image()); });

@@ -38,7 +38,7 @@ model::FfnHook set_hook(const Options& o, const model::Checkpoint& ck, bool reco
 void run_image(const Options& o) {
     if (o.instruction.empty()) usage_fail("--image", "needs --instruction (what the robot is asked to do)");
     if (o.record && o.out.empty()) usage_fail("--record", "with --image writes every FFN activation to --out: give --out F.safetensors");
-    const vision::RgbImage image = vision::png_read_rgb(o.image);
+    const RgbImage image = png_read_rgb(o.image);
     const vla::OpenVlaModel vla(o.model, o.threads, o.unnorm_key, o.center_crop);
     const model::Checkpoint& ck = vla.checkpoint();
     model::EngineState state = vla.engine().new_state();

@@ -7,14 +7,12 @@
 #include <string>
 #include <vector>
 
+#include "src/core/png.h"
 #include "src/sim/env.h"
 
 namespace interp::sim {
 
-struct Image {
-    int width = 0, height = 0;
-    std::vector<uint8_t> rgb;  // rows top-down
-};
+using Image = RgbImage;  // core/png.h: RGB8, rows top-down
 
 class Camera {
 public:

@@ -1,13 +1,9 @@
 #include "src/vision/image.h"
 
-#include <stb_image.h>
-
 #include <algorithm>
 #include <cmath>
-#include <memory>
 
 #include "src/core/error.h"
-#include "src/core/mapped-file.h"
 
 namespace interp::vision {
 
@@ -80,27 +76,7 @@ void resample(const uint8_t* src, int64_t src_pixel, int64_t src_line, uint8_t* 
 
 }  // namespace
 
-RgbImage png_read_rgb(const std::string& path) {
-    const MappedFile file(path);
-    const auto* bytes = static_cast<const uint8_t*>(file.data());
-    const int64_t size = static_cast<int64_t>(file.size());
-    static const uint8_t signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-    if (size < 33 || !std::equal(signature, signature + 8, bytes) || std::string(bytes + 12, bytes + 16) != "IHDR")
-        fail(path, ": not a PNG file");
-    const int depth = bytes[24], colour = bytes[25];
-    if (colour == 3) fail(path, ": a palette PNG; give 8-bit grey, RGB or RGBA (convert it first)");
-    if (depth != 8) fail(path, ": a ", depth, "-bit PNG; give 8-bit grey, RGB or RGBA (convert it first)");
-    if (colour != 0 && colour != 2 && colour != 4 && colour != 6) fail(path, ": PNG colour type ", colour, " is not grey, RGB or RGBA");
-    int w = 0, h = 0, channels = 0;
-    std::unique_ptr<uint8_t, void (*)(void*)> pixels(stbi_load_from_memory(bytes, static_cast<int>(size), &w, &h, &channels, 3),
-                                                     stbi_image_free);
-    if (!pixels) fail(path, ": cannot decode the PNG (", stbi_failure_reason(), ")");
-    RgbImage image{w, h, {}};
-    image.rgb.assign(pixels.get(), pixels.get() + static_cast<size_t>(w) * h * 3);
-    return image;
-}
-
-RgbImage resize_bicubic(const RgbImage& image, int64_t width, int64_t height) {
+RgbImage resize_bicubic(const RgbImage& image, int width, int height) {
     if (width < 1 || height < 1 || image.width < 1 || image.height < 1) fail("resize: empty image");
     RgbImage current = image;
     // Horizontal first, then vertical, as Pillow (which runs the first pass over only the rows the
@@ -132,7 +108,7 @@ RgbImage center_crop(const RgbImage& image, double area) {
         return at;
     };
     const std::vector<double> ys = positions(H), xs = positions(W);
-    RgbImage out{W, H, std::vector<uint8_t>(image.rgb.size())};
+    RgbImage out{image.width, image.height, std::vector<uint8_t>(image.rgb.size())};
     auto at = [&](int64_t y, int64_t x, int c) { return static_cast<float>(image.rgb[(y * W + x) * 3 + c]) * (1.0f / 255.0f); };
     for (int64_t y = 0; y < H; ++y) {
         const int64_t top = static_cast<int64_t>(std::floor(ys[y])), bottom = std::min<int64_t>(H - 1, static_cast<int64_t>(std::ceil(ys[y])));
@@ -162,7 +138,7 @@ std::vector<float> openvla_pixels(const RgbImage& image) {
 }
 
 std::vector<float> openvla_preprocess(const RgbImage& image, int64_t side) {
-    return openvla_pixels(image.width == side && image.height == side ? image : resize_bicubic(image, side, side));
+    return openvla_pixels(image.width == side && image.height == side ? image : resize_bicubic(image, static_cast<int>(side), static_cast<int>(side)));
 }
 
 }  // namespace interp::vision

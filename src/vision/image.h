@@ -12,20 +12,12 @@
 #include <string>
 #include <vector>
 
+#include "src/core/png.h"  // RgbImage, png_read_rgb
+
 namespace interp::vision {
 
-struct RgbImage {
-    int64_t width = 0, height = 0;
-    std::vector<uint8_t> rgb;  // rows top-down, 3 bytes per pixel
-};
-
-// Reads a PNG of 8-bit grey, grey + alpha, RGB or RGBA as RGB (grey replicated, alpha dropped,
-// as Pillow's convert("RGB")). Throws Error "path: ..." for a file that cannot be read, is not
-// a PNG, or is a 16-bit or palette image (convert it to 8-bit RGB first).
-RgbImage png_read_rgb(const std::string& path);
-
 // Pillow's Image.resize((width, height), BICUBIC) of an RGB image.
-RgbImage resize_bicubic(const RgbImage& image, int64_t width, int64_t height);
+RgbImage resize_bicubic(const RgbImage& image, int width, int height);
 
 // The six normalised channels the towers read (vision/openvla-vision.h), channel-major, from an
 // image of side × side: channels 0-2 with ImageNet's mean (0.485, 0.456, 0.406) and std (0.229,

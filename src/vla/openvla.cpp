@@ -32,9 +32,7 @@ public:
 
     sim::Action act(const sim::Observation&, sim::Env& env) override {
         if (!camera_) camera_ = std::make_unique<sim::Camera>(env.scene(), kOpenVlaFrame, kOpenVlaFrame);
-        sim::Image frame = camera_->render(env, "front");
-        const vision::RgbImage image{frame.width, frame.height, std::move(frame.rgb)};
-        return openvla_command(model_.act(state_, image, instruction_, key_).action);
+        return openvla_command(model_.act(state_, camera_->render(env, "front"), instruction_, key_).action);
     }
     model::FfnHook& hook() override { return state_.hook; }
     const model::EngineState& state() const override { return state_; }
@@ -83,13 +81,13 @@ std::vector<int64_t> OpenVlaModel::prompt_tokens(const std::string& instruction)
     return ids;
 }
 
-OpenVlaStep OpenVlaModel::act(model::EngineState& state, const vision::RgbImage& image, const std::string& instruction,
+OpenVlaStep OpenVlaModel::act(model::EngineState& state, const RgbImage& image, const std::string& instruction,
                               const std::string& key) const {
     const model::ActionStats stats = model::action_stats(ck_, key);
     if (stats.q01.size() != kActionDims)
         fail(ck_.dir(), "/config.json: norm_stats action statistics have ", stats.q01.size(), " dimensions, not ", kActionDims);
     const int64_t side = vision_.image();
-    vision::RgbImage sized = image.width == side && image.height == side ? image : vision::resize_bicubic(image, side, side);
+    RgbImage sized = image.width == side && image.height == side ? image : vision::resize_bicubic(image, static_cast<int>(side), static_cast<int>(side));
     if (center_crop_) sized = vision::center_crop(sized, kCenterCropArea);
     const std::vector<float> pixels = vision::openvla_pixels(sized);
     const std::vector<float> patches = vision_.project(vision_.features(pixels.data(), threads_), threads_);

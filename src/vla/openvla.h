@@ -80,7 +80,7 @@ public:
 
     // One frame: `image` any size (resized as the processor does), `state` a fresh or reused
     // state whose hook acts on every position. `key` chooses the norm_stats entry.
-    OpenVlaStep act(model::EngineState& state, const vision::RgbImage& image, const std::string& instruction,
+    OpenVlaStep act(model::EngineState& state, const RgbImage& image, const std::string& instruction,
                     const std::string& key) const;
 
 private:

@@ -199,7 +199,7 @@ TEST_CASE("vision: PNGs of grey, grey and alpha, RGB and RGBA read as RGB, and 1
 }
 
 TEST_CASE("vision: LIBERO's center crop samples the central square bilinearly, as TensorFlow's crop_and_resize") {
-    const int64_t W = 224, H = 224;
+    const int W = 224, H = 224;
     RgbImage ramp{W, H, std::vector<uint8_t>(W * H * 3)};
     for (int64_t y = 0; y < H; ++y)
         for (int64_t x = 0; x < W; ++x)

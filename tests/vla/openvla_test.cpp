@@ -32,8 +32,8 @@ model::SynthParams openvla_params() {
     return p;
 }
 
-vision::RgbImage test_image(int64_t w, int64_t h) {
-    vision::RgbImage im{w, h, std::vector<uint8_t>(static_cast<size_t>(w * h * 3))};
+RgbImage test_image(int w, int h) {
+    RgbImage im{w, h, std::vector<uint8_t>(static_cast<size_t>(w * h * 3))};
     for (int64_t y = 0; y < h; ++y)
         for (int64_t x = 0; x < w; ++x)
             for (int c = 0; c < 3; ++c) im.rgb[(y * w + x) * 3 + c] = static_cast<uint8_t>((x * (c + 1) + y * 2 + (x * y) % 17) % 256);
@@ -50,14 +50,14 @@ TEST_CASE("openvla: the action tokens and their logits match an independent forw
     // The reference records these neurons at the last position; in the second case they are also replaced.
     const std::vector<std::pair<int64_t, int64_t>> watched = {{0, 3}, {1, 17}, {1, 63}};
     struct Case {
-        vision::RgbImage image;
+        RgbImage image;
         std::string instruction;
         bool hooked;
     };
     const Case cases[] = {{test_image(256, 256), "Open the Drawer", false}, {test_image(320, 240), "put the bowl on the plate", true}};
     for (const Case& c : cases) {
         CAPTURE(c.instruction);
-        const vision::RgbImage& image = c.image;
+        const RgbImage& image = c.image;
         std::string lowered = c.instruction;
         for (char& ch : lowered) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
         model::EngineState state = vla.engine().new_state();
@@ -127,7 +127,7 @@ TEST_CASE("cli.forward: --image prints the action an OpenVLA checkpoint predicts
     const auto model_dir = dir / "openvla", llama = dir / "llama";
     test::synth(model_dir, openvla_params());
     const auto png = dir / "frame.png", out = dir / "action.safetensors";
-    const vision::RgbImage image = test_image(256, 256);
+    const RgbImage image = test_image(256, 256);
     png_write(png.string(), 256, 256, image.rgb);
     const std::string base = "forward " + quote(model_dir.string()) + " --image " + quote(png.string()) + " --instruction 'open the drawer'";
     const auto r = run_interp(base + " --json --out " + quote(out.string()));
