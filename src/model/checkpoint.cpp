@@ -143,8 +143,10 @@ void Checkpoint::Impl::open_files() {
             const std::string name = file.get<std::string>();
             if (name.empty() || name.find('/') != std::string::npos || name == "." || name == "..")
                 fail(index_path, ": weight_map entry '", tensor, "' names '", name, "', not a file beside the index");
-            if (!fs::exists(fs::path(dir) / name))
-                fail(index_path, ": shard '", name, "' (holding tensor '", tensor, "') does not exist");
+            std::error_code error;  // a name the file system refuses (too long, say) is an answer too
+            if (!fs::exists(fs::path(dir) / name, error))
+                fail(index_path, ": shard '", name, "' (holding tensor '", tensor, "') ",
+                     error ? "cannot be opened: " + error.message() : std::string("does not exist"));
             index_map[tensor] = name;
             if (std::find(names.begin(), names.end(), name) == names.end()) names.push_back(name);
         }

@@ -29,7 +29,8 @@ bool descends_from(const mjModel* m, int body, int root) {
 
 std::shared_ptr<const Scene> Scene::load(const std::string& path) {
     namespace fs = std::filesystem;
-    if (!fs::exists(path)) fail(path, ": no such scene file");
+    std::error_code status;  // a name the file system refuses (too long, say) is answered, not thrown
+    if (!fs::exists(path, status)) fail(path, status ? ": cannot be opened: " + status.message() : ": no such scene file");
     mujoco_messages_install();
     char error[1024] = "";
     mjModel* m = mj_loadXML(path.c_str(), nullptr, error, sizeof error);

@@ -202,6 +202,13 @@ TEST_CASE("cli: every bad input gets one line naming the file and the fault, and
          ": no model.safetensors or model.safetensors.index.json"},
         {"shard index names a missing file", true, [&](const path& m) { test::fs::remove(m / shard2); },
          "model.safetensors.index.json", ": shard '" + shard2 + "' (holding tensor '"},
+        {"shard index names a file the file system refuses", true,
+         [&](const path& m) {
+             edit_json(m / "model.safetensors.index.json",
+                       [&](json& i) { i["weight_map"]["language_model.model.norm.weight"] = std::string(300, 'w'); });
+         },
+         "model.safetensors.index.json",
+         ": shard '" + std::string(300, 'w') + "' (holding tensor 'language_model.model.norm.weight') cannot be opened: "},
         {"shard index names a tensor its shard lacks", true,
          [&](const path& m) {
              edit_json(m / "model.safetensors.index.json",
