@@ -78,7 +78,7 @@ int main(int argc, char** argv) {
         std::vector<double> policy, control, simulation;
         int64_t steps = 0;
         for (int r = 0; r < repeats; ++r) {
-            const steer::TimeSplit t = steer::time_split(steer::evaluate_steering(model, suite, tasks, seed_list, {channel}, 1));
+            const steer::TimeSplit t = steer::time_split(steer::evaluate_steering(model, suite, tasks, seed_list, steer::SteerPlan{{channel}}, 1));
             policy.push_back(t.policy_ms), control.push_back(t.controller_ms), simulation.push_back(t.sim_ms);
             steps = t.steps;
         }

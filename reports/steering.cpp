@@ -43,32 +43,29 @@ std::vector<std::string> in_order_of_appearance(const std::vector<EvalEpisode>& 
     return seen;
 }
 
-// One method's row of a suite's table (mean ± std over its episodes, steer/metrics.h); empty when
-// it has none there.
-std::vector<std::string> method_row(const std::vector<EvalEpisode>& episodes, const std::string& suite,
-                                    const std::string& method, const Measure& m) {
-    std::vector<steer::EpisodeMetrics> metrics;
-    for (const auto& e : episodes)
-        if (e.suite == suite && e.method == method)
-            metrics.push_back(steer::episode_metrics(e.height_m, e.speed_cm_s, e.success, m.dt, m.threshold));
-    if (metrics.empty()) return {};
-    const steer::MetricsSummary s = steer::summarize(metrics);
-    std::vector<double> success;
-    for (const auto& e : metrics) success.push_back(e.success ? 100.0 : 0.0);
-    const steer::MeanStd sr{mean_of(success), sample_std(success)};
-    if (m.height)
-        return {method, steer::format_mean_std(s.height_mean, 3), steer::format_mean_std(s.height_p95, 3), steer::format_mean_std(s.aat, 3), steer::format_mean_std(sr, 0)};
-    return {method, steer::format_mean_std(s.speed_mean, 1), steer::format_mean_std(s.sat, 1), steer::format_mean_std(sr, 0)};
+std::string percent_interval(const steer::Estimate& e, bool sign) {
+    return steer::format_interval({100 * e.mean, 100 * e.std, {100 * e.ci.lo, 100 * e.ci.hi}}, 0, sign);
 }
 
-SteeringTable suite_table(const std::vector<EvalEpisode>& episodes, const std::string& suite,
-                          const std::vector<std::string>& methods, const Measure& m) {
+// A suite's table: per method with the set (controls are drawn, not tabled), the metrics of the
+// concept as mean [95% interval], and the differences from unsteered on the same episodes.
+SteeringTable suite_table(const std::vector<steer::SummaryRow>& rows, const std::string& suite, const Measure& m) {
+    using steer::Metric;
+    const std::vector<Metric> metrics = m.height ? std::vector<Metric>{Metric::height_mean, Metric::height_p95, Metric::aat}
+                                                 : std::vector<Metric>{Metric::speed_mean, Metric::sat};
     SteeringTable t;
     t.suite = suite;
-    t.columns = m.height ? std::vector<std::string>{"Height (m)", "95th pct (m)", "AAT (m·s)", "SR (%)"}
-                         : std::vector<std::string>{"Speed (cm/s)", "SAT (cm/s)", "SR (%)"};
-    for (const auto& method : methods)
-        if (std::vector<std::string> row = method_row(episodes, suite, method, m); !row.empty()) t.rows.push_back(row);
+    t.columns = m.height ? std::vector<std::string>{"Height (m)", "95th pct (m)", "AAT (m·s)", "SR (%)", "Δ height (m)", "Δ SR (pts)"}
+                         : std::vector<std::string>{"Speed (cm/s)", "SAT (cm/s)", "SR (%)", "Δ speed (cm/s)", "Δ SR (pts)"};
+    for (const steer::SummaryRow& r : rows) {
+        if (r.suite != suite || r.control >= 0) continue;
+        std::vector<std::string> row = {r.method};
+        for (Metric metric : metrics) row.push_back(steer::format_interval(r.metrics[metric], m.height ? 3 : 1));
+        row.push_back(percent_interval(r.metrics[Metric::success], false));
+        row.push_back(r.pairs ? steer::format_interval(r.paired[metrics[0]], m.height ? 3 : 1, true) : "");
+        row.push_back(r.pairs ? percent_interval(r.paired[Metric::success], true) : "");
+        t.rows.push_back(std::move(row));
+    }
     return t;
 }
 
@@ -126,8 +123,9 @@ SteeringSection steering_section(const steer::EvalFile& eval, const std::string&
     out.concept_name = eval.concept_name;
     const Measure measure{out.concept_name == "height", eval.dt_s, eval.height_threshold_m};
     const std::vector<std::string> methods = in_order_of_appearance(eval.episodes, &EvalEpisode::method);
+    const std::vector<steer::SummaryRow> rows = steer::summarize_episodes(steer::episode_records(eval), false);
     for (const auto& suite : in_order_of_appearance(eval.episodes, &EvalEpisode::suite))
-        out.tables.push_back(suite_table(eval.episodes, suite, methods, measure));
+        out.tables.push_back(suite_table(rows, suite, measure));
     add_figures(out, figure_series(eval.episodes, methods, measure), measure.height, dir, tag);
     return out;
 }

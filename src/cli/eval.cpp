@@ -3,6 +3,8 @@
 // controller) sets the activations of a set's neurons at every step; prints the CTRL-STEER metrics
 // per method and writes them, with every episode's traces, as interp.eval/1. --paper-table runs
 // every method of the paper's Tables 2 and 3 for both concepts. Parsing and printing only.
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -14,6 +16,7 @@
 #include "src/core/error.h"
 #include "src/core/json-file.h"
 #include "src/core/progress.h"
+#include "src/core/stats.h"
 #include "src/dist/cluster.h"
 #include "src/steer/eval-file.h"
 #include "src/steer/paper-table.h"
@@ -38,8 +41,11 @@ steer::RlTrainParams paper_rl_defaults() {
 }
 
 struct Options {
-    std::string policy, suite = "goal", suite_file, task, seeds = "0-19", out, unnorm_key;
+    std::string policy, suite = "goal", suite_file, task, seeds = "0-19", out, unnorm_key, sweep;
     std::vector<std::string> sets, concepts, controllers;
+    int controls = 0;
+    uint64_t controls_seed = 0;
+    bool no_baseline = false, no_hook_effect = false;
     steer::PidParams pid;
     steer::RlTrainParams rl = paper_rl_defaults();
     bool rl_per_suite = false, ablation = false;
@@ -58,6 +64,7 @@ struct ControllerSpec {
 ControllerSpec parse_controller(const std::string& text) {
     ControllerSpec s;
     if (text == "none") return s;
+    if (text == "static") return s.kind = ControllerSpec::fixed, s;  // C from --sweep
     if (text == "pid") return s.kind = ControllerSpec::pid, s;
     if (text.rfind("static:", 0) == 0) {
         s.kind = ControllerSpec::fixed;
@@ -120,6 +127,29 @@ std::vector<uint64_t> parse_seeds(const std::string& text) {
     return seeds;
 }
 
+// --sweep alpha=A,B,...: the static controller's coefficients, in order.
+std::vector<double> parse_sweep(const std::string& text) {
+    if (text.rfind("alpha=", 0) != 0 || text.size() == 6)
+        fail("--sweep: '", text, "': give the coefficients to sweep, e.g. alpha=0,2,5,10,15,20");
+    std::vector<double> values;
+    size_t at = 6;
+    while (at <= text.size()) {
+        const size_t comma = std::min(text.find(',', at), text.size());
+        const std::string item = text.substr(at, comma - at);
+        size_t used = 0;
+        double v = 0;
+        try {
+            v = std::stod(item, &used);
+        } catch (const std::exception&) {
+        }
+        if (item.empty() || used != item.size() || !std::isfinite(v)) fail("--sweep: '", item, "' is not a number");
+        if (std::find(values.begin(), values.end(), v) != values.end()) fail("--sweep: ", item, " is given twice");
+        values.push_back(v);
+        at = comma + 1;
+    }
+    return values;
+}
+
 void check_usage(const Options& o, const std::vector<ControllerSpec>& specs) {
     if (!std::filesystem::is_directory(o.policy)) usage_fail("--policy", "'", o.policy, "' is not a policy folder");
     if (o.sets.empty()) usage_fail("--set", "give the neuron set to steer (interp filter writes one)");
@@ -133,78 +163,208 @@ void check_usage(const Options& o, const std::vector<ControllerSpec>& specs) {
         for (const ControllerSpec& s : specs)
             if (s.kind == ControllerSpec::none)
                 usage_fail("--controller", "'none' steers nothing: it cannot be combined with other concepts");
+    const bool bare_static = specs.size() == 1 && specs[0].kind == ControllerSpec::fixed && o.controllers[0] == "static";
+    if (!o.sweep.empty() && !bare_static) usage_fail("--sweep", "sweeps the static controller's alpha: give --controller static");
+    if (o.sweep.empty() && bare_static) usage_fail("--controller", "static needs its alpha (static:10), or --sweep alpha=A,B,...");
+    if ((o.controls > 0 || !o.sweep.empty()) && o.sets.size() > 1)
+        usage_fail(o.controls > 0 ? "--controls" : "--sweep", "works with one --set");
+    if (o.controls > 0 && specs[0].kind == ControllerSpec::none)
+        usage_fail("--controls", "compares steered sets: 'none' steers nothing");
 }
 
-struct Steering {
-    std::vector<steer::Channel> channels;
-    steer::EvalInfo info;
+// One arm of the evaluation: a method with the set or one of its controls, on the same episodes.
+struct Arm {
     std::string method;
+    int control = -1;
+    steer::SteerPlan plan;
 };
 
-Steering steering(const Options& o, const vla::PolicyModel& model, const std::vector<ControllerSpec>& specs,
+struct Steering {
+    std::vector<Arm> arms;
+    steer::EvalInfo info;
+};
+
+Steering steering(const Options& o, const vla::PolicyModel& model, const std::vector<ControllerSpec>& given,
                   const std::vector<uint64_t>& seeds, const std::vector<const sim::Suite*>& suites) {
     Steering s;
     s.info.policy_folder = std::filesystem::absolute(model.dir()).lexically_normal().string();
     s.info.policy_fingerprint = model.checkpoint().fingerprint();
     s.info.seeds = seeds;
     s.info.timings = o.timings;
+    s.info.hook_effect = !o.no_hook_effect;
+    // One list of controllers (one per set) per swept value, or the given ones.
+    std::vector<std::vector<ControllerSpec>> variants;
+    if (o.sweep.empty()) variants.push_back(given.size() == 1 ? std::vector<ControllerSpec>(o.sets.size(), given[0]) : given);
+    else
+        for (double c : parse_sweep(o.sweep)) variants.push_back({ControllerSpec{ControllerSpec::fixed, c, ""}});
+    std::vector<steer::SteerSet> sets;
     for (size_t i = 0; i < o.sets.size(); ++i) {
-        const steer::SteerSet set = steer::steer_set_read(o.sets[i], model);
-        const ControllerSpec& spec = specs.size() == 1 ? specs[0] : specs[i];
-        steer::Channel& c = s.channels.emplace_back();
-        c.quantity = *steer::concept_from_name(o.concepts[i]);
-        c.neurons = set.neurons;
-        std::optional<steer::RlPolicy> rl;
-        if (spec.kind == ControllerSpec::rl) rl = rl_for(spec, c.quantity, set, model, suites, o.task);
-        c.make_controller = controller_maker(spec, o.pid, rl ? &*rl : nullptr);
-        s.info.sets.push_back({c.quantity, o.sets[i], set.neurons});
-        s.method += (i ? " + " : "") + method_name(spec, rl ? &*rl : nullptr);
+        sets.push_back(steer::steer_set_read(o.sets[i], model));
+        s.info.sets.push_back({*steer::concept_from_name(o.concepts[i]), o.sets[i], sets.back().neurons});
     }
+    if (o.controls > 0) {
+        s.info.controls_seed = o.controls_seed;
+        s.info.controls = steer::draw_control_sets(sets[0].neurons, model.checkpoint().config().d_ff, o.controls, o.controls_seed);
+    }
+    auto plan_for = [&](const std::vector<ControllerSpec>& specs, int control, std::string& method) {
+        steer::SteerPlan plan;
+        plan.measure_hook_effect = s.info.hook_effect;
+        method.clear();
+        for (size_t i = 0; i < sets.size(); ++i) {
+            steer::Channel& c = plan.channels.emplace_back();
+            c.quantity = s.info.sets[i].quantity;
+            c.neurons = control >= 0 && i == 0 ? s.info.controls[control] : sets[i].neurons;
+            std::optional<steer::RlPolicy> rl;
+            if (specs[i].kind == ControllerSpec::rl) rl = rl_for(specs[i], c.quantity, {o.sets[i], c.neurons}, model, suites, o.task);
+            c.make_controller = controller_maker(specs[i], o.pid, rl ? &*rl : nullptr);
+            method += (i ? " + " : "") + method_name(specs[i], rl ? &*rl : nullptr);
+        }
+        return plan;
+    };
+    const bool steers = given[0].kind != ControllerSpec::none;
+    if (steers && !o.no_baseline) {
+        Arm& base = s.arms.emplace_back();
+        base.plan = plan_for(std::vector<ControllerSpec>(sets.size(), ControllerSpec{}), -1, base.method);
+    }
+    for (const std::vector<ControllerSpec>& specs : variants)
+        for (int control = -1; control < o.controls; ++control) {
+            Arm& arm = s.arms.emplace_back();
+            arm.control = control;
+            arm.plan = plan_for(specs, control, arm.method);
+        }
     return s;
 }
 
-void print_table(const std::vector<steer::MethodRun>& runs) {
-    std::printf("%s  %s  %s  %s  %s  %s  %s  %s  %s\n", pad("suite", 8).c_str(), pad("method", 22).c_str(), pad("SR", 6).c_str(),
-                pad("height (m)", 15).c_str(), pad("p95 (m)", 15).c_str(), pad("AAT (m·s)", 15).c_str(),
-                pad("speed (cm/s)", 13).c_str(), pad("SAT (cm/s)", 13).c_str(), "ms/step policy+ctrl+sim");
-    for (const steer::MethodRun& run : runs) {
-        const steer::MetricsSummary s = steer::summarize_run(run);
-        const steer::TimeSplit t = steer::time_split(run.episodes);
-        char sr[16], times[64];
-        std::snprintf(sr, sizeof sr, "%5.1f%%", 100.0 * s.success_rate);
-        std::snprintf(times, sizeof times, "%.3f + %.4f + %.3f", t.policy_ms, t.controller_ms, t.sim_ms);
-        std::printf("%s  %s  %s  %s  %s  %s  %s  %s  %s\n", pad(run.suite->name, 8).c_str(), pad(run.method, 22).c_str(), sr,
-                    pad(steer::format_mean_std(s.height_mean, 3), 15).c_str(), pad(steer::format_mean_std(s.height_p95, 3), 15).c_str(),
-                    pad(steer::format_mean_std(s.aat, 3), 15).c_str(), pad(steer::format_mean_std(s.speed_mean, 1), 13).c_str(),
-                    pad(steer::format_mean_std(s.sat, 1), 13).c_str(), times);
-    }
+std::string sr_cell(const steer::Estimate& e, bool sign = false) {
+    steer::Estimate percent{100 * e.mean, 100 * e.std, {100 * e.ci.lo, 100 * e.ci.hi}};
+    return steer::format_interval(percent, 1, sign);
 }
 
-// A table of the paper's layout from the summaries of the eval files of one concept.
+const steer::Metric kTableMetrics[] = {steer::Metric::success,    steer::Metric::height_mean, steer::Metric::height_p95,
+                                       steer::Metric::aat,        steer::Metric::speed_mean,  steer::Metric::sat};
+
+std::string cell(const steer::MetricsSummary& m, steer::Metric metric, bool sign) {
+    return metric == steer::Metric::success ? sr_cell(m[metric], sign)
+                                            : steer::format_interval(m[metric], steer::metric_info(metric).digits, sign);
+}
+
+std::vector<std::string> metric_header(const char* first, const char* second) {
+    return {first, second, "n", "SR (%)", "height (m)", "p95 (m)", "AAT (m·s)", "speed (cm/s)", "SAT (cm/s)"};
+}
+
+// The axis the hook moves the command along most (or, unmeasured, the tool's move against unsteered).
+std::string direction(const steer::SummaryRow& row, bool hook_measured) {
+    const steer::MetricsSummary& m = hook_measured ? row.metrics : row.paired;
+    const steer::Metric first = hook_measured ? steer::Metric::hook_x : steer::Metric::move_x;
+    int best = 0;
+    for (int a = 1; a < 3; ++a)
+        if (std::abs(m[steer::axis_metric(first, a)].mean) > std::abs(m[steer::axis_metric(first, best)].mean)) best = a;
+    const steer::Estimate& e = m[steer::axis_metric(first, best)];
+    if (e.ci.lo <= 0 && e.ci.hi >= 0) return "none (every interval holds 0)";
+    return cat(e.mean > 0 ? "+" : "-", "xyz"[best]);
+}
+
+// Every summary over all tasks, then the paired differences, the direction and the controls.
+void print_summaries(const steer::EvalInfo& info, const std::vector<steer::MethodRun>& runs) {
+    const std::vector<steer::SummaryRow> rows = steer::summarize_episodes(steer::episode_records(runs), false);
+    std::printf("Mean [95%% bootstrap interval] over the episodes:\n");
+    std::vector<std::vector<std::string>> table = {metric_header("suite", "method")};
+    for (const steer::SummaryRow& r : rows) {
+        if (r.control >= 0) continue;
+        std::vector<std::string> line = {r.suite, r.method, cat(r.metrics.episodes)};
+        for (steer::Metric m : kTableMetrics) line.push_back(cell(r.metrics, m, false));
+        table.push_back(std::move(line));
+    }
+    print_aligned(table, 2);
+    const bool paired = std::any_of(rows.begin(), rows.end(), [](const steer::SummaryRow& r) { return r.pairs > 0; });
+    if (paired) {
+        std::printf("\nDifference from unsteered on the same (task, seed) episodes, mean [95%% interval]:\n");
+        table = {metric_header("suite", "method")};
+        table[0][2] = "pairs";
+        for (const steer::SummaryRow& r : rows) {
+            if (r.control >= 0 || r.pairs == 0) continue;
+            std::vector<std::string> line = {r.suite, r.method, cat(r.pairs)};
+            for (steer::Metric m : kTableMetrics) line.push_back(cell(r.paired, m, true));
+            table.push_back(std::move(line));
+        }
+        print_aligned(table, 2);
+    }
+    std::printf("\n%s (mm/step), mean [95%% interval]:\n",
+                info.hook_effect ? "The hook's effect on the command, per axis" : "The tool's move against unsteered, per axis");
+    table = {{"suite", "method", "x", "y", "z", "direction"}};
+    for (const steer::SummaryRow& r : rows) {
+        if (r.control >= 0 || r.method == steer::kBaselineMethod || (!info.hook_effect && r.pairs == 0)) continue;
+        const steer::MetricsSummary& m = info.hook_effect ? r.metrics : r.paired;
+        const steer::Metric first = info.hook_effect ? steer::Metric::hook_x : steer::Metric::move_x;
+        std::vector<std::string> line = {r.suite, r.method};
+        for (int a = 0; a < 3; ++a) line.push_back(steer::format_interval(m[steer::axis_metric(first, a)], 2, true));
+        line.push_back(direction(r, info.hook_effect));
+        table.push_back(std::move(line));
+    }
+    if (table.size() > 1) print_aligned(table, 2);
+    const std::vector<steer::NullComparison> null = steer::compare_to_controls(rows);
+    if (null.empty()) return;
+    std::printf("\nThe set against %zu random sets of its size and layers (controls seed %llu): its effect, the controls' "
+                "median [min, max],\nits rank among all (1 = the largest) and the one-sided p-values (1 + controls at "
+                "least / at most as large) / (N + 1):\n",
+                info.controls.size(), static_cast<unsigned long long>(info.controls_seed));
+    table = {{"suite", "method", "metric", "set", "controls", "rank", "p upper", "p lower"}};
+    for (const steer::NullComparison& c : null) {
+        const auto& metric = steer::metric_info(c.metric);
+        const bool shown = std::find(std::begin(kTableMetrics), std::end(kTableMetrics), c.metric) != std::end(kTableMetrics) ||
+                           (info.hook_effect ? c.metric >= steer::Metric::hook_x : c.metric >= steer::Metric::move_x && c.metric <= steer::Metric::move_z);
+        if (!shown) continue;
+        const double scale = c.metric == steer::Metric::success ? 100.0 : 1.0;
+        const int digits = c.metric == steer::Metric::success ? 1 : metric.digits;
+        std::vector<double> sorted = c.null_effects;
+        std::sort(sorted.begin(), sorted.end());
+        char set[32], controls[96], p[2][16];
+        std::snprintf(set, sizeof set, "%+.*f", digits, scale * c.set_effect);
+        std::snprintf(controls, sizeof controls, "%+.*f [%+.*f, %+.*f]", digits, scale * percentile_linear(sorted, 50), digits,
+                      scale * sorted.front(), digits, scale * sorted.back());
+        std::snprintf(p[0], sizeof p[0], "%.3f", c.p_upper);
+        std::snprintf(p[1], sizeof p[1], "%.3f", c.p_lower);
+        table.push_back({c.suite, c.method, cat(metric.key, *metric.unit ? cat(" (", metric.unit, ")") : std::string(c.metric == steer::Metric::success ? " (%)" : "")),
+                         set, controls, cat(c.rank, "/", c.null_effects.size() + 1), p[0], p[1]});
+    }
+    print_aligned(table, 2);
+}
+
+void print_times(const std::vector<steer::MethodRun>& runs) {
+    std::vector<steer::SteeredEpisode> all;
+    for (const steer::MethodRun& run : runs) all.insert(all.end(), run.episodes.begin(), run.episodes.end());
+    const steer::TimeSplit t = steer::time_split(all);
+    std::printf("\nTime per step: policy %.3f ms + controller %.4f ms + simulation %.3f ms, over %lld steps\n", t.policy_ms,
+                t.controller_ms, t.sim_ms, static_cast<long long>(t.steps));
+}
+
+// A table of the paper's layout from the episodes of the eval files of one concept: mean ± std
+// [95% interval] per method, as the paper gives mean ± std.
 void print_paper_table(const std::vector<steer::EvalFile>& files, const std::string& quantity) {
     const bool height = quantity == "height";
-    std::printf("\n%s steering (%s)\n", height ? "Height" : "Speed", height ? "CTRL-STEER Table 2" : "CTRL-STEER Table 3");
-    if (height)
-        std::printf("%s  %s  %s  %s  %s  %s\n", pad("suite", 8).c_str(), pad("method", 18).c_str(), pad("Height (m)", 15).c_str(),
-                    pad("95th percentile", 15).c_str(), pad("AAT (m·s)", 15).c_str(), "SR (%)");
-    else
-        std::printf("%s  %s  %s  %s  %s\n", pad("suite", 8).c_str(), pad("method", 18).c_str(), pad("Speed (cm/s)", 15).c_str(),
-                    pad("SAT (cm/s)", 15).c_str(), "SR (%)");
+    std::printf("\n%s steering (%s), mean ± std [95%% bootstrap interval]\n", height ? "Height" : "Speed",
+                height ? "CTRL-STEER Table 2" : "CTRL-STEER Table 3");
+    using steer::Metric;
+    const std::vector<Metric> metrics = height ? std::vector<Metric>{Metric::height_mean, Metric::height_p95, Metric::aat, Metric::success}
+                                               : std::vector<Metric>{Metric::speed_mean, Metric::sat, Metric::success};
+    std::vector<std::vector<std::string>> table = {height ? std::vector<std::string>{"suite", "method", "Height (m)", "95th percentile", "AAT (m·s)", "SR (%)"}
+                                                          : std::vector<std::string>{"suite", "method", "Speed (cm/s)", "SAT (cm/s)", "SR (%)"}};
     for (const steer::EvalFile& file : files) {
         if (file.concept_name != quantity) continue;
-        for (const steer::EvalSummaryRow& row : file.summary) {
-            const steer::MetricsSummary& m = row.metrics;
-            char sr[16];
-            std::snprintf(sr, sizeof sr, "%6.2f", 100.0 * m.success_rate);
-            if (height)
-                std::printf("%s  %s  %s  %s  %s  %s\n", pad(row.suite, 8).c_str(), pad(row.method, 18).c_str(),
-                            pad(steer::format_mean_std(m.height_mean, 3), 15).c_str(),
-                            pad(steer::format_mean_std(m.height_p95, 3), 15).c_str(), pad(steer::format_mean_std(m.aat, 3), 15).c_str(), sr);
-            else
-                std::printf("%s  %s  %s  %s  %s\n", pad(row.suite, 8).c_str(), pad(row.method, 18).c_str(),
-                            pad(steer::format_mean_std(m.speed_mean, 2), 15).c_str(), pad(steer::format_mean_std(m.sat, 2), 15).c_str(), sr);
+        for (const steer::SummaryRow& row : steer::summarize_episodes(steer::episode_records(file), false)) {
+            std::vector<std::string> line = {row.suite, row.method};
+            for (Metric m : metrics) {
+                const int digits = m == Metric::success ? 1 : height ? 3 : 2;
+                steer::Estimate e = row.metrics[m];
+                if (m == Metric::success) e = {100 * e.mean, 100 * e.std, {100 * e.ci.lo, 100 * e.ci.hi}};
+                char interval[64];
+                std::snprintf(interval, sizeof interval, " [%.*f, %.*f]", digits, e.ci.lo, digits, e.ci.hi);
+                line.push_back(steer::format_mean_std(e, digits) + interval);
+            }
+            table.push_back(std::move(line));
         }
     }
+    print_aligned(table);
 }
 
 void run_paper_table(const Options& o) {
@@ -270,21 +430,26 @@ void run(const Options& o) {
         for (const sim::Suite& suite : suites) steer::selected_tasks(o.task, suite);  // a --task no suite has fails here, agreed
     });
 
-    // The episodes are shared out over the ranks; rank 0 gathers them, prints and writes.
+    // The episodes are shared out over the ranks; rank 0 gathers them, prints and writes. Every
+    // arm runs the same (task, seed) episodes.
     std::vector<steer::MethodRun> runs;
     for (const sim::Suite& suite : suites) {
         const std::vector<int> tasks = steer::selected_tasks(o.task, suite);
-        Progress progress(cat("eval ", suite.name, " ", s.method), tasks.size() * seeds.size(), "episodes", 1.0,
-                          o.quiet || !dist::is_root());
-        steer::MethodRun& r = runs.emplace_back();
-        r.method = s.method;
-        r.suite = &suite;
-        r.episodes = steer::evaluate_steering(*model, suite, tasks, seeds, s.channels, o.threads, [&] { progress.advance(); });
+        Progress progress(cat("eval ", suite.name, " ", s.arms.back().method, s.arms.size() > 1 ? cat(" (", s.arms.size(), " arms)") : ""),
+                          s.arms.size() * tasks.size() * seeds.size(), "episodes", 1.0, o.quiet || !dist::is_root());
+        for (const Arm& arm : s.arms) {
+            steer::MethodRun& r = runs.emplace_back();
+            r.method = arm.method;
+            r.control = arm.control;
+            r.suite = &suite;
+            r.episodes = steer::evaluate_steering(*model, suite, tasks, seeds, arm.plan, o.threads, [&] { progress.advance(); });
+        }
         progress.finish();
     }
     if (!dist::is_root()) return;
     if (!o.out.empty()) steer::eval_write(o.out, steer::eval_json(s.info, runs));
-    print_table(runs);
+    print_summaries(s.info, runs);
+    print_times(runs);
     if (!o.out.empty()) std::printf("wrote %s\n", o.out.c_str());
 }
 
@@ -299,7 +464,8 @@ void add_eval_command(CLI::App& app) {
     cmd->add_option("--policy", o.policy, "Policy folder (models/minivla, one interp train-policy wrote, or an OpenVLA checkpoint)")->required();
     cmd->add_option("--set", o.sets, "Neuron set to steer (interp.neuron_set/1); repeat with --concept for several concepts");
     cmd->add_option("--concept", o.concepts, "What its set steers: height (c* = 2·h0) or speed (c* = 30 cm/s); one per --set");
-    cmd->add_option("--controller", o.controllers, "none, static:C (alpha = C), pid, or rl:PATH (interp train-rl); one, or one per --set [pid]");
+    cmd->add_option("--controller", o.controllers, "none, static:C (alpha = C), static (with --sweep), pid, or rl:PATH "
+                                                   "(interp train-rl); one, or one per --set [pid]");
     auto* suite = cmd->add_option("--suite", o.suite, "Suite: spatial, object, goal, long, or all")->capture_default_str();
     cmd->add_option("--suite-file", o.suite_file, "A suite file of your own (interp.suite/1, see src/sim/suite.h)")->excludes(suite);
     cmd->add_option("--task", o.task, "One task, by name or 0-based index (default: every task)");
@@ -312,6 +478,17 @@ void add_eval_command(CLI::App& app) {
     cmd->add_option("--kd", o.pid.kd, "PID derivative gain")->capture_default_str();
     cmd->add_option("--window", o.pid.window, "Steps the PID integral sums over")->capture_default_str()->check(CLI::PositiveNumber);
     cmd->add_option("--alpha-max", o.pid.hi, "The PID's alpha ceiling (its floor is 0)")->capture_default_str()->check(CLI::NonNegativeNumber);
+    cmd->add_flag("--no-baseline", o.no_baseline, "Leave out the unsteered run on the same episodes that every summary is "
+                                                  "paired against");
+    cmd->add_option("--controls", o.controls, "Also steer N random sets of the set's size and layers (none of its neurons) "
+                                              "with the same controller and episodes, and rank the set's effect among theirs")
+        ->capture_default_str()
+        ->check(CLI::NonNegativeNumber);
+    cmd->add_option("--controls-seed", o.controls_seed, "Seed the random control sets are drawn from (recorded in the file)")
+        ->capture_default_str();
+    cmd->add_option("--sweep", o.sweep, "With --controller static: one run per alpha, e.g. alpha=0,2,5,10,15,20 (dose-response)");
+    cmd->add_flag("--no-hook-effect", o.no_hook_effect, "Do not measure the hook's effect on the command (one more forward pass "
+                                                        "per steered step, no simulation)");
     cmd->add_option("-o,--out", o.out, "Write the results, with every episode's traces, to this file (interp.eval/1)");
     cmd->add_flag("--timings", o.timings, "Also write each episode's time split (policy, controller, simulation) into the file; "
                                           "the file then differs from run to run");
@@ -331,8 +508,12 @@ void add_eval_command(CLI::App& app) {
         "  interp eval --policy models/minivla --set set.json --concept height --controller pid --suite goal --out pid.json\n"
         "  interp eval --policy models/minivla --set set.json --concept speed --controller static:20 --suite all\n"
         "  interp eval --policy models/minivla --set up.json --concept height --set fast.json --concept speed --controller pid\n"
+        "  interp eval --policy models/minivla --set set.json --concept height --controller static:20 --controls 10 --out c.json\n"
+        "  interp eval --policy models/minivla --set set.json --concept height --controller static --sweep alpha=0,5,10,20\n"
         "  interp eval --paper-table --policy models/minivla --set set.json --suite all --out paper/\n"
         "  mpirun -n 8 interp eval --paper-table --policy models/minivla --set set.json --suite all --threads 2 --out paper/\n"
+        "\nEvery steered evaluation also runs the policy unsteered on the same (task, seed) episodes (leave it out with\n"
+        "--no-baseline): each summary carries a 95% bootstrap interval and its paired difference from unsteered.\n"
         "\nUnder mpirun or srun the episodes (and the paper table's RL controllers) are shared out over the ranks; each\n"
         "reads the policy, sets and RL files at the same paths, and rank 0 writes the same bytes one process writes.\n");
     cmd->callback([] { run(o); });

@@ -2,8 +2,10 @@
 // pieces carry the 3-byte word marker ▁), and pieces are shown with control bytes escaped.
 #pragma once
 
+#include <algorithm>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include "src/model/tokenizer.h"
 
@@ -27,6 +29,22 @@ inline std::string pad(const std::string& s, size_t width) {
         out += s[i];
     }
     return out + "\xe2\x80\xa6";
+}
+
+// Rows of cells (the first row the header) printed with each column as wide as its widest cell,
+// two spaces apart, after `indent` spaces.
+inline void print_aligned(const std::vector<std::vector<std::string>>& rows, size_t indent = 0) {
+    std::vector<size_t> widths;
+    for (const auto& row : rows)
+        for (size_t c = 0; c < row.size(); ++c) {
+            if (widths.size() <= c) widths.push_back(0);
+            widths[c] = std::max(widths[c], display_width(row[c]));
+        }
+    for (const auto& row : rows) {
+        std::string line(indent, ' ');
+        for (size_t c = 0; c < row.size(); ++c) line += (c ? "  " : "") + (c + 1 < row.size() ? pad(row[c], widths[c]) : row[c]);
+        std::printf("%s\n", line.c_str());
+    }
 }
 
 // A token piece for display: newlines, tabs and other control bytes as \n, \t, \xNN.

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
 
 namespace interp::inline core {
 
@@ -26,6 +27,32 @@ double percentile_linear(std::vector<double> values, double q) {
     const size_t below = static_cast<size_t>(std::floor(rank));
     const size_t above = std::min(below + 1, values.size() - 1);
     return values[below] + (rank - static_cast<double>(below)) * (values[above] - values[below]);
+}
+
+std::vector<Interval> bootstrap_mean_intervals(std::span<const double> rows, int columns, const Bootstrap& bootstrap) {
+    const size_t width = static_cast<size_t>(columns), n = width ? rows.size() / width : 0;
+    std::vector<Interval> out(width);
+    std::vector<double> column(n);
+    for (size_t c = 0; c < width; ++c) {
+        for (size_t i = 0; i < n; ++i) column[i] = rows[i * width + c];
+        out[c].lo = out[c].hi = mean_of(column);
+    }
+    if (n < 2) return out;
+    std::mt19937_64 rng(bootstrap.seed);
+    std::vector<std::vector<double>> means(width, std::vector<double>(bootstrap.resamples));
+    std::vector<double> sums(width);
+    for (int r = 0; r < bootstrap.resamples; ++r) {
+        std::fill(sums.begin(), sums.end(), 0.0);
+        for (size_t i = 0; i < n; ++i) {
+            const size_t row = static_cast<size_t>((static_cast<unsigned __int128>(rng()) * n) >> 64);
+            for (size_t c = 0; c < width; ++c) sums[c] += rows[row * width + c];
+        }
+        for (size_t c = 0; c < width; ++c) means[c][r] = sums[c] / static_cast<double>(n);
+    }
+    const double tail = 50.0 * (1.0 - bootstrap.level);
+    for (size_t c = 0; c < width; ++c)
+        out[c] = {percentile_linear(means[c], tail), percentile_linear(std::move(means[c]), 100.0 - tail)};
+    return out;
 }
 
 }  // namespace interp::core

@@ -2,6 +2,7 @@
 // the report, so that a "95th percentile" or a "± std" means the same everywhere.
 #pragma once
 
+#include <cstdint>
 #include <span>
 #include <vector>
 
@@ -17,5 +18,27 @@ double sample_std(std::span<const double> values);
 // numpy.percentile(values, q) with its default (linear) interpolation: with the n values sorted,
 // x[j] + f * (x[j+1] - x[j]) where j + f = q / 100 * (n - 1), j whole. 0 for no values.
 double percentile_linear(std::vector<double> values, double q);
+
+// A closed interval [lo, hi].
+struct Interval {
+    double lo = 0, hi = 0;
+    bool contains(double x) const { return lo <= x && x <= hi; }
+};
+
+// The percentile bootstrap: `resamples` resamples of n rows drawn with replacement, the same ones
+// for every column, so that intervals of several statistics of one sample come from one bootstrap.
+// Draws come from std::mt19937_64 seeded with `seed`, each row index as floor(u * n / 2^64) of
+// its 64-bit output u: both are fixed by the standard, so an interval is the same bytes on every
+// platform and run.
+struct Bootstrap {
+    uint64_t seed = 0;
+    int resamples = 2000;
+    double level = 0.95;
+};
+
+// For each column of `rows` (n rows of `columns` values, row after row), the interval of the
+// column's mean: the (1 - level) / 2 and (1 + level) / 2 percentiles (percentile_linear) of the
+// resamples' means. Both ends are the mean itself with fewer than two rows.
+std::vector<Interval> bootstrap_mean_intervals(std::span<const double> rows, int columns, const Bootstrap& bootstrap);
 
 }  // namespace interp::core

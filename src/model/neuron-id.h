@@ -3,6 +3,7 @@
 // and the reports print it; this is the one parser of that name (command lines, ui scripts, plants).
 #pragma once
 
+#include <compare>
 #include <cstdint>
 #include <optional>
 #include <string_view>
@@ -12,7 +13,7 @@ namespace interp::model {
 struct NeuronId {
     int64_t layer = 0;
     int64_t index = 0;
-    bool operator==(const NeuronId&) const = default;
+    auto operator<=>(const NeuronId&) const = default;  // by layer, then index
 };
 
 // "9:117" or "L9:117" (or "l9:117"): two non-negative decimal integers, nothing around them;

@@ -11,23 +11,44 @@ namespace {
 
 using Json = nlohmann::ordered_json;
 
+Json pair_json(const Interval& i) { return Json::array({i.lo, i.hi}); }
+
 void add_summary(Json& out, const MetricsSummary& s) {
     out["episodes"] = s.episodes;
-    out["success_rate"] = s.success_rate;
-    auto both = [&](const char* name, const MeanStd& v) {
-        out[name] = v.mean;
-        out[std::string(name) + "_std"] = v.std;
-    };
-    both("height_mean", s.height_mean);
-    both("height_p95", s.height_p95);
-    both("aat", s.aat);
-    both("speed_mean", s.speed_mean);
-    both("sat", s.sat);
+    for (int m = 0; m < kMetricCount; ++m) {
+        const std::string key = metric_info(static_cast<Metric>(m)).key;
+        out[key] = s.values[m].mean;
+        out[key + "_std"] = s.values[m].std;
+        out[key + "_ci"] = pair_json(s.values[m].ci);
+    }
+}
+
+void add_paired(Json& out, const SummaryRow& row) {
+    if (row.pairs == 0) return;
+    Json paired = {{"pairs", row.pairs}};
+    for (int m = 0; m < kMetricCount; ++m) {
+        const std::string key = metric_info(static_cast<Metric>(m)).key;
+        paired[key] = row.paired.values[m].mean;
+        paired[key + "_ci"] = pair_json(row.paired.values[m].ci);
+    }
+    out["vs_unsteered"] = std::move(paired);
 }
 
 Json metrics_json(const EpisodeMetrics& m) {
-    return {{"height_mean", m.height_mean}, {"height_p95", m.height_p95}, {"aat", m.aat},
-            {"speed_mean", m.speed_mean},   {"sat", m.sat},               {"success", m.success}};
+    Json out = Json::object();
+    for (int i = 0; i < kMetricCount; ++i) {
+        const Metric metric = static_cast<Metric>(i);
+        if (metric == Metric::success) out["success"] = m.success();
+        else out[metric_info(metric).key] = m[metric];
+    }
+    return out;
+}
+
+// Steps of 3 values as [[x, y, z], ...].
+Json triples(const std::vector<double>& xyz) {
+    Json out = Json::array();
+    for (size_t t = 0; t + 2 < xyz.size(); t += 3) out.push_back({xyz[t], xyz[t + 1], xyz[t + 2]});
+    return out;
 }
 
 // A float as the double its shortest decimal form reads as, so that the file shows 0.7125007, not
@@ -56,7 +77,11 @@ Json per_neuron(const SteeredEpisode& e, std::vector<float> ChannelTrace::*field
 }
 
 Json episode_json(const EvalInfo& info, const MethodRun& run, const SteeredEpisode& e) {
-    Json trace = {{"height_m", e.height_m}, {"speed_cm_s", e.speed_cm_s}};
+    Json trace = {{"height_m", e.height_m},
+                  {"speed_cm_s", e.speed_cm_s},
+                  {"position_m", triples(e.position_m)},
+                  {"command_m", triples(e.command_m)}};
+    if (info.hook_effect) trace["hook_effect_m"] = triples(e.hook_effect_m);
     Json alpha = Json::array();
     if (!e.channels.empty()) {
         const ChannelTrace& first = e.channels.front();
@@ -79,11 +104,12 @@ Json episode_json(const EvalInfo& info, const MethodRun& run, const SteeredEpiso
                 {"task", e.task},
                 {"task_name", run.suite->tasks[e.task].name},
                 {"seed", e.seed},
-                {"method", run.method},
-                {"success", e.success},
+                {"method", run.method}};
+    if (run.control >= 0) out["control"] = run.control;
+    out.update(Json{{"success", e.success},
                 {"steps", e.steps},
                 {"metrics", metrics_json(episode_metrics(e))},
-                {"channels", std::move(channels)}};
+                {"channels", std::move(channels)}});
     if (info.timings)
         out["timing_s"] = {{"policy", e.times.policy_s}, {"controller", e.times.controller_s}, {"sim", e.times.sim_s}};
     out["trace"] = std::move(trace);
@@ -104,20 +130,56 @@ TimeSplit time_split(const std::vector<SteeredEpisode>& episodes) {
     return s;
 }
 
-MetricsSummary summarize_run(const MethodRun& run, int task) {
-    std::vector<EpisodeMetrics> metrics;
-    for (const SteeredEpisode& e : run.episodes)
-        if (task < 0 || e.task == task) metrics.push_back(episode_metrics(e));
-    return summarize(metrics);
+std::vector<EpisodeRecord> episode_records(const std::vector<MethodRun>& runs) {
+    std::vector<EpisodeRecord> out;
+    for (const MethodRun& run : runs)
+        for (const SteeredEpisode& e : run.episodes)
+            out.push_back({run.suite->name, run.method, run.suite->tasks[e.task].name, run.control, e.task, e.seed, episode_metrics(e)});
+    return out;
+}
+
+void eval_set_summary(Json& eval, const std::vector<EpisodeRecord>& episodes) {
+    const std::vector<SummaryRow> rows = summarize_episodes(episodes, true);
+    Json summary = Json::array();
+    for (const SummaryRow& row : rows) {
+        Json r = row.task < 0 ? Json{{"suite", row.suite}, {"method", row.method}} : Json{{"task", row.task}, {"name", row.task_name}};
+        if (row.task < 0 && row.control >= 0) r["control"] = row.control;
+        add_summary(r, row.metrics);
+        add_paired(r, row);
+        if (row.task < 0) {
+            r["tasks"] = Json::array();
+            summary.push_back(std::move(r));
+        } else {
+            summary.back()["tasks"].push_back(std::move(r));
+        }
+    }
+    eval["summary"] = std::move(summary);
+    const std::vector<NullComparison> null = compare_to_controls(rows);
+    if (null.empty()) return;
+    Json out = Json::array();
+    for (const NullComparison& c : null)
+        out.push_back({{"suite", c.suite},
+                       {"method", c.method},
+                       {"metric", metric_info(c.metric).key},
+                       {"paired", c.paired},
+                       {"set_effect", c.set_effect},
+                       {"null_effects", c.null_effects},
+                       {"rank", c.rank},
+                       {"p_upper", c.p_upper},
+                       {"p_lower", c.p_lower}});
+    eval["null"] = std::move(out);
 }
 
 nlohmann::ordered_json eval_json(const EvalInfo& info, const std::vector<MethodRun>& runs) {
     Json concepts = Json::array(), sets = Json::array();
+    auto neurons_json = [](const std::vector<model::NeuronId>& ids) {
+        Json neurons = Json::array();
+        for (const model::NeuronId& n : ids) neurons.push_back({n.layer, n.index});
+        return neurons;
+    };
     for (const SetInfo& s : info.sets) {
         concepts.push_back(concept_name(s.quantity));
-        Json neurons = Json::array();
-        for (const model::NeuronId& n : s.neurons) neurons.push_back({n.layer, n.index});
-        sets.push_back({{"concept", concept_name(s.quantity)}, {"path", s.path}, {"neurons", std::move(neurons)}});
+        sets.push_back({{"concept", concept_name(s.quantity)}, {"path", s.path}, {"neurons", neurons_json(s.neurons)}});
     }
     Json out = {{"schema", "interp.eval/1"},
                 {"concept", concepts.empty() ? "height" : concepts.front().get<std::string>()},
@@ -126,31 +188,29 @@ nlohmann::ordered_json eval_json(const EvalInfo& info, const std::vector<MethodR
                 {"height_threshold_m", kHeightThreshold},
                 {"sat_threshold_cm_s", kSatThresholdCmS},
                 {"warmup_steps", kWarmupSteps},
+                {"bootstrap",
+                 {{"method", "percentile"},
+                  {"resamples", kSummaryBootstrap.resamples},
+                  {"level", kSummaryBootstrap.level},
+                  {"seed", kSummaryBootstrap.seed}}},
                 {"policy", {{"folder", info.policy_folder}, {"fingerprint", info.policy_fingerprint}}},
                 {"sets", std::move(sets)}};
+    if (!info.controls.empty()) {
+        Json controls = Json::array();
+        for (const auto& c : info.controls) controls.push_back(neurons_json(c));
+        out["controls"] = {{"seed", info.controls_seed}, {"sets", std::move(controls)}};
+    }
     if (!info.seeds.empty())
         out["seeds"] = {{"first", info.seeds.front()}, {"last", info.seeds.back()}, {"count", info.seeds.size()}};
-    Json summary = Json::array();
-    for (const MethodRun& run : runs) {
-        Json s = {{"suite", run.suite->name}, {"method", run.method}};
-        add_summary(s, summarize_run(run));
-        if (info.timings) {
-            const TimeSplit t = time_split(run.episodes);
-            s["timing_ms_per_step"] = {{"policy", t.policy_ms}, {"controller", t.controller_ms}, {"sim", t.sim_ms}};
-        }
-        Json tasks = Json::array();
-        std::vector<int> seen;
-        for (const SteeredEpisode& e : run.episodes) {
-            if (std::find(seen.begin(), seen.end(), e.task) != seen.end()) continue;
-            seen.push_back(e.task);
-            Json task = {{"task", e.task}, {"name", run.suite->tasks[e.task].name}};
-            add_summary(task, summarize_run(run, e.task));
-            tasks.push_back(std::move(task));
-        }
-        s["tasks"] = std::move(tasks);
-        summary.push_back(std::move(s));
-    }
-    out["summary"] = std::move(summary);
+    out["hook_effect"] = info.hook_effect;
+    eval_set_summary(out, episode_records(runs));
+    if (info.timings)
+        for (Json& row : out["summary"])
+            for (const MethodRun& run : runs)
+                if (run.suite->name == row["suite"] && run.method == row["method"] && run.control == row.value("control", -1)) {
+                    const TimeSplit t = time_split(run.episodes);
+                    row["timing_ms_per_step"] = {{"policy", t.policy_ms}, {"controller", t.controller_ms}, {"sim", t.sim_ms}};
+                }
     Json episodes = Json::array();
     for (const MethodRun& run : runs)
         for (const SteeredEpisode& e : run.episodes) episodes.push_back(episode_json(info, run, e));

@@ -1,23 +1,32 @@
-// Evaluation results as a file (schema interp.eval/1, which reports/steering.h reads): what was
-// run (policy, neuron sets, controllers, seeds), a summary per suite, method and task, and every
-// episode with its metrics and per-step traces.
+// Evaluation results as a file (schema interp.eval/1, which steer/eval-read.h reads): what was
+// run (policy, neuron sets, random control sets, controllers, seeds), a summary per suite, method
+// and set with intervals and paired differences (steer/eval-summary.h), the set against its
+// controls, and every episode with its metrics and per-step traces.
 //
 //   {"schema": "interp.eval/1", "concept": "height", "concepts": ["height"],
 //    "dt_s": 0.05, "height_threshold_m": 0.2275, "sat_threshold_cm_s": 20, "warmup_steps": 20,
+//    "bootstrap": {"method": "percentile", "resamples", "level", "seed"},
 //    "policy": {"folder", "fingerprint"}, "sets": [{"concept", "path", "neurons": [[layer, index], ...]}],
-//    "seeds": {"first", "last", "count"},
-//    "summary": [{"suite", "method", "episodes", "success_rate", "height_mean", "height_mean_std",
-//                 "height_p95", "height_p95_std", "aat", "aat_std", "speed_mean", "speed_mean_std",
-//                 "sat", "sat_std", "tasks": [{"task", "name", ...the same fields}]}],
-//    "episodes": [{"suite", "task", "task_name", "seed", "method", "success", "steps",
+//    "controls": {"seed", "sets": [[[layer, index], ...], ...]},                       (with controls)
+//    "seeds": {"first", "last", "count"}, "hook_effect": true,
+//    "summary": [{"suite", "method", "control" (a control set's index), "episodes",
+//                 METRIC, METRIC_std, METRIC_ci: [lo, hi], ... for every metric (steer/metrics.h),
+//                 "vs_unsteered": {"pairs", METRIC, METRIC_ci, ...},
+//                 "tasks": [{"task", "name", ...the same fields}]}],
+//    "null": [{"suite", "method", "metric", "paired", "set_effect", "null_effects", "rank",
+//              "p_upper", "p_lower"}],                                                    (with controls)
+//    "episodes": [{"suite", "task", "task_name", "seed", "method", "control", "success", "steps",
 //                  "metrics": {...}, "channels": [{"concept", "first_value", "target"}],
-//                  "trace": {"height_m": [...], "speed_cm_s": [...], "alpha": [...],
-//                            "alpha_neurons": [[...] per step], "activations": [[...] per step]}}]}
+//                  "trace": {"height_m": [...], "speed_cm_s": [...], "position_m": [[x, y, z], ...],
+//                            "command_m": [[dx, dy, dz], ...], "hook_effect_m": [[dx, dy, dz], ...],
+//                            "alpha": [...], "alpha_neurons": [[...] per step],
+//                            "activations": [[...] per step]}}]}
 //
 // "concept" is the first channel's (the report's tables steer by it); trace "alpha" is the mean
 // alpha over that channel's neurons per step, "alpha_neurons" and "activations" are per neuron of
-// every channel, channel after channel. Wall-clock time makes a file differ from run to run, so it
-// is written ("timing") only when asked for.
+// every channel, channel after channel; "hook_effect_m" has a row per step the hook acted, when
+// the run measured it. Wall-clock time makes a file differ from run to run, so it is written
+// ("timing") only when asked for.
 #pragma once
 
 #include <string>
@@ -26,6 +35,7 @@
 #include <nlohmann/json.hpp>
 
 #include "src/sim/suite.h"
+#include "src/steer/eval-summary.h"
 #include "src/steer/runner.h"
 
 namespace interp::steer {
@@ -35,6 +45,7 @@ struct MethodRun {
     std::string method;  // as the tables print it: "unsteered", "C=5", "CTRL-STEER(PID)", ...
     const sim::Suite* suite = nullptr;
     std::vector<SteeredEpisode> episodes;
+    int control = -1;  // -1: the neuron set; i: EvalInfo::controls[i] in its place
 };
 
 struct SetInfo {
@@ -46,7 +57,10 @@ struct SetInfo {
 struct EvalInfo {
     std::string policy_folder, policy_fingerprint;
     std::vector<SetInfo> sets;  // one per channel, in the channels' order
+    std::vector<std::vector<model::NeuronId>> controls;  // random sets in the first set's place
+    uint64_t controls_seed = 0;
     std::vector<uint64_t> seeds;
+    bool hook_effect = false;  // the runs measured the hook's effect on the command
     bool timings = false;
 };
 
@@ -59,11 +73,13 @@ TimeSplit time_split(const std::vector<SteeredEpisode>& episodes);
 
 nlohmann::ordered_json eval_json(const EvalInfo& info, const std::vector<MethodRun>& runs);
 
+// The episodes of runs as the summaries see them.
+std::vector<EpisodeRecord> episode_records(const std::vector<MethodRun>& runs);
+// The "summary" and (with controls) "null" fields of an eval file with these episodes, set in `eval`.
+void eval_set_summary(nlohmann::ordered_json& eval, const std::vector<EpisodeRecord>& episodes);
+
 // Writes an eval file atomically, on one line: its per-step traces pretty-printed take 2.4 times
 // the room (a suite's paper-table file was 60-145 MB so).
 void eval_write(const std::string& path, const nlohmann::ordered_json& eval);
-
-// The summary of one method's episodes (those of `task` only, or all with task -1).
-MetricsSummary summarize_run(const MethodRun& run, int task = -1);
 
 }  // namespace interp::steer

@@ -1,5 +1,8 @@
 #include "src/steer/eval-read.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "src/core/error.h"
 #include "src/core/json-fields.h"
 #include "src/core/json-file.h"
@@ -10,25 +13,6 @@ namespace {
 
 using Json = nlohmann::ordered_json;
 
-MeanStd mean_std(const JsonFields& f, const std::string& key, double bound) {
-    return {f.number(key.c_str(), -bound, bound, 0.0), f.number((key + "_std").c_str(), 0, bound, 0.0)};
-}
-
-EvalSummaryRow summary_row(const JsonFields& f) {
-    EvalSummaryRow row;
-    row.suite = f.text("suite");
-    row.method = f.text("method");
-    MetricsSummary& m = row.metrics;
-    m.episodes = static_cast<int>(f.integer("episodes", 0, 1 << 30, 0));
-    m.success_rate = f.number("success_rate", 0, 1);
-    m.height_mean = mean_std(f, "height_mean", kEvalHeightBoundM);
-    m.height_p95 = mean_std(f, "height_p95", kEvalHeightBoundM);
-    m.aat = mean_std(f, "aat", kAnyFinite);
-    m.speed_mean = mean_std(f, "speed_mean", kEvalSpeedBoundCmS);
-    m.sat = mean_std(f, "sat", kEvalSpeedBoundCmS);
-    return row;
-}
-
 EvalEpisode episode(const JsonFields& f, bool height) {
     EvalEpisode e;
     e.suite = f.text("suite");
@@ -36,6 +20,7 @@ EvalEpisode episode(const JsonFields& f, bool height) {
     e.success = f.flag("success");
     e.task_name = f.text("task_name", "");
     e.task = f.integer("task", 0, 1 << 20, -1);
+    e.control = static_cast<int>(f.integer("control", 0, 1 << 20, -1));
     if (f.has("seed")) {
         const int64_t seed = f.count("seed");
         e.seed = static_cast<uint64_t>(seed);
@@ -45,6 +30,21 @@ EvalEpisode episode(const JsonFields& f, bool height) {
     e.speed_cm_s = trace.numbers("speed_cm_s", 0, kEvalSpeedBoundCmS, !height);
     e.alpha = trace.numbers("alpha", -kEvalAlphaBound, kEvalAlphaBound, false);
     if ((height ? e.height_m : e.speed_cm_s).empty()) trace.wrong(trace.name(height ? "height_m" : "speed_cm_s"), "empty");
+    const size_t steps = std::max(e.height_m.size(), e.speed_cm_s.size());
+    auto xyz = [&](const char* key, double bound, bool per_step) {
+        std::vector<double> out;
+        trace.each(key, false, [&](const Json& j, const std::string& at) {
+            if (!j.is_array() || j.size() != 3) trace.wrong(at, "expected [x, y, z]");
+            for (size_t k = 0; k < 3; ++k) out.push_back(trace.as_number(j[k], cat(at, "[", k, "]"), -bound, bound));
+        });
+        if (per_step && !out.empty() && out.size() != 3 * steps)
+            trace.wrong(trace.name(key), cat(out.size() / 3, " steps, but the trace has ", steps));
+        return out;
+    };
+    e.position_m = xyz("position_m", kEvalHeightBoundM, true);
+    e.command_m = xyz("command_m", kEvalHeightBoundM, true);
+    e.hook_effect_m = xyz("hook_effect_m", kEvalHeightBoundM, false);
+    if (e.hook_effect_m.size() > 3 * steps) trace.wrong(trace.name("hook_effect_m"), "more rows than the trace has steps");
     return e;
 }
 
@@ -60,11 +60,20 @@ EvalFile eval_from_json(Json document, const std::string& path) {
     if (out.concept_name != "height" && out.concept_name != "speed") f.wrong("concept", "expected \"height\" or \"speed\"");
     out.dt_s = f.number("dt_s", 1e-6, 60, out.dt_s);
     out.height_threshold_m = f.number("height_threshold_m", -kEvalHeightBoundM, kEvalHeightBoundM, out.height_threshold_m);
-    f.each("summary", false, [&](const Json& j, const std::string& at) { out.summary.push_back(summary_row(JsonFields(j, path, at))); });
     const bool height = out.concept_name == "height";
     f.each("episodes", true, [&](const Json& j, const std::string& at) { out.episodes.push_back(episode(JsonFields(j, path, at), height)); });
     if (out.episodes.empty()) f.wrong("episodes", "expected a non-empty list");
     out.document = std::move(document);
+    return out;
+}
+
+std::vector<EpisodeRecord> episode_records(const EvalFile& file) {
+    std::vector<EpisodeRecord> out;
+    for (const EvalEpisode& e : file.episodes) {
+        EpisodeMetrics m = episode_metrics(e.height_m, e.speed_cm_s, e.success, file.dt_s, file.height_threshold_m);
+        add_axis_metrics(m, e.position_m, e.command_m, e.hook_effect_m);
+        out.push_back({e.suite, e.method, e.task_name, e.control, e.task, e.seed, m});
+    }
     return out;
 }
 

@@ -7,6 +7,8 @@
 // Required: "schema", "concept" ("height" or "speed"), and a non-empty "episodes", each with
 // "suite", "method", "success" and a "trace" holding the concept's series. Everything else is
 // optional, as files of earlier versions lack it, and defaults as the writer's constants do.
+// The file's "summary" is not read: summaries are recomputed from the episodes
+// (steer/eval-summary.h), the one place they come from.
 #pragma once
 
 #include <cstdint>
@@ -15,6 +17,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "src/steer/eval-summary.h"
 #include "src/steer/metrics.h"
 
 namespace interp::steer {
@@ -27,23 +30,19 @@ inline constexpr double kEvalAlphaBound = 1e6;
 
 struct EvalEpisode {
     std::string suite, method, task_name;
+    int control = -1;   // a random control set's index; -1: the neuron set
     int64_t task = -1;  // -1: not recorded
     uint64_t seed = 0;
     bool success = false;
     std::vector<double> height_m, speed_cm_s, alpha;  // per execution step; alpha may be empty
-};
-
-// One row of a file's "summary": a method on a suite over all its tasks.
-struct EvalSummaryRow {
-    std::string suite, method;
-    MetricsSummary metrics;
+    // 3 values (x, y, z) per step, each may be empty (files of earlier versions lack them).
+    std::vector<double> position_m, command_m, hook_effect_m;
 };
 
 struct EvalFile {
     std::string path;
     std::string concept_name;  // the first channel's: "height" or "speed"
     double dt_s = 0.05, height_threshold_m = 0.0;
-    std::vector<EvalSummaryRow> summary;
     std::vector<EvalEpisode> episodes;  // non-empty
     // The document as read (checked), for the paper-table job, which compares a part's header
     // with the run it resumes and joins parts into one file.
@@ -54,5 +53,8 @@ struct EvalFile {
 EvalFile eval_read(const std::string& path);
 // The same for a document already in memory, named `path` in errors.
 EvalFile eval_from_json(nlohmann::ordered_json document, const std::string& path);
+
+// The file's episodes as the summaries see them, their metrics computed from the traces.
+std::vector<EpisodeRecord> episode_records(const EvalFile& file);
 
 }  // namespace interp::steer

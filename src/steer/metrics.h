@@ -10,40 +10,88 @@
 //   speed_mean   mean of s_t (cm/s)
 //   sat          mean of (s_t - 20) over the steps with s_t > 20 cm/s (cm/s); 0 when there are none
 //   success      the task's goal held when the episode ended
-// Aggregates give mean and sample std across episodes (each episode weighs the same), and the
-// success rate.
+// and, per axis a of x, y, z (mm per step; 0 where the episode did not record it):
+//   move_a       the tool's mean displacement between consecutive execution steps
+//   command_a    the mean commanded displacement (the action's Δ)
+//   hook_a       the mean effect of the hook on the command, over the steps it acted: the command
+//                with the hook minus the command the same state gives without it
+// Summaries give, per metric, the mean across episodes (each episode weighs the same; success's
+// mean is the success rate), the sample std and the 95% percentile-bootstrap interval of the mean
+// (core/stats.h, one bootstrap for all metrics). A paired difference is the summary of the
+// per-episode differences between two runs of the same (task, seed) episodes.
 #pragma once
 
+#include <array>
 #include <span>
 #include <string>
 #include <vector>
 
+#include "src/core/stats.h"
+
 namespace interp::steer {
 
 inline constexpr double kSatThresholdCmS = 20.0;
+// Every summary's bootstrap: fixed, so that a summary is the same bytes from run to run, and
+// recorded in each eval file.
+inline constexpr Bootstrap kSummaryBootstrap{0, 2000, 0.95};
 
+// The metrics, in the order files and tables give them.
+enum class Metric {
+    success, height_mean, height_p95, aat, speed_mean, sat,
+    move_x, move_y, move_z, command_x, command_y, command_z, hook_x, hook_y, hook_z,
+    count
+};
+inline constexpr int kMetricCount = static_cast<int>(Metric::count);
+
+struct MetricInfo {
+    const char* key;   // as files name it: "success_rate", "height_mean", ..., "move_x_mm", "hook_z_mm"
+    const char* unit;  // "", "m", "m·s", "cm/s", "mm/step"
+    int digits;        // decimals the tables print
+};
+const MetricInfo& metric_info(Metric metric);
+// The per-axis metric of `axis` (0 x, 1 y, 2 z) in the group of `first` (move_x, command_x, hook_x).
+inline Metric axis_metric(Metric first, int axis) { return static_cast<Metric>(static_cast<int>(first) + axis); }
+
+// One value per metric (success: 1 or 0).
 struct EpisodeMetrics {
-    double height_mean = 0, height_p95 = 0, aat = 0, speed_mean = 0, sat = 0;
-    bool success = false;
+    std::array<double, kMetricCount> values{};
+    double& operator[](Metric m) { return values[static_cast<int>(m)]; }
+    double operator[](Metric m) const { return values[static_cast<int>(m)]; }
+    bool success() const { return (*this)[Metric::success] != 0; }
 };
 
-// `heights` (m) and `speeds` (cm/s) per execution step, `dt` seconds per step, `height_threshold` h_th (m).
+// Per execution step: `heights` (m), `speeds` (cm/s); `dt` seconds per step, `height_threshold` h_th (m).
 EpisodeMetrics episode_metrics(std::span<const double> heights, std::span<const double> speeds, bool success, double dt,
                                double height_threshold);
 
-struct MeanStd {
+// The per-axis metrics from 3 values (x, y, z) per step: `positions` (m) and `commands` (m) per
+// execution step, `hook_effects` (m) per step the hook acted (any may be empty).
+void add_axis_metrics(EpisodeMetrics& metrics, std::span<const double> positions, std::span<const double> commands,
+                      std::span<const double> hook_effects);
+
+// One metric across episodes.
+struct Estimate {
     double mean = 0, std = 0;
+    Interval ci;  // of the mean
 };
 
 struct MetricsSummary {
     int episodes = 0;
-    MeanStd height_mean, height_p95, aat, speed_mean, sat;
-    double success_rate = 0;  // 0 ... 1
+    std::array<Estimate, kMetricCount> values;
+    Estimate& operator[](Metric m) { return values[static_cast<int>(m)]; }
+    const Estimate& operator[](Metric m) const { return values[static_cast<int>(m)]; }
+    double success_rate() const { return (*this)[Metric::success].mean; }
 };
 
-MetricsSummary summarize(std::span<const EpisodeMetrics> episodes);
+MetricsSummary summarize(std::span<const EpisodeMetrics> episodes, const Bootstrap& bootstrap = kSummaryBootstrap);
+
+// The summary of steered[i] - base[i], episode by episode (the two of one (task, seed) at each i).
+MetricsSummary paired_difference(std::span<const EpisodeMetrics> steered, std::span<const EpisodeMetrics> base,
+                                 const Bootstrap& bootstrap = kSummaryBootstrap);
 
 // "mean ± std" with `digits` decimals, as the tables print it.
-std::string format_mean_std(const MeanStd& v, int digits);
+std::string format_mean_std(const Estimate& v, int digits);
+// "mean [lo, hi]" with `digits` decimals; with `sign`, a + before positive numbers (a difference).
+std::string format_interval(const Estimate& v, int digits, bool sign = false);
 
 }  // namespace interp::steer

@@ -55,7 +55,7 @@ Json part(const PaperTableJob& job, const sim::Suite& suite, const PaperMethod& 
     for (size_t t = 0; t < suite.tasks.size(); ++t) tasks.push_back(static_cast<int>(t));
     Progress progress(cat("paper table ", suite.name, " ", method.per_concept ? cat(concept_name(quantity), " ") : "", method.name),
                       tasks.size() * job.seeds.size(), "episodes", 1.0, job.quiet || !dist::is_root());
-    MethodRun run{method.name, &suite, evaluate_steering(*job.model, suite, tasks, job.seeds, {channel}, job.threads,
+    MethodRun run{method.name, &suite, evaluate_steering(*job.model, suite, tasks, job.seeds, SteerPlan{{channel}}, job.threads,
                                                          [&] { progress.advance(); })};
     progress.finish();
     if (!dist::is_root()) return nullptr;
@@ -155,13 +155,14 @@ PaperTable run_paper_table(const PaperTableJob& job, const std::vector<PaperMeth
     for (int c = 0; c < 2; ++c)
         for (size_t s = 0; s < job.suites.size(); ++s) {
             Json merged = eval_json(info_for(job, kConcepts[c]), {});
-            for (const Json& p : parts[c][s]) {
-                for (const Json& row : p["summary"]) merged["summary"].push_back(row);
+            for (const Json& p : parts[c][s])
                 for (const Json& e : p["episodes"]) merged["episodes"].push_back(e);
-            }
             const std::string path = (fs::path(job.out_dir) / cat(concept_name(kConcepts[c]), "-", job.suites[s]->name, ".json")).string();
-            eval_write(path, merged);
-            table.files.push_back(eval_from_json(std::move(merged), path));
+            // The summary is recomputed over every method's episodes, so that each is paired with the unsteered part.
+            EvalFile file = eval_from_json(std::move(merged), path);
+            eval_set_summary(file.document, episode_records(file));
+            eval_write(path, file.document);
+            table.files.push_back(std::move(file));
         }
     return table;
 }

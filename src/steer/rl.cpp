@@ -220,7 +220,7 @@ RlTraining train_rl(const vla::PolicyModel& model, const sim::Suite& suite, cons
                             return std::make_unique<RlController>(trainer, mode, params.lambda, noise_seed(params.seed, seed), log,
                                                                   std::move(teacher));
                         }};
-        return run_episodes(model, suite, keys, {channel}, params.threads);
+        return run_episodes(model, suite, keys, SteerPlan{{channel}}, params.threads);
     };
 
     if (params.pid_init) {

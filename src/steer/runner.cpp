@@ -54,8 +54,8 @@ model::FfnHook combined_hook(const std::vector<Channel>& channels, std::vector<s
 }  // namespace
 
 SteeredEpisode run_steered_episode(const vla::PolicyModel& model, const sim::Suite& suite, int task, uint64_t seed,
-                                   sim::Env& env, const std::vector<Channel>& channels,
-                                   const std::vector<Controller*>& controllers) {
+                                   sim::Env& env, const SteerPlan& plan, const std::vector<Controller*>& controllers) {
+    const std::vector<Channel>& channels = plan.channels;
     if (controllers.size() != channels.size()) fail("steer: ", controllers.size(), " controllers for ", channels.size(), " channels");
     const sim::Task& t = suite.tasks.at(task);
     SteeredEpisode ep;
@@ -86,6 +86,7 @@ SteeredEpisode run_steered_episode(const vla::PolicyModel& model, const sim::Sui
             if (step > 0) ep.times.sim_s += seconds(last_end, start);
             ep.height_m.push_back(rounded(observation.ee_height, 1e6));
             ep.speed_cm_s.push_back(rounded(observation.speed_cm_s, 1e4));
+            for (double x : observation.ee_pos) ep.position_m.push_back(rounded(x, 1e6));
             model::FfnHook& hook = policy.hook();
             int steering = 0;
             for (size_t c = 0; c < channels.size(); ++c) {
@@ -109,11 +110,20 @@ SteeredEpisode run_steered_episode(const vla::PolicyModel& model, const sim::Sui
             hook.mode = steering ? model::HookMode::replace : model::HookMode::none;
         }
         const Clock::time_point controlled = Clock::now();
+        // The probe's forward passes are neither the controller's time nor the policy's: an
+        // unmeasured episode has none.
+        const bool probe = step >= 0 && plan.measure_hook_effect && policy.hook().mode != model::HookMode::none;
+        const sim::Action unhooked = probe ? policy.act_unhooked(observation, env) : sim::Action{};
+        const Clock::time_point probed = Clock::now();
         const sim::Action action = policy.act(observation, env);
         last_end = Clock::now();
         if (step >= 0) {
             ep.times.controller_s += seconds(start, controlled);
-            ep.times.policy_s += seconds(controlled, last_end);
+            ep.times.policy_s += seconds(probed, last_end);
+            for (double x : {action.dx, action.dy, action.dz}) ep.command_m.push_back(rounded(x, 1e7));
+            if (probe)
+                for (double x : {action.dx - unhooked.dx, action.dy - unhooked.dy, action.dz - unhooked.dz})
+                    ep.hook_effect_m.push_back(rounded(x, 1e7));
         }
         return action;
     };
@@ -132,22 +142,22 @@ namespace {
 
 // One episode in an Env and with controllers of its own.
 SteeredEpisode run_keyed_episode(const vla::PolicyModel& model, const sim::Suite& suite, const EpisodeKey& key,
-                                 const std::vector<Channel>& channels) {
+                                 const SteerPlan& plan) {
     const auto [task, seed] = key;
     sim::Env env(*suite.scene);
     std::vector<std::unique_ptr<Controller>> owned;
     std::vector<Controller*> controllers;
-    for (const Channel& c : channels) controllers.push_back(owned.emplace_back(c.make_controller(task, seed)).get());
-    return run_steered_episode(model, suite, task, seed, env, channels, controllers);
+    for (const Channel& c : plan.channels) controllers.push_back(owned.emplace_back(c.make_controller(task, seed)).get());
+    return run_steered_episode(model, suite, task, seed, env, plan, controllers);
 }
 
 }  // namespace
 
 std::vector<SteeredEpisode> run_episodes(const vla::PolicyModel& model, const sim::Suite& suite, const std::vector<EpisodeKey>& keys,
-                                         const std::vector<Channel>& channels, int threads, const EpisodeDone& on_episode) {
+                                         const SteerPlan& plan, int threads, const EpisodeDone& on_episode) {
     std::vector<SteeredEpisode> episodes(keys.size());
     parallel_for(static_cast<int64_t>(keys.size()), 1, threads, [&](int64_t j, int64_t) {
-        episodes[j] = run_keyed_episode(model, suite, keys[j], channels);
+        episodes[j] = run_keyed_episode(model, suite, keys[j], plan);
         if (on_episode) on_episode(static_cast<size_t>(j), episodes[j]);
     });
     return episodes;
@@ -158,6 +168,7 @@ namespace {
 std::string pack(const SteeredEpisode& e) {
     dist::Packer out;
     out.put(e.task).put(e.seed).put(e.success).put(e.steps).put(e.height_m).put(e.speed_cm_s).put(e.times);
+    out.put(e.position_m).put(e.command_m).put(e.hook_effect_m);
     out.put<uint64_t>(e.channels.size());
     for (const ChannelTrace& c : e.channels) out.put(c.first_value).put(c.target).put(c.alpha).put(c.activations).put(c.steered);
     return out.take();
@@ -167,6 +178,7 @@ SteeredEpisode unpack(const std::string& bytes) {
     dist::Unpacker in(bytes);
     SteeredEpisode e;
     in.get(e.task), in.get(e.seed), in.get(e.success), in.get(e.steps), in.get(e.height_m), in.get(e.speed_cm_s), in.get(e.times);
+    in.get(e.position_m), in.get(e.command_m), in.get(e.hook_effect_m);
     e.channels.resize(in.get<uint64_t>());
     for (ChannelTrace& c : e.channels) in.get(c.first_value), in.get(c.target), in.get(c.alpha), in.get(c.activations), in.get(c.steered);
     return e;
@@ -175,11 +187,11 @@ SteeredEpisode unpack(const std::string& bytes) {
 }  // namespace
 
 std::vector<SteeredEpisode> run_episodes_on_ranks(const vla::PolicyModel& model, const sim::Suite& suite,
-                                                  const std::vector<EpisodeKey>& keys, const std::vector<Channel>& channels,
-                                                  int threads, const std::function<void()>& on_episode) {
+                                                  const std::vector<EpisodeKey>& keys, const SteerPlan& plan, int threads,
+                                                  const std::function<void()>& on_episode) {
     std::vector<SteeredEpisode> episodes(dist::is_root() ? keys.size() : 0);
     dist::gather_units(
-        static_cast<int64_t>(keys.size()), threads, [&](int64_t j) { return pack(run_keyed_episode(model, suite, keys[j], channels)); },
+        static_cast<int64_t>(keys.size()), threads, [&](int64_t j) { return pack(run_keyed_episode(model, suite, keys[j], plan)); },
         [&](int64_t unit, std::string&& bytes) {
             episodes[unit] = unpack(bytes);
             if (on_episode) on_episode();
@@ -189,16 +201,17 @@ std::vector<SteeredEpisode> run_episodes_on_ranks(const vla::PolicyModel& model,
 
 std::vector<SteeredEpisode> evaluate_steering(const vla::PolicyModel& model, const sim::Suite& suite,
                                               const std::vector<int>& tasks, const std::vector<uint64_t>& seeds,
-                                              const std::vector<Channel>& channels, int threads,
-                                              const std::function<void()>& on_episode) {
+                                              const SteerPlan& plan, int threads, const std::function<void()>& on_episode) {
     std::vector<EpisodeKey> keys;
     for (int task : tasks)
         for (uint64_t seed : seeds) keys.emplace_back(task, seed);
-    return run_episodes_on_ranks(model, suite, keys, channels, threads, on_episode);
+    return run_episodes_on_ranks(model, suite, keys, plan, threads, on_episode);
 }
 
 EpisodeMetrics episode_metrics(const SteeredEpisode& episode) {
-    return episode_metrics(episode.height_m, episode.speed_cm_s, episode.success, kStepSeconds, kHeightThreshold);
+    EpisodeMetrics m = episode_metrics(episode.height_m, episode.speed_cm_s, episode.success, kStepSeconds, kHeightThreshold);
+    add_axis_metrics(m, episode.position_m, episode.command_m, episode.hook_effect_m);
+    return m;
 }
 
 }  // namespace interp::steer

@@ -60,6 +60,14 @@ struct Channel {
     ControllerMaker make_controller;
 };
 
+// What an episode steers, and what it measures beside that.
+struct SteerPlan {
+    std::vector<Channel> channels;
+    // At each step the hook acts, also ask the policy for the command the same state gives without
+    // it (one more forward pass, no simulation) and record the difference: the hook's effect.
+    bool measure_hook_effect = false;
+};
+
 struct ChannelTrace {
     double first_value = 0, target = 0;  // c_0 and c*
     std::vector<float> alpha;            // [steps x set size], 0 where the controller steered nothing
@@ -78,16 +86,18 @@ struct SteeredEpisode {
     int steps = 0;                    // every control step, the warm-up included
     std::vector<double> height_m;     // per execution step
     std::vector<double> speed_cm_s;   // per execution step
+    std::vector<double> position_m;   // the tool centre (x, y, z) per execution step
+    std::vector<double> command_m;    // the commanded (dx, dy, dz) per execution step
+    std::vector<double> hook_effect_m;  // (dx, dy, dz) with the hook minus without, per step it acted (when measured)
     std::vector<ChannelTrace> channels;
     StepTimes times;
     int execution_steps() const { return static_cast<int>(height_m.size()); }
 };
 
 // One episode of `task` from `seed` in `env` (a scene of `suite`), with one controller per
-// channel (controllers[i] steers channels[i]; reset here).
+// channel (controllers[i] steers plan.channels[i]; reset here).
 SteeredEpisode run_steered_episode(const vla::PolicyModel& model, const sim::Suite& suite, int task, uint64_t seed,
-                                   sim::Env& env, const std::vector<Channel>& channels,
-                                   const std::vector<Controller*>& controllers);
+                                   sim::Env& env, const SteerPlan& plan, const std::vector<Controller*>& controllers);
 
 // The episodes (task, seed) spread over `threads`, each in an Env and with controllers of its own,
 // returned in the order given: the same for any thread count. `on_episode` (optional) is called
@@ -97,21 +107,20 @@ SteeredEpisode run_steered_episode(const vla::PolicyModel& model, const sim::Sui
 using EpisodeKey = std::pair<int, uint64_t>;
 using EpisodeDone = std::function<void(size_t index, const SteeredEpisode& episode)>;
 std::vector<SteeredEpisode> run_episodes(const vla::PolicyModel& model, const sim::Suite& suite, const std::vector<EpisodeKey>& keys,
-                                         const std::vector<Channel>& channels, int threads, const EpisodeDone& on_episode = {});
+                                         const SteerPlan& plan, int threads, const EpisodeDone& on_episode = {});
 
 // run_episodes over the ranks of an MPI job (src/dist): each rank runs its share of the keys over
 // `threads`; rank 0 gathers every episode and returns them in the order given, the same bytes as
 // one process would; other ranks return nothing. `on_episode` is called on rank 0 as each
 // episode arrives. Every rank must call it.
 std::vector<SteeredEpisode> run_episodes_on_ranks(const vla::PolicyModel& model, const sim::Suite& suite,
-                                                  const std::vector<EpisodeKey>& keys, const std::vector<Channel>& channels,
-                                                  int threads, const std::function<void()>& on_episode = {});
+                                                  const std::vector<EpisodeKey>& keys, const SteerPlan& plan, int threads,
+                                                  const std::function<void()>& on_episode = {});
 
 // Every (task, seed) episode, tasks outermost (run_episodes_on_ranks: all of them on rank 0).
 std::vector<SteeredEpisode> evaluate_steering(const vla::PolicyModel& model, const sim::Suite& suite,
                                               const std::vector<int>& tasks, const std::vector<uint64_t>& seeds,
-                                              const std::vector<Channel>& channels, int threads,
-                                              const std::function<void()>& on_episode = {});
+                                              const SteerPlan& plan, int threads, const std::function<void()>& on_episode = {});
 
 // The metrics of an episode (steer/metrics.h) over its execution steps.
 EpisodeMetrics episode_metrics(const SteeredEpisode& episode);

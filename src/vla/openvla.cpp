@@ -34,6 +34,14 @@ public:
         if (!camera_) camera_ = std::make_unique<sim::Camera>(env.scene(), kOpenVlaFrame, kOpenVlaFrame);
         return openvla_command(model_.act(state_, camera_->render(env, "front"), instruction_, key_).action);
     }
+    // Each step is a prompt of its own (no memory between steps): only the hook's mode is put back.
+    sim::Action act_unhooked(const sim::Observation& observation, sim::Env& env) override {
+        const model::HookMode mode = state_.hook.mode;
+        state_.hook.mode = model::HookMode::none;
+        const sim::Action action = act(observation, env);
+        state_.hook.mode = mode;
+        return action;
+    }
     model::FfnHook& hook() override { return state_.hook; }
     const model::EngineState& state() const override { return state_; }
 

@@ -20,6 +20,10 @@ public:
     virtual ~PolicyRun() = default;
     // One control step in `env`, whose state `observation` describes.
     virtual sim::Action act(const sim::Observation& observation, sim::Env& env) = 0;
+    // The action the same step gives without the hook, leaving the run as it was before the call
+    // (act's next step is the same with or without it): what the steering runner measures the
+    // hook's effect on the command against. Costs one more step's forward passes.
+    virtual sim::Action act_unhooked(const sim::Observation& observation, sim::Env& env) = 0;
     // The FFN hook of every forward from now on (model::ffn_hook_make makes one; change alpha
     // freely between steps). Mode none: no hook.
     virtual model::FfnHook& hook() = 0;

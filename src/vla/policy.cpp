@@ -177,4 +177,20 @@ sim::Action VlaPolicy::act(const sim::Observation& observation) {
     return previous_;
 }
 
+sim::Action VlaPolicy::act_unhooked(const sim::Observation& observation, sim::Env&) {
+    // act() changes the hook's recording and the memory of the last step; the next act() rewrites
+    // the recording, and the memory is put back.
+    const model::HookMode mode = state_.hook.mode;
+    const sim::Action previous = previous_;
+    std::vector<std::vector<double>> probabilities = probabilities_;
+    std::vector<int64_t> words = words_;
+    state_.hook.mode = model::HookMode::none;
+    const sim::Action action = act(observation);
+    state_.hook.mode = mode;
+    previous_ = previous;
+    probabilities_ = std::move(probabilities);
+    words_ = std::move(words);
+    return action;
+}
+
 }  // namespace interp::vla

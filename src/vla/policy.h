@@ -73,6 +73,7 @@ public:
     // One control step: the action the model says for this observation (see the top of the file).
     sim::Action act(const sim::Observation& observation);
     sim::Action act(const sim::Observation& observation, sim::Env&) override { return act(observation); }
+    sim::Action act_unhooked(const sim::Observation& observation, sim::Env& env) override;
 
     // The FFN hook of every forward from now on (ffn_hook_make makes one; change alpha
     // freely between steps). Mode none: no hook.

@@ -4,12 +4,16 @@
 // controller, training seeds) is one error line, exit 1, and leaves no output file.
 #include <doctest/doctest.h>
 
+#include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <limits>
+#include <set>
 
 #include <nlohmann/json.hpp>
 
 #include "helpers.h"
+#include "src/model/checkpoint.h"
 #include "vla/policy-fixture.h"
 
 using test::quote;
@@ -33,17 +37,31 @@ TEST_CASE("cli.eval: a static run writes the summary per suite and task and ever
     const nlohmann::json j = nlohmann::json::parse(test::read_file(out));
     CHECK(j["schema"] == "interp.eval/1");
     CHECK(j["concept"] == "height");
-    REQUIRE(j["summary"].size() == 1);
-    const nlohmann::json& s = j["summary"][0];
+    REQUIRE(j["summary"].size() == 2);  // the unsteered baseline, then the method
+    CHECK(j["summary"][0]["method"] == "unsteered");
+    CHECK_FALSE(j["summary"][0].contains("vs_unsteered"));
+    const nlohmann::json& s = j["summary"][1];
     CHECK(s["method"] == "C=5");
-    for (const char* key : {"success_rate", "height_mean", "height_p95", "aat", "speed_mean", "sat"}) {
+    for (const char* key : {"success_rate", "height_mean", "height_p95", "aat", "speed_mean", "sat", "move_x_mm", "hook_z_mm"}) {
         CAPTURE(key);
         CHECK(s[key].is_number());
+        CHECK(s[std::string(key) + "_ci"].size() == 2);
+        CHECK(s[std::string(key) + "_ci"][0] <= s[key]);
+        CHECK(s[key] <= s[std::string(key) + "_ci"][1]);
         CHECK(s["tasks"][0][key].is_number());
+        CHECK(s["vs_unsteered"][key].is_number());
     }
-    REQUIRE(j["episodes"].size() == 2);
-    const nlohmann::json& e = j["episodes"][0];
-    CHECK(e["trace"]["height_m"].size() == e["steps"].get<size_t>() - 20);
+    CHECK(s["vs_unsteered"]["pairs"] == 2);
+    CHECK(j["bootstrap"]["resamples"] == 2000);
+    REQUIRE(j["episodes"].size() == 4);
+    const nlohmann::json& e = j["episodes"][2];
+    CHECK(e["method"] == "C=5");
+    const size_t steps = e["steps"].get<size_t>() - 20;
+    CHECK(e["trace"]["height_m"].size() == steps);
+    CHECK(e["trace"]["position_m"].size() == steps);
+    CHECK(e["trace"]["command_m"].size() == steps);
+    CHECK(e["trace"]["hook_effect_m"].size() == steps);  // steered at every step
+    CHECK(j["episodes"][0]["trace"]["hook_effect_m"].empty());  // unsteered: the hook never acts
     CHECK(e["trace"]["alpha"][0] == 5.0);
     CHECK(!e.contains("timing_s"));
 
@@ -175,8 +193,8 @@ TEST_CASE("cli.eval: two concepts steer two sets at once, each with its controll
     REQUIRE_MESSAGE(r.status == 0, r.err);
     const nlohmann::json j = nlohmann::json::parse(test::read_file(out));
     CHECK(j["concepts"] == nlohmann::json{"height", "speed"});
-    CHECK(j["summary"][0]["method"] == "CTRL-STEER(PID) + C=3");
-    const nlohmann::json& e = j["episodes"][0];
+    CHECK(j["summary"][1]["method"] == "CTRL-STEER(PID) + C=3");
+    const nlohmann::json& e = j["episodes"][2];
     CHECK(e["channels"][1]["target"] == 30.0);
     CHECK(e["trace"]["alpha_neurons"][0].size() == 3);
     CHECK(e["trace"]["alpha_neurons"][0][2] == 3.0);  // the speed set's neuron, after the height set's two
@@ -203,4 +221,135 @@ TEST_CASE("cli.eval: --suite-file runs a suite file as --suite runs the shipped 
     CHECK(a["summary"] == b["summary"]);
     r = run_interp(common + quote(file) + " --suite goal --suite-file x.json");
     CHECK(r.status == 2);  // one or the other
+}
+
+TEST_CASE("cli.eval: --sweep and --controls run every alpha for the set and for random sets of its layers, in one file") {
+    test::TempDir tmp;
+    const std::string policy = test::tiny_policy(), set = (tmp / "set.json").string(), out = (tmp / "eval.json").string();
+    test::write_neuron_set(set, policy, {{0, 1}, {0, 9}, {1, 2}});
+    const std::string args = "eval -q --policy " + quote(policy) + " --set " + quote(set) +
+                             " --concept height --controller static --sweep alpha=0,5 --controls 2 --controls-seed 9"
+                             " --suite goal --task 0 --seeds 0-1 --out ";
+    auto r = run_interp(args + quote(out) + " --threads 2");
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(r.out.find("random sets") != std::string::npos);
+    const nlohmann::json j = nlohmann::json::parse(test::read_file(out));
+    REQUIRE(j["controls"]["sets"].size() == 2);
+    CHECK(j["controls"]["seed"] == 9);
+    const std::set<std::pair<int, int>> members = {{0, 1}, {0, 9}, {1, 2}};
+    for (const auto& control : j["controls"]["sets"]) {
+        REQUIRE(control.size() == 3);
+        int layer0 = 0;
+        for (const auto& n : control) {
+            CHECK_FALSE(members.count({n[0].get<int>(), n[1].get<int>()}));
+            layer0 += n[0] == 0;
+        }
+        CHECK(layer0 == 2);
+    }
+    // unsteered, then per alpha the set and its two controls
+    std::vector<std::pair<std::string, int>> rows;
+    for (const auto& row : j["summary"]) rows.push_back({row["method"], row.value("control", -1)});
+    CHECK(rows == std::vector<std::pair<std::string, int>>{{"unsteered", -1}, {"C=0", -1}, {"C=0", 0}, {"C=0", 1}, {"C=5", -1}, {"C=5", 0}, {"C=5", 1}});
+    CHECK(j["episodes"].size() == 14);
+    REQUIRE(j["null"].is_array());
+    int seen = 0;
+    for (const auto& c : j["null"]) {
+        if (c["metric"] != "height_mean") continue;
+        ++seen;
+        CHECK(c["paired"] == true);
+        CHECK(c["null_effects"].size() == 2);
+        CHECK(c["rank"] >= 1);
+        CHECK(c["rank"] <= 3);
+        CHECK(c["p_upper"] >= 1.0 / 3 - 1e-12);
+    }
+    CHECK(seen == 2);  // C=0 and C=5
+    // The same bytes on one thread.
+    const std::string one = (tmp / "one.json").string();
+    r = run_interp(args + quote(one) + " --threads 1");
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(test::read_file(one) == test::read_file(out));
+
+    struct Case {
+        std::string args, says;
+    };
+    const std::vector<Case> cases = {
+        {"--controller static:5 --sweep alpha=0,5", "--sweep: sweeps the static controller's alpha"},
+        {"--controller static", "static needs its alpha"},
+        {"--controller static --sweep alpha=1,x", "--sweep: 'x' is not a number"},
+        {"--controller static --sweep beta=1", "give the coefficients to sweep"},
+        {"--controller none --controls 2", "--controls: compares steered sets"},
+    };
+    for (const Case& c : cases) {
+        CAPTURE(c.args);
+        r = run_interp("eval -q --policy " + quote(policy) + " --set " + quote(set) + " --concept height --suite goal --task 0 --seeds 0 " +
+                       c.args + " --out " + quote((tmp / "bad.json").string()));
+        CHECK(r.status != 0);
+        CHECK(test::line_count(r.err) == (r.status == 2 ? 2 : 1));  // a usage error adds where to read more
+        CHECK_MESSAGE(r.err.find(c.says) != std::string::npos, r.err);
+        CHECK_FALSE(std::filesystem::exists(tmp / "bad.json"));
+    }
+}
+
+namespace {
+
+// minivla with one neuron planted to push "forward": its down_proj column made the direction in
+// which the final norm and lm_head raise the logit of "forward" over "backward" (and nothing
+// else). Steered, the policy's x slot moves towards "forward", which the grammar reads as +x.
+void plant_forward(const std::filesystem::path& dir, int64_t layer, int64_t neuron) {
+    std::filesystem::copy(kModel, dir);
+    std::vector<float> direction;
+    {
+        const interp::model::Checkpoint ck(dir.string());
+        const int64_t d = ck.config().d_model;
+        const auto forward = ck.tokenizer().find_word("forward"), backward = ck.tokenizer().find_word("backward");
+        REQUIRE(forward);
+        REQUIRE(backward);
+        std::vector<float> f(d), b(d), g(d);
+        ck.lm_head().row_to_f32(*forward, f.data());
+        ck.lm_head().row_to_f32(*backward, b.data());
+        ck.final_norm().row_to_f32(0, g.data());
+        double norm = 0;
+        for (int64_t i = 0; i < d; ++i) direction.push_back((f[i] - b[i]) * g[i]), norm += direction.back() * direction.back();
+        for (float& x : direction) x = static_cast<float>(x / std::sqrt(norm));
+    }
+    const std::filesystem::path file = dir / "model.safetensors";
+    std::string bytes = test::read_file(file);
+    uint64_t n = 0;
+    for (int i = 7; i >= 0; --i) n = (n << 8) | static_cast<unsigned char>(bytes[i]);
+    const nlohmann::json header = nlohmann::json::parse(bytes.substr(8, n));
+    const nlohmann::json& t = header.at("model.layers." + std::to_string(layer) + ".mlp.down_proj.weight");
+    REQUIRE(t["dtype"] == "F32");
+    const int64_t rows = t["shape"][0], cols = t["shape"][1];
+    REQUIRE(rows == static_cast<int64_t>(direction.size()));
+    const size_t base = 8 + n + t["data_offsets"][0].get<size_t>();
+    for (int64_t r = 0; r < rows; ++r) {
+        const float v = 0.5f * direction[r];
+        std::memcpy(&bytes[base + 4 * (r * cols + neuron)], &v, 4);
+    }
+    test::write_file(file, bytes);
+}
+
+}  // namespace
+
+TEST_CASE("cli.eval: a planted forward neuron's measured direction is +x, and the random sets' is not") {
+    test::TempDir tmp;
+    const auto policy = tmp / "planted";
+    plant_forward(policy, 3, 100);
+    const std::string set = (tmp / "set.json").string(), out = (tmp / "eval.json").string();
+    test::write_neuron_set(set, policy.string(), {{3, 100}});
+    auto r = run_interp("eval -q --policy " + quote(policy.string()) + " --set " + quote(set) +
+                        " --concept height --controller static:20 --controls 3 --suite goal --task 0 --seeds 0-3 --out " + quote(out));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const nlohmann::json j = nlohmann::json::parse(test::read_file(out));
+    const nlohmann::json& s = j["summary"][1];
+    REQUIRE(s["method"] == "C=20");
+    REQUIRE(!s.contains("control"));
+    CAPTURE(s.dump());
+    CHECK(s["hook_x_mm_ci"][0] > 0.0);  // the interval is above 0
+    CHECK(s["hook_x_mm"].get<double>() > std::abs(s["hook_y_mm"].get<double>()));
+    CHECK(s["hook_x_mm"].get<double>() > std::abs(s["hook_z_mm"].get<double>()));
+    CHECK(s["vs_unsteered"]["move_x_mm"] > 0.0);
+    for (const auto& c : j["null"])
+        if (c["metric"] == "hook_x_mm") CHECK(c["rank"] == 1);  // above every random set
+    CHECK(r.out.find("+x") != std::string::npos);
 }

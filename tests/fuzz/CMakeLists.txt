@@ -60,6 +60,7 @@ add_library(interp_fuzz_libs STATIC
   ${CMAKE_CURRENT_BINARY_DIR}/report-template.cpp
   ${root}/src/steer/metrics.cpp
   ${root}/src/steer/eval-read.cpp
+  ${root}/src/steer/eval-summary.cpp
   ${root}/src/policy/ops.cpp
   ${root}/src/policy/network.cpp
   ${root}/src/policy/network-file.cpp

@@ -117,18 +117,18 @@ TEST_CASE("report: steering metrics follow CTRL-STEER's definitions") {
     test::TempDir dir;
     report_write((dir / "r").string(), fixture(), "c.json", {eval_of(eval, "e.json")});
     const std::string html = test::read_file(dir / "r" / "index.html");
-    CHECK(html.find("<td class=\"num\">0.200 ± 0.000</td>") != std::string::npos);  // mean height
-    CHECK(html.find("<td class=\"num\">0.300 ± 0.000</td>") != std::string::npos);  // 95th percentile
-    CHECK(html.find("<td class=\"num\">0.100 ± 0.000</td>") != std::string::npos);  // AAT: 10 steps x 0.1 m x 0.1 s
-    CHECK(html.find("<td class=\"num\">100 ± 0</td>") != std::string::npos);        // success rate
+    CHECK(html.find("<td class=\"num\">0.200 [0.200, 0.200]</td>") != std::string::npos);  // mean height
+    CHECK(html.find("<td class=\"num\">0.300 [0.300, 0.300]</td>") != std::string::npos);  // 95th percentile
+    CHECK(html.find("<td class=\"num\">0.100 [0.100, 0.100]</td>") != std::string::npos);  // AAT: 10 steps x 0.1 m x 0.1 s
+    CHECK(html.find("<td class=\"num\">100 [100, 100]</td>") != std::string::npos);        // success rate
     // Speed: SAT is the mean excess over 20 cm/s of the steps above it.
     json speed = {{"schema", "interp.eval/1"}, {"concept", "speed"}, {"dt_s", 0.05},
                   {"episodes", {{{"suite", "s"}, {"method", "static"}, {"success", false},
                                  {"trace", {{"speed_cm_s", {10.0, 25.0, 35.0, 15.0}}}}}}}};
     report_write((dir / "r2").string(), fixture(), "c.json", {eval_of(speed, "s.json")});
     const std::string html2 = test::read_file(dir / "r2" / "index.html");
-    CHECK(html2.find("<td class=\"num\">21.2 ± 0.0</td>") != std::string::npos);  // mean speed (21.25 rounded)
-    CHECK(html2.find("<td class=\"num\">10.0 ± 0.0</td>") != std::string::npos);  // SAT = mean(5, 15)
+    CHECK(html2.find("<td class=\"num\">21.2 [21.2, 21.2]</td>") != std::string::npos);  // mean speed (21.25 rounded)
+    CHECK(html2.find("<td class=\"num\">10.0 [10.0, 10.0]</td>") != std::string::npos);  // SAT = mean(5, 15)
     json bad = eval;
     bad["episodes"][0].erase("trace");
     CHECK(test::error_of([&] { report_write((dir / "r3").string(), fixture(), "c.json", {eval_of(bad, "bad.json")}); }) ==

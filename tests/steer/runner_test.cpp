@@ -47,7 +47,7 @@ TEST_CASE("steer/runner: unsteered, an episode is the policy's own rollout, the 
         });
         const sim::EpisodeResult& reference = plain.tasks[0].episodes[0];
         steer::NoSteering none;
-        const steer::SteeredEpisode e = steer::run_steered_episode(minivla(), suite, task, 1, env, channels, {&none});
+        const steer::SteeredEpisode e = steer::run_steered_episode(minivla(), suite, task, 1, env, steer::SteerPlan{channels}, {&none});
         CHECK(e.success == reference.success);
         REQUIRE(e.steps == reference.steps());
         REQUIRE(e.execution_steps() == e.steps - steer::kWarmupSteps);
@@ -63,7 +63,7 @@ TEST_CASE("steer/runner: a static controller's alpha is the hook's at every exec
     const std::vector<steer::Channel> channels = {
         channel(steer::SteerConcept::height, [](int, uint64_t) { return std::make_unique<steer::StaticController>(6.0); })};
     steer::StaticController six(6.0);
-    const steer::SteeredEpisode e = steer::run_steered_episode(minivla(), suite, 0, 2, env, channels, {&six});
+    const steer::SteeredEpisode e = steer::run_steered_episode(minivla(), suite, 0, 2, env, steer::SteerPlan{channels}, {&six});
     const steer::ChannelTrace& c = e.channels[0];
     REQUIRE(e.execution_steps() > 0);
     CHECK(c.alpha.size() == 3u * e.execution_steps());
@@ -76,6 +76,31 @@ TEST_CASE("steer/runner: a static controller's alpha is the hook's at every exec
     CHECK(steer::concept_target(steer::SteerConcept::speed, 3.0) == steer::kSpeedTargetCmS);
 }
 
+TEST_CASE("steer/runner: measuring the hook's effect costs the episode nothing: the same steps, and a row per steered step") {
+    const sim::Suite suite = sim::Suite::named("goal");
+    sim::Env env(*suite.scene);
+    const std::vector<steer::Channel> channels = {
+        channel(steer::SteerConcept::height, [](int, uint64_t) { return std::make_unique<steer::StaticController>(6.0); })};
+    steer::StaticController six(6.0);
+    const steer::SteeredEpisode plain = steer::run_steered_episode(minivla(), suite, 0, 2, env, steer::SteerPlan{channels}, {&six});
+    const steer::SteeredEpisode measured = steer::run_steered_episode(minivla(), suite, 0, 2, env, steer::SteerPlan{channels, true}, {&six});
+    CHECK(plain.hook_effect_m.empty());
+    CHECK(measured.height_m == plain.height_m);
+    CHECK(measured.position_m == plain.position_m);
+    CHECK(measured.command_m == plain.command_m);
+    CHECK(measured.channels[0].activations == plain.channels[0].activations);
+    REQUIRE(measured.hook_effect_m.size() == 3u * measured.execution_steps());
+    REQUIRE(measured.command_m.size() == 3u * measured.execution_steps());
+    REQUIRE(measured.position_m.size() == 3u * measured.execution_steps());
+    // The hook at 6 changes the command somewhere; the effect is the command minus the unhooked one.
+    double moved = 0;
+    for (double d : measured.hook_effect_m) moved += std::abs(d);
+    CHECK(moved > 0);
+    // Positions are of the states the heights are: z and the height above the table differ by the table's height.
+    for (int t = 1; t < measured.execution_steps(); ++t)
+        CHECK(measured.position_m[3 * t + 2] - measured.height_m[t] == doctest::Approx(measured.position_m[2] - measured.height_m[0]).epsilon(1e-4));
+}
+
 TEST_CASE("steer/runner: an evaluation file is byte-identical on 1 and 2 threads") {
     const sim::Suite suite = sim::Suite::named("goal");
     const std::vector<steer::Channel> channels = {channel(steer::SteerConcept::height, pid()),
@@ -86,7 +111,7 @@ TEST_CASE("steer/runner: an evaluation file is byte-identical on 1 and 2 threads
     for (const steer::Channel& c : channels) info.sets.push_back({c.quantity, "set.json", {{0, 17}, {1, 200}, {3, 505}}});
     std::string files[2];
     for (int threads : {1, 2}) {
-        steer::MethodRun run{"CTRL-STEER(PID)", &suite, steer::evaluate_steering(minivla(), suite, {0, 5}, info.seeds, channels, threads)};
+        steer::MethodRun run{"CTRL-STEER(PID)", &suite, steer::evaluate_steering(minivla(), suite, {0, 5}, info.seeds, steer::SteerPlan{channels}, threads)};
         files[threads - 1] = steer::eval_json(info, {run}).dump(1);
     }
     CHECK(files[0] == files[1]);
@@ -120,7 +145,7 @@ TEST_CASE("steer/runner: an episode failing on a worker thread is rethrown on th
         CAPTURE(threads);
         std::string message;
         try {
-            steer::run_episodes(minivla(), suite, keys, channels, threads);
+            steer::run_episodes(minivla(), suite, keys, steer::SteerPlan{channels}, threads);
         } catch (const interp::Error& e) {
             message = e.what();
         }

@@ -212,10 +212,13 @@ TEST_CASE("openvla: sim and eval act with an OpenVLA checkpoint through MuJoCo r
     const auto set = (dir / "set.json").string(), eval = (dir / "eval.json").string();
     test::write_neuron_set(set, model_dir.string(), {{0, 5}, {1, 17}});
     const auto e = run_interp("eval" + policy + " --set " + quote(set) + " --concept height --controller static:5 --suite goal --task 0 "
-                              "--seeds 0-1 -q --threads 2 --out " + quote(eval));
+                              "--seeds 0-1 -q --threads 2 --no-baseline --out " + quote(eval));
     REQUIRE_MESSAGE(e.status == 0, e.err);
     const auto file = nlohmann::json::parse(test::read_file(eval));
     CHECK(file["schema"] == "interp.eval/1");
+    // The hook's effect was measured at every step through OpenVLA's unhooked probe.
+    const auto& trace = file["episodes"][0]["trace"];
+    CHECK(trace["hook_effect_m"].size() == trace["height_m"].size());
     const auto report = dir / "report";
     const auto r = run_interp("report --model " + quote(model_dir.string()) + " --set " + quote(set) + " --eval " + quote(eval) +
                               " --out " + quote(report.string()));
