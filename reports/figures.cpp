@@ -68,9 +68,19 @@ std::vector<Series> plottable_series(const std::vector<Series>& series, int64_t&
     left_out = 0;
     for (const Series& s : series) {
         Series& kept = out.emplace_back(Series{s.label, {}, {}, s.colour});
-        for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i)
-            if (plottable(s.x[i], s.y[i])) kept.x.push_back(s.x[i]), kept.y.push_back(s.y[i]);
-            else ++left_out;
+        kept.dashed = s.dashed;
+        const bool bars = s.lo.size() >= s.y.size() && s.hi.size() >= s.y.size();
+        for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
+            if (!plottable(s.x[i], s.y[i])) {
+                ++left_out;
+                continue;
+            }
+            kept.x.push_back(s.x[i]), kept.y.push_back(s.y[i]);
+            if (!bars) continue;
+            // A bar end PLplot cannot draw shrinks to the point.
+            kept.lo.push_back(plottable(s.x[i], s.lo[i]) ? s.lo[i] : s.y[i]);
+            kept.hi.push_back(plottable(s.x[i], s.hi[i]) ? s.hi[i] : s.y[i]);
+        }
     }
     return out;
 }
@@ -83,9 +93,24 @@ void ranges(const std::vector<Series>& series, double& x0, double& x1, double& y
         for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
             x0 = std::min(x0, s.x[i]), x1 = std::max(x1, s.x[i]);
             y0 = std::min(y0, s.y[i]), y1 = std::max(y1, s.y[i]);
+            if (i < s.lo.size()) y0 = std::min(y0, s.lo[i]), y1 = std::max(y1, s.hi[i]);
         }
     axis_range(x0, x1, 0.0);
     axis_range(y0, y1, 0.06);
+}
+
+// The y range widened to hold [from, to] where they are given (finite).
+void include_range(double& y0, double& y1, double from, double to) {
+    if (plottable(0, from)) y0 = std::min(y0, from), y1 = std::max(y1, from);
+    if (plottable(0, to)) y0 = std::min(y0, to), y1 = std::max(y1, to);
+}
+
+int palette_colour(int colour, size_t position) { return 4 + (colour >= 0 ? colour : static_cast<int>(position)) % 8; }
+
+// Vertical bars from lo to hi at the series' points.
+void error_bars(const Series& s) {
+    if (s.lo.size() < s.x.size()) return;
+    plerry(static_cast<PLINT>(s.x.size()), s.x.data(), s.lo.data(), s.hi.data());
 }
 
 // The title, with a note when points were left out.
@@ -183,43 +208,156 @@ Figure figure_heatmap(const std::string& dir, const std::string& file, const std
 }
 
 Figure figure_lines(const std::string& dir, const std::string& file, const std::vector<Series>& given,
-                    const std::string& x_label, const std::string& y_label, const std::string& title) {
+                    const std::string& x_label, const std::string& y_label, const std::string& title, const LineExtras& extras) {
     std::lock_guard<std::mutex> lock(plplot_mutex);
-    int64_t left_out = 0;
+    int64_t left_out = 0, right_left_out = 0, references_left_out = 0;
     const std::vector<Series> series = plottable_series(given, left_out);
-    const Figure fig{file, 760, 380};
+    const std::vector<Series> right = plottable_series(extras.right, right_left_out);
+    std::vector<Series> references;
+    for (const Series& r : plottable_series(extras.references, references_left_out))
+        if (!r.y.empty()) references.push_back(r);
+    const Figure fig{file, right.empty() ? 760 : 900, 380};
     const std::string path = (std::filesystem::path(dir) / file).string();
     begin(path, fig.width, fig.height);
     set_palette();
     double x0, x1, y0, y1;
     ranges(series, x0, x1, y0, y1);
-    plvpor(0.1, 0.72, 0.14, 0.88);
+    if (!references.empty() || plottable(0, extras.y_from) || plottable(0, extras.y_to)) {
+        // Recomputed over the data, the references and the asked-for range together.
+        double lo = HUGE_VAL, hi = -HUGE_VAL;
+        for (const Series& s : series)
+            for (size_t i = 0; i < s.y.size(); ++i)
+                lo = std::min({lo, s.y[i], i < s.lo.size() ? s.lo[i] : s.y[i]}), hi = std::max({hi, s.y[i], i < s.hi.size() ? s.hi[i] : s.y[i]});
+        for (const Series& r : references) lo = std::min(lo, r.y[0]), hi = std::max(hi, r.y[0]);
+        include_range(lo, hi, extras.y_from, extras.y_to);
+        y0 = lo, y1 = hi;
+        axis_range(y0, y1, 0.06);
+        if (plottable(0, extras.y_from) && extras.y_from <= lo) y0 = extras.y_from;  // an axis "from 0" starts at 0
+    }
+    plvpor(right.empty() ? 0.1 : 0.085, right.empty() ? 0.72 : 0.6, 0.14, 0.88);
     plwind(x0, x1, y0, y1);
-    framed_axes(x_label, y_label, titled(title, left_out));
+    framed_axes(x_label, y_label, titled(title, left_out + right_left_out));
     std::vector<PLINT> opts, colours, styles;
     std::vector<PLFLT> widths;
     std::vector<const char*> texts;
-    for (size_t i = 0; i < series.size(); ++i) {
-        const int colour = 4 + (series[i].colour >= 0 ? series[i].colour : static_cast<int>(i)) % 8;
-        plcol0(colour);
-        plwidth(2.0);
-        const auto& s = series[i];
-        plline(static_cast<PLINT>(std::min(s.x.size(), s.y.size())), s.x.data(), s.y.data());
+    auto legend_entry = [&](const Series& s, int colour, int style) {
         opts.push_back(PL_LEGEND_LINE);
         colours.push_back(colour);
-        styles.push_back(1);
+        styles.push_back(style);
         widths.push_back(2.0);
         texts.push_back(s.label.c_str());
+    };
+    for (size_t i = 0; i < series.size(); ++i) {
+        const int colour = palette_colour(series[i].colour, i);
+        const int style = series[i].dashed ? 2 : 1;
+        plcol0(colour);
+        plwidth(2.0);
+        pllsty(style);
+        const auto& s = series[i];
+        plline(static_cast<PLINT>(std::min(s.x.size(), s.y.size())), s.x.data(), s.y.data());
+        pllsty(1);
+        plwidth(1.0);
+        error_bars(s);
+        legend_entry(s, colour, style);
+    }
+    for (size_t i = 0; i < references.size(); ++i) {
+        const int colour = palette_colour(references[i].colour, i);
+        plcol0(colour);
+        pllsty(4);
+        plwidth(1.5);
+        PLFLT xs[2] = {x0, x1}, ys[2] = {references[i].y[0], references[i].y[0]};
+        plline(2, xs, ys);
+        legend_entry(references[i], colour, 4);
+    }
+    pllsty(1);
+    if (!right.empty()) {
+        double rx0, rx1, r0, r1;
+        ranges(right, rx0, rx1, r0, r1);
+        r0 = std::min(r0, 0.0);
+        r1 += 0.1 * (r1 - r0);  // the largest count clear of the frame
+        plwind(x0, x1, r0, r1);
+        plcol0(1);
+        plwidth(1.0);
+        plbox("", 0, 0, "cmstv", 0, 0);
+        plmtex("r", 3.2, 0.5, 0.5, extras.right_label.c_str());
+        for (size_t i = 0; i < right.size(); ++i) {
+            const int colour = palette_colour(right[i].colour, i);
+            plcol0(colour);
+            pllsty(2);
+            plwidth(1.0);
+            plline(static_cast<PLINT>(right[i].x.size()), right[i].x.data(), right[i].y.data());
+            legend_entry(right[i], colour, 2);
+        }
+        pllsty(1);
     }
     plwidth(1.0);
-    if (!series.empty()) {
+    if (!texts.empty()) {
         PLFLT w, h;
-        std::vector<PLINT> text_colours(series.size(), 1);
+        std::vector<PLINT> text_colours(texts.size(), 1);
         pllegend(&w, &h, PL_LEGEND_BACKGROUND | PL_LEGEND_BOUNDING_BOX, PL_POSITION_RIGHT | PL_POSITION_OUTSIDE,
-                 0.02, 0.0, 0.08, 0, 1, 1, 0, 0, static_cast<PLINT>(series.size()), opts.data(), 1.0, 0.8, 2.0, 0.0,
+                 right.empty() ? 0.02 : 0.13, 0.0, 0.08, 0, 1, 1, 0, 0, static_cast<PLINT>(texts.size()), opts.data(), 1.0, 0.8, 2.0, 0.0,
                  text_colours.data(), texts.data(), nullptr, nullptr, nullptr, nullptr, colours.data(), styles.data(),
                  widths.data(), nullptr, nullptr, nullptr, nullptr);
     }
+    end(path);
+    return fig;
+}
+
+Figure figure_categories(const std::string& dir, const std::string& file, const std::vector<std::string>& categories,
+                         const std::vector<CategoryMark>& given, const std::string& y_label, const std::string& title,
+                         double y_from, double y_to, double reference) {
+    std::lock_guard<std::mutex> lock(plplot_mutex);
+    const int n = std::max<int>(1, static_cast<int>(categories.size()));
+    std::vector<CategoryMark> marks;
+    int64_t left_out = 0;
+    for (CategoryMark m : given) {
+        if (m.category < 0 || m.category >= n || !plottable(0, m.y)) {
+            ++left_out;
+            continue;
+        }
+        if (!plottable(0, m.lo) || !plottable(0, m.hi)) m.lo = m.hi = m.y;
+        marks.push_back(m);
+    }
+    double lo = HUGE_VAL, hi = -HUGE_VAL;
+    for (const CategoryMark& m : marks) lo = std::min({lo, m.y, m.lo}), hi = std::max({hi, m.y, m.hi});
+    include_range(lo, hi, y_from, y_to);
+    include_range(lo, hi, reference, reference);
+    double y0 = lo, y1 = hi;
+    axis_range(y0, y1, 0.08);
+    if (plottable(0, y_from) && y_from <= lo) y0 = y_from;
+    const Figure fig{file, std::clamp(200 + 110 * n, 520, 1200), 380};
+    const std::string path = (std::filesystem::path(dir) / file).string();
+    begin(path, fig.width, fig.height);
+    set_palette();
+    plvpor(0.12, 0.97, 0.2, 0.88);
+    plwind(-0.5, n - 0.5, y0, y1);
+    plcol0(3);
+    plbox("", 0, 0, "g", 0, 0);
+    plcol0(1);
+    plbox("bc", 0, 0, "bcnstv", 0, 0);
+    pllab("", y_label.c_str(), titled(title, left_out).c_str());
+    plschr(0, 0.75);
+    for (int c = 0; c < static_cast<int>(categories.size()); ++c) plmtex("b", 1.4 + (n > 6 ? 1.1 * (c % 2) : 0.0), (c + 0.5) / n, 0.5, categories[c].c_str());
+    plschr(0, 0.9);
+    if (plottable(0, reference)) {
+        plcol0(1);
+        pllsty(3);
+        PLFLT xs[2] = {-0.5, n - 0.5}, ys[2] = {reference, reference};
+        plline(2, xs, ys);
+        pllsty(1);
+    }
+    std::vector<int> smalls(n, 0);
+    for (const CategoryMark& m : marks) {
+        // A null distribution's values stand in a column right of the category's main mark, spread a little.
+        const double x = m.small ? m.category + 0.22 + 0.025 * ((smalls[m.category]++ % 5) - 2) : m.category;
+        PLFLT px = x, py = m.y, plo = m.lo, phi = m.hi;
+        plcol0(m.small ? 4 + 7 : palette_colour(m.colour, m.category));  // the palette's last colour is grey
+        plwidth(m.small ? 1.0 : 2.0);
+        if (plo != phi) plerry(1, &px, &plo, &phi);
+        plssym(0, m.small ? 0.9 : 1.6);
+        plpoin(1, &px, &py, 17);  // a filled circle
+    }
+    plwidth(1.0);
     end(path);
     return fig;
 }

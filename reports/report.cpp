@@ -97,7 +97,6 @@ void describe_source(data& page, const Listing& l, const std::string& path) {
 
 data steering_table_data(const SteeringTable& t) {
     data td;
-    td.set("suite", t.suite);
     kainjow::mustache::list columns, rows;
     for (const auto& c : t.columns) {
         data cd;
@@ -123,19 +122,23 @@ data steering_table_data(const SteeringTable& t) {
 
 kainjow::mustache::list steering_data(const std::vector<steer::EvalFile>& evals, const std::string& dir) {
     kainjow::mustache::list steering;
-    for (size_t i = 0; i < evals.size(); ++i) {
-        const SteeringSection sec = steering_section(evals[i], dir, cat("steer", i + 1));
+    for (const SteeringSection& sec : steering_sections(evals, dir, "steer")) {
         data d;
         d.set("concept", sec.concept_name);
-        d.set("source", sec.source);
-        kainjow::mustache::list tables, figures;
-        for (const auto& t : sec.tables) tables.push_back(steering_table_data(t));
+        d.set("suite", sec.suite);
+        kainjow::mustache::list sources, figures;
+        for (const std::string& s : sec.sources) {
+            data sd;
+            sd.set("path", s);
+            sources.push_back(sd);
+        }
         for (size_t f = 0; f < sec.figures.size(); ++f) {
             data fd = figure_data(sec.figures[f]);
             fd.set("caption", sec.captions[f]);
             figures.push_back(fd);
         }
-        d.set("tables", tables);
+        d.set("sources", sources);
+        d.set("table", steering_table_data(sec.table));
         d.set("figures", figures);
         steering.push_back(d);
     }

@@ -252,18 +252,6 @@ std::vector<std::string> metric_header(const char* first, const char* second) {
     return {first, second, "n", "SR (%)", "height (m)", "p95 (m)", "AAT (m·s)", "speed (cm/s)", "SAT (cm/s)"};
 }
 
-// The axis the hook moves the command along most (or, unmeasured, the tool's move against unsteered).
-std::string direction(const steer::SummaryRow& row, bool hook_measured) {
-    const steer::MetricsSummary& m = hook_measured ? row.metrics : row.paired;
-    const steer::Metric first = hook_measured ? steer::Metric::hook_x : steer::Metric::move_x;
-    int best = 0;
-    for (int a = 1; a < 3; ++a)
-        if (std::abs(m[steer::axis_metric(first, a)].mean) > std::abs(m[steer::axis_metric(first, best)].mean)) best = a;
-    const steer::Estimate& e = m[steer::axis_metric(first, best)];
-    if (e.ci.lo <= 0 && e.ci.hi >= 0) return "none (every interval holds 0)";
-    return cat(e.mean > 0 ? "+" : "-", "xyz"[best]);
-}
-
 // Every summary over all tasks, then the paired differences, the direction and the controls.
 void print_summaries(const steer::EvalInfo& info, const std::vector<steer::MethodRun>& runs) {
     const std::vector<steer::SummaryRow> rows = steer::summarize_episodes(steer::episode_records(runs), false);
@@ -298,7 +286,8 @@ void print_summaries(const steer::EvalInfo& info, const std::vector<steer::Metho
         const steer::Metric first = info.hook_effect ? steer::Metric::hook_x : steer::Metric::move_x;
         std::vector<std::string> line = {r.suite, r.method};
         for (int a = 0; a < 3; ++a) line.push_back(steer::format_interval(m[steer::axis_metric(first, a)], 2, true));
-        line.push_back(direction(r, info.hook_effect));
+        const std::string d = steer::steering_direction(r);
+        line.push_back(d == "0" ? "none (every interval holds 0)" : d);
         table.push_back(std::move(line));
     }
     if (table.size() > 1) print_aligned(table, 2);

@@ -1,6 +1,7 @@
 #include "src/steer/eval-summary.h"
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <tuple>
 #include <utility>
@@ -24,7 +25,8 @@ SummaryRow summarize_group(const std::vector<EpisodeRecord>& episodes, SummaryRo
     if (row.method == kBaselineMethod && row.control < 0) return row;
     std::map<Key, const EpisodeMetrics*> base;
     for (const EpisodeRecord& e : episodes)
-        if (e.suite == row.suite && e.method == kBaselineMethod && e.control < 0) base.emplace(Key{e.task, e.seed}, &e.metrics);
+        if (e.suite == row.suite && e.method == kBaselineMethod && e.control < 0 && e.task >= 0)
+            base.emplace(Key{e.task, e.seed}, &e.metrics);
     std::vector<EpisodeMetrics> steered, unsteered;
     for (size_t i = 0; i < keys.size(); ++i)
         if (auto it = base.find(keys[i]); it != base.end()) steered.push_back(metrics[i]), unsteered.push_back(*it->second);
@@ -56,6 +58,23 @@ std::vector<SummaryRow> summarize_episodes(const std::vector<EpisodeRecord>& epi
             }
     }
     return rows;
+}
+
+std::string steering_direction(const SummaryRow& row) {
+    bool hooked = false;
+    for (int a = 0; a < 3; ++a) {
+        const Estimate& e = row.metrics[axis_metric(Metric::hook_x, a)];
+        hooked = hooked || e.mean != 0 || e.std != 0;
+    }
+    if (!hooked && row.pairs == 0) return "";
+    const MetricsSummary& m = hooked ? row.metrics : row.paired;
+    const Metric first = hooked ? Metric::hook_x : Metric::move_x;
+    int best = 0;
+    for (int a = 1; a < 3; ++a)
+        if (std::abs(m[axis_metric(first, a)].mean) > std::abs(m[axis_metric(first, best)].mean)) best = a;
+    const Estimate& e = m[axis_metric(first, best)];
+    if (e.ci.lo <= 0 && e.ci.hi >= 0) return "0";
+    return std::string(e.mean > 0 ? "+" : "-") + "xyz"[best];
 }
 
 std::vector<NullComparison> compare_to_controls(const std::vector<SummaryRow>& rows) {

@@ -39,8 +39,14 @@ struct SummaryRow {
 };
 
 // One row per (suite, method, control) over all tasks, in order of first appearance, each
-// followed by its per-task rows when `per_task`.
+// followed by its per-task rows when `per_task`. Episodes pair by (task, seed) only where the task
+// is recorded (task >= 0).
 std::vector<SummaryRow> summarize_episodes(const std::vector<EpisodeRecord>& episodes, bool per_task);
+
+// The axis the row's hook moved the command along most: "+x" ... "-z" when that axis's interval
+// excludes 0, "0" when it holds it. Where the hook's effect was not measured, the same of the
+// tool's move against unsteered; "" when neither is known.
+std::string steering_direction(const SummaryRow& row);
 
 // Where a method's effect with the set falls among the same method's effects with the random
 // control sets, for one metric. The effect is the paired difference against unsteered when the

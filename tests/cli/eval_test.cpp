@@ -263,6 +263,15 @@ TEST_CASE("cli.eval: --sweep and --controls run every alpha for the set and for 
         CHECK(c["p_upper"] >= 1.0 / 3 - 1e-12);
     }
     CHECK(seen == 2);  // C=0 and C=5
+    // The report draws the dose-response and the set against its controls.
+    r = run_interp("report --model " + quote(policy) + " --set " + quote(set) + " --eval " + quote(out) + " --out " +
+                   quote((tmp / "report").string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const std::string html = test::read_file(tmp / "report" / "index.html");
+    CHECK(html.find("Dose-response: Δ Height (m) vs unsteered") != std::string::npos);
+    CHECK(html.find("random sets of its size and layers (grey)") != std::string::npos);
+    CHECK(std::filesystem::exists(tmp / "report" / "steer1-dose-height_mean.png"));
+    CHECK(std::filesystem::exists(tmp / "report" / "steer1-controls.png"));
     // The same bytes on one thread.
     const std::string one = (tmp / "one.json").string();
     r = run_interp(args + quote(one) + " --threads 1");

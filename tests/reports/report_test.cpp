@@ -82,7 +82,8 @@ TEST_CASE("report: well-formed HTML, every figure present at its stated size and
     report_write(out.string(), fixture(), "candidates.json", {eval_of(eval_fixture(), "eval.json")});
     const json page = check_html(out / "index.html");
     CHECK_MESSAGE(page["ok"] == true, page["errors"].dump());
-    REQUIRE(page["images"].size() == 5);  // histogram, heat map, height over time, alpha over time, trade-off
+    // histogram, heat map; per suite a figure per metric (height, p95, AAT, success), height and alpha over time
+    REQUIRE(page["images"].size() == 2 + 2 * 6);
     for (const auto& img : page["images"]) {
         int w = 0, h = 0;
         const double variance = test::png_pixel_variance((out / img["src"].get<std::string>()).string(), w, h);
@@ -100,12 +101,12 @@ TEST_CASE("report: well-formed HTML, every figure present at its stated size and
     const std::string text = page["text"];
     CHECK(text.find("<b>bold</b>") != std::string::npos);  // and a browser shows the piece as written
     CHECK(text.find("layer 7 · neuron 50") != std::string::npos);
-    // The steering tables in the paper's format.
-    CHECK(text.find("suite spatial") != std::string::npos);
-    CHECK(text.find("suite goal") != std::string::npos);
+    // A steering section per suite, every method side by side with intervals.
+    CHECK(text.find("height steering on spatial") != std::string::npos);
+    CHECK(text.find("height steering on goal") != std::string::npos);
     CHECK(html.find("<th class=\"num\">AAT (m·s)</th>") != std::string::npos);
     CHECK(html.find("<td>PID</td>") != std::string::npos);
-    CHECK(text.find("± ") != std::string::npos);
+    CHECK(html.find("<td>static C=10</td>") != std::string::npos);
 }
 
 TEST_CASE("report: steering metrics follow CTRL-STEER's definitions") {
