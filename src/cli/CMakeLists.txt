@@ -15,6 +15,7 @@ add_executable(interp_cli
   train-policy.cpp
   eval.cpp
   train-rl.cpp
+  tune-pid.cpp
   ui.cpp)
 target_link_libraries(interp_cli PRIVATE interp_core interp_dist interp_embeddings interp interp_model interp_reports interp_sim
   interp_steer interp_ui interp_vision interp_vla CLI11::CLI11)

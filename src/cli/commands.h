@@ -18,6 +18,7 @@ void add_sim_command(CLI::App& app);
 void add_train_policy_command(CLI::App& app);
 void add_eval_command(CLI::App& app);
 void add_train_rl_command(CLI::App& app);
+void add_tune_pid_command(CLI::App& app);
 void add_ui_command(CLI::App& app);
 
 }  // namespace interp::cli

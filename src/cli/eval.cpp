@@ -20,6 +20,7 @@
 #include "src/dist/cluster.h"
 #include "src/steer/eval-file.h"
 #include "src/steer/paper-table.h"
+#include "src/steer/pid-tune.h"
 #include "src/steer/rl.h"
 #include "src/steer/runner.h"
 #include "src/steer/selection.h"
@@ -66,6 +67,7 @@ ControllerSpec parse_controller(const std::string& text) {
     if (text == "none") return s;
     if (text == "static") return s.kind = ControllerSpec::fixed, s;  // C from --sweep
     if (text == "pid") return s.kind = ControllerSpec::pid, s;
+    if (text.rfind("pid:", 0) == 0 && text.size() > 4) return s.kind = ControllerSpec::pid, s.path = text.substr(4), s;
     if (text.rfind("static:", 0) == 0) {
         s.kind = ControllerSpec::fixed;
         try {
@@ -77,7 +79,7 @@ ControllerSpec parse_controller(const std::string& text) {
         fail("--controller: '", text, "': static:C needs a number C, e.g. static:10");
     }
     if (text.rfind("rl:", 0) == 0 && text.size() > 3) return s.kind = ControllerSpec::rl, s.path = text.substr(3), s;
-    fail("--controller: '", text, "' is not a controller: none, static:C, pid or rl:PATH");
+    fail("--controller: '", text, "' is not a controller: none, static:C, pid, pid:PATH or rl:PATH");
 }
 
 // The method's name as the paper's tables print it (an RL controller's from its file).
@@ -85,7 +87,7 @@ std::string method_name(const ControllerSpec& s, const steer::RlPolicy* rl = nul
     switch (s.kind) {
         case ControllerSpec::none: return "unsteered";
         case ControllerSpec::fixed: return cat("C=", s.c);
-        case ControllerSpec::pid: return "CTRL-STEER(PID)";
+        case ControllerSpec::pid: return s.path.empty() ? "CTRL-STEER(PID)" : "PID (tuned)";
         case ControllerSpec::rl: return rl && !rl->meta.pid_init ? "RL (no PID init)" : "CTRL-STEER(RL)";
     }
     return "";
@@ -214,9 +216,17 @@ Steering steering(const Options& o, const vla::PolicyModel& model, const std::ve
             steer::Channel& c = plan.channels.emplace_back();
             c.quantity = s.info.sets[i].quantity;
             c.neurons = control >= 0 && i == 0 ? s.info.controls[control] : sets[i].neurons;
+            // A controller made for the set steers its controls too: they are checked against the set.
             std::optional<steer::RlPolicy> rl;
-            if (specs[i].kind == ControllerSpec::rl) rl = rl_for(specs[i], c.quantity, {o.sets[i], c.neurons}, model, suites, o.task);
-            c.make_controller = controller_maker(specs[i], o.pid, rl ? &*rl : nullptr);
+            if (specs[i].kind == ControllerSpec::rl) rl = rl_for(specs[i], c.quantity, sets[i], model, suites, o.task);
+            steer::PidParams gains = o.pid;
+            if (specs[i].kind == ControllerSpec::pid && !specs[i].path.empty()) {
+                const steer::PidFile tuned = steer::pid_read(specs[i].path);
+                for (const sim::Suite* suite : suites)
+                    steer::pid_check_fit(tuned, c.quantity, sets[i].neurons, model.checkpoint().fingerprint(), suite->name);
+                gains = tuned.gains;
+            }
+            c.make_controller = controller_maker(specs[i], gains, rl ? &*rl : nullptr);
             method += (i ? " + " : "") + method_name(specs[i], rl ? &*rl : nullptr);
         }
         return plan;
@@ -453,8 +463,9 @@ void add_eval_command(CLI::App& app) {
     cmd->add_option("--policy", o.policy, "Policy folder (models/minivla, one interp train-policy wrote, or an OpenVLA checkpoint)")->required();
     cmd->add_option("--set", o.sets, "Neuron set to steer (interp.neuron_set/1); repeat with --concept for several concepts");
     cmd->add_option("--concept", o.concepts, "What its set steers: height (c* = 2·h0) or speed (c* = 30 cm/s); one per --set");
-    cmd->add_option("--controller", o.controllers, "none, static:C (alpha = C), static (with --sweep), pid, or rl:PATH "
-                                                   "(interp train-rl); one, or one per --set [pid]");
+    cmd->add_option("--controller", o.controllers, "none, static:C (alpha = C), static (with --sweep), pid (the paper's "
+                                                   "gains), pid:PATH (interp tune-pid), or rl:PATH (interp train-rl); one, "
+                                                   "or one per --set [pid]");
     auto* suite = cmd->add_option("--suite", o.suite, "Suite: spatial, object, goal, long, or all")->capture_default_str();
     cmd->add_option("--suite-file", o.suite_file, "A suite file of your own (interp.suite/1, see src/sim/suite.h)")->excludes(suite);
     cmd->add_option("--task", o.task, "One task, by name or 0-based index (default: every task)");

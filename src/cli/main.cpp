@@ -43,6 +43,7 @@ int run(int argc, char** argv) {
     interp::cli::add_train_policy_command(app);
     interp::cli::add_eval_command(app);
     interp::cli::add_train_rl_command(app);
+    interp::cli::add_tune_pid_command(app);
     interp::cli::add_ui_command(app);
     const bool root = interp::dist::is_root();
     try {

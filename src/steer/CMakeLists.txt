@@ -3,6 +3,7 @@
 # model, policy, sim, vla, interp for a set's neuron ids; Eigen for PPO's orthogonal init).
 add_library(interp_steer STATIC
   metrics.cpp
+  pid-tune.cpp
   eval-summary.cpp
   eval-read.cpp
   ppo.cpp

@@ -362,3 +362,61 @@ TEST_CASE("cli.eval: a planted forward neuron's measured direction is +x, and th
         if (c["metric"] == "hook_x_mm") CHECK(c["rank"] == 1);  // above every random set
     CHECK(r.out.find("+x") != std::string::npos);
 }
+
+TEST_CASE("cli.tune-pid: a stated search on training seeds writes gains eval steers with, and refuses them elsewhere") {
+    test::TempDir tmp;
+    const std::string policy = test::tiny_policy(), set = (tmp / "set.json").string(), pid = (tmp / "pid.json").string();
+    test::write_neuron_set(set, policy, {{0, 1}, {1, 2}});
+    auto r = run_interp("tune-pid -q --policy " + quote(policy) + " --set " + quote(set) +
+                        " --concept height --suite goal --task 0 --seeds 1000-1001 --candidates 4 --threads 2 --out " + quote(pid));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const nlohmann::json j = nlohmann::json::parse(test::read_file(pid));
+    CHECK(j["schema"] == "interp.pid/1");
+    const auto& candidates = j["search"]["candidates"];
+    REQUIRE(candidates.size() == 4);
+    // Candidate 0 is the paper's gains; the best is the highest objective, and the file's gains are its.
+    CHECK(candidates[0]["kp"] == 4.0);
+    CHECK(candidates[0]["ki"] == 0.5);
+    CHECK(candidates[0]["kd"] == 1.0);
+    const size_t best = j["search"]["best"];
+    for (const auto& c : candidates) {
+        CHECK(c["objective"] <= candidates[best]["objective"]);
+        CHECK(c["objective"].get<double>() == doctest::Approx(c["success_rate"].get<double>() - c["tracking_error"].get<double>()));
+    }
+    CHECK(j["gains"]["kp"] == candidates[best]["kp"]);
+    CHECK(j["search"]["episodes_per_candidate"] == 2);
+    CHECK(r.out.find("best: #") != std::string::npos);
+
+    // The same search, the same bytes on one thread.
+    const std::string again = (tmp / "again.json").string();
+    r = run_interp("tune-pid -q --policy " + quote(policy) + " --set " + quote(set) +
+                   " --concept height --suite goal --task 0 --seeds 1000-1001 --candidates 4 --threads 1 --out " + quote(again));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(test::read_file(again) == test::read_file(pid));
+
+    const std::string eval = (tmp / "eval.json").string();
+    r = run_interp("eval -q --policy " + quote(policy) + " --set " + quote(set) + " --concept height --controller pid:" + quote(pid) +
+                   " --suite goal --task 0 --seeds 0 --no-baseline --out " + quote(eval));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(nlohmann::json::parse(test::read_file(eval))["summary"][0]["method"] == "PID (tuned)");
+
+    r = run_interp("tune-pid -q --policy " + quote(policy) + " --set " + quote(set) + " --concept height --suite goal --seeds 0-3 --out " +
+                   quote((tmp / "x.json").string()));
+    CHECK(r.status == 1);
+    CHECK(r.err.find("tune on training seeds") != std::string::npos);
+    CHECK_FALSE(std::filesystem::exists(tmp / "x.json"));
+    struct Case {
+        std::string args, says;
+    };
+    const std::string other = (tmp / "other.json").string();
+    test::write_neuron_set(other, policy, {{0, 3}, {1, 2}});
+    for (const Case& c : std::vector<Case>{{"--set " + quote(other) + " --concept height --suite goal", "tuned for another neuron set"},
+                                           {"--set " + quote(set) + " --concept speed --suite goal", "tuned to steer height, not speed"},
+                                           {"--set " + quote(set) + " --concept height --suite spatial", "tuned on the goal suite, not spatial"}}) {
+        CAPTURE(c.args);
+        r = run_interp("eval -q --policy " + quote(policy) + " " + c.args + " --controller pid:" + quote(pid) + " --seeds 0");
+        CHECK(r.status == 1);
+        CHECK(test::line_count(r.err) == 1);
+        CHECK_MESSAGE(r.err.find(c.says) != std::string::npos, r.err);
+    }
+}
