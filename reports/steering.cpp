@@ -76,7 +76,8 @@ steer::Estimate shown(const steer::Estimate& e, Metric m) {
     return {k * e.mean, k * e.std, {k * e.ci.lo, k * e.ci.hi}};
 }
 
-int digits(Metric m, bool height) { return m == Metric::success ? 0 : height ? 3 : 1; }
+// Success in percent with one decimal: at 200 episodes one success is 0.5 points.
+int digits(Metric m, bool height) { return m == Metric::success ? 1 : height ? 3 : 1; }
 
 // The rows of the set itself (not its controls), over all tasks, unsteered first.
 std::vector<const steer::SummaryRow*> set_rows(const std::vector<steer::SummaryRow>& rows) {
@@ -99,9 +100,9 @@ SteeringTable table_of(const std::vector<const steer::SummaryRow*>& rows, bool h
     for (const steer::SummaryRow* r : rows) {
         std::vector<std::string> row = {r->method, cat(r->metrics.episodes)};
         for (Metric m : metrics) row.push_back(steer::format_interval(r->metrics[m], digits(m, height)));
-        row.push_back(steer::format_interval(shown(r->metrics[Metric::success], Metric::success), 0));
+        row.push_back(steer::format_interval(shown(r->metrics[Metric::success], Metric::success), digits(Metric::success, height)));
         row.push_back(r->pairs ? steer::format_interval(r->paired[metrics[0]], digits(metrics[0], height), true) : "");
-        row.push_back(r->pairs ? steer::format_interval(shown(r->paired[Metric::success], Metric::success), 0, true) : "");
+        row.push_back(r->pairs ? steer::format_interval(shown(r->paired[Metric::success], Metric::success), digits(Metric::success, height), true) : "");
         row.push_back(r->method == steer::kBaselineMethod ? "" : steer::steering_direction(*r));
         t.rows.push_back(std::move(row));
     }

@@ -121,7 +121,7 @@ TEST_CASE("report: steering metrics follow CTRL-STEER's definitions") {
     CHECK(html.find("<td class=\"num\">0.200 [0.200, 0.200]</td>") != std::string::npos);  // mean height
     CHECK(html.find("<td class=\"num\">0.300 [0.300, 0.300]</td>") != std::string::npos);  // 95th percentile
     CHECK(html.find("<td class=\"num\">0.100 [0.100, 0.100]</td>") != std::string::npos);  // AAT: 10 steps x 0.1 m x 0.1 s
-    CHECK(html.find("<td class=\"num\">100 [100, 100]</td>") != std::string::npos);        // success rate
+    CHECK(html.find("<td class=\"num\">100.0 [100.0, 100.0]</td>") != std::string::npos);  // success rate
     // Speed: SAT is the mean excess over 20 cm/s of the steps above it.
     json speed = {{"schema", "interp.eval/1"}, {"concept", "speed"}, {"dt_s", 0.05},
                   {"episodes", {{{"suite", "s"}, {"method", "static"}, {"success", false},
