@@ -256,7 +256,10 @@ void add_null_figure(SteeringSection& out, const std::vector<steer::SummaryRow>&
         if (c.metric != m) continue;
         const int k = static_cast<int>(categories.size());
         categories.push_back(c.method);
-        marks.push_back({k, c.set_effect, NAN, NAN, k, false});
+        steer::Estimate interval{c.set_effect, 0, {NAN, NAN}};
+        for (const steer::SummaryRow& r : rows)
+            if (r.control < 0 && r.task < 0 && r.suite == c.suite && r.method == c.method) interval = effect(r, m);
+        marks.push_back({k, c.set_effect, interval.ci.lo, interval.ci.hi, k, false});
         for (double v : c.null_effects) marks.push_back({k, v, NAN, NAN, -1, true});
         char p[32];
         std::snprintf(p, sizeof p, "%.3f", c.p_upper);
@@ -267,7 +270,7 @@ void add_null_figure(SteeringSection& out, const std::vector<steer::SummaryRow>&
     const std::string what = paired ? cat("Δ ", metric_title(m), " vs unsteered") : metric_title(m);
     out.figures.push_back(figure_categories(dir, tag + "-controls.png", categories, marks, what, cat(what, ": the set and random sets"),
                                             NAN, NAN, paired ? 0.0 : NAN));
-    std::string caption = cat(what, " of the set (coloured) and of random sets of its size and layers (grey), per method; ");
+    std::string caption = cat(what, " of the set (coloured, with its 95% interval) and of random sets of its size and layers (grey), per method; ");
     for (size_t i = 0; i < notes.size(); ++i) caption += (i ? "; " : "") + notes[i];
     out.captions.push_back(caption + " (one-sided, upward: (1 + random sets at least as large) / (N + 1)).");
 }
