@@ -287,8 +287,6 @@ void print_summaries(const steer::EvalInfo& info, const std::vector<steer::Metho
         }
         print_aligned(table, 2);
     }
-    std::printf("\n%s (mm/step), mean [95%% interval]:\n",
-                info.hook_effect ? "The hook's effect on the command, per axis" : "The tool's move against unsteered, per axis");
     table = {{"suite", "method", "x", "y", "z", "direction"}};
     for (const steer::SummaryRow& r : rows) {
         if (r.control >= 0 || r.method == steer::kBaselineMethod || (!info.hook_effect && r.pairs == 0)) continue;
@@ -300,7 +298,11 @@ void print_summaries(const steer::EvalInfo& info, const std::vector<steer::Metho
         line.push_back(d == "0" ? "none (every interval holds 0)" : d);
         table.push_back(std::move(line));
     }
-    if (table.size() > 1) print_aligned(table, 2);
+    if (table.size() > 1) {
+        std::printf("\n%s (mm/step), mean [95%% interval]:\n",
+                    info.hook_effect ? "The hook's effect on the command, per axis" : "The tool's move against unsteered, per axis");
+        print_aligned(table, 2);
+    }
     const std::vector<steer::NullComparison> null = steer::compare_to_controls(rows);
     if (null.empty()) return;
     std::printf("\nThe set against %zu random sets of its size and layers (controls seed %llu): its effect, the controls' "
