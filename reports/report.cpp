@@ -145,6 +145,51 @@ kainjow::mustache::list steering_data(const std::vector<steer::EvalFile>& evals,
     return steering;
 }
 
+// Per learning curve: the return and success over the iterations, and the concept and alpha.
+kainjow::mustache::list rl_curve_data(const std::vector<steer::RlCurve>& curves, const std::string& dir) {
+    kainjow::mustache::list out;
+    for (size_t i = 0; i < curves.size(); ++i) {
+        const steer::RlCurve& c = curves[i];
+        const bool height = c.meta.quantity == steer::SteerConcept::height;
+        Series ret{"return (mean per episode)", {}, {}, 0}, success{"success (%)", {}, {}, 1};
+        Series level{height ? "height (m)" : "speed (cm/s)", {}, {}, 2}, alpha{"alpha (mean)", {}, {}, 3};
+        for (const steer::RlIteration& it : c.iterations) {
+            ret.x.push_back(it.iteration), ret.y.push_back(it.return_mean);
+            success.x.push_back(it.iteration), success.y.push_back(100 * it.success_rate);
+            level.x.push_back(it.iteration), level.y.push_back(it.metric_mean);
+            alpha.x.push_back(it.iteration), alpha.y.push_back(it.alpha_mean);
+        }
+        const std::string tag = cat("rl", i + 1);
+        const std::string start = c.meta.pid_init ? "iteration 0 is the PID warm start" : "no warm start";
+        LineExtras right;
+        right.right = {success};
+        right.right_label = "success (%)";
+        LineExtras alpha_right;
+        alpha_right.right = {alpha};
+        alpha_right.right_label = "alpha";
+        data d;
+        d.set("source", c.path);
+        d.set("title", cat(steer::concept_name(c.meta.quantity), " on ", c.meta.suite, ", task ", c.meta.task, ", λ = ",
+                           c.meta.lambda, ", ", start));
+        kainjow::mustache::list figures;
+        const std::pair<Figure, std::string> made[] = {
+            {figure_lines(dir, tag + "-return.png", {ret}, "PPO iteration", "return", "learning curve: return and success", right),
+             cat("Mean return per episode (the concept's value summed over the steps plus λ on success) and the success rate "
+                 "per PPO iteration, on training seeds; ", start, ".")},
+            {figure_lines(dir, tag + "-concept.png", {level}, "PPO iteration", height ? "height (m)" : "speed (cm/s)",
+                          cat("the steered ", steer::concept_name(c.meta.quantity), " and alpha"), alpha_right),
+             cat("The episodes' mean ", steer::concept_name(c.meta.quantity), " and α per iteration.")}};
+        for (const auto& [figure, caption] : made) {
+            data fd = figure_data(figure);
+            fd.set("caption", caption);
+            figures.push_back(fd);
+        }
+        d.set("figures", figures);
+        out.push_back(d);
+    }
+    return out;
+}
+
 // A neuron's table row and card.
 data neuron_data(const Listing& l, const Neuron& n, int rank) {
     data row;
@@ -203,6 +248,8 @@ void write_report(const std::string& out_dir, const Listing& l, const std::strin
     page.set("heatmap_count", std::to_string(columns));
     const kainjow::mustache::list steering = steering_data(evals, dir);
     if (!steering.empty()) page.set("steering", steering);
+    const kainjow::mustache::list curves = rl_curve_data(params.rl_curves, dir);
+    if (!curves.empty()) page.set("rl_curves", curves);
     page.set("version", "0.1.0");
     kainjow::mustache::list rows;
     for (size_t i = 0; i < l.neurons.size(); ++i) rows.push_back(neuron_data(l, l.neurons[i], static_cast<int>(i) + 1));

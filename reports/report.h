@@ -2,7 +2,8 @@
 // to sort the table) with PNG figures beside it, from a candidates or neuron-set file: overview
 // figures (candidates per layer, concept-token x neuron cosine heat map), a sortable neuron table
 // and a card per neuron (decision, reason, purity, cosines, top tokens with probability bars),
-// and, given evaluation results, the steering section (tables in the paper's format, figures).
+// and, given evaluation results, the steering section (tables in the paper's format, figures);
+// given RL learning curves, their figures.
 // The page is rendered from reports/report.html.mustache, built into the binary.
 #pragma once
 
@@ -11,11 +12,13 @@
 
 #include "interp/neuron-set.h"
 #include "src/steer/eval-read.h"
+#include "src/steer/rl.h"
 
 namespace interp::reports {
 
 struct ReportParams {
     int heatmap_neurons = 40;  // columns of the heat map: the best-ranked neurons
+    std::vector<steer::RlCurve> rl_curves;  // learning curves (interp train-rl) for the RL section
 };
 
 // Writes OUT_DIR/index.html and its figures, atomically (a folder built beside OUT_DIR and renamed

@@ -12,7 +12,7 @@ void add_report_command(CLI::App& app) {
     auto* cmd = app.add_subcommand("report", "Write an HTML report with PNG figures for candidates or a neuron set");
     struct Options {
         std::string cache, model, candidates, set, out;
-        std::vector<std::string> evals;
+        std::vector<std::string> evals, rl_curves;
     };
     static Options o;
     cmd->add_option("--model", o.model, "The checkpoint the neurons belong to (checked against the file's fingerprint)")->required();
@@ -20,6 +20,7 @@ void add_report_command(CLI::App& app) {
     auto* cand = cmd->add_option("--candidates", o.candidates, "Candidates file from interp match");
     cmd->add_option("--set", o.set, "Neuron set from interp filter")->excludes(cand);
     cmd->add_option("--eval", o.evals, "Evaluation results (interp.eval/1) for the steering section; repeatable");
+    cmd->add_option("--rl-curve", o.rl_curves, "A learning curve (interp train-rl's NAME.curve.json) to plot; repeatable");
     cmd->add_option("-o,--out", o.out, "Folder to write (index.html and *.png)")->required();
     cmd->callback([] {
         if (o.candidates.empty() && o.set.empty()) fail("report: give --candidates or --set");
@@ -27,15 +28,17 @@ void add_report_command(CLI::App& app) {
         if (!o.cache.empty()) ProjectionCache(o.cache).check_model(ck);
         std::vector<steer::EvalFile> evals;
         for (const auto& e : o.evals) evals.push_back(steer::eval_read(e));
+        reports::ReportParams params;
+        for (const auto& c : o.rl_curves) params.rl_curves.push_back(steer::rl_curve_read(c));
         if (!o.set.empty()) {
             const NeuronSet set = neuron_set_read(o.set);
             neurons_check_fit(set.model, set.considered, o.set, model_info(ck));
             neurons_check_fit(set.model, set.neurons, o.set, model_info(ck));
-            reports::report_write(o.out, set, o.set, evals);
+            reports::report_write(o.out, set, o.set, evals, params);
         } else {
             const Candidates candidates = candidates_read(o.candidates);
             neurons_check_fit(candidates.model, candidates.neurons, o.candidates, model_info(ck));
-            reports::report_write(o.out, candidates, o.candidates, evals);
+            reports::report_write(o.out, candidates, o.candidates, evals, params);
         }
         std::printf("wrote %s/index.html\n", o.out.c_str());
     });

@@ -6,6 +6,7 @@
 
 #include "src/core/atomic-file.h"
 #include "src/core/error.h"
+#include "src/core/json-fields.h"
 #include "src/core/json-file.h"
 #include "src/core/stats.h"
 #include "src/dist/cluster.h"
@@ -285,6 +286,29 @@ nlohmann::ordered_json rl_curve_json(const std::vector<RlIteration>& curve, cons
                                                                                            : nlohmann::ordered_json(nullptr)},
                         {"imitation_mse", it.imitation_mse}});
     return {{"schema", "interp.rl_curve/1"}, {"meta", nlohmann::ordered_json::parse(meta.json().dump())}, {"iterations", rows}};
+}
+
+RlCurve rl_curve_read(const std::string& path) {
+    const nlohmann::ordered_json doc = json_read_file_ordered(path);
+    const JsonFields f(doc, path, "");
+    if (!f.has("schema") || !f.need("schema").is_string() || f.text("schema") != "interp.rl_curve/1")
+        fail(path, ": not a learning curve (expected schema interp.rl_curve/1; interp train-rl writes one beside its controller)");
+    RlCurve out;
+    out.path = path;
+    out.meta = RlMeta::from_json(nlohmann::json::parse(f.need("meta").dump()), path);
+    f.each("iterations", true, [&](const nlohmann::ordered_json& j, const std::string& at) {
+        const JsonFields row(j, path, at);
+        RlIteration it;
+        it.iteration = static_cast<int>(row.integer("iteration", 0, 1 << 24));
+        it.episodes = static_cast<int>(row.integer("episodes", 0, 1 << 24));
+        it.return_mean = row.number("return_mean", -kAnyFinite, kAnyFinite);
+        it.success_rate = row.number("success_rate", 0, 1);
+        it.metric_mean = row.number("metric_mean", -kAnyFinite, kAnyFinite);
+        it.alpha_mean = row.number("alpha_mean", -kAnyFinite, kAnyFinite);
+        out.iterations.push_back(it);
+    });
+    if (out.iterations.empty()) f.wrong("iterations", "expected a non-empty list");
+    return out;
 }
 
 std::string rl_curve_path(const std::string& path) {

@@ -108,6 +108,15 @@ RlTraining train_rl(const vla::PolicyModel& model, const sim::Suite& suite, cons
 // The learning curve as JSON: {"schema": "interp.rl_curve/1", "meta", "iterations": [...]}.
 nlohmann::ordered_json rl_curve_json(const std::vector<RlIteration>& curve, const RlMeta& meta);
 
+// A learning curve as read back (interp.rl_curve/1), for the report.
+struct RlCurve {
+    std::string path;
+    RlMeta meta;
+    std::vector<RlIteration> iterations;  // iteration, episodes, return, success, metric and alpha means
+};
+// Throws Error naming the file and the field at fault.
+RlCurve rl_curve_read(const std::string& path);
+
 // Where the learning curve of the controller file `path` goes: rl.json -> rl.curve.json.
 std::string rl_curve_path(const std::string& path);
 
