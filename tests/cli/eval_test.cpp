@@ -158,6 +158,20 @@ TEST_CASE("cli.train-rl: writes a controller and its curve, and eval refuses it 
     const nlohmann::json curve = nlohmann::json::parse(test::read_file(tmp / "rl.curve.json"));
     CHECK(curve["iterations"].size() == 2);
     CHECK(curve["meta"]["concept"] == "height");
+    // The report plots the curve; a damaged one is one line naming the file and the field.
+    const std::string report = "report --model " + quote(policy) + " --set " + quote(set) + " --out " + quote((tmp / "report").string());
+    r = run_interp(report + " --rl-curve " + quote((tmp / "rl.curve.json").string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(std::filesystem::exists(tmp / "report" / "rl1-return.png"));
+    CHECK(std::filesystem::exists(tmp / "report" / "rl1-concept.png"));
+    CHECK(test::read_file(tmp / "report" / "index.html").find("RL training · height on goal") != std::string::npos);
+    nlohmann::json damaged = curve;
+    damaged["iterations"][1]["success_rate"] = 7;
+    test::write_file(tmp / "damaged.curve.json", damaged.dump());
+    r = run_interp(report + " --rl-curve " + quote((tmp / "damaged.curve.json").string()));
+    CHECK(r.status == 1);
+    CHECK(test::line_count(r.err) == 1);
+    CHECK_MESSAGE(r.err.find("damaged.curve.json: iterations[1].success_rate: expected") != std::string::npos, r.err);
 
     const std::string base = "eval -q --policy " + quote(policy) + " --suite goal --seeds 0 --controller rl:" + quote(rl) + " --out " + quote(out);
     r = run_interp(base + " --set " + quote(set) + " --concept height --task 0");
