@@ -235,6 +235,7 @@ Steering steering(const Options& o, const vla::PolicyModel& model, const std::ve
     if (steers && !o.no_baseline) {
         Arm& base = s.arms.emplace_back();
         base.plan = plan_for(std::vector<ControllerSpec>(sets.size(), ControllerSpec{}), -1, base.method);
+        base.method = steer::kBaselineMethod;  // one name however many sets it leaves alone
     }
     for (const std::vector<ControllerSpec>& specs : variants)
         for (int control = -1; control < o.controls; ++control) {

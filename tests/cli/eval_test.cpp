@@ -207,7 +207,9 @@ TEST_CASE("cli.eval: two concepts steer two sets at once, each with its controll
     REQUIRE_MESSAGE(r.status == 0, r.err);
     const nlohmann::json j = nlohmann::json::parse(test::read_file(out));
     CHECK(j["concepts"] == nlohmann::json{"height", "speed"});
+    CHECK(j["summary"][0]["method"] == "unsteered");
     CHECK(j["summary"][1]["method"] == "CTRL-STEER(PID) + C=3");
+    CHECK(j["summary"][1]["vs_unsteered"]["pairs"] == 2);
     const nlohmann::json& e = j["episodes"][2];
     CHECK(e["channels"][1]["target"] == 30.0);
     CHECK(e["trace"]["alpha_neurons"][0].size() == 3);
