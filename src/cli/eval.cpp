@@ -437,7 +437,8 @@ void run(const Options& o) {
     std::vector<steer::MethodRun> runs;
     for (const sim::Suite& suite : suites) {
         const std::vector<int> tasks = steer::selected_tasks(o.task, suite);
-        Progress progress(cat("eval ", suite.name, " ", s.arms.back().method, s.arms.size() > 1 ? cat(" (", s.arms.size(), " arms)") : ""),
+        // One arm: its method; several (a baseline, a sweep, controls): how many.
+        Progress progress(cat("eval ", suite.name, " ", s.arms.size() == 1 ? s.arms[0].method : cat(s.arms.size(), " arms")),
                           s.arms.size() * tasks.size() * seeds.size(), "episodes", 1.0, o.quiet || !dist::is_root());
         for (const Arm& arm : s.arms) {
             steer::MethodRun& r = runs.emplace_back();
