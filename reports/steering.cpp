@@ -218,14 +218,17 @@ void add_dose_response(SteeringSection& out, const std::vector<steer::SummaryRow
     std::sort(doses.begin(), doses.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
     const bool paired = doses.front().second->pairs > 0;
     for (Metric m : {concept_metrics(height)[0], Metric::success}) {
-        Series set{"the set", {}, {}, 0}, controls{"random sets: median, range", {}, {}, 7};
+        // The concept as its effect against unsteered; success as the rate itself, on 0-100%.
+        const bool as_effect = paired && m != Metric::success;
+        auto value = [&](const steer::SummaryRow& r) { return as_effect ? effect(r, m) : shown(r.metrics[m], m); };
+        Series set{"the set", {}, {}, 0}, controls{"random sets", {}, {}, 7};
         controls.dashed = true;
         for (const auto& [alpha, row] : doses) {
-            const steer::Estimate e = effect(*row, m);
+            const steer::Estimate e = value(*row);
             set.x.push_back(alpha), set.y.push_back(e.mean), set.lo.push_back(e.ci.lo), set.hi.push_back(e.ci.hi);
             std::vector<double> null;
             for (const steer::SummaryRow& r : all)
-                if (r.control >= 0 && r.task < 0 && r.suite == row->suite && r.method == row->method) null.push_back(effect(r, m).mean);
+                if (r.control >= 0 && r.task < 0 && r.suite == row->suite && r.method == row->method) null.push_back(value(r).mean);
             if (null.empty()) continue;
             std::sort(null.begin(), null.end());
             controls.x.push_back(alpha), controls.y.push_back(percentile_linear(null, 50));
@@ -233,7 +236,6 @@ void add_dose_response(SteeringSection& out, const std::vector<steer::SummaryRow
         }
         std::vector<Series> series = {set};
         if (!controls.x.empty()) series.push_back(controls);
-        const bool as_effect = paired && m != Metric::success;
         const std::string what = as_effect ? cat("Δ ", metric_title(m), " vs unsteered") : metric_title(m);
         LineExtras extras;
         if (m == Metric::success) extras.y_from = 0, extras.y_to = 100;
