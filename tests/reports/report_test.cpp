@@ -189,7 +189,7 @@ TEST_CASE("report: the folder appears whole, replaces an older report, and never
 TEST_CASE("report: a headless Chromium screenshot of a report shows the page") {
     if (test::run("command -v chromium").status != 0) return test::skip("chromium is not installed (scripts/setup.sh installs it)");
     test::TempDir dir;
-    report_write((dir / "report").string(), fixture(), "candidates.json");
+    report_write((dir / "report").string(), fixture(), "candidates.json", {eval_of(eval_fixture(), "eval.json")});
     const auto shot = dir / "shot.png";
     auto r = test::run(test::quote(INTERP_TESTS_DIR "/../scripts/screenshot.sh") + " " +
                        test::quote((dir / "report" / "index.html").string()) + " " + test::quote(shot.string()) + " 1200x1600");
