@@ -97,16 +97,20 @@ void score_against_queries(Neuron& c, int64_t row, const embeddings::MixtureRows
 }
 
 // The candidate's top tokens, each marked when it is close to a query, and the purity they give.
+// A split query's own pieces do not count for it: the mean of ▁ r a p id lies near each of its
+// fragments, and a neuron that writes "p" is not about "rapid".
 void read_top_tokens(Neuron& c, int64_t row, const ProjectionCache& cache, const model::Tokenizer& tok, const QueryScores& s,
-                     float token_cosine) {
+                     const std::vector<ConceptQuery>& queries, float token_cosine) {
     double on = 0, all = 0;
     for (int64_t j = 0; j < cache.k(); ++j) {
         TopToken t;
         t.id = cache.topk_id(row, j);
         t.prob = cache.topk_prob(row, j);
         t.piece = tok.piece(t.id);
-        for (size_t q = 0; q < s.scores.size(); ++q)
-            t.on_concept = t.on_concept || (s.norms[t.id] > 0 && s.scores[q][t.id] / s.norms[t.id] >= token_cosine);
+        for (size_t q = 0; q < s.scores.size(); ++q) {
+            const bool fragment = queries[q].split && std::find(queries[q].ids.begin(), queries[q].ids.end(), t.id) != queries[q].ids.end();
+            t.on_concept = t.on_concept || (!fragment && s.norms[t.id] > 0 && s.scores[q][t.id] / s.norms[t.id] >= token_cosine);
+        }
         all += t.prob;
         if (t.on_concept) on += t.prob;
         c.top_tokens.push_back(std::move(t));
@@ -145,7 +149,7 @@ MatchResult match_concept(const ProjectionCache& cache, const model::Checkpoint&
         c.index = row % cache.d_ff();
         c.flat = c.layer * cache.d_ff() + c.index;
         score_against_queries(c, row, rows, s, result.queries);
-        read_top_tokens(c, row, cache, ck.tokenizer(), s, params.token_cosine);
+        read_top_tokens(c, row, cache, ck.tokenizer(), s, result.queries, params.token_cosine);
         c.suggest_keep = c.purity >= params.keep_purity && c.cosine >= params.keep_cosine;
         result.candidates.push_back(std::move(c));
     }

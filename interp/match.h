@@ -1,8 +1,9 @@
 // Concept matching (docs/DESIGN.md, pipeline stage 3): for each query of a concept, the k neurons whose semantic
 // embeddings are nearest by cosine, over every projected layer; the candidates are their union,
 // ranked by cosine. Each candidate also gets a purity score: the share of its top-k probability
-// mass on tokens close to the concept (cosine of the token's embedding to a query >= a threshold),
-// the automatic help for spotting polysemantic neurons.
+// mass on tokens close to the concept (cosine of the token's embedding to a query >= a threshold;
+// a word split into several pieces does not count its own pieces), the automatic help for
+// spotting polysemantic neurons.
 #pragma once
 
 #include <cstdint>

@@ -91,6 +91,30 @@ TEST_CASE("minivla: match --concept motion finds, for at least 5 of the 6 words,
     CHECK(found.size() >= 5);
 }
 
+TEST_CASE("minivla: a split word's own fragments are not its concept: the 'p' neurons 'rapid' matches get purity 0") {
+    // concepts/speed.json's "rapid" splits into ▁ r a p id; its nearest neurons write "p", the
+    // mean of those pieces lying near each fragment. --auto must not keep them.
+    test::TempDir tmp;
+    project(tmp, "projection", "--final-norm");
+    const std::string candidates = (tmp / "candidates.json").string();
+    const auto r = run_interp("match --cache " + quote((tmp / "projection.safetensors").string()) + " --model " + quote(kModel) +
+                              " --concept speed -q --out " + quote(candidates));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const nlohmann::json matched = nlohmann::json::parse(test::read_file(candidates));
+    int fragments = 0, whole = 0;
+    for (const auto& n : matched["neurons"]) {
+        const std::string top = n["top_tokens"][0]["piece"];
+        if (n["matched_token"] == "rapid" && top == "p") {
+            ++fragments;
+            CHECK(n["purity"].get<double>() < 0.05);
+            CHECK(n["suggested"] == "reject");
+        }
+        if (n["matched_token"] == "slow" && top == "\xe2\x96\x81slow") whole += n["purity"].get<double>() >= 0.25;
+    }
+    CHECK(fragments >= 3);
+    CHECK(whole >= 3);  // a word that is one piece still counts it
+}
+
 TEST_CASE("minivla: replacing the up neurons raises the tool while an unrelated word's do not") {
     test::TempDir tmp;
     project(tmp, "projection", "--final-norm");
