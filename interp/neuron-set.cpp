@@ -213,6 +213,9 @@ Candidates candidates_from_json(const Json& j, const std::string& path) {
     concept_read(f, c.subject, c.queries);
     if (f.has("parameters")) c.parameters = match_settings_read(f.object("parameters"));
     c.neurons = neurons_read(f, "neurons", true, c.model.d_ff);
+    // A candidate carries no decision (a set does): fields a hand-edited file adds are not kept,
+    // so that what is read is what candidates_to_json writes back.
+    for (Neuron& n : c.neurons) n.decision = Verdict::undecided, n.reason.clear(), n.decided_by.clear(), n.in_set = false;
     return c;
 }
 
