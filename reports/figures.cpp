@@ -86,7 +86,10 @@ std::vector<Series> plottable_series(const std::vector<Series>& series, int64_t&
 }
 
 // Axis ranges covering every series (of plottable points), x unpadded and y with a margin.
-void ranges(const std::vector<Series>& series, double& x0, double& x1, double& y0, double& y1) {
+// The finite y values of `also` (reference lines, a range asked for) are covered too; `y_low`
+// gets the lowest y covered before the margin.
+void ranges(const std::vector<Series>& series, double& x0, double& x1, double& y0, double& y1,
+            const std::vector<double>& also = {}, double* y_low = nullptr) {
     x0 = y0 = HUGE_VAL;
     x1 = y1 = -HUGE_VAL;
     for (const auto& s : series)
@@ -95,6 +98,9 @@ void ranges(const std::vector<Series>& series, double& x0, double& x1, double& y
             y0 = std::min(y0, s.y[i]), y1 = std::max(y1, s.y[i]);
             if (i < s.lo.size()) y0 = std::min(y0, s.lo[i]), y1 = std::max(y1, s.hi[i]);
         }
+    for (double y : also)
+        if (plottable(0, y)) y0 = std::min(y0, y), y1 = std::max(y1, y);
+    if (y_low) *y_low = y0;
     axis_range(x0, x1, 0.0);
     axis_range(y0, y1, 0.06);
 }
@@ -220,20 +226,11 @@ Figure figure_lines(const std::string& dir, const std::string& file, const std::
     const std::string path = (std::filesystem::path(dir) / file).string();
     begin(path, fig.width, fig.height);
     set_palette();
-    double x0, x1, y0, y1;
-    ranges(series, x0, x1, y0, y1);
-    if (!references.empty() || plottable(0, extras.y_from) || plottable(0, extras.y_to)) {
-        // Recomputed over the data, the references and the asked-for range together.
-        double lo = HUGE_VAL, hi = -HUGE_VAL;
-        for (const Series& s : series)
-            for (size_t i = 0; i < s.y.size(); ++i)
-                lo = std::min({lo, s.y[i], i < s.lo.size() ? s.lo[i] : s.y[i]}), hi = std::max({hi, s.y[i], i < s.hi.size() ? s.hi[i] : s.y[i]});
-        for (const Series& r : references) lo = std::min(lo, r.y[0]), hi = std::max(hi, r.y[0]);
-        include_range(lo, hi, extras.y_from, extras.y_to);
-        y0 = lo, y1 = hi;
-        axis_range(y0, y1, 0.06);
-        if (plottable(0, extras.y_from) && extras.y_from <= lo) y0 = extras.y_from;  // an axis "from 0" starts at 0
-    }
+    std::vector<double> also = {extras.y_from, extras.y_to};
+    for (const Series& r : references) also.push_back(r.y[0]);
+    double x0, x1, y0, y1, lowest;
+    ranges(series, x0, x1, y0, y1, also, &lowest);
+    if (plottable(0, extras.y_from) && extras.y_from <= lowest) y0 = extras.y_from;  // an axis "from 0" starts at 0
     plvpor(right.empty() ? 0.1 : 0.085, right.empty() ? 0.72 : 0.6, 0.14, 0.88);
     plwind(x0, x1, y0, y1);
     framed_axes(x_label, y_label, titled(title, left_out + right_left_out));

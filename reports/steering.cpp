@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <set>
 #include <tuple>
@@ -71,10 +72,7 @@ const char* metric_title(Metric m) {
 }
 
 // Success in percent, other metrics as they are.
-steer::Estimate shown(const steer::Estimate& e, Metric m) {
-    const double k = m == Metric::success ? 100.0 : 1.0;
-    return {k * e.mean, k * e.std, {k * e.ci.lo, k * e.ci.hi}};
-}
+steer::Estimate shown(const steer::Estimate& e, Metric m) { return e.scaled(m == Metric::success ? 100.0 : 1.0); }
 
 // Success in percent with one decimal: at 200 episodes one success is 0.5 points.
 int digits(Metric m, bool height) { return m == Metric::success ? 1 : height ? 3 : 1; }

@@ -208,54 +208,55 @@ Steering steering(const Options& o, const vla::PolicyModel& model, const std::ve
         s.info.controls_seed = o.controls_seed;
         s.info.controls = steer::draw_control_sets(sets[0].neurons, model.checkpoint().config().d_ff, o.controls, o.controls_seed);
     }
-    auto plan_for = [&](const std::vector<ControllerSpec>& specs, int control, std::string& method) {
-        steer::SteerPlan plan;
-        plan.measure_hook_effect = s.info.hook_effect;
+    // Per set, the controller of `specs` (an RL or tuned PID file read once, and checked against
+    // the set: its controls are steered by the same controller) and the method's name.
+    auto controllers_for = [&](const std::vector<ControllerSpec>& specs, std::string& method) {
+        std::vector<steer::ControllerMaker> makers;
         method.clear();
         for (size_t i = 0; i < sets.size(); ++i) {
-            steer::Channel& c = plan.channels.emplace_back();
-            c.quantity = s.info.sets[i].quantity;
-            c.neurons = control >= 0 && i == 0 ? s.info.controls[control] : sets[i].neurons;
-            // A controller made for the set steers its controls too: they are checked against the set.
+            const steer::SteerConcept quantity = s.info.sets[i].quantity;
             std::optional<steer::RlPolicy> rl;
-            if (specs[i].kind == ControllerSpec::rl) rl = rl_for(specs[i], c.quantity, sets[i], model, suites, o.task);
+            if (specs[i].kind == ControllerSpec::rl) rl = rl_for(specs[i], quantity, sets[i], model, suites, o.task);
             steer::PidParams gains = o.pid;
             if (specs[i].kind == ControllerSpec::pid && !specs[i].path.empty()) {
                 const steer::PidFile tuned = steer::pid_read(specs[i].path);
                 for (const sim::Suite* suite : suites)
-                    steer::pid_check_fit(tuned, c.quantity, sets[i].neurons, model.checkpoint().fingerprint(), suite->name);
+                    steer::pid_check_fit(tuned, quantity, sets[i].neurons, model.checkpoint().fingerprint(), suite->name);
                 gains = tuned.gains;
             }
-            c.make_controller = controller_maker(specs[i], gains, rl ? &*rl : nullptr);
+            makers.push_back(controller_maker(specs[i], gains, rl ? &*rl : nullptr));
             method += (i ? " + " : "") + method_name(specs[i], rl ? &*rl : nullptr);
         }
+        return makers;
+    };
+    // The sets steered by `makers`, the first one replaced by control set `control` (>= 0).
+    auto plan_for = [&](const std::vector<steer::ControllerMaker>& makers, int control) {
+        steer::SteerPlan plan;
+        plan.measure_hook_effect = s.info.hook_effect;
+        for (size_t i = 0; i < sets.size(); ++i)
+            plan.channels.push_back({s.info.sets[i].quantity, control >= 0 && i == 0 ? s.info.controls[control] : sets[i].neurons, makers[i]});
         return plan;
     };
     const bool steers = given[0].kind != ControllerSpec::none;
     if (steers && !o.no_baseline) {
         Arm& base = s.arms.emplace_back();
-        base.plan = plan_for(std::vector<ControllerSpec>(sets.size(), ControllerSpec{}), -1, base.method);
+        base.plan = plan_for(controllers_for(std::vector<ControllerSpec>(sets.size(), ControllerSpec{}), base.method), -1);
         base.method = steer::kBaselineMethod;  // one name however many sets it leaves alone
     }
-    for (const std::vector<ControllerSpec>& specs : variants)
-        for (int control = -1; control < o.controls; ++control) {
-            Arm& arm = s.arms.emplace_back();
-            arm.control = control;
-            arm.plan = plan_for(specs, control, arm.method);
-        }
+    for (const std::vector<ControllerSpec>& specs : variants) {
+        std::string method;
+        const std::vector<steer::ControllerMaker> makers = controllers_for(specs, method);
+        for (int control = -1; control < o.controls; ++control) s.arms.push_back({method, control, plan_for(makers, control)});
+    }
     return s;
 }
 
-std::string sr_cell(const steer::Estimate& e, bool sign = false) {
-    steer::Estimate percent{100 * e.mean, 100 * e.std, {100 * e.ci.lo, 100 * e.ci.hi}};
-    return steer::format_interval(percent, 1, sign);
-}
 
 const steer::Metric kTableMetrics[] = {steer::Metric::success,    steer::Metric::height_mean, steer::Metric::height_p95,
                                        steer::Metric::aat,        steer::Metric::speed_mean,  steer::Metric::sat};
 
 std::string cell(const steer::MetricsSummary& m, steer::Metric metric, bool sign) {
-    return metric == steer::Metric::success ? sr_cell(m[metric], sign)
+    return metric == steer::Metric::success ? steer::format_interval(m[metric].scaled(100), 1, sign)
                                             : steer::format_interval(m[metric], steer::metric_info(metric).digits, sign);
 }
 
@@ -358,7 +359,7 @@ void print_paper_table(const std::vector<steer::EvalFile>& files, const std::str
             for (Metric m : metrics) {
                 const int digits = m == Metric::success ? 1 : height ? 3 : 2;
                 steer::Estimate e = row.metrics[m];
-                if (m == Metric::success) e = {100 * e.mean, 100 * e.std, {100 * e.ci.lo, 100 * e.ci.hi}};
+                if (m == Metric::success) e = e.scaled(100);
                 char interval[64];
                 std::snprintf(interval, sizeof interval, " [%.*f, %.*f]", digits, e.ci.lo, digits, e.ci.hi);
                 line.push_back(steer::format_mean_std(e, digits) + interval);

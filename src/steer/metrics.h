@@ -73,6 +73,7 @@ void add_axis_metrics(EpisodeMetrics& metrics, std::span<const double> positions
 struct Estimate {
     double mean = 0, std = 0;
     Interval ci;  // of the mean
+    Estimate scaled(double k) const { return {k * mean, k * std, {k * ci.lo, k * ci.hi}}; }  // success in %, say
 };
 
 struct MetricsSummary {
