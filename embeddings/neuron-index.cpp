@@ -18,6 +18,7 @@
 #include "src/core/hash.h"
 #include "src/core/json-file.h"
 #include "src/core/mapped-file.h"
+#include "src/core/provenance.h"
 #include "src/core/safetensors.h"
 #include "src/core/threads.h"
 #include "src/dist/cluster.h"
@@ -418,6 +419,7 @@ void NeuronIndex::save(const std::string& prefix, const std::string& identity) c
 
     const auto& p = x.params;
     json_write_file(prefix + ".json", {{"schema", kSchema},
+                                       {"provenance", provenance_json(this_run())},
                                        {"identity", identity},
                                        {"rows", x.rows},
                                        {"vocab_rows", V},

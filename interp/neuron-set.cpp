@@ -7,6 +7,7 @@
 #include "src/core/error.h"
 #include "src/core/json-fields.h"
 #include "src/core/json-file.h"
+#include "src/core/provenance.h"
 
 namespace interp {
 
@@ -274,6 +275,7 @@ Json candidates_to_json(const Candidates& c) {
     Json layers = Json::object();
     for (const auto& [layer, count] : histogram) layers[std::to_string(layer)] = count;
     return {{"schema", "interp.candidates/1"},
+            {"provenance", provenance_json(this_run())},
             {"model", model_json(c.model)},
             {"cache", {{"path", c.cache.path}, {"layer_begin", c.cache.layer_begin}, {"layer_end", c.cache.layer_end}, {"k", c.cache.k}}},
             {"concept", concept_json(c.subject, c.queries)},
@@ -288,6 +290,7 @@ Json neuron_set_to_json(const NeuronSet& s) {
     int64_t undecided = 0;
     for (const auto& n : s.considered) undecided += n.decision == Verdict::undecided;
     return {{"schema", "interp.neuron_set/1"},
+            {"provenance", provenance_json(this_run())},
             {"model", model_json(s.model)},
             {"concept", concept_json(s.subject, s.queries)},
             {"source", {{"candidates", s.candidates_path}, {"decisions", s.decisions_path}}},

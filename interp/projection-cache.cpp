@@ -10,6 +10,7 @@
 #include "src/core/error.h"
 #include "src/core/hash.h"
 #include "src/core/progress.h"
+#include "src/core/provenance.h"
 #include "src/dist/cluster.h"
 #include "src/dist/wire.h"
 
@@ -191,6 +192,11 @@ void set_cache_metadata(SafetensorsWriter& w, const model::Checkpoint& ck, int64
     w.set_metadata("d_model", std::to_string(c.d_model));
     w.set_metadata("vocab_rows", std::to_string(c.vocab_size));
     w.set_metadata("flat_index", "row r is neuron layer_begin * d_ff + r; flat = layer * d_ff + neuron");
+    // Where the model was read from, and how the cache was made: not its contents (identity()
+    // leaves both out), but what `interp reproduce` needs to make it again.
+    w.set_metadata("model_folder", fs::absolute(ck.dir()).lexically_normal().string());
+    provenance_note_kernel("projection", projection_kernel_name(projection_kernel(ck, p.projection)));
+    w.set_metadata("provenance", provenance_json(this_run()).dump());
 }
 
 // Each tensor of the cache streams the parts' tensors of that name one after another, a layer at a time.
@@ -324,7 +330,8 @@ embeddings::MixtureRows ProjectionCache::mixture() const {
 
 std::string ProjectionCache::identity() const {
     Hasher h;
-    for (const auto& [key, value] : file_.metadata()) h.update(key + "=" + value + "\n");
+    for (const auto& [key, value] : file_.metadata())
+        if (key != "provenance" && key != "model_folder") h.update(key + "=" + value + "\n");
     for (const auto& t : file_.tensors()) {
         h.update(cat(t.name, " ", dtype_name(t.dtype), " ", shape_string(t.shape), "\n"));
         const uint64_t chunk = std::min<uint64_t>(4096, t.nbytes());

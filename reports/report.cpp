@@ -10,6 +10,8 @@
 #include "reports/steering.h"
 #include "src/core/atomic-file.h"
 #include "src/core/error.h"
+#include "src/core/json-file.h"
+#include "src/core/provenance.h"
 
 namespace fs = std::filesystem;
 using kainjow::mustache::data;
@@ -190,6 +192,52 @@ kainjow::mustache::list rl_curve_data(const std::vector<steer::RlCurve>& curves,
     return out;
 }
 
+// Whether a difference in this field can change a number: the build, a library, a kernel, the
+// renderer (not the thread or rank count, which interp's results do not depend on).
+bool changes_numbers(const std::string& field) {
+    for (const char* prefix : {"interp.", "libraries.", "kernels.", "renderer", "host.features"})
+        if (field.rfind(prefix, 0) == 0) return true;
+    return false;
+}
+
+// How each file the report renders was made, and a warning for each pair made differently in a
+// way that can change numbers (each file against the first that records its provenance).
+data provenance_data(const std::vector<std::pair<std::string, Provenance>>& files) {
+    kainjow::mustache::list rows, warnings;
+    const Provenance* first = nullptr;
+    std::string first_path;
+    for (const auto& [path, p] : files) {
+        data row;
+        row.set("path", path);
+        row.set("summary", provenance_summary(p));
+        if (!provenance_empty(p)) {
+            std::string words;
+            for (const std::string& w : p.command) words += (words.empty() ? "" : " ") + w;
+            row.set("command", words);
+            if (!first) {
+                first = &p, first_path = path;
+            } else {
+                std::string differs;
+                for (const ProvenanceDifference& d : provenance_differences(*first, p))
+                    if (changes_numbers(d.field))
+                        differs += cat(differs.empty() ? "" : "; ", d.field, " ", d.first.empty() ? "(none)" : d.first, " against ",
+                                       d.second.empty() ? "(none)" : d.second);
+                if (!differs.empty()) {
+                    data w;
+                    w.set("text", cat(first_path, " and ", path, " were made differently: ", differs));
+                    warnings.push_back(w);
+                }
+            }
+        }
+        rows.push_back(row);
+    }
+    data d;
+    d.set("files", rows);
+    if (!warnings.empty()) d.set("warnings", warnings);
+    d.set("this_run", provenance_summary(this_run()));
+    return d;
+}
+
 // A neuron's table row and card.
 data neuron_data(const Listing& l, const Neuron& n, int rank) {
     data row;
@@ -250,7 +298,12 @@ void write_report(const std::string& out_dir, const Listing& l, const std::strin
     if (!steering.empty()) page.set("steering", steering);
     const kainjow::mustache::list curves = rl_curve_data(params.rl_curves, dir);
     if (!curves.empty()) page.set("rl_curves", curves);
-    page.set("version", "0.1.0");
+    std::vector<std::pair<std::string, Provenance>> made;
+    // The listing's struct was read from `path` (when it names a file: a caller may render one it made).
+    made.emplace_back(path, fs::is_regular_file(path) ? provenance_of(json_read_file(path)) : Provenance{});
+    for (const steer::EvalFile& e : evals) made.emplace_back(e.path, provenance_of(e.document));
+    for (const steer::RlCurve& c : params.rl_curves) made.emplace_back(c.path, c.provenance);
+    page.set("provenance", provenance_data(made));
     kainjow::mustache::list rows;
     for (size_t i = 0; i < l.neurons.size(); ++i) rows.push_back(neuron_data(l, l.neurons[i], static_cast<int>(i) + 1));
     page.set("neurons", rows);

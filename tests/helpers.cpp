@@ -2,6 +2,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -9,6 +10,7 @@
 #include <unistd.h>
 
 #include <doctest/doctest.h>
+#include <nlohmann/json.hpp>
 #include <stb_image.h>
 
 #include "src/core/error.h"
@@ -43,6 +45,26 @@ std::string read_file(const fs::path& path) {
     std::stringstream s;
     s << in.rdbuf();
     return s.str();
+}
+
+std::string content_of(const fs::path& path) {
+    const std::string bytes = read_file(path);
+    const std::string ext = path.extension().string();
+    if (ext == ".json") {
+        nlohmann::ordered_json j = nlohmann::ordered_json::parse(bytes);
+        j.erase("provenance");
+        if (j.contains("parts"))
+            for (auto& part : j["parts"]) part.erase("provenance");
+        return j.dump();
+    }
+    if (ext == ".safetensors" && bytes.size() >= 8) {
+        uint64_t n = 0;
+        std::memcpy(&n, bytes.data(), 8);
+        nlohmann::ordered_json header = nlohmann::ordered_json::parse(bytes.substr(8, n));
+        if (header.contains("__metadata__")) header["__metadata__"].erase("provenance");
+        return header.dump() + bytes.substr(8 + n);
+    }
+    return bytes;
 }
 
 void write_file(const fs::path& path, const std::string& bytes) {

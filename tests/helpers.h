@@ -54,6 +54,11 @@ std::string quote(const std::string& s);
 
 std::string read_file(const fs::path& path);
 void write_file(const fs::path& path, const std::string& bytes);
+// A file's bytes without its provenance (src/core/provenance.h), which says how and when it was
+// made: what "the same output" means across thread counts, ranks and resumed jobs. A JSON file
+// loses its "provenance" (and its parts' provenance), a safetensors file that metadata key;
+// other files are returned whole.
+std::string content_of(const fs::path& path);
 
 // The bytes of a safetensors file: 8-byte little-endian length, the header text as given, data.
 std::string safetensors_bytes(const std::string& header, const std::string& data);

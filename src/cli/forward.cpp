@@ -11,6 +11,7 @@
 #include "src/cli/table.h"
 #include "src/core/error.h"
 #include "src/core/json-file.h"
+#include "src/core/provenance.h"
 #include "src/core/safetensors.h"
 #include "src/model/engine.h"
 #include "src/model/ffn-hook.h"
@@ -48,6 +49,7 @@ void run_image(const Options& o) {
     if (!o.out.empty()) {
         SafetensorsWriter w;
         w.set_metadata("schema", "interp.forward/1");
+        w.set_metadata("provenance", provenance_json(this_run()).dump());
         w.set_metadata("fingerprint", ck.fingerprint());
         w.set_metadata("hook", o.set.empty() ? "none" : cat(o.mode, " alpha=", o.alpha, " set=", o.set));
         w.add("action_logits", DType::F32, {vla::kActionDims, ck.lm_head().rows()},
@@ -94,6 +96,7 @@ void write_logits(const Options& o, const model::Checkpoint& ck, const std::vect
                   const model::EngineState& state) {
     SafetensorsWriter w;
     w.set_metadata("schema", "interp.forward/1");
+    w.set_metadata("provenance", provenance_json(this_run()).dump());
     w.set_metadata("fingerprint", ck.fingerprint());
     w.set_metadata("ids", nlohmann::json(tokens).dump());
     w.set_metadata("hook", o.set.empty() ? "none" : cat(o.mode, " alpha=", o.alpha, " set=", o.set));

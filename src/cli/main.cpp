@@ -8,6 +8,7 @@
 #include <string>
 
 #include "src/cli/commands.h"
+#include "src/cli/run-record.h"
 #include "src/core/error.h"
 #include "src/dist/cluster.h"
 
@@ -27,7 +28,7 @@ bool distributed(int argc, char** argv) {
 int run(int argc, char** argv) {
     CLI::App app{"interp: find, curate and validate concept neurons in LLaMA-family models (OpenVLA, LLaMA-2)"};
     app.name("interp");
-    app.set_version_flag("--version", "interp 0.1.0");
+    app.set_version_flag("--version", interp::cli::version_text());
     app.require_subcommand(1);
     app.footer("\nUnder mpirun or srun, project, index build, sim, eval and train-rl --task each split their work over the\n"
                "ranks, and rank 0 writes what one process would (README, \"Scale-out\").");
@@ -45,6 +46,7 @@ int run(int argc, char** argv) {
     interp::cli::add_train_rl_command(app);
     interp::cli::add_tune_pid_command(app);
     interp::cli::add_ui_command(app);
+    interp::cli::record_run(app, argc, argv);
     const bool root = interp::dist::is_root();
     try {
         if (interp::dist::ranks() > 1 && !distributed(argc, argv))

@@ -6,6 +6,7 @@
 #include "src/core/atomic-file.h"
 #include "src/core/error.h"
 #include "src/core/json-file.h"
+#include "src/core/provenance.h"
 #include "src/core/safetensors.h"
 #include "src/model/checkpoint.h"
 #include "src/model/config.h"
@@ -63,7 +64,8 @@ void network_save(const Network<float>& network, const std::string& dir, const S
         fail(dir, ": exists and is not empty");
     if (!options.tokenizer.empty() && !fs::is_regular_file(options.tokenizer))
         fail(options.tokenizer, ": no such tokenizer file");
-    const auto config = config_json(network.config(), options.policy);
+    auto config = config_json(network.config(), options.policy);
+    config["provenance"] = provenance_json(this_run());  // not read: the fingerprint is of the parsed config
 
     AtomicFolder folder(out.string());
     const fs::path temp = folder.path();

@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "src/core/error.h"
+#include "src/core/provenance.h"
 
 namespace interp::sim {
 
@@ -36,6 +37,10 @@ Camera::Camera(const Scene& scene, int width, int height) : gl_(new Gl), scene_(
         delete gl_;
         fail("cannot make the OSMesa context current");
     }
+    // Frames are the pixels this renderer drew: another Mesa or driver can change an image policy's
+    // actions, so the files record it.
+    provenance_note_renderer(cat("OSMesa: ", reinterpret_cast<const char*>(glGetString(GL_RENDERER)), ", OpenGL ",
+                                 reinterpret_cast<const char*>(glGetString(GL_VERSION))));
     mjv_defaultScene(&gl_->scene);
     mjv_defaultOption(&gl_->option);
     mjr_defaultContext(&gl_->render);

@@ -1,6 +1,7 @@
 #include "src/steer/eval-file.h"
 
 #include "src/core/json-file.h"
+#include "src/core/provenance.h"
 
 #include <algorithm>
 #include <charconv>
@@ -182,6 +183,7 @@ nlohmann::ordered_json eval_json(const EvalInfo& info, const std::vector<MethodR
         sets.push_back({{"concept", concept_name(s.quantity)}, {"path", s.path}, {"neurons", neurons_json(s.neurons)}});
     }
     Json out = {{"schema", "interp.eval/1"},
+                {"provenance", provenance_json(this_run())},
                 {"concept", concepts.empty() ? "height" : concepts.front().get<std::string>()},
                 {"concepts", concepts},
                 {"dt_s", kStepSeconds},

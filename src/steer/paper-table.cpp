@@ -155,8 +155,14 @@ PaperTable run_paper_table(const PaperTableJob& job, const std::vector<PaperMeth
     for (int c = 0; c < 2; ++c)
         for (size_t s = 0; s < job.suites.size(); ++s) {
             Json merged = eval_json(info_for(job, kConcepts[c]), {});
-            for (const Json& p : parts[c][s])
+            // A resumed job joins parts that earlier runs made: each part says how it was made.
+            Json made = Json::array();
+            for (const Json& p : parts[c][s]) {
                 for (const Json& e : p["episodes"]) merged["episodes"].push_back(e);
+                const std::string method = p["summary"].empty() ? "" : p["summary"][0].value("method", "");
+                made.push_back({{"method", method}, {"provenance", p.value("provenance", Json::object())}});
+            }
+            merged["parts"] = std::move(made);
             const std::string path = (fs::path(job.out_dir) / cat(concept_name(kConcepts[c]), "-", job.suites[s]->name, ".json")).string();
             // The summary is recomputed over every method's episodes, so that each is paired with the unsteered part.
             EvalFile file = eval_from_json(std::move(merged), path);

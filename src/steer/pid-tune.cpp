@@ -7,6 +7,7 @@
 #include "src/core/error.h"
 #include "src/core/json-fields.h"
 #include "src/core/json-file.h"
+#include "src/core/provenance.h"
 
 namespace interp::steer {
 
@@ -105,6 +106,7 @@ nlohmann::ordered_json pid_tuning_json(const PidTuning& t) {
     }
     const PidCandidate& best = t.candidates.at(t.best);
     return {{"schema", "interp.pid/1"},
+            {"provenance", provenance_json(this_run())},
             {"gains", gains_json(best.gains)},
             {"objective", {{"value", best.objective}, {"success_rate", best.success}, {"tracking_error", best.tracking_error},
                            {"definition", "success rate - mean over episodes of min(1, mean_t |c_t - c*| / |c*|)"}}},

@@ -11,6 +11,7 @@
 #include "src/core/atomic-file.h"
 #include "src/core/error.h"
 #include "src/core/json-file.h"
+#include "src/core/provenance.h"
 #include "src/policy/ops.h"
 
 namespace interp::steer {
@@ -610,6 +611,7 @@ std::string PpoTrainer::file_text(const nlohmann::json& meta, const std::string&
     if (!meta.is_object()) fail(path, ": the controller's meta must be a JSON object");
     nlohmann::ordered_json file;
     file["schema"] = kSchema;
+    file["provenance"] = provenance_json(this_run());
     file["obs_dim"] = net_.obs_dim();
     file["act_dim"] = net_.act_dim();
     file["hidden"] = net_.actor().hidden;

@@ -285,7 +285,7 @@ nlohmann::ordered_json rl_curve_json(const std::vector<RlIteration>& curve, cons
                         {"explained_variance", std::isfinite(it.stats.explained_variance) ? nlohmann::ordered_json(it.stats.explained_variance)
                                                                                            : nlohmann::ordered_json(nullptr)},
                         {"imitation_mse", it.imitation_mse}});
-    return {{"schema", "interp.rl_curve/1"}, {"meta", nlohmann::ordered_json::parse(meta.json().dump())}, {"iterations", rows}};
+    return {{"schema", "interp.rl_curve/1"}, {"provenance", provenance_json(this_run())}, {"meta", nlohmann::ordered_json::parse(meta.json().dump())}, {"iterations", rows}};
 }
 
 RlCurve rl_curve_read(const std::string& path) {
@@ -295,6 +295,7 @@ RlCurve rl_curve_read(const std::string& path) {
         fail(path, ": not a learning curve (expected schema interp.rl_curve/1; interp train-rl writes one beside its controller)");
     RlCurve out;
     out.path = path;
+    out.provenance = provenance_of(doc);
     out.meta = RlMeta::from_json(nlohmann::json::parse(f.need("meta").dump()), path);
     f.each("iterations", true, [&](const nlohmann::ordered_json& j, const std::string& at) {
         const JsonFields row(j, path, at);

@@ -24,6 +24,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "src/core/provenance.h"
+
 #include "src/steer/controller.h"
 #include "src/steer/ppo.h"
 #include "src/steer/runner.h"
@@ -111,6 +113,7 @@ nlohmann::ordered_json rl_curve_json(const std::vector<RlIteration>& curve, cons
 // A learning curve as read back (interp.rl_curve/1), for the report.
 struct RlCurve {
     std::string path;
+    Provenance provenance;  // how the file was made (src/core/provenance.h)
     RlMeta meta;
     std::vector<RlIteration> iterations;  // iteration, episodes, return, success, metric and alpha means
 };

@@ -123,8 +123,8 @@ TEST_CASE("cli.eval: --paper-table writes one file per concept with every method
     REQUIRE_MESSAGE(r.status == 0, r.err);
     CHECK(r.out.find("CTRL-STEER Table 2") != std::string::npos);
     CHECK(r.out.find("CTRL-STEER Table 3") != std::string::npos);
-    const std::string height = test::read_file(tmp / "paper" / "height-spatial.json");
-    const nlohmann::json j = nlohmann::json::parse(height);
+    const std::string height = test::content_of(tmp / "paper" / "height-spatial.json");
+    const nlohmann::json j = nlohmann::json::parse(test::read_file(tmp / "paper" / "height-spatial.json"));
     CHECK(j["concept"] == "height");
     std::vector<std::string> methods;
     for (const auto& row : j["summary"]) methods.push_back(row["method"]);
@@ -137,7 +137,7 @@ TEST_CASE("cli.eval: --paper-table writes one file per concept with every method
     std::filesystem::remove(tmp / "paper" / "height-spatial.json");
     r = run_interp(args);
     REQUIRE_MESSAGE(r.status == 0, r.err);
-    CHECK(test::read_file(tmp / "paper" / "height-spatial.json") == height);
+    CHECK(test::content_of(tmp / "paper" / "height-spatial.json") == height);
 
     // Parts made with other seeds are not mixed in.
     r = run_interp("eval --paper-table -q --policy " + quote(policy) + " --set " + quote(set) +
@@ -292,7 +292,7 @@ TEST_CASE("cli.eval: --sweep and --controls run every alpha for the set and for 
     const std::string one = (tmp / "one.json").string();
     r = run_interp(args + quote(one) + " --threads 1");
     REQUIRE_MESSAGE(r.status == 0, r.err);
-    CHECK(test::read_file(one) == test::read_file(out));
+    CHECK(test::content_of(one) == test::content_of(out));
 
     struct Case {
         std::string args, says;
@@ -408,7 +408,7 @@ TEST_CASE("cli.tune-pid: a stated search on training seeds writes gains eval ste
     r = run_interp("tune-pid -q --policy " + quote(policy) + " --set " + quote(set) +
                    " --concept height --suite goal --task 0 --seeds 1000-1001 --candidates 4 --threads 1 --out " + quote(again));
     REQUIRE_MESSAGE(r.status == 0, r.err);
-    CHECK(test::read_file(again) == test::read_file(pid));
+    CHECK(test::content_of(again) == test::content_of(pid));
 
     const std::string eval = (tmp / "eval.json").string();
     r = run_interp("eval -q --policy " + quote(policy) + " --set " + quote(set) + " --concept height --controller pid:" + quote(pid) +

@@ -12,7 +12,7 @@ namespace test {
 
 struct IndexFiles {
     std::string graph, tokens;  // CACHE.index.hnsw and CACHE.index.tokens.safetensors, byte for byte
-    nlohmann::json meta;        // CACHE.index.json without the two file names, which follow the cache's
+    nlohmann::json meta;        // CACHE.index.json without the two file names, which follow the cache's, and its provenance
 };
 
 inline IndexFiles index_files(const fs::path& cache) {
@@ -21,6 +21,7 @@ inline IndexFiles index_files(const fs::path& cache) {
                  nlohmann::json::parse(read_file(prefix + ".json"))};
     f.meta.erase("graph_file");
     f.meta.erase("tokens_file");
+    f.meta.erase("provenance");
     return f;
 }
 

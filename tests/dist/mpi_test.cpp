@@ -23,7 +23,8 @@ int count_of(const std::string& text, const std::string& what) {
     return n;
 }
 
-bool same_bytes(const std::filesystem::path& a, const std::filesystem::path& b) { return test::read_file(a) == test::read_file(b); }
+// The same output: the bytes without the provenance, which names the command and its ranks.
+bool same_bytes(const std::filesystem::path& a, const std::filesystem::path& b) { return test::content_of(a) == test::content_of(b); }
 
 // A checkpoint whose projection takes a few seconds on 2 ranks: 8 layers of 4096 neurons, two
 // pieces of 2048 each, so that a layer is put together from pieces of different ranks.

@@ -25,6 +25,11 @@ add_custom_command(
   COMMAND ${CMAKE_COMMAND} -DINPUT=${root}/reports/report.html.mustache
           -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/report-template.cpp -P ${root}/reports/embed-template.cmake
   DEPENDS ${root}/reports/report.html.mustache ${root}/reports/embed-template.cmake)
+# The build's commit, as in the main build (src/core/CMakeLists.txt).
+add_custom_target(interp_fuzz_build_info
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${root} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/build-info.cpp -DVERSION=fuzz
+          -P ${root}/cmake/build-info.cmake
+  BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/build-info.cpp)
 set(sanitizers -fsanitize=address,undefined -fno-sanitize-recover=all)
 add_library(interp_fuzz_libs STATIC
   ${root}/src/core/error.cpp
@@ -38,6 +43,8 @@ add_library(interp_fuzz_libs STATIC
   ${root}/src/core/hash.cpp
   ${root}/src/core/gemm-bf16.cpp
   ${root}/src/core/stats.cpp
+  ${root}/src/core/provenance.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/build-info.cpp
   ${root}/src/dist/cluster.cpp
   ${root}/src/model/config.cpp
   ${root}/src/model/checkpoint.cpp
@@ -88,6 +95,7 @@ add_library(interp_fuzz_libs STATIC
 # arithmetic on it is undefined behaviour, though a prefetch never reads or faults. Without
 # manual vectorization hnswlib has no prefetches, so UBSan and ASan judge the reads that are real.
 set_source_files_properties(${root}/embeddings/neuron-index.cpp PROPERTIES COMPILE_DEFINITIONS NO_MANUAL_VECTORIZATION)
+add_dependencies(interp_fuzz_libs interp_fuzz_build_info)
 target_include_directories(interp_fuzz_libs PUBLIC ${root} PRIVATE ${MUSTACHE_INCLUDE_DIR})
 target_compile_definitions(interp_fuzz_libs PRIVATE INTERP_SIM_DIR="${root}/src/sim" INTERP_CONCEPTS_DIR="${root}/concepts")
 target_compile_options(interp_fuzz_libs PUBLIC -g -O1 -march=native ${sanitizers} PRIVATE -fsanitize=fuzzer-no-link)

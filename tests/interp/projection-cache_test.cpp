@@ -178,7 +178,7 @@ TEST_CASE("projection cache: killed between layers and mid-write, --resume reuse
     REQUIRE_MESSAGE(resumed.status == 0, resumed.err);
     CHECK(resumed.err.find("project: resuming, 6 of 6 layers already done") != std::string::npos);
     CHECK_FALSE(test::fs::exists(parts));
-    CHECK(test::read_file(out) == test::read_file(dir / "whole.safetensors"));
+    CHECK(test::content_of(out) == test::content_of(dir / "whole.safetensors"));
 }
 
 TEST_CASE("projection cache: bad input is refused with one line") {

@@ -81,8 +81,7 @@ TEST_CASE("ui headless: select, drop with a reason, keep another, export — set
     REQUIRE_MESSAGE(r.status == 0, r.err);
     json filtered = interp::json_read_file((w.dir / "filtered.json").string()), exported = set;
     CHECK(exported["source"]["decisions"] == w.session.string());
-    filtered.erase("source");
-    exported.erase("source");
+    for (const char* made : {"source", "provenance"}) filtered.erase(made), exported.erase(made);
     CHECK(filtered == exported);
 }
 
