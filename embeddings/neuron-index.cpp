@@ -72,13 +72,6 @@ void add_scaled_f16(float a, const uint16_t* row, float* out, int64_t n) {
     for (; i < n; ++i) out[i] += a * f16_to_f32(row[i]);
 }
 
-uint64_t full_hash(const std::string& path) {
-    MappedFile f(path);
-    Hasher h;
-    h.update(f.data(), f.size());
-    return h.digest();
-}
-
 // Identity of a large file without reading all of it: its size and 4 KiB at each end and the middle.
 std::string sampled_hash(const std::string& path) {
     MappedFile f(path);
@@ -428,7 +421,7 @@ void NeuronIndex::save(const std::string& prefix, const std::string& identity) c
                                        {"ef_construction", p.ef_construction},
                                        {"seed", p.seed},
                                        {"graph_file", fs::path(graph_path).filename().string()},
-                                       {"graph_xxh3", hex64(full_hash(graph_path))},
+                                       {"graph_xxh3", hex64(file_hash(graph_path))},
                                        {"tokens_file", fs::path(tables_path).filename().string()},
                                        {"tokens_hash", sampled_hash(tables_path)}});
 }
@@ -440,7 +433,7 @@ void check_index_files(const nlohmann::json& j, const std::string& meta_path, co
                        const std::string& tables_path) {
     for (const auto& path : {graph_path, tables_path}) {
         if (!fs::exists(path)) fail(path, ": missing (rebuild the index with interp index build)");
-        const bool same = path == graph_path ? hex64(full_hash(path)) == json_get_string(j, "graph_xxh3", meta_path)
+        const bool same = path == graph_path ? hex64(file_hash(path)) == json_get_string(j, "graph_xxh3", meta_path)
                                              : sampled_hash(path) == json_get_string(j, "tokens_hash", meta_path);
         if (!same) fail(path, ": damaged (its contents differ from what ", meta_path, " records); rebuild it with interp index build");
     }

@@ -7,6 +7,7 @@ add_library(interp STATIC
   match.cpp
   neuron-set.cpp
   neuron-hook.cpp
-  filter.cpp)
+  filter.cpp
+  reproduce.cpp)
 target_link_libraries(interp PUBLIC interp_core interp_dist interp_embeddings interp_model PRIVATE ${BLAS_LIBRARIES})
 target_compile_definitions(interp PRIVATE INTERP_CONCEPTS_DIR="${PROJECT_SOURCE_DIR}/concepts")

@@ -18,6 +18,7 @@
 #include "src/core/progress.h"
 #include "src/core/stats.h"
 #include "src/dist/cluster.h"
+#include "src/steer/controller-spec.h"
 #include "src/steer/eval-file.h"
 #include "src/steer/paper-table.h"
 #include "src/steer/pid-tune.h"
@@ -54,67 +55,56 @@ struct Options {
     bool timings = false, quiet = false, paper_table = false, center_crop = false;
 };
 
-// A --controller value: none, static:C, pid or rl:PATH. A controller, concept or seed range that
-// does not exist is bad input (one line, exit 1), like a set that does not fit the model.
-struct ControllerSpec {
-    enum Kind { none, fixed, pid, rl } kind = none;
-    double c = 0;
-    std::string path;
-};
+// A --controller value: none, static:C, pid, pid:PATH or rl:PATH (the file read later). A
+// controller, concept or seed range that does not exist is bad input (one line, exit 1), like a
+// set that does not fit the model.
+using steer::ControllerSpec;
+using Kind = steer::ControllerSpec::Kind;
 
-ControllerSpec parse_controller(const std::string& text) {
+ControllerSpec parse_controller(const std::string& text, const steer::PidParams& pid) {
     ControllerSpec s;
+    s.pid = pid;
     if (text == "none") return s;
-    if (text == "static") return s.kind = ControllerSpec::fixed, s;  // C from --sweep
-    if (text == "pid") return s.kind = ControllerSpec::pid, s;
-    if (text.rfind("pid:", 0) == 0 && text.size() > 4) return s.kind = ControllerSpec::pid, s.path = text.substr(4), s;
+    if (text == "static") return s.kind = Kind::fixed, s;  // C from --sweep
+    if (text == "pid") return s.kind = Kind::pid, s;
+    if (text.rfind("pid:", 0) == 0 && text.size() > 4) return s.kind = Kind::pid, s.pid_file = text.substr(4), s;
     if (text.rfind("static:", 0) == 0) {
-        s.kind = ControllerSpec::fixed;
+        s.kind = Kind::fixed;
         try {
             size_t used = 0;
-            s.c = std::stod(text.substr(7), &used);
-            if (used == text.size() - 7 && std::isfinite(s.c)) return s;
+            s.alpha = std::stod(text.substr(7), &used);
+            if (used == text.size() - 7 && std::isfinite(s.alpha)) return s;
         } catch (const std::exception&) {
         }
         fail("--controller: '", text, "': static:C needs a number C, e.g. static:10");
     }
-    if (text.rfind("rl:", 0) == 0 && text.size() > 3) return s.kind = ControllerSpec::rl, s.path = text.substr(3), s;
+    if (text.rfind("rl:", 0) == 0 && text.size() > 3) return s.kind = Kind::rl, s.rl = {{"", text.substr(3), ""}}, s;
     fail("--controller: '", text, "' is not a controller: none, static:C, pid, pid:PATH or rl:PATH");
 }
 
 // The method's name as the paper's tables print it (an RL controller's from its file).
 std::string method_name(const ControllerSpec& s, const steer::RlPolicy* rl = nullptr) {
     switch (s.kind) {
-        case ControllerSpec::none: return "unsteered";
-        case ControllerSpec::fixed: return cat("C=", s.c);
-        case ControllerSpec::pid: return s.path.empty() ? "CTRL-STEER(PID)" : "PID (tuned)";
-        case ControllerSpec::rl: return rl && !rl->meta.pid_init ? "RL (no PID init)" : "CTRL-STEER(RL)";
+        case Kind::none: return "unsteered";
+        case Kind::fixed: return cat("C=", s.alpha);
+        case Kind::pid: return s.pid_file.empty() ? "CTRL-STEER(PID)" : "PID (tuned)";
+        case Kind::rl: return rl && !rl->meta.pid_init ? "RL (no PID init)" : "CTRL-STEER(RL)";
     }
     return "";
 }
 
-steer::ControllerMaker controller_maker(const ControllerSpec& s, const steer::PidParams& pid, const steer::RlPolicy* rl) {
-    switch (s.kind) {
-        case ControllerSpec::none: return [](int, uint64_t) { return std::make_unique<steer::NoSteering>(); };
-        case ControllerSpec::fixed: return [c = s.c](int, uint64_t) { return std::make_unique<steer::StaticController>(c); };
-        case ControllerSpec::pid: return [pid](int, uint64_t) { return std::make_unique<steer::PidController>(pid); };
-        case ControllerSpec::rl: return steer::rl_controller_maker(*rl);
-    }
-    return {};
-}
-
 // An RL controller file for this channel: trained for its concept, set and policy, and for the
 // suite and task evaluated (a per-task controller steers its own task only).
-steer::RlPolicy rl_for(const ControllerSpec& spec, steer::SteerConcept quantity, const steer::SteerSet& set, const vla::PolicyModel& model,
+steer::RlPolicy rl_for(const std::string& path, steer::SteerConcept quantity, const steer::SteerSet& set, const vla::PolicyModel& model,
                        const std::vector<const sim::Suite*>& suites, const std::string& task) {
-    steer::RlPolicy rl = steer::rl_load(spec.path);
+    steer::RlPolicy rl = steer::rl_load(path);
     steer::rl_check_fit(rl, quantity, set.neurons, model.checkpoint().fingerprint());
     for (const sim::Suite* suite : suites) {
         if (suite->name != rl.meta.suite)
-            fail(spec.path, ": trained on the ", rl.meta.suite, " suite, not ", suite->name, "; train one with interp train-rl --suite ",
+            fail(path, ": trained on the ", rl.meta.suite, " suite, not ", suite->name, "; train one with interp train-rl --suite ",
                  suite->name);
         if (rl.meta.task != "all" && (task.empty() || suite->tasks[suite->task_index(task)].name != rl.meta.task))
-            fail(spec.path, ": trained on task ", rl.meta.task, " alone; evaluate it with --task ", rl.meta.task,
+            fail(path, ": trained on task ", rl.meta.task, " alone; evaluate it with --task ", rl.meta.task,
                  ", or train one for the whole suite with --task all");
     }
     return rl;
@@ -163,14 +153,14 @@ void check_usage(const Options& o, const std::vector<ControllerSpec>& specs) {
         usage_fail("--controller", "give one controller, or one per --set (", specs.size(), " for ", o.sets.size(), " sets)");
     if (o.sets.size() > 1)
         for (const ControllerSpec& s : specs)
-            if (s.kind == ControllerSpec::none)
+            if (s.kind == Kind::none)
                 usage_fail("--controller", "'none' steers nothing: it cannot be combined with other concepts");
-    const bool bare_static = specs.size() == 1 && specs[0].kind == ControllerSpec::fixed && o.controllers[0] == "static";
+    const bool bare_static = specs.size() == 1 && specs[0].kind == Kind::fixed && o.controllers[0] == "static";
     if (!o.sweep.empty() && !bare_static) usage_fail("--sweep", "sweeps the static controller's alpha: give --controller static");
     if (o.sweep.empty() && bare_static) usage_fail("--controller", "static needs its alpha (static:10), or --sweep alpha=A,B,...");
     if ((o.controls > 0 || !o.sweep.empty()) && o.sets.size() > 1)
         usage_fail(o.controls > 0 ? "--controls" : "--sweep", "works with one --set");
-    if (o.controls > 0 && specs[0].kind == ControllerSpec::none)
+    if (o.controls > 0 && specs[0].kind == Kind::none)
         usage_fail("--controls", "compares steered sets: 'none' steers nothing");
 }
 
@@ -191,6 +181,10 @@ Steering steering(const Options& o, const vla::PolicyModel& model, const std::ve
     Steering s;
     s.info.policy_folder = std::filesystem::absolute(model.dir()).lexically_normal().string();
     s.info.policy_fingerprint = model.checkpoint().fingerprint();
+    s.info.unnorm_key = o.unnorm_key;
+    s.info.center_crop = o.center_crop;
+    if (!o.suite_file.empty())
+        s.info.suite_file = std::filesystem::absolute(o.suite_file).lexically_normal().string();
     s.info.seeds = seeds;
     s.info.timings = o.timings;
     s.info.hook_effect = !o.no_hook_effect;
@@ -198,7 +192,12 @@ Steering steering(const Options& o, const vla::PolicyModel& model, const std::ve
     std::vector<std::vector<ControllerSpec>> variants;
     if (o.sweep.empty()) variants.push_back(given.size() == 1 ? std::vector<ControllerSpec>(o.sets.size(), given[0]) : given);
     else
-        for (double c : parse_sweep(o.sweep)) variants.push_back({ControllerSpec{ControllerSpec::fixed, c, ""}});
+        for (double c : parse_sweep(o.sweep)) {
+            ControllerSpec fixed;
+            fixed.kind = Kind::fixed;
+            fixed.alpha = c;
+            variants.push_back({fixed});
+        }
     std::vector<steer::SteerSet> sets;
     for (size_t i = 0; i < o.sets.size(); ++i) {
         sets.push_back(steer::steer_set_read(o.sets[i], model));
@@ -209,44 +208,42 @@ Steering steering(const Options& o, const vla::PolicyModel& model, const std::ve
         s.info.controls = steer::draw_control_sets(sets[0].neurons, model.checkpoint().config().d_ff, o.controls, o.controls_seed);
     }
     // Per set, the controller of `specs` (an RL or tuned PID file read once, and checked against
-    // the set: its controls are steered by the same controller) and the method's name.
-    auto controllers_for = [&](const std::vector<ControllerSpec>& specs, std::string& method) {
+    // the set: its controls are steered by the same controller), recorded in the file as it ran.
+    auto controllers_for = [&](std::vector<ControllerSpec> specs, const std::string& name) {
+        steer::MethodSpec m;
         std::vector<steer::ControllerMaker> makers;
-        method.clear();
         for (size_t i = 0; i < sets.size(); ++i) {
+            ControllerSpec& spec = specs[i];
             const steer::SteerConcept quantity = s.info.sets[i].quantity;
-            std::optional<steer::RlPolicy> rl;
-            if (specs[i].kind == ControllerSpec::rl) rl = rl_for(specs[i], quantity, sets[i], model, suites, o.task);
-            steer::PidParams gains = o.pid;
-            if (specs[i].kind == ControllerSpec::pid && !specs[i].path.empty()) {
-                const steer::PidFile tuned = steer::pid_read(specs[i].path);
+            std::vector<steer::RlPolicy> rl;
+            if (spec.kind == Kind::rl) {
+                rl.push_back(rl_for(spec.rl.at(0).path, quantity, sets[i], model, suites, o.task));
+                spec = steer::rl_spec(rl);
+            }
+            if (spec.kind == Kind::pid && !spec.pid_file.empty()) {
+                const steer::PidFile tuned = steer::pid_read(spec.pid_file);
                 for (const sim::Suite* suite : suites)
                     steer::pid_check_fit(tuned, quantity, sets[i].neurons, model.checkpoint().fingerprint(), suite->name);
-                gains = tuned.gains;
+                spec.pid = tuned.gains;
+                spec.pid_file = std::filesystem::absolute(spec.pid_file).lexically_normal().string();
             }
-            makers.push_back(controller_maker(specs[i], gains, rl ? &*rl : nullptr));
-            method += (i ? " + " : "") + method_name(specs[i], rl ? &*rl : nullptr);
+            makers.push_back(steer::controller_maker(spec, *suites.front(), rl));  // RL: one suite (rl_for)
+            m.method += (i ? " + " : "") + method_name(spec, rl.empty() ? nullptr : &rl.front());
         }
-        return makers;
+        if (!name.empty()) m.method = name;
+        m.controllers = std::move(specs);
+        s.info.methods.push_back(m);
+        return std::make_pair(m.method, makers);
     };
-    // The sets steered by `makers`, the first one replaced by control set `control` (>= 0).
-    auto plan_for = [&](const std::vector<steer::ControllerMaker>& makers, int control) {
-        steer::SteerPlan plan;
-        plan.measure_hook_effect = s.info.hook_effect;
-        for (size_t i = 0; i < sets.size(); ++i)
-            plan.channels.push_back({s.info.sets[i].quantity, control >= 0 && i == 0 ? s.info.controls[control] : sets[i].neurons, makers[i]});
-        return plan;
-    };
-    const bool steers = given[0].kind != ControllerSpec::none;
+    const bool steers = given[0].kind != Kind::none;
     if (steers && !o.no_baseline) {
-        Arm& base = s.arms.emplace_back();
-        base.plan = plan_for(controllers_for(std::vector<ControllerSpec>(sets.size(), ControllerSpec{}), base.method), -1);
-        base.method = steer::kBaselineMethod;  // one name however many sets it leaves alone
+        // One name however many sets it leaves alone.
+        const auto [method, makers] = controllers_for(std::vector<ControllerSpec>(sets.size(), ControllerSpec{}), steer::kBaselineMethod);
+        s.arms.push_back({method, -1, steer::eval_plan(s.info, makers, -1)});
     }
     for (const std::vector<ControllerSpec>& specs : variants) {
-        std::string method;
-        const std::vector<steer::ControllerMaker> makers = controllers_for(specs, method);
-        for (int control = -1; control < o.controls; ++control) s.arms.push_back({method, control, plan_for(makers, control)});
+        const auto [method, makers] = controllers_for(specs, "");
+        for (int control = -1; control < o.controls; ++control) s.arms.push_back({method, control, steer::eval_plan(s.info, makers, control)});
     }
     return s;
 }
@@ -417,7 +414,7 @@ void run(const Options& o) {
     dist::collective([&] {
         std::vector<ControllerSpec> specs;
         for (const std::string& c : o.controllers.empty() ? std::vector<std::string>{"pid"} : o.controllers)
-            specs.push_back(parse_controller(c));
+            specs.push_back(parse_controller(c, o.pid));
         check_usage(o, specs);
         seeds = parse_seeds(o.seeds);
         const std::vector<std::string> suite_names = o.suite == "all" ? sim::Suite::names() : std::vector<std::string>{o.suite};

@@ -14,6 +14,7 @@ add_library(interp_core STATIC
   png.cpp
   stats.cpp
   provenance.cpp
+  json-diff.cpp
   ${CMAKE_BINARY_DIR}/generated/build-info.cpp)
 target_include_directories(interp_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(interp_core PUBLIC nlohmann_json::nlohmann_json Threads::Threads PRIVATE PkgConfig::XXHASH PkgConfig::STB)

@@ -4,6 +4,8 @@
 
 #include <xxhash.h>
 
+#include "src/core/mapped-file.h"
+
 namespace interp::inline core {
 
 struct Hasher::State {
@@ -21,6 +23,13 @@ std::string hex64(uint64_t value) {
     char buf[17];
     std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(value));
     return buf;
+}
+
+uint64_t file_hash(const std::string& path) {
+    const MappedFile f(path);
+    Hasher h;
+    h.update(f.data(), f.size());
+    return h.digest();
 }
 
 }  // namespace interp::core

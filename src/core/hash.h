@@ -28,4 +28,7 @@ private:
 
 std::string hex64(uint64_t value);  // "0123456789abcdef"
 
+// The XXH3 of a whole file's bytes (memory-mapped); throws Error naming the file if it cannot be read.
+uint64_t file_hash(const std::string& path);
+
 }  // namespace interp::core

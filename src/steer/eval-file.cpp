@@ -77,7 +77,9 @@ Json per_neuron(const SteeredEpisode& e, std::vector<float> ChannelTrace::*field
     return steps;
 }
 
-Json episode_json(const EvalInfo& info, const MethodRun& run, const SteeredEpisode& e) {
+}  // namespace
+
+Json eval_episode_json(const EvalInfo& info, const MethodRun& run, const SteeredEpisode& e) {
     Json trace = {{"height_m", e.height_m},
                   {"speed_cm_s", e.speed_cm_s},
                   {"position_m", triples(e.position_m)},
@@ -111,13 +113,17 @@ Json episode_json(const EvalInfo& info, const MethodRun& run, const SteeredEpiso
                 {"steps", e.steps},
                 {"metrics", metrics_json(episode_metrics(e))},
                 {"channels", std::move(channels)}});
-    if (info.timings)
-        out["timing_s"] = {{"policy", e.times.policy_s}, {"controller", e.times.controller_s}, {"sim", e.times.sim_s}};
     out["trace"] = std::move(trace);
     return out;
 }
 
-}  // namespace
+SteerPlan eval_plan(const EvalInfo& info, const std::vector<ControllerMaker>& makers, int control) {
+    SteerPlan plan;
+    plan.measure_hook_effect = info.hook_effect;
+    for (size_t i = 0; i < info.sets.size(); ++i)
+        plan.channels.push_back({info.sets[i].quantity, control >= 0 && i == 0 ? info.controls.at(control) : info.sets[i].neurons, makers.at(i)});
+    return plan;
+}
 
 TimeSplit time_split(const std::vector<SteeredEpisode>& episodes) {
     TimeSplit s;
@@ -195,8 +201,18 @@ nlohmann::ordered_json eval_json(const EvalInfo& info, const std::vector<MethodR
                   {"resamples", kSummaryBootstrap.resamples},
                   {"level", kSummaryBootstrap.level},
                   {"seed", kSummaryBootstrap.seed}}},
-                {"policy", {{"folder", info.policy_folder}, {"fingerprint", info.policy_fingerprint}}},
-                {"sets", std::move(sets)}};
+                {"policy", {{"folder", info.policy_folder}, {"fingerprint", info.policy_fingerprint}}}};
+    if (!info.unnorm_key.empty()) out["policy"]["unnorm_key"] = info.unnorm_key;
+    if (info.center_crop) out["policy"]["center_crop"] = true;
+    if (!info.suite_file.empty()) out["suite_file"] = info.suite_file;
+    out["sets"] = std::move(sets);
+    Json methods = Json::array();
+    for (const MethodSpec& m : info.methods) {
+        Json controllers = Json::array();
+        for (const ControllerSpec& c : m.controllers) controllers.push_back(controller_spec_json(c));
+        methods.push_back({{"method", m.method}, {"controllers", std::move(controllers)}});
+    }
+    if (!methods.empty()) out["methods"] = std::move(methods);
     if (!info.controls.empty()) {
         Json controls = Json::array();
         for (const auto& c : info.controls) controls.push_back(neurons_json(c));
@@ -215,7 +231,17 @@ nlohmann::ordered_json eval_json(const EvalInfo& info, const std::vector<MethodR
                 }
     Json episodes = Json::array();
     for (const MethodRun& run : runs)
-        for (const SteeredEpisode& e : run.episodes) episodes.push_back(episode_json(info, run, e));
+        for (const SteeredEpisode& e : run.episodes) {
+            Json episode = eval_episode_json(info, run, e);
+            if (info.timings) {
+                // Before the trace, where the file has always had it.
+                Json trace = std::move(episode["trace"]);
+                episode.erase("trace");
+                episode["timing_s"] = {{"policy", e.times.policy_s}, {"controller", e.times.controller_s}, {"sim", e.times.sim_s}};
+                episode["trace"] = std::move(trace);
+            }
+            episodes.push_back(std::move(episode));
+        }
     out["episodes"] = std::move(episodes);
     return out;
 }

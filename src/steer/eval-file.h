@@ -6,7 +6,10 @@
 //   {"schema": "interp.eval/1", "concept": "height", "concepts": ["height"],
 //    "dt_s": 0.05, "height_threshold_m": 0.2275, "sat_threshold_cm_s": 20, "warmup_steps": 20,
 //    "bootstrap": {"method": "percentile", "resamples", "level", "seed"},
-//    "policy": {"folder", "fingerprint"}, "sets": [{"concept", "path", "neurons": [[layer, index], ...]}],
+//    "provenance": {...} (src/core/provenance.h),
+//    "policy": {"folder", "fingerprint", "unnorm_key", "center_crop"}, "suite_file": PATH (when one was given),
+//    "sets": [{"concept", "path", "neurons": [[layer, index], ...]}],
+//    "methods": [{"method", "controllers": [CONTROLLER per set (steer/controller-spec.h)]}],
 //    "controls": {"seed", "sets": [[[layer, index], ...], ...]},                       (with controls)
 //    "seeds": {"first", "last", "count"}, "hook_effect": true,
 //    "summary": [{"suite", "method", "control" (a control set's index), "episodes",
@@ -35,6 +38,7 @@
 #include <nlohmann/json.hpp>
 
 #include "src/sim/suite.h"
+#include "src/steer/controller-spec.h"
 #include "src/steer/eval-summary.h"
 #include "src/steer/runner.h"
 
@@ -56,13 +60,21 @@ struct SetInfo {
 
 struct EvalInfo {
     std::string policy_folder, policy_fingerprint;
+    std::string unnorm_key;    // an OpenVLA policy's norm_stats key, as given ("" for the default)
+    bool center_crop = false;  // an OpenVLA policy's evaluation crop
+    std::string suite_file;    // the suite file evaluated, when not a named suite
     std::vector<SetInfo> sets;  // one per channel, in the channels' order
     std::vector<std::vector<model::NeuronId>> controls;  // random sets in the first set's place
     uint64_t controls_seed = 0;
+    std::vector<MethodSpec> methods;  // what steered each method's episodes
     std::vector<uint64_t> seeds;
     bool hook_effect = false;  // the runs measured the hook's effect on the command
     bool timings = false;
 };
+
+// What an arm of the evaluation steers: the sets with one controller each (makers[i] for set i),
+// the first set replaced by control set `control` when it is >= 0.
+SteerPlan eval_plan(const EvalInfo& info, const std::vector<ControllerMaker>& makers, int control);
 
 // Per step, the time of each part averaged over every execution step of `episodes` (ms).
 struct TimeSplit {
@@ -72,6 +84,9 @@ struct TimeSplit {
 TimeSplit time_split(const std::vector<SteeredEpisode>& episodes);
 
 nlohmann::ordered_json eval_json(const EvalInfo& info, const std::vector<MethodRun>& runs);
+
+// One episode as the file holds it (without "timing_s").
+nlohmann::ordered_json eval_episode_json(const EvalInfo& info, const MethodRun& run, const SteeredEpisode& e);
 
 // The episodes of runs as the summaries see them.
 std::vector<EpisodeRecord> episode_records(const std::vector<MethodRun>& runs);

@@ -77,6 +77,65 @@ std::vector<EpisodeRecord> episode_records(const EvalFile& file) {
     return out;
 }
 
+namespace {
+
+std::vector<model::NeuronId> neuron_list(const JsonFields& f, const char* key) {
+    std::vector<model::NeuronId> out;
+    f.each(key, true, [&](const Json& j, const std::string& at) {
+        if (!j.is_array() || j.size() != 2) f.wrong(at, "expected [layer, index]");
+        out.push_back({f.as_integer(j[0], at + "[0]"), f.as_integer(j[1], at + "[1]")});
+    });
+    return out;
+}
+
+}  // namespace
+
+EvalInfo eval_info(const EvalFile& file) {
+    const JsonFields f(file.document, file.path, "");
+    EvalInfo info;
+    const JsonFields policy = f.object("policy");
+    info.policy_folder = policy.text("folder");
+    info.policy_fingerprint = policy.text("fingerprint");
+    info.unnorm_key = policy.text("unnorm_key", "");
+    info.center_crop = policy.flag("center_crop", false);
+    info.suite_file = f.text("suite_file", "");
+    f.each("sets", true, [&](const Json& j, const std::string& at) {
+        const JsonFields s(j, file.path, at);
+        const auto quantity = concept_from_name(s.text("concept"));
+        if (!quantity) s.wrong(s.name("concept"), "expected \"height\" or \"speed\"");
+        info.sets.push_back({*quantity, s.text("path", ""), neuron_list(s, "neurons")});
+    });
+    if (info.sets.empty()) f.wrong("sets", "expected a non-empty list");
+    if (f.has("controls")) {
+        const JsonFields c = f.object("controls");
+        info.controls_seed = static_cast<uint64_t>(c.count("seed"));
+        c.each("sets", true, [&](const Json& j, const std::string& at) {
+            if (!j.is_array()) c.wrong(at, "expected a list of [layer, index]");
+            std::vector<model::NeuronId> ids;
+            for (size_t i = 0; i < j.size(); ++i) {
+                const std::string where = cat(at, "[", i, "]");
+                if (!j[i].is_array() || j[i].size() != 2) c.wrong(where, "expected [layer, index]");
+                ids.push_back({c.as_integer(j[i][0], where + "[0]"), c.as_integer(j[i][1], where + "[1]")});
+            }
+            info.controls.push_back(std::move(ids));
+        });
+    }
+    if (!f.has("methods"))
+        fail(file.path, ": records no controllers ('methods'): it was written before interp recorded them; run interp eval again");
+    f.each("methods", true, [&](const Json& j, const std::string& at) {
+        const JsonFields m(j, file.path, at);
+        MethodSpec spec{m.text("method"), {}};
+        m.each("controllers", true, [&](const Json& c, const std::string& where) {
+            spec.controllers.push_back(controller_spec_from_json(c, file.path, where));
+        });
+        if (spec.controllers.size() != info.sets.size())
+            m.wrong(m.name("controllers"), cat(spec.controllers.size(), " controllers for ", info.sets.size(), " sets"));
+        info.methods.push_back(std::move(spec));
+    });
+    info.hook_effect = f.flag("hook_effect", false);
+    return info;
+}
+
 EvalFile eval_read(const std::string& path) { return eval_from_json(json_read_file_ordered(path), path); }
 
 }  // namespace interp::steer

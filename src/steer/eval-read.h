@@ -17,6 +17,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "src/steer/eval-file.h"
 #include "src/steer/eval-summary.h"
 #include "src/steer/metrics.h"
 
@@ -53,6 +54,12 @@ struct EvalFile {
 EvalFile eval_read(const std::string& path);
 // The same for a document already in memory, named `path` in errors.
 EvalFile eval_from_json(nlohmann::ordered_json document, const std::string& path);
+
+// What the file records of how it was run, for running it again (interp reproduce): the policy,
+// the sets and controls, each method's controllers, the seeds. Throws Error naming the field when
+// one is malformed, or when the file lacks what a run needs ("methods": files from before
+// interp recorded its controllers).
+EvalInfo eval_info(const EvalFile& file);
 
 // The file's episodes as the summaries see them, their metrics computed from the traces.
 std::vector<EpisodeRecord> episode_records(const EvalFile& file);

@@ -50,7 +50,8 @@ Json part(const PaperTableJob& job, const sim::Suite& suite, const PaperMethod& 
             fail(path, ": made with another policy, neuron set or seeds; remove it or give another --out folder");
     });
     if (dist::broadcast(existing.is_null() ? "run" : "done") == "done") return existing;
-    const Channel channel{quantity, job.set.neurons, method.make(suite, quantity)};
+    PaperController controller = method.make(suite, quantity);
+    const Channel channel{quantity, job.set.neurons, controller_maker(controller.spec, suite, controller.rl)};
     std::vector<int> tasks;
     for (size_t t = 0; t < suite.tasks.size(); ++t) tasks.push_back(static_cast<int>(t));
     Progress progress(cat("paper table ", suite.name, " ", method.per_concept ? cat(concept_name(quantity), " ") : "", method.name),
@@ -59,7 +60,10 @@ Json part(const PaperTableJob& job, const sim::Suite& suite, const PaperMethod& 
                                                          [&] { progress.advance(); })};
     progress.finish();
     if (!dist::is_root()) return nullptr;
-    Json out = eval_json(info, {run});
+    if (controller.spec.kind == ControllerSpec::Kind::rl) controller.spec = rl_spec(controller.rl);  // rank 0 holds the files
+    EvalInfo recorded = info;
+    recorded.methods = {{method.name, {controller.spec}}};
+    Json out = eval_json(recorded, {run});
     fs::create_directories(fs::path(path).parent_path());
     eval_write(path, out);
     return out;
@@ -125,14 +129,19 @@ std::vector<RlPolicy> rl_controllers(const PaperTableJob& job, const RlTrainPara
 
 std::vector<PaperMethod> paper_methods(const PidParams& pid) {
     std::vector<PaperMethod> methods;
-    methods.push_back({"unsteered", "unsteered", false,
-                       [](const sim::Suite&, SteerConcept) -> ControllerMaker { return [](int, uint64_t) { return std::make_unique<NoSteering>(); }; }});
+    methods.push_back({"unsteered", "unsteered", false, [](const sim::Suite&, SteerConcept) { return PaperController{}; }});
     for (double c : {5.0, 10.0, 20.0})
-        methods.push_back({cat("C=", c), cat("static-", c), false, [c](const sim::Suite&, SteerConcept) -> ControllerMaker {
-                               return [c](int, uint64_t) { return std::make_unique<StaticController>(c); };
+        methods.push_back({cat("C=", c), cat("static-", c), false, [c](const sim::Suite&, SteerConcept) {
+                               PaperController made;
+                               made.spec.kind = ControllerSpec::Kind::fixed;
+                               made.spec.alpha = c;
+                               return made;
                            }});
-    methods.push_back({"CTRL-STEER(PID)", "pid", true, [pid](const sim::Suite&, SteerConcept) -> ControllerMaker {
-                           return [pid](int, uint64_t) { return std::make_unique<PidController>(pid); };
+    methods.push_back({"CTRL-STEER(PID)", "pid", true, [pid](const sim::Suite&, SteerConcept) {
+                           PaperController made;
+                           made.spec.kind = ControllerSpec::Kind::pid;
+                           made.spec.pid = pid;
+                           return made;
                        }});
     return methods;
 }
@@ -154,15 +163,25 @@ PaperTable run_paper_table(const PaperTableJob& job, const std::vector<PaperMeth
     if (!dist::is_root()) return table;
     for (int c = 0; c < 2; ++c)
         for (size_t s = 0; s < job.suites.size(); ++s) {
-            Json merged = eval_json(info_for(job, kConcepts[c]), {});
-            // A resumed job joins parts that earlier runs made: each part says how it was made.
-            Json made = Json::array();
+            // A resumed job joins parts that earlier runs made: each part says how it was made and
+            // what steered it, before the episodes as in every eval file.
+            Json methods = Json::array(), made = Json::array(), episodes = Json::array();
             for (const Json& p : parts[c][s]) {
-                for (const Json& e : p["episodes"]) merged["episodes"].push_back(e);
+                for (const Json& e : p["episodes"]) episodes.push_back(e);
+                for (const Json& m : p.value("methods", Json::array())) methods.push_back(m);
                 const std::string method = p["summary"].empty() ? "" : p["summary"][0].value("method", "");
                 made.push_back({{"method", method}, {"provenance", p.value("provenance", Json::object())}});
             }
-            merged["parts"] = std::move(made);
+            Json header = eval_json(info_for(job, kConcepts[c]), {}), merged;
+            for (auto& [key, value] : header.items()) {
+                if (key == "episodes") {
+                    merged["methods"] = std::move(methods);
+                    merged["parts"] = std::move(made);
+                    merged["episodes"] = std::move(episodes);
+                } else {
+                    merged[key] = std::move(value);
+                }
+            }
             const std::string path = (fs::path(job.out_dir) / cat(concept_name(kConcepts[c]), "-", job.suites[s]->name, ".json")).string();
             // The summary is recomputed over every method's episodes, so that each is paired with the unsteered part.
             EvalFile file = eval_from_json(std::move(merged), path);
@@ -180,10 +199,12 @@ std::vector<PaperMethod> paper_rl_methods(const PaperTableJob& job, const RlTrai
         RlTrainParams p = params;
         p.pid_init = pid_init;
         p.threads = job.threads;
-        auto make = [&job, p, per_task](const sim::Suite& suite, SteerConcept quantity) -> ControllerMaker {
-            return [controllers = rl_controllers(job, p, per_task, suite, quantity)](int task, uint64_t seed) {
-                return rl_controller_maker(controllers[controllers.size() == 1 ? 0 : task])(task, seed);
-            };
+        auto make = [&job, p, per_task](const sim::Suite& suite, SteerConcept quantity) {
+            PaperController made;
+            made.spec.kind = ControllerSpec::Kind::rl;
+            made.rl = rl_controllers(job, p, per_task, suite, quantity);
+            for (const RlPolicy& rl : made.rl) made.spec.rl.push_back({rl.meta.task, rl.path, ""});
+            return made;
         };
         methods.push_back({pid_init ? "CTRL-STEER(RL)" : "RL (no PID init)", pid_init ? "rl" : "rl-nopid", true, make});
     }

@@ -21,6 +21,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "src/steer/controller-spec.h"
 #include "src/steer/eval-file.h"
 #include "src/steer/eval-read.h"
 #include "src/steer/rl.h"
@@ -28,14 +29,21 @@
 
 namespace interp::steer {
 
+// A method's controller on a suite for a concept: as the file records it, and the RL controllers
+// it steers with (one per file of spec.rl, which the job fills in when it writes the part).
+struct PaperController {
+    ControllerSpec spec;
+    std::vector<RlPolicy> rl;
+};
+
 // One row of the tables: a method and how to make its controllers for a concept.
 struct PaperMethod {
     std::string name;  // "unsteered", "C=5", ..., "CTRL-STEER(PID)", "CTRL-STEER(RL)"
     std::string slug;  // its part's file name: "unsteered", "static-5", "pid", "rl"
     bool per_concept = true;
-    // The controllers of `suite` for `quantity` (called when the part is not there yet: an RL
+    // The controller of `suite` for `quantity` (called when the part is not there yet: an RL
     // method trains its controllers here).
-    std::function<ControllerMaker(const sim::Suite& suite, SteerConcept quantity)> make;
+    std::function<PaperController(const sim::Suite& suite, SteerConcept quantity)> make;
 };
 
 // The static and PID rows with the paper's parameters (PID gains from `pid`).

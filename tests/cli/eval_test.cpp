@@ -131,6 +131,11 @@ TEST_CASE("cli.eval: --paper-table writes one file per concept with every method
     CHECK(methods == std::vector<std::string>{"unsteered", "C=5", "C=10", "C=20", "CTRL-STEER(PID)", "CTRL-STEER(RL)"});
     CHECK(std::filesystem::exists(tmp / "paper" / "rl" / "spatial-height-all.json"));
     CHECK(nlohmann::json::parse(test::read_file(tmp / "paper" / "speed-spatial.json"))["concept"] == "speed");
+    // Each method's controller is recorded (the RL one by its file), so that its episodes run again the same.
+    CHECK(j["methods"].size() == 6);
+    CHECK(j["methods"][5]["controllers"][0]["files"][0]["task"] == "all");
+    r = run_interp("reproduce -q --episodes 12 " + quote((tmp / "paper" / "height-spatial.json").string()));
+    CHECK_MESSAGE(r.status == 0, r.out);
 
     // An interrupted job: the PID part and the final files gone; the rerun makes the same bytes.
     std::filesystem::remove(tmp / "paper" / "parts" / "spatial-height-pid.json");

@@ -68,6 +68,7 @@ add_library(interp_fuzz_libs STATIC
   ${root}/src/steer/metrics.cpp
   ${root}/src/steer/eval-read.cpp
   ${root}/src/steer/eval-summary.cpp
+  ${root}/src/steer/controller-spec.cpp
   ${root}/src/policy/ops.cpp
   ${root}/src/policy/network.cpp
   ${root}/src/policy/network-file.cpp

@@ -1,6 +1,7 @@
 // libFuzzer target for evaluation results (interp.eval/1) as `interp report --eval` reads them:
 // the file is read by steer::eval_read (steer/eval-read.h) and given to steering_sections
-// (reports/steering.h), which draws its figures. Any input must give a section or throw
+// (reports/steering.h), which draws its figures; what it records of how it was run is read as
+// `interp reproduce` reads it (steer::eval_info). Any input must give a section or throw
 // interp::Error, within run.sh's time limit; another exception, a crash or a hang is a bug.
 #include <cstddef>
 #include <cstdint>
@@ -19,7 +20,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const std::filesystem::path path = fuzz::temp_dir() / "eval.json";
     fuzz::write_file(path, data, size);
     try {
-        const auto sections = interp::reports::steering_sections({interp::steer::eval_read(path.string())}, figures.string(), "steering-0");
+        const interp::steer::EvalFile file = interp::steer::eval_read(path.string());
+        try {
+            interp::steer::eval_info(file);
+        } catch (const interp::Error&) {
+        }
+        const auto sections = interp::reports::steering_sections({file}, figures.string(), "steering-0");
         if (sections.empty()) __builtin_trap();  // a file has at least one episode
         for (const auto& s : sections)
             if (s.figures.size() != s.captions.size()) __builtin_trap();
