@@ -4,8 +4,9 @@
 # words. The job inspects it, projects every FFN neuron into vocabulary space, matches the motion
 # concept and reports the candidates, filters them into a neuron set, runs the policy on a suite
 # without and with the set's activations replaced, evaluates the set by steering height open loop
-# and closed loop (PID), and writes a report with the steering section. With a real checkpoint
-# (OpenVLA-7B), run the same discovery commands on its folder.
+# and closed loop (PID), runs the PID evaluation again to show it reproduces, and writes a report
+# with the steering section. With a real checkpoint (OpenVLA-7B), run the same discovery commands
+# on its folder.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -47,6 +48,9 @@ for c in static:20 pid; do
   $interp eval --policy "$model" --set "$out/motion-set.json" --concept height --controller $c --suite goal --seeds 0-2 \
     --threads 2 -q --out "$out/eval-${c/:/}.json"
 done
+echo
+echo "== interp reproduce: the PID evaluation's episodes run again, compared value for value with the file"
+$interp reproduce "$out/eval-pid.json" -q --threads 2
 echo
 echo "== interp report: an HTML page with figures and the steering section -> $out/report/index.html"
 $interp report --model "$model" --cache "$out/projection.safetensors" --set "$out/motion-set.json" \

@@ -170,3 +170,23 @@ TEST_CASE("cli.reproduce: a projection cache's layers, candidates and a set are 
     // The cache's provenance names the kernel it ran.
     CHECK(r.out.find("projection kernel") != std::string::npos);
 }
+
+TEST_CASE("provenance: the report shows how each file was made and warns when files side by side were made by different builds") {
+    Evaluated e;
+    const std::string other = e.edited("other-build.json", [](Json& j) {
+        j["provenance"]["interp"]["commit"] = "0123456789abcdef0123456789abcdef01234567";
+        j["provenance"]["kernels"]["projection"] = "f32";
+    });
+    const std::string report = (e.tmp / "report").string();
+    auto r = run_interp("report --model " + quote(e.policy) + " --set " + quote(e.set) + " --eval " + quote(e.eval) + " --eval " +
+                        quote(other) + " --out " + quote(report));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const std::string html = test::read_file(e.tmp / "report" / "index.html");
+    CHECK(html.find("How these files were made") != std::string::npos);
+    CHECK(html.find("made before interp recorded provenance") != std::string::npos);  // the hand-made set
+    CHECK(html.find(e.eval + " and " + other + " were made differently: interp.commit") != std::string::npos);
+    CHECK(html.find("kernels.projection (none) against f32") != std::string::npos);
+    CHECK(html.find("<code>interp eval --policy") != std::string::npos);  // each file's command
+    // A policy folder's config says how it was trained.
+    CHECK(Json::parse(test::read_file(e.tmp / "policy" / "config.json"))["provenance"]["interp"]["version"] == "0.1.0");
+}
