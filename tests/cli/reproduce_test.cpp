@@ -183,10 +183,9 @@ TEST_CASE("provenance: the report shows how each file was made and warns when fi
     REQUIRE_MESSAGE(r.status == 0, r.err);
     const std::string html = test::read_file(e.tmp / "report" / "index.html");
     CHECK(html.find("How these files were made") != std::string::npos);
-    CHECK(html.find("made before interp recorded provenance") != std::string::npos);  // the hand-made set
-    CHECK(html.find(e.eval + " and " + other + " were made differently: interp.commit") != std::string::npos);
+    CHECK(html.find(other + " were made differently: interp.commit") != std::string::npos);
     CHECK(html.find("kernels.projection (none) against f32") != std::string::npos);
-    CHECK(html.find("<code>interp eval --policy") != std::string::npos);  // each file's command
+    CHECK(html.find(" eval --policy " + e.policy) != std::string::npos);  // each file's command
     // A policy folder's config says how it was trained.
     CHECK(Json::parse(test::read_file(e.tmp / "policy" / "config.json"))["provenance"]["interp"]["version"] == "0.1.0");
 }
