@@ -11,6 +11,7 @@
 
 #include "src/core/dot.h"
 #include "src/core/error.h"
+#include "src/core/provenance.h"
 #include "src/core/threads.h"
 #include "src/model/norm.h"
 
@@ -327,6 +328,8 @@ struct Pass {
 
 Engine::Engine(const Checkpoint& ck, int threads) : ck_(ck), threads_(thread_count(threads)) {
     if (!ck.forward_refusal().empty()) fail(ck.forward_refusal());
+    provenance_note_kernel("engine", cat("f32 from ", dtype_name(ck.lm_head().dtype), " weights: OpenBLAS sgemm for prompts, "
+                                         "row dot products when decoding"));
 }
 
 EngineState Engine::new_state() const {
