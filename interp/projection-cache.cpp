@@ -195,7 +195,7 @@ void set_cache_metadata(SafetensorsWriter& w, const model::Checkpoint& ck, int64
     // Where the model was read from, and how the cache was made: not its contents (identity()
     // leaves both out), but what `interp reproduce` needs to make it again.
     w.set_metadata("model_folder", fs::absolute(ck.dir()).lexically_normal().string());
-    provenance_note_kernel("projection", projection_kernel_name(projection_kernel(ck, p.projection)));
+    provenance_note_kernel("projection", projection_kernel_name(projection_kernel(ck, p.projection)));  // also when every layer was resumed
     w.set_metadata("provenance", provenance_json(this_run()).dump());
 }
 

@@ -11,6 +11,7 @@
 
 #include "src/core/error.h"
 #include "src/core/gemm-bf16.h"
+#include "src/core/provenance.h"
 #include "src/core/threads.h"
 #include "src/model/norm.h"
 
@@ -306,6 +307,7 @@ LayerProjection project_neurons(const model::Checkpoint& ck, int64_t layer, int6
     if (begin < 0 || begin >= end || end > c.d_ff) fail("project: neurons ", begin, "-", end - 1, " out of range [0, ", c.d_ff, ")");
     if (o.k < 1) fail("project: --k must be at least 1");
     LayerWork w(ck, layer, o);
+    provenance_note_kernel("projection", projection_kernel_name(w.kernel));
     openblas_set_num_threads(1);  // parallel over token slices instead (logits_tile)
     LayerProjection out = layer_projection_alloc(w, layer, begin, end - begin, o.keep_sem);
     // Neurons in blocks, the vocabulary in tiles: a tile of logits is folded while it is in cache.

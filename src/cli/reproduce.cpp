@@ -52,8 +52,7 @@ void finish(bool identical) {
 
 void reproduce_eval_file(const Options& o) {
     const steer::EvalFile file = steer::eval_read(o.file);
-    steer::eval_info(file);  // a file that cannot be run again is refused before anything is printed
-    print_provenance(provenance_of(file.document));
+    steer::eval_info(file);  // a file that cannot be run again is refused before the progress bar shows
     steer::ReproduceParams p;
     p.episodes = o.episodes;
     p.policy = o.policy;
@@ -63,6 +62,7 @@ void reproduce_eval_file(const Options& o) {
     p.on_episode = [&] { progress.advance(); };
     const steer::EvalReproduction r = steer::reproduce_eval(file, p);
     progress.finish();
+    print_provenance(provenance_of(file.document));  // after the run, which notes the kernels it chose
     for (const std::string& line : r.inputs_changed) std::printf("changed since: %s\n", line.c_str());
     std::printf("\n");
     std::vector<std::vector<std::string>> table = {{"episode", "suite", "task", "seed", "method", "set", "result"}};
@@ -80,8 +80,10 @@ void reproduce_eval_file(const Options& o) {
     finish(r.identical());
 }
 
-// A cache's layers, candidates or a set: each item identical or where it differs.
-void print_checks(const Reproduction& r) {
+// A cache's layers, candidates or a set, run again: how it was made beside this run, then each
+// item identical or where it differs.
+void print_checks(const Provenance& made, const Reproduction& r) {
+    print_provenance(made);
     for (const std::string& line : r.inputs_changed) std::printf("changed since: %s\n", line.c_str());
     std::printf("\n");
     std::vector<std::vector<std::string>> table = {{"item", "result"}};
@@ -93,7 +95,7 @@ void print_checks(const Reproduction& r) {
 void reproduce_cache_file(const Options& o) {
     const ProjectionCache cache(o.file);
     const auto it = cache.metadata().find("provenance");
-    print_provenance(it == cache.metadata().end() ? Provenance{} : provenance_from_json(json_parse(it->second, o.file)));
+    const Provenance made = it == cache.metadata().end() ? Provenance{} : provenance_from_json(json_parse(it->second, o.file));
     CacheReproduceParams p;
     p.model = o.model;
     p.threads = o.threads;
@@ -102,7 +104,8 @@ void reproduce_cache_file(const Options& o) {
         p.layer_begin = range.begin;
         p.layer_end = range.end;
     }
-    print_checks(reproduce_cache(o.file, p));
+    const Reproduction r = reproduce_cache(o.file, p);
+    print_checks(made, r);
 }
 
 void run(const Options& o) {
@@ -112,8 +115,8 @@ void run(const Options& o) {
     const std::string schema = doc.is_object() && doc.contains("schema") && doc["schema"].is_string() ? doc["schema"].get<std::string>() : "";
     if (schema == "interp.eval/1") return reproduce_eval_file(o);
     if (schema == "interp.candidates/1" || schema == "interp.neuron_set/1") {
-        print_provenance(provenance_of(doc));
-        return print_checks(schema == "interp.candidates/1" ? reproduce_candidates(o.file, o.threads) : reproduce_set(o.file));
+        const Reproduction r = schema == "interp.candidates/1" ? reproduce_candidates(o.file, o.threads) : reproduce_set(o.file);
+        return print_checks(provenance_of(doc), r);
     }
     fail(o.file, ": interp reproduce runs again evaluation results, projection caches, candidates and neuron sets, not '",
          schema.empty() ? "(no schema)" : schema, "'");

@@ -328,8 +328,8 @@ struct Pass {
 
 Engine::Engine(const Checkpoint& ck, int threads) : ck_(ck), threads_(thread_count(threads)) {
     if (!ck.forward_refusal().empty()) fail(ck.forward_refusal());
-    provenance_note_kernel("engine", cat("f32 from ", dtype_name(ck.lm_head().dtype), " weights: OpenBLAS sgemm for prompts, "
-                                         "row dot products when decoding"));
+    // Every product in f32 (OpenBLAS sgemm for prompts, row dot products when decoding).
+    provenance_note_kernel("engine", cat("f32 (", dtype_name(ck.lm_head().dtype), " weights)"));
 }
 
 EngineState Engine::new_state() const {
