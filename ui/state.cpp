@@ -6,6 +6,7 @@
 
 #include "src/core/error.h"
 #include "src/core/json-file.h"
+#include "src/core/provenance.h"
 #include "src/model/neuron-id.h"
 #include "src/model/tokenizer.h"
 
@@ -49,15 +50,6 @@ bool contains_text(const std::string& haystack, const std::string& needle) {
 }
 
 }  // namespace
-
-std::string now_iso8601() {
-    const std::time_t t = std::time(nullptr);
-    std::tm tm{};
-    gmtime_r(&t, &tm);
-    char buf[32];
-    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-    return buf;
-}
 
 std::string piece_display(const std::string& piece) {
     if (piece == "<0x0A>") return "\xe2\x8f\x8e";  // ⏎
@@ -133,7 +125,7 @@ void State::decide(int64_t row, Verdict v, const std::string& reason) {
     if (n.decision == v && n.reason == reason) return;
     n.decision = v;
     n.reason = v == Verdict::undecided ? "" : reason;
-    decided_at_[row] = now_iso8601();
+    decided_at_[row] = utc_now_iso8601();
     unexported_ = true;
     if (params_.show != Show::all || params_.sort == SortKey::decision) refresh_view();
     autosave();

@@ -111,7 +111,4 @@ private:
 // the byte tokens <0x0A> and <0x09> likewise, other control bytes as \xNN.
 std::string piece_display(const std::string& piece);
 
-// The current time as ISO 8601 UTC ("2026-12-13T10:04:05Z").
-std::string now_iso8601();
-
 }  // namespace interp::ui

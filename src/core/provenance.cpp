@@ -44,15 +44,6 @@ std::vector<std::string> cpu_features() {
     return out;
 }
 
-std::string utc_now() {
-    const std::time_t now = std::time(nullptr);
-    std::tm tm{};
-    gmtime_r(&now, &tm);
-    char buf[32];
-    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-    return buf;
-}
-
 std::mutex& notes_mutex() {
     static std::mutex m;
     return m;
@@ -88,13 +79,22 @@ void flatten(const nlohmann::ordered_json& j, const std::string& prefix, std::ma
 
 }  // namespace
 
+std::string utc_now_iso8601() {
+    const std::time_t now = std::time(nullptr);
+    std::tm tm{};
+    gmtime_r(&now, &tm);
+    char buf[32];
+    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+    return buf;
+}
+
 Provenance& this_run() {
     static Provenance p = [] {
         Provenance r;
         r.version = build_info::version;
         r.commit = build_info::commit;
         r.tree = build_info::tree;
-        r.date = utc_now();
+        r.date = utc_now_iso8601();
         r.cpu = cpu_model();
         r.cpu_features = cpu_features();
         return r;

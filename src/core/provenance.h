@@ -61,6 +61,9 @@ struct ProvenanceDifference {
 };
 std::vector<ProvenanceDifference> provenance_differences(const Provenance& a, const Provenance& b);
 
+// The current time as ISO 8601 UTC ("2026-12-13T10:04:05Z"), as provenance and decisions record it.
+std::string utc_now_iso8601();
+
 // One line for a person: "interp 0.1.0 (ba00543, clean) on AMD EPYC 9B45, 2 threads, 2026-12-20".
 std::string provenance_summary(const Provenance& p);
 
