@@ -108,11 +108,23 @@ void reproduce_cache_file(const Options& o) {
     print_checks(made, r);
 }
 
+// An option for another kind of file than the one given is a mistake worth saying, not ignoring.
+void check_usage(const Options& o, bool eval, bool cache) {
+    if (!eval && !o.policy.empty()) usage_fail("--policy", "applies to evaluation files");
+    if (!eval && o.episodes > 0) usage_fail("--episodes", "applies to evaluation files");
+    if (!cache && !o.model.empty()) usage_fail("--model", "applies to projection caches");
+    if (!cache && !o.layers.empty()) usage_fail("--layers", "applies to projection caches");
+}
+
 void run(const Options& o) {
     if (!std::filesystem::is_regular_file(o.file)) fail(o.file, ": no such file");
-    if (std::filesystem::path(o.file).extension() == ".safetensors") return reproduce_cache_file(o);
+    if (std::filesystem::path(o.file).extension() == ".safetensors") {
+        check_usage(o, false, true);
+        return reproduce_cache_file(o);
+    }
     const nlohmann::json doc = json_read_file(o.file);
     const std::string schema = doc.is_object() && doc.contains("schema") && doc["schema"].is_string() ? doc["schema"].get<std::string>() : "";
+    check_usage(o, schema == "interp.eval/1", false);
     if (schema == "interp.eval/1") return reproduce_eval_file(o);
     if (schema == "interp.candidates/1" || schema == "interp.neuron_set/1") {
         const Reproduction r = schema == "interp.candidates/1" ? reproduce_candidates(o.file, o.threads) : reproduce_set(o.file);
@@ -135,7 +147,8 @@ void add_reproduce_command(CLI::App& app) {
     cmd->add_option("--policy", o.policy, "An evaluation file: run with this policy folder instead of the one it records");
     cmd->add_option("--model", o.model, "A projection cache: project with this checkpoint instead of the one it records");
     cmd->add_option("--layers", o.layers, "A projection cache: the layers to project again, A-B (default: its first layer)");
-    cmd->add_option("--threads", o.threads, "Episodes run side by side (the results do not depend on it)")
+    cmd->add_option("--threads", o.threads, "Threads: episodes side by side, or the projection's and the match's "
+                                            "(the results do not depend on it)")
         ->capture_default_str()
         ->check(CLI::PositiveNumber);
     cmd->add_flag("-q,--quiet", o.quiet, "No progress bar");

@@ -89,7 +89,7 @@ TEST_CASE("cli.reproduce: a metric or a trace edited by hand, a summary edited, 
     CHECK(r.out.find("differs at") != std::string::npos);
 }
 
-TEST_CASE("cli.reproduce: a file that does not record how it was run, or is no result, is one error line") {
+TEST_CASE("cli.reproduce: a file that does not record how it was run, or is no result, is one error line (an option for another kind of file: usage)") {
     Evaluated e;
     const std::string old = e.edited("old.json", [](Json& j) { j.erase("methods"); j.erase("provenance"); });
     auto r = run_interp("reproduce -q " + quote(old));
@@ -104,6 +104,9 @@ TEST_CASE("cli.reproduce: a file that does not record how it was run, or is no r
     r = run_interp("reproduce " + quote((e.tmp / "missing.json").string()));
     CHECK(r.status == 1);
     CHECK(r.err.find("no such file") != std::string::npos);
+    r = run_interp("reproduce " + quote(e.set) + " --policy " + quote(e.policy));  // an eval file's option for a set
+    CHECK(r.status == 2);
+    CHECK(r.err.find("--policy: applies to evaluation files") != std::string::npos);
 }
 
 TEST_CASE("provenance: an eval file, a policy's config and --version say which build, command, threads and libraries made them") {
