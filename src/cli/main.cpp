@@ -47,6 +47,7 @@ int run(int argc, char** argv) {
     interp::cli::add_tune_pid_command(app);
     interp::cli::add_ui_command(app);
     interp::cli::add_reproduce_command(app);
+    interp::cli::add_attribute_command(app);
     interp::cli::record_run(app, argc, argv);
     const bool root = interp::dist::is_root();
     try {

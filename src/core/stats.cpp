@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <random>
 
 namespace interp::inline core {
@@ -53,6 +54,44 @@ std::vector<Interval> bootstrap_mean_intervals(std::span<const double> rows, int
     for (size_t c = 0; c < width; ++c)
         out[c] = {percentile_linear(means[c], tail), percentile_linear(std::move(means[c]), 100.0 - tail)};
     return out;
+}
+
+double pearson(std::span<const double> a, std::span<const double> b) {
+    const size_t n = std::min(a.size(), b.size());
+    if (n < 2) return 0;
+    const double ma = mean_of(a.first(n)), mb = mean_of(b.first(n));
+    double sab = 0, saa = 0, sbb = 0;
+    for (size_t i = 0; i < n; ++i) {
+        sab += (a[i] - ma) * (b[i] - mb);
+        saa += (a[i] - ma) * (a[i] - ma);
+        sbb += (b[i] - mb) * (b[i] - mb);
+    }
+    return saa > 0 && sbb > 0 ? sab / std::sqrt(saa * sbb) : 0;
+}
+
+namespace {
+
+// 1-based ranks, tied values sharing their mean rank.
+std::vector<double> ranks_of(std::span<const double> v) {
+    std::vector<size_t> order(v.size());
+    std::iota(order.begin(), order.end(), size_t{0});
+    std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) { return v[x] < v[y]; });
+    std::vector<double> rank(v.size());
+    for (size_t i = 0; i < order.size();) {
+        size_t j = i;
+        while (j + 1 < order.size() && v[order[j + 1]] == v[order[i]]) ++j;
+        for (size_t k = i; k <= j; ++k) rank[order[k]] = 0.5 * double(i + j) + 1.0;
+        i = j + 1;
+    }
+    return rank;
+}
+
+}  // namespace
+
+double spearman(std::span<const double> a, std::span<const double> b) {
+    const size_t n = std::min(a.size(), b.size());
+    const std::vector<double> ra = ranks_of(a.first(n)), rb = ranks_of(b.first(n));
+    return pearson(ra, rb);
 }
 
 }  // namespace interp::core

@@ -19,6 +19,11 @@ double sample_std(std::span<const double> values);
 // x[j] + f * (x[j+1] - x[j]) where j + f = q / 100 * (n - 1), j whole. 0 for no values.
 double percentile_linear(std::vector<double> values, double q);
 
+// Pearson's correlation of two equally long series (0 when either is constant or they are
+// shorter than 2), and Spearman's: Pearson's of their ranks, ties given their mean rank.
+double pearson(std::span<const double> a, std::span<const double> b);
+double spearman(std::span<const double> a, std::span<const double> b);
+
 // A closed interval [lo, hi].
 struct Interval {
     double lo = 0, hi = 0;

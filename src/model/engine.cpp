@@ -379,6 +379,7 @@ std::vector<float> Engine::forward_embeddings(EngineState& st, std::span<const f
         pass.attention(l);
         pass.feed_forward(l);
     }
+    if (st.record_residual) st.residual.assign(pass.x, pass.x + T * d);
     st.position += T;
     return pass.logits(all_logits ? T : 1);
 }

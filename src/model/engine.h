@@ -43,6 +43,10 @@ struct EngineState {
     // per layer (what `forward --image --record` writes; L × positions × d_ff floats).
     bool record_all = false;
     std::vector<std::vector<float>> activations;
+    // With record_residual: the residual stream entering the final norm at every new position of
+    // the last call, [T, d_model] (what direct logit attribution divides by its RMS).
+    bool record_residual = false;
+    std::vector<float> residual;
     // The buffer a call's activations are carved from, kept between calls: a step of a small model
     // would otherwise spend much of its time faulting fresh pages in.
     std::vector<float> scratch;

@@ -11,9 +11,11 @@ REQUEST: {"ids": [...], or "inputs": [...] whose items are token ids or input em
           (transformers' inputs_embeds, some rows looked up in embed_tokens: BOS, prefix vectors, ...),
           "hook": {"mode": "replace|add|scale|none", "layers": [...], "neurons": [...], "alpha": [...]},
           "chunks": [n1, n2, ...] (optional: the positions of each forward call, for dynamic RoPE,
-                    whose frequencies follow the length a call reaches while cached keys keep theirs)}
+                    whose frequencies follow the length a call reaches while cached keys keep theirs),
+          "attribute": {"position": P, "token": t} (optional: every FFN neuron's direct contribution
+                    to logit t at P, m(P) * s * (W_U[t] * g) . v with s the final norm's scale there)}
 OUT: logits of every position, float64 [T, V], row-major; the recorded pre-hook activations at
-the last position are printed as JSON."""
+the last position (and the contributions, per layer and neuron, with the logit) are printed as JSON."""
 import json
 import math
 import os
@@ -100,6 +102,8 @@ def rotate(v):  # v [heads, T, hd]
 
 
 recorded = [0.0] * len(hook["neurons"])
+attribute = req.get("attribute")
+written = []  # per layer, m at the attributed position after the hook
 mask = np.triu(np.full((T, T), -np.inf), 1)
 for l in range(L):
     p = f"model.layers.{l}."
@@ -126,7 +130,16 @@ for l in range(L):
             m[:, neuron] += hook["alpha"][n]
         elif hook["mode"] == "scale":
             m[:, neuron] *= hook["alpha"][n]
+    if attribute:
+        written.append(m[attribute["position"]].copy())
     x = x + linear(m, p + "mlp.down_proj")
 logits = rms(x, W["model.norm.weight"]) @ lm_head.T
 logits.astype("<f8").tofile(out_path)
-print(json.dumps({"recorded": recorded, "shape": list(logits.shape)}))
+result = {"recorded": recorded, "shape": list(logits.shape)}
+if attribute:
+    P, t = attribute["position"], attribute["token"]
+    s = 1.0 / math.sqrt(np.mean(x[P] ** 2) + eps)
+    u = s * lm_head[t] * W["model.norm.weight"]
+    result["logit"] = float(logits[P, t])
+    result["contributions"] = [(written[l] * (W[f"model.layers.{l}.mlp.down_proj.weight"].T @ u)).tolist() for l in range(L)]
+print(json.dumps(result))
