@@ -11,12 +11,11 @@ namespace interp {
 
 namespace {
 
-// The logit of `token` at `position` from a forward pass of `ids` under `hook`.
-double logit_at(const model::Engine& engine, const std::vector<int64_t>& ids, int64_t position, int64_t token, const model::FfnHook& hook) {
+// The logit of `token` from a forward pass of `prefix` (the inputs through the position) under `hook`.
+double logit_at(const model::Engine& engine, std::span<const float> prefix, int64_t token, const model::FfnHook& hook) {
     model::EngineState state = engine.new_state();
     state.hook = hook;
-    const std::vector<float> logits = engine.forward(state, std::vector<int64_t>(ids.begin(), ids.begin() + position + 1), false);
-    return logits.at(token);
+    return engine.forward_embeddings(state, prefix, false).at(token);
 }
 
 // `hook` with neuron n zeroed as well (replace mode: a neuron of the hook gets alpha 0).
@@ -35,12 +34,17 @@ model::FfnHook zeroing(const model::FfnHook& hook, const model::NeuronId& n) {
 
 Attribution attribute_tokens(const model::Engine& engine, const std::vector<int64_t>& ids, int64_t position, int64_t token,
                              const model::FfnHook& hook, const AttributionParams& params) {
+    if (ids.empty()) fail("attribute: no tokens");
+    return attribute_inputs(engine, engine.embed(ids), position, token, hook, params);
+}
+
+Attribution attribute_inputs(const model::Engine& engine, std::span<const float> inputs, int64_t position, int64_t token,
+                             const model::FfnHook& hook, const AttributionParams& params) {
     const model::Checkpoint& ck = engine.checkpoint();
     const model::LlamaConfig& c = ck.config();
     const int64_t V = ck.lm_head().rows(), d = c.d_model, f = c.d_ff;
-    if (ids.empty()) fail("attribute: no tokens");
-    if (position < 0 || position >= static_cast<int64_t>(ids.size()))
-        fail("attribute: position ", position, " is past the text's ", ids.size(), " tokens (0-", ids.size() - 1, ")");
+    const int64_t T = static_cast<int64_t>(inputs.size()) / d;
+    if (position < 0 || position >= T) fail("attribute: position ", position, " is past the input's ", T, " positions (0-", T - 1, ")");
     if (hook.mode == model::HookMode::add || hook.mode == model::HookMode::scale)
         fail("attribute: a hook in ", model::hook_mode_name(hook.mode), " mode cannot also zero a neuron; use replace");
     if (token >= V) fail("attribute: token id ", token, " outside the vocabulary [0, ", V, ")");
@@ -51,8 +55,8 @@ Attribution attribute_tokens(const model::Engine& engine, const std::vector<int6
     state.hook.record = false;
     state.record_all = true;
     state.record_residual = true;
-    const std::vector<int64_t> prefix(ids.begin(), ids.begin() + position + 1);
-    const std::vector<float> logits = engine.forward(state, prefix, false);
+    const std::span<const float> prefix = inputs.first((position + 1) * d);
+    const std::vector<float> logits = engine.forward_embeddings(state, prefix, false);
     Attribution out;
     out.position = position;
     out.token = token >= 0 ? token : std::max_element(logits.begin(), logits.end()) - logits.begin();
@@ -117,7 +121,7 @@ Attribution attribute_tokens(const model::Engine& engine, const std::vector<int6
     std::vector<double> estimate, measured;
     int64_t agree = 0;
     for (NeuronContribution& n : chosen) {
-        n.ablation = logit_at(engine, ids, position, out.token, zeroing(hook, n.id)) - out.logit;
+        n.ablation = logit_at(engine, prefix, out.token, zeroing(hook, n.id)) - out.logit;
         estimate.push_back(-n.contribution);
         measured.push_back(n.ablation);
         agree += (n.ablation > 0) == (-n.contribution > 0);

@@ -16,6 +16,7 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "src/model/engine.h"
@@ -51,9 +52,13 @@ struct Attribution {
     double sign_agreement = 0, rank_correlation = 0;
 };
 
-// Attributes the logit of `token` (-1: the one the model ranks first) at `position` of `ids`,
-// run with `hook` (its mode none, or replace: an add or scale hook cannot also zero a neuron, and
-// is refused). Throws Error naming what is out of range.
+// Attributes the logit of `token` (-1: the one the model ranks first) at `position` of the input
+// embeddings `inputs` ([T, d_model]: token rows, or a policy step's prefix rows and words), run
+// with `hook` (its mode none, or replace: an add or scale hook cannot also zero a neuron, and is
+// refused). Throws Error naming what is out of range.
+Attribution attribute_inputs(const model::Engine& engine, std::span<const float> inputs, int64_t position, int64_t token,
+                             const model::FfnHook& hook, const AttributionParams& params);
+// The same for token ids (their embed_tokens rows).
 Attribution attribute_tokens(const model::Engine& engine, const std::vector<int64_t>& ids, int64_t position, int64_t token,
                              const model::FfnHook& hook, const AttributionParams& params);
 

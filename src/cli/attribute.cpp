@@ -1,7 +1,8 @@
 // interp attribute: each FFN neuron's direct contribution to one token's logit at one position of
-// a text (interp/attribution.h), ranked, with the measured effect of zeroing the strongest beside
-// the linear estimate; printed as tables and written as interp.attribution/1. Parsing and
-// printing only.
+// a text, or to a phrase word of one step of the embedded policy acting in a suite
+// (interp/attribution.h), ranked, with the measured effect of zeroing the strongest beside the
+// linear estimate; printed as tables and written as interp.attribution/1. Parsing, the episode up
+// to the step, and printing.
 #include <cmath>
 #include <cstdio>
 
@@ -15,6 +16,8 @@
 #include "src/core/json-file.h"
 #include "src/core/provenance.h"
 #include "src/model/ffn-hook.h"
+#include "src/sim/rollout.h"
+#include "src/vla/policy.h"
 
 namespace interp::cli {
 
@@ -22,6 +25,9 @@ namespace {
 
 struct Options {
     std::string model, text, token, set, mode = "replace", out;
+    std::string policy, suite = "goal", task, slot;
+    uint64_t seed = 0;
+    int step = -1;
     int64_t position = -1, token_id = -1;
     float alpha = 0;
     AttributionParams params;
@@ -56,30 +62,95 @@ nlohmann::ordered_json list_json(const std::vector<NeuronContribution>& list) {
     return out;
 }
 
-void run(const Options& o) {
-    const model::Checkpoint ck(o.model);
+// What is attributed: the engine and its inputs, the position and token, and words for the header.
+struct Target {
+    std::vector<float> inputs;
+    int64_t position = 0, token = -1;
+    std::string what;  // "text", "goal/open_drawer seed 3 step 40, slot z"
+    nlohmann::ordered_json record;  // the file's description of it
+};
+
+model::FfnHook hook_of(const Options& o, const model::Checkpoint& ck) {
+    if (o.set.empty()) return {};
+    const auto mode = model::hook_mode_from_name(o.mode);
+    if (!mode) usage_fail("--mode", "'", o.mode, "' is not replace, add or scale");
+    return model::ffn_hook_make(neuron_set_ids(neuron_set_read(o.set), o.set, ck), *mode, o.alpha);
+}
+
+int64_t token_of(const Options& o, const model::Checkpoint& ck, const std::string& where) {
+    if (o.token.empty()) return o.token_id;
+    const auto id = ck.tokenizer().find_word(o.token);
+    if (!id) fail("--token: '", o.token, "' is not one piece of ", where, "'s vocabulary (give --token-id N)");
+    return *id;
+}
+
+Target text_target(const Options& o, const model::Engine& engine) {
+    const model::Checkpoint& ck = engine.checkpoint();
     if (!ck.tokenizer().available()) fail(o.model, ": has no tokenizer.model: attribute needs it to read --text");
-    const model::Engine engine(ck, o.threads);
     std::vector<int64_t> ids = ck.tokenizer().encode(o.text);
     ids.insert(ids.begin(), ck.tokenizer().bos_id());
-    const int64_t position = o.position < 0 ? static_cast<int64_t>(ids.size()) - 1 : o.position;
-    int64_t token = o.token_id;
-    if (!o.token.empty()) {
-        const auto id = ck.tokenizer().find_word(o.token);
-        if (!id) fail("--token: '", o.token, "' is not one piece of ", o.model, "'s vocabulary (give --token-id N)");
-        token = *id;
-    }
-    model::FfnHook hook;
-    if (!o.set.empty()) {
-        const auto mode = model::hook_mode_from_name(o.mode);
-        if (!mode) usage_fail("--mode", "'", o.mode, "' is not replace, add or scale");
-        hook = model::ffn_hook_make(neuron_set_ids(neuron_set_read(o.set), o.set, ck), *mode, o.alpha);
-    }
-    const Attribution a = attribute_tokens(engine, ids, position, token, hook, o.params);
+    Target t;
+    t.inputs = engine.embed(ids);
+    t.position = o.position < 0 ? static_cast<int64_t>(ids.size()) - 1 : o.position;
+    if (t.position >= static_cast<int64_t>(ids.size()))
+        fail("--position: ", t.position, " is past the text's ", ids.size(), " tokens (0-", ids.size() - 1, ", 0 the BOS)");
+    t.token = token_of(o, ck, o.model);
+    t.what = cat("position ", t.position, " (", visible_piece(ck.tokenizer().piece(ids[t.position])), ") of the text");
+    t.record = {{"text", o.text}, {"ids", ids}};
+    return t;
+}
 
-    std::printf("%zu tokens; position %lld (%s), token %lld (%s): logit %.4f, final-norm scale s = %.5f\n", ids.size(),
-                static_cast<long long>(position), visible_piece(ck.tokenizer().piece(ids[position])).c_str(),
-                static_cast<long long>(a.token), visible_piece(ck.tokenizer().piece(a.token)).c_str(), a.logit, a.norm_scale);
+// The policy acts from the seed's layout up to control step `o.step` (the warm-up's counted, as
+// `sim` counts them), with the set's hook if one is given; that step's inputs are attributed.
+Target step_target(const Options& o, const vla::VlaModel& model, const model::FfnHook& hook) {
+    const sim::Suite suite = sim::Suite::named(o.suite);
+    model.check_suite(suite);
+    if (o.task.empty()) usage_fail("--task", "name the task whose step is attributed");
+    const int task = suite.task_index(o.task);
+    sim::Env env(*suite.scene);
+    vla::VlaPolicy policy(model, suite.tasks[task].instruction);
+    policy.hook() = hook;
+    struct Reached {};
+    bool reached = false;
+    sim::EpisodeResult result;
+    try {
+        result = sim::run_episode(suite, suite.tasks[task], env, o.seed, [&](const sim::Observation& observation) {
+            const sim::Action action = policy.act(observation);
+            if (observation.step == o.step) throw Reached{};
+            return action;
+        });
+    } catch (const Reached&) {
+        reached = true;
+    }
+    if (!reached)
+        fail("--step: ", o.step, " is past the episode's end: ", suite.name, "/", suite.tasks[task].name, " seed ", o.seed, " ",
+             result.success ? "succeeds" : "stops", " after ", result.steps(), " steps (0-", result.steps() - 1, ")");
+    const vla::Grammar& grammar = model.grammar();
+    size_t slot = 0;
+    if (!o.slot.empty()) {
+        while (slot < grammar.slots.size() && grammar.slots[slot].name != o.slot) ++slot;
+        if (slot == grammar.slots.size()) {
+            std::string names;
+            for (const auto& g : grammar.slots) names += (names.empty() ? "" : ", ") + g.name;
+            fail("--slot: '", o.slot, "' is not a slot of the policy's phrase (", names, ")");
+        }
+    }
+    Target t;
+    t.inputs = policy.last_inputs();
+    t.position = policy.first_slot_position() + static_cast<int64_t>(slot);
+    t.token = o.token.empty() && o.token_id < 0 ? policy.words()[slot] : token_of(o, model.checkpoint(), o.policy);
+    std::string phrase;
+    for (int64_t w : policy.words()) phrase += (phrase.empty() ? "" : " ") + visible_piece(model.checkpoint().tokenizer().piece(w));
+    t.what = cat(suite.name, "/", suite.tasks[task].name, " seed ", o.seed, " step ", o.step, ", slot ", grammar.slots[slot].name,
+                 " (the phrase said: ", phrase, ")");
+    t.record = {{"suite", suite.name}, {"task", suite.tasks[task].name}, {"seed", o.seed}, {"step", o.step},
+                {"slot", grammar.slots[slot].name}, {"phrase", phrase}, {"instruction", suite.tasks[task].instruction}};
+    return t;
+}
+
+void print_and_write(const Options& o, const model::Checkpoint& ck, const Target& t, const Attribution& a) {
+    std::printf("%s: the logit of %s (token %lld) is %.4f; final-norm scale s = %.5f\n", t.what.c_str(),
+                visible_piece(ck.tokenizer().piece(a.token)).c_str(), static_cast<long long>(a.token), a.logit, a.norm_scale);
     std::printf("FFN neurons' direct contributions sum to %+.4f (the rest of the logit: embedding, attention, biases)\n", a.ffn_total);
     std::vector<std::vector<std::string>> layers = {{"layer", "sum of its neurons"}};
     for (size_t l = 0; l < a.layer_sums.size(); ++l) layers.push_back({cat(l), fixed(a.layer_sums[l], 4)});
@@ -96,9 +167,8 @@ void run(const Options& o) {
     json_write_file(o.out, {{"schema", "interp.attribution/1"},
                             {"provenance", provenance_json(this_run())},
                             {"model", {{"dir", ck.dir()}, {"fingerprint", ck.fingerprint()}}},
-                            {"text", o.text},
-                            {"ids", ids},
-                            {"position", position},
+                            {"input", t.record},
+                            {"position", a.position},
                             {"token", a.token},
                             {"piece", ck.tokenizer().piece(a.token)},
                             {"logit", a.logit},
@@ -114,16 +184,46 @@ void run(const Options& o) {
     std::printf("\nwrote %s\n", o.out.c_str());
 }
 
+void run(const Options& o) {
+    const bool text = !o.model.empty();
+    if (text == !o.policy.empty()) usage_fail("--policy", "give a MODEL_DIR with --text, or --policy DIR with --task and --step");
+    if (text && o.text.empty()) usage_fail("--text", "give the text whose position is attributed");
+    if (!text && o.step < 0) usage_fail("--step", "give the control step attributed (0 is the first, the warm-up's counted)");
+    if (!text && o.position >= 0) usage_fail("--position", "a policy step's position is its slot's: give --slot");
+    if (text && !o.slot.empty()) usage_fail("--slot", "names a slot of a policy's phrase: give --policy");
+    if (text) {
+        const model::Checkpoint ck(o.model);
+        const model::Engine engine(ck, o.threads);
+        const Target t = text_target(o, engine);
+        print_and_write(o, ck, t, attribute_inputs(engine, t.inputs, t.position, t.token, hook_of(o, ck), o.params));
+        return;
+    }
+    const std::unique_ptr<vla::PolicyModel> opened = vla::policy_open(o.policy);
+    const auto* model = dynamic_cast<const vla::VlaModel*>(opened.get());
+    if (!model)
+        fail(o.policy, ": attributing an OpenVLA checkpoint's action tokens is not built yet; attribute its language model on a --text");
+    const model::FfnHook hook = hook_of(o, model->checkpoint());
+    const Target t = step_target(o, *model, hook);
+    print_and_write(o, model->checkpoint(), t, attribute_inputs(model->engine(), t.inputs, t.position, t.token, hook, o.params));
+}
+
 }  // namespace
 
 void add_attribute_command(CLI::App& app) {
     auto* cmd = app.add_subcommand("attribute", "Each FFN neuron's direct contribution to a token's logit at one position of a "
                                                 "text, ranked, with the measured effect of zeroing the strongest");
     static Options o;
-    cmd->add_option("model", o.model, "Checkpoint folder")->required();
-    cmd->add_option("--text", o.text, "The text (a BOS is put before it)")->required();
+    cmd->add_option("model", o.model, "Checkpoint folder, for a --text");
+    cmd->add_option("--text", o.text, "The text (a BOS is put before it)");
     cmd->add_option("--position", o.position, "The position attributed, 0 being the BOS (default: the last)");
-    auto* word = cmd->add_option("--token", o.token, "The token whose logit is attributed, as a word (default: the one ranked first)");
+    cmd->add_option("--policy", o.policy, "The embedded policy's folder, for a step of an episode (models/minivla)");
+    cmd->add_option("--suite", o.suite, "The step's suite")->capture_default_str();
+    cmd->add_option("--task", o.task, "The step's task, by name or 0-based index");
+    cmd->add_option("--seed", o.seed, "The episode's seed")->capture_default_str();
+    cmd->add_option("--step", o.step, "The control step, 0 the first (the warm-up's counted, as interp sim counts)");
+    cmd->add_option("--slot", o.slot, "The phrase slot whose word is attributed (default: the first, z)");
+    auto* word = cmd->add_option("--token", o.token, "The token whose logit is attributed, as a word (default: the one ranked "
+                                                     "first, or the word the policy said)");
     cmd->add_option("--token-id", o.token_id, "The same, as a token id")->excludes(word);
     cmd->add_option("--set", o.set, "Run with this neuron set's activations hooked (interp.neuron_set/1)");
     cmd->add_option("--mode", o.mode, "The hook's mode: replace (add and scale cannot also zero a neuron)")->capture_default_str();
@@ -135,6 +235,7 @@ void add_attribute_command(CLI::App& app) {
     cmd->add_option("--threads", o.threads, "Threads of the forward pass")->capture_default_str()->check(CLI::PositiveNumber);
     cmd->add_option("-o,--out", o.out, "Write the attribution here (interp.attribution/1 JSON)");
     cmd->footer("\nExamples:\n"
+                "  interp attribute --policy models/minivla --suite goal --task open_drawer --seed 0 --step 40 --slot z\n"
                 "  interp attribute models/minivla --text \"move the arm up\" --token up\n"
                 "  interp attribute MODEL --text \"the robot lifts the cup\" --position 4 --set set.json --alpha 5 --out a.json\n"
                 "\nA neuron's contribution is its activation times its value vector's logit for the token, through the final\n"

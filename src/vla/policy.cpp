@@ -177,6 +177,19 @@ sim::Action VlaPolicy::act(const sim::Observation& observation) {
     return previous_;
 }
 
+std::vector<float> VlaPolicy::last_inputs() const {
+    std::vector<float> inputs = rows_;
+    for (size_t s = 0; s + 1 < words_.size(); ++s) {
+        const std::vector<float> row = model_.engine().embed({words_[s]});
+        inputs.insert(inputs.end(), row.begin(), row.end());
+    }
+    return inputs;
+}
+
+int64_t VlaPolicy::first_slot_position() const {
+    return static_cast<int64_t>(rows_.size()) / model_.checkpoint().config().d_model - 1;
+}
+
 sim::Action VlaPolicy::act_unhooked(const sim::Observation& observation, sim::Env&) {
     // act() changes the hook's recording and the memory of the last step; the next act() rewrites
     // the recording, and the memory is put back.

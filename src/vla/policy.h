@@ -84,6 +84,11 @@ public:
     // the piece id of the word chosen (fed to the next slot, except the last).
     const std::vector<std::vector<double>>& probabilities() const { return probabilities_; }
     const std::vector<int64_t>& words() const { return words_; }
+    // The last step's input embeddings, [positions, d_model]: BOS, the prefix rows, the
+    // instruction, the separator, then each slot's chosen word but the last's; slot s's logits
+    // are those of position first_slot_position() + s.
+    std::vector<float> last_inputs() const;
+    int64_t first_slot_position() const;
     // The action of the last step, which the next observation is encoded with (the gripper open
     // and no motion before the first step).
     const sim::Action& previous() const { return previous_; }

@@ -123,7 +123,7 @@ TEST_CASE("cli.attribute: a table and a file of the strongest neurons; a positio
     r = test::run_interp("attribute " + test::quote(model) + " --text \"the arm moves\" --position 40");
     CHECK(r.status == 1);
     CHECK(test::line_count(r.err) == 1);
-    CHECK(r.err.find("position 40 is past the text's") != std::string::npos);
+    CHECK(r.err.find("--position: 40 is past the text's") != std::string::npos);
     r = test::run_interp("attribute " + test::quote(model) + " --text \"the arm\" --token zzqqxx");
     CHECK(r.status == 1);
     CHECK(r.err.find("--token: 'zzqqxx' is not one piece") != std::string::npos);
@@ -133,4 +133,25 @@ TEST_CASE("cli.attribute: a table and a file of the strongest neurons; a positio
     CHECK(r.status == 1);
     CHECK(test::line_count(r.err) == 1);
     CHECK(r.err.find("xxh3:0000000000000000") != std::string::npos);
+}
+
+TEST_CASE("cli.attribute: a step of the embedded policy attributes the word its phrase said; a step past the episode is one line") {
+    test::TempDir tmp;
+    const std::string out = (tmp / "step.json").string();
+    auto r = test::run_interp("attribute --policy " + test::quote(test::tiny_policy()) +
+                              " --suite goal --task 1 --seed 0 --step 25 --slot x --top 3 --ablate 2 --out " + test::quote(out));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(r.out.find("goal/close_drawer seed 0 step 25, slot x (the phrase said: ") != std::string::npos);
+    const json j = json::parse(test::read_file(out));
+    CHECK(j["input"]["slot"] == "x");
+    CHECK(j["input"]["step"] == 25);
+    CHECK(j["promoters"].size() == 3);
+    CHECK(j["ablation"]["neurons"] == 2);
+    r = test::run_interp("attribute --policy " + test::quote(test::tiny_policy()) + " --suite goal --task 1 --step 5000");
+    CHECK(r.status == 1);
+    CHECK(test::line_count(r.err) == 1);
+    CHECK(r.err.find("--step: 5000 is past the episode's end: goal/close_drawer seed 0 stops after 300 steps") != std::string::npos);
+    r = test::run_interp("attribute --policy " + test::quote(test::tiny_policy()) + " --suite goal --task 1 --step 3 --slot w");
+    CHECK(r.status == 1);
+    CHECK(r.err.find("--slot: 'w' is not a slot of the policy's phrase (z, x, y, speed, gripper)") != std::string::npos);
 }
