@@ -75,6 +75,7 @@ add_executable(interp_tests
   cli/eval_test.cpp
   cli/reproduce_test.cpp
   interp/attribution_test.cpp
+  cli/evidence_test.cpp
   dist/mpi_test.cpp
   dist/index-mpi_test.cpp)
 target_link_libraries(interp_tests PRIVATE interp interp_reports interp_sim interp_ui interp_policy interp_vision interp_vla interp_steer PkgConfig::STB

@@ -16,7 +16,7 @@ namespace {
 
 // The subcommands (and subcommand paths) whose work splits over ranks.
 bool distributed(int argc, char** argv) {
-    static const std::set<std::string> split = {"project", "index build", "sim", "eval", "train-rl"};
+    static const std::set<std::string> split = {"project", "index build", "sim", "eval", "train-rl", "evidence"};
     std::string path;
     for (int i = 1; i < argc && argv[i][0] != '-'; ++i) {
         path += (path.empty() ? "" : " ") + std::string(argv[i]);
@@ -30,7 +30,7 @@ int run(int argc, char** argv) {
     app.name("interp");
     app.set_version_flag("--version", interp::cli::version_text());
     app.require_subcommand(1);
-    app.footer("\nUnder mpirun or srun, project, index build, sim, eval and train-rl --task each split their work over the\n"
+    app.footer("\nUnder mpirun or srun, project, index build, sim, eval, evidence and train-rl --task each split their work over the\n"
                "ranks, and rank 0 writes what one process would (README, \"Scale-out\").");
     interp::cli::add_inspect_command(app);
     interp::cli::add_synth_command(app);
@@ -48,13 +48,14 @@ int run(int argc, char** argv) {
     interp::cli::add_ui_command(app);
     interp::cli::add_reproduce_command(app);
     interp::cli::add_attribute_command(app);
+    interp::cli::add_evidence_command(app);
     interp::cli::record_run(app, argc, argv);
     const bool root = interp::dist::is_root();
     try {
         if (interp::dist::ranks() > 1 && !distributed(argc, argv))
             interp::dist::collective([&] {
                 interp::fail("'", argc > 1 ? argv[1] : "", "' runs as one process: start it without mpirun or srun "
-                             "(project, index build, sim, eval and train-rl split over ranks)");
+                             "(project, index build, sim, eval, evidence and train-rl split over ranks)");
             });
         app.parse(argc, argv);
     } catch (const interp::dist::Reported& e) {

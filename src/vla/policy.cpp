@@ -165,6 +165,7 @@ sim::Action VlaPolicy::act(const sim::Observation& observation) {
 
     state_.position = 0;
     std::vector<float> logits = engine.forward_embeddings(state_, rows_, false);
+    if (state_.hook.record) prompt_recorded_ = state_.recorded;
     probabilities_.resize(slot_words.size());
     words_.resize(slot_words.size());
     for (size_t s = 0; s < slot_words.size(); ++s) {
@@ -197,12 +198,14 @@ sim::Action VlaPolicy::act_unhooked(const sim::Observation& observation, sim::En
     const sim::Action previous = previous_;
     std::vector<std::vector<double>> probabilities = probabilities_;
     std::vector<int64_t> words = words_;
+    std::vector<float> prompt_recorded = prompt_recorded_;
     state_.hook.mode = model::HookMode::none;
     const sim::Action action = act(observation);
     state_.hook.mode = mode;
     previous_ = previous;
     probabilities_ = std::move(probabilities);
     words_ = std::move(words);
+    prompt_recorded_ = std::move(prompt_recorded);
     return action;
 }
 

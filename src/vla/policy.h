@@ -89,6 +89,10 @@ public:
     // are those of position first_slot_position() + s.
     std::vector<float> last_inputs() const;
     int64_t first_slot_position() const;
+    // With hook().record: the hook's neurons' pre-hook activations at the last step's prompt end
+    // (the first slot's position, where the phrase's first word is predicted); state().recorded
+    // holds them at the last word fed instead.
+    const std::vector<float>& prompt_activations() const { return prompt_recorded_; }
     // The action of the last step, which the next observation is encoded with (the gripper open
     // and no motion before the first step).
     const sim::Action& previous() const { return previous_; }
@@ -101,6 +105,7 @@ private:
     sim::Action previous_;
     std::vector<std::vector<double>> probabilities_;
     std::vector<int64_t> words_;
+    std::vector<float> prompt_recorded_;
 };
 
 }  // namespace interp::vla

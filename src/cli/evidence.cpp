@@ -1,0 +1,130 @@
+// interp evidence: every listed neuron's activation at every step of the embedded policy's
+// episodes, beside what the policy said and did, with each neuron's distribution, top steps and
+// correlations (src/steer/evidence.h), written as interp.evidence/1. Parsing and printing only.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "interp/match.h"
+#include "interp/neuron-hook.h"
+#include "interp/neuron-set.h"
+#include "src/cli/args.h"
+#include "src/cli/commands.h"
+#include "src/cli/table.h"
+#include "src/core/error.h"
+#include "src/core/json-file.h"
+#include "src/core/progress.h"
+#include "src/dist/cluster.h"
+#include "src/steer/evidence.h"
+#include "src/steer/selection.h"
+#include "src/vla/policy.h"
+
+namespace interp::cli {
+
+namespace {
+
+struct Options {
+    std::string policy, set, candidates, suite = "goal", task, seeds = "0-9", out;
+    steer::EvidenceParams params;
+    bool quiet = false;
+};
+
+// The neurons of a set (its `neurons`) or of candidates (every one), checked against the
+// policy's model, with the concept word each was matched to.
+void read_neurons(const Options& o, const model::Checkpoint& ck, steer::EvidenceParams& p) {
+    const std::vector<Neuron>* listed = nullptr;
+    NeuronSet set;
+    Candidates candidates;
+    if (!o.set.empty()) {
+        set = neuron_set_read(o.set);
+        p.neurons = neuron_set_ids(set, o.set, ck);
+        listed = &set.neurons;
+        p.source = o.set;
+    } else {
+        candidates = candidates_read(o.candidates);
+        neurons_check_fit(candidates.model, candidates.neurons, o.candidates, model_info(ck));
+        for (const Neuron& n : candidates.neurons) p.neurons.push_back({n.layer, n.index});
+        listed = &candidates.neurons;
+        p.source = o.candidates;
+    }
+    for (const Neuron& n : *listed) p.words.push_back(n.matched_token);
+}
+
+void run(const Options& o) {
+    if (o.set.empty() == o.candidates.empty()) usage_fail("--set", "give the neurons: --set S.json or --candidates C.json");
+    steer::EvidenceParams p = o.params;
+    std::unique_ptr<vla::PolicyModel> opened;
+    const vla::VlaModel* model = nullptr;
+    sim::Suite suite;
+    dist::collective([&] {
+        opened = vla::policy_open(o.policy);
+        model = dynamic_cast<const vla::VlaModel*>(opened.get());
+        if (!model) fail(o.policy, ": evidence of an OpenVLA checkpoint's steps is not built yet (the embedded policy's only)");
+        suite = sim::Suite::named(o.suite);
+        model->check_suite(suite);
+        read_neurons(o, model->checkpoint(), p);
+        p.tasks = steer::selected_tasks(o.task, suite);
+        const IndexRange range = parse_range("--seeds", o.seeds);
+        if (range.end > 1000) fail("--seeds: '", o.seeds, "': seeds 1000 and up are the policy's training seeds; use 0-999");
+        for (int64_t s = range.begin; s < range.end; ++s) p.seeds.push_back(static_cast<uint64_t>(s));
+    });
+    Progress progress(cat("evidence ", suite.name), p.tasks.size() * p.seeds.size(), "episodes", 1.0, o.quiet || !dist::is_root());
+    const nlohmann::ordered_json e = steer::evidence_json(*model, suite, p, [&] { progress.advance(); });
+    progress.finish();
+    if (!dist::is_root()) return;
+    json_write_file(o.out, e, -1);
+    size_t steps = 0;
+    for (const auto& ep : e["episodes"]) steps += ep["height_m"].size();
+    std::printf("%zu episodes, %zu steps; each neuron's activation at the prompt's end, against what the policy did:\n",
+                e["episodes"].size(), steps);
+    std::vector<std::vector<std::string>> table = {{"neuron", "word", "mean", "std", "r(cmd x)", "r(cmd y)", "r(cmd z)", "r(height)",
+                                                    "r(speed)", "its top step said"}};
+    auto r = [](double v) {
+        char buf[16];
+        std::snprintf(buf, sizeof buf, "%+.2f", v);
+        return std::string(buf);
+    };
+    for (const auto& n : e["neurons"]) {
+        const auto& c = n["correlation"];
+        std::string said;
+        if (!n["top_steps"].empty())
+            for (const auto& w : n["top_steps"][0]["phrase"]) said += (said.empty() ? "" : " ") + w.get<std::string>();
+        table.push_back({cat("L", n["layer"].get<int64_t>(), ":", n["index"].get<int64_t>()), n["word"].get<std::string>(),
+                         r(n["mean"].get<double>()), r(n["std"].get<double>()), r(c["command_x"].get<double>()),
+                         r(c["command_y"].get<double>()), r(c["command_z"].get<double>()), r(c["height"].get<double>()),
+                         r(c["speed"].get<double>()), said});
+    }
+    print_aligned(table, 2);
+    std::printf("wrote %s\n", o.out.c_str());
+}
+
+}  // namespace
+
+void add_evidence_command(CLI::App& app) {
+    auto* cmd = app.add_subcommand("evidence", "Every listed neuron's activation at every step of the policy's episodes, beside the "
+                                               "phrase it said, its command, height and speed; per neuron its distribution, top "
+                                               "steps and correlations");
+    static Options o;
+    cmd->add_option("--policy", o.policy, "The embedded policy's folder (models/minivla)")->required();
+    cmd->add_option("--set", o.set, "The neurons of a set (interp.neuron_set/1)");
+    cmd->add_option("--candidates", o.candidates, "Or every candidate of a match (interp.candidates/1)");
+    cmd->add_option("--suite", o.suite, "Suite: spatial, object, goal or long")->capture_default_str();
+    cmd->add_option("--task", o.task, "One task, by name or 0-based index (default: every task)");
+    cmd->add_option("--seeds", o.seeds, "Episodes from the seeds A-B (inclusive), below 1000")->capture_default_str();
+    cmd->add_option("--top-steps", o.params.top_steps, "Top-activating steps kept per neuron")->capture_default_str()->check(CLI::PositiveNumber);
+    cmd->add_option("--bins", o.params.bins, "Bins of each neuron's histogram")->capture_default_str()->check(CLI::PositiveNumber);
+    cmd->add_option("--threads", o.params.threads, "Episodes run side by side (the file does not depend on it)")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
+    cmd->add_option("-o,--out", o.out, "The evidence file (interp.evidence/1)")->required();
+    cmd->add_flag("-q,--quiet", o.quiet, "No progress bar");
+    cmd->footer("\nExamples:\n"
+                "  interp evidence --policy models/minivla --candidates demo/candidates.json --suite goal --seeds 0-9 --out evidence.json\n"
+                "  mpirun -n 4 interp evidence --policy models/minivla --set set.json --suite long --seeds 0-49 --out e.json\n"
+                "\nA neuron's activation at a step is read where the phrase begins (the prompt's last position, where the first\n"
+                "slot's word is predicted), before any hook, with the policy acting unsteered. Correlations are Pearson's over\n"
+                "every step of every episode.\n");
+    cmd->callback([] { run(o); });
+}
+
+}  // namespace interp::cli

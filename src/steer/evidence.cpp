@@ -1,0 +1,144 @@
+#include "src/steer/evidence.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include "src/core/error.h"
+#include "src/core/json-file.h"
+#include "src/core/provenance.h"
+#include "src/core/stats.h"
+#include "src/dist/cluster.h"
+#include "src/model/ffn-hook.h"
+#include "src/sim/rollout.h"
+
+namespace interp::steer {
+
+namespace {
+
+using Json = nlohmann::ordered_json;
+
+// Values as the file holds them: rounded as eval's traces are, so that the text is short and
+// the same on every machine that computes the same floats.
+double rounded(double x, double scale) { return std::round(x * scale) / scale; }
+
+// One episode, as its JSON text (the unit the ranks send).
+std::string episode_text(const vla::VlaModel& model, const sim::Suite& suite, const EvidenceParams& p, int task, uint64_t seed) {
+    const sim::Task& t = suite.tasks.at(task);
+    sim::Env env(*suite.scene);
+    vla::VlaPolicy policy(model, t.instruction);
+    policy.hook() = model::ffn_hook_make(p.neurons, model::HookMode::none, 0.0f, true);
+    const model::Tokenizer& tokenizer = model.checkpoint().tokenizer();
+    Json phrase = Json::array(), command = Json::array(), height = Json::array(), speed = Json::array(), activations = Json::array();
+    const sim::EpisodeResult result = sim::run_episode(suite, t, env, seed, [&](const sim::Observation& observation) {
+        const sim::Action action = policy.act(observation);
+        Json words = Json::array();
+        for (int64_t w : policy.words()) {
+            std::string piece = tokenizer.piece(w);
+            if (piece.rfind("\xe2\x96\x81", 0) == 0) piece.erase(0, 3);  // the word marker
+            words.push_back(piece);
+        }
+        phrase.push_back(std::move(words));
+        command.push_back({rounded(action.dx, 1e7), rounded(action.dy, 1e7), rounded(action.dz, 1e7)});
+        height.push_back(rounded(observation.ee_height, 1e6));
+        speed.push_back(rounded(observation.speed_cm_s, 1e4));
+        Json a = Json::array();
+        for (float x : policy.prompt_activations()) a.push_back(rounded(x, 1e5));
+        activations.push_back(std::move(a));
+        return action;
+    });
+    Json out = {{"task", task},          {"task_name", t.name}, {"instruction", t.instruction}, {"seed", seed},
+                {"success", result.success}, {"phrase", std::move(phrase)}, {"command_m", std::move(command)},
+                {"height_m", std::move(height)}, {"speed_cm_s", std::move(speed)}, {"activations", std::move(activations)}};
+    return out.dump();
+}
+
+// Per neuron: distribution, correlations and the top-activating steps over every episode.
+Json neuron_summaries(const EvidenceParams& p, const Json& episodes) {
+    const size_t n = p.neurons.size();
+    std::vector<std::vector<double>> act(n);
+    std::vector<double> cx, cy, cz, height, speed;
+    struct StepRef {
+        size_t episode, step;
+    };
+    std::vector<StepRef> refs;
+    for (size_t e = 0; e < episodes.size(); ++e) {
+        const Json& ep = episodes[e];
+        for (size_t t = 0; t < ep["activations"].size(); ++t) {
+            for (size_t i = 0; i < n; ++i) act[i].push_back(ep["activations"][t][i].get<double>());
+            cx.push_back(ep["command_m"][t][0]), cy.push_back(ep["command_m"][t][1]), cz.push_back(ep["command_m"][t][2]);
+            height.push_back(ep["height_m"][t]), speed.push_back(ep["speed_cm_s"][t]);
+            refs.push_back({e, t});
+        }
+    }
+    Json out = Json::array();
+    for (size_t i = 0; i < n; ++i) {
+        const std::vector<double>& a = act[i];
+        const double lo = a.empty() ? 0 : *std::min_element(a.begin(), a.end());
+        const double hi = a.empty() ? 0 : *std::max_element(a.begin(), a.end());
+        Json edges = Json::array(), counts = Json::array();
+        std::vector<int64_t> count(p.bins, 0);
+        const double width = hi > lo ? (hi - lo) / p.bins : 1.0;
+        for (int b = 0; b <= p.bins; ++b) edges.push_back(lo + b * width);
+        for (double x : a) ++count[std::min<int64_t>(p.bins - 1, static_cast<int64_t>((x - lo) / width))];
+        for (int64_t c : count) counts.push_back(c);
+        // The top steps by activation, ties to the earlier step.
+        std::vector<size_t> order(a.size());
+        for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+        const size_t top = std::min<size_t>(p.top_steps, order.size());
+        std::partial_sort(order.begin(), order.begin() + top, order.end(), [&](size_t x, size_t y) { return a[x] != a[y] ? a[x] > a[y] : x < y; });
+        Json steps = Json::array();
+        for (size_t k = 0; k < top; ++k) {
+            const StepRef& r = refs[order[k]];
+            const Json& ep = episodes[r.episode];
+            steps.push_back({{"episode", r.episode}, {"step", r.step}, {"activation", a[order[k]]},
+                             {"phrase", ep["phrase"][r.step]}, {"task", ep["task_name"]}});
+        }
+        out.push_back({{"layer", p.neurons[i].layer},
+                       {"index", p.neurons[i].index},
+                       {"word", i < p.words.size() ? p.words[i] : ""},
+                       {"mean", mean_of(a)},
+                       {"std", sample_std(a)},
+                       {"min", lo},
+                       {"max", hi},
+                       {"histogram", {{"edges", std::move(edges)}, {"counts", std::move(counts)}}},
+                       {"correlation",
+                        {{"command_x", pearson(a, cx)}, {"command_y", pearson(a, cy)}, {"command_z", pearson(a, cz)},
+                         {"height", pearson(a, height)}, {"speed", pearson(a, speed)}}},
+                       {"top_steps", std::move(steps)}});
+    }
+    return out;
+}
+
+}  // namespace
+
+nlohmann::ordered_json evidence_json(const vla::VlaModel& model, const sim::Suite& suite, const EvidenceParams& p,
+                                     const std::function<void()>& on_episode) {
+    if (p.neurons.empty()) fail("evidence: no neurons to record");
+    std::vector<std::pair<int, uint64_t>> keys;
+    for (int task : p.tasks)
+        for (uint64_t seed : p.seeds) keys.emplace_back(task, seed);
+    std::vector<std::string> texts(dist::is_root() ? keys.size() : 0);
+    dist::gather_units(
+        static_cast<int64_t>(keys.size()), p.threads, [&](int64_t j) { return episode_text(model, suite, p, keys[j].first, keys[j].second); },
+        [&](int64_t unit, std::string&& bytes) {
+            texts[unit] = std::move(bytes);
+            if (on_episode) on_episode();
+        });
+    if (!dist::is_root()) return nullptr;
+    Json episodes = Json::array();
+    for (const std::string& t : texts) episodes.push_back(Json::parse(t));
+    Json out = {{"schema", "interp.evidence/1"},
+                {"provenance", provenance_json(this_run())},
+                {"policy", {{"folder", std::filesystem::absolute(model.dir()).lexically_normal().string()},
+                            {"fingerprint", model.checkpoint().fingerprint()}}},
+                {"source", p.source},
+                {"suite", suite.name},
+                {"seeds", {{"first", p.seeds.front()}, {"last", p.seeds.back()}, {"count", p.seeds.size()}}},
+                {"position", "prompt end (the first slot's word is predicted there), before any hook"}};
+    out["neurons"] = neuron_summaries(p, episodes);
+    out["episodes"] = std::move(episodes);
+    return out;
+}
+
+}  // namespace interp::steer

@@ -1,0 +1,53 @@
+// Activation evidence (interp evidence): when each listed neuron is active while the embedded
+// policy acts, and what moves with it. Every episode of the suite's tasks and seeds is run
+// unsteered; at every control step each neuron's activation is read where the phrase begins (the
+// prompt's last position, where the first slot's word is predicted: VlaPolicy's
+// prompt_activations), beside the step's instruction, the phrase the policy said, its command per
+// axis and the tool's height and speed. Per neuron: its distribution, its top-activating steps,
+// and its Pearson correlation with each axis command, height and speed over every step.
+//
+// The file (interp.evidence/1, one line):
+//   {"schema", "provenance", "policy": {"folder", "fingerprint"}, "source" (the set or candidates),
+//    "suite", "seeds": {"first", "last", "count"}, "position": "prompt end (first slot)",
+//    "neurons": [{"layer", "index", "word" (the concept word it was matched to, if known),
+//                 "mean", "std", "min", "max", "histogram": {"edges", "counts"},
+//                 "correlation": {"command_x", "command_y", "command_z", "height", "speed"},
+//                 "top_steps": [{"episode", "step", "activation", "phrase", "task"}]}],
+//    "episodes": [{"task", "task_name", "instruction", "seed", "success",
+//                  "phrase": [[word, ...] per step], "command_m": [[dx, dy, dz] per step],
+//                  "height_m": [...], "speed_cm_s": [...], "activations": [[per neuron] per step]}]}
+//
+// Episodes are shared over threads and ranks as eval's are (dist::gather_units): the same bytes,
+// provenance aside, for any --threads and any number of ranks.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "src/model/neuron-id.h"
+#include "src/sim/suite.h"
+#include "src/vla/policy.h"
+
+namespace interp::steer {
+
+struct EvidenceParams {
+    std::vector<model::NeuronId> neurons;
+    std::vector<std::string> words;  // per neuron, the concept word it was matched to ("" if unknown)
+    std::string source;              // the set or candidates file
+    std::vector<int> tasks;
+    std::vector<uint64_t> seeds;
+    int threads = 2;
+    int top_steps = 10;
+    int bins = 20;
+};
+
+// The whole file on rank 0 (null on the other ranks, which share the episodes); `on_episode` is
+// called on rank 0 as each arrives.
+nlohmann::ordered_json evidence_json(const vla::VlaModel& model, const sim::Suite& suite, const EvidenceParams& params,
+                                     const std::function<void()>& on_episode = {});
+
+}  // namespace interp::steer

@@ -1,0 +1,87 @@
+// interp evidence through the binary: the file holds every step's activations beside the
+// phrase, command, height and speed, and per neuron a distribution, correlations and top steps
+// that follow from those steps; the same file for any --threads and under mpirun; a set for
+// another model or training seeds are one line.
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include <nlohmann/json.hpp>
+
+#include "helpers.h"
+#include "vla/policy-fixture.h"
+
+using test::quote;
+using test::run_interp;
+using json = nlohmann::json;
+
+TEST_CASE("cli.evidence: every step's activations, and per neuron a histogram, correlations and top steps that follow from them") {
+    test::TempDir tmp;
+    const std::string policy = test::tiny_policy(), set = (tmp / "set.json").string(), out = (tmp / "e.json").string();
+    test::write_neuron_set(set, policy, {{0, 3}, {1, 10}, {1, 40}});
+    const std::string args = "evidence -q --policy " + quote(policy) + " --set " + quote(set) + " --suite goal --task 1 --seeds 0-1 --out ";
+    auto r = run_interp(args + quote(out));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(r.out.find("2 episodes, ") != std::string::npos);
+    const json e = json::parse(test::read_file(out));
+    CHECK(e["schema"] == "interp.evidence/1");
+    CHECK(e.contains("provenance"));
+    REQUIRE(e["episodes"].size() == 2);
+    REQUIRE(e["neurons"].size() == 3);
+    size_t steps = 0;
+    std::vector<double> first;  // neuron 0's activations over every step
+    for (const auto& ep : e["episodes"]) {
+        const size_t n = ep["height_m"].size();
+        CHECK(n > 20);
+        CHECK(ep["phrase"].size() == n);
+        CHECK(ep["phrase"][0].size() == 5);  // z, x, y, speed, gripper
+        CHECK(ep["command_m"].size() == n);
+        CHECK(ep["activations"].size() == n);
+        CHECK(ep["activations"][0].size() == 3);
+        for (const auto& a : ep["activations"]) first.push_back(a[0]);
+        steps += n;
+    }
+    const json& n0 = e["neurons"][0];
+    CHECK(n0["layer"] == 0);
+    CHECK(n0["index"] == 3);
+    int64_t counted = 0;
+    for (const auto& c : n0["histogram"]["counts"]) counted += c.get<int64_t>();
+    CHECK(counted == static_cast<int64_t>(steps));
+    CHECK(n0["max"].get<double>() == *std::max_element(first.begin(), first.end()));
+    CHECK(n0["top_steps"][0]["activation"].get<double>() == n0["max"].get<double>());
+    for (size_t k = 1; k < n0["top_steps"].size(); ++k)
+        CHECK(n0["top_steps"][k - 1]["activation"].get<double>() >= n0["top_steps"][k]["activation"].get<double>());
+    for (const char* key : {"command_x", "command_y", "command_z", "height", "speed"}) {
+        CAPTURE(key);
+        CHECK(std::abs(n0["correlation"][key].get<double>()) <= 1.0);
+    }
+
+    // The same file on one thread.
+    r = run_interp(args + quote((tmp / "one.json").string()) + " --threads 1");
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(test::content_of(tmp / "one.json") == test::content_of(out));
+    if (test::mpi_available()) {
+        r = test::run_interp_mpi(2, args + quote((tmp / "two.json").string()) + " --threads 1");
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+        CHECK(test::content_of(tmp / "two.json") == test::content_of(out));
+    }
+}
+
+TEST_CASE("cli.evidence: a set for another model, training seeds, or no neurons named is one line") {
+    test::TempDir tmp;
+    const std::string policy = test::tiny_policy(), other = (tmp / "other.json").string();
+    test::write_neuron_set(other, policy, {{0, 3}}, "xxh3:0000000000000000");
+    auto r = run_interp("evidence -q --policy " + quote(policy) + " --set " + quote(other) + " --out " + quote((tmp / "e.json").string()));
+    CHECK(r.status == 1);
+    CHECK(test::line_count(r.err) == 1);
+    CHECK(r.err.find("xxh3:0000000000000000") != std::string::npos);
+    CHECK(!std::filesystem::exists(tmp / "e.json"));
+    const std::string set = (tmp / "set.json").string();
+    test::write_neuron_set(set, policy, {{0, 3}});
+    r = run_interp("evidence -q --policy " + quote(policy) + " --set " + quote(set) + " --seeds 1000-1001 --out " + quote((tmp / "e.json").string()));
+    CHECK(r.status == 1);
+    CHECK(r.err.find("training seeds") != std::string::npos);
+    r = run_interp("evidence -q --policy " + quote(policy) + " --out " + quote((tmp / "e.json").string()));
+    CHECK(r.status == 2);
+}
