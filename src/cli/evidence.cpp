@@ -78,7 +78,7 @@ void run(const Options& o) {
     std::printf("%zu episodes, %zu steps; each neuron's activation at the prompt's end, against what the policy did:\n",
                 e["episodes"].size(), steps);
     std::vector<std::vector<std::string>> table = {{"neuron", "word", "mean", "std", "r(cmd x)", "r(cmd y)", "r(cmd z)", "r(height)",
-                                                    "r(speed)", "its top step said"}};
+                                                    "r(speed)", "r along its word", "its top step said"}};
     auto r = [](double v) {
         char buf[16];
         std::snprintf(buf, sizeof buf, "%+.2f", v);
@@ -92,9 +92,13 @@ void run(const Options& o) {
         table.push_back({cat("L", n["layer"].get<int64_t>(), ":", n["index"].get<int64_t>()), n["word"].get<std::string>(),
                          r(n["mean"].get<double>()), r(n["std"].get<double>()), r(c["command_x"].get<double>()),
                          r(c["command_y"].get<double>()), r(c["command_z"].get<double>()), r(c["height"].get<double>()),
-                         r(c["speed"].get<double>()), said});
+                         r(c["speed"].get<double>()),
+                         n.contains("axis") ? cat(r(n["axis_correlation"].get<double>()), " (", n["axis"].get<std::string>(), ")") : "",
+                         said});
     }
     print_aligned(table, 2);
+    std::printf("r along its word: the correlation with the command along the word's axis, signed by the word (right is -y): "
+                "positive when the neuron rises as the policy moves that way\n");
     std::printf("wrote %s\n", o.out.c_str());
 }
 
