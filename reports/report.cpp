@@ -238,9 +238,100 @@ data provenance_data(const std::vector<std::pair<std::string, Provenance>>& file
     return d;
 }
 
+// The id of a neuron's evidence section ("n-3-95").
+std::string evidence_anchor(const model::NeuronId& id) { return cat("n-", id.layer, "-", id.index); }
+
+// Per neuron of the listing the evidence covers: its section; and the agreement of the purity
+// suggestion with the evidence (moves with its word) over those with a word on an axis.
+data evidence_data(const Listing& l, const steer::Evidence& e, const std::string& dir) {
+    static const char* axis_names[] = {"x", "y", "z"};
+    kainjow::mustache::list pages;
+    int both = 0, purity_only = 0, evidence_only = 0, neither = 0;
+    for (const Neuron& n : l.neurons) {
+        const int k = e.find({n.layer, n.index});
+        if (k < 0) continue;
+        const steer::NeuronEvidence& ne = e.neurons[k];
+        const std::string tag = cat("evidence-L", n.layer, "-", n.index);
+        data page;
+        page.set("anchor", evidence_anchor(ne.id));
+        page.set("title", cat("layer ", n.layer, " · neuron ", n.index));
+        page.set("word", n.matched_token);
+        page.set("purity", fixed(n.purity, 2));
+        page.set("decision", verdict_shown(l, n));
+        kainjow::mustache::list figures;
+        // Its activation over the episode of its top step, beside height and its word's command.
+        if (!ne.top_steps.empty()) {
+            const steer::EvidenceStep& top = ne.top_steps.front();
+            const steer::EvidenceEpisode& ep = e.episodes[top.episode];
+            Series activation{"activation", {}, {}, 0}, height{"height (m)", {}, {}, 1}, command{"", {}, {}, 2};
+            for (size_t t = 0; t < ep.activations.size(); ++t) {
+                activation.x.push_back(t), activation.y.push_back(ep.activations[t][k]);
+                height.x.push_back(t), height.y.push_back(ep.height_m[t]);
+                if (ne.axis >= 0) command.x.push_back(t), command.y.push_back(100 * ep.command_m[t][ne.axis]);
+            }
+            LineExtras right;
+            right.right = {height};
+            if (ne.axis >= 0) command.label = cat("command ", axis_names[ne.axis], " (cm/step)"), right.right.push_back(command);
+            right.right_label = ne.axis >= 0 ? "m, cm/step" : "height (m)";
+            const Figure f = figure_lines(dir, tag + "-episode.png", {activation}, "control step", "activation",
+                                          cat(ep.task_name, " seed ", ep.seed), right);
+            data fd = figure_data(f);
+            fd.set("caption", cat("Its activation at every step of ", ep.task_name, " seed ", ep.seed, " (the episode of its most active step, ",
+                                  top.step, "), with the tool's height", ne.axis >= 0 ? cat(" and the command along ", axis_names[ne.axis]) : "",
+                                  " on the right axis."));
+            figures.push_back(fd);
+        }
+        Series counts{"steps", {}, {}, 0};
+        for (size_t b = 0; b < ne.counts.size(); ++b) counts.x.push_back(0.5 * (ne.edges[b] + ne.edges[b + 1])), counts.y.push_back(ne.counts[b]);
+        data hd = figure_data(figure_lines(dir, tag + "-histogram.png", {counts}, "activation", "steps", "activation distribution"));
+        hd.set("caption", cat("Steps per activation bin over every step of the evidence (mean ", fixed(ne.mean, 3), ", std ", fixed(ne.std, 3), ")."));
+        figures.push_back(hd);
+        page.set("figures", figures);
+        kainjow::mustache::list correlations;
+        for (size_t c = 0; c < steer::kEvidenceCorrelations.size(); ++c) {
+            data cd;
+            cd.set("name", steer::kEvidenceCorrelations[c]);
+            cd.set("value", fixed(ne.correlation[c], 2));
+            correlations.push_back(cd);
+        }
+        page.set("correlations", correlations);
+        if (ne.axis >= 0) {
+            const bool moves = ne.axis_correlation >= steer::kMovesWithWord;
+            page.set("axis", cat("r along its word's axis (", axis_names[ne.axis], ", ", ne.axis_sign > 0 ? "+" : "−", "): ",
+                                 fixed(ne.axis_correlation, 2), moves ? " — moves with its word" : " — does not move with its word"));
+            const bool keep = n.suggest_keep;
+            (keep && moves ? both : keep ? purity_only : moves ? evidence_only : neither)++;
+        }
+        kainjow::mustache::list steps;
+        for (size_t s = 0; s < std::min<size_t>(5, ne.top_steps.size()); ++s) {
+            const steer::EvidenceStep& st = ne.top_steps[s];
+            std::string phrase;
+            for (const std::string& w : st.phrase) phrase += (phrase.empty() ? "" : " ") + w;
+            data sd;
+            sd.set("task", st.task);
+            sd.set("instruction", e.episodes[st.episode].instruction);
+            sd.set("step", std::to_string(st.step));
+            sd.set("phrase", phrase);
+            sd.set("activation", fixed(st.activation, 3));
+            steps.push_back(sd);
+        }
+        page.set("steps", steps);
+        pages.push_back(page);
+    }
+    data d;
+    d.set("pages", pages);
+    d.set("source", e.path);
+    d.set("agreement", cat("Over the ", both + purity_only + evidence_only + neither, " neurons whose word is on an axis: purity suggests keeping ",
+                           both + purity_only, ", the evidence (r along the word ≥ ", fixed(steer::kMovesWithWord, 1), ") ", both + evidence_only,
+                           "; both keep ", both, ", both drop ", neither, ", purity alone keeps ", purity_only, ", the evidence alone ",
+                           evidence_only, ". filter --auto uses purity and cosine only."));
+    return d;
+}
+
 // A neuron's table row and card.
-data neuron_data(const Listing& l, const Neuron& n, int rank) {
+data neuron_data(const Listing& l, const Neuron& n, int rank, const std::optional<steer::Evidence>& evidence) {
     data row;
+    if (evidence && evidence->find({n.layer, n.index}) >= 0) row.set("evidence_anchor", evidence_anchor({n.layer, n.index}));
     row.set("rank", std::to_string(rank));
     row.set("layer", std::to_string(n.layer));
     row.set("index", std::to_string(n.index));
@@ -298,14 +389,16 @@ void write_report(const std::string& out_dir, const Listing& l, const std::strin
     if (!steering.empty()) page.set("steering", steering);
     const kainjow::mustache::list curves = rl_curve_data(params.rl_curves, dir);
     if (!curves.empty()) page.set("rl_curves", curves);
+    if (params.evidence) page.set("evidence", evidence_data(l, *params.evidence, dir));
     std::vector<std::pair<std::string, Provenance>> made;
     // The listing's struct was read from `path` (when it names a file: a caller may render one it made).
     made.emplace_back(path, fs::is_regular_file(path) ? provenance_of(json_read_file(path)) : Provenance{});
     for (const steer::EvalFile& e : evals) made.emplace_back(e.path, provenance_of(e.document));
     for (const steer::RlCurve& c : params.rl_curves) made.emplace_back(c.path, c.provenance);
+    if (params.evidence) made.emplace_back(params.evidence->path, params.evidence->provenance);
     page.set("provenance", provenance_data(made));
     kainjow::mustache::list rows;
-    for (size_t i = 0; i < l.neurons.size(); ++i) rows.push_back(neuron_data(l, l.neurons[i], static_cast<int>(i) + 1));
+    for (size_t i = 0; i < l.neurons.size(); ++i) rows.push_back(neuron_data(l, l.neurons[i], static_cast<int>(i) + 1, params.evidence));
     page.set("neurons", rows);
     render_page(page, dir);
     folder.commit();

@@ -7,11 +7,13 @@
 // The page is rendered from reports/report.html.mustache, built into the binary.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "interp/neuron-set.h"
 #include "src/steer/eval-read.h"
+#include "src/steer/evidence.h"
 #include "src/steer/rl.h"
 
 namespace interp::reports {
@@ -19,6 +21,10 @@ namespace interp::reports {
 struct ReportParams {
     int heatmap_neurons = 40;  // columns of the heat map: the best-ranked neurons
     std::vector<steer::RlCurve> rl_curves;  // learning curves (interp train-rl) for the RL section
+    // Activation evidence (interp evidence) for the neurons it covers: a section per neuron (its
+    // activation over the episode of its top step beside height and its word's command, its
+    // histogram, correlations and top steps) and the agreement of purity with the evidence.
+    std::optional<steer::Evidence> evidence;
 };
 
 // Writes OUT_DIR/index.html and its figures, atomically (a folder built beside OUT_DIR and renamed

@@ -11,7 +11,7 @@ namespace interp::cli {
 void add_report_command(CLI::App& app) {
     auto* cmd = app.add_subcommand("report", "Write an HTML report with PNG figures for candidates or a neuron set");
     struct Options {
-        std::string cache, model, candidates, set, out;
+        std::string cache, model, candidates, set, out, evidence;
         std::vector<std::string> evals, rl_curves;
     };
     static Options o;
@@ -20,6 +20,7 @@ void add_report_command(CLI::App& app) {
     auto* cand = cmd->add_option("--candidates", o.candidates, "Candidates file from interp match");
     cmd->add_option("--set", o.set, "Neuron set from interp filter")->excludes(cand);
     cmd->add_option("--eval", o.evals, "Evaluation results (interp.eval/1) for the steering section; repeatable");
+    cmd->add_option("--evidence", o.evidence, "Activation evidence (interp evidence) for a section per neuron it covers");
     cmd->add_option("--rl-curve", o.rl_curves, "A learning curve (interp train-rl's NAME.curve.json) to plot; repeatable");
     cmd->add_option("-o,--out", o.out, "Folder to write (index.html and *.png)")->required();
     cmd->callback([] {
@@ -30,6 +31,11 @@ void add_report_command(CLI::App& app) {
         for (const auto& e : o.evals) evals.push_back(steer::eval_read(e));
         reports::ReportParams params;
         for (const auto& c : o.rl_curves) params.rl_curves.push_back(steer::rl_curve_read(c));
+        if (!o.evidence.empty()) {
+            params.evidence = steer::evidence_read(o.evidence);
+            if (params.evidence->policy_fingerprint != ck.fingerprint())
+                fail(o.evidence, ": made with the policy ", params.evidence->policy_fingerprint, ", not ", o.model, " (", ck.fingerprint(), ")");
+        }
         if (!o.set.empty()) {
             const NeuronSet set = neuron_set_read(o.set);
             neurons_check_fit(set.model, set.considered, o.set, model_info(ck));

@@ -78,6 +78,10 @@ struct NeuronEvidence {
     std::vector<EvidenceStep> top_steps;
 };
 
+// A neuron "moves with its word" when its axis correlation reaches this (the report's second
+// opinion beside purity).
+inline constexpr double kMovesWithWord = 0.3;
+
 inline constexpr std::array<const char*, 5> kEvidenceCorrelations = {"command_x", "command_y", "command_z", "height", "speed"};
 
 struct EvidenceEpisode {

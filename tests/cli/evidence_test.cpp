@@ -85,3 +85,44 @@ TEST_CASE("cli.evidence: a set for another model, training seeds, or no neurons 
     r = run_interp("evidence -q --policy " + quote(policy) + " --out " + quote((tmp / "e.json").string()));
     CHECK(r.status == 2);
 }
+
+TEST_CASE("cli.evidence: the report shows a section per neuron the evidence covers, and refuses evidence of another policy") {
+    test::TempDir tmp;
+    const std::string policy = test::tiny_policy(), set = (tmp / "set.json").string(), out = (tmp / "e.json").string();
+    test::write_neuron_set(set, policy, {{0, 3}, {1, 10}});
+    auto r = run_interp("evidence -q --policy " + quote(policy) + " --set " + quote(set) + " --suite goal --task 2 --seeds 0 --out " + quote(out));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const std::string report = (tmp / "report").string();
+    r = run_interp("report --model " + quote(policy) + " --set " + quote(set) + " --evidence " + quote(out) + " --out " + quote(report));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const std::string html = test::read_file(tmp / "report" / "index.html");
+    CHECK(html.find("<h2 id=\"evidence\">Neuron evidence</h2>") != std::string::npos);
+    CHECK(html.find("id=\"n-0-3\"") != std::string::npos);
+    CHECK(html.find("id=\"n-1-10\"") != std::string::npos);
+    CHECK(html.find("href=\"#n-0-3\"") != std::string::npos);  // the card links to it
+    for (const char* png : {"evidence-L0-3-episode.png", "evidence-L0-3-histogram.png", "evidence-L1-10-histogram.png"}) {
+        CAPTURE(png);
+        int w = 0, h = 0;
+        CHECK(test::png_pixel_variance((tmp / "report" / png).string(), w, h) > 0);
+    }
+    CHECK(html.find("filter --auto uses purity and cosine only") != std::string::npos);
+
+    // Evidence made with another policy.
+    nlohmann::ordered_json e = nlohmann::ordered_json::parse(test::read_file(out));
+    e["policy"]["fingerprint"] = "xxh3:0000000000000000";
+    const std::string other = (tmp / "other.json").string();
+    test::write_file(other, e.dump());
+    r = run_interp("report --model " + quote(policy) + " --set " + quote(set) + " --evidence " + quote(other) + " --out " +
+                   quote((tmp / "report2").string()));
+    CHECK(r.status == 1);
+    CHECK(test::line_count(r.err) == 1);
+    CHECK(r.err.find("made with the policy xxh3:0000000000000000") != std::string::npos);
+    // A damaged file: one line naming the field.
+    e = nlohmann::ordered_json::parse(test::read_file(out));
+    e["episodes"][0]["height_m"].erase(0);
+    test::write_file(other, e.dump());
+    r = run_interp("report --model " + quote(policy) + " --set " + quote(set) + " --evidence " + quote(other) + " --out " +
+                   quote((tmp / "report3").string()));
+    CHECK(r.status == 1);
+    CHECK(r.err.find(other + ": episodes[0]") != std::string::npos);
+}
