@@ -13,7 +13,7 @@
 
 #include "interp/neuron-set.h"
 #include "src/steer/eval-read.h"
-#include "src/steer/evidence.h"
+#include "src/steer/evidence-read.h"
 #include "src/steer/rl.h"
 
 namespace interp::reports {

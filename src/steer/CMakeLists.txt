@@ -15,6 +15,7 @@ add_library(interp_steer STATIC
   controller-spec.cpp
   reproduce.cpp
   evidence.cpp
+  evidence-read.cpp
   rl.cpp)
 target_link_libraries(interp_steer PUBLIC interp_core interp_dist interp_model interp_policy interp_sim interp_vla interp
   PRIVATE Eigen3::Eigen)

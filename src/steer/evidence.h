@@ -19,10 +19,9 @@
 //                  "height_m": [...], "speed_cm_s": [...], "activations": [[per neuron] per step]}]}
 //
 // Episodes are shared over threads and ranks as eval's are (dist::gather_units): the same bytes,
-// provenance aside, for any --threads and any number of ranks.
+// provenance aside, for any --threads and any number of ranks. steer/evidence-read.h reads it.
 #pragma once
 
-#include <array>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -30,7 +29,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include "src/core/provenance.h"
 #include "src/model/neuron-id.h"
 #include "src/sim/suite.h"
 #include "src/vla/policy.h"
@@ -52,57 +50,5 @@ struct EvidenceParams {
 // called on rank 0 as each arrives.
 nlohmann::ordered_json evidence_json(const vla::VlaModel& model, const sim::Suite& suite, const EvidenceParams& params,
                                      const std::function<void()>& on_episode = {});
-
-// The file as the report reads it (the one reader): every field checked, a fault one line
-// naming the file and the field.
-struct EvidenceStep {
-    size_t episode = 0, step = 0;
-    double activation = 0;
-    std::vector<std::string> phrase;
-    std::string task;
-};
-
-struct NeuronEvidence {
-    model::NeuronId id;
-    std::string word;
-    double mean = 0, std = 0, min = 0, max = 0;
-    std::vector<double> edges;     // bins + 1
-    std::vector<int64_t> counts;   // bins
-    // Pearson's r with the command on x, y, z, the height and the speed.
-    std::array<double, 5> correlation{};
-    // Where the word is one of the policy's x, y or z slot words: that axis (0, 1, 2; -1 if not),
-    // the word's sign on it, and axis_sign × r(command on the axis): positive when the neuron's
-    // activation rises as the policy commands its word's direction.
-    int axis = -1;
-    double axis_sign = 0, axis_correlation = 0;
-    std::vector<EvidenceStep> top_steps;
-};
-
-// A neuron "moves with its word" when its axis correlation reaches this (the report's second
-// opinion beside purity).
-inline constexpr double kMovesWithWord = 0.3;
-
-inline constexpr std::array<const char*, 5> kEvidenceCorrelations = {"command_x", "command_y", "command_z", "height", "speed"};
-
-struct EvidenceEpisode {
-    std::string task_name, instruction;
-    uint64_t seed = 0;
-    bool success = false;
-    std::vector<std::vector<std::string>> phrase;
-    std::vector<std::array<double, 3>> command_m;
-    std::vector<double> height_m, speed_cm_s;
-    std::vector<std::vector<double>> activations;  // [step][neuron]
-};
-
-struct Evidence {
-    std::string path, policy_fingerprint, suite;
-    Provenance provenance;
-    std::vector<NeuronEvidence> neurons;
-    std::vector<EvidenceEpisode> episodes;
-    // The index of `id` among neurons, or -1.
-    int find(const model::NeuronId& id) const;
-};
-
-Evidence evidence_read(const std::string& path);
 
 }  // namespace interp::steer

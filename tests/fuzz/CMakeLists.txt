@@ -69,6 +69,7 @@ add_library(interp_fuzz_libs STATIC
   ${root}/src/steer/eval-read.cpp
   ${root}/src/steer/eval-summary.cpp
   ${root}/src/steer/controller-spec.cpp
+  ${root}/src/steer/evidence-read.cpp
   ${root}/src/policy/ops.cpp
   ${root}/src/policy/network.cpp
   ${root}/src/policy/network-file.cpp
@@ -127,3 +128,4 @@ add_fuzz_target(ui-script)
 add_fuzz_target(neuron-index)
 add_fuzz_target(policy-config)
 add_fuzz_target(decisions)
+add_fuzz_target(evidence)

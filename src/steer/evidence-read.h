@@ -1,0 +1,66 @@
+// The one reader of activation evidence (interp.evidence/1, written by steer/evidence.h): the
+// report's neuron sections read it through here. Every field is checked, and a fault is one line
+// naming the file and the field ("e.json: episodes[0]: its series have different lengths").
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "src/core/provenance.h"
+#include "src/model/neuron-id.h"
+
+namespace interp::steer {
+
+struct EvidenceStep {
+    size_t episode = 0, step = 0;
+    double activation = 0;
+    std::vector<std::string> phrase;
+    std::string task;
+};
+
+struct NeuronEvidence {
+    model::NeuronId id;
+    std::string word;
+    double mean = 0, std = 0, min = 0, max = 0;
+    std::vector<double> edges;     // bins + 1
+    std::vector<int64_t> counts;   // bins
+    // Pearson's r with the command on x, y, z, the height and the speed.
+    std::array<double, 5> correlation{};
+    // Where the word is one of the policy's x, y or z slot words: that axis (0, 1, 2; -1 if not),
+    // the word's sign on it, and axis_sign × r(command on the axis): positive when the neuron's
+    // activation rises as the policy commands its word's direction.
+    int axis = -1;
+    double axis_sign = 0, axis_correlation = 0;
+    std::vector<EvidenceStep> top_steps;
+};
+
+// A neuron "moves with its word" when its axis correlation reaches this (the report's second
+// opinion beside purity).
+inline constexpr double kMovesWithWord = 0.3;
+
+inline constexpr std::array<const char*, 5> kEvidenceCorrelations = {"command_x", "command_y", "command_z", "height", "speed"};
+
+struct EvidenceEpisode {
+    std::string task_name, instruction;
+    uint64_t seed = 0;
+    bool success = false;
+    std::vector<std::vector<std::string>> phrase;
+    std::vector<std::array<double, 3>> command_m;
+    std::vector<double> height_m, speed_cm_s;
+    std::vector<std::vector<double>> activations;  // [step][neuron]
+};
+
+struct Evidence {
+    std::string path, policy_fingerprint, suite;
+    Provenance provenance;
+    std::vector<NeuronEvidence> neurons;
+    std::vector<EvidenceEpisode> episodes;
+    // The index of `id` among neurons, or -1.
+    int find(const model::NeuronId& id) const;
+};
+
+Evidence evidence_read(const std::string& path);
+
+}  // namespace interp::steer
