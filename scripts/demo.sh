@@ -2,11 +2,12 @@
 # The main job on the embedded default model, models/minivla: a small LLaMA-architecture VLA
 # trained here (interp train-policy) that acts in the MuJoCo suites by saying its motions in
 # words. The job inspects it, projects every FFN neuron into vocabulary space, matches the motion
-# concept and reports the candidates, filters them into a neuron set, runs the policy on a suite
-# without and with the set's activations replaced, evaluates the set by steering height open loop
-# and closed loop (PID), runs the PID evaluation again to show it reproduces, and writes a report
-# with the steering section. With a real checkpoint (OpenVLA-7B), run the same discovery commands
-# on its folder.
+# concept, records each candidate's activations while the policy acts (evidence) and reports the
+# candidates with them, attributes one step's word to the neurons that wrote it, filters the
+# candidates into a neuron set, runs the policy on a suite without and with the set's
+# activations replaced, evaluates the set by steering height open loop and closed loop (PID),
+# runs the PID evaluation again to show it reproduces, and writes a report with the steering
+# section. With a real checkpoint (OpenVLA-7B), run the same discovery commands on its folder.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -30,9 +31,16 @@ echo
 echo "== interp match --concept motion: the 5 nearest neurons to each motion word -> $out/candidates.json"
 $interp match --cache "$out/projection.safetensors" --model "$model" --concept motion --out "$out/candidates.json"
 echo
-echo "== interp report --candidates: every candidate's top tokens -> $out/candidates-report/index.html"
+echo "== interp evidence: each candidate's activation at every step of the goal suite's seeds 0-2 -> $out/evidence.json"
+$interp evidence --policy "$model" --candidates "$out/candidates.json" --suite goal --seeds 0-2 --threads 2 -q \
+  --out "$out/evidence.json"
+echo
+echo "== interp report --candidates --evidence: every candidate's top tokens and its activations -> $out/candidates-report/index.html"
 $interp report --model "$model" --cache "$out/projection.safetensors" --candidates "$out/candidates.json" \
-  --out "$out/candidates-report"
+  --evidence "$out/evidence.json" --out "$out/candidates-report"
+echo
+echo "== interp attribute: which neurons made the policy say its z word at one step of open_drawer"
+$interp attribute --policy "$model" --suite goal --task open_drawer --seed 0 --step 40 --slot z --top 5 --ablate 5
 echo
 echo "== interp filter --auto: drop polysemantic candidates, keep the strongest 10 -> $out/motion-set.json"
 $interp filter "$out/candidates.json" --auto --keep 10 --out "$out/motion-set.json"
