@@ -5,6 +5,7 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
+#include <sstream>
 #include <vector>
 
 #include "src/core/error.h"
@@ -326,6 +327,25 @@ embeddings::MixtureRows ProjectionCache::mixture() const {
     m.probs = probs_copy_.empty() ? reinterpret_cast<const float*>(file_.data(*probs_)) : probs_copy_.data();
     m.norms = norms_copy_.empty() ? reinterpret_cast<const float*>(file_.data(*norm_)) : norms_copy_.data();
     return m;
+}
+
+ProjectionOptions ProjectionCache::options() const {
+    const auto it = metadata().find("options");
+    if (it == metadata().end()) fail(path(), ": records no projection options");
+    std::map<std::string, std::string> kv;
+    std::istringstream words(it->second);
+    for (std::string w; words >> w;)
+        if (const size_t eq = w.find('='); eq != std::string::npos) kv[w.substr(0, eq)] = w.substr(eq + 1);
+    ProjectionOptions o;
+    try {
+        o.k = std::stoi(kv.at("k"));
+        o.final_norm = kv.at("final_norm") == "1";
+        o.unembed = kv.at("unembed") == "embed_tokens" ? Unembed::embed_tokens : Unembed::lm_head;
+        o.kernel = kv.at("kernel") == "bf16" ? ProjectionKernel::bf16 : ProjectionKernel::f32;
+    } catch (const std::exception&) {
+        fail(path(), ": metadata 'options' is not what interp project writes: '", it->second, "'");
+    }
+    return o;
 }
 
 std::string ProjectionCache::identity() const {

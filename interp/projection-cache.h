@@ -52,6 +52,9 @@ public:
     int64_t layer_begin() const { return layer_begin_; }
     int64_t layer_end() const { return layer_end_; }
     bool has_sem() const { return sem_ != nullptr; }
+    // The projection options it was made with (its "options" metadata: k, final_norm, unembed,
+    // kernel). Throws Error naming the file when they are not what interp project writes.
+    ProjectionOptions options() const;
 
     int32_t topk_id(int64_t row, int64_t j) const;
     float topk_prob(int64_t row, int64_t j) const;

@@ -332,4 +332,30 @@ LayerProjection project_layer(const model::Checkpoint& ck, int64_t layer, const 
     return project_neurons(ck, layer, 0, -1, o, progress);
 }
 
+std::vector<std::pair<int32_t, float>> bottom_tokens(const model::Checkpoint& ck, int64_t layer, int64_t index, int k,
+                                                      const ProjectionOptions& o) {
+    const model::LlamaConfig& c = ck.config();
+    if (layer < 0 || layer >= c.n_layers || index < 0 || index >= c.d_ff)
+        fail("bottom tokens: neuron ", layer, ":", index, " is not in ", ck.dir());
+    const int64_t d = c.d_model;
+    std::vector<float> v(d), norm(d), row(d);
+    ck.layer(layer, model::LayerWeight::down_proj).column_to_f32(index, v.data());
+    if (o.final_norm) {
+        ck.final_norm().column_to_f32(0, norm.data());
+        model::rms_norm(v.data(), 1, d, norm.data(), c.rms_norm_eps, v.data());
+    }
+    const model::WeightView& w_out = o.unembed == Unembed::lm_head ? ck.lm_head() : ck.embed_tokens();
+    std::vector<std::pair<int32_t, float>> z(w_out.rows());
+    for (int64_t t = 0; t < w_out.rows(); ++t) {
+        w_out.row_to_f32(t, row.data());
+        double sum = 0;
+        for (int64_t i = 0; i < d; ++i) sum += double(row[i]) * v[i];
+        z[t] = {static_cast<int32_t>(t), static_cast<float>(sum)};
+    }
+    const size_t n = std::min<size_t>(std::max(k, 0), z.size());
+    std::partial_sort(z.begin(), z.begin() + n, z.end(), [](const auto& a, const auto& b) { return a.second != b.second ? a.second < b.second : a.first < b.first; });
+    z.resize(n);
+    return z;
+}
+
 }  // namespace interp

@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "src/model/checkpoint.h"
@@ -60,5 +61,11 @@ LayerProjection project_layer(const model::Checkpoint& ck, int64_t layer, const 
 // Projects neurons [begin, end) of `layer` (end -1: through the last).
 LayerProjection project_neurons(const model::Checkpoint& ck, int64_t layer, int64_t begin, int64_t end, const ProjectionOptions& options,
                                 const std::function<void(int64_t)>& progress = {});
+
+// The `k` tokens neuron (layer, index)'s value vector pushes down most: the lowest logits of
+// W_out·v (v through model.norm first when options.final_norm), lowest first, as (id, logit).
+// One neuron at a time in f32 (the report's cards; the cache keeps only the top).
+std::vector<std::pair<int32_t, float>> bottom_tokens(const model::Checkpoint& ck, int64_t layer, int64_t index, int k,
+                                                      const ProjectionOptions& options);
 
 }  // namespace interp

@@ -2,8 +2,6 @@
 
 #include <cstring>
 #include <filesystem>
-#include <map>
-#include <sstream>
 
 #include "interp/concepts.h"
 #include "interp/filter.h"
@@ -31,24 +29,9 @@ Json result_of(Json j) {
     return j;
 }
 
-// The projection options a cache's "options" metadata records ("k=20 final_norm=1 unembed=lm_head
-// kernel=bf16 sem=none"), as projection-cache.cpp writes it.
+// The options the cache records, the bf16 kernel replaced by f32 where this CPU lacks it.
 ProjectionOptions cache_options(const ProjectionCache& cache, std::vector<std::string>& changed) {
-    const auto it = cache.metadata().find("options");
-    if (it == cache.metadata().end()) fail(cache.path(), ": records no projection options");
-    std::map<std::string, std::string> kv;
-    std::istringstream words(it->second);
-    for (std::string w; words >> w;)
-        if (const size_t eq = w.find('='); eq != std::string::npos) kv[w.substr(0, eq)] = w.substr(eq + 1);
-    ProjectionOptions o;
-    try {
-        o.k = std::stoi(kv.at("k"));
-        o.final_norm = kv.at("final_norm") == "1";
-        o.unembed = kv.at("unembed") == "embed_tokens" ? Unembed::embed_tokens : Unembed::lm_head;
-        o.kernel = kv.at("kernel") == "bf16" ? ProjectionKernel::bf16 : ProjectionKernel::f32;
-    } catch (const std::exception&) {
-        fail(cache.path(), ": metadata 'options' is not what interp project writes: '", it->second, "'");
-    }
+    ProjectionOptions o = cache.options();
     if (o.kernel == ProjectionKernel::bf16 && !gemm_bf16_available()) {
         changed.push_back("kernel: the cache was made by the bf16 kernel; this CPU lacks AVX512-BF16, so the f32 path runs");
         o.kernel = ProjectionKernel::f32;

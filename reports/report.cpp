@@ -329,9 +329,20 @@ data evidence_data(const Listing& l, const steer::Evidence& e, const std::string
 }
 
 // A neuron's table row and card.
-data neuron_data(const Listing& l, const Neuron& n, int rank, const std::optional<steer::Evidence>& evidence) {
+data neuron_data(const Listing& l, const Neuron& n, int rank, const ReportParams& params) {
     data row;
-    if (evidence && evidence->find({n.layer, n.index}) >= 0) row.set("evidence_anchor", evidence_anchor({n.layer, n.index}));
+    if (params.evidence && params.evidence->find({n.layer, n.index}) >= 0) row.set("evidence_anchor", evidence_anchor({n.layer, n.index}));
+    if (const auto it = params.bottom_tokens.find({n.layer, n.index}); it != params.bottom_tokens.end()) {
+        kainjow::mustache::list bottom;
+        for (const auto& [piece, logit] : it->second) {
+            data b;
+            b.set("piece", piece);
+            b.set("logit", fixed(logit, 2));
+            bottom.push_back(b);
+        }
+        row.set("bottom", bottom);
+        row.set("has_bottom", true);
+    }
     row.set("rank", std::to_string(rank));
     row.set("layer", std::to_string(n.layer));
     row.set("index", std::to_string(n.index));
@@ -398,7 +409,7 @@ void write_report(const std::string& out_dir, const Listing& l, const std::strin
     if (params.evidence) made.emplace_back(params.evidence->path, params.evidence->provenance);
     page.set("provenance", provenance_data(made));
     kainjow::mustache::list rows;
-    for (size_t i = 0; i < l.neurons.size(); ++i) rows.push_back(neuron_data(l, l.neurons[i], static_cast<int>(i) + 1, params.evidence));
+    for (size_t i = 0; i < l.neurons.size(); ++i) rows.push_back(neuron_data(l, l.neurons[i], static_cast<int>(i) + 1, params));
     page.set("neurons", rows);
     render_page(page, dir);
     folder.commit();

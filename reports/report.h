@@ -7,6 +7,7 @@
 // The page is rendered from reports/report.html.mustache, built into the binary.
 #pragma once
 
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -25,6 +26,9 @@ struct ReportParams {
     // activation over the episode of its top step beside height and its word's command, its
     // histogram, correlations and top steps) and the agreement of purity with the evidence.
     std::optional<steer::Evidence> evidence;
+    // Per neuron, the tokens its value vector pushes down most (interp/projection.h, bottom_tokens),
+    // as (piece, logit): shown on its card beside the top tokens.
+    std::map<model::NeuronId, std::vector<std::pair<std::string, float>>> bottom_tokens;
 };
 
 // Writes OUT_DIR/index.html and its figures, atomically (a folder built beside OUT_DIR and renamed

@@ -2,11 +2,26 @@
 #include <cstdio>
 
 #include "interp/match.h"
+#include "interp/projection.h"
 #include "reports/report.h"
 #include "src/cli/commands.h"
 #include "src/core/error.h"
 
 namespace interp::cli {
+
+namespace {
+
+// Each listed neuron's 8 most pushed-down tokens, for its card.
+void add_bottom_tokens(reports::ReportParams& params, const model::Checkpoint& ck, const std::vector<Neuron>& neurons,
+                       const ProjectionOptions& reading) {
+    for (const Neuron& n : neurons) {
+        std::vector<std::pair<std::string, float>>& out = params.bottom_tokens[{n.layer, n.index}];
+        for (const auto& [id, logit] : bottom_tokens(ck, n.layer, n.index, 8, reading))
+            out.emplace_back(ck.tokenizer().available() ? ck.tokenizer().piece(id) : cat("<", id, ">"), logit);
+    }
+}
+
+}  // namespace
 
 void add_report_command(CLI::App& app) {
     auto* cmd = app.add_subcommand("report", "Write an HTML report with PNG figures for candidates or a neuron set");
@@ -26,7 +41,13 @@ void add_report_command(CLI::App& app) {
     cmd->callback([] {
         if (o.candidates.empty() && o.set.empty()) fail("report: give --candidates or --set");
         model::Checkpoint ck(o.model);
-        if (!o.cache.empty()) ProjectionCache(o.cache).check_model(ck);
+        // The bottom tokens are read as the cache read the top ones (raw, or through model.norm).
+        ProjectionOptions reading;
+        if (!o.cache.empty()) {
+            const ProjectionCache cache(o.cache);
+            cache.check_model(ck);
+            reading = cache.options();
+        }
         std::vector<steer::EvalFile> evals;
         for (const auto& e : o.evals) evals.push_back(steer::eval_read(e));
         reports::ReportParams params;
@@ -40,10 +61,12 @@ void add_report_command(CLI::App& app) {
             const NeuronSet set = neuron_set_read(o.set);
             neurons_check_fit(set.model, set.considered, o.set, model_info(ck));
             neurons_check_fit(set.model, set.neurons, o.set, model_info(ck));
+            add_bottom_tokens(params, ck, set.considered.empty() ? set.neurons : set.considered, reading);
             reports::report_write(o.out, set, o.set, evals, params);
         } else {
             const Candidates candidates = candidates_read(o.candidates);
             neurons_check_fit(candidates.model, candidates.neurons, o.candidates, model_info(ck));
+            add_bottom_tokens(params, ck, candidates.neurons, reading);
             reports::report_write(o.out, candidates, o.candidates, evals, params);
         }
         std::printf("wrote %s/index.html\n", o.out.c_str());

@@ -100,6 +100,7 @@ TEST_CASE("cli.evidence: the report shows a section per neuron the evidence cove
     CHECK(html.find("id=\"n-0-3\"") != std::string::npos);
     CHECK(html.find("id=\"n-1-10\"") != std::string::npos);
     CHECK(html.find("href=\"#n-0-3\"") != std::string::npos);  // the card links to it
+    CHECK(html.find("pushes down most (logit)") != std::string::npos);  // and shows its bottom tokens
     for (const char* png : {"evidence-L0-3-episode.png", "evidence-L0-3-histogram.png", "evidence-L1-10-histogram.png"}) {
         CAPTURE(png);
         int w = 0, h = 0;

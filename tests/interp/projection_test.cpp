@@ -146,3 +146,28 @@ TEST_CASE("projection: an explicit bf16 kernel on f32 weights is refused") {
     CHECK(test::error_of([&] { project_layer(ck, 0, o); }).find("--kernel bf16 needs BF16 weights") != std::string::npos);
     CHECK(projection_kernel(ck, ProjectionOptions{}) == ProjectionKernel::f32);
 }
+
+TEST_CASE("projection: a neuron's bottom tokens are the lowest of every logit of its value vector, lowest first") {
+    test::TempDir dir;
+    test::synth(dir / "m", test::small_params());
+    const Checkpoint ck((dir / "m").string());
+    const int64_t d = ck.config().d_model, V = ck.lm_head().rows();
+    std::vector<float> v(d), row(d);
+    ck.layer(1, LayerWeight::down_proj).column_to_f32(9, v.data());
+    std::vector<std::pair<double, int32_t>> all;
+    for (int64_t t = 0; t < V; ++t) {
+        ck.lm_head().row_to_f32(t, row.data());
+        double z = 0;
+        for (int64_t i = 0; i < d; ++i) z += double(row[i]) * v[i];
+        all.emplace_back(z, static_cast<int32_t>(t));
+    }
+    std::sort(all.begin(), all.end());
+    const auto bottom = bottom_tokens(ck, 1, 9, 6, ProjectionOptions{});
+    REQUIRE(bottom.size() == 6);
+    for (size_t k = 0; k < bottom.size(); ++k) {
+        CAPTURE(k);
+        CHECK(bottom[k].first == all[k].second);
+        CHECK(bottom[k].second == doctest::Approx(all[k].first).epsilon(1e-5));
+    }
+    CHECK(test::error_of([&] { bottom_tokens(ck, 1, 10000, 3, ProjectionOptions{}); }).find("is not in") != std::string::npos);
+}
