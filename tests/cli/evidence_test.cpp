@@ -107,6 +107,15 @@ TEST_CASE("cli.evidence: the report shows a section per neuron the evidence cove
         CHECK(test::png_pixel_variance((tmp / "report" / png).string(), w, h) > 0);
     }
     CHECK(html.find("filter --auto uses purity and cosine only") != std::string::npos);
+    // In a real browser: the page with its evidence sections renders (the two neurons' pages fit the shot).
+    if (test::run("command -v chromium").status == 0) {
+        const auto shot = tmp / "shot.png";
+        const auto s = test::run(test::quote(INTERP_TESTS_DIR "/../scripts/screenshot.sh") + " " +
+                                 test::quote((tmp / "report" / "index.html").string()) + " " + test::quote(shot.string()) + " 1200x6000");
+        REQUIRE_MESSAGE(s.status == 0, s.err);
+        int w = 0, h = 0;
+        CHECK(test::png_pixel_variance(shot.string(), w, h) > 100.0);
+    }
 
     // Evidence made with another policy.
     nlohmann::ordered_json e = nlohmann::ordered_json::parse(test::read_file(out));
