@@ -140,11 +140,7 @@ Target step_target(const Options& o, const vla::VlaModel& model, const model::Ff
     t.position = policy.first_slot_position() + static_cast<int64_t>(slot);
     t.token = o.token.empty() && o.token_id < 0 ? policy.words()[slot] : token_of(o, model.checkpoint(), o.policy);
     std::string phrase;
-    for (int64_t w : policy.words()) {
-        std::string piece = model.checkpoint().tokenizer().piece(w);
-        if (piece.rfind("\xe2\x96\x81", 0) == 0) piece.erase(0, 3);  // the word marker
-        phrase += (phrase.empty() ? "" : " ") + piece;
-    }
+    for (int64_t w : policy.words()) phrase += (phrase.empty() ? "" : " ") + model.checkpoint().tokenizer().word(w);
     t.what = cat(suite.name, "/", suite.tasks[task].name, " seed ", o.seed, " step ", o.step, ", slot ", grammar.slots[slot].name,
                  " (the phrase said: ", phrase, ")");
     t.record = {{"suite", suite.name}, {"task", suite.tasks[task].name}, {"seed", o.seed}, {"step", o.step},

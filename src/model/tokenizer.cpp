@@ -34,6 +34,12 @@ std::string Tokenizer::piece(int64_t id) const {
     return impl_->sp.IdToPiece(static_cast<int>(id));
 }
 
+std::string Tokenizer::word(int64_t id) const {
+    std::string p = piece(id);
+    if (p.rfind("\xe2\x96\x81", 0) == 0) p.erase(0, 3);
+    return p;
+}
+
 std::optional<int64_t> Tokenizer::find_piece(std::string_view piece) const {
     if (!impl_) return std::nullopt;
     int id = impl_->sp.PieceToId(piece);

@@ -25,6 +25,7 @@ public:
     bool available() const;
     int64_t size() const;                       // number of pieces; 0 when unavailable
     std::string piece(int64_t id) const;        // "▁up", "<0x0A>", "<17>", "<pad:32010>"
+    std::string word(int64_t id) const;         // the piece without its leading word marker: "up"
     std::optional<int64_t> find_piece(std::string_view piece) const;
     // The id of a whole word as it appears after a space ("up" -> "▁up"), if it is one piece.
     std::optional<int64_t> find_word(std::string_view word) const;

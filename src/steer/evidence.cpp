@@ -34,11 +34,7 @@ std::string episode_text(const vla::VlaModel& model, const sim::Suite& suite, co
     const sim::EpisodeResult result = sim::run_episode(suite, t, env, seed, [&](const sim::Observation& observation) {
         const sim::Action action = policy.act(observation);
         Json words = Json::array();
-        for (int64_t w : policy.words()) {
-            std::string piece = tokenizer.piece(w);
-            if (piece.rfind("\xe2\x96\x81", 0) == 0) piece.erase(0, 3);  // the word marker
-            words.push_back(piece);
-        }
+        for (int64_t w : policy.words()) words.push_back(tokenizer.word(w));
         phrase.push_back(std::move(words));
         command.push_back({rounded(action.dx, 1e7), rounded(action.dy, 1e7), rounded(action.dz, 1e7)});
         height.push_back(rounded(observation.ee_height, 1e6));
@@ -48,9 +44,16 @@ std::string episode_text(const vla::VlaModel& model, const sim::Suite& suite, co
         activations.push_back(std::move(a));
         return action;
     });
-    Json out = {{"task", task},          {"task_name", t.name}, {"instruction", t.instruction}, {"seed", seed},
-                {"success", result.success}, {"phrase", std::move(phrase)}, {"command_m", std::move(command)},
-                {"height_m", std::move(height)}, {"speed_cm_s", std::move(speed)}, {"activations", std::move(activations)}};
+    Json out = {{"task", task},
+                {"task_name", t.name},
+                {"instruction", t.instruction},
+                {"seed", seed},
+                {"success", result.success},
+                {"phrase", std::move(phrase)},
+                {"command_m", std::move(command)},
+                {"height_m", std::move(height)},
+                {"speed_cm_s", std::move(speed)},
+                {"activations", std::move(activations)}};
     return out.dump();
 }
 

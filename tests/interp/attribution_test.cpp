@@ -106,7 +106,7 @@ TEST_CASE("attribution: on two layers every neuron's contribution is numpy's, an
     CHECK(driven.ablated == 5);
 }
 
-TEST_CASE("cli.attribute: a table and a file of the strongest neurons; a position past the text, an unknown token or a set for another model is one line") {
+TEST_CASE("cli.attribute: a table and a file of the strongest neurons, and a position past the text, an unknown token or a set for another model is one line") {
     test::PlantedUp f;
     test::TempDir tmp;
     const std::string model = (f.dir / "m").string(), out = (tmp / "a.json").string();
@@ -135,7 +135,7 @@ TEST_CASE("cli.attribute: a table and a file of the strongest neurons; a positio
     CHECK(r.err.find("xxh3:0000000000000000") != std::string::npos);
 }
 
-TEST_CASE("cli.attribute: a step of the embedded policy attributes the word its phrase said; a step past the episode is one line") {
+TEST_CASE("cli.attribute: a step of the embedded policy attributes the word its phrase said, and a step past the episode is one line") {
     test::TempDir tmp;
     const std::string out = (tmp / "step.json").string();
     auto r = test::run_interp("attribute --policy " + test::quote(test::tiny_policy()) +
