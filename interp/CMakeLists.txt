@@ -9,6 +9,7 @@ add_library(interp STATIC
   neuron-hook.cpp
   filter.cpp
   reproduce.cpp
-  attribution.cpp)
+  attribution.cpp
+  text-evidence.cpp)
 target_link_libraries(interp PUBLIC interp_core interp_dist interp_embeddings interp_model PRIVATE ${BLAS_LIBRARIES})
 target_compile_definitions(interp PRIVATE INTERP_CONCEPTS_DIR="${PROJECT_SOURCE_DIR}/concepts")

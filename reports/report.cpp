@@ -294,7 +294,16 @@ data evidence_data(const Listing& l, const steer::Evidence& e, const std::string
             cd.set("value", fixed(ne.correlation[c], 2));
             correlations.push_back(cd);
         }
-        page.set("correlations", correlations);
+        if (!e.text) page.set("correlations", correlations), page.set("has_correlations", true);
+        kainjow::mustache::list contexts;
+        for (size_t c = 0; c < std::min<size_t>(10, ne.top_contexts.size()); ++c) {
+            data cd;
+            cd.set("line", std::to_string(ne.top_contexts[c].line + 1));
+            cd.set("context", ne.top_contexts[c].context);
+            cd.set("activation", fixed(ne.top_contexts[c].activation, 3));
+            contexts.push_back(cd);
+        }
+        if (!contexts.empty()) page.set("contexts", contexts), page.set("has_contexts", true);
         if (ne.axis >= 0) {
             const bool moves = ne.axis_correlation >= steer::kMovesWithWord;
             page.set("axis", cat("r along its word's axis (", axis_names[ne.axis], ", ", ne.axis_sign > 0 ? "+" : "−", "): ",
@@ -315,13 +324,15 @@ data evidence_data(const Listing& l, const steer::Evidence& e, const std::string
             sd.set("activation", fixed(st.activation, 3));
             steps.push_back(sd);
         }
-        page.set("steps", steps);
+        if (!steps.empty()) page.set("steps", steps), page.set("has_steps", true);
         pages.push_back(page);
     }
     data d;
     d.set("pages", pages);
     d.set("source", e.path);
-    d.set("agreement", cat("Over the ", both + purity_only + evidence_only + neither, " neurons whose word is on an axis: purity suggests keeping ",
+    d.set("what", e.text ? "each neuron's activation at every token of the text file's lines, and the contexts where it is highest."
+                         : "each neuron's activation where the policy's phrase begins, at every step of its episodes.");
+    if (!e.text) d.set("agreement", cat("Over the ", both + purity_only + evidence_only + neither, " neurons whose word is on an axis: purity suggests keeping ",
                            both + purity_only, ", the evidence (r along the word ≥ ", fixed(steer::kMovesWithWord, 1), ") ", both + evidence_only,
                            "; both keep ", both, ", both drop ", neither, ", purity alone keeps ", purity_only, ", the evidence alone ",
                            evidence_only, ". filter --auto uses purity and cosine only."));

@@ -1,9 +1,12 @@
 // interp evidence: every listed neuron's activation at every step of the embedded policy's
 // episodes, beside what the policy said and did, with each neuron's distribution, top steps and
-// correlations (src/steer/evidence.h), written as interp.evidence/1. Parsing and printing only.
+// correlations (src/steer/evidence.h); or, for a text model, at every token of a text file's
+// lines, with its top contexts (interp/text-evidence.h); written as interp.evidence/1. Parsing
+// and printing only.
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <sstream>
 
 #include "interp/match.h"
 #include "interp/neuron-hook.h"
@@ -17,6 +20,7 @@
 #include "src/dist/cluster.h"
 #include "src/steer/evidence.h"
 #include "src/steer/selection.h"
+#include "interp/text-evidence.h"
 #include "src/vla/policy.h"
 
 namespace interp::cli {
@@ -24,14 +28,15 @@ namespace interp::cli {
 namespace {
 
 struct Options {
-    std::string policy, set, candidates, suite = "goal", task, seeds = "0-9", out;
+    std::string policy, set, candidates, suite = "goal", task, seeds = "0-9", out, model, text_file;
     steer::EvidenceParams params;
     bool quiet = false;
 };
 
 // The neurons of a set (its `neurons`) or of candidates (every one), checked against the
-// policy's model, with the concept word each was matched to.
-void read_neurons(const Options& o, const model::Checkpoint& ck, steer::EvidenceParams& p) {
+// model, with the concept word each was matched to.
+template <typename Params>
+void read_neurons(const Options& o, const model::Checkpoint& ck, Params& p) {
     const std::vector<Neuron>* listed = nullptr;
     NeuronSet set;
     Candidates candidates;
@@ -50,8 +55,46 @@ void read_neurons(const Options& o, const model::Checkpoint& ck, steer::Evidence
     for (const Neuron& n : *listed) p.words.push_back(n.matched_token);
 }
 
+// A text model's evidence: every token of every non-empty line of --text-file.
+void run_text(const Options& o) {
+    const model::Checkpoint ck(o.model);
+    const model::Engine engine(ck, o.params.threads);
+    TextEvidenceParams p;
+    p.top_contexts = o.params.top_steps;
+    p.bins = o.params.bins;
+    p.text_file = o.text_file;
+    read_neurons(o, ck, p);
+    std::vector<std::string> lines;
+    std::string line;
+    std::istringstream in(read_text_file(o.text_file));
+    while (std::getline(in, line)) {
+        if (!line.empty() && line.back() == '\r') line.pop_back();
+        if (!line.empty()) lines.push_back(line);
+    }
+    const nlohmann::ordered_json e = text_evidence_json(engine, lines, p);
+    json_write_file(o.out, e, -1);
+    std::printf("%zu lines; each neuron's activation at every token, and where it is highest:\n", lines.size());
+    std::vector<std::vector<std::string>> table = {{"neuron", "word", "mean", "std", "max", "its top context"}};
+    for (const auto& n : e["neurons"]) {
+        char stats[3][24];
+        std::snprintf(stats[0], sizeof stats[0], "%+.3f", n["mean"].get<double>());
+        std::snprintf(stats[1], sizeof stats[1], "%.3f", n["std"].get<double>());
+        std::snprintf(stats[2], sizeof stats[2], "%+.3f", n["max"].get<double>());
+        table.push_back({cat("L", n["layer"].get<int64_t>(), ":", n["index"].get<int64_t>()), n["word"].get<std::string>(), stats[0], stats[1],
+                         stats[2], n["top_contexts"].empty() ? "" : n["top_contexts"][0]["context"].get<std::string>()});
+    }
+    print_aligned(table, 2);
+    std::printf("wrote %s\n", o.out.c_str());
+}
+
 void run(const Options& o) {
     if (o.set.empty() == o.candidates.empty()) usage_fail("--set", "give the neurons: --set S.json or --candidates C.json");
+    if (o.model.empty() == o.policy.empty()) usage_fail("--policy", "give --policy DIR (a policy's episodes) or MODEL_DIR --text-file F");
+    if (!o.model.empty()) {
+        if (o.text_file.empty()) usage_fail("--text-file", "a MODEL_DIR's evidence is read over the lines of a text file");
+        if (dist::ranks() > 1) fail("evidence of a text: runs as one process (start it without mpirun)");
+        return run_text(o);
+    }
     steer::EvidenceParams p = o.params;
     std::unique_ptr<vla::PolicyModel> opened;
     const vla::VlaModel* model = nullptr;
@@ -109,13 +152,15 @@ void add_evidence_command(CLI::App& app) {
                                                "phrase it said, its command, height and speed; per neuron its distribution, top "
                                                "steps and correlations");
     static Options o;
-    cmd->add_option("--policy", o.policy, "The embedded policy's folder (models/minivla)")->required();
+    cmd->add_option("model", o.model, "A checkpoint folder, for the evidence of a text (--text-file)");
+    cmd->add_option("--text-file", o.text_file, "With MODEL_DIR: the lines (one text each) whose every token is read");
+    cmd->add_option("--policy", o.policy, "The embedded policy's folder (models/minivla), for its episodes");
     cmd->add_option("--set", o.set, "The neurons of a set (interp.neuron_set/1)");
     cmd->add_option("--candidates", o.candidates, "Or every candidate of a match (interp.candidates/1)");
     cmd->add_option("--suite", o.suite, "Suite: spatial, object, goal or long")->capture_default_str();
     cmd->add_option("--task", o.task, "One task, by name or 0-based index (default: every task)");
     cmd->add_option("--seeds", o.seeds, "Episodes from the seeds A-B (inclusive), below 1000")->capture_default_str();
-    cmd->add_option("--top-steps", o.params.top_steps, "Top-activating steps kept per neuron")->capture_default_str()->check(CLI::PositiveNumber);
+    cmd->add_option("--top-steps", o.params.top_steps, "Top-activating steps (or contexts) kept per neuron")->capture_default_str()->check(CLI::PositiveNumber);
     cmd->add_option("--bins", o.params.bins, "Bins of each neuron's histogram")->capture_default_str()->check(CLI::PositiveNumber);
     cmd->add_option("--threads", o.params.threads, "Episodes run side by side (the file does not depend on it)")
         ->capture_default_str()
@@ -125,6 +170,7 @@ void add_evidence_command(CLI::App& app) {
     cmd->footer("\nExamples:\n"
                 "  interp evidence --policy models/minivla --candidates demo/candidates.json --suite goal --seeds 0-9 --out evidence.json\n"
                 "  mpirun -n 4 interp evidence --policy models/minivla --set set.json --suite long --seeds 0-49 --out e.json\n"
+                "  interp evidence /data/openvla-7b --candidates candidates.json --text-file instructions.txt --out e.json\n"
                 "\nA neuron's activation at a step is read where the phrase begins (the prompt's last position, where the first\n"
                 "slot's word is predicted), before any hook, with the policy acting unsteered. Correlations are Pearson's over\n"
                 "every step of every episode.\n");

@@ -54,8 +54,9 @@ void add_report_command(CLI::App& app) {
         for (const auto& c : o.rl_curves) params.rl_curves.push_back(steer::rl_curve_read(c));
         if (!o.evidence.empty()) {
             params.evidence = steer::evidence_read(o.evidence);
-            if (params.evidence->policy_fingerprint != ck.fingerprint())
-                fail(o.evidence, ": made with the policy ", params.evidence->policy_fingerprint, ", not ", o.model, " (", ck.fingerprint(), ")");
+            if (params.evidence->fingerprint != ck.fingerprint())
+                fail(o.evidence, ": made with the ", params.evidence->text ? "model " : "policy ", params.evidence->fingerprint, ", not ",
+                     o.model, " (", ck.fingerprint(), ")");
         }
         if (!o.set.empty()) {
             const NeuronSet set = neuron_set_read(o.set);

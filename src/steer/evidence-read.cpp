@@ -22,15 +22,16 @@ Evidence evidence_read(const std::string& path) {
     Evidence e;
     e.path = path;
     e.provenance = provenance_of(doc);
-    e.policy_fingerprint = f.object("policy").text("fingerprint");
-    e.suite = f.text("suite");
+    e.text = f.text("kind", "policy") == "text";
+    e.fingerprint = f.object(e.text ? "model" : "policy").text("fingerprint");
+    e.suite = e.text ? "" : f.text("suite");
     auto words = [&](const JsonFields& at, const Json& j, const std::string& where) {
         if (!j.is_array()) at.wrong(where, "expected a list of words");
         std::vector<std::string> out;
         for (size_t i = 0; i < j.size(); ++i) out.push_back(at.as_text(j[i], cat(where, "[", i, "]")));
         return out;
     };
-    f.each("episodes", true, [&](const Json& j, const std::string& at) {
+    f.each("episodes", !e.text, [&](const Json& j, const std::string& at) {
         const JsonFields ep(j, path, at);
         EvidenceEpisode out;
         out.task_name = ep.text("task_name");
@@ -69,6 +70,15 @@ Evidence evidence_read(const std::string& path) {
         out.edges = h.numbers("edges", -kAnyFinite, kAnyFinite, true);
         h.each("counts", true, [&](const Json& c, const std::string& where) { out.counts.push_back(h.as_integer(c, where)); });
         if (out.edges.size() != out.counts.size() + 1) h.wrong(h.name("edges"), "expected one more edge than counts");
+        n.each("top_contexts", false, [&](const Json& x, const std::string& where) {
+            const JsonFields t(x, path, where);
+            out.top_contexts.push_back({static_cast<size_t>(t.count("line")), static_cast<size_t>(t.count("position")), t.text("piece"),
+                                        t.text("context"), t.number("activation", -kAnyFinite, kAnyFinite)});
+        });
+        if (e.text) {
+            e.neurons.push_back(std::move(out));
+            return;
+        }
         const JsonFields c = n.object("correlation");
         for (size_t k = 0; k < kEvidenceCorrelations.size(); ++k) out.correlation[k] = c.number(kEvidenceCorrelations[k], -1.000001, 1.000001);
         if (n.has("axis")) {

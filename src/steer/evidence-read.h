@@ -1,4 +1,5 @@
-// The one reader of activation evidence (interp.evidence/1, written by steer/evidence.h): the
+// The one reader of activation evidence (interp.evidence/1, written by steer/evidence.h for a
+// policy's episodes and interp/text-evidence.h for a text model's lines): the
 // report's neuron sections read it through here. Every field is checked, and a fault is one line
 // naming the file and the field ("e.json: episodes[0]: its series have different lengths").
 #pragma once
@@ -20,6 +21,14 @@ struct EvidenceStep {
     std::string task;
 };
 
+// A text evidence's top context: the token at `position` of line `line`, and the line with that
+// token marked «like this».
+struct TextContext {
+    size_t line = 0, position = 0;
+    std::string piece, context;
+    double activation = 0;
+};
+
 struct NeuronEvidence {
     model::NeuronId id;
     std::string word;
@@ -34,6 +43,7 @@ struct NeuronEvidence {
     int axis = -1;
     double axis_sign = 0, axis_correlation = 0;
     std::vector<EvidenceStep> top_steps;
+    std::vector<TextContext> top_contexts;  // text evidence
 };
 
 // A neuron "moves with its word" when its axis correlation reaches this (the report's second
@@ -53,7 +63,10 @@ struct EvidenceEpisode {
 };
 
 struct Evidence {
-    std::string path, policy_fingerprint, suite;
+    bool text = false;  // "kind": "text" (interp evidence MODEL --text-file): contexts, no episodes
+    std::string path;
+    std::string fingerprint;  // of the policy (or, for text, the model) it was made with
+    std::string suite;
     Provenance provenance;
     std::vector<NeuronEvidence> neurons;
     std::vector<EvidenceEpisode> episodes;

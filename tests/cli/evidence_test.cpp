@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "helpers.h"
+#include "interp/motion-fixture.h"
 #include "vla/policy-fixture.h"
 
 using test::quote;
@@ -135,4 +136,41 @@ TEST_CASE("cli.evidence: the report shows a section per neuron the evidence cove
                    quote((tmp / "report3").string()));
     CHECK(r.status == 1);
     CHECK(r.err.find(other + ": episodes[0]") != std::string::npos);
+}
+
+TEST_CASE("cli.evidence: a text model's evidence is every token of every line, with the contexts where each neuron is highest") {
+    test::MotionFixture f;
+    const std::string cand = (f.dir / "cand.json").string(), lines = (f.dir / "lines.txt").string(), out = (f.dir / "e.json").string();
+    auto r = run_interp("match -q --cache " + quote(f.cache.string()) + " --model " + quote(f.model.string()) + " --concept motion --out " + quote(cand));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    test::write_file(lines, "move the arm up\r\n\nput the cube on the plate\nleft and right\n");
+    r = run_interp("evidence " + quote(f.model.string()) + " --candidates " + quote(cand) + " --text-file " + quote(lines) +
+                   " --top-steps 3 --out " + quote(out));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(r.out.find("3 lines; ") != std::string::npos);
+    const json e = json::parse(test::read_file(out));
+    CHECK(e["kind"] == "text");
+    CHECK(e["lines"] == 3);
+    REQUIRE(!e["neurons"].empty());
+    const json& n = e["neurons"][0];
+    REQUIRE(n["top_contexts"].size() == 3);
+    CHECK(n["top_contexts"][0]["context"].get<std::string>().find("«") != std::string::npos);
+    CHECK(n["top_contexts"][0]["activation"].get<double>() == n["max"].get<double>());
+    int64_t counted = 0;
+    for (const auto& c : n["histogram"]["counts"]) counted += c.get<int64_t>();
+    CHECK(counted > 10);  // every token of the three lines, the BOS aside
+
+    const std::string report = (f.dir / "report").string();
+    r = run_interp("report --model " + quote(f.model.string()) + " --candidates " + quote(cand) + " --evidence " + quote(out) + " --out " + quote(report));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const std::string html = test::read_file(f.dir / "report" / "index.html");
+    CHECK(html.find("where it is most active (the token in «»)") != std::string::npos);
+    CHECK(html.find("r(command_x)") == std::string::npos);  // no episodes, no correlations
+
+    test::write_file(lines, "\n\n");
+    r = run_interp("evidence " + quote(f.model.string()) + " --candidates " + quote(cand) + " --text-file " + quote(lines) + " --out " + quote(out));
+    CHECK(r.status == 1);
+    CHECK(r.err == "interp: " + lines + ": no line of text to read\n");
+    r = run_interp("evidence " + quote(f.model.string()) + " --candidates " + quote(cand) + " --out " + quote(out));
+    CHECK(r.status == 2);
 }
