@@ -211,7 +211,8 @@ void run(const Options& o) {
 
 void add_attribute_command(CLI::App& app) {
     auto* cmd = app.add_subcommand("attribute", "Each FFN neuron's direct contribution to a token's logit at one position of a "
-                                                "text, ranked, with the measured effect of zeroing the strongest");
+                                                "text, or to a word the policy said at one step, ranked, with the measured "
+                                                "effect of zeroing the strongest");
     static Options o;
     cmd->add_option("model", o.model, "Checkpoint folder, for a --text");
     cmd->add_option("--text", o.text, "The text (a BOS is put before it)");

@@ -149,8 +149,8 @@ void run(const Options& o) {
 
 void add_evidence_command(CLI::App& app) {
     auto* cmd = app.add_subcommand("evidence", "Every listed neuron's activation at every step of the policy's episodes, beside the "
-                                               "phrase it said, its command, height and speed; per neuron its distribution, top "
-                                               "steps and correlations");
+                                               "phrase it said, its command, height and speed (or at every token of a text's "
+                                               "lines); per neuron its distribution, top steps or contexts, and correlations");
     static Options o;
     cmd->add_option("model", o.model, "A checkpoint folder, for the evidence of a text (--text-file)");
     cmd->add_option("--text-file", o.text_file, "With MODEL_DIR: the lines (one text each) whose every token is read");
