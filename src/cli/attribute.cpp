@@ -176,6 +176,7 @@ void print_and_write(const Options& o, const model::Checkpoint& ck, const Target
                             {"linearisation", "contribution = m(P) * s * (W_U[t] * g) . v, s = 1/sqrt(mean(x_P^2) + eps) held at "
                                               "the value the model computed"},
                             {"hook", o.set.empty() ? "none" : cat(o.mode, " alpha=", o.alpha, " set=", o.set)},
+                            {"parameters", {{"top", o.params.top}, {"ablate", o.params.ablate}}},
                             {"ffn_total", a.ffn_total},
                             {"layer_sums", layer_sums},
                             {"promoters", list_json(a.promoters)},
