@@ -56,14 +56,7 @@ nlohmann::ordered_json text_evidence_json(const model::Engine& engine, const std
     for (size_t n = 0; n < p.neurons.size(); ++n) {
         std::vector<double> a;
         for (const Seen& s : seen[n]) a.push_back(s.activation);
-        const double lo = a.empty() ? 0 : *std::min_element(a.begin(), a.end());
-        const double hi = a.empty() ? 0 : *std::max_element(a.begin(), a.end());
-        const double width = hi > lo ? (hi - lo) / p.bins : 1.0;
-        Json edges = Json::array(), counts = Json::array();
-        std::vector<int64_t> count(p.bins, 0);
-        for (int b = 0; b <= p.bins; ++b) edges.push_back(lo + b * width);
-        for (double x : a) ++count[std::min<int64_t>(p.bins - 1, static_cast<int64_t>((x - lo) / width))];
-        for (int64_t c : count) counts.push_back(c);
+        const Histogram histogram = histogram_of(a, p.bins);
         std::vector<Seen> top = seen[n];
         const size_t k = std::min<size_t>(p.top_contexts, top.size());
         std::partial_sort(top.begin(), top.begin() + k, top.end(), [](const Seen& x, const Seen& y) {
@@ -81,9 +74,9 @@ nlohmann::ordered_json text_evidence_json(const model::Engine& engine, const std
                            {"word", n < p.words.size() ? p.words[n] : ""},
                            {"mean", mean_of(a)},
                            {"std", sample_std(a)},
-                           {"min", lo},
-                           {"max", hi},
-                           {"histogram", {{"edges", std::move(edges)}, {"counts", std::move(counts)}}},
+                           {"min", histogram.lo},
+                           {"max", histogram.hi},
+                           {"histogram", {{"edges", histogram.edges}, {"counts", histogram.counts}}},
                            {"top_contexts", std::move(contexts)}});
     }
     return {{"schema", "interp.evidence/1"},

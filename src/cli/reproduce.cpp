@@ -52,7 +52,7 @@ void finish(bool identical) {
 
 void reproduce_eval_file(const Options& o) {
     const steer::EvalFile file = steer::eval_read(o.file);
-    steer::eval_info(file);  // a file that cannot be run again is refused before the progress bar shows
+    const steer::EvalInfo info = steer::eval_info(file);  // a file that cannot be run again is refused before the progress bar shows
     steer::ReproduceParams p;
     p.episodes = o.episodes;
     p.policy = o.policy;
@@ -60,7 +60,7 @@ void reproduce_eval_file(const Options& o) {
     const size_t count = steer::spread_sample(file.episodes.size(), o.episodes).size();
     Progress progress("reproduce", count, "episodes", 1.0, o.quiet);
     p.on_episode = [&] { progress.advance(); };
-    const steer::EvalReproduction r = steer::reproduce_eval(file, p);
+    const steer::EvalReproduction r = steer::reproduce_eval(file, info, p);
     progress.finish();
     print_provenance(provenance_of(file.document));  // after the run, which notes the kernels it chose
     for (const std::string& line : r.inputs_changed) std::printf("changed since: %s\n", line.c_str());

@@ -56,6 +56,19 @@ std::vector<Interval> bootstrap_mean_intervals(std::span<const double> rows, int
     return out;
 }
 
+Histogram histogram_of(std::span<const double> values, int bins) {
+    Histogram h;
+    if (!values.empty()) {
+        h.lo = *std::min_element(values.begin(), values.end());
+        h.hi = *std::max_element(values.begin(), values.end());
+    }
+    const double width = h.hi > h.lo ? (h.hi - h.lo) / bins : 1.0;
+    for (int b = 0; b <= bins; ++b) h.edges.push_back(h.lo + b * width);
+    h.counts.assign(bins, 0);
+    for (double x : values) ++h.counts[std::min<int64_t>(bins - 1, static_cast<int64_t>((x - h.lo) / width))];
+    return h;
+}
+
 double pearson(std::span<const double> a, std::span<const double> b) {
     const size_t n = std::min(a.size(), b.size());
     if (n < 2) return 0;

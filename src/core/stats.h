@@ -19,6 +19,15 @@ double sample_std(std::span<const double> values);
 // x[j] + f * (x[j+1] - x[j]) where j + f = q / 100 * (n - 1), j whole. 0 for no values.
 double percentile_linear(std::vector<double> values, double q);
 
+// `bins` equal bins from the smallest value to the largest (the largest in the last bin; one bin
+// of width 1 from the value when all are equal): bins + 1 edges and a count per bin.
+struct Histogram {
+    double lo = 0, hi = 0;
+    std::vector<double> edges;
+    std::vector<int64_t> counts;
+};
+Histogram histogram_of(std::span<const double> values, int bins);
+
 // Pearson's correlation of two equally long series (0 when either is constant or they are
 // shorter than 2), and Spearman's: Pearson's of their ranks, ties given their mean rank.
 double pearson(std::span<const double> a, std::span<const double> b);

@@ -91,14 +91,7 @@ Json neuron_summaries(const vla::Grammar& grammar, const EvidenceParams& p, cons
     Json out = Json::array();
     for (size_t i = 0; i < n; ++i) {
         const std::vector<double>& a = act[i];
-        const double lo = a.empty() ? 0 : *std::min_element(a.begin(), a.end());
-        const double hi = a.empty() ? 0 : *std::max_element(a.begin(), a.end());
-        Json edges = Json::array(), counts = Json::array();
-        std::vector<int64_t> count(p.bins, 0);
-        const double width = hi > lo ? (hi - lo) / p.bins : 1.0;
-        for (int b = 0; b <= p.bins; ++b) edges.push_back(lo + b * width);
-        for (double x : a) ++count[std::min<int64_t>(p.bins - 1, static_cast<int64_t>((x - lo) / width))];
-        for (int64_t c : count) counts.push_back(c);
+        const Histogram histogram = histogram_of(a, p.bins);
         // The top steps by activation, ties to the earlier step.
         std::vector<size_t> order(a.size());
         for (size_t k = 0; k < order.size(); ++k) order[k] = k;
@@ -118,9 +111,9 @@ Json neuron_summaries(const vla::Grammar& grammar, const EvidenceParams& p, cons
                        {"word", word},
                        {"mean", mean_of(a)},
                        {"std", sample_std(a)},
-                       {"min", lo},
-                       {"max", hi},
-                       {"histogram", {{"edges", std::move(edges)}, {"counts", std::move(counts)}}},
+                       {"min", histogram.lo},
+                       {"max", histogram.hi},
+                       {"histogram", {{"edges", histogram.edges}, {"counts", histogram.counts}}},
                        {"correlation",
                         {{"command_x", r[0]}, {"command_y", r[1]}, {"command_z", r[2]}, {"height", pearson(a, height)},
                          {"speed", pearson(a, speed)}}}};

@@ -43,8 +43,7 @@ std::vector<size_t> spread_sample(size_t total, size_t n) {
     return out;
 }
 
-EvalReproduction reproduce_eval(const EvalFile& file, const ReproduceParams& params) {
-    const EvalInfo info = eval_info(file);
+EvalReproduction reproduce_eval(const EvalFile& file, const EvalInfo& info, const ReproduceParams& params) {
     EvalReproduction out;
     out.policy_folder = params.policy.empty() ? info.policy_folder : params.policy;
     const std::unique_ptr<vla::PolicyModel> model = vla::policy_open(out.policy_folder, info.unnorm_key, info.center_crop);

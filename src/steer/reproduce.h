@@ -42,7 +42,8 @@ struct EvalReproduction {
 // all of them for n = 0 or n >= total.
 std::vector<size_t> spread_sample(size_t total, size_t n);
 
-// Throws Error (naming the file and the field) when the file does not record what a run needs.
-EvalReproduction reproduce_eval(const EvalFile& file, const ReproduceParams& params);
+// Runs `file`'s episodes with what `info` (eval_info(file)) records. Throws Error naming the file
+// and the field when the run cannot be made (a neuron the policy lacks, a missing RL file).
+EvalReproduction reproduce_eval(const EvalFile& file, const EvalInfo& info, const ReproduceParams& params);
 
 }  // namespace interp::steer
