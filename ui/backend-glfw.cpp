@@ -70,6 +70,13 @@ public:
         glReadBuffer(GL_BACK);
         return gl_read_rgb(width, height);
     }
+    uintptr_t texture_rgb(const RgbImage& image, uintptr_t texture) override {
+        // Mesa's GLX skips a make-current of the context it holds current, unaware that OSMesa's
+        // was made current since: release it first.
+        glfwMakeContextCurrent(nullptr);
+        glfwMakeContextCurrent(window_);
+        return gl_texture_rgb(image, texture);
+    }
     void cancel_close() override { glfwSetWindowShouldClose(window_, GLFW_FALSE); }
 
 private:

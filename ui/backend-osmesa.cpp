@@ -58,6 +58,11 @@ public:
     }
     void present() override { glFinish(); }
 
+    uintptr_t texture_rgb(const RgbImage& image, uintptr_t texture) override {
+        OSMesaMakeCurrent(ctx_, pixels_.data(), GL_UNSIGNED_BYTE, width_, height_);
+        return gl_texture_rgb(image, texture);
+    }
+
     std::vector<uint8_t> read_rgb(int& width, int& height) override {
         width = width_, height = height_;
         return gl_read_rgb(width_, height_);

@@ -1,4 +1,4 @@
-// What both backends share: reading the rendered frame back as RGB (the OpenGL2 renderer's
+// What both backends share: textures from RGB images, reading the rendered frame back as RGB (the OpenGL2 renderer's
 // blending alters destination alpha, so alpha is left out; core/png writes it), and handing a
 // frame's queued input to ImGui.
 #include "ui/backend.h"
@@ -15,6 +15,17 @@ std::vector<uint8_t> gl_read_rgb(int width, int height) {
     for (int y = 0; y < height; ++y)
         glReadPixels(0, height - 1 - y, width, 1, GL_RGB, GL_UNSIGNED_BYTE, rgb.data() + static_cast<size_t>(y) * width * 3);
     return rgb;
+}
+
+uintptr_t gl_texture_rgb(const RgbImage& image, uintptr_t texture) {
+    GLuint name = static_cast<GLuint>(texture);
+    if (!name) glGenTextures(1, &name);
+    glBindTexture(GL_TEXTURE_2D, name);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB, image.width, image.height, 0, GL_RGB, GL_UNSIGNED_BYTE, image.rgb.data());
+    return name;
 }
 
 void input_apply(const InputState& s, ImGuiIO& io) {

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "src/core/png.h"
 #include "ui/input-queue.h"
 
 struct ImGuiIO;
@@ -38,6 +39,10 @@ public:
     virtual void present() = 0;
     // After render(): the frame as RGB rows, top row first.
     virtual std::vector<uint8_t> read_rgb(int& width, int& height) = 0;
+    // Uploads `image` as a texture ImGui::Image can draw (its GL name), into `texture` when that is
+    // not 0. Makes the backend's own GL context current first: the scene camera's OSMesa context
+    // (the step view's frames) is made current while it renders.
+    virtual uintptr_t texture_rgb(const RgbImage& image, uintptr_t texture) = 0;
     // Tells the window not to close after all (the person cancelled the quit).
     virtual void cancel_close() {}
     // Where input is recorded before begin_frame applies it: events queued between two frames act
@@ -55,6 +60,9 @@ std::unique_ptr<Backend> backend_glfw(int width, int height, const std::string& 
 
 // The current GL framebuffer's pixels as RGB rows, top row first (GL's rows go bottom-up).
 std::vector<uint8_t> gl_read_rgb(int width, int height);
+
+// Uploads RGB rows into a GL texture (a new one when `texture` is 0) in the current context.
+uintptr_t gl_texture_rgb(const RgbImage& image, uintptr_t texture);
 
 // Writes a frame's input (InputQueue::next_frame) into ImGuiIO: the whole state of keys,
 // modifiers, buttons and mouse position, over whatever else put any there (ImGui_ImplGlfw's

@@ -3,36 +3,24 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 
 #include <imgui.h>
 #include <imgui_stdlib.h>
 
 #include "src/core/error.h"
 #include "ui/backend.h"
+#include "ui/draw.h"
+#include "ui/evidence-panel.h"
+#include "ui/step-view.h"
 
 namespace interp::ui {
 
 namespace {
 
-const ImVec4 kKeep(0.40f, 0.82f, 0.47f, 1), kReject(0.94f, 0.40f, 0.40f, 1), kUndecided(0.64f, 0.66f, 0.70f, 1);
-const ImVec4 kAccent(0.45f, 0.70f, 1.00f, 1), kMuted(0.55f, 0.57f, 0.62f, 1);
-
 ImVec4 verdict_colour(Verdict v) { return v == Verdict::keep ? kKeep : v == Verdict::reject ? kReject : kUndecided; }
 const char* verdict_label(Verdict v) {
     return v == Verdict::keep ? "\xe2\x9c\x93 keep" : v == Verdict::reject ? "\xe2\x9c\x97 drop" : "\xe2\x97\x8b undecided";
-}
-
-ImFont* mono_font() {
-    ImGuiIO& io = ImGui::GetIO();
-    return io.Fonts->Fonts.Size > 1 ? io.Fonts->Fonts[1] : nullptr;
-}
-
-// Text in the monospaced font (token pieces: whitespace markers line up).
-void text_mono(const std::string& s, const ImVec4* colour = nullptr) {
-    if (ImFont* f = mono_font()) ImGui::PushFont(f);
-    if (colour) ImGui::TextColored(*colour, "%s", s.c_str());
-    else ImGui::TextUnformatted(s.c_str());
-    if (mono_font()) ImGui::PopFont();
 }
 
 void fixed_window(const char* title, ImVec2 pos, ImVec2 size) {
@@ -56,7 +44,31 @@ std::string short_path(const std::string& p) {
     return path.has_parent_path() ? path.parent_path().filename().string() + "/" + path.filename().string() : p;
 }
 
+ImFont* mono_font() {
+    ImGuiIO& io = ImGui::GetIO();
+    return io.Fonts->Fonts.Size > 1 ? io.Fonts->Fonts[1] : nullptr;
+}
+
 }  // namespace
+
+void text_mono(const std::string& s, const ImVec4* colour) {
+    if (ImFont* f = mono_font()) ImGui::PushFont(f);
+    if (colour) ImGui::TextColored(*colour, "%s", s.c_str());
+    else ImGui::TextUnformatted(s.c_str());
+    if (mono_font()) ImGui::PopFont();
+}
+
+void track_item(WidgetMap& widgets, const std::string& label) {
+    if (!ImGui::IsItemVisible()) return;
+    const ImVec2 a = ImGui::GetItemRectMin(), b = ImGui::GetItemRectMax();
+    widgets.record(label, {a.x, a.y, b.x, b.y});
+}
+
+void bar(float fraction, const ImVec4& colour, float right) {
+    ImGui::PushStyleColor(ImGuiCol_PlotHistogram, colour);
+    ImGui::ProgressBar(std::clamp(fraction, 0.0f, 1.0f), ImVec2(-right, ImGui::GetTextLineHeight() * 0.8f), "");
+    ImGui::PopStyleColor();
+}
 
 void fonts_load(float pixels) {
     ImGuiIO& io = ImGui::GetIO();
@@ -113,11 +125,7 @@ Panels::Panels(State& state, const Workspace* ws) : state_(state), ws_(ws) {
     show_ = static_cast<int>(p.show);
 }
 
-void Panels::track(const std::string& label) {
-    if (!ImGui::IsItemVisible()) return;
-    const ImVec2 a = ImGui::GetItemRectMin(), b = ImGui::GetItemRectMax();
-    widgets_.record(label, {a.x, a.y, b.x, b.y});
-}
+void Panels::track(const std::string& label) { track_item(widgets_, label); }
 
 void Panels::set_status(std::string message, bool error) {
     status_ = std::move(message);
@@ -293,17 +301,21 @@ void Panels::draw() {
     fixed_window("Candidates", ImVec2(0, model_h + concept_h), ImVec2(lw, h - model_h - concept_h));
     panel_candidates();
     ImGui::End();
-    const float detail_h = std::floor(h * 0.60f), rw = d.x - lw;
+    // The step view needs the whole height: the token search and the export wait behind it.
+    const bool tall = tab_ != Tab::tokens;
+    const float detail_h = tall ? h : std::floor(h * 0.60f), rw = d.x - lw;
     fixed_window("Neuron", ImVec2(lw, 0), ImVec2(rw, detail_h));
     panel_detail();
     ImGui::End();
-    const float search_w = std::floor(rw * 0.55f);
-    fixed_window("Token search", ImVec2(lw, detail_h), ImVec2(search_w, h - detail_h));
-    panel_search();
-    ImGui::End();
-    fixed_window("Session and export", ImVec2(lw + search_w, detail_h), ImVec2(rw - search_w, h - detail_h));
-    panel_export();
-    ImGui::End();
+    if (!tall) {
+        const float search_w = std::floor(rw * 0.55f);
+        fixed_window("Token search", ImVec2(lw, detail_h), ImVec2(search_w, h - detail_h));
+        panel_search();
+        ImGui::End();
+        fixed_window("Session and export", ImVec2(lw + search_w, detail_h), ImVec2(rw - search_w, h - detail_h));
+        panel_export();
+        ImGui::End();
+    }
     ImGui::SetNextWindowPos(ImVec2(0, h), ImGuiCond_Always);
     ImGui::SetNextWindowSize(ImVec2(d.x, bar), ImGuiCond_Always);
     ImGui::Begin("##status", nullptr, ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoSavedSettings |
@@ -634,7 +646,59 @@ void Panels::reason_field(const Neuron& r) {
     }
 }
 
+void Panels::show_step(const std::string& task, uint64_t seed, int64_t step) {
+    if (!step_view_) return;
+    try {
+        step_view_->open(task, seed, step);
+        select_tab_ = static_cast<int>(Tab::step);
+    } catch (const Error& e) {
+        set_status(e.what(), true);
+    }
+}
+
 void Panels::panel_detail() {
+    if (!evidence_ && !step_view_) {
+        tab_ = Tab::tokens;
+        neuron_tab();
+        return;
+    }
+    if (!ImGui::BeginTabBar("neuron-tabs")) return;
+    const auto tab = [&](const char* label, Tab which) {
+        const ImGuiTabItemFlags flags = select_tab_ == static_cast<int>(which) ? ImGuiTabItemFlags_SetSelected : 0;
+        const bool open = ImGui::BeginTabItem(label, nullptr, flags);
+        track(label);
+        if (open) tab_ = which;
+        return open;
+    };
+    if (tab("Tokens", Tab::tokens)) {
+        neuron_tab();
+        ImGui::EndTabItem();
+    }
+    if (evidence_ && tab("Evidence", Tab::evidence)) {
+        if (focus_.layer < 0) ImGui::TextDisabled("select a candidate in the list (Up/Down)");
+        else {
+            const std::function<void(const std::string&, uint64_t, int64_t)> open = [&](const std::string& task, uint64_t seed, int64_t step) {
+                show_step(task, seed, step);
+            };
+            // A top step opens in the step view when both are of one suite.
+            const bool same_suite = step_view_ && evidence_->evidence().suite == step_view_->suite_name();
+            evidence_->draw({focus_.layer, focus_.index}, widgets_, same_suite ? open : nullptr);
+        }
+        ImGui::EndTabItem();
+    }
+    if (step_view_ && tab("Step view", Tab::step)) {
+        step_view_->draw(widgets_, [&](int64_t layer, int64_t index) {
+            focus_neuron(layer, index);
+            select_tab_ = static_cast<int>(Tab::tokens);
+        });
+        if (std::string s = step_view_->take_status(); !s.empty()) set_status(std::move(s));
+        ImGui::EndTabItem();
+    }
+    if (select_tab_ >= 0 && static_cast<int>(tab_) == select_tab_) select_tab_ = -1;
+    ImGui::EndTabBar();
+}
+
+void Panels::neuron_tab() {
     if (focus_.layer < 0) {
         ImGui::TextDisabled(state_.rows().empty() ? "no candidates: run a match in the Concept panel"
                                                   : "select a candidate in the list (Up/Down)");

@@ -1,6 +1,7 @@
 // All of the workbench's ImGui drawing, shared by the window and the headless backends: model
-// summary, concept editor, candidate list, neuron detail, token search, session and export, the
-// status bar, keyboard shortcuts and the quit dialog. Heavy work (matching, searches, sorting)
+// summary, concept editor, candidate list, the neuron window (its top tokens, and with the files
+// for them its evidence, ui/evidence-panel.h, and the step view, ui/step-view.h), token search,
+// session and export, the status bar, keyboard shortcuts and the quit dialog. Heavy work (matching, searches, sorting)
 // runs only on a person's request or a change of selection, and its answer is kept.
 //
 // Keys (when no text field has the keyboard):
@@ -27,10 +28,17 @@ void fonts_load(float pixels = 16);
 // The workbench's colours and spacing.
 void style_apply();
 
+class EvidencePanel;
+class StepView;
+
 class Panels {
 public:
     // `workspace` may be null (no model: the list and the decisions only, as the benchmark uses it).
     Panels(State& state, const Workspace* workspace);
+    // The neuron window's Evidence tab (interp evidence's file) and Step view tab (a policy acting);
+    // either may be null. Both must outlive the panels.
+    void set_evidence(EvidencePanel* evidence) { evidence_ = evidence; }
+    void set_step_view(StepView* step_view) { step_view_ = step_view; }
 
     // One frame of every panel; between ImGui::NewFrame and ImGui::Render.
     void draw();
@@ -60,6 +68,8 @@ private:
     void scroll_list_to_selection(float row_h, float height);
     void candidate_row(int32_t row, float row_h);
     void panel_detail();
+    void neuron_tab();
+    void show_step(const std::string& task, uint64_t seed, int64_t step);
     void decision_buttons();
     void reason_field(const Neuron& r);
     void panel_search();
@@ -80,6 +90,11 @@ private:
 
     State& state_;
     const Workspace* ws_;
+    EvidencePanel* evidence_ = nullptr;
+    StepView* step_view_ = nullptr;
+    enum class Tab { tokens, evidence, step };
+    Tab tab_ = Tab::tokens;       // the neuron window's tab shown in the last frame
+    int select_tab_ = -1;         // a Tab to bring to the front in the next frame, or -1
     WidgetMap widgets_;
 
     Focus focus_;

@@ -1,5 +1,6 @@
 #include "ui/workbench.h"
 
+#include <cstdio>
 #include <filesystem>
 
 #include <imgui.h>
@@ -7,7 +8,9 @@
 #include "src/core/error.h"
 #include "src/core/png.h"
 #include "ui/backend.h"
+#include "ui/evidence-panel.h"
 #include "ui/panels.h"
+#include "ui/step-view.h"
 
 namespace interp::ui {
 
@@ -49,6 +52,16 @@ void workbench_run(const WorkbenchOptions& o) {
     if (fs::exists(session)) state.session_load(session);
     else state.set_session_path(session);
     if (state.export_path().empty()) state.set_export_path(default_export_path(candidates));
+    std::unique_ptr<EvidencePanel> evidence;
+    if (!o.evidence.empty()) {
+        steer::Evidence e = steer::evidence_read(o.evidence);
+        if (e.fingerprint != ws.checkpoint().fingerprint())
+            fail(o.evidence, ": made with another model (fingerprint ", e.fingerprint, ", ", o.model, "'s is ",
+                 ws.checkpoint().fingerprint(), "): run interp evidence with this one");
+        evidence = std::make_unique<EvidencePanel>(std::move(e));
+    }
+    std::unique_ptr<StepProbe> probe;
+    if (!o.policy.empty()) probe = std::make_unique<StepProbe>(o.policy, o.suite, o.model, ws.checkpoint().fingerprint());
 
     IMGUI_CHECKVERSION();
     ImGui::CreateContext();
@@ -60,8 +73,17 @@ void workbench_run(const WorkbenchOptions& o) {
     style_apply();
     std::unique_ptr<Backend> backend = o.headless ? backend_osmesa(o.width, o.height) : backend_glfw(o.width, o.height, "interp ui");
     Panels panels(state, &ws);
+    panels.set_evidence(evidence.get());
+    std::unique_ptr<StepView> step_view;
+    if (probe) {
+        step_view = std::make_unique<StepView>(*probe, state, [&](const RgbImage& image, uintptr_t reuse) {
+            return backend->texture_rgb(image, reuse);
+        });
+        panels.set_step_view(step_view.get());
+    }
 
     int frame = 0, after_script = 0;
+    std::string status;  // the last status line printed (headless runs print each one)
     for (;;) {
         panels.widgets().begin_frame();
         // The script's input joins the queue before begin_frame polls the window and applies it:
@@ -76,6 +98,10 @@ void workbench_run(const WorkbenchOptions& o) {
         }
         ImGui::NewFrame();
         panels.draw();
+        if (o.headless && panels.status() != status) {
+            status = panels.status();
+            std::printf("ui: %s\n", status.c_str());
+        }
         ImGui::Render();
         backend->render();
         ++frame;

@@ -12,6 +12,9 @@ struct WorkbenchOptions {
     std::string candidates;  // default: candidates.json beside the cache (started empty when missing)
     std::string session;     // default: CANDIDATES stem + ".session.json" beside the candidates
     std::string out;         // exported set; default: the session's, else CANDIDATES stem + "-set.json"
+    std::string evidence;    // interp evidence's file: the neuron window's Evidence tab
+    std::string policy;      // the embedded policy whose language model is `model`: the Step view tab
+    std::string suite = "goal";  // the step view's suite
     std::string script;      // scripted input (ui/script.h)
     std::string screenshot;  // PNG of the last frame
     bool headless = false;
@@ -19,7 +22,8 @@ struct WorkbenchOptions {
     int frames = 0;          // stop after this many frames (0: headless, when the script is done; window, when closed)
 };
 
-// Throws Error for bad input (files, a session of another model, a script target that is missing).
+// Throws Error for bad input (files, a session of another model, evidence or a policy made with
+// another model, a script target that is missing).
 void workbench_run(const WorkbenchOptions& options);
 
 // The default paths derived from a candidates file: "dir/c.session.json" and "dir/c-set.json".

@@ -28,6 +28,10 @@ void add_ui_command(CLI::App& app) {
     cmd->add_option("--candidates", o.candidates, "Candidates to curate (interp match); default: candidates.json beside the cache");
     cmd->add_option("--session", o.session, "Session file (decisions, autosaved); default: CANDIDATES.session.json");
     cmd->add_option("-o,--out", o.out, "Neuron set written by Export (Ctrl+E); default: CANDIDATES-set.json");
+    cmd->add_option("--evidence", o.evidence, "Activation evidence (interp evidence) for the neuron window's Evidence tab");
+    cmd->add_option("--policy", o.policy, "The embedded policy whose language model is --model (models/minivla): the Step view "
+                                          "tab runs it, attributes a step and steers it");
+    cmd->add_option("--suite", o.suite, "The step view's suite")->capture_default_str();
     cmd->add_flag("--headless", o.headless, "Render offscreen through OSMesa: no display needed");
     cmd->add_option("--script", o.script, "Replay scripted input events (JSON list, see below)");
     cmd->add_option("--screenshot", o.screenshot, "Write the last frame as an RGB PNG");

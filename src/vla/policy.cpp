@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <utility>
 
 #include "src/core/error.h"
 #include "src/core/json-file.h"
@@ -192,21 +193,28 @@ int64_t VlaPolicy::first_slot_position() const {
 }
 
 sim::Action VlaPolicy::act_unhooked(const sim::Observation& observation, sim::Env&) {
-    // act() changes the hook's recording and the memory of the last step; the next act() rewrites
-    // the recording, and the memory is put back.
-    const model::HookMode mode = state_.hook.mode;
-    const sim::Action previous = previous_;
+    return probe(observation, previous_, model::FfnHook{}).action;
+}
+
+StepOutcome VlaPolicy::probe(const sim::Observation& observation, const sim::Action& previous, const model::FfnHook& hook) {
+    // act() changes the hook's recording and the memory of the last step; both are put back.
+    model::FfnHook own = std::move(state_.hook);
+    const sim::Action own_previous = previous_;
     std::vector<std::vector<double>> probabilities = probabilities_;
     std::vector<int64_t> words = words_;
-    std::vector<float> prompt_recorded = prompt_recorded_;
-    state_.hook.mode = model::HookMode::none;
-    const sim::Action action = act(observation);
-    state_.hook.mode = mode;
+    std::vector<float> prompt_recorded = prompt_recorded_, recorded = state_.recorded;
+    state_.hook = hook;
     previous_ = previous;
-    probabilities_ = std::move(probabilities);
-    words_ = std::move(words);
+    StepOutcome out;
+    out.action = act(observation);
+    out.inputs = last_inputs();
+    out.probabilities = std::exchange(probabilities_, std::move(probabilities));
+    out.words = std::exchange(words_, std::move(words));
+    state_.hook = std::move(own);
+    previous_ = own_previous;
     prompt_recorded_ = std::move(prompt_recorded);
-    return action;
+    state_.recorded = std::move(recorded);
+    return out;
 }
 
 }  // namespace interp::vla

@@ -65,6 +65,15 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
+// What one step says under a chosen hook (VlaPolicy::probe): the action, each slot's word
+// probabilities and chosen word, and the step's input embeddings (VlaPolicy::last_inputs).
+struct StepOutcome {
+    sim::Action action;
+    std::vector<std::vector<double>> probabilities;
+    std::vector<int64_t> words;
+    std::vector<float> inputs;
+};
+
 class VlaPolicy : public PolicyRun {
 public:
     // One episode of `instruction` (the task's words, tokenized once). `model` must outlive it.
@@ -74,6 +83,10 @@ public:
     sim::Action act(const sim::Observation& observation);
     sim::Action act(const sim::Observation& observation, sim::Env&) override { return act(observation); }
     sim::Action act_unhooked(const sim::Observation& observation, sim::Env& env) override;
+    // The step `observation` gets when the action before it was `previous` and `hook` is in place
+    // of the run's own, leaving the run as it was (its hook, recording and memory of the last
+    // step): the workbench's step view asks it again and again of one stored step.
+    StepOutcome probe(const sim::Observation& observation, const sim::Action& previous, const model::FfnHook& hook);
 
     // The FFN hook of every forward from now on (ffn_hook_make makes one; change alpha
     // freely between steps). Mode none: no hook.

@@ -1,0 +1,377 @@
+#include "ui/step-view.h"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+#include <imgui.h>
+
+#include "src/core/error.h"
+#include "ui/draw.h"
+
+namespace interp::ui {
+
+namespace {
+
+constexpr int kFrameWidth = 320, kFrameHeight = 240;
+constexpr int64_t kAttributed = 8;  // neurons listed at each end
+
+std::string neuron_name(const model::NeuronId& id) { return cat("L", id.layer, ":", id.index); }
+
+std::string command_text(const sim::Action& a) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "x %+5.1f  y %+5.1f  z %+5.1f mm   gripper %+.2f", a.dx * 1e3, a.dy * 1e3, a.dz * 1e3, a.gripper);
+    return buf;
+}
+
+}  // namespace
+
+StepView::StepView(StepProbe& probe, const State& state, TextureUpload upload)
+    : probe_(probe), state_(state), upload_(std::move(upload)) {}
+
+std::string StepView::take_status() { return std::exchange(status_, {}); }
+
+const Intervention* StepView::intervention(const model::NeuronId& id) const {
+    for (const Intervention& i : interventions_)
+        if (i.id == id) return &i;
+    return nullptr;
+}
+
+void StepView::open(const std::string& task_name, uint64_t seed, int64_t step) {
+    const int task = probe_.suite().task_index(task_name);
+    const EpisodeTrace* e = probe_.episode();
+    task_ = task, seed_ = static_cast<int>(seed);
+    step_ = static_cast<int>(step);
+    if (!e || e->task != task || e->seed != seed) run_episode();  // which goes to step_
+    else go_to(step);
+}
+
+void StepView::run_episode() {
+    try {
+        const EpisodeTrace& e = probe_.run(task_, static_cast<uint64_t>(seed_));
+        status_ = cat(probe_.suite().tasks[task_].name, " seed ", seed_, ": ", e.actions.size(), " steps, ",
+                      e.success ? "succeeds" : "does not succeed");
+        have_step_ = false;
+        go_to(std::min<int64_t>(step_, static_cast<int64_t>(e.actions.size()) - 1));
+    } catch (const Error& err) {
+        status_ = err.what();
+    }
+}
+
+void StepView::go_to(int64_t step) {
+    const EpisodeTrace* e = probe_.episode();
+    if (!e) return;
+    step_ = static_cast<int>(std::clamp<int64_t>(step, 0, static_cast<int64_t>(e->actions.size()) - 1));
+    try {
+        const RgbImage frame = probe_.frame(step_, kFrameWidth, kFrameHeight);
+        texture_ = upload_(frame, texture_);
+        frame_w_ = frame.width, frame_h_ = frame.height;
+    } catch (const Error& err) {
+        status_ = err.what();
+    }
+    recompute();
+}
+
+void StepView::recompute() {
+    if (!probe_.episode()) return;
+    try {
+        as_run_ = probe_.outcome(step_, {});
+        AttributionParams params;
+        params.top = kAttributed, params.ablate = 0;
+        slot_ = std::clamp(slot_, 0, static_cast<int>(as_run_.words.size()) - 1);
+        attribution_ = probe_.attribute(as_run_, slot_, {}, params);
+        steered_ = interventions_.empty() ? as_run_ : probe_.outcome(step_, interventions_);
+        have_step_ = true;
+        const vla::VlaModel& m = probe_.model();
+        status_ = cat("step ", step_, ": ", phrase_of(m, as_run_.words));
+        if (!interventions_.empty()) {
+            // The attributed slot's word as run, and its probability and the command with the neurons set.
+            const std::vector<int64_t>& words = m.phrase().slot_words[slot_];
+            const size_t w = std::find(words.begin(), words.end(), as_run_.words[slot_]) - words.begin();
+            char change[160];
+            std::snprintf(change, sizeof change, "%s: p(%s) %.3f -> %.3f; command z %+.1f -> %+.1f mm",
+                          m.grammar().slots[slot_].name.c_str(), m.grammar().slots[slot_].words[w].c_str(),
+                          as_run_.probabilities[slot_][w], steered_.probabilities[slot_][w], as_run_.action.dz * 1e3,
+                          steered_.action.dz * 1e3);
+            status_ += cat("  ->  with ", interventions_.size(), " neuron", interventions_.size() == 1 ? "" : "s", " set: ",
+                           phrase_of(m, steered_.words), " (", change, ")");
+        }
+    } catch (const Error& err) {
+        have_step_ = false;
+        status_ = err.what();
+    }
+}
+
+void StepView::set_alpha(const model::NeuronId& id, bool on, float alpha) {
+    auto it = std::find_if(interventions_.begin(), interventions_.end(), [&](const Intervention& i) { return i.id == id; });
+    if (!on) {
+        if (it != interventions_.end()) interventions_.erase(it);
+    } else if (it != interventions_.end()) {
+        it->alpha = alpha;
+    } else {
+        interventions_.push_back({id, alpha});
+    }
+}
+
+void StepView::draw(WidgetMap& widgets, const std::function<void(int64_t, int64_t)>& focus) {
+    draw_controls(widgets);
+    const EpisodeTrace* e = probe_.episode();
+    if (!e) {
+        ImGui::TextDisabled("choose a task and a seed, then Run episode: the policy acts it once, and every step can be opened");
+        return;
+    }
+    if (!have_step_) return;
+    ImGui::Separator();
+    // The scene on the left, what the policy said on the right; below, who wrote it and what is set.
+    const float frame_w = std::min<float>(kFrameWidth, ImGui::GetContentRegionAvail().x * 0.34f);
+    ImGui::BeginGroup();
+    if (texture_) {
+        ImGui::Image(reinterpret_cast<ImTextureID>(texture_), ImVec2(frame_w, frame_w * frame_h_ / std::max(1, frame_w_)));
+        track_item(widgets, "Frame");
+    }
+    const sim::Observation& o = e->observations[step_];
+    ImGui::TextDisabled("tool height %.1f mm   speed %.1f cm/s", o.ee_height * 1e3, o.speed_cm_s);
+    ImGui::EndGroup();
+    ImGui::SameLine();
+    ImGui::BeginGroup();
+    draw_phrase();
+    ImGui::EndGroup();
+    ImGui::Separator();
+    const float below = ImGui::GetContentRegionAvail().x;
+    ImGui::BeginChild("attribution", ImVec2(below * 0.62f, 0), false);
+    draw_attribution(widgets, focus);
+    ImGui::EndChild();
+    ImGui::SameLine();
+    ImGui::BeginChild("interventions", ImVec2(0, 0), false);
+    draw_interventions(widgets);
+    ImGui::EndChild();
+}
+
+void StepView::draw_controls(WidgetMap& widgets) {
+    const sim::Suite& suite = probe_.suite();
+    ImGui::AlignTextToFramePadding();
+    ImGui::TextUnformatted("Task");
+    ImGui::SameLine();
+    ImGui::SetNextItemWidth(170);
+    if (ImGui::BeginCombo("##task", suite.tasks[task_].name.c_str())) {
+        for (int t = 0; t < static_cast<int>(suite.tasks.size()); ++t) {
+            if (ImGui::Selectable(suite.tasks[t].name.c_str(), t == task_)) task_ = t;
+            track_item(widgets, "task " + suite.tasks[t].name);
+        }
+        ImGui::EndCombo();
+    }
+    track_item(widgets, "Task");
+    ImGui::SameLine();
+    ImGui::TextUnformatted("Seed");
+    ImGui::SameLine();
+    ImGui::SetNextItemWidth(90);
+    ImGui::InputInt("##seed", &seed_, 1, 10, ImGuiInputTextFlags_AutoSelectAll);
+    seed_ = std::max(0, seed_);
+    track_item(widgets, "Seed");
+    ImGui::SameLine();
+    if (ImGui::Button("Run episode")) run_episode();
+    track_item(widgets, "Run episode");
+    const EpisodeTrace* e = probe_.episode();
+    if (!e) return;
+    ImGui::SameLine();
+    ImGui::TextDisabled("%s seed %llu: %zu steps, %s", suite.tasks[e->task].name.c_str(), static_cast<unsigned long long>(e->seed),
+                        e->actions.size(), e->success ? "succeeds" : "fails");
+
+    ImGui::AlignTextToFramePadding();
+    ImGui::TextUnformatted("Step");
+    ImGui::SameLine();
+    ImGui::SetNextItemWidth(90);
+    int step = step_;
+    if (ImGui::InputInt("##step", &step, 0, 0, ImGuiInputTextFlags_AutoSelectAll | ImGuiInputTextFlags_EnterReturnsTrue)) go_to(step);
+    track_item(widgets, "Step");
+    ImGui::SameLine();
+    if (ImGui::ArrowButton("##previous", ImGuiDir_Left)) go_to(step_ - 1);
+    track_item(widgets, "Previous step");
+    ImGui::SameLine();
+    if (ImGui::ArrowButton("##next", ImGuiDir_Right)) go_to(step_ + 1);
+    track_item(widgets, "Next step");
+    ImGui::SameLine();
+    ImGui::SetNextItemWidth(-1);
+    int slide = step_;
+    if (ImGui::SliderInt("##step-slider", &slide, 0, static_cast<int>(e->actions.size()) - 1) && slide != step_) go_to(slide);
+    track_item(widgets, "Step slider");
+    ImGui::TextDisabled("\"%s\"", suite.tasks[e->task].instruction.c_str());
+}
+
+namespace {
+
+const ImVec4 kSteered(0.98f, 0.62f, 0.25f, 1);
+
+// A probability as a bar `width` wide; with `steered` >= 0 the lower half shows that one instead.
+void probability_bar(double p, double steered, const ImVec4& colour, float width) {
+    const float h = ImGui::GetTextLineHeight() * 0.75f;
+    const ImVec2 at = ImGui::GetCursorScreenPos();
+    ImDrawList* dl = ImGui::GetWindowDrawList();
+    const float y0 = at.y + 0.15f * ImGui::GetTextLineHeight();
+    dl->AddRectFilled(ImVec2(at.x, y0), ImVec2(at.x + width, y0 + h), ImGui::GetColorU32(ImVec4(0.2f, 0.21f, 0.24f, 1)));
+    const float half = steered >= 0 ? h / 2 : h;
+    dl->AddRectFilled(ImVec2(at.x, y0), ImVec2(at.x + width * static_cast<float>(p), y0 + half), ImGui::GetColorU32(colour));
+    if (steered >= 0)
+        dl->AddRectFilled(ImVec2(at.x, y0 + half), ImVec2(at.x + width * static_cast<float>(steered), y0 + h), ImGui::GetColorU32(kSteered));
+    ImGui::Dummy(ImVec2(width, ImGui::GetTextLineHeight()));
+}
+
+}  // namespace
+
+void StepView::draw_phrase() {
+    const vla::VlaModel& m = probe_.model();
+    const vla::Grammar& grammar = m.grammar();
+    const bool steered = !interventions_.empty();
+    ImGui::TextDisabled("each slot's words as run%s", steered ? "; orange: with the neurons set" : "");
+    size_t columns = 0;
+    for (const vla::Slot& slot : grammar.slots) columns = std::max(columns, slot.words.size());
+    if (ImGui::BeginTable("phrase", static_cast<int>(columns) + 1, ImGuiTableFlags_SizingFixedFit)) {
+        for (size_t s = 0; s < grammar.slots.size() && s < as_run_.probabilities.size(); ++s) {
+            const vla::Slot& slot = grammar.slots[s];
+            ImGui::TableNextRow();
+            ImGui::TableSetColumnIndex(0);
+            ImGui::TextColored(static_cast<int>(s) == slot_ ? kAccent : kMuted, "%s", slot.name.c_str());
+            for (size_t w = 0; w < slot.words.size(); ++w) {
+                ImGui::TableSetColumnIndex(static_cast<int>(w) + 1);
+                const int64_t id = m.phrase().slot_words[s][w];
+                const bool chosen = id == as_run_.words[s], chosen_steered = steered && id == steered_.words[s];
+                const ImVec4& colour = chosen_steered && !chosen ? kSteered : chosen ? kAccent : kMuted;
+                // word and p as run; below, the bar (its lower half with the neurons set) and that p.
+                ImGui::BeginGroup();
+                text_mono(slot.words[w], &colour);
+                ImGui::SameLine(80);
+                const double p = as_run_.probabilities[s][w];
+                ImGui::Text("%.2f", p);
+                probability_bar(p, steered ? steered_.probabilities[s][w] : -1, chosen ? kAccent : kMuted, 72);
+                if (steered) {
+                    ImGui::SameLine(80);
+                    ImGui::TextColored(kSteered, "%.2f", steered_.probabilities[s][w]);
+                }
+                ImGui::EndGroup();
+            }
+        }
+        ImGui::EndTable();
+    }
+    ImGui::TextDisabled("command as run");
+    text_mono(command_text(as_run_.action));
+    if (steered) {
+        ImGui::TextColored(kSteered, "with the neurons set");
+        text_mono(command_text(steered_.action), &kSteered);
+    }
+}
+
+void StepView::draw_attribution(WidgetMap& widgets, const std::function<void(int64_t, int64_t)>& focus) {
+    const vla::Grammar& grammar = probe_.model().grammar();
+    ImGui::AlignTextToFramePadding();
+    ImGui::TextDisabled("which neurons wrote the word of slot");
+    for (int s = 0; s < static_cast<int>(grammar.slots.size()); ++s) {
+        if (s > 0) ImGui::SameLine();
+        if (ImGui::RadioButton(grammar.slots[s].name.c_str(), slot_ == s) && slot_ != s) {
+            slot_ = s;
+            recompute();
+        }
+        track_item(widgets, "slot " + grammar.slots[s].name);
+    }
+    ImGui::PushStyleColor(ImGuiCol_Text, ImGui::GetStyleColorVec4(ImGuiCol_TextDisabled));
+    ImGui::TextWrapped("'%s': logit %.3f; the FFN neurons' direct contributions (activation x logit per unit, the final norm "
+                       "held at its scale) sum to %+.3f",
+                       probe_.model().checkpoint().tokenizer().word(attribution_.token).c_str(), attribution_.logit, attribution_.ffn_total);
+    ImGui::PopStyleColor();
+    const ImGuiTableFlags flags = ImGuiTableFlags_RowBg | ImGuiTableFlags_SizingFixedFit | ImGuiTableFlags_BordersInnerV;
+    if (!ImGui::BeginTable("attribution", 5, flags)) return;
+    ImGui::TableSetupColumn("neuron", ImGuiTableColumnFlags_WidthFixed, 90);
+    ImGui::TableSetupColumn("activation", ImGuiTableColumnFlags_WidthFixed, 80);
+    ImGui::TableSetupColumn("contribution", ImGuiTableColumnFlags_WidthFixed, 90);
+    ImGui::TableSetupColumn("off", ImGuiTableColumnFlags_WidthFixed, 40);
+    ImGui::TableSetupColumn("candidate", ImGuiTableColumnFlags_WidthStretch);
+    ImGui::TableHeadersRow();
+    bool changed = false;
+    const auto row = [&](const NeuronContribution& c, const ImVec4& colour) {
+        const std::string name = neuron_name(c.id);
+        ImGui::TableNextRow();
+        ImGui::TableSetColumnIndex(0);
+        ImGui::PushID(name.c_str());
+        if (ImGui::Selectable(name.c_str(), false)) focus(c.id.layer, c.id.index);
+        track_item(widgets, "step " + name);
+        ImGui::TableSetColumnIndex(1);
+        ImGui::Text("%+.3f", c.activation);
+        ImGui::TableSetColumnIndex(2);
+        ImGui::TextColored(colour, "%+.3f", c.contribution);
+        ImGui::TableSetColumnIndex(3);
+        const Intervention* i = intervention(c.id);
+        bool off = i && i->alpha == 0;
+        if (ImGui::Checkbox("##off", &off)) {
+            set_alpha(c.id, off, 0);
+            changed = true;
+        }
+        track_item(widgets, "off " + name);
+        ImGui::TableSetColumnIndex(4);
+        const int64_t r = state_.find(c.id.layer, c.id.index);
+        if (r >= 0) {
+            const Neuron& n = state_.rows()[r];
+            ImGui::TextColored(n.decision == Verdict::keep ? kKeep : n.decision == Verdict::reject ? kReject : kUndecided, "%s",
+                               n.decision == Verdict::keep ? "kept" : n.decision == Verdict::reject ? "dropped" : "candidate");
+        }
+        ImGui::PopID();
+    };
+    for (const NeuronContribution& c : attribution_.promoters) row(c, kKeep);
+    for (const NeuronContribution& c : attribution_.suppressors) row(c, kReject);
+    ImGui::EndTable();
+    if (changed) recompute();
+}
+
+void StepView::draw_interventions(WidgetMap& widgets) {
+    bool changed = false;
+    ImGui::AlignTextToFramePadding();
+    ImGui::TextDisabled("set to");
+    ImGui::SameLine();
+    ImGui::SetNextItemWidth(70);
+    ImGui::InputFloat("##alpha", &alpha_, 0, 0, "%.1f", ImGuiInputTextFlags_AutoSelectAll);
+    track_item(widgets, "Alpha");
+    const int64_t selected = state_.selected();
+    if (selected >= 0) {
+        const Neuron& r = state_.rows()[selected];
+        if (ImGui::Button(cat("the selected ", row_name(r)).c_str())) {
+            set_alpha({r.layer, r.index}, true, alpha_);
+            changed = true;
+        }
+        track_item(widgets, "Set selected");
+    }
+    if (ImGui::Button("the kept candidates")) {
+        int64_t n = 0;
+        for (const Neuron& r : state_.rows())
+            if (r.decision == Verdict::keep) set_alpha({r.layer, r.index}, true, alpha_), ++n;
+        if (n == 0) status_ = "no candidate is kept yet (K keeps the selected one)";
+        changed = n > 0;
+    }
+    track_item(widgets, "Set kept");
+    if (ImGui::Button("Clear")) {
+        changed = !interventions_.empty();
+        interventions_.clear();
+    }
+    track_item(widgets, "Clear interventions");
+    for (size_t k = 0; k < interventions_.size(); ++k) {
+        Intervention& i = interventions_[k];
+        const std::string name = neuron_name(i.id);
+        ImGui::PushID(static_cast<int>(k));
+        ImGui::TextUnformatted(name.c_str());
+        ImGui::SameLine(90);
+        ImGui::SetNextItemWidth(70);
+        // α replaces the neuron's activation at every position of the step; 0 switches it off.
+        if (ImGui::InputFloat("##neuron-alpha", &i.alpha, 0, 0, "%.2f", ImGuiInputTextFlags_AutoSelectAll | ImGuiInputTextFlags_EnterReturnsTrue))
+            changed = true;
+        track_item(widgets, "alpha " + name);
+        ImGui::SameLine();
+        const bool remove = ImGui::SmallButton("remove");
+        track_item(widgets, "remove " + name);
+        ImGui::PopID();
+        if (remove) {
+            interventions_.erase(interventions_.begin() + static_cast<std::ptrdiff_t>(k));
+            changed = true;
+            break;
+        }
+    }
+    if (changed) recompute();
+}
+
+}  // namespace interp::ui

@@ -1,0 +1,65 @@
+// The workbench's Step tab (LM-Debugger's interventions, on a policy): choose a task, a seed and a
+// step of an episode the policy acts; see the scene, each phrase slot's word probabilities and the
+// command, and the neurons that wrote the chosen slot's word (direct logit attribution); switch
+// neurons off or set their activation to an α, one by one or the kept candidates together, and
+// see the phrase and the command change beside the step as it was. The work is StepProbe's
+// (ui/step-probe.h), asked once per change.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "ui/state.h"
+#include "ui/step-probe.h"
+
+namespace interp::ui {
+
+class WidgetMap;
+
+// Uploads an image as a texture the frame can draw, into `reuse` when not 0 (Backend::texture_rgb).
+using TextureUpload = std::function<uintptr_t(const RgbImage& image, uintptr_t reuse)>;
+
+class StepView {
+public:
+    StepView(StepProbe& probe, const State& state, TextureUpload upload);
+
+    // Draws the tab's content. `focus` is called with a neuron the person clicked (to show it).
+    void draw(WidgetMap& widgets, const std::function<void(int64_t layer, int64_t index)>& focus);
+    const std::string& suite_name() const { return probe_.suite().name; }
+    // Runs task `task`'s episode (by name) from `seed`, when it is not the one kept, and goes to
+    // `step` (clamped to the episode): the evidence tab's "open". Throws Error for a task the
+    // suite lacks.
+    void open(const std::string& task, uint64_t seed, int64_t step);
+    // One line on what the last change did, for the status bar ("" when nothing new).
+    std::string take_status();
+
+private:
+    void run_episode();
+    void go_to(int64_t step);
+    void recompute();
+    void set_alpha(const model::NeuronId& id, bool on, float alpha);
+    const Intervention* intervention(const model::NeuronId& id) const;
+
+    void draw_controls(WidgetMap& widgets);
+    void draw_phrase();
+    void draw_attribution(WidgetMap& widgets, const std::function<void(int64_t, int64_t)>& focus);
+    void draw_interventions(WidgetMap& widgets);
+
+    StepProbe& probe_;
+    const State& state_;
+    TextureUpload upload_;
+
+    int task_ = 0, seed_ = 0, step_ = 0, slot_ = 0;
+    float alpha_ = 10;  // what "set to" gives the selected or the kept neurons
+    std::vector<Intervention> interventions_;
+    vla::StepOutcome as_run_, steered_;
+    Attribution attribution_;  // of the slot's word as run
+    bool have_step_ = false;
+    uintptr_t texture_ = 0;
+    int frame_w_ = 0, frame_h_ = 0;
+    std::string status_;
+};
+
+}  // namespace interp::ui
