@@ -55,6 +55,7 @@ add_executable(interp_tests
   ui/script_test.cpp
   ui/input-queue_test.cpp
   ui/workbench_test.cpp
+  ui/step-probe_test.cpp
   vision/openvla-vision_test.cpp
   policy/gradcheck.cpp
   policy/ops_test.cpp

@@ -83,7 +83,7 @@ void workbench_run(const WorkbenchOptions& o) {
     }
 
     int frame = 0, after_script = 0;
-    std::string status;  // the last status line printed (headless runs print each one)
+    std::string status;  // the last status line printed: a terminal keeps what the status bar said
     for (;;) {
         panels.widgets().begin_frame();
         // The script's input joins the queue before begin_frame polls the window and applies it:
@@ -98,7 +98,7 @@ void workbench_run(const WorkbenchOptions& o) {
         }
         ImGui::NewFrame();
         panels.draw();
-        if (o.headless && panels.status() != status) {
+        if (panels.status() != status) {
             status = panels.status();
             std::printf("ui: %s\n", status.c_str());
         }

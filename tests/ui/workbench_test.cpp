@@ -3,12 +3,16 @@
 // under Xvfb.
 #include <cstdlib>
 
+#include <stb_image.h>
+
 #include <doctest/doctest.h>
 #include <nlohmann/json.hpp>
 
 #include "helpers.h"
 #include "interp/motion-fixture.h"
 #include "src/core/json-file.h"
+#include "ui/step-probe.h"
+#include "vla/policy-fixture.h"
 
 using nlohmann::json;
 using test::quote;
@@ -174,6 +178,90 @@ TEST_CASE("ui: bad input gets one line naming the file and the thing wrong — e
     CHECK(r.err.find("--size") != std::string::npos);
 }
 
+namespace {
+
+// The tiny policy projected and matched, its candidates' evidence on one goal episode, and a
+// script that opens the first candidate's top step in the step view and sets the candidate to 7.5.
+struct StepFixture {
+    const std::string policy = test::tiny_policy();
+    test::TempDir tmp;
+    test::fs::path cache = tmp / "p.safetensors", cand = tmp / "cand.json", evidence = tmp / "e.json", script = tmp / "script.json";
+    int64_t layer = 0, index = 0, step = 0;
+    int task = 0;
+    StepFixture() {
+        auto r = test::run_interp("project -q " + quote(policy) + " --out " + quote(cache.string()));
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+        r = test::run_interp("match -q --cache " + quote(cache.string()) + " --model " + quote(policy) + " --concept motion --k 2 --out " +
+                             quote(cand.string()));
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+        r = test::run_interp("evidence -q --policy " + quote(policy) + " --candidates " + quote(cand.string()) +
+                             " --suite goal --task 1 --seeds 0 --out " + quote(evidence.string()));
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+        const json c = interp::json_read_file(cand.string()), e = interp::json_read_file(evidence.string());
+        layer = c["neurons"][0]["layer"], index = c["neurons"][0]["index"];
+        for (const auto& n : e["neurons"])
+            if (n["layer"] == layer && n["index"] == index) step = n["top_steps"][0]["step"];
+        task = e["episodes"][0]["task"];
+        const std::string name = "L" + std::to_string(layer) + ":" + std::to_string(index);
+        test::write_file(script, "[{\"select\": \"" + name + R"("}, {"wait": 2}, {"click": "Evidence"}, {"wait": 2},
+            {"click": "open top step 1"}, {"wait": 2}, {"click": "Alpha"}, {"type": "7.5"}, {"key": "Enter"},
+            {"click": "Set selected"}, {"wait": 2}])");
+    }
+    std::string options() const {
+        return "--session " + quote((tmp / "s.json").string()) + " --evidence " + quote(evidence.string()) + " --policy " + quote(policy);
+    }
+};
+
+}  // namespace
+
+TEST_CASE("ui headless: the Evidence tab opens a neuron's top step in the Step view — setting the neuron there moves its word as the probe says") {
+    StepFixture f;
+    const auto shot = f.tmp / "shot.png";
+    auto r = test::run_interp("ui --model " + quote(f.policy) + " --cache " + quote(f.cache.string()) + " --candidates " +
+                              quote(f.cand.string()) + " " + f.options() + " --headless --script " + quote(f.script.string()) +
+                              " --screenshot " + quote(shot.string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    int w = 0, h = 0;
+    CHECK(test::png_pixel_variance(shot.string(), w, h) > 100.0);
+
+    // What the status line said against the probe asked the same in this process.
+    interp::ui::StepProbe probe(f.policy, "goal", f.policy, interp::model::Checkpoint(f.policy).fingerprint());
+    probe.run(f.task, 0);
+    const auto as_run = probe.outcome(f.step, {}), set = probe.outcome(f.step, {{{f.layer, f.index}, 7.5f}});
+    const auto& words = probe.model().phrase().slot_words[0];
+    const size_t said = std::find(words.begin(), words.end(), as_run.words[0]) - words.begin();
+    char change[200];
+    std::snprintf(change, sizeof change, "p(%s) %.3f -> %.3f; command z %+.1f -> %+.1f mm", probe.model().grammar().slots[0].words[said].c_str(),
+                  as_run.probabilities[0][said], set.probabilities[0][said], as_run.action.dz * 1e3, set.action.dz * 1e3);
+    CAPTURE(r.out);
+    CHECK(r.out.find("ui: step " + std::to_string(f.step) + ": " + interp::ui::phrase_of(probe.model(), as_run.words) + "\n") !=
+          std::string::npos);
+    CHECK(r.out.find("with 1 neuron set: " + interp::ui::phrase_of(probe.model(), set.words) + " (z: " + change + ")") != std::string::npos);
+    CHECK(set.probabilities[0] != as_run.probabilities[0]);
+}
+
+TEST_CASE("ui: evidence or a policy made with another model, and a policy that is no folder, are one line — exit 1") {
+    Workbench w;
+    const std::string policy = test::tiny_policy(), evidence = (w.dir / "e.json").string(), set = (w.dir / "tiny-set.json").string();
+    test::write_neuron_set(set, policy, {{0, 3}});
+    auto r = test::run_interp("evidence -q --policy " + quote(policy) + " --set " + quote(set) + " --suite goal --task 1 --seeds 0 --out " +
+                              quote(evidence));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    r = w.headless("[]", "--evidence " + quote(evidence));
+    CHECK(r.status == 1);
+    CHECK(r.err.find(evidence + ": made with another model") != std::string::npos);
+    CHECK(test::line_count(r.err) == 1);
+    r = w.headless("[]", "--policy " + quote(policy));
+    CHECK(r.status == 1);
+    CHECK(r.err.find(policy + ": its language model is not " + w.model.string()) != std::string::npos);
+    CHECK(test::line_count(r.err) == 1);
+    r = w.headless("[]", "--policy " + quote((w.dir / "nowhere").string()));
+    CHECK(r.status == 1);
+    CHECK(r.err.find("nowhere") != std::string::npos);
+    CHECK(test::line_count(r.err) == 1);
+    CHECK_FALSE(test::fs::exists(w.shot));
+}
+
 TEST_CASE("ui window: starts in a GLFW window under Xvfb and its framebuffer is not blank") {
     if (std::system("command -v xvfb-run >/dev/null 2>&1") != 0) return test::skip("xvfb-run is not installed (apt-get install xvfb)");
     Workbench w;
@@ -204,4 +292,34 @@ TEST_CASE("ui window: keys pressed and released between two frames act once unde
     REQUIRE(test::fs::exists(w.set));
     const json set = interp::json_read_file(w.set.string());
     CHECK(decided(set["manual_decisions"]) == std::vector<std::tuple<int, int, std::string, std::string>>{{4, 10, "keep", ""}});
+}
+
+TEST_CASE("ui window: the Step view draws its scene frame and steered phrase in a GLFW window under Xvfb — the pixels the headless run draws") {
+    if (std::system("command -v xvfb-run >/dev/null 2>&1") != 0) return test::skip("xvfb-run is not installed (apt-get install xvfb)");
+    StepFixture f;
+    const auto window = f.tmp / "window.png", headless = f.tmp / "headless.png";
+    auto r = test::run("INTERP=" + quote(INTERP_BINARY) + " " + quote(INTERP_TESTS_DIR "/../scripts/ui-window-check.sh") + " " +
+                       quote(f.policy) + " " + quote(f.cache.string()) + " " + quote(f.cand.string()) + " " + quote(window.string()) +
+                       " 1100x700 " + quote(f.script.string()) + " " + f.options());
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(r.out.find("with 1 neuron set: ") != std::string::npos);
+    r = test::run_interp("ui --model " + quote(f.policy) + " --cache " + quote(f.cache.string()) + " --candidates " + quote(f.cand.string()) +
+                         " " + f.options() + " --headless --size 1100x700 --frames 30 --script " + quote(f.script.string()) +
+                         " --screenshot " + quote(headless.string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    // The window's OpenGL 3 renderer and the headless OpenGL 2 one draw the same frame texture,
+    // bars and text: the scene camera's OSMesa context did not disturb the window's.
+    int w = 0, h = 0, n = 0, hw = 0, hh = 0;
+    CHECK(test::png_pixel_variance(window.string(), w, h) > 100.0);
+    unsigned char* a = stbi_load(window.c_str(), &w, &h, &n, 3);
+    unsigned char* b = stbi_load(headless.c_str(), &hw, &hh, &n, 3);
+    REQUIRE(a != nullptr);
+    REQUIRE(b != nullptr);
+    REQUIRE(w == hw);
+    REQUIRE(h == hh);
+    double differ = 0;  // share of pixel channels more than 8 levels apart
+    for (size_t i = 0; i < static_cast<size_t>(w) * h * 3; ++i) differ += std::abs(int(a[i]) - int(b[i])) > 8;
+    stbi_image_free(a);
+    stbi_image_free(b);
+    CHECK(differ / (static_cast<double>(w) * h * 3) < 0.001);  // identical on Mesa's llvmpipe here
 }

@@ -1,0 +1,123 @@
+// The step view's probe (ui/step-probe.h) on the tiny policy: a kept step asked again is the
+// episode's own step; a neuron set to α gives what the engine gives with that hook on the step's
+// rows; the top attributed neuron switched off moves its word's logit as attribution measured; a
+// frame is the scene `interp sim --frames` rendered at that step; bad input is one line.
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include <stb_image.h>
+
+#include "helpers.h"
+#include "src/model/ffn-hook.h"
+#include "ui/step-probe.h"
+#include "vla/policy-fixture.h"
+
+using interp::ui::Intervention;
+using interp::ui::StepProbe;
+using test::quote;
+
+namespace {
+
+std::string fingerprint_of(const std::string& dir) { return interp::model::Checkpoint(dir).fingerprint(); }
+
+// Slot 0's word probabilities from the step's prompt rows, with `hook`, by the engine directly.
+std::vector<double> first_slot(const interp::vla::VlaModel& m, const std::vector<float>& inputs, const interp::model::FfnHook& hook) {
+    const int64_t d = m.checkpoint().config().d_model;
+    const size_t prompt = inputs.size() / d - (m.grammar().slots.size() - 1);  // less the fed words' rows
+    interp::model::EngineState state = m.engine().new_state();
+    state.hook = hook;
+    const std::vector<float> logits =
+        m.engine().forward_embeddings(state, std::vector<float>(inputs.begin(), inputs.begin() + prompt * d), false);
+    const std::vector<int64_t>& words = m.phrase().slot_words[0];
+    double top = -1e30, sum = 0;
+    for (int64_t w : words) top = std::max<double>(top, logits[w]);
+    std::vector<double> p;
+    for (int64_t w : words) sum += std::exp(logits[w] - top), p.push_back(std::exp(logits[w] - top));
+    for (double& x : p) x /= sum;
+    return p;
+}
+
+}  // namespace
+
+TEST_CASE("ui step probe: a kept step asked again is the episode's own, and a neuron set to alpha is the engine's forward with that hook") {
+    const std::string policy = test::tiny_policy();
+    StepProbe probe(policy, "goal", policy, fingerprint_of(policy));
+    CHECK(probe.episode() == nullptr);
+    const interp::ui::EpisodeTrace& e = probe.run(1, 0);
+    REQUIRE(e.actions.size() > 10);
+    CHECK(e.phrases.size() == e.actions.size());
+    for (size_t k : {size_t{0}, size_t{7}, e.actions.size() - 1}) {
+        CAPTURE(k);
+        CHECK(e.observations[k].step == static_cast<int>(k));
+        const interp::vla::StepOutcome o = probe.outcome(k, {});
+        CHECK(o.action.dx == e.actions[k].dx);
+        CHECK(o.action.dy == e.actions[k].dy);
+        CHECK(o.action.dz == e.actions[k].dz);
+        CHECK(o.action.gripper == e.actions[k].gripper);
+        CHECK(interp::ui::phrase_of(probe.model(), o.words) == e.phrases[k]);
+    }
+
+    const size_t k = 7;
+    const interp::vla::StepOutcome as_run = probe.outcome(k, {});
+    const std::vector<Intervention> set = {{{1, 10}, 0}, {{0, 3}, 4.5f}};
+    const interp::vla::StepOutcome steered = probe.outcome(k, set);
+    const interp::model::FfnHook hook = interp::model::ffn_hook_make({{1, 10}, {0, 3}}, interp::model::HookMode::replace, 0);
+    interp::model::FfnHook with_alpha = hook;
+    with_alpha.alpha = {0, 4.5f};
+    const std::vector<double> expected = first_slot(probe.model(), steered.inputs, with_alpha);
+    REQUIRE(expected.size() == steered.probabilities[0].size());
+    for (size_t w = 0; w < expected.size(); ++w) CHECK(steered.probabilities[0][w] == doctest::Approx(expected[w]).epsilon(1e-9));
+    CHECK(steered.probabilities[0] != as_run.probabilities[0]);
+    // Asking under a hook leaves the kept step as it was.
+    CHECK(probe.outcome(k, {}).probabilities == as_run.probabilities);
+
+    // Zeroing the strongest neuron of the z word, as the view's "off" does, changes its logit as
+    // attribution's own ablation measured: the step view and `interp attribute` agree.
+    interp::AttributionParams params;
+    params.top = 3, params.ablate = 1;
+    const interp::Attribution a = probe.attribute(as_run, 0, {}, params);
+    std::vector<interp::NeuronContribution> listed = a.promoters;
+    listed.insert(listed.end(), a.suppressors.begin(), a.suppressors.end());
+    const auto strongest = std::find_if(listed.begin(), listed.end(), [](const auto& c) { return c.ablated; });
+    REQUIRE(strongest != listed.end());
+    const interp::Attribution off = probe.attribute(probe.outcome(k, {{strongest->id, 0}}), 0, {{strongest->id, 0}}, params);
+    CHECK(off.token == a.token);
+    CHECK(off.logit - a.logit == doctest::Approx(strongest->ablation).epsilon(1e-4));
+}
+
+TEST_CASE("ui step probe: a step's frame is the scene interp sim --frames renders at that step") {
+    const std::string policy = test::tiny_policy();
+    test::TempDir tmp;
+    auto r = test::run_interp("sim --suite goal --task 1 --seed 0 --policy " + quote(policy) + " --frames " +
+                              quote((tmp / "frames").string()) + " --frame-every 5");
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    StepProbe probe(policy, "goal", policy, fingerprint_of(policy));
+    probe.run(1, 0);
+    int w = 0, h = 0, n = 0;
+    unsigned char* px = stbi_load((tmp / "frames" / "frame_0002.png").c_str(), &w, &h, &n, 3);  // step 10
+    REQUIRE(px != nullptr);
+    const std::vector<uint8_t> sim(px, px + static_cast<size_t>(w) * h * 3);
+    stbi_image_free(px);
+    const interp::RgbImage at10 = probe.frame(10, w, h);
+    CHECK(at10.rgb == sim);
+    const interp::RgbImage at0 = probe.frame(0, w, h);
+    CHECK(at0.rgb != at10.rgb);
+    CHECK(probe.frame(10, w, h).rgb == at10.rgb);  // the replay starts again from the seed's layout
+}
+
+TEST_CASE("ui step probe: another model's policy, a step past the end and a suite it cannot act in are one line") {
+    const std::string policy = test::tiny_policy();
+    test::TempDir tmp;
+    test::synth(tmp / "other", test::small_params());
+    const std::string other = (tmp / "other").string();
+    CHECK(test::error_of([&] { StepProbe(policy, "goal", other, fingerprint_of(other)); }).find("its language model is not") !=
+          std::string::npos);
+    CHECK(test::error_of([&] { StepProbe(policy, "no-such-suite", policy, fingerprint_of(policy)); }).find("no-such-suite") !=
+          std::string::npos);
+    StepProbe probe(policy, "goal", policy, fingerprint_of(policy));
+    CHECK(test::error_of([&] { probe.outcome(0, {}); }).find("no episode has been run") != std::string::npos);
+    const size_t steps = probe.run(0, 1).actions.size();
+    CHECK(test::error_of([&] { probe.outcome(steps, {}); }).find("past the episode's end") != std::string::npos);
+}
