@@ -6,8 +6,9 @@
 # candidates with them, attributes one step's word to the neurons that wrote it, filters the
 # candidates into a neuron set, runs the policy on a suite without and with the set's
 # activations replaced, evaluates the set by steering height open loop and closed loop (PID),
-# runs the PID evaluation again to show it reproduces, and writes a report with the steering
-# section. With a real checkpoint (OpenVLA-7B), run the same discovery commands on its folder.
+# runs the PID evaluation again to show it reproduces, writes a report with the steering
+# section, and renders the workbench with a step of the policy opened in its step view. With
+# a real checkpoint (OpenVLA-7B), run the same discovery commands on its folder.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -66,13 +67,22 @@ $interp report --model "$model" --cache "$out/projection.safetensors" --set "$ou
 echo
 echo "== interp ui --headless: the curation workbench rendered offscreen -> $out/ui.png"
 rm -f "$out/ui-session.json"
-$interp ui --model "$model" --cache "$out/projection.safetensors" --candidates "$out/candidates.json" \
-  --session "$out/ui-session.json" --out "$out/ui-set.json" --headless --screenshot "$out/ui.png"
+ui=(ui --model "$model" --cache "$out/projection.safetensors" --candidates "$out/candidates.json" --session "$out/ui-session.json"
+  --out "$out/ui-set.json" --evidence "$out/evidence.json" --policy "$model" --suite goal)
+$interp "${ui[@]}" --headless --screenshot "$out/ui.png"
+echo
+echo "== interp ui --headless: the first candidate's top step opened in the step view and the candidate set to 10 -> $out/ui-step.png"
+cat >"$out/ui-step-script.json" <<'EOF'
+[{"key": "Home"}, {"wait": 2}, {"click": "Evidence"}, {"wait": 2}, {"click": "open top step 1"}, {"wait": 2},
+ {"click": "Set selected"}, {"wait": 2}]
+EOF
+$interp "${ui[@]}" --headless --script "$out/ui-step-script.json" --screenshot "$out/ui-step.png"
 echo
 echo "== interp sim --frames: one episode of the policy -> $out/sim/contact_sheet.png"
 $interp sim --suite goal --task red_cube_in_bowl --seed 7 --policy "$model" --frames "$out/sim" --frame-every 10
 echo
 echo "Open $out/candidates-report/index.html in a browser to read the neurons found and"
 echo "$out/report/index.html for the set and its steering; run the same interp ui"
-echo "command without --headless --screenshot to curate the candidates in a window;"
+echo "command without --headless --screenshot to curate the candidates in a window, with"
+echo "each one's evidence and a step view of the policy ($out/ui-step.png);"
 echo "$out/sim/contact_sheet.png shows the policy's episode."
