@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <set>
 
 #include <kainjow/mustache.hpp>
 
@@ -11,6 +12,7 @@
 #include "src/core/atomic-file.h"
 #include "src/core/error.h"
 #include "src/core/json-file.h"
+#include "src/core/png.h"
 #include "src/core/provenance.h"
 
 namespace fs = std::filesystem;
@@ -243,8 +245,10 @@ std::string evidence_anchor(const model::NeuronId& id) { return cat("n-", id.lay
 
 // Per neuron of the listing the evidence covers: its section; and the agreement of the purity
 // suggestion with the evidence (moves with its word) over those with a word on an axis.
-data evidence_data(const Listing& l, const steer::Evidence& e, const std::string& dir) {
+data evidence_data(const Listing& l, const steer::Evidence& e, const std::map<steer::EvidenceStepKey, RgbImage>& frames,
+                   const std::string& dir) {
     static const char* axis_names[] = {"x", "y", "z"};
+    std::set<std::string> written;  // frames shared by several neurons' top steps are written once
     kainjow::mustache::list pages;
     int both = 0, purity_only = 0, evidence_only = 0, neither = 0;
     for (const Neuron& n : l.neurons) {
@@ -322,9 +326,18 @@ data evidence_data(const Listing& l, const steer::Evidence& e, const std::string
             sd.set("step", std::to_string(st.step));
             sd.set("phrase", phrase);
             sd.set("activation", fixed(st.activation, 3));
+            if (const auto f = frames.find({st.episode, st.step}); f != frames.end()) {
+                // Shown at half size: a thumbnail that still shows where the tool is.
+                const std::string file = cat("evidence-frame-", st.episode, "-", st.step, ".png");
+                if (written.insert(file).second) png_write(dir + "/" + file, f->second.width, f->second.height, f->second.rgb);
+                sd.set("frame", file);
+                sd.set("frame_width", std::to_string(f->second.width / 2));
+                sd.set("frame_height", std::to_string(f->second.height / 2));
+            }
             steps.push_back(sd);
         }
         if (!steps.empty()) page.set("steps", steps), page.set("has_steps", true);
+        if (!frames.empty()) page.set("has_frames", true);
         pages.push_back(page);
     }
     data d;
@@ -411,7 +424,7 @@ void write_report(const std::string& out_dir, const Listing& l, const std::strin
     if (!steering.empty()) page.set("steering", steering);
     const kainjow::mustache::list curves = rl_curve_data(params.rl_curves, dir);
     if (!curves.empty()) page.set("rl_curves", curves);
-    if (params.evidence) page.set("evidence", evidence_data(l, *params.evidence, dir));
+    if (params.evidence) page.set("evidence", evidence_data(l, *params.evidence, params.evidence_frames, dir));
     std::vector<std::pair<std::string, Provenance>> made;
     // The listing's struct was read from `path` (when it names a file: a caller may render one it made).
     made.emplace_back(path, fs::is_regular_file(path) ? provenance_of(json_read_file(path)) : Provenance{});

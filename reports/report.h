@@ -14,6 +14,7 @@
 
 #include "interp/neuron-set.h"
 #include "src/steer/eval-read.h"
+#include "src/steer/evidence-frames.h"
 #include "src/steer/evidence-read.h"
 #include "src/steer/rl.h"
 
@@ -26,6 +27,9 @@ struct ReportParams {
     // activation over the episode of its top step beside height and its word's command, its
     // histogram, correlations and top steps) and the agreement of purity with the evidence.
     std::optional<steer::Evidence> evidence;
+    // The scene at some of its steps (steer/evidence-frames.h), by (episode, step): shown beside
+    // the top steps that have one.
+    std::map<steer::EvidenceStepKey, RgbImage> evidence_frames;
     // Per neuron, the tokens its value vector pushes down most (interp/projection.h, bottom_tokens),
     // as (piece, logit): shown on its card beside the top tokens.
     std::map<model::NeuronId, std::vector<std::pair<std::string, float>>> bottom_tokens;

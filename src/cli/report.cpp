@@ -1,11 +1,15 @@
 // interp report: an HTML page with PNG figures from candidates or a neuron set (reports/report.h).
+#include <algorithm>
 #include <cstdio>
+#include <memory>
 
 #include "interp/match.h"
 #include "interp/projection.h"
 #include "reports/report.h"
 #include "src/cli/commands.h"
 #include "src/core/error.h"
+#include "src/steer/evidence-frames.h"
+#include "src/vla/policy-model.h"
 
 namespace interp::cli {
 
@@ -21,6 +25,28 @@ void add_bottom_tokens(reports::ReportParams& params, const model::Checkpoint& c
     }
 }
 
+// The scene at each evidence neuron's `per_neuron` top steps, when `model_dir` is the policy the
+// evidence was made with (its episodes are run again up to those steps and must act as recorded).
+void add_evidence_frames(reports::ReportParams& params, const std::string& model_dir, int per_neuron) {
+    const steer::Evidence& e = *params.evidence;
+    if (e.text || per_neuron <= 0) return;
+    std::unique_ptr<vla::PolicyModel> opened;
+    try {
+        opened = vla::policy_open(model_dir);
+    } catch (const Error& err) {
+        warn(cat("report: no frames of the top steps: ", err.what()));
+        return;
+    }
+    const auto* policy = dynamic_cast<const vla::VlaModel*>(opened.get());
+    if (!policy) return;  // evidence is only made on the embedded policy
+    std::vector<steer::EvidenceStepKey> steps;
+    for (const steer::NeuronEvidence& n : e.neurons)
+        for (size_t s = 0; s < std::min<size_t>(per_neuron, n.top_steps.size()); ++s) steps.emplace_back(n.top_steps[s].episode, n.top_steps[s].step);
+    std::sort(steps.begin(), steps.end());
+    steps.erase(std::unique(steps.begin(), steps.end()), steps.end());
+    params.evidence_frames = steer::evidence_frames(*policy, e, steps, 320, 240);
+}
+
 }  // namespace
 
 void add_report_command(CLI::App& app) {
@@ -28,6 +54,7 @@ void add_report_command(CLI::App& app) {
     struct Options {
         std::string cache, model, candidates, set, out, evidence;
         std::vector<std::string> evals, rl_curves;
+        int step_frames = 3;
     };
     static Options o;
     cmd->add_option("--model", o.model, "The checkpoint the neurons belong to (checked against the file's fingerprint)")->required();
@@ -36,6 +63,10 @@ void add_report_command(CLI::App& app) {
     cmd->add_option("--set", o.set, "Neuron set from interp filter")->excludes(cand);
     cmd->add_option("--eval", o.evals, "Evaluation results (interp.eval/1) for the steering section; repeatable");
     cmd->add_option("--evidence", o.evidence, "Activation evidence (interp evidence) for a section per neuron it covers");
+    cmd->add_option("--step-frames", o.step_frames, "With a policy's --evidence: each neuron's top steps shown with the scene at "
+                                                    "that moment, rendered by running the episodes again (0: none)")
+        ->capture_default_str()
+        ->check(CLI::NonNegativeNumber);
     cmd->add_option("--rl-curve", o.rl_curves, "A learning curve (interp train-rl's NAME.curve.json) to plot; repeatable");
     cmd->add_option("-o,--out", o.out, "Folder to write (index.html and *.png)")->required();
     cmd->callback([] {
@@ -57,6 +88,7 @@ void add_report_command(CLI::App& app) {
             if (params.evidence->fingerprint != ck.fingerprint())
                 fail(o.evidence, ": made with the ", params.evidence->text ? "model " : "policy ", params.evidence->fingerprint, ", not ",
                      o.model, " (", ck.fingerprint(), ")");
+            add_evidence_frames(params, o.model, std::min(o.step_frames, 5));  // the report lists 5 top steps
         }
         if (!o.set.empty()) {
             const NeuronSet set = neuron_set_read(o.set);

@@ -16,6 +16,7 @@ add_library(interp_steer STATIC
   reproduce.cpp
   evidence.cpp
   evidence-read.cpp
+  evidence-frames.cpp
   rl.cpp)
 target_link_libraries(interp_steer PUBLIC interp_core interp_dist interp_model interp_policy interp_sim interp_vla interp
   PRIVATE Eigen3::Eigen)

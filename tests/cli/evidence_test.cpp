@@ -6,6 +6,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+
+#include <stb_image.h>
 
 #include <nlohmann/json.hpp>
 
@@ -118,6 +121,33 @@ TEST_CASE("cli.evidence: the report shows a section per neuron the evidence cove
         CHECK(test::png_pixel_variance(shot.string(), w, h) > 100.0);
     }
 
+    // The scene beside each neuron's top steps: the episode run again to that step renders what
+    // `interp sim --frames` renders there.
+    const json ev = json::parse(test::read_file(out));
+    const size_t top = ev["neurons"][0]["top_steps"][0]["step"];
+    const std::string frame = "evidence-frame-0-" + std::to_string(top) + ".png";
+    CHECK(html.find("<img class=\"frame\" src=\"" + frame + "\"") != std::string::npos);
+    r = run_interp("sim --suite goal --task 2 --seed 0 --policy " + quote(policy) + " --frames " + quote((tmp / "sim").string()) +
+                   " --frame-every 1");
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    char sim_frame[32];
+    std::snprintf(sim_frame, sizeof sim_frame, "frame_%04zu.png", top);
+    const auto pixels = [](const test::fs::path& png) {
+        int w = 0, h = 0, n = 0;
+        unsigned char* px = stbi_load(png.c_str(), &w, &h, &n, 3);
+        std::vector<unsigned char> out;
+        if (px) out.assign(px, px + static_cast<size_t>(w) * h * 3), stbi_image_free(px);
+        return out;
+    };
+    const auto shown = pixels(tmp / "report" / frame);
+    CHECK(!shown.empty());
+    CHECK(shown == pixels(tmp / "sim" / sim_frame));
+    r = run_interp("report --model " + quote(policy) + " --set " + quote(set) + " --evidence " + quote(out) + " --step-frames 0 --out " +
+                   quote((tmp / "no-frames").string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK_FALSE(test::fs::exists(tmp / "no-frames" / frame));
+    CHECK(test::read_file(tmp / "no-frames" / "index.html").find("class=\"frame\"") == std::string::npos);
+
     // Evidence made with another policy.
     nlohmann::ordered_json e = nlohmann::ordered_json::parse(test::read_file(out));
     e["policy"]["fingerprint"] = "xxh3:0000000000000000";
@@ -136,6 +166,16 @@ TEST_CASE("cli.evidence: the report shows a section per neuron the evidence cove
                    quote((tmp / "report3").string()));
     CHECK(r.status == 1);
     CHECK(r.err.find(other + ": episodes[0]") != std::string::npos);
+    // A top step the policy does not act as recorded: its frame would show another moment.
+    e = nlohmann::ordered_json::parse(test::read_file(out));
+    e["episodes"][0]["command_m"][top][2] = e["episodes"][0]["command_m"][top][2].get<double>() + 0.001;
+    test::write_file(other, e.dump());
+    r = run_interp("report --model " + quote(policy) + " --set " + quote(set) + " --evidence " + quote(other) + " --out " +
+                   quote((tmp / "report4").string()));
+    CHECK(r.status == 1);
+    CHECK(test::line_count(r.err) == 1);
+    CHECK(r.err.find("step " + std::to_string(top) + ": the policy acts otherwise than when the evidence was made") != std::string::npos);
+    CHECK_FALSE(test::fs::exists(tmp / "report4"));
 }
 
 TEST_CASE("cli.evidence: a text model's evidence is every token of every line, with the contexts where each neuron is highest") {

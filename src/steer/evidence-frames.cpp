@@ -1,0 +1,63 @@
+#include "src/steer/evidence-frames.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "src/core/error.h"
+#include "src/sim/camera.h"
+#include "src/sim/rollout.h"
+
+namespace interp::steer {
+
+namespace {
+
+struct Done {};  // the episode has passed its last chosen step
+
+}  // namespace
+
+std::map<EvidenceStepKey, RgbImage> evidence_frames(const vla::VlaModel& model, const Evidence& evidence,
+                                                    const std::vector<EvidenceStepKey>& steps, int width, int height) {
+    std::map<EvidenceStepKey, RgbImage> frames;
+    if (steps.empty()) return frames;
+    const sim::Suite suite = sim::Suite::open(evidence.suite);
+    model.check_suite(suite);
+    std::map<size_t, std::vector<size_t>> by_episode;
+    for (const auto& [episode, step] : steps) {
+        if (episode >= evidence.episodes.size() || step >= evidence.episodes[episode].command_m.size())
+            fail(evidence.path, ": no step ", step, " in episode ", episode);
+        by_episode[episode].push_back(step);
+    }
+    sim::Camera camera(*suite.scene, width, height);
+    const model::Tokenizer& tokenizer = model.checkpoint().tokenizer();
+    for (auto& [episode, chosen] : by_episode) {
+        std::sort(chosen.begin(), chosen.end());
+        const EvidenceEpisode& ep = evidence.episodes[episode];
+        const sim::Task& task = suite.tasks[suite.task_index(ep.task_name)];
+        sim::Env env(*suite.scene);
+        vla::VlaPolicy policy(model, task.instruction);
+        try {
+            sim::run_episode(suite, task, env, ep.seed, [&](const sim::Observation& observation) {
+                const size_t t = static_cast<size_t>(observation.step);
+                const bool wanted = std::binary_search(chosen.begin(), chosen.end(), t);
+                if (wanted) frames[{episode, t}] = camera.render(env);
+                const sim::Action action = policy.act(observation);
+                if (wanted) {
+                    // As the evidence rounds it: the command to 0.1 µm.
+                    const auto rounded = [](double x) { return std::round(x * 1e7) / 1e7; };
+                    std::vector<std::string> words;
+                    for (int64_t w : policy.words()) words.push_back(tokenizer.word(w));
+                    if (words != ep.phrase[t] || rounded(action.dx) != ep.command_m[t][0] || rounded(action.dy) != ep.command_m[t][1] ||
+                        rounded(action.dz) != ep.command_m[t][2])
+                        fail(evidence.path, ": episode ", episode, " (", ep.task_name, " seed ", ep.seed, ") step ", t,
+                             ": the policy acts otherwise than when the evidence was made (another policy or simulator?)");
+                }
+                if (t >= chosen.back()) throw Done{};
+                return action;
+            });
+        } catch (const Done&) {
+        }
+    }
+    return frames;
+}
+
+}  // namespace interp::steer
