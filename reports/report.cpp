@@ -21,7 +21,11 @@ using kainjow::mustache::mustache;
 
 namespace interp::reports {
 
-extern const char* const kReportTemplate;  // report-template.cpp, generated from report.html.mustache
+// Generated from the files of the same names (reports/CMakeLists.txt).
+extern const char* const kReportTemplate;  // report.html.mustache: index.html
+extern const char* const kNeuronTemplate;  // neuron.html.mustache: a neuron's evidence page
+extern const char* const kCardPartial;     // card.mustache: a neuron's card, on both
+extern const char* const kStylePartial;    // style.css: both pages' style sheet
 
 namespace {
 
@@ -240,28 +244,43 @@ data provenance_data(const std::vector<std::pair<std::string, Provenance>>& file
     return d;
 }
 
-// The id of a neuron's evidence section ("n-3-95").
-std::string evidence_anchor(const model::NeuronId& id) { return cat("n-", id.layer, "-", id.index); }
+// The file of a neuron's evidence page ("neuron-L3-95.html").
+std::string evidence_page(const model::NeuronId& id) { return cat("neuron-L", id.layer, "-", id.index, ".html"); }
 
-// Per neuron of the listing the evidence covers: its section; and the agreement of the purity
-// suggestion with the evidence (moves with its word) over those with a word on an axis.
-data evidence_data(const Listing& l, const steer::Evidence& e, const std::map<steer::EvidenceStepKey, RgbImage>& frames,
-                   const std::string& dir) {
+// Renders `page` through `text` (the style sheet and a neuron's card are its partials) into `path`.
+void render(const char* text, data page, const std::string& path) {
+    page.set("style_sheet", data(kainjow::mustache::partial([] { return std::string(kStylePartial); })));
+    page.set("neuron_card", data(kainjow::mustache::partial([] { return std::string(kCardPartial); })));
+    mustache tmpl{std::string(text)};
+    if (!tmpl.is_valid()) fail("report: the page template is invalid: ", tmpl.error_message());
+    write_file_atomic(path, tmpl.render(page));
+}
+
+data neuron_data(const Listing& l, const Neuron& n, int rank, const ReportParams& params);
+
+// Per neuron of the listing the evidence covers: its own page (neuron-L3-95.html, its card and
+// its evidence) and its row in the index's table; and the agreement of the purity suggestion
+// with the evidence (moves with its word) over those with a word on an axis.
+data evidence_data(const Listing& l, const ReportParams& params, const std::string& dir) {
     static const char* axis_names[] = {"x", "y", "z"};
+    const steer::Evidence& e = *params.evidence;
+    const std::map<steer::EvidenceStepKey, RgbImage>& frames = params.evidence_frames;
     std::set<std::string> written;  // frames shared by several neurons' top steps are written once
-    kainjow::mustache::list pages;
+    std::vector<data> pages;
+    kainjow::mustache::list rows;
     int both = 0, purity_only = 0, evidence_only = 0, neither = 0;
-    for (const Neuron& n : l.neurons) {
+    for (size_t r = 0; r < l.neurons.size(); ++r) {
+        const Neuron& n = l.neurons[r];
         const int k = e.find({n.layer, n.index});
         if (k < 0) continue;
         const steer::NeuronEvidence& ne = e.neurons[k];
         const std::string tag = cat("evidence-L", n.layer, "-", n.index);
-        data page;
-        page.set("anchor", evidence_anchor(ne.id));
+        data page, row;
+        data card = neuron_data(l, n, static_cast<int>(r) + 1, params);
+        card.set("evidence_page", data(false));  // the page it is on
+        page.set("card", card);
+        page.set("file", evidence_page(ne.id));
         page.set("title", cat("layer ", n.layer, " · neuron ", n.index));
-        page.set("word", n.matched_token);
-        page.set("purity", fixed(n.purity, 2));
-        page.set("decision", verdict_shown(l, n));
         kainjow::mustache::list figures;
         // Its activation over the episode of its top step, beside height and its word's command.
         if (!ne.top_steps.empty()) {
@@ -338,13 +357,33 @@ data evidence_data(const Listing& l, const steer::Evidence& e, const std::map<st
         }
         if (!steps.empty()) page.set("steps", steps), page.set("has_steps", true);
         if (!frames.empty()) page.set("has_frames", true);
+        row.set("file", evidence_page(ne.id));
+        row.set("name", cat("L", n.layer, ":", n.index));
+        row.set("word", n.matched_token);
+        row.set("purity", fixed(n.purity, 2));
+        row.set("decision", verdict_shown(l, n));
+        row.set("along", ne.axis < 0 ? std::string("—")
+                                     : cat(axis_names[ne.axis], ne.axis_sign > 0 ? "+" : "−", " r ", fixed(ne.axis_correlation, 2),
+                                           ne.axis_correlation >= steer::kMovesWithWord ? " (moves)" : ""));
+        row.set("max", fixed(ne.max, 3));
+        rows.push_back(row);
         pages.push_back(page);
     }
+    const std::string what = e.text ? "each neuron's activation at every token of the text file's lines, and the contexts where it is highest."
+                                    : "each neuron's activation where the policy's phrase begins, at every step of its episodes.";
+    for (size_t i = 0; i < pages.size(); ++i) {
+        data& page = pages[i];
+        page.set("model_name", fs::path(l.model.dir.empty() ? "model" : l.model.dir).filename().string());
+        page.set("source", e.path);
+        page.set("what", what);
+        if (i > 0) page.set("previous", rows[i - 1].get("file")->string_value());
+        if (i + 1 < pages.size()) page.set("next", rows[i + 1].get("file")->string_value());
+        render(kNeuronTemplate, page, (fs::path(dir) / rows[i].get("file")->string_value()).string());
+    }
     data d;
-    d.set("pages", pages);
+    d.set("pages", rows);
     d.set("source", e.path);
-    d.set("what", e.text ? "each neuron's activation at every token of the text file's lines, and the contexts where it is highest."
-                         : "each neuron's activation where the policy's phrase begins, at every step of its episodes.");
+    d.set("what", what);
     if (!e.text) d.set("agreement", cat("Over the ", both + purity_only + evidence_only + neither, " neurons whose word is on an axis: purity suggests keeping ",
                            both + purity_only, ", the evidence (r along the word ≥ ", fixed(steer::kMovesWithWord, 1), ") ", both + evidence_only,
                            "; both keep ", both, ", both drop ", neither, ", purity alone keeps ", purity_only, ", the evidence alone ",
@@ -355,7 +394,7 @@ data evidence_data(const Listing& l, const steer::Evidence& e, const std::map<st
 // A neuron's table row and card.
 data neuron_data(const Listing& l, const Neuron& n, int rank, const ReportParams& params) {
     data row;
-    if (params.evidence && params.evidence->find({n.layer, n.index}) >= 0) row.set("evidence_anchor", evidence_anchor({n.layer, n.index}));
+    if (params.evidence && params.evidence->find({n.layer, n.index}) >= 0) row.set("evidence_page", evidence_page({n.layer, n.index}));
     if (const auto it = params.bottom_tokens.find({n.layer, n.index}); it != params.bottom_tokens.end()) {
         kainjow::mustache::list bottom;
         for (const auto& [piece, logit] : it->second) {
@@ -400,12 +439,6 @@ data neuron_data(const Listing& l, const Neuron& n, int rank, const ReportParams
     return row;
 }
 
-void render_page(const data& page, const std::string& dir) {
-    mustache tmpl{std::string(kReportTemplate)};
-    if (!tmpl.is_valid()) fail("report: the page template is invalid: ", tmpl.error_message());
-    write_file_atomic((fs::path(dir) / "index.html").string(), tmpl.render(page));
-}
-
 void write_report(const std::string& out_dir, const Listing& l, const std::string& path, const std::vector<steer::EvalFile>& evals,
                   const ReportParams& params) {
     const fs::path out = fs::absolute(out_dir).lexically_normal();
@@ -424,7 +457,7 @@ void write_report(const std::string& out_dir, const Listing& l, const std::strin
     if (!steering.empty()) page.set("steering", steering);
     const kainjow::mustache::list curves = rl_curve_data(params.rl_curves, dir);
     if (!curves.empty()) page.set("rl_curves", curves);
-    if (params.evidence) page.set("evidence", evidence_data(l, *params.evidence, params.evidence_frames, dir));
+    if (params.evidence) page.set("evidence", evidence_data(l, params, dir));
     std::vector<std::pair<std::string, Provenance>> made;
     // The listing's struct was read from `path` (when it names a file: a caller may render one it made).
     made.emplace_back(path, fs::is_regular_file(path) ? provenance_of(json_read_file(path)) : Provenance{});
@@ -435,7 +468,7 @@ void write_report(const std::string& out_dir, const Listing& l, const std::strin
     kainjow::mustache::list rows;
     for (size_t i = 0; i < l.neurons.size(); ++i) rows.push_back(neuron_data(l, l.neurons[i], static_cast<int>(i) + 1, params));
     page.set("neurons", rows);
-    render_page(page, dir);
+    render(kReportTemplate, page, (fs::path(dir) / "index.html").string());
     folder.commit();
 }
 

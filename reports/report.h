@@ -23,9 +23,10 @@ namespace interp::reports {
 struct ReportParams {
     int heatmap_neurons = 40;  // columns of the heat map: the best-ranked neurons
     std::vector<steer::RlCurve> rl_curves;  // learning curves (interp train-rl) for the RL section
-    // Activation evidence (interp evidence) for the neurons it covers: a section per neuron (its
-    // activation over the episode of its top step beside height and its word's command, its
-    // histogram, correlations and top steps) and the agreement of purity with the evidence.
+    // Activation evidence (interp evidence) for the neurons it covers: a page per neuron,
+    // neuron-L3-95.html (its card, its activation over the episode of its top step beside height
+    // and its word's command, its histogram, correlations and top steps), and in index.html a
+    // table linking them and the agreement of purity with the evidence.
     std::optional<steer::Evidence> evidence;
     // The scene at some of its steps (steer/evidence-frames.h), by (episode, step): shown beside
     // the top steps that have one.

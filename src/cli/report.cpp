@@ -62,7 +62,7 @@ void add_report_command(CLI::App& app) {
     auto* cand = cmd->add_option("--candidates", o.candidates, "Candidates file from interp match");
     cmd->add_option("--set", o.set, "Neuron set from interp filter")->excludes(cand);
     cmd->add_option("--eval", o.evals, "Evaluation results (interp.eval/1) for the steering section; repeatable");
-    cmd->add_option("--evidence", o.evidence, "Activation evidence (interp evidence) for a section per neuron it covers");
+    cmd->add_option("--evidence", o.evidence, "Activation evidence (interp evidence): a page per neuron it covers, linked from the report");
     cmd->add_option("--step-frames", o.step_frames, "With a policy's --evidence: each neuron's top steps shown with the scene at "
                                                     "that moment, rendered by running the episodes again (0: none)")
         ->capture_default_str()

@@ -1,7 +1,8 @@
 // The one reader of activation evidence (interp.evidence/1, written by steer/evidence.h for a
-// policy's episodes and interp/text-evidence.h for a text model's lines): the
-// report's neuron sections read it through here. Every field is checked, and a fault is one line
-// naming the file and the field ("e.json: episodes[0]: its series have different lengths").
+// policy's episodes and interp/text-evidence.h for a text model's lines): the report's neuron
+// pages and the workbench's Evidence tab read it through here. Every field is checked, and a
+// fault is one line naming the file and the field ("e.json: episodes[0]: its series have
+// different lengths").
 #pragma once
 
 #include <array>

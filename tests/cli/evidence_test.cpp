@@ -90,7 +90,7 @@ TEST_CASE("cli.evidence: a set for another model, training seeds, or no neurons 
     CHECK(r.status == 2);
 }
 
-TEST_CASE("cli.evidence: the report shows a section per neuron the evidence covers, and refuses evidence of another policy") {
+TEST_CASE("cli.evidence: the report gives each neuron the evidence covers a page with the scene at its top steps, and refuses evidence of another policy") {
     test::TempDir tmp;
     const std::string policy = test::tiny_policy(), set = (tmp / "set.json").string(), out = (tmp / "e.json").string();
     test::write_neuron_set(set, policy, {{0, 3}, {1, 10}});
@@ -101,9 +101,17 @@ TEST_CASE("cli.evidence: the report shows a section per neuron the evidence cove
     REQUIRE_MESSAGE(r.status == 0, r.err);
     const std::string html = test::read_file(tmp / "report" / "index.html");
     CHECK(html.find("<h2 id=\"evidence\">Neuron evidence</h2>") != std::string::npos);
-    CHECK(html.find("id=\"n-0-3\"") != std::string::npos);
-    CHECK(html.find("id=\"n-1-10\"") != std::string::npos);
-    CHECK(html.find("href=\"#n-0-3\"") != std::string::npos);  // the card links to it
+    CHECK(html.find("<td><a href=\"neuron-L0-3.html\">L0:3</a></td>") != std::string::npos);  // the evidence table links its page
+    CHECK(html.find("<a href=\"neuron-L1-10.html\">its evidence") != std::string::npos);     // and so does the card
+    // Each neuron's own page: its card (top and bottom tokens), its figures, links to its neighbours.
+    const std::string page = test::read_file(tmp / "report" / "neuron-L0-3.html");
+    CHECK(page.find("<h1>layer 0 · neuron 3 ") != std::string::npos);
+    CHECK(page.find("<div class=\"card\">") != std::string::npos);
+    CHECK(page.find("pushes down most (logit)") != std::string::npos);
+    CHECK(page.find("src=\"evidence-L0-3-episode.png\"") != std::string::npos);
+    CHECK(page.find("<a href=\"neuron-L1-10.html\">next neuron</a>") != std::string::npos);
+    CHECK(page.find("its evidence: activations") == std::string::npos);  // no link to itself
+    CHECK(test::read_file(tmp / "report" / "neuron-L1-10.html").find("<a href=\"neuron-L0-3.html\">previous neuron</a>") != std::string::npos);
     CHECK(html.find("pushes down most (logit)") != std::string::npos);  // and shows its bottom tokens
     for (const char* png : {"evidence-L0-3-episode.png", "evidence-L0-3-histogram.png", "evidence-L1-10-histogram.png"}) {
         CAPTURE(png);
@@ -111,14 +119,19 @@ TEST_CASE("cli.evidence: the report shows a section per neuron the evidence cove
         CHECK(test::png_pixel_variance((tmp / "report" / png).string(), w, h) > 0);
     }
     CHECK(html.find("filter --auto uses purity and cosine only") != std::string::npos);
-    // In a real browser: the page with its evidence sections renders (the two neurons' pages fit the shot).
+    // In a real browser: the report and a neuron's page render.
     if (test::run("command -v chromium").status == 0) {
-        const auto shot = tmp / "shot.png";
-        const auto s = test::run(test::quote(INTERP_TESTS_DIR "/../scripts/screenshot.sh") + " " +
-                                 test::quote((tmp / "report" / "index.html").string()) + " " + test::quote(shot.string()) + " 1200x6000");
-        REQUIRE_MESSAGE(s.status == 0, s.err);
-        int w = 0, h = 0;
-        CHECK(test::png_pixel_variance(shot.string(), w, h) > 100.0);
+        for (const char* file : {"index.html", "neuron-L0-3.html"}) {
+            CAPTURE(file);
+            const auto shot = tmp / "shot.png";
+            const auto s = test::run(test::quote(INTERP_TESTS_DIR "/../scripts/screenshot.sh") + " " +
+                                     test::quote((tmp / "report" / file).string()) + " " + test::quote(shot.string()) + " 1200x3000");
+            REQUIRE_MESSAGE(s.status == 0, s.err);
+            int w = 0, h = 0;
+            CHECK(test::png_pixel_variance(shot.string(), w, h) > 100.0);
+        }
+    } else {
+        MESSAGE("chromium is not installed: the pages were not looked at in a browser");
     }
 
     // The scene beside each neuron's top steps: the episode run again to that step renders what
@@ -126,7 +139,7 @@ TEST_CASE("cli.evidence: the report shows a section per neuron the evidence cove
     const json ev = json::parse(test::read_file(out));
     const size_t top = ev["neurons"][0]["top_steps"][0]["step"];
     const std::string frame = "evidence-frame-0-" + std::to_string(top) + ".png";
-    CHECK(html.find("<img class=\"frame\" src=\"" + frame + "\"") != std::string::npos);
+    CHECK(page.find("<img class=\"frame\" src=\"" + frame + "\"") != std::string::npos);
     r = run_interp("sim --suite goal --task 2 --seed 0 --policy " + quote(policy) + " --frames " + quote((tmp / "sim").string()) +
                    " --frame-every 1");
     REQUIRE_MESSAGE(r.status == 0, r.err);
@@ -146,7 +159,7 @@ TEST_CASE("cli.evidence: the report shows a section per neuron the evidence cove
                    quote((tmp / "no-frames").string()));
     REQUIRE_MESSAGE(r.status == 0, r.err);
     CHECK_FALSE(test::fs::exists(tmp / "no-frames" / frame));
-    CHECK(test::read_file(tmp / "no-frames" / "index.html").find("class=\"frame\"") == std::string::npos);
+    CHECK(test::read_file(tmp / "no-frames" / "neuron-L0-3.html").find("class=\"frame\"") == std::string::npos);
 
     // Evidence made with another policy.
     nlohmann::ordered_json e = nlohmann::ordered_json::parse(test::read_file(out));
@@ -203,9 +216,10 @@ TEST_CASE("cli.evidence: a text model's evidence is every token of every line, w
     const std::string report = (f.dir / "report").string();
     r = run_interp("report --model " + quote(f.model.string()) + " --candidates " + quote(cand) + " --evidence " + quote(out) + " --out " + quote(report));
     REQUIRE_MESSAGE(r.status == 0, r.err);
-    const std::string html = test::read_file(f.dir / "report" / "index.html");
-    CHECK(html.find("where it is most active (the token in «»)") != std::string::npos);
-    CHECK(html.find("r(command_x)") == std::string::npos);  // no episodes, no correlations
+    const std::string page = test::read_file(f.dir / "report" / ("neuron-L" + std::to_string(n["layer"].get<int>()) + "-" +
+                                                                  std::to_string(n["index"].get<int>()) + ".html"));
+    CHECK(page.find("where it is most active (the token in «»)") != std::string::npos);
+    CHECK(page.find("r(command_x)") == std::string::npos);  // no episodes, no correlations
 
     test::write_file(lines, "\n\n");
     r = run_interp("evidence " + quote(f.model.string()) + " --candidates " + quote(cand) + " --text-file " + quote(lines) + " --out " + quote(out));
