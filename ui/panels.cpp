@@ -167,6 +167,7 @@ void Panels::focus_neuron(int64_t layer, int64_t index) {
     focus_ = {layer, index, -1};
     focus_tokens_ = ws_ ? ws_->top_tokens(layer, index) : std::vector<PieceProb>{};
     neighbours_ = ws_ ? ws_->neighbours(layer, index, 8) : std::vector<NeuronHit>{};
+    bottom_ = ws_ ? ws_->bottom_tokens(layer, index, 8) : std::vector<Workspace::PieceLogit>{};
     reason_buffer_.clear();
 }
 
@@ -177,6 +178,7 @@ void Panels::sync_focus() {
     if (synced_selection_ < 0) {
         focus_ = {};
         neighbours_.clear();
+        bottom_.clear();
         return;
     }
     const Neuron& r = state_.rows()[synced_selection_];
@@ -184,7 +186,11 @@ void Panels::sync_focus() {
     focus_tokens_.clear();
     reason_buffer_ = r.reason;
     neighbours_.clear();
-    if (ws_ && ws_->in_cache(r.layer, r.index)) neighbours_ = ws_->neighbours(r.layer, r.index, 8);
+    bottom_.clear();
+    if (ws_ && ws_->in_cache(r.layer, r.index)) {
+        neighbours_ = ws_->neighbours(r.layer, r.index, 8);
+        bottom_ = ws_->bottom_tokens(r.layer, r.index, 8);
+    }
 }
 
 void Panels::apply_decision(Verdict v) {
@@ -722,6 +728,17 @@ void Panels::neuron_tab() {
     ImGui::SameLine();
     ImGui::BeginChild("side", ImVec2(0, 0), false);
     if (r && !r->cosines.empty()) concept_cosines(*r);
+    if (!bottom_.empty()) {
+        ImGui::TextDisabled("pushes down most (logit)");
+        std::string line;
+        for (size_t j = 0; j < bottom_.size(); ++j) {
+            char value[16];
+            std::snprintf(value, sizeof value, " %.1f", bottom_[j].logit);
+            line += piece_display(bottom_[j].piece) + value + (j % 2 ? "\n" : "   ");
+        }
+        text_mono(line);
+        ImGui::Spacing();
+    }
     ImGui::TextDisabled("nearest neurons%s", ws_ ? "" : " (no model)");
     hit_list("near", neighbours_);
     ImGui::EndChild();

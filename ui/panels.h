@@ -101,6 +101,7 @@ private:
     int64_t synced_selection_ = -2;
     std::vector<PieceProb> focus_tokens_;   // for a neuron that is not a candidate
     std::vector<NeuronHit> neighbours_;     // of the focused neuron, computed on focus change
+    std::vector<Workspace::PieceLogit> bottom_;  // the tokens it pushes down most, likewise
     std::string reason_buffer_;
     bool focus_reason_ = false, focus_filter_ = false, focus_search_ = false, scroll_to_selection_ = false;
 

@@ -1,5 +1,6 @@
 #include "ui/workspace.h"
 
+#include "interp/projection.h"
 #include "src/core/error.h"
 
 namespace interp::ui {
@@ -45,6 +46,14 @@ std::vector<PieceProb> Workspace::top_tokens(int64_t layer, int64_t index) const
         const int32_t id = impl_->cache.topk_id(r, j);
         out.push_back({id, impl_->ck.tokenizer().piece(id), impl_->cache.topk_prob(r, j)});
     }
+    return out;
+}
+
+std::vector<Workspace::PieceLogit> Workspace::bottom_tokens(int64_t layer, int64_t index, int k) const {
+    std::vector<PieceLogit> out;
+    if (!in_cache(layer, index)) return out;
+    for (const auto& [id, logit] : interp::bottom_tokens(impl_->ck, layer, index, k, impl_->cache.options()))
+        out.push_back({id, impl_->ck.tokenizer().piece(id), logit});
     return out;
 }
 

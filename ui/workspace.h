@@ -40,6 +40,14 @@ public:
 
     bool in_cache(int64_t layer, int64_t index) const;
     std::vector<PieceProb> top_tokens(int64_t layer, int64_t index) const;
+    // The k tokens its value vector pushes down most, lowest logit first, read as the cache read
+    // the top ones (raw, or through model.norm): one f32 product with the output matrix.
+    struct PieceLogit {
+        int32_t id = 0;
+        std::string piece;
+        float logit = 0;
+    };
+    std::vector<PieceLogit> bottom_tokens(int64_t layer, int64_t index, int k) const;
     // The k neurons nearest to this one by cosine of semantic embeddings, itself left out.
     std::vector<NeuronHit> neighbours(int64_t layer, int64_t index, int64_t k) const;
     // The k neurons whose semantic embeddings are nearest to a word's token embedding ("which
