@@ -11,6 +11,7 @@ find_package(Threads REQUIRED)
 pkg_check_modules(SENTENCEPIECE REQUIRED IMPORTED_TARGET sentencepiece)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 pkg_check_modules(PLPLOT REQUIRED IMPORTED_TARGET plplot)
+pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
 set(BLA_VENDOR OpenBLAS)
 find_package(BLAS REQUIRED)
 find_package(mujoco CONFIG REQUIRED)
@@ -19,12 +20,9 @@ find_package(Eigen3 REQUIRED NO_MODULE)
 
 set(root ${CMAKE_CURRENT_SOURCE_DIR}/../..)
 find_path(MUSTACHE_INCLUDE_DIR kainjow/mustache.hpp REQUIRED)
-# The report's page template, built into the code as in the main build.
-add_custom_command(
-  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/report-template.cpp
-  COMMAND ${CMAKE_COMMAND} -DINPUT=${root}/reports/report.html.mustache
-          -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/report-template.cpp -P ${root}/reports/embed-template.cmake
-  DEPENDS ${root}/reports/report.html.mustache ${root}/reports/embed-template.cmake)
+# The report's templates, built into the code as in the main build.
+include(${root}/reports/templates.cmake)
+interp_report_templates(${CMAKE_CURRENT_BINARY_DIR})
 # The build's commit, as in the main build (src/core/CMakeLists.txt).
 add_custom_target(interp_fuzz_build_info
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${root} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/build-info.cpp -DVERSION=fuzz
@@ -44,6 +42,7 @@ add_library(interp_fuzz_libs STATIC
   ${root}/src/core/gemm-bf16.cpp
   ${root}/src/core/stats.cpp
   ${root}/src/core/provenance.cpp
+  ${root}/src/core/png.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/build-info.cpp
   ${root}/src/dist/cluster.cpp
   ${root}/src/model/config.cpp
@@ -64,7 +63,7 @@ add_library(interp_fuzz_libs STATIC
   ${root}/reports/figures.cpp
   ${root}/reports/steering.cpp
   ${root}/reports/report.cpp
-  ${CMAKE_CURRENT_BINARY_DIR}/report-template.cpp
+  ${REPORT_TEMPLATE_SOURCES}
   ${root}/src/steer/metrics.cpp
   ${root}/src/steer/eval-read.cpp
   ${root}/src/steer/eval-summary.cpp
@@ -102,7 +101,7 @@ target_include_directories(interp_fuzz_libs PUBLIC ${root} PRIVATE ${MUSTACHE_IN
 target_compile_definitions(interp_fuzz_libs PRIVATE INTERP_SIM_DIR="${root}/src/sim" INTERP_CONCEPTS_DIR="${root}/concepts")
 target_compile_options(interp_fuzz_libs PUBLIC -g -O1 -march=native ${sanitizers} PRIVATE -fsanitize=fuzzer-no-link)
 target_link_libraries(interp_fuzz_libs PUBLIC nlohmann_json::nlohmann_json PkgConfig::SENTENCEPIECE PkgConfig::XXHASH
-  ${BLAS_LIBRARIES} Threads::Threads mujoco::mujoco Eigen3::Eigen PRIVATE PkgConfig::PLPLOT)
+  ${BLAS_LIBRARIES} Threads::Threads mujoco::mujoco Eigen3::Eigen PRIVATE PkgConfig::PLPLOT PkgConfig::STB)
 
 # add_fuzz_target(NAME): NAME_fuzz from NAME_fuzz.cpp; run.sh runs it on seeds/NAME/ (and NAME.dict).
 function(add_fuzz_target name)
