@@ -56,6 +56,8 @@ add_executable(interp_tests
   ui/input-queue_test.cpp
   ui/workbench_test.cpp
   ui/step-probe_test.cpp
+  core/gguf_test.cpp
+  llamacpp/llamacpp.cpp
   vision/openvla-vision_test.cpp
   policy/gradcheck.cpp
   policy/ops_test.cpp

@@ -1,10 +1,11 @@
-# interp_core: errors, mapped files, safetensors, JSON files and fields, progress, atomic writes,
+# interp_core: errors, mapped files, safetensors and GGUF, JSON files and fields, progress, atomic writes,
 # the BF16 GEMM, PNG, statistics, provenance (system libraries only).
 add_library(interp_core STATIC
   error.cpp
   mapped-file.cpp
   dtype.cpp
   safetensors.cpp
+  gguf.cpp
   atomic-file.cpp
   json-file.cpp
   json-fields.cpp
