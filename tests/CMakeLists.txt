@@ -105,7 +105,8 @@ set_tests_properties(tests.a-filter-matching-nothing-fails PROPERTIES
 
 # Fuzzing needs clang's libFuzzer: a separate build of the loaders (fuzz/CMakeLists.txt), made
 # once by the fuzz.build entry, then a short run of each target from its seeds: 16 s for the
-# safetensors parser, 6 s for each other loader (88 s in all). Without clang++ they show as skipped.
+# safetensors parser, 8 s for GGUF, 6 s for each other loader (114 s in all). Without clang++ they
+# show as skipped.
 set(fuzz_build ${CMAKE_BINARY_DIR}/fuzz)
 set(fuzz_run ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh)
 add_test(NAME fuzz.build COMMAND ${fuzz_run} ${fuzz_build} 0)
@@ -130,3 +131,4 @@ add_fuzz_run(neuron-index 6)
 add_fuzz_run(policy-config 6)
 add_fuzz_run(decisions 6)
 add_fuzz_run(evidence 6)
+add_fuzz_run(gguf 8)

@@ -34,6 +34,7 @@ add_library(interp_fuzz_libs STATIC
   ${root}/src/core/mapped-file.cpp
   ${root}/src/core/dtype.cpp
   ${root}/src/core/safetensors.cpp
+  ${root}/src/core/gguf.cpp
   ${root}/src/core/atomic-file.cpp
   ${root}/src/core/json-file.cpp
   ${root}/src/core/json-fields.cpp
@@ -128,3 +129,4 @@ add_fuzz_target(neuron-index)
 add_fuzz_target(policy-config)
 add_fuzz_target(decisions)
 add_fuzz_target(evidence)
+add_fuzz_target(gguf)
