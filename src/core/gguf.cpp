@@ -1,7 +1,6 @@
 #include "src/core/gguf.h"
 
 #include <algorithm>
-#include <cmath>
 #include <cstring>
 #include <limits>
 
@@ -164,10 +163,7 @@ const char* ggml_type_name(GgmlType t) { return layout(t).name; }
 int64_t ggml_block_size(GgmlType t) { return layout(t).block; }
 int64_t ggml_block_bytes(GgmlType t) { return layout(t).bytes; }
 uint64_t ggml_bytes(GgmlType t, int64_t n) { return static_cast<uint64_t>(n / layout(t).block) * layout(t).bytes; }
-bool ggml_dequantizable(GgmlType t) {
-    return t == GgmlType::F32 || t == GgmlType::F16 || t == GgmlType::BF16 || t == GgmlType::Q8_0 || t == GgmlType::Q4_K ||
-           t == GgmlType::Q6_K;
-}
+bool ggml_dequantizable(GgmlType t) { return ggml_dtype(t).has_value(); }
 
 int64_t GgufTensor::numel() const {
     int64_t n = 1;
@@ -308,96 +304,25 @@ double GgufFile::number(std::string_view key) const {
 
 namespace {
 
-float f16_at(const uint8_t* p) {
-    uint16_t h;
-    std::memcpy(&h, p, 2);
-    return f16_to_f32(h);
-}
-
-// A Q4_K sub-block's 6-bit scale and min, packed 12 bytes for 8 sub-blocks: the first four in
-// the low 6 bits of bytes 0-3 (scales) and 4-7 (mins), the last four split between the low and
-// high nibbles of bytes 8-11 and the top 2 bits of bytes 0-7.
-void q4k_scale_min(int j, const uint8_t* s, int& scale, int& min) {
-    if (j < 4) {
-        scale = s[j] & 63;
-        min = s[j + 4] & 63;
-    } else {
-        scale = (s[j + 4] & 0xF) | ((s[j - 4] >> 6) << 4);
-        min = (s[j + 4] >> 4) | ((s[j] >> 6) << 4);
-    }
-}
-
-// Q4_K: d, dmin (f16), 12 bytes of scales and mins, 128 bytes of 4-bit values. Each 64 values
-// use two sub-blocks: the low nibbles of 32 bytes with the first, the high nibbles with the second.
-void q4k_block(const uint8_t* b, float* y) {
-    const float d = f16_at(b), dmin = f16_at(b + 2);
-    const uint8_t* scales = b + 4;
-    const uint8_t* q = b + 16;
-    for (int j = 0; j < 256; j += 64, q += 32) {
-        int sc, m;
-        q4k_scale_min(j / 32, scales, sc, m);
-        const float d1 = d * sc, m1 = dmin * m;
-        q4k_scale_min(j / 32 + 1, scales, sc, m);
-        const float d2 = d * sc, m2 = dmin * m;
-        for (int l = 0; l < 32; ++l) y[j + l] = d1 * (q[l] & 0xF) - m1;
-        for (int l = 0; l < 32; ++l) y[j + 32 + l] = d2 * (q[l] >> 4) - m2;
-    }
-}
-
-// Q6_K: 128 bytes of low 4 bits, 64 of high 2 bits, 16 int8 scales (one per 16 values), d (f16).
-// Each half of 128 values takes 64 low bytes and 32 high bytes: four values per l, 32 apart.
-void q6k_block(const uint8_t* b, float* y) {
-    const uint8_t* ql = b;
-    const uint8_t* qh = b + 128;
-    const auto* sc = reinterpret_cast<const int8_t*>(b + 192);
-    const float d = f16_at(b + 208);
-    for (int n = 0; n < 256; n += 128, ql += 64, qh += 32, sc += 8) {
-        for (int l = 0; l < 32; ++l) {
-            const int is = l / 16;
-            const int q1 = ((ql[l] & 0xF) | (((qh[l] >> 0) & 3) << 4)) - 32;
-            const int q2 = ((ql[l + 32] & 0xF) | (((qh[l] >> 2) & 3) << 4)) - 32;
-            const int q3 = ((ql[l] >> 4) | (((qh[l] >> 4) & 3) << 4)) - 32;
-            const int q4 = ((ql[l + 32] >> 4) | (((qh[l] >> 6) & 3) << 4)) - 32;
-            y[n + l] = d * sc[is] * q1;
-            y[n + l + 32] = d * sc[is + 2] * q2;
-            y[n + l + 64] = d * sc[is + 4] * q3;
-            y[n + l + 96] = d * sc[is + 6] * q4;
-        }
-    }
-}
-
 }  // namespace
 
 void gguf_dequantize(GgmlType t, const uint8_t* src, float* dst, int64_t n) {
-    switch (t) {
-        case GgmlType::F32: std::memcpy(dst, src, n * 4); return;
-        case GgmlType::F16: convert_to_f32(DType::F16, src, dst, n); return;
-        case GgmlType::BF16: convert_to_f32(DType::BF16, src, dst, n); return;
-        case GgmlType::Q8_0:
-            for (int64_t b = 0; b < n / 32; ++b, src += 34) {
-                const float d = f16_at(src);
-                const auto* q = reinterpret_cast<const int8_t*>(src + 2);
-                for (int j = 0; j < 32; ++j) dst[b * 32 + j] = d * q[j];
-            }
-            return;
-        case GgmlType::Q4_K:
-            for (int64_t b = 0; b < n / 256; ++b) q4k_block(src + b * 144, dst + b * 256);
-            return;
-        case GgmlType::Q6_K:
-            for (int64_t b = 0; b < n / 256; ++b) q6k_block(src + b * 210, dst + b * 256);
-            return;
-        default: fail("ggml type ", ggml_type_name(t), " is not dequantised by interp (F32, F16, BF16, Q8_0, Q4_K, Q6_K are)");
-    }
+    const auto d = ggml_dtype(t);
+    if (!d) fail("ggml type ", ggml_type_name(t), " is not dequantised by interp (F32, F16, BF16, Q8_0, Q4_K, Q6_K are)");
+    convert_to_f32(*d, src, dst, static_cast<size_t>(n));
 }
 
-void gguf_quantize_q8_0(const float* src, uint8_t* dst, int64_t n) {
-    for (int64_t b = 0; b < n / 32; ++b, src += 32, dst += 34) {
-        float amax = 0;
-        for (int j = 0; j < 32; ++j) amax = std::max(amax, std::fabs(src[j]));
-        const float d = amax / 127, id = d != 0 ? 1 / d : 0;
-        const uint16_t h = f32_to_f16(d);
-        std::memcpy(dst, &h, 2);
-        for (int j = 0; j < 32; ++j) dst[2 + j] = static_cast<uint8_t>(static_cast<int8_t>(std::round(src[j] * id)));
+void gguf_quantize_q8_0(const float* src, uint8_t* dst, int64_t n) { convert_from_f32(DType::Q8_0, src, dst, static_cast<size_t>(n)); }
+
+std::optional<DType> ggml_dtype(GgmlType t) {
+    switch (t) {
+        case GgmlType::F32: return DType::F32;
+        case GgmlType::F16: return DType::F16;
+        case GgmlType::BF16: return DType::BF16;
+        case GgmlType::Q8_0: return DType::Q8_0;
+        case GgmlType::Q4_K: return DType::Q4_K;
+        case GgmlType::Q6_K: return DType::Q6_K;
+        default: return std::nullopt;
     }
 }
 

@@ -27,6 +27,7 @@
 #include <string_view>
 #include <vector>
 
+#include "src/core/dtype.h"
 #include "src/core/mapped-file.h"
 
 namespace interp::inline core {
@@ -62,8 +63,9 @@ int64_t ggml_block_size(GgmlType t);                 // elements per block (1 fo
 int64_t ggml_block_bytes(GgmlType t);                // bytes per block
 // Bytes of n elements (n a multiple of the block size).
 uint64_t ggml_bytes(GgmlType t, int64_t n);
-// Types gguf_dequantize turns into f32: F32, F16, BF16, Q8_0, Q4_K, Q6_K.
+// Types gguf_dequantize turns into f32: F32, F16, BF16, Q8_0, Q4_K, Q6_K, which are these DTypes.
 bool ggml_dequantizable(GgmlType t);
+std::optional<DType> ggml_dtype(GgmlType t);
 
 struct GgufTensor {
     std::string name;

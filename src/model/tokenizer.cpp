@@ -1,6 +1,7 @@
 #include "src/model/tokenizer.h"
 
 #include <cstdio>
+#include <cstring>
 
 #include <sentencepiece_processor.h>
 
@@ -23,6 +24,101 @@ Tokenizer Tokenizer::load(const std::string& path) {
     auto status = t.impl_->sp.Load(path);
     if (!status.ok()) fail(path, ": not a SentencePiece model: ", status.message());
     return t;
+}
+
+namespace {
+
+// SentencePiece's ModelProto in protobuf's wire format, field by field (sentencepiece_model.proto):
+// ModelProto { repeated SentencePiece pieces = 1; TrainerSpec trainer_spec = 2; NormalizerSpec
+// normalizer_spec = 3; }, SentencePiece { piece = 1; score = 2 (float); type = 3 }.
+class Proto {
+public:
+    void varint(uint32_t field, uint64_t v) {
+        key(field, 0);
+        raw_varint(v);
+    }
+    void int32(uint32_t field, int64_t v) { varint(field, static_cast<uint64_t>(v)); }  // negatives: 10 bytes, as protobuf writes them
+    void fixed32(uint32_t field, float f) {
+        key(field, 5);
+        char b[4];
+        std::memcpy(b, &f, 4);
+        out_.append(b, 4);
+    }
+    void bytes(uint32_t field, std::string_view s) {
+        key(field, 2);
+        raw_varint(s.size());
+        out_.append(s);
+    }
+    const std::string& str() const { return out_; }
+
+private:
+    void key(uint32_t field, int wire) { raw_varint(static_cast<uint64_t>(field) << 3 | wire); }
+    void raw_varint(uint64_t v) {
+        do {
+            uint8_t b = v & 0x7f;
+            v >>= 7;
+            if (v) b |= 0x80;
+            out_.push_back(static_cast<char>(b));
+        } while (v);
+    }
+    std::string out_;
+};
+
+}  // namespace
+
+Tokenizer Tokenizer::from_pieces(const std::vector<TokenizerPiece>& pieces, const TokenizerSpec& spec, const std::string& source) {
+    Proto model;
+    for (const TokenizerPiece& p : pieces) {
+        Proto piece;
+        piece.bytes(1, p.piece);
+        piece.fixed32(2, p.score);
+        piece.varint(3, static_cast<uint64_t>(p.type));
+        model.bytes(1, piece.str());
+    }
+    Proto trainer;
+    trainer.varint(3, 2);  // model_type: BPE
+    trainer.varint(4, pieces.size());
+    trainer.varint(35, spec.byte_fallback);
+    trainer.int32(40, spec.unk_id);
+    trainer.int32(41, spec.bos_id);
+    trainer.int32(42, spec.eos_id);
+    trainer.int32(43, spec.pad_id);
+    model.bytes(2, trainer.str());
+    Proto normalizer;
+    normalizer.bytes(1, "identity");
+    normalizer.varint(3, spec.add_dummy_prefix);
+    normalizer.varint(4, 0);  // remove_extra_whitespaces: off, as LLaMA's tokenizer.model has it
+    normalizer.varint(5, 1);  // escape_whitespaces: spaces become ▁
+    model.bytes(3, normalizer.str());
+    Tokenizer t;
+    t.impl_ = std::make_unique<Impl>();
+    const auto status = t.impl_->sp.LoadFromSerializedProto(model.str());
+    if (!status.ok()) fail(source, ": its vocabulary is not a SentencePiece model: ", status.message());
+    return t;
+}
+
+std::vector<TokenizerPiece> Tokenizer::pieces() const {
+    std::vector<TokenizerPiece> out;
+    for (int id = 0; id < static_cast<int>(size()); ++id) {
+        const auto& sp = impl_->sp;
+        const int32_t type = sp.IsUnknown(id) ? TokenizerPiece::unknown : sp.IsControl(id) ? TokenizerPiece::control
+                             : sp.IsUnused(id) ? TokenizerPiece::unused : sp.IsByte(id) ? TokenizerPiece::byte : TokenizerPiece::normal;
+        out.push_back({sp.IdToPiece(id), sp.GetScore(id), type});
+    }
+    return out;
+}
+
+TokenizerSpec Tokenizer::spec() const {
+    TokenizerSpec s;
+    if (!impl_) return s;
+    s.bos_id = impl_->sp.bos_id(), s.eos_id = impl_->sp.eos_id(), s.unk_id = impl_->sp.unk_id(), s.pad_id = impl_->sp.pad_id();
+    // The model's specs are not in the public headers: read them from what it does. A dummy
+    // prefix makes "a" start with the word marker; byte fallback needs the 256 byte pieces.
+    std::vector<std::string> a;
+    s.add_dummy_prefix = impl_->sp.Encode("a", &a).ok() && !a.empty() && a[0].rfind("\xe2\x96\x81", 0) == 0;
+    s.byte_fallback = false;
+    for (int id = 0; id < static_cast<int>(size()) && !s.byte_fallback; ++id) s.byte_fallback = impl_->sp.IsByte(id);
+    return s;
 }
 
 bool Tokenizer::available() const { return impl_ != nullptr; }

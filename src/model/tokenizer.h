@@ -12,6 +12,22 @@
 
 namespace interp::model {
 
+// A vocabulary entry as SentencePiece and GGUF (tokenizer.ggml.*) both keep it. The types are
+// SentencePiece's, which GGUF's token_type uses too.
+struct TokenizerPiece {
+    enum Type : int32_t { normal = 1, unknown = 2, control = 3, user_defined = 4, unused = 5, byte = 6 };
+    std::string piece;
+    float score = 0;
+    int32_t type = normal;
+};
+
+// How a vocabulary given as pieces tokenizes (what GGUF's tokenizer.ggml.* keys say).
+struct TokenizerSpec {
+    int64_t bos_id = 1, eos_id = 2, unk_id = 0, pad_id = -1;
+    bool add_dummy_prefix = true;  // a space before the text (tokenizer.ggml.add_space_prefix)
+    bool byte_fallback = true;     // unknown characters as <0xNN> byte pieces
+};
+
 class Tokenizer {
 public:
     Tokenizer();  // no tokenizer: every id prints as "<id>"
@@ -21,6 +37,14 @@ public:
 
     // Loads a tokenizer.model file; throws Error naming it when it is not a SentencePiece model.
     static Tokenizer load(const std::string& path);
+    // A LLaMA-style tokenizer (SentencePiece BPE, no normalisation but the dummy prefix) over
+    // these pieces, as llama.cpp's SPM tokenizer reads a GGUF's vocabulary. Throws Error naming
+    // `source` when SentencePiece refuses them (a duplicate piece, an id out of range).
+    static Tokenizer from_pieces(const std::vector<TokenizerPiece>& pieces, const TokenizerSpec& spec, const std::string& source);
+    // Every piece with its score and type (user-defined pieces read as normal ones), and the
+    // special ids: what a GGUF's tokenizer.ggml.* keys hold.
+    std::vector<TokenizerPiece> pieces() const;
+    TokenizerSpec spec() const;
 
     bool available() const;
     int64_t size() const;                       // number of pieces; 0 when unavailable
