@@ -30,7 +30,7 @@ void token_scores(const model::WeightView& embed, const std::vector<ConceptQuery
     openblas_set_num_threads(1);  // parallel over blocks instead
     parallel_for(V, 1024, threads, [&](int64_t b, int64_t e) {
         std::vector<float> rows((e - b) * d), out((e - b) * Q);
-        convert_to_f32(embed.dtype, embed.data + b * d * dtype_size(embed.dtype), rows.data(), (e - b) * d);
+        convert_to_f32(embed.dtype, embed.data + dtype_bytes(embed.dtype, b * d), rows.data(), (e - b) * d);
         cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(e - b), static_cast<int>(Q),
                     static_cast<int>(d), 1.0f, rows.data(), static_cast<int>(d), unit.data(), static_cast<int>(d), 0.0f,
                     out.data(), static_cast<int>(Q));

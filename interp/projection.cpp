@@ -166,6 +166,27 @@ void final_norm_apply(const LayerWork& w, float* row) { model::rms_norm(row, 1, 
 // contiguous runs, after the final norm when asked for.
 void value_vectors_load(LayerWork& w, int64_t i0, int64_t nb) {
     const int64_t d = w.d, d_ff = w.d_ff;
+    if (dtype_block(w.down.dtype) > 1) {
+        // A block type (GGUF): each row of down_proj dequantised over the blocks that cover
+        // [i0, i0 + nb), then spread into the neurons' rows of A.
+        const int64_t block = dtype_block(w.down.dtype), b0 = i0 / block * block, b1 = std::min(d_ff, (i0 + nb + block - 1) / block * block);
+        const uint64_t stride = dtype_bytes(w.down.dtype, d_ff);
+        parallel_for(d, 16, w.threads, [&](int64_t j0, int64_t j1) {
+            std::vector<float> run(b1 - b0);
+            for (int64_t j = j0; j < j1; ++j) {
+                convert_to_f32(w.down.dtype, w.down.data + j * stride + dtype_bytes(w.down.dtype, b0), run.data(), b1 - b0);
+                for (int64_t i = 0; i < nb; ++i) w.a32[i * d + j] = run[i0 - b0 + i];
+            }
+        });
+        parallel_for(nb, 64, w.threads, [&](int64_t b, int64_t e) {
+            for (int64_t i = b; i < e; ++i) {
+                float* row = w.a32.data() + i * d;
+                if (w.final_norm) final_norm_apply(w, row);
+                if (w.kernel == ProjectionKernel::bf16) convert_from_f32(DType::BF16, row, w.a16.data() + i * d, d);
+            }
+        });
+        return;
+    }
     parallel_for(nb, 64, w.threads, [&](int64_t b, int64_t e) {
         const int64_t width = e - b;
         const size_t esize = dtype_size(w.down.dtype);
@@ -206,7 +227,7 @@ void logits_tile(LayerWork& w, int64_t nb, int64_t r0, int64_t vt) {
         rows = reinterpret_cast<const float*>(w.w_out.data) + r0 * d;
     } else {
         parallel_for(vt, 256, w.threads, [&](int64_t b, int64_t e) {
-            convert_to_f32(w.w_out.dtype, w.w_out.data + (r0 + b) * d * dtype_size(w.w_out.dtype), w.w32.data() + b * d,
+            convert_to_f32(w.w_out.dtype, w.w_out.data + dtype_bytes(w.w_out.dtype, (r0 + b) * d), w.w32.data() + b * d,
                            (e - b) * d);
         });
         rows = w.w32.data();

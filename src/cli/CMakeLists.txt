@@ -20,7 +20,8 @@ add_executable(interp_cli
   ui.cpp
   reproduce.cpp
   attribute.cpp
-  evidence.cpp)
+  evidence.cpp
+  convert.cpp)
 target_link_libraries(interp_cli PRIVATE interp_core interp_dist interp_embeddings interp interp_model interp_reports interp_sim
   interp_steer interp_ui interp_vision interp_vla CLI11::CLI11 Eigen3::Eigen mujoco::mujoco ${BLAS_LIBRARIES})
 set_target_properties(interp_cli PROPERTIES OUTPUT_NAME interp RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -23,5 +23,6 @@ void add_ui_command(CLI::App& app);
 void add_reproduce_command(CLI::App& app);
 void add_attribute_command(CLI::App& app);
 void add_evidence_command(CLI::App& app);
+void add_convert_command(CLI::App& app);
 
 }  // namespace interp::cli

@@ -1,8 +1,9 @@
-# interp_model: LLaMA config, checkpoint views, tokenizer, synthetic checkpoints, the forward
+# interp_model: LLaMA config, checkpoint views (safetensors and GGUF), tokenizer, synthetic checkpoints, the forward
 # engine and its FFN hook, OpenVLA's action tokens (core).
 add_library(interp_model STATIC
   config.cpp
   checkpoint.cpp
+  gguf-model.cpp
   tokenizer.cpp
   synth.cpp
   synth-corpus.cpp

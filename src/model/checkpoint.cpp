@@ -13,6 +13,7 @@
 #include "src/core/json-file.h"
 #include "src/core/mapped-file.h"
 #include "src/core/safetensors.h"
+#include "src/model/gguf-model.h"
 
 namespace fs = std::filesystem;
 
@@ -83,17 +84,26 @@ uint64_t WeightView::numel() const {
 }
 
 void WeightView::row_to_f32(int64_t r, float* out) const {
-    const size_t esize = dtype_size(dtype);
-    convert_to_f32(dtype, data + static_cast<size_t>(r) * cols() * esize, out, cols());
+    convert_to_f32(dtype, data + static_cast<size_t>(r) * dtype_bytes(dtype, cols()), out, cols());
 }
 
 void WeightView::column_to_f32(int64_t c, float* out) const {
+    if (dtype_block(dtype) > 1) {  // each element inside its row's block: dequantise that block
+        const int64_t block = dtype_block(dtype), b0 = c / block * block;
+        const uint64_t stride = dtype_bytes(dtype, cols());
+        std::vector<float> run(block);
+        for (int64_t r = 0; r < rows(); ++r) {
+            convert_to_f32(dtype, data + r * stride + dtype_bytes(dtype, b0), run.data(), block);
+            out[r] = run[c - b0];
+        }
+        return;
+    }
     const size_t esize = dtype_size(dtype), stride = cols() * esize;
     const uint8_t* p = data + static_cast<size_t>(c) * esize;
     for (int64_t r = 0; r < rows(); ++r, p += stride) convert_to_f32(dtype, p, out + r, 1);
 }
 
-void WeightView::release() const { release_pages(data, numel() * dtype_size(dtype)); }
+void WeightView::release() const { release_pages(data, dtype_bytes(dtype, numel())); }
 
 struct Checkpoint::Impl {
     std::string dir;
@@ -102,6 +112,8 @@ struct Checkpoint::Impl {
     std::string prefix;
     bool sharded = false;
     std::vector<std::unique_ptr<SafetensorsFile>> files;
+    std::unique_ptr<GgufFile> gguf;  // a .gguf checkpoint: its tensors stand in for the safetensors
+    std::string source_fingerprint;  // interp.source_fingerprint: the checkpoint interp convert read
     std::vector<ShardInfo> shards;
     std::unordered_map<std::string, Located> tensors;
     WeightView embed, lm_head, norm;
@@ -115,6 +127,7 @@ struct Checkpoint::Impl {
     WeightView view(const std::string& hf_name, const std::vector<int64_t>& shape, const std::string& hint);
     void compute_fingerprint();
     void check_unread_tensors();
+    void check_unread_gguf_tensors();
 
     std::vector<const WeightView*> all_views() const {
         std::vector<const WeightView*> v = {&embed, &norm};
@@ -180,6 +193,18 @@ void Checkpoint::Impl::open_files() {
 
 WeightView Checkpoint::Impl::view(const std::string& hf_name, const std::vector<int64_t>& shape,
                                   const std::string& hint) {
+    if (gguf) {  // the GGUF tensor of that name, its dimensions reversed into the Hugging Face shape
+        const std::string name = gguf_tensor_name(hf_name);
+        const GgufTensor* t = gguf->tensor(name);
+        if (!t) fail(dir, ": missing tensor '", name, "'", hint);
+        const auto d = ggml_dtype(t->type);
+        if (!d) fail(dir, ": tensor '", name, "': type ", ggml_type_name(t->type), " is not read by interp (F32, F16, BF16, Q8_0, Q4_K, Q6_K are)");
+        const std::vector<int64_t> hf_shape(t->ne.rbegin(), t->ne.rend());
+        if (hf_shape != shape)
+            fail(dir, ": tensor '", name, "': ne [", shape_string(t->ne).substr(1), ", but the llama.* keys imply [",
+                 shape_string(std::vector<int64_t>(shape.rbegin(), shape.rend())).substr(1));
+        return WeightView{hf_name, dir, *d, hf_shape, t->data};
+    }
     const std::string name = prefix + hf_name;
     auto it = tensors.find(name);
     if (it == tensors.end()) fail(dir, ": missing tensor '", name, "'", hint);
@@ -223,9 +248,20 @@ void Checkpoint::Impl::check_unread_tensors() {
     }
     // transformers ties lm_head to embed_tokens when the config says so, whatever lm_head.weight holds.
     if (config.tie_embeddings && !tied &&
-        (lm_head.dtype != embed.dtype || std::memcmp(lm_head.data, embed.data, lm_head.numel() * dtype_size(lm_head.dtype)) != 0))
+        (lm_head.dtype != embed.dtype || std::memcmp(lm_head.data, embed.data, dtype_bytes(lm_head.dtype, lm_head.numel())) != 0))
         forward_refusal = cat(lm_head.file, ": tensor '", lm_head.name, "' differs from embed_tokens, but ", config_name,
                               " has tie_word_embeddings true (transformers would use embed_tokens)");
+}
+
+// A GGUF tensor of the LLaMA part that nothing reads would be left out of the forward pass.
+void Checkpoint::Impl::check_unread_gguf_tensors() {
+    std::set<std::string> read;
+    for (const WeightView* w : all_views()) read.insert(gguf_tensor_name(w->name));
+    for (const GgufTensor& t : gguf->tensors())
+        if (!read.count(t.name) && (t.name.rfind("blk.", 0) == 0 || t.name.rfind("output", 0) == 0 || t.name.rfind("token_embd", 0) == 0)) {
+            forward_refusal = cat(dir, ": tensor '", t.name, "' is not one interp's forward pass reads (it would be left out)");
+            return;
+        }
 }
 
 void Checkpoint::Impl::compute_fingerprint() {
@@ -233,7 +269,7 @@ void Checkpoint::Impl::compute_fingerprint() {
     h.update("interp.model/1\n" + config_canonical(config) + "\n");
     for (const WeightView* w : all_views()) {
         h.update(cat(w->name.substr(prefix.size()), " ", dtype_name(w->dtype), " ", shape_string(w->shape), "\n"));
-        const uint64_t bytes = w->numel() * dtype_size(w->dtype), chunk = 4096;
+        const uint64_t bytes = dtype_bytes(w->dtype, w->numel()), chunk = 4096;
         if (bytes <= 3 * chunk) {
             h.update(w->data, bytes);
         } else {
@@ -248,16 +284,24 @@ void Checkpoint::Impl::compute_fingerprint() {
 Checkpoint::Checkpoint(const std::string& dir) : impl_(std::make_unique<Impl>()) {
     Impl& m = *impl_;
     m.dir = dir;
-    if (!fs::is_directory(dir)) fail(dir, ": not a directory (expected a checkpoint folder with config.json)");
-    const std::string config_path = (fs::path(dir) / "config.json").string();
-    if (!fs::exists(config_path)) fail(dir, ": no config.json (is this a Hugging Face checkpoint folder?)");
-    m.config = config_load(config_path);
-    m.open_files();
+    const bool gguf = fs::is_regular_file(dir) && fs::path(dir).extension() == ".gguf";
+    if (gguf) {
+        m.gguf = std::make_unique<GgufFile>(dir);
+        m.config = gguf_llama_config(*m.gguf);
+        if (const GgufValue* s = m.gguf->find("interp.source_fingerprint"); s && s->type == GgufValueType::string)
+            m.source_fingerprint = s->s;
+    } else {
+        if (!fs::is_directory(dir)) fail(dir, ": not a directory (expected a checkpoint folder with config.json, or a .gguf file)");
+        const std::string config_path = (fs::path(dir) / "config.json").string();
+        if (!fs::exists(config_path)) fail(dir, ": no config.json (is this a Hugging Face checkpoint folder?)");
+        m.config = config_load(config_path);
+        m.open_files();
+    }
 
     const LlamaConfig& c = m.config;
     if (m.tensors.count("language_model.model.embed_tokens.weight"))
         m.prefix = "language_model.";
-    else if (!m.tensors.count("model.embed_tokens.weight"))
+    else if (!gguf && !m.tensors.count("model.embed_tokens.weight"))
         fail(dir, ": missing tensor 'model.embed_tokens.weight' (or 'language_model.model.embed_tokens.weight')");
 
     m.embed = m.view("model.embed_tokens.weight", {c.vocab_size, c.d_model}, "");
@@ -278,7 +322,7 @@ Checkpoint::Checkpoint(const std::string& dir) : impl_(std::make_unique<Impl>())
                                                                               : " (config.json sets attention_bias)");
         m.biases.push_back(std::move(biases));
     }
-    if (m.tensors.count(m.prefix + "lm_head.weight")) {
+    if (gguf ? m.gguf->tensor("output.weight") != nullptr : m.tensors.count(m.prefix + "lm_head.weight") > 0) {
         m.lm_head = m.view("lm_head.weight", {c.vocab_size, c.d_model}, "");
     } else if (c.tie_embeddings) {
         m.tied = true;
@@ -288,7 +332,10 @@ Checkpoint::Checkpoint(const std::string& dir) : impl_(std::make_unique<Impl>())
     }
 
     const std::string tokenizer_path = (fs::path(dir) / "tokenizer.model").string();
-    if (fs::exists(tokenizer_path)) {
+    if (gguf) {
+        m.tokenizer = gguf_tokenizer(*m.gguf, c.vocab_size);
+        if (!m.tokenizer.available()) warn(cat(dir, ": no tokenizer.ggml.tokens; token ids print as <id>"));
+    } else if (fs::exists(tokenizer_path)) {
         m.tokenizer = Tokenizer::load(tokenizer_path);
         if (m.tokenizer.size() > c.vocab_size)
             fail(tokenizer_path, ": ", m.tokenizer.size(), " pieces, but embed_tokens has only ", c.vocab_size, " rows");
@@ -296,7 +343,7 @@ Checkpoint::Checkpoint(const std::string& dir) : impl_(std::make_unique<Impl>())
         warn(cat(dir, ": no tokenizer.model; token ids print as <id>"));
     }
     m.forward_refusal = c.forward_refusal;
-    if (m.forward_refusal.empty()) m.check_unread_tensors();
+    if (m.forward_refusal.empty()) gguf ? m.check_unread_gguf_tensors() : m.check_unread_tensors();
     m.compute_fingerprint();
 }
 
@@ -343,7 +390,7 @@ uint64_t Checkpoint::parameter_count() const {
 
 uint64_t Checkpoint::weight_bytes() const {
     uint64_t n = 0;
-    for (const WeightView* w : impl_->all_views()) n += w->numel() * dtype_size(w->dtype);
+    for (const WeightView* w : impl_->all_views()) n += dtype_bytes(w->dtype, w->numel());
     return n;
 }
 

@@ -273,7 +273,7 @@ std::string config_canonical(const LlamaConfig& c) {
     return cat("llama layers=", c.n_layers, " d_model=", c.d_model, " d_ff=", c.d_ff, " heads=", c.n_heads,
                " kv_heads=", c.n_kv_heads, " head_dim=", c.head_dim, " vocab=", c.vocab_size,
                " eps=", c.rms_norm_eps, " rope_theta=", c.rope_theta, " tied=", c.tie_embeddings,
-               forward_canonical(c));
+               c.rope_interleaved ? " rope=interleaved" : "", forward_canonical(c));
 }
 
 }  // namespace interp::model

@@ -54,6 +54,7 @@ struct LlamaConfig {
     Activation activation = Activation::silu;  // hidden_act
     bool attention_bias = false;       // q, k, v and o_proj carry a .bias
     bool mlp_bias = false;             // gate, up and down_proj carry a .bias
+    bool rope_interleaved = false;     // q and k rows in llama.cpp's order (a GGUF checkpoint): adjacent pairs rotate
     std::string forward_refusal;       // "" or why the forward pass must refuse this config (one line)
     std::string torch_dtype;           // as written ("bfloat16"), empty when absent
     std::vector<std::string> defaulted;  // names of the fields config.json left out

@@ -40,9 +40,10 @@ float dot_row(const uint8_t* row, DType dtype, const float* x, int64_t n) {
         s = _mm512_reduce_add_ps(_mm512_add_ps(acc0, acc1));
     }
 #endif
-    if (i < n) {
-        std::vector<float> tail(n - i);
-        convert_to_f32(dtype, row + i * dtype_size(dtype), tail.data(), n - i);
+    if (i < n) {  // the tail, or a whole row of a type without a vector path (f32 copies, blocks dequantised)
+        thread_local std::vector<float> tail;
+        tail.resize(n - i);
+        convert_to_f32(dtype, row + dtype_bytes(dtype, i), tail.data(), n - i);
         s += dot_f32(tail.data(), x + i, n - i);
     }
     return s;
@@ -102,18 +103,22 @@ struct Rotations {
     }
 };
 
-// Rotary embedding in place, rotate_half pairing: dimension i turns with i + head_dim / 2.
-void rope(float* x, int64_t T, int64_t heads, int64_t hd, const Rotations& r) {
-    const int64_t half = hd / 2;
+// Rotary embedding in place. transformers' rotate_half pairs dimension i with i + head_dim / 2;
+// a GGUF checkpoint's q and k rows are permuted so that the pairs are adjacent, 2i and 2i + 1
+// (model/gguf-model.h): the same rotation of the same values.
+void rope(float* x, int64_t T, int64_t heads, int64_t hd, const Rotations& r, bool interleaved) {
+    const int64_t half = hd / 2, step = interleaved ? 2 : 1, other = interleaved ? 1 : half;
     for (int64_t t = 0; t < T; ++t)
         for (int64_t h = 0; h < heads; ++h) {
             float* v = x + (t * heads + h) * hd;
             const float* c = r.cos.data() + t * half;
             const float* s = r.sin.data() + t * half;
             for (int64_t i = 0; i < half; ++i) {
-                const float a = v[i], b = v[i + half];
-                v[i] = a * c[i] - b * s[i];
-                v[i + half] = b * c[i] + a * s[i];
+                float& p = v[i * step];
+                float& q = v[i * step + other];
+                const float a = p, b = q;
+                p = a * c[i] - b * s[i];
+                q = b * c[i] + a * s[i];
             }
         }
 }
@@ -150,7 +155,7 @@ void linear(const WeightView& W, const float* x, int64_t T, float* y, int thread
         return;
     }
     if (T <= 4) {  // decoding: every weight is read once, so the product runs at memory speed
-        const size_t row_bytes = in * dtype_size(W.dtype);
+        const size_t row_bytes = dtype_bytes(W.dtype, in);
         parallel_for(out, 64, threads, [&](int64_t b, int64_t e) {
             for (int64_t o = b; o < e; ++o)
                 for (int64_t t = 0; t < T; ++t)
@@ -172,11 +177,10 @@ void linear(const WeightView& W, const float* x, int64_t T, float* y, int thread
     thread_local std::vector<float> w32;
     if (w32.size() < static_cast<size_t>(std::min(block, out) * in)) w32.resize(std::min(block, out) * in);
     float* buffer = w32.data();  // the calling thread's buffer, also for the workers below
-    const size_t esize = dtype_size(W.dtype);
     for (int64_t b = 0; b < out; b += block) {
         const int64_t n = std::min(block, out - b);
         parallel_for(n, 64, threads, [&](int64_t r0, int64_t r1) {
-            convert_to_f32(W.dtype, W.data + (b + r0) * in * esize, buffer + r0 * in, (r1 - r0) * in);
+            convert_to_f32(W.dtype, W.data + dtype_bytes(W.dtype, (b + r0) * in), buffer + r0 * in, (r1 - r0) * in);
         });
         cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(T), static_cast<int>(n),
                     static_cast<int>(in), 1.0f, x, static_cast<int>(in), buffer, static_cast<int>(in), 0.0f, y + b,
@@ -243,8 +247,8 @@ struct Pass {
         project(l, LayerWeight::q_proj, h, q);
         project(l, LayerWeight::k_proj, h, k);
         project(l, LayerWeight::v_proj, h, v);
-        rope(q, T, nh, hd, rotations);
-        rope(k, T, c.n_kv_heads, hd, rotations);
+        rope(q, T, nh, hd, rotations, c.rope_interleaved);
+        rope(k, T, c.n_kv_heads, hd, rotations, c.rope_interleaved);
         auto& keys = st.keys[l];
         auto& values = st.values[l];
         if (static_cast<int64_t>(keys.size()) < (p0 + T) * kvdim) {

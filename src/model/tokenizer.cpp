@@ -97,13 +97,72 @@ Tokenizer Tokenizer::from_pieces(const std::vector<TokenizerPiece>& pieces, cons
     return t;
 }
 
+std::string Tokenizer::serialized() const {
+    if (!impl_) return {};
+    const auto bytes = impl_->sp.serialized_model_proto();
+    return std::string(bytes.data(), bytes.size());
+}
+
+Tokenizer Tokenizer::from_serialized(const std::string& bytes, const std::string& source) {
+    Tokenizer t;
+    t.impl_ = std::make_unique<Impl>();
+    const auto status = t.impl_->sp.LoadFromSerializedProto(bytes);
+    if (!status.ok()) fail(source, ": not a SentencePiece model: ", status.message());
+    return t;
+}
+
+namespace {
+
+// The types of a ModelProto's pieces, read from its wire format (the public API tells unknown,
+// control, unused and byte pieces apart, but not user-defined ones).
+std::vector<int32_t> piece_types(std::string_view proto) {
+    std::vector<int32_t> types;
+    size_t at = 0;
+    const auto varint = [&](std::string_view s, size_t& i) {
+        uint64_t v = 0;
+        for (int shift = 0; i < s.size() && shift < 64; shift += 7) {
+            const auto b = static_cast<uint8_t>(s[i++]);
+            v |= static_cast<uint64_t>(b & 0x7f) << shift;
+            if (!(b & 0x80)) break;
+        }
+        return v;
+    };
+    const auto skip = [&](std::string_view s, size_t& i, int wire) {
+        if (wire == 0) varint(s, i);
+        else if (wire == 1) i += 8;
+        else if (wire == 5) i += 4;
+        else if (wire == 2) i += varint(s, i);
+        else i = s.size();
+    };
+    while (at < proto.size()) {
+        const uint64_t key = varint(proto, at);
+        if ((key >> 3) != 1 || (key & 7) != 2) {
+            skip(proto, at, static_cast<int>(key & 7));
+            continue;
+        }
+        const size_t n = varint(proto, at);
+        const std::string_view piece = proto.substr(at, std::min(n, proto.size() - at));
+        at += n;
+        int32_t type = TokenizerPiece::normal;
+        for (size_t i = 0; i < piece.size();) {
+            const uint64_t k = varint(piece, i);
+            if ((k >> 3) == 3 && (k & 7) == 0) type = static_cast<int32_t>(varint(piece, i));
+            else skip(piece, i, static_cast<int>(k & 7));
+        }
+        types.push_back(type);
+    }
+    return types;
+}
+
+}  // namespace
+
 std::vector<TokenizerPiece> Tokenizer::pieces() const {
     std::vector<TokenizerPiece> out;
+    if (!impl_) return out;
+    const std::vector<int32_t> types = piece_types(serialized());
     for (int id = 0; id < static_cast<int>(size()); ++id) {
-        const auto& sp = impl_->sp;
-        const int32_t type = sp.IsUnknown(id) ? TokenizerPiece::unknown : sp.IsControl(id) ? TokenizerPiece::control
-                             : sp.IsUnused(id) ? TokenizerPiece::unused : sp.IsByte(id) ? TokenizerPiece::byte : TokenizerPiece::normal;
-        out.push_back({sp.IdToPiece(id), sp.GetScore(id), type});
+        const int32_t type = static_cast<size_t>(id) < types.size() ? types[id] : TokenizerPiece::normal;
+        out.push_back({impl_->sp.IdToPiece(id), impl_->sp.GetScore(id), type});
     }
     return out;
 }

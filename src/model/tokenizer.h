@@ -41,8 +41,12 @@ public:
     // these pieces, as llama.cpp's SPM tokenizer reads a GGUF's vocabulary. Throws Error naming
     // `source` when SentencePiece refuses them (a duplicate piece, an id out of range).
     static Tokenizer from_pieces(const std::vector<TokenizerPiece>& pieces, const TokenizerSpec& spec, const std::string& source);
-    // Every piece with its score and type (user-defined pieces read as normal ones), and the
-    // special ids: what a GGUF's tokenizer.ggml.* keys hold.
+    // The model file's bytes (a serialized ModelProto), and a tokenizer from them: a GGUF written
+    // by interp convert keeps them (interp.tokenizer.model) beside tokenizer.ggml.*, so reading it
+    // back tokenizes exactly as the checkpoint did, normaliser and unigram models included.
+    std::string serialized() const;
+    static Tokenizer from_serialized(const std::string& bytes, const std::string& source);
+    // Every piece with its score and type, and the special ids: what a GGUF's tokenizer.ggml.* keys hold.
     std::vector<TokenizerPiece> pieces() const;
     TokenizerSpec spec() const;
 
