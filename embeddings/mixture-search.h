@@ -20,7 +20,7 @@ struct TokenEmbeddings {
     DType dtype = DType::F32;
     int64_t rows = 0;
     int64_t dim = 0;
-    void row(int64_t r, float* out) const { convert_to_f32(dtype, data + r * dim * dtype_size(dtype), out, dim); }
+    void row(int64_t r, float* out) const { convert_to_f32(dtype, data + dtype_bytes(dtype, r * dim), out, dim); }
 };
 
 // Rows of mixture weights, row-major [rows, k]; pointers into a projection cache.

@@ -159,7 +159,7 @@ MatchResult match_concept(const ProjectionCache& cache, const model::Checkpoint&
 
 ModelInfo model_info(const model::Checkpoint& ck) {
     const model::LlamaConfig& c = ck.config();
-    return {ck.fingerprint(), ck.dir(), c.n_layers, c.d_model, c.d_ff, c.vocab_size};
+    return {ck.fingerprint(), ck.dir(), c.n_layers, c.d_model, c.d_ff, c.vocab_size, ck.source_fingerprint()};
 }
 
 Candidates candidates_of(const MatchResult& m, const model::Checkpoint& ck, const ProjectionCache& cache) {

@@ -42,6 +42,7 @@ ModelInfo model_read(const Fields& file) {
     const Fields f = file.object("model");
     ModelInfo m;
     m.fingerprint = f.text("fingerprint");
+    m.source_fingerprint = f.text("source_fingerprint", "");
     m.dir = f.text("dir", "");
     m.layers = f.integer("layers", 0);
     m.d_model = f.integer("d_model", 0);
@@ -147,8 +148,10 @@ std::vector<Neuron> neurons_read(const Fields& f, const char* key, bool required
 // ---- writing ----
 
 Json model_json(const ModelInfo& m) {
-    return {{"fingerprint", m.fingerprint}, {"dir", m.dir},   {"layers", m.layers},
-            {"d_model", m.d_model},         {"d_ff", m.d_ff}, {"vocab_rows", m.vocab_rows}};
+    Json j = {{"fingerprint", m.fingerprint}};
+    if (!m.source_fingerprint.empty()) j["source_fingerprint"] = m.source_fingerprint;
+    j.update(Json{{"dir", m.dir}, {"layers", m.layers}, {"d_model", m.d_model}, {"d_ff", m.d_ff}, {"vocab_rows", m.vocab_rows}});
+    return j;
 }
 
 Json concept_json(const Concept& c, const std::vector<ConceptQuery>& queries) {
@@ -315,7 +318,12 @@ Json decisions_to_json(const std::vector<Decision>& decisions) {
 
 void neurons_check_fit(const ModelInfo& made_for, const std::vector<Neuron>& neurons, const std::string& path,
                        const ModelInfo& actual) {
-    if (made_for.fingerprint != actual.fingerprint)
+    // A GGUF that interp convert wrote is the checkpoint it came from, in llama.cpp's format: a
+    // neuron is the same (layer, index) in both, so files made on either apply to the other.
+    const bool same = made_for.fingerprint == actual.fingerprint ||
+                      (!actual.source_fingerprint.empty() && made_for.fingerprint == actual.source_fingerprint) ||
+                      (!made_for.source_fingerprint.empty() && made_for.source_fingerprint == actual.fingerprint);
+    if (!same)
         fail(path, ": made for another model (fingerprint ", made_for.fingerprint, "; ", actual.dir, " is ", actual.fingerprint, ")");
     for (const auto& n : neurons)
         if (n.layer >= actual.layers || n.index >= actual.d_ff)

@@ -30,6 +30,7 @@ struct ModelInfo {
     std::string fingerprint;
     std::string dir;
     int64_t layers = 0, d_model = 0, d_ff = 0, vocab_rows = 0;
+    std::string source_fingerprint;  // a GGUF interp convert wrote: the checkpoint it came from ("" otherwise)
     bool operator==(const ModelInfo&) const = default;
 };
 

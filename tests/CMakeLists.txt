@@ -57,6 +57,7 @@ add_executable(interp_tests
   ui/workbench_test.cpp
   ui/step-probe_test.cpp
   core/gguf_test.cpp
+  model/gguf-model_test.cpp
   llamacpp/llamacpp.cpp
   vision/openvla-vision_test.cpp
   policy/gradcheck.cpp

@@ -3,6 +3,7 @@
 // as is a model the forward pass would refuse (a config field or tensor it does not compute).
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <optional>
 
 #include "src/cli/commands.h"
@@ -166,9 +167,14 @@ void print_text(const model::Checkpoint& ck) {
     std::string model = ck.dir();
     if (c.raw.contains("interp_synthetic")) model += "  (synthetic: seeded random weights with planted neurons)";
     row("model", model);
-    row("architecture",
-        c.architecture + (c.nested ? ", LLaMA backbone config under text_config" : ", LLaMA config at top level"));
-    row("tensor names", ck.prefix().empty() ? "no prefix" : "prefix '" + ck.prefix() + "'");
+    if (ck.gguf()) {
+        row("format", "GGUF (llama.cpp): llama.* keys, tensor names blk.N.*, q and k rows in llama.cpp's order");
+        if (!ck.source_fingerprint().empty()) row("converted", "by interp convert from the checkpoint " + ck.source_fingerprint());
+    } else {
+        row("architecture",
+            c.architecture + (c.nested ? ", LLaMA backbone config under text_config" : ", LLaMA config at top level"));
+        row("tensor names", ck.prefix().empty() ? "no prefix" : "prefix '" + ck.prefix() + "'");
+    }
     row("layers", std::to_string(c.n_layers));
     row("d_model", std::to_string(c.d_model));
     row("d_ff", cat(c.d_ff, "  (", human_count(uint64_t(c.d_ff) * c.n_layers), " FFN neurons in all)"));
@@ -178,7 +184,11 @@ void print_text(const model::Checkpoint& ck) {
     if (ck.tokenizer().available() && pieces < c.vocab_size)
         vocab += cat("  (", pieces, " tokenizer pieces + ", c.vocab_size - pieces, " padding rows)");
     row("vocab", vocab);
-    row("dtype", ck.mixed_dtypes() ? "mixed" : std::string(dtype_name(ck.dtype())));
+    std::map<std::string, int> types;
+    for (const model::WeightView* w : ck.weights()) ++types[std::string(dtype_name(w->dtype))];
+    std::string mix;
+    for (const auto& [t, n] : types) mix += cat(mix.empty() ? "" : ", ", t, " × ", n);
+    row("dtype", ck.mixed_dtypes() ? "mixed (" + mix + ")" : std::string(dtype_name(ck.dtype())));
     std::string params = human_count(ck.parameter_count()) + " in the LLaMA part (" + human_bytes(ck.weight_bytes()) + ")";
     if (ck.other_tensors() > 0) params += cat(", plus ", ck.other_tensors(), " other tensors (vision, projector)");
     row("parameters", params);
@@ -189,20 +199,21 @@ void print_text(const model::Checkpoint& ck) {
     for (const auto& n : bias_names(c)) biases += (biases.empty() ? "" : ", ") + n;
     row("biases", biases.empty() ? "none" : biases);
     row("activation", model::activation_name(c.activation));
-    row("tokenizer", ck.tokenizer().available() ? cat("tokenizer.model, ", pieces, " pieces")
+    row("tokenizer", ck.tokenizer().available() ? cat(ck.gguf() ? "tokenizer.ggml.*, " : "tokenizer.model, ", pieces, " pieces")
                                                 : std::string("none (ids print as <id>)"));
     if (!c.defaulted.empty()) {
         std::string names;
         for (const auto& n : c.defaulted) names += (names.empty() ? "" : ", ") + n;
         row("defaults", "absent from config.json, transformers' defaults used: " + names);
     }
-    row("shards", cat(ck.shards().size(), ck.sharded() ? "  (through model.safetensors.index.json)" : ""));
+    if (!ck.gguf()) row("shards", cat(ck.shards().size(), ck.sharded() ? "  (through model.safetensors.index.json)" : ""));
     for (const auto& s : ck.shards())
         std::printf("  %-40s %12s  %4d tensors\n", std::filesystem::path(s.path).filename().c_str(),
                     human_bytes(s.bytes).c_str(), s.tensors);
     row("fingerprint", ck.fingerprint());
     row("check", cat("ok: all ", ck.required_tensors(),
-                     " tensors the pipeline reads are present, float, and shaped as config.json implies"));
+                     " tensors the pipeline reads are present, of a type it reads, and shaped as ",
+                     ck.gguf() ? "the llama.* keys imply" : "config.json implies"));
 }
 
 }  // namespace

@@ -357,6 +357,8 @@ const Tokenizer& Checkpoint::tokenizer() const { return impl_->tokenizer; }
 const std::string& Checkpoint::prefix() const { return impl_->prefix; }
 const std::vector<ShardInfo>& Checkpoint::shards() const { return impl_->shards; }
 bool Checkpoint::sharded() const { return impl_->sharded; }
+bool Checkpoint::gguf() const { return impl_->gguf != nullptr; }
+const std::string& Checkpoint::source_fingerprint() const { return impl_->source_fingerprint; }
 const WeightView& Checkpoint::embed_tokens() const { return impl_->embed; }
 const WeightView& Checkpoint::lm_head() const { return impl_->lm_head; }
 bool Checkpoint::lm_head_tied() const { return impl_->tied; }

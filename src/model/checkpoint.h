@@ -1,5 +1,7 @@
 // A LLaMA-family checkpoint in Hugging Face layout, opened read-only: config.json, one
-// model.safetensors or the shards named by model.safetensors.index.json, and tokenizer.model.
+// model.safetensors or the shards named by model.safetensors.index.json, and tokenizer.model —
+// or one GGUF file (llama.cpp's; model/gguf-model.h), whose tensors are viewed under their
+// Hugging Face names and shapes, quantised ones (Q8_0, Q4_K, Q6_K) dequantised as they are read.
 // Opening validates everything the pipeline relies on — every tensor present, float dtype, the
 // shape config.json implies — so later stages can index weights without checks of their own.
 // Weights stay memory-mapped; a WeightView is a pointer into a mapping plus its dtype and shape.
@@ -63,6 +65,10 @@ public:
     const std::string& prefix() const;  // "" or "language_model." (OpenVLA)
     const std::vector<ShardInfo>& shards() const;
     bool sharded() const;  // read through model.safetensors.index.json
+    bool gguf() const;     // opened from a .gguf file
+    // The fingerprint of the checkpoint a GGUF was converted from (interp.source_fingerprint), "" if
+    // none is recorded: a neuron set made on that checkpoint applies to this one.
+    const std::string& source_fingerprint() const;
 
     const WeightView& embed_tokens() const;
     const WeightView& lm_head() const;  // embed_tokens when the embeddings are tied

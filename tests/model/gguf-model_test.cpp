@@ -1,0 +1,153 @@
+// A checkpoint as GGUF (model/gguf-model.h) through the binary: interp convert writes it, and
+// inspect, forward, project and match read it as they read the folder — the same logits (f32 to
+// 1e-5, f16 and q8_0 within their rounding), the same planted neurons; bad files are one line.
+#include <doctest/doctest.h>
+
+#include <cmath>
+
+#include <nlohmann/json.hpp>
+
+#include "helpers.h"
+#include "interp/motion-fixture.h"
+#include "src/core/gguf.h"
+#include "src/core/safetensors.h"
+#include "src/model/checkpoint.h"
+
+using test::quote;
+using test::run_interp;
+
+namespace {
+
+std::vector<float> logits_of(const std::string& path) {
+    const interp::SafetensorsFile f(path);
+    const interp::TensorInfo* t = f.find("logits");
+    REQUIRE(t != nullptr);
+    std::vector<float> v(t->numel());
+    interp::convert_to_f32(t->dtype, f.data(*t), v.data(), v.size());
+    return v;
+}
+
+// max |a - b| / max |a|
+double relative(const std::vector<float>& a, const std::vector<float>& b) {
+    REQUIRE(a.size() == b.size());
+    double e = 0, m = 0;
+    for (size_t i = 0; i < a.size(); ++i) e = std::max(e, double(std::fabs(a[i] - b[i]))), m = std::max(m, double(std::fabs(a[i])));
+    return e / m;
+}
+
+// (layer, index, matched token) of a candidates file's neurons, in order.
+std::vector<std::tuple<int64_t, int64_t, std::string>> matched(const std::string& path) {
+    const nlohmann::json c = nlohmann::json::parse(test::read_file(path));
+    std::vector<std::tuple<int64_t, int64_t, std::string>> out;
+    for (const auto& n : c["neurons"]) out.emplace_back(n["layer"], n["index"], n["matched_token"]);
+    return out;
+}
+
+}  // namespace
+
+TEST_CASE("gguf model: convert, then forward on the .gguf gives the folder's logits — f32 to 1e-5, f16 and q8_0 within their rounding") {
+    test::TempDir dir;
+    interp::model::SynthParams p = test::small_params();
+    p.dtype = interp::DType::F32;
+    p.n_kv_heads = 2;  // grouped-query attention: k's rows permuted per kv head
+    test::synth(dir / "m", p);
+    const std::string ids = "--ids 1,17,300,45,99,7,256,3";
+    auto r = run_interp("forward " + quote((dir / "m").string()) + " " + ids + " --out " + quote((dir / "ref.safetensors").string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const std::vector<float> ref = logits_of((dir / "ref.safetensors").string());
+    for (const auto& [type, tolerance] : std::vector<std::pair<std::string, double>>{{"f32", 1e-5}, {"f16", 2e-3}, {"bf16", 2e-2}, {"q8_0", 3e-2}}) {
+        CAPTURE(type);
+        const std::string gguf = (dir / ("m-" + type + ".gguf")).string(), out = (dir / ("l-" + type + ".safetensors")).string();
+        r = run_interp("convert " + quote((dir / "m").string()) + " --type " + type + " --out " + quote(gguf));
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+        const interp::GgufFile f(gguf);
+        CHECK(f.string("general.architecture") == "llama");
+        CHECK(f.tensor("blk.1.ffn_down.weight") != nullptr);
+        CHECK(f.string("interp.source_fingerprint") == interp::model::Checkpoint((dir / "m").string()).fingerprint());
+        r = run_interp("forward " + quote(gguf) + " " + ids + " --out " + quote(out));
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+        const double e = relative(ref, logits_of(out));
+        CAPTURE(e);
+        CHECK(e < tolerance);
+    }
+    r = run_interp("inspect " + quote((dir / "m-q8_0.gguf").string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(r.out.find("GGUF") != std::string::npos);
+}
+
+TEST_CASE("gguf model: project and match on the f16 and q8_0 GGUF find the planted neurons the folder's match finds") {
+    test::MotionFixture f;
+    auto r = run_interp("match -q --cache " + quote(f.cache.string()) + " --model " + quote(f.model.string()) + " --concept motion --out " +
+                        quote((f.dir / "cand.json").string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const auto expected = matched((f.dir / "cand.json").string());
+    REQUIRE(!expected.empty());
+    for (const char* type : {"f16", "q8_0"}) {
+        CAPTURE(type);
+        const std::string gguf = (f.dir / (std::string("m-") + type + ".gguf")).string();
+        const std::string cache = (f.dir / (std::string("c-") + type + ".safetensors")).string();
+        const std::string cand = (f.dir / (std::string("cand-") + type + ".json")).string();
+        r = run_interp("convert " + quote(f.model.string()) + " --type " + type + " --out " + quote(gguf));
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+        r = run_interp("project -q " + quote(gguf) + " --out " + quote(cache));
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+        r = run_interp("match -q --cache " + quote(cache) + " --model " + quote(gguf) + " --concept motion --out " + quote(cand));
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+        const auto found = matched(cand);
+        // A set made on the folder steers the GGUF converted from it (interp.source_fingerprint).
+        if (std::string(type) == "q8_0") {
+            const std::string set = (f.dir / "set.json").string();
+            r = run_interp("filter " + quote((f.dir / "cand.json").string()) + " --auto --keep 4 --out " + quote(set));
+            REQUIRE_MESSAGE(r.status == 0, r.err);
+            r = run_interp("forward " + quote(gguf) + " --ids 1,5,9 --set " + quote(set) + " --alpha 5");
+            CHECK_MESSAGE(r.status == 0, r.err);
+            r = run_interp("forward " + quote(gguf) + " --ids 1,5,9 --set " + quote(set) + " --alpha 5 --out " + quote((f.dir / "g.safetensors").string()));
+            REQUIRE_MESSAGE(r.status == 0, r.err);
+            r = run_interp("forward " + quote(f.model.string()) + " --ids 1,5,9 --set " + quote(set) + " --alpha 5 --out " +
+                           quote((f.dir / "s.safetensors").string()));
+            REQUIRE_MESSAGE(r.status == 0, r.err);
+            CHECK(relative(logits_of((f.dir / "s.safetensors").string()), logits_of((f.dir / "g.safetensors").string())) < 3e-2);
+        }
+        // The planted neurons, each nearest to its word, are the first six either way.
+        for (const auto& planted : {std::tuple<int64_t, int64_t, std::string>{4, 10, "up"}, {5, 20, "down"}, {6, 30, "left"},
+                                    {6, 31, "right"}, {7, 40, "forward"}, {7, 127, "backward"}}) {
+            CAPTURE(std::get<2>(planted));
+            CHECK(std::find(found.begin(), found.end(), planted) != found.end());
+            CHECK(std::find(expected.begin(), expected.end(), planted) != expected.end());
+        }
+    }
+}
+
+TEST_CASE("gguf model: a file that is not llama, misses a tensor or has a tensor of the wrong shape is one line — exit 1") {
+    test::TempDir dir;
+    test::synth(dir / "m", test::small_params());
+    const std::string gguf = (dir / "m.gguf").string();
+    auto r = run_interp("convert " + quote((dir / "m").string()) + " --type f16 --out " + quote(gguf));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const std::string bytes = test::read_file(gguf);
+    const auto bad = dir / "bad.gguf";
+    const auto run_on = [&](const std::string& b) {
+        test::write_file(bad, b);
+        return run_interp("inspect " + quote(bad.string()));
+    };
+    std::string b = bytes;
+    b.replace(b.find("llama"), 5, "gemma");
+    r = run_on(b);
+    CHECK(r.status == 1);
+    CHECK(r.err.find("general.architecture is 'gemma'") != std::string::npos);
+    CHECK(test::line_count(r.err) == 1);
+    b = bytes;
+    b.replace(b.find("blk.1.ffn_up.weight"), 19, "blk.1.ffn_UP.weight");
+    r = run_on(b);
+    CHECK(r.status == 1);
+    CHECK(r.err.find("missing tensor 'blk.1.ffn_up.weight'") != std::string::npos);
+    b = bytes;
+    b.replace(b.find("llama.feed_forward_length"), 25, "llama.feed_forward_lengtX");
+    r = run_on(b);
+    CHECK(r.status == 1);
+    CHECK(r.err.find("no key 'llama.feed_forward_length'") != std::string::npos);
+    r = run_interp("convert " + quote((dir / "m").string()) + " --out " + quote((dir / "x.bin").string()));
+    CHECK(r.status == 1);
+    CHECK(r.err.find("ending in .gguf") != std::string::npos);
+    CHECK_FALSE(test::fs::exists(dir / "x.bin"));
+}
