@@ -87,12 +87,18 @@ target_link_libraries(interp_tests PRIVATE interp interp_reports interp_sim inte
 target_include_directories(interp_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(interp_tests PRIVATE
   INTERP_BINARY="$<TARGET_FILE:interp_cli>"
+  INTERP_LLAMACPP_LOGITS="$<TARGET_FILE:llamacpp_logits>"
   INTERP_TESTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
   INTERP_PYTHON="/usr/bin/python3")
 if(INTERP_MPI)
   target_compile_definitions(interp_tests PRIVATE INTERP_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 endif()
 add_dependencies(interp_tests interp_cli)
+# llama.cpp's logits for a GGUF, through its C API loaded at run time (llamacpp/logits.cpp): the
+# reference the GGUF tests hold interp to. Needs no llama.cpp headers; the libraries come from npm.
+add_executable(llamacpp_logits llamacpp/logits.cpp)
+target_link_libraries(llamacpp_logits PRIVATE ${CMAKE_DL_LIBS})
+add_dependencies(interp_tests llamacpp_logits)
 # A case that calls test::skip (a missing tool or CPU feature) exits 77: CTest shows it as skipped.
 doctest_discover_tests(interp_tests PROPERTIES SKIP_RETURN_CODE 77)
 # Folders, libraries and includes agree (docs/DESIGN.md, "Layers"), and the check itself finds a

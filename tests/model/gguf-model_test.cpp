@@ -4,11 +4,13 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <cstring>
 
 #include <nlohmann/json.hpp>
 
 #include "helpers.h"
 #include "interp/motion-fixture.h"
+#include "llamacpp/llamacpp.h"
 #include "src/core/gguf.h"
 #include "src/core/safetensors.h"
 #include "src/model/checkpoint.h"
@@ -150,4 +152,37 @@ TEST_CASE("gguf model: a file that is not llama, misses a tensor or has a tensor
     CHECK(r.status == 1);
     CHECK(r.err.find("ending in .gguf") != std::string::npos);
     CHECK_FALSE(test::fs::exists(dir / "x.bin"));
+}
+
+TEST_CASE("gguf model: llama.cpp itself loads what interp convert writes and gives interp's logits") {
+    std::string why;
+    const std::string libs = test::llamacpp::libraries(why);
+    if (libs.empty()) return test::skip("llama.cpp's libraries are not here: " + why);
+    test::TempDir dir;
+    interp::model::SynthParams p = test::small_params();
+    p.dtype = interp::DType::F32;
+    p.n_kv_heads = 2;
+    test::synth(dir / "m", p);
+    const std::string ids = "1,17,300,45,99,7,256,3";
+    // llama.cpp's CPU kernels round the activations to the weights' type (f16) or to Q8 blocks
+    // (q8_0) before each product; interp keeps them in f32: the tolerances are those roundings.
+    for (const auto& [type, tolerance] : std::vector<std::pair<std::string, double>>{{"f32", 2e-4}, {"f16", 5e-3}, {"q8_0", 6e-2}}) {
+        CAPTURE(type);
+        const std::string gguf = (dir / ("m-" + type + ".gguf")).string();
+        auto r = run_interp("convert " + quote((dir / "m").string()) + " --type " + type + " --out " + quote(gguf));
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+        const std::string theirs = (dir / ("llama-" + type + ".f32")).string(), ours = (dir / ("interp-" + type + ".safetensors")).string();
+        r = test::run(quote(INTERP_LLAMACPP_LOGITS) + " " + quote(libs) + " " + quote(gguf) + " " + ids + " " + quote(theirs));
+        REQUIRE_MESSAGE(r.status == 0, r.err.substr(r.err.size() > 2000 ? r.err.size() - 2000 : 0));
+        r = run_interp("forward " + quote(gguf) + " --ids " + ids + " --out " + quote(ours));
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+        const std::vector<float> a = logits_of(ours);
+        const std::string bytes = test::read_file(theirs);
+        REQUIRE(bytes.size() == a.size() * sizeof(float));
+        std::vector<float> b(a.size());
+        std::memcpy(b.data(), bytes.data(), bytes.size());
+        const double e = relative(a, b);
+        MESSAGE(type, ": llama.cpp's logits against interp's, max |difference| / max |logit| = ", e);
+        CHECK(e < tolerance);
+    }
 }
