@@ -23,6 +23,7 @@ void add_ui_command(CLI::App& app);
 void add_reproduce_command(CLI::App& app);
 void add_attribute_command(CLI::App& app);
 void add_evidence_command(CLI::App& app);
-void add_convert_command(CLI::App& app);
+void add_convert_command(CLI::App& app);  // and export-cvector
+void add_export_cvector_command(CLI::App& app);
 
 }  // namespace interp::cli

@@ -1,7 +1,10 @@
-// interp convert: a Hugging Face checkpoint folder as a GGUF file llama.cpp loads (model/gguf-model.h).
+// interp convert: a Hugging Face checkpoint folder as a GGUF file llama.cpp loads; interp
+// export-cvector: a neuron set as a llama.cpp control vector (model/gguf-model.h).
 #include <cstdio>
 #include <filesystem>
 
+#include "interp/neuron-hook.h"
+#include "interp/neuron-set.h"
 #include "src/cli/commands.h"
 #include "src/core/error.h"
 #include "src/core/provenance.h"
@@ -33,6 +36,32 @@ void add_convert_command(CLI::App& app) {
         const int fell_back = model::checkpoint_write_gguf(ck, type, o.out, provenance_json(this_run()).dump());
         if (fell_back > 0) std::printf("%d weights whose rows are not whole blocks of 32 written f16 instead of q8_0\n", fell_back);
         std::printf("wrote %s (%s, %.1f MB)\n", o.out.c_str(), o.type.c_str(), std::filesystem::file_size(o.out) / 1e6);
+    });
+}
+
+void add_export_cvector_command(CLI::App& app) {
+    auto* cmd = app.add_subcommand("export-cvector", "Write a neuron set, in add mode at --alpha, as a llama.cpp control vector (GGUF)");
+    struct Options {
+        std::string set, model, out;
+        float alpha = 0;
+    };
+    static Options o;
+    cmd->add_option("--set", o.set, "The neuron set (interp.neuron_set/1)")->required();
+    cmd->add_option("--alpha", o.alpha, "What each neuron's activation is raised by")->required();
+    cmd->add_option("--model", o.model, "The checkpoint (folder or .gguf) whose value vectors are summed (default: the set's)");
+    cmd->add_option("-o,--out", o.out, "The control vector to write (.gguf)")->required();
+    cmd->footer("\nPer layer N, direction.N = alpha x the sum of the value vectors of the set's neurons in layer N: what\n"
+                "`interp forward --set S --mode add --alpha A` adds to the residual stream. llama.cpp applies it with\n"
+                "--control-vector steer.gguf (--control-vector-scaled steer.gguf 0.5 scales it). A control vector cannot\n"
+                "express replace or scale mode (they depend on the activation at each position), and llama.cpp never\n"
+                "applies direction.0: a set with layer-0 neurons is refused.\n"
+                "\nExample:\n  interp export-cvector --set set.json --alpha 5 --out steer.gguf\n");
+    cmd->callback([] {
+        if (std::filesystem::path(o.out).extension() != ".gguf") fail("export-cvector: --out ", o.out, ": give a file name ending in .gguf");
+        const NeuronSet set = neuron_set_read(o.set);
+        const model::Checkpoint ck(o.model.empty() ? set.model.dir : o.model);
+        const int layers = model::control_vector_write(ck, neuron_set_ids(set, o.set, ck), o.alpha, o.out, provenance_json(this_run()).dump());
+        std::printf("wrote %s: %zu neurons at alpha %g in %d layers\n", o.out.c_str(), set.neurons.size(), o.alpha, layers);
     });
 }
 

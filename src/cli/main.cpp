@@ -50,6 +50,7 @@ int run(int argc, char** argv) {
     interp::cli::add_attribute_command(app);
     interp::cli::add_evidence_command(app);
     interp::cli::add_convert_command(app);
+    interp::cli::add_export_cvector_command(app);
     interp::cli::record_run(app, argc, argv);
     const bool root = interp::dist::is_root();
     try {

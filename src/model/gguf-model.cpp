@@ -1,6 +1,8 @@
 #include "src/model/gguf-model.h"
 
+#include <cstring>
 #include <filesystem>
+#include <map>
 #include <regex>
 
 #include "src/core/error.h"
@@ -270,6 +272,34 @@ int checkpoint_write_gguf(const Checkpoint& ck, DType type, const std::string& p
     }
     w.write(path);
     return fell_back;
+}
+
+int control_vector_write(const Checkpoint& ck, const std::vector<NeuronId>& neurons, float alpha, const std::string& path,
+                         const std::string& provenance) {
+    const LlamaConfig& c = ck.config();
+    std::map<int64_t, std::vector<float>> directions;
+    std::vector<float> v(c.d_model);
+    for (const NeuronId& n : neurons) {
+        if (n.layer < 0 || n.layer >= c.n_layers || n.index < 0 || n.index >= c.d_ff)
+            fail("export-cvector: neuron L", n.layer, ":", n.index, " is not in ", ck.dir());
+        if (n.layer == 0)
+            fail("export-cvector: neuron L0:", n.index, " is in layer 0, whose output llama.cpp's control vectors cannot steer "
+                 "(direction.0 is never applied): drop it from the set");
+        ck.layer(n.layer, LayerWeight::down_proj).column_to_f32(n.index, v.data());
+        std::vector<float>& d = directions[n.layer];
+        d.resize(c.d_model, 0.0f);
+        for (int64_t i = 0; i < c.d_model; ++i) d[i] += alpha * v[i];
+    }
+    GgufWriter w;
+    w.set_string("general.architecture", "controlvector");
+    w.set_string("controlvector.model_hint", "llama");
+    w.set_i32("controlvector.layer_count", static_cast<int32_t>(directions.size()));
+    w.set_string("interp.source_fingerprint", ck.fingerprint());
+    if (!provenance.empty()) w.set_string("interp.provenance", provenance);
+    for (const auto& [layer, d] : directions)
+        w.add(cat("direction.", layer), GgmlType::F32, {c.d_model}, [d = d](uint8_t* dst) { std::memcpy(dst, d.data(), d.size() * 4); });
+    w.write(path);
+    return static_cast<int>(directions.size());
 }
 
 }  // namespace interp::model

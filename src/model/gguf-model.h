@@ -20,6 +20,7 @@
 #include "src/core/gguf.h"
 #include "src/model/checkpoint.h"
 #include "src/model/config.h"
+#include "src/model/neuron-id.h"
 #include "src/model/tokenizer.h"
 
 namespace interp::model {
@@ -43,5 +44,14 @@ Tokenizer gguf_tokenizer(const GgufFile& file, int64_t vocab_rows);
 // one line, for what llama.cpp's LLaMA cannot compute: an activation other than silu, rope
 // scaling other than linear, no tokenizer. Returns the number of weights written F16 instead of Q8_0.
 int checkpoint_write_gguf(const Checkpoint& ck, DType type, const std::string& path, const std::string& provenance);
+
+// A neuron set in add mode as llama.cpp's control vector: general.architecture "controlvector",
+// controlvector.model_hint "llama", controlvector.layer_count, and per layer N holding neurons a
+// tensor direction.N (F32, d_model) = Σ α·v over its neurons, v the value vector (down_proj's
+// column). llama.cpp adds direction.N to block N's output at every position, which is what
+// adding α to each neuron's activation adds to the residual stream. Layer 0's output cannot be
+// steered in llama.cpp: its neurons are refused (Error naming them). Returns the layers written.
+int control_vector_write(const Checkpoint& ck, const std::vector<NeuronId>& neurons, float alpha, const std::string& path,
+                         const std::string& provenance);
 
 }  // namespace interp::model

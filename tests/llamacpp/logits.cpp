@@ -6,8 +6,11 @@
 // passes them in memory), and the batch is written in llama_batch's layout, which has been the
 // same since 2023: {n_tokens, token, embd, pos, n_seq_id, seq_id, logits}.
 //
-//   usage: llamacpp_logits LIBDIR MODEL.gguf IDS OUT.f32     IDS comma-separated, BOS included
-// Writes every position's logits (T × vocabulary, f32 little-endian) to OUT. Exit 1 on failure.
+//   usage: llamacpp_logits LIBDIR MODEL.gguf IDS OUT.f32 [CVEC.f32 N_EMBD]
+// IDS comma-separated, BOS included. Writes every position's logits (T × vocabulary, f32
+// little-endian) to OUT. With CVEC.f32 (raw f32, N_EMBD per layer from layer 1 on, as
+// llama_set_adapter_cvec takes it) the control vector is applied to every layer it covers.
+// Exit 1 on failure.
 #include <dlfcn.h>
 
 #include <cstdint>
@@ -56,8 +59,8 @@ std::string library(const std::string& dir, const std::string& name) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    if (argc != 5) {
-        std::fprintf(stderr, "usage: llamacpp_logits LIBDIR MODEL.gguf IDS OUT.f32\n");
+    if (argc != 5 && argc != 7) {
+        std::fprintf(stderr, "usage: llamacpp_logits LIBDIR MODEL.gguf IDS OUT.f32 [CVEC.f32 N_EMBD]\n");
         return 2;
     }
     const std::string dir = argv[1];
@@ -89,6 +92,21 @@ int main(int argc, char** argv) {
     if (!ctx) {
         std::fprintf(stderr, "llamacpp_logits: no context\n");
         return 1;
+    }
+    if (argc == 7) {
+        auto set_cvec = reinterpret_cast<int32_t (*)(void*, const float*, size_t, int32_t, int32_t, int32_t)>(
+            need(llama, "llama_set_adapter_cvec"));
+        std::FILE* f = std::fopen(argv[5], "rb");
+        if (!f) return 1;
+        std::vector<float> cvec;
+        float x;
+        while (std::fread(&x, sizeof x, 1, f) == 1) cvec.push_back(x);
+        std::fclose(f);
+        const int32_t n_embd = std::atoi(argv[6]), layers = static_cast<int32_t>(cvec.size()) / n_embd;
+        if (set_cvec(ctx, cvec.data(), cvec.size(), n_embd, 1, layers) != 0) {
+            std::fprintf(stderr, "llamacpp_logits: llama_set_adapter_cvec refused the control vector\n");
+            return 1;
+        }
     }
     std::vector<int32_t> ids;
     for (const char* p = argv[3]; *p;) {

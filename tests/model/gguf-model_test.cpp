@@ -11,6 +11,7 @@
 #include "helpers.h"
 #include "interp/motion-fixture.h"
 #include "llamacpp/llamacpp.h"
+#include "vla/policy-fixture.h"
 #include "src/core/gguf.h"
 #include "src/core/safetensors.h"
 #include "src/model/checkpoint.h"
@@ -185,4 +186,60 @@ TEST_CASE("gguf model: llama.cpp itself loads what interp convert writes and giv
         MESSAGE(type, ": llama.cpp's logits against interp's, max |difference| / max |logit| = ", e);
         CHECK(e < tolerance);
     }
+}
+
+TEST_CASE("gguf model: a set exported as a control vector steers llama.cpp as interp forward --mode add steers interp") {
+    std::string why;
+    const std::string libs = test::llamacpp::libraries(why);
+    if (libs.empty()) return test::skip("llama.cpp's libraries are not here: " + why);
+    test::TempDir dir;
+    interp::model::SynthParams p = test::small_params();
+    p.dtype = interp::DType::F32;
+    p.plants = interp::model::synth_parse_plants("up@1:5,down@1:9,left@0:3");
+    test::synth(dir / "m", p);
+    const std::string model = (dir / "m").string(), gguf = (dir / "m.gguf").string(), set = (dir / "set.json").string();
+    auto r = run_interp("convert " + quote(model) + " --type f32 --out " + quote(gguf));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    // Layer 0's output is not steerable in llama.cpp: refused, nothing written.
+    test::write_neuron_set(set, model, {{1, 5}, {1, 9}, {0, 3}});
+    const std::string cvec = (dir / "steer.gguf").string();
+    r = run_interp("export-cvector --set " + quote(set) + " --alpha 4 --out " + quote(cvec));
+    CHECK(r.status == 1);
+    CHECK(r.err.find("layer 0, whose output llama.cpp's control vectors cannot steer") != std::string::npos);
+    CHECK_FALSE(test::fs::exists(cvec));
+    test::write_neuron_set(set, model, {{1, 5}, {1, 9}});
+    r = run_interp("export-cvector --set " + quote(set) + " --alpha 4 --out " + quote(cvec));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const interp::GgufFile f(cvec);
+    CHECK(f.string("general.architecture") == "controlvector");
+    CHECK(f.string("controlvector.model_hint") == "llama");
+    REQUIRE(f.tensor("direction.1") != nullptr);
+    CHECK(f.tensor("direction.0") == nullptr);
+    // The directions as llama_set_adapter_cvec takes them: d_model floats per layer from layer 1.
+    const int64_t d = p.d_model;
+    std::vector<float> raw(d * (p.layers - 1), 0.0f);
+    for (const auto& t : f.tensors()) {
+        const int layer = std::stoi(t.name.substr(10));
+        interp::gguf_dequantize(t.type, t.data, raw.data() + (layer - 1) * d, d);
+    }
+    const std::string raw_path = (dir / "cvec.f32").string();
+    test::write_file(raw_path, std::string(reinterpret_cast<const char*>(raw.data()), raw.size() * 4));
+    const std::string ids = "1,17,300,45,99";
+    const std::string theirs = (dir / "llama.f32").string(), ours = (dir / "interp.safetensors").string(), plain = (dir / "plain.safetensors").string();
+    r = test::run(quote(INTERP_LLAMACPP_LOGITS) + " " + quote(libs) + " " + quote(gguf) + " " + ids + " " + quote(theirs) + " " +
+                  quote(raw_path) + " " + std::to_string(d));
+    REQUIRE_MESSAGE(r.status == 0, r.err.substr(r.err.size() > 2000 ? r.err.size() - 2000 : 0));
+    r = run_interp("forward " + quote(model) + " --ids " + ids + " --set " + quote(set) + " --mode add --alpha 4 --out " + quote(ours));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    r = run_interp("forward " + quote(model) + " --ids " + ids + " --out " + quote(plain));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const std::vector<float> a = logits_of(ours), unsteered = logits_of(plain);
+    const std::string bytes = test::read_file(theirs);
+    REQUIRE(bytes.size() == a.size() * sizeof(float));
+    std::vector<float> b(a.size());
+    std::memcpy(b.data(), bytes.data(), bytes.size());
+    const double e = relative(a, b), moved = relative(a, unsteered);
+    MESSAGE("control vector: llama.cpp against interp --mode add ", e, "; the steering itself moves the logits by ", moved);
+    CHECK(moved > 20 * e);  // the steering is what is compared, not noise
+    CHECK(e < 2e-4);
 }
