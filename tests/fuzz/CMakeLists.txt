@@ -48,6 +48,7 @@ add_library(interp_fuzz_libs STATIC
   ${root}/src/dist/cluster.cpp
   ${root}/src/model/config.cpp
   ${root}/src/model/checkpoint.cpp
+  ${root}/src/model/gguf-model.cpp
   ${root}/src/model/tokenizer.cpp
   ${root}/src/model/norm.cpp
   ${root}/src/model/neuron-id.cpp

@@ -46,6 +46,19 @@ std::vector<std::tuple<int64_t, int64_t, std::string>> matched(const std::string
     return out;
 }
 
+// llama.cpp's logits (every position) for `gguf` on `ids`, through tests/llamacpp/logits.cpp;
+// `extra` adds a control vector (its raw file and d_model).
+std::vector<float> llamacpp_logits(const std::string& libs, const std::string& gguf, const std::string& ids, const test::fs::path& out,
+                                   const std::string& extra = "") {
+    const auto r = test::run(quote(INTERP_LLAMACPP_LOGITS) + " " + quote(libs) + " " + quote(gguf) + " " + ids + " " +
+                             quote(out.string()) + " " + extra);
+    REQUIRE_MESSAGE(r.status == 0, r.err.substr(r.err.size() > 2000 ? r.err.size() - 2000 : 0));
+    const std::string bytes = test::read_file(out);
+    std::vector<float> v(bytes.size() / sizeof(float));
+    std::memcpy(v.data(), bytes.data(), v.size() * sizeof(float));
+    return v;
+}
+
 }  // namespace
 
 TEST_CASE("gguf model: convert, then forward on the .gguf gives the folder's logits — f32 to 1e-5, f16 and q8_0 within their rounding") {
@@ -172,17 +185,11 @@ TEST_CASE("gguf model: llama.cpp itself loads what interp convert writes and giv
         const std::string gguf = (dir / ("m-" + type + ".gguf")).string();
         auto r = run_interp("convert " + quote((dir / "m").string()) + " --type " + type + " --out " + quote(gguf));
         REQUIRE_MESSAGE(r.status == 0, r.err);
-        const std::string theirs = (dir / ("llama-" + type + ".f32")).string(), ours = (dir / ("interp-" + type + ".safetensors")).string();
-        r = test::run(quote(INTERP_LLAMACPP_LOGITS) + " " + quote(libs) + " " + quote(gguf) + " " + ids + " " + quote(theirs));
-        REQUIRE_MESSAGE(r.status == 0, r.err.substr(r.err.size() > 2000 ? r.err.size() - 2000 : 0));
+        const std::string ours = (dir / ("interp-" + type + ".safetensors")).string();
+        const std::vector<float> b = llamacpp_logits(libs, gguf, ids, dir / ("llama-" + type + ".f32"));
         r = run_interp("forward " + quote(gguf) + " --ids " + ids + " --out " + quote(ours));
         REQUIRE_MESSAGE(r.status == 0, r.err);
-        const std::vector<float> a = logits_of(ours);
-        const std::string bytes = test::read_file(theirs);
-        REQUIRE(bytes.size() == a.size() * sizeof(float));
-        std::vector<float> b(a.size());
-        std::memcpy(b.data(), bytes.data(), bytes.size());
-        const double e = relative(a, b);
+        const double e = relative(logits_of(ours), b);
         MESSAGE(type, ": llama.cpp's logits against interp's, max |difference| / max |logit| = ", e);
         CHECK(e < tolerance);
     }
@@ -225,19 +232,13 @@ TEST_CASE("gguf model: a set exported as a control vector steers llama.cpp as in
     const std::string raw_path = (dir / "cvec.f32").string();
     test::write_file(raw_path, std::string(reinterpret_cast<const char*>(raw.data()), raw.size() * 4));
     const std::string ids = "1,17,300,45,99";
-    const std::string theirs = (dir / "llama.f32").string(), ours = (dir / "interp.safetensors").string(), plain = (dir / "plain.safetensors").string();
-    r = test::run(quote(INTERP_LLAMACPP_LOGITS) + " " + quote(libs) + " " + quote(gguf) + " " + ids + " " + quote(theirs) + " " +
-                  quote(raw_path) + " " + std::to_string(d));
-    REQUIRE_MESSAGE(r.status == 0, r.err.substr(r.err.size() > 2000 ? r.err.size() - 2000 : 0));
+    const std::string ours = (dir / "interp.safetensors").string(), plain = (dir / "plain.safetensors").string();
+    const std::vector<float> b = llamacpp_logits(libs, gguf, ids, dir / "llama.f32", quote(raw_path) + " " + std::to_string(d));
     r = run_interp("forward " + quote(model) + " --ids " + ids + " --set " + quote(set) + " --mode add --alpha 4 --out " + quote(ours));
     REQUIRE_MESSAGE(r.status == 0, r.err);
     r = run_interp("forward " + quote(model) + " --ids " + ids + " --out " + quote(plain));
     REQUIRE_MESSAGE(r.status == 0, r.err);
     const std::vector<float> a = logits_of(ours), unsteered = logits_of(plain);
-    const std::string bytes = test::read_file(theirs);
-    REQUIRE(bytes.size() == a.size() * sizeof(float));
-    std::vector<float> b(a.size());
-    std::memcpy(b.data(), bytes.data(), bytes.size());
     const double e = relative(a, b), moved = relative(a, unsteered);
     MESSAGE("control vector: llama.cpp against interp --mode add ", e, "; the steering itself moves the logits by ", moved);
     CHECK(moved > 20 * e);  // the steering is what is compared, not noise
