@@ -99,7 +99,6 @@ void q6k_block(const uint8_t* b, float* y) {
     }
 }
 
-
 }  // namespace
 
 std::string_view dtype_name(DType t) { return info(t).name; }

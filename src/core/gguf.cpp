@@ -300,11 +300,7 @@ double GgufFile::number(std::string_view key) const {
     return *v;
 }
 
-// --- blocks ---------------------------------------------------------------------------------
-
-namespace {
-
-}  // namespace
+// --- blocks: core/dtype.h converts them ------------------------------------------------------
 
 void gguf_dequantize(GgmlType t, const uint8_t* src, float* dst, int64_t n) {
     const auto d = ggml_dtype(t);
