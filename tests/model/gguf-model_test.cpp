@@ -134,7 +134,7 @@ TEST_CASE("gguf model: project and match on the f16 and q8_0 GGUF find the plant
     }
 }
 
-TEST_CASE("gguf model: a file that is not llama, misses a tensor or has a tensor of the wrong shape is one line — exit 1") {
+TEST_CASE("gguf model: a file that is not llama, misses a tensor or a key, or is cut short is one line — exit 1, nothing written") {
     test::TempDir dir;
     test::synth(dir / "m", test::small_params());
     const std::string gguf = (dir / "m.gguf").string();
@@ -162,6 +162,15 @@ TEST_CASE("gguf model: a file that is not llama, misses a tensor or has a tensor
     r = run_on(b);
     CHECK(r.status == 1);
     CHECK(r.err.find("no key 'llama.feed_forward_length'") != std::string::npos);
+    // The container's own faults reach the command line the same way: truncated, an overlapping offset.
+    r = run_on(bytes.substr(0, bytes.size() / 2));
+    CHECK(r.status == 1);
+    CHECK(r.err.find("bad.gguf: tensor '") != std::string::npos);
+    CHECK(test::line_count(r.err) == 1);
+    r = run_interp("project -q " + quote(bad.string()) + " --out " + quote((dir / "c.safetensors").string()));
+    CHECK(r.status == 1);
+    CHECK(test::line_count(r.err) == 1);
+    CHECK_FALSE(test::fs::exists(dir / "c.safetensors"));
     r = run_interp("convert " + quote((dir / "m").string()) + " --out " + quote((dir / "x.bin").string()));
     CHECK(r.status == 1);
     CHECK(r.err.find("ending in .gguf") != std::string::npos);
