@@ -20,9 +20,6 @@ model::FfnHook hook_of(const std::vector<Intervention>& interventions) {
     return hook;
 }
 
-// Stops an episode at the kept step it was replayed to.
-struct Reached {};
-
 }  // namespace
 
 std::string phrase_of(const vla::VlaModel& model, const std::vector<int64_t>& words) {
@@ -115,13 +112,8 @@ RgbImage StepProbe::frame(size_t step, int width, int height) const {
         impl_->camera_w = width, impl_->camera_h = height;
     }
     // The physics is deterministic: the episode's own actions bring the scene back to the step.
-    try {
-        sim::run_episode(suite, suite.tasks[e.task], *impl_->env, e.seed, [&](const sim::Observation& o) {
-            if (static_cast<size_t>(o.step) == step) throw Reached{};
-            return e.actions[o.step];
-        });
-    } catch (const Reached&) {
-    }
+    sim::run_episode_until(suite, suite.tasks[e.task], *impl_->env, e.seed, [&](const sim::Observation& o) { return e.actions[o.step]; },
+                           static_cast<int>(step));
     return impl_->camera->render(*impl_->env);
 }
 

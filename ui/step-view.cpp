@@ -69,10 +69,10 @@ void StepView::go_to(int64_t step) {
     } catch (const Error& err) {
         status_ = err.what();
     }
-    recompute();
+    ask_step();
 }
 
-void StepView::recompute() {
+void StepView::ask_step() {
     if (!probe_.episode()) return;
     try {
         as_run_ = probe_.outcome(step_, {});
@@ -80,6 +80,16 @@ void StepView::recompute() {
         params.top = kAttributed, params.ablate = 0;
         slot_ = std::clamp(slot_, 0, static_cast<int>(as_run_.words.size()) - 1);
         attribution_ = probe_.attribute(as_run_, slot_, {}, params);
+    } catch (const Error& err) {
+        have_step_ = false;
+        status_ = err.what();
+        return;
+    }
+    steer();
+}
+
+void StepView::steer() {
+    try {
         steered_ = interventions_.empty() ? as_run_ : probe_.outcome(step_, interventions_);
         have_step_ = true;
         const vla::VlaModel& m = probe_.model();
@@ -268,7 +278,7 @@ void StepView::draw_attribution(WidgetMap& widgets, const std::function<void(int
         if (s > 0) ImGui::SameLine();
         if (ImGui::RadioButton(grammar.slots[s].name.c_str(), slot_ == s) && slot_ != s) {
             slot_ = s;
-            recompute();
+            ask_step();
         }
         track_item(widgets, "slot " + grammar.slots[s].name);
     }
@@ -317,7 +327,7 @@ void StepView::draw_attribution(WidgetMap& widgets, const std::function<void(int
     for (const NeuronContribution& c : attribution_.promoters) row(c, kKeep);
     for (const NeuronContribution& c : attribution_.suppressors) row(c, kReject);
     ImGui::EndTable();
-    if (changed) recompute();
+    if (changed) steer();
 }
 
 void StepView::draw_interventions(WidgetMap& widgets) {
@@ -371,7 +381,7 @@ void StepView::draw_interventions(WidgetMap& widgets) {
             break;
         }
     }
-    if (changed) recompute();
+    if (changed) steer();
 }
 
 }  // namespace interp::ui

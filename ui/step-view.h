@@ -38,7 +38,8 @@ public:
 private:
     void run_episode();
     void go_to(int64_t step);
-    void recompute();
+    void ask_step();  // the step as run and its attribution (a new step or slot), then steer()
+    void steer();     // the step with the interventions, and the status line
     void set_alpha(const model::NeuronId& id, bool on, float alpha);
     const Intervention* intervention(const model::NeuronId& id) const;
 

@@ -110,18 +110,10 @@ Target step_target(const Options& o, const vla::VlaModel& model, const model::Ff
     sim::Env env(*suite.scene);
     vla::VlaPolicy policy(model, suite.tasks[task].instruction);
     policy.hook() = hook;
-    struct Reached {};
-    bool reached = false;
     sim::EpisodeResult result;
-    try {
-        result = sim::run_episode(suite, suite.tasks[task], env, o.seed, [&](const sim::Observation& observation) {
-            const sim::Action action = policy.act(observation);
-            if (observation.step == o.step) throw Reached{};
-            return action;
-        });
-    } catch (const Reached&) {
-        reached = true;
-    }
+    const bool reached = sim::run_episode_until(
+        suite, suite.tasks[task], env, o.seed, [&](const sim::Observation& observation) { return policy.act(observation); }, o.step,
+        &result);
     if (!reached)
         fail("--step: ", o.step, " is past the episode's end: ", suite.name, "/", suite.tasks[task].name, " seed ", o.seed, " ",
              result.success ? "succeeds" : "stops", " after ", result.steps(), " steps (0-", result.steps() - 1, ")");

@@ -163,7 +163,6 @@ const char* ggml_type_name(GgmlType t) { return layout(t).name; }
 int64_t ggml_block_size(GgmlType t) { return layout(t).block; }
 int64_t ggml_block_bytes(GgmlType t) { return layout(t).bytes; }
 uint64_t ggml_bytes(GgmlType t, int64_t n) { return static_cast<uint64_t>(n / layout(t).block) * layout(t).bytes; }
-bool ggml_dequantizable(GgmlType t) { return ggml_dtype(t).has_value(); }
 
 int64_t GgufTensor::numel() const {
     int64_t n = 1;
@@ -307,8 +306,6 @@ void gguf_dequantize(GgmlType t, const uint8_t* src, float* dst, int64_t n) {
     if (!d) fail("ggml type ", ggml_type_name(t), " is not dequantised by interp (F32, F16, BF16, Q8_0, Q4_K, Q6_K are)");
     convert_to_f32(*d, src, dst, static_cast<size_t>(n));
 }
-
-void gguf_quantize_q8_0(const float* src, uint8_t* dst, int64_t n) { convert_from_f32(DType::Q8_0, src, dst, static_cast<size_t>(n)); }
 
 std::optional<DType> ggml_dtype(GgmlType t) {
     switch (t) {

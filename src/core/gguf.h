@@ -15,8 +15,9 @@
 // the file and the key or tensor.
 //
 // Quantised types hold blocks of elements along ne[0]: Q8_0 blocks of 32 (an f16 scale and 32
-// int8), Q4_K and Q6_K super-blocks of 256 (ggml's k-quants). gguf_dequantize turns whole blocks
-// into f32; gguf_quantize_q8_0 makes Q8_0 blocks as ggml's reference quantiser does.
+// int8), Q4_K and Q6_K super-blocks of 256 (ggml's k-quants). The ones interp reads are DTypes
+// (ggml_dtype), converted whole blocks at a time by core/dtype.h; gguf_dequantize does it by
+// ggml type.
 #pragma once
 
 #include <cstdint>
@@ -63,8 +64,7 @@ int64_t ggml_block_size(GgmlType t);                 // elements per block (1 fo
 int64_t ggml_block_bytes(GgmlType t);                // bytes per block
 // Bytes of n elements (n a multiple of the block size).
 uint64_t ggml_bytes(GgmlType t, int64_t n);
-// Types gguf_dequantize turns into f32: F32, F16, BF16, Q8_0, Q4_K, Q6_K, which are these DTypes.
-bool ggml_dequantizable(GgmlType t);
+// The DType of the types interp reads (F32, F16, BF16, Q8_0, Q4_K, Q6_K); nullopt for the others.
 std::optional<DType> ggml_dtype(GgmlType t);
 
 struct GgufTensor {
@@ -116,8 +116,6 @@ void gguf_parse(const uint8_t* bytes, size_t size, const std::string& path, uint
 
 // Converts n elements (whole blocks) of type `t` at `src` to f32.
 void gguf_dequantize(GgmlType t, const uint8_t* src, float* dst, int64_t n);
-// Quantises n values (a multiple of 32) to Q8_0 blocks at dst (n / 32 * 34 bytes).
-void gguf_quantize_q8_0(const float* src, uint8_t* dst, int64_t n);
 
 // Builds a GGUF file: metadata in the order given, tensors in the order added, each tensor's bytes
 // produced when the file is written (one tensor in memory at a time), written atomically.

@@ -8,22 +8,41 @@
 
 namespace interp::sim {
 
-EpisodeResult run_episode(const Suite& suite, const Task& task, Env& env, uint64_t seed, const Policy& policy,
-                          const StepObserver& on_step) {
+namespace {
+
+// The episode loop; with `last` >= 0 it stops once the policy has chosen step `last`'s action,
+// before applying it. Returns whether it stopped there.
+bool episode_loop(const Suite& suite, const Task& task, Env& env, uint64_t seed, const Policy& policy, const StepObserver& on_step,
+                  int last, EpisodeResult& result) {
     task_reset(task, suite, env, seed);
-    EpisodeResult result;
     while (result.steps() < suite.max_steps) {
         const Observation observation = env.observe();
         const Action action = policy(observation);
         if (on_step) on_step(observation, action);
         result.trace.push_back({observation.ee_height, observation.speed_cm_s, action});
+        if (observation.step == last) return true;
         env.step(action);
         if (task_success(task, env)) {
             result.success = true;
             break;
         }
     }
+    return false;
+}
+
+}  // namespace
+
+EpisodeResult run_episode(const Suite& suite, const Task& task, Env& env, uint64_t seed, const Policy& policy,
+                          const StepObserver& on_step) {
+    EpisodeResult result;
+    episode_loop(suite, task, env, seed, policy, on_step, -1, result);
     return result;
+}
+
+bool run_episode_until(const Suite& suite, const Task& task, Env& env, uint64_t seed, const Policy& policy, int last,
+                       EpisodeResult* result) {
+    EpisodeResult own;
+    return episode_loop(suite, task, env, seed, policy, {}, last, result ? *result : own);
 }
 
 RolloutStats rollout_stats(const std::vector<const EpisodeResult*>& episodes) {

@@ -44,6 +44,13 @@ struct EpisodeResult {
 EpisodeResult run_episode(const Suite& suite, const Task& task, Env& env, uint64_t seed, const Policy& policy,
                           const StepObserver& on_step = {});
 
+// The same episode up to control step `last`: the policy is asked at steps 0 to `last`, and the
+// action it gives at `last` is not applied, so the env holds that step's state (what a frame of
+// it shows). False when the episode ended before reaching it; `result` (optional) holds the
+// steps taken either way.
+bool run_episode_until(const Suite& suite, const Task& task, Env& env, uint64_t seed, const Policy& policy, int last,
+                       EpisodeResult* result = nullptr);
+
 // Summary of some episodes. The height and speed figures are over their executed steps: every
 // StepRecord of every trace (the state each action was chosen from), pooled, so a long episode
 // weighs more than a short one. Zero everywhere for no episodes.

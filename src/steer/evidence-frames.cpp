@@ -1,19 +1,13 @@
 #include "src/steer/evidence-frames.h"
 
 #include <algorithm>
-#include <cmath>
 
 #include "src/core/error.h"
 #include "src/sim/camera.h"
 #include "src/sim/rollout.h"
+#include "src/steer/evidence.h"
 
 namespace interp::steer {
-
-namespace {
-
-struct Done {};  // the episode has passed its last chosen step
-
-}  // namespace
 
 std::map<EvidenceStepKey, RgbImage> evidence_frames(const vla::VlaModel& model, const Evidence& evidence,
                                                     const std::vector<EvidenceStepKey>& steps, int width, int height) {
@@ -35,27 +29,24 @@ std::map<EvidenceStepKey, RgbImage> evidence_frames(const vla::VlaModel& model, 
         const sim::Task& task = suite.tasks[suite.task_index(ep.task_name)];
         sim::Env env(*suite.scene);
         vla::VlaPolicy policy(model, task.instruction);
-        try {
-            sim::run_episode(suite, task, env, ep.seed, [&](const sim::Observation& observation) {
+        sim::run_episode_until(
+            suite, task, env, ep.seed,
+            [&](const sim::Observation& observation) {
                 const size_t t = static_cast<size_t>(observation.step);
                 const bool wanted = std::binary_search(chosen.begin(), chosen.end(), t);
                 if (wanted) frames[{episode, t}] = camera.render(env);
                 const sim::Action action = policy.act(observation);
                 if (wanted) {
-                    // As the evidence rounds it: the command to 0.1 µm.
-                    const auto rounded = [](double x) { return std::round(x * 1e7) / 1e7; };
                     std::vector<std::string> words;
                     for (int64_t w : policy.words()) words.push_back(tokenizer.word(w));
-                    if (words != ep.phrase[t] || rounded(action.dx) != ep.command_m[t][0] || rounded(action.dy) != ep.command_m[t][1] ||
-                        rounded(action.dz) != ep.command_m[t][2])
+                    if (words != ep.phrase[t] || evidence_command(action.dx) != ep.command_m[t][0] ||
+                        evidence_command(action.dy) != ep.command_m[t][1] || evidence_command(action.dz) != ep.command_m[t][2])
                         fail(evidence.path, ": episode ", episode, " (", ep.task_name, " seed ", ep.seed, ") step ", t,
                              ": the policy acts otherwise than when the evidence was made (another policy or simulator?)");
                 }
-                if (t >= chosen.back()) throw Done{};
                 return action;
-            });
-        } catch (const Done&) {
-        }
+            },
+            static_cast<int>(chosen.back()));
     }
     return frames;
 }

@@ -36,7 +36,7 @@ std::string episode_text(const vla::VlaModel& model, const sim::Suite& suite, co
         Json words = Json::array();
         for (int64_t w : policy.words()) words.push_back(tokenizer.word(w));
         phrase.push_back(std::move(words));
-        command.push_back({rounded(action.dx, 1e7), rounded(action.dy, 1e7), rounded(action.dz, 1e7)});
+        command.push_back({evidence_command(action.dx), evidence_command(action.dy), evidence_command(action.dz)});
         height.push_back(rounded(observation.ee_height, 1e6));
         speed.push_back(rounded(observation.speed_cm_s, 1e4));
         Json a = Json::array();
@@ -130,6 +130,8 @@ Json neuron_summaries(const vla::Grammar& grammar, const EvidenceParams& p, cons
 }
 
 }  // namespace
+
+double evidence_command(double m_per_step) { return rounded(m_per_step, 1e7); }
 
 nlohmann::ordered_json evidence_json(const vla::VlaModel& model, const sim::Suite& suite, const EvidenceParams& p,
                                      const std::function<void()>& on_episode) {

@@ -35,6 +35,10 @@
 
 namespace interp::steer {
 
+// A command per axis (m per step) as the file records it: rounded to 0.1 µm, so that the text is
+// short and the same on every machine that computes the same floats.
+double evidence_command(double m_per_step);
+
 struct EvidenceParams {
     std::vector<model::NeuronId> neurons;
     std::vector<std::string> words;  // per neuron, the concept word it was matched to ("" if unknown)

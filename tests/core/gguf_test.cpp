@@ -52,7 +52,7 @@ GgufWriter small_writer(const std::vector<float>& values) {
     w.add("tensor.alpha", GgmlType::F32, {64, 2}, [&](uint8_t* dst) { std::memcpy(dst, values.data(), 128 * 4); });
     w.add("tensor.beta", GgmlType::F16, {64}, [&](uint8_t* dst) { interp::convert_from_f32(interp::DType::F16, values.data(), dst, 64); });
     w.add("tensor.gamma", GgmlType::BF16, {32, 2}, [&](uint8_t* dst) { interp::convert_from_f32(interp::DType::BF16, values.data(), dst, 64); });
-    w.add("tensor.delta", GgmlType::Q8_0, {64, 2}, [&](uint8_t* dst) { interp::gguf_quantize_q8_0(values.data(), dst, 128); });
+    w.add("tensor.delta", GgmlType::Q8_0, {64, 2}, [&](uint8_t* dst) { interp::convert_from_f32(interp::DType::Q8_0, values.data(), dst, 128); });
     return w;
 }
 
@@ -216,7 +216,7 @@ TEST_CASE("gguf: Q8_0, Q4_K and Q6_K dequantise as llama.cpp's ggml does, bit fo
     std::vector<float> ours(n), theirs(n);
 
     std::vector<uint8_t> q8(n / 32 * 34), q8_ggml(q8.size());
-    interp::gguf_quantize_q8_0(x.data(), q8.data(), n);
+    interp::convert_from_f32(interp::DType::Q8_0, x.data(), q8.data(), n);
     g->quantize_row_q8_0_ref(x.data(), q8_ggml.data(), n);
     CHECK(q8 == q8_ggml);
     interp::gguf_dequantize(GgmlType::Q8_0, q8.data(), ours.data(), n);

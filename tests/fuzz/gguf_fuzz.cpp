@@ -24,7 +24,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
             if (t.data < data || t.data + t.nbytes > data + size) __builtin_trap();
             sink = sink + t.data[0];
             sink = sink + t.data[t.nbytes - 1];
-            if (interp::ggml_dequantizable(t.type) && t.numel() <= (1 << 16)) {
+            if (interp::ggml_dtype(t.type) && t.numel() <= (1 << 16)) {
                 std::vector<float> out(t.numel());
                 interp::gguf_dequantize(t.type, t.data, out.data(), t.numel());
             }
