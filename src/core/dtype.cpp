@@ -99,6 +99,130 @@ void q6k_block(const uint8_t* b, float* y) {
     }
 }
 
+// The quantisers below choose each sub-block's scale (and Q4_K's offset) by least squares: for a
+// few candidate scales around the range's, round every value, solve for the scale (and offset)
+// that fit those integers best, and keep the candidate with the smallest squared error. Then the
+// sub-blocks' scales are themselves quantised against the block's f16 scale, and the values are
+// rounded once more against the scales as stored.
+constexpr int kScaleCandidates = 21;  // candidate levels: the range's own, ±0.1 steps to ±1 level
+
+int clamp_round(float v, int lo, int hi) { return std::clamp(static_cast<int>(std::lround(v)), lo, hi); }
+
+// Q4_K's sub-block of 32: x ≈ s·q − m, q in [0, 15], s ≥ 0, m ≥ 0 (the offset −m is never above 0,
+// so that the format's unsigned min can hold it).
+void q4k_fit(const float* x, float& s_best, float& m_best) {
+    float lo = 0, hi = x[0];
+    for (int i = 0; i < 32; ++i) lo = std::min(lo, x[i]), hi = std::max(hi, x[i]);
+    s_best = 0, m_best = -lo;
+    if (hi <= lo) return;
+    double best = INFINITY;
+    for (int c = 0; c < kScaleCandidates; ++c) {
+        const float levels = 15 + 0.1f * (c - kScaleCandidates / 2);
+        const float inv = levels / (hi - lo);
+        double sq = 0, sqq = 0, sx = 0, sqx = 0;
+        int q[32];
+        for (int i = 0; i < 32; ++i) {
+            q[i] = clamp_round((x[i] - lo) * inv, 0, 15);
+            sq += q[i], sqq += double(q[i]) * q[i], sx += x[i], sqx += double(q[i]) * x[i];
+        }
+        // Least squares of x = s q + b over (s, b); b > 0 is not representable, so b = 0 then.
+        const double det = 32 * sqq - sq * sq;
+        double s = det > 0 ? (32 * sqx - sq * sx) / det : 0, b = det > 0 ? (sx - s * sq) / 32 : lo;
+        if (b > 0) b = 0, s = sqq > 0 ? sqx / sqq : 0;
+        if (s < 0) continue;
+        double err = 0;
+        for (int i = 0; i < 32; ++i) err += (s * q[i] + b - x[i]) * (s * q[i] + b - x[i]);
+        if (err < best) best = err, s_best = static_cast<float>(s), m_best = static_cast<float>(-b);
+    }
+}
+
+void q4k_quantise(const float* x, uint8_t* b) {
+    float s[8], m[8], s_max = 0, m_max = 0;
+    for (int j = 0; j < 8; ++j) {
+        q4k_fit(x + 32 * j, s[j], m[j]);
+        s_max = std::max(s_max, s[j]), m_max = std::max(m_max, m[j]);
+    }
+    const uint16_t dh = f32_to_f16(s_max / 63), mh = f32_to_f16(m_max / 63);
+    const float d = f16_to_f32(dh), dmin = f16_to_f32(mh);
+    store_u16(b, 0, dh);
+    store_u16(b, 1, mh);
+    uint8_t* scales = b + 4;
+    std::memset(scales, 0, 12);
+    int sc[8], mn[8];
+    for (int j = 0; j < 8; ++j) {
+        sc[j] = d > 0 ? clamp_round(s[j] / d, 0, 63) : 0;
+        mn[j] = dmin > 0 ? clamp_round(m[j] / dmin, 0, 63) : 0;
+        if (j < 4) {
+            scales[j] |= sc[j], scales[j + 4] |= mn[j];
+        } else {
+            scales[j + 4] = static_cast<uint8_t>((sc[j] & 0xF) | ((mn[j] & 0xF) << 4));
+            scales[j - 4] |= (sc[j] >> 4) << 6;
+            scales[j] |= (mn[j] >> 4) << 6;
+        }
+    }
+    uint8_t* q = b + 16;
+    for (int j = 0; j < 8; j += 2, q += 32) {
+        for (int l = 0; l < 32; ++l) {
+            int v[2];
+            for (int h = 0; h < 2; ++h) {
+                const float step = d * sc[j + h], off = dmin * mn[j + h];
+                v[h] = step > 0 ? clamp_round((x[32 * (j + h) + l] + off) / step, 0, 15) : 0;
+            }
+            q[l] = static_cast<uint8_t>(v[0] | (v[1] << 4));
+        }
+    }
+}
+
+// Q6_K's sub-block of 16: x ≈ s·q, q in [−32, 31]; the value of largest magnitude maps to −32
+// (the wider side) for the range's own candidate.
+float q6k_fit(const float* x) {
+    float peak = 0;
+    for (int i = 0; i < 16; ++i)
+        if (std::fabs(x[i]) > std::fabs(peak)) peak = x[i];
+    if (peak == 0) return 0;
+    double best = INFINITY;
+    float s_best = 0;
+    for (int c = 0; c < kScaleCandidates; ++c) {
+        const float inv = -(32 + 0.1f * (c - kScaleCandidates / 2)) / peak;
+        double sqq = 0, sqx = 0;
+        int q[16];
+        for (int i = 0; i < 16; ++i) {
+            q[i] = clamp_round(x[i] * inv, -32, 31);
+            sqq += double(q[i]) * q[i], sqx += double(q[i]) * x[i];
+        }
+        const double s = sqq > 0 ? sqx / sqq : 0;
+        double err = 0;
+        for (int i = 0; i < 16; ++i) err += (s * q[i] - x[i]) * (s * q[i] - x[i]);
+        if (err < best) best = err, s_best = static_cast<float>(s);
+    }
+    return s_best;
+}
+
+void q6k_quantise(const float* x, uint8_t* b) {
+    float s[16], s_max = 0;
+    for (int j = 0; j < 16; ++j) s[j] = q6k_fit(x + 16 * j), s_max = std::max(s_max, std::fabs(s[j]));
+    const uint16_t dh = f32_to_f16(s_max / 127);
+    const float d = f16_to_f32(dh);
+    auto* sc = reinterpret_cast<int8_t*>(b + 192);
+    int q[256];
+    for (int j = 0; j < 16; ++j) {
+        sc[j] = static_cast<int8_t>(d > 0 ? clamp_round(s[j] / d, -127, 127) : 0);
+        const float step = d * sc[j];
+        for (int i = 0; i < 16; ++i) q[16 * j + i] = (step != 0 ? clamp_round(x[16 * j + i] / step, -32, 31) : 0) + 32;
+    }
+    store_u16(b, 104, dh);  // bytes 208-209
+    uint8_t* ql = b;
+    uint8_t* qh = b + 128;
+    for (int n = 0; n < 256; n += 128, ql += 64, qh += 32) {
+        for (int l = 0; l < 32; ++l) {
+            const int q1 = q[n + l], q2 = q[n + l + 32], q3 = q[n + l + 64], q4 = q[n + l + 96];
+            ql[l] = static_cast<uint8_t>((q1 & 0xF) | ((q3 & 0xF) << 4));
+            ql[l + 32] = static_cast<uint8_t>((q2 & 0xF) | ((q4 & 0xF) << 4));
+            qh[l] = static_cast<uint8_t>((q1 >> 4) | ((q2 >> 4) << 2) | ((q3 >> 4) << 4) | ((q4 >> 4) << 6));
+        }
+    }
+}
+
 }  // namespace
 
 std::string_view dtype_name(DType t) { return info(t).name; }
@@ -215,8 +339,14 @@ void convert_from_f32(DType dst_type, const float* src, void* dst, size_t n) {
             }
             return;
         }
+        case DType::Q4_K:
+            for (size_t k = 0; k < n / 256; ++k) q4k_quantise(src + k * 256, static_cast<uint8_t*>(dst) + k * 144);
+            return;
+        case DType::Q6_K:
+            for (size_t k = 0; k < n / 256; ++k) q6k_quantise(src + k * 256, static_cast<uint8_t*>(dst) + k * 210);
+            return;
         default:
-            assert(false && "convert_from_f32: not F32, F16, BF16 or Q8_0");
+            assert(false && "convert_from_f32: not a weight dtype");
     }
 }
 

@@ -32,8 +32,9 @@ uint16_t f32_to_f16(float f);
 // Converts n elements of a weight dtype at src to f32 at dst (for a block type, n whole blocks
 // from a block's start, dequantised as ggml does).
 void convert_to_f32(DType src_type, const void* src, float* dst, size_t n);
-// Converts n f32 values to F32, F16, BF16 or Q8_0 (whole blocks, quantised as ggml's reference
-// quantiser does) at dst.
+// Converts n f32 values to a weight dtype at dst (a block type: whole blocks). Q8_0 is quantised
+// as ggml's reference quantiser does, byte for byte; Q4_K and Q6_K by interp's own least-squares
+// fit of each sub-block (dtype.cpp), whose error is that of ggml's reference quantisers or less.
 void convert_from_f32(DType dst_type, const float* src, void* dst, size_t n);
 
 }  // namespace interp::core

@@ -238,3 +238,44 @@ TEST_CASE("gguf: Q8_0, Q4_K and Q6_K dequantise as llama.cpp's ggml does, bit fo
     g->dequantize_row_q6_K(q6.data(), theirs.data(), n);
     CHECK(ours == theirs);
 }
+
+TEST_CASE("gguf: interp's Q4_K and Q6_K quantisers err within 2% of ggml's reference quantisers, and ggml reads their blocks") {
+    std::string why;
+    const test::llamacpp::Ggml* g = test::llamacpp::ggml(why);
+    if (!g) return test::skip("llama.cpp's libraries are not here: " + why);
+    const int64_t n = 256 * 64;
+    // Gaussian weights, then the same with outliers (one value in 200 ten times larger) and with a
+    // positive offset (all of a block above 0), the cases the scales and Q4_K's min must cover.
+    std::vector<float> plain = random_floats(n, 11, 0.02f), spiky = plain, shifted = plain;
+    for (int64_t i = 0; i < n; i += 200) spiky[i] *= 10;
+    for (int64_t i = 0; i < n; ++i) shifted[i] = std::fabs(shifted[i]) + 0.01f;
+    const auto rms = [&](const std::vector<float>& x, const std::vector<float>& y) {
+        double e = 0;
+        for (int64_t i = 0; i < n; ++i) e += double(x[i] - y[i]) * (x[i] - y[i]);
+        return std::sqrt(e / n);
+    };
+    struct Kind {
+        interp::DType dtype;
+        GgmlType ggml;
+        void (*reference)(const float*, void*, int64_t);
+        void (*dequantize)(const void*, float*, int64_t);
+    };
+    for (const Kind k : {Kind{interp::DType::Q4_K, GgmlType::Q4_K, g->quantize_row_q4_K_ref, g->dequantize_row_q4_K},
+                         Kind{interp::DType::Q6_K, GgmlType::Q6_K, g->quantize_row_q6_K_ref, g->dequantize_row_q6_K}}) {
+        for (const std::vector<float>* x : {&plain, &spiky, &shifted}) {
+            CAPTURE(interp::dtype_name(k.dtype));
+            std::vector<uint8_t> ours(interp::dtype_bytes(k.dtype, n)), theirs(ours.size());
+            interp::convert_from_f32(k.dtype, x->data(), ours.data(), n);
+            k.reference(x->data(), theirs.data(), n);
+            std::vector<float> a(n), b(n), a_ggml(n);
+            k.dequantize(ours.data(), a_ggml.data(), n);
+            interp::gguf_dequantize(k.ggml, ours.data(), a.data(), n);
+            CHECK(a == a_ggml);  // the bytes mean to ggml what they mean to interp
+            k.dequantize(theirs.data(), b.data(), n);
+            const double e_ours = rms(a, *x), e_ggml = rms(b, *x);
+            MESSAGE(interp::dtype_name(k.dtype), ": rms error ", e_ours, " (ggml's reference quantiser: ", e_ggml, ")");
+            CHECK(e_ours <= 1.02 * e_ggml);
+            CHECK(e_ours > 0);
+        }
+    }
+}

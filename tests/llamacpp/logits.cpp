@@ -88,7 +88,19 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "llamacpp_logits: llama.cpp could not load %s\n", argv[2]);
         return 1;
     }
-    void* ctx = init_context(model, context_params());
+    // The reference computes as interp does, in f32 throughout: the KV cache in F32 (its default
+    // is F16) and flash attention off (its CPU kernel rounds Q to F16). The fields' offsets are
+    // those of the pinned release's llama_context_params, checked against their defaults first.
+    Opaque cparams = context_params();
+    const auto field = [&](size_t offset) -> int32_t& { return *reinterpret_cast<int32_t*>(cparams.bytes + offset); };
+    constexpr size_t kFlashAttnType = 52, kTypeK = 104, kTypeV = 108;
+    if (field(0) != 512 || field(kFlashAttnType) != -1 || field(kTypeK) != 1 || field(kTypeV) != 1) {
+        std::fprintf(stderr, "llamacpp_logits: llama_context_params is not the pinned release's layout\n");
+        return 1;
+    }
+    field(kFlashAttnType) = 0;           // LLAMA_FLASH_ATTN_TYPE_DISABLED
+    field(kTypeK) = field(kTypeV) = 0;   // GGML_TYPE_F32
+    void* ctx = init_context(model, cparams);
     if (!ctx) {
         std::fprintf(stderr, "llamacpp_logits: no context\n");
         return 1;
