@@ -14,27 +14,30 @@
 namespace interp::cli {
 
 void add_convert_command(CLI::App& app) {
-    auto* cmd = app.add_subcommand("convert", "Write a checkpoint folder as a GGUF file for llama.cpp (f32, f16, bf16 or q8_0 weights)");
+    auto* cmd = app.add_subcommand("convert", "Write a checkpoint folder as a GGUF file for llama.cpp (f32, f16, bf16, q8_0, q6_k or q4_k_m weights)");
     struct Options {
         std::string model, to = "gguf", type = "f16", out;
     };
     static Options o;
-    cmd->add_option("model", o.model, "Checkpoint folder (config.json, safetensors, tokenizer.model)")->required();
+    cmd->add_option("model", o.model, "Checkpoint folder (config.json, safetensors, tokenizer.model), or a .gguf file to requantise")->required();
     cmd->add_option("--to", o.to, "Output format")->capture_default_str()->check(CLI::IsMember({"gguf"}));
-    cmd->add_option("--type", o.type, "Weight type of the 2-D tensors (norms and biases stay f32)")
+    cmd->add_option("--type", o.type, "Weight type of the 2-D tensors (norms and biases stay f32; q4_k_m is llama.cpp's mixture)")
         ->capture_default_str()
-        ->check(CLI::IsMember({"f32", "f16", "bf16", "q8_0"}));
+        ->check(CLI::IsMember({"f32", "f16", "bf16", "q8_0", "q6_k", "q4_k_m"}));
     cmd->add_option("-o,--out", o.out, "The GGUF file to write")->required();
     cmd->footer("\nThe tensors get llama.cpp's names (blk.N.ffn_down.weight, ...), the q and k rows llama.cpp's order, the\n"
                 "vocabulary tokenizer.ggml.*; interp.source_fingerprint records the checkpoint's fingerprint, so a neuron set\n"
                 "made on it applies to the GGUF. Every interp command that takes a model folder takes the .gguf file too.\n"
+                "q4_k_m writes output.weight, and attn_v and ffn_down in the layers llama.cpp gives more bits, as Q6_K and the\n"
+                "other weights as Q4_K. A weight whose rows are not whole blocks (256 elements for the k-quants, 32 for q8_0)\n"
+                "falls back to q8_0, then f16, as llama.cpp's quantiser does. From a .gguf, the weights are dequantised and\n"
+                "written again (a quantised source's error stays in them).\n"
                 "\nExample:\n  interp convert models/minivla --type q8_0 --out minivla-q8_0.gguf\n");
     cmd->callback([] {
         if (std::filesystem::path(o.out).extension() != ".gguf") fail("convert: --out ", o.out, ": give a file name ending in .gguf");
         const model::Checkpoint ck(o.model);
-        const DType type = o.type == "f32" ? DType::F32 : o.type == "f16" ? DType::F16 : o.type == "bf16" ? DType::BF16 : DType::Q8_0;
-        const int fell_back = model::checkpoint_write_gguf(ck, type, o.out, provenance_json(this_run()).dump());
-        if (fell_back > 0) std::printf("%d weights whose rows are not whole blocks of 32 written f16 instead of q8_0\n", fell_back);
+        const int fell_back = model::checkpoint_write_gguf(ck, *model::gguf_file_type(o.type), o.out, provenance_json(this_run()).dump());
+        if (fell_back > 0) std::printf("%d weights whose rows are not whole blocks of their type written q8_0 or f16 instead\n", fell_back);
         std::printf("wrote %s (%s, %.1f MB)\n", o.out.c_str(), o.type.c_str(), std::filesystem::file_size(o.out) / 1e6);
     });
 }

@@ -319,6 +319,12 @@ std::optional<DType> ggml_dtype(GgmlType t) {
     }
 }
 
+GgmlType ggml_type(DType t) {
+    for (const GgmlType g : {GgmlType::F32, GgmlType::F16, GgmlType::BF16, GgmlType::Q8_0, GgmlType::Q4_K, GgmlType::Q6_K})
+        if (ggml_dtype(g) == t) return g;
+    fail("dtype ", dtype_name(t), " has no ggml type interp writes");
+}
+
 // --- writing --------------------------------------------------------------------------------
 
 void GgufWriter::set(const std::string& key, GgufValue value) {

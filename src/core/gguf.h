@@ -66,6 +66,8 @@ int64_t ggml_block_bytes(GgmlType t);                // bytes per block
 uint64_t ggml_bytes(GgmlType t, int64_t n);
 // The DType of the types interp reads (F32, F16, BF16, Q8_0, Q4_K, Q6_K); nullopt for the others.
 std::optional<DType> ggml_dtype(GgmlType t);
+// Its inverse for a weight dtype (dtype_is_weight).
+GgmlType ggml_type(DType t);
 
 struct GgufTensor {
     std::string name;

@@ -121,6 +121,10 @@ std::string forward_canonical(const LlamaConfig& c) {
     if (r.type != RopeScalingType::none) s += cat(" rope_scaling=", rope_scaling_name(r.type), ":", r.factor);
     if (r.type == RopeScalingType::llama3)
         s += cat(":", r.low_freq_factor, ":", r.high_freq_factor, ":", r.original_max_positions);
+    if (!c.rope_freq_factors.empty()) {
+        s += " rope_freqs=";
+        for (const double f : c.rope_freq_factors) s += cat(f, ",");
+    }
     if (c.activation != Activation::silu) s += cat(" act=", activation_name(c.activation));
     if (c.attention_bias) s += " attention_bias";
     if (c.mlp_bias) s += " mlp_bias";

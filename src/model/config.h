@@ -55,6 +55,7 @@ struct LlamaConfig {
     bool attention_bias = false;       // q, k, v and o_proj carry a .bias
     bool mlp_bias = false;             // gate, up and down_proj carry a .bias
     bool rope_interleaved = false;     // q and k rows in llama.cpp's order (a GGUF checkpoint): adjacent pairs rotate
+    std::vector<double> rope_freq_factors;  // a GGUF's rope_freqs.weight: frequency i is divided by factor i (llama 3)
     std::string forward_refusal;       // "" or why the forward pass must refuse this config (one line)
     std::string torch_dtype;           // as written ("bfloat16"), empty when absent
     std::vector<std::string> defaulted;  // names of the fields config.json left out

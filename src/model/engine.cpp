@@ -80,6 +80,7 @@ std::vector<double> rope_frequencies(const LlamaConfig& c, int64_t positions) {
                 f = (1 - smooth) * f / s.factor + smooth * f;
             }
         }
+        if (!c.rope_freq_factors.empty()) f /= c.rope_freq_factors[i];  // llama 3's scaling as a GGUF holds it
         inv_freq[i] = f;
     }
     return inv_freq;

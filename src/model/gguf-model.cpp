@@ -1,5 +1,6 @@
 #include "src/model/gguf-model.h"
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <map>
@@ -70,6 +71,72 @@ std::string gguf_tensor_name(const std::string& hf) {
     return "";
 }
 
+namespace {
+
+struct FileTypeInfo {
+    GgufFileType type;
+    std::string_view name;
+    uint32_t llama_ftype;  // general.file_type: llama.cpp's LLAMA_FTYPE_* number
+};
+constexpr FileTypeInfo kFileTypes[] = {
+    {GgufFileType::f32, "f32", 0}, {GgufFileType::f16, "f16", 1},   {GgufFileType::bf16, "bf16", 32},
+    {GgufFileType::q8_0, "q8_0", 7}, {GgufFileType::q6_k, "q6_k", 18}, {GgufFileType::q4_k_m, "q4_k_m", 15},
+};
+
+// llama.cpp's use_more_bits: the layers whose attn_v and ffn_down Q4_K_M keeps at Q6_K.
+bool more_bits(int64_t layer, int64_t n_layers) {
+    return layer < n_layers / 8 || layer >= 7 * n_layers / 8 || (layer - n_layers / 8) % 3 == 2;
+}
+
+// The factors llama.cpp's converter writes as rope_freqs.weight for llama 3 scaling: per frequency,
+// what transformers' llama3 inv_freq divides the unscaled one by.
+std::vector<float> llama3_rope_factors(const LlamaConfig& c) {
+    const RopeScaling& s = c.rope_scaling;
+    std::vector<float> factors(c.head_dim / 2);
+    for (int64_t i = 0; i < c.head_dim / 2; ++i) {
+        const double f = 1.0 / std::pow(c.rope_theta, 2.0 * i / double(c.head_dim));
+        const double wavelength = 2 * M_PI / f, original = double(s.original_max_positions);
+        double factor = 1;
+        if (wavelength > original / s.low_freq_factor) {
+            factor = s.factor;
+        } else if (wavelength >= original / s.high_freq_factor) {
+            const double smooth = (original / wavelength - s.low_freq_factor) / (s.high_freq_factor - s.low_freq_factor);
+            factor = 1 / ((1 - smooth) / s.factor + smooth);
+        }
+        factors[i] = static_cast<float>(factor);
+    }
+    return factors;
+}
+
+}  // namespace
+
+std::optional<GgufFileType> gguf_file_type(std::string_view name) {
+    for (const FileTypeInfo& t : kFileTypes)
+        if (t.name == name) return t.type;
+    return std::nullopt;
+}
+
+DType gguf_weight_type(GgufFileType type, const std::string& name, int64_t n_layers, int64_t cols) {
+    DType t = DType::F32;
+    switch (type) {
+        case GgufFileType::f32: t = DType::F32; break;
+        case GgufFileType::f16: t = DType::F16; break;
+        case GgufFileType::bf16: t = DType::BF16; break;
+        case GgufFileType::q8_0: t = DType::Q8_0; break;
+        case GgufFileType::q6_k: t = DType::Q6_K; break;
+        case GgufFileType::q4_k_m: {
+            t = DType::Q4_K;
+            int64_t layer = -1;
+            if (name.rfind("blk.", 0) == 0) layer = std::stoll(name.substr(4));
+            const bool v_or_down = name.find(".attn_v.") != std::string::npos || name.find(".ffn_down.") != std::string::npos;
+            if (name == "output.weight" || (v_or_down && more_bits(layer, n_layers))) t = DType::Q6_K;
+            break;
+        }
+    }
+    if (cols % dtype_block(t) == 0) return t;
+    return cols % 32 == 0 ? DType::Q8_0 : DType::F16;
+}
+
 LlamaConfig gguf_llama_config(const GgufFile& f) {
     const std::string arch = f.string("general.architecture");
     if (arch != "llama") fail(f.path(), ": general.architecture is '", arch, "': interp reads LLaMA models ('llama')");
@@ -105,8 +172,17 @@ LlamaConfig gguf_llama_config(const GgufFile& f) {
     } else if (scaling != "none") {
         c.forward_refusal = cat(f.path(), ": llama.rope.scaling.type '", scaling, "' is not computed by interp's engine (none and linear are)");
     }
-    if (f.tensor("rope_freqs.weight"))
-        c.forward_refusal = cat(f.path(), ": tensor 'rope_freqs.weight' (llama 3's frequency factors) is not read by interp's engine");
+    if (const GgufTensor* t = f.tensor("rope_freqs.weight")) {  // llama 3's scaling, as factors per frequency
+        if (t->type != GgmlType::F32 || t->ne.size() != 1 || t->ne[0] != c.head_dim / 2)
+            fail(f.path(), ": tensor 'rope_freqs.weight' is not F32 [", c.head_dim / 2, "] (one factor per rotated pair)");
+        c.rope_freq_factors.resize(c.head_dim / 2);
+        for (int64_t i = 0; i < c.head_dim / 2; ++i) {
+            float v;
+            std::memcpy(&v, t->data + 4 * i, 4);
+            if (!(v > 0) || !std::isfinite(v)) fail(f.path(), ": tensor 'rope_freqs.weight' holds ", v, " at ", i, " (factors are positive)");
+            c.rope_freq_factors[i] = v;
+        }
+    }
     c.tie_embeddings = f.tensor("output.weight") == nullptr;
     c.attention_bias = f.tensor("blk.0.attn_q.bias") != nullptr;
     c.mlp_bias = f.tensor("blk.0.ffn_up.bias") != nullptr;
@@ -167,23 +243,25 @@ Tokenizer gguf_tokenizer(const GgufFile& f, int64_t vocab_rows) {
     return Tokenizer::from_pieces(pieces, spec, f.path());
 }
 
-int checkpoint_write_gguf(const Checkpoint& ck, DType type, const std::string& path, const std::string& provenance) {
+int checkpoint_write_gguf(const Checkpoint& ck, GgufFileType type, const std::string& path, const std::string& provenance) {
     const LlamaConfig& c = ck.config();
-    if (type != DType::F32 && type != DType::F16 && type != DType::BF16 && type != DType::Q8_0)
-        fail("convert: --type ", dtype_name(type), " is not written (f32, f16, bf16, q8_0 are)");
     if (c.activation != Activation::silu)
         fail(ck.dir(), ": hidden_act ", activation_name(c.activation), ": llama.cpp's LLaMA computes silu only");
-    if (c.rope_scaling.type != RopeScalingType::none && c.rope_scaling.type != RopeScalingType::linear)
-        fail(ck.dir(), ": rope_scaling ", rope_scaling_name(c.rope_scaling.type), " is not converted (none and linear are)");
-    if (c.rope_interleaved) fail(ck.dir(), ": is a GGUF file already");
+    if (c.rope_scaling.type == RopeScalingType::dynamic)
+        fail(ck.dir(), ": rope_scaling dynamic is not converted (llama.cpp's LLaMA has no dynamic NTK; none, linear and llama3 are)");
+    // A GGUF source (requantised or dequantised) is in llama.cpp's order already, and came from
+    // the checkpoint its own interp.source_fingerprint names, if interp wrote it.
+    const bool from_gguf = ck.gguf();
+    const std::string source = from_gguf && !ck.source_fingerprint().empty() ? ck.source_fingerprint() : ck.fingerprint();
     if (!ck.tokenizer().available()) fail(ck.dir(), ": no tokenizer.model: llama.cpp needs the vocabulary in the file");
 
     GgufWriter w;
     w.set_string("general.architecture", "llama");
     w.set_string("general.name", std::filesystem::path(ck.dir()).lexically_normal().filename().string());
-    const uint32_t file_type = type == DType::F32 ? 0 : type == DType::F16 ? 1 : type == DType::Q8_0 ? 7 : 32;
-    w.set_u32("general.file_type", file_type);
-    if (type == DType::Q8_0) w.set_u32("general.quantization_version", 2);
+    for (const FileTypeInfo& t : kFileTypes)
+        if (t.type == type) w.set_u32("general.file_type", t.llama_ftype);
+    if (type == GgufFileType::q8_0 || type == GgufFileType::q6_k || type == GgufFileType::q4_k_m)
+        w.set_u32("general.quantization_version", 2);
     w.set_u32("llama.context_length", static_cast<uint32_t>(c.max_positions));
     w.set_u32("llama.embedding_length", static_cast<uint32_t>(c.d_model));
     w.set_u32("llama.block_count", static_cast<uint32_t>(c.n_layers));
@@ -237,21 +315,30 @@ int checkpoint_write_gguf(const Checkpoint& ck, DType type, const std::string& p
     model.element = GgufValueType::u8;
     for (const unsigned char b : ck.tokenizer().serialized()) model.ints.push_back(b);
     w.set("interp.tokenizer.model", std::move(model));
-    w.set_string("interp.source_fingerprint", ck.fingerprint());
+    w.set_string("interp.source_fingerprint", source);
     if (!provenance.empty()) w.set_string("interp.provenance", provenance);
 
+    std::vector<float> factors(c.rope_freq_factors.begin(), c.rope_freq_factors.end());
+    if (c.rope_scaling.type == RopeScalingType::llama3) factors = llama3_rope_factors(c);
+    if (!factors.empty())
+        w.add("rope_freqs.weight", GgmlType::F32, {c.head_dim / 2}, [factors](uint8_t* dst) {
+            std::memcpy(dst, factors.data(), factors.size() * 4);
+        });
     int fell_back = 0;
     for (const WeightView* v : ck.weights()) {
         const std::string hf = v->name.substr(ck.prefix().size());
         const std::string name = gguf_tensor_name(hf);
         if (name.empty()) fail(ck.dir(), ": tensor '", v->name, "' has no llama.cpp name");
         const bool matrix = v->shape.size() == 2;
-        DType out = matrix ? type : DType::F32;  // norms and biases stay F32, as llama.cpp keeps them
-        if (out == DType::Q8_0 && v->cols() % 32 != 0) out = DType::F16, ++fell_back;
+        DType out = DType::F32;  // norms and biases stay F32, as llama.cpp keeps them
+        if (matrix) {
+            out = gguf_weight_type(type, name, c.n_layers, v->cols());
+            if (out != gguf_weight_type(type, name, c.n_layers, 256 * 32)) ++fell_back;  // what whole blocks would get
+        }
         // q and k rows into llama.cpp's order (their biases too).
-        const bool permute = hf.find("self_attn.q_proj.") != std::string::npos || hf.find("self_attn.k_proj.") != std::string::npos;
+        const bool permute = !from_gguf && (hf.find("self_attn.q_proj.") != std::string::npos || hf.find("self_attn.k_proj.") != std::string::npos);
         std::vector<int64_t> ne(v->shape.rbegin(), v->shape.rend());
-        const GgmlType ggml = out == DType::F32 ? GgmlType::F32 : out == DType::F16 ? GgmlType::F16 : out == DType::BF16 ? GgmlType::BF16 : GgmlType::Q8_0;
+        const GgmlType ggml = ggml_type(out);
         const int64_t hd = c.head_dim;
         w.add(name, ggml, ne, [v, out, permute, matrix, hd](uint8_t* dst) {
             const int64_t rows = matrix ? v->rows() : 1, cols = matrix ? v->cols() : v->rows();

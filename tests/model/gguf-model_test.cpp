@@ -177,31 +177,103 @@ TEST_CASE("gguf model: a file that is not llama, misses a tensor or a key, or is
     CHECK_FALSE(test::fs::exists(dir / "x.bin"));
 }
 
-TEST_CASE("gguf model: llama.cpp itself loads what interp convert writes and gives interp's logits") {
+namespace {
+
+// Runs `interp forward` on `model` and returns its logits.
+std::vector<float> interp_logits(const std::string& model, const std::string& ids, const test::fs::path& out) {
+    const auto r = run_interp("forward " + quote(model) + " --ids " + ids + " --out " + quote(out.string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    return logits_of(out.string());
+}
+
+// A model whose rows are whole k-quant blocks (256), with grouped-query attention, in `dtype`.
+interp::model::SynthParams kquant_params(interp::DType dtype) {
+    interp::model::SynthParams p = test::small_params();
+    p.d_model = 256;
+    p.d_ff = 512;
+    p.n_kv_heads = 2;
+    p.dtype = dtype;
+    return p;
+}
+
+}  // namespace
+
+TEST_CASE("gguf model: llama.cpp itself loads what interp convert writes — interp reads each type to 1e-4 of llama.cpp's arithmetic") {
     std::string why;
     const std::string libs = test::llamacpp::libraries(why);
     if (libs.empty()) return test::skip("llama.cpp's libraries are not here: " + why);
     test::TempDir dir;
-    interp::model::SynthParams p = test::small_params();
-    p.dtype = interp::DType::F32;
-    p.n_kv_heads = 2;
-    test::synth(dir / "m", p);
     const std::string ids = "1,17,300,45,99,7,256,3";
-    // llama.cpp's CPU kernels round the activations to the weights' type (f16) or to Q8 blocks
-    // (q8_0) before each product; interp keeps them in f32: the tolerances are those roundings.
-    for (const auto& [type, tolerance] : std::vector<std::pair<std::string, double>>{{"f32", 2e-4}, {"f16", 5e-3}, {"q8_0", 6e-2}}) {
-        CAPTURE(type);
-        const std::string gguf = (dir / ("m-" + type + ".gguf")).string();
-        auto r = run_interp("convert " + quote((dir / "m").string()) + " --type " + type + " --out " + quote(gguf));
+    const auto convert = [&](const std::string& from, const std::string& type, const std::string& name) {
+        const std::string gguf = (dir / name).string();
+        const auto r = run_interp("convert " + quote(from) + " --type " + type + " --out " + quote(gguf));
         REQUIRE_MESSAGE(r.status == 0, r.err);
-        const std::string ours = (dir / ("interp-" + type + ".safetensors")).string();
-        const std::vector<float> b = llamacpp_logits(libs, gguf, ids, dir / ("llama-" + type + ".f32"));
-        r = run_interp("forward " + quote(gguf) + " --ids " + ids + " --out " + quote(ours));
-        REQUIRE_MESSAGE(r.status == 0, r.err);
-        const double e = relative(logits_of(ours), b);
-        MESSAGE(type, ": llama.cpp's logits against interp's, max |difference| / max |logit| = ", e);
-        CHECK(e < tolerance);
+        return gguf;
+    };
+    // Each type is checked twice. (1) interp on the file against llama.cpp on an F32 file of the
+    // same numbers (for f16 and bf16 the folder holds them; for the quants, interp convert
+    // dequantises the file, itself checked bit for bit against ggml in tests/core/gguf_test.cpp):
+    // the same model computed in f32 by both, to 1e-4. (2) interp against llama.cpp on the file
+    // itself, where llama.cpp's CPU kernels round each product's activations to the weight's type
+    // (f16, bf16) or to 8-bit blocks (Q8_0, Q8_K for the k-quants): the tolerance is that rounding,
+    // as measured here (f16 4.5e-4, bf16 3.3e-3, q8_0 1.3e-2, q6_k 1.9e-2, q4_k_m 2.4e-2), with a margin.
+    struct Case {
+        std::string type;
+        interp::DType folder;
+        double own_tolerance;
+    };
+    for (const Case& c : {Case{"f32", interp::DType::F32, 1e-4}, Case{"f16", interp::DType::F16, 2e-3}, Case{"bf16", interp::DType::BF16, 1e-2},
+                          Case{"q8_0", interp::DType::F32, 4e-2}, Case{"q6_k", interp::DType::F32, 6e-2}, Case{"q4_k_m", interp::DType::F32, 8e-2}}) {
+        CAPTURE(c.type);
+        const std::string folder = (dir / ("m-" + c.type)).string();
+        test::synth(folder, kquant_params(c.folder));
+        const std::string gguf = convert(folder, c.type, c.type + ".gguf");
+        const std::string same = c.folder == interp::DType::F32 && c.type != "f32" ? convert(gguf, "f32", c.type + "-as-f32.gguf")
+                                                                                     : convert(folder, "f32", c.type + "-as-f32.gguf");
+        const std::vector<float> ours = interp_logits(gguf, ids, dir / (c.type + ".safetensors"));
+        const double e_same = relative(llamacpp_logits(libs, same, ids, dir / (c.type + "-f32.llama")), ours);
+        const double e_own = relative(llamacpp_logits(libs, gguf, ids, dir / (c.type + ".llama")), ours);
+        MESSAGE(c.type, ": max |difference| / max |logit| against llama.cpp on the same numbers in f32 ", e_same, ", on the file itself ", e_own);
+        CHECK(e_same < 1e-4);
+        CHECK(e_own < c.own_tolerance);
     }
+    // The k-quant file holds both k-quants, as llama.cpp's Q4_K_M does.
+    const interp::GgufFile q(dir / "q4_k_m.gguf");
+    CHECK(q.tensor("blk.0.ffn_down.weight")->type == interp::GgmlType::Q4_K);
+    CHECK(q.tensor("blk.1.ffn_down.weight")->type == interp::GgmlType::Q6_K);
+    CHECK(q.tensor("output.weight")->type == interp::GgmlType::Q6_K);
+    CHECK(q.integer("general.file_type") == 15);
+}
+
+TEST_CASE("gguf model: llama 3 rope scaling goes into rope_freqs.weight, and llama.cpp and interp rotate by it as transformers does") {
+    std::string why;
+    const std::string libs = test::llamacpp::libraries(why);
+    if (libs.empty()) return test::skip("llama.cpp's libraries are not here: " + why);
+    test::TempDir dir;
+    interp::model::SynthParams p = kquant_params(interp::DType::F32);
+    test::synth(dir / "plain", p);
+    test::synth(dir / "m", p);
+    // The same weights with llama 3's scaling: wavelengths past 64 positions slowed 8 times, those
+    // under 16 kept, the band between interpolated — all three cases on a 64-dimension head.
+    nlohmann::json config = nlohmann::json::parse(test::read_file(dir / "m" / "config.json"));
+    config["rope_scaling"] = {{"rope_type", "llama3"}, {"factor", 8.0}, {"low_freq_factor", 1.0}, {"high_freq_factor", 4.0},
+                              {"original_max_position_embeddings", 64}};
+    test::write_file(dir / "m" / "config.json", config.dump(2));
+    std::string ids = "1";
+    for (int i = 0; i < 47; ++i) ids += "," + std::to_string(3 + (i * 37) % 500);
+    auto r = run_interp("convert " + quote((dir / "m").string()) + " --type f32 --out " + quote((dir / "m.gguf").string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const interp::GgufFile f(dir / "m.gguf");
+    REQUIRE(f.tensor("rope_freqs.weight") != nullptr);
+    const std::vector<float> folder = interp_logits((dir / "m").string(), ids, dir / "folder.safetensors");
+    const std::vector<float> gguf = interp_logits((dir / "m.gguf").string(), ids, dir / "gguf.safetensors");
+    const std::vector<float> llama = llamacpp_logits(libs, (dir / "m.gguf").string(), ids, dir / "m.llama");
+    const std::vector<float> unscaled = interp_logits((dir / "plain").string(), ids, dir / "plain.safetensors");
+    MESSAGE("llama 3 rope: interp's GGUF against its folder ", relative(folder, gguf), ", llama.cpp against interp ", relative(llama, gguf),
+            ", the scaling's own effect ", relative(unscaled, folder));
+    CHECK(relative(folder, gguf) < 1e-5);
+    CHECK(relative(llama, gguf) < 1e-4);
+    CHECK(relative(unscaled, folder) > 1e-2);  // the factors matter at these positions
 }
 
 TEST_CASE("gguf model: a set exported as a control vector steers llama.cpp as interp forward --mode add steers interp") {
