@@ -1,11 +1,14 @@
 // bench/projection: seconds per 7B-shaped layer of the vocabulary projection (11008 neurons x
 // 32064 vocabulary rows x 4096), for the f32 path (OpenBLAS sgemm) and the BF16 kernel, beside
-// the floor: the bare OpenBLAS sgemm of the same logits, timed in the same run. Peak RSS is that
-// of an `interp project` child process over two full-size layers. Not a test: it asserts nothing.
+// the floor: the bare OpenBLAS sgemm of the same logits, timed in the same run, and for the same
+// layer in llama.cpp's Q4_K_M (a GGUF written by interp convert from the BF16 model: layer 0's
+// ffn_down in Q4_K, output.weight in Q6_K), whose target is within 1.3x of the BF16 row. Peak RSS
+// is that of an `interp project` child process over two full-size layers. Not a test: it asserts
+// nothing.
 //
-//   build/bench/projection [--repeats N] [--bf16-model DIR] [--f32-model DIR]
+//   build/bench/projection [--repeats N] [--bf16-model DIR] [--f32-model DIR] [--gguf FILE]
 // Models default to `interp synth --preset openvla-7b` with 2 layers (bf16) and 1 layer (f32),
-// written under build/bench-models/ the first time.
+// and that bf16 model converted to Q4_K_M, written under build/bench-models/ the first time.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -24,6 +27,7 @@
 #include "bench/median.h"
 #include "interp/projection.h"
 #include "src/core/gemm-bf16.h"
+#include "src/model/gguf-model.h"
 #include "src/model/synth.h"
 
 using namespace interp;
@@ -45,6 +49,14 @@ std::string ensure_model(const std::string& dir, DType dtype, int64_t layers) {
         synth_write(dir, p, true);
     }
     return dir;
+}
+
+std::string ensure_gguf(const std::string& path, const Checkpoint& from) {
+    if (!std::filesystem::exists(path)) {
+        std::fprintf(stderr, "bench: writing %s (%s as Q4_K_M)\n", path.c_str(), from.dir().c_str());
+        checkpoint_write_gguf(from, GgufFileType::q4_k_m, path, "");
+    }
+    return path;
 }
 
 // Peak RSS in MiB of `interp project` over layers 0-1 of `model`, run as a child process.
@@ -69,14 +81,17 @@ double child_peak_rss_mib(const std::string& interp, const std::string& model, c
 int main(int argc, char** argv) {
     int repeats = 3;
     std::string bf16_dir = "build/bench-models/openvla-7b-2", f32_dir = "build/bench-models/openvla-7b-f32-1";
+    std::string gguf_path = "build/bench-models/openvla-7b-2-q4_k_m.gguf";
     CLI::App app("bench/projection: one 7B-shaped layer's vocabulary projection per kernel, against the same run's bare sgemm");
     app.add_option("--repeats", repeats, "Runs per row (the median is shown)")->capture_default_str();
     app.add_option("--bf16-model", bf16_dir, "BF16 checkpoint (written on first use)")->capture_default_str();
     app.add_option("--f32-model", f32_dir, "F32 checkpoint (written on first use)")->capture_default_str();
+    app.add_option("--gguf", gguf_path, "Q4_K_M GGUF of the BF16 checkpoint (written on first use)")->capture_default_str();
     CLI11_PARSE(app, argc, argv);
     const std::string interp = (std::filesystem::path(argv[0]).parent_path().parent_path() / "interp").string();
     Checkpoint bf16_model(ensure_model(bf16_dir, DType::BF16, 2));
     Checkpoint f32_model(ensure_model(f32_dir, DType::F32, 1));
+    Checkpoint gguf_model(ensure_gguf(gguf_path, bf16_model));
     const int64_t M = f32_model.config().d_ff, N = f32_model.lm_head().rows(), K = f32_model.config().d_model;
     const double gflop = 2.0 * M * N * K / 1e9;
     const char* core = openblas_get_corename();
@@ -107,10 +122,13 @@ int main(int argc, char** argv) {
     rows.push_back({"f32 path, F32 checkpoint", bench::median_seconds(repeats, [&] { project_layer(f32_model, 0, o); }),
                     child_peak_rss_mib(interp, bf16_dir, "f32")});
     rows.push_back({"f32 path, BF16 checkpoint", bench::median_seconds(repeats, [&] { project_layer(bf16_model, 0, o); }), -1});
+    rows.push_back({"f32 path, Q4_K_M GGUF", bench::median_seconds(repeats, [&] { project_layer(gguf_model, 0, o); }), -1});
     if (gemm_bf16_available()) {
         o.kernel = ProjectionKernel::bf16;
         rows.push_back({"bf16 kernel, BF16 checkpoint", bench::median_seconds(repeats, [&] { project_layer(bf16_model, 0, o); }),
                         child_peak_rss_mib(interp, bf16_dir, "bf16")});
+        rows.push_back({"bf16 kernel, Q4_K_M GGUF", bench::median_seconds(repeats, [&] { project_layer(gguf_model, 0, o); }),
+                        child_peak_rss_mib(interp, gguf_path, "bf16")});
     }
 
     std::printf("%-34s %9s %9s %12s %12s\n", "measurement (median)", "s/layer", "GFLOP/s", "vs sgemm", "peak RSS");
@@ -121,5 +139,7 @@ int main(int argc, char** argv) {
         std::printf("%-34s %9.2f %9.0f %12.3f %12s\n", r.what, r.seconds, gflop / r.seconds, r.seconds / floor_s, rss);
     }
     std::printf("(vs sgemm: time over the floor's time, lower is faster; peak RSS: interp project over 2 layers)\n");
+    if (rows.size() == 5)
+        std::printf("Q4_K_M GGUF over BF16 checkpoint, bf16 kernel: %.2f (target: at most 1.3)\n", rows[4].seconds / rows[3].seconds);
     return 0;
 }

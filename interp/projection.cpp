@@ -127,6 +127,7 @@ struct LayerWork {
     double eps;                    // the final norm's epsilon
     std::vector<float> norm_weight;
     std::vector<uint16_t> a16;     // bf16 kernel: value vectors as rows
+    std::vector<uint16_t> w16;     // bf16 kernel on a quantised W_out: a tile of it dequantised to bf16
     std::vector<float> a32, w32, logits, top_vals;
     std::vector<NeuronState> states;
 
@@ -153,8 +154,10 @@ LayerWork::LayerWork(const model::Checkpoint& ck, int64_t layer, const Projectio
     logits.resize(block * tile);
     top_vals.resize(block * k);
     if (kernel == ProjectionKernel::bf16) a16.resize(block * d);
-    if (kernel == ProjectionKernel::f32 || final_norm) a32.resize(block * d);  // bf16 + final norm: f32 first
+    // The bf16 kernel takes bf16 value vectors as they are, others (normalised, dequantised) via f32.
+    if (kernel == ProjectionKernel::f32 || final_norm || down.dtype != DType::BF16) a32.resize(block * d);
     if (kernel == ProjectionKernel::f32 && !w_direct) w32.resize(tile * d);
+    if (kernel == ProjectionKernel::bf16 && w_out.dtype != DType::BF16) w16.resize(tile * d);
     states.resize(block);
 }
 
@@ -218,7 +221,17 @@ void value_vectors_load(LayerWork& w, int64_t i0, int64_t nb) {
 void logits_tile(LayerWork& w, int64_t nb, int64_t r0, int64_t vt) {
     const int64_t d = w.d;
     if (w.kernel == ProjectionKernel::bf16) {
-        const auto* rows = reinterpret_cast<const uint16_t*>(w.w_out.data) + r0 * d;
+        const uint16_t* rows = reinterpret_cast<const uint16_t*>(w.w_out.data) + r0 * d;
+        if (!w.w16.empty()) {  // a block type: its rows dequantised and rounded to bf16, once per block of neurons
+            parallel_for(vt, 256, w.threads, [&](int64_t b, int64_t e) {
+                std::vector<float> row(d);
+                for (int64_t r = b; r < e; ++r) {
+                    convert_to_f32(w.w_out.dtype, w.w_out.data + dtype_bytes(w.w_out.dtype, (r0 + r) * d), row.data(), d);
+                    convert_from_f32(DType::BF16, row.data(), w.w16.data() + r * d, d);
+                }
+            });
+            rows = w.w16.data();
+        }
         gemm_bf16_abt(nb, vt, d, w.a16.data(), d, rows, d, w.logits.data(), vt, w.threads);
         return;
     }
@@ -302,13 +315,17 @@ const char* projection_kernel_name(ProjectionKernel k) { return k == ProjectionK
 
 ProjectionKernel projection_kernel(const model::Checkpoint& ck, const ProjectionOptions& o) {
     const model::WeightView& w_out = o.unembed == Unembed::lm_head ? ck.lm_head() : ck.embed_tokens();
-    bool bf16_weights = w_out.dtype == DType::BF16;
+    // BF16 weights go to the bf16 kernel as they are; quantised ones (GGUF's block types) are
+    // dequantised and rounded to bf16, whose error (2^-9 relative) is a small part of theirs.
+    const auto bf16_able = [](DType t) { return t == DType::BF16 || dtype_block(t) > 1; };
+    bool bf16_weights = bf16_able(w_out.dtype);
     for (int64_t l = 0; l < ck.config().n_layers; ++l)
-        bf16_weights = bf16_weights && ck.layer(l, model::LayerWeight::down_proj).dtype == DType::BF16;
+        bf16_weights = bf16_weights && bf16_able(ck.layer(l, model::LayerWeight::down_proj).dtype);
     switch (o.kernel) {
         case ProjectionKernel::f32: return ProjectionKernel::f32;
         case ProjectionKernel::bf16:
-            if (!bf16_weights) fail(ck.dir(), ": --kernel bf16 needs BF16 weights (these are ", dtype_name(w_out.dtype), ")");
+            if (!bf16_weights)
+                fail(ck.dir(), ": --kernel bf16 needs BF16 or quantised weights (these are ", dtype_name(w_out.dtype), ")");
             if (!gemm_bf16_available()) fail("--kernel bf16: this CPU lacks AVX512-BF16 (use --kernel f32)");
             return ProjectionKernel::bf16;
         case ProjectionKernel::automatic:

@@ -8,7 +8,8 @@
 // Logits are never held for a whole layer: neurons go in blocks, the vocabulary in tiles, and
 // softmax, log-sum-exp and top-k are folded over each tile while it is in cache. The matrix
 // product is OpenBLAS sgemm (f32 path) or, for BF16 weights on CPUs with AVX512-BF16, a BF16
-// kernel reading the memory-mapped weights directly (src/core/gemm-bf16.h).
+// kernel reading the memory-mapped weights directly (src/core/gemm-bf16.h); quantised weights are
+// dequantised a tile at a time for either.
 #pragma once
 
 #include <cstdint>
@@ -29,7 +30,9 @@ struct ProjectionOptions {
     bool final_norm = false;                     // apply model.norm to v before W_out
     Unembed unembed = Unembed::lm_head;          // W_out
     // automatic: bf16 for BF16 weights on AVX512-BF16 CPUs without final_norm (where it is exact
-    // up to summation order), f32 otherwise. bf16 with final_norm rounds the normalised vectors.
+    // up to summation order), and for quantised GGUF weights (dequantised and rounded to bf16: 2^-9
+    // relative, against Q4_K's few percent); f32 otherwise. bf16 with final_norm rounds the
+    // normalised vectors.
     ProjectionKernel kernel = ProjectionKernel::automatic;
     int threads = 0;                             // 0: every core
     bool keep_sem = false;                       // also return the semantic embeddings themselves

@@ -17,6 +17,7 @@ void add_convert_command(CLI::App& app) {
     auto* cmd = app.add_subcommand("convert", "Write a checkpoint folder as a GGUF file for llama.cpp (f32, f16, bf16, q8_0, q6_k or q4_k_m weights)");
     struct Options {
         std::string model, to = "gguf", type = "f16", out;
+        bool quiet = false;
     };
     static Options o;
     cmd->add_option("model", o.model, "Checkpoint folder (config.json, safetensors, tokenizer.model), or a .gguf file to requantise")->required();
@@ -25,6 +26,7 @@ void add_convert_command(CLI::App& app) {
         ->capture_default_str()
         ->check(CLI::IsMember({"f32", "f16", "bf16", "q8_0", "q6_k", "q4_k_m"}));
     cmd->add_option("-o,--out", o.out, "The GGUF file to write")->required();
+    cmd->add_flag("-q,--quiet", o.quiet, "No progress output");
     cmd->footer("\nThe tensors get llama.cpp's names (blk.N.ffn_down.weight, ...), the q and k rows llama.cpp's order, the\n"
                 "vocabulary tokenizer.ggml.*; interp.source_fingerprint records the checkpoint's fingerprint, so a neuron set\n"
                 "made on it applies to the GGUF. Every interp command that takes a model folder takes the .gguf file too.\n"
@@ -36,7 +38,7 @@ void add_convert_command(CLI::App& app) {
     cmd->callback([] {
         if (std::filesystem::path(o.out).extension() != ".gguf") fail("convert: --out ", o.out, ": give a file name ending in .gguf");
         const model::Checkpoint ck(o.model);
-        const int fell_back = model::checkpoint_write_gguf(ck, *model::gguf_file_type(o.type), o.out, provenance_json(this_run()).dump());
+        const int fell_back = model::checkpoint_write_gguf(ck, *model::gguf_file_type(o.type), o.out, provenance_json(this_run()).dump(), o.quiet);
         if (fell_back > 0) std::printf("%d weights whose rows are not whole blocks of their type written q8_0 or f16 instead\n", fell_back);
         std::printf("wrote %s (%s, %.1f MB)\n", o.out.c_str(), o.type.c_str(), std::filesystem::file_size(o.out) / 1e6);
     });

@@ -7,6 +7,7 @@
 #include "src/core/atomic-file.h"
 #include "src/core/dtype.h"
 #include "src/core/error.h"
+#include "src/core/progress.h"
 
 namespace interp::inline core {
 
@@ -424,7 +425,7 @@ void put_scalar(Out& o, GgufValueType t, int64_t i, double f) {
 
 }  // namespace
 
-void GgufWriter::write(const std::string& path) const {
+void GgufWriter::write(const std::string& path, const std::string& progress_label) const {
     uint64_t alignment = 32;
     for (const auto& [k, v] : kv_)
         if (k == "general.alignment") alignment = static_cast<uint64_t>(v.i);
@@ -462,14 +463,17 @@ void GgufWriter::write(const std::string& path) const {
         offset += pad(t.nbytes, alignment);
     }
     o.zeros(pad(o.at(), alignment) - o.at());
+    Progress progress(progress_label, offset, "MiB", 1 << 20, progress_label.empty());
     std::vector<uint8_t> buffer;
     for (const Entry& t : tensors_) {
         buffer.assign(t.nbytes, 0);
         t.fill(buffer.data());
         o.bytes(buffer.data(), buffer.size());
         o.zeros(pad(t.nbytes, alignment) - t.nbytes);
+        progress.advance(pad(t.nbytes, alignment));
     }
     file.commit();
+    progress.finish();
 }
 
 }  // namespace interp::core

@@ -132,7 +132,8 @@ public:
     // Tensor `name` of `type` and dimensions `ne` (ne[0] fastest); `fill` writes exactly
     // ggml_bytes(type, numel) bytes.
     void add(const std::string& name, GgmlType type, std::vector<int64_t> ne, std::function<void(uint8_t* dst)> fill);
-    void write(const std::string& path) const;
+    // With a `progress_label`, the tensors' progress on stderr (core/progress.h) as they are made.
+    void write(const std::string& path, const std::string& progress_label = "") const;
 
 private:
     struct Entry {

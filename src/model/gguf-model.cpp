@@ -7,6 +7,7 @@
 #include <regex>
 
 #include "src/core/error.h"
+#include "src/core/threads.h"
 
 namespace interp::model {
 
@@ -243,7 +244,7 @@ Tokenizer gguf_tokenizer(const GgufFile& f, int64_t vocab_rows) {
     return Tokenizer::from_pieces(pieces, spec, f.path());
 }
 
-int checkpoint_write_gguf(const Checkpoint& ck, GgufFileType type, const std::string& path, const std::string& provenance) {
+int checkpoint_write_gguf(const Checkpoint& ck, GgufFileType type, const std::string& path, const std::string& provenance, bool quiet) {
     const LlamaConfig& c = ck.config();
     if (c.activation != Activation::silu)
         fail(ck.dir(), ": hidden_act ", activation_name(c.activation), ": llama.cpp's LLaMA computes silu only");
@@ -342,22 +343,24 @@ int checkpoint_write_gguf(const Checkpoint& ck, GgufFileType type, const std::st
         const int64_t hd = c.head_dim;
         w.add(name, ggml, ne, [v, out, permute, matrix, hd](uint8_t* dst) {
             const int64_t rows = matrix ? v->rows() : 1, cols = matrix ? v->cols() : v->rows();
-            std::vector<float> row(cols), all;
             if (!matrix) {  // a vector: one row, permuted element by element
-                all.resize(cols);
+                std::vector<float> row(cols), all(cols);
                 v->column_to_f32(0, all.data());
                 for (int64_t i = 0; i < cols; ++i) row[i] = all[permute ? hf_row(i, hd) : i];
                 convert_from_f32(out, row.data(), dst, cols);
                 return;
             }
             const uint64_t row_bytes = dtype_bytes(out, cols);
-            for (int64_t r = 0; r < rows; ++r) {
-                v->row_to_f32(permute ? hf_row(r, hd) : r, row.data());
-                convert_from_f32(out, row.data(), dst + r * row_bytes, cols);
-            }
+            parallel_for(rows, 64, thread_count(0), [&](int64_t b, int64_t e) {  // quantising is the slow part
+                std::vector<float> one(cols);
+                for (int64_t r = b; r < e; ++r) {
+                    v->row_to_f32(permute ? hf_row(r, hd) : r, one.data());
+                    convert_from_f32(out, one.data(), dst + r * row_bytes, cols);
+                }
+            });
         });
     }
-    w.write(path);
+    w.write(path, quiet ? "" : "convert");
     return fell_back;
 }
 

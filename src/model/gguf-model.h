@@ -56,8 +56,9 @@ DType gguf_weight_type(GgufFileType type, const std::string& gguf_name, int64_t 
 // Error, one line, for what llama.cpp's LLaMA cannot compute: an activation other than silu,
 // dynamic rope scaling, no tokenizer. `ck` may be a GGUF itself: its weights are dequantised and
 // written in the new type, in the order they are in, under the source fingerprint it records.
-// Returns the number of weights that fell back to a wider type.
-int checkpoint_write_gguf(const Checkpoint& ck, GgufFileType type, const std::string& path, const std::string& provenance);
+// Progress on stderr unless `quiet`. Returns the number of weights that fell back to a wider type.
+int checkpoint_write_gguf(const Checkpoint& ck, GgufFileType type, const std::string& path, const std::string& provenance,
+                          bool quiet = false);
 
 // A neuron set in add mode as llama.cpp's control vector: general.architecture "controlvector",
 // controlvector.model_hint "llama", controlvector.layer_count, and per layer N holding neurons a

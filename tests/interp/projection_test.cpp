@@ -143,7 +143,7 @@ TEST_CASE("projection: an explicit bf16 kernel on f32 weights is refused") {
     Checkpoint ck((dir / "m").string());
     ProjectionOptions o;
     o.kernel = ProjectionKernel::bf16;
-    CHECK(test::error_of([&] { project_layer(ck, 0, o); }).find("--kernel bf16 needs BF16 weights") != std::string::npos);
+    CHECK(test::error_of([&] { project_layer(ck, 0, o); }).find("--kernel bf16 needs BF16 or quantised weights") != std::string::npos);
     CHECK(projection_kernel(ck, ProjectionOptions{}) == ProjectionKernel::f32);
 }
 

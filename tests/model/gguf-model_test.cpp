@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <map>
 
 #include <nlohmann/json.hpp>
 
@@ -12,6 +13,7 @@
 #include "interp/motion-fixture.h"
 #include "llamacpp/llamacpp.h"
 #include "vla/policy-fixture.h"
+#include "src/core/gemm-bf16.h"
 #include "src/core/gguf.h"
 #include "src/core/safetensors.h"
 #include "src/model/checkpoint.h"
@@ -36,6 +38,14 @@ double relative(const std::vector<float>& a, const std::vector<float>& b) {
     double e = 0, m = 0;
     for (size_t i = 0; i < a.size(); ++i) e = std::max(e, double(std::fabs(a[i] - b[i]))), m = std::max(m, double(std::fabs(a[i])));
     return e / m;
+}
+
+// Every tensor's name and bytes (the metadata, which records the run, left out).
+std::map<std::string, std::string> tensor_bytes(const std::string& path) {
+    const interp::SafetensorsFile f(path);
+    std::map<std::string, std::string> out;
+    for (const interp::TensorInfo& t : f.tensors()) out[t.name] = std::string(reinterpret_cast<const char*>(f.data(t)), t.end - t.begin);
+    return out;
 }
 
 // (layer, index, matched token) of a candidates file's neurons, in order.
@@ -130,6 +140,41 @@ TEST_CASE("gguf model: project and match on the f16 and q8_0 GGUF find the plant
             CAPTURE(std::get<2>(planted));
             CHECK(std::find(found.begin(), found.end(), planted) != found.end());
             CHECK(std::find(expected.begin(), expected.end(), planted) != expected.end());
+        }
+    }
+}
+
+TEST_CASE("gguf model: project and match on a Q4_K_M GGUF find the planted neurons, on the f32 path and the bf16 kernel alike") {
+    // The motion fixture's plants in a model whose rows are whole k-quant blocks.
+    test::TempDir dir;
+    interp::model::SynthParams p = test::fixture_params();
+    p.d_model = p.d_ff = 256;
+    p.plants = interp::model::synth_parse_plants("up@4:10,down@5:20,left@6:30,right@6:31,forward@7:40,backward@7:127,left+bowl@3:50");
+    test::synth(dir / "m", p);
+    const std::string gguf = (dir / "m.gguf").string();
+    auto r = run_interp("convert " + quote((dir / "m").string()) + " --type q4_k_m --out " + quote(gguf));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(interp::GgufFile(gguf).tensor("blk.7.ffn_down.weight")->type == interp::GgmlType::Q6_K);
+    CHECK(interp::GgufFile(gguf).tensor("blk.5.ffn_down.weight")->type == interp::GgmlType::Q4_K);
+    std::vector<std::string> kernels = {"f32"};
+    if (interp::gemm_bf16_available()) kernels.push_back("bf16");
+    else MESSAGE("this CPU lacks AVX512-BF16: the bf16 kernel's half of this test does not run");
+    for (const std::string& kernel : kernels) {
+        CAPTURE(kernel);
+        const std::string cache = (dir / ("c-" + kernel + ".safetensors")).string(), cand = (dir / ("cand-" + kernel + ".json")).string();
+        r = run_interp("project -q " + quote(gguf) + " --kernel " + kernel + " --out " + quote(cache));
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+        // The same bits on one thread: dequantising is per block, the kernels' sums fixed.
+        r = run_interp("project -q " + quote(gguf) + " --kernel " + kernel + " --threads 1 --out " + quote(cache + ".one"));
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+        CHECK(tensor_bytes(cache) == tensor_bytes(cache + ".one"));
+        r = run_interp("match -q --cache " + quote(cache) + " --model " + quote(gguf) + " --concept motion --out " + quote(cand));
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+        const auto found = matched(cand);
+        for (const auto& planted : {std::tuple<int64_t, int64_t, std::string>{4, 10, "up"}, {5, 20, "down"}, {6, 30, "left"},
+                                    {6, 31, "right"}, {7, 40, "forward"}, {7, 127, "backward"}}) {
+            CAPTURE(std::get<2>(planted));
+            CHECK(std::find(found.begin(), found.end(), planted) != found.end());
         }
     }
 }
