@@ -58,11 +58,19 @@ GgufWriter small_writer(const std::vector<float>& values) {
 
 std::string bytes_of(const test::fs::path& p) { return test::read_file(p); }
 
-// The error GgufFile gives for `bytes`, or "".
+// The error GgufFile gives for `bytes`, or "". When there is one, `interp inspect` on the file
+// must give it too, as its one line on stderr, and exit 1.
 std::string error_for(const test::TempDir& dir, const std::string& bytes) {
     const auto p = dir / "bad.gguf";
     test::write_file(p, bytes);
-    return test::error_of([&] { GgufFile f(p.string()); });
+    const std::string e = test::error_of([&] { GgufFile f(p.string()); });
+    if (!e.empty()) {
+        const auto r = test::run_interp("inspect " + test::quote(p.string()));
+        CHECK(r.status == 1);
+        CHECK(test::line_count(r.err) == 1);
+        CHECK(r.err.find(e) != std::string::npos);
+    }
+    return e;
 }
 
 template <typename T>
@@ -115,7 +123,7 @@ TEST_CASE("gguf: a written file reads back — metadata of every kind, and F32, 
     for (int i = 0; i < 128; ++i) CHECK(back[i] == doctest::Approx(values[i]).epsilon(0.02).scale(1));
 }
 
-TEST_CASE("gguf: each fault llama.cpp refuses is one line naming the key or tensor") {
+TEST_CASE("gguf: each fault llama.cpp refuses is one line naming the key or tensor, from the reader and from interp inspect (exit 1)") {
     test::TempDir dir;
     const std::vector<float> values = random_floats(128, 2);
     const auto good = dir / "good.gguf";

@@ -6,11 +6,12 @@
 // passes them in memory), and the batch is written in llama_batch's layout, which has been the
 // same since 2023: {n_tokens, token, embd, pos, n_seq_id, seq_id, logits}.
 //
-//   usage: llamacpp_logits LIBDIR MODEL.gguf IDS OUT.f32 [CVEC.f32 N_EMBD]
+//   usage: llamacpp_logits LIBDIR MODEL.gguf IDS OUT.f32 [CVEC.gguf]
 // IDS comma-separated, BOS included. Writes every position's logits (T × vocabulary, f32
-// little-endian) to OUT. With CVEC.f32 (raw f32, N_EMBD per layer from layer 1 on, as
-// llama_set_adapter_cvec takes it) the control vector is applied to every layer it covers.
-// Exit 1 on failure.
+// little-endian) to OUT. With CVEC.gguf, a control vector file is read by ggml's own GGUF reader
+// as llama.cpp's common loader reads it (general.architecture "controlvector", F32 tensors
+// direction.N of n_embd for N ≥ 1) and applied with llama_set_adapter_cvec. Exit 1 on failure,
+// with the reason on stderr.
 #include <dlfcn.h>
 
 #include <cstdint>
@@ -40,7 +41,7 @@ struct Batch {  // llama_batch
 void* need(void* lib, const char* name) {
     void* f = dlsym(lib, name);
     if (!f) {
-        std::fprintf(stderr, "llamacpp_logits: %s has no %s\n", "libllama", name);
+        std::fprintf(stderr, "llamacpp_logits: llama.cpp's libraries export no %s\n", name);
         std::exit(1);
     }
     return f;
@@ -56,11 +57,66 @@ std::string library(const std::string& dir, const std::string& name) {
     return "";
 }
 
+// ggml's GGUF reader and tensor accessors (gguf.h, ggml.h of the pinned release), from the
+// libraries already loaded RTLD_GLOBAL.
+struct GgufInitParams {
+    bool no_alloc;
+    void** ctx;
+};
+
+template <typename F>
+F ggml_function(const char* name) {
+    return reinterpret_cast<F>(need(RTLD_DEFAULT, name));
+}
+
+// A control vector file as llama.cpp's common_control_vector_load reads it: every tensor named
+// direction.N (N ≥ 1, F32, n_embd elements) into data[(N - 1) * n_embd ...]. false, with the
+// reason on stderr, for anything it would refuse.
+bool control_vector_read(const char* path, int32_t n_embd, std::vector<float>& data) {
+    auto init = ggml_function<void* (*)(const char*, GgufInitParams)>("gguf_init_from_file");
+    auto find_key = ggml_function<int64_t (*)(const void*, const char*)>("gguf_find_key");
+    auto get_str = ggml_function<const char* (*)(const void*, int64_t)>("gguf_get_val_str");
+    auto n_tensors = ggml_function<int64_t (*)(const void*)>("gguf_get_n_tensors");
+    auto tensor_name = ggml_function<const char* (*)(const void*, int64_t)>("gguf_get_tensor_name");
+    auto get_tensor = ggml_function<void* (*)(void*, const char*)>("ggml_get_tensor");
+    auto nelements = ggml_function<int64_t (*)(const void*)>("ggml_nelements");
+    auto data_f32 = ggml_function<float* (*)(const void*)>("ggml_get_data_f32");
+    void* tensors = nullptr;
+    void* gguf = init(path, GgufInitParams{false, &tensors});
+    if (!gguf) {
+        std::fprintf(stderr, "llamacpp_logits: ggml's gguf_init_from_file could not read %s\n", path);
+        return false;
+    }
+    const int64_t arch = find_key(gguf, "general.architecture");
+    if (arch < 0 || std::strcmp(get_str(gguf, arch), "controlvector") != 0) {
+        std::fprintf(stderr, "llamacpp_logits: %s is not a control vector\n", path);
+        return false;
+    }
+    for (int64_t i = 0; i < n_tensors(gguf); ++i) {
+        const char* name = tensor_name(gguf, i);
+        int layer = -1;
+        if (std::sscanf(name, "direction.%d", &layer) != 1 || layer < 1) {
+            std::fprintf(stderr, "llamacpp_logits: %s: tensor '%s' is not direction.N for a layer N >= 1\n", path, name);
+            return false;
+        }
+        const void* t = get_tensor(tensors, name);
+        int32_t type;  // ggml_tensor's first field
+        std::memcpy(&type, t, sizeof type);
+        if (type != 0 || nelements(t) != n_embd) {
+            std::fprintf(stderr, "llamacpp_logits: %s: tensor '%s' is not F32 of %d elements\n", path, name, n_embd);
+            return false;
+        }
+        if (data.size() < static_cast<size_t>(layer) * n_embd) data.resize(static_cast<size_t>(layer) * n_embd, 0.0f);
+        std::memcpy(data.data() + static_cast<size_t>(layer - 1) * n_embd, data_f32(t), n_embd * sizeof(float));
+    }
+    return !data.empty();
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-    if (argc != 5 && argc != 7) {
-        std::fprintf(stderr, "usage: llamacpp_logits LIBDIR MODEL.gguf IDS OUT.f32 [CVEC.f32 N_EMBD]\n");
+    if (argc != 5 && argc != 6) {
+        std::fprintf(stderr, "usage: llamacpp_logits LIBDIR MODEL.gguf IDS OUT.f32 [CVEC.gguf]\n");
         return 2;
     }
     const std::string dir = argv[1];
@@ -105,16 +161,13 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "llamacpp_logits: no context\n");
         return 1;
     }
-    if (argc == 7) {
+    if (argc == 6) {
+        const int32_t n_embd = reinterpret_cast<int32_t (*)(const void*)>(need(llama, "llama_model_n_embd"))(model);
+        std::vector<float> cvec;
+        if (!control_vector_read(argv[5], n_embd, cvec)) return 1;
         auto set_cvec = reinterpret_cast<int32_t (*)(void*, const float*, size_t, int32_t, int32_t, int32_t)>(
             need(llama, "llama_set_adapter_cvec"));
-        std::FILE* f = std::fopen(argv[5], "rb");
-        if (!f) return 1;
-        std::vector<float> cvec;
-        float x;
-        while (std::fread(&x, sizeof x, 1, f) == 1) cvec.push_back(x);
-        std::fclose(f);
-        const int32_t n_embd = std::atoi(argv[6]), layers = static_cast<int32_t>(cvec.size()) / n_embd;
+        const int32_t layers = static_cast<int32_t>(cvec.size()) / n_embd;
         if (set_cvec(ctx, cvec.data(), cvec.size(), n_embd, 1, layers) != 0) {
             std::fprintf(stderr, "llamacpp_logits: llama_set_adapter_cvec refused the control vector\n");
             return 1;

@@ -57,7 +57,7 @@ std::vector<std::tuple<int64_t, int64_t, std::string>> matched(const std::string
 }
 
 // llama.cpp's logits (every position) for `gguf` on `ids`, through tests/llamacpp/logits.cpp;
-// `extra` adds a control vector (its raw file and d_model).
+// `extra` adds a control vector file.
 std::vector<float> llamacpp_logits(const std::string& libs, const std::string& gguf, const std::string& ids, const test::fs::path& out,
                                    const std::string& extra = "") {
     const auto r = test::run(quote(INTERP_LLAMACPP_LOGITS) + " " + quote(libs) + " " + quote(gguf) + " " + ids + " " +
@@ -348,18 +348,9 @@ TEST_CASE("gguf model: a set exported as a control vector steers llama.cpp as in
     CHECK(f.string("controlvector.model_hint") == "llama");
     REQUIRE(f.tensor("direction.1") != nullptr);
     CHECK(f.tensor("direction.0") == nullptr);
-    // The directions as llama_set_adapter_cvec takes them: d_model floats per layer from layer 1.
-    const int64_t d = p.d_model;
-    std::vector<float> raw(d * (p.layers - 1), 0.0f);
-    for (const auto& t : f.tensors()) {
-        const int layer = std::stoi(t.name.substr(10));
-        interp::gguf_dequantize(t.type, t.data, raw.data() + (layer - 1) * d, d);
-    }
-    const std::string raw_path = (dir / "cvec.f32").string();
-    test::write_file(raw_path, std::string(reinterpret_cast<const char*>(raw.data()), raw.size() * 4));
     const std::string ids = "1,17,300,45,99";
     const std::string ours = (dir / "interp.safetensors").string(), plain = (dir / "plain.safetensors").string();
-    const std::vector<float> b = llamacpp_logits(libs, gguf, ids, dir / "llama.f32", quote(raw_path) + " " + std::to_string(d));
+    const std::vector<float> b = llamacpp_logits(libs, gguf, ids, dir / "llama.f32", quote(cvec));  // read by ggml's own GGUF reader
     r = run_interp("forward " + quote(model) + " --ids " + ids + " --set " + quote(set) + " --mode add --alpha 4 --out " + quote(ours));
     REQUIRE_MESSAGE(r.status == 0, r.err);
     r = run_interp("forward " + quote(model) + " --ids " + ids + " --out " + quote(plain));
@@ -367,6 +358,6 @@ TEST_CASE("gguf model: a set exported as a control vector steers llama.cpp as in
     const std::vector<float> a = logits_of(ours), unsteered = logits_of(plain);
     const double e = relative(a, b), moved = relative(a, unsteered);
     MESSAGE("control vector: llama.cpp against interp --mode add ", e, "; the steering itself moves the logits by ", moved);
-    CHECK(moved > 20 * e);  // the steering is what is compared, not noise
-    CHECK(e < 2e-4);
+    CHECK(moved > 1000 * e);  // the steering is what is compared, not noise
+    CHECK(e < 1e-5);
 }
