@@ -144,7 +144,7 @@ TEST_CASE("gguf model: project and match on the f16 and q8_0 GGUF find the plant
     }
 }
 
-TEST_CASE("gguf model: project and match on a Q4_K_M GGUF find the planted neurons, on the f32 path and the bf16 kernel alike") {
+TEST_CASE("gguf model: project and match on a Q4_K_M GGUF find the planted neurons on both kernels, and report and ui take the file") {
     // The motion fixture's plants in a model whose rows are whole k-quant blocks.
     test::TempDir dir;
     interp::model::SynthParams p = test::fixture_params();
@@ -177,6 +177,20 @@ TEST_CASE("gguf model: project and match on a Q4_K_M GGUF find the planted neuro
             CHECK(std::find(found.begin(), found.end(), planted) != found.end());
         }
     }
+    // The report and the workbench take the GGUF as they take a folder.
+    const std::string cache = (dir / "c-f32.safetensors").string(), cand = (dir / "cand-f32.json").string();
+    r = run_interp("report --model " + quote(gguf) + " --cache " + quote(cache) + " --candidates " + quote(cand) + " --out " +
+                   quote((dir / "report").string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    // The planted up neuron's row: rank, layer 4, neuron 10, its word.
+    CHECK(test::read_file(dir / "report" / "index.html").find("<td class=\"num\">4</td><td class=\"num\">10</td><td class=\"piece\">up</td>") !=
+          std::string::npos);
+    const std::string shot = (dir / "ui.png").string();
+    r = run_interp("ui --headless --frames 2 --model " + quote(gguf) + " --cache " + quote(cache) + " --candidates " + quote(cand) +
+                   " --screenshot " + quote(shot));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    int width = 0, height = 0;
+    CHECK(test::png_pixel_variance(shot, width, height) > 0);
 }
 
 TEST_CASE("gguf model: a file that is not llama, misses a tensor or a key, or is cut short is one line — exit 1, nothing written") {
