@@ -55,10 +55,8 @@ std::vector<float> vector_of(const WeightView& w) {
     return v;
 }
 
-// Rotary frequencies for a call that reaches `positions` positions, as transformers'
-// modeling_rope_utils computes them (in double here). Dynamic NTK raises the base once the
-// sequence passes max_position_embeddings, and transformers recomputes it on every call that
-// does: keys already cached keep the rotation they were given.
+}  // namespace
+
 std::vector<double> rope_frequencies(const LlamaConfig& c, int64_t positions) {
     const RopeScaling& s = c.rope_scaling;
     const double dim = double(c.head_dim);
@@ -85,6 +83,8 @@ std::vector<double> rope_frequencies(const LlamaConfig& c, int64_t positions) {
     }
     return inv_freq;
 }
+
+namespace {
 
 // The rotations of a call's T positions from p0 on: cos and sin of (p0 + t) * inv_freq[i] for
 // each new position t and frequency i, [T, head_dim / 2] each, shared by every layer's queries

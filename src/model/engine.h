@@ -1,6 +1,6 @@
 // The LLaMA forward pass interp steers, as transformers' LlamaForCausalLM computes it: token
-// embedding, RMSNorm, rotary embeddings (rotate_half pairing; rope_scaling linear, dynamic NTK or
-// llama3), multi-head / grouped-query attention with a KV cache, gated FFN (hidden_act silu, gelu,
+// embedding, RMSNorm, rotary embeddings (rotate_half pairing, or adjacent pairs for a GGUF;
+// rope_scaling linear, dynamic NTK or llama3, or a GGUF's rope_freqs factors), multi-head / grouped-query attention with a KV cache, gated FFN (hidden_act silu, gelu,
 // gelu_pytorch_tanh or relu), the optional attention and MLP biases, final norm, lm_head, computed
 // in f32 from weights read straight out of the memory map (F32, F16 or BF16). A checkpoint with
 // any other forward-pass field or tensor (Checkpoint::forward_refusal) is refused when the Engine
@@ -86,6 +86,13 @@ private:
     const Checkpoint& ck_;
     int threads_;
 };
+
+// Rotary frequencies inv_freq[i] (head_dim / 2 of them) for a call that reaches `positions`
+// positions, as transformers' modeling_rope_utils computes them (in double here), then divided by
+// a GGUF's rope_freq_factors. Dynamic NTK raises the base once the sequence passes
+// max_position_embeddings, and transformers recomputes it on every call that does: keys already
+// cached keep the rotation they were given.
+std::vector<double> rope_frequencies(const LlamaConfig& c, int64_t positions);
 
 // y[t][o] = sum_i x[t][i] * W[o][i] for a weight view W (out x in) in any float dtype: a blocked
 // conversion and sgemm for many rows, a bandwidth-bound matrix-vector product for few.

@@ -8,6 +8,7 @@
 
 #include "src/core/error.h"
 #include "src/core/threads.h"
+#include "src/model/engine.h"
 
 namespace interp::model {
 
@@ -90,22 +91,13 @@ bool more_bits(int64_t layer, int64_t n_layers) {
 }
 
 // The factors llama.cpp's converter writes as rope_freqs.weight for llama 3 scaling: per frequency,
-// what transformers' llama3 inv_freq divides the unscaled one by.
+// the unscaled one over the scaled one, as the engine computes both.
 std::vector<float> llama3_rope_factors(const LlamaConfig& c) {
-    const RopeScaling& s = c.rope_scaling;
-    std::vector<float> factors(c.head_dim / 2);
-    for (int64_t i = 0; i < c.head_dim / 2; ++i) {
-        const double f = 1.0 / std::pow(c.rope_theta, 2.0 * i / double(c.head_dim));
-        const double wavelength = 2 * M_PI / f, original = double(s.original_max_positions);
-        double factor = 1;
-        if (wavelength > original / s.low_freq_factor) {
-            factor = s.factor;
-        } else if (wavelength >= original / s.high_freq_factor) {
-            const double smooth = (original / wavelength - s.low_freq_factor) / (s.high_freq_factor - s.low_freq_factor);
-            factor = 1 / ((1 - smooth) / s.factor + smooth);
-        }
-        factors[i] = static_cast<float>(factor);
-    }
+    LlamaConfig plain = c;
+    plain.rope_scaling = RopeScaling{};
+    const std::vector<double> scaled = rope_frequencies(c, 1), unscaled = rope_frequencies(plain, 1);
+    std::vector<float> factors(scaled.size());
+    for (size_t i = 0; i < scaled.size(); ++i) factors[i] = static_cast<float>(unscaled[i] / scaled[i]);
     return factors;
 }
 
