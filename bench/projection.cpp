@@ -15,6 +15,7 @@
 #include <cstring>
 #include <filesystem>
 #include <string>
+#include <thread>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -95,6 +96,20 @@ int main(int argc, char** argv) {
     const int64_t M = f32_model.config().d_ff, N = f32_model.lm_head().rows(), K = f32_model.config().d_model;
     const double gflop = 2.0 * M * N * K / 1e9;
     const char* core = openblas_get_corename();
+    std::string cpu = "unknown CPU";
+    if (std::FILE* f = std::fopen("/proc/cpuinfo", "r")) {
+        char line[512];
+        while (std::fgets(line, sizeof line, f))
+            if (std::strncmp(line, "model name", 10) == 0) {
+                cpu = std::strchr(line, ':') ? std::string(std::strchr(line, ':') + 2) : cpu;
+                cpu.erase(cpu.find_last_not_of("\n") + 1);
+                break;
+            }
+        std::fclose(f);
+    }
+    std::printf("CPU: %s, %d cores, AVX512-BF16 %s (the bf16 rows %s)\n", cpu.c_str(), static_cast<int>(std::thread::hardware_concurrency()),
+                gemm_bf16_available() ? "found" : "absent", gemm_bf16_available() ? "run" : "are left out");
+    std::printf("auto on the BF16 checkpoint: %s\n", projection_kernel_summary(bf16_model, ProjectionOptions{}).c_str());
     std::printf("projection of one layer: %lld neurons x %lld vocabulary rows x %lld = %.0f GFLOP; OpenBLAS core %s, %d threads\n",
                 static_cast<long long>(M), static_cast<long long>(N), static_cast<long long>(K), gflop, core,
                 openblas_get_num_threads());

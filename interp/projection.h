@@ -57,6 +57,10 @@ struct LayerProjection {
 // when bf16 is asked for but the weights or the CPU do not allow it.
 ProjectionKernel projection_kernel(const model::Checkpoint& ck, const ProjectionOptions& options);
 const char* projection_kernel_name(ProjectionKernel k);  // "f32", "bf16"
+// One line on the kernel `options` resolve to and why, for the run's summary: the CPU feature
+// looked for, the weights' types, and the floor the kernel is measured against in bench/projection
+// ("kernel bf16: AVX512-BF16 found, BF16 weights read in place; floor: the same run's sgemm").
+std::string projection_kernel_summary(const model::Checkpoint& ck, const ProjectionOptions& options);
 
 // Projects every neuron of `layer`. `progress(n)` is called as blocks of n neurons finish.
 LayerProjection project_layer(const model::Checkpoint& ck, int64_t layer, const ProjectionOptions& options,

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "helpers.h"
+#include "src/core/gemm-bf16.h"
 
 using namespace interp;
 using namespace interp::model;
@@ -60,6 +61,30 @@ TEST_CASE("projection cache: the CLI's file holds each layer's projection, row f
     }
     CHECK(cache.topk_id(2 * 64 + 5, 0) == *ck.tokenizer().find_word("up"));
     CHECK(cache.topk_id(1 * 64 + 60, 0) == *ck.tokenizer().find_word("left"));
+}
+
+TEST_CASE("projection cache: project's summary names the kernel, what the CPU has and why it was chosen") {
+    test::TempDir dir;
+    SynthParams p = test::small_params();
+    p.dtype = DType::BF16;
+    test::synth(dir / "m", p);
+    const auto summary = [&](const std::string& args) {
+        const auto r = test::run_interp("project " + test::quote((dir / "m").string()) + " --out " +
+                                        test::quote((dir / "c.safetensors").string()) + " " + args);
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+        return r.err.substr(0, r.err.find('\n'));
+    };
+    const std::string f32 = summary("--kernel f32");
+    CHECK(f32.find("project: kernel f32 (OpenBLAS sgemm, ") == 0);
+    CHECK(f32.find("--kernel f32 asked for; BF16 down_proj, BF16 lm_head.weight converted a tile at a time") != std::string::npos);
+    const std::string automatic = summary("");
+    if (gemm_bf16_available()) {
+        CHECK(automatic.find("project: kernel bf16 (vdpbf16ps): AVX512-BF16 found; BF16 down_proj, BF16 lm_head.weight read in place") == 0);
+    } else {
+        CHECK(automatic.find("project: kernel f32 (OpenBLAS sgemm, ") == 0);
+        CHECK(automatic.find("this CPU lacks AVX512-BF16") != std::string::npos);
+    }
+    CHECK(summary("--quiet").empty());
 }
 
 TEST_CASE("projection cache: a layer range keeps flat-index rows, checked by the numpy oracle") {
