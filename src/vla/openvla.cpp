@@ -31,14 +31,18 @@ public:
         : model_(model), instruction_(std::move(instruction)), key_(std::move(key)), state_(model.engine().new_state()) {}
 
     sim::Action act(const sim::Observation&, sim::Env& env) override {
-        if (!camera_) camera_ = std::make_unique<sim::Camera>(env.scene(), kOpenVlaFrame, kOpenVlaFrame);
-        return openvla_command(model_.act(state_, camera_->render(env, "front"), instruction_, key_).action);
+        if (waited_ < kLiberoWaitSteps) {
+            ++waited_;
+            return libero_wait_command();
+        }
+        return model_command(env);
     }
     // Each step is a prompt of its own (no memory between steps): only the hook's mode is put back.
-    sim::Action act_unhooked(const sim::Observation& observation, sim::Env& env) override {
+    sim::Action act_unhooked(const sim::Observation&, sim::Env& env) override {
+        if (waited_ < kLiberoWaitSteps) return libero_wait_command();
         const model::HookMode mode = state_.hook.mode;
         state_.hook.mode = model::HookMode::none;
-        const sim::Action action = act(observation, env);
+        const sim::Action action = model_command(env);
         state_.hook.mode = mode;
         return action;
     }
@@ -46,13 +50,25 @@ public:
     const model::EngineState& state() const override { return state_; }
 
 private:
+    sim::Action model_command(sim::Env& env) {
+        if (!camera_) camera_ = std::make_unique<sim::Camera>(env.scene(), kOpenVlaFrame, kOpenVlaFrame);
+        return openvla_command(model_.act(state_, camera_->render(env, "front"), instruction_, key_).action);
+    }
+
     const OpenVlaModel& model_;
     std::string instruction_, key_;
     model::EngineState state_;
     std::unique_ptr<sim::Camera> camera_;
+    int waited_ = 0;  // LIBERO's wait steps taken so far
 };
 
 }  // namespace
+
+sim::Action libero_wait_command() {
+    sim::Action command;  // no motion
+    command.gripper = -1.0;  // open
+    return command;
+}
 
 sim::Action openvla_command(const std::vector<double>& a) {
     if (a.size() != kActionDims) fail("openvla: an action of ", a.size(), " dimensions, not ", kActionDims);

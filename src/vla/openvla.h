@@ -12,8 +12,10 @@
 // Acting in the simulator (vla/policy-model.h): each step renders the episode's env from the
 // scene's "front" camera at 256 × 256 (LIBERO's agentview size; our renders are upright, which
 // is what LIBERO's 180° flip of robosuite's frames gives), and the action becomes the command by
-// openvla_command below. LIBERO's JPEG round trip and its 10 wait steps are not reproduced; the
-// runner's 20 unsteered warm-up steps are the policy acting.
+// openvla_command below. As LIBERO's evaluation does, an episode's first kLiberoWaitSteps steps
+// send the wait command (no motion, gripper open) without asking the model, while the objects
+// settle; they are the first half of the runner's 20 unsteered warm-up steps, whose second half
+// is the model acting. LIBERO's JPEG round trip is not reproduced.
 //
 // OpenVlaModel is read-only after load and may be shared by threads; an EngineState is one run's.
 #pragma once
@@ -35,6 +37,7 @@ inline constexpr int kActionDims = 7;
 inline constexpr int kOpenVlaFrame = 256;       // the rendered frame's side, pixels
 inline constexpr double kOpenVlaMaxStep = 0.02;  // m per control step at |Δ| = 1: the simulator's limit
 inline constexpr double kCenterCropArea = 0.9;   // OpenVLA's LIBERO evaluation: crop_scale
+inline constexpr int kLiberoWaitSteps = 10;      // LIBERO's evaluation: num_steps_wait
 
 struct OpenVlaStep {
     std::vector<int64_t> tokens;       // the 7 action tokens
@@ -51,6 +54,8 @@ struct OpenVlaStep {
 // rotation deltas dropped (the simulated arm keeps its orientation); the gripper g (OpenVLA: 1
 // open, 0 closed) as LIBERO maps it, -sign(2g - 1) (-1 open, +1 close).
 sim::Action openvla_command(const std::vector<double>& action);
+// LIBERO's dummy action during its wait steps, as the simulator's command: no motion, gripper open.
+sim::Action libero_wait_command();
 
 class OpenVlaModel : public PolicyModel {
 public:

@@ -17,6 +17,8 @@
 #include "src/core/png.h"
 #include "src/model/ffn-hook.h"
 #include "src/model/synth.h"
+#include "src/sim/camera.h"
+#include "src/sim/suite.h"
 #include "src/vision/image.h"
 #include "src/vla/openvla.h"
 
@@ -185,6 +187,39 @@ TEST_CASE("openvla: an action becomes the simulator's command: deltas clipped an
     CHECK(vla::openvla_command({0, 0, 0, 0, 0, 0, 0.0}).gripper == 1.0);
     CHECK(vla::openvla_command({0, 0, 0, 0, 0, 0, 0.5}).gripper == 0.0);  // -sign(0), as numpy
     CHECK_THROWS_WITH(vla::openvla_command({0, 0, 0}), "openvla: an action of 3 dimensions, not 7");
+}
+
+TEST_CASE("openvla: an episode waits LIBERO's 10 steps with the gripper open before the model acts on the frame") {
+    test::TempDir dir;
+    const auto model_dir = dir / "openvla";
+    test::synth(model_dir, openvla_params());
+    const vla::OpenVlaModel vla(model_dir.string(), 2);
+    const sim::Suite suite = sim::Suite::named("goal");
+    vla.check_suite(suite);
+    sim::Env env(*suite.scene);
+    sim::task_reset(suite.tasks.at(0), suite, env, 3);
+    const std::unique_ptr<vla::PolicyRun> run = vla.start(suite.tasks.at(0).instruction);
+    for (int step = 0; step < vla::kLiberoWaitSteps; ++step) {
+        CAPTURE(step);
+        const sim::Action a = run->act(env.observe(), env);
+        CHECK(a.dx == 0);
+        CHECK(a.dy == 0);
+        CHECK(a.dz == 0);
+        CHECK(a.gripper == -1.0);
+        CHECK(run->state().position == 0);  // the model was not asked
+        env.step(a);
+    }
+    // Then the model acts on the frame the scene's camera renders, as OpenVlaModel::act computes it.
+    sim::Camera camera(*suite.scene, vla::kOpenVlaFrame, vla::kOpenVlaFrame);
+    model::EngineState state = vla.engine().new_state();
+    const vla::OpenVlaStep expected = vla.act(state, camera.render(env, "front"), suite.tasks.at(0).instruction, "");
+    const sim::Action a = run->act(env.observe(), env);
+    const sim::Action b = vla::openvla_command(expected.action);
+    CHECK(run->state().position > 0);
+    CHECK(a.dx == b.dx);
+    CHECK(a.dy == b.dy);
+    CHECK(a.dz == b.dz);
+    CHECK(a.gripper == b.gripper);
 }
 
 TEST_CASE("openvla: sim and eval act with an OpenVLA checkpoint through MuJoCo renders and the hook, and the report renders the eval") {
