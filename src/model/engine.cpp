@@ -146,6 +146,8 @@ void gated_activation(Activation act, float* gate, const float* up, int64_t n) {
 #pragma GCC diagnostic ignored "-Wuninitialized"
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 
+constexpr int64_t kLinearSlice = 512;  // W rows per single-threaded sgemm (converted, non-f32 weights)
+
 void linear(const WeightView& W, const float* x, int64_t T, float* y, int threads) {
     const int64_t out = W.rows(), in = W.cols();
     const bool direct = W.dtype == DType::F32 && reinterpret_cast<uintptr_t>(W.data) % 4 == 0;
@@ -172,21 +174,20 @@ void linear(const WeightView& W, const float* x, int64_t T, float* y, int thread
                     static_cast<int>(in), 0.0f, y, static_cast<int>(out));
         return;
     }
-    // Rows converted per sgemm. The buffer is kept between calls: fresh pages would be faulted in
-    // on every call, which costs more than the product of a short prompt.
-    const int64_t block = 512;
-    thread_local std::vector<float> w32;
-    if (w32.size() < static_cast<size_t>(std::min(block, out) * in)) w32.resize(std::min(block, out) * in);
-    float* buffer = w32.data();  // the calling thread's buffer, also for the workers below
-    for (int64_t b = 0; b < out; b += block) {
-        const int64_t n = std::min(block, out - b);
-        parallel_for(n, 64, threads, [&](int64_t r0, int64_t r1) {
-            convert_to_f32(W.dtype, W.data + dtype_bytes(W.dtype, (b + r0) * in), buffer + r0 * in, (r1 - r0) * in);
-        });
-        cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(T), static_cast<int>(n),
-                    static_cast<int>(in), 1.0f, x, static_cast<int>(in), buffer, static_cast<int>(in), 0.0f, y + b,
-                    static_cast<int>(out));
-    }
+    // Each thread converts its own slices of W's rows into its own buffer and multiplies them by
+    // single-threaded sgemm, so that conversion and products overlap across threads and no thread
+    // waits on another (OpenBLAS's own threads spin while a conversion runs). The slices do not
+    // depend on the thread count, and OpenBLAS sums each element along K alike in any slice: the
+    // same bits on any number of threads. The buffers are kept between calls: fresh pages would be
+    // faulted in on every call, which costs more than the product of a short prompt.
+    openblas_set_num_threads(1);
+    parallel_for(out, kLinearSlice, threads, [&](int64_t b, int64_t e) {
+        thread_local std::vector<float> w32;
+        if (w32.size() < static_cast<size_t>((e - b) * in)) w32.resize((e - b) * in);
+        convert_to_f32(W.dtype, W.data + dtype_bytes(W.dtype, b * in), w32.data(), (e - b) * in);
+        cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(T), static_cast<int>(e - b), static_cast<int>(in),
+                    1.0f, x, static_cast<int>(in), w32.data(), static_cast<int>(in), 0.0f, y + b, static_cast<int>(out));
+    });
 }
 
 namespace {
