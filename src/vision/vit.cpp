@@ -69,8 +69,10 @@ std::vector<float> tensor_f32(const model::WeightView& w) {
 void linear_bias(const model::WeightView& W, const std::vector<float>& b, const float* x, int64_t T, float* y, int threads) {
     model::linear(W, x, T, y, threads);
     const int64_t out = W.rows();
-    for (int64_t t = 0; t < T; ++t)
-        for (int64_t o = 0; o < out; ++o) y[t * out + o] += b[o];
+    parallel_for(T, 16, threads, [&](int64_t t0, int64_t t1) {
+        for (int64_t t = t0; t < t1; ++t)
+            for (int64_t o = 0; o < out; ++o) y[t * out + o] += b[o];
+    });
 }
 
 void layer_norm(const float* x, int64_t rows, int64_t d, const float* weight, const float* bias, float* y) {
@@ -164,41 +166,54 @@ std::vector<float> VitTower::forward(const float* pixels, int threads) const {
             for (int64_t ky = 0; ky < P; ++ky)
                 std::copy_n(pixels + c * S * S + (py * P + ky) * S + px * P, P, patches.data() + n * K + (c * P + ky) * P);
     }
-    std::vector<float> x(T * W), h(T * W), qkv(T * 3 * W), attn(T * W), out(T * W), mlp(T * M), scores(T * T);
+    std::vector<float> x(T * W), h(T * W), qkv(T * 3 * W), attn(T * W), out(T * W), mlp(T * M);
     std::copy(prefix_rows_.begin(), prefix_rows_.end(), x.begin());
     linear_bias(patch_w_, patch_b_, patches.data(), N, x.data() + pre * W, threads);
     for (int64_t i = 0; i < N * W; ++i) x[pre * W + i] += pos_[i];
 
     const float scale = static_cast<float>(1.0 / std::sqrt(static_cast<double>(hd)));
-    openblas_set_num_threads(threads);
+    // Every step runs on our threads over fixed ranges (tokens, heads), so the bits do not depend
+    // on the thread count, and OpenBLAS runs single-threaded inside them: no thread of its waits
+    // (spinning) while ours work.
     auto add_scaled = [&](const std::vector<float>& ls) {
-        for (int64_t t = 0; t < T; ++t)
-            for (int64_t i = 0; i < W; ++i) x[t * W + i] += ls[i] * out[t * W + i];
+        parallel_for(T, 16, threads, [&](int64_t t0, int64_t t1) {
+            for (int64_t t = t0; t < t1; ++t)
+                for (int64_t i = 0; i < W; ++i) x[t * W + i] += ls[i] * out[t * W + i];
+        });
+    };
+    auto norm = [&](const std::vector<float>& weight, const std::vector<float>& bias) {
+        parallel_for(T, 16, threads, [&](int64_t t0, int64_t t1) {
+            layer_norm(x.data() + t0 * W, t1 - t0, W, weight.data(), bias.data(), h.data() + t0 * W);
+        });
     };
     for (const Block& b : blocks_) {
-        layer_norm(x.data(), T, W, b.norm1_w.data(), b.norm1_b.data(), h.data());
+        norm(b.norm1_w, b.norm1_b);
         linear_bias(b.qkv, b.qkv_b, h.data(), T, qkv.data(), threads);
-        // Per head, as two matrix products with a softmax between: OpenBLAS runs them on its own
-        // threads (work of ours on other threads meanwhile would compete with its waiting ones).
-        for (int64_t head = 0; head < heads; ++head) {
-            const float* q = qkv.data() + head * hd;
-            cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(T), static_cast<int>(T), static_cast<int>(hd),
-                        scale, q, static_cast<int>(3 * W), q + W, static_cast<int>(3 * W), 0.0f, scores.data(), static_cast<int>(T));
-            for (int64_t t = 0; t < T; ++t) {
-                float* row = scores.data() + t * T;
-                const float m = *std::max_element(row, row + T);
-                double sum = 0;
-                for (int64_t u = 0; u < T; ++u) sum += (row[u] = std::exp(row[u] - m));
-                const float inv = static_cast<float>(1.0 / sum);
-                for (int64_t u = 0; u < T; ++u) row[u] *= inv;
+        // Per head, as two matrix products with a softmax between, a head per task.
+        openblas_set_num_threads(1);
+        parallel_for(heads, 1, threads, [&](int64_t h0, int64_t h1) {
+            thread_local std::vector<float> scores;
+            scores.resize(T * T);
+            for (int64_t head = h0; head < h1; ++head) {
+                const float* q = qkv.data() + head * hd;
+                cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(T), static_cast<int>(T), static_cast<int>(hd), scale,
+                            q, static_cast<int>(3 * W), q + W, static_cast<int>(3 * W), 0.0f, scores.data(), static_cast<int>(T));
+                for (int64_t t = 0; t < T; ++t) {
+                    float* row = scores.data() + t * T;
+                    const float m = *std::max_element(row, row + T);
+                    double sum = 0;
+                    for (int64_t u = 0; u < T; ++u) sum += (row[u] = std::exp(row[u] - m));
+                    const float inv = static_cast<float>(1.0 / sum);
+                    for (int64_t u = 0; u < T; ++u) row[u] *= inv;
+                }
+                cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, static_cast<int>(T), static_cast<int>(hd), static_cast<int>(T),
+                            1.0f, scores.data(), static_cast<int>(T), q + 2 * W, static_cast<int>(3 * W), 0.0f,
+                            attn.data() + head * hd, static_cast<int>(W));
             }
-            cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, static_cast<int>(T), static_cast<int>(hd), static_cast<int>(T), 1.0f,
-                        scores.data(), static_cast<int>(T), q + 2 * W, static_cast<int>(3 * W), 0.0f, attn.data() + head * hd,
-                        static_cast<int>(W));
-        }
+        });
         linear_bias(b.proj, b.proj_b, attn.data(), T, out.data(), threads);
         add_scaled(b.ls1);
-        layer_norm(x.data(), T, W, b.norm2_w.data(), b.norm2_b.data(), h.data());
+        norm(b.norm2_w, b.norm2_b);
         linear_bias(b.fc1, b.fc1_b, h.data(), T, mlp.data(), threads);
         parallel_for(T, 16, threads, [&](int64_t b0, int64_t b1) { gelu_erf(mlp.data() + b0 * M, (b1 - b0) * M); });
         linear_bias(b.fc2, b.fc2_b, mlp.data(), T, out.data(), threads);

@@ -370,3 +370,29 @@ TEST_CASE("engine: a model the forward pass does not compute is refused when the
     CHECK(ck.forward_refusal() == expected);
     CHECK(test::error_of([&] { Engine engine(ck); }) == expected);
 }
+
+TEST_CASE("engine: a bf16 prompt's logits are the same bits on 1, 2 and 3 threads, with weights wider than a product's slice") {
+    // d_ff 1536 and lm_head's 1024 rows span several of linear's 512-row slices.
+    SynthParams p = test::small_params();
+    p.d_model = 256;
+    p.d_ff = 1536;
+    p.vocab = 1024;
+    p.dtype = DType::BF16;
+    test::TempDir dir;
+    test::synth(dir / "m", p);
+    const Checkpoint ck((dir / "m").string());
+    std::vector<int64_t> ids;
+    for (int64_t i = 0; i < 24; ++i) ids.push_back(1 + (i * 37) % 1000);
+    const auto logits = [&](int threads) {
+        const Engine engine(ck, threads);
+        EngineState state = engine.new_state();
+        return engine.forward(state, ids);
+    };
+    const std::vector<float> one = logits(1);
+    for (const int threads : {2, 3}) {
+        CAPTURE(threads);
+        const std::vector<float> other = logits(threads);
+        REQUIRE(other.size() == one.size());
+        CHECK(std::memcmp(other.data(), one.data(), one.size() * sizeof(float)) == 0);
+    }
+}

@@ -96,6 +96,25 @@ TEST_CASE("vision: towers and projector match an independent torch computation, 
     }
 }
 
+TEST_CASE("vision: the towers and the projector give the same bits on 1, 2 and 3 threads, with weights wider than a product's slice") {
+    // A tower of width 640 and MLP 1280: the products span several 512-row slices and 5 heads.
+    model::SynthParams p = openvla_params(DType::BF16);
+    p.towers = {{640, 2, 5, 1280, 4, true, true, ""}, {128, 2, 2, 256, 0, false, false, ""}};
+    test::TempDir dir;
+    test::synth(dir / "openvla", p);
+    const model::Checkpoint ck((dir / "openvla").string());
+    const OpenVlaVision vision(ck);
+    const std::vector<float> pixels = random_pixels(224, 3);
+    const std::vector<float> features = vision.features(pixels.data(), 1), projected = vision.project(features, 1);
+    for (const int threads : {2, 3}) {
+        CAPTURE(threads);
+        const std::vector<float> f = vision.features(pixels.data(), threads);
+        CHECK(std::memcmp(f.data(), features.data(), f.size() * sizeof(float)) == 0);
+        const std::vector<float> q = vision.project(f, threads);
+        CHECK(std::memcmp(q.data(), projected.data(), q.size() * sizeof(float)) == 0);
+    }
+}
+
 TEST_CASE("vision: unused tensors are named, and a missing or mis-shaped tower tensor is one line naming it") {
     test::TempDir dir;
     const auto model = dir / "openvla";
