@@ -6,6 +6,7 @@
 #include "src/core/error.h"
 #include "src/core/json-file.h"
 #include "src/core/safetensors.h"
+#include "src/core/threads.h"
 
 namespace interp::vision {
 
@@ -125,10 +126,14 @@ std::vector<float> OpenVlaVision::features(const float* pixels, int threads) con
 std::vector<float> OpenVlaVision::project(const std::vector<float>& features, int threads) const {
     const int64_t n = patches(), hidden = fc1_.rows();
     std::vector<float> h(n * hidden), g(n * d_model_), out(n * d_model_);
+    // GELU over patches on threads (elementwise: the same bits on any thread count).
+    const auto gelu = [&](std::vector<float>& v, int64_t width) {
+        parallel_for(n, 16, threads, [&](int64_t p0, int64_t p1) { gelu_erf(v.data() + p0 * width, (p1 - p0) * width); });
+    };
     linear_bias(fc1_, fc1_b_, features.data(), n, h.data(), threads);
-    gelu_erf(h.data(), n * hidden);
+    gelu(h, hidden);
     linear_bias(fc2_, fc2_b_, h.data(), n, g.data(), threads);
-    gelu_erf(g.data(), n * d_model_);
+    gelu(g, d_model_);
     linear_bias(fc3_, fc3_b_, g.data(), n, out.data(), threads);
     return out;
 }
