@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <memory>
@@ -251,6 +252,9 @@ void projection_cache_write(const model::Checkpoint& ck, const std::string& out_
     dist::Packer todo_bytes;
     todo_bytes.put(todo);
     dist::Unpacker(dist::broadcast(todo_bytes.take())).get(todo);
+    // Which kernel runs and why, once the arguments have passed (a refusal stays one line).
+    const std::string kernel = projection_kernel_summary(ck, p.projection);
+    if (!p.quiet && dist::is_root()) std::fprintf(stderr, "project: %s\n", kernel.c_str());
     project_into_parts(ck, parts, todo, p, key);
     if (!dist::is_root()) return;
     assemble_cache(ck, parts, out_path, begin, end, p, key);  // closes the parts before they are removed

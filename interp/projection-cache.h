@@ -33,6 +33,8 @@ struct ProjectionCacheParams {
     bool quiet = false;                  // no progress output
 };
 
+// Projects the layers into `out_path` (atomically; resumable through OUT.parts). Unless quiet,
+// rank 0 says on stderr which kernel runs and why (projection_kernel_summary), then its progress.
 void projection_cache_write(const model::Checkpoint& ck, const std::string& out_path, const ProjectionCacheParams& params);
 
 // A projection cache opened for reading (memory-mapped).

@@ -85,7 +85,6 @@ void add_project_command(CLI::App& app) {
         }
         p.resume = o.resume;
         p.quiet = o.quiet;
-        if (!o.quiet && dist::is_root()) std::fprintf(stderr, "project: %s\n", projection_kernel_summary(ck, p.projection).c_str());
         projection_cache_write(ck, o.out, p);
         if (!o.quiet && dist::is_root()) {
             std::fprintf(stderr, "project: wrote %s\n", o.out.c_str());
