@@ -125,9 +125,10 @@ void q4k_fit(const float* x, float& s_best, float& m_best) {
             q[i] = clamp_round((x[i] - lo) * inv, 0, 15);
             sq += q[i], sqq += double(q[i]) * q[i], sx += x[i], sqx += double(q[i]) * x[i];
         }
-        // Least squares of x = s q + b over (s, b); b > 0 is not representable, so b = 0 then.
+        // Least squares of x = s q + b over (s, b). When every q is the same the pair is not
+        // determined, and b > 0 is not representable: then b = 0 and s alone is fitted.
         const double det = 32 * sqq - sq * sq;
-        double s = det > 0 ? (32 * sqx - sq * sx) / det : 0, b = det > 0 ? (sx - s * sq) / 32 : lo;
+        double s = det > 0 ? (32 * sqx - sq * sx) / det : 0, b = det > 0 ? (sx - s * sq) / 32 : 1;
         if (b > 0) b = 0, s = sqq > 0 ? sqx / sqq : 0;
         if (s < 0) continue;
         double err = 0;

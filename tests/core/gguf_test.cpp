@@ -257,6 +257,8 @@ TEST_CASE("gguf: interp's Q4_K and Q6_K quantisers err within 2% of ggml's refer
     std::vector<float> plain = random_floats(n, 11, 0.02f), spiky = plain, shifted = plain;
     for (int64_t i = 0; i < n; i += 200) spiky[i] *= 10;
     for (int64_t i = 0; i < n; ++i) shifted[i] = std::fabs(shifted[i]) + 0.01f;
+    // A sub-block of one positive value (every q the same: the offset is not determined by the fit).
+    std::fill(shifted.begin() + 256, shifted.begin() + 288, 0.05f);
     const auto rms = [&](const std::vector<float>& x, const std::vector<float>& y) {
         double e = 0;
         for (int64_t i = 0; i < n; ++i) e += double(x[i] - y[i]) * (x[i] - y[i]);
@@ -284,6 +286,7 @@ TEST_CASE("gguf: interp's Q4_K and Q6_K quantisers err within 2% of ggml's refer
             MESSAGE(interp::dtype_name(k.dtype), ": rms error ", e_ours, " (ggml's reference quantiser: ", e_ggml, ")");
             CHECK(e_ours <= 1.02 * e_ggml);
             CHECK(e_ours > 0);
+            if (x == &shifted) CHECK(std::fabs(a[270] - 0.05f) < 0.002f);
         }
     }
 }
