@@ -318,14 +318,13 @@ const char* projection_kernel_name(ProjectionKernel k) { return k == ProjectionK
 std::string projection_kernel_summary(const model::Checkpoint& ck, const ProjectionOptions& o) {
     const ProjectionKernel k = projection_kernel(ck, o);
     const model::WeightView& w_out = o.unembed == Unembed::lm_head ? ck.lm_head() : ck.embed_tokens();
-    std::string down_types;  // the layers' down_proj types, each once ("Q4_K/Q6_K" in a Q4_K_M file)
-    bool down_bf16 = true;
-    for (int64_t l = 0; l < ck.config().n_layers; ++l) {
-        const DType t = ck.layer(l, model::LayerWeight::down_proj).dtype;
-        down_bf16 = down_bf16 && t == DType::BF16;
-        const std::string name(dtype_name(t));
-        if (("/" + down_types + "/").find("/" + name + "/") == std::string::npos) down_types += (down_types.empty() ? "" : "/") + name;
-    }
+    std::vector<DType> seen;  // the layers' down_proj types, each once (Q6_K/Q4_K in a Q4_K_M file)
+    for (int64_t l = 0; l < ck.config().n_layers; ++l)
+        if (const DType t = ck.layer(l, model::LayerWeight::down_proj).dtype; std::find(seen.begin(), seen.end(), t) == seen.end())
+            seen.push_back(t);
+    const bool down_bf16 = seen == std::vector<DType>{DType::BF16};
+    std::string down_types;
+    for (const DType t : seen) down_types += cat(down_types.empty() ? "" : "/", dtype_name(t));
     const std::string weights = cat(down_types, " down_proj, ", dtype_name(w_out.dtype), " ", w_out.name);
     const char* cpu = gemm_bf16_available() ? "AVX512-BF16 found" : "this CPU lacks AVX512-BF16";
     if (k == ProjectionKernel::bf16) {
