@@ -13,6 +13,15 @@
 
 namespace interp::cli {
 
+namespace {
+
+// Both commands write llama.cpp's format; a name without .gguf is refused before any work.
+void require_gguf_name(const char* command, const std::string& out) {
+    if (std::filesystem::path(out).extension() != ".gguf") fail(command, ": --out ", out, ": give a file name ending in .gguf");
+}
+
+}  // namespace
+
 void add_convert_command(CLI::App& app) {
     auto* cmd = app.add_subcommand("convert", "Write a checkpoint folder as a GGUF file for llama.cpp (f32, f16, bf16, q8_0, q6_k or q4_k_m weights)");
     struct Options {
@@ -36,7 +45,7 @@ void add_convert_command(CLI::App& app) {
                 "written again (a quantised source's error stays in them).\n"
                 "\nExample:\n  interp convert models/minivla --type q8_0 --out minivla-q8_0.gguf\n");
     cmd->callback([] {
-        if (std::filesystem::path(o.out).extension() != ".gguf") fail("convert: --out ", o.out, ": give a file name ending in .gguf");
+        require_gguf_name("convert", o.out);
         const model::Checkpoint ck(o.model);
         const int fell_back = model::checkpoint_write_gguf(ck, *model::gguf_file_type(o.type), o.out, provenance_json(this_run()).dump(), o.quiet);
         if (fell_back > 0) std::printf("%d weights whose rows are not whole blocks of their type written q8_0 or f16 instead\n", fell_back);
@@ -62,7 +71,7 @@ void add_export_cvector_command(CLI::App& app) {
                 "applies direction.0: a set with layer-0 neurons is refused.\n"
                 "\nExample:\n  interp export-cvector --set set.json --alpha 5 --out steer.gguf\n");
     cmd->callback([] {
-        if (std::filesystem::path(o.out).extension() != ".gguf") fail("export-cvector: --out ", o.out, ": give a file name ending in .gguf");
+        require_gguf_name("export-cvector", o.out);
         const NeuronSet set = neuron_set_read(o.set);
         const model::Checkpoint ck(o.model.empty() ? set.model.dir : o.model);
         const int layers = model::control_vector_write(ck, neuron_set_ids(set, o.set, ck), o.alpha, o.out, provenance_json(this_run()).dump());

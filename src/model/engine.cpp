@@ -174,19 +174,29 @@ void linear(const WeightView& W, const float* x, int64_t T, float* y, int thread
                     static_cast<int>(in), 0.0f, y, static_cast<int>(out));
         return;
     }
-    // Each thread converts its own slices of W's rows into its own buffer and multiplies them by
-    // single-threaded sgemm, so that conversion and products overlap across threads and no thread
-    // waits on another (OpenBLAS's own threads spin while a conversion runs). The slices do not
-    // depend on the thread count, and OpenBLAS sums each element along K alike in any slice: the
-    // same bits on any number of threads. The buffers are kept between calls: fresh pages would be
-    // faulted in on every call, which costs more than the product of a short prompt.
+    // Each lane (a thread) converts its own slices of W's rows into its own buffer and multiplies
+    // them by single-threaded sgemm, so that conversion and products overlap across threads and no
+    // thread waits on another (OpenBLAS's own threads spin while a conversion runs). The slices do
+    // not depend on the thread count, and OpenBLAS sums each element along K alike in any slice:
+    // the same bits on any number of threads. The lanes' buffers belong to the calling thread and
+    // are kept between calls (parallel_for's workers are new threads each call): fresh pages would
+    // be faulted in on every call, which costs more than the product of a short prompt.
     openblas_set_num_threads(1);
-    parallel_for(out, kLinearSlice, threads, [&](int64_t b, int64_t e) {
-        thread_local std::vector<float> w32;
-        if (w32.size() < static_cast<size_t>((e - b) * in)) w32.resize((e - b) * in);
-        convert_to_f32(W.dtype, W.data + dtype_bytes(W.dtype, b * in), w32.data(), (e - b) * in);
-        cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(T), static_cast<int>(e - b), static_cast<int>(in),
-                    1.0f, x, static_cast<int>(in), w32.data(), static_cast<int>(in), 0.0f, y + b, static_cast<int>(out));
+    const int64_t slices = (out + kLinearSlice - 1) / kLinearSlice;
+    const int lanes = static_cast<int>(std::min<int64_t>(std::max(1, threads), slices));
+    thread_local std::vector<std::vector<float>> kept;
+    std::vector<std::vector<float>>& buffers = kept;  // the caller's, named so the workers reach it
+    if (buffers.size() < static_cast<size_t>(lanes)) buffers.resize(lanes);
+    parallel_for(lanes, 1, lanes, [&](int64_t lane, int64_t) {
+        std::vector<float>& w32 = buffers[lane];
+        const size_t need = static_cast<size_t>(std::min(kLinearSlice, out) * in);
+        if (w32.size() < need) w32.resize(need);
+        for (int64_t s = lane; s < slices; s += lanes) {
+            const int64_t b = s * kLinearSlice, n = std::min(kLinearSlice, out - b);
+            convert_to_f32(W.dtype, W.data + dtype_bytes(W.dtype, b * in), w32.data(), n * in);
+            cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(T), static_cast<int>(n), static_cast<int>(in), 1.0f, x,
+                        static_cast<int>(in), w32.data(), static_cast<int>(in), 0.0f, y + b, static_cast<int>(out));
+        }
     });
 }
 
