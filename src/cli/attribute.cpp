@@ -1,6 +1,7 @@
 // interp attribute: each FFN neuron's direct contribution to one token's logit at one position of
-// a text, or to a phrase word of one step of the embedded policy acting in a suite
-// (interp/attribution.h), ranked, with the measured effect of zeroing the strongest beside the
+// a text, to a phrase word of one step of the embedded policy acting in a suite, or to one of the
+// 7 action tokens an OpenVLA checkpoint decodes for a frame (a PNG, or an episode's step rendered
+// as the policy sees it) (interp/attribution.h), ranked, with the measured effect of zeroing the strongest beside the
 // linear estimate; printed as tables and written as interp.attribution/1. Parsing, the episode up
 // to the step, and printing.
 #include <cmath>
@@ -16,7 +17,10 @@
 #include "src/core/json-file.h"
 #include "src/core/provenance.h"
 #include "src/model/ffn-hook.h"
+#include "src/sim/camera.h"
+#include "src/vision/openvla-vision.h"
 #include "src/sim/rollout.h"
+#include "src/vla/openvla.h"
 #include "src/vla/policy.h"
 
 namespace interp::cli {
@@ -26,6 +30,8 @@ namespace {
 struct Options {
     std::string model, text, token, set, mode = "replace", out;
     std::string policy, suite = "goal", task, slot;
+    std::string image, instruction, dimension, unnorm_key;  // an OpenVLA checkpoint's frame
+    bool center_crop = false;
     uint64_t seed = 0;
     int step = -1;
     int64_t position = -1, token_id = -1;
@@ -140,6 +146,77 @@ Target step_target(const Options& o, const vla::VlaModel& model, const model::Ff
     return t;
 }
 
+// The action dimension --dimension names (x, y, z, roll, pitch, yaw, gripper, or 0-6); 0 when not given.
+int dimension_of(const Options& o) {
+    if (o.dimension.empty()) return 0;
+    for (int k = 0; k < vla::kActionDims; ++k)
+        if (o.dimension == vla::OpenVlaModel::dimension_name(k) || o.dimension == cat(k)) return k;
+    usage_fail("--dimension", "'", o.dimension, "' is not an action dimension (x, y, z, roll, pitch, yaw, gripper, or 0-6)");
+}
+
+// The frame an OpenVLA checkpoint acts on: --image, or the episode's env at --step rendered as the
+// policy renders it (the run acting with the hook up to that step).
+RgbImage openvla_frame(const Options& o, const vla::OpenVlaModel& model, const model::FfnHook& hook, std::string& instruction,
+                       nlohmann::ordered_json& record) {
+    if (!o.image.empty()) {
+        if (o.instruction.empty()) usage_fail("--image", "needs --instruction (what the robot is asked to do)");
+        instruction = o.instruction;
+        record = {{"image", o.image}, {"instruction", instruction}};
+        return png_read_rgb(o.image);
+    }
+    if (o.step < 0) usage_fail("--step", "give an OpenVLA checkpoint an --image and --instruction, or a --task and --step");
+    if (o.step < vla::kLiberoWaitSteps)
+        usage_fail("--step", o.step, " is one of LIBERO's ", vla::kLiberoWaitSteps, " wait steps, where the model does not act: give ",
+                   vla::kLiberoWaitSteps, " or later");
+    const sim::Suite suite = sim::Suite::named(o.suite);
+    model.check_suite(suite);
+    if (o.task.empty()) usage_fail("--task", "name the task whose step is attributed");
+    const int task = suite.task_index(o.task);
+    instruction = suite.tasks[task].instruction;
+    sim::Env env(*suite.scene);
+    const std::unique_ptr<vla::PolicyRun> run = model.start(instruction);
+    run->hook() = hook;
+    sim::EpisodeResult result;
+    const bool reached = sim::run_episode_until(
+        suite, suite.tasks[task], env, o.seed, [&](const sim::Observation& observation) { return run->act(observation, env); },
+        o.step, &result);
+    if (!reached)
+        fail("--step: ", o.step, " is past the episode's end: ", suite.name, "/", suite.tasks[task].name, " seed ", o.seed, " ",
+             result.success ? "succeeds" : "stops", " after ", result.steps(), " steps (0-", result.steps() - 1, ")");
+    record = {{"suite", suite.name}, {"task", suite.tasks[task].name}, {"seed", o.seed}, {"step", o.step}, {"instruction", instruction}};
+    sim::Camera camera(*suite.scene, vla::kOpenVlaFrame, vla::kOpenVlaFrame);
+    return camera.render(env, "front");
+}
+
+// One action token of an OpenVLA frame: the model decodes the 7 (with the hook); the logit of
+// dimension k's token is attributed at the position it was chosen from, after the prompt's rows
+// and the k tokens decoded before it, as decoding fed them.
+Target openvla_target(const Options& o, const vla::OpenVlaModel& model, const model::FfnHook& hook) {
+    const int dim = dimension_of(o);
+    std::string instruction;
+    Target t;
+    const RgbImage frame = openvla_frame(o, model, hook, instruction, t.record);
+    model::EngineState state = model.engine().new_state();
+    state.hook = hook;
+    const vla::OpenVlaStep step = model.act(state, frame, instruction, o.unnorm_key);
+    t.inputs = model.prompt_inputs(frame, instruction);
+    const std::vector<float> decoded = model.engine().embed({step.tokens.begin(), step.tokens.begin() + dim});
+    t.inputs.insert(t.inputs.end(), decoded.begin(), decoded.end());
+    t.position = step.prompt_positions + dim - 1;
+    t.token = o.token.empty() && o.token_id < 0 ? step.tokens[dim] : token_of(o, model.checkpoint(), model.dir());
+    t.what = cat(t.record.contains("suite") ? cat(t.record["suite"].get<std::string>(), "/", t.record["task"].get<std::string>(), " seed ",
+                                                   o.seed, " step ", o.step)
+                                              : o.image,
+                 ", action ", vla::OpenVlaModel::dimension_name(dim), " (token ", dim + 1, " of ", vla::kActionDims, ", bin ",
+                 step.bins[dim], ", ", fixed(step.action[dim], 4), " un-normalised with '", step.unnorm_key, "')");
+    t.record["dimension"] = vla::OpenVlaModel::dimension_name(dim);
+    t.record["action_tokens"] = step.tokens;
+    t.record["bins"] = step.bins;
+    t.record["action"] = step.action;
+    t.record["unnorm_key"] = step.unnorm_key;
+    return t;
+}
+
 void print_and_write(const Options& o, const model::Checkpoint& ck, const Target& t, const Attribution& a) {
     std::printf("%s: the logit of %s (token %lld) is %.4f; final-norm scale s = %.5f\n", t.what.c_str(),
                 visible_piece(ck.tokenizer().piece(a.token)).c_str(), static_cast<long long>(a.token), a.logit, a.norm_scale);
@@ -180,10 +257,25 @@ void print_and_write(const Options& o, const model::Checkpoint& ck, const Target
 void run(const Options& o) {
     const bool text = !o.model.empty();
     if (text == !o.policy.empty()) usage_fail("--policy", "give a MODEL_DIR with --text, or --policy DIR with --task and --step");
-    if (text && o.text.empty()) usage_fail("--text", "give the text whose position is attributed");
+    if (!o.image.empty() && !text) usage_fail("--image", "a frame goes with an OpenVLA MODEL_DIR; a --policy acts from a --step");
+    if (text && o.text.empty() && o.image.empty())
+        usage_fail("--text", "give the text whose position is attributed (or, for an OpenVLA checkpoint, an --image)");
+    if (!o.text.empty() && !o.image.empty()) usage_fail("--text", "attributes a text or an OpenVLA frame (--image), not both");
     if (!text && o.step < 0) usage_fail("--step", "give the control step attributed (0 is the first, the warm-up's counted)");
     if (!text && o.position >= 0) usage_fail("--position", "a policy step's position is its slot's: give --slot");
     if (text && !o.slot.empty()) usage_fail("--slot", "names a slot of a policy's phrase: give --policy");
+    const bool frame = !o.image.empty() || (!text && vision::has_vision(model::Checkpoint(o.policy)));
+    if (!frame && (!o.dimension.empty() || !o.unnorm_key.empty() || o.center_crop || !o.instruction.empty()))
+        usage_fail("--dimension", "--dimension, --instruction, --unnorm-key and --center-crop are for an OpenVLA checkpoint's frame");
+    if (frame) {
+        if (o.position >= 0) usage_fail("--position", "an action token's position is its dimension's: give --dimension");
+        if (!o.slot.empty()) usage_fail("--slot", "names a slot of the embedded policy's phrase: give --dimension");
+        const vla::OpenVlaModel model(text ? o.model : o.policy, o.threads, o.unnorm_key, o.center_crop);
+        const model::FfnHook hook = hook_of(o, model.checkpoint());
+        const Target t = openvla_target(o, model, hook);
+        print_and_write(o, model.checkpoint(), t, attribute_inputs(model.engine(), t.inputs, t.position, t.token, hook, o.params));
+        return;
+    }
     if (text) {
         const model::Checkpoint ck(o.model);
         const model::Engine engine(ck, o.threads);
@@ -192,9 +284,7 @@ void run(const Options& o) {
         return;
     }
     const std::unique_ptr<vla::PolicyModel> opened = vla::policy_open(o.policy);
-    const auto* model = dynamic_cast<const vla::VlaModel*>(opened.get());
-    if (!model)
-        fail(o.policy, ": attributing an OpenVLA checkpoint's action tokens is not built yet; attribute its language model on a --text");
+    const auto* model = dynamic_cast<const vla::VlaModel*>(opened.get());  // OpenVLA went the frame's way above
     const model::FfnHook hook = hook_of(o, model->checkpoint());
     const Target t = step_target(o, *model, hook);
     print_and_write(o, model->checkpoint(), t, attribute_inputs(model->engine(), t.inputs, t.position, t.token, hook, o.params));
@@ -207,10 +297,16 @@ void add_attribute_command(CLI::App& app) {
                                                 "text, or to a word the policy said at one step, ranked, with the measured "
                                                 "effect of zeroing the strongest");
     static Options o;
-    cmd->add_option("model", o.model, "Checkpoint folder, for a --text");
+    cmd->add_option("model", o.model, "Checkpoint folder, for a --text (or an OpenVLA checkpoint, for an --image)");
     cmd->add_option("--text", o.text, "The text (a BOS is put before it)");
     cmd->add_option("--position", o.position, "The position attributed, 0 being the BOS (default: the last)");
-    cmd->add_option("--policy", o.policy, "The embedded policy's folder, for a step of an episode (models/minivla)");
+    cmd->add_option("--image", o.image, "An OpenVLA checkpoint's camera frame (8-bit PNG): attribute an action token of it");
+    cmd->add_option("--instruction", o.instruction, "With --image: the task, as OpenVLA's prompt takes it");
+    cmd->add_option("--dimension", o.dimension, "An OpenVLA action's dimension whose token is attributed: x, y, z, roll, "
+                                                "pitch, yaw, gripper, or 0-6 (default: x)");
+    cmd->add_option("--unnorm-key", o.unnorm_key, "OpenVLA: the norm_stats dataset its action is un-normalised with (default: the only one)");
+    cmd->add_flag("--center-crop", o.center_crop, "OpenVLA: LIBERO's evaluation crop (area 0.9, resized back)");
+    cmd->add_option("--policy", o.policy, "A policy folder (models/minivla) or an OpenVLA checkpoint, for a step of an episode");
     cmd->add_option("--suite", o.suite, "The step's suite")->capture_default_str();
     cmd->add_option("--task", o.task, "The step's task, by name or 0-based index");
     cmd->add_option("--seed", o.seed, "The episode's seed")->capture_default_str();
@@ -231,6 +327,8 @@ void add_attribute_command(CLI::App& app) {
     cmd->footer("\nExamples:\n"
                 "  interp attribute --policy models/minivla --suite goal --task open_drawer --seed 0 --step 40 --slot z\n"
                 "  interp attribute models/minivla --text \"move the arm up\" --token up\n"
+                "  interp attribute /data/openvla-7b --image frame.png --instruction \"open the drawer\" --dimension z\n"
+                "  interp attribute --policy /data/openvla-7b --suite goal --task open_drawer --step 40 --dimension z\n"
                 "  interp attribute MODEL --text \"the robot lifts the cup\" --position 4 --set set.json --alpha 5 --out a.json\n"
                 "\nA neuron's contribution is its activation times its value vector's logit for the token, through the final\n"
                 "RMSNorm with its scale held at the value the model computed at that position (the norm linearised there):\n"

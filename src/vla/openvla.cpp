@@ -105,23 +105,31 @@ std::vector<int64_t> OpenVlaModel::prompt_tokens(const std::string& instruction)
     return ids;
 }
 
-OpenVlaStep OpenVlaModel::act(model::EngineState& state, const RgbImage& image, const std::string& instruction,
-                              const std::string& key) const {
-    const model::ActionStats stats = model::action_stats(ck_, key);
-    if (stats.q01.size() != kActionDims)
-        fail(ck_.dir(), "/config.json: norm_stats action statistics have ", stats.q01.size(), " dimensions, not ", kActionDims);
+std::vector<float> OpenVlaModel::prompt_inputs(const RgbImage& image, const std::string& instruction) const {
     const int64_t side = vision_.image();
     RgbImage sized = image.width == side && image.height == side ? image : vision::resize_bicubic(image, static_cast<int>(side), static_cast<int>(side));
     if (center_crop_) sized = vision::center_crop(sized, kCenterCropArea);
     const std::vector<float> pixels = vision::openvla_pixels(sized);
     const std::vector<float> patches = vision_.project(vision_.features(pixels.data(), threads_), threads_);
-
-    const int64_t d = ck_.config().d_model, rows = ck_.lm_head().rows();
-    const std::vector<int64_t> prompt = prompt_tokens(instruction);
     std::vector<float> inputs = engine_.embed({ck_.tokenizer().bos_id()});
     inputs.insert(inputs.end(), patches.begin(), patches.end());
-    const std::vector<float> text = engine_.embed(prompt);
+    const std::vector<float> text = engine_.embed(prompt_tokens(instruction));
     inputs.insert(inputs.end(), text.begin(), text.end());
+    return inputs;
+}
+
+const char* OpenVlaModel::dimension_name(int k) {
+    static const char* const names[kActionDims] = {"x", "y", "z", "roll", "pitch", "yaw", "gripper"};
+    return k >= 0 && k < kActionDims ? names[k] : "?";
+}
+
+OpenVlaStep OpenVlaModel::act(model::EngineState& state, const RgbImage& image, const std::string& instruction,
+                              const std::string& key) const {
+    const model::ActionStats stats = model::action_stats(ck_, key);
+    if (stats.q01.size() != kActionDims)
+        fail(ck_.dir(), "/config.json: norm_stats action statistics have ", stats.q01.size(), " dimensions, not ", kActionDims);
+    const std::vector<float> inputs = prompt_inputs(image, instruction);
+    const int64_t d = ck_.config().d_model, rows = ck_.lm_head().rows();
 
     OpenVlaStep step;
     step.prompt_positions = static_cast<int64_t>(inputs.size()) / d;

@@ -83,6 +83,12 @@ public:
     // The statistics for `key` (empty: the only one). Throws Error listing the known keys.
     model::ActionStats stats(const std::string& key) const { return model::action_stats(ck_, key); }
 
+    // The rows one frame's forward starts from, [prompt positions, d_model]: BOS, the 256 projected
+    // patches, the prompt's tokens; `image` any size, resized (and cropped) as the processor does.
+    std::vector<float> prompt_inputs(const RgbImage& image, const std::string& instruction) const;
+    // The names of the action's dimensions: x, y, z, roll, pitch, yaw, gripper.
+    static const char* dimension_name(int k);
+
     // One frame: `image` any size (resized as the processor does), `state` a fresh or reused
     // state whose hook acts on every position. `key` chooses the norm_stats entry.
     OpenVlaStep act(model::EngineState& state, const RgbImage& image, const std::string& instruction,

@@ -15,6 +15,7 @@
 #include "helpers.h"
 #include "vla/policy-fixture.h"
 #include "src/core/png.h"
+#include "src/core/safetensors.h"
 #include "src/model/ffn-hook.h"
 #include "src/model/synth.h"
 #include "src/sim/camera.h"
@@ -259,4 +260,69 @@ TEST_CASE("openvla: sim and eval act with an OpenVLA checkpoint through MuJoCo r
                               " --out " + quote(report.string()));
     REQUIRE_MESSAGE(r.status == 0, r.err);
     CHECK(test::fs::exists(report / "index.html"));
+}
+
+TEST_CASE("cli.attribute: an OpenVLA action token is attributed where it was chosen, to the logit forward chose it by, and zeroing agrees with forward's hook") {
+    test::TempDir dir;
+    const auto model_dir = dir / "openvla";
+    test::synth(model_dir, openvla_params());
+    const auto png = dir / "frame.png", logits_file = dir / "action.safetensors";
+    png_write(png.string(), 256, 256, test_image(256, 256).rgb);
+    const std::string frame = quote(model_dir.string()) + " --image " + quote(png.string()) + " --instruction 'open the drawer'";
+    // forward's logits: action_logits[k] is the row token k was chosen from.
+    const auto f = run_interp("forward " + frame + " --json --out " + quote(logits_file.string()));
+    REQUIRE_MESSAGE(f.status == 0, f.err);
+    const auto action = nlohmann::json::parse(f.out);
+    const SafetensorsFile logits(logits_file.string());
+    const TensorInfo* rows = logits.find("action_logits");
+    REQUIRE(rows != nullptr);
+    const int64_t vocab = rows->shape[1];
+    const auto logit_of = [&](const SafetensorsFile& file, int k, int64_t token) {
+        float v = 0;
+        std::memcpy(&v, file.data(*file.find("action_logits")) + (k * vocab + token) * 4, 4);
+        return v;
+    };
+    for (const int k : {0, 2, 6}) {
+        CAPTURE(k);
+        const auto out = dir / ("a" + std::to_string(k) + ".json");
+        const auto a = run_interp("attribute " + frame + " --dimension " + vla::OpenVlaModel::dimension_name(k) +
+                                  " --top 5 --ablate 2 --threads 2 --out " + quote(out.string()));
+        REQUIRE_MESSAGE(a.status == 0, a.err);
+        const auto j = nlohmann::json::parse(test::read_file(out));
+        CHECK(j["input"]["action_tokens"] == action["action_tokens"]);
+        CHECK(j["token"] == action["action_tokens"][k]);
+        // The position after the prompt's rows and the k tokens decoded before this one.
+        CHECK(j["position"] == action["positions"].get<int64_t>() + k - 1);
+        const float chosen = logit_of(logits, k, j["token"].get<int64_t>());
+        CHECK(std::abs(j["logit"].get<double>() - chosen) <= 1e-5 * std::max(1.0f, std::abs(chosen)));
+        if (k != 0) continue;
+        // Zeroing the strongest promoter, measured by attribute, is forward's replace hook at 0:
+        // for the first token the hooked forward decodes from the same rows.
+        const auto& top = j["promoters"][0];
+        REQUIRE(top.contains("zeroed_delta_logit"));
+        const std::string set = (dir / "one.json").string(), hooked = (dir / "hooked.safetensors").string();
+        test::write_neuron_set(set, model_dir.string(), {{top["layer"].get<int64_t>(), top["index"].get<int64_t>()}});
+        const auto h = run_interp("forward " + frame + " --set " + quote(set) + " --mode replace --alpha 0 --json --out " +
+                                  quote(hooked));
+        REQUIRE_MESSAGE(h.status == 0, h.err);
+        const double measured = logit_of(SafetensorsFile(hooked), 0, j["token"].get<int64_t>()) - chosen;
+        CHECK(std::abs(top["zeroed_delta_logit"].get<double>() - measured) <= 1e-5);
+    }
+    // An episode's step, rendered as the policy sees it; LIBERO's wait steps have no action to attribute.
+    const std::string policy = "attribute --policy " + quote(model_dir.string()) + " --suite goal --task 0 --seed 1";
+    const auto out = dir / "step.json";
+    const auto s = run_interp(policy + " --step 11 --dimension z --top 3 --ablate 0 --out " + quote(out.string()));
+    REQUIRE_MESSAGE(s.status == 0, s.err);
+    const auto sj = nlohmann::json::parse(test::read_file(out));
+    CHECK(sj["input"]["step"] == 11);
+    CHECK(sj["input"]["dimension"] == "z");
+    CHECK(s.out.find("goal/") != std::string::npos);
+    const auto wait = run_interp(policy + " --step 3");
+    CHECK(wait.status == 2);
+    CHECK(wait.err.find("one of LIBERO's 10 wait steps") != std::string::npos);
+    const auto nothing = dir / "nothing.json";
+    const auto bad = run_interp("attribute " + frame + " --dimension w --out " + quote(nothing.string()));
+    CHECK(bad.status == 2);
+    CHECK(bad.err.find("'w' is not an action dimension") != std::string::npos);
+    CHECK_FALSE(test::fs::exists(nothing));
 }
