@@ -1,14 +1,15 @@
 // bench/openvla_step: one OpenVLA action (src/vla/openvla.h) stage by stage at the 7B shapes, each
 // against its floor measured in the same run. The towers, the projector and the prefill are matrix
-// products: their floor is their FLOPs at this machine's sgemm rate (the f32 path they take now),
-// with the BF16 GEMM rate printed beside it where the CPU has AVX512-BF16. Decoding reads every
-// weight once per token: its floor is those bytes at the read bandwidth. Not a test.
+// products: their floor is their FLOPs at this machine's rate for the arithmetic they run, sgemm's
+// for f32 activations (the default) and the BF16 kernel's for --activations bf16, both printed.
+// Decoding reads every weight once per token: its floor is those bytes at the read bandwidth.
+// Not a test.
 //
 // The default model is build/bench-models/openvla-7b-vision: the real towers and projector with 2
 // of the 32 LLaMA layers (bf16), written on first use. The language model's rows are per layer
 // and extrapolated to 32 layers, which is what a full checkpoint runs.
 //
-//   build/bench/openvla_step [MODEL_DIR] [--repeats N]
+//   build/bench/openvla_step [MODEL_DIR] [--repeats N] [--activations f32|bf16]
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -69,9 +70,13 @@ void row(const char* stage, double seconds, double floor_seconds, const std::str
 int main(int argc, char** argv) {
     std::string dir = "build/bench-models/openvla-7b-vision";
     int repeats = 3;
+    std::string activations_name = "f32";
     CLI::App app("bench/openvla_step: one OpenVLA action, stage by stage, against the sgemm rate and the read bandwidth");
     app.add_option("MODEL_DIR", dir, "An OpenVLA checkpoint (default: the 7B towers with 2 LLaMA layers, written on first use)");
     app.add_option("--repeats", repeats, "Runs per stage; the median is printed")->check(CLI::PositiveNumber);
+    app.add_option("--activations", activations_name, "f32, or bf16 (activations rounded to bf16 on the BF16 kernel)")
+        ->check(CLI::IsMember({"f32", "bf16"}))
+        ->capture_default_str();
     CLI11_PARSE(app, argc, argv);
     if (!std::filesystem::exists(dir)) {
         model::SynthParams p = model::synth_preset("openvla-7b");
@@ -81,7 +86,8 @@ int main(int argc, char** argv) {
         model::synth_write(dir, p, true);
     }
     const int threads = thread_count(0);
-    const vla::OpenVlaModel vla(dir, threads);
+    const model::Activations activations = *model::activations_from_name(activations_name);
+    const vla::OpenVlaModel vla(dir, threads, {.activations = activations});
     const model::Checkpoint& ck = vla.checkpoint();
     const vision::OpenVlaVision& v = vla.vision();
 
@@ -126,10 +132,10 @@ int main(int argc, char** argv) {
     std::vector<float> pixels, features, patches;
     const double resize_s = bench::median_seconds(repeats, [&] { pixels = vision::openvla_preprocess(frame, v.image()); });
     const int64_t plane = v.image() * v.image();
-    const double dino_s = bench::median_seconds(repeats, [&] { v.featurizer().forward(pixels.data(), threads); });
-    const double siglip_s = bench::median_seconds(repeats, [&] { v.fused_featurizer().forward(pixels.data() + 3 * plane, threads); });
-    features = v.features(pixels.data(), threads);
-    const double proj_s = bench::median_seconds(repeats, [&] { patches = v.project(features, threads); });
+    const double dino_s = bench::median_seconds(repeats, [&] { v.featurizer().forward(pixels.data(), threads, activations); });
+    const double siglip_s = bench::median_seconds(repeats, [&] { v.fused_featurizer().forward(pixels.data() + 3 * plane, threads, activations); });
+    features = v.features(pixels.data(), threads, activations);
+    const double proj_s = bench::median_seconds(repeats, [&] { patches = v.project(features, threads, activations); });
 
     const std::vector<int64_t> prompt = vla.prompt_tokens("put the bowl on the plate");
     const int64_t positions = 1 + v.patches() + static_cast<int64_t>(prompt.size());
@@ -152,16 +158,20 @@ int main(int argc, char** argv) {
     std::printf("floors (best of before and after the stages): sgemm %.0f GFLOP/s at %s; BF16 GEMM %s; weight reads %.1f GB/s\n", sgemm_rate / 1e9,
                 sgemm_at.c_str(), bf16_rate > 0 ? cat(static_cast<int>(bf16_rate / 1e9), " GFLOP/s").c_str() : "not on this CPU", bandwidth / 1e9);
 
+    // The products' floor: the rate of the arithmetic they run.
+    const double rate = activations == model::Activations::bf16 ? bf16_rate : sgemm_rate;
+    std::printf("activations %s: the products' floor is the %s rate\n", activations_name.c_str(),
+                activations == model::Activations::bf16 ? "BF16 GEMM" : "sgemm");
     const double L = static_cast<double>(ck.config().n_layers), full = 32.0;
     const double dino_f = v.featurizer().shape().flops(), siglip_f = v.fused_featurizer().shape().flops(), proj_f = v.projector_flops();
     const double prefill_f = 2.0 * static_cast<double>(positions) * static_cast<double>(layer_params);  // per layer
     const double lm_head_bytes = static_cast<double>(ck.lm_head().numel() * dtype_size(ck.lm_head().dtype));
     std::printf("\n%-34s %10s %10s %7s\n", "stage", "seconds", "floor", "ratio");
     row("resize + normalise", resize_s, resize_s, "(no floor: bytes, not FLOPs)");
-    row("DINOv2 tower", dino_s, dino_f / sgemm_rate, cat(dino_f / 1e9, " GFLOP to block ", v.featurizer().shape().read_block));
-    row("SigLIP tower", siglip_s, siglip_f / sgemm_rate, cat(siglip_f / 1e9, " GFLOP to block ", v.fused_featurizer().shape().read_block));
-    row("projector", proj_s, proj_f / sgemm_rate, cat(proj_f / 1e9, " GFLOP"));
-    row("prefill, per LLaMA layer", prefill_s / L, prefill_f / sgemm_rate, cat(positions, " positions, ", prefill_f / 1e9, " GFLOP"));
+    row("DINOv2 tower", dino_s, dino_f / rate, cat(dino_f / 1e9, " GFLOP to block ", v.featurizer().shape().read_block));
+    row("SigLIP tower", siglip_s, siglip_f / rate, cat(siglip_f / 1e9, " GFLOP to block ", v.fused_featurizer().shape().read_block));
+    row("projector", proj_s, proj_f / rate, cat(proj_f / 1e9, " GFLOP"));
+    row("prefill, per LLaMA layer", prefill_s / L, prefill_f / rate, cat(positions, " positions, ", prefill_f / 1e9, " GFLOP"));
     // Each decode step reads every layer and the lm_head once.
     const double step_floor = (static_cast<double>(layer_bytes) * L + lm_head_bytes) / bandwidth;
     row("6 decode steps (2 layers + head)", decode_s, 6 * step_floor, cat(6 * (layer_bytes * L + lm_head_bytes) / 1e9, " GB read"));
@@ -175,7 +185,7 @@ int main(int argc, char** argv) {
     const double peak = resident_peak_bytes();
     std::printf("resident peak %.2f GiB against %.2f GiB of mapped checkpoint: %.2f (the floors' test matrices, ~0.3 GiB, included)\n",
                 peak / (1 << 30), mapped / double(1 << 30), peak / static_cast<double>(mapped));
-    std::printf("(floors: FLOPs at the sgemm rate above; decoding: bytes at the read bandwidth; attention left out of the\n"
-                " prefill floor; the BF16 rate is what the towers and prefill could reach on a BF16 kernel)\n");
+    std::printf("(floors: FLOPs at the rate above; decoding: bytes at the read bandwidth; attention left out of the\n"
+                " prefill floor, and the towers' attention counted in theirs)\n");
     return 0;
 }

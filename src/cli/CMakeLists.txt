@@ -3,6 +3,7 @@
 add_executable(interp_cli
   main.cpp
   args.cpp
+  openvla-options.cpp
   run-record.cpp
   inspect.cpp
   synth.cpp

@@ -12,6 +12,7 @@
 #include "interp/neuron-set.h"
 #include "src/cli/args.h"
 #include "src/cli/commands.h"
+#include "src/cli/openvla-options.h"
 #include "src/cli/table.h"
 #include "src/core/error.h"
 #include "src/core/json-file.h"
@@ -30,8 +31,8 @@ namespace {
 struct Options {
     std::string model, text, token, set, mode = "replace", out;
     std::string policy, suite = "goal", task, slot;
-    std::string image, instruction, dimension, unnorm_key;  // an OpenVLA checkpoint's frame
-    bool center_crop = false;
+    std::string image, instruction, dimension;  // an OpenVLA checkpoint's frame
+    vla::OpenVlaOptions openvla;
     uint64_t seed = 0;
     int step = -1;
     int64_t position = -1, token_id = -1;
@@ -198,7 +199,7 @@ Target openvla_target(const Options& o, const vla::OpenVlaModel& model, const mo
     const RgbImage frame = openvla_frame(o, model, hook, instruction, t.record);
     model::EngineState state = model.engine().new_state();
     state.hook = hook;
-    const vla::OpenVlaStep step = model.act(state, frame, instruction, o.unnorm_key);
+    const vla::OpenVlaStep step = model.act(state, frame, instruction, o.openvla.unnorm_key);
     t.inputs = model.prompt_inputs(frame, instruction);
     const std::vector<float> decoded = model.engine().embed({step.tokens.begin(), step.tokens.begin() + dim});
     t.inputs.insert(t.inputs.end(), decoded.begin(), decoded.end());
@@ -265,12 +266,13 @@ void run(const Options& o) {
     if (!text && o.position >= 0) usage_fail("--position", "a policy step's position is its slot's: give --slot");
     if (text && !o.slot.empty()) usage_fail("--slot", "names a slot of a policy's phrase: give --policy");
     const bool frame = !o.image.empty() || (!text && vision::has_vision(model::Checkpoint(o.policy)));
-    if (!frame && (!o.dimension.empty() || !o.unnorm_key.empty() || o.center_crop || !o.instruction.empty()))
-        usage_fail("--dimension", "--dimension, --instruction, --unnorm-key and --center-crop are for an OpenVLA checkpoint's frame");
+    if (!frame && (!o.dimension.empty() || openvla_options_given(o.openvla) || !o.instruction.empty()))
+        usage_fail("--dimension", "--dimension, --instruction, --unnorm-key, --center-crop and --activations are for an OpenVLA "
+                                  "checkpoint's frame");
     if (frame) {
         if (o.position >= 0) usage_fail("--position", "an action token's position is its dimension's: give --dimension");
         if (!o.slot.empty()) usage_fail("--slot", "names a slot of the embedded policy's phrase: give --dimension");
-        const vla::OpenVlaModel model(text ? o.model : o.policy, o.threads, o.unnorm_key, o.center_crop);
+        const vla::OpenVlaModel model(text ? o.model : o.policy, o.threads, o.openvla);
         const model::FfnHook hook = hook_of(o, model.checkpoint());
         const Target t = openvla_target(o, model, hook);
         print_and_write(o, model.checkpoint(), t, attribute_inputs(model.engine(), t.inputs, t.position, t.token, hook, o.params));
@@ -304,8 +306,7 @@ void add_attribute_command(CLI::App& app) {
     cmd->add_option("--instruction", o.instruction, "With --image: the task, as OpenVLA's prompt takes it");
     cmd->add_option("--dimension", o.dimension, "An OpenVLA action's dimension whose token is attributed: x, y, z, roll, "
                                                 "pitch, yaw, gripper, or 0-6 (default: x)");
-    cmd->add_option("--unnorm-key", o.unnorm_key, "OpenVLA: the norm_stats dataset its action is un-normalised with (default: the only one)");
-    cmd->add_flag("--center-crop", o.center_crop, "OpenVLA: LIBERO's evaluation crop (area 0.9, resized back)");
+    add_openvla_options(cmd, o.openvla, "OpenVLA");
     cmd->add_option("--policy", o.policy, "A policy folder (models/minivla) or an OpenVLA checkpoint, for a step of an episode");
     cmd->add_option("--suite", o.suite, "The step's suite")->capture_default_str();
     cmd->add_option("--task", o.task, "The step's task, by name or 0-based index");

@@ -12,6 +12,7 @@
 
 #include "src/cli/args.h"
 #include "src/cli/commands.h"
+#include "src/cli/openvla-options.h"
 #include "src/cli/table.h"
 #include "src/core/error.h"
 #include "src/core/json-file.h"
@@ -43,7 +44,8 @@ steer::RlTrainParams paper_rl_defaults() {
 }
 
 struct Options {
-    std::string policy, suite = "goal", suite_file, task, seeds = "0-19", out, unnorm_key, sweep;
+    std::string policy, suite = "goal", suite_file, task, seeds = "0-19", out, sweep;
+    vla::OpenVlaOptions openvla;
     std::vector<std::string> sets, concepts, controllers;
     int controls = 0;
     uint64_t controls_seed = 0;
@@ -52,7 +54,7 @@ struct Options {
     steer::RlTrainParams rl = paper_rl_defaults();
     bool rl_per_suite = false, ablation = false;
     int threads = 2;
-    bool timings = false, quiet = false, paper_table = false, center_crop = false;
+    bool timings = false, quiet = false, paper_table = false;
 };
 
 // A --controller value: none, static:C, pid, pid:PATH or rl:PATH (the file read later). A
@@ -181,8 +183,7 @@ Steering steering(const Options& o, const vla::PolicyModel& model, const std::ve
     Steering s;
     s.info.policy_folder = std::filesystem::absolute(model.dir()).lexically_normal().string();
     s.info.policy_fingerprint = model.checkpoint().fingerprint();
-    s.info.unnorm_key = o.unnorm_key;
-    s.info.center_crop = o.center_crop;
+    s.info.openvla = o.openvla;
     if (!o.suite_file.empty())
         s.info.suite_file = std::filesystem::absolute(o.suite_file).lexically_normal().string();
     s.info.seeds = seeds;
@@ -382,7 +383,7 @@ void run_paper_table(const Options& o) {
         seeds = parse_seeds(o.seeds);
         const std::vector<std::string> names = o.suite == "all" ? sim::Suite::names() : std::vector<std::string>{o.suite};
         for (const std::string& name : names) suites.push_back(sim::Suite::named(name));
-        model = vla::policy_open(o.policy, o.unnorm_key, o.center_crop);
+        model = vla::policy_open(o.policy, o.openvla);
         for (const sim::Suite& suite : suites) model->check_suite(suite);
         const steer::SteerSet set = steer::steer_set_read(o.sets[0], *model);
         job.set.path = o.sets[0];
@@ -423,7 +424,7 @@ void run(const Options& o) {
         if (!o.suite_file.empty()) suites.push_back(sim::Suite::load(o.suite_file));
         else
             for (const std::string& name : suite_names) suites.push_back(sim::Suite::named(name));
-        model = vla::policy_open(o.policy, o.unnorm_key, o.center_crop);
+        model = vla::policy_open(o.policy, o.openvla);
         std::vector<const sim::Suite*> checked;
         for (const sim::Suite& suite : suites) model->check_suite(suite), checked.push_back(&suite);
         s = steering(o, *model, specs, seeds, checked);
@@ -460,8 +461,7 @@ void add_eval_command(CLI::App& app) {
     auto* cmd = app.add_subcommand("eval", "Evaluate neuron sets by steering the embedded policy in the MuJoCo suites "
                                            "(open loop, PID or RL; CTRL-STEER's metrics)");
     static Options o;
-    cmd->add_flag("--center-crop", o.center_crop, "With an OpenVLA --policy: LIBERO's evaluation crop (area 0.9, resized back), for models trained with image augmentation");
-    cmd->add_option("--unnorm-key", o.unnorm_key, "With an OpenVLA --policy: the norm_stats dataset that un-normalises its actions (default: the only one)");
+    add_openvla_options(cmd, o.openvla, "With an OpenVLA --policy");
     cmd->add_option("--policy", o.policy, "Policy folder (models/minivla, one interp train-policy wrote, or an OpenVLA checkpoint)")->required();
     cmd->add_option("--set", o.sets, "Neuron set to steer (interp.neuron_set/1); repeat with --concept for several concepts");
     cmd->add_option("--concept", o.concepts, "What its set steers: height (c* = 2·h0) or speed (c* = 30 cm/s); one per --set");

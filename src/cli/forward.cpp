@@ -8,6 +8,7 @@
 #include "interp/neuron-hook.h"
 #include "src/cli/args.h"
 #include "src/cli/commands.h"
+#include "src/cli/openvla-options.h"
 #include "src/cli/table.h"
 #include "src/core/error.h"
 #include "src/core/json-file.h"
@@ -23,9 +24,10 @@ namespace interp::cli {
 namespace {
 
 struct Options {
-    std::string model, ids, text, set, mode = "replace", out, image, instruction, unnorm_key;
+    std::string model, ids, text, set, mode = "replace", out, image, instruction;
+    vla::OpenVlaOptions openvla;
     float alpha = 0;
-    bool record = false, json = false, center_crop = false;
+    bool record = false, json = false;
     int generate = 0, threads = 0;
 };
 
@@ -40,12 +42,12 @@ void run_image(const Options& o) {
     if (o.instruction.empty()) usage_fail("--image", "needs --instruction (what the robot is asked to do)");
     if (o.record && o.out.empty()) usage_fail("--record", "with --image writes every FFN activation to --out: give --out F.safetensors");
     const RgbImage image = png_read_rgb(o.image);
-    const vla::OpenVlaModel vla(o.model, o.threads, o.unnorm_key, o.center_crop);
+    const vla::OpenVlaModel vla(o.model, o.threads, o.openvla);
     const model::Checkpoint& ck = vla.checkpoint();
     model::EngineState state = vla.engine().new_state();
     state.hook = set_hook(o, ck, false);
     state.record_all = o.record;
-    const vla::OpenVlaStep step = vla.act(state, image, o.instruction, o.unnorm_key);
+    const vla::OpenVlaStep step = vla.act(state, image, o.instruction, o.openvla.unnorm_key);
     if (!o.out.empty()) {
         SafetensorsWriter w;
         w.set_metadata("schema", "interp.forward/1");
@@ -166,10 +168,7 @@ void add_forward_command(CLI::App& app) {
     auto* image = cmd->add_option("--image", o.image, "An OpenVLA checkpoint's camera frame (8-bit PNG): print the action it predicts")
                       ->excludes(ids);
     cmd->add_option("--instruction", o.instruction, "With --image: the task, as OpenVLA's prompt takes it")->needs(image);
-    cmd->add_option("--unnorm-key", o.unnorm_key, "With --image: the norm_stats dataset that un-normalises the action "
-                                                  "(default: the only one)")->needs(image);
-    cmd->add_flag("--center-crop", o.center_crop, "With --image: LIBERO's evaluation crop (area 0.9, resized back), for models "
-                                                  "trained with image augmentation")->needs(image);
+    for (CLI::Option* option : add_openvla_options(cmd, o.openvla, "With --image")) option->needs(image);
     cmd->add_flag("--json", o.json, "With --image: print one JSON object (action_tokens, bins, action, unnorm_key)")->needs(image);
     cmd->add_option("--threads", o.threads, "Threads (default: every core)");
     cmd->callback([] { run(o); });

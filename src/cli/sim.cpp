@@ -12,6 +12,7 @@
 
 #include "src/cli/args.h"
 #include "src/cli/commands.h"
+#include "src/cli/openvla-options.h"
 #include "src/cli/table.h"
 #include "src/core/atomic-file.h"
 #include "src/core/error.h"
@@ -31,12 +32,13 @@ namespace {
 
 struct Options {
     std::string suite = "goal", suite_file, task, policy = "expert", frames, record, size = "320x240", view = "front";
-    std::string seeds, set, mode = "replace", unnorm_key;
+    std::string seeds, set, mode = "replace";
+    vla::OpenVlaOptions openvla;
     int64_t seed = 0, episodes = 0, frame_every = 5;
     int threads = 1;
     bool one_seed = false;  // --seed given
     bool hook_options = false;  // --mode or --alpha given
-    bool expert = false, json = false, list = false, center_crop = false;
+    bool expert = false, json = false, list = false;
     double noise = 0, height_offset = 0;
     float alpha = 0;
 
@@ -149,10 +151,10 @@ void check_usage(const Options& o) {
 // The policy folder, checked against the suite, and the neuron set's hook.
 Learned learned_policy(const Options& o, const sim::Suite& suite) {
     Learned learned;
-    if (!o.learned() && !o.unnorm_key.empty()) usage_fail("--unnorm-key", "un-normalises an OpenVLA --policy's actions: give --policy DIR");
-    if (!o.learned() && o.center_crop) usage_fail("--center-crop", "crops an OpenVLA --policy's frames: give --policy DIR");
+    if (!o.learned() && openvla_options_given(o.openvla))
+        usage_fail("--unnorm-key", "--unnorm-key, --center-crop and --activations run an OpenVLA --policy: give --policy DIR");
     if (!o.learned()) return learned;
-    learned.model = vla::policy_open(o.policy, o.unnorm_key, o.center_crop);
+    learned.model = vla::policy_open(o.policy, o.openvla);
     learned.model->check_suite(suite);
     if (!o.set.empty())
         learned.hook = model::ffn_hook_make(steer::steer_set_read(o.set, *learned.model).neurons, *model::hook_mode_from_name(o.mode), o.alpha);
@@ -270,8 +272,7 @@ void add_sim_command(CLI::App& app) {
     cmd->add_option("--seeds", o.seeds, "Episodes from the seeds A-B (inclusive) or one seed A")->excludes(seed)->excludes(episodes);
     cmd->add_flag("--expert", o.expert, "Act with the scripted expert (the default policy)");
     cmd->add_option("--policy", o.policy, "expert, random, a policy folder (interp train-policy writes one) or an OpenVLA checkpoint")->capture_default_str();
-    cmd->add_flag("--center-crop", o.center_crop, "With an OpenVLA --policy: LIBERO's evaluation crop (area 0.9, resized back), for models trained with image augmentation");
-    cmd->add_option("--unnorm-key", o.unnorm_key, "With an OpenVLA --policy: the norm_stats dataset that un-normalises its actions (default: the only one)");
+    add_openvla_options(cmd, o.openvla, "With an OpenVLA --policy");
     cmd->add_option("--set", o.set, "Neuron set (interp.neuron_set/1) whose FFN hook steers the learned policy");
     cmd->add_option("--mode", o.mode, "What the hook does to each neuron's activation m: replace (m = alpha), add, scale")
         ->check(CLI::IsMember({"replace", "add", "scale"}))

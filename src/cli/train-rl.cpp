@@ -9,6 +9,7 @@
 
 #include "src/cli/args.h"
 #include "src/cli/commands.h"
+#include "src/cli/openvla-options.h"
 #include "src/core/error.h"
 #include "src/core/progress.h"
 #include "src/dist/cluster.h"
@@ -20,9 +21,10 @@ namespace interp::cli {
 namespace {
 
 struct Options {
-    std::string policy, set, quantity, suite = "goal", suite_file, task, out, unnorm_key;
+    std::string policy, set, quantity, suite = "goal", suite_file, task, out;
+    vla::OpenVlaOptions openvla;
     steer::RlTrainParams params;
-    bool no_pid_init = false, quiet = false, center_crop = false;
+    bool no_pid_init = false, quiet = false;
 };
 
 void print_iteration(const steer::RlIteration& it, int iterations, const char* unit, double elapsed) {
@@ -62,7 +64,7 @@ void run(Options o) {
         if (!quantity) fail("--concept: '", o.quantity, "' is not a concept: height or speed");
         suite = o.suite_file.empty() ? sim::Suite::named(o.suite) : sim::Suite::load(o.suite_file);
         tasks = steer::selected_tasks(o.task == "all" || each ? "" : o.task, suite);
-        model = vla::policy_open(o.policy, o.unnorm_key, o.center_crop);
+        model = vla::policy_open(o.policy, o.openvla);
         model->check_suite(suite);
         set = steer::steer_set_read(o.set, *model);
     });
@@ -103,8 +105,7 @@ void add_train_rl_command(CLI::App& app) {
     auto* cmd = app.add_subcommand("train-rl", "Train CTRL-STEER's RL (PPO) steering controller for a neuron set on a task, "
                                                "or one for a whole suite");
     static Options o;
-    cmd->add_flag("--center-crop", o.center_crop, "With an OpenVLA --policy: LIBERO's evaluation crop (area 0.9, resized back), for models trained with image augmentation");
-    cmd->add_option("--unnorm-key", o.unnorm_key, "With an OpenVLA --policy: the norm_stats dataset that un-normalises its actions (default: the only one)");
+    add_openvla_options(cmd, o.openvla, "With an OpenVLA --policy");
     cmd->add_option("--policy", o.policy, "Policy folder (models/minivla, one interp train-policy wrote, or an OpenVLA checkpoint)")->required();
     cmd->add_option("--set", o.set, "Neuron set to steer (interp.neuron_set/1)")->required();
     cmd->add_option("--concept", o.quantity, "What it steers: height (reward h_t, m) or speed (reward s_t, cm/s)")->required();

@@ -7,6 +7,7 @@
 
 #include "src/cli/args.h"
 #include "src/cli/commands.h"
+#include "src/cli/openvla-options.h"
 #include "src/cli/table.h"
 #include "src/core/error.h"
 #include "src/core/json-file.h"
@@ -20,9 +21,10 @@ namespace interp::cli {
 namespace {
 
 struct Options {
-    std::string policy, set, quantity, suite = "goal", suite_file, task, seeds = "1000-1003", out, unnorm_key;
+    std::string policy, set, quantity, suite = "goal", suite_file, task, seeds = "1000-1003", out;
+    vla::OpenVlaOptions openvla;
     steer::PidTuneParams params;
-    bool quiet = false, center_crop = false;
+    bool quiet = false;
 };
 
 void run(const Options& o) {
@@ -36,7 +38,7 @@ void run(const Options& o) {
     for (int64_t s = range.begin; s < range.end; ++s) seeds.push_back(static_cast<uint64_t>(s));
     const sim::Suite suite = o.suite_file.empty() ? sim::Suite::named(o.suite) : sim::Suite::load(o.suite_file);
     const std::vector<int> tasks = steer::selected_tasks(o.task, suite);
-    const auto model = vla::policy_open(o.policy, o.unnorm_key, o.center_crop);
+    const auto model = vla::policy_open(o.policy, o.openvla);
     model->check_suite(suite);
     const steer::SteerSet set = steer::steer_set_read(o.set, *model);
 
@@ -90,8 +92,7 @@ void add_tune_pid_command(CLI::App& app) {
     cmd->add_option("--threads", o.params.threads, "Episodes run side by side (the result does not depend on it)")
         ->capture_default_str()
         ->check(CLI::PositiveNumber);
-    cmd->add_option("--unnorm-key", o.unnorm_key, "With an OpenVLA --policy: the norm_stats dataset that un-normalises its actions");
-    cmd->add_flag("--center-crop", o.center_crop, "With an OpenVLA --policy: LIBERO's evaluation crop");
+    add_openvla_options(cmd, o.openvla, "With an OpenVLA --policy");
     cmd->add_option("-o,--out", o.out, "The tuned gains and every candidate tried (interp.pid/1)")->required();
     cmd->add_flag("-q,--quiet", o.quiet, "No progress bar");
     cmd->footer(

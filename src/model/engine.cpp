@@ -11,6 +11,7 @@
 
 #include "src/core/dot.h"
 #include "src/core/error.h"
+#include "src/core/gemm-bf16.h"
 #include "src/core/provenance.h"
 #include "src/core/threads.h"
 #include "src/model/norm.h"
@@ -148,7 +149,23 @@ void gated_activation(Activation act, float* gate, const float* up, int64_t n) {
 
 constexpr int64_t kLinearSlice = 512;  // W rows per single-threaded sgemm (converted, non-f32 weights)
 
-void linear(const WeightView& W, const float* x, int64_t T, float* y, int threads) {
+const char* activations_name(Activations a) { return a == Activations::bf16 ? "bf16" : "f32"; }
+
+std::optional<Activations> activations_from_name(std::string_view s) {
+    if (s == "f32") return Activations::f32;
+    if (s == "bf16") return Activations::bf16;
+    return std::nullopt;
+}
+
+void check_activations(Activations a, const Checkpoint& ck) {
+    if (a != Activations::bf16) return;
+    if (!gemm_bf16_available()) fail("--activations bf16: this CPU lacks AVX512-BF16 (use --activations f32)");
+    if (ck.lm_head().dtype != DType::BF16)
+        fail(ck.dir(), ": --activations bf16 multiplies BF16 weights, and these are ", dtype_name(ck.lm_head().dtype),
+             " (use --activations f32)");
+}
+
+void linear(const WeightView& W, const float* x, int64_t T, float* y, int threads, Activations activations) {
     const int64_t out = W.rows(), in = W.cols();
     const bool direct = W.dtype == DType::F32 && reinterpret_cast<uintptr_t>(W.data) % 4 == 0;
     if (direct && T == 1) {  // one position over f32 weights: OpenBLAS's matrix-vector kernel
@@ -165,6 +182,15 @@ void linear(const WeightView& W, const float* x, int64_t T, float* y, int thread
                     y[t * out + o] = direct ? dot_f32(reinterpret_cast<const float*>(W.data) + o * in, x + t * in, in)
                                             : dot_row(W.data + o * row_bytes, W.dtype, x + t * in, in);
         });
+        return;
+    }
+    if (activations == Activations::bf16 && W.dtype == DType::BF16 && gemm_bf16_available()) {
+        // The rounded activations, kept by the calling thread between calls as the lanes' buffers below are.
+        thread_local std::vector<uint16_t> kept16;
+        std::vector<uint16_t>& x16 = kept16;
+        x16.resize(static_cast<size_t>(T * in));
+        parallel_for(T, 16, threads, [&](int64_t b, int64_t e) { convert_from_f32(DType::BF16, x + b * in, x16.data() + b * in, (e - b) * in); });
+        gemm_bf16_abt(T, out, in, x16.data(), in, reinterpret_cast<const uint16_t*>(W.data), in, y, out, threads);
         return;
     }
     openblas_set_num_threads(threads);
@@ -209,14 +235,15 @@ struct Pass {
     const LlamaConfig& c;
     EngineState& st;
     const int threads;
+    const Activations activations;
     const int64_t T, p0;                         // new positions, and those already in the cache
     const int64_t qdim = c.n_heads * c.head_dim, kvdim = c.n_kv_heads * c.head_dim;
     const Rotations rotations{T, p0, rope_frequencies(c, p0 + T)};
     // The activations of the T new positions, carved from the state's scratch buffer.
     float *x, *h, *out, *q, *attn, *k, *v, *gate, *up;
 
-    Pass(const Checkpoint& ck, EngineState& st, int threads, int64_t T)
-        : ck(ck), c(ck.config()), st(st), threads(threads), T(T), p0(st.position) {
+    Pass(const Checkpoint& ck, EngineState& st, int threads, Activations activations, int64_t T)
+        : ck(ck), c(ck.config()), st(st), threads(threads), activations(activations), T(T), p0(st.position) {
         const int64_t d = c.d_model, sizes[] = {d, d, d, qdim, qdim, kvdim, kvdim, c.d_ff, c.d_ff};
         float** parts[] = {&x, &h, &out, &q, &attn, &k, &v, &gate, &up};
         // Every part starts on a 64-byte boundary. Eigen's vectorised loops do an unaligned head
@@ -239,7 +266,7 @@ struct Pass {
     // y = in W^T (+ bias), for layer l's projection w.
     void project(int64_t l, LayerWeight w, const float* in, float* y) const {
         const WeightView& W = ck.layer(l, w);
-        linear(W, in, T, y, threads);
+        linear(W, in, T, y, threads, activations);
         if (const WeightView* bias = ck.layer_bias(l, w)) {
             const std::vector<float> b = vector_of(*bias);
             for (int64_t t = 0; t < T; ++t)
@@ -335,17 +362,21 @@ struct Pass {
     std::vector<float> logits(int64_t rows) {
         norm(ck.final_norm(), x + (T - rows) * c.d_model, rows, h);
         std::vector<float> result(rows * ck.lm_head().rows());
-        linear(ck.lm_head(), h, rows, result.data(), threads);
+        linear(ck.lm_head(), h, rows, result.data(), threads, activations);
         return result;
     }
 };
 
 }  // namespace
 
-Engine::Engine(const Checkpoint& ck, int threads) : ck_(ck), threads_(thread_count(threads)) {
+Engine::Engine(const Checkpoint& ck, int threads, Activations activations)
+    : ck_(ck), threads_(thread_count(threads)), activations_(activations) {
     if (!ck.forward_refusal().empty()) fail(ck.forward_refusal());
-    // Every product in f32 (OpenBLAS sgemm for prompts, row dot products when decoding).
-    provenance_note_kernel("engine", cat("f32 (", dtype_name(ck.lm_head().dtype), " weights)"));
+    check_activations(activations, ck);
+    // f32: every product in f32 (OpenBLAS sgemm for prompts, row dot products when decoding);
+    // bf16: prompts' products on the BF16 kernel.
+    provenance_note_kernel("engine", cat(activations == Activations::bf16 ? "bf16 activations" : "f32", " (", dtype_name(ck.lm_head().dtype),
+                                         " weights)"));
 }
 
 EngineState Engine::new_state() const {
@@ -387,7 +418,7 @@ std::vector<float> Engine::forward_embeddings(EngineState& st, std::span<const f
     if (static_cast<int64_t>(embeddings.size()) != T * d)
         fail("forward: ", embeddings.size(), " input embedding values are not whole rows of d_model = ", d);
     check_call(st, T);
-    Pass pass(ck_, st, threads_, T);
+    Pass pass(ck_, st, threads_, activations_, T);
     std::copy(embeddings.begin(), embeddings.end(), pass.x);
     if (st.hook.record) st.recorded.assign(st.hook.neurons.size(), 0.0f);
     if (st.record_all) st.activations.resize(ck_.config().n_layers);

@@ -15,7 +15,9 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <span>
+#include <string_view>
 #include <vector>
 
 #include "src/model/checkpoint.h"
@@ -32,6 +34,19 @@ struct FfnHook {
     std::vector<float> alpha;       // one per neuron of the set; change freely between calls
     bool record = false;                   // keep the set's pre-intervention activations
 };
+
+// How a product over many positions multiplies activations by BF16 weights. f32: each product as
+// exact as sgemm's (the weights converted to f32), the default, which the parity tests hold to
+// 1e-4 of a float64 reference. bf16: the activations rounded to bf16 and multiplied by the BF16
+// kernel (AVX512-BF16), as the checkpoint's own bf16 arithmetic does on a GPU: about twice the
+// rate, each product to about 2^-9 relative. Decoding (a few positions, memory-bound) and weights
+// of other dtypes stay f32.
+enum class Activations { f32, bf16 };
+const char* activations_name(Activations a);                       // "f32", "bf16"
+std::optional<Activations> activations_from_name(std::string_view s);  // nullopt when unknown
+// Throws Error, one line naming `dir`, when `a` is bf16 and this CPU lacks AVX512-BF16 or the
+// model's weights (its lm_head) are not BF16.
+void check_activations(Activations a, const Checkpoint& ck);
 
 // Everything one sequence's run changes.
 struct EngineState {
@@ -56,7 +71,8 @@ class Engine {
 public:
     // `threads` 0: every core. Throws Error, with the checkpoint's forward_refusal line, for a
     // model the forward pass does not compute.
-    explicit Engine(const Checkpoint& ck, int threads = 0);
+    // `activations`: how prompts multiply BF16 weights (check_activations refuses what cannot run).
+    explicit Engine(const Checkpoint& ck, int threads = 0, Activations activations = Activations::f32);
 
     const Checkpoint& checkpoint() const { return ck_; }
     EngineState new_state() const;
@@ -85,6 +101,7 @@ private:
 
     const Checkpoint& ck_;
     int threads_;
+    Activations activations_;
 };
 
 // Rotary frequencies inv_freq[i] (head_dim / 2 of them) for a call that reaches `positions`
@@ -95,7 +112,9 @@ private:
 std::vector<double> rope_frequencies(const LlamaConfig& c, int64_t positions);
 
 // y[t][o] = sum_i x[t][i] * W[o][i] for a weight view W (out x in) in any float dtype: a blocked
-// conversion and sgemm for many rows, a bandwidth-bound matrix-vector product for few.
-void linear(const WeightView& W, const float* x, int64_t T, float* y, int threads);
+// conversion and sgemm for many rows (or, for BF16 weights with Activations::bf16, x rounded to
+// bf16 and the BF16 kernel), a bandwidth-bound matrix-vector product for few. The same bits on
+// any number of threads.
+void linear(const WeightView& W, const float* x, int64_t T, float* y, int threads, Activations activations = Activations::f32);
 
 }  // namespace interp::model

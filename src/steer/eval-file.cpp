@@ -202,8 +202,10 @@ nlohmann::ordered_json eval_json(const EvalInfo& info, const std::vector<MethodR
                   {"level", kSummaryBootstrap.level},
                   {"seed", kSummaryBootstrap.seed}}},
                 {"policy", {{"folder", info.policy_folder}, {"fingerprint", info.policy_fingerprint}}}};
-    if (!info.unnorm_key.empty()) out["policy"]["unnorm_key"] = info.unnorm_key;
-    if (info.center_crop) out["policy"]["center_crop"] = true;
+    if (!info.openvla.unnorm_key.empty()) out["policy"]["unnorm_key"] = info.openvla.unnorm_key;
+    if (info.openvla.center_crop) out["policy"]["center_crop"] = true;
+    if (info.openvla.activations != model::Activations::f32)
+        out["policy"]["activations"] = model::activations_name(info.openvla.activations);
     if (!info.suite_file.empty()) out["suite_file"] = info.suite_file;
     out["sets"] = std::move(sets);
     Json methods = Json::array();

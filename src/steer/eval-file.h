@@ -7,7 +7,7 @@
 //    "dt_s": 0.05, "height_threshold_m": 0.2275, "sat_threshold_cm_s": 20, "warmup_steps": 20,
 //    "bootstrap": {"method": "percentile", "resamples", "level", "seed"},
 //    "provenance": {...} (src/core/provenance.h),
-//    "policy": {"folder", "fingerprint", "unnorm_key", "center_crop"}, "suite_file": PATH (when one was given),
+//    "policy": {"folder", "fingerprint", "unnorm_key", "center_crop", "activations"}, "suite_file": PATH (when one was given),
 //    "sets": [{"concept", "path", "neurons": [[layer, index], ...]}],
 //    "methods": [{"method", "controllers": [CONTROLLER per set (steer/controller-spec.h)]}],
 //    "controls": {"seed", "sets": [[[layer, index], ...], ...]},                       (with controls)
@@ -41,6 +41,7 @@
 #include "src/steer/controller-spec.h"
 #include "src/steer/eval-summary.h"
 #include "src/steer/runner.h"
+#include "src/vla/policy-model.h"  // OpenVlaOptions
 
 namespace interp::steer {
 
@@ -60,8 +61,7 @@ struct SetInfo {
 
 struct EvalInfo {
     std::string policy_folder, policy_fingerprint;
-    std::string unnorm_key;    // an OpenVLA policy's norm_stats key, as given ("" for the default)
-    bool center_crop = false;  // an OpenVLA policy's evaluation crop
+    vla::OpenVlaOptions openvla;  // how an OpenVLA policy ran: its norm_stats key as given, crop, activations
     std::string suite_file;    // the suite file evaluated, when not a named suite
     std::vector<SetInfo> sets;  // one per channel, in the channels' order
     std::vector<std::vector<model::NeuronId>> controls;  // random sets in the first set's place

@@ -96,8 +96,12 @@ EvalInfo eval_info(const EvalFile& file) {
     const JsonFields policy = f.object("policy");
     info.policy_folder = policy.text("folder");
     info.policy_fingerprint = policy.text("fingerprint");
-    info.unnorm_key = policy.text("unnorm_key", "");
-    info.center_crop = policy.flag("center_crop", false);
+    info.openvla.unnorm_key = policy.text("unnorm_key", "");
+    info.openvla.center_crop = policy.flag("center_crop", false);
+    const std::string activations = policy.text("activations", "f32");
+    const auto parsed = model::activations_from_name(activations);
+    if (!parsed) fail(file.path, ": policy.activations is '", activations, "', not f32 or bf16");
+    info.openvla.activations = *parsed;
     info.suite_file = f.text("suite_file", "");
     f.each("sets", true, [&](const Json& j, const std::string& at) {
         const JsonFields s(j, file.path, at);

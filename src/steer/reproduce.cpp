@@ -46,7 +46,7 @@ std::vector<size_t> spread_sample(size_t total, size_t n) {
 EvalReproduction reproduce_eval(const EvalFile& file, const EvalInfo& info, const ReproduceParams& params) {
     EvalReproduction out;
     out.policy_folder = params.policy.empty() ? info.policy_folder : params.policy;
-    const std::unique_ptr<vla::PolicyModel> model = vla::policy_open(out.policy_folder, info.unnorm_key, info.center_crop);
+    const std::unique_ptr<vla::PolicyModel> model = vla::policy_open(out.policy_folder, info.openvla);
     const std::string now = model->checkpoint().fingerprint();
     if (now != info.policy_fingerprint)
         out.inputs_changed.push_back(cat("policy: the file was made with ", info.policy_fingerprint, "; ", out.policy_folder, " is ", now));

@@ -111,10 +111,10 @@ std::vector<std::string> OpenVlaVision::unused() const {
     return names;
 }
 
-std::vector<float> OpenVlaVision::features(const float* pixels, int threads) const {
+std::vector<float> OpenVlaVision::features(const float* pixels, int threads, model::Activations activations) const {
     const int64_t n = patches(), w0 = towers_[0].shape().width, w1 = towers_[1].shape().width, plane = image_ * image_;
-    const std::vector<float> a = towers_[0].forward(pixels, threads);
-    const std::vector<float> b = towers_[1].forward(pixels + 3 * plane, threads);
+    const std::vector<float> a = towers_[0].forward(pixels, threads, activations);
+    const std::vector<float> b = towers_[1].forward(pixels + 3 * plane, threads, activations);
     std::vector<float> out(n * (w0 + w1));
     for (int64_t p = 0; p < n; ++p) {
         std::copy_n(a.data() + p * w0, w0, out.data() + p * (w0 + w1));
@@ -123,18 +123,18 @@ std::vector<float> OpenVlaVision::features(const float* pixels, int threads) con
     return out;
 }
 
-std::vector<float> OpenVlaVision::project(const std::vector<float>& features, int threads) const {
+std::vector<float> OpenVlaVision::project(const std::vector<float>& features, int threads, model::Activations activations) const {
     const int64_t n = patches(), hidden = fc1_.rows();
     std::vector<float> h(n * hidden), g(n * d_model_), out(n * d_model_);
     // GELU over patches on threads (elementwise: the same bits on any thread count).
     const auto gelu = [&](std::vector<float>& v, int64_t width) {
         parallel_for(n, 16, threads, [&](int64_t p0, int64_t p1) { gelu_erf(v.data() + p0 * width, (p1 - p0) * width); });
     };
-    linear_bias(fc1_, fc1_b_, features.data(), n, h.data(), threads);
+    linear_bias(fc1_, fc1_b_, features.data(), n, h.data(), threads, activations);
     gelu(h, hidden);
-    linear_bias(fc2_, fc2_b_, h.data(), n, g.data(), threads);
+    linear_bias(fc2_, fc2_b_, h.data(), n, g.data(), threads, activations);
     gelu(g, d_model_);
-    linear_bias(fc3_, fc3_b_, g.data(), n, out.data(), threads);
+    linear_bias(fc3_, fc3_b_, g.data(), n, out.data(), threads, activations);
     return out;
 }
 

@@ -43,9 +43,11 @@ public:
 
     // `pixels`: 6 × image × image (channels 0-2 normalised for DINOv2, 3-5 for SigLIP, vision/image.h).
     // Returns patches × (featurizer width + fused width): the towers' features, DINOv2 first.
-    std::vector<float> features(const float* pixels, int threads) const;
+    // `activations`: how the products multiply BF16 weights (model/engine.h).
+    std::vector<float> features(const float* pixels, int threads, model::Activations activations = model::Activations::f32) const;
     // The features through the projector: patches × width().
-    std::vector<float> project(const std::vector<float>& features, int threads) const;
+    std::vector<float> project(const std::vector<float>& features, int threads,
+                               model::Activations activations = model::Activations::f32) const;
 
 private:
     std::vector<VitTower> towers_;

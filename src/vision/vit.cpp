@@ -66,8 +66,9 @@ std::vector<float> tensor_f32(const model::WeightView& w) {
     return v;
 }
 
-void linear_bias(const model::WeightView& W, const std::vector<float>& b, const float* x, int64_t T, float* y, int threads) {
-    model::linear(W, x, T, y, threads);
+void linear_bias(const model::WeightView& W, const std::vector<float>& b, const float* x, int64_t T, float* y, int threads,
+                 model::Activations activations) {
+    model::linear(W, x, T, y, threads, activations);
     const int64_t out = W.rows();
     parallel_for(T, 16, threads, [&](int64_t t0, int64_t t1) {
         for (int64_t t = t0; t < t1; ++t)
@@ -153,7 +154,7 @@ VitTower::VitTower(const model::Checkpoint& ck, const std::string& prefix, int64
     unused_ = t.unread();
 }
 
-std::vector<float> VitTower::forward(const float* pixels, int threads) const {
+std::vector<float> VitTower::forward(const float* pixels, int threads, model::Activations activations) const {
     const VitShape& s = shape_;
     const int64_t W = s.width, M = s.mlp, P = s.patch, S = s.image, N = s.patches(), T = s.tokens(), pre = s.prefix();
     const int64_t K = 3 * P * P, heads = s.heads, hd = W / heads;
@@ -168,7 +169,7 @@ std::vector<float> VitTower::forward(const float* pixels, int threads) const {
     }
     std::vector<float> x(T * W), h(T * W), qkv(T * 3 * W), attn(T * W), out(T * W), mlp(T * M);
     std::copy(prefix_rows_.begin(), prefix_rows_.end(), x.begin());
-    linear_bias(patch_w_, patch_b_, patches.data(), N, x.data() + pre * W, threads);
+    linear_bias(patch_w_, patch_b_, patches.data(), N, x.data() + pre * W, threads, activations);
     for (int64_t i = 0; i < N * W; ++i) x[pre * W + i] += pos_[i];
 
     const float scale = static_cast<float>(1.0 / std::sqrt(static_cast<double>(hd)));
@@ -188,7 +189,7 @@ std::vector<float> VitTower::forward(const float* pixels, int threads) const {
     };
     for (const Block& b : blocks_) {
         norm(b.norm1_w, b.norm1_b);
-        linear_bias(b.qkv, b.qkv_b, h.data(), T, qkv.data(), threads);
+        linear_bias(b.qkv, b.qkv_b, h.data(), T, qkv.data(), threads, activations);
         // Per head, as two matrix products with a softmax between, a head per task.
         openblas_set_num_threads(1);
         parallel_for(heads, 1, threads, [&](int64_t h0, int64_t h1) {
@@ -211,12 +212,12 @@ std::vector<float> VitTower::forward(const float* pixels, int threads) const {
                             attn.data() + head * hd, static_cast<int>(W));
             }
         });
-        linear_bias(b.proj, b.proj_b, attn.data(), T, out.data(), threads);
+        linear_bias(b.proj, b.proj_b, attn.data(), T, out.data(), threads, activations);
         add_scaled(b.ls1);
         norm(b.norm2_w, b.norm2_b);
-        linear_bias(b.fc1, b.fc1_b, h.data(), T, mlp.data(), threads);
+        linear_bias(b.fc1, b.fc1_b, h.data(), T, mlp.data(), threads, activations);
         parallel_for(T, 16, threads, [&](int64_t b0, int64_t b1) { gelu_erf(mlp.data() + b0 * M, (b1 - b0) * M); });
-        linear_bias(b.fc2, b.fc2_b, mlp.data(), T, out.data(), threads);
+        linear_bias(b.fc2, b.fc2_b, mlp.data(), T, out.data(), threads, activations);
         add_scaled(b.ls2);
     }
     return std::vector<float>(x.begin() + pre * W, x.end());

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "src/model/checkpoint.h"
+#include "src/model/engine.h"  // Activations
 
 namespace interp::vision {
 
@@ -53,7 +54,7 @@ public:
     const std::vector<std::string>& unused() const { return unused_; }
 
     // `pixels`: 3 × image × image normalised values, channel-major (CHW). Returns patches × width.
-    std::vector<float> forward(const float* pixels, int threads) const;
+    std::vector<float> forward(const float* pixels, int threads, model::Activations activations = model::Activations::f32) const;
 
 private:
     // The matrices stay in the mapping; vectors (norms, biases, LayerScale) are kept as f32.
@@ -70,7 +71,8 @@ private:
 };
 
 // y (T × W.rows()) = x (T × W.cols()) · Wᵀ + b: one linear layer with its bias (W.rows() values).
-void linear_bias(const model::WeightView& W, const std::vector<float>& b, const float* x, int64_t T, float* y, int threads);
+void linear_bias(const model::WeightView& W, const std::vector<float>& b, const float* x, int64_t T, float* y, int threads,
+                 model::Activations activations = model::Activations::f32);
 
 // A tensor's values as f32 (for the small ones: norms, biases, tokens).
 std::vector<float> tensor_f32(const model::WeightView& w);

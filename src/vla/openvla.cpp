@@ -81,19 +81,19 @@ sim::Action openvla_command(const std::vector<double>& a) {
     return command;
 }
 
-OpenVlaModel::OpenVlaModel(const std::string& dir, int threads, const std::string& unnorm_key, bool center_crop)
-    : ck_(dir), engine_(ck_, threads), vision_(vision_of(ck_)), actions_(model::ActionTokenizer::for_checkpoint(ck_)),
-      threads_(threads), unnorm_key_(unnorm_key), center_crop_(center_crop) {
+OpenVlaModel::OpenVlaModel(const std::string& dir, int threads, const OpenVlaOptions& options)
+    : ck_(dir), engine_(ck_, threads, options.activations), vision_(vision_of(ck_)), actions_(model::ActionTokenizer::for_checkpoint(ck_)),
+      threads_(threads), options_(options) {
     if (!ck_.tokenizer().available()) fail(dir, ": no tokenizer.model (the prompt is text)");
 }
 
 void OpenVlaModel::check_suite(const sim::Suite& suite) const {
-    (void)model::action_stats(ck_, unnorm_key_);
+    (void)model::action_stats(ck_, options_.unnorm_key);
     const sim::Camera probe(*suite.scene, kOpenVlaFrame, kOpenVlaFrame);  // the scene's offscreen buffer holds the frame
 }
 
 std::unique_ptr<PolicyRun> OpenVlaModel::start(const std::string& instruction) const {
-    return std::make_unique<OpenVlaRun>(*this, instruction, unnorm_key_);
+    return std::make_unique<OpenVlaRun>(*this, instruction, options_.unnorm_key);
 }
 
 std::vector<int64_t> OpenVlaModel::prompt_tokens(const std::string& instruction) const {
@@ -108,9 +108,10 @@ std::vector<int64_t> OpenVlaModel::prompt_tokens(const std::string& instruction)
 std::vector<float> OpenVlaModel::prompt_inputs(const RgbImage& image, const std::string& instruction) const {
     const int64_t side = vision_.image();
     RgbImage sized = image.width == side && image.height == side ? image : vision::resize_bicubic(image, static_cast<int>(side), static_cast<int>(side));
-    if (center_crop_) sized = vision::center_crop(sized, kCenterCropArea);
+    if (options_.center_crop) sized = vision::center_crop(sized, kCenterCropArea);
     const std::vector<float> pixels = vision::openvla_pixels(sized);
-    const std::vector<float> patches = vision_.project(vision_.features(pixels.data(), threads_), threads_);
+    const std::vector<float> patches =
+        vision_.project(vision_.features(pixels.data(), threads_, options_.activations), threads_, options_.activations);
     std::vector<float> inputs = engine_.embed({ck_.tokenizer().bos_id()});
     inputs.insert(inputs.end(), patches.begin(), patches.end());
     const std::vector<float> text = engine_.embed(prompt_tokens(instruction));

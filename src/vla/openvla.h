@@ -60,11 +60,9 @@ sim::Action libero_wait_command();
 class OpenVlaModel : public PolicyModel {
 public:
     // Opens an OpenVLA checkpoint: the LLaMA part, the image path and the action tokenizer. Throws
-    // Error, one line, for a checkpoint without towers ("no image path"), or any fault the parts find.
-    // `unnorm_key` is the norm_stats entry episodes un-normalise with ("": the only one);
-    // `center_crop` applies LIBERO's evaluation crop (vision::center_crop, area kCenterCropArea)
-    // after the resize, as OpenVLA's evaluation does for models trained with image augmentation.
-    OpenVlaModel(const std::string& dir, int threads, const std::string& unnorm_key = "", bool center_crop = false);
+    // Error, one line, for a checkpoint without towers ("no image path"), bf16 activations it
+    // cannot run (model::check_activations), or any fault the parts find.
+    OpenVlaModel(const std::string& dir, int threads, const OpenVlaOptions& options = {});
     OpenVlaModel(const OpenVlaModel&) = delete;  // the engine refers to the checkpoint
     OpenVlaModel& operator=(const OpenVlaModel&) = delete;
 
@@ -100,8 +98,7 @@ private:
     vision::OpenVlaVision vision_;
     model::ActionTokenizer actions_;
     int threads_;
-    std::string unnorm_key_;
-    bool center_crop_;
+    OpenVlaOptions options_;
 };
 
 }  // namespace interp::vla

@@ -7,12 +7,14 @@
 
 namespace interp::vla {
 
-std::unique_ptr<PolicyModel> policy_open(const std::string& dir, const std::string& unnorm_key, bool center_crop) {
+std::unique_ptr<PolicyModel> policy_open(const std::string& dir, const OpenVlaOptions& openvla) {
     // Episodes run side by side on threads, each on one: the engine's own threads stay at 1.
-    if (vision::has_vision(model::Checkpoint(dir))) return std::make_unique<OpenVlaModel>(dir, 1, unnorm_key, center_crop);
-    if (!unnorm_key.empty())
+    if (vision::has_vision(model::Checkpoint(dir))) return std::make_unique<OpenVlaModel>(dir, 1, openvla);
+    if (!openvla.unnorm_key.empty())
         fail(dir, ": --unnorm-key chooses an OpenVLA checkpoint's norm_stats; this policy folder has no image path and none");
-    if (center_crop) fail(dir, ": --center-crop crops an OpenVLA checkpoint's camera frames; this policy folder sees no images");
+    if (openvla.activations != model::Activations::f32)
+        fail(dir, ": --activations bf16 rounds an OpenVLA checkpoint's activations; this policy folder computes in f32");
+    if (openvla.center_crop) fail(dir, ": --center-crop crops an OpenVLA checkpoint's camera frames; this policy folder sees no images");
     return std::make_unique<VlaModel>(dir);
 }
 

@@ -42,10 +42,19 @@ public:
     virtual std::unique_ptr<PolicyRun> start(const std::string& instruction) const = 0;
 };
 
+// How an OpenVLA checkpoint is run: the norm_stats entry episodes un-normalise with ("": the only
+// one); LIBERO's evaluation crop (vla/openvla.h) after the resize, as
+// OpenVLA's evaluation does for models trained with image augmentation; and how the towers,
+// projector and prompt multiply its BF16 weights (model/engine.h).
+struct OpenVlaOptions {
+    std::string unnorm_key;
+    bool center_crop = false;
+    model::Activations activations = model::Activations::f32;
+};
+
 // The policy in `dir`: OpenVLA when the checkpoint holds vision towers, else a policy folder of
-// the embedded VLA. `unnorm_key` names OpenVLA's norm_stats entry ("": the only one); the embedded
-// VLA has none and refuses one; so with `center_crop` (OpenVLA's LIBERO crop, vla/openvla.h).
-// Throws Error, one line, as the chosen kind's loader does.
-std::unique_ptr<PolicyModel> policy_open(const std::string& dir, const std::string& unnorm_key = "", bool center_crop = false);
+// the embedded VLA, which refuses every option of `openvla` that is not its default. Throws
+// Error, one line, as the chosen kind's loader does.
+std::unique_ptr<PolicyModel> policy_open(const std::string& dir, const OpenVlaOptions& openvla = {});
 
 }  // namespace interp::vla

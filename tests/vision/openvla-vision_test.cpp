@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "helpers.h"
+#include "src/core/gemm-bf16.h"
 #include "src/core/png.h"
 #include "src/model/checkpoint.h"
 #include "src/model/synth.h"
@@ -111,6 +112,35 @@ TEST_CASE("vision: the towers and the projector give the same bits on 1, 2 and 3
         const std::vector<float> f = vision.features(pixels.data(), threads);
         CHECK(std::memcmp(f.data(), features.data(), f.size() * sizeof(float)) == 0);
         const std::vector<float> q = vision.project(f, threads);
+        CHECK(std::memcmp(q.data(), projected.data(), q.size() * sizeof(float)) == 0);
+    }
+}
+
+TEST_CASE("vision: with bf16 activations the towers and projector stay near the float64 reference, further than f32's 1e-4, and give the same bits on 1, 2 and 3 threads") {
+    if (!gemm_bf16_available()) return test::skip("this CPU lacks AVX512-BF16");
+    test::TempDir dir;
+    const auto model = dir / "openvla";
+    test::synth(model, openvla_params(DType::BF16));
+    const model::Checkpoint ck(model.string());
+    const OpenVlaVision vision(ck);
+    const std::vector<float> pixels = random_pixels(224, 11);
+    const auto bf16 = model::Activations::bf16;
+    const std::vector<float> features = vision.features(pixels.data(), 1, bf16), projected = vision.project(features, 1, bf16);
+    const int64_t fused = vision.featurizer().shape().width + vision.fused_featurizer().shape().width;
+    const std::vector<double> want = reference(model, pixels, dir);
+    const double feature_error = worst_row_error(features, want, 0, fused);
+    const double projected_error = worst_row_error(projected, want, features.size(), vision.width());
+    MESSAGE("bf16 activations: features ", feature_error, ", projected ", projected_error, " of the row maximum");
+    // Rounding each product's activations to bf16 (2^-9) costs about 5e-3 of the row maximum here
+    // (1e-2 after the projector); the f32 path holds 1e-4, so an error above it shows the kernel ran.
+    CHECK(feature_error > 1e-4);
+    CHECK(feature_error <= 2e-2);
+    CHECK(projected_error <= 4e-2);
+    for (const int threads : {2, 3}) {
+        CAPTURE(threads);
+        const std::vector<float> f = vision.features(pixels.data(), threads, bf16);
+        CHECK(std::memcmp(f.data(), features.data(), f.size() * sizeof(float)) == 0);
+        const std::vector<float> q = vision.project(f, threads, bf16);
         CHECK(std::memcmp(q.data(), projected.data(), q.size() * sizeof(float)) == 0);
     }
 }

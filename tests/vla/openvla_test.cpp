@@ -14,6 +14,7 @@
 
 #include "helpers.h"
 #include "vla/policy-fixture.h"
+#include "src/core/gemm-bf16.h"
 #include "src/core/png.h"
 #include "src/core/safetensors.h"
 #include "src/model/ffn-hook.h"
@@ -325,4 +326,70 @@ TEST_CASE("cli.attribute: an OpenVLA action token is attributed where it was cho
     CHECK(bad.status == 2);
     CHECK(bad.err.find("'w' is not an action dimension") != std::string::npos);
     CHECK_FALSE(test::fs::exists(nothing));
+}
+
+TEST_CASE("cli: --activations bf16 runs an OpenVLA checkpoint's prompt on the BF16 kernel, near the f32 logits; eval records it and reproduce reads it") {
+    test::TempDir dir;
+    const auto model_dir = dir / "openvla", f32_dir = dir / "openvla-f32";
+    model::SynthParams p = openvla_params();
+    p.dtype = DType::BF16;
+    test::synth(model_dir, p);
+    const auto png = dir / "frame.png";
+    png_write(png.string(), 256, 256, test_image(256, 256).rgb);
+    const std::string frame = " --image " + quote(png.string()) + " --instruction 'open the drawer'";
+    if (!gemm_bf16_available()) {
+        const auto refused = run_interp("forward " + quote(model_dir.string()) + frame + " --activations bf16");
+        CHECK(refused.status == 1);
+        CHECK(refused.err.find("this CPU lacks AVX512-BF16 (use --activations f32)") != std::string::npos);
+        return test::skip("this CPU lacks AVX512-BF16");
+    }
+    std::vector<std::vector<float>> logits;
+    for (const char* a : {"f32", "bf16"}) {
+        const auto out = dir / (std::string(a) + ".safetensors");
+        const auto r = run_interp("forward " + quote(model_dir.string()) + frame + " --activations " + a + " --out " + quote(out.string()));
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+        const SafetensorsFile file(out.string());
+        const TensorInfo* t = file.find("action_logits");
+        REQUIRE(t != nullptr);
+        logits.emplace_back(t->numel());
+        std::memcpy(logits.back().data(), file.data(*t), logits.back().size() * sizeof(float));
+    }
+    // The first action token's row comes from the prompt's products: rounded, but near.
+    const int64_t vocab = static_cast<int64_t>(logits[0].size()) / 7;
+    float err = 0, scale = 0;
+    for (int64_t v = 0; v < vocab; ++v) {
+        err = std::max(err, std::abs(logits[0][v] - logits[1][v]));
+        scale = std::max(scale, std::abs(logits[0][v]));
+    }
+    MESSAGE("first action row, bf16 against f32 activations: ", err / scale, " of the row maximum");
+    CHECK(err / scale > 1e-6);
+    CHECK(err / scale <= 2e-2);
+
+    // Recorded in the eval file, and reproduce runs the same way (bit for bit).
+    const auto set = (dir / "set.json").string(), eval = (dir / "eval.json").string();
+    test::write_neuron_set(set, model_dir.string(), {{0, 5}});
+    const auto e = run_interp("eval --policy " + quote(model_dir.string()) + " --activations bf16 --set " + quote(set) +
+                              " --concept height --controller static:5 --suite goal --task 0 --seeds 0 -q --no-baseline "
+                              "--no-hook-effect --out " + quote(eval));
+    REQUIRE_MESSAGE(e.status == 0, e.err);
+    CHECK(nlohmann::json::parse(test::read_file(eval))["policy"]["activations"] == "bf16");
+    const auto again = run_interp("reproduce " + quote(eval));
+    const std::string said = again.out + again.err;
+    CHECK_MESSAGE(again.status == 0, said);
+    // The engine's kernel ("bf16 activations") is part of the provenance compared: an f32 rerun would differ.
+    CHECK(again.out.find("provenance: the same build, libraries, kernels") != std::string::npos);
+
+    // Refused in one line where it cannot run: F32 weights, the embedded policy, the scripted expert.
+    test::synth(f32_dir, openvla_params());
+    const auto f32 = run_interp("forward " + quote(f32_dir.string()) + frame + " --activations bf16");
+    CHECK(f32.status == 1);
+    CHECK(f32.err.find("--activations bf16 multiplies BF16 weights, and these are F32") != std::string::npos);
+    CHECK(test::interp_lines(f32.err) == 1);
+    const auto minivla = run_interp("sim --policy " + quote(INTERP_TESTS_DIR "/../models/minivla") + " --suite goal --task 0 --seeds 0 --activations bf16");
+    CHECK(minivla.status == 1);
+    CHECK(minivla.err.find("this policy folder computes in f32") != std::string::npos);
+    const auto expert = run_interp("sim --suite goal --task 0 --seeds 0 --activations bf16");
+    CHECK(expert.status == 2);
+    const auto unknown = run_interp("forward " + quote(model_dir.string()) + frame + " --activations f16");
+    CHECK(unknown.status == 2);
 }
