@@ -87,7 +87,9 @@ int main(int argc, char** argv) {
     }
     const int threads = thread_count(0);
     const model::Activations activations = *model::activations_from_name(activations_name);
-    const vla::OpenVlaModel vla(dir, threads, {.activations = activations});
+    vla::OpenVlaOptions options;
+    options.activations = activations;
+    const vla::OpenVlaModel vla(dir, threads, options);
     const model::Checkpoint& ck = vla.checkpoint();
     const vision::OpenVlaVision& v = vla.vision();
 

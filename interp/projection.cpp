@@ -13,6 +13,7 @@
 #include "src/core/gemm-bf16.h"
 #include "src/core/provenance.h"
 #include "src/core/threads.h"
+#include "src/core/vec-math.h"
 #include "src/model/norm.h"
 
 // GCC 12's AVX-512 headers trip its own uninitialised-value warnings (_mm512_undefined_ps).
@@ -34,26 +35,6 @@ struct NeuronState {
     double sum = 0.0;  // sum of exp(z - max) so far
     int count = 0;     // entries of the top-k filled
 };
-
-// exp(x) for x <= 0 (arguments are z - max). Cody-Waite reduction to r in [-ln2/2, ln2/2] and a
-// degree-7 Taylor polynomial: relative error below 2e-7, far inside the 1e-5 the cache promises.
-#if defined(__AVX512F__)
-inline __m512 exp_nonpositive(__m512 x) {
-    x = _mm512_max_ps(x, _mm512_set1_ps(-87.0f));
-    const __m512 n = _mm512_roundscale_ps(_mm512_mul_ps(x, _mm512_set1_ps(1.44269504f)), _MM_FROUND_TO_NEAREST_INT);
-    __m512 r = _mm512_fnmadd_ps(n, _mm512_set1_ps(0.693145751953125f), x);
-    r = _mm512_fnmadd_ps(n, _mm512_set1_ps(1.428606765330187e-06f), r);
-    __m512 p = _mm512_set1_ps(1.0f / 5040);
-    p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f / 720));
-    p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f / 120));
-    p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f / 24));
-    p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f / 6));
-    p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(0.5f));
-    p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f));
-    p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f));
-    return _mm512_scalef_ps(p, n);
-}
-#endif
 
 // Inserts (value, id) into the descending top-k arrays; equal values keep the earlier (lower) id first.
 inline void topk_insert(float value, int32_t id, int k, int& count, float* vals, int32_t* ids) {

@@ -29,9 +29,36 @@ inline uint32_t load_pair(const uint16_t* row, int64_t k, int64_t K) {
     return k < K ? row[k] : 0;
 }
 
+// 16 rows x 16 pairs (32-bit words: row[r][p]) into out[p * width + r]: a 16 x 16 transpose in
+// registers, 16 loads and 16 stores where the word-by-word copy below makes 256 of each.
+__attribute__((target("avx512f"))) void transpose16(const uint16_t* const* row, int64_t k, uint32_t* out, int64_t width) {
+    __m512i r[16], t[16], u[16], v[16];
+    for (int i = 0; i < 16; ++i) r[i] = _mm512_loadu_si512(row[i] + k);
+    for (int i = 0; i < 8; ++i) {
+        t[2 * i] = _mm512_unpacklo_epi32(r[2 * i], r[2 * i + 1]);
+        t[2 * i + 1] = _mm512_unpackhi_epi32(r[2 * i], r[2 * i + 1]);
+    }
+    for (int i = 0; i < 4; ++i) {
+        u[4 * i] = _mm512_unpacklo_epi64(t[4 * i], t[4 * i + 2]);
+        u[4 * i + 1] = _mm512_unpackhi_epi64(t[4 * i], t[4 * i + 2]);
+        u[4 * i + 2] = _mm512_unpacklo_epi64(t[4 * i + 1], t[4 * i + 3]);
+        u[4 * i + 3] = _mm512_unpackhi_epi64(t[4 * i + 1], t[4 * i + 3]);
+    }
+    for (int i = 0; i < 2; ++i)
+        for (int j = 0; j < 4; ++j) {
+            v[8 * i + j] = _mm512_shuffle_i32x4(u[8 * i + j], u[8 * i + 4 + j], 0x88);
+            v[8 * i + 4 + j] = _mm512_shuffle_i32x4(u[8 * i + j], u[8 * i + 4 + j], 0xdd);
+        }
+    for (int j = 0; j < 8; ++j) {
+        _mm512_storeu_si512(out + j * width, _mm512_shuffle_i32x4(v[j], v[8 + j], 0x88));
+        _mm512_storeu_si512(out + (8 + j) * width, _mm512_shuffle_i32x4(v[j], v[8 + j], 0xdd));
+    }
+}
+
 // Packs rows [r0, r0 + rows) x depth [k0, k0 + kc) of a row-major matrix into micro-panels of
-// `width` rows: panel j holds, for each pair p, the pairs of its rows side by side. Pairs are
-// written in order while `width` row streams are read, which keeps both sides sequential.
+// `width` rows: panel j holds, for each pair p, the pairs of its rows side by side. Whole panels
+// go 16 rows x 16 pairs at a time through transpose16; the rest word by word, pairs in order
+// while `width` row streams are read, which keeps both sides sequential.
 void pack(const uint16_t* X, int64_t ld, int64_t r0, int64_t rows, int64_t k0, int64_t kc, int64_t K, int64_t width,
           uint32_t* dst) {
     const int64_t pairs = (kc + 1) / 2;
@@ -40,7 +67,11 @@ void pack(const uint16_t* X, int64_t ld, int64_t r0, int64_t rows, int64_t k0, i
         uint32_t* panel = dst + (j / width) * pairs * width;
         const int64_t live = std::min(width, rows - j);
         for (int64_t r = 0; r < live; ++r) row[r] = X + (r0 + j + r) * ld;
-        for (int64_t p = 0; p < pairs; ++p) {
+        int64_t p = 0;
+        if (live == width && width % 16 == 0)  // blocks of 16 pairs that lie whole inside the rows
+            for (; p + 16 <= pairs && k0 + 2 * p + 32 <= K; p += 16)
+                for (int64_t g = 0; g < width; g += 16) transpose16(row.data() + g, k0 + 2 * p, panel + p * width + g, width);
+        for (; p < pairs; ++p) {
             uint32_t* out = panel + p * width;
             const int64_t k = k0 + 2 * p;
             if (k + 1 < K) {

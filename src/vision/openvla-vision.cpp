@@ -7,6 +7,7 @@
 #include "src/core/json-file.h"
 #include "src/core/safetensors.h"
 #include "src/core/threads.h"
+#include "src/core/vec-math.h"  // gelu_erf
 
 namespace interp::vision {
 

@@ -10,6 +10,7 @@
 #include "src/core/error.h"
 #include "src/core/safetensors.h"
 #include "src/core/threads.h"
+#include "src/core/vec-math.h"
 #include "src/model/engine.h"
 
 namespace interp::vision {
@@ -86,10 +87,6 @@ void layer_norm(const float* x, int64_t rows, int64_t d, const float* weight, co
         const double inv = 1.0 / std::sqrt(var / static_cast<double>(d) + 1e-6);
         for (int64_t i = 0; i < d; ++i) y[r * d + i] = static_cast<float>((xr[i] - mean) * inv) * weight[i] + bias[i];
     }
-}
-
-void gelu_erf(float* x, int64_t n) {
-    for (int64_t i = 0; i < n; ++i) x[i] = static_cast<float>(0.5 * x[i] * (1.0 + std::erf(x[i] / std::sqrt(2.0))));
 }
 
 VitTower::VitTower(const model::Checkpoint& ck, const std::string& prefix, int64_t heads, int64_t image) : prefix_(prefix) {
@@ -202,8 +199,7 @@ std::vector<float> VitTower::forward(const float* pixels, int threads, model::Ac
                 for (int64_t t = 0; t < T; ++t) {
                     float* row = scores.data() + t * T;
                     const float m = *std::max_element(row, row + T);
-                    double sum = 0;
-                    for (int64_t u = 0; u < T; ++u) sum += (row[u] = std::exp(row[u] - m));
+                    const double sum = exp_shifted(row, T, m);
                     const float inv = static_cast<float>(1.0 / sum);
                     for (int64_t u = 0; u < T; ++u) row[u] *= inv;
                 }

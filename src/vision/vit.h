@@ -80,7 +80,4 @@ std::vector<float> tensor_f32(const model::WeightView& w);
 // LayerNorm of each of `rows` rows of `d` values, eps 1e-6, with weight and bias.
 void layer_norm(const float* x, int64_t rows, int64_t d, const float* weight, const float* bias, float* y);
 
-// The exact GELU, x · Φ(x) (erf), in place.
-void gelu_erf(float* x, int64_t n);
-
 }  // namespace interp::vision
