@@ -328,7 +328,7 @@ TEST_CASE("cli.attribute: an OpenVLA action token is attributed where it was cho
     CHECK_FALSE(test::fs::exists(nothing));
 }
 
-TEST_CASE("cli: --activations bf16 runs an OpenVLA checkpoint's prompt on the BF16 kernel, near the f32 logits; eval records it and reproduce reads it") {
+TEST_CASE("cli: --activations bf16 runs an OpenVLA checkpoint's prompt on the BF16 kernel, near the f32 logits, recorded by eval and read by reproduce") {
     test::TempDir dir;
     const auto model_dir = dir / "openvla", f32_dir = dir / "openvla-f32";
     model::SynthParams p = openvla_params();
