@@ -199,8 +199,8 @@ Target openvla_target(const Options& o, const vla::OpenVlaModel& model, const mo
     const RgbImage frame = openvla_frame(o, model, hook, instruction, t.record);
     model::EngineState state = model.engine().new_state();
     state.hook = hook;
-    const vla::OpenVlaStep step = model.act(state, frame, instruction, o.openvla.unnorm_key);
     t.inputs = model.prompt_inputs(frame, instruction);
+    const vla::OpenVlaStep step = model.decode(state, t.inputs, o.openvla.unnorm_key);
     const std::vector<float> decoded = model.engine().embed({step.tokens.begin(), step.tokens.begin() + dim});
     t.inputs.insert(t.inputs.end(), decoded.begin(), decoded.end());
     t.position = step.prompt_positions + dim - 1;

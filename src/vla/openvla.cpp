@@ -126,10 +126,13 @@ const char* OpenVlaModel::dimension_name(int k) {
 
 OpenVlaStep OpenVlaModel::act(model::EngineState& state, const RgbImage& image, const std::string& instruction,
                               const std::string& key) const {
+    return decode(state, prompt_inputs(image, instruction), key);
+}
+
+OpenVlaStep OpenVlaModel::decode(model::EngineState& state, const std::vector<float>& inputs, const std::string& key) const {
     const model::ActionStats stats = model::action_stats(ck_, key);
     if (stats.q01.size() != kActionDims)
         fail(ck_.dir(), "/config.json: norm_stats action statistics have ", stats.q01.size(), " dimensions, not ", kActionDims);
-    const std::vector<float> inputs = prompt_inputs(image, instruction);
     const int64_t d = ck_.config().d_model, rows = ck_.lm_head().rows();
 
     OpenVlaStep step;

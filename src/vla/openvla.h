@@ -91,6 +91,8 @@ public:
     // state whose hook acts on every position. `key` chooses the norm_stats entry.
     OpenVlaStep act(model::EngineState& state, const RgbImage& image, const std::string& instruction,
                     const std::string& key) const;
+    // The same from a frame's prompt_inputs: one forward over them, then the 7 tokens decoded.
+    OpenVlaStep decode(model::EngineState& state, const std::vector<float>& inputs, const std::string& key) const;
 
 private:
     model::Checkpoint ck_;
