@@ -107,23 +107,31 @@ Target text_target(const Options& o, const model::Engine& engine) {
     return t;
 }
 
+// The task --task names in `suite` (checked against the model first).
+int step_task(const Options& o, const sim::Suite& suite, const vla::PolicyModel& model) {
+    model.check_suite(suite);
+    if (o.task.empty()) usage_fail("--task", "name the task whose step is attributed");
+    return suite.task_index(o.task);
+}
+
+// Runs the episode of --seed with `act` up to control step --step, leaving `env` at that step's
+// state; one error line when the episode ends before it.
+void run_to_step(const Options& o, const sim::Suite& suite, int task, sim::Env& env, const sim::Policy& act) {
+    sim::EpisodeResult result;
+    if (!sim::run_episode_until(suite, suite.tasks[task], env, o.seed, act, o.step, &result))
+        fail("--step: ", o.step, " is past the episode's end: ", suite.name, "/", suite.tasks[task].name, " seed ", o.seed, " ",
+             result.success ? "succeeds" : "stops", " after ", result.steps(), " steps (0-", result.steps() - 1, ")");
+}
+
 // The policy acts from the seed's layout up to control step `o.step` (the warm-up's counted, as
 // `sim` counts them), with the set's hook if one is given; that step's inputs are attributed.
 Target step_target(const Options& o, const vla::VlaModel& model, const model::FfnHook& hook) {
     const sim::Suite suite = sim::Suite::named(o.suite);
-    model.check_suite(suite);
-    if (o.task.empty()) usage_fail("--task", "name the task whose step is attributed");
-    const int task = suite.task_index(o.task);
+    const int task = step_task(o, suite, model);
     sim::Env env(*suite.scene);
     vla::VlaPolicy policy(model, suite.tasks[task].instruction);
     policy.hook() = hook;
-    sim::EpisodeResult result;
-    const bool reached = sim::run_episode_until(
-        suite, suite.tasks[task], env, o.seed, [&](const sim::Observation& observation) { return policy.act(observation); }, o.step,
-        &result);
-    if (!reached)
-        fail("--step: ", o.step, " is past the episode's end: ", suite.name, "/", suite.tasks[task].name, " seed ", o.seed, " ",
-             result.success ? "succeeds" : "stops", " after ", result.steps(), " steps (0-", result.steps() - 1, ")");
+    run_to_step(o, suite, task, env, [&](const sim::Observation& observation) { return policy.act(observation); });
     const vla::Grammar& grammar = model.grammar();
     size_t slot = 0;
     if (!o.slot.empty()) {
@@ -165,25 +173,16 @@ RgbImage openvla_frame(const Options& o, const vla::OpenVlaModel& model, const m
         record = {{"image", o.image}, {"instruction", instruction}};
         return png_read_rgb(o.image);
     }
-    if (o.step < 0) usage_fail("--step", "give an OpenVLA checkpoint an --image and --instruction, or a --task and --step");
     if (o.step < vla::kLiberoWaitSteps)
         usage_fail("--step", o.step, " is one of LIBERO's ", vla::kLiberoWaitSteps, " wait steps, where the model does not act: give ",
                    vla::kLiberoWaitSteps, " or later");
     const sim::Suite suite = sim::Suite::named(o.suite);
-    model.check_suite(suite);
-    if (o.task.empty()) usage_fail("--task", "name the task whose step is attributed");
-    const int task = suite.task_index(o.task);
+    const int task = step_task(o, suite, model);
     instruction = suite.tasks[task].instruction;
     sim::Env env(*suite.scene);
     const std::unique_ptr<vla::PolicyRun> run = model.start(instruction);
     run->hook() = hook;
-    sim::EpisodeResult result;
-    const bool reached = sim::run_episode_until(
-        suite, suite.tasks[task], env, o.seed, [&](const sim::Observation& observation) { return run->act(observation, env); },
-        o.step, &result);
-    if (!reached)
-        fail("--step: ", o.step, " is past the episode's end: ", suite.name, "/", suite.tasks[task].name, " seed ", o.seed, " ",
-             result.success ? "succeeds" : "stops", " after ", result.steps(), " steps (0-", result.steps() - 1, ")");
+    run_to_step(o, suite, task, env, [&](const sim::Observation& observation) { return run->act(observation, env); });
     record = {{"suite", suite.name}, {"task", suite.tasks[task].name}, {"seed", o.seed}, {"step", o.step}, {"instruction", instruction}};
     sim::Camera camera(*suite.scene, vla::kOpenVlaFrame, vla::kOpenVlaFrame);
     return camera.render(env, "front");

@@ -43,9 +43,9 @@ public:
 };
 
 // How an OpenVLA checkpoint is run: the norm_stats entry episodes un-normalise with ("": the only
-// one); LIBERO's evaluation crop (vla/openvla.h) after the resize, as
-// OpenVLA's evaluation does for models trained with image augmentation; and how the towers,
-// projector and prompt multiply its BF16 weights (model/engine.h).
+// one); LIBERO's evaluation crop after the resize (vla/openvla.h), as OpenVLA's evaluation does
+// for models trained with image augmentation; and how the towers, projector and prompt multiply
+// its BF16 weights (model/engine.h).
 struct OpenVlaOptions {
     std::string unnorm_key;
     bool center_crop = false;
