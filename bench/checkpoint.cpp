@@ -18,6 +18,7 @@
 #include "bench/median.h"
 #include "src/model/checkpoint.h"
 #include "src/model/synth.h"
+#include "src/core/provenance.h"
 
 using namespace interp;
 using namespace interp::model;
@@ -28,6 +29,7 @@ int main(int argc, char** argv) {
     CLI::App app("bench/checkpoint: opening a checkpoint and streaming its weights as f32, against memory bandwidth");
     app.add_option("MODEL_DIR", dir, "The checkpoint (default: a synthetic 2-layer OpenVLA-7B, written on first use)");
     CLI11_PARSE(app, argc, argv);
+    std::printf("CPU: %s\n", interp::cpu_name().c_str());
     const bool synthetic = dir.empty();
     if (synthetic) dir = "build/bench-models/openvla-7b-2";
     if (synthetic && !std::filesystem::exists(dir)) {

@@ -21,6 +21,7 @@
 #include "src/core/threads.h"
 #include "src/model/engine.h"
 #include "src/model/synth.h"
+#include "src/core/provenance.h"
 
 using namespace interp;
 using namespace interp::model;
@@ -30,6 +31,7 @@ int main(int argc, char** argv) {
     CLI::App app("bench/engine: the forward pass's prefill and decode against the sgemm rate and memory bandwidth");
     app.add_option("MODEL_DIR", dirs, "Checkpoints (default: synthetic 8x1024, 8x2048 and 2-layer OpenVLA-7B, written on first use)");
     CLI11_PARSE(app, argc, argv);
+    std::printf("CPU: %s\n", interp::cpu_name().c_str());
     if (dirs.empty()) {
         dirs = {"build/bench-models/small-8x1024", "build/bench-models/medium-8x2048", "build/bench-models/openvla-7b-2"};
         const int64_t widths[] = {1024, 2048};

@@ -19,4 +19,11 @@ double median_seconds(int repeats, Fn fn) {
     return t[t.size() / 2];
 }
 
+// The median of some figures (the upper of the middle two for an even count).
+inline double median(std::vector<double> v) {
+    if (v.empty()) return 0;
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+}
+
 }  // namespace bench

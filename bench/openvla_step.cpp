@@ -3,13 +3,15 @@
 // products: their floor is their FLOPs at this machine's rate for the arithmetic they run, sgemm's
 // for f32 activations (the default) and the BF16 kernel's for --activations bf16, both printed.
 // Decoding reads every weight once per token: its floor is those bytes at the read bandwidth.
-// Not a test.
+// The run is --repeats rounds, each measuring the floors and then every stage once; a stage's
+// ratio is taken within its round, and the medians over rounds are printed. Not a test.
 //
 // The default model is build/bench-models/openvla-7b-vision: the real towers and projector with 2
 // of the 32 LLaMA layers (bf16), written on first use. The language model's rows are per layer
 // and extrapolated to 32 layers, which is what a full checkpoint runs.
 //
 //   build/bench/openvla_step [MODEL_DIR] [--repeats N] [--activations f32|bf16]
+//   build/bench/openvla_step --profile dinov2 --repeats 10     (one stage alone, for `perf record`)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -27,6 +29,7 @@
 #include "bench/read-floor.h"
 #include "src/core/error.h"
 #include "src/core/gemm-bf16.h"
+#include "src/core/provenance.h"
 #include "src/core/threads.h"
 #include "src/model/synth.h"
 #include "src/vision/image.h"
@@ -35,20 +38,6 @@
 using namespace interp;
 
 namespace {
-
-std::string cpu_name() {
-    FILE* f = std::fopen("/proc/cpuinfo", "r");
-    char line[512];
-    std::string name = "unknown CPU";
-    while (f && std::fgets(line, sizeof line, f))
-        if (std::strncmp(line, "model name", 10) == 0) {
-            name = std::strchr(line, ':') + 2;
-            name.pop_back();
-            break;
-        }
-    if (f) std::fclose(f);
-    return name;
-}
 
 // VmHWM from /proc/self/status: the most memory this process has held resident.
 double resident_peak_bytes() {
@@ -61,9 +50,6 @@ double resident_peak_bytes() {
     return kib * 1024.0;
 }
 
-void row(const char* stage, double seconds, double floor_seconds, const std::string& note) {
-    std::printf("%-34s %10.3f %10.3f %7.2f   %s\n", stage, seconds, floor_seconds, seconds / floor_seconds, note.c_str());
-}
 
 }  // namespace
 
@@ -73,10 +59,13 @@ int main(int argc, char** argv) {
     std::string activations_name = "f32";
     CLI::App app("bench/openvla_step: one OpenVLA action, stage by stage, against the sgemm rate and the read bandwidth");
     app.add_option("MODEL_DIR", dir, "An OpenVLA checkpoint (default: the 7B towers with 2 LLaMA layers, written on first use)");
-    app.add_option("--repeats", repeats, "Runs per stage; the median is printed")->check(CLI::PositiveNumber);
+    app.add_option("--repeats", repeats, "Rounds (floors, then every stage once); medians are printed")->check(CLI::PositiveNumber);
     app.add_option("--activations", activations_name, "f32, or bf16 (activations rounded to bf16 on the BF16 kernel)")
         ->check(CLI::IsMember({"f32", "bf16"}))
         ->capture_default_str();
+    std::string profile;
+    app.add_option("--profile", profile, "Run only this stage, --repeats times, and print its median: no floors, for a profiler")
+        ->check(CLI::IsMember({"dinov2", "siglip", "projector", "prefill", "decode"}));
     CLI11_PARSE(app, argc, argv);
     if (!std::filesystem::exists(dir)) {
         model::SynthParams p = model::synth_preset("openvla-7b");
@@ -93,32 +82,36 @@ int main(int argc, char** argv) {
     const model::Checkpoint& ck = vla.checkpoint();
     const vision::OpenVlaVision& v = vla.vision();
 
-    // Floors, measured now: the best sgemm rate over the stages' shapes (a tower's MLP, the projector's
-    // fc1, a prefill's FFN), the BF16 kernel's at the same shapes, and the read bandwidth.
+    // The floors: the best sgemm rate over the stages' shapes (a tower's MLP, the projector's fc1,
+    // a prefill's FFN), the BF16 kernel's at the same shapes, and the read bandwidth.
     struct Shape {
         int64_t M, N, K;
     };
     const Shape shapes[] = {{261, 4096, 1024}, {256, 8704, 2176}, {278, 11008, 4096}};
-    double sgemm_rate = 0, bf16_rate = 0;
     std::string sgemm_at;
-    // Measured before and after the stages, the best kept: this shared machine's rate drifts.
-    auto measure_gemm_floors = [&] {
+    auto sgemm_floor = [&] {
         openblas_set_num_threads(threads);
+        double best = 0;
         for (const auto [M, N, K] : shapes) {
             std::vector<float> a(M * K, 0.5f), b(N * K, 0.25f), c(M * N);
-            const double rate = 2.0 * M * N * K / bench::median_seconds(5, [&] {
+            const double rate = 2.0 * M * N * K / bench::median_seconds(3, [&] {
                 cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, M, N, K, 1.0f, a.data(), K, b.data(), K, 0.0f, c.data(), N);
             });
-            if (rate > sgemm_rate) sgemm_rate = rate, sgemm_at = cat(M, " x ", N, " x ", K);
-            if (gemm_bf16_available()) {
-                std::vector<uint16_t> ab(M * K, 0x3f00), bb(N * K, 0x3e80);
-                bf16_rate = std::max(bf16_rate, 2.0 * M * N * K / bench::median_seconds(5, [&] {
-                    gemm_bf16_abt(M, N, K, ab.data(), K, bb.data(), K, c.data(), N, threads);
-                }));
-            }
+            if (rate > best) best = rate, sgemm_at = cat(M, " x ", N, " x ", K);
         }
+        return best;
     };
-    measure_gemm_floors();
+    auto bf16_floor = [&] {
+        double best = 0;
+        for (const auto [M, N, K] : shapes) {
+            std::vector<uint16_t> a(M * K, 0x3f00), b(N * K, 0x3e80);
+            std::vector<float> c(M * N);
+            best = std::max(best, 2.0 * M * N * K / bench::median_seconds(3, [&] {
+                gemm_bf16_abt(M, N, K, a.data(), K, b.data(), K, c.data(), N, threads);
+            }));
+        }
+        return best;
+    };
     std::vector<const model::WeightView*> llama;
     uint64_t layer_bytes = 0, layer_params = 0;
     for (const model::WeightView* w : ck.weights())
@@ -126,62 +119,113 @@ int main(int argc, char** argv) {
             llama.push_back(w), layer_bytes += w->numel() * dtype_size(w->dtype), layer_params += w->numel();
     layer_bytes /= static_cast<uint64_t>(ck.config().n_layers);
     layer_params /= static_cast<uint64_t>(ck.config().n_layers);
-    const double read_s = bench::read_seconds(llama, threads, 5);
-    const double bandwidth = static_cast<double>(layer_bytes * ck.config().n_layers) / read_s;
+
     // The stages of one action, on a 256 x 256 frame.
     RgbImage frame{256, 256, std::vector<uint8_t>(256 * 256 * 3)};
     for (size_t i = 0; i < frame.rgb.size(); ++i) frame.rgb[i] = static_cast<uint8_t>(i * 2654435761u >> 24);
     std::vector<float> pixels, features, patches;
-    const double resize_s = bench::median_seconds(repeats, [&] { pixels = vision::openvla_preprocess(frame, v.image()); });
     const int64_t plane = v.image() * v.image();
-    const double dino_s = bench::median_seconds(repeats, [&] { v.featurizer().forward(pixels.data(), threads, activations); });
-    const double siglip_s = bench::median_seconds(repeats, [&] { v.fused_featurizer().forward(pixels.data() + 3 * plane, threads, activations); });
-    features = v.features(pixels.data(), threads, activations);
-    const double proj_s = bench::median_seconds(repeats, [&] { patches = v.project(features, threads, activations); });
-
     const std::vector<int64_t> prompt = vla.prompt_tokens("put the bowl on the plate");
     const int64_t positions = 1 + v.patches() + static_cast<int64_t>(prompt.size());
-    std::vector<float> inputs = vla.engine().embed({ck.tokenizer().bos_id()});
-    inputs.insert(inputs.end(), patches.begin(), patches.end());
-    const std::vector<float> text = vla.engine().embed(prompt);
-    inputs.insert(inputs.end(), text.begin(), text.end());
     model::EngineState state = vla.engine().new_state();
-    const double prefill_s = bench::median_seconds(repeats, [&] {
-        state.position = 0;
-        vla.engine().forward_embeddings(state, inputs, false);
-    });
-    const double decode_s = bench::median_seconds(repeats, [&] {
-        state.position = positions;
-        for (int k = 0; k < 6; ++k) vla.engine().forward(state, {ck.tokenizer().bos_id()}, false);
-    });
+    std::vector<float> inputs;
+    enum Stage { kResize, kDino, kSiglip, kProjector, kPrefill, kDecode, kStages };
+    const char* const names[kStages] = {"resize", "dinov2", "siglip", "projector", "prefill", "decode"};
+    auto run_stage = [&](int k) {
+        switch (k) {
+            case kResize: pixels = vision::openvla_preprocess(frame, v.image()); break;
+            case kDino: v.featurizer().forward(pixels.data(), threads, activations); break;
+            case kSiglip: v.fused_featurizer().forward(pixels.data() + 3 * plane, threads, activations); break;
+            case kProjector: patches = v.project(features, threads, activations); break;
+            case kPrefill: {
+                if (inputs.empty()) {  // BOS, the projected patches, the prompt
+                    inputs = vla.engine().embed({ck.tokenizer().bos_id()});
+                    inputs.insert(inputs.end(), patches.begin(), patches.end());
+                    const std::vector<float> text = vla.engine().embed(prompt);
+                    inputs.insert(inputs.end(), text.begin(), text.end());
+                }
+                state.position = 0;
+                vla.engine().forward_embeddings(state, inputs, false);
+                break;
+            }
+            case kDecode:
+                state.position = positions;
+                for (int t = 0; t < 6; ++t) vla.engine().forward(state, {ck.tokenizer().bos_id()}, false);
+                break;
+        }
+    };
+    auto time_stage = [&](int k) {
+        const auto start = std::chrono::steady_clock::now();
+        run_stage(k);
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    };
+    // Once, untimed: pages faulted in, buffers grown, and the projector's input (both towers' features).
+    for (int k = 0; k < kStages; ++k) {
+        run_stage(k);
+        if (k == kResize) features = v.features(pixels.data(), threads, activations);
+    }
 
-    measure_gemm_floors();
-    std::printf("%s, %d threads; OpenBLAS core %s\n", cpu_name().c_str(), threads, openblas_get_corename());
-    std::printf("floors (best of before and after the stages): sgemm %.0f GFLOP/s at %s; BF16 GEMM %s; weight reads %.1f GB/s\n", sgemm_rate / 1e9,
-                sgemm_at.c_str(), bf16_rate > 0 ? cat(static_cast<int>(bf16_rate / 1e9), " GFLOP/s").c_str() : "not on this CPU", bandwidth / 1e9);
+    if (!profile.empty()) {  // one stage alone, for a profiler: no floors
+        const int k = static_cast<int>(std::find_if(names, names + kStages, [&](const char* n) { return profile == n; }) - names);
+        std::vector<double> t;
+        for (int r = 0; r < repeats; ++r) t.push_back(time_stage(k));
+        std::printf("%s, %d threads, activations %s: %s %.3f s (median of %d)\n", cpu_name().c_str(), threads, activations_name.c_str(),
+                    profile.c_str(), bench::median(t), repeats);
+        return 0;
+    }
 
-    // The products' floor: the rate of the arithmetic they run.
+    // Rounds: each measures the floors and then every stage once, and each stage's ratio to its
+    // floor is taken within its round. The machine is shared and its rates drift by tens of percent
+    // over a minute; a ratio of two figures measured seconds apart follows the drift less than
+    // one of medians taken minutes apart. The medians over rounds are printed, and the spread.
+    const double L = static_cast<double>(ck.config().n_layers), full = 32.0;
+    const double lm_head_bytes = static_cast<double>(ck.lm_head().numel() * dtype_size(ck.lm_head().dtype));
+    const double dino_f = v.featurizer().shape().flops(), siglip_f = v.fused_featurizer().shape().flops(), proj_f = v.projector_flops();
+    const double prefill_f = 2.0 * static_cast<double>(positions) * static_cast<double>(layer_params);  // per layer
+    const double step_bytes = static_cast<double>(layer_bytes) * L + lm_head_bytes;  // each decode step reads them once
+    std::vector<double> sgemm_rates, bf16_rates, bandwidths, seconds[kStages], ratios[kStages];
+    for (int r = 0; r < repeats; ++r) {
+        sgemm_rates.push_back(sgemm_floor());
+        bf16_rates.push_back(gemm_bf16_available() ? bf16_floor() : 0.0);
+        bandwidths.push_back(static_cast<double>(layer_bytes) * L / bench::read_seconds(llama, threads, 3));
+        const double rate = activations == model::Activations::bf16 ? bf16_rates.back() : sgemm_rates.back();
+        const double floors[kStages] = {0, dino_f / rate, siglip_f / rate, proj_f / rate, prefill_f * L / rate, 6 * step_bytes / bandwidths.back()};
+        for (int k = 0; k < kStages; ++k) {
+            seconds[k].push_back(time_stage(k));
+            ratios[k].push_back(floors[k] > 0 ? seconds[k].back() / floors[k] : 1.0);
+        }
+    }
+    const double sgemm_rate = bench::median(sgemm_rates), bf16_rate = bench::median(bf16_rates), bandwidth = bench::median(bandwidths);
+    std::printf("%s, %d threads; OpenBLAS core %s; %d rounds\n", cpu_name().c_str(), threads, openblas_get_corename(), repeats);
+    std::printf("floors (medians over the rounds): sgemm %.0f GFLOP/s (best shape %s); BF16 GEMM %s; weight reads %.1f GB/s\n",
+                sgemm_rate / 1e9, sgemm_at.c_str(), bf16_rate > 0 ? cat(static_cast<int>(bf16_rate / 1e9), " GFLOP/s").c_str() : "not on this CPU",
+                bandwidth / 1e9);
     const double rate = activations == model::Activations::bf16 ? bf16_rate : sgemm_rate;
     std::printf("activations %s: the products' floor is the %s rate\n", activations_name.c_str(),
                 activations == model::Activations::bf16 ? "BF16 GEMM" : "sgemm");
-    const double L = static_cast<double>(ck.config().n_layers), full = 32.0;
-    const double dino_f = v.featurizer().shape().flops(), siglip_f = v.fused_featurizer().shape().flops(), proj_f = v.projector_flops();
-    const double prefill_f = 2.0 * static_cast<double>(positions) * static_cast<double>(layer_params);  // per layer
-    const double lm_head_bytes = static_cast<double>(ck.lm_head().numel() * dtype_size(ck.lm_head().dtype));
-    std::printf("\n%-34s %10s %10s %7s\n", "stage", "seconds", "floor", "ratio");
-    row("resize + normalise", resize_s, resize_s, "(no floor: bytes, not FLOPs)");
-    row("DINOv2 tower", dino_s, dino_f / rate, cat(dino_f / 1e9, " GFLOP to block ", v.featurizer().shape().read_block));
-    row("SigLIP tower", siglip_s, siglip_f / rate, cat(siglip_f / 1e9, " GFLOP to block ", v.fused_featurizer().shape().read_block));
-    row("projector", proj_s, proj_f / rate, cat(proj_f / 1e9, " GFLOP"));
-    row("prefill, per LLaMA layer", prefill_s / L, prefill_f / rate, cat(positions, " positions, ", prefill_f / 1e9, " GFLOP"));
-    // Each decode step reads every layer and the lm_head once.
-    const double step_floor = (static_cast<double>(layer_bytes) * L + lm_head_bytes) / bandwidth;
-    row("6 decode steps (2 layers + head)", decode_s, 6 * step_floor, cat(6 * (layer_bytes * L + lm_head_bytes) / 1e9, " GB read"));
-    // At 32 layers: the prefill per layer times 32, and decoding at the ratio to its floor measured here.
-    const double vision_s = resize_s + dino_s + siglip_s + proj_s;
-    const double decode_32 = decode_s / (6 * step_floor) * 6 * (static_cast<double>(layer_bytes) * full + lm_head_bytes) / bandwidth;
-    std::printf("\none action at 32 layers: vision %.2f s + prefill %.2f s + decoding %.2f s = %.1f s\n", vision_s,
-                prefill_s / L * full, decode_32, vision_s + prefill_s / L * full + decode_32);
+
+    std::printf("\n%-34s %10s %10s %7s %15s\n", "stage", "seconds", "floor", "ratio", "ratio range");
+    auto row = [&](const char* label, int k, double floor_s, const std::string& note) {
+        const auto [lo, hi] = std::minmax_element(ratios[k].begin(), ratios[k].end());
+        std::printf("%-34s %10.3f %10.3f %7.2f %7.2f - %5.2f   %s\n", label, bench::median(seconds[k]), floor_s, bench::median(ratios[k]), *lo,
+                    *hi, note.c_str());
+    };
+    std::printf("%-34s %10.3f %10s %7s %15s   (no floor: bytes, not FLOPs)\n", "resize + normalise", bench::median(seconds[kResize]), "-", "-", "-");
+    row("DINOv2 tower", kDino, dino_f / rate, cat(dino_f / 1e9, " GFLOP to block ", v.featurizer().shape().read_block));
+    row("SigLIP tower", kSiglip, siglip_f / rate, cat(siglip_f / 1e9, " GFLOP to block ", v.fused_featurizer().shape().read_block));
+    row("projector", kProjector, proj_f / rate, cat(proj_f / 1e9, " GFLOP"));
+    row(cat("prefill, ", ck.config().n_layers, " LLaMA layers").c_str(), kPrefill, prefill_f * L / rate,
+        cat(positions, " positions, ", prefill_f / 1e9, " GFLOP per layer"));
+    row(cat("6 decode steps, ", ck.config().n_layers, " layers + head").c_str(), kDecode, 6 * step_bytes / bandwidth,
+        cat(6 * step_bytes / 1e9, " GB read"));
+    // At 32 layers: the prefill per layer times 32, and decoding's bytes at 32 layers at the
+    // ratio to its floor measured here.
+    const double vision_s = bench::median(seconds[kResize]) + bench::median(seconds[kDino]) + bench::median(seconds[kSiglip]) +
+                            bench::median(seconds[kProjector]);
+    const double prefill_32 = bench::median(seconds[kPrefill]) / L * full;
+    const double decode_32 = bench::median(ratios[kDecode]) * 6 * (static_cast<double>(layer_bytes) * full + lm_head_bytes) / bandwidth;
+    std::printf("\none action at 32 layers: vision %.2f s + prefill %.2f s + decoding %.2f s = %.1f s\n", vision_s, prefill_32, decode_32,
+                vision_s + prefill_32 + decode_32);
     uint64_t mapped = 0;
     for (const model::ShardInfo& shard : ck.shards()) mapped += shard.bytes;
     const double peak = resident_peak_bytes();

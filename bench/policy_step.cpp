@@ -35,6 +35,7 @@
 #include "src/policy/network-file.h"
 #include "src/sim/rollout.h"
 #include "src/vla/policy.h"
+#include "src/core/provenance.h"
 
 using namespace interp;
 using namespace interp::model;
@@ -146,6 +147,7 @@ int main(int argc, char** argv) {
     app.add_option("--episodes", episodes, "Episodes per policy folder (0: one per task)")->capture_default_str();
     app.add_option("--suite", suite, "Suite of the episodes")->capture_default_str();
     CLI11_PARSE(app, argc, argv);
+    std::printf("CPU: %s\n", interp::cpu_name().c_str());
     for (const std::string& a : given) (is_policy_folder(a) ? policies : dirs).push_back(a);
     if (!policies.empty()) {
         openblas_set_num_threads(1);

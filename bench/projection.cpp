@@ -28,6 +28,7 @@
 #include "bench/median.h"
 #include "interp/projection.h"
 #include "src/core/gemm-bf16.h"
+#include "src/core/provenance.h"
 #include "src/model/gguf-model.h"
 #include "src/model/synth.h"
 
@@ -96,17 +97,7 @@ int main(int argc, char** argv) {
     const int64_t M = f32_model.config().d_ff, N = f32_model.lm_head().rows(), K = f32_model.config().d_model;
     const double gflop = 2.0 * M * N * K / 1e9;
     const char* core = openblas_get_corename();
-    std::string cpu = "unknown CPU";
-    if (std::FILE* f = std::fopen("/proc/cpuinfo", "r")) {
-        char line[512];
-        while (std::fgets(line, sizeof line, f))
-            if (std::strncmp(line, "model name", 10) == 0) {
-                cpu = std::strchr(line, ':') ? std::string(std::strchr(line, ':') + 2) : cpu;
-                cpu.erase(cpu.find_last_not_of("\n") + 1);
-                break;
-            }
-        std::fclose(f);
-    }
+    const std::string cpu = cpu_name();
     std::printf("CPU: %s, %d cores, AVX512-BF16 %s (the bf16 rows %s)\n", cpu.c_str(), static_cast<int>(std::thread::hardware_concurrency()),
                 gemm_bf16_available() ? "found" : "absent", gemm_bf16_available() ? "run" : "are left out");
     std::printf("auto on the BF16 checkpoint: %s\n", projection_kernel_summary(bf16_model, ProjectionOptions{}).c_str());

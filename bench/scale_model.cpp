@@ -13,6 +13,7 @@
 #include "interp/projection.h"
 #include "src/core/progress.h"
 #include "src/dist/cluster.h"
+#include "src/core/provenance.h"
 
 namespace {
 
@@ -68,6 +69,7 @@ int main(int argc, char** argv) {
     app.add_option("--seeds", seeds, "Evaluation seeds per task")->capture_default_str();
     app.add_option("--rl-episodes", rl_episodes, "Episodes per RL controller's training (warm start + PPO)")->capture_default_str();
     CLI11_PARSE(app, argc, argv);
+    std::printf("CPU: %s\n", interp::cpu_name().c_str());
 
     const int nodes[] = {1, 8, 64};
     // OpenVLA-7B: 32 layers of 11008 neurons, 32064 vocabulary rows of 4096. LLaMA-2-70B: 80 of

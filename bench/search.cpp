@@ -24,6 +24,7 @@
 #include "embeddings/recall.h"
 #include "interp/match.h"
 #include "src/core/threads.h"
+#include "src/core/provenance.h"
 
 using namespace interp;
 using namespace interp::model;
@@ -93,6 +94,7 @@ int main(int argc, char** argv) {
     app.add_option("MODEL_DIR", dir, "Checkpoint whose embeddings the queries use")->capture_default_str();
     app.add_option("--queries", queries, "Queries timed")->capture_default_str();
     CLI11_PARSE(app, argc, argv);
+    std::printf("CPU: %s\n", interp::cpu_name().c_str());
     Checkpoint ck(dir);
     const embeddings::TokenEmbeddings e = token_embeddings(ck);
     const int64_t rows = 32 * 11008;

@@ -19,6 +19,7 @@
 #include "bench/median.h"
 #include "src/sim/expert.h"
 #include "src/sim/rollout.h"
+#include "src/core/provenance.h"
 
 using namespace interp::sim;
 
@@ -37,6 +38,7 @@ int main(int argc, char** argv) {
     CLI::App app("bench/sim: control steps per second of each suite's simulator, against MuJoCo's bare mj_step");
     app.add_option("REPEATS", repeats, "Runs per suite (the median is shown)")->capture_default_str();
     CLI11_PARSE(app, argc, argv);
+    std::printf("CPU: %s\n", interp::cpu_name().c_str());
     constexpr double kTarget = 2000;  // control steps per second per core (issue #8)
     std::printf("%-8s %7s %6s %8s | %16s %16s %9s | %9s\n", "suite", "bodies", "steps", "contacts", "physics only /s",
                 "physics+ctrl /s", "ctrl cost", "vs 2000/s");

@@ -21,6 +21,7 @@
 #include "src/steer/eval-file.h"
 #include "src/steer/rl.h"
 #include "src/vla/policy.h"
+#include "src/core/provenance.h"
 
 using namespace interp;
 using namespace interp::model;
@@ -44,6 +45,7 @@ int main(int argc, char** argv) {
     app.add_option("--neurons", k, "Neurons steered (the last layer's first k)")->capture_default_str();
     app.add_option("--repeats", repeats, "Runs (the median is shown)")->capture_default_str();
     CLI11_PARSE(app, argc, argv);
+    std::printf("CPU: %s\n", interp::cpu_name().c_str());
     const vla::VlaModel model(dir);
     const sim::Suite suite = sim::Suite::named(suite_name);
     model.check_suite(suite);

@@ -17,6 +17,7 @@
 #include "bench/median.h"
 #include "src/core/threads.h"
 #include "src/policy/optimizer.h"
+#include "src/core/provenance.h"
 
 using namespace interp;
 using namespace interp::policy;
@@ -66,6 +67,7 @@ int main(int argc, char** argv) {
     // BOS and the 8 observation slots come first: a sequence needs room for a token after them.
     app.add_option("LENGTH", T, "Positions per sequence (at least 10)")->capture_default_str()->check(CLI::Range(int64_t{10}, int64_t{1} << 20));
     CLI11_PARSE(app, argc, argv);
+    std::printf("CPU: %s\n", interp::cpu_name().c_str());
     NetworkConfig c;
     c.vocab = 1024;
     c.d_model = 128;

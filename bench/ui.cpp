@@ -18,6 +18,7 @@
 
 #include "ui/backend.h"
 #include "ui/panels.h"
+#include "src/core/provenance.h"
 
 using namespace interp;
 using namespace interp::ui;
@@ -77,6 +78,7 @@ int main(int argc, char** argv) {
     CLI::App app("bench/ui: CPU time of a workbench frame over a 7B-sized candidate list, against an empty frame and 16 ms");
     app.add_option("FRAMES", frames, "Frames drawn")->capture_default_str()->check(CLI::PositiveNumber);
     CLI11_PARSE(app, argc, argv);
+    std::printf("CPU: %s\n", interp::cpu_name().c_str());
     const int width = 1280, height = 800;
     State state;
     double t0 = cpu_ms(CLOCK_PROCESS_CPUTIME_ID);

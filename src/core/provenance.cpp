@@ -1,6 +1,7 @@
 #include "src/core/provenance.h"
 
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <mutex>
@@ -15,21 +16,32 @@ namespace interp::inline core {
 
 namespace {
 
-std::string cpu_model() {
+// A field of /proc/cpuinfo's first processor ("model name", "cpu family", ...), or "".
+std::string cpuinfo_field(const char* key) {
     std::FILE* f = std::fopen("/proc/cpuinfo", "r");
     if (!f) return "";
     char line[512];
-    std::string model;
+    std::string value;
+    const size_t n = std::strlen(key);
     while (std::fgets(line, sizeof line, f))
-        if (std::strncmp(line, "model name", 10) == 0) {
+        if (std::strncmp(line, key, n) == 0 && (line[n] == ' ' || line[n] == '\t' || line[n] == ':')) {
             const char* colon = std::strchr(line, ':');
-            if (colon) model = colon + 1;
+            if (colon) value = colon + 1;
             break;
         }
     std::fclose(f);
-    while (!model.empty() && (model.front() == ' ' || model.front() == '\t')) model.erase(model.begin());
-    while (!model.empty() && (model.back() == '\n' || model.back() == ' ')) model.pop_back();
-    return model;
+    while (!value.empty() && (value.front() == ' ' || value.front() == '\t')) value.erase(value.begin());
+    while (!value.empty() && (value.back() == '\n' || value.back() == ' ')) value.pop_back();
+    return value;
+}
+
+// The microarchitecture AMD's family and model numbers stand for (a virtual machine often names
+// the CPU only "AMD EPYC"), or "" where the table does not know them.
+std::string amd_microarchitecture(int family, int model) {
+    if (family == 0x17) return model >= 0x30 ? "Zen 2" : "Zen / Zen+";
+    if (family == 0x19) return (model <= 0x0f || (model >= 0x20 && model <= 0x5f)) ? "Zen 3" : "Zen 4";
+    if (family == 0x1a) return "Zen 5";
+    return "";
 }
 
 // The features interp's kernels choose by (src/core/gemm-bf16.h; -march=native builds).
@@ -88,6 +100,19 @@ std::string utc_now_iso8601() {
     return buf;
 }
 
+std::string cpu_name() {
+    std::string name = cpuinfo_field("model name");
+    if (name.empty()) return "unknown CPU";
+    const std::string family = cpuinfo_field("cpu family"), model = cpuinfo_field("model");
+    if (family.empty() || model.empty()) return name;
+    name += " (family " + family + " model " + model;
+    if (cpuinfo_field("vendor_id") == "AuthenticAMD") {
+        const std::string arch = amd_microarchitecture(std::atoi(family.c_str()), std::atoi(model.c_str()));
+        if (!arch.empty()) name += ": " + arch;
+    }
+    return name + ")";
+}
+
 Provenance& this_run() {
     static Provenance p = [] {
         Provenance r;
@@ -95,7 +120,7 @@ Provenance& this_run() {
         r.commit = build_info::commit;
         r.tree = build_info::tree;
         r.date = utc_now_iso8601();
-        r.cpu = cpu_model();
+        r.cpu = cpu_name();
         r.cpu_features = cpu_features();
         return r;
     }();

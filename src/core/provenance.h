@@ -30,7 +30,7 @@ struct Provenance {
     std::string version, commit, tree = "unknown";  // of interp: the build's version, git commit, tree state
     std::vector<std::string> command;                // the command line, word by word
     std::string date;                                // when the process started, ISO 8601 UTC
-    std::string cpu;                                 // the CPU's model name
+    std::string cpu;                                 // cpu_name()
     std::vector<std::string> cpu_features;           // of those that choose kernels (avx2, avx512f, avx512_bf16)
     int threads = 0, ranks = 1;                      // threads: the command's --threads (0: it has none)
     std::map<std::string, std::string> libraries;    // name -> version, for those that change numbers
@@ -38,6 +38,10 @@ struct Provenance {
     std::string renderer;                            // the OpenGL renderer of frames ("" if none were rendered)
     bool operator==(const Provenance&) const = default;
 };
+
+// The CPU as /proc/cpuinfo names it, with its family and model and, for AMD, the microarchitecture
+// they stand for: "AMD EPYC (family 25 model 17: Zen 4)". Every benchmark figure names it.
+std::string cpu_name();
 
 // This process's record, with what the build, the CPU and the clock say already filled in.
 // Setters run before the work does (single-threaded); writers read it.

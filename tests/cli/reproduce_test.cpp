@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "helpers.h"
+#include "src/core/provenance.h"
 #include "interp/motion-fixture.h"
 #include "vla/policy-fixture.h"
 
@@ -122,6 +123,11 @@ TEST_CASE("provenance: an eval file, a policy's config and --version say which b
     CHECK(p["libraries"]["mujoco"] == "2.2.2");
     CHECK(p["libraries"]["openblas"].get<std::string>().find("OpenBLAS") == 0);
     CHECK(p["date"].get<std::string>().size() == 20);
+    // The CPU by name and by family and model: a virtual machine's "AMD EPYC" alone does not say
+    // which microarchitecture the figures came from.
+    const std::string cpu = p["host"]["cpu"].get<std::string>();
+    CHECK(cpu == interp::cpu_name());
+    if (test::read_file("/proc/cpuinfo").find("cpu family") != std::string::npos) CHECK(cpu.find(" (family ") != std::string::npos);
     CHECK(j["methods"][1]["controllers"][0]["kind"] == "pid");
     CHECK(j["methods"][1]["controllers"][0]["kp"] == 4.0);
     const auto r = run_interp("--version");
