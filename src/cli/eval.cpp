@@ -437,14 +437,16 @@ void run(const Options& o) {
     for (const sim::Suite& suite : suites) {
         const std::vector<int> tasks = steer::selected_tasks(o.task, suite);
         // One arm: its method; several (a baseline, a sweep, controls): how many.
-        Progress progress(cat("eval ", suite.name, " ", s.arms.size() == 1 ? s.arms[0].method : cat(s.arms.size(), " arms")),
-                          s.arms.size() * tasks.size() * seeds.size(), "episodes", 1.0, o.quiet || !dist::is_root());
-        for (const Arm& arm : s.arms) {
+        const uint64_t per_arm = tasks.size() * seeds.size();
+        UnitProgress progress(cat("eval ", suite.name, " ", s.arms.size() == 1 ? s.arms[0].method : cat(s.arms.size(), " arms")),
+                              s.arms.size() * per_arm, static_cast<uint64_t>(suite.max_steps), "episodes", o.quiet || !dist::is_root());
+        for (size_t a = 0; a < s.arms.size(); ++a) {
+            const Arm& arm = s.arms[a];
             steer::MethodRun& r = runs.emplace_back();
             r.method = arm.method;
             r.control = arm.control;
             r.suite = &suite;
-            r.episodes = steer::evaluate_steering(*model, suite, tasks, seeds, arm.plan, o.threads, [&] { progress.advance(); });
+            r.episodes = steer::evaluate_steering(*model, suite, tasks, seeds, arm.plan, o.threads, &progress, a * per_arm);
         }
         progress.finish();
     }

@@ -182,7 +182,7 @@ sim::SuiteEvaluation run_episodes(const Options& o, const Learned& learned, cons
     const int64_t n_seeds = static_cast<int64_t>(seeds.size()), n = static_cast<int64_t>(tasks.size()) * n_seeds;
     std::vector<sim::EpisodeResult> episodes(n);
     std::vector<std::string> demos(n);
-    Progress progress(cat("sim ", suite.name), n, "episodes", 1.0, camera != nullptr || !dist::is_root());
+    UnitProgress progress(cat("sim ", suite.name), n, static_cast<uint64_t>(suite.max_steps), "episodes", camera != nullptr || !dist::is_root());
     dist::gather_units(
         n, camera ? 1 : o.threads,  // frames are one episode's, in order
         [&](int64_t j) {
@@ -191,6 +191,7 @@ sim::SuiteEvaluation run_episodes(const Options& o, const Learned& learned, cons
             auto on_step = [&](const sim::Task& task, uint64_t seed, const sim::Observation& observation, const sim::Action& action) {
                 if (camera && observation.step % o.frame_every == 0) outputs.frames.push_back(camera->render(env, o.view));
                 if (!o.record.empty()) recorded += sim::demonstration_line(suite, task, seed, observation, action);
+                progress.step(static_cast<uint64_t>(j));
             };
             auto on_end = [&](const sim::Task&, uint64_t, const sim::EpisodeResult&) {
                 if (camera) outputs.frames.push_back(camera->render(env, o.view));
@@ -202,7 +203,7 @@ sim::SuiteEvaluation run_episodes(const Options& o, const Learned& learned, cons
         [&](int64_t j, std::string&& bytes) {
             dist::Unpacker in(bytes);
             in.get(episodes[j].success), in.get(episodes[j].trace), in.get(demos[j]);
-            progress.advance();
+            progress.done(static_cast<uint64_t>(j));
         });
     progress.finish();
     if (!dist::is_root()) return {};

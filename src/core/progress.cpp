@@ -1,5 +1,6 @@
 #include "src/core/progress.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <unistd.h>
 
@@ -40,6 +41,11 @@ void Progress::advance(uint64_t n) {
     }
 }
 
+uint64_t Progress::count() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return done_;
+}
+
 void Progress::finish() {
     std::lock_guard<std::mutex> lock(mutex_);
     if (finished_) return;
@@ -58,10 +64,16 @@ void Progress::draw(bool final) {
     if (final)
         std::snprintf(tail, sizeof tail, "%.*f/%.*f %s in %s", digits, done, digits, total, unit_.c_str(),
                       format_duration(elapsed).c_str());
-    else
-        std::snprintf(tail, sizeof tail, "%.*f/%.*f %s  %.1f %s/s  ETA %s", digits, done, digits, total,
-                      unit_.c_str(), rate / scale_, unit_.c_str(),
-                      rate > 0 ? format_duration((total_ - done_) / rate).c_str() : "?");
+    else {
+        // Per second, or per minute or hour where a second sees less than a tenth of a unit
+        // (an OpenVLA-7B episode takes hours).
+        double shown = rate / scale_;
+        const char* per = "s";
+        if (shown > 0 && shown < 0.1) shown *= 60, per = "min";
+        if (shown > 0 && shown < 0.1) shown *= 60, per = "h";
+        std::snprintf(tail, sizeof tail, "%.*f/%.*f %s  %.1f %s/%s  ETA %s", digits, done, digits, total, unit_.c_str(), shown,
+                      unit_.c_str(), per, rate > 0 ? format_duration((total_ - done_) / rate).c_str() : "?");
+    }
     if (tty_) {
         constexpr int kWidth = 30;
         int filled = static_cast<int>(fraction * kWidth);
@@ -73,6 +85,23 @@ void Progress::draw(bool final) {
         std::fprintf(stderr, "%s: %3d%% %s\n", label_.c_str(), static_cast<int>(fraction * 100), tail);
     }
     std::fflush(stderr);
+}
+
+UnitProgress::UnitProgress(std::string label, uint64_t units, uint64_t steps, std::string unit_name, bool quiet)
+    : progress_(std::move(label), units * std::max<uint64_t>(steps, 1), std::move(unit_name), static_cast<double>(std::max<uint64_t>(steps, 1)),
+                quiet),
+      steps_(std::max<uint64_t>(steps, 1)),
+      counted_(units) {}
+
+void UnitProgress::step(uint64_t unit) {
+    if (unit >= counted_.size()) return;
+    if (counted_[unit].fetch_add(1) < steps_) progress_.advance(1);
+}
+
+void UnitProgress::done(uint64_t unit) {
+    if (unit >= counted_.size()) return;
+    const uint64_t counted = std::min(counted_[unit].exchange(steps_), steps_);
+    progress_.advance(steps_ - counted);
 }
 
 }  // namespace interp::core

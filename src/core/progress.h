@@ -3,10 +3,12 @@
 // print only their final line; nothing when quiet. Thread-safe.
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <mutex>
 #include <string>
+#include <vector>
 
 namespace interp::inline core {
 
@@ -21,6 +23,7 @@ public:
 
     void advance(uint64_t n = 1);
     void finish();  // prints the final line with the elapsed time
+    uint64_t count();  // how many counts are done
 
 private:
     void draw(bool final);
@@ -32,6 +35,25 @@ private:
     int last_decile_ = -1;
     Clock::time_point start_, last_draw_;
     std::mutex mutex_;
+};
+
+// A job of `units` units (episodes) of at most `steps` steps each, shown in units and counted in
+// steps, so that an ETA shows within the first unit (an OpenVLA-7B episode takes hours). Where a
+// unit runs, step() counts its steps as they happen; done() is called where its result arrives
+// and adds the steps not counted there: those it did not take (it ended early), or all of them
+// for a unit run in another process (an MPI rank). Thread-safe.
+class UnitProgress {
+public:
+    UnitProgress(std::string label, uint64_t units, uint64_t steps, std::string unit_name, bool quiet);
+    void step(uint64_t unit);
+    void done(uint64_t unit);
+    void finish() { progress_.finish(); }
+    uint64_t steps_counted() { return progress_.count(); }
+
+private:
+    Progress progress_;
+    uint64_t steps_;
+    std::vector<std::atomic<uint64_t>> counted_;
 };
 
 // "1:05", "12:30:00"

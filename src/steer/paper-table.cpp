@@ -54,10 +54,9 @@ Json part(const PaperTableJob& job, const sim::Suite& suite, const PaperMethod& 
     const Channel channel{quantity, job.set.neurons, controller_maker(controller.spec, suite, controller.rl)};
     std::vector<int> tasks;
     for (size_t t = 0; t < suite.tasks.size(); ++t) tasks.push_back(static_cast<int>(t));
-    Progress progress(cat("paper table ", suite.name, " ", method.per_concept ? cat(concept_name(quantity), " ") : "", method.name),
-                      tasks.size() * job.seeds.size(), "episodes", 1.0, job.quiet || !dist::is_root());
-    MethodRun run{method.name, &suite, evaluate_steering(*job.model, suite, tasks, job.seeds, SteerPlan{{channel}}, job.threads,
-                                                         [&] { progress.advance(); })};
+    UnitProgress progress(cat("paper table ", suite.name, " ", method.per_concept ? cat(concept_name(quantity), " ") : "", method.name),
+                          tasks.size() * job.seeds.size(), static_cast<uint64_t>(suite.max_steps), "episodes", job.quiet || !dist::is_root());
+    MethodRun run{method.name, &suite, evaluate_steering(*job.model, suite, tasks, job.seeds, SteerPlan{{channel}}, job.threads, &progress)};
     progress.finish();
     if (!dist::is_root()) return nullptr;
     if (controller.spec.kind == ControllerSpec::Kind::rl) controller.spec = rl_spec(controller.rl);  // rank 0 holds the files

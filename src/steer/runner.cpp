@@ -54,7 +54,8 @@ model::FfnHook combined_hook(const std::vector<Channel>& channels, std::vector<s
 }  // namespace
 
 SteeredEpisode run_steered_episode(const vla::PolicyModel& model, const sim::Suite& suite, int task, uint64_t seed,
-                                   sim::Env& env, const SteerPlan& plan, const std::vector<Controller*>& controllers) {
+                                   sim::Env& env, const SteerPlan& plan, const std::vector<Controller*>& controllers,
+                                   const std::function<void()>& on_step) {
     const std::vector<Channel>& channels = plan.channels;
     if (controllers.size() != channels.size()) fail("steer: ", controllers.size(), " controllers for ", channels.size(), " channels");
     const sim::Task& t = suite.tasks.at(task);
@@ -125,6 +126,7 @@ SteeredEpisode run_steered_episode(const vla::PolicyModel& model, const sim::Sui
                 for (double x : {action.dx - unhooked.dx, action.dy - unhooked.dy, action.dz - unhooked.dz})
                     ep.hook_effect_m.push_back(rounded(x, 1e7));
         }
+        if (on_step) on_step();
         return action;
     };
     const sim::EpisodeResult result = sim::run_episode(suite, t, env, seed, act);
@@ -142,13 +144,13 @@ namespace {
 
 // One episode in an Env and with controllers of its own.
 SteeredEpisode run_keyed_episode(const vla::PolicyModel& model, const sim::Suite& suite, const EpisodeKey& key,
-                                 const SteerPlan& plan) {
+                                 const SteerPlan& plan, const std::function<void()>& on_step = {}) {
     const auto [task, seed] = key;
     sim::Env env(*suite.scene);
     std::vector<std::unique_ptr<Controller>> owned;
     std::vector<Controller*> controllers;
     for (const Channel& c : plan.channels) controllers.push_back(owned.emplace_back(c.make_controller(task, seed)).get());
-    return run_steered_episode(model, suite, task, seed, env, plan, controllers);
+    return run_steered_episode(model, suite, task, seed, env, plan, controllers, on_step);
 }
 
 }  // namespace
@@ -188,24 +190,29 @@ SteeredEpisode unpack(const std::string& bytes) {
 
 std::vector<SteeredEpisode> run_episodes_on_ranks(const vla::PolicyModel& model, const sim::Suite& suite,
                                                   const std::vector<EpisodeKey>& keys, const SteerPlan& plan, int threads,
-                                                  const std::function<void()>& on_episode) {
+                                                  UnitProgress* progress, uint64_t first_unit) {
     std::vector<SteeredEpisode> episodes(dist::is_root() ? keys.size() : 0);
     dist::gather_units(
-        static_cast<int64_t>(keys.size()), threads, [&](int64_t j) { return pack(run_keyed_episode(model, suite, keys[j], plan)); },
+        static_cast<int64_t>(keys.size()), threads,
+        [&](int64_t j) {
+            return pack(run_keyed_episode(model, suite, keys[j], plan, [&, j] {
+                if (progress) progress->step(first_unit + static_cast<uint64_t>(j));
+            }));
+        },
         [&](int64_t unit, std::string&& bytes) {
             episodes[unit] = unpack(bytes);
-            if (on_episode) on_episode();
+            if (progress) progress->done(first_unit + static_cast<uint64_t>(unit));
         });
     return episodes;
 }
 
 std::vector<SteeredEpisode> evaluate_steering(const vla::PolicyModel& model, const sim::Suite& suite,
                                               const std::vector<int>& tasks, const std::vector<uint64_t>& seeds,
-                                              const SteerPlan& plan, int threads, const std::function<void()>& on_episode) {
+                                              const SteerPlan& plan, int threads, UnitProgress* progress, uint64_t first_unit) {
     std::vector<EpisodeKey> keys;
     for (int task : tasks)
         for (uint64_t seed : seeds) keys.emplace_back(task, seed);
-    return run_episodes_on_ranks(model, suite, keys, plan, threads, on_episode);
+    return run_episodes_on_ranks(model, suite, keys, plan, threads, progress, first_unit);
 }
 
 EpisodeMetrics episode_metrics(const SteeredEpisode& episode) {

@@ -25,6 +25,7 @@
 #include <string_view>
 #include <vector>
 
+#include "src/core/progress.h"
 #include "src/model/engine.h"
 #include "src/model/neuron-id.h"
 #include "src/sim/env.h"
@@ -95,9 +96,11 @@ struct SteeredEpisode {
 };
 
 // One episode of `task` from `seed` in `env` (a scene of `suite`), with one controller per
-// channel (controllers[i] steers plan.channels[i]; reset here).
+// channel (controllers[i] steers plan.channels[i]; reset here). `on_step` (optional) is called
+// after each control step's action is chosen.
 SteeredEpisode run_steered_episode(const vla::PolicyModel& model, const sim::Suite& suite, int task, uint64_t seed,
-                                   sim::Env& env, const SteerPlan& plan, const std::vector<Controller*>& controllers);
+                                   sim::Env& env, const SteerPlan& plan, const std::vector<Controller*>& controllers,
+                                   const std::function<void()>& on_step = {});
 
 // The episodes (task, seed) spread over `threads`, each in an Env and with controllers of its own,
 // returned in the order given: the same for any thread count. `on_episode` (optional) is called
@@ -111,16 +114,19 @@ std::vector<SteeredEpisode> run_episodes(const vla::PolicyModel& model, const si
 
 // run_episodes over the ranks of an MPI job (src/dist): each rank runs its share of the keys over
 // `threads`; rank 0 gathers every episode and returns them in the order given, the same bytes as
-// one process would; other ranks return nothing. `on_episode` is called on rank 0 as each
-// episode arrives. Every rank must call it.
+// one process would; other ranks return nothing. Every rank must call it.
+//
+// `progress` (optional; steps: suite.max_steps) counts key j's episode as its unit first_unit + j:
+// its control steps where it runs, the rest as it arrives on rank 0.
 std::vector<SteeredEpisode> run_episodes_on_ranks(const vla::PolicyModel& model, const sim::Suite& suite,
                                                   const std::vector<EpisodeKey>& keys, const SteerPlan& plan, int threads,
-                                                  const std::function<void()>& on_episode = {});
+                                                  UnitProgress* progress = nullptr, uint64_t first_unit = 0);
 
 // Every (task, seed) episode, tasks outermost (run_episodes_on_ranks: all of them on rank 0).
 std::vector<SteeredEpisode> evaluate_steering(const vla::PolicyModel& model, const sim::Suite& suite,
                                               const std::vector<int>& tasks, const std::vector<uint64_t>& seeds,
-                                              const SteerPlan& plan, int threads, const std::function<void()>& on_episode = {});
+                                              const SteerPlan& plan, int threads, UnitProgress* progress = nullptr,
+                                              uint64_t first_unit = 0);
 
 // The metrics of an episode (steer/metrics.h) over its execution steps.
 EpisodeMetrics episode_metrics(const SteeredEpisode& episode);
