@@ -39,7 +39,10 @@ std::string cpuinfo_field(const char* key) {
 // the CPU only "AMD EPYC"), or "" where the table does not know them.
 std::string amd_microarchitecture(int family, int model) {
     if (family == 0x17) return model >= 0x30 ? "Zen 2" : "Zen / Zen+";
-    if (family == 0x19) return (model <= 0x0f || (model >= 0x20 && model <= 0x5f)) ? "Zen 3" : "Zen 4";
+    if (family == 0x19) {
+        if (model <= 0x0f || (model >= 0x20 && model <= 0x5f)) return "Zen 3";
+        if ((model >= 0x10 && model <= 0x1f) || (model >= 0x60 && model <= 0x7f) || (model >= 0xa0 && model <= 0xaf)) return "Zen 4";
+    }
     if (family == 0x1a) return "Zen 5";
     return "";
 }
