@@ -7,8 +7,9 @@
 // ratio is taken within its round, and the medians over rounds are printed. Not a test.
 //
 // The default model is build/bench-models/openvla-7b-vision: the real towers and projector with 2
-// of the 32 LLaMA layers (bf16), written on first use. The language model's rows are per layer
-// and extrapolated to 32 layers, which is what a full checkpoint runs.
+// of the 32 LLaMA layers (bf16), written on first use. The prefill and decoding rows time the
+// checkpoint's own layers; the line for one action extrapolates them to 32, as a full checkpoint
+// runs.
 //
 //   build/bench/openvla_step [MODEL_DIR] [--repeats N] [--activations f32|bf16]
 //   build/bench/openvla_step --profile dinov2 --repeats 10     (one stage alone, for `perf record`)
@@ -67,6 +68,7 @@ int main(int argc, char** argv) {
     app.add_option("--profile", profile, "Run only this stage, --repeats times, and print its median: no floors, for a profiler")
         ->check(CLI::IsMember({"dinov2", "siglip", "projector", "prefill", "decode"}));
     CLI11_PARSE(app, argc, argv);
+    std::printf("CPU: %s\n", cpu_name().c_str());
     if (!std::filesystem::exists(dir)) {
         model::SynthParams p = model::synth_preset("openvla-7b");
         p.layers = 2;
@@ -159,18 +161,23 @@ int main(int argc, char** argv) {
         run_stage(k);
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     };
-    // Once, untimed: pages faulted in, buffers grown, and the projector's input (both towers' features).
+    // Once, untimed: pages faulted in and buffers grown, and the projector's input (both towers'
+    // features). Under --profile only the stage and what it needs, so that a profile of the
+    // process is that stage's.
+    const int profiled = profile.empty() ? -1
+                                         : static_cast<int>(std::find_if(names, names + kStages, [&](const char* n) { return profile == n; }) - names);
     for (int k = 0; k < kStages; ++k) {
-        run_stage(k);
-        if (k == kResize) features = v.features(pixels.data(), threads, activations);
+        const bool needed = profiled < 0 || k == profiled || k == kResize || (k == kProjector && profiled > kProjector) ||
+                            (k == kPrefill && profiled == kDecode);
+        if (needed) run_stage(k);
+        if (k == kResize && (profiled < 0 || profiled >= kProjector)) features = v.features(pixels.data(), threads, activations);
     }
 
-    if (!profile.empty()) {  // one stage alone, for a profiler: no floors
-        const int k = static_cast<int>(std::find_if(names, names + kStages, [&](const char* n) { return profile == n; }) - names);
+    if (profiled >= 0) {  // one stage alone, for a profiler: no floors
         std::vector<double> t;
-        for (int r = 0; r < repeats; ++r) t.push_back(time_stage(k));
-        std::printf("%s, %d threads, activations %s: %s %.3f s (median of %d)\n", cpu_name().c_str(), threads, activations_name.c_str(),
-                    profile.c_str(), bench::median(t), repeats);
+        for (int r = 0; r < repeats; ++r) t.push_back(time_stage(profiled));
+        std::printf("%d threads, activations %s: %s %.3f s (median of %d)\n", threads, activations_name.c_str(), profile.c_str(),
+                    bench::median(t), repeats);
         return 0;
     }
 
@@ -196,8 +203,8 @@ int main(int argc, char** argv) {
         }
     }
     const double sgemm_rate = bench::median(sgemm_rates), bf16_rate = bench::median(bf16_rates), bandwidth = bench::median(bandwidths);
-    std::printf("%s, %d threads; OpenBLAS core %s; %d rounds\n", cpu_name().c_str(), threads, openblas_get_corename(), repeats);
-    std::printf("floors (medians over the rounds): sgemm %.0f GFLOP/s (best shape %s); BF16 GEMM %s; weight reads %.1f GB/s\n",
+    std::printf("%d threads; OpenBLAS core %s; %d rounds\n", threads, openblas_get_corename(), repeats);
+    std::printf("floors (medians over the rounds): sgemm %.0f GFLOP/s (the best shape in the last round: %s); BF16 GEMM %s; weight reads %.1f GB/s\n",
                 sgemm_rate / 1e9, sgemm_at.c_str(), bf16_rate > 0 ? cat(static_cast<int>(bf16_rate / 1e9), " GFLOP/s").c_str() : "not on this CPU",
                 bandwidth / 1e9);
     const double rate = activations == model::Activations::bf16 ? bf16_rate : sgemm_rate;
@@ -232,6 +239,8 @@ int main(int argc, char** argv) {
     std::printf("resident peak %.2f GiB against %.2f GiB of mapped checkpoint: %.2f (the floors' test matrices, ~0.3 GiB, included)\n",
                 peak / (1 << 30), mapped / double(1 << 30), peak / static_cast<double>(mapped));
     std::printf("(floors: FLOPs at the rate above; decoding: bytes at the read bandwidth; attention left out of the\n"
-                " prefill floor, and the towers' attention counted in theirs)\n");
+                " prefill floor, and the towers' attention counted in theirs. seconds and floor are medians over the\n"
+                " rounds; ratio is the median of each round's own ratio, its stage over that round's floor, so it\n"
+                " need not equal seconds / floor)\n");
     return 0;
 }

@@ -24,9 +24,11 @@ std::string cpuinfo_field(const char* key) {
     std::string value;
     const size_t n = std::strlen(key);
     while (std::fgets(line, sizeof line, f))
-        if (std::strncmp(line, key, n) == 0 && (line[n] == ' ' || line[n] == '\t' || line[n] == ':')) {
-            const char* colon = std::strchr(line, ':');
-            if (colon) value = colon + 1;
+        if (std::strncmp(line, key, n) == 0) {  // the key whole: "model" is not "model name"
+            const char* rest = line + n;
+            while (*rest == ' ' || *rest == '\t') ++rest;
+            if (*rest != ':') continue;
+            value = rest + 1;
             break;
         }
     std::fclose(f);

@@ -36,7 +36,7 @@ float dot_row(const uint8_t* row, DType dtype, const float* x, int64_t n) {
         };
         for (; i + 32 <= n; i += 32) {
             // 8 KiB ahead into L2: the hardware prefetcher alone kept this loop at about 0.6 of the
-            // read bandwidth here (bench/openvla_step's decoding, AMD Zen 4), this at about 0.9.
+            // read bandwidth here (bench/openvla_step's decoding, AMD Zen 4), this at about 0.85.
             // Rows lie end to end, so the address runs on into the next row; a prefetch never faults.
             _mm_prefetch(reinterpret_cast<const char*>(row + 2 * i) + 8192, _MM_HINT_T1);
             acc0 = _mm512_fmadd_ps(load(i), _mm512_loadu_ps(x + i), acc0);
