@@ -174,10 +174,9 @@ int main(int argc, char** argv) {
     }
 
     if (profiled >= 0) {  // one stage alone, for a profiler: no floors
-        std::vector<double> t;
-        for (int r = 0; r < repeats; ++r) t.push_back(time_stage(profiled));
+        const double seconds = bench::median_seconds(repeats, [&] { run_stage(profiled); });
         std::printf("%d threads, activations %s: %s %.3f s (median of %d)\n", threads, activations_name.c_str(), profile.c_str(),
-                    bench::median(t), repeats);
+                    seconds, repeats);
         return 0;
     }
 

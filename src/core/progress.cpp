@@ -41,7 +41,7 @@ void Progress::advance(uint64_t n) {
     }
 }
 
-uint64_t Progress::count() {
+uint64_t Progress::count() const {
     std::lock_guard<std::mutex> lock(mutex_);
     return done_;
 }
@@ -88,9 +88,8 @@ void Progress::draw(bool final) {
 }
 
 UnitProgress::UnitProgress(std::string label, uint64_t units, uint64_t steps, std::string unit_name, bool quiet)
-    : progress_(std::move(label), units * std::max<uint64_t>(steps, 1), std::move(unit_name), static_cast<double>(std::max<uint64_t>(steps, 1)),
-                quiet),
-      steps_(std::max<uint64_t>(steps, 1)),
+    : steps_(std::max<uint64_t>(steps, 1)),
+      progress_(std::move(label), units * steps_, std::move(unit_name), static_cast<double>(steps_), quiet),
       counted_(units) {}
 
 void UnitProgress::step(uint64_t unit) {

@@ -23,7 +23,7 @@ public:
 
     void advance(uint64_t n = 1);
     void finish();  // prints the final line with the elapsed time
-    uint64_t count();  // how many counts are done
+    uint64_t count() const;  // how many counts are done
 
 private:
     void draw(bool final);
@@ -34,7 +34,7 @@ private:
     bool quiet_, tty_, finished_ = false;
     int last_decile_ = -1;
     Clock::time_point start_, last_draw_;
-    std::mutex mutex_;
+    mutable std::mutex mutex_;
 };
 
 // A job of `units` units (episodes) of at most `steps` steps each, shown in units and counted in
@@ -48,11 +48,11 @@ public:
     void step(uint64_t unit);
     void done(uint64_t unit);
     void finish() { progress_.finish(); }
-    uint64_t steps_counted() { return progress_.count(); }
+    uint64_t steps_counted() const { return progress_.count(); }
 
 private:
+    uint64_t steps_;  // per unit, at least 1
     Progress progress_;
-    uint64_t steps_;
     std::vector<std::atomic<uint64_t>> counted_;
 };
 

@@ -16,25 +16,25 @@ namespace interp::inline core {
 
 namespace {
 
-// A field of /proc/cpuinfo's first processor ("model name", "cpu family", ...), or "".
-std::string cpuinfo_field(const char* key) {
+// The fields of /proc/cpuinfo's first processor ("model name", "cpu family", ...), read once.
+std::map<std::string, std::string> cpuinfo_fields() {
+    std::map<std::string, std::string> fields;
     std::FILE* f = std::fopen("/proc/cpuinfo", "r");
-    if (!f) return "";
+    if (!f) return fields;
+    auto trim = [](std::string t) {
+        while (!t.empty() && (t.front() == ' ' || t.front() == '\t')) t.erase(t.begin());
+        while (!t.empty() && (t.back() == '\n' || t.back() == ' ' || t.back() == '\t')) t.pop_back();
+        return t;
+    };
     char line[512];
-    std::string value;
-    const size_t n = std::strlen(key);
-    while (std::fgets(line, sizeof line, f))
-        if (std::strncmp(line, key, n) == 0) {  // the key whole: "model" is not "model name"
-            const char* rest = line + n;
-            while (*rest == ' ' || *rest == '\t') ++rest;
-            if (*rest != ':') continue;
-            value = rest + 1;
-            break;
-        }
+    while (std::fgets(line, sizeof line, f)) {
+        if (line[0] == '\n' && !fields.empty()) break;  // the blank line after the first processor
+        const char* colon = std::strchr(line, ':');
+        if (!colon) continue;  // the rest of a line longer than the buffer (flags)
+        fields.emplace(trim(std::string(line, static_cast<size_t>(colon - line))), trim(colon + 1));
+    }
     std::fclose(f);
-    while (!value.empty() && (value.front() == ' ' || value.front() == '\t')) value.erase(value.begin());
-    while (!value.empty() && (value.back() == '\n' || value.back() == ' ')) value.pop_back();
-    return value;
+    return fields;
 }
 
 // The microarchitecture AMD's family and model numbers stand for (a virtual machine often names
@@ -106,12 +106,17 @@ std::string utc_now_iso8601() {
 }
 
 std::string cpu_name() {
-    std::string name = cpuinfo_field("model name");
+    const std::map<std::string, std::string> info = cpuinfo_fields();
+    auto field = [&](const char* key) {
+        const auto it = info.find(key);
+        return it == info.end() ? std::string() : it->second;
+    };
+    std::string name = field("model name");
     if (name.empty()) return "unknown CPU";
-    const std::string family = cpuinfo_field("cpu family"), model = cpuinfo_field("model");
+    const std::string family = field("cpu family"), model = field("model");
     if (family.empty() || model.empty()) return name;
     name += " (family " + family + " model " + model;
-    if (cpuinfo_field("vendor_id") == "AuthenticAMD") {
+    if (field("vendor_id") == "AuthenticAMD") {
         const std::string arch = amd_microarchitecture(std::atoi(family.c_str()), std::atoi(model.c_str()));
         if (!arch.empty()) name += ": " + arch;
     }
