@@ -146,9 +146,11 @@ void gemm_bf16_abt(int64_t M, int64_t N, int64_t K, const uint16_t* A, int64_t l
         for (int64_t m = 0; m < M; ++m) std::fill(C + m * ldc, C + m * ldc + N, 0.0f);
         return;
     }
-    // Split N in multiples of the micro-tile so every thread runs full tiles but the last.
+    // Split N in multiples of the micro-tile so every thread runs full tiles but the last, the
+    // shares rounded up from ceil(N / t): from floor(N / t) they left N's last columns unwritten
+    // when that was already a multiple of kNR (N = 97 on 2 threads computed 96 columns).
     const int64_t t = std::clamp<int64_t>(threads, 1, std::max<int64_t>(1, N / kNR));
-    const int64_t share = (N / t + kNR - 1) / kNR * kNR;
+    const int64_t share = ((N + t - 1) / t + kNR - 1) / kNR * kNR;
     const int64_t m_panels = (M + kMR - 1) / kMR;
     std::unique_ptr<uint32_t[]> a_pack(new uint32_t[m_panels * kMR * ((std::min(K, kKC) + 1) / 2)]);
     for (int64_t pc = 0; pc < K; pc += kKC) {
