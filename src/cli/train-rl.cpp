@@ -80,9 +80,9 @@ void run(Options o) {
             meta.task = suite.tasks[t].name;
             jobs.push_back({{t}, meta, per_task_path(o.out, meta.task)});
         }
-        Progress progress(cat("train-rl ", suite.name, " ", o.quantity, " (a controller per task)"), jobs.size(), "controllers", 1.0,
-                          o.quiet || !dist::is_root());
-        steer::train_rl_jobs(*model, suite, jobs, o.params, [&](size_t) { progress.advance(); });
+        UnitProgress progress(cat("train-rl ", suite.name, " ", o.quantity, " (a controller per task)"), jobs.size(),
+                              steer::rl_job_episodes(o.params), "controllers", o.quiet || !dist::is_root());
+        steer::train_rl_jobs(*model, suite, jobs, o.params, &progress);
         progress.finish();
         if (dist::is_root())
             for (const steer::RlJob& job : jobs) std::printf("wrote %s and %s\n", job.path.c_str(), steer::rl_curve_path(job.path).c_str());

@@ -42,7 +42,8 @@ void run(const Options& o) {
     model->check_suite(suite);
     const steer::SteerSet set = steer::steer_set_read(o.set, *model);
 
-    Progress progress(cat("tune-pid ", suite.name, " ", o.quantity), o.params.candidates, "candidates", 1.0, o.quiet);
+    UnitProgress progress(cat("tune-pid ", suite.name, " ", o.quantity), o.params.candidates, tasks.size() * seeds.size(), "candidates",
+                          o.quiet);
     std::vector<std::vector<std::string>> table = {{"#", "K_P", "K_I", "K_D", "SR (%)", "tracking error", "J"}};
     auto row = [](size_t i, const steer::PidCandidate& c) {
         char buf[6][32];
@@ -58,8 +59,8 @@ void run(const Options& o) {
     const steer::PidTuning tuning = steer::tune_pid(*model, suite, tasks, seeds, *quantity, set.neurons, o.params,
                                                     [&](const steer::PidCandidate& c) {
                                                         table.push_back(row(done++, c));
-                                                        progress.advance();
-                                                    });
+                                                    },
+                                                    &progress);
     progress.finish();
     json_write_file(o.out, steer::pid_tuning_json(tuning));
     std::printf("%d candidates on %d episodes each (%s, %s, seeds %s); J = success rate - relative tracking error:\n",

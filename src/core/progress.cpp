@@ -92,9 +92,10 @@ UnitProgress::UnitProgress(std::string label, uint64_t units, uint64_t steps, st
       progress_(std::move(label), units * steps_, std::move(unit_name), static_cast<double>(steps_), quiet),
       counted_(units) {}
 
-void UnitProgress::step(uint64_t unit) {
-    if (unit >= counted_.size()) return;
-    if (counted_[unit].fetch_add(1) < steps_) progress_.advance(1);
+void UnitProgress::step(uint64_t unit, uint64_t n) {
+    if (unit >= counted_.size() || n == 0) return;
+    const uint64_t before = counted_[unit].fetch_add(n);
+    if (before < steps_) progress_.advance(std::min(n, steps_ - before));
 }
 
 void UnitProgress::done(uint64_t unit) {

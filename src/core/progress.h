@@ -39,13 +39,13 @@ private:
 
 // A job of `units` units (episodes) of at most `steps` steps each, shown in units and counted in
 // steps, so that an ETA shows within the first unit (an OpenVLA-7B episode takes hours). Where a
-// unit runs, step() counts its steps as they happen; done() is called where its result arrives
+// unit runs, step() counts its steps as they happen (n at a time); done() is called where its result arrives
 // and adds the steps not counted there: those it did not take (it ended early), or all of them
 // for a unit run in another process (an MPI rank). Thread-safe.
 class UnitProgress {
 public:
     UnitProgress(std::string label, uint64_t units, uint64_t steps, std::string unit_name, bool quiet);
-    void step(uint64_t unit);
+    void step(uint64_t unit, uint64_t n = 1);
     void done(uint64_t unit);
     void finish() { progress_.finish(); }
     uint64_t steps_counted() const { return progress_.count(); }

@@ -112,9 +112,9 @@ std::vector<RlPolicy> rl_controllers(const PaperTableJob& job, const RlTrainPara
         }
     });
     if (!missing.empty()) {
-        Progress progress(cat("train-rl ", suite.name, " ", concept_name(quantity), p.pid_init ? "" : " (no PID init)"), missing.size(),
-                          "controllers", 1.0, job.quiet || !dist::is_root());
-        std::vector<RlPolicy> trained = train_rl_jobs(*job.model, suite, missing, p, [&](size_t) { progress.advance(); });
+        UnitProgress progress(cat("train-rl ", suite.name, " ", concept_name(quantity), p.pid_init ? "" : " (no PID init)"), missing.size(),
+                              rl_job_episodes(p), "controllers", job.quiet || !dist::is_root());
+        std::vector<RlPolicy> trained = train_rl_jobs(*job.model, suite, missing, p, &progress);
         progress.finish();
         for (size_t g = 0, m = 0; g < groups; ++g)
             if (!controllers[g]) controllers[g] = std::move(trained[m++]);

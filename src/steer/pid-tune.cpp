@@ -67,7 +67,8 @@ PidCandidate pid_objective(const std::vector<SteeredEpisode>& episodes, SteerCon
 
 PidTuning tune_pid(const vla::PolicyModel& model, const sim::Suite& suite, const std::vector<int>& tasks,
                    const std::vector<uint64_t>& seeds, SteerConcept quantity, const std::vector<model::NeuronId>& neurons,
-                   const PidTuneParams& params, const std::function<void(const PidCandidate&)>& on_candidate) {
+                   const PidTuneParams& params, const std::function<void(const PidCandidate&)>& on_candidate,
+                   UnitProgress* progress) {
     if (params.candidates < 1) fail("tune-pid: at least one candidate");
     PidTuning out;
     out.quantity = quantity;
@@ -84,7 +85,13 @@ PidTuning tune_pid(const vla::PolicyModel& model, const sim::Suite& suite, const
     for (const PidParams& gains : candidate_gains(quantity, params)) {
         PidController check(gains);  // refuses a window or range that cannot be
         const Channel channel{quantity, neurons, [gains](int, uint64_t) { return std::make_unique<PidController>(gains); }};
-        PidCandidate c = pid_objective(run_episodes(model, suite, keys, SteerPlan{{channel}}, params.threads), quantity);
+        const uint64_t unit = out.candidates.size();
+        PidCandidate c = pid_objective(run_episodes(model, suite, keys, SteerPlan{{channel}}, params.threads,
+                                                    [&](size_t, const SteeredEpisode&) {
+                                                        if (progress) progress->step(unit);
+                                                    }),
+                                       quantity);
+        if (progress) progress->done(unit);
         c.gains = gains;
         out.candidates.push_back(c);
         if (c.objective > out.candidates[out.best].objective) out.best = out.candidates.size() - 1;

@@ -53,10 +53,12 @@ struct PidTuning {
 };
 
 // Every candidate on the episodes (task, seed) of `tasks` x `seeds`, shared over threads;
-// `on_candidate` after each.
+// `on_candidate` after each. `progress` (optional; units: the candidates, steps: their episodes)
+// counts each episode as it ends.
 PidTuning tune_pid(const vla::PolicyModel& model, const sim::Suite& suite, const std::vector<int>& tasks,
                    const std::vector<uint64_t>& seeds, SteerConcept quantity, const std::vector<model::NeuronId>& neurons,
-                   const PidTuneParams& params, const std::function<void(const PidCandidate&)>& on_candidate = {});
+                   const PidTuneParams& params, const std::function<void(const PidCandidate&)>& on_candidate = {},
+                   UnitProgress* progress = nullptr);
 
 // J and its parts for a run's episodes.
 PidCandidate pid_objective(const std::vector<SteeredEpisode>& episodes, SteerConcept quantity);

@@ -348,14 +348,20 @@ RlPolicy train_rl_file(const vla::PolicyModel& model, const sim::Suite& suite, c
     return rl_parse(files.first, path);
 }
 
+uint64_t rl_job_episodes(const RlTrainParams& params) {
+    return static_cast<uint64_t>((params.pid_init ? params.imitation_episodes : 0) + params.iterations * params.episodes_per_iteration);
+}
+
 std::vector<RlPolicy> train_rl_jobs(const vla::PolicyModel& model, const sim::Suite& suite, const std::vector<RlJob>& jobs,
-                                    const RlTrainParams& params, const std::function<void(size_t)>& on_done) {
+                                    const RlTrainParams& params, UnitProgress* progress) {
     std::vector<std::string> texts(jobs.size());  // rank 0: each controller as written
     dist::gather(
         std::vector<double>(jobs.size(), 1.0),  // every job has the same budget of episodes
         [&](int64_t begin, int64_t end, const dist::Emit& emit) {
             for (int64_t j = begin; j < end; ++j) {
-                const auto [controller, curve] = trained_files(model, suite, jobs[j], params, {});
+                const auto [controller, curve] = trained_files(model, suite, jobs[j], params, [&, j](const RlIteration& it) {
+                    if (progress) progress->step(static_cast<uint64_t>(j), static_cast<uint64_t>(it.episodes));
+                });
                 dist::Packer out;
                 out.put(controller).put(curve);
                 emit(j, out.take());
@@ -367,7 +373,7 @@ std::vector<RlPolicy> train_rl_jobs(const vla::PolicyModel& model, const sim::Su
             in.get(files.first), in.get(files.second);
             write_trained(jobs[j], files);
             texts[j] = std::move(files.first);
-            if (on_done) on_done(static_cast<size_t>(j));
+            if (progress) progress->done(static_cast<uint64_t>(j));
         });
     std::vector<RlPolicy> controllers;
     for (size_t j = 0; j < jobs.size(); ++j) controllers.push_back(rl_parse(dist::broadcast(texts[j]), jobs[j].path));

@@ -24,6 +24,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "src/core/progress.h"
 #include "src/core/provenance.h"
 
 #include "src/steer/controller.h"
@@ -138,9 +139,12 @@ struct RlJob {
 
 // train_rl_file for each job (on its meta's neurons), the jobs shared out over the ranks of an MPI job (src/dist): a job
 // trains on one rank, its episodes over params.threads. Rank 0 writes each controller and its
-// curve as it arrives and calls on_done(job's index); every rank returns every controller, in the
-// order of the jobs. Every rank must call it.
+// curve as it arrives; every rank returns every controller, in the order of the jobs. Every rank
+// must call it. `progress` (optional; units: the jobs, steps: rl_job_episodes(params)) counts a
+// job's episodes an iteration at a time where it trains, the rest as it arrives on rank 0.
 std::vector<RlPolicy> train_rl_jobs(const vla::PolicyModel& model, const sim::Suite& suite, const std::vector<RlJob>& jobs,
-                                    const RlTrainParams& params, const std::function<void(size_t)>& on_done = {});
+                                    const RlTrainParams& params, UnitProgress* progress = nullptr);
+// The episodes one controller trains on: the warm start's, then every PPO iteration's.
+uint64_t rl_job_episodes(const RlTrainParams& params);
 
 }  // namespace interp::steer

@@ -28,3 +28,16 @@ TEST_CASE("progress: units of steps count their steps where they run and the res
     p.step(7);  // not a unit of this job
     CHECK(p.steps_counted() == 30);
 }
+
+TEST_CASE("progress: a unit's steps counted several at a time stop at its budget") {
+    UnitProgress p("test", 2, 10, "controllers", true);
+    p.step(0, 4);
+    p.step(0, 0);
+    CHECK(p.steps_counted() == 4);
+    p.step(0, 8);  // 12 asked, 6 left in the unit
+    CHECK(p.steps_counted() == 10);
+    p.step(1, 3);
+    p.done(1);
+    p.step(1, 5);  // after done: nothing more
+    CHECK(p.steps_counted() == 20);
+}
