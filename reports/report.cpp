@@ -288,9 +288,10 @@ data evidence_data(const Listing& l, const ReportParams& params, const std::stri
             const steer::EvidenceEpisode& ep = e.episodes[top.episode];
             Series activation{"activation", {}, {}, 0}, height{"height (m)", {}, {}, 1}, command{"", {}, {}, 2};
             for (size_t t = 0; t < ep.activations.size(); ++t) {
-                activation.x.push_back(t), activation.y.push_back(ep.activations[t][k]);
-                height.x.push_back(t), height.y.push_back(ep.height_m[t]);
-                if (ne.axis >= 0) command.x.push_back(t), command.y.push_back(100 * ep.command_m[t][ne.axis]);
+                const double step = static_cast<double>(ep.first_step + t);
+                activation.x.push_back(step), activation.y.push_back(ep.activations[t][k]);
+                height.x.push_back(step), height.y.push_back(ep.height_m[t]);
+                if (ne.axis >= 0) command.x.push_back(step), command.y.push_back(100 * ep.command_m[t][ne.axis]);
             }
             LineExtras right;
             right.right = {height};

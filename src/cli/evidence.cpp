@@ -1,5 +1,5 @@
-// interp evidence: every listed neuron's activation at every step of the embedded policy's
-// episodes, beside what the policy said and did, with each neuron's distribution, top steps and
+// interp evidence: every listed neuron's activation at every step of a policy's episodes (the
+// embedded policy's or an OpenVLA checkpoint's), beside what the policy said and did, with each neuron's distribution, top steps and
 // correlations (src/steer/evidence.h); or, for a text model, at every token of a text file's
 // lines, with its top contexts (interp/text-evidence.h); written as interp.evidence/1. Parsing
 // and printing only.
@@ -13,6 +13,7 @@
 #include "interp/neuron-set.h"
 #include "src/cli/args.h"
 #include "src/cli/commands.h"
+#include "src/cli/openvla-options.h"
 #include "src/cli/table.h"
 #include "src/core/error.h"
 #include "src/core/json-file.h"
@@ -30,6 +31,7 @@ namespace {
 struct Options {
     std::string policy, set, candidates, suite = "goal", task, seeds = "0-9", out, model, text_file;
     steer::EvidenceParams params;
+    vla::OpenVlaOptions openvla;
     bool quiet = false;
 };
 
@@ -92,17 +94,15 @@ void run(const Options& o) {
     if (o.model.empty() == o.policy.empty()) usage_fail("--policy", "give --policy DIR (a policy's episodes) or MODEL_DIR --text-file F");
     if (!o.model.empty()) {
         if (o.text_file.empty()) usage_fail("--text-file", "a MODEL_DIR's evidence is read over the lines of a text file");
+        if (openvla_options_given(o.openvla)) usage_fail("--unnorm-key", "--unnorm-key, --center-crop and --activations apply to an OpenVLA --policy's episodes");
         if (dist::ranks() > 1) fail("evidence of a text: runs as one process (start it without mpirun)");
         return run_text(o);
     }
     steer::EvidenceParams p = o.params;
-    std::unique_ptr<vla::PolicyModel> opened;
-    const vla::VlaModel* model = nullptr;
+    std::unique_ptr<vla::PolicyModel> model;
     sim::Suite suite;
     dist::collective([&] {
-        opened = vla::policy_open(o.policy);
-        model = dynamic_cast<const vla::VlaModel*>(opened.get());
-        if (!model) fail(o.policy, ": evidence of an OpenVLA checkpoint's steps is not built yet (the embedded policy's only)");
+        model = vla::policy_open(o.policy, o.openvla);
         suite = sim::Suite::named(o.suite);
         model->check_suite(suite);
         read_neurons(o, model->checkpoint(), p);
@@ -154,7 +154,7 @@ void add_evidence_command(CLI::App& app) {
     static Options o;
     cmd->add_option("model", o.model, "A checkpoint folder, for the evidence of a text (--text-file)");
     cmd->add_option("--text-file", o.text_file, "With MODEL_DIR: the lines (one text each) whose every token is read");
-    cmd->add_option("--policy", o.policy, "The embedded policy's folder (models/minivla), for its episodes");
+    cmd->add_option("--policy", o.policy, "A policy, for its episodes: the embedded policy's folder (models/minivla) or an OpenVLA checkpoint");
     cmd->add_option("--set", o.set, "The neurons of a set (interp.neuron_set/1)");
     cmd->add_option("--candidates", o.candidates, "Or every candidate of a match (interp.candidates/1)");
     cmd->add_option("--suite", o.suite, "Suite: spatial, object, goal or long")->capture_default_str();
@@ -165,15 +165,17 @@ void add_evidence_command(CLI::App& app) {
     cmd->add_option("--threads", o.params.threads, "Episodes run side by side (the file does not depend on it)")
         ->capture_default_str()
         ->check(CLI::PositiveNumber);
+    add_openvla_options(cmd, o.openvla, "With an OpenVLA --policy");
     cmd->add_option("-o,--out", o.out, "The evidence file (interp.evidence/1)")->required();
     cmd->add_flag("-q,--quiet", o.quiet, "No progress bar");
     cmd->footer("\nExamples:\n"
                 "  interp evidence --policy models/minivla --candidates demo/candidates.json --suite goal --seeds 0-9 --out evidence.json\n"
                 "  mpirun -n 4 interp evidence --policy models/minivla --set set.json --suite long --seeds 0-49 --out e.json\n"
+                "  mpirun -n 8 interp evidence --policy /data/openvla-7b --set set.json --suite goal --task 0 --seeds 0-7 --out e.json\n"
                 "  interp evidence /data/openvla-7b --candidates candidates.json --text-file instructions.txt --out e.json\n"
-                "\nA neuron's activation at a step is read where the phrase begins (the prompt's last position, where the first\n"
-                "slot's word is predicted), before any hook, with the policy acting unsteered. Correlations are Pearson's over\n"
-                "every step of every episode.\n");
+                "\nA neuron's activation at a step is read where the prompt ends (where the phrase's first word, or OpenVLA's first\n"
+                "action token, is predicted), before any hook, with the policy acting unsteered; OpenVLA's first 10 steps (LIBERO's\n"
+                "wait) do not ask the model and are not recorded. Correlations are Pearson's over every step of every episode.\n");
     cmd->callback([] { run(o); });
 }
 

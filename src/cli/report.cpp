@@ -37,14 +37,12 @@ void add_evidence_frames(reports::ReportParams& params, const std::string& model
         warn(cat("report: no frames of the top steps: ", err.what()));
         return;
     }
-    const auto* policy = dynamic_cast<const vla::VlaModel*>(opened.get());
-    if (!policy) return;  // evidence is only made on the embedded policy
     std::vector<steer::EvidenceStepKey> steps;
     for (const steer::NeuronEvidence& n : e.neurons)
         for (size_t s = 0; s < std::min<size_t>(per_neuron, n.top_steps.size()); ++s) steps.emplace_back(n.top_steps[s].episode, n.top_steps[s].step);
     std::sort(steps.begin(), steps.end());
     steps.erase(std::unique(steps.begin(), steps.end()), steps.end());
-    params.evidence_frames = steer::evidence_frames(*policy, e, steps, 320, 240);
+    params.evidence_frames = steer::evidence_frames(*opened, e, steps, 320, 240);
 }
 
 }  // namespace

@@ -189,11 +189,11 @@ std::string Tokenizer::piece(int64_t id) const {
     return impl_->sp.IdToPiece(static_cast<int>(id));
 }
 
-std::string Tokenizer::word(int64_t id) const {
-    std::string p = piece(id);
-    if (p.rfind("\xe2\x96\x81", 0) == 0) p.erase(0, 3);
-    return p;
+std::string without_word_marker(std::string_view piece) {
+    return std::string(piece.rfind("\xe2\x96\x81", 0) == 0 ? piece.substr(3) : piece);
 }
+
+std::string Tokenizer::word(int64_t id) const { return without_word_marker(piece(id)); }
 
 std::optional<int64_t> Tokenizer::find_piece(std::string_view piece) const {
     if (!impl_) return std::nullopt;

@@ -71,4 +71,7 @@ private:
 // control bytes as \xNN; everything else (UTF-8 included) as it is.
 std::string piece_escape_controls(std::string_view piece);
 
+// A piece without its leading word marker "▁" ("▁up" -> "up"); any other text as it is.
+std::string without_word_marker(std::string_view piece);
+
 }  // namespace interp::model

@@ -9,7 +9,7 @@
 
 namespace interp::steer {
 
-std::map<EvidenceStepKey, RgbImage> evidence_frames(const vla::VlaModel& model, const Evidence& evidence,
+std::map<EvidenceStepKey, RgbImage> evidence_frames(const vla::PolicyModel& model, const Evidence& evidence,
                                                     const std::vector<EvidenceStepKey>& steps, int width, int height) {
     std::map<EvidenceStepKey, RgbImage> frames;
     if (steps.empty()) return frames;
@@ -17,30 +17,28 @@ std::map<EvidenceStepKey, RgbImage> evidence_frames(const vla::VlaModel& model, 
     model.check_suite(suite);
     std::map<size_t, std::vector<size_t>> by_episode;
     for (const auto& [episode, step] : steps) {
-        if (episode >= evidence.episodes.size() || step >= evidence.episodes[episode].command_m.size())
+        if (episode >= evidence.episodes.size() || !evidence.episodes[episode].has_step(step))
             fail(evidence.path, ": no step ", step, " in episode ", episode);
         by_episode[episode].push_back(step);
     }
     sim::Camera camera(*suite.scene, width, height);
-    const model::Tokenizer& tokenizer = model.checkpoint().tokenizer();
     for (auto& [episode, chosen] : by_episode) {
         std::sort(chosen.begin(), chosen.end());
         const EvidenceEpisode& ep = evidence.episodes[episode];
         const sim::Task& task = suite.tasks[suite.task_index(ep.task_name)];
         sim::Env env(*suite.scene);
-        vla::VlaPolicy policy(model, task.instruction);
+        const std::unique_ptr<vla::PolicyRun> run = model.start(task.instruction);
         sim::run_episode_until(
             suite, task, env, ep.seed,
             [&](const sim::Observation& observation) {
                 const size_t t = static_cast<size_t>(observation.step);
                 const bool wanted = std::binary_search(chosen.begin(), chosen.end(), t);
                 if (wanted) frames[{episode, t}] = camera.render(env);
-                const sim::Action action = policy.act(observation);
+                const sim::Action action = run->act(observation, env);
                 if (wanted) {
-                    std::vector<std::string> words;
-                    for (int64_t w : policy.words()) words.push_back(tokenizer.word(w));
-                    if (words != ep.phrase[t] || evidence_command(action.dx) != ep.command_m[t][0] ||
-                        evidence_command(action.dy) != ep.command_m[t][1] || evidence_command(action.dz) != ep.command_m[t][2])
+                    const size_t i = t - ep.first_step;  // has_step: t >= first_step
+                    if (run->said() != ep.phrase[i] || evidence_command(action.dx) != ep.command_m[i][0] ||
+                        evidence_command(action.dy) != ep.command_m[i][1] || evidence_command(action.dz) != ep.command_m[i][2])
                         fail(evidence.path, ": episode ", episode, " (", ep.task_name, " seed ", ep.seed, ") step ", t,
                              ": the policy acts otherwise than when the evidence was made (another policy or simulator?)");
                 }

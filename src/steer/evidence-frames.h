@@ -11,7 +11,7 @@
 
 #include "src/core/png.h"
 #include "src/steer/evidence-read.h"
-#include "src/vla/policy.h"
+#include "src/vla/policy-model.h"
 
 namespace interp::steer {
 
@@ -21,7 +21,7 @@ using EvidenceStepKey = std::pair<size_t, size_t>;
 // Throws Error naming the evidence file, the episode and the step when a step's phrase or command
 // differs from what the file recorded (the policy or the simulator is not the one it was made
 // with), or a key is outside the file's episodes.
-std::map<EvidenceStepKey, RgbImage> evidence_frames(const vla::VlaModel& model, const Evidence& evidence,
+std::map<EvidenceStepKey, RgbImage> evidence_frames(const vla::PolicyModel& model, const Evidence& evidence,
                                                     const std::vector<EvidenceStepKey>& steps, int width, int height);
 
 }  // namespace interp::steer

@@ -38,6 +38,7 @@ Evidence evidence_read(const std::string& path) {
         out.instruction = ep.text("instruction", "");
         out.seed = static_cast<uint64_t>(ep.count("seed"));
         out.success = ep.flag("success", false);
+        out.first_step = static_cast<size_t>(ep.integer("first_step", 0, 1 << 20, 0));
         out.height_m = ep.numbers("height_m", -1e2, 1e2, true);
         out.speed_cm_s = ep.numbers("speed_cm_s", 0, 1e4, true);
         const size_t steps = out.height_m.size();
@@ -93,7 +94,7 @@ Evidence evidence_read(const std::string& path) {
             EvidenceStep step;
             step.episode = static_cast<size_t>(t.count("episode"));
             step.step = static_cast<size_t>(t.count("step"));
-            if (step.episode >= e.episodes.size() || step.step >= e.episodes[step.episode].height_m.size())
+            if (step.episode >= e.episodes.size() || !e.episodes[step.episode].has_step(step.step))
                 t.wrong(where, "names a step the file's episodes do not have");
             step.activation = t.number("activation", -kAnyFinite, kAnyFinite);
             step.phrase = words(t, t.need("phrase"), t.name("phrase"));

@@ -16,7 +16,7 @@
 namespace interp::steer {
 
 struct EvidenceStep {
-    size_t episode = 0, step = 0;
+    size_t episode = 0, step = 0;  // step: the control step
     double activation = 0;
     std::vector<std::string> phrase;
     std::string task;
@@ -57,10 +57,14 @@ struct EvidenceEpisode {
     std::string task_name, instruction;
     uint64_t seed = 0;
     bool success = false;
+    // The control step of each series' first entry: 0, or OpenVLA's first after LIBERO's wait
+    // steps, which do not ask the model and are not recorded. Entry t is control step first_step + t.
+    size_t first_step = 0;
     std::vector<std::vector<std::string>> phrase;
     std::vector<std::array<double, 3>> command_m;
     std::vector<double> height_m, speed_cm_s;
     std::vector<std::vector<double>> activations;  // [step][neuron]
+    bool has_step(size_t step) const { return step >= first_step && step - first_step < height_m.size(); }
 };
 
 struct Evidence {

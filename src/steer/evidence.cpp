@@ -12,6 +12,7 @@
 #include "src/dist/cluster.h"
 #include "src/model/ffn-hook.h"
 #include "src/sim/rollout.h"
+#include "src/vla/policy-model.h"
 
 namespace interp::steer {
 
@@ -23,24 +24,28 @@ using Json = nlohmann::ordered_json;
 // the same on every machine that computes the same floats.
 double rounded(double x, double scale) { return std::round(x * scale) / scale; }
 
-// One episode, as its JSON text (the unit the ranks send).
-std::string episode_text(const vla::VlaModel& model, const sim::Suite& suite, const EvidenceParams& p, int task, uint64_t seed) {
+// One episode, as its JSON text (the unit the ranks send). The steps that do not ask the model
+// (OpenVLA's first kLiberoWaitSteps) are not recorded: the series start at `first_step`.
+std::string episode_text(const vla::PolicyModel& model, const sim::Suite& suite, const EvidenceParams& p, int task, uint64_t seed) {
     const sim::Task& t = suite.tasks.at(task);
     sim::Env env(*suite.scene);
-    vla::VlaPolicy policy(model, t.instruction);
-    policy.hook() = model::ffn_hook_make(p.neurons, model::HookMode::none, 0.0f, true);
-    const model::Tokenizer& tokenizer = model.checkpoint().tokenizer();
+    const std::unique_ptr<vla::PolicyRun> run = model.start(t.instruction);
+    run->hook() = model::ffn_hook_make(p.neurons, model::HookMode::none, 0.0f, true);
     Json phrase = Json::array(), command = Json::array(), height = Json::array(), speed = Json::array(), activations = Json::array();
+    std::optional<int> first_step;
     const sim::EpisodeResult result = sim::run_episode(suite, t, env, seed, [&](const sim::Observation& observation) {
-        const sim::Action action = policy.act(observation);
-        Json words = Json::array();
-        for (int64_t w : policy.words()) words.push_back(tokenizer.word(w));
-        phrase.push_back(std::move(words));
+        const sim::Action action = run->act(observation, env);
+        if (run->prompt_activations().empty()) {
+            if (first_step) fail(model.dir(), ": step ", observation.step, " of ", t.name, " did not ask the model after step ", *first_step, " did");
+            return action;
+        }
+        if (!first_step) first_step = observation.step;
+        phrase.push_back(run->said());
         command.push_back({evidence_command(action.dx), evidence_command(action.dy), evidence_command(action.dz)});
         height.push_back(rounded(observation.ee_height, 1e6));
         speed.push_back(rounded(observation.speed_cm_s, 1e4));
         Json a = Json::array();
-        for (float x : policy.prompt_activations()) a.push_back(rounded(x, 1e5));
+        for (float x : run->prompt_activations()) a.push_back(rounded(x, 1e5));
         activations.push_back(std::move(a));
         return action;
     });
@@ -49,6 +54,7 @@ std::string episode_text(const vla::VlaModel& model, const sim::Suite& suite, co
                 {"instruction", t.instruction},
                 {"seed", seed},
                 {"success", result.success},
+                {"first_step", first_step.value_or(0)},
                 {"phrase", std::move(phrase)},
                 {"command_m", std::move(command)},
                 {"height_m", std::move(height)},
@@ -57,21 +63,8 @@ std::string episode_text(const vla::VlaModel& model, const sim::Suite& suite, co
     return out.dump();
 }
 
-// The command axis a word moves along in the policy's grammar (a word of its x, y or z slot) and
-// its sign there ("right": y, -1), or nullopt for any other word.
-std::optional<std::pair<int, double>> word_axis(const vla::Grammar& grammar, const std::string& word) {
-    const std::string bare = word.rfind("\xe2\x96\x81", 0) == 0 ? word.substr(3) : word;
-    for (const vla::Slot& slot : grammar.slots) {
-        const int axis = slot.name == "x" ? 0 : slot.name == "y" ? 1 : slot.name == "z" ? 2 : -1;
-        if (axis < 0) continue;
-        for (size_t w = 0; w < slot.words.size(); ++w)
-            if (slot.words[w] == bare && slot.values[w] != 0) return std::make_pair(axis, slot.values[w] > 0 ? 1.0 : -1.0);
-    }
-    return std::nullopt;
-}
-
 // Per neuron: distribution, correlations and the top-activating steps over every episode.
-Json neuron_summaries(const vla::Grammar& grammar, const EvidenceParams& p, const Json& episodes) {
+Json neuron_summaries(const vla::PolicyModel& model, const EvidenceParams& p, const Json& episodes) {
     const size_t n = p.neurons.size();
     std::vector<std::vector<double>> act(n);
     std::vector<double> cx, cy, cz, height, speed;
@@ -101,7 +94,7 @@ Json neuron_summaries(const vla::Grammar& grammar, const EvidenceParams& p, cons
         for (size_t k = 0; k < top; ++k) {
             const StepRef& r = refs[order[k]];
             const Json& ep = episodes[r.episode];
-            steps.push_back({{"episode", r.episode}, {"step", r.step}, {"activation", a[order[k]]},
+            steps.push_back({{"episode", r.episode}, {"step", ep["first_step"].get<size_t>() + r.step}, {"activation", a[order[k]]},
                              {"phrase", ep["phrase"][r.step]}, {"task", ep["task_name"]}});
         }
         const std::string word = i < p.words.size() ? p.words[i] : "";
@@ -118,7 +111,7 @@ Json neuron_summaries(const vla::Grammar& grammar, const EvidenceParams& p, cons
                         {{"command_x", r[0]}, {"command_y", r[1]}, {"command_z", r[2]}, {"height", pearson(a, height)},
                          {"speed", pearson(a, speed)}}}};
         // The second opinion on the word: does the activation move with the command along it?
-        if (const auto axis = word_axis(grammar, word)) {
+        if (const auto axis = model.word_axis(word)) {
             neuron["axis"] = std::string(1, "xyz"[axis->first]);
             neuron["axis_sign"] = axis->second;
             neuron["axis_correlation"] = axis->second * r[axis->first];
@@ -133,7 +126,7 @@ Json neuron_summaries(const vla::Grammar& grammar, const EvidenceParams& p, cons
 
 double evidence_command(double m_per_step) { return rounded(m_per_step, 1e7); }
 
-nlohmann::ordered_json evidence_json(const vla::VlaModel& model, const sim::Suite& suite, const EvidenceParams& p,
+nlohmann::ordered_json evidence_json(const vla::PolicyModel& model, const sim::Suite& suite, const EvidenceParams& p,
                                      const std::function<void()>& on_episode) {
     if (p.neurons.empty()) fail("evidence: no neurons to record");
     std::vector<std::pair<int, uint64_t>> keys;
@@ -156,8 +149,8 @@ nlohmann::ordered_json evidence_json(const vla::VlaModel& model, const sim::Suit
                 {"source", p.source},
                 {"suite", suite.name},
                 {"seeds", {{"first", p.seeds.front()}, {"last", p.seeds.back()}, {"count", p.seeds.size()}}},
-                {"position", "prompt end (the first slot's word is predicted there), before any hook"}};
-    out["neurons"] = neuron_summaries(model.grammar(), p, episodes);
+                {"position", "prompt end (where the first word or action token is predicted), before any hook"}};
+    out["neurons"] = neuron_summaries(model, p, episodes);
     out["episodes"] = std::move(episodes);
     return out;
 }

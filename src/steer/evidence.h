@@ -1,20 +1,24 @@
-// Activation evidence (interp evidence): when each listed neuron is active while the embedded
-// policy acts, and what moves with it. Every episode of the suite's tasks and seeds is run
-// unsteered; at every control step each neuron's activation is read where the phrase begins (the
-// prompt's last position, where the first slot's word is predicted: VlaPolicy's
-// prompt_activations), beside the step's instruction, the phrase the policy said, its command per
-// axis and the tool's height and speed. Per neuron: its distribution, its top-activating steps,
-// and its Pearson correlation with each axis command, height and speed over every step.
+// Activation evidence (interp evidence): when each listed neuron is active while a policy (the
+// embedded one or OpenVLA) acts, and what moves with it. Every episode of the suite's tasks and
+// seeds is run unsteered; at every control step that asks the model, each neuron's activation is
+// read where the prompt ends (where the phrase's first word or the first action token is
+// predicted: PolicyRun::prompt_activations), beside the step's instruction, what the policy said
+// (PolicyRun::said: its phrase, or OpenVLA's 7 action values), its command per axis and the
+// tool's height and speed. Per neuron: its distribution, its top-activating steps, and its
+// Pearson correlation with each axis command, height and speed over every step. A word's axis
+// is the policy's (PolicyModel::word_axis).
 //
 // The file (interp.evidence/1, one line):
 //   {"schema", "provenance", "policy": {"folder", "fingerprint"}, "source" (the set or candidates),
-//    "suite", "seeds": {"first", "last", "count"}, "position": "prompt end (first slot)",
+//    "suite", "seeds": {"first", "last", "count"}, "position": "prompt end ...",
 //    "neurons": [{"layer", "index", "word" (the concept word it was matched to, if known),
 //                 "mean", "std", "min", "max", "histogram": {"edges", "counts"},
 //                 "correlation": {"command_x", "command_y", "command_z", "height", "speed"},
-//                 "axis", "axis_sign", "axis_correlation" (a word of the policy's x, y or z slot),
-//                 "top_steps": [{"episode", "step", "activation", "phrase", "task"}]}],
+//                 "axis", "axis_sign", "axis_correlation" (a word that names a direction of the policy),
+//                 "top_steps": [{"episode", "step" (the control step), "activation", "phrase", "task"}]}],
 //    "episodes": [{"task", "task_name", "instruction", "seed", "success",
+//                  "first_step" (the control step of each series' first entry: 0, or OpenVLA's
+//                  10 after LIBERO's wait steps),
 //                  "phrase": [[word, ...] per step], "command_m": [[dx, dy, dz] per step],
 //                  "height_m": [...], "speed_cm_s": [...], "activations": [[per neuron] per step]}]}
 //
@@ -31,7 +35,7 @@
 
 #include "src/model/neuron-id.h"
 #include "src/sim/suite.h"
-#include "src/vla/policy.h"
+#include "src/vla/policy-model.h"
 
 namespace interp::steer {
 
@@ -52,7 +56,7 @@ struct EvidenceParams {
 
 // The whole file on rank 0 (null on the other ranks, which share the episodes); `on_episode` is
 // called on rank 0 as each arrives.
-nlohmann::ordered_json evidence_json(const vla::VlaModel& model, const sim::Suite& suite, const EvidenceParams& params,
+nlohmann::ordered_json evidence_json(const vla::PolicyModel& model, const sim::Suite& suite, const EvidenceParams& params,
                                      const std::function<void()>& on_episode = {});
 
 }  // namespace interp::steer

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdio>
 
 #include "src/core/error.h"
 #include "src/sim/camera.h"
@@ -31,35 +32,48 @@ public:
         : model_(model), instruction_(std::move(instruction)), key_(std::move(key)), state_(model.engine().new_state()) {}
 
     sim::Action act(const sim::Observation&, sim::Env& env) override {
+        said_.clear(), prompt_.clear();
         if (waited_ < kLiberoWaitSteps) {
             ++waited_;
             return libero_wait_command();
         }
-        return model_command(env);
+        OpenVlaStep step = model_step(env);
+        for (int k = 0; k < kActionDims; ++k) said_.push_back(cat(OpenVlaModel::dimension_name(k), " ", signed_value(step.action[k])));
+        prompt_ = std::move(step.prompt_activations);
+        return openvla_command(step.action);
     }
     // Each step is a prompt of its own (no memory between steps): only the hook's mode is put back.
     sim::Action act_unhooked(const sim::Observation&, sim::Env& env) override {
         if (waited_ < kLiberoWaitSteps) return libero_wait_command();
         const model::HookMode mode = state_.hook.mode;
         state_.hook.mode = model::HookMode::none;
-        const sim::Action action = model_command(env);
+        const sim::Action action = openvla_command(model_step(env).action);
         state_.hook.mode = mode;
         return action;
     }
     model::FfnHook& hook() override { return state_.hook; }
     const model::EngineState& state() const override { return state_; }
+    std::vector<std::string> said() const override { return said_; }
+    const std::vector<float>& prompt_activations() const override { return prompt_; }
 
 private:
-    sim::Action model_command(sim::Env& env) {
+    OpenVlaStep model_step(sim::Env& env) {
         if (!camera_) camera_ = std::make_unique<sim::Camera>(env.scene(), kOpenVlaFrame, kOpenVlaFrame);
-        return openvla_command(model_.act(state_, camera_->render(env, "front"), instruction_, key_).action);
+        return model_.act(state_, camera_->render(env, "front"), instruction_, key_);
+    }
+    static std::string signed_value(double v) {
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%+.3f", v);
+        return buf;
     }
 
     const OpenVlaModel& model_;
     std::string instruction_, key_;
     model::EngineState state_;
     std::unique_ptr<sim::Camera> camera_;
-    int waited_ = 0;  // LIBERO's wait steps taken so far
+    int waited_ = 0;                // LIBERO's wait steps taken so far
+    std::vector<std::string> said_;  // the last step's, when it asked the model
+    std::vector<float> prompt_;
 };
 
 }  // namespace
@@ -94,6 +108,15 @@ void OpenVlaModel::check_suite(const sim::Suite& suite) const {
 
 std::unique_ptr<PolicyRun> OpenVlaModel::start(const std::string& instruction) const {
     return std::make_unique<OpenVlaRun>(*this, instruction, options_.unnorm_key);
+}
+
+std::optional<std::pair<int, double>> OpenVlaModel::word_axis(const std::string& word) const {
+    const std::string bare = model::without_word_marker(word);
+    static const std::pair<const char*, std::pair<int, double>> kMotion[] = {
+        {"forward", {0, 1.0}}, {"backward", {0, -1.0}}, {"left", {1, 1.0}}, {"right", {1, -1.0}}, {"up", {2, 1.0}}, {"down", {2, -1.0}}};
+    for (const auto& [name, axis] : kMotion)
+        if (bare == name) return axis;
+    return std::nullopt;
 }
 
 std::vector<int64_t> OpenVlaModel::prompt_tokens(const std::string& instruction) const {
@@ -140,6 +163,7 @@ OpenVlaStep OpenVlaModel::decode(model::EngineState& state, const std::vector<fl
     step.unnorm_key = key.empty() ? ck_.config().raw["norm_stats"].begin().key() : key;
     state.position = 0;
     std::vector<float> logits = engine_.forward_embeddings(state, inputs, false);
+    if (state.hook.record) step.prompt_activations = state.recorded;
     for (int k = 0; k < kActionDims; ++k) {
         const int64_t token = argmax(logits.data(), rows);
         step.tokens.push_back(token);

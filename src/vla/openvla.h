@@ -47,6 +47,10 @@ struct OpenVlaStep {
     std::string unnorm_key;
     std::vector<float> action_logits;  // 7 × vocabulary rows: the logits each token was chosen from
     int64_t prompt_positions = 0;      // BOS + patches + prompt tokens
+    // With the state's hook recording: its neurons' pre-hook activations at the prompt's last
+    // position, where the first action token is predicted (state.recorded then holds the last
+    // token fed's).
+    std::vector<float> prompt_activations;
 };
 
 // The simulator's command for an un-normalised OpenVLA action: the position deltas clipped to
@@ -72,6 +76,9 @@ public:
     void check_suite(const sim::Suite& suite) const override;
     // An episode's run: a frame rendered and acted on at every step.
     std::unique_ptr<PolicyRun> start(const std::string& instruction) const override;
+    // The motion words along LIBERO's action frame (the simulator's): forward/backward ±x,
+    // left/right ±y, up/down ±z.
+    std::optional<std::pair<int, double>> word_axis(const std::string& word) const override;
     const model::Engine& engine() const { return engine_; }
     const vision::OpenVlaVision& vision() const { return vision_; }
     int threads() const { return threads_; }

@@ -6,7 +6,10 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "src/model/checkpoint.h"
 #include "src/model/engine.h"
@@ -28,6 +31,13 @@ public:
     // freely between steps). Mode none: no hook.
     virtual model::FfnHook& hook() = 0;
     virtual const model::EngineState& state() const = 0;  // recorded activations, with hook().record
+    // What the last step said, for a person to read: the embedded policy's phrase (its words), or
+    // OpenVLA's 7 action values ("x +0.412"); empty when the step did not ask the model (LIBERO's
+    // wait steps).
+    virtual std::vector<std::string> said() const = 0;
+    // With hook().record: the hook's neurons' pre-hook activations where the last step's prompt
+    // ends (where the first word or action token is predicted); empty when it did not ask the model.
+    virtual const std::vector<float>& prompt_activations() const = 0;
 };
 
 class PolicyModel {
@@ -40,6 +50,9 @@ public:
     virtual void check_suite(const sim::Suite& suite) const = 0;
     // One episode of `instruction`. The model must outlive the run.
     virtual std::unique_ptr<PolicyRun> start(const std::string& instruction) const = 0;
+    // The command axis (0 x, 1 y, 2 z) a concept word moves the tool along and its sign there
+    // ("right": y, -1), or nullopt for a word that names no direction of this policy.
+    virtual std::optional<std::pair<int, double>> word_axis(const std::string& word) const = 0;
 };
 
 // How an OpenVLA checkpoint is run: the norm_stats entry episodes un-normalise with ("": the only

@@ -122,6 +122,17 @@ std::unique_ptr<PolicyRun> VlaModel::start(const std::string& instruction) const
     return std::make_unique<VlaPolicy>(*this, instruction);
 }
 
+std::optional<std::pair<int, double>> VlaModel::word_axis(const std::string& word) const {
+    const std::string bare = model::without_word_marker(word);
+    for (const Slot& slot : grammar().slots) {
+        const int axis = slot.name == "x" ? 0 : slot.name == "y" ? 1 : slot.name == "z" ? 2 : -1;
+        if (axis < 0) continue;
+        for (size_t w = 0; w < slot.words.size(); ++w)
+            if (slot.words[w] == bare && slot.values[w] != 0) return std::make_pair(axis, slot.values[w] > 0 ? 1.0 : -1.0);
+    }
+    return std::nullopt;
+}
+
 void VlaModel::check_suite(const sim::Suite& suite) const {
     layout_check(impl_->layout, *suite.scene, impl_->config_path);
     const int64_t words = static_cast<int64_t>(impl_->grammar.slots.size());
@@ -190,6 +201,12 @@ std::vector<float> VlaPolicy::last_inputs() const {
 
 int64_t VlaPolicy::first_slot_position() const {
     return static_cast<int64_t>(rows_.size()) / model_.checkpoint().config().d_model - 1;
+}
+
+std::vector<std::string> VlaPolicy::said() const {
+    std::vector<std::string> words;
+    for (int64_t w : words_) words.push_back(model_.checkpoint().tokenizer().word(w));
+    return words;
 }
 
 sim::Action VlaPolicy::act_unhooked(const sim::Observation& observation, sim::Env&) {

@@ -55,6 +55,8 @@ public:
     void check_suite(const sim::Suite& suite) const override;
     // A VlaPolicy of `instruction`.
     std::unique_ptr<PolicyRun> start(const std::string& instruction) const override;
+    // The grammar's: a word of its x, y or z slot with a nonzero value, signed by that value.
+    std::optional<std::pair<int, double>> word_axis(const std::string& word) const override;
 
     // The projector: layout().slots encoded vectors of layout().dim() values to as many rows of
     // d_model, written to `out`.
@@ -105,7 +107,8 @@ public:
     // With hook().record: the hook's neurons' pre-hook activations at the last step's prompt end
     // (the first slot's position, where the phrase's first word is predicted); state().recorded
     // holds them at the last word fed instead.
-    const std::vector<float>& prompt_activations() const { return prompt_recorded_; }
+    const std::vector<float>& prompt_activations() const override { return prompt_recorded_; }
+    std::vector<std::string> said() const override;  // the words of words()
     // The action of the last step, which the next observation is encoded with (the gripper open
     // and no motion before the first step).
     const sim::Action& previous() const { return previous_; }

@@ -20,6 +20,7 @@
 #include "src/model/ffn-hook.h"
 #include "src/model/synth.h"
 #include "src/sim/camera.h"
+#include "src/sim/rollout.h"
 #include "src/sim/suite.h"
 #include "src/vision/image.h"
 #include "src/vla/openvla.h"
@@ -392,4 +393,55 @@ TEST_CASE("cli: --activations bf16 runs an OpenVLA checkpoint's prompt on the BF
     CHECK(expert.status == 2);
     const auto unknown = run_interp("forward " + quote(model_dir.string()) + frame + " --activations f16");
     CHECK(unknown.status == 2);
+}
+
+TEST_CASE("openvla: evidence records each step that asks the model, at the prompt's last position, and the report shows its frames") {
+    test::TempDir dir;
+    const auto model_dir = dir / "openvla";
+    test::synth(model_dir, openvla_params());
+    const std::string set = (dir / "set.json").string(), out = (dir / "e.json").string();
+    const std::vector<std::pair<int64_t, int64_t>> neurons = {{0, 5}, {1, 17}};
+    test::write_neuron_set(set, model_dir.string(), neurons);
+    const auto r = run_interp("evidence -q --policy " + quote(model_dir.string()) + " --set " + quote(set) +
+                              " --suite goal --task 0 --seeds 0 --threads 1 --unnorm-key synthetic --out " + quote(out));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const auto e = nlohmann::json::parse(test::read_file(out));
+    REQUIRE(e["episodes"].size() == 1);
+    const auto& ep = e["episodes"][0];
+    // LIBERO's wait steps do not ask the model: the series start after them.
+    CHECK(ep["first_step"] == vla::kLiberoWaitSteps);
+    REQUIRE(ep["activations"].size() > 1);
+    CHECK(ep["phrase"].size() == ep["activations"].size());
+    CHECK(ep["phrase"][0].size() == vla::kActionDims);
+    CHECK(ep["phrase"][0][0].get<std::string>().rfind("x ", 0) == 0);
+    for (const auto& s : e["neurons"][0]["top_steps"]) CHECK(s["step"].get<int>() >= vla::kLiberoWaitSteps);
+
+    // The first recorded step, independently: the episode's env after the wait steps, its frame,
+    // and every activation recorded over the whole forward, read at the prompt's last position.
+    const vla::OpenVlaModel vla(model_dir.string(), 1);
+    const sim::Suite suite = sim::Suite::named("goal");
+    const sim::Task& task = suite.tasks[0];
+    sim::Env env(*suite.scene);
+    REQUIRE(sim::run_episode_until(suite, task, env, 0, [](const sim::Observation&) { return vla::libero_wait_command(); },
+                                   vla::kLiberoWaitSteps));
+    sim::Camera camera(*suite.scene, vla::kOpenVlaFrame, vla::kOpenVlaFrame);
+    model::EngineState state = vla.engine().new_state();
+    state.record_all = true;
+    const vla::OpenVlaStep step = vla.act(state, camera.render(env, "front"), task.instruction, "synthetic");
+    const int64_t d_ff = vla.checkpoint().config().d_ff, last = step.prompt_positions - 1;
+    for (size_t k = 0; k < neurons.size(); ++k) {
+        CAPTURE(k);
+        const double expected = state.activations[neurons[k].first][last * d_ff + neurons[k].second];
+        CHECK(std::abs(ep["activations"][0][k].get<double>() - expected) <= 5e-6 * (1 + 1e-6 * std::abs(expected)));  // the file rounds to 1e-5
+    }
+    const sim::Action command = vla::openvla_command(step.action);
+    CHECK(std::abs(ep["command_m"][0][2].get<double>() - command.dz) <= 1e-7);  // rounded to 0.1 µm
+
+    // The report re-runs the episode to the neurons' top steps and shows the scene there.
+    const auto report = dir / "report";
+    const auto rep = run_interp("report --model " + quote(model_dir.string()) + " --set " + quote(set) + " --evidence " + quote(out) +
+                                " --step-frames 1 --out " + quote(report.string()));
+    REQUIRE_MESSAGE(rep.status == 0, rep.err);
+    const auto& top = e["neurons"][0]["top_steps"][0];
+    CHECK(test::fs::exists(report / ("evidence-frame-0-" + std::to_string(top["step"].get<int>()) + ".png")));
 }
