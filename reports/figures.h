@@ -27,7 +27,7 @@ struct Series {
     std::string label;
     std::vector<double> x, y;
     int colour = -1;  // palette index, so one method keeps its colour across figures; -1: by position
-    std::vector<double> lo, hi;  // where given (as long as y): a vertical bar from lo to hi at each point
+    std::vector<double> lo{}, hi{};  // where given (as long as y): a vertical bar from lo to hi at each point
     bool dashed = false;
 };
 
