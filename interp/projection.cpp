@@ -50,6 +50,20 @@ inline void topk_insert(float value, int32_t id, int k, int& count, float* vals,
     if (count < k) ++count;
 }
 
+// The lanes set in `mask` (lane j: z[i + j] was above the threshold when its vector was compared)
+// into the top-k in lane order, each checked again against the threshold as it rises.
+inline void topk_lanes(unsigned mask, const float* z, int64_t i, int32_t first_id, int k, NeuronState& st, float* vals, int32_t* ids,
+                       float& threshold) {
+    while (mask) {
+        const int lane = __builtin_ctz(mask);
+        mask &= mask - 1;
+        if (z[i + lane] > threshold) {
+            topk_insert(z[i + lane], first_id + static_cast<int32_t>(i + lane), k, st.count, vals, ids);
+            if (st.count == k) threshold = vals[k - 1];
+        }
+    }
+}
+
 // Folds one tile of a neuron's logits, z[0..n) for token ids first_id.., into its state.
 void fold_tile(const float* z, int64_t n, int32_t first_id, int k, NeuronState& st, float* vals, int32_t* ids) {
     float tile_max = -std::numeric_limits<float>::infinity();
@@ -58,6 +72,12 @@ void fold_tile(const float* z, int64_t n, int32_t first_id, int k, NeuronState& 
     __m512 vmax = _mm512_set1_ps(tile_max);
     for (; i + 16 <= n; i += 16) vmax = _mm512_max_ps(vmax, _mm512_loadu_ps(z + i));
     tile_max = _mm512_reduce_max_ps(vmax);
+#elif defined(INTERP_VEC8)
+    __m256 vmax = _mm256_set1_ps(tile_max);
+    for (; i + 8 <= n; i += 8) vmax = _mm256_max_ps(vmax, _mm256_loadu_ps(z + i));
+    alignas(32) float lanes[8];
+    _mm256_store_ps(lanes, vmax);
+    for (float v : lanes) tile_max = std::max(tile_max, v);
 #endif
     for (; i < n; ++i) tile_max = std::max(tile_max, z[i]);
     if (tile_max > st.max) {
@@ -74,17 +94,24 @@ void fold_tile(const float* z, int64_t n, int32_t first_id, int k, NeuronState& 
     for (; i + 16 <= n; i += 16) {
         const __m512 v = _mm512_loadu_ps(z + i);
         acc[(i >> 4) & 3] = _mm512_add_ps(acc[(i >> 4) & 3], exp_nonpositive(_mm512_sub_ps(v, vm)));
-        __mmask16 mask = _mm512_cmp_ps_mask(v, _mm512_set1_ps(threshold), _CMP_GT_OQ);
-        while (mask) {
-            const int lane = __builtin_ctz(mask);
-            mask &= mask - 1;
-            if (z[i + lane] > threshold) {
-                topk_insert(z[i + lane], first_id + static_cast<int32_t>(i + lane), k, st.count, vals, ids);
-                if (st.count == k) threshold = vals[k - 1];
-            }
-        }
+        topk_lanes(_mm512_cmp_ps_mask(v, _mm512_set1_ps(threshold), _CMP_GT_OQ), z, i, first_id, k, st, vals, ids, threshold);
     }
     for (const __m512& a : acc) tile_sum += _mm512_reduce_add_ps(a);
+#elif defined(INTERP_VEC8)
+    const __m256 vm = _mm256_set1_ps(st.max);
+    __m256 acc[4] = {_mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps()};
+    for (; i + 8 <= n; i += 8) {
+        const __m256 v = _mm256_loadu_ps(z + i);
+        acc[(i >> 3) & 3] = _mm256_add_ps(acc[(i >> 3) & 3], exp_nonpositive(_mm256_sub_ps(v, vm)));
+        topk_lanes(static_cast<unsigned>(_mm256_movemask_ps(_mm256_cmp_ps(v, _mm256_set1_ps(threshold), _CMP_GT_OQ))), z, i, first_id, k, st,
+                   vals, ids, threshold);
+    }
+    for (const __m256& a : acc) {
+        _mm256_store_ps(lanes, a);
+        float s = 0;
+        for (float v : lanes) s += v;
+        tile_sum += s;
+    }
 #endif
     for (; i < n; ++i) {
         tile_sum += std::exp(static_cast<double>(z[i]) - st.max);

@@ -17,6 +17,7 @@ add_executable(interp_tests
   core/progress_test.cpp
   core/threads_test.cpp
   core/gemm-bf16_test.cpp
+  core/vec-math_test.cpp
   model/config_test.cpp
   model/tokenizer_test.cpp
   model/checkpoint_test.cpp

@@ -10,6 +10,10 @@
 
 #include <immintrin.h>
 
+// GCC 12's AVX-512 headers trip its own uninitialised-value warnings (_mm512_undefined_*).
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
 namespace interp::inline core {
 
 namespace {

@@ -213,7 +213,7 @@ Tokenizer gguf_tokenizer(const GgufFile& f, int64_t vocab_rows) {
     for (size_t i = 0; i < n; ++i) {
         pieces[i].piece = tokens->strings[i];
         pieces[i].score = scores ? static_cast<float>(scores->floats[i]) : 0.0f;
-        const int64_t t = types ? types->ints[i] : TokenizerPiece::normal;
+        const int64_t t = types ? types->ints[i] : int64_t{TokenizerPiece::normal};
         if (t < TokenizerPiece::normal || t > TokenizerPiece::byte)
             fail(f.path(), ": tokenizer.ggml.token_type[", i, "] is ", t, " (1 to 6)");
         pieces[i].type = static_cast<int32_t>(t);
