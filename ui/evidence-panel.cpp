@@ -113,7 +113,8 @@ void EvidencePanel::draw(const model::NeuronId& id, WidgetMap& widgets,
             height.push_back(static_cast<float>(ep.height_m[t] * 1e3));
             if (n.axis >= 0) command.push_back(static_cast<float>(ep.command_m[t][n.axis] * 1e3));
         }
-        series_plot("##activation", activation, "activation per step", 60);
+        // OpenVLA's series start after LIBERO's wait steps: say where, since the plot counts from 0.
+        series_plot("##activation", activation, ep.first_step ? cat("activation per step, from step ", ep.first_step) : "activation per step", 60);
         track_item(widgets, "Activation plot");
         series_plot("##height", height, "tool height (mm)", 40);
         if (n.axis >= 0) series_plot("##command", command, cat("command along ", kAxisNames[n.axis], " (mm/step)"), 40);

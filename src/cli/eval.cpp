@@ -500,10 +500,15 @@ void add_eval_command(CLI::App& app) {
                                                   "PID, RL) for height and speed on --suite (or all) with --set; --out DIR gets "
                                                   "the eval files, resumable");
     cmd->add_option("--lambda", o.rl.lambda, "--paper-table's RL reward weight of task success")->capture_default_str();
-    cmd->add_option("--rl-iterations", o.rl.iterations, "--paper-table's PPO iterations per controller")->capture_default_str();
-    cmd->add_option("--rl-episodes", o.rl.episodes_per_iteration, "--paper-table's episodes per PPO iteration")->capture_default_str();
+    cmd->add_option("--rl-iterations", o.rl.iterations, "--paper-table's PPO iterations per controller")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
+    cmd->add_option("--rl-episodes", o.rl.episodes_per_iteration, "--paper-table's episodes per PPO iteration")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
     cmd->add_option("--rl-warm-episodes", o.rl.imitation_episodes, "--paper-table's PID episodes each RL warm start imitates")
-        ->capture_default_str();
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
     cmd->add_flag("--rl-per-suite", o.rl_per_suite, "--paper-table trains one task-agnostic RL controller per suite, not one per task");
     cmd->add_flag("--ablation", o.ablation, "--paper-table adds RL trained without the PID warm start");
     cmd->add_flag("-q,--quiet", o.quiet, "No progress bar");

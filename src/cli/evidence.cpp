@@ -103,6 +103,7 @@ void run(const Options& o) {
     sim::Suite suite;
     dist::collective([&] {
         model = vla::policy_open(o.policy, o.openvla);
+        if (!dynamic_cast<const vla::VlaModel*>(model.get())) p.openvla = o.openvla;
         suite = sim::Suite::named(o.suite);
         model->check_suite(suite);
         read_neurons(o, model->checkpoint(), p);

@@ -26,13 +26,20 @@ void add_bottom_tokens(reports::ReportParams& params, const model::Checkpoint& c
 }
 
 // The scene at each evidence neuron's `per_neuron` top steps, when `model_dir` is the policy the
-// evidence was made with (its episodes are run again up to those steps and must act as recorded).
-void add_evidence_frames(reports::ReportParams& params, const std::string& model_dir, int per_neuron) {
+// evidence was made with (its episodes are run again, with the options they were made with, up to
+// those steps and must act as recorded). An OpenVLA policy's only when `asked`: each step it runs
+// again is an action (about 30 s at the 7B shapes here).
+void add_evidence_frames(reports::ReportParams& params, const std::string& model_dir, int per_neuron, bool asked) {
     const steer::Evidence& e = *params.evidence;
     if (e.text || per_neuron <= 0) return;
+    if (e.openvla && !asked) {
+        warn("report: no frames of OpenVLA's top steps (each re-runs its episode up to that step, an action per step); "
+             "give --step-frames N to render them");
+        return;
+    }
     std::unique_ptr<vla::PolicyModel> opened;
     try {
-        opened = vla::policy_open(model_dir);
+        opened = vla::policy_open(model_dir, e.openvla.value_or(vla::OpenVlaOptions{}));
     } catch (const Error& err) {
         warn(cat("report: no frames of the top steps: ", err.what()));
         return;
@@ -61,13 +68,14 @@ void add_report_command(CLI::App& app) {
     cmd->add_option("--set", o.set, "Neuron set from interp filter")->excludes(cand);
     cmd->add_option("--eval", o.evals, "Evaluation results (interp.eval/1) for the steering section; repeatable");
     cmd->add_option("--evidence", o.evidence, "Activation evidence (interp evidence): a page per neuron it covers, linked from the report");
-    cmd->add_option("--step-frames", o.step_frames, "With a policy's --evidence: each neuron's top steps shown with the scene at "
-                                                    "that moment, rendered by running the episodes again (0: none)")
-        ->capture_default_str()
-        ->check(CLI::NonNegativeNumber);
+    auto* frames = cmd->add_option("--step-frames", o.step_frames, "With a policy's --evidence: each neuron's top steps shown with the scene at "
+                                                                   "that moment, rendered by running the episodes again (0: none; "
+                                                                   "for OpenVLA's evidence, only when given)")
+                       ->capture_default_str()
+                       ->check(CLI::NonNegativeNumber);
     cmd->add_option("--rl-curve", o.rl_curves, "A learning curve (interp train-rl's NAME.curve.json) to plot; repeatable");
     cmd->add_option("-o,--out", o.out, "Folder to write (index.html and *.png)")->required();
-    cmd->callback([] {
+    cmd->callback([frames] {
         if (o.candidates.empty() && o.set.empty()) fail("report: give --candidates or --set");
         model::Checkpoint ck(o.model);
         // The bottom tokens are read as the cache read the top ones (raw, or through model.norm).
@@ -86,7 +94,7 @@ void add_report_command(CLI::App& app) {
             if (params.evidence->fingerprint != ck.fingerprint())
                 fail(o.evidence, ": made with the ", params.evidence->text ? "model " : "policy ", params.evidence->fingerprint, ", not ",
                      o.model, " (", ck.fingerprint(), ")");
-            add_evidence_frames(params, o.model, std::min(o.step_frames, 5));  // the report lists 5 top steps
+            add_evidence_frames(params, o.model, std::min(o.step_frames, 5), frames->count() > 0);  // the report lists 5 top steps
         }
         if (!o.set.empty()) {
             const NeuronSet set = neuron_set_read(o.set);

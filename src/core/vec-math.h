@@ -62,7 +62,7 @@ inline __m256i first_lanes(int64_t live) {
 void gelu_erf(float* x, int64_t n);
 
 // x[i] = exp(x[i] - shift) for x[i] <= shift, a softmax's numerators; returns their sum (summed
-// in 16 lanes, then in double, in an order that depends on n alone).
+// in the vector's lanes, then in double, in an order that depends on n alone).
 double exp_shifted(float* x, int64_t n, float shift);
 
 }  // namespace interp::core

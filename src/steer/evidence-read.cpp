@@ -24,6 +24,17 @@ Evidence evidence_read(const std::string& path) {
     e.provenance = provenance_of(doc);
     e.text = f.text("kind", "policy") == "text";
     e.fingerprint = f.object(e.text ? "model" : "policy").text("fingerprint");
+    if (!e.text && f.object("policy").has("openvla")) {
+        const JsonFields o = f.object("policy").object("openvla");
+        vla::OpenVlaOptions options;
+        options.unnorm_key = o.text("unnorm_key", "");
+        options.center_crop = o.flag("center_crop", false);
+        const std::string activations = o.text("activations", "f32");
+        const auto a = model::activations_from_name(activations);
+        if (!a) o.wrong(o.name("activations"), cat("'", activations, "' is not f32 or bf16"));
+        options.activations = *a;
+        e.openvla = options;
+    }
     e.suite = e.text ? "" : f.text("suite");
     auto words = [&](const JsonFields& at, const Json& j, const std::string& where) {
         if (!j.is_array()) at.wrong(where, "expected a list of words");

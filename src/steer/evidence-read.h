@@ -7,11 +7,13 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "src/core/provenance.h"
 #include "src/model/neuron-id.h"
+#include "src/vla/policy-model.h"
 
 namespace interp::steer {
 
@@ -71,6 +73,7 @@ struct Evidence {
     bool text = false;  // "kind": "text" (interp evidence MODEL --text-file): contexts, no episodes
     std::string path;
     std::string fingerprint;  // of the policy (or, for text, the model) it was made with
+    std::optional<vla::OpenVlaOptions> openvla;  // an OpenVLA policy's options, to run its episodes again
     std::string suite;
     Provenance provenance;
     std::vector<NeuronEvidence> neurons;

@@ -150,6 +150,10 @@ nlohmann::ordered_json evidence_json(const vla::PolicyModel& model, const sim::S
                 {"suite", suite.name},
                 {"seeds", {{"first", p.seeds.front()}, {"last", p.seeds.back()}, {"count", p.seeds.size()}}},
                 {"position", "prompt end (where the first word or action token is predicted), before any hook"}};
+    if (p.openvla)
+        out["policy"]["openvla"] = {{"unnorm_key", p.openvla->unnorm_key},
+                                    {"center_crop", p.openvla->center_crop},
+                                    {"activations", model::activations_name(p.openvla->activations)}};
     out["neurons"] = neuron_summaries(model, p, episodes);
     out["episodes"] = std::move(episodes);
     return out;

@@ -10,6 +10,7 @@
 //
 // The file (interp.evidence/1, one line):
 //   {"schema", "provenance", "policy": {"folder", "fingerprint"}, "source" (the set or candidates),
+//    (an OpenVLA policy's "policy" also has "openvla": {"unnorm_key", "center_crop", "activations"}),
 //    "suite", "seeds": {"first", "last", "count"}, "position": "prompt end ...",
 //    "neurons": [{"layer", "index", "word" (the concept word it was matched to, if known),
 //                 "mean", "std", "min", "max", "histogram": {"edges", "counts"},
@@ -28,6 +29,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -52,6 +54,9 @@ struct EvidenceParams {
     int threads = 2;
     int top_steps = 10;
     int bins = 20;
+    // An OpenVLA policy's options, recorded so that its episodes can be run again as they were
+    // (the report's frames); none for the embedded policy.
+    std::optional<vla::OpenVlaOptions> openvla;
 };
 
 // The whole file on rank 0 (null on the other ranks, which share the episodes); `on_episode` is

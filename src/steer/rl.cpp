@@ -349,7 +349,8 @@ RlPolicy train_rl_file(const vla::PolicyModel& model, const sim::Suite& suite, c
 }
 
 uint64_t rl_job_episodes(const RlTrainParams& params) {
-    return static_cast<uint64_t>((params.pid_init ? params.imitation_episodes : 0) + params.iterations * params.episodes_per_iteration);
+    const int64_t warm = params.pid_init ? params.imitation_episodes : 0;
+    return static_cast<uint64_t>(std::max<int64_t>(0, warm + int64_t{params.iterations} * params.episodes_per_iteration));
 }
 
 std::vector<RlPolicy> train_rl_jobs(const vla::PolicyModel& model, const sim::Suite& suite, const std::vector<RlJob>& jobs,

@@ -410,6 +410,7 @@ TEST_CASE("openvla: evidence records each step that asks the model, at the promp
     const auto& ep = e["episodes"][0];
     // LIBERO's wait steps do not ask the model: the series start after them.
     CHECK(ep["first_step"] == vla::kLiberoWaitSteps);
+    CHECK(e["policy"]["openvla"]["unnorm_key"] == "synthetic");  // so that the report runs it again alike
     REQUIRE(ep["activations"].size() > 1);
     CHECK(ep["phrase"].size() == ep["activations"].size());
     CHECK(ep["phrase"][0].size() == vla::kActionDims);
@@ -437,11 +438,16 @@ TEST_CASE("openvla: evidence records each step that asks the model, at the promp
     const sim::Action command = vla::openvla_command(step.action);
     CHECK(std::abs(ep["command_m"][0][2].get<double>() - command.dz) <= 1e-7);  // rounded to 0.1 µm
 
-    // The report re-runs the episode to the neurons' top steps and shows the scene there.
+    // Asked for frames, the report re-runs the episode to the neurons' top steps and shows the
+    // scene there; not asked, it says how to ask (each step re-run is an action).
     const auto report = dir / "report";
-    const auto rep = run_interp("report --model " + quote(model_dir.string()) + " --set " + quote(set) + " --evidence " + quote(out) +
-                                " --step-frames 1 --out " + quote(report.string()));
+    const std::string report_args = "report --model " + quote(model_dir.string()) + " --set " + quote(set) + " --evidence " + quote(out);
+    auto rep = run_interp(report_args + " --step-frames 1 --out " + quote(report.string()));
     REQUIRE_MESSAGE(rep.status == 0, rep.err);
-    const auto& top = e["neurons"][0]["top_steps"][0];
-    CHECK(test::fs::exists(report / ("evidence-frame-0-" + std::to_string(top["step"].get<int>()) + ".png")));
+    const std::string frame = "evidence-frame-0-" + std::to_string(e["neurons"][0]["top_steps"][0]["step"].get<int>()) + ".png";
+    CHECK(test::fs::exists(report / frame));
+    rep = run_interp(report_args + " --out " + quote((dir / "plain").string()));
+    REQUIRE_MESSAGE(rep.status == 0, rep.err);
+    CHECK(rep.err.find("give --step-frames N to render them") != std::string::npos);
+    CHECK(!test::fs::exists(dir / "plain" / frame));
 }
