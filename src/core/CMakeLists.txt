@@ -12,6 +12,7 @@ add_library(interp_core STATIC
   progress.cpp
   hash.cpp
   gemm-bf16.cpp
+  threads.cpp
   vec-math.cpp
   png.cpp
   stats.cpp

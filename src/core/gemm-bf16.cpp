@@ -4,8 +4,6 @@
 
 #include <algorithm>
 #include <cstring>
-#include <memory>
-#include <thread>
 #include <vector>
 
 #include <immintrin.h>
@@ -125,12 +123,13 @@ __attribute__((target("avx512f,avx512bw,avx512bf16"))) void micro_kernel(int64_t
 void gemm_range(int64_t M, int64_t n0, int64_t n1, int64_t k0, int64_t kc, int64_t K, const uint32_t* a_pack,
                 const uint16_t* B, int64_t ldb, float* C, int64_t ldc, bool accumulate) {
     const int64_t pairs = (kc + 1) / 2;
-    std::unique_ptr<uint32_t[]> b_panel(new uint32_t[pairs * kNR]);
+    thread_local std::vector<uint32_t> b_panel;  // kept: the pool's threads outlive a call
+    b_panel.resize(static_cast<size_t>(pairs * kNR));
     for (int64_t jr = n0; jr < n1; jr += kNR) {
         const int64_t nr = std::min(kNR, n1 - jr);
-        pack(B, ldb, jr, nr, k0, kc, K, kNR, b_panel.get());
+        pack(B, ldb, jr, nr, k0, kc, K, kNR, b_panel.data());
         for (int64_t ir = 0; ir < M; ir += kMR)
-            micro_kernel(pairs, a_pack + (ir / kMR) * pairs * kMR, b_panel.get(), C + ir * ldc + jr, ldc, accumulate,
+            micro_kernel(pairs, a_pack + (ir / kMR) * pairs * kMR, b_panel.data(), C + ir * ldc + jr, ldc, accumulate,
                          std::min(kMR, M - ir), nr);
     }
 }
@@ -156,19 +155,18 @@ void gemm_bf16_abt(int64_t M, int64_t N, int64_t K, const uint16_t* A, int64_t l
     const int64_t t = std::clamp<int64_t>(threads, 1, std::max<int64_t>(1, N / kNR));
     const int64_t share = ((N + t - 1) / t + kNR - 1) / kNR * kNR;
     const int64_t m_panels = (M + kMR - 1) / kMR;
-    std::unique_ptr<uint32_t[]> a_pack(new uint32_t[m_panels * kMR * ((std::min(K, kKC) + 1) / 2)]);
+    thread_local std::vector<uint32_t> a_pack;  // the caller's, kept between calls
+    a_pack.resize(static_cast<size_t>(m_panels * kMR * ((std::min(K, kKC) + 1) / 2)));
     for (int64_t pc = 0; pc < K; pc += kKC) {
         const int64_t kc = std::min(kKC, K - pc), pairs = (kc + 1) / 2;
+        uint32_t* a = a_pack.data();
         parallel_for(m_panels, 16, static_cast<int>(t), [&](int64_t b, int64_t e) {
-            pack(A, lda, b * kMR, std::min(M, e * kMR) - b * kMR, pc, kc, K, kMR, a_pack.get() + b * kMR * pairs);
+            pack(A, lda, b * kMR, std::min(M, e * kMR) - b * kMR, pc, kc, K, kMR, a + b * kMR * pairs);
         });
-        std::vector<std::thread> pool;
-        for (int64_t i = 1; i < t; ++i) {
+        parallel_for(t, 1, static_cast<int>(t), [&](int64_t i, int64_t) {
             const int64_t n0 = i * share, n1 = std::min(N, n0 + share);
-            if (n0 < n1) pool.emplace_back(gemm_range, M, n0, n1, pc, kc, K, a_pack.get(), B, ldb, C, ldc, pc > 0);
-        }
-        gemm_range(M, 0, std::min(N, share), pc, kc, K, a_pack.get(), B, ldb, C, ldc, pc > 0);
-        for (auto& th : pool) th.join();
+            if (n0 < n1) gemm_range(M, n0, n1, pc, kc, K, a, B, ldb, C, ldc, pc > 0);
+        });
     }
 }
 

@@ -5,6 +5,13 @@
 // out in order, so every block before it has run: that is the block one thread would have failed
 // on, and a failure reads the same on any number of threads (an exception escaping a std::thread
 // would call std::terminate instead).
+//
+// The workers are kept between calls (a pool, grown on demand, never shrunk) and spin a moment
+// after each job before they sleep. A model's forward pass is hundreds of short calls back to
+// back; a new thread for each, or one woken from sleep, found its core idle and took 0.5-1.4 ms
+// to start on this project's 2-core virtual machines, a fifth of a vision tower's time. A call
+// made while the pool is busy (from inside a block, or from another thread) gets threads of its
+// own, as every call did before.
 #pragma once
 
 #include <algorithm>
@@ -16,6 +23,12 @@
 #include <vector>
 
 namespace interp::inline core {
+
+namespace detail {
+// Runs task(context) on `helpers` pool threads and on the caller, returning once every run has.
+// False, and nothing run, when the pool is already in use. `task` must not throw.
+bool run_on_pool(int helpers, void (*task)(void*), void* context);
+}  // namespace detail
 
 // Cores to use when the user gives 0 ("all of them").
 inline int thread_count(int requested) {
@@ -46,10 +59,14 @@ void parallel_for(int64_t n, int64_t block, int threads, Fn&& fn) {
             }
         }
     };
-    std::vector<std::thread> pool;
-    for (int t = 1; t < workers; ++t) pool.emplace_back(work);
-    work();
-    for (auto& t : pool) t.join();
+    if (workers == 1) {
+        work();
+    } else if (!detail::run_on_pool(workers - 1, [](void* w) { (*static_cast<decltype(work)*>(w))(); }, &work)) {
+        std::vector<std::thread> own;
+        for (int t = 1; t < workers; ++t) own.emplace_back(work);
+        work();
+        for (auto& t : own) t.join();
+    }
     if (error) std::rethrow_exception(error);
 }
 

@@ -209,8 +209,8 @@ void linear(const WeightView& W, const float* x, int64_t T, float* y, int thread
     // thread waits on another (OpenBLAS's own threads spin while a conversion runs). The slices do
     // not depend on the thread count, and OpenBLAS sums each element along K alike in any slice:
     // the same bits on any number of threads. The lanes' buffers belong to the calling thread and
-    // are kept between calls (parallel_for's workers are new threads each call): fresh pages would
-    // be faulted in on every call, which costs more than the product of a short prompt.
+    // are kept between calls (a worker may be a thread of its own, when the pool is busy): fresh
+    // pages would be faulted in on every call, which costs more than the product of a short prompt.
     openblas_set_num_threads(1);
     const int64_t slices = (out + kLinearSlice - 1) / kLinearSlice;
     const int lanes = static_cast<int>(std::min<int64_t>(std::max(1, threads), slices));

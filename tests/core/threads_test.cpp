@@ -1,9 +1,11 @@
 // parallel_for (core/threads.h): a block that throws reaches the caller as the same exception on
-// any number of threads, after every worker has stopped, and no more blocks are handed out.
+// any number of threads, after every worker has stopped, and no more blocks are handed out; the
+// workers are kept between calls, and calls from inside a block or from two threads still run.
 #include <doctest/doctest.h>
 
 #include <atomic>
 #include <chrono>
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -41,4 +43,36 @@ TEST_CASE("threads: without a failure every block runs once") {
         for (int64_t i = begin; i < end; ++i) sum += i;
     });
     CHECK(sum.load() == 12345LL * 12344 / 2);
+}
+
+TEST_CASE("threads: the workers are kept between calls, and a call from inside a block or from another thread still runs") {
+    // Back-to-back calls reuse the same threads: the pool, not a thread per call. A new thread
+    // would start its own count at zero (thread ids cannot tell: the system reuses them).
+    static thread_local int blocks_here = 0;
+    const std::thread::id caller = std::this_thread::get_id();
+    std::atomic<int> most_on_a_worker{0};
+    for (int call = 0; call < 200; ++call)
+        parallel_for(4, 1, 2, [&](int64_t, int64_t) {
+            ++blocks_here;
+            if (std::this_thread::get_id() != caller) most_on_a_worker = std::max(most_on_a_worker.load(), blocks_here);
+            std::this_thread::sleep_for(std::chrono::microseconds(50));  // so both threads take a block
+        });
+    CHECK(most_on_a_worker.load() >= 100);
+
+    // A call inside a block finds the pool busy and runs on threads of its own.
+    std::atomic<int64_t> inner{0};
+    parallel_for(8, 1, 3, [&](int64_t, int64_t) {
+        parallel_for(100, 7, 2, [&](int64_t b, int64_t e) { inner += e - b; });
+    });
+    CHECK(inner.load() == 800);
+
+    // Calls from two threads at once: each gets every block once.
+    std::atomic<int64_t> a{0}, b{0};
+    std::thread other([&] {
+        for (int i = 0; i < 300; ++i) parallel_for(64, 4, 2, [&](int64_t s, int64_t e) { a += e - s; });
+    });
+    for (int i = 0; i < 300; ++i) parallel_for(64, 4, 2, [&](int64_t s, int64_t e) { b += e - s; });
+    other.join();
+    CHECK(a.load() == 300 * 64);
+    CHECK(b.load() == 300 * 64);
 }

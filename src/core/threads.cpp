@@ -1,0 +1,96 @@
+#include "src/core/threads.h"
+
+#include <chrono>
+#include <deque>
+
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
+namespace interp::inline core::detail {
+
+namespace {
+
+// How long a worker (or the caller, waiting for them) spins before it sleeps: far longer than the
+// gap between one call of a forward pass and the next, far shorter than any pause a person sees.
+constexpr auto kSpin = std::chrono::microseconds(500);
+
+inline void cpu_relax() {
+#if defined(__x86_64__)
+    _mm_pause();
+#else
+    std::this_thread::yield();
+#endif
+}
+
+// Waits until value != seen: spinning for kSpin, then asleep in the kernel (a futex).
+template <typename T>
+T wait_while_equal(const std::atomic<T>& value, T seen) {
+    const auto until = std::chrono::steady_clock::now() + kSpin;
+    for (int spins = 0;; ++spins) {
+        const T now = value.load(std::memory_order_acquire);
+        if (now != seen) return now;
+        if (spins % 64 == 63) {
+            if (std::chrono::steady_clock::now() > until) break;
+            std::this_thread::yield();  // a thread with work waiting for this core goes first
+        }
+        cpu_relax();
+    }
+    for (;;) {
+        value.wait(seen, std::memory_order_acquire);
+        const T now = value.load(std::memory_order_acquire);
+        if (now != seen) return now;
+    }
+}
+
+class Pool {
+public:
+    bool run(int helpers, void (*task)(void*), void* context) {
+        std::unique_lock<std::mutex> busy(busy_, std::try_to_lock);
+        if (!busy.owns_lock()) return false;
+        while (static_cast<int>(workers_.size()) < helpers) {
+            Worker& w = workers_.emplace_back();
+            std::thread([this, &w] { serve(w); }).detach();
+        }
+        task_ = task;
+        context_ = context;
+        pending_.store(helpers, std::memory_order_relaxed);
+        ++job_;
+        for (int i = 0; i < helpers; ++i) {  // the release publishes task_ and context_
+            workers_[i].ticket.store(job_, std::memory_order_release);
+            workers_[i].ticket.notify_one();
+        }
+        task(context);
+        for (int left; (left = pending_.load(std::memory_order_acquire)) != 0;) wait_while_equal(pending_, left);
+        return true;
+    }
+
+private:
+    struct Worker {
+        std::atomic<uint32_t> ticket{0};  // the job this worker is to run next
+    };
+
+    void serve(Worker& w) {
+        for (uint32_t done = 0;;) {
+            done = wait_while_equal(w.ticket, done);
+            task_(context_);
+            if (pending_.fetch_sub(1, std::memory_order_acq_rel) == 1) pending_.notify_one();
+        }
+    }
+
+    std::mutex busy_;              // held by the one call using the pool
+    std::deque<Worker> workers_;   // a deque: a worker's address never moves
+    uint32_t job_ = 0;
+    void (*task_)(void*) = nullptr;
+    void* context_ = nullptr;
+    std::atomic<int> pending_{0};  // helpers still running the current job
+};
+
+}  // namespace
+
+bool run_on_pool(int helpers, void (*task)(void*), void* context) {
+    static Pool* pool = new Pool;  // never destroyed: its workers still wait on it while the program exits
+    return pool->run(helpers, task, context);
+}
+
+}  // namespace interp::core::detail
