@@ -77,14 +77,27 @@ void linear_bias(const model::WeightView& W, const std::vector<float>& b, const 
     });
 }
 
+namespace {
+// The sum of f(x[i]) for i < d, in double: 8 lanes the compiler keeps in one vector register, then
+// added in a fixed order (the scalar loop it replaces was 2.4% of a bf16 DINOv2 profile).
+template <typename F>
+double lane_sum(const float* x, int64_t d, F f) {
+    double lane[8] = {};
+    int64_t i = 0;
+    for (; i + 8 <= d; i += 8)
+        for (int j = 0; j < 8; ++j) lane[j] += f(static_cast<double>(x[i + j]));
+    double sum = ((lane[0] + lane[1]) + (lane[2] + lane[3])) + ((lane[4] + lane[5]) + (lane[6] + lane[7]));
+    for (; i < d; ++i) sum += f(static_cast<double>(x[i]));
+    return sum;
+}
+}  // namespace
+
 void layer_norm(const float* x, int64_t rows, int64_t d, const float* weight, const float* bias, float* y) {
     for (int64_t r = 0; r < rows; ++r) {
         const float* xr = x + r * d;
-        double mean = 0, var = 0;
-        for (int64_t i = 0; i < d; ++i) mean += xr[i];
-        mean /= static_cast<double>(d);
-        for (int64_t i = 0; i < d; ++i) var += (xr[i] - mean) * (xr[i] - mean);
-        const double inv = 1.0 / std::sqrt(var / static_cast<double>(d) + 1e-6);
+        const double mean = lane_sum(xr, d, [](double v) { return v; }) / static_cast<double>(d);
+        const double var = lane_sum(xr, d, [mean](double v) { return (v - mean) * (v - mean); }) / static_cast<double>(d);
+        const double inv = 1.0 / std::sqrt(var + 1e-6);
         for (int64_t i = 0; i < d; ++i) y[r * d + i] = static_cast<float>((xr[i] - mean) * inv) * weight[i] + bias[i];
     }
 }
