@@ -46,8 +46,12 @@ T wait_while_equal(const std::atomic<T>& value, T seen) {
 class Pool {
 public:
     bool run(int helpers, void (*task)(void*), void* context) {
-        std::unique_lock<std::mutex> busy(busy_, std::try_to_lock);
-        if (!busy.owns_lock()) return false;
+        // A flag, not a mutex: the caller itself may ask again from inside its own block.
+        if (busy_.exchange(true, std::memory_order_acquire)) return false;
+        struct Release {
+            std::atomic<bool>& busy;
+            ~Release() { busy.store(false, std::memory_order_release); }
+        } release{busy_};
         while (static_cast<int>(workers_.size()) < helpers) {
             Worker& w = workers_.emplace_back();
             std::thread([this, &w] { serve(w); }).detach();
@@ -78,12 +82,12 @@ private:
         }
     }
 
-    std::mutex busy_;              // held by the one call using the pool
-    std::deque<Worker> workers_;   // a deque: a worker's address never moves
+    std::atomic<bool> busy_{false};  // set by the one call using the pool
+    std::deque<Worker> workers_;     // a deque: a worker's address never moves
     uint32_t job_ = 0;
     void (*task_)(void*) = nullptr;
     void* context_ = nullptr;
-    std::atomic<int> pending_{0};  // helpers still running the current job
+    std::atomic<int> pending_{0};    // helpers still running the current job
 };
 
 }  // namespace
