@@ -154,11 +154,11 @@ void gemm_bf16_abt(int64_t M, int64_t N, int64_t K, const uint16_t* A, int64_t l
         for (int64_t m = 0; m < M; ++m) std::fill(C + m * ldc, C + m * ldc + N, 0.0f);
         return;
     }
-    // Split N in multiples of the micro-tile so every thread runs full tiles but the last, the
-    // shares rounded up from ceil(N / t): from floor(N / t) they left N's last columns unwritten
-    // when that was already a multiple of kNR (N = 97 on 2 threads computed 96 columns).
-    const int64_t t = std::clamp<int64_t>(threads, 1, std::max<int64_t>(1, N / kNR));
-    const int64_t share = ((N + t - 1) / t + kNR - 1) / kNR * kNR;
+    // Split N's micro-panels (kNR columns, the last maybe fewer) as evenly as they go: every
+    // thread runs whole panels but the last one's, and none is left idle (shares rounded up to
+    // whole panels gave N = 145 on 3 threads shares of 96, 49 and nothing).
+    const int64_t n_panels = (N + kNR - 1) / kNR;
+    const int64_t t = std::clamp<int64_t>(threads, 1, n_panels);
     const int64_t m_panels = (M + kMR - 1) / kMR;
     thread_local std::vector<uint32_t> a_pack;  // the caller's, kept between calls
     a_pack.resize(static_cast<size_t>(m_panels * kMR * ((std::min(K, kKC) + 1) / 2)));
@@ -169,7 +169,7 @@ void gemm_bf16_abt(int64_t M, int64_t N, int64_t K, const uint16_t* A, int64_t l
             pack(A, lda, b * kMR, std::min(M, e * kMR) - b * kMR, pc, kc, K, kMR, a + b * kMR * pairs);
         });
         parallel_for(t, 1, static_cast<int>(t), [&](int64_t i, int64_t) {
-            const int64_t n0 = i * share, n1 = std::min(N, n0 + share);
+            const int64_t n0 = i * n_panels / t * kNR, n1 = std::min(N, (i + 1) * n_panels / t * kNR);
             if (n0 < n1) gemm_range(M, n0, n1, pc, kc, K, a, B, ldb, C, ldc, pc > 0);
         });
     }

@@ -53,8 +53,9 @@ TEST_CASE("gemm-bf16: the product matches float64 of the same bf16 values, on 1 
         int64_t M, N, K;
     };
     // 8 x 48 tiles whole and partial; K 64 (transposes only), 33 and 71 (odd: the tail), 4200 (two
-    // passes); N = 97 on 3 threads runs on 2, whose shares must reach the 97th column.
-    const Shape shapes[] = {{8, 48, 64}, {13, 100, 33}, {17, 96, 71}, {9, 50, 4200}, {20, 97, 40}, {1, 1, 1}};
+    // passes); on 3 threads N = 97 is shared 48, 48 and 1 columns, and N = 145 48, 48 and 49 (the
+    // shares must reach the last column).
+    const Shape shapes[] = {{8, 48, 64}, {13, 100, 33}, {17, 96, 71}, {9, 50, 4200}, {20, 97, 40}, {11, 145, 40}, {1, 1, 1}};
     for (const Shape& s : shapes) {
         CAPTURE(s.M);
         CAPTURE(s.N);
