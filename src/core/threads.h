@@ -9,7 +9,8 @@
 // The workers are kept between calls (a pool, grown on demand, never shrunk) and spin a moment
 // after each job before they sleep. A model's forward pass is hundreds of short calls back to
 // back; a new thread for each, or one woken from sleep, found its core idle and took 0.5-1.4 ms
-// to start on this project's 2-core virtual machines, a fifth of a vision tower's time. A call
+// to start on this project's 2-core virtual machines (a bf16 vision tower ran about 10% faster
+// without those waits). A call
 // made while the pool is busy (from inside a block, or from another thread) gets threads of its
 // own, as every call did before.
 #pragma once
