@@ -23,9 +23,10 @@ Evidence evidence_read(const std::string& path) {
     e.path = path;
     e.provenance = provenance_of(doc);
     e.text = f.text("kind", "policy") == "text";
-    e.fingerprint = f.object(e.text ? "model" : "policy").text("fingerprint");
-    if (!e.text && f.object("policy").has("openvla")) {
-        const JsonFields o = f.object("policy").object("openvla");
+    const JsonFields source = f.object(e.text ? "model" : "policy");
+    e.fingerprint = source.text("fingerprint");
+    if (!e.text && source.has("openvla")) {
+        const JsonFields o = source.object("openvla");
         vla::OpenVlaOptions options;
         options.unnorm_key = o.text("unnorm_key", "");
         options.center_crop = o.flag("center_crop", false);
