@@ -3,6 +3,8 @@
 #include <chrono>
 #include <deque>
 
+#include <pthread.h>
+
 #if defined(__x86_64__)
 #include <immintrin.h>
 #endif
@@ -52,16 +54,25 @@ public:
             std::atomic<bool>& busy;
             ~Release() { busy.store(false, std::memory_order_release); }
         } release{busy_};
+        // A forked child has the pool but none of its threads: it runs on threads of its own.
+        if (forked_.load(std::memory_order_relaxed)) return false;
         while (static_cast<int>(workers_.size()) < helpers) {
             Worker& w = workers_.emplace_back();
-            std::thread([this, &w] { serve(w); }).detach();
+            try {
+                std::thread([this, &w] { serve(w); }).detach();
+            } catch (...) {  // no thread behind it: a later call would wait for it forever
+                workers_.pop_back();
+                throw;
+            }
         }
         task_ = task;
         context_ = context;
         pending_.store(helpers, std::memory_order_relaxed);
-        ++job_;
-        for (int i = 0; i < helpers; ++i) {  // the release publishes task_ and context_
-            workers_[i].ticket.store(job_, std::memory_order_release);
+        // Each seated worker's ticket moves on by one, so it always changes (a shared job number
+        // could wrap onto an idle worker's old ticket). The ordering publishes task_ and context_,
+        // and, sequentially consistent, comes before notify's check for a sleeping waiter.
+        for (int i = 0; i < helpers; ++i) {
+            workers_[i].ticket.fetch_add(1, std::memory_order_seq_cst);
             workers_[i].ticket.notify_one();
         }
         task(context);
@@ -69,9 +80,15 @@ public:
         return true;
     }
 
+    Pool() {
+        pthread_atfork(nullptr, nullptr, [] { forked_.store(true, std::memory_order_relaxed); });
+    }
+
 private:
+    static inline std::atomic<bool> forked_{false};
+
     struct Worker {
-        std::atomic<uint32_t> ticket{0};  // the job this worker is to run next
+        std::atomic<uint32_t> ticket{0};  // moves on by one for each job this worker is to run
     };
 
     void serve(Worker& w) {
@@ -84,7 +101,6 @@ private:
 
     std::atomic<bool> busy_{false};  // set by the one call using the pool
     std::deque<Worker> workers_;     // a deque: a worker's address never moves
-    uint32_t job_ = 0;
     void (*task_)(void*) = nullptr;
     void* context_ = nullptr;
     std::atomic<int> pending_{0};    // helpers still running the current job

@@ -1,14 +1,18 @@
 // parallel_for (core/threads.h): a block that throws reaches the caller as the same exception on
 // any number of threads, after every worker has stopped, and no more blocks are handed out; the
-// workers are kept between calls, and calls from inside a block or from two threads still run.
+// workers are kept between calls, and calls from inside a block, from two threads or from a forked
+// child still run.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <algorithm>
 #include <stdexcept>
 #include <string>
 #include <thread>
+
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "src/core/threads.h"
 
@@ -75,4 +79,22 @@ TEST_CASE("threads: the workers are kept between calls, and a call from inside a
     other.join();
     CHECK(a.load() == 300 * 64);
     CHECK(b.load() == 300 * 64);
+}
+
+TEST_CASE("threads: a forked child, which has the pool but not its threads, still runs every block") {
+    std::atomic<int64_t> sum{0};
+    auto count = [&](int64_t b, int64_t e) { sum += e - b; };
+    parallel_for(100, 1, 2, count);  // the pool and its worker exist from here on
+    const pid_t child = fork();
+    REQUIRE(child >= 0);
+    if (child == 0) {
+        alarm(10);  // a hang ends the child with SIGALRM rather than the test run
+        sum = 0;
+        parallel_for(100, 1, 2, count);
+        _exit(sum.load() == 100 ? 0 : 1);
+    }
+    int status = 0;
+    REQUIRE(waitpid(child, &status, 0) == child);
+    CHECK(WIFEXITED(status));
+    CHECK(WEXITSTATUS(status) == 0);
 }
