@@ -91,14 +91,32 @@ void pack(const uint16_t* X, int64_t ld, int64_t r0, int64_t rows, int64_t k0, i
     }
 }
 
+// Walks the cache lines of the next B panel's rows (row by row), one prefetch every 8 pairs of
+// the micro-kernel, so that they come from memory while the current panel's tiles are computed:
+// transpose16 went from 6.4% to 4.1% of a bf16 DINOv2 profile, from 6.7% to 5.9% of the prefill's
+// (there the A panels streaming through L2 evict part of what was fetched). Prefetched in a burst
+// before each tile instead, the same lines gained nothing.
+struct NextRows {
+    const char* row = nullptr;
+    int64_t stride = 0, bytes = 0, offset = 0, rows_left = 0;
+
+    void next() {
+        if (rows_left == 0) return;
+        _mm_prefetch(row + offset, _MM_HINT_T1);
+        if ((offset += 64) >= bytes) offset = 0, row += stride, --rows_left;
+    }
+};
+
 // C tile (mr x nr, at most kMR x kNR) = (accumulate ? C : 0) + A micro-panel * B micro-panel.
 __attribute__((target("avx512f,avx512bw,avx512bf16"))) void micro_kernel(int64_t pairs, const uint32_t* a,
                                                                           const uint32_t* b, float* C, int64_t ldc,
-                                                                          bool accumulate, int64_t mr, int64_t nr) {
+                                                                          bool accumulate, int64_t mr, int64_t nr,
+                                                                          NextRows& next) {
     __m512 acc[kMR][3];
     for (auto& row : acc)
         for (auto& v : row) v = _mm512_setzero_ps();
     for (int64_t p = 0; p < pairs; ++p) {
+        if ((p & 7) == 0) next.next();
         const __m512bh b0 = (__m512bh)_mm512_loadu_si512(b + p * kNR);
         const __m512bh b1 = (__m512bh)_mm512_loadu_si512(b + p * kNR + 16);
         const __m512bh b2 = (__m512bh)_mm512_loadu_si512(b + p * kNR + 32);
@@ -133,9 +151,11 @@ void gemm_range(int64_t M, int64_t n0, int64_t n1, int64_t k0, int64_t kc, int64
     for (int64_t jr = n0; jr < n1; jr += kNR) {
         const int64_t nr = std::min(kNR, n1 - jr);
         pack(B, ldb, jr, nr, k0, kc, K, kNR, b_panel.data());
+        NextRows next{reinterpret_cast<const char*>(B + (jr + kNR) * ldb + k0), 2 * ldb, 2 * kc, 0,
+                      std::max<int64_t>(0, std::min(kNR, n1 - jr - kNR))};
         for (int64_t ir = 0; ir < M; ir += kMR)
             micro_kernel(pairs, a_pack + (ir / kMR) * pairs * kMR, b_panel.data(), C + ir * ldc + jr, ldc, accumulate,
-                         std::min(kMR, M - ir), nr);
+                         std::min(kMR, M - ir), nr, next);
     }
 }
 
