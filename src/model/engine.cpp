@@ -14,6 +14,7 @@
 #include "src/core/gemm-bf16.h"
 #include "src/core/provenance.h"
 #include "src/core/threads.h"
+#include "src/core/vec-math.h"
 #include "src/model/norm.h"
 
 namespace interp::model {
@@ -152,6 +153,9 @@ void gated_activation(Activation act, float* gate, const float* up, int64_t n) {
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 
 constexpr int64_t kLinearSlice = 512;  // W rows per single-threaded sgemm (converted, non-f32 weights)
+// New positions from which attention runs as matrix products. Shorter calls (the embedded policy's
+// prompts of about 24 positions, decoding) keep the loop, and with it their results' bits.
+constexpr int64_t kMatrixAttention = 64;
 
 const char* activations_name(Activations a) { return a == Activations::bf16 ? "bf16" : "f32"; }
 
@@ -301,6 +305,38 @@ struct Pass {
         std::copy(k, k + T * kvdim, keys.begin() + p0 * kvdim);
         std::copy(v, v + T * kvdim, values.begin() + p0 * kvdim);
         const float scale = static_cast<float>(1.0 / std::sqrt(double(hd)));
+        if (T >= kMatrixAttention) {
+            // A long prompt (OpenVLA's 278 positions): per head, Q Kᵀ and P V as two single-threaded
+            // sgemm with the causal softmax between, a head per task. Q Kᵀ runs over every cached
+            // key and the masked half is set to zero: still several times faster than the
+            // position-by-position loop below, which was 4.6% of OpenVLA's bf16 prefill.
+            const int64_t L = p0 + T;
+            openblas_set_num_threads(1);
+            parallel_for(nh, 1, threads, [&](int64_t h0, int64_t h1) {
+                thread_local std::vector<float> scores;
+                scores.resize(T * L);
+                for (int64_t head = h0; head < h1; ++head) {
+                    const int64_t kvh = head / group;
+                    cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(T), static_cast<int>(L), static_cast<int>(hd),
+                                scale, q + head * hd, static_cast<int>(nh * hd), keys.data() + kvh * hd, static_cast<int>(kvdim), 0.0f,
+                                scores.data(), static_cast<int>(L));
+                    for (int64_t t = 0; t < T; ++t) {
+                        float* row = scores.data() + t * L;
+                        const int64_t len = p0 + t + 1;
+                        const double sum = exp_shifted(row, len, *std::max_element(row, row + len));
+                        const float inv = static_cast<float>(1.0 / sum);
+                        for (int64_t u = 0; u < len; ++u) row[u] *= inv;
+                        std::fill(row + len, row + L, 0.0f);
+                    }
+                    cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, static_cast<int>(T), static_cast<int>(hd), static_cast<int>(L),
+                                1.0f, scores.data(), static_cast<int>(L), values.data() + kvh * hd, static_cast<int>(kvdim), 0.0f,
+                                attn + head * hd, static_cast<int>(nh * hd));
+                }
+            });
+            project(l, LayerWeight::o_proj, attn, out);
+            add_to_residual();
+            return;
+        }
         parallel_for(T * nh, 1, threads, [&](int64_t b, int64_t e) {
             std::vector<float> scores(p0 + T);
             for (int64_t job = b; job < e; ++job) {

@@ -133,6 +133,17 @@ TEST_CASE("engine: logits match an independent numpy forward pass, prefill and K
             for (size_t t = 3; t < ids.size(); ++t) check_rows(engine.forward(dec, {ids[t]}, false), ref.logits, t, V);
             for (int n = 0; n < 2; ++n) CHECK(dec.recorded[n] == doctest::Approx(ref.recorded[n]).epsilon(1e-4));
         }
+
+        // A prompt of 80 positions, past the 64 from which attention runs as matrix products: whole,
+        // and as 3 positions then 77 over the cached keys.
+        std::vector<int64_t> long_ids;
+        for (int64_t i = 0; i < 80; ++i) long_ids.push_back(1 + (i * 37 + 11) % 500);
+        EngineState whole = engine.new_state();
+        const Reference long_ref = reference(dir / "m", json{{"ids", long_ids}}, dir);
+        check_rows(engine.forward(whole, long_ids), long_ref.logits, 0, V);
+        EngineState chunks = engine.new_state();
+        check_rows(engine.forward(chunks, {long_ids.begin(), long_ids.begin() + 3}), long_ref.logits, 0, V);
+        check_rows(engine.forward(chunks, {long_ids.begin() + 3, long_ids.end()}), long_ref.logits, 3, V);
     }
 }
 
