@@ -50,18 +50,19 @@ TEST_CASE("threads: without a failure every block runs once") {
 }
 
 TEST_CASE("threads: the workers are kept between calls, and a call from inside a block or from another thread still runs") {
-    // Back-to-back calls reuse the same threads: the pool, not a thread per call. A new thread
-    // would start its own count at zero (thread ids cannot tell: the system reuses them).
-    static thread_local int blocks_here = 0;
+    // Back-to-back calls reuse the same threads: the pool, not a thread per call. A thread new to
+    // a call would be in no earlier one (thread ids cannot tell: the system reuses them), so a
+    // worker that took blocks in two calls shows the pool; on a loaded machine it may miss many.
+    static thread_local int calls_here = 0, last_call = -1;
     const std::thread::id caller = std::this_thread::get_id();
-    std::atomic<int> most_on_a_worker{0};
+    std::atomic<int> most_calls_on_a_worker{0};
     for (int call = 0; call < 200; ++call)
         parallel_for(4, 1, 2, [&](int64_t, int64_t) {
-            ++blocks_here;
-            if (std::this_thread::get_id() != caller) most_on_a_worker = std::max(most_on_a_worker.load(), blocks_here);
+            if (last_call != call) last_call = call, ++calls_here;
+            if (std::this_thread::get_id() != caller) most_calls_on_a_worker = std::max(most_calls_on_a_worker.load(), calls_here);
             std::this_thread::sleep_for(std::chrono::microseconds(50));  // so both threads take a block
         });
-    CHECK(most_on_a_worker.load() >= 100);
+    CHECK(most_calls_on_a_worker.load() >= 2);
 
     // A call inside a block finds the pool busy and runs on threads of its own.
     std::atomic<int64_t> inner{0};
