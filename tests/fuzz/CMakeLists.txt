@@ -42,6 +42,7 @@ add_library(interp_fuzz_libs STATIC
   ${root}/src/core/hash.cpp
   ${root}/src/core/gemm-bf16.cpp
   ${root}/src/core/threads.cpp
+  ${root}/src/core/vec-math.cpp
   ${root}/src/core/stats.cpp
   ${root}/src/core/provenance.cpp
   ${root}/src/core/png.cpp
