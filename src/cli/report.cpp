@@ -28,7 +28,7 @@ void add_bottom_tokens(reports::ReportParams& params, const model::Checkpoint& c
 // The scene at each evidence neuron's `per_neuron` top steps, when `model_dir` is the policy the
 // evidence was made with (its episodes are run again, with the options they were made with, up to
 // those steps and must act as recorded). An OpenVLA policy's only when `asked`: each step it runs
-// again is an action (about 30 s at the 7B shapes here).
+// again is an action (15–40 s at the 7B shapes here).
 void add_evidence_frames(reports::ReportParams& params, const std::string& model_dir, int per_neuron, bool asked) {
     const steer::Evidence& e = *params.evidence;
     if (e.text || per_neuron <= 0) return;

@@ -151,8 +151,9 @@ void gemm_range(int64_t M, int64_t n0, int64_t n1, int64_t k0, int64_t kc, int64
     for (int64_t jr = n0; jr < n1; jr += kNR) {
         const int64_t nr = std::min(kNR, n1 - jr);
         pack(B, ldb, jr, nr, k0, kc, K, kNR, b_panel.data());
-        NextRows next{reinterpret_cast<const char*>(B + (jr + kNR) * ldb + k0), 2 * ldb, 2 * kc, 0,
-                      std::max<int64_t>(0, std::min(kNR, n1 - jr - kNR))};
+        NextRows next;
+        if (jr + kNR < n1)  // the last panel's next is past the share: nothing to fetch
+            next = {reinterpret_cast<const char*>(B + (jr + kNR) * ldb + k0), 2 * ldb, 2 * kc, 0, std::min(kNR, n1 - jr - kNR)};
         for (int64_t ir = 0; ir < M; ir += kMR)
             micro_kernel(pairs, a_pack + (ir / kMR) * pairs * kMR, b_panel.data(), C + ir * ldc + jr, ldc, accumulate,
                          std::min(kMR, M - ir), nr, next);

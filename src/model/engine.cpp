@@ -333,31 +333,29 @@ struct Pass {
                                 attn + head * hd, static_cast<int>(nh * hd));
                 }
             });
-            project(l, LayerWeight::o_proj, attn, out);
-            add_to_residual();
-            return;
+        } else {
+            parallel_for(T * nh, 1, threads, [&](int64_t b, int64_t e) {
+                std::vector<float> scores(p0 + T);
+                for (int64_t job = b; job < e; ++job) {
+                    const int64_t t = job / nh, head = job % nh, kvh = head / group, len = p0 + t + 1;
+                    const float* qv = q + (t * nh + head) * hd;
+                    float m = -INFINITY;
+                    for (int64_t s = 0; s < len; ++s) {
+                        scores[s] = dot_f32(qv, keys.data() + s * kvdim + kvh * hd, hd) * scale;
+                        m = std::max(m, scores[s]);
+                    }
+                    double sum = 0;
+                    for (int64_t s = 0; s < len; ++s) sum += (scores[s] = std::exp(scores[s] - m));
+                    float* o = attn + (t * nh + head) * hd;
+                    std::fill(o, o + hd, 0.0f);
+                    for (int64_t s = 0; s < len; ++s) {
+                        const float p = static_cast<float>(scores[s] / sum);
+                        const float* vv = values.data() + s * kvdim + kvh * hd;
+                        for (int64_t i = 0; i < hd; ++i) o[i] += p * vv[i];
+                    }
+                }
+            });
         }
-        parallel_for(T * nh, 1, threads, [&](int64_t b, int64_t e) {
-            std::vector<float> scores(p0 + T);
-            for (int64_t job = b; job < e; ++job) {
-                const int64_t t = job / nh, head = job % nh, kvh = head / group, len = p0 + t + 1;
-                const float* qv = q + (t * nh + head) * hd;
-                float m = -INFINITY;
-                for (int64_t s = 0; s < len; ++s) {
-                    scores[s] = dot_f32(qv, keys.data() + s * kvdim + kvh * hd, hd) * scale;
-                    m = std::max(m, scores[s]);
-                }
-                double sum = 0;
-                for (int64_t s = 0; s < len; ++s) sum += (scores[s] = std::exp(scores[s] - m));
-                float* o = attn + (t * nh + head) * hd;
-                std::fill(o, o + hd, 0.0f);
-                for (int64_t s = 0; s < len; ++s) {
-                    const float p = static_cast<float>(scores[s] / sum);
-                    const float* vv = values.data() + s * kvdim + kvh * hd;
-                    for (int64_t i = 0; i < hd; ++i) o[i] += p * vv[i];
-                }
-            }
-        });
         project(l, LayerWeight::o_proj, attn, out);
         add_to_residual();
     }
