@@ -1,6 +1,7 @@
 // bench/projection: seconds per 7B-shaped layer of the vocabulary projection (11008 neurons x
 // 32064 vocabulary rows x 4096), for the f32 path (OpenBLAS sgemm) and the BF16 kernel, beside
-// the floor: the bare OpenBLAS sgemm of the same logits, timed in the same run, and for the same
+// the floor: the bare OpenBLAS sgemm of the same logits, timed in the same rounds (each round the
+// floor, then every path once; ratios are taken within a round), and for the same
 // layer in llama.cpp's Q4_K_M (a GGUF written by interp convert from the BF16 model: layer 0's
 // ffn_down in Q4_K, output.weight in Q6_K), whose target is within 1.3x of the BF16 row. Peak RSS
 // is that of an `interp project` child process over two full-size layers. Not a test: it asserts
@@ -85,7 +86,7 @@ int main(int argc, char** argv) {
     std::string bf16_dir = "build/bench-models/openvla-7b-2", f32_dir = "build/bench-models/openvla-7b-f32-1";
     std::string gguf_path = "build/bench-models/openvla-7b-2-q4_k_m.gguf";
     CLI::App app("bench/projection: one 7B-shaped layer's vocabulary projection per kernel, against the same run's bare sgemm");
-    app.add_option("--repeats", repeats, "Runs per row (the median is shown)")->capture_default_str();
+    app.add_option("--repeats", repeats, "Rounds (the floor, then every path once); medians are shown")->capture_default_str();
     app.add_option("--bf16-model", bf16_dir, "BF16 checkpoint (written on first use)")->capture_default_str();
     app.add_option("--f32-model", f32_dir, "F32 checkpoint (written on first use)")->capture_default_str();
     app.add_option("--gguf", gguf_path, "Q4_K_M GGUF of the BF16 checkpoint (written on first use)")->capture_default_str();
@@ -105,47 +106,66 @@ int main(int argc, char** argv) {
                 static_cast<long long>(M), static_cast<long long>(N), static_cast<long long>(K), gflop, core,
                 openblas_get_num_threads());
 
-    // The floor: the bare sgemm of the same logits, [M x K] x [K x N] in f32.
-    double floor_s;
-    {
-        std::vector<float> a(M * K), c(M * N), w(N * K);
-        f32_model.layer(0, LayerWeight::down_proj).column_to_f32(0, a.data());  // values do not matter for time
-        std::memcpy(w.data(), f32_model.lm_head().data, w.size() * sizeof(float));
-        for (size_t i = 0; i < a.size(); ++i) a[i] = w[i % w.size()];
-        floor_s = bench::median_seconds(repeats, [&] {
-            cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, M, N, K, 1.0f, a.data(), K, w.data(), K, 0.0f, c.data(), N);
-        });
-    }
-
+    // Rounds: each times the floor (the bare sgemm of the same logits, [M x K] x [K x N] in f32)
+    // and then every path once, and each path's ratio to the floor is taken within its round. The
+    // machine is shared and its rate drifts by tens of percent over a minute, so a ratio of two
+    // times taken seconds apart follows it less than one of medians taken minutes apart.
     struct Row {
         const char* what;
-        double seconds;
-        double rss_mib;
+        const Checkpoint& model;
+        ProjectionKernel kernel;
+        std::vector<double> seconds, ratios;
+        double rss_mib = -1;
     };
     std::vector<Row> rows;
-    ProjectionOptions o;
-    o.kernel = ProjectionKernel::f32;
-    rows.push_back({"f32 path, F32 checkpoint", bench::median_seconds(repeats, [&] { project_layer(f32_model, 0, o); }),
-                    child_peak_rss_mib(interp, bf16_dir, "f32")});
-    rows.push_back({"f32 path, BF16 checkpoint", bench::median_seconds(repeats, [&] { project_layer(bf16_model, 0, o); }), -1});
-    rows.push_back({"f32 path, Q4_K_M GGUF", bench::median_seconds(repeats, [&] { project_layer(gguf_model, 0, o); }), -1});
+    rows.push_back({"f32 path, F32 checkpoint", f32_model, ProjectionKernel::f32, {}, {}});
+    rows.push_back({"f32 path, BF16 checkpoint", bf16_model, ProjectionKernel::f32, {}, {}});
+    rows.push_back({"f32 path, Q4_K_M GGUF", gguf_model, ProjectionKernel::f32, {}, {}});
     if (gemm_bf16_available()) {
-        o.kernel = ProjectionKernel::bf16;
-        rows.push_back({"bf16 kernel, BF16 checkpoint", bench::median_seconds(repeats, [&] { project_layer(bf16_model, 0, o); }),
-                        child_peak_rss_mib(interp, bf16_dir, "bf16")});
-        rows.push_back({"bf16 kernel, Q4_K_M GGUF", bench::median_seconds(repeats, [&] { project_layer(gguf_model, 0, o); }),
-                        child_peak_rss_mib(interp, gguf_path, "bf16")});
+        rows.push_back({"bf16 kernel, BF16 checkpoint", bf16_model, ProjectionKernel::bf16, {}, {}});
+        rows.push_back({"bf16 kernel, Q4_K_M GGUF", gguf_model, ProjectionKernel::bf16, {}, {}});
+    }
+    std::vector<double> floor_seconds;
+    {
+        std::vector<float> a(M * K), c(M * N), w(N * K);
+        std::memcpy(w.data(), f32_model.lm_head().data, w.size() * sizeof(float));
+        for (size_t i = 0; i < a.size(); ++i) a[i] = w[i % w.size()];  // values do not matter for time
+        const int blas_threads = openblas_get_num_threads();
+        for (int round = 0; round < repeats; ++round) {
+            openblas_set_num_threads(blas_threads);  // project_layer leaves OpenBLAS on one thread
+            floor_seconds.push_back(bench::median_seconds(1, [&] {
+                cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, M, N, K, 1.0f, a.data(), K, w.data(), K, 0.0f, c.data(), N);
+            }));
+            for (Row& r : rows) {
+                ProjectionOptions o;
+                o.kernel = r.kernel;
+                r.seconds.push_back(bench::median_seconds(1, [&] { project_layer(r.model, 0, o); }));
+                r.ratios.push_back(r.seconds.back() / floor_seconds.back());
+            }
+            std::fprintf(stderr, "bench: round %d of %d done\n", round + 1, repeats);
+        }
+    }
+    rows[0].rss_mib = child_peak_rss_mib(interp, bf16_dir, "f32");
+    if (rows.size() == 5) {
+        rows[3].rss_mib = child_peak_rss_mib(interp, bf16_dir, "bf16");
+        rows[4].rss_mib = child_peak_rss_mib(interp, gguf_path, "bf16");
     }
 
-    std::printf("%-34s %9s %9s %12s %12s\n", "measurement (median)", "s/layer", "GFLOP/s", "vs sgemm", "peak RSS");
-    std::printf("%-34s %9.2f %9.0f %12.3f %12s\n", "floor: bare sgemm of the logits", floor_s, gflop / floor_s, 1.0, "-");
-    for (const auto& r : rows) {
+    const double floor_s = bench::median(floor_seconds);
+    std::printf("%d rounds; seconds are medians over them, \"vs sgemm\" the median of each round's own ratio\n", repeats);
+    std::printf("%-34s %9s %9s %12s %15s %12s\n", "measurement", "s/layer", "GFLOP/s", "vs sgemm", "range", "peak RSS");
+    std::printf("%-34s %9.2f %9.0f %12.3f %15s %12s\n", "floor: bare sgemm of the logits", floor_s, gflop / floor_s, 1.0, "-", "-");
+    for (const Row& r : rows) {
         char rss[32] = "-";
         if (r.rss_mib > 0) std::snprintf(rss, sizeof rss, "%.0f MiB", r.rss_mib);
-        std::printf("%-34s %9.2f %9.0f %12.3f %12s\n", r.what, r.seconds, gflop / r.seconds, r.seconds / floor_s, rss);
+        const auto [lo, hi] = std::minmax_element(r.ratios.begin(), r.ratios.end());
+        const double s = bench::median(r.seconds);
+        std::printf("%-34s %9.2f %9.0f %12.3f %7.3f - %5.3f %12s\n", r.what, s, gflop / s, bench::median(r.ratios), *lo, *hi, rss);
     }
-    std::printf("(vs sgemm: time over the floor's time, lower is faster; peak RSS: interp project over 2 layers)\n");
+    std::printf("(vs sgemm: a path's time over its round's floor time, lower is faster; its rate as a share of the\n"
+                " sgemm rate is 1 / that; peak RSS: interp project over 2 layers)\n");
     if (rows.size() == 5)
-        std::printf("Q4_K_M GGUF over BF16 checkpoint, bf16 kernel: %.2f (target: at most 1.3)\n", rows[4].seconds / rows[3].seconds);
+        std::printf("Q4_K_M GGUF over BF16 checkpoint, bf16 kernel: %.2f (target: at most 1.3)\n",
+                    bench::median(rows[4].seconds) / bench::median(rows[3].seconds));
     return 0;
 }

@@ -68,6 +68,12 @@ void add_scaled_f16(float a, const uint16_t* row, float* out, int64_t n) {
         const __m512 x = _mm512_cvtph_ps(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(row + i)));
         _mm512_storeu_ps(out + i, _mm512_fmadd_ps(va, x, _mm512_loadu_ps(out + i)));
     }
+#elif defined(__AVX2__) && defined(__FMA__) && defined(__F16C__)
+    const __m256 va = _mm256_set1_ps(a);
+    for (; i + 8 <= n; i += 8) {
+        const __m256 x = _mm256_cvtph_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(row + i)));
+        _mm256_storeu_ps(out + i, _mm256_fmadd_ps(va, x, _mm256_loadu_ps(out + i)));
+    }
 #endif
     for (; i < n; ++i) out[i] += a * f16_to_f32(row[i]);
 }

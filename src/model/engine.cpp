@@ -45,6 +45,23 @@ float dot_row(const uint8_t* row, DType dtype, const float* x, int64_t n) {
         }
         s = _mm512_reduce_add_ps(_mm512_add_ps(acc0, acc1));
     }
+#elif defined(__AVX2__) && defined(__FMA__) && defined(__F16C__)
+    // The same on 8 lanes. Without it a row was converted whole into a buffer and dotted after: two
+    // passes, decoding at about half the read bandwidth on a Zen 3 (bench/engine).
+    if (dtype == DType::BF16 || dtype == DType::F16) {
+        __m256 acc[4] = {_mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps()};
+        auto load = [&](int64_t j) {
+            const __m128i h = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + 2 * j));
+            return dtype == DType::BF16 ? _mm256_castsi256_ps(_mm256_slli_epi32(_mm256_cvtepu16_epi32(h), 16)) : _mm256_cvtph_ps(h);
+        };
+        for (; i + 32 <= n; i += 32) {
+            _mm_prefetch(reinterpret_cast<const char*>(row + 2 * i) + 8192, _MM_HINT_T1);
+            for (int j = 0; j < 4; ++j) acc[j] = _mm256_fmadd_ps(load(i + 8 * j), _mm256_loadu_ps(x + i + 8 * j), acc[j]);
+        }
+        alignas(32) float lanes[8];
+        _mm256_store_ps(lanes, _mm256_add_ps(_mm256_add_ps(acc[0], acc[1]), _mm256_add_ps(acc[2], acc[3])));
+        for (float v : lanes) s += v;
+    }
 #endif
     if (i < n) {  // the tail, or a whole row of a type without a vector path (f32 copies, blocks dequantised)
         thread_local std::vector<float> tail;
