@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstring>
 
+#include <immintrin.h>
+
 namespace interp::inline core {
 
 namespace {
@@ -294,9 +296,17 @@ void convert_to_f32(DType src_type, const void* src, float* dst, size_t n) {
         case DType::BF16:
             for (size_t i = 0; i < n; ++i) dst[i] = bf16_to_f32(load_u16(src, i));
             return;
-        case DType::F16:
-            for (size_t i = 0; i < n; ++i) dst[i] = f16_to_f32(load_u16(src, i));
+        case DType::F16: {
+            size_t i = 0;
+#if defined(__F16C__)
+            // 8 at a time in hardware (f16_to_f32 is branchy scalar code): the same values, a
+            // signalling NaN coming out quiet.
+            for (; i + 8 <= n; i += 8)
+                _mm256_storeu_ps(dst + i, _mm256_cvtph_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(static_cast<const uint8_t*>(src) + 2 * i))));
+#endif
+            for (; i < n; ++i) dst[i] = f16_to_f32(load_u16(src, i));
             return;
+        }
         case DType::Q8_0: {
             const auto* b = static_cast<const uint8_t*>(src);
             for (size_t k = 0; k < n / 32; ++k, b += 34) {

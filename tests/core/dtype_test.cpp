@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <vector>
 
 #include <doctest/doctest.h>
 
@@ -69,5 +70,20 @@ TEST_CASE("dtype: bulk conversions match the scalar ones, at unaligned addresses
                                                                           : bf16_to_f32(f32_to_bf16(src[i]));
             CHECK(std::bit_cast<uint32_t>(back[i]) == std::bit_cast<uint32_t>(expected));
         }
+    }
+}
+
+TEST_CASE("dtype: bulk f16 conversion gives every value's scalar bits, at an unaligned address") {
+    // 65536 values, so the 8-wide hardware path (F16C) runs over all of them but the tail.
+    std::vector<unsigned char> buffer(2 * 65536 + 1);
+    for (uint32_t h = 0; h < 65536; ++h) std::memcpy(buffer.data() + 1 + 2 * h, &h, 2);
+    std::vector<float> out(65536);
+    convert_to_f32(DType::F16, buffer.data() + 1, out.data(), out.size());
+    for (uint32_t h = 0; h < 65536; ++h) {
+        const float expected = f16_to_f32(static_cast<uint16_t>(h));
+        if (std::isnan(expected))
+            REQUIRE(std::isnan(out[h]));
+        else
+            REQUIRE(std::bit_cast<uint32_t>(out[h]) == std::bit_cast<uint32_t>(expected));
     }
 }
