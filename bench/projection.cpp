@@ -7,8 +7,8 @@
 // is that of an `interp project` child process over two full-size layers. Not a test: it asserts
 // nothing.
 //
-//   build/bench/projection [--repeats N] [--bf16-model DIR] [--f32-model DIR] [--gguf FILE]
-// Models default to `interp synth --preset openvla-7b` with 2 layers (bf16) and 1 layer (f32),
+//   build/bench/projection [--repeats N] [--bf16-model DIR] [--f32-model DIR] [--f16-model DIR] [--gguf FILE]
+// Models default to `interp synth --preset openvla-7b` with 2 layers (bf16) and 1 layer (f32, f16),
 // and that bf16 model converted to Q4_K_M, written under build/bench-models/ the first time.
 #include <algorithm>
 #include <chrono>
@@ -84,16 +84,19 @@ double child_peak_rss_mib(const std::string& interp, const std::string& model, c
 int main(int argc, char** argv) {
     int repeats = 3;
     std::string bf16_dir = "build/bench-models/openvla-7b-2", f32_dir = "build/bench-models/openvla-7b-f32-1";
+    std::string f16_dir = "build/bench-models/openvla-7b-f16-1";
     std::string gguf_path = "build/bench-models/openvla-7b-2-q4_k_m.gguf";
     CLI::App app("bench/projection: one 7B-shaped layer's vocabulary projection per kernel, against the same run's bare sgemm");
     app.add_option("--repeats", repeats, "Rounds (the floor, then every path once); medians are shown")->capture_default_str();
     app.add_option("--bf16-model", bf16_dir, "BF16 checkpoint (written on first use)")->capture_default_str();
     app.add_option("--f32-model", f32_dir, "F32 checkpoint (written on first use)")->capture_default_str();
+    app.add_option("--f16-model", f16_dir, "F16 checkpoint (written on first use)")->capture_default_str();
     app.add_option("--gguf", gguf_path, "Q4_K_M GGUF of the BF16 checkpoint (written on first use)")->capture_default_str();
     CLI11_PARSE(app, argc, argv);
     const std::string interp = (std::filesystem::path(argv[0]).parent_path().parent_path() / "interp").string();
     Checkpoint bf16_model(ensure_model(bf16_dir, DType::BF16, 2));
     Checkpoint f32_model(ensure_model(f32_dir, DType::F32, 1));
+    Checkpoint f16_model(ensure_model(f16_dir, DType::F16, 1));
     Checkpoint gguf_model(ensure_gguf(gguf_path, bf16_model));
     const int64_t M = f32_model.config().d_ff, N = f32_model.lm_head().rows(), K = f32_model.config().d_model;
     const double gflop = 2.0 * M * N * K / 1e9;
@@ -120,6 +123,7 @@ int main(int argc, char** argv) {
     std::vector<Row> rows;
     rows.push_back({"f32 path, F32 checkpoint", f32_model, ProjectionKernel::f32, {}, {}});
     rows.push_back({"f32 path, BF16 checkpoint", bf16_model, ProjectionKernel::f32, {}, {}});
+    rows.push_back({"f32 path, F16 checkpoint", f16_model, ProjectionKernel::f32, {}, {}});
     rows.push_back({"f32 path, Q4_K_M GGUF", gguf_model, ProjectionKernel::f32, {}, {}});
     if (gemm_bf16_available()) {
         rows.push_back({"bf16 kernel, BF16 checkpoint", bf16_model, ProjectionKernel::bf16, {}, {}});
@@ -146,9 +150,9 @@ int main(int argc, char** argv) {
         }
     }
     rows[0].rss_mib = child_peak_rss_mib(interp, bf16_dir, "f32");
-    if (rows.size() == 5) {
-        rows[3].rss_mib = child_peak_rss_mib(interp, bf16_dir, "bf16");
-        rows[4].rss_mib = child_peak_rss_mib(interp, gguf_path, "bf16");
+    if (rows.size() == 6) {
+        rows[4].rss_mib = child_peak_rss_mib(interp, bf16_dir, "bf16");
+        rows[5].rss_mib = child_peak_rss_mib(interp, gguf_path, "bf16");
     }
 
     const double floor_s = bench::median(floor_seconds);
@@ -164,8 +168,8 @@ int main(int argc, char** argv) {
     }
     std::printf("(vs sgemm: a path's time over its round's floor time, lower is faster; its rate as a share of the\n"
                 " sgemm rate is 1 / that; peak RSS: interp project over 2 layers)\n");
-    if (rows.size() == 5)
+    if (rows.size() == 6)
         std::printf("Q4_K_M GGUF over BF16 checkpoint, bf16 kernel: %.2f (target: at most 1.3)\n",
-                    bench::median(rows[4].seconds) / bench::median(rows[3].seconds));
+                    bench::median(rows[5].seconds) / bench::median(rows[4].seconds));
     return 0;
 }
