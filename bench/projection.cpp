@@ -117,17 +117,19 @@ int main(int argc, char** argv) {
         const char* what;
         const Checkpoint& model;
         ProjectionKernel kernel;
+        std::string rss_of;  // the model whose `interp project` peak RSS this row shows, if any
         std::vector<double> seconds, ratios;
         double rss_mib = -1;
     };
     std::vector<Row> rows;
-    rows.push_back({"f32 path, F32 checkpoint", f32_model, ProjectionKernel::f32, {}, {}});
-    rows.push_back({"f32 path, BF16 checkpoint", bf16_model, ProjectionKernel::f32, {}, {}});
-    rows.push_back({"f32 path, F16 checkpoint", f16_model, ProjectionKernel::f32, {}, {}});
-    rows.push_back({"f32 path, Q4_K_M GGUF", gguf_model, ProjectionKernel::f32, {}, {}});
-    if (gemm_bf16_available()) {
-        rows.push_back({"bf16 kernel, BF16 checkpoint", bf16_model, ProjectionKernel::bf16, {}, {}});
-        rows.push_back({"bf16 kernel, Q4_K_M GGUF", gguf_model, ProjectionKernel::bf16, {}, {}});
+    rows.push_back({"f32 path, F32 checkpoint", f32_model, ProjectionKernel::f32, bf16_dir, {}, {}});
+    rows.push_back({"f32 path, BF16 checkpoint", bf16_model, ProjectionKernel::f32, "", {}, {}});
+    rows.push_back({"f32 path, F16 checkpoint", f16_model, ProjectionKernel::f32, "", {}, {}});
+    rows.push_back({"f32 path, Q4_K_M GGUF", gguf_model, ProjectionKernel::f32, "", {}, {}});
+    const bool bf16_rows = gemm_bf16_available();
+    if (bf16_rows) {
+        rows.push_back({"bf16 kernel, BF16 checkpoint", bf16_model, ProjectionKernel::bf16, bf16_dir, {}, {}});
+        rows.push_back({"bf16 kernel, Q4_K_M GGUF", gguf_model, ProjectionKernel::bf16, gguf_path, {}, {}});
     }
     std::vector<double> floor_seconds;
     {
@@ -149,11 +151,8 @@ int main(int argc, char** argv) {
             std::fprintf(stderr, "bench: round %d of %d done\n", round + 1, repeats);
         }
     }
-    rows[0].rss_mib = child_peak_rss_mib(interp, bf16_dir, "f32");
-    if (rows.size() == 6) {
-        rows[4].rss_mib = child_peak_rss_mib(interp, bf16_dir, "bf16");
-        rows[5].rss_mib = child_peak_rss_mib(interp, gguf_path, "bf16");
-    }
+    for (Row& r : rows)
+        if (!r.rss_of.empty()) r.rss_mib = child_peak_rss_mib(interp, r.rss_of, projection_kernel_name(r.kernel));
 
     const double floor_s = bench::median(floor_seconds);
     std::printf("%d rounds; seconds are medians over them, \"vs sgemm\" the median of each round's own ratio\n", repeats);
@@ -168,8 +167,8 @@ int main(int argc, char** argv) {
     }
     std::printf("(vs sgemm: a path's time over its round's floor time, lower is faster; its rate as a share of the\n"
                 " sgemm rate is 1 / that; peak RSS: interp project over 2 layers)\n");
-    if (rows.size() == 6)
+    if (bf16_rows)  // the last two rows
         std::printf("Q4_K_M GGUF over BF16 checkpoint, bf16 kernel: %.2f (target: at most 1.3)\n",
-                    bench::median(rows[5].seconds) / bench::median(rows[4].seconds));
+                    bench::median(rows.back().seconds) / bench::median(rows[rows.size() - 2].seconds));
     return 0;
 }
