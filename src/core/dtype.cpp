@@ -301,8 +301,9 @@ void convert_to_f32(DType src_type, const void* src, float* dst, size_t n) {
 #if defined(__F16C__)
             // 8 at a time in hardware (f16_to_f32 is branchy scalar code): the same values, a
             // signalling NaN coming out quiet.
+            const auto* bytes = static_cast<const uint8_t*>(src);
             for (; i + 8 <= n; i += 8)
-                _mm256_storeu_ps(dst + i, _mm256_cvtph_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(static_cast<const uint8_t*>(src) + 2 * i))));
+                _mm256_storeu_ps(dst + i, _mm256_cvtph_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(bytes + 2 * i))));
 #endif
             for (; i < n; ++i) dst[i] = f16_to_f32(load_u16(src, i));
             return;
