@@ -14,6 +14,7 @@
 #include <stb_image.h>
 
 #include "src/core/error.h"
+#include "src/sim/scene.h"
 
 namespace test {
 
@@ -131,6 +132,15 @@ interp::model::SynthParams small_params() {
 }
 
 void synth(const fs::path& dir, const interp::model::SynthParams& params) { interp::model::synth_write(dir.string(), params, true); }
+
+std::string short_goal_suite(const fs::path& dir, int max_steps) {
+    nlohmann::json suite = nlohmann::json::parse(read_file(INTERP_TESTS_DIR "/../src/sim/suites/goal.json"));
+    suite["scene"] = interp::sim::sim_assets_dir() + "/goal.xml";
+    suite["max_steps"] = max_steps;
+    const fs::path file = dir / "short-goal.json";
+    write_file(file, suite.dump());
+    return file.string();
+}
 
 std::string error_of(const std::function<void()>& fn) {
     try {

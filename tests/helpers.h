@@ -67,6 +67,10 @@ std::string safetensors_bytes(const std::string& header, const std::string& data
 interp::model::SynthParams small_params();
 void synth(const fs::path& dir, const interp::model::SynthParams& params);
 
+// goal's scene and tasks with episodes of `max_steps` steps, written as a suite file in `dir`;
+// returns its path. An OpenVLA episode of 24 steps is LIBERO's 10 wait steps and 14 acted.
+std::string short_goal_suite(const fs::path& dir, int max_steps);
+
 // The message of the interp::Error that fn throws, or "" when it throws none.
 std::string error_of(const std::function<void()>& fn);
 

@@ -57,6 +57,7 @@ public:
         return !glfwWindowShouldClose(window_);
     }
     void render() override {
+        make_current();
         int w = 0, h = 0;
         glfwGetFramebufferSize(window_, &w, &h);
         glViewport(0, 0, w, h);
@@ -71,15 +72,19 @@ public:
         return gl_read_rgb(width, height);
     }
     uintptr_t texture_rgb(const RgbImage& image, uintptr_t texture) override {
-        // Mesa's GLX skips a make-current of the context it holds current, unaware that OSMesa's
-        // was made current since: release it first.
-        glfwMakeContextCurrent(nullptr);
-        glfwMakeContextCurrent(window_);
+        make_current();
         return gl_texture_rgb(image, texture);
     }
     void cancel_close() override { glfwSetWindowShouldClose(window_, GLFW_FALSE); }
 
 private:
+    void make_current() {
+        // Mesa's GLX skips a make-current of the context it holds current, unaware that OSMesa's
+        // was made current since: release it first.
+        glfwMakeContextCurrent(nullptr);
+        glfwMakeContextCurrent(window_);
+    }
+
     static InputQueue& queue_of(GLFWwindow* w) { return static_cast<GlfwBackend*>(glfwGetWindowUserPointer(w))->input_; }
 
     // Key, character, mouse button, scroll and cursor callbacks record into the queue. The window

@@ -51,6 +51,7 @@ public:
     }
 
     void render() override {
+        make_current();
         glViewport(0, 0, width_, height_);
         glClearColor(0.09f, 0.10f, 0.12f, 1);
         glClear(GL_COLOR_BUFFER_BIT);
@@ -59,7 +60,7 @@ public:
     void present() override { glFinish(); }
 
     uintptr_t texture_rgb(const RgbImage& image, uintptr_t texture) override {
-        OSMesaMakeCurrent(ctx_, pixels_.data(), GL_UNSIGNED_BYTE, width_, height_);
+        make_current();
         return gl_texture_rgb(image, texture);
     }
 
@@ -69,6 +70,8 @@ public:
     }
 
 private:
+    void make_current() { OSMesaMakeCurrent(ctx_, pixels_.data(), GL_UNSIGNED_BYTE, width_, height_); }
+
     int width_, height_;
     std::vector<uint8_t> pixels_;
     OSMesaContext ctx_ = nullptr;

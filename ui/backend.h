@@ -34,14 +34,15 @@ public:
     // frame on the backend's side (call before ImGui::NewFrame). Returns false when the window was
     // asked to close (the title bar's close button).
     virtual bool begin_frame() = 0;
-    // Renders ImGui's draw data; `present` swaps it to the screen (no-op offscreen).
+    // Renders ImGui's draw data; `present` swaps it to the screen (no-op offscreen). Makes the
+    // backend's own GL context current first, as texture_rgb does.
     virtual void render() = 0;
     virtual void present() = 0;
     // After render(): the frame as RGB rows, top row first.
     virtual std::vector<uint8_t> read_rgb(int& width, int& height) = 0;
     // Uploads `image` as a texture ImGui::Image can draw (its GL name), into `texture` when that is
-    // not 0. Makes the backend's own GL context current first: the scene camera's OSMesa context
-    // (the step view's frames) is made current while it renders.
+    // not 0. Makes the backend's own GL context current first: a scene camera's OSMesa context
+    // (the step view's frames, the frames an OpenVLA policy sees) is made current while it renders.
     virtual uintptr_t texture_rgb(const RgbImage& image, uintptr_t texture) = 0;
     // Tells the window not to close after all (the person cancelled the quit).
     virtual void cancel_close() {}

@@ -15,6 +15,7 @@ inline const ImVec4 kAccent(0.45f, 0.70f, 1.00f, 1), kMuted(0.55f, 0.57f, 0.62f,
 
 // Text in the monospaced font (token pieces: whitespace markers line up).
 void text_mono(const std::string& s, const ImVec4* colour = nullptr);
+float text_mono_width(const std::string& s);  // its width there, in pixels
 // Records the last item's rectangle under `label`, when it is visible.
 void track_item(WidgetMap& widgets, const std::string& label);
 // A horizontal bar of `fraction` (0-1) of the available width less `right`, in `colour`.

@@ -58,6 +58,13 @@ void text_mono(const std::string& s, const ImVec4* colour) {
     if (mono_font()) ImGui::PopFont();
 }
 
+float text_mono_width(const std::string& s) {
+    if (ImFont* f = mono_font()) ImGui::PushFont(f);
+    const float w = ImGui::CalcTextSize(s.c_str()).x;
+    if (mono_font()) ImGui::PopFont();
+    return w;
+}
+
 void track_item(WidgetMap& widgets, const std::string& label) {
     if (!ImGui::IsItemVisible()) return;
     const ImVec2 a = ImGui::GetItemRectMin(), b = ImGui::GetItemRectMax();

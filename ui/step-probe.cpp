@@ -1,9 +1,16 @@
 #include "ui/step-probe.h"
 
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
 #include "src/core/error.h"
+#include "src/core/progress.h"
 #include "src/model/ffn-hook.h"
 #include "src/sim/camera.h"
 #include "src/sim/rollout.h"
+#include "src/vla/openvla.h"
+#include "src/vla/policy.h"
 
 namespace interp::ui {
 
@@ -20,26 +27,41 @@ model::FfnHook hook_of(const std::vector<Intervention>& interventions) {
     return hook;
 }
 
-}  // namespace
-
-std::string phrase_of(const vla::VlaModel& model, const std::vector<int64_t>& words) {
-    std::string phrase;
-    for (const int64_t w : words) {
-        if (!phrase.empty()) phrase += ' ';
-        phrase += model.checkpoint().tokenizer().word(w);
-    }
-    return phrase;
+std::string joined(const std::vector<std::string>& parts) {
+    std::string s;
+    for (const std::string& p : parts) s += (s.empty() ? "" : " ") + p;
+    return s;
 }
+
+// softmax(logits[0..n)), in double.
+std::vector<double> softmax(const float* logits, int64_t n) {
+    const double top = *std::max_element(logits, logits + n);
+    std::vector<double> p(static_cast<size_t>(n));
+    double sum = 0;
+    for (int64_t i = 0; i < n; ++i) sum += p[i] = std::exp(double(logits[i]) - top);
+    for (double& x : p) x /= sum;
+    return p;
+}
+
+}  // namespace
 
 struct StepProbe::Impl {
     std::unique_ptr<vla::PolicyModel> opened;
-    const vla::VlaModel* model = nullptr;
+    const vla::VlaModel* embedded = nullptr;     // one of the two
+    const vla::OpenVlaModel* openvla = nullptr;
+    vla::OpenVlaOptions options;
     sim::Suite suite;
+    std::vector<std::string> slot_names;
+    std::vector<int64_t> every_row;  // OpenVLA's slots' words: each dimension's token is chosen over every logit row
     std::unique_ptr<EpisodeTrace> episode;
-    std::unique_ptr<vla::VlaPolicy> policy;  // the kept episode's run: its instruction's rows
-    std::unique_ptr<sim::Env> env;           // for frames, made on the first
-    std::unique_ptr<sim::Camera> camera;
+    std::unique_ptr<vla::PolicyRun> run;  // the kept episode's (the embedded policy's: its instruction's rows)
+    std::unique_ptr<sim::Env> env;        // for frames and OpenVLA's replays, made on the first
+    std::unique_ptr<sim::Camera> camera, policy_camera;
     int camera_w = 0, camera_h = 0;
+    // OpenVLA: the prompt rows of the step asked last (its frame through the towers), which every
+    // intervention on that step starts from.
+    size_t prompt_step = SIZE_MAX;
+    std::vector<float> prompt;
 
     const EpisodeTrace& kept(size_t step) const {
         if (!episode) fail("step view: no episode has been run");
@@ -47,74 +69,159 @@ struct StepProbe::Impl {
             fail("step view: step ", step, " is past the episode's end (0-", episode->actions.size() - 1, ")");
         return *episode;
     }
+    // The env at kept step `step`: the physics is deterministic, so the episode's own actions bring
+    // the scene back to it.
+    sim::Env& replayed(size_t step) {
+        const EpisodeTrace& e = kept(step);
+        if (!env) env = std::make_unique<sim::Env>(*suite.scene);
+        sim::run_episode_until(suite, suite.tasks[e.task], *env, e.seed, [&](const sim::Observation& o) { return e.actions[o.step]; },
+                               static_cast<int>(step));
+        return *env;
+    }
+    StepOutcome embedded_outcome(size_t step, const model::FfnHook& hook) const;
+    StepOutcome openvla_outcome(size_t step, const model::FfnHook& hook);
 };
 
 StepProbe::StepProbe(const std::string& policy_dir, const std::string& suite, const std::string& model_dir,
-                     const std::string& fingerprint)
+                     const std::string& fingerprint, const vla::OpenVlaOptions& openvla, int threads)
     : impl_(std::make_unique<Impl>()) {
-    impl_->opened = vla::policy_open(policy_dir);
-    impl_->model = dynamic_cast<const vla::VlaModel*>(impl_->opened.get());
-    if (!impl_->model) fail(policy_dir, ": the step view runs the embedded policy; an OpenVLA checkpoint's is not built yet");
-    if (impl_->model->checkpoint().fingerprint() != fingerprint)
-        fail(policy_dir, ": its language model is not ", model_dir, " (fingerprint ", impl_->model->checkpoint().fingerprint(),
+    Impl& m = *impl_;
+    m.opened = vla::policy_open(policy_dir, openvla, threads);
+    m.options = openvla;
+    m.embedded = dynamic_cast<const vla::VlaModel*>(m.opened.get());
+    m.openvla = dynamic_cast<const vla::OpenVlaModel*>(m.opened.get());
+    if (m.opened->checkpoint().fingerprint() != fingerprint)
+        fail(policy_dir, ": its language model is not ", model_dir, " (fingerprint ", m.opened->checkpoint().fingerprint(),
              ", the workbench's ", fingerprint, "): give the policy whose neurons are curated");
-    impl_->suite = sim::Suite::open(suite);
-    impl_->model->check_suite(impl_->suite);
+    m.suite = sim::Suite::open(suite);
+    m.opened->check_suite(m.suite);
+    if (m.embedded) {
+        for (const vla::Slot& s : m.embedded->grammar().slots) m.slot_names.push_back(s.name);
+    } else {
+        for (int k = 0; k < vla::kActionDims; ++k) m.slot_names.push_back(vla::OpenVlaModel::dimension_name(k));
+        m.every_row.resize(static_cast<size_t>(m.openvla->checkpoint().lm_head().rows()));
+        std::iota(m.every_row.begin(), m.every_row.end(), int64_t{0});
+    }
 }
 
 StepProbe::~StepProbe() = default;
 
 const sim::Suite& StepProbe::suite() const { return impl_->suite; }
-const vla::VlaModel& StepProbe::model() const { return *impl_->model; }
+const vla::PolicyModel& StepProbe::policy() const { return *impl_->opened; }
 const EpisodeTrace* StepProbe::episode() const { return impl_->episode.get(); }
+int StepProbe::slots() const { return static_cast<int>(impl_->slot_names.size()); }
+const std::string& StepProbe::slot_name(int slot) const { return impl_->slot_names.at(static_cast<size_t>(slot)); }
+
+const std::vector<int64_t>& StepProbe::slot_words(int slot) const {
+    if (impl_->embedded) return impl_->embedded->phrase().slot_words.at(static_cast<size_t>(slot));
+    return impl_->every_row;
+}
+
+std::string StepProbe::word_label(int64_t token) const {
+    const model::Tokenizer& tok = impl_->opened->checkpoint().tokenizer();
+    if (impl_->embedded) return tok.word(token);
+    const model::ActionTokenizer& actions = impl_->openvla->actions();
+    if (token < actions.first_token() || token >= actions.first_token() + actions.bins()) return tok.word(token);
+    char value[32];
+    std::snprintf(value, sizeof value, "%+.3f", actions.value_of(token));
+    return cat("bin ", actions.bin_of(token), " ", value);
+}
+
+bool StepProbe::asks_model(size_t step) const { return impl_->embedded || step >= static_cast<size_t>(vla::kLiberoWaitSteps); }
 
 const EpisodeTrace& StepProbe::run(int task, uint64_t seed) {
-    const sim::Suite& suite = impl_->suite;
+    Impl& m = *impl_;
+    const sim::Suite& suite = m.suite;
     if (task < 0 || task >= static_cast<int>(suite.tasks.size())) fail("step view: task ", task, " is not one of ", suite.name, "'s");
     auto trace = std::make_unique<EpisodeTrace>();
     trace->task = task, trace->seed = seed;
-    auto policy = std::make_unique<vla::VlaPolicy>(*impl_->model, suite.tasks[task].instruction);
+    const std::string& instruction = suite.tasks[task].instruction;
+    std::unique_ptr<vla::PolicyRun> run =
+        m.embedded ? std::make_unique<vla::VlaPolicy>(*m.embedded, instruction) : m.opened->start(instruction);
     sim::Env env(*suite.scene);
+    // On the terminal, since the window waits for it: an OpenVLA-7B episode takes an hour or more.
+    Progress progress(cat("step view: ", suite.tasks[task].name, " seed ", seed), static_cast<uint64_t>(suite.max_steps), "steps");
     const sim::EpisodeResult result = sim::run_episode(suite, suite.tasks[task], env, seed, [&](const sim::Observation& o) {
-        const sim::Action action = policy->act(o);
+        const sim::Action action = run->act(o, env);
+        progress.advance();
         trace->observations.push_back(o);
         trace->actions.push_back(action);
-        trace->phrases.push_back(phrase_of(*impl_->model, policy->words()));
+        trace->phrases.push_back(joined(run->said()));
         return action;
     });
+    progress.finish();
     trace->success = result.success;
-    impl_->episode = std::move(trace);
-    impl_->policy = std::move(policy);
-    return *impl_->episode;
+    m.episode = std::move(trace);
+    m.run = std::move(run);
+    m.prompt_step = SIZE_MAX;
+    return *m.episode;
 }
 
-vla::StepOutcome StepProbe::outcome(size_t step, const std::vector<Intervention>& interventions) const {
-    const EpisodeTrace& e = impl_->kept(step);
+StepOutcome StepProbe::Impl::embedded_outcome(size_t step, const model::FfnHook& hook) const {
+    const EpisodeTrace& e = kept(step);
     // The action before the first step is the gripper open and no motion, as a fresh run's.
     const sim::Action previous = step == 0 ? sim::Action{} : e.actions[step - 1];
-    return impl_->policy->probe(e.observations[step], previous, hook_of(interventions));
+    auto& policy = static_cast<vla::VlaPolicy&>(*run);
+    vla::StepOutcome o = policy.probe(e.observations[step], previous, hook);
+    StepOutcome out;
+    out.action = o.action;
+    out.probabilities = std::move(o.probabilities);
+    out.words = std::move(o.words);
+    std::vector<std::string> words;
+    for (const int64_t w : out.words) words.push_back(embedded->checkpoint().tokenizer().word(w));
+    out.said = joined(words);
+    out.inputs = std::move(o.inputs);
+    out.first_slot_position = policy.first_slot_position();
+    return out;
 }
 
-Attribution StepProbe::attribute(const vla::StepOutcome& outcome, size_t slot, const std::vector<Intervention>& interventions,
+StepOutcome StepProbe::Impl::openvla_outcome(size_t step, const model::FfnHook& hook) {
+    const EpisodeTrace& e = kept(step);
+    if (step < static_cast<size_t>(vla::kLiberoWaitSteps))
+        fail("step view: step ", step, " is one of LIBERO's ", vla::kLiberoWaitSteps, " wait steps, where the model is not asked (",
+             vla::kLiberoWaitSteps, " on it is)");
+    if (prompt_step != step) {  // the frame the run acted on, through the towers: once per step
+        sim::Env& at = replayed(step);
+        if (!policy_camera) policy_camera = std::make_unique<sim::Camera>(*suite.scene, vla::kOpenVlaFrame, vla::kOpenVlaFrame);
+        prompt = openvla->prompt_inputs(policy_camera->render(at, "front"), suite.tasks[e.task].instruction);
+        prompt_step = step;
+    }
+    model::EngineState state = openvla->engine().new_state();
+    state.hook = hook;
+    const vla::OpenVlaStep s = openvla->decode(state, prompt, options.unnorm_key);
+    const int64_t rows = openvla->checkpoint().lm_head().rows();
+    StepOutcome out;
+    out.action = vla::openvla_command(s.action);
+    for (int k = 0; k < vla::kActionDims; ++k) out.probabilities.push_back(softmax(s.action_logits.data() + k * rows, rows));
+    out.words = s.tokens;
+    out.said = joined(vla::openvla_said(s.action));
+    out.inputs = prompt;
+    const std::vector<float> fed = openvla->engine().embed({s.tokens.begin(), s.tokens.end() - 1});
+    out.inputs.insert(out.inputs.end(), fed.begin(), fed.end());
+    out.first_slot_position = s.prompt_positions - 1;
+    return out;
+}
+
+StepOutcome StepProbe::outcome(size_t step, const std::vector<Intervention>& interventions) const {
+    return impl_->embedded ? impl_->embedded_outcome(step, hook_of(interventions)) : impl_->openvla_outcome(step, hook_of(interventions));
+}
+
+Attribution StepProbe::attribute(const StepOutcome& outcome, size_t slot, const std::vector<Intervention>& interventions,
                                  const AttributionParams& params) const {
-    if (slot >= outcome.words.size()) fail("step view: slot ", slot, " is not one of the phrase's ", outcome.words.size());
-    const int64_t position = impl_->policy->first_slot_position() + static_cast<int64_t>(slot);
-    return attribute_inputs(impl_->model->engine(), outcome.inputs, position, outcome.words[slot], hook_of(interventions), params);
+    if (slot >= outcome.words.size()) fail("step view: slot ", slot, " is not one of the ", outcome.words.size(), " slots");
+    const model::Engine& engine = impl_->embedded ? impl_->embedded->engine() : impl_->openvla->engine();
+    return attribute_inputs(engine, outcome.inputs, outcome.first_slot_position + static_cast<int64_t>(slot), outcome.words[slot],
+                            hook_of(interventions), params);
 }
 
 RgbImage StepProbe::frame(size_t step, int width, int height) const {
-    const EpisodeTrace& e = impl_->kept(step);
-    const sim::Suite& suite = impl_->suite;
-    if (!impl_->env) impl_->env = std::make_unique<sim::Env>(*suite.scene);
-    if (!impl_->camera || impl_->camera_w != width || impl_->camera_h != height) {
-        impl_->camera.reset();
-        impl_->camera = std::make_unique<sim::Camera>(*suite.scene, width, height);
-        impl_->camera_w = width, impl_->camera_h = height;
+    Impl& m = *impl_;
+    if (!m.camera || m.camera_w != width || m.camera_h != height) {
+        m.camera.reset();
+        m.camera = std::make_unique<sim::Camera>(*m.suite.scene, width, height);
+        m.camera_w = width, m.camera_h = height;
     }
-    // The physics is deterministic: the episode's own actions bring the scene back to the step.
-    sim::run_episode_until(suite, suite.tasks[e.task], *impl_->env, e.seed, [&](const sim::Observation& o) { return e.actions[o.step]; },
-                           static_cast<int>(step));
-    return impl_->camera->render(*impl_->env);
+    return m.camera->render(m.replayed(step));
 }
 
 }  // namespace interp::ui

@@ -1,10 +1,15 @@
-// The workbench's step view without any ImGui: the embedded policy acting in one suite, one
-// episode of it run once without a hook and kept step by step, and what the view asks of a kept
-// step — what the policy says there when chosen neurons are switched off or set to an α (the
-// same observation, one step's forward passes), which neurons wrote a slot's word (direct logit
-// attribution, interp/attribution.h), and the scene at that moment (one camera frame, the
-// episode's physics replayed with its own actions). Each answer is asked for once, when the person
-// changes the step or an intervention; nothing runs per frame.
+// The workbench's step view without any ImGui: a policy acting in one suite, one episode of it
+// run once without a hook and kept step by step, and what the view asks of a kept step — what the
+// policy says there when chosen neurons are switched off or set to an α (the same observation, one
+// step's forward passes), which neurons wrote a slot's word (direct logit attribution,
+// interp/attribution.h), and the scene at that moment (one camera frame, the episode's physics
+// replayed with its own actions). Each answer is asked for once, when the person changes the step
+// or an intervention; nothing runs per frame.
+//
+// Both policies are probed alike. The embedded policy's slots are its phrase's (z: up hold down),
+// each over its own words; OpenVLA's are its 7 action dimensions, each over every logit row, its
+// frame the scene replayed to the step and rendered as the run rendered it (LIBERO's wait steps
+// ask no model: their outcome is refused, their frame is not).
 #pragma once
 
 #include <cstdint>
@@ -15,7 +20,7 @@
 #include "interp/attribution.h"
 #include "src/core/png.h"
 #include "src/sim/suite.h"
-#include "src/vla/policy.h"
+#include "src/vla/policy-model.h"
 
 namespace interp::ui {
 
@@ -31,32 +36,54 @@ struct EpisodeTrace {
     bool success = false;
     std::vector<sim::Observation> observations;  // per step, as the policy saw it
     std::vector<sim::Action> actions;            // per step, what it did
-    std::vector<std::string> phrases;            // per step, the words it said ("up hold left fast open")
+    std::vector<std::string> phrases;            // per step, what it said ("up hold left fast open"; "" on a wait step)
+};
+
+// What one step says under a chosen hook.
+struct StepOutcome {
+    sim::Action action;                              // the simulator's command
+    std::vector<std::vector<double>> probabilities;  // per slot, of each of StepProbe::slot_words(slot)
+    std::vector<int64_t> words;                      // per slot, the token chosen
+    std::string said;                                // what the policy said, for a person (the trace's phrase)
+    // The step's input rows, [positions, d_model]: its prompt, then each slot's chosen token but
+    // the last's, as decoding fed them; slot s's logits are those of first_slot_position + s.
+    std::vector<float> inputs;
+    int64_t first_slot_position = 0;
 };
 
 class StepProbe {
 public:
-    // Opens the embedded policy in `policy_dir` for `suite` (a shipped suite's name or a suite
-    // file). Throws Error, one line, for a folder that is not the embedded policy (OpenVLA's step
-    // view is not built), a suite it cannot act in, or a policy whose language model is not the one
-    // the workbench curates (`fingerprint`, of `model_dir`).
+    // Opens the policy in `policy_dir` (the embedded policy, or an OpenVLA checkpoint run with
+    // `openvla` and its engine on `threads`) for `suite` (a shipped suite's name or a suite file).
+    // Throws Error, one line, for a folder that is neither, a suite it cannot act in, or a policy
+    // whose language model is not the one the workbench curates (`fingerprint`, of `model_dir`).
     StepProbe(const std::string& policy_dir, const std::string& suite, const std::string& model_dir,
-              const std::string& fingerprint);
+              const std::string& fingerprint, const vla::OpenVlaOptions& openvla = {}, int threads = 1);
     ~StepProbe();
 
     const sim::Suite& suite() const;
-    const vla::VlaModel& model() const;
+    const vla::PolicyModel& policy() const;
+
+    // The slots a step's outcome has, their names, and the tokens each one's probabilities are of.
+    int slots() const;
+    const std::string& slot_name(int slot) const;
+    const std::vector<int64_t>& slot_words(int slot) const;
+    // A token as the view shows it: the embedded policy's word ("up"); an OpenVLA action token's
+    // bin and its normalised value ("bin 131 +0.031"), any other token's piece.
+    std::string word_label(int64_t token) const;
 
     // Runs task `task` (an index into suite().tasks) from `seed`'s layout, without a hook, and
     // keeps it; it replaces the episode kept before.
     const EpisodeTrace& run(int task, uint64_t seed);
     const EpisodeTrace* episode() const;  // null before run()
+    // Whether the policy was asked at kept step `step` (OpenVLA's first kLiberoWaitSteps are not).
+    bool asks_model(size_t step) const;
 
     // What the policy says at kept step `step` with `interventions` in place (none: the episode's
-    // own step, as it was).
-    vla::StepOutcome outcome(size_t step, const std::vector<Intervention>& interventions) const;
+    // own step, as it was). Throws Error for a step past the end or one that asks no model.
+    StepOutcome outcome(size_t step, const std::vector<Intervention>& interventions) const;
     // Which neurons wrote slot `slot`'s chosen word at that step, under the same interventions.
-    Attribution attribute(const vla::StepOutcome& outcome, size_t slot, const std::vector<Intervention>& interventions,
+    Attribution attribute(const StepOutcome& outcome, size_t slot, const std::vector<Intervention>& interventions,
                           const AttributionParams& params) const;
     // The front camera's view of the scene at that step, width x height.
     RgbImage frame(size_t step, int width, int height) const;
@@ -65,8 +92,5 @@ private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };
-
-// "up hold left fast open": a step's chosen words.
-std::string phrase_of(const vla::VlaModel& model, const std::vector<int64_t>& words);
 
 }  // namespace interp::ui

@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <utility>
 
 #include <imgui.h>
 
 #include "src/core/error.h"
+#include "src/vla/openvla.h"
 #include "ui/draw.h"
 
 namespace interp::ui {
@@ -15,6 +17,7 @@ namespace {
 
 constexpr int kFrameWidth = 320, kFrameHeight = 240;
 constexpr int64_t kAttributed = 8;  // neurons listed at each end
+constexpr size_t kShownWords = 3;   // a slot's words shown: all of a slot this small, else the likeliest
 
 std::string neuron_name(const model::NeuronId& id) { return cat("L", id.layer, ":", id.index); }
 
@@ -74,6 +77,12 @@ void StepView::go_to(int64_t step) {
 
 void StepView::ask_step() {
     if (!probe_.episode()) return;
+    if (!probe_.asks_model(step_)) {
+        have_step_ = false;
+        status_ = cat("step ", step_, ": a LIBERO wait step (no motion, the gripper open); the model is asked from step ",
+                      vla::kLiberoWaitSteps, " on");
+        return;
+    }
     try {
         as_run_ = probe_.outcome(step_, {});
         AttributionParams params;
@@ -92,19 +101,17 @@ void StepView::steer() {
     try {
         steered_ = interventions_.empty() ? as_run_ : probe_.outcome(step_, interventions_);
         have_step_ = true;
-        const vla::VlaModel& m = probe_.model();
-        status_ = cat("step ", step_, ": ", phrase_of(m, as_run_.words));
+        status_ = cat("step ", step_, ": ", as_run_.said);
         if (!interventions_.empty()) {
             // The attributed slot's word as run, and its probability and the command with the neurons set.
-            const std::vector<int64_t>& words = m.phrase().slot_words[slot_];
+            const std::vector<int64_t>& words = probe_.slot_words(slot_);
             const size_t w = std::find(words.begin(), words.end(), as_run_.words[slot_]) - words.begin();
-            char change[160];
-            std::snprintf(change, sizeof change, "%s: p(%s) %.3f -> %.3f; command z %+.1f -> %+.1f mm",
-                          m.grammar().slots[slot_].name.c_str(), m.grammar().slots[slot_].words[w].c_str(),
-                          as_run_.probabilities[slot_][w], steered_.probabilities[slot_][w], as_run_.action.dz * 1e3,
-                          steered_.action.dz * 1e3);
+            char change[200];
+            std::snprintf(change, sizeof change, "%s: p(%s) %.3f -> %.3f; command z %+.1f -> %+.1f mm", probe_.slot_name(slot_).c_str(),
+                          probe_.word_label(as_run_.words[slot_]).c_str(), as_run_.probabilities[slot_][w],
+                          steered_.probabilities[slot_][w], as_run_.action.dz * 1e3, steered_.action.dz * 1e3);
             status_ += cat("  ->  with ", interventions_.size(), " neuron", interventions_.size() == 1 ? "" : "s", " set: ",
-                           phrase_of(m, steered_.words), " (", change, ")");
+                           steered_.said, " (", change, ")");
         }
     } catch (const Error& err) {
         have_step_ = false;
@@ -130,7 +137,6 @@ void StepView::draw(WidgetMap& widgets, const std::function<void(int64_t, int64_
         ImGui::TextDisabled("choose a task and a seed, then Run episode: the policy acts it once, and every step can be opened");
         return;
     }
-    if (!have_step_) return;
     ImGui::Separator();
     // The scene on the left, what the policy said on the right; below, who wrote it and what is set.
     const float frame_w = std::min<float>(kFrameWidth, ImGui::GetContentRegionAvail().x * 0.34f);
@@ -144,8 +150,11 @@ void StepView::draw(WidgetMap& widgets, const std::function<void(int64_t, int64_
     ImGui::EndGroup();
     ImGui::SameLine();
     ImGui::BeginGroup();
-    draw_phrase();
+    if (have_step_) draw_phrase();
+    else if (!probe_.asks_model(step_))
+        ImGui::TextDisabled("a LIBERO wait step: no motion, the gripper open; the model is asked from step %d on", vla::kLiberoWaitSteps);
     ImGui::EndGroup();
+    if (!have_step_) return;
     ImGui::Separator();
     const float below = ImGui::GetContentRegionAvail().x;
     ImGui::BeginChild("attribution", ImVec2(below * 0.62f, 0), false);
@@ -228,33 +237,58 @@ void probability_bar(double p, double steered, const ImVec4& colour, float width
 
 }  // namespace
 
+// The words of `slot` the view shows, as indices into its words: every one of a small slot (the
+// embedded policy's phrase), in its order; of a large one (an OpenVLA dimension, over every logit
+// row) the likeliest as run, most probable first, the last of them giving way to the one chosen
+// with the neurons set when that is another.
+std::vector<size_t> StepView::shown_words(int slot) const {
+    const std::vector<double>& p = as_run_.probabilities[slot];
+    std::vector<size_t> shown(p.size());
+    std::iota(shown.begin(), shown.end(), size_t{0});
+    if (p.size() <= kShownWords) return shown;
+    std::partial_sort(shown.begin(), shown.begin() + kShownWords, shown.end(), [&](size_t a, size_t b) { return p[a] > p[b]; });
+    shown.resize(kShownWords);
+    if (!interventions_.empty()) {
+        const std::vector<int64_t>& words = probe_.slot_words(slot);
+        const size_t steered = std::find(words.begin(), words.end(), steered_.words[slot]) - words.begin();
+        if (std::find(shown.begin(), shown.end(), steered) == shown.end()) shown.back() = steered;
+    }
+    return shown;
+}
+
 void StepView::draw_phrase() {
-    const vla::VlaModel& m = probe_.model();
-    const vla::Grammar& grammar = m.grammar();
     const bool steered = !interventions_.empty();
     ImGui::TextDisabled("each slot's words as run%s", steered ? "; orange: with the neurons set" : "");
+    std::vector<std::vector<size_t>> shown;
     size_t columns = 0;
-    for (const vla::Slot& slot : grammar.slots) columns = std::max(columns, slot.words.size());
+    float label_w = 0;  // the widest label shown, so that each p lines up after it
+    for (int s = 0; s < probe_.slots() && s < static_cast<int>(as_run_.probabilities.size()); ++s) {
+        shown.push_back(shown_words(s));
+        columns = std::max(columns, shown.back().size());
+        for (size_t w : shown.back()) label_w = std::max(label_w, text_mono_width(probe_.word_label(probe_.slot_words(s)[w])));
+    }
+    const float p_at = std::max(80.0f, label_w + 12);
     if (ImGui::BeginTable("phrase", static_cast<int>(columns) + 1, ImGuiTableFlags_SizingFixedFit)) {
-        for (size_t s = 0; s < grammar.slots.size() && s < as_run_.probabilities.size(); ++s) {
-            const vla::Slot& slot = grammar.slots[s];
+        for (size_t s = 0; s < shown.size(); ++s) {
+            const std::vector<int64_t>& words = probe_.slot_words(static_cast<int>(s));
             ImGui::TableNextRow();
             ImGui::TableSetColumnIndex(0);
-            ImGui::TextColored(static_cast<int>(s) == slot_ ? kAccent : kMuted, "%s", slot.name.c_str());
-            for (size_t w = 0; w < slot.words.size(); ++w) {
-                ImGui::TableSetColumnIndex(static_cast<int>(w) + 1);
-                const int64_t id = m.phrase().slot_words[s][w];
+            ImGui::TextColored(static_cast<int>(s) == slot_ ? kAccent : kMuted, "%s", probe_.slot_name(static_cast<int>(s)).c_str());
+            for (size_t c = 0; c < shown[s].size(); ++c) {
+                const size_t w = shown[s][c];
+                ImGui::TableSetColumnIndex(static_cast<int>(c) + 1);
+                const int64_t id = words[w];
                 const bool chosen = id == as_run_.words[s], chosen_steered = steered && id == steered_.words[s];
                 const ImVec4& colour = chosen_steered && !chosen ? kSteered : chosen ? kAccent : kMuted;
                 // word and p as run; below, the bar (its lower half with the neurons set) and that p.
                 ImGui::BeginGroup();
-                text_mono(slot.words[w], &colour);
-                ImGui::SameLine(80);
+                text_mono(probe_.word_label(id), &colour);
+                ImGui::SameLine(p_at);
                 const double p = as_run_.probabilities[s][w];
                 ImGui::Text("%.2f", p);
-                probability_bar(p, steered ? steered_.probabilities[s][w] : -1, chosen ? kAccent : kMuted, 72);
+                probability_bar(p, steered ? steered_.probabilities[s][w] : -1, chosen ? kAccent : kMuted, p_at - 8);
                 if (steered) {
-                    ImGui::SameLine(80);
+                    ImGui::SameLine(p_at);
                     ImGui::TextColored(kSteered, "%.2f", steered_.probabilities[s][w]);
                 }
                 ImGui::EndGroup();
@@ -271,21 +305,20 @@ void StepView::draw_phrase() {
 }
 
 void StepView::draw_attribution(WidgetMap& widgets, const std::function<void(int64_t, int64_t)>& focus) {
-    const vla::Grammar& grammar = probe_.model().grammar();
     ImGui::AlignTextToFramePadding();
     ImGui::TextDisabled("which neurons wrote the word of slot");
-    for (int s = 0; s < static_cast<int>(grammar.slots.size()); ++s) {
+    for (int s = 0; s < probe_.slots(); ++s) {
         if (s > 0) ImGui::SameLine();
-        if (ImGui::RadioButton(grammar.slots[s].name.c_str(), slot_ == s) && slot_ != s) {
+        if (ImGui::RadioButton(probe_.slot_name(s).c_str(), slot_ == s) && slot_ != s) {
             slot_ = s;
             ask_step();
         }
-        track_item(widgets, "slot " + grammar.slots[s].name);
+        track_item(widgets, "slot " + probe_.slot_name(s));
     }
     ImGui::PushStyleColor(ImGuiCol_Text, ImGui::GetStyleColorVec4(ImGuiCol_TextDisabled));
     ImGui::TextWrapped("'%s': logit %.3f; the FFN neurons' direct contributions (activation x logit per unit, the final norm "
                        "held at its scale) sum to %+.3f",
-                       probe_.model().checkpoint().tokenizer().word(attribution_.token).c_str(), attribution_.logit, attribution_.ffn_total);
+                       probe_.word_label(attribution_.token).c_str(), attribution_.logit, attribution_.ffn_total);
     ImGui::PopStyleColor();
     const ImGuiTableFlags flags = ImGuiTableFlags_RowBg | ImGuiTableFlags_SizingFixedFit | ImGuiTableFlags_BordersInnerV;
     if (!ImGui::BeginTable("attribution", 5, flags)) return;

@@ -1,9 +1,9 @@
 // The workbench's Step tab (LM-Debugger's interventions, on a policy): choose a task, a seed and a
-// step of an episode the policy acts; see the scene, each phrase slot's word probabilities and the
-// command, and the neurons that wrote the chosen slot's word (direct logit attribution); switch
-// neurons off or set their activation to an α, one by one or the kept candidates together, and
-// see the phrase and the command change beside the step as it was. The work is StepProbe's
-// (ui/step-probe.h), asked once per change.
+// step of an episode the policy acts; see the scene, each slot's word probabilities (the embedded
+// policy's phrase slots, OpenVLA's action dimensions) and the command, and the neurons that wrote
+// the chosen slot's word (direct logit attribution); switch neurons off or set their activation
+// to an α, one by one or the kept candidates together, and see the words and the command change
+// beside the step as it was. The work is StepProbe's (ui/step-probe.h), asked once per change.
 #pragma once
 
 #include <cstdint>
@@ -44,6 +44,7 @@ private:
     const Intervention* intervention(const model::NeuronId& id) const;
 
     void draw_controls(WidgetMap& widgets);
+    std::vector<size_t> shown_words(int slot) const;
     void draw_phrase();
     void draw_attribution(WidgetMap& widgets, const std::function<void(int64_t, int64_t)>& focus);
     void draw_interventions(WidgetMap& widgets);
@@ -55,7 +56,7 @@ private:
     int task_ = 0, seed_ = 0, step_ = 0, slot_ = 0;
     float alpha_ = 10;  // what "set to" gives the selected or the kept neurons
     std::vector<Intervention> interventions_;
-    vla::StepOutcome as_run_, steered_;
+    StepOutcome as_run_, steered_;
     Attribution attribution_;  // of the slot's word as run
     bool have_step_ = false;
     uintptr_t texture_ = 0;

@@ -61,7 +61,8 @@ void workbench_run(const WorkbenchOptions& o) {
         evidence = std::make_unique<EvidencePanel>(std::move(e));
     }
     std::unique_ptr<StepProbe> probe;
-    if (!o.policy.empty()) probe = std::make_unique<StepProbe>(o.policy, o.suite, o.model, ws.checkpoint().fingerprint());
+    if (!o.policy.empty())
+        probe = std::make_unique<StepProbe>(o.policy, o.suite, o.model, ws.checkpoint().fingerprint(), o.openvla, o.threads);
 
     IMGUI_CHECKVERSION();
     ImGui::CreateContext();

@@ -5,6 +5,8 @@
 
 #include <string>
 
+#include "src/vla/policy-model.h"
+
 namespace interp::ui {
 
 struct WorkbenchOptions {
@@ -13,8 +15,10 @@ struct WorkbenchOptions {
     std::string session;     // default: CANDIDATES stem + ".session.json" beside the candidates
     std::string out;         // exported set; default: the session's, else CANDIDATES stem + "-set.json"
     std::string evidence;    // interp evidence's file: the neuron window's Evidence tab
-    std::string policy;      // the embedded policy whose language model is `model`: the Step view tab
+    std::string policy;      // the policy whose language model is `model` (embedded or OpenVLA): the Step view tab
     std::string suite = "goal";  // the step view's suite
+    vla::OpenVlaOptions openvla;  // how an OpenVLA policy is run
+    int threads = 0;              // of an OpenVLA policy's forward passes (0: every core)
     std::string script;      // scripted input (ui/script.h)
     std::string screenshot;  // PNG of the last frame
     bool headless = false;

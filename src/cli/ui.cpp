@@ -4,6 +4,7 @@
 
 #include "src/cli/args.h"
 #include "src/cli/commands.h"
+#include "src/cli/openvla-options.h"
 #include "src/core/error.h"
 #include "ui/workbench.h"
 
@@ -29,9 +30,11 @@ void add_ui_command(CLI::App& app) {
     cmd->add_option("--session", o.session, "Session file (decisions, autosaved); default: CANDIDATES.session.json");
     cmd->add_option("-o,--out", o.out, "Neuron set written by Export (Ctrl+E); default: CANDIDATES-set.json");
     cmd->add_option("--evidence", o.evidence, "Activation evidence (interp evidence) for the neuron window's Evidence tab");
-    cmd->add_option("--policy", o.policy, "The embedded policy whose language model is --model (models/minivla): the Step view "
-                                          "tab runs it, attributes a step and steers it");
+    cmd->add_option("--policy", o.policy, "The policy whose language model is --model (models/minivla, or the OpenVLA checkpoint "
+                                          "itself): the Step view tab runs it, attributes a step and steers it");
     cmd->add_option("--suite", o.suite, "The step view's suite")->capture_default_str();
+    cmd->add_option("--threads", o.threads, "Threads of an OpenVLA policy's forward passes (default: every core)");
+    add_openvla_options(cmd, o.openvla, "With an OpenVLA --policy");
     cmd->add_flag("--headless", o.headless, "Render offscreen through OSMesa: no display needed");
     cmd->add_option("--script", o.script, "Replay scripted input events (JSON list, see below)");
     cmd->add_option("--screenshot", o.screenshot, "Write the last frame as an RGB PNG");

@@ -29,10 +29,11 @@ int64_t ActionTokenizer::token_of(double value) const {
     return vocab_ - digit;
 }
 
-double ActionTokenizer::value_of(int64_t token) const {
-    const int64_t bin = std::clamp<int64_t>(vocab_ - token - 1, 0, static_cast<int64_t>(centres_.size()) - 1);
-    return centres_[bin];
+int64_t ActionTokenizer::bin_of(int64_t token) const {
+    return std::clamp<int64_t>(vocab_ - token - 1, 0, static_cast<int64_t>(centres_.size()) - 1);
 }
+
+double ActionTokenizer::value_of(int64_t token) const { return centres_[bin_of(token)]; }
 
 ActionStats action_stats(const Checkpoint& ck, const std::string& dataset) {
     const std::string where = ck.dir() + "/config.json";

@@ -28,6 +28,7 @@ public:
 
     int64_t token_of(double value) const;      // value clipped to [-1, 1]
     double value_of(int64_t token) const;      // the bin centre, in [-1, 1]
+    int64_t bin_of(int64_t token) const;       // clip(V - token - 1, 0, bins - 2): the centre value_of reads
     int64_t first_token() const { return vocab_ - bins_; }  // action tokens are [first_token, vocab)
     int bins() const { return bins_; }
 

@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "src/core/error.h"
+#include "src/core/threads.h"
 #include "src/sim/camera.h"
 
 namespace interp::vla {
@@ -38,7 +39,7 @@ public:
             return libero_wait_command();
         }
         OpenVlaStep step = model_step(env);
-        for (int k = 0; k < kActionDims; ++k) said_.push_back(cat(OpenVlaModel::dimension_name(k), " ", signed_value(step.action[k])));
+        said_ = openvla_said(step.action);
         prompt_ = std::move(step.prompt_activations);
         return openvla_command(step.action);
     }
@@ -61,12 +62,6 @@ private:
         if (!camera_) camera_ = std::make_unique<sim::Camera>(env.scene(), kOpenVlaFrame, kOpenVlaFrame);
         return model_.act(state_, camera_->render(env, "front"), instruction_, key_);
     }
-    static std::string signed_value(double v) {
-        char buf[32];
-        std::snprintf(buf, sizeof buf, "%+.3f", v);
-        return buf;
-    }
-
     const OpenVlaModel& model_;
     std::string instruction_, key_;
     model::EngineState state_;
@@ -77,6 +72,16 @@ private:
 };
 
 }  // namespace
+
+std::vector<std::string> openvla_said(const std::vector<double>& action) {
+    std::vector<std::string> said;
+    for (size_t k = 0; k < action.size(); ++k) {
+        char value[32];
+        std::snprintf(value, sizeof value, "%+.3f", action[k]);
+        said.push_back(cat(OpenVlaModel::dimension_name(static_cast<int>(k)), " ", value));
+    }
+    return said;
+}
 
 sim::Action libero_wait_command() {
     sim::Action command;  // no motion
@@ -97,7 +102,7 @@ sim::Action openvla_command(const std::vector<double>& a) {
 
 OpenVlaModel::OpenVlaModel(const std::string& dir, int threads, const OpenVlaOptions& options)
     : ck_(dir), engine_(ck_, threads, options.activations), vision_(vision_of(ck_)), actions_(model::ActionTokenizer::for_checkpoint(ck_)),
-      threads_(threads), options_(options) {
+      threads_(core::thread_count(threads)), options_(options) {
     if (!ck_.tokenizer().available()) fail(dir, ": no tokenizer.model (the prompt is text)");
 }
 
@@ -172,7 +177,7 @@ OpenVlaStep OpenVlaModel::decode(model::EngineState& state, const std::vector<fl
     }
     for (int64_t t : step.tokens) {
         step.normalized.push_back(actions_.value_of(t));
-        step.bins.push_back(std::clamp<int64_t>(actions_.first_token() + actions_.bins() - t - 1, 0, actions_.bins() - 2));
+        step.bins.push_back(actions_.bin_of(t));
     }
     step.action = model::unnormalize_action(step.normalized, stats);
     return step;

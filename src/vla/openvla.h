@@ -58,14 +58,17 @@ struct OpenVlaStep {
 // rotation deltas dropped (the simulated arm keeps its orientation); the gripper g (OpenVLA: 1
 // open, 0 closed) as LIBERO maps it, -sign(2g - 1) (-1 open, +1 close).
 sim::Action openvla_command(const std::vector<double>& action);
+// What an un-normalised action says, for a person to read: "x +0.412", one entry per dimension.
+std::vector<std::string> openvla_said(const std::vector<double>& action);
 // LIBERO's dummy action during its wait steps, as the simulator's command: no motion, gripper open.
 sim::Action libero_wait_command();
 
 class OpenVlaModel : public PolicyModel {
 public:
-    // Opens an OpenVLA checkpoint: the LLaMA part, the image path and the action tokenizer. Throws
-    // Error, one line, for a checkpoint without towers ("no image path"), bf16 activations it
-    // cannot run (model::check_activations), or any fault the parts find.
+    // Opens an OpenVLA checkpoint: the LLaMA part, the image path and the action tokenizer, run on
+    // `threads` (0: every core). Throws Error, one line, for a checkpoint without towers ("no
+    // image path"), bf16 activations it cannot run (model::check_activations), or any fault the
+    // parts find.
     OpenVlaModel(const std::string& dir, int threads, const OpenVlaOptions& options = {});
     OpenVlaModel(const OpenVlaModel&) = delete;  // the engine refers to the checkpoint
     OpenVlaModel& operator=(const OpenVlaModel&) = delete;
@@ -81,6 +84,7 @@ public:
     std::optional<std::pair<int, double>> word_axis(const std::string& word) const override;
     const model::Engine& engine() const { return engine_; }
     const vision::OpenVlaVision& vision() const { return vision_; }
+    const model::ActionTokenizer& actions() const { return actions_; }
     int threads() const { return threads_; }
 
     // The prompt's token ids after BOS (BOS itself is the first row, the patches follow it).

@@ -7,9 +7,8 @@
 
 namespace interp::vla {
 
-std::unique_ptr<PolicyModel> policy_open(const std::string& dir, const OpenVlaOptions& openvla) {
-    // Episodes run side by side on threads, each on one: the engine's own threads stay at 1.
-    if (vision::has_vision(model::Checkpoint(dir))) return std::make_unique<OpenVlaModel>(dir, 1, openvla);
+std::unique_ptr<PolicyModel> policy_open(const std::string& dir, const OpenVlaOptions& openvla, int threads) {
+    if (vision::has_vision(model::Checkpoint(dir))) return std::make_unique<OpenVlaModel>(dir, threads, openvla);
     if (!openvla.unnorm_key.empty())
         fail(dir, ": --unnorm-key chooses an OpenVLA checkpoint's norm_stats; this policy folder has no image path and none");
     if (openvla.activations != model::Activations::f32)

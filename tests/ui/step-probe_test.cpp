@@ -6,11 +6,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 
 #include <stb_image.h>
 
 #include "helpers.h"
 #include "src/model/ffn-hook.h"
+#include "src/model/synth.h"
+#include "src/vla/openvla.h"
+#include "src/vla/policy.h"
 #include "ui/step-probe.h"
 #include "vla/policy-fixture.h"
 
@@ -51,22 +55,23 @@ TEST_CASE("ui step probe: a kept step asked again is the episode's own, and a ne
     for (size_t k : {size_t{0}, size_t{7}, e.actions.size() - 1}) {
         CAPTURE(k);
         CHECK(e.observations[k].step == static_cast<int>(k));
-        const interp::vla::StepOutcome o = probe.outcome(k, {});
+        const interp::ui::StepOutcome o = probe.outcome(k, {});
         CHECK(o.action.dx == e.actions[k].dx);
         CHECK(o.action.dy == e.actions[k].dy);
         CHECK(o.action.dz == e.actions[k].dz);
         CHECK(o.action.gripper == e.actions[k].gripper);
-        CHECK(interp::ui::phrase_of(probe.model(), o.words) == e.phrases[k]);
+        CHECK(o.said == e.phrases[k]);
     }
 
     const size_t k = 7;
-    const interp::vla::StepOutcome as_run = probe.outcome(k, {});
+    const interp::ui::StepOutcome as_run = probe.outcome(k, {});
     const std::vector<Intervention> set = {{{1, 10}, 0}, {{0, 3}, 4.5f}};
-    const interp::vla::StepOutcome steered = probe.outcome(k, set);
+    const interp::ui::StepOutcome steered = probe.outcome(k, set);
     const interp::model::FfnHook hook = interp::model::ffn_hook_make({{1, 10}, {0, 3}}, interp::model::HookMode::replace, 0);
     interp::model::FfnHook with_alpha = hook;
     with_alpha.alpha = {0, 4.5f};
-    const std::vector<double> expected = first_slot(probe.model(), steered.inputs, with_alpha);
+    const interp::vla::VlaModel model(policy);
+    const std::vector<double> expected = first_slot(model, steered.inputs, with_alpha);
     REQUIRE(expected.size() == steered.probabilities[0].size());
     for (size_t w = 0; w < expected.size(); ++w) CHECK(steered.probabilities[0][w] == doctest::Approx(expected[w]).epsilon(1e-9));
     CHECK(steered.probabilities[0] != as_run.probabilities[0]);
@@ -120,4 +125,90 @@ TEST_CASE("ui step probe: another model's policy, a step past the end and a suit
     CHECK(test::error_of([&] { probe.outcome(0, {}); }).find("no episode has been run") != std::string::npos);
     const size_t steps = probe.run(0, 1).actions.size();
     CHECK(test::error_of([&] { probe.outcome(steps, {}); }).find("past the episode's end") != std::string::npos);
+}
+
+TEST_CASE("ui step probe: an OpenVLA checkpoint's kept step asked again is the episode's own, a neuron set to alpha is decode's with that hook, and its wait steps ask no model") {
+    test::TempDir tmp;
+    interp::model::SynthParams synth = test::small_params();
+    synth.layout = interp::model::SynthLayout::openvla;
+    const std::string dir = (tmp / "openvla").string();
+    test::synth(dir, synth);
+    const std::string suite_file = test::short_goal_suite(tmp.path(), 24);
+
+    StepProbe probe(dir, suite_file, dir, fingerprint_of(dir), {}, 2);
+    const interp::vla::OpenVlaModel model(dir, 2);
+    const int64_t rows = model.checkpoint().lm_head().rows();
+    REQUIRE(probe.slots() == 7);
+    CHECK(probe.slot_name(2) == "z");
+    CHECK(probe.slot_words(6).size() == static_cast<size_t>(rows));
+    const int64_t first_action = model.actions().first_token();
+    CHECK(probe.word_label(first_action) == "bin 254 +0.996");
+    CHECK(probe.word_label(model.checkpoint().tokenizer().bos_id()) == model.checkpoint().tokenizer().word(model.checkpoint().tokenizer().bos_id()));
+
+    const interp::ui::EpisodeTrace& e = probe.run(0, 0);
+    REQUIRE(e.actions.size() == 24);
+    for (size_t k = 0; k < 10; ++k) {
+        CHECK_FALSE(probe.asks_model(k));
+        CHECK(e.phrases[k].empty());
+    }
+    CHECK(test::error_of([&] { probe.outcome(3, {}); }).find("one of LIBERO's 10 wait steps") != std::string::npos);
+    CHECK(probe.frame(3, 64, 48).width == 64);  // a wait step's scene is still shown
+
+    for (size_t k : {size_t{10}, size_t{17}, size_t{23}}) {
+        CAPTURE(k);
+        REQUIRE(probe.asks_model(k));
+        const interp::ui::StepOutcome o = probe.outcome(k, {});
+        // The scene replayed to the step and rendered again gives the frame the run acted on.
+        CHECK(o.action.dx == e.actions[k].dx);
+        CHECK(o.action.dy == e.actions[k].dy);
+        CHECK(o.action.dz == e.actions[k].dz);
+        CHECK(o.action.gripper == e.actions[k].gripper);
+        CHECK(o.said == e.phrases[k]);
+        CHECK(o.said.rfind("x ", 0) == 0);
+        REQUIRE(o.probabilities.size() == 7);
+        for (int s = 0; s < 7; ++s) {
+            const std::vector<double>& p = o.probabilities[s];
+            CHECK(std::accumulate(p.begin(), p.end(), 0.0) == doctest::Approx(1.0));
+            CHECK(std::max_element(p.begin(), p.end()) - p.begin() == o.words[s]);  // greedy over every row
+        }
+    }
+
+    // Neurons set to α: what decode gives with that hook from the step's own prompt rows.
+    const size_t k = 12;
+    const interp::ui::StepOutcome as_run = probe.outcome(k, {});
+    const std::vector<Intervention> set = {{{1, 17}, 40.0f}, {{0, 3}, -40.0f}, {{1, 5}, 40.0f}};
+    const interp::ui::StepOutcome steered = probe.outcome(k, set);
+    interp::model::FfnHook hook = interp::model::ffn_hook_make({{1, 17}, {0, 3}, {1, 5}}, interp::model::HookMode::replace, 0);
+    hook.alpha = {40.0f, -40.0f, 40.0f};
+    interp::model::EngineState state = model.engine().new_state();
+    state.hook = hook;
+    const int64_t d = model.checkpoint().config().d_model, prompt = steered.first_slot_position + 1;
+    const interp::vla::OpenVlaStep expected =
+        model.decode(state, std::vector<float>(steered.inputs.begin(), steered.inputs.begin() + prompt * d), "");
+    CHECK(expected.tokens == steered.words);
+    CHECK(static_cast<int64_t>(steered.inputs.size()) == (prompt + 6) * d);
+    for (int s = 0; s < 7; ++s) {
+        const float* logits = expected.action_logits.data() + s * rows;
+        const double top = *std::max_element(logits, logits + rows);
+        double sum = 0;
+        for (int64_t i = 0; i < rows; ++i) sum += std::exp(logits[i] - top);
+        const int64_t w = steered.words[s];
+        CHECK(steered.probabilities[s][w] == doctest::Approx(std::exp(logits[w] - top) / sum).epsilon(1e-9));
+    }
+    CHECK(steered.probabilities[0] != as_run.probabilities[0]);
+    CHECK(probe.outcome(k, {}).probabilities == as_run.probabilities);  // the kept step as it was
+
+    // The strongest neuron of z's token switched off moves its logit as attribution's ablation measured.
+    interp::AttributionParams params;
+    params.top = 3, params.ablate = 1;
+    const interp::Attribution a = probe.attribute(as_run, 2, {}, params);
+    CHECK(a.token == as_run.words[2]);
+    CHECK(a.position == as_run.first_slot_position + 2);
+    std::vector<interp::NeuronContribution> listed = a.promoters;
+    listed.insert(listed.end(), a.suppressors.begin(), a.suppressors.end());
+    const auto strongest = std::find_if(listed.begin(), listed.end(), [](const auto& c) { return c.ablated; });
+    REQUIRE(strongest != listed.end());
+    const interp::Attribution off = probe.attribute(as_run, 2, {{strongest->id, 0}}, params);  // the same rows and token
+    CHECK(off.token == a.token);
+    CHECK(off.logit - a.logit == doctest::Approx(strongest->ablation).epsilon(1e-4));
 }

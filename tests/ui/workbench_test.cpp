@@ -11,6 +11,7 @@
 #include "helpers.h"
 #include "interp/motion-fixture.h"
 #include "src/core/json-file.h"
+#include "src/model/synth.h"
 #include "ui/step-probe.h"
 #include "vla/policy-fixture.h"
 
@@ -228,16 +229,54 @@ TEST_CASE("ui headless: the Evidence tab opens a neuron's top step in the Step v
     interp::ui::StepProbe probe(f.policy, "goal", f.policy, interp::model::Checkpoint(f.policy).fingerprint());
     probe.run(f.task, 0);
     const auto as_run = probe.outcome(f.step, {}), set = probe.outcome(f.step, {{{f.layer, f.index}, 7.5f}});
-    const auto& words = probe.model().phrase().slot_words[0];
+    const auto& words = probe.slot_words(0);
     const size_t said = std::find(words.begin(), words.end(), as_run.words[0]) - words.begin();
     char change[200];
-    std::snprintf(change, sizeof change, "p(%s) %.3f -> %.3f; command z %+.1f -> %+.1f mm", probe.model().grammar().slots[0].words[said].c_str(),
+    std::snprintf(change, sizeof change, "p(%s) %.3f -> %.3f; command z %+.1f -> %+.1f mm", probe.word_label(words[said]).c_str(),
                   as_run.probabilities[0][said], set.probabilities[0][said], as_run.action.dz * 1e3, set.action.dz * 1e3);
     CAPTURE(r.out);
-    CHECK(r.out.find("ui: step " + std::to_string(f.step) + ": " + interp::ui::phrase_of(probe.model(), as_run.words) + "\n") !=
-          std::string::npos);
-    CHECK(r.out.find("with 1 neuron set: " + interp::ui::phrase_of(probe.model(), set.words) + " (z: " + change + ")") != std::string::npos);
+    CHECK(r.out.find("ui: step " + std::to_string(f.step) + ": " + as_run.said + "\n") != std::string::npos);
+    CHECK(r.out.find("with 1 neuron set: " + set.said + " (z: " + change + ")") != std::string::npos);
     CHECK(set.probabilities[0] != as_run.probabilities[0]);
+}
+
+TEST_CASE("ui headless: an OpenVLA checkpoint's Step view runs an episode, opens a step after LIBERO's waits and switches off the neuron that wrote x, as the probe says") {
+    test::TempDir tmp;
+    interp::model::SynthParams synth = test::small_params();
+    synth.layout = interp::model::SynthLayout::openvla;
+    const std::string model = (tmp / "openvla").string(), cache = (tmp / "p.safetensors").string();
+    test::synth(model, synth);
+    auto r = test::run_interp("project -q " + quote(model) + " --out " + quote(cache));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const std::string suite = test::short_goal_suite(tmp.path(), 24);
+
+    // The neuron that wrote step 12's x token most, by the probe in this process.
+    interp::ui::StepProbe probe(model, suite, model, interp::model::Checkpoint(model).fingerprint(), {}, 2);
+    probe.run(0, 0);
+    const auto as_run = probe.outcome(12, {});
+    interp::AttributionParams params;
+    params.top = 8, params.ablate = 0;
+    const interp::model::NeuronId top = probe.attribute(as_run, 0, {}, params).promoters.at(0).id;
+    const std::string name = "L" + std::to_string(top.layer) + ":" + std::to_string(top.index);
+    const auto off = probe.outcome(12, {{top, 0}});
+
+    const auto script = tmp / "script.json", shot = tmp / "shot.png";
+    test::write_file(script, R"([{"wait": 2}, {"click": "Step view"}, {"wait": 2}, {"click": "Run episode"}, {"wait": 2}, {"click": "Step"},
+        {"type": "12"}, {"key": "Enter"}, {"wait": 2}, {"click": "off )" + name + R"("}, {"wait": 2}])");
+    r = test::run_interp("ui --model " + quote(model) + " --cache " + quote(cache) + " --session " + quote((tmp / "s.json").string()) +
+                         " --policy " + quote(model) + " --suite " + quote(suite) + " --threads 2 --headless --script " +
+                         quote(script.string()) + " --screenshot " + quote(shot.string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CAPTURE(r.out);
+    int w = 0, h = 0;
+    CHECK(test::png_pixel_variance(shot.string(), w, h) > 100.0);
+    CHECK(r.out.find("ui: step 12: " + as_run.said + "\n") != std::string::npos);
+    const size_t said = static_cast<size_t>(as_run.words[0]);  // x's words are every logit row
+    char change[200];
+    std::snprintf(change, sizeof change, "p(%s) %.3f -> %.3f; command z %+.1f -> %+.1f mm", probe.word_label(as_run.words[0]).c_str(),
+                  as_run.probabilities[0][said], off.probabilities[0][said], as_run.action.dz * 1e3, off.action.dz * 1e3);
+    CHECK(r.out.find("with 1 neuron set: " + off.said + " (x: " + change + ")") != std::string::npos);
+    CHECK(off.probabilities[0][said] < as_run.probabilities[0][said]);  // its top promoter gone, x's token is less likely
 }
 
 TEST_CASE("ui: evidence or a policy made with another model, and a policy that is no folder, are one line — exit 1") {
