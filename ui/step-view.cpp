@@ -100,6 +100,8 @@ void StepView::ask_step() {
 void StepView::steer() {
     try {
         steered_ = interventions_.empty() ? as_run_ : probe_.outcome(step_, interventions_);
+        shown_.clear();
+        for (int s = 0; s < probe_.slots() && s < static_cast<int>(as_run_.probabilities.size()); ++s) shown_.push_back(shown_words(s));
         have_step_ = true;
         status_ = cat("step ", step_, ": ", as_run_.said);
         if (!interventions_.empty()) {
@@ -259,13 +261,12 @@ std::vector<size_t> StepView::shown_words(int slot) const {
 void StepView::draw_phrase() {
     const bool steered = !interventions_.empty();
     ImGui::TextDisabled("each slot's words as run%s", steered ? "; orange: with the neurons set" : "");
-    std::vector<std::vector<size_t>> shown;
+    const std::vector<std::vector<size_t>>& shown = shown_;
     size_t columns = 0;
     float label_w = 0;  // the widest label shown, so that each p lines up after it
-    for (int s = 0; s < probe_.slots() && s < static_cast<int>(as_run_.probabilities.size()); ++s) {
-        shown.push_back(shown_words(s));
-        columns = std::max(columns, shown.back().size());
-        for (size_t w : shown.back()) label_w = std::max(label_w, text_mono_width(probe_.word_label(probe_.slot_words(s)[w])));
+    for (size_t s = 0; s < shown.size(); ++s) {
+        columns = std::max(columns, shown[s].size());
+        for (size_t w : shown[s]) label_w = std::max(label_w, text_mono_width(probe_.word_label(probe_.slot_words(static_cast<int>(s))[w])));
     }
     const float p_at = std::max(80.0f, label_w + 12);
     if (ImGui::BeginTable("phrase", static_cast<int>(columns) + 1, ImGuiTableFlags_SizingFixedFit)) {

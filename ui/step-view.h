@@ -57,6 +57,7 @@ private:
     float alpha_ = 10;  // what "set to" gives the selected or the kept neurons
     std::vector<Intervention> interventions_;
     StepOutcome as_run_, steered_;
+    std::vector<std::vector<size_t>> shown_;  // per slot, the words drawn (shown_words), chosen once per outcome
     Attribution attribution_;  // of the slot's word as run
     bool have_step_ = false;
     uintptr_t texture_ = 0;
