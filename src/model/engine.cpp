@@ -22,12 +22,59 @@ namespace interp::model {
 namespace {
 
 
+// x[i, n) dotted with the rest of a row, converted first: the tail past the vector loops, or a
+// whole row of a type without one (f32 copies, blocks dequantised).
+float dot_tail(const uint8_t* row, DType dtype, const float* x, int64_t i, int64_t n) {
+    if (i >= n) return 0;
+    thread_local std::vector<float> tail;
+    tail.resize(n - i);
+    convert_to_f32(dtype, row + dtype_bytes(dtype, i), tail.data(), n - i);
+    return dot_f32(tail.data(), x + i, n - i);
+}
+
+#if !defined(__AVX512F__) && defined(__AVX2__) && defined(__FMA__) && defined(__F16C__)
+// 8 lanes: 8 bf16 or f16 weights as f32.
+template <DType D>
+__m256 load8(const uint8_t* p) {
+    const __m128i h = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
+    if constexpr (D == DType::BF16) return _mm256_castsi256_ps(_mm256_slli_epi32(_mm256_cvtepu16_epi32(h), 16));
+    else return _mm256_cvtph_ps(h);
+}
+
+// `count` rows (1 to 4) dotted with one x, 16 weights a step into two accumulators per row, each
+// x load serving every row. Decoding on a Zen 3 read about 18% faster four rows at a time than one
+// (bench/openvla_step --profile decode): the x of a down_proj row (11008 floats) does not fit L1,
+// and four rows read it a quarter as often. One row or four, a row's sum is made in the same
+// order, so its bits do not depend on how many were dotted together.
+template <DType D, int count>
+void dot_rows_avx2(const uint8_t* row, size_t row_bytes, const float* x, int64_t n, float* out) {
+    __m256 acc[count][2];
+    for (auto& a : acc) a[0] = a[1] = _mm256_setzero_ps();
+    int64_t i = 0;
+    for (; i + 16 <= n; i += 16) {
+        const __m256 x0 = _mm256_loadu_ps(x + i), x1 = _mm256_loadu_ps(x + i + 8);
+        for (int r = 0; r < count; ++r) {
+            const uint8_t* p = row + r * row_bytes + 2 * i;
+            acc[r][0] = _mm256_fmadd_ps(load8<D>(p), x0, acc[r][0]);
+            acc[r][1] = _mm256_fmadd_ps(load8<D>(p + 16), x1, acc[r][1]);
+        }
+    }
+    for (int r = 0; r < count; ++r) {
+        alignas(32) float lanes[8];
+        _mm256_store_ps(lanes, _mm256_add_ps(acc[r][0], acc[r][1]));
+        float s = 0;
+        for (float v : lanes) s += v;
+        out[r] = s + dot_tail(row + r * row_bytes, D, x, i, n);
+    }
+}
+#endif
+
 // A row of weights in their stored dtype dotted with f32 x, converting in registers: the decoding
 // path reads each weight once, so this runs at the speed memory delivers the row.
 float dot_row(const uint8_t* row, DType dtype, const float* x, int64_t n) {
+#if defined(__AVX512F__)
     int64_t i = 0;
     float s = 0;
-#if defined(__AVX512F__)
     if (dtype == DType::BF16 || dtype == DType::F16) {
         __m512 acc0 = _mm512_setzero_ps(), acc1 = _mm512_setzero_ps();
         auto load = [&](int64_t j) {
@@ -45,31 +92,31 @@ float dot_row(const uint8_t* row, DType dtype, const float* x, int64_t n) {
         }
         s = _mm512_reduce_add_ps(_mm512_add_ps(acc0, acc1));
     }
+    return s + dot_tail(row, dtype, x, i, n);
 #elif defined(__AVX2__) && defined(__FMA__) && defined(__F16C__)
-    // The same on 8 lanes. Without it a row was converted whole into a buffer and dotted after: two
-    // passes, decoding at about half the read bandwidth on a Zen 3 (bench/engine).
-    if (dtype == DType::BF16 || dtype == DType::F16) {
-        __m256 acc[4] = {_mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps()};
-        auto load = [&](int64_t j) {
-            const __m128i h = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + 2 * j));
-            return dtype == DType::BF16 ? _mm256_castsi256_ps(_mm256_slli_epi32(_mm256_cvtepu16_epi32(h), 16)) : _mm256_cvtph_ps(h);
-        };
-        for (; i + 32 <= n; i += 32) {
-            _mm_prefetch(reinterpret_cast<const char*>(row + 2 * i) + 8192, _MM_HINT_T1);
-            for (int j = 0; j < 4; ++j) acc[j] = _mm256_fmadd_ps(load(i + 8 * j), _mm256_loadu_ps(x + i + 8 * j), acc[j]);
-        }
-        alignas(32) float lanes[8];
-        _mm256_store_ps(lanes, _mm256_add_ps(_mm256_add_ps(acc[0], acc[1]), _mm256_add_ps(acc[2], acc[3])));
-        for (float v : lanes) s += v;
-    }
-#endif
-    if (i < n) {  // the tail, or a whole row of a type without a vector path (f32 copies, blocks dequantised)
-        thread_local std::vector<float> tail;
-        tail.resize(n - i);
-        convert_to_f32(dtype, row + dtype_bytes(dtype, i), tail.data(), n - i);
-        s += dot_f32(tail.data(), x + i, n - i);
-    }
+    // Without it a row was converted whole into a buffer and dotted after: two passes, decoding at
+    // about half the read bandwidth on a Zen 3 (bench/engine).
+    float s;
+    if (dtype == DType::BF16) dot_rows_avx2<DType::BF16, 1>(row, 0, x, n, &s);
+    else if (dtype == DType::F16) dot_rows_avx2<DType::F16, 1>(row, 0, x, n, &s);
+    else s = dot_tail(row, dtype, x, 0, n);
     return s;
+#else
+    return dot_tail(row, dtype, x, 0, n);
+#endif
+}
+
+// Rows [0, count) of W's rows from `row` on dotted with one x into out: as dot_row each, four at a
+// time where there is code for it.
+void dot_rows(const uint8_t* row, size_t row_bytes, DType dtype, const float* x, int64_t n, int64_t count, float* out) {
+    int64_t r = 0;
+#if !defined(__AVX512F__) && defined(__AVX2__) && defined(__FMA__) && defined(__F16C__)
+    if (dtype == DType::BF16)
+        for (; r + 4 <= count; r += 4) dot_rows_avx2<DType::BF16, 4>(row + r * row_bytes, row_bytes, x, n, out + r);
+    else if (dtype == DType::F16)
+        for (; r + 4 <= count; r += 4) dot_rows_avx2<DType::F16, 4>(row + r * row_bytes, row_bytes, x, n, out + r);
+#endif
+    for (; r < count; ++r) out[r] = dot_row(row + r * row_bytes, dtype, x, n);
 }
 
 std::vector<float> vector_of(const WeightView& w) {
@@ -201,6 +248,10 @@ void linear(const WeightView& W, const float* x, int64_t T, float* y, int thread
     }
     if (T <= 4) {  // decoding: every weight is read once, so the product runs at memory speed
         const size_t row_bytes = dtype_bytes(W.dtype, in);
+        if (T == 1 && !direct) {
+            parallel_for(out, 64, threads, [&](int64_t b, int64_t e) { dot_rows(W.data + b * row_bytes, row_bytes, W.dtype, x, in, e - b, y + b); });
+            return;
+        }
         parallel_for(out, 64, threads, [&](int64_t b, int64_t e) {
             for (int64_t o = b; o < e; ++o)
                 for (int64_t t = 0; t < T; ++t)
