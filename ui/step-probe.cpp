@@ -128,8 +128,9 @@ std::string StepProbe::word_label(int64_t token) const {
 }
 
 bool StepProbe::asks_model(size_t step) const { return impl_->embedded || step >= static_cast<size_t>(vla::kLiberoWaitSteps); }
+bool StepProbe::sees_frames() const { return impl_->openvla != nullptr; }
 
-const EpisodeTrace& StepProbe::run(int task, uint64_t seed) {
+const EpisodeTrace& StepProbe::run(int task, uint64_t seed, int last) {
     Impl& m = *impl_;
     const sim::Suite& suite = m.suite;
     if (task < 0 || task >= static_cast<int>(suite.tasks.size())) fail("step view: task ", task, " is not one of ", suite.name, "'s");
@@ -140,15 +141,19 @@ const EpisodeTrace& StepProbe::run(int task, uint64_t seed) {
         m.embedded ? std::make_unique<vla::VlaPolicy>(*m.embedded, instruction) : m.opened->start(instruction);
     sim::Env env(*suite.scene);
     // On the terminal, since the window waits for it: an OpenVLA-7B episode takes an hour or more.
-    Progress progress(cat("step view: ", suite.tasks[task].name, " seed ", seed), static_cast<uint64_t>(suite.max_steps), "steps");
-    const sim::EpisodeResult result = sim::run_episode(suite, suite.tasks[task], env, seed, [&](const sim::Observation& o) {
+    const int steps = last >= 0 ? std::min(last + 1, suite.max_steps) : suite.max_steps;
+    Progress progress(cat("step view: ", suite.tasks[task].name, " seed ", seed), static_cast<uint64_t>(steps), "steps");
+    const auto act = [&](const sim::Observation& o) {
         const sim::Action action = run->act(o, env);
         progress.advance();
         trace->observations.push_back(o);
         trace->actions.push_back(action);
         trace->phrases.push_back(joined(run->said()));
         return action;
-    });
+    };
+    sim::EpisodeResult result;
+    if (last >= 0) trace->complete = !sim::run_episode_until(suite, suite.tasks[task], env, seed, act, last, &result);
+    else result = sim::run_episode(suite, suite.tasks[task], env, seed, act);
     progress.finish();
     trace->success = result.success;
     m.episode = std::move(trace);

@@ -37,6 +37,7 @@ struct EpisodeTrace {
     std::vector<sim::Observation> observations;  // per step, as the policy saw it
     std::vector<sim::Action> actions;            // per step, what it did
     std::vector<std::string> phrases;            // per step, what it said ("up hold left fast open"; "" on a wait step)
+    bool complete = true;                        // run to its end (success or the step limit), not stopped at a step
 };
 
 // What one step says under a chosen hook.
@@ -73,11 +74,16 @@ public:
     std::string word_label(int64_t token) const;
 
     // Runs task `task` (an index into suite().tasks) from `seed`'s layout, without a hook, and
-    // keeps it; it replaces the episode kept before.
-    const EpisodeTrace& run(int task, uint64_t seed);
+    // keeps it; it replaces the episode kept before. With `last` >= 0 it stops once the policy has
+    // acted at control step `last` (unless the episode ends first): what a step opened from the
+    // evidence needs, where each step is seconds of OpenVLA-7B.
+    const EpisodeTrace& run(int task, uint64_t seed, int last = -1);
     const EpisodeTrace* episode() const;  // null before run()
     // Whether the policy was asked at kept step `step` (OpenVLA's first kLiberoWaitSteps are not).
     bool asks_model(size_t step) const;
+    // Whether each step renders a frame and runs the towers and the language model (OpenVLA):
+    // seconds a step at 7B, where the embedded policy takes milliseconds.
+    bool sees_frames() const;
 
     // What the policy says at kept step `step` with `interventions` in place (none: the episode's
     // own step, as it was). Throws Error for a step past the end or one that asks no model.

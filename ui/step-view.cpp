@@ -45,15 +45,16 @@ void StepView::open(const std::string& task_name, uint64_t seed, int64_t step) {
     const EpisodeTrace* e = probe_.episode();
     task_ = task, seed_ = static_cast<int>(seed);
     step_ = static_cast<int>(step);
-    if (!e || e->task != task || e->seed != seed) run_episode();  // which goes to step_
+    if (!e || e->task != task || e->seed != seed || (!e->complete && step >= static_cast<int64_t>(e->actions.size())))
+        run_episode(probe_.sees_frames() ? static_cast<int>(step) : -1);  // which goes to step_
     else go_to(step);
 }
 
-void StepView::run_episode() {
+void StepView::run_episode(int last) {
     try {
-        const EpisodeTrace& e = probe_.run(task_, static_cast<uint64_t>(seed_));
+        const EpisodeTrace& e = probe_.run(task_, static_cast<uint64_t>(seed_), last);
         status_ = cat(probe_.suite().tasks[task_].name, " seed ", seed_, ": ", e.actions.size(), " steps, ",
-                      e.success ? "succeeds" : "does not succeed");
+                      !e.complete ? "run to the step opened (Run episode runs it to its end)" : e.success ? "succeeds" : "does not succeed");
         have_step_ = false;
         go_to(std::min<int64_t>(step_, static_cast<int64_t>(e.actions.size()) - 1));
     } catch (const Error& err) {
@@ -196,7 +197,7 @@ void StepView::draw_controls(WidgetMap& widgets) {
     if (!e) return;
     ImGui::SameLine();
     ImGui::TextDisabled("%s seed %llu: %zu steps, %s", suite.tasks[e->task].name.c_str(), static_cast<unsigned long long>(e->seed),
-                        e->actions.size(), e->success ? "succeeds" : "fails");
+                        e->actions.size(), !e->complete ? "run to the step opened" : e->success ? "succeeds" : "fails");
 
     ImGui::AlignTextToFramePadding();
     ImGui::TextUnformatted("Step");

@@ -28,15 +28,16 @@ public:
     // Draws the tab's content. `focus` is called with a neuron the person clicked (to show it).
     void draw(WidgetMap& widgets, const std::function<void(int64_t layer, int64_t index)>& focus);
     const std::string& suite_name() const { return probe_.suite().name; }
-    // Runs task `task`'s episode (by name) from `seed`, when it is not the one kept, and goes to
-    // `step` (clamped to the episode): the evidence tab's "open". Throws Error for a task the
-    // suite lacks.
+    // Runs task `task`'s episode (by name) from `seed`, when the one kept is another or stops
+    // before `step`, and goes to `step` (clamped to the episode): the evidence tab's "open". A
+    // policy that sees frames (OpenVLA) is run only to `step`. Throws Error for a task the suite
+    // lacks.
     void open(const std::string& task, uint64_t seed, int64_t step);
     // One line on what the last change did, for the status bar ("" when nothing new).
     std::string take_status();
 
 private:
-    void run_episode();
+    void run_episode(int last = -1);  // StepProbe::run's `last`
     void go_to(int64_t step);
     void ask_step();  // the step as run and its attribution (a new step or slot), then steer()
     void steer();     // the step with the interventions, and the status line

@@ -147,6 +147,7 @@ TEST_CASE("ui step probe: an OpenVLA checkpoint's kept step asked again is the e
 
     const interp::ui::EpisodeTrace& e = probe.run(0, 0);
     REQUIRE(e.actions.size() == 24);
+    CHECK(e.complete);
     for (size_t k = 0; k < 10; ++k) {
         CHECK_FALSE(probe.asks_model(k));
         CHECK(e.phrases[k].empty());
@@ -211,4 +212,13 @@ TEST_CASE("ui step probe: an OpenVLA checkpoint's kept step asked again is the e
     const interp::Attribution off = probe.attribute(as_run, 2, {{strongest->id, 0}}, params);  // the same rows and token
     CHECK(off.token == a.token);
     CHECK(off.logit - a.logit == doctest::Approx(strongest->ablation).epsilon(1e-4));
+
+    // Run only to a step (the evidence's "open"): the same steps as the whole episode's, up to it.
+    const std::vector<interp::sim::Action> whole = e.actions;
+    const interp::ui::EpisodeTrace& part = probe.run(0, 0, 15);
+    CHECK_FALSE(part.complete);
+    REQUIRE(part.actions.size() == 16);
+    for (size_t s = 0; s < part.actions.size(); ++s) CHECK(part.actions[s].dz == whole[s].dz);
+    CHECK(probe.outcome(15, {}).action.dx == whole[15].dx);
+    CHECK(test::error_of([&] { probe.outcome(16, {}); }).find("past the episode's end") != std::string::npos);
 }
