@@ -1,7 +1,10 @@
 #include "ui/step-probe.h"
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <future>
 #include <numeric>
 
 #include "src/core/error.h"
@@ -62,6 +65,16 @@ struct StepProbe::Impl {
     // intervention on that step starts from.
     size_t prompt_step = SIZE_MAX;
     std::vector<float> prompt;
+    // The episode being run (start), its progress, and the flag that stops it.
+    struct Job {
+        std::unique_ptr<EpisodeTrace> trace;
+        std::unique_ptr<vla::PolicyRun> run;
+    };
+    Job run_episode(int task, uint64_t seed, int last);
+    std::atomic<int> steps_done{0}, steps_planned{0};
+    std::atomic<bool> cancelled{false};
+    std::chrono::steady_clock::time_point started;
+    std::future<Job> job;  // last, so that it is waited for before the rest goes
 
     const EpisodeTrace& kept(size_t step) const {
         if (!episode) fail("step view: no episode has been run");
@@ -104,7 +117,7 @@ StepProbe::StepProbe(const std::string& policy_dir, const std::string& suite, co
     }
 }
 
-StepProbe::~StepProbe() = default;
+StepProbe::~StepProbe() { impl_->cancelled = true; }  // the job then stops before its next step
 
 const sim::Suite& StepProbe::suite() const { return impl_->suite; }
 const vla::PolicyModel& StepProbe::policy() const { return *impl_->opened; }
@@ -130,36 +143,87 @@ std::string StepProbe::word_label(int64_t token) const {
 bool StepProbe::asks_model(size_t step) const { return impl_->embedded || step >= static_cast<size_t>(vla::kLiberoWaitSteps); }
 bool StepProbe::sees_frames() const { return impl_->openvla != nullptr; }
 
-const EpisodeTrace& StepProbe::run(int task, uint64_t seed, int last) {
-    Impl& m = *impl_;
-    const sim::Suite& suite = m.suite;
-    if (task < 0 || task >= static_cast<int>(suite.tasks.size())) fail("step view: task ", task, " is not one of ", suite.name, "'s");
-    auto trace = std::make_unique<EpisodeTrace>();
-    trace->task = task, trace->seed = seed;
+namespace {
+
+struct Cancelled {};  // thrown inside a job's episode to stop it
+
+}  // namespace
+
+// One episode run for the kept trace, on the job's thread: it reads the model and the suite, which
+// no one changes, and its own env, run and trace.
+auto StepProbe::Impl::run_episode(int task, uint64_t seed, int last) -> Job {
     const std::string& instruction = suite.tasks[task].instruction;
-    std::unique_ptr<vla::PolicyRun> run =
-        m.embedded ? std::make_unique<vla::VlaPolicy>(*m.embedded, instruction) : m.opened->start(instruction);
+    Job job;
+    job.trace = std::make_unique<EpisodeTrace>();
+    job.trace->task = task, job.trace->seed = seed;
+    std::unique_ptr<vla::PolicyRun> run = embedded ? std::make_unique<vla::VlaPolicy>(*embedded, instruction) : opened->start(instruction);
     sim::Env env(*suite.scene);
-    // On the terminal, since the window waits for it: an OpenVLA-7B episode takes an hour or more.
-    const int steps = last >= 0 ? std::min(last + 1, suite.max_steps) : suite.max_steps;
-    Progress progress(cat("step view: ", suite.tasks[task].name, " seed ", seed), static_cast<uint64_t>(steps), "steps");
+    // On the terminal too: an OpenVLA-7B episode takes an hour or more.
+    Progress progress(cat("step view: ", suite.tasks[task].name, " seed ", seed), static_cast<uint64_t>(steps_planned.load()), "steps");
+    EpisodeTrace& trace = *job.trace;
     const auto act = [&](const sim::Observation& o) {
+        if (cancelled) throw Cancelled{};
         const sim::Action action = run->act(o, env);
         progress.advance();
-        trace->observations.push_back(o);
-        trace->actions.push_back(action);
-        trace->phrases.push_back(joined(run->said()));
+        ++steps_done;
+        trace.observations.push_back(o);
+        trace.actions.push_back(action);
+        trace.phrases.push_back(joined(run->said()));
         return action;
     };
     sim::EpisodeResult result;
-    if (last >= 0) trace->complete = !sim::run_episode_until(suite, suite.tasks[task], env, seed, act, last, &result);
+    if (last >= 0) trace.complete = !sim::run_episode_until(suite, suite.tasks[task], env, seed, act, last, &result);
     else result = sim::run_episode(suite, suite.tasks[task], env, seed, act);
     progress.finish();
-    trace->success = result.success;
-    m.episode = std::move(trace);
-    m.run = std::move(run);
+    trace.success = result.success;
+    // The embedded policy's run holds the instruction's rows every later step is asked with;
+    // OpenVLA's holds a camera made on this thread, and is asked nothing more.
+    if (embedded) job.run = std::move(run);
+    return job;
+}
+
+void StepProbe::start(int task, uint64_t seed, int last) {
+    Impl& m = *impl_;
+    if (m.job.valid()) fail("step view: an episode is already running");
+    if (task < 0 || task >= static_cast<int>(m.suite.tasks.size())) fail("step view: task ", task, " is not one of ", m.suite.name, "'s");
+    m.cancelled = false;
+    m.steps_done = 0;
+    m.steps_planned = last >= 0 ? std::min(last + 1, m.suite.max_steps) : m.suite.max_steps;
+    m.started = std::chrono::steady_clock::now();
+    m.job = std::async(std::launch::async, [&m, task, seed, last] { return m.run_episode(task, seed, last); });
+}
+
+bool StepProbe::busy() const { return impl_->job.valid(); }
+
+bool StepProbe::done() const {
+    return impl_->job.valid() && impl_->job.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
+}
+
+StepProbe::JobProgress StepProbe::progress() const {
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - impl_->started).count();
+    return {impl_->steps_done.load(), impl_->steps_planned.load(), seconds};
+}
+
+void StepProbe::cancel() { impl_->cancelled = true; }
+
+const EpisodeTrace* StepProbe::collect() {
+    Impl& m = *impl_;
+    if (!m.job.valid()) fail("step view: no episode is running");
+    Impl::Job job;
+    try {
+        job = m.job.get();  // rethrows the episode's error; the future is spent either way
+    } catch (const Cancelled&) {
+        return nullptr;
+    }
+    m.episode = std::move(job.trace);
+    m.run = std::move(job.run);
     m.prompt_step = SIZE_MAX;
-    return *m.episode;
+    return m.episode.get();
+}
+
+const EpisodeTrace& StepProbe::run(int task, uint64_t seed, int last) {
+    start(task, seed, last);
+    return *collect();
 }
 
 StepOutcome StepProbe::Impl::embedded_outcome(size_t step, const model::FfnHook& hook) const {

@@ -76,9 +76,27 @@ public:
     // Runs task `task` (an index into suite().tasks) from `seed`'s layout, without a hook, and
     // keeps it; it replaces the episode kept before. With `last` >= 0 it stops once the policy has
     // acted at control step `last` (unless the episode ends first): what a step opened from the
-    // evidence needs, where each step is seconds of OpenVLA-7B.
+    // evidence needs, where each step is seconds of OpenVLA-7B. run() is start() then collect().
     const EpisodeTrace& run(int task, uint64_t seed, int last = -1);
     const EpisodeTrace* episode() const;  // null before run()
+
+    // The same on a thread of its own, so that a window goes on drawing while an episode runs for
+    // an hour. start() throws Error for a task the suite lacks or while busy() (started, not yet
+    // collected). done(): the episode has ended, and collect() will not wait. collect() waits for
+    // it and keeps it (returning it; the episode kept before stays in place until then), throws
+    // its Error, or returns null when cancel() stopped it before one of its steps. Nothing else
+    // of the probe may be asked from another thread meanwhile; episode() and every step's answer
+    // are the previous episode's until collect().
+    struct JobProgress {
+        int steps = 0, planned = 0;  // control steps taken, of at most `planned`
+        double seconds = 0;          // since start()
+    };
+    void start(int task, uint64_t seed, int last = -1);
+    bool busy() const;
+    bool done() const;
+    JobProgress progress() const;
+    void cancel();
+    const EpisodeTrace* collect();
     // Whether the policy was asked at kept step `step` (OpenVLA's first kLiberoWaitSteps are not).
     bool asks_model(size_t step) const;
     // Whether each step renders a frame and runs the towers and the language model (OpenVLA):

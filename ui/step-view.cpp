@@ -8,6 +8,7 @@
 #include <imgui.h>
 
 #include "src/core/error.h"
+#include "src/core/progress.h"
 #include "src/vla/openvla.h"
 #include "ui/draw.h"
 
@@ -42,6 +43,10 @@ const Intervention* StepView::intervention(const model::NeuronId& id) const {
 
 void StepView::open(const std::string& task_name, uint64_t seed, int64_t step) {
     const int task = probe_.suite().task_index(task_name);
+    if (probe_.busy()) {
+        status_ = "an episode is running in the step view: wait for it or Stop it first";
+        return;
+    }
     const EpisodeTrace* e = probe_.episode();
     task_ = task, seed_ = static_cast<int>(seed);
     step_ = static_cast<int>(step);
@@ -52,14 +57,41 @@ void StepView::open(const std::string& task_name, uint64_t seed, int64_t step) {
 
 void StepView::run_episode(int last) {
     try {
-        const EpisodeTrace& e = probe_.run(task_, static_cast<uint64_t>(seed_), last);
-        status_ = cat(probe_.suite().tasks[task_].name, " seed ", seed_, ": ", e.actions.size(), " steps, ",
-                      !e.complete ? "run to the step opened (Run episode runs it to its end)" : e.success ? "succeeds" : "does not succeed");
-        have_step_ = false;
-        go_to(std::min<int64_t>(step_, static_cast<int64_t>(e.actions.size()) - 1));
+        probe_.start(task_, static_cast<uint64_t>(seed_), last);  // finish_run() goes to step_ once it has ended
     } catch (const Error& err) {
         status_ = err.what();
     }
+}
+
+void StepView::finish_run() {
+    try {
+        const EpisodeTrace* e = probe_.collect();
+        if (!e) {
+            status_ = cat(probe_.suite().tasks[task_].name, " seed ", seed_, ": stopped; the episode kept before stays");
+            return;
+        }
+        status_ = cat(probe_.suite().tasks[task_].name, " seed ", seed_, ": ", e->actions.size(), " steps, ",
+                      !e->complete ? "run to the step opened (Run episode runs it to its end)" : e->success ? "succeeds" : "does not succeed");
+        have_step_ = false;
+        go_to(std::min<int64_t>(step_, static_cast<int64_t>(e->actions.size()) - 1));
+    } catch (const Error& err) {
+        status_ = err.what();
+    }
+}
+
+void StepView::draw_running(WidgetMap& widgets) {
+    const StepProbe::JobProgress p = probe_.progress();
+    ImGui::AlignTextToFramePadding();
+    ImGui::Text("Running %s seed %d", probe_.suite().tasks[task_].name.c_str(), seed_);
+    ImGui::SameLine();
+    const float fraction = p.planned > 0 ? static_cast<float>(p.steps) / static_cast<float>(p.planned) : 0.0f;
+    // At most `planned` steps: an episode that succeeds ends sooner, so the time left is an upper bound.
+    const std::string left = p.steps > 0 ? cat(", at most ", format_duration(p.seconds / p.steps * (p.planned - p.steps)), " left") : "";
+    ImGui::ProgressBar(fraction, ImVec2(-90, 0), cat(p.steps, " of ", p.planned, " steps", left).c_str());
+    ImGui::SameLine();
+    if (ImGui::Button("Stop")) probe_.cancel();
+    track_item(widgets, "Stop episode");
+    ImGui::TextDisabled("the policy acts on a thread of its own; its steps open when it is done");
 }
 
 void StepView::go_to(int64_t step) {
@@ -134,6 +166,10 @@ void StepView::set_alpha(const model::NeuronId& id, bool on, float alpha) {
 }
 
 void StepView::draw(WidgetMap& widgets, const std::function<void(int64_t, int64_t)>& focus) {
+    if (probe_.busy()) {
+        if (!probe_.done()) return draw_running(widgets);
+        finish_run();
+    }
     draw_controls(widgets);
     const EpisodeTrace* e = probe_.episode();
     if (!e) {

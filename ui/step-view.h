@@ -35,9 +35,14 @@ public:
     void open(const std::string& task, uint64_t seed, int64_t step);
     // One line on what the last change did, for the status bar ("" when nothing new).
     std::string take_status();
+    // An episode is running on its thread: a script waits for it, and the window sleeps a little
+    // each frame, leaving the cores to it.
+    bool busy() const { return probe_.busy(); }
 
 private:
-    void run_episode(int last = -1);  // StepProbe::run's `last`
+    void run_episode(int last = -1);  // starts StepProbe's job, `last` as its run's
+    void finish_run();                // keeps the job's episode and goes to step_
+    void draw_running(WidgetMap& widgets);
     void go_to(int64_t step);
     void ask_step();  // the step as run and its attribution (a new step or slot), then steer()
     void steer();     // the step with the interventions, and the status line

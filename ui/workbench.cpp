@@ -1,7 +1,9 @@
 #include "ui/workbench.h"
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <thread>
 
 #include <imgui.h>
 
@@ -86,10 +88,13 @@ void workbench_run(const WorkbenchOptions& o) {
     int frame = 0, after_script = 0;
     std::string status;  // the last status line printed: a terminal keeps what the status bar said
     for (;;) {
+        const bool busy = step_view && step_view->busy();
+        if (busy) std::this_thread::sleep_for(std::chrono::milliseconds(50));
         panels.widgets().begin_frame();
         // The script's input joins the queue before begin_frame polls the window and applies it:
-        // behind what earlier frames held back, so scripted keys act in order too.
-        if (!o.script.empty()) {
+        // behind what earlier frames held back, so scripted keys act in order too. It waits while
+        // the step view's episode runs, as a person would.
+        if (!o.script.empty() && !busy) {
             const auto select = [&](const std::string& n) { return panels.select_name(n); };
             input_queue(backend->input(), script.next_frame(panels.widgets(), select));
         }
@@ -106,7 +111,7 @@ void workbench_run(const WorkbenchOptions& o) {
         ImGui::Render();
         backend->render();
         ++frame;
-        if (script.done()) ++after_script;
+        if (script.done() && !busy) ++after_script;
         const bool last = panels.quitting() || (o.frames > 0 && frame >= o.frames) ||
                           (o.headless && o.frames == 0 && script.done() && after_script >= 3);
         if (last && !o.screenshot.empty()) {

@@ -50,6 +50,9 @@ Camera::Camera(const Scene& scene, int width, int height) : gl_(new Gl), scene_(
 }
 
 Camera::~Camera() {
+    // mjr_freeContext deletes GL objects by name in whichever context is current: make it this
+    // camera's, or another context's textures (the workbench's) would go in its place.
+    OSMesaMakeCurrent(gl_->context, gl_->buffer.data(), GL_UNSIGNED_BYTE, width_, height_);
     mjr_freeContext(&gl_->render);
     mjv_freeScene(&gl_->scene);
     OSMesaDestroyContext(gl_->context);

@@ -5,8 +5,10 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numeric>
+#include <thread>
 
 #include <stb_image.h>
 
@@ -221,4 +223,31 @@ TEST_CASE("ui step probe: an OpenVLA checkpoint's kept step asked again is the e
     for (size_t s = 0; s < part.actions.size(); ++s) CHECK(part.actions[s].dz == whole[s].dz);
     CHECK(probe.outcome(15, {}).action.dx == whole[15].dx);
     CHECK(test::error_of([&] { probe.outcome(16, {}); }).find("past the episode's end") != std::string::npos);
+}
+
+TEST_CASE("ui step probe: an episode on its own thread is busy until collected, counts its steps, and stopped keeps the episode before") {
+    const std::string policy = test::tiny_policy();
+    StepProbe probe(policy, "goal", policy, fingerprint_of(policy));
+    const size_t kept = probe.run(1, 0).actions.size();
+    CHECK_FALSE(probe.busy());
+
+    probe.start(0, 3);
+    CHECK(probe.busy());
+    CHECK(test::error_of([&] { probe.start(0, 4); }).find("already running") != std::string::npos);
+    probe.cancel();  // the goal suite's 300 steps are far from done: it stops at its next step
+    CHECK(probe.collect() == nullptr);
+    CHECK_FALSE(probe.busy());
+    REQUIRE(probe.episode() != nullptr);
+    CHECK(probe.episode()->task == 1);
+    CHECK(probe.episode()->actions.size() == kept);
+
+    probe.start(0, 3);
+    while (!probe.done()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    const StepProbe::JobProgress p = probe.progress();
+    const interp::ui::EpisodeTrace* e = probe.collect();
+    REQUIRE(e != nullptr);
+    CHECK(e->task == 0);
+    CHECK(p.planned == 300);
+    CHECK(p.steps == static_cast<int>(e->actions.size()));
+    CHECK(test::error_of([&] { probe.collect(); }).find("no episode is running") != std::string::npos);
 }
