@@ -110,7 +110,7 @@ void workbench_run(const WorkbenchOptions& o) {
         }
         ImGui::Render();
         backend->render();
-        ++frame;
+        if (!busy) ++frame;  // an episode's frames do not count towards --frames: a check waits for it
         if (script.done() && !busy) ++after_script;
         const bool last = panels.quitting() || (o.frames > 0 && frame >= o.frames) ||
                           (o.headless && o.frames == 0 && script.done() && after_script >= 3);

@@ -23,7 +23,7 @@ struct WorkbenchOptions {
     std::string screenshot;  // PNG of the last frame
     bool headless = false;
     int width = 1280, height = 800;
-    int frames = 0;          // stop after this many frames (0: headless, when the script is done; window, when closed)
+    int frames = 0;          // stop after this many frames, a step view episode's not counted (0: headless, when the script is done; window, when closed)
 };
 
 // Throws Error for bad input (files, a session of another model, evidence or a policy made with

@@ -39,7 +39,8 @@ void add_ui_command(CLI::App& app) {
     cmd->add_option("--script", o.script, "Replay scripted input events (JSON list, see below)");
     cmd->add_option("--screenshot", o.screenshot, "Write the last frame as an RGB PNG");
     cmd->add_option("--size", size, "Window or offscreen size, WIDTHxHEIGHT")->capture_default_str();
-    cmd->add_option("--frames", o.frames, "Stop after this many frames (default: headless, when the script is done)");
+    cmd->add_option("--frames", o.frames, "Stop after this many frames, not counting those while a Step view episode runs "
+                                          "(default: headless, when the script is done)");
     cmd->callback([] {
         const Size window = parse_size("--size", size);
         o.width = window.width, o.height = window.height;
