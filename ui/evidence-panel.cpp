@@ -128,19 +128,20 @@ void EvidencePanel::draw(const model::NeuronId& id, WidgetMap& widgets,
             ImGui::TableNextRow();
             ImGui::TableSetColumnIndex(0);
             ImGui::Text("%+.3f", st.activation);
+            // The button before the phrase, which runs past the panel's edge for OpenVLA's 7 values.
             ImGui::TableSetColumnIndex(1);
-            ImGui::Text("%s seed %llu step %zu", ep.task_name.c_str(), static_cast<unsigned long long>(ep.seed), st.step);
-            ImGui::TableSetColumnIndex(2);
-            std::string phrase;
-            for (const std::string& w : st.phrase) phrase += (phrase.empty() ? "" : " ") + w;
-            text_mono(phrase);
-            ImGui::TableSetColumnIndex(3);
             if (show_step) {
                 ImGui::PushID(static_cast<int>(s));
                 if (ImGui::SmallButton("open")) show_step(ep.task_name, ep.seed, static_cast<int64_t>(st.step));
                 ImGui::PopID();
                 track_item(widgets, cat("open top step ", s + 1));
             }
+            ImGui::TableSetColumnIndex(2);
+            ImGui::Text("%s seed %llu step %zu", ep.task_name.c_str(), static_cast<unsigned long long>(ep.seed), st.step);
+            ImGui::TableSetColumnIndex(3);
+            std::string phrase;
+            for (const std::string& w : st.phrase) phrase += (phrase.empty() ? "" : " ") + w;
+            text_mono(phrase);
         }
         ImGui::EndTable();
     }

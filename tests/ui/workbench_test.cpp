@@ -279,6 +279,46 @@ TEST_CASE("ui headless: an OpenVLA checkpoint's Step view runs an episode, opens
     CHECK(off.probabilities[0][said] < as_run.probabilities[0][said]);  // its top promoter gone, x's token is less likely
 }
 
+TEST_CASE("ui headless: an OpenVLA neuron's top step opens from the Evidence tab after its episode ran only to that step") {
+    test::TempDir tmp;
+    interp::model::SynthParams synth = test::small_params();
+    synth.layout = interp::model::SynthLayout::openvla;
+    const std::string model = (tmp / "openvla").string(), cache = (tmp / "p.safetensors").string(), cand = (tmp / "cand.json").string(),
+                      evidence = (tmp / "e.json").string();
+    test::synth(model, synth);
+    for (const std::string& c : {"project -q " + quote(model) + " --out " + quote(cache),
+                                 "match -q --cache " + quote(cache) + " --model " + quote(model) + " --concept motion --k 2 --out " + quote(cand),
+                                 "evidence -q --policy " + quote(model) + " --candidates " + quote(cand) + " --suite goal --task 0 --seeds 0 --out " +
+                                     quote(evidence)}) {
+        const auto r = test::run_interp(c);
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+    }
+    const json c = interp::json_read_file(cand), e = interp::json_read_file(evidence);
+    const int64_t layer = c["neurons"][0]["layer"], index = c["neurons"][0]["index"];
+    int64_t step = -1;
+    for (const auto& n : e["neurons"])
+        if (n["layer"] == layer && n["index"] == index) step = n["top_steps"][0]["step"];
+    REQUIRE(step >= 10);  // OpenVLA's evidence starts after LIBERO's wait steps
+    const std::string name = "L" + std::to_string(layer) + ":" + std::to_string(index);
+    const auto script = tmp / "script.json";
+    test::write_file(script, "[{\"select\": \"" + name + R"("}, {"wait": 2}, {"click": "Evidence"}, {"wait": 2},
+        {"click": "open top step 1"}, {"wait": 2}])");
+    const auto r = test::run_interp("ui --model " + quote(model) + " --cache " + quote(cache) + " --candidates " + quote(cand) + " --session " +
+                                    quote((tmp / "s.json").string()) + " --evidence " + quote(evidence) + " --policy " + quote(model) +
+                                    " --threads 2 --headless --script " + quote(script.string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CAPTURE(r.out);
+    CAPTURE(r.err);
+    // What the policy said there, as the evidence recorded it; the episode ran to that step and stopped.
+    std::string said;
+    for (const auto& n : e["neurons"])
+        if (n["layer"] == layer && n["index"] == index)
+            for (const auto& w : n["top_steps"][0]["phrase"]) said += (said.empty() ? "" : " ") + w.get<std::string>();
+    CHECK(r.out.find("ui: step " + std::to_string(step) + ": " + said + "\n") != std::string::npos);
+    const std::string ran = std::to_string(step + 1) + "/" + std::to_string(step + 1) + " steps";
+    CHECK(r.err.find(ran) != std::string::npos);
+}
+
 TEST_CASE("ui: evidence or a policy made with another model, and a policy that is no folder, are one line — exit 1") {
     Workbench w;
     const std::string policy = test::tiny_policy(), evidence = (w.dir / "e.json").string(), set = (w.dir / "tiny-set.json").string();
