@@ -1,6 +1,7 @@
 #include "ui/step-view.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numeric>
 #include <utility>
@@ -43,8 +44,8 @@ const Intervention* StepView::intervention(const model::NeuronId& id) const {
 
 void StepView::open(const std::string& task_name, uint64_t seed, int64_t step) {
     const int task = probe_.suite().task_index(task_name);
-    if (probe_.busy()) {
-        status_ = "an episode is running in the step view: wait for it or Stop it first";
+    if (busy()) {
+        status_ = "the step view is busy (an episode runs or the policy is asked): wait for it, or Stop the episode";
         return;
     }
     const EpisodeTrace* e = probe_.episode();
@@ -116,41 +117,67 @@ void StepView::ask_step() {
                       vla::kLiberoWaitSteps, " on");
         return;
     }
-    try {
-        as_run_ = probe_.outcome(step_, {});
+    ask([this, step = step_, slot = slot_, interventions = interventions_] {
+        Answer a;
+        a.fresh = true;
+        a.as_run = probe_.outcome(step, {});
         AttributionParams params;
         params.top = kAttributed, params.ablate = 0;
-        slot_ = std::clamp(slot_, 0, static_cast<int>(as_run_.words.size()) - 1);
-        attribution_ = probe_.attribute(as_run_, slot_, {}, params);
-    } catch (const Error& err) {
-        have_step_ = false;
-        status_ = err.what();
-        return;
-    }
-    steer();
+        a.slot = std::clamp(slot, 0, static_cast<int>(a.as_run.words.size()) - 1);
+        a.attribution = probe_.attribute(a.as_run, a.slot, {}, params);
+        if (!interventions.empty()) a.steered = probe_.outcome(step, interventions);
+        return a;
+    });
 }
 
 void StepView::steer() {
-    try {
-        steered_ = interventions_.empty() ? as_run_ : probe_.outcome(step_, interventions_);
-        shown_.clear();
-        for (int s = 0; s < probe_.slots() && s < static_cast<int>(as_run_.probabilities.size()); ++s) shown_.push_back(shown_words(s));
-        have_step_ = true;
-        status_ = cat("step ", step_, ": ", as_run_.said);
-        if (!interventions_.empty()) {
-            // The attributed slot's word as run, and its probability and the command with the neurons set.
-            const std::vector<int64_t>& words = probe_.slot_words(slot_);
-            const size_t w = std::find(words.begin(), words.end(), as_run_.words[slot_]) - words.begin();
-            char change[200];
-            std::snprintf(change, sizeof change, "%s: p(%s) %.3f -> %.3f; command z %+.1f -> %+.1f mm", probe_.slot_name(slot_).c_str(),
-                          probe_.word_label(as_run_.words[slot_]).c_str(), as_run_.probabilities[slot_][w],
-                          steered_.probabilities[slot_][w], as_run_.action.dz * 1e3, steered_.action.dz * 1e3);
-            status_ += cat("  ->  with ", interventions_.size(), " neuron", interventions_.size() == 1 ? "" : "s", " set: ",
-                           steered_.said, " (", change, ")");
+    ask([this, step = step_, interventions = interventions_] {
+        Answer a;
+        if (!interventions.empty()) a.steered = probe_.outcome(step, interventions);
+        return a;
+    });
+}
+
+void StepView::ask(std::function<Answer()> question) {
+    if (asking_.valid()) answer(asking_.get());  // one question at a time: two in one frame are asked in turn
+    asked_at_ = std::chrono::steady_clock::now();
+    asking_ = std::async(std::launch::async, [question = std::move(question)] {
+        try {
+            return question();
+        } catch (const Error& err) {
+            Answer a;
+            a.error = err.what();
+            return a;
         }
-    } catch (const Error& err) {
+    });
+}
+
+void StepView::answer(Answer a) {
+    if (!a.error.empty()) {
         have_step_ = false;
-        status_ = err.what();
+        status_ = a.error;
+        return;
+    }
+    if (a.fresh) {
+        as_run_ = std::move(a.as_run);
+        attribution_ = std::move(a.attribution);
+        slot_ = a.slot;
+    }
+    steered_ = a.steered ? std::move(*a.steered) : as_run_;
+    shown_.clear();
+    for (int s = 0; s < probe_.slots() && s < static_cast<int>(as_run_.probabilities.size()); ++s) shown_.push_back(shown_words(s));
+    have_step_ = true;
+    status_ = cat("step ", step_, ": ", as_run_.said);
+    if (!interventions_.empty()) {
+        // The attributed slot's word as run, and its probability and the command with the neurons set.
+        const std::vector<int64_t>& words = probe_.slot_words(slot_);
+        const size_t w = std::find(words.begin(), words.end(), as_run_.words[slot_]) - words.begin();
+        char change[200];
+        std::snprintf(change, sizeof change, "%s: p(%s) %.3f -> %.3f; command z %+.1f -> %+.1f mm", probe_.slot_name(slot_).c_str(),
+                      probe_.word_label(as_run_.words[slot_]).c_str(), as_run_.probabilities[slot_][w], steered_.probabilities[slot_][w],
+                      as_run_.action.dz * 1e3, steered_.action.dz * 1e3);
+        status_ += cat("  ->  with ", interventions_.size(), " neuron", interventions_.size() == 1 ? "" : "s", " set: ", steered_.said,
+                       " (", change, ")");
     }
 }
 
@@ -169,6 +196,14 @@ void StepView::draw(WidgetMap& widgets, const std::function<void(int64_t, int64_
     if (probe_.busy()) {
         if (!probe_.done()) return draw_running(widgets);
         finish_run();
+    }
+    if (asking_.valid()) {
+        if (asking_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) {
+            const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - asked_at_).count();
+            ImGui::TextDisabled("asking the policy at step %d: %.0f s (OpenVLA-7B: one action's forward passes, 15-40 s here)", step_, seconds);
+            return;
+        }
+        answer(asking_.get());
     }
     draw_controls(widgets);
     const EpisodeTrace* e = probe_.episode();

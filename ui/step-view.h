@@ -6,8 +6,11 @@
 // beside the step as it was. The work is StepProbe's (ui/step-probe.h), asked once per change.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <functional>
+#include <future>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -35,17 +38,31 @@ public:
     void open(const std::string& task, uint64_t seed, int64_t step);
     // One line on what the last change did, for the status bar ("" when nothing new).
     std::string take_status();
-    // An episode is running on its thread: a script waits for it, and the window sleeps a little
-    // each frame, leaving the cores to it.
-    bool busy() const { return probe_.busy(); }
+    // An episode runs, or the policy is asked about a step, on a thread of its own: a script waits
+    // for it, and the window sleeps a little each frame, leaving the cores to it.
+    bool busy() const { return probe_.busy() || asking_.valid(); }
 
 private:
     void run_episode(int last = -1);  // starts StepProbe's job, `last` as its run's
     void finish_run();                // keeps the job's episode and goes to step_
     void draw_running(WidgetMap& widgets);
     void go_to(int64_t step);
-    void ask_step();  // the step as run and its attribution (a new step or slot), then steer()
-    void steer();     // the step with the interventions, and the status line
+    // What a question about the step gives back: for a new step or slot (fresh) the step as run and
+    // its attribution, and the step with the interventions (none: as run).
+    struct Answer {
+        bool fresh = false;
+        StepOutcome as_run;
+        Attribution attribution;
+        int slot = 0;
+        std::optional<StepOutcome> steered;
+        std::string error;
+    };
+    void ask_step();  // asks the step as run, its attribution and the step with the interventions
+    void steer();     // asks the step with the interventions
+    // Asks on a thread of its own (the StepProbe is asked nothing else meanwhile: the tab shows only
+    // that it waits); answer() keeps what came back and writes the status line.
+    void ask(std::function<Answer()> question);
+    void answer(Answer a);
     void set_alpha(const model::NeuronId& id, bool on, float alpha);
     const Intervention* intervention(const model::NeuronId& id) const;
 
@@ -69,6 +86,8 @@ private:
     uintptr_t texture_ = 0;
     int frame_w_ = 0, frame_h_ = 0;
     std::string status_;
+    std::future<Answer> asking_;  // last: waited for before the rest goes
+    std::chrono::steady_clock::time_point asked_at_;
 };
 
 }  // namespace interp::ui
