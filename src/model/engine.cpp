@@ -106,8 +106,8 @@ float dot_row(const uint8_t* row, DType dtype, const float* x, int64_t n) {
 #endif
 }
 
-// Rows [0, count) of W's rows from `row` on dotted with one x into out: as dot_row each, four at a
-// time where there is code for it.
+// `count` consecutive rows from `row` on, each dotted with x into out[0, count) as dot_row does it,
+// four at a time where there is code for that.
 void dot_rows(const uint8_t* row, size_t row_bytes, DType dtype, const float* x, int64_t n, int64_t count, float* out) {
     int64_t r = 0;
 #if !defined(__AVX512F__) && defined(__AVX2__) && defined(__FMA__) && defined(__F16C__)
