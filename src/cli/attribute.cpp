@@ -30,7 +30,7 @@ namespace {
 
 struct Options {
     std::string model, text, token, set, mode = "replace", out;
-    std::string policy, suite = "goal", task, slot;
+    std::string policy, suite = "goal", suite_file, task, slot;
     std::string image, instruction, dimension;  // an OpenVLA checkpoint's frame
     vla::OpenVlaOptions openvla;
     uint64_t seed = 0;
@@ -123,10 +123,12 @@ void run_to_step(const Options& o, const sim::Suite& suite, int task, sim::Env& 
              result.success ? "succeeds" : "stops", " after ", result.steps(), " steps (0-", result.steps() - 1, ")");
 }
 
+sim::Suite suite_of(const Options& o) { return o.suite_file.empty() ? sim::Suite::named(o.suite) : sim::Suite::load(o.suite_file); }
+
 // The policy acts from the seed's layout up to control step `o.step` (the warm-up's counted, as
 // `sim` counts them), with the set's hook if one is given; that step's inputs are attributed.
 Target step_target(const Options& o, const vla::VlaModel& model, const model::FfnHook& hook) {
-    const sim::Suite suite = sim::Suite::named(o.suite);
+    const sim::Suite suite = suite_of(o);
     const int task = step_task(o, suite, model);
     sim::Env env(*suite.scene);
     vla::VlaPolicy policy(model, suite.tasks[task].instruction);
@@ -176,7 +178,7 @@ RgbImage openvla_frame(const Options& o, const vla::OpenVlaModel& model, const m
     if (o.step < vla::kLiberoWaitSteps)
         usage_fail("--step", o.step, " is one of LIBERO's ", vla::kLiberoWaitSteps, " wait steps, where the model does not act: give ",
                    vla::kLiberoWaitSteps, " or later");
-    const sim::Suite suite = sim::Suite::named(o.suite);
+    const sim::Suite suite = suite_of(o);
     const int task = step_task(o, suite, model);
     instruction = suite.tasks[task].instruction;
     sim::Env env(*suite.scene);
@@ -307,7 +309,8 @@ void add_attribute_command(CLI::App& app) {
                                                 "pitch, yaw, gripper, or 0-6 (default: x)");
     add_openvla_options(cmd, o.openvla, "OpenVLA");
     cmd->add_option("--policy", o.policy, "A policy folder (models/minivla) or an OpenVLA checkpoint, for a step of an episode");
-    cmd->add_option("--suite", o.suite, "The step's suite")->capture_default_str();
+    auto* suite = cmd->add_option("--suite", o.suite, "The step's suite")->capture_default_str();
+    cmd->add_option("--suite-file", o.suite_file, "A suite file of your own (interp.suite/1, see src/sim/suite.h)")->excludes(suite);
     cmd->add_option("--task", o.task, "The step's task, by name or 0-based index");
     cmd->add_option("--seed", o.seed, "The episode's seed")->capture_default_str();
     cmd->add_option("--step", o.step, "The control step, 0 the first (the warm-up's counted, as interp sim counts)");

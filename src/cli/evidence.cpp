@@ -29,7 +29,7 @@ namespace interp::cli {
 namespace {
 
 struct Options {
-    std::string policy, set, candidates, suite = "goal", task, seeds = "0-9", out, model, text_file;
+    std::string policy, set, candidates, suite = "goal", suite_file, task, seeds = "0-9", out, model, text_file;
     steer::EvidenceParams params;
     vla::OpenVlaOptions openvla;
     bool quiet = false;
@@ -104,7 +104,8 @@ void run(const Options& o) {
     dist::collective([&] {
         model = vla::policy_open(o.policy, o.openvla);
         if (!dynamic_cast<const vla::VlaModel*>(model.get())) p.openvla = o.openvla;
-        suite = sim::Suite::named(o.suite);
+        suite = o.suite_file.empty() ? sim::Suite::named(o.suite) : sim::Suite::load(o.suite_file);
+        p.suite_file = o.suite_file;
         model->check_suite(suite);
         read_neurons(o, model->checkpoint(), p);
         p.tasks = steer::selected_tasks(o.task, suite);
@@ -158,7 +159,8 @@ void add_evidence_command(CLI::App& app) {
     cmd->add_option("--policy", o.policy, "A policy, for its episodes: the embedded policy's folder (models/minivla) or an OpenVLA checkpoint");
     cmd->add_option("--set", o.set, "The neurons of a set (interp.neuron_set/1)");
     cmd->add_option("--candidates", o.candidates, "Or every candidate of a match (interp.candidates/1)");
-    cmd->add_option("--suite", o.suite, "Suite: spatial, object, goal or long")->capture_default_str();
+    auto* suite = cmd->add_option("--suite", o.suite, "Suite: spatial, object, goal or long")->capture_default_str();
+    cmd->add_option("--suite-file", o.suite_file, "A suite file of your own (interp.suite/1, see src/sim/suite.h)")->excludes(suite);
     cmd->add_option("--task", o.task, "One task, by name or 0-based index (default: every task)");
     cmd->add_option("--seeds", o.seeds, "Episodes from the seeds A-B (inclusive), below 1000")->capture_default_str();
     cmd->add_option("--top-steps", o.params.top_steps, "Top-activating steps (or contexts) kept per neuron")->capture_default_str()->check(CLI::PositiveNumber);

@@ -37,6 +37,7 @@ Evidence evidence_read(const std::string& path) {
         e.openvla = options;
     }
     e.suite = e.text ? "" : f.text("suite");
+    e.suite_file = e.text ? "" : f.text("suite_file", "");
     auto words = [&](const JsonFields& at, const Json& j, const std::string& where) {
         if (!j.is_array()) at.wrong(where, "expected a list of words");
         std::vector<std::string> out;

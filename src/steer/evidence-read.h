@@ -74,7 +74,8 @@ struct Evidence {
     std::string path;
     std::string fingerprint;  // of the policy (or, for text, the model) it was made with
     std::optional<vla::OpenVlaOptions> openvla;  // an OpenVLA policy's options, to run its episodes again
-    std::string suite;
+    std::string suite;       // its name
+    std::string suite_file;  // its file, when it was not a shipped suite ("" otherwise)
     Provenance provenance;
     std::vector<NeuronEvidence> neurons;
     std::vector<EvidenceEpisode> episodes;

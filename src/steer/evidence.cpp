@@ -147,9 +147,10 @@ nlohmann::ordered_json evidence_json(const vla::PolicyModel& model, const sim::S
                 {"policy", {{"folder", std::filesystem::absolute(model.dir()).lexically_normal().string()},
                             {"fingerprint", model.checkpoint().fingerprint()}}},
                 {"source", p.source},
-                {"suite", suite.name},
-                {"seeds", {{"first", p.seeds.front()}, {"last", p.seeds.back()}, {"count", p.seeds.size()}}},
-                {"position", "prompt end (where the first word or action token is predicted), before any hook"}};
+                {"suite", suite.name}};
+    if (!p.suite_file.empty()) out["suite_file"] = std::filesystem::absolute(p.suite_file).lexically_normal().string();
+    out["seeds"] = {{"first", p.seeds.front()}, {"last", p.seeds.back()}, {"count", p.seeds.size()}};
+    out["position"] = "prompt end (where the first word or action token is predicted), before any hook";
     if (p.openvla)
         out["policy"]["openvla"] = {{"unnorm_key", p.openvla->unnorm_key},
                                     {"center_crop", p.openvla->center_crop},

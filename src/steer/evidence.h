@@ -11,7 +11,8 @@
 // The file (interp.evidence/1, one line):
 //   {"schema", "provenance", "policy": {"folder", "fingerprint"}, "source" (the set or candidates),
 //    (an OpenVLA policy's "policy" also has "openvla": {"unnorm_key", "center_crop", "activations"}),
-//    "suite", "seeds": {"first", "last", "count"}, "position": "prompt end ...",
+//    "suite", ("suite_file": the suite file's absolute path, when it was one of the person's own),
+//    "seeds": {"first", "last", "count"}, "position": "prompt end ...",
 //    "neurons": [{"layer", "index", "word" (the concept word it was matched to, if known),
 //                 "mean", "std", "min", "max", "histogram": {"edges", "counts"},
 //                 "correlation": {"command_x", "command_y", "command_z", "height", "speed"},
@@ -49,6 +50,7 @@ struct EvidenceParams {
     std::vector<model::NeuronId> neurons;
     std::vector<std::string> words;  // per neuron, the concept word it was matched to ("" if unknown)
     std::string source;              // the set or candidates file
+    std::string suite_file;          // the suite's file when it is not a shipped suite (recorded absolute)
     std::vector<int> tasks;
     std::vector<uint64_t> seeds;
     int threads = 2;

@@ -286,14 +286,16 @@ TEST_CASE("ui headless: an OpenVLA neuron's top step opens from the Evidence tab
     const std::string model = (tmp / "openvla").string(), cache = (tmp / "p.safetensors").string(), cand = (tmp / "cand.json").string(),
                       evidence = (tmp / "e.json").string();
     test::synth(model, synth);
+    const std::string suite = test::short_goal_suite(tmp.path(), 24);
     for (const std::string& c : {"project -q " + quote(model) + " --out " + quote(cache),
                                  "match -q --cache " + quote(cache) + " --model " + quote(model) + " --concept motion --k 2 --out " + quote(cand),
-                                 "evidence -q --policy " + quote(model) + " --candidates " + quote(cand) + " --suite goal --task 0 --seeds 0 --out " +
-                                     quote(evidence)}) {
+                                 "evidence -q --policy " + quote(model) + " --candidates " + quote(cand) + " --suite-file " + quote(suite) +
+                                     " --task 0 --seeds 0 --out " + quote(evidence)}) {
         const auto r = test::run_interp(c);
         REQUIRE_MESSAGE(r.status == 0, r.err);
     }
     const json c = interp::json_read_file(cand), e = interp::json_read_file(evidence);
+    CHECK(e["suite_file"] == suite);  // so that the report's frames run the same episodes
     const int64_t layer = c["neurons"][0]["layer"], index = c["neurons"][0]["index"];
     int64_t step = -1;
     for (const auto& n : e["neurons"])
@@ -305,7 +307,7 @@ TEST_CASE("ui headless: an OpenVLA neuron's top step opens from the Evidence tab
         {"click": "open top step 1"}, {"wait": 2}])");
     const auto r = test::run_interp("ui --model " + quote(model) + " --cache " + quote(cache) + " --candidates " + quote(cand) + " --session " +
                                     quote((tmp / "s.json").string()) + " --evidence " + quote(evidence) + " --policy " + quote(model) +
-                                    " --threads 2 --headless --script " + quote(script.string()));
+                                    " --suite " + quote(suite) + " --threads 2 --headless --script " + quote(script.string()));
     REQUIRE_MESSAGE(r.status == 0, r.err);
     CAPTURE(r.out);
     CAPTURE(r.err);
