@@ -226,21 +226,31 @@ TEST_CASE("ui step probe: an OpenVLA checkpoint's kept step asked again is the e
 }
 
 TEST_CASE("ui step probe: an episode on its own thread is busy until collected, counts its steps, and stopped keeps the episode before") {
+    {
+        // OpenVLA's goal episode takes seconds here (300 steps of towers and language model): far
+        // from done when it is stopped, at its next step.
+        test::TempDir tmp;
+        interp::model::SynthParams synth = test::small_params();
+        synth.layout = interp::model::SynthLayout::openvla;
+        const std::string dir = (tmp / "openvla").string();
+        test::synth(dir, synth);
+        StepProbe probe(dir, "goal", dir, fingerprint_of(dir), {}, 2);
+        const size_t kept = probe.run(1, 0, 12).actions.size();
+        CHECK_FALSE(probe.busy());
+        probe.start(0, 3);
+        CHECK(probe.busy());
+        CHECK(test::error_of([&] { probe.start(0, 4); }).find("already running") != std::string::npos);
+        probe.cancel();
+        CHECK(probe.collect() == nullptr);
+        CHECK(probe.progress().steps < 300);
+        CHECK_FALSE(probe.busy());
+        REQUIRE(probe.episode() != nullptr);
+        CHECK(probe.episode()->task == 1);
+        CHECK(probe.episode()->actions.size() == kept);
+    }
+
     const std::string policy = test::tiny_policy();
     StepProbe probe(policy, "goal", policy, fingerprint_of(policy));
-    const size_t kept = probe.run(1, 0).actions.size();
-    CHECK_FALSE(probe.busy());
-
-    probe.start(0, 3);
-    CHECK(probe.busy());
-    CHECK(test::error_of([&] { probe.start(0, 4); }).find("already running") != std::string::npos);
-    probe.cancel();  // the goal suite's 300 steps are far from done: it stops at its next step
-    CHECK(probe.collect() == nullptr);
-    CHECK_FALSE(probe.busy());
-    REQUIRE(probe.episode() != nullptr);
-    CHECK(probe.episode()->task == 1);
-    CHECK(probe.episode()->actions.size() == kept);
-
     probe.start(0, 3);
     while (!probe.done()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
     const StepProbe::JobProgress p = probe.progress();
