@@ -21,7 +21,20 @@ constexpr int kFrameWidth = 320, kFrameHeight = 240;
 constexpr int64_t kAttributed = 8;  // neurons listed at each end
 constexpr size_t kShownWords = 3;   // a slot's words shown: all of a slot this small, else the likeliest
 
+constexpr size_t kLabelChars = 14;  // a word's label is cut there (long pieces of a random model), so that 3 fit
+
 std::string neuron_name(const model::NeuronId& id) { return cat("L", id.layer, ":", id.index); }
+
+// `s` cut to `chars` characters (UTF-8), the last one an ellipsis when it was longer.
+std::string shortened(const std::string& s, size_t chars) {
+    size_t count = 0, cut = 0;
+    for (size_t i = 0; i < s.size(); ++i) {
+        if ((static_cast<unsigned char>(s[i]) & 0xC0) == 0x80) continue;  // a continuation byte
+        if (count == chars - 1) cut = i;
+        if (++count > chars) return s.substr(0, cut) + "\xe2\x80\xa6";
+    }
+    return s;
+}
 
 std::string command_text(const sim::Action& a) {
     char buf[96];
@@ -338,7 +351,8 @@ void StepView::draw_phrase() {
     float label_w = 0;  // the widest label shown, so that each p lines up after it
     for (size_t s = 0; s < shown.size(); ++s) {
         columns = std::max(columns, shown[s].size());
-        for (size_t w : shown[s]) label_w = std::max(label_w, text_mono_width(probe_.word_label(probe_.slot_words(static_cast<int>(s))[w])));
+        for (size_t w : shown[s])
+            label_w = std::max(label_w, text_mono_width(shortened(probe_.word_label(probe_.slot_words(static_cast<int>(s))[w]), kLabelChars)));
     }
     const float p_at = std::max(80.0f, label_w + 12);
     if (ImGui::BeginTable("phrase", static_cast<int>(columns) + 1, ImGuiTableFlags_SizingFixedFit)) {
@@ -355,7 +369,7 @@ void StepView::draw_phrase() {
                 const ImVec4& colour = chosen_steered && !chosen ? kSteered : chosen ? kAccent : kMuted;
                 // word and p as run; below, the bar (its lower half with the neurons set) and that p.
                 ImGui::BeginGroup();
-                text_mono(probe_.word_label(id), &colour);
+                text_mono(shortened(probe_.word_label(id), kLabelChars), &colour);
                 ImGui::SameLine(p_at);
                 const double p = as_run_.probabilities[s][w];
                 ImGui::Text("%.2f", p);
