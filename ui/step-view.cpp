@@ -19,9 +19,10 @@ namespace {
 
 constexpr int kFrameWidth = 320, kFrameHeight = 240;
 constexpr int64_t kAttributed = 8;  // neurons listed at each end
-constexpr size_t kShownWords = 3;   // a slot's words shown: all of a slot this small, else the likeliest
-
-constexpr size_t kLabelChars = 14;  // a word's label is cut there (long pieces of a random model), so that 3 fit
+// A slot's words shown: all of a slot of up to kShownWords (the embedded policy's phrase), else the
+// kLikeliest most probable (an OpenVLA dimension's 32064 rows), each label cut at kLabelChars (a
+// random model's long pieces), so that they fit beside the frame.
+constexpr size_t kShownWords = 3, kLikeliest = 2, kLabelChars = 14;
 
 std::string neuron_name(const model::NeuronId& id) { return cat("L", id.layer, ":", id.index); }
 
@@ -326,15 +327,15 @@ void probability_bar(double p, double steered, const ImVec4& colour, float width
 
 // The words of `slot` the view shows, as indices into its words: every one of a small slot (the
 // embedded policy's phrase), in its order; of a large one (an OpenVLA dimension, over every logit
-// row) the likeliest as run, most probable first, the last of them giving way to the one chosen
+// row) the kLikeliest as run, most probable first, the last of them giving way to the one chosen
 // with the neurons set when that is another.
 std::vector<size_t> StepView::shown_words(int slot) const {
     const std::vector<double>& p = as_run_.probabilities[slot];
     std::vector<size_t> shown(p.size());
     std::iota(shown.begin(), shown.end(), size_t{0});
     if (p.size() <= kShownWords) return shown;
-    std::partial_sort(shown.begin(), shown.begin() + kShownWords, shown.end(), [&](size_t a, size_t b) { return p[a] > p[b]; });
-    shown.resize(kShownWords);
+    std::partial_sort(shown.begin(), shown.begin() + kLikeliest, shown.end(), [&](size_t a, size_t b) { return p[a] > p[b]; });
+    shown.resize(kLikeliest);
     if (!interventions_.empty()) {
         const std::vector<int64_t>& words = probe_.slot_words(slot);
         const size_t steered = std::find(words.begin(), words.end(), steered_.words[slot]) - words.begin();
