@@ -9,6 +9,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstring>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -197,6 +198,8 @@ TEST_CASE("openvla: an episode waits LIBERO's 10 steps with the gripper open bef
     const auto model_dir = dir / "openvla";
     test::synth(model_dir, openvla_params());
     const vla::OpenVlaModel vla(model_dir.string(), 2);
+    // 0 threads is every core, as for the engine: the towers ran on one before.
+    CHECK(vla::OpenVlaModel(model_dir.string(), 0).threads() == static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
     const sim::Suite suite = sim::Suite::named("goal");
     vla.check_suite(suite);
     sim::Env env(*suite.scene);
