@@ -15,6 +15,7 @@
 
 #include "helpers.h"
 #include "vla/policy-fixture.h"
+#include "src/core/error.h"
 #include "src/core/gemm-bf16.h"
 #include "src/core/png.h"
 #include "src/core/safetensors.h"
@@ -289,7 +290,7 @@ TEST_CASE("cli.attribute: an OpenVLA action token is attributed where it was cho
     };
     for (const int k : {0, 2, 6}) {
         CAPTURE(k);
-        const auto out = dir / ("a" + std::to_string(k) + ".json");
+        const auto out = dir / cat("a", k, ".json");  // not "a" + to_string(k): GCC 12 warns on it (-Wrestrict, a false positive)
         const auto a = run_interp("attribute " + frame + " --dimension " + vla::OpenVlaModel::dimension_name(k) +
                                   " --top 5 --ablate 2 --threads 2 --out " + quote(out.string()));
         REQUIRE_MESSAGE(a.status == 0, a.err);
