@@ -120,7 +120,6 @@ StepProbe::StepProbe(const std::string& policy_dir, const std::string& suite, co
 StepProbe::~StepProbe() { impl_->cancelled = true; }  // the job then stops before its next step
 
 const sim::Suite& StepProbe::suite() const { return impl_->suite; }
-const vla::PolicyModel& StepProbe::policy() const { return *impl_->opened; }
 const EpisodeTrace* StepProbe::episode() const { return impl_->episode.get(); }
 int StepProbe::slots() const { return static_cast<int>(impl_->slot_names.size()); }
 const std::string& StepProbe::slot_name(int slot) const { return impl_->slot_names.at(static_cast<size_t>(slot)); }

@@ -63,7 +63,6 @@ public:
     ~StepProbe();
 
     const sim::Suite& suite() const;
-    const vla::PolicyModel& policy() const;
 
     // The slots a step's outcome has, their names, and the tokens each one's probabilities are of.
     int slots() const;

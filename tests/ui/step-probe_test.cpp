@@ -28,6 +28,15 @@ namespace {
 
 std::string fingerprint_of(const std::string& dir) { return interp::model::Checkpoint(dir).fingerprint(); }
 
+// A kept step asked again against the episode as it ran: the same command and the same words.
+void check_as_run(const interp::ui::StepOutcome& o, const interp::ui::EpisodeTrace& e, size_t k) {
+    CHECK(o.action.dx == e.actions[k].dx);
+    CHECK(o.action.dy == e.actions[k].dy);
+    CHECK(o.action.dz == e.actions[k].dz);
+    CHECK(o.action.gripper == e.actions[k].gripper);
+    CHECK(o.said == e.phrases[k]);
+}
+
 // Slot 0's word probabilities from the step's prompt rows, with `hook`, by the engine directly.
 std::vector<double> first_slot(const interp::vla::VlaModel& m, const std::vector<float>& inputs, const interp::model::FfnHook& hook) {
     const int64_t d = m.checkpoint().config().d_model;
@@ -57,12 +66,7 @@ TEST_CASE("ui step probe: a kept step asked again is the episode's own, and a ne
     for (size_t k : {size_t{0}, size_t{7}, e.actions.size() - 1}) {
         CAPTURE(k);
         CHECK(e.observations[k].step == static_cast<int>(k));
-        const interp::ui::StepOutcome o = probe.outcome(k, {});
-        CHECK(o.action.dx == e.actions[k].dx);
-        CHECK(o.action.dy == e.actions[k].dy);
-        CHECK(o.action.dz == e.actions[k].dz);
-        CHECK(o.action.gripper == e.actions[k].gripper);
-        CHECK(o.said == e.phrases[k]);
+        check_as_run(probe.outcome(k, {}), e, k);
     }
 
     const size_t k = 7;
@@ -162,11 +166,7 @@ TEST_CASE("ui step probe: an OpenVLA checkpoint's kept step asked again is the e
         REQUIRE(probe.asks_model(k));
         const interp::ui::StepOutcome o = probe.outcome(k, {});
         // The scene replayed to the step and rendered again gives the frame the run acted on.
-        CHECK(o.action.dx == e.actions[k].dx);
-        CHECK(o.action.dy == e.actions[k].dy);
-        CHECK(o.action.dz == e.actions[k].dz);
-        CHECK(o.action.gripper == e.actions[k].gripper);
-        CHECK(o.said == e.phrases[k]);
+        check_as_run(o, e, k);
         CHECK(o.said.rfind("x ", 0) == 0);
         REQUIRE(o.probabilities.size() == 7);
         for (int s = 0; s < 7; ++s) {
