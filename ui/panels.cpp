@@ -693,9 +693,7 @@ void Panels::panel_detail() {
             const std::function<void(const std::string&, uint64_t, int64_t)> open = [&](const std::string& task, uint64_t seed, int64_t step) {
                 show_step(task, seed, step);
             };
-            // A top step opens in the step view when both are of one suite.
-            const bool same_suite = step_view_ && evidence_->evidence().suite == step_view_->suite_name();
-            evidence_->draw({focus_.layer, focus_.index}, widgets_, same_suite ? open : nullptr);
+            evidence_->draw({focus_.layer, focus_.index}, widgets_, opens_evidence_steps_ ? open : nullptr);
         }
         ImGui::EndTabItem();
     }

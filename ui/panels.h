@@ -36,9 +36,13 @@ public:
     // `workspace` may be null (no model: the list and the decisions only, as the benchmark uses it).
     Panels(State& state, const Workspace* workspace);
     // The neuron window's Evidence tab (interp evidence's file) and Step view tab (a policy acting);
-    // either may be null. Both must outlive the panels.
+    // either may be null. Both must outlive the panels. The evidence's top steps open in the step
+    // view when `opens_evidence_steps` (the two are of one suite).
     void set_evidence(EvidencePanel* evidence) { evidence_ = evidence; }
-    void set_step_view(StepView* step_view) { step_view_ = step_view; }
+    void set_step_view(StepView* step_view, bool opens_evidence_steps) {
+        step_view_ = step_view;
+        opens_evidence_steps_ = opens_evidence_steps;
+    }
 
     // One frame of every panel; between ImGui::NewFrame and ImGui::Render.
     void draw();
@@ -92,6 +96,7 @@ private:
     const Workspace* ws_;
     EvidencePanel* evidence_ = nullptr;
     StepView* step_view_ = nullptr;
+    bool opens_evidence_steps_ = false;
     enum class Tab { tokens, evidence, step };
     Tab tab_ = Tab::tokens;       // the neuron window's tab shown in the last frame
     int select_tab_ = -1;         // a Tab to bring to the front in the next frame, or -1

@@ -95,7 +95,7 @@ struct StepProbe::Impl {
     StepOutcome openvla_outcome(size_t step, const model::FfnHook& hook);
 };
 
-StepProbe::StepProbe(const std::string& policy_dir, const std::string& suite, const std::string& model_dir,
+StepProbe::StepProbe(const std::string& policy_dir, sim::Suite suite, const std::string& model_dir,
                      const std::string& fingerprint, const vla::OpenVlaOptions& openvla, int threads)
     : impl_(std::make_unique<Impl>()) {
     Impl& m = *impl_;
@@ -106,7 +106,7 @@ StepProbe::StepProbe(const std::string& policy_dir, const std::string& suite, co
     if (m.opened->checkpoint().fingerprint() != fingerprint)
         fail(policy_dir, ": its language model is not ", model_dir, " (fingerprint ", m.opened->checkpoint().fingerprint(),
              ", the workbench's ", fingerprint, "): give the policy whose neurons are curated");
-    m.suite = sim::Suite::open(suite);
+    m.suite = std::move(suite);
     m.opened->check_suite(m.suite);
     if (m.embedded) {
         for (const vla::Slot& s : m.embedded->grammar().slots) m.slot_names.push_back(s.name);

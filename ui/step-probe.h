@@ -55,10 +55,10 @@ struct StepOutcome {
 class StepProbe {
 public:
     // Opens the policy in `policy_dir` (the embedded policy, or an OpenVLA checkpoint run with
-    // `openvla` and its engine on `threads`) for `suite` (a shipped suite's name or a suite file).
+    // `openvla` and its engine on `threads`) for `suite`.
     // Throws Error, one line, for a folder that is neither, a suite it cannot act in, or a policy
     // whose language model is not the one the workbench curates (`fingerprint`, of `model_dir`).
-    StepProbe(const std::string& policy_dir, const std::string& suite, const std::string& model_dir,
+    StepProbe(const std::string& policy_dir, sim::Suite suite, const std::string& model_dir,
               const std::string& fingerprint, const vla::OpenVlaOptions& openvla = {}, int threads = 1);
     ~StepProbe();
 

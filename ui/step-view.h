@@ -30,7 +30,6 @@ public:
 
     // Draws the tab's content. `focus` is called with a neuron the person clicked (to show it).
     void draw(WidgetMap& widgets, const std::function<void(int64_t layer, int64_t index)>& focus);
-    const std::string& suite_name() const { return probe_.suite().name; }
     // Runs task `task`'s episode (by name) from `seed`, when the one kept is another or stops
     // before `step`, and goes to `step` (clamped to the episode): the evidence tab's "open". A
     // policy that sees frames (OpenVLA) is run only to `step`. Throws Error for a task the suite

@@ -9,6 +9,7 @@
 
 #include "src/core/error.h"
 #include "src/core/png.h"
+#include "src/sim/suite.h"
 #include "ui/backend.h"
 #include "ui/evidence-panel.h"
 #include "ui/panels.h"
@@ -62,9 +63,19 @@ void workbench_run(const WorkbenchOptions& o) {
                  ws.checkpoint().fingerprint(), "): run interp evidence with this one");
         evidence = std::make_unique<EvidencePanel>(std::move(e));
     }
+    // The step view acts in the suite asked for, else in the evidence's, whose top steps then open in it.
+    const bool episode_evidence = evidence && !evidence->evidence().text;
+    const std::string evidence_suite =
+        episode_evidence ? sim::Suite::file_of(evidence->evidence().suite, evidence->evidence().suite_file) : "";
+    const bool suite_asked = !o.suite.empty() || !o.suite_file.empty();
+    const std::string suite_file = suite_asked        ? sim::Suite::file_of(o.suite, o.suite_file)
+                                   : episode_evidence ? evidence_suite
+                                                      : sim::Suite::file_of("goal", "");
     std::unique_ptr<StepProbe> probe;
     if (!o.policy.empty())
-        probe = std::make_unique<StepProbe>(o.policy, o.suite, o.model, ws.checkpoint().fingerprint(), o.openvla, o.threads);
+        probe = std::make_unique<StepProbe>(o.policy, sim::Suite::load(suite_file), o.model, ws.checkpoint().fingerprint(),
+                                            o.openvla, o.threads);
+    const bool opens_evidence_steps = episode_evidence && fs::weakly_canonical(evidence_suite) == fs::weakly_canonical(suite_file);
 
     IMGUI_CHECKVERSION();
     ImGui::CreateContext();
@@ -82,7 +93,7 @@ void workbench_run(const WorkbenchOptions& o) {
         step_view = std::make_unique<StepView>(*probe, state, [&](const RgbImage& image, uintptr_t reuse) {
             return backend->texture_rgb(image, reuse);
         });
-        panels.set_step_view(step_view.get());
+        panels.set_step_view(step_view.get(), opens_evidence_steps);
     }
 
     int frame = 0, after_script = 0;

@@ -16,7 +16,7 @@ struct WorkbenchOptions {
     std::string out;         // exported set; default: the session's, else CANDIDATES stem + "-set.json"
     std::string evidence;    // interp evidence's file: the neuron window's Evidence tab
     std::string policy;      // the policy whose language model is `model` (embedded or OpenVLA): the Step view tab
-    std::string suite = "goal";  // the step view's suite
+    std::string suite, suite_file;  // the step view's (--suite NAME / --suite-file FILE); default: the evidence's, else goal
     vla::OpenVlaOptions openvla;  // how an OpenVLA policy is run
     int threads = 0;              // of an OpenVLA policy's forward passes (0: every core)
     std::string script;      // scripted input (ui/script.h)

@@ -123,12 +123,10 @@ void run_to_step(const Options& o, const sim::Suite& suite, int task, sim::Env& 
              result.success ? "succeeds" : "stops", " after ", result.steps(), " steps (0-", result.steps() - 1, ")");
 }
 
-sim::Suite suite_of(const Options& o) { return o.suite_file.empty() ? sim::Suite::named(o.suite) : sim::Suite::load(o.suite_file); }
-
 // The policy acts from the seed's layout up to control step `o.step` (the warm-up's counted, as
 // `sim` counts them), with the set's hook if one is given; that step's inputs are attributed.
 Target step_target(const Options& o, const vla::VlaModel& model, const model::FfnHook& hook) {
-    const sim::Suite suite = suite_of(o);
+    const sim::Suite suite = sim::Suite::chosen(o.suite, o.suite_file);
     const int task = step_task(o, suite, model);
     sim::Env env(*suite.scene);
     vla::VlaPolicy policy(model, suite.tasks[task].instruction);
@@ -178,7 +176,7 @@ RgbImage openvla_frame(const Options& o, const vla::OpenVlaModel& model, const m
     if (o.step < vla::kLiberoWaitSteps)
         usage_fail("--step", o.step, " is one of LIBERO's ", vla::kLiberoWaitSteps, " wait steps, where the model does not act: give ",
                    vla::kLiberoWaitSteps, " or later");
-    const sim::Suite suite = suite_of(o);
+    const sim::Suite suite = sim::Suite::chosen(o.suite, o.suite_file);
     const int task = step_task(o, suite, model);
     instruction = suite.tasks[task].instruction;
     sim::Env env(*suite.scene);

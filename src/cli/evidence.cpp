@@ -104,7 +104,7 @@ void run(const Options& o) {
     dist::collective([&] {
         model = vla::policy_open(o.policy, o.openvla);
         if (!dynamic_cast<const vla::VlaModel*>(model.get())) p.openvla = o.openvla;
-        suite = o.suite_file.empty() ? sim::Suite::named(o.suite) : sim::Suite::load(o.suite_file);
+        suite = sim::Suite::chosen(o.suite, o.suite_file);
         p.suite_file = o.suite_file;
         model->check_suite(suite);
         read_neurons(o, model->checkpoint(), p);

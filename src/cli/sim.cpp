@@ -229,7 +229,7 @@ void run(const Options& o) {
     std::vector<uint64_t> seeds;
     Learned learned;
     dist::collective([&] {
-        suite = o.suite_file.empty() ? sim::Suite::named(o.suite) : sim::Suite::load(o.suite_file);
+        suite = sim::Suite::chosen(o.suite, o.suite_file);
         if (o.list) return;
         tasks = steer::selected_tasks(o.task, suite);
         seeds = selected_seeds(o, suite);

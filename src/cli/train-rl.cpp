@@ -62,7 +62,7 @@ void run(Options o) {
     dist::collective([&] {
         quantity = steer::concept_from_name(o.quantity);
         if (!quantity) fail("--concept: '", o.quantity, "' is not a concept: height or speed");
-        suite = o.suite_file.empty() ? sim::Suite::named(o.suite) : sim::Suite::load(o.suite_file);
+        suite = sim::Suite::chosen(o.suite, o.suite_file);
         tasks = steer::selected_tasks(o.task == "all" || each ? "" : o.task, suite);
         model = vla::policy_open(o.policy, o.openvla);
         model->check_suite(suite);

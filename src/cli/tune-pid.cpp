@@ -36,7 +36,7 @@ void run(const Options& o) {
         fail("--seeds: '", o.seeds, "': tune on training seeds (1000 and up), so that the evaluation seeds 0-49 stay unseen");
     std::vector<uint64_t> seeds;
     for (int64_t s = range.begin; s < range.end; ++s) seeds.push_back(static_cast<uint64_t>(s));
-    const sim::Suite suite = o.suite_file.empty() ? sim::Suite::named(o.suite) : sim::Suite::load(o.suite_file);
+    const sim::Suite suite = sim::Suite::chosen(o.suite, o.suite_file);
     const std::vector<int> tasks = steer::selected_tasks(o.task, suite);
     const auto model = vla::policy_open(o.policy, o.openvla);
     model->check_suite(suite);

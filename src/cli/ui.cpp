@@ -32,7 +32,10 @@ void add_ui_command(CLI::App& app) {
     cmd->add_option("--evidence", o.evidence, "Activation evidence (interp evidence) for the neuron window's Evidence tab");
     cmd->add_option("--policy", o.policy, "The policy whose language model is --model (models/minivla, or the OpenVLA checkpoint "
                                           "itself): the Step view tab runs it, attributes a step and steers it");
-    cmd->add_option("--suite", o.suite, "The step view's suite")->capture_default_str();
+    auto* suite = cmd->add_option("--suite", o.suite, "The step view's suite (spatial, object, goal, long; default: the "
+                                                      "--evidence's, else goal)");
+    cmd->add_option("--suite-file", o.suite_file, "The step view's suite from a file of your own (interp.suite/1, see "
+                                                  "src/sim/suite.h)")->excludes(suite);
     cmd->add_option("--threads", o.threads, "Threads of an OpenVLA policy's forward passes (default: every core)");
     add_openvla_options(cmd, o.openvla, "With an OpenVLA --policy");
     cmd->add_flag("--headless", o.headless, "Render offscreen through OSMesa: no display needed");

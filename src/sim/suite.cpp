@@ -156,15 +156,25 @@ Suite Suite::load(const std::string& path) {
 
 std::vector<std::string> Suite::names() { return {"spatial", "object", "goal", "long"}; }
 
-Suite Suite::named(const std::string& name) {
-    std::vector<std::string> all = names();
-    if (std::find(all.begin(), all.end(), name) == all.end())
-        fail("unknown suite '", name, "' (spatial, object, goal, long; or --suite-file FILE)");
-    return load(sim_suites_dir() + "/" + name + ".json");
+bool Suite::is_shipped(const std::string& name) {
+    const std::vector<std::string> all = names();
+    return std::find(all.begin(), all.end(), name) != all.end();
 }
 
+std::string Suite::file_of(const std::string& name, const std::string& file) {
+    if (!file.empty()) return file;
+    if (!is_shipped(name))
+        fail("unknown suite '", name, "' (spatial, object, goal, long; or --suite-file FILE)");
+    return sim_suites_dir() + "/" + name + ".json";
+}
+
+Suite Suite::named(const std::string& name) { return load(file_of(name, "")); }
+
 Suite Suite::open(const std::string& name_or_path) {
-    return name_or_path.ends_with(".json") ? load(name_or_path) : named(name_or_path);
+    if (name_or_path.ends_with(".json")) return load(name_or_path);
+    if (!is_shipped(name_or_path))
+        fail("unknown suite '", name_or_path, "' (spatial, object, goal, long, or a suite file's path ending in .json)");
+    return named(name_or_path);
 }
 
 int Suite::task_index(const std::string& key) const {

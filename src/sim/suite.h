@@ -66,7 +66,12 @@ struct Suite {
     static Suite named(const std::string& name);
     // A shipped suite's name, or a suite file's path (anything ending in .json).
     static Suite open(const std::string& name_or_path);
+    // The file a command's `--suite NAME` / `--suite-file FILE` choose: FILE when given, else the
+    // shipped suite's. Throws Error for an unknown name. chosen() loads it.
+    static std::string file_of(const std::string& name, const std::string& file);
+    static Suite chosen(const std::string& name, const std::string& file) { return load(file_of(name, file)); }
     static std::vector<std::string> names();
+    static bool is_shipped(const std::string& name);
 
     // The task called `name`, or by 0-based index given as digits; throws Error listing the tasks.
     int task_index(const std::string& name_or_index) const;

@@ -13,7 +13,7 @@ std::map<EvidenceStepKey, RgbImage> evidence_frames(const vla::PolicyModel& mode
                                                     const std::vector<EvidenceStepKey>& steps, int width, int height) {
     std::map<EvidenceStepKey, RgbImage> frames;
     if (steps.empty()) return frames;
-    const sim::Suite suite = evidence.suite_file.empty() ? sim::Suite::open(evidence.suite) : sim::Suite::load(evidence.suite_file);
+    const sim::Suite suite = sim::Suite::chosen(evidence.suite, evidence.suite_file);
     model.check_suite(suite);
     std::map<size_t, std::vector<size_t>> by_episode;
     for (const auto& [episode, step] : steps) {

@@ -3,6 +3,7 @@
 #include "src/core/error.h"
 #include "src/core/json-fields.h"
 #include "src/core/json-file.h"
+#include "src/sim/suite.h"
 
 namespace interp::steer {
 
@@ -38,6 +39,8 @@ Evidence evidence_read(const std::string& path) {
     }
     e.suite = e.text ? "" : f.text("suite");
     e.suite_file = e.text ? "" : f.text("suite_file", "");
+    if (!e.text && e.suite_file.empty() && !sim::Suite::is_shipped(e.suite))
+        f.wrong(f.name("suite"), cat("'", e.suite, "' is not a shipped suite (spatial, object, goal, long) and no suite_file is given"));
     auto words = [&](const JsonFields& at, const Json& j, const std::string& where) {
         if (!j.is_array()) at.wrong(where, "expected a list of words");
         std::vector<std::string> out;

@@ -82,7 +82,7 @@ EvalReproduction reproduce_eval(const EvalFile& file, const EvalInfo& info, cons
     auto suite_of = [&](const std::string& name) -> const sim::Suite& {
         auto it = suites.find(name);
         if (it == suites.end()) {
-            sim::Suite s = info.suite_file.empty() ? sim::Suite::named(name) : sim::Suite::load(info.suite_file);
+            sim::Suite s = sim::Suite::chosen(name, info.suite_file);
             if (s.name != name) fail(file.path, ": episodes of suite '", name, "', but ", info.suite_file, " holds ", s.name);
             model->check_suite(s);
             it = suites.emplace(name, std::move(s)).first;

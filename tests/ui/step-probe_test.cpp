@@ -58,7 +58,7 @@ std::vector<double> first_slot(const interp::vla::VlaModel& m, const std::vector
 
 TEST_CASE("ui step probe: a kept step asked again is the episode's own, and a neuron set to alpha is the engine's forward with that hook") {
     const std::string policy = test::tiny_policy();
-    StepProbe probe(policy, "goal", policy, fingerprint_of(policy));
+    StepProbe probe(policy, interp::sim::Suite::named("goal"), policy, fingerprint_of(policy));
     CHECK(probe.episode() == nullptr);
     const interp::ui::EpisodeTrace& e = probe.run(1, 0);
     REQUIRE(e.actions.size() > 10);
@@ -104,7 +104,7 @@ TEST_CASE("ui step probe: a step's frame is the scene interp sim --frames render
     auto r = test::run_interp("sim --suite goal --task 1 --seed 0 --policy " + quote(policy) + " --frames " +
                               quote((tmp / "frames").string()) + " --frame-every 5");
     REQUIRE_MESSAGE(r.status == 0, r.err);
-    StepProbe probe(policy, "goal", policy, fingerprint_of(policy));
+    StepProbe probe(policy, interp::sim::Suite::named("goal"), policy, fingerprint_of(policy));
     probe.run(1, 0);
     int w = 0, h = 0, n = 0;
     unsigned char* px = stbi_load((tmp / "frames" / "frame_0002.png").c_str(), &w, &h, &n, 3);  // step 10
@@ -123,11 +123,9 @@ TEST_CASE("ui step probe: another model's policy, a step past the end and a suit
     test::TempDir tmp;
     test::synth(tmp / "other", test::small_params());
     const std::string other = (tmp / "other").string();
-    CHECK(test::error_of([&] { StepProbe(policy, "goal", other, fingerprint_of(other)); }).find("its language model is not") !=
+    CHECK(test::error_of([&] { StepProbe(policy, interp::sim::Suite::named("goal"), other, fingerprint_of(other)); }).find("its language model is not") !=
           std::string::npos);
-    CHECK(test::error_of([&] { StepProbe(policy, "no-such-suite", policy, fingerprint_of(policy)); }).find("no-such-suite") !=
-          std::string::npos);
-    StepProbe probe(policy, "goal", policy, fingerprint_of(policy));
+    StepProbe probe(policy, interp::sim::Suite::named("goal"), policy, fingerprint_of(policy));
     CHECK(test::error_of([&] { probe.outcome(0, {}); }).find("no episode has been run") != std::string::npos);
     const size_t steps = probe.run(0, 1).actions.size();
     CHECK(test::error_of([&] { probe.outcome(steps, {}); }).find("past the episode's end") != std::string::npos);
@@ -141,7 +139,7 @@ TEST_CASE("ui step probe: an OpenVLA checkpoint's kept step asked again is the e
     test::synth(dir, synth);
     const std::string suite_file = test::short_goal_suite(tmp.path(), 24);
 
-    StepProbe probe(dir, suite_file, dir, fingerprint_of(dir), {}, 2);
+    StepProbe probe(dir, interp::sim::Suite::load(suite_file), dir, fingerprint_of(dir), {}, 2);
     const interp::vla::OpenVlaModel model(dir, 2);
     const int64_t rows = model.checkpoint().lm_head().rows();
     REQUIRE(probe.slots() == 7);
@@ -234,7 +232,7 @@ TEST_CASE("ui step probe: an episode on its own thread is busy until collected, 
         synth.layout = interp::model::SynthLayout::openvla;
         const std::string dir = (tmp / "openvla").string();
         test::synth(dir, synth);
-        StepProbe probe(dir, "goal", dir, fingerprint_of(dir), {}, 2);
+        StepProbe probe(dir, interp::sim::Suite::named("goal"), dir, fingerprint_of(dir), {}, 2);
         const size_t kept = probe.run(1, 0, 12).actions.size();
         CHECK_FALSE(probe.busy());
         probe.start(0, 3);
@@ -250,7 +248,7 @@ TEST_CASE("ui step probe: an episode on its own thread is busy until collected, 
     }
 
     const std::string policy = test::tiny_policy();
-    StepProbe probe(policy, "goal", policy, fingerprint_of(policy));
+    StepProbe probe(policy, interp::sim::Suite::named("goal"), policy, fingerprint_of(policy));
     probe.start(0, 3);
     while (!probe.done()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
     const StepProbe::JobProgress p = probe.progress();

@@ -226,7 +226,7 @@ TEST_CASE("ui headless: the Evidence tab opens a neuron's top step in the Step v
     CHECK(test::png_pixel_variance(shot.string(), w, h) > 100.0);
 
     // What the status line said against the probe asked the same in this process.
-    interp::ui::StepProbe probe(f.policy, "goal", f.policy, interp::model::Checkpoint(f.policy).fingerprint());
+    interp::ui::StepProbe probe(f.policy, interp::sim::Suite::named("goal"), f.policy, interp::model::Checkpoint(f.policy).fingerprint());
     probe.run(f.task, 0);
     const auto as_run = probe.outcome(f.step, {}), set = probe.outcome(f.step, {{{f.layer, f.index}, 7.5f}});
     const auto& words = probe.slot_words(0);
@@ -251,7 +251,7 @@ TEST_CASE("ui headless: an OpenVLA checkpoint's Step view runs an episode, opens
     const std::string suite = test::short_goal_suite(tmp.path(), 24);
 
     // The neuron that wrote step 12's x token most, by the probe in this process.
-    interp::ui::StepProbe probe(model, suite, model, interp::model::Checkpoint(model).fingerprint(), {}, 2);
+    interp::ui::StepProbe probe(model, interp::sim::Suite::load(suite), model, interp::model::Checkpoint(model).fingerprint(), {}, 2);
     probe.run(0, 0);
     const auto as_run = probe.outcome(12, {});
     interp::AttributionParams params;
@@ -264,7 +264,7 @@ TEST_CASE("ui headless: an OpenVLA checkpoint's Step view runs an episode, opens
     test::write_file(script, R"([{"wait": 2}, {"click": "Step view"}, {"wait": 2}, {"click": "Run episode"}, {"wait": 2}, {"click": "Step"},
         {"type": "12"}, {"key": "Enter"}, {"wait": 2}, {"click": "off )" + name + R"("}, {"wait": 2}])");
     r = test::run_interp("ui --model " + quote(model) + " --cache " + quote(cache) + " --session " + quote((tmp / "s.json").string()) +
-                         " --policy " + quote(model) + " --suite " + quote(suite) + " --threads 2 --headless --script " +
+                         " --policy " + quote(model) + " --suite-file " + quote(suite) + " --threads 2 --headless --script " +
                          quote(script.string()) + " --screenshot " + quote(shot.string()));
     REQUIRE_MESSAGE(r.status == 0, r.err);
     CAPTURE(r.out);
@@ -307,8 +307,8 @@ TEST_CASE("ui headless: an OpenVLA neuron's top step opens from the Evidence tab
         {"click": "open top step 1"}, {"wait": 2}])");
     const auto r = test::run_interp("ui --model " + quote(model) + " --cache " + quote(cache) + " --candidates " + quote(cand) + " --session " +
                                     quote((tmp / "s.json").string()) + " --evidence " + quote(evidence) + " --policy " + quote(model) +
-                                    " --suite " + quote(suite) + " --threads 2 --headless --script " + quote(script.string()));
-    REQUIRE_MESSAGE(r.status == 0, r.err);
+                                    " --threads 2 --headless --script " + quote(script.string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);  // no --suite: the step view acts in the evidence's suite file
     CAPTURE(r.out);
     CAPTURE(r.err);
     // What the policy said there, as the evidence recorded it; the episode ran to that step and stopped.
@@ -319,6 +319,13 @@ TEST_CASE("ui headless: an OpenVLA neuron's top step opens from the Evidence tab
     CHECK(r.out.find("ui: step " + std::to_string(step) + ": " + said + "\n") != std::string::npos);
     const std::string ran = std::to_string(step + 1) + "/" + std::to_string(step + 1) + " steps";
     CHECK(r.err.find(ran) != std::string::npos);
+
+    // In another suite than the evidence's, its top steps do not open: the script's button is not there.
+    const auto other = test::run_interp("ui --model " + quote(model) + " --cache " + quote(cache) + " --candidates " + quote(cand) +
+                                        " --session " + quote((tmp / "s.json").string()) + " --evidence " + quote(evidence) + " --policy " +
+                                        quote(model) + " --suite goal --threads 2 --headless --script " + quote(script.string()));
+    CHECK(other.status == 1);
+    CHECK(other.err.find("open top step 1") != std::string::npos);
 }
 
 TEST_CASE("ui: evidence or a policy made with another model, and a policy that is no folder, are one line — exit 1") {
@@ -339,6 +346,10 @@ TEST_CASE("ui: evidence or a policy made with another model, and a policy that i
     r = w.headless("[]", "--policy " + quote((w.dir / "nowhere").string()));
     CHECK(r.status == 1);
     CHECK(r.err.find("nowhere") != std::string::npos);
+    CHECK(test::line_count(r.err) == 1);
+    r = w.headless("[]", "--policy " + quote(policy) + " --suite no-such-suite");
+    CHECK(r.status == 1);
+    CHECK(r.err.find("unknown suite 'no-such-suite' (spatial, object, goal, long; or --suite-file FILE)") != std::string::npos);
     CHECK(test::line_count(r.err) == 1);
     CHECK_FALSE(test::fs::exists(w.shot));
 }
