@@ -171,6 +171,15 @@ nlohmann::json check_projection_against_oracle(const fs::path& cache, const fs::
     return j;
 }
 
+std::string usage_message(const std::string& err) {
+    const std::string hint = " --help lists the options)\n";
+    const size_t start = err.find(": "), open = err.rfind(" (interp");
+    if (line_count(err) != 1 || err.rfind("interp", 0) != 0 || start == std::string::npos || open == std::string::npos ||
+        open < start || !err.ends_with(hint) || err.substr(open + 2, err.size() - hint.size() - open - 2) != err.substr(0, start))
+        return "";
+    return err.substr(start + 2, open - start - 2) + "\n";
+}
+
 int line_count(const std::string& s) {
     int n = 0;
     for (size_t i = 0; i < s.size(); ++i)

@@ -97,4 +97,9 @@ void skip(const std::string& reason, std::source_location where = std::source_lo
 // Number of lines in a string (a trailing newline does not start a new one).
 int line_count(const std::string& s);
 
+// A usage error's message as the option parser gave it, with a newline: "--size: '12' is not ...\n"
+// out of "interp ui: --size: '12' is not ... (interp ui --help lists the options)\n"; "" for a
+// stderr that is not one usage error's line.
+std::string usage_message(const std::string& err);
+
 }  // namespace test

@@ -155,7 +155,7 @@ void add_forward_command(CLI::App& app) {
     static Options o;
     cmd->add_option("MODEL_DIR", o.model, "Checkpoint folder")->required();
     auto* ids = cmd->add_option("--ids", o.ids, "Comma-separated token ids (include BOS yourself)");
-    cmd->add_option("--text", o.text, "Text, tokenized with the model's tokenizer after a BOS")->excludes(ids);
+    auto* text = cmd->add_option("--text", o.text, "Text, tokenized with the model's tokenizer after a BOS")->excludes(ids);
     cmd->add_option("--set", o.set, "Neuron set (interp.neuron_set/1) whose neurons the hook acts on");
     cmd->add_option("--mode", o.mode, "What the hook does to each neuron's activation m: replace (m = alpha), add, scale")
         ->check(CLI::IsMember({"replace", "add", "scale"}))
@@ -164,9 +164,11 @@ void add_forward_command(CLI::App& app) {
     cmd->add_flag("--record", o.record, "Also write the set's activations at the last position, before the hook "
                                         "(with --image: every FFN activation at every position, to --out)");
     cmd->add_option("-o,--out", o.out, "Write logits (F32 [T, V]) and recordings here (safetensors)");
-    cmd->add_option("--generate", o.generate, "Print this many greedy continuation tokens");
+    auto* generate = cmd->add_option("--generate", o.generate, "Print this many greedy continuation tokens");
     auto* image = cmd->add_option("--image", o.image, "An OpenVLA checkpoint's camera frame (8-bit PNG): print the action it predicts")
-                      ->excludes(ids);
+                      ->excludes(ids)
+                      ->excludes(text)
+                      ->excludes(generate);
     cmd->add_option("--instruction", o.instruction, "With --image: the task, as OpenVLA's prompt takes it")->needs(image);
     for (CLI::Option* option : add_openvla_options(cmd, o.openvla, "With --image")) option->needs(image);
     cmd->add_flag("--json", o.json, "With --image: print one JSON object (action_tokens, bins, action, unnorm_key)")->needs(image);

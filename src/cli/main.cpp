@@ -30,6 +30,16 @@ int run(int argc, char** argv) {
     app.name("interp");
     app.set_version_flag("--version", interp::cli::version_text());
     app.require_subcommand(1);
+    // A usage error is one line too, naming the subcommand whose --help lists the options. Set before
+    // the subcommands are added: each takes its parent's.
+    app.failure_message([](const CLI::App* root, const CLI::Error& e) {
+        std::string path = root->get_name();
+        for (const CLI::App* at = root; !at->get_subcommands().empty();) {
+            at = at->get_subcommands().front();
+            path += " " + at->get_name();
+        }
+        return interp::cat(path, ": ", e.what(), " (", path, " --help lists the options)\n");
+    });
     app.footer("\nUnder mpirun or srun, project, index build, sim, eval, evidence and train-rl --task each split their work over the\n"
                "ranks, and rank 0 writes what one process would (README, \"Scale-out\").");
     interp::cli::add_inspect_command(app);

@@ -142,7 +142,7 @@ void print_table(const Options& o, const sim::Suite& suite, const sim::SuiteEval
 // Bad usage, found before anything loads.
 void check_usage(const Options& o) {
     if (o.learned() && !std::filesystem::is_directory(o.policy))
-        usage_fail("--policy", "'", o.policy, "': expected expert, random or a policy folder");
+        usage_fail("--policy", "'", o.policy, "' is no folder: give expert, random, a policy folder (models/minivla) or an OpenVLA checkpoint");
     if (o.expert && o.policy != "expert") usage_fail("--expert", "contradicts --policy ", o.policy);
     if (!o.set.empty() && !o.learned()) usage_fail("--set", "steers a learned policy: give --policy DIR");
     if (o.hook_options && o.set.empty()) usage_fail("--alpha", "--mode and --alpha set the hook of a neuron set: give --set S.json");

@@ -46,7 +46,7 @@ ActionStats action_stats(const Checkpoint& ck, const std::string& dataset) {
         if (all.size() != 1) {
             std::string names;
             for (const auto& [k, v] : all.items()) names += (names.empty() ? "" : ", ") + k;
-            fail(where, ": norm_stats has several datasets (", names, "); name one");
+            fail(where, ": norm_stats has several datasets (", names, "): choose one with --unnorm-key KEY");
         }
         key = all.begin().key();
     }

@@ -16,7 +16,7 @@ void check_usage_errors(const std::vector<Usage>& cases, const test::TempDir& di
         CAPTURE(c.args);
         const auto r = test::run_interp(c.args);
         CHECK(r.status == 2);
-        CHECK(r.err.rfind(c.message, 0) == 0);
+        CHECK(test::usage_message(r.err).rfind(c.message, 0) == 0);
         CHECK(r.out.empty());
         CHECK_FALSE(test::fs::exists(dir / "out"));
     }

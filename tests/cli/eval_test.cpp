@@ -314,7 +314,7 @@ TEST_CASE("cli.eval: --sweep and --controls run every alpha for the set and for 
         r = run_interp("eval -q --policy " + quote(policy) + " --set " + quote(set) + " --concept height --suite goal --task 0 --seeds 0 " +
                        c.args + " --out " + quote((tmp / "bad.json").string()));
         CHECK(r.status != 0);
-        CHECK(test::line_count(r.err) == (r.status == 2 ? 2 : 1));  // a usage error adds where to read more
+        CHECK(test::line_count(r.err) == 1);
         CHECK_MESSAGE(r.err.find(c.says) != std::string::npos, r.err);
         CHECK_FALSE(std::filesystem::exists(tmp / "bad.json"));
     }

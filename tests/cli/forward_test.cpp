@@ -48,7 +48,8 @@ TEST_CASE("cli: forward writes every position's logits and the recorded activati
         CAPTURE(c.args);
         r = test::run_interp("forward " + model + " " + c.args);
         CHECK(r.status == c.status);
-        CHECK(test::line_count(r.err) == (c.status == 1 ? 1 : 2));  // usage errors add CLI11's "Run with --help"
+        CHECK(test::line_count(r.err) == 1);
+        if (c.status == 2) CHECK(r.err.find("(interp forward --help lists the options)") != std::string::npos);
         CHECK(r.err.find(c.message) != std::string::npos);
     }
 }

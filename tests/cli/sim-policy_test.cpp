@@ -134,13 +134,13 @@ TEST_CASE("cli.sim: --set without a learned policy, --alpha without --set, a bad
         {"--alpha 5", "--alpha: --mode and --alpha set the hook of a neuron set: give --set S.json\n"},
         {"--seeds 5-2", "--seeds: '5-2' is not A-B (A <= B) or A"},
         {"--seeds 0-4 --seed 2", "--seed excludes --seeds\n"},
-        {"--policy /no/such/folder", "--policy: '/no/such/folder': expected expert, random or a policy folder\n"},
+        {"--policy /no/such/folder", "--policy: '/no/such/folder' is no folder: give expert, random, a policy folder (models/minivla) or an OpenVLA checkpoint\n"},
     };
     for (const auto& [args, message] : cases) {
         CAPTURE(args);
         const auto r = run_interp(std::string("sim --suite goal ") + args);
         CHECK(r.status == 2);
         CHECK(r.out.empty());
-        CHECK(r.err.rfind(message, 0) == 0);
+        CHECK(test::usage_message(r.err).rfind(message, 0) == 0);
     }
 }

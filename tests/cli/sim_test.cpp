@@ -69,7 +69,7 @@ TEST_CASE("cli.sim: --frames writes PNG frames and a contact sheet of one episod
     CHECK(frames >= 5);
     auto many = run_interp("sim --suite goal --frames " + test::quote((dir / "x").string()));
     CHECK(many.status == 2);
-    CHECK(many.err.rfind("--frames: records one episode: give --task and --seed\n", 0) == 0);
+    CHECK(test::usage_message(many.err).rfind("--frames: records one episode: give --task and --seed\n", 0) == 0);
     CHECK_FALSE(test::fs::exists(dir / "x"));
 }
 
@@ -110,13 +110,13 @@ TEST_CASE("cli.sim: unknown suites and tasks, and malformed suite files, get one
 TEST_CASE("cli.sim: bad usage (a policy, a frame size, --frames over many episodes) exits 2 before any episode runs") {
     auto policy = run_interp("sim --suite goal --policy clever");
     CHECK(policy.status == 2);
-    CHECK(policy.err.rfind("--policy: 'clever': expected expert, random or a policy folder\n", 0) == 0);
+    CHECK(test::usage_message(policy.err).rfind("--policy: 'clever' is no folder: give expert, random, a policy folder (models/minivla) or an OpenVLA checkpoint\n", 0) == 0);
     CHECK(policy.out.empty());
     auto both = run_interp("sim --suite goal --expert --policy random");
     CHECK(both.status == 2);
-    CHECK(both.err.rfind("--expert: contradicts --policy random\n", 0) == 0);
+    CHECK(test::usage_message(both.err).rfind("--expert: contradicts --policy random\n", 0) == 0);
     auto size = run_interp("sim --suite goal --task 0 --seed 0 --size 320");
     CHECK(size.status == 2);
-    CHECK(size.err.rfind("--size: '320' is not WIDTHxHEIGHT", 0) == 0);
+    CHECK(test::usage_message(size.err).rfind("--size: '320' is not WIDTHxHEIGHT", 0) == 0);
     CHECK(size.out.empty());
 }
