@@ -1,8 +1,10 @@
 #include "reports/report.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <set>
 
 #include <kainjow/mustache.hpp>
@@ -30,6 +32,7 @@ extern const char* const kStylePartial;    // style.css: both pages' style sheet
 namespace {
 
 std::string fixed(double v, int digits) {
+    if (std::isnan(v)) return "n/a";  // undefined, as a correlation with a constant series
     char buf[32];
     std::snprintf(buf, sizeof buf, "%.*f", digits, v);
     return buf;
@@ -207,11 +210,12 @@ bool changes_numbers(const std::string& field) {
 }
 
 // How each file the report renders was made, and a warning for each pair made differently in a
-// way that can change numbers (each file against the first that records its provenance).
+// way that can change numbers. Each field of a file is held against the first file before it that
+// records the field: a kernel or renderer that a file does not record is none it used (a set
+// exported from the workbench ran no forward pass and rendered nothing), so no difference.
 data provenance_data(const std::vector<std::pair<std::string, Provenance>>& files) {
     kainjow::mustache::list rows, warnings;
-    const Provenance* first = nullptr;
-    std::string first_path;
+    std::vector<std::pair<std::string, std::map<std::string, std::string>>> earlier;  // path, fields
     for (const auto& [path, p] : files) {
         data row;
         row.set("path", path);
@@ -220,20 +224,23 @@ data provenance_data(const std::vector<std::pair<std::string, Provenance>>& file
             std::string words;
             for (const std::string& w : p.command) words += (words.empty() ? "" : " ") + w;
             row.set("command", words);
-            if (!first) {
-                first = &p, first_path = path;
-            } else {
-                std::string differs;
-                for (const ProvenanceDifference& d : provenance_differences(*first, p))
-                    if (changes_numbers(d.field))
-                        differs += cat(differs.empty() ? "" : "; ", d.field, " ", d.first.empty() ? "(none)" : d.first, " against ",
-                                       d.second.empty() ? "(none)" : d.second);
-                if (!differs.empty()) {
-                    data w;
-                    w.set("text", cat(first_path, " and ", path, " were made differently: ", differs));
-                    warnings.push_back(w);
+            std::map<size_t, std::string> differs;  // by the earlier file held against
+            const std::map<std::string, std::string> fields = provenance_fields(p);
+            for (const auto& [field, value] : fields) {
+                if (!changes_numbers(field) || value.empty()) continue;
+                for (size_t j = 0; j < earlier.size(); ++j) {
+                    const auto it = earlier[j].second.find(field);
+                    if (it == earlier[j].second.end() || it->second.empty()) continue;
+                    if (it->second != value) differs[j] += cat(differs[j].empty() ? "" : "; ", field, " ", it->second, " against ", value);
+                    break;
                 }
             }
+            for (const auto& [j, text] : differs) {
+                data w;
+                w.set("text", cat(earlier[j].first, " and ", path, " were made differently: ", text));
+                warnings.push_back(w);
+            }
+            earlier.emplace_back(path, fields);
         }
         rows.push_back(row);
     }
@@ -268,7 +275,7 @@ data evidence_data(const Listing& l, const ReportParams& params, const std::stri
     std::set<std::string> written;  // frames shared by several neurons' top steps are written once
     std::vector<data> pages;
     kainjow::mustache::list rows;
-    int both = 0, purity_only = 0, evidence_only = 0, neither = 0;
+    int both = 0, purity_only = 0, evidence_only = 0, neither = 0, untold = 0;
     for (size_t r = 0; r < l.neurons.size(); ++r) {
         const Neuron& n = l.neurons[r];
         const int k = e.find({n.layer, n.index});
@@ -329,11 +336,15 @@ data evidence_data(const Listing& l, const ReportParams& params, const std::stri
         }
         if (!contexts.empty()) page.set("contexts", contexts), page.set("has_contexts", true);
         if (ne.axis >= 0) {
-            const bool moves = ne.axis_correlation >= steer::kMovesWithWord;
+            const std::optional<bool> moves = steer::moves_with_word(ne);
             page.set("axis", cat("r along its word's axis (", axis_names[ne.axis], ", ", ne.axis_sign > 0 ? "+" : "−", "): ",
-                                 fixed(ne.axis_correlation, 2), moves ? " — moves with its word" : " — does not move with its word"));
+                                 fixed(ne.axis_correlation, 2),
+                                 !moves  ? " — the command never varied along it: the evidence cannot tell"
+                                 : *moves ? " — moves with its word"
+                                          : " — does not move with its word"));
             const bool keep = n.suggest_keep;
-            (keep && moves ? both : keep ? purity_only : moves ? evidence_only : neither)++;
+            if (!moves) ++untold;
+            else (keep && *moves ? both : keep ? purity_only : *moves ? evidence_only : neither)++;
         }
         kainjow::mustache::list steps;
         for (size_t s = 0; s < std::min<size_t>(5, ne.top_steps.size()); ++s) {
@@ -343,6 +354,7 @@ data evidence_data(const Listing& l, const ReportParams& params, const std::stri
             data sd;
             sd.set("task", st.task);
             sd.set("instruction", e.episodes[st.episode].instruction);
+            sd.set("seed", std::to_string(e.episodes[st.episode].seed));
             sd.set("step", std::to_string(st.step));
             sd.set("phrase", phrase);
             sd.set("activation", fixed(st.activation, 3));
@@ -365,7 +377,7 @@ data evidence_data(const Listing& l, const ReportParams& params, const std::stri
         row.set("decision", verdict_shown(l, n));
         row.set("along", ne.axis < 0 ? std::string("—")
                                      : cat(axis_names[ne.axis], ne.axis_sign > 0 ? "+" : "−", " r ", fixed(ne.axis_correlation, 2),
-                                           ne.axis_correlation >= steer::kMovesWithWord ? " (moves)" : ""));
+                                           steer::moves_with_word(ne).value_or(false) ? " (moves)" : ""));
         row.set("max", fixed(ne.max, 3));
         rows.push_back(row);
         pages.push_back(page);
@@ -388,7 +400,9 @@ data evidence_data(const Listing& l, const ReportParams& params, const std::stri
     if (!e.text) d.set("agreement", cat("Over the ", both + purity_only + evidence_only + neither, " neurons whose word is on an axis: purity suggests keeping ",
                            both + purity_only, ", the evidence (r along the word ≥ ", fixed(steer::kMovesWithWord, 1), ") ", both + evidence_only,
                            "; both keep ", both, ", both drop ", neither, ", purity alone keeps ", purity_only, ", the evidence alone ",
-                           evidence_only, ". filter --auto uses purity and cosine only."));
+                           evidence_only, ".",
+                           untold ? cat(" For ", untold, " more the command never varied along the word's axis: the evidence cannot tell.") : std::string(),
+                           " filter --auto uses purity and cosine only."));
     return d;
 }
 

@@ -18,6 +18,7 @@ add_executable(interp_tests
   core/threads_test.cpp
   core/gemm-bf16_test.cpp
   core/vec-math_test.cpp
+  core/stats_test.cpp
   model/config_test.cpp
   model/tokenizer_test.cpp
   model/checkpoint_test.cpp

@@ -23,13 +23,14 @@ void correlation_row(const char* name, double r) {
     const ImVec2 at = ImGui::GetCursorScreenPos();
     ImDrawList* dl = ImGui::GetWindowDrawList();
     const float mid = at.x + w / 2, y0 = at.y + 0.15f * ImGui::GetTextLineHeight();
-    const float end = mid + static_cast<float>(std::clamp(r, -1.0, 1.0)) * w / 2;
+    const float end = std::isnan(r) ? mid : mid + static_cast<float>(std::clamp(r, -1.0, 1.0)) * w / 2;
     dl->AddRectFilled(ImVec2(at.x, y0), ImVec2(at.x + w, y0 + h), ImGui::GetColorU32(ImVec4(0.2f, 0.21f, 0.24f, 1)));
     dl->AddRectFilled(ImVec2(std::min(mid, end), y0), ImVec2(std::max(mid, end), y0 + h), ImGui::GetColorU32(r >= 0 ? kKeep : kReject));
     dl->AddLine(ImVec2(mid, y0 - 1), ImVec2(mid, y0 + h + 1), ImGui::GetColorU32(kMuted));
     ImGui::Dummy(ImVec2(w, ImGui::GetTextLineHeight()));
     ImGui::SameLine();
-    ImGui::Text("%+.2f", r);
+    if (std::isnan(r)) ImGui::TextDisabled("n/a");  // a constant series: no correlation to show
+    else ImGui::Text("%+.2f", r);
 }
 
 // A series as ImGui plots it, with its range in the overlay.
@@ -60,15 +61,17 @@ void EvidencePanel::draw(const model::NeuronId& id, WidgetMap& widgets,
         episode_ = n.top_steps.empty() ? 0 : static_cast<int>(n.top_steps.front().episode);
     }
     ImGui::TextDisabled("%s: %s", e.text ? "text evidence" : cat("evidence on ", e.suite).c_str(), e.path.c_str());
-    if (n.axis >= 0) {
-        const bool moves = n.axis_correlation >= steer::kMovesWithWord;
-        ImGui::TextColored(moves ? kKeep : kReject, "'%s' is %s%s: r with the command along it %+.2f — %s", n.word.c_str(),
+    if (const std::optional<bool> moves = steer::moves_with_word(n)) {
+        ImGui::TextColored(*moves ? kKeep : kReject, "'%s' is %s%s: r with the command along it %+.2f — %s", n.word.c_str(),
                            n.axis_sign > 0 ? "+" : "-", kAxisNames[n.axis], n.axis_correlation,
-                           moves ? "moves with its word" : cat("does not move with its word (r < ", steer::kMovesWithWord, ")").c_str());
+                           *moves ? "moves with its word" : cat("does not move with its word (r < ", steer::kMovesWithWord, ")").c_str());
+    } else if (n.axis >= 0) {
+        ImGui::TextDisabled("'%s' is %s%s: the command (or the activation) never varied along it, so the evidence cannot tell",
+                            n.word.c_str(), n.axis_sign > 0 ? "+" : "-", kAxisNames[n.axis]);
     } else if (!n.word.empty()) {
         ImGui::TextDisabled("'%s' is not an x, y or z word of the policy: no axis to move with", n.word.c_str());
     }
-    ImGui::Text("activation mean %.3f  std %.3f  min %.3f  max %.3f", n.mean, n.std, n.min, n.max);
+    ImGui::Text("activation mean %.4g  std %.4g  min %.4g  max %.4g", n.mean, n.std, n.min, n.max);
 
     // Distribution and correlations on the left, the episode on the right; the top steps below both.
     const float avail = ImGui::GetContentRegionAvail().x, figures_h = e.text ? 110 : 215;
@@ -89,7 +92,7 @@ void EvidencePanel::draw(const model::NeuronId& id, WidgetMap& widgets,
     if (e.text) {
         ImGui::TextDisabled("top contexts (the token in «»)");
         for (const steer::TextContext& c : n.top_contexts) {
-            ImGui::Text("%+.3f", c.activation);
+            ImGui::Text("%+.4g", c.activation);
             ImGui::SameLine();
             ImGui::TextWrapped("%s", c.context.c_str());
         }
@@ -127,7 +130,7 @@ void EvidencePanel::draw(const model::NeuronId& id, WidgetMap& widgets,
             const steer::EvidenceEpisode& ep = e.episodes[st.episode];
             ImGui::TableNextRow();
             ImGui::TableSetColumnIndex(0);
-            ImGui::Text("%+.3f", st.activation);
+            ImGui::Text("%+.4g", st.activation);  // significant digits: activations run from 1e-3 to 10s by model
             // The button before the phrase, which runs past the panel's edge for OpenVLA's 7 values.
             ImGui::TableSetColumnIndex(1);
             if (show_step) {

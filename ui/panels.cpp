@@ -225,7 +225,7 @@ void Panels::save_session() {
 void Panels::do_export() {
     try {
         const auto set = state_.export_set();
-        set_status(cat("exported ", set.neurons.size(), " neurons to ", state_.export_path()));
+        set_status(cat("exported ", set.neurons.size(), set.neurons.size() == 1 ? " neuron to " : " neurons to ", state_.export_path()));
     } catch (const Error& e) {
         set_status(e.what(), true);
     }

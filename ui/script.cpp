@@ -106,6 +106,8 @@ ScriptPlayer ScriptPlayer::load(const std::string& path) {
     return ScriptPlayer(std::move(events), path);
 }
 
+constexpr int kClickPatience = 10;  // frames a click waits for its label (ui/script.h)
+
 InputFrame ScriptPlayer::next_frame(const WidgetMap& widgets, const std::function<bool(const std::string&)>& select) {
     InputFrame in;
     in.mouse_set = true;
@@ -119,11 +121,14 @@ InputFrame ScriptPlayer::next_frame(const WidgetMap& widgets, const std::functio
             frames = 3;  // move there, press, release: ImGui sees a hover, then a click
             if (step_ == 0) {
                 const Rect* r = widgets.find(e.arg);
+                if (!r && ++waited_ <= kClickPatience) return in;  // not drawn yet: this frame draws it
                 if (!r) {
                     std::string known;
                     for (const auto& l : widgets.labels()) known += (known.empty() ? "" : ", ") + l;
-                    fail(where, ": no widget labelled '", e.arg, "' on screen (on screen: ", known, ")");
+                    fail(where, ": no widget labelled '", e.arg, "' on screen after ", kClickPatience, " frames (on screen: ",
+                         known.empty() ? "nothing" : known, ")");
                 }
+                waited_ = 0;
                 mouse_x_ = (r->x0 + r->x1) / 2, mouse_y_ = (r->y0 + r->y1) / 2;
             }
             in.mouse_x = mouse_x_, in.mouse_y = mouse_y_;

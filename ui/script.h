@@ -12,7 +12,9 @@
 //                             Tab, Backspace, Delete, Space, Up, Down, Left, Right, PageUp, PageDown,
 //                             Home, End; with modifiers "Ctrl+E", "Shift+Tab"
 //   {"wait": 2}               let frames pass
-// A click on a label that is not on screen, or a select of a neuron that is not a candidate, is an
+// A click waits up to 10 frames for its label to appear (the workbench draws its first widgets in
+// the second frame, and a window's tabs a frame after the window), so a script needs no leading
+// wait. A label still not on screen then, or a select of a neuron that is not a candidate, is an
 // error naming the script file, the event and the label.
 //
 // The player has no ImGui include: it fills an InputFrame that input_queue records as events into
@@ -90,6 +92,7 @@ private:
     std::string path_;
     size_t at_ = 0;    // current event
     int step_ = 0;     // frame within it
+    int waited_ = 0;   // frames a click has waited for its label
     float mouse_x_ = -1, mouse_y_ = -1;
 };
 

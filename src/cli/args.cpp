@@ -1,7 +1,10 @@
 #include "src/cli/args.h"
 
 #include <charconv>
+#include <filesystem>
 #include <string_view>
+
+#include <unistd.h>
 
 namespace interp::cli {
 
@@ -54,6 +57,25 @@ std::vector<int64_t> parse_integers(const std::string& option, const std::string
         start = comma + 1;
     }
     return values;
+}
+
+CLI::Validator output_path(Output kind) {
+    namespace fs = std::filesystem;
+    auto check = [kind](std::string& value) -> std::string {
+        fs::path path = fs::path(value).lexically_normal();
+        if (path.filename().empty()) path = path.parent_path();
+        if (path.empty()) return "an empty path";
+        const fs::path folder = path.has_parent_path() ? path.parent_path() : fs::path(".");
+        std::error_code ec;
+        if (!fs::is_directory(folder, ec))
+            return cat("'", value, "': the folder ", folder.string(), " does not exist (create it first)");
+        if (::access(folder.c_str(), W_OK) != 0) return cat("'", value, "': the folder ", folder.string(), " is not writable");
+        if (kind == Output::file && fs::is_directory(path, ec)) return cat("'", value, "' is a folder: give a file's path");
+        if (kind == Output::folder && fs::exists(path, ec) && !fs::is_directory(path, ec))
+            return cat("'", value, "' is a file: give a folder's path");
+        return "";
+    };
+    return CLI::Validator(check, "", "output path");
 }
 
 }  // namespace interp::cli

@@ -39,4 +39,11 @@ IndexRange parse_range(const std::string& option, const std::string& text);
 // Comma-separated integers: "1,306,4874" (token ids).
 std::vector<int64_t> parse_integers(const std::string& option, const std::string& text);
 
+// A path a command writes: a file, a folder it makes whole, or either (eval's --out is a folder
+// with --paper-table). Its folder must exist and be writable, and a file's path must not be a
+// folder (nor a folder's a file). Checked as the command line is read, so that a job of hours
+// cannot end on an output it is unable to write. "report/" names the folder report.
+enum class Output { file, folder, either };
+CLI::Validator output_path(Output kind);
+
 }  // namespace interp::cli

@@ -38,7 +38,7 @@ struct Options {
     int64_t position = -1, token_id = -1;
     float alpha = 0;
     AttributionParams params;
-    int threads = 2;
+    int threads = 0;
 };
 
 std::string fixed(double v, int digits) {
@@ -220,7 +220,8 @@ Target openvla_target(const Options& o, const vla::OpenVlaModel& model, const mo
 void print_and_write(const Options& o, const model::Checkpoint& ck, const Target& t, const Attribution& a) {
     std::printf("%s: the logit of %s (token %lld) is %.4f; final-norm scale s = %.5f\n", t.what.c_str(),
                 visible_piece(ck.tokenizer().piece(a.token)).c_str(), static_cast<long long>(a.token), a.logit, a.norm_scale);
-    std::printf("FFN neurons' direct contributions sum to %+.4f (the rest of the logit: embedding, attention, biases)\n", a.ffn_total);
+    std::printf("FFN neurons' direct contributions sum to %+.4f; the rest of the logit, %+.4f, is the embedding's and attention's\n",
+                a.ffn_total, a.logit - a.ffn_total);
     std::vector<std::vector<std::string>> layers = {{"layer", "sum of its neurons"}};
     for (size_t l = 0; l < a.layer_sums.size(); ++l) layers.push_back({cat(l), fixed(a.layer_sums[l], 4)});
     std::printf("\nper layer\n");
@@ -229,8 +230,9 @@ void print_and_write(const Options& o, const model::Checkpoint& ck, const Target
     print_list("suppressing it", a.suppressors, ck);
     if (a.ablated > 0)
         std::printf("\nzeroing %lld neurons (every position, one forward pass each): the change has the estimate's sign for %.0f%%; "
-                    "Spearman's rank correlation with the estimate %.3f\n",
-                    static_cast<long long>(a.ablated), 100 * a.sign_agreement, a.rank_correlation);
+                    "Spearman's rank correlation with the estimate %s\n",
+                    static_cast<long long>(a.ablated), 100 * a.sign_agreement,
+                    std::isnan(a.rank_correlation) ? "n/a (a constant ranking)" : fixed(a.rank_correlation, 3).c_str());
     if (o.out.empty()) return;
     nlohmann::ordered_json layer_sums = a.layer_sums;
     json_write_file(o.out, {{"schema", "interp.attribution/1"},
@@ -298,7 +300,7 @@ void add_attribute_command(CLI::App& app) {
                                                 "text, or to a word the policy said at one step, ranked, with the measured "
                                                 "effect of zeroing the strongest");
     static Options o;
-    cmd->add_option("model", o.model, "Checkpoint folder, for a --text (or an OpenVLA checkpoint, for an --image)");
+    cmd->add_option("MODEL_DIR", o.model, "Checkpoint folder, for a --text (or an OpenVLA checkpoint, for an --image)");
     cmd->add_option("--text", o.text, "The text (a BOS is put before it)");
     cmd->add_option("--position", o.position, "The position attributed, 0 being the BOS (default: the last)");
     cmd->add_option("--image", o.image, "An OpenVLA checkpoint's camera frame (8-bit PNG): attribute an action token of it");
@@ -323,8 +325,8 @@ void add_attribute_command(CLI::App& app) {
     cmd->add_option("--ablate", o.params.ablate, "Of those, the strongest zeroed and measured (one forward pass each)")
         ->capture_default_str()
         ->check(CLI::NonNegativeNumber);
-    cmd->add_option("--threads", o.threads, "Threads of the forward pass")->capture_default_str()->check(CLI::PositiveNumber);
-    cmd->add_option("-o,--out", o.out, "Write the attribution here (interp.attribution/1 JSON)");
+    cmd->add_option("--threads", o.threads, "Threads of the forward pass (default: every core)")->check(CLI::NonNegativeNumber);
+    cmd->add_option("-o,--out", o.out, "Write the attribution here (interp.attribution/1 JSON)")->check(output_path(Output::file));
     cmd->footer("\nExamples:\n"
                 "  interp attribute --policy models/minivla --suite goal --task open_drawer --seed 0 --step 40 --slot z\n"
                 "  interp attribute models/minivla --text \"move the arm up\" --token up\n"

@@ -5,6 +5,7 @@
 
 #include "interp/neuron-hook.h"
 #include "interp/neuron-set.h"
+#include "src/cli/args.h"
 #include "src/cli/commands.h"
 #include "src/core/error.h"
 #include "src/core/provenance.h"
@@ -34,7 +35,7 @@ void add_convert_command(CLI::App& app) {
     cmd->add_option("--type", o.type, "Weight type of the 2-D tensors (norms and biases stay f32; q4_k_m is llama.cpp's mixture)")
         ->capture_default_str()
         ->check(CLI::IsMember({"f32", "f16", "bf16", "q8_0", "q6_k", "q4_k_m"}));
-    cmd->add_option("-o,--out", o.out, "The GGUF file to write")->required();
+    cmd->add_option("-o,--out", o.out, "The GGUF file to write")->required()->check(output_path(Output::file));
     cmd->add_flag("-q,--quiet", o.quiet, "No progress output");
     cmd->footer("\nThe tensors get llama.cpp's names (blk.N.ffn_down.weight, ...), the q and k rows llama.cpp's order, the\n"
                 "vocabulary tokenizer.ggml.*; interp.source_fingerprint records the checkpoint's fingerprint, so a neuron set\n"
@@ -63,7 +64,7 @@ void add_export_cvector_command(CLI::App& app) {
     cmd->add_option("--set", o.set, "The neuron set (interp.neuron_set/1)")->required();
     cmd->add_option("--alpha", o.alpha, "What each neuron's activation is raised by")->required();
     cmd->add_option("--model", o.model, "The checkpoint (folder or .gguf) whose value vectors are summed (default: the set's)");
-    cmd->add_option("-o,--out", o.out, "The control vector to write (.gguf)")->required();
+    cmd->add_option("-o,--out", o.out, "The control vector to write (.gguf)")->required()->check(output_path(Output::file));
     cmd->footer("\nPer layer N, direction.N = alpha x the sum of the value vectors of the set's neurons in layer N: what\n"
                 "`interp forward --set S --mode add --alpha A` adds to the residual stream. llama.cpp applies it with\n"
                 "--control-vector steer.gguf (--control-vector-scaled steer.gguf 0.5 scales it). A control vector cannot\n"

@@ -1,5 +1,5 @@
-// interp eval: headless evaluation of neuron sets by closed-loop steering (src/steer): the
-// embedded policy acts in a suite while a controller (none, static, PID or a trained RL
+// interp eval: headless evaluation of neuron sets by closed-loop steering (src/steer): a policy
+// (the embedded one or an OpenVLA checkpoint) acts in a suite while a controller (none, static, PID or a trained RL
 // controller) sets the activations of a set's neurons at every step; prints the CTRL-STEER metrics
 // per method and writes them, with every episode's traces, as interp.eval/1. --paper-table runs
 // every method of the paper's Tables 2 and 3 for both concepts. Parsing and printing only.
@@ -460,7 +460,7 @@ void run(const Options& o) {
 }  // namespace
 
 void add_eval_command(CLI::App& app) {
-    auto* cmd = app.add_subcommand("eval", "Evaluate neuron sets by steering the embedded policy in the MuJoCo suites "
+    auto* cmd = app.add_subcommand("eval", "Evaluate neuron sets by steering a policy (models/minivla or OpenVLA) in the MuJoCo suites "
                                            "(open loop, PID or RL; CTRL-STEER's metrics)");
     static Options o;
     add_openvla_options(cmd, o.openvla, "With an OpenVLA --policy");
@@ -493,7 +493,8 @@ void add_eval_command(CLI::App& app) {
     cmd->add_option("--sweep", o.sweep, "With --controller static: one run per alpha, e.g. alpha=0,2,5,10,15,20 (dose-response)");
     cmd->add_flag("--no-hook-effect", o.no_hook_effect, "Do not measure the hook's effect on the command (one more forward pass "
                                                         "per steered step, no simulation)");
-    cmd->add_option("-o,--out", o.out, "Write the results, with every episode's traces, to this file (interp.eval/1)");
+    cmd->add_option("-o,--out", o.out, "Write the results, with every episode's traces, to this file (interp.eval/1)")
+        ->check(output_path(Output::either));
     cmd->add_flag("--timings", o.timings, "Also write each episode's time split (policy, controller, simulation) into the file; "
                                           "the file then differs from run to run");
     cmd->add_flag("--paper-table", o.paper_table, "Run every method of CTRL-STEER's Tables 2 and 3 (unsteered, static 5/10/20, "

@@ -3,6 +3,7 @@
 // correlations (src/steer/evidence.h); or, for a text model, at every token of a text file's
 // lines, with its top contexts (interp/text-evidence.h); written as interp.evidence/1. Parsing
 // and printing only.
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -90,7 +91,8 @@ void run_text(const Options& o) {
 }
 
 void run(const Options& o) {
-    if (o.set.empty() == o.candidates.empty()) usage_fail("--set", "give the neurons: --set S.json or --candidates C.json");
+    if (o.set.empty() && o.candidates.empty()) usage_fail("--set", "give the neurons: --set S.json or --candidates C.json");
+    if (!o.set.empty() && !o.candidates.empty()) usage_fail("--set", "give the neurons one way: --set S.json or --candidates C.json, not both");
     if (o.model.empty() == o.policy.empty()) usage_fail("--policy", "give --policy DIR (a policy's episodes) or MODEL_DIR --text-file F");
     if (!o.model.empty()) {
         if (o.text_file.empty()) usage_fail("--text-file", "a MODEL_DIR's evidence is read over the lines of a text file");
@@ -124,9 +126,17 @@ void run(const Options& o) {
                 e["episodes"].size(), steps);
     std::vector<std::vector<std::string>> table = {{"neuron", "word", "mean", "std", "r(cmd x)", "r(cmd y)", "r(cmd z)", "r(height)",
                                                     "r(speed)", "r along its word", "its top step said"}};
-    auto r = [](double v) {
+    // Correlations to 2 places (n/a: a constant series, the file's null); the activation's mean
+    // and spread to 3 significant digits, whatever the model's scale.
+    auto r = [](const nlohmann::ordered_json& v) {
+        if (v.is_null() || std::isnan(v.get<double>())) return std::string("n/a");
         char buf[16];
-        std::snprintf(buf, sizeof buf, "%+.2f", v);
+        std::snprintf(buf, sizeof buf, "%+.2f", v.get<double>());
+        return std::string(buf);
+    };
+    auto g = [](const char* format, double v) {
+        char buf[24];
+        std::snprintf(buf, sizeof buf, format, v);
         return std::string(buf);
     };
     for (const auto& n : e["neurons"]) {
@@ -135,10 +145,9 @@ void run(const Options& o) {
         if (!n["top_steps"].empty())
             for (const auto& w : n["top_steps"][0]["phrase"]) said += (said.empty() ? "" : " ") + w.get<std::string>();
         table.push_back({cat("L", n["layer"].get<int64_t>(), ":", n["index"].get<int64_t>()), n["word"].get<std::string>(),
-                         r(n["mean"].get<double>()), r(n["std"].get<double>()), r(c["command_x"].get<double>()),
-                         r(c["command_y"].get<double>()), r(c["command_z"].get<double>()), r(c["height"].get<double>()),
-                         r(c["speed"].get<double>()),
-                         n.contains("axis") ? cat(r(n["axis_correlation"].get<double>()), " (", n["axis"].get<std::string>(), ")") : "",
+                         g("%+.3g", n["mean"].get<double>()), g("%.3g", n["std"].get<double>()), r(c["command_x"]), r(c["command_y"]),
+                         r(c["command_z"]), r(c["height"]), r(c["speed"]),
+                         n.contains("axis") ? cat(r(n["axis_correlation"]), " (", n["axis"].get<std::string>(), ")") : "",
                          said});
     }
     print_aligned(table, 2);
@@ -169,7 +178,7 @@ void add_evidence_command(CLI::App& app) {
         ->capture_default_str()
         ->check(CLI::PositiveNumber);
     add_openvla_options(cmd, o.openvla, "With an OpenVLA --policy");
-    cmd->add_option("-o,--out", o.out, "The evidence file (interp.evidence/1)")->required();
+    cmd->add_option("-o,--out", o.out, "The evidence file (interp.evidence/1)")->required()->check(output_path(Output::file));
     cmd->add_flag("-q,--quiet", o.quiet, "No progress bar");
     cmd->footer("\nExamples:\n"
                 "  interp evidence --policy models/minivla --candidates demo/candidates.json --suite goal --seeds 0-9 --out evidence.json\n"

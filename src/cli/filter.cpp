@@ -4,6 +4,7 @@
 
 #include "interp/filter.h"
 #include "interp/match.h"
+#include "src/cli/args.h"
 #include "src/cli/commands.h"
 #include "src/core/error.h"
 
@@ -42,7 +43,7 @@ void add_filter_command(CLI::App& app) {
                     "JSON list of decisions: [{\"layer\": 9, \"index\": 117, \"decision\": \"keep\"|\"reject\", \"reason\": \"...\"}]");
     cmd->add_flag("--auto", o.params.automatic, "Decide the candidates nobody decided by their purity suggestion");
     cmd->add_option("--keep", o.params.keep, "Neurons in the set")->capture_default_str();
-    cmd->add_option("-o,--out", o.out, "Neuron set to write (interp.neuron_set/1 JSON)")->required();
+    cmd->add_option("-o,--out", o.out, "Neuron set to write (interp.neuron_set/1 JSON)")->required()->check(output_path(Output::file));
     cmd->add_flag("-q,--quiet", o.quiet, "Print nothing but errors");
     cmd->callback([] {
         const Candidates candidates = candidates_read(o.candidates);

@@ -79,10 +79,20 @@ void run_image(const Options& o) {
                 o.set.empty() ? "" : cat(", hook ", o.mode, " alpha ", o.alpha, " on ", state.hook.neurons.size(), " neurons").c_str(),
                 step.unnorm_key.c_str());
     const char* names[vla::kActionDims] = {"x", "y", "z", "roll", "pitch", "yaw", "gripper"};
-    std::printf("  %-8s %7s %4s %9s %11s\n", "dim", "token", "bin", "value", "action");
-    for (int k = 0; k < vla::kActionDims; ++k)
-        std::printf("  %-8s %7lld %4lld %9.5f %11.6f\n", names[k], static_cast<long long>(step.tokens[k]),
+    std::printf("  %-8s %8s %4s %9s %11s\n", "dim", "token", "bin", "value", "action");
+    // A token below the action range is a word: OpenVLA's predict_action reads it as the clipped bin
+    // all the same, and so does this, but a person should see that the model did not say an action.
+    const int64_t first_action = vla.actions().first_token();
+    bool words = false;
+    for (int k = 0; k < vla::kActionDims; ++k) {
+        const bool word = step.tokens[k] < first_action;
+        words |= word;
+        std::printf("  %-8s %7lld%s %4lld %9.5f %11.6f\n", names[k], static_cast<long long>(step.tokens[k]), word ? "*" : " ",
                     static_cast<long long>(step.bins[k]), step.normalized[k], step.action[k]);
+    }
+    if (words)
+        std::printf("  * not an action token (those are ids %lld and up): read as its clipped bin, as OpenVLA's predict_action does\n",
+                    static_cast<long long>(first_action));
     if (!o.out.empty()) std::printf("wrote %s\n", o.out.c_str());
 }
 
@@ -163,7 +173,8 @@ void add_forward_command(CLI::App& app) {
     cmd->add_option("--alpha", o.alpha, "The hook's coefficient, the same for every neuron of the set")->capture_default_str();
     cmd->add_flag("--record", o.record, "Also write the set's activations at the last position, before the hook "
                                         "(with --image: every FFN activation at every position, to --out)");
-    cmd->add_option("-o,--out", o.out, "Write logits (F32 [T, V]) and recordings here (safetensors)");
+    cmd->add_option("-o,--out", o.out, "Write logits (F32 [T, V]) and recordings here (safetensors)")
+        ->check(output_path(Output::file));
     auto* generate = cmd->add_option("--generate", o.generate, "Print this many greedy continuation tokens");
     auto* image = cmd->add_option("--image", o.image, "An OpenVLA checkpoint's camera frame (8-bit PNG): print the action it predicts")
                       ->excludes(ids)

@@ -5,6 +5,7 @@
 #include <map>
 
 #include "interp/match.h"
+#include "src/cli/args.h"
 #include "src/cli/commands.h"
 #include "src/cli/table.h"
 #include "src/core/error.h"
@@ -69,7 +70,7 @@ void add_match_command(CLI::App& app) {
     cmd->add_option("--keep-cosine", o.params.keep_cosine, "...and this cosine or more")->capture_default_str();
     cmd->add_option("--threads", o.params.threads, "Threads (default: every core)");
     cmd->add_flag("--index", o.index, "Search with the hnswlib index beside the cache (interp index build) when there is one");
-    cmd->add_option("-o,--out", o.out, "Write the candidates here (interp.candidates/1 JSON)");
+    cmd->add_option("-o,--out", o.out, "Write the candidates here (interp.candidates/1 JSON)")->check(output_path(Output::file));
     cmd->add_flag("-q,--quiet", o.quiet, "Print nothing but errors");
     cmd->callback([] {
         if (o.concept_name.empty() && o.concept_file.empty() && o.tokens.empty())

@@ -43,7 +43,7 @@ void add_project_command(CLI::App& app) {
     };
     static Options o;
     cmd->add_option("MODEL_DIR", o.model, "Checkpoint folder")->required();
-    cmd->add_option("-o,--out", o.out, "Projection cache to write (safetensors)")->required();
+    cmd->add_option("-o,--out", o.out, "Projection cache to write (safetensors)")->required()->check(output_path(Output::file));
     cmd->add_option("--k", o.k, "Top tokens kept per neuron")->capture_default_str()->check(CLI::Range(1, 1000));
     cmd->add_option("--layers", o.layers, "Layers to project, A-B inclusive or A (default: all)");
     cmd->add_option("--threads", o.threads, "Threads (default: every core)");

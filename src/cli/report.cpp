@@ -6,6 +6,7 @@
 #include "interp/match.h"
 #include "interp/projection.h"
 #include "reports/report.h"
+#include "src/cli/args.h"
 #include "src/cli/commands.h"
 #include "src/core/error.h"
 #include "src/steer/evidence-frames.h"
@@ -29,7 +30,7 @@ void add_bottom_tokens(reports::ReportParams& params, const model::Checkpoint& c
 // evidence was made with (its episodes are run again, with the options they were made with, up to
 // those steps and must act as recorded). An OpenVLA policy's only when `asked`: each step it runs
 // again is an action (15–40 s at the 7B shapes here).
-void add_evidence_frames(reports::ReportParams& params, const std::string& model_dir, int per_neuron, bool asked) {
+void add_evidence_frames(reports::ReportParams& params, const std::string& model_dir, int per_neuron, bool asked, bool quiet) {
     const steer::Evidence& e = *params.evidence;
     if (e.text || per_neuron <= 0) return;
     if (e.openvla && !asked) {
@@ -49,7 +50,7 @@ void add_evidence_frames(reports::ReportParams& params, const std::string& model
         for (size_t s = 0; s < std::min<size_t>(per_neuron, n.top_steps.size()); ++s) steps.emplace_back(n.top_steps[s].episode, n.top_steps[s].step);
     std::sort(steps.begin(), steps.end());
     steps.erase(std::unique(steps.begin(), steps.end()), steps.end());
-    params.evidence_frames = steer::evidence_frames(*opened, e, steps, 320, 240);
+    params.evidence_frames = steer::evidence_frames(*opened, e, steps, 320, 240, quiet);
 }
 
 }  // namespace
@@ -60,6 +61,7 @@ void add_report_command(CLI::App& app) {
         std::string cache, model, candidates, set, out, evidence;
         std::vector<std::string> evals, rl_curves;
         int step_frames = 3;
+        bool quiet = false;
     };
     static Options o;
     cmd->add_option("--model", o.model, "The checkpoint the neurons belong to (checked against the file's fingerprint)")->required();
@@ -74,7 +76,8 @@ void add_report_command(CLI::App& app) {
                        ->capture_default_str()
                        ->check(CLI::NonNegativeNumber);
     cmd->add_option("--rl-curve", o.rl_curves, "A learning curve (interp train-rl's NAME.curve.json) to plot; repeatable");
-    cmd->add_option("-o,--out", o.out, "Folder to write (index.html and *.png)")->required();
+    cmd->add_option("-o,--out", o.out, "Folder to write (index.html and *.png)")->required()->check(output_path(Output::folder));
+    cmd->add_flag("-q,--quiet", o.quiet, "No progress bar while --step-frames runs episodes again");
     cmd->callback([frames] {
         if (o.candidates.empty() && o.set.empty()) fail("report: give --candidates or --set");
         model::Checkpoint ck(o.model);
@@ -94,7 +97,7 @@ void add_report_command(CLI::App& app) {
             if (params.evidence->fingerprint != ck.fingerprint())
                 fail(o.evidence, ": made with the ", params.evidence->text ? "model " : "policy ", params.evidence->fingerprint, ", not ",
                      o.model, " (", ck.fingerprint(), ")");
-            add_evidence_frames(params, o.model, std::min(o.step_frames, 5), frames->count() > 0);  // the report lists 5 top steps
+            add_evidence_frames(params, o.model, std::min(o.step_frames, 5), frames->count() > 0, o.quiet);  // the report lists 5 top steps
         }
         if (!o.set.empty()) {
             const NeuronSet set = neuron_set_read(o.set);

@@ -134,9 +134,12 @@ void print_table(const Options& o, const sim::Suite& suite, const sim::SuiteEval
                     pad(height, 15).c_str(), suite.tasks[t.task].instruction.c_str());
     }
     const sim::RolloutStats& s = e.stats;
-    std::printf("%s  %d/%d = %.1f%% (%s policy, at most %d steps of 50 ms); tool height mean %.3f m, max %.3f m\n",
+    // How the policy ran: steered by a set (its hook) or not, and an OpenVLA checkpoint's key.
+    const std::string how = cat(o.set.empty() ? "" : cat(", steered by ", o.set, " (", o.mode, " ", o.alpha, ")"),
+                                o.openvla.unnorm_key.empty() ? "" : cat(", unnorm key ", o.openvla.unnorm_key));
+    std::printf("%s  %d/%d = %.1f%% (%s policy%s, at most %d steps of 50 ms); tool height mean %.3f m, max %.3f m\n",
                 pad(cat("suite ", suite.name), 32).c_str(), s.successes, s.episodes, 100.0 * s.success_rate, o.policy.c_str(),
-                suite.max_steps, s.height_mean, s.height_max);
+                how.c_str(), suite.max_steps, s.height_mean, s.height_max);
 }
 
 // Bad usage, found before anything loads.
@@ -289,11 +292,13 @@ void add_sim_command(CLI::App& app) {
     cmd->add_option("--height-offset", o.height_offset, "Carry objects this much higher than the expert would (m)");
     cmd->add_flag("--json", o.json, "Print the results as JSON");
     cmd->add_flag("--list", o.list, "List the suite's tasks and exit");
-    cmd->add_option("--frames", o.frames, "Write camera frames and contact_sheet.png of the episode to this folder");
+    cmd->add_option("--frames", o.frames, "Write camera frames and contact_sheet.png of the episode to this folder")
+        ->check(output_path(Output::folder));
     cmd->add_option("--frame-every", o.frame_every, "Steps between frames")->capture_default_str()->check(CLI::PositiveNumber);
     cmd->add_option("--size", o.size, "Frame size WIDTHxHEIGHT")->capture_default_str();
     cmd->add_option("--camera", o.view, "Camera: front, side or top")->capture_default_str();
-    cmd->add_option("--record", o.record, "Write (observation, instruction, action) demonstrations as JSON lines to this file");
+    cmd->add_option("--record", o.record, "Write (observation, instruction, action) demonstrations as JSON lines to this file")
+        ->check(output_path(Output::file));
     cmd->footer(
         "\nExamples:\n"
         "  interp sim --suite goal --list\n"

@@ -2,6 +2,7 @@
 // fixture of tests, benchmarks and the README's demo. See src/model/synth.h for what is planted.
 #include <cstdio>
 
+#include "src/cli/args.h"
 #include "src/cli/commands.h"
 #include "src/core/error.h"
 #include "src/model/synth.h"
@@ -18,7 +19,7 @@ void add_synth_command(CLI::App& app) {
         bool tie = false, force = false, quiet = false;
     };
     static Options o;
-    cmd->add_option("OUT_DIR", o.out, "Folder to create")->required();
+    cmd->add_option("OUT_DIR", o.out, "Folder to create")->required()->check(output_path(Output::folder));
     cmd->add_option("--preset", o.preset, "Starting shape: tiny (4 x 64 x 256, 1024 pieces, f32) or openvla-7b "
                                           "(32 x 4096 x 11008, 32000 pieces padded to 32064, bf16, 3 shards)")
         ->check(CLI::IsMember({"tiny", "openvla-7b"}))

@@ -2,6 +2,7 @@
 // the work; this file parses options and prints progress and the summary.
 #include <cstdio>
 
+#include "src/cli/args.h"
 #include "src/cli/commands.h"
 #include "src/core/error.h"
 #include "src/core/progress.h"
@@ -62,7 +63,8 @@ void add_train_policy_command(CLI::App& app) {
     static Options o;
     vla::TrainParams& p = o.params;
     cmd->add_option("--out", o.out, "The policy folder to write (config.json, model.safetensors, tokenizer.model)")
-        ->required();
+        ->required()
+        ->check(output_path(Output::folder));
     cmd->add_option("--seed", p.seed, "Initialisation and batch order")->capture_default_str();
     cmd->add_option("--threads", p.threads, "Threads (the result does not depend on them)")
         ->capture_default_str()

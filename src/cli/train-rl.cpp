@@ -129,7 +129,9 @@ void add_train_rl_command(CLI::App& app) {
     cmd->add_option("--threads", o.params.threads, "Episodes run side by side (the result does not depend on it)")
         ->capture_default_str()
         ->check(CLI::PositiveNumber);
-    cmd->add_option("-o,--out", o.out, "The controller file to write (interp.rl/1); its learning curve goes beside it")->required();
+    cmd->add_option("-o,--out", o.out, "The controller file to write (interp.rl/1); its learning curve goes beside it")
+        ->required()
+        ->check(output_path(Output::file));
     cmd->add_flag("-q,--quiet", o.quiet, "No per-iteration lines");
     cmd->footer(
         "\nExamples:\n"

@@ -94,7 +94,7 @@ void add_tune_pid_command(CLI::App& app) {
         ->capture_default_str()
         ->check(CLI::PositiveNumber);
     add_openvla_options(cmd, o.openvla, "With an OpenVLA --policy");
-    cmd->add_option("-o,--out", o.out, "The tuned gains and every candidate tried (interp.pid/1)")->required();
+    cmd->add_option("-o,--out", o.out, "The tuned gains and every candidate tried (interp.pid/1)")->required()->check(output_path(Output::file));
     cmd->add_flag("-q,--quiet", o.quiet, "No progress bar");
     cmd->footer(
         "\nThe search: candidate 0 is the paper's gains (K_P 4, K_I 0.5, K_D 1); the others are drawn log-uniform around\n"

@@ -28,19 +28,21 @@ void add_ui_command(CLI::App& app) {
     cmd->add_option("--cache", o.cache, "Its projection cache (interp project); an index beside it (interp index build) is used")->required();
     cmd->add_option("--candidates", o.candidates, "Candidates to curate (interp match); default: candidates.json beside the cache");
     cmd->add_option("--session", o.session, "Session file (decisions, autosaved); default: CANDIDATES.session.json");
-    cmd->add_option("-o,--out", o.out, "Neuron set written by Export (Ctrl+E); default: CANDIDATES-set.json");
+    cmd->add_option("-o,--out", o.out, "Neuron set written by Export (Ctrl+E); default: CANDIDATES-set.json")
+        ->check(output_path(Output::file));
     cmd->add_option("--evidence", o.evidence, "Activation evidence (interp evidence) for the neuron window's Evidence tab");
-    cmd->add_option("--policy", o.policy, "The policy whose language model is --model (models/minivla, or the OpenVLA checkpoint "
+    auto* policy = cmd->add_option("--policy", o.policy, "The policy whose language model is --model (models/minivla, or the OpenVLA checkpoint "
                                           "itself): the Step view tab runs it, attributes a step and steers it");
+    // The step view's options act on its policy: without one they would be silently ignored.
     auto* suite = cmd->add_option("--suite", o.suite, "The step view's suite (spatial, object, goal, long; default: the "
-                                                      "--evidence's, else goal)");
+                                                      "--evidence's, else goal)")->needs(policy);
     cmd->add_option("--suite-file", o.suite_file, "The step view's suite from a file of your own (interp.suite/1, see "
-                                                  "src/sim/suite.h)")->excludes(suite);
-    cmd->add_option("--threads", o.threads, "Threads of an OpenVLA policy's forward passes (default: every core)");
-    add_openvla_options(cmd, o.openvla, "With an OpenVLA --policy");
+                                                  "src/sim/suite.h)")->excludes(suite)->needs(policy);
+    cmd->add_option("--threads", o.threads, "Threads of an OpenVLA policy's forward passes (default: every core)")->needs(policy);
+    for (CLI::Option* option : add_openvla_options(cmd, o.openvla, "With an OpenVLA --policy")) option->needs(policy);
     cmd->add_flag("--headless", o.headless, "Render offscreen through OSMesa: no display needed");
     cmd->add_option("--script", o.script, "Replay scripted input events (JSON list, see below)");
-    cmd->add_option("--screenshot", o.screenshot, "Write the last frame as an RGB PNG");
+    cmd->add_option("--screenshot", o.screenshot, "Write the last frame as an RGB PNG")->check(output_path(Output::file));
     cmd->add_option("--size", size, "Window or offscreen size, WIDTHxHEIGHT")->capture_default_str();
     cmd->add_option("--frames", o.frames, "Stop after this many frames, not counting those while a Step view episode runs "
                                           "(default: headless, when the script is done)");

@@ -50,7 +50,8 @@ void write_file_atomic(const std::string& path, std::string_view content) {
 
 AtomicFolder::AtomicFolder(const std::string& target) {
     namespace fs = std::filesystem;
-    const fs::path out = fs::absolute(target).lexically_normal();
+    fs::path out = fs::absolute(target).lexically_normal();
+    if (out.filename().empty()) out = out.parent_path();  // "report/" is the folder report
     target_ = out.string();
     temp_ = (out.parent_path() / cat(".", out.filename().string(), ".tmp-", ::getpid())).string();
     std::error_code ec;

@@ -62,6 +62,11 @@ int64_t JsonFields::count(const char* key) const {
 
 double JsonFields::number(const char* key, double lo, double hi) const { return as_number(need(key), name(key), lo, hi); }
 
+double JsonFields::number_or_null(const char* key, double lo, double hi) const {
+    const Json& v = need(key);
+    return v.is_null() ? std::numeric_limits<double>::quiet_NaN() : as_number(v, name(key), lo, hi);
+}
+
 double JsonFields::number(const char* key, double lo, double hi, double fallback) const {
     const Json* v = find(key);
     return v ? as_number(*v, name(key), lo, hi) : fallback;

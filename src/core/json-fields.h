@@ -38,6 +38,9 @@ public:
     // A finite number in [lo, hi].
     double number(const char* key, double lo, double hi) const;
     double number(const char* key, double lo, double hi, double fallback) const;
+    // A finite number in [lo, hi], or null: a value the writer found undefined (a correlation with
+    // a constant series), read as NaN.
+    double number_or_null(const char* key, double lo, double hi) const;
     // A finite number within a float's range, in [lo, hi].
     float real(const char* key, double lo, double hi) const;
     float real(const char* key, double lo, double hi, float fallback) const;

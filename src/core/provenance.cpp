@@ -186,10 +186,15 @@ Provenance provenance_of(const nlohmann::json& file) { return provenance_from_js
 
 bool provenance_empty(const Provenance& p) { return p.version.empty() && p.commit.empty() && p.date.empty(); }
 
+std::map<std::string, std::string> provenance_fields(const Provenance& p) {
+    std::map<std::string, std::string> out;
+    flatten(provenance_json(p), "", out);
+    return out;
+}
+
 std::vector<ProvenanceDifference> provenance_differences(const Provenance& a, const Provenance& b) {
-    std::map<std::string, std::string> fa, fb;
-    flatten(provenance_json(a), "", fa);
-    flatten(provenance_json(b), "", fb);
+    std::map<std::string, std::string> fa = provenance_fields(a);
+    const std::map<std::string, std::string> fb = provenance_fields(b);
     for (const auto& [k, v] : fb) fa.try_emplace(k, "");
     std::vector<ProvenanceDifference> out;
     for (const auto& [k, v] : fa) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <random>
 
@@ -71,7 +72,8 @@ Histogram histogram_of(std::span<const double> values, int bins) {
 
 double pearson(std::span<const double> a, std::span<const double> b) {
     const size_t n = std::min(a.size(), b.size());
-    if (n < 2) return 0;
+    const auto constant = [n](std::span<const double> v) { return std::all_of(v.begin(), v.begin() + n, [&](double x) { return x == v[0]; }); };
+    if (n < 2 || constant(a) || constant(b)) return std::numeric_limits<double>::quiet_NaN();
     const double ma = mean_of(a.first(n)), mb = mean_of(b.first(n));
     double sab = 0, saa = 0, sbb = 0;
     for (size_t i = 0; i < n; ++i) {
@@ -79,7 +81,7 @@ double pearson(std::span<const double> a, std::span<const double> b) {
         saa += (a[i] - ma) * (a[i] - ma);
         sbb += (b[i] - mb) * (b[i] - mb);
     }
-    return saa > 0 && sbb > 0 ? sab / std::sqrt(saa * sbb) : 0;
+    return std::clamp(sab / std::sqrt(saa * sbb), -1.0, 1.0);
 }
 
 namespace {

@@ -28,8 +28,9 @@ struct Histogram {
 };
 Histogram histogram_of(std::span<const double> values, int bins);
 
-// Pearson's correlation of two equally long series (0 when either is constant or they are
-// shorter than 2), and Spearman's: Pearson's of their ranks, ties given their mean rank.
+// Pearson's correlation of two equally long series, and Spearman's: Pearson's of their ranks,
+// ties given their mean rank. NaN where it is undefined: either series constant, or shorter than 2
+// (a JSON file holds it as null, a table shows it as n/a).
 double pearson(std::span<const double> a, std::span<const double> b);
 double spearman(std::span<const double> a, std::span<const double> b);
 

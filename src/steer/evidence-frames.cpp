@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "src/core/error.h"
+#include "src/core/progress.h"
 #include "src/sim/camera.h"
 #include "src/sim/rollout.h"
 #include "src/steer/evidence.h"
@@ -10,7 +11,7 @@
 namespace interp::steer {
 
 std::map<EvidenceStepKey, RgbImage> evidence_frames(const vla::PolicyModel& model, const Evidence& evidence,
-                                                    const std::vector<EvidenceStepKey>& steps, int width, int height) {
+                                                    const std::vector<EvidenceStepKey>& steps, int width, int height, bool quiet) {
     std::map<EvidenceStepKey, RgbImage> frames;
     if (steps.empty()) return frames;
     const sim::Suite suite = sim::Suite::chosen(evidence.suite, evidence.suite_file);
@@ -21,9 +22,15 @@ std::map<EvidenceStepKey, RgbImage> evidence_frames(const vla::PolicyModel& mode
             fail(evidence.path, ": no step ", step, " in episode ", episode);
         by_episode[episode].push_back(step);
     }
-    sim::Camera camera(*suite.scene, width, height);
+    uint64_t total = 0;  // control steps to replay (an OpenVLA episode's take minutes at 7B)
     for (auto& [episode, chosen] : by_episode) {
         std::sort(chosen.begin(), chosen.end());
+        total += chosen.back() + 1;
+    }
+    Progress progress(cat("frames of ", steps.size(), " top steps: replaying ", by_episode.size(), " episodes"), total, "steps", 1.0,
+                      quiet);
+    sim::Camera camera(*suite.scene, width, height);
+    for (auto& [episode, chosen] : by_episode) {
         const EvidenceEpisode& ep = evidence.episodes[episode];
         const sim::Task& task = suite.tasks[suite.task_index(ep.task_name)];
         sim::Env env(*suite.scene);
@@ -42,10 +49,12 @@ std::map<EvidenceStepKey, RgbImage> evidence_frames(const vla::PolicyModel& mode
                         fail(evidence.path, ": episode ", episode, " (", ep.task_name, " seed ", ep.seed, ") step ", t,
                              ": the policy acts otherwise than when the evidence was made (another policy or simulator?)");
                 }
+                progress.advance();
                 return action;
             },
             static_cast<int>(chosen.back()));
     }
+    progress.finish();
     return frames;
 }
 

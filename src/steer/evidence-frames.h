@@ -20,8 +20,8 @@ using EvidenceStepKey = std::pair<size_t, size_t>;
 
 // Throws Error naming the evidence file, the episode and the step when a step's phrase or command
 // differs from what the file recorded (the policy or the simulator is not the one it was made
-// with), or a key is outside the file's episodes.
+// with), or a key is outside the file's episodes. Shows the replay's progress unless `quiet`.
 std::map<EvidenceStepKey, RgbImage> evidence_frames(const vla::PolicyModel& model, const Evidence& evidence,
-                                                    const std::vector<EvidenceStepKey>& steps, int width, int height);
+                                                    const std::vector<EvidenceStepKey>& steps, int width, int height, bool quiet = false);
 
 }  // namespace interp::steer

@@ -1,5 +1,7 @@
 #include "src/steer/evidence-read.h"
 
+#include <cmath>
+
 #include "src/core/error.h"
 #include "src/core/json-fields.h"
 #include "src/core/json-file.h"
@@ -85,7 +87,11 @@ Evidence evidence_read(const std::string& path) {
         out.max = n.number("max", out.min, kAnyFinite);
         const JsonFields h = n.object("histogram");
         out.edges = h.numbers("edges", -kAnyFinite, kAnyFinite, true);
-        h.each("counts", true, [&](const Json& c, const std::string& where) { out.counts.push_back(h.as_integer(c, where)); });
+        h.each("counts", true, [&](const Json& c, const std::string& where) {
+            const int64_t count = h.as_integer(c, where);
+            if (count < 0) h.wrong(where, cat("expected a count of steps, got ", count));
+            out.counts.push_back(count);
+        });
         if (out.edges.size() != out.counts.size() + 1) h.wrong(h.name("edges"), "expected one more edge than counts");
         n.each("top_contexts", false, [&](const Json& x, const std::string& where) {
             const JsonFields t(x, path, where);
@@ -97,13 +103,13 @@ Evidence evidence_read(const std::string& path) {
             return;
         }
         const JsonFields c = n.object("correlation");
-        for (size_t k = 0; k < kEvidenceCorrelations.size(); ++k) out.correlation[k] = c.number(kEvidenceCorrelations[k], -1.000001, 1.000001);
+        for (size_t k = 0; k < kEvidenceCorrelations.size(); ++k) out.correlation[k] = c.number_or_null(kEvidenceCorrelations[k], -1.000001, 1.000001);
         if (n.has("axis")) {
             const std::string axis = n.text("axis");
             if (axis != "x" && axis != "y" && axis != "z") n.wrong(n.name("axis"), "expected \"x\", \"y\" or \"z\"");
             out.axis = axis[0] - 'x';
             out.axis_sign = n.number("axis_sign", -1, 1);
-            out.axis_correlation = n.number("axis_correlation", -1.000001, 1.000001);
+            out.axis_correlation = n.number_or_null("axis_correlation", -1.000001, 1.000001);
         }
         n.each("top_steps", false, [&](const Json& s, const std::string& where) {
             const JsonFields t(s, path, where);
@@ -124,6 +130,11 @@ Evidence evidence_read(const std::string& path) {
             if (ep.activations[s].size() != e.neurons.size())
                 fail(path, ": an episode's step has ", ep.activations[s].size(), " activations for ", e.neurons.size(), " neurons");
     return e;
+}
+
+std::optional<bool> moves_with_word(const NeuronEvidence& n) {
+    if (n.axis < 0 || std::isnan(n.axis_correlation)) return std::nullopt;
+    return n.axis_correlation >= kMovesWithWord;
 }
 
 }  // namespace interp::steer

@@ -38,11 +38,13 @@ struct NeuronEvidence {
     double mean = 0, std = 0, min = 0, max = 0;
     std::vector<double> edges;     // bins + 1
     std::vector<int64_t> counts;   // bins
-    // Pearson's r with the command on x, y, z, the height and the speed.
+    // Pearson's r with the command on x, y, z, the height and the speed; NaN where the series was
+    // constant (the file's null).
     std::array<double, 5> correlation{};
     // Where the word is one of the policy's x, y or z slot words: that axis (0, 1, 2; -1 if not),
     // the word's sign on it, and axis_sign × r(command on the axis): positive when the neuron's
-    // activation rises as the policy commands its word's direction.
+    // activation rises as the policy commands its word's direction (NaN: the command never varied
+    // along it).
     int axis = -1;
     double axis_sign = 0, axis_correlation = 0;
     std::vector<EvidenceStep> top_steps;
@@ -52,6 +54,9 @@ struct NeuronEvidence {
 // A neuron "moves with its word" when its axis correlation reaches this (the report's second
 // opinion beside purity).
 inline constexpr double kMovesWithWord = 0.3;
+// Whether `n` moves with its word; nullopt when that cannot be told: its word is on no axis, or
+// the command (or the activation) never varied along it.
+std::optional<bool> moves_with_word(const NeuronEvidence& n);
 
 inline constexpr std::array<const char*, 5> kEvidenceCorrelations = {"command_x", "command_y", "command_z", "height", "speed"};
 

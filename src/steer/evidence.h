@@ -15,8 +15,10 @@
 //    "seeds": {"first", "last", "count"}, "position": "prompt end ...",
 //    "neurons": [{"layer", "index", "word" (the concept word it was matched to, if known),
 //                 "mean", "std", "min", "max", "histogram": {"edges", "counts"},
-//                 "correlation": {"command_x", "command_y", "command_z", "height", "speed"},
-//                 "axis", "axis_sign", "axis_correlation" (a word that names a direction of the policy),
+//                 "correlation": {"command_x", "command_y", "command_z", "height", "speed"}
+//                 (each null where the series or the activation was constant: r is undefined),
+//                 "axis", "axis_sign", "axis_correlation" (a word that names a direction of the
+//                 policy; null likewise),
 //                 "top_steps": [{"episode", "step" (the control step), "activation", "phrase", "task"}]}],
 //    "episodes": [{"task", "task_name", "instruction", "seed", "success",
 //                  "first_step" (the control step of each series' first entry: 0, or OpenVLA's

@@ -4,6 +4,7 @@
 #include <doctest/doctest.h>
 
 #include "helpers.h"
+#include "vla/policy-fixture.h"
 
 namespace {
 
@@ -61,4 +62,28 @@ TEST_CASE("cli.args: malformed sizes, neurons, ranges and ids exit 2 in every su
     CHECK(r.status == 1);
     CHECK(test::line_count(r.err) == 1);
     CHECK_FALSE(test::fs::exists(dir / "out"));
+}
+
+TEST_CASE("cli.args: an output in a missing folder, a file's path that is a folder, or a folder's that is a file is bad usage before any work") {
+    test::TempDir dir;
+    const std::string policy = test::tiny_policy(), set = (dir / "set.json").string();
+    test::write_neuron_set(set, policy, {{0, 3}});
+    const std::string missing = (dir / "nowhere" / "e.json").string(), folder = dir.path().string();
+    test::write_file(dir / "a-file", "x");
+    const std::string file = (dir / "a-file").string();
+    const std::string evidence = "evidence -q --policy " + test::quote(policy) + " --set " + test::quote(set) + " --seeds 0-1 --out ";
+    check_usage_errors(
+        {
+            {evidence + test::quote(missing), "--out: '" + missing + "': the folder " + (dir / "nowhere").string() + " does not exist"},
+            {evidence + test::quote(folder), "--out: '" + folder + "' is a folder: give a file's path"},
+            {"sim --suite goal --task 0 --seed 0 --frames " + test::quote(file), "--frames: '" + file + "' is a file: give a folder's path"},
+            {"synth " + test::quote((dir / "nowhere" / "m").string()), "OUT_DIR: '"},
+        },
+        dir);
+    CHECK_FALSE(test::fs::exists(dir / "nowhere"));
+
+    // A folder named with a trailing slash is that folder.
+    const auto r = test::run_interp("sim --suite goal --task 0 --seed 0 --frames " + test::quote((dir / "frames").string() + "/"));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(test::fs::exists(dir / "frames" / "contact_sheet.png"));
 }

@@ -179,11 +179,31 @@ TEST_CASE("cli.evidence: the report gives each neuron the evidence covers a page
                    quote((tmp / "report3").string()));
     CHECK(r.status == 1);
     CHECK(r.err.find(other + ": episodes[0]") != std::string::npos);
+    e = nlohmann::ordered_json::parse(test::read_file(out));
+    e["neurons"][0]["histogram"]["counts"][0] = -5;
+    test::write_file(other, e.dump());
+    r = run_interp("report --model " + quote(policy) + " --set " + quote(set) + " --evidence " + quote(other) + " --out " +
+                   quote((tmp / "report3").string()));
+    CHECK(r.status == 1);
+    CHECK(r.err.find(other + ": neurons[0].histogram.counts[0]: expected a count of steps, got -5") != std::string::npos);
+    // A correlation with a series that never varied is undefined: null in the file, n/a on the page,
+    // and no verdict on the word.
+    e = nlohmann::ordered_json::parse(test::read_file(out));
+    e["neurons"][0]["correlation"]["command_y"] = nullptr;
+    e["neurons"][0]["axis"] = "y", e["neurons"][0]["axis_sign"] = 1, e["neurons"][0]["axis_correlation"] = nullptr;
+    test::write_file(other, e.dump());
+    r = run_interp("report --model " + quote(policy) + " --set " + quote(set) + " --evidence " + quote(other) + " --step-frames 0 --out " +
+                   quote((tmp / "report5").string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const std::string untold = test::read_file(tmp / "report5" / "neuron-L0-3.html");
+    CHECK(untold.find(">n/a<") != std::string::npos);
+    CHECK(untold.find("the command never varied along it: the evidence cannot tell") != std::string::npos);
+    CHECK(test::read_file(tmp / "report5" / "index.html").find("For 1 more the command never varied along the word") != std::string::npos);
     // A top step the policy does not act as recorded: its frame would show another moment.
     e = nlohmann::ordered_json::parse(test::read_file(out));
     e["episodes"][0]["command_m"][top][2] = e["episodes"][0]["command_m"][top][2].get<double>() + 0.001;
     test::write_file(other, e.dump());
-    r = run_interp("report --model " + quote(policy) + " --set " + quote(set) + " --evidence " + quote(other) + " --out " +
+    r = run_interp("report -q --model " + quote(policy) + " --set " + quote(set) + " --evidence " + quote(other) + " --out " +
                    quote((tmp / "report4").string()));
     CHECK(r.status == 1);
     CHECK(test::line_count(r.err) == 1);

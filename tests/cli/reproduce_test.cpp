@@ -182,18 +182,21 @@ TEST_CASE("cli.reproduce: a projection cache's layers, candidates and a set are 
 
 TEST_CASE("provenance: the report shows how each file was made and warns when files side by side were made by different builds") {
     Evaluated e;
+    const std::string first = e.edited("first-build.json", [](Json& j) { j["provenance"]["kernels"]["projection"] = "bf16"; });
     const std::string other = e.edited("other-build.json", [](Json& j) {
         j["provenance"]["interp"]["commit"] = "0123456789abcdef0123456789abcdef01234567";
         j["provenance"]["kernels"]["projection"] = "f32";
+        j["provenance"]["renderer"] = "OSMesa";  // what the first file's step did not use: no difference
     });
     const std::string report = (e.tmp / "report").string();
-    auto r = run_interp("report --model " + quote(e.policy) + " --set " + quote(e.set) + " --eval " + quote(e.eval) + " --eval " +
+    auto r = run_interp("report --model " + quote(e.policy) + " --set " + quote(e.set) + " --eval " + quote(first) + " --eval " +
                         quote(other) + " --out " + quote(report));
     REQUIRE_MESSAGE(r.status == 0, r.err);
     const std::string html = test::read_file(e.tmp / "report" / "index.html");
     CHECK(html.find("How these files were made") != std::string::npos);
     CHECK(html.find(other + " were made differently: interp.commit") != std::string::npos);
-    CHECK(html.find("kernels.projection (none) against f32") != std::string::npos);
+    CHECK(html.find("kernels.projection bf16 against f32") != std::string::npos);
+    CHECK(html.find("renderer") == std::string::npos);
     CHECK(html.find(" eval --policy " + e.policy) != std::string::npos);  // each file's command
     // A policy folder's config says how it was trained.
     CHECK(Json::parse(test::read_file(e.tmp / "policy" / "config.json"))["provenance"]["interp"]["version"] == "0.1.0");

@@ -258,7 +258,7 @@ TEST_CASE("ui input queue: select a row, then K and Ctrl+E down and up with no f
     CHECK(h.drain() <= 5);
     CHECK(h.state.rows()[1].decision == Verdict::keep);
     CHECK_FALSE(h.state.unexported_changes());
-    CHECK(h.panels->status().find("exported 1 neurons") == 0);
+    CHECK(h.panels->status().find("exported 1 neuron to ") == 0);
     REQUIRE(test::fs::exists(h.dir / "set.json"));
     const auto set = json_read_file((h.dir / "set.json").string());
     REQUIRE(set["neurons"].size() == 1);

@@ -46,8 +46,20 @@ TEST_CASE("ui script: key names, events frame by frame, missing targets named") 
     test::write_file(path, R"([{"wait": 1}, {"click": "Dropp"}])");
     p = ScriptPlayer::load(path);
     p.next_frame(w, select);
+    for (int frame = 0; frame < 10; ++frame) p.next_frame(w, select);  // a click waits 10 frames for its label
     std::string err = test::error_of([&] { p.next_frame(w, select); });
-    CHECK(err.find(path + ": event 2: no widget labelled 'Dropp'") == 0);
+    CHECK(err.find(path + ": event 2: no widget labelled 'Dropp' on screen after 10 frames") == 0);
+    // A label that appears while the click waits is clicked.
+    test::write_file(path, R"([{"click": "Late"}])");
+    p = ScriptPlayer::load(path);
+    CHECK_FALSE(p.next_frame(w, select).mouse_down);
+    CHECK_FALSE(p.next_frame(w, select).mouse_down);
+    w.begin_frame();
+    w.record("Late", {100, 100, 110, 120});
+    w.begin_frame();
+    f = p.next_frame(w, select);
+    CHECK((f.mouse_x == 105 && f.mouse_y == 110 && !f.mouse_down));
+    CHECK(p.next_frame(w, select).mouse_down);
     test::write_file(path, R"([{"select": "L1:1"}])");
     p = ScriptPlayer::load(path);
     err = test::error_of([&] { p.next_frame(w, select); });
