@@ -3,6 +3,8 @@
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+#include <vector>
+#include <signal.h>
 #include <unistd.h>
 
 #include "src/core/error.h"
@@ -53,8 +55,18 @@ AtomicFolder::AtomicFolder(const std::string& target) {
     fs::path out = fs::absolute(target).lexically_normal();
     if (out.filename().empty()) out = out.parent_path();  // "report/" is the folder report
     target_ = out.string();
-    temp_ = (out.parent_path() / cat(".", out.filename().string(), ".tmp-", ::getpid())).string();
+    const std::string prefix = cat(".", out.filename().string(), ".tmp-");
+    temp_ = (out.parent_path() / cat(prefix, ::getpid())).string();
     std::error_code ec;
+    // A killed run's temporary (its process gone) is removed: a folder of frames is not small.
+    std::vector<fs::path> stale;
+    for (const fs::directory_entry& e : fs::directory_iterator(out.parent_path(), ec)) {
+        const std::string name = e.path().filename().string();
+        const std::string digits = name.rfind(prefix, 0) == 0 ? name.substr(prefix.size()) : "";
+        if (digits.empty() || digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+        if (::kill(static_cast<pid_t>(std::stol(digits)), 0) != 0 && errno == ESRCH) stale.push_back(e.path());
+    }
+    for (const fs::path& p : stale) fs::remove_all(p, ec);
     fs::remove_all(temp_, ec);
     fs::create_directories(temp_, ec);
     if (ec) fail(target, ": cannot create a folder beside it: ", ec.message());

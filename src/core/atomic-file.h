@@ -33,7 +33,8 @@ void write_file_atomic(const std::string& path, std::string_view content);
 
 // A folder that appears whole or not at all: its contents are written into a temporary folder
 // beside the target (path()), which commit() renames into place, replacing an existing target.
-// Without commit() the temporary is removed.
+// Without commit() the temporary is removed; one a killed run left (its process gone) is removed
+// when the next run makes its own.
 class AtomicFolder {
 public:
     explicit AtomicFolder(const std::string& target);  // throws Error if the temporary cannot be made
