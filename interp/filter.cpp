@@ -70,10 +70,15 @@ NeuronSet filter_candidates(const Candidates& cand, const std::string& path, con
             n.reason.clear();
             n.decided_by = "nobody";
         }
-        n.in_set = n.decision == Verdict::keep && static_cast<int64_t>(set.neurons.size()) < p.keep;
-        if (n.in_set) set.neurons.push_back(n);
         set.considered.push_back(std::move(n));
     }
+    // The set takes a person's keeps first, then --auto's, each by cosine, up to `keep`.
+    for (const bool by_person : {true, false})
+        for (Neuron& n : set.considered)
+            if (n.decision == Verdict::keep && (n.decided_by == "person") == by_person && static_cast<int64_t>(set.neurons.size()) < p.keep) {
+                n.in_set = true;
+                set.neurons.push_back(n);
+            }
     return set;
 }
 

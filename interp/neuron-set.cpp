@@ -25,6 +25,8 @@ void check_schema(const Json& j, const std::string& path, const std::string& sch
     if (!j.is_object() || !j.contains("schema")) fail(path, ": not an interp file (no 'schema')");
     const Fields f(j, path, "");
     const std::string found = f.text("schema");
+    if (found == "interp.candidates/1" && schema == "interp.neuron_set/1")
+        fail(path, ": a candidates file, not a neuron set: interp filter (or the workbench's export) makes a set of it");
     if (found != schema) fail(path, ": schema '", found, "', expected '", schema, "'");
 }
 
@@ -324,7 +326,8 @@ void neurons_check_fit(const ModelInfo& made_for, const std::vector<Neuron>& neu
                       (!actual.source_fingerprint.empty() && made_for.fingerprint == actual.source_fingerprint) ||
                       (!made_for.source_fingerprint.empty() && made_for.source_fingerprint == actual.fingerprint);
     if (!same)
-        fail(path, ": made for another model (fingerprint ", made_for.fingerprint, "; ", actual.dir, " is ", actual.fingerprint, ")");
+        fail(path, ": made for another model (fingerprint ", made_for.fingerprint, "; ", actual.dir, " is ", actual.fingerprint,
+             "): interp match and filter make neurons of this one");
     for (const auto& n : neurons)
         if (n.layer >= actual.layers || n.index >= actual.d_ff)
             fail(path, ": neuron ", neuron_name(n.layer, n.index), " does not exist in ", actual.dir, " (", actual.layers,

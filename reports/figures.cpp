@@ -222,7 +222,9 @@ Figure figure_lines(const std::string& dir, const std::string& file, const std::
     std::vector<Series> references;
     for (const Series& r : plottable_series(extras.references, references_left_out))
         if (!r.y.empty()) references.push_back(r);
-    const Figure fig{file, right.empty() ? 760 : 900, 380};
+    // Tall enough for the legend beside the plot: past about 12 entries it would run off the top.
+    const int entries = static_cast<int>(series.size() + references.size() + right.size());
+    const Figure fig{file, right.empty() ? 760 : 900, std::max(380, 110 + 22 * entries)};
     const std::string path = (std::filesystem::path(dir) / file).string();
     begin(path, fig.width, fig.height);
     set_palette();

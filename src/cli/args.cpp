@@ -59,6 +59,28 @@ std::vector<int64_t> parse_integers(const std::string& option, const std::string
     return values;
 }
 
+namespace {
+
+CLI::Validator number_above(double floor, bool floor_allowed, const char* what) {
+    auto check = [=](std::string& value) -> std::string {
+        double v = 0;
+        try {
+            size_t used = 0;
+            v = std::stod(value, &used);
+            if (used != value.size()) return cat("'", value, "' is not a number");
+        } catch (const std::exception&) {
+            return cat("'", value, "' is not a number");
+        }
+        return v > floor || (floor_allowed && v == floor) ? "" : cat(value, " is not ", what);
+    };
+    return CLI::Validator(check, "", what);
+}
+
+}  // namespace
+
+CLI::Validator positive() { return number_above(0, false, "positive"); }
+CLI::Validator non_negative() { return number_above(0, true, "0 or more"); }
+
 CLI::Validator output_path(Output kind) {
     namespace fs = std::filesystem;
     auto check = [kind](std::string& value) -> std::string {

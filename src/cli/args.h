@@ -39,6 +39,11 @@ IndexRange parse_range(const std::string& option, const std::string& text);
 // Comma-separated integers: "1,306,4874" (token ids).
 std::vector<int64_t> parse_integers(const std::string& option, const std::string& text);
 
+// Numbers that must be above 0, or at least 0: "--threads: 0 is not positive" (CLI11's own checks
+// print the whole range of a double).
+CLI::Validator positive();
+CLI::Validator non_negative();
+
 // A path a command writes: a file, a folder it makes whole, or either (eval's --out is a folder
 // with --paper-table). Its folder must exist and be writable, and a file's path must not be a
 // folder (nor a folder's a file). Checked as the command line is read, so that a job of hours

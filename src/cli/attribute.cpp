@@ -321,11 +321,11 @@ void add_attribute_command(CLI::App& app) {
     cmd->add_option("--set", o.set, "Run with this neuron set's activations hooked (interp.neuron_set/1)");
     cmd->add_option("--mode", o.mode, "The hook's mode: replace (add and scale cannot also zero a neuron)")->capture_default_str();
     cmd->add_option("--alpha", o.alpha, "The hook's value")->capture_default_str();
-    cmd->add_option("--top", o.params.top, "Neurons listed at each end")->capture_default_str()->check(CLI::PositiveNumber);
+    cmd->add_option("--top", o.params.top, "Neurons listed at each end")->capture_default_str()->check(positive());
     cmd->add_option("--ablate", o.params.ablate, "Of those, the strongest zeroed and measured (one forward pass each)")
         ->capture_default_str()
-        ->check(CLI::NonNegativeNumber);
-    cmd->add_option("--threads", o.threads, "Threads of the forward pass (default: every core)")->check(CLI::NonNegativeNumber);
+        ->check(non_negative());
+    cmd->add_option("--threads", o.threads, "Threads of the forward pass (default: every core)")->check(non_negative());
     cmd->add_option("-o,--out", o.out, "Write the attribution here (interp.attribution/1 JSON)")->check(output_path(Output::file));
     cmd->footer("\nExamples:\n"
                 "  interp attribute --policy models/minivla --suite goal --task open_drawer --seed 0 --step 40 --slot z\n"

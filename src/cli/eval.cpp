@@ -57,9 +57,9 @@ struct Options {
     bool timings = false, quiet = false, paper_table = false;
 };
 
-// A --controller value: none, static:C, pid, pid:PATH or rl:PATH (the file read later). A
-// controller, concept or seed range that does not exist is bad input (one line, exit 1), like a
-// set that does not fit the model.
+// A --controller value: none, static:C, pid, pid:PATH or rl:PATH (the file read later). A value
+// that names no controller, as a misspelt concept, is bad usage (exit 2); a seed range the suite
+// reserves for training, like a set that does not fit the model, is bad input (exit 1).
 using steer::ControllerSpec;
 using Kind = steer::ControllerSpec::Kind;
 
@@ -78,10 +78,10 @@ ControllerSpec parse_controller(const std::string& text, const steer::PidParams&
             if (used == text.size() - 7 && std::isfinite(s.alpha)) return s;
         } catch (const std::exception&) {
         }
-        fail("--controller: '", text, "': static:C needs a number C, e.g. static:10");
+        usage_fail("--controller", "'", text, "': static:C needs a number C, e.g. static:10");
     }
     if (text.rfind("rl:", 0) == 0 && text.size() > 3) return s.kind = Kind::rl, s.rl = {{"", text.substr(3), ""}}, s;
-    fail("--controller: '", text, "' is not a controller: none, static:C, pid, pid:PATH or rl:PATH");
+    usage_fail("--controller", "'", text, "' is not a controller: none, static:C, pid, pid:PATH or rl:PATH");
 }
 
 // The method's name as the paper's tables print it (an RL controller's from its file).
@@ -124,7 +124,7 @@ std::vector<uint64_t> parse_seeds(const std::string& text) {
 // --sweep alpha=A,B,...: the static controller's coefficients, in order.
 std::vector<double> parse_sweep(const std::string& text) {
     if (text.rfind("alpha=", 0) != 0 || text.size() == 6)
-        fail("--sweep: '", text, "': give the coefficients to sweep, e.g. alpha=0,2,5,10,15,20");
+        usage_fail("--sweep", "'", text, "': give the coefficients to sweep, e.g. alpha=0,2,5,10,15,20");
     std::vector<double> values;
     size_t at = 6;
     while (at <= text.size()) {
@@ -136,8 +136,8 @@ std::vector<double> parse_sweep(const std::string& text) {
             v = std::stod(item, &used);
         } catch (const std::exception&) {
         }
-        if (item.empty() || used != item.size() || !std::isfinite(v)) fail("--sweep: '", item, "' is not a number");
-        if (std::find(values.begin(), values.end(), v) != values.end()) fail("--sweep: ", item, " is given twice");
+        if (item.empty() || used != item.size() || !std::isfinite(v)) usage_fail("--sweep", "'", item, "' is not a number");
+        if (std::find(values.begin(), values.end(), v) != values.end()) usage_fail("--sweep", item, " is given twice");
         values.push_back(v);
         at = comma + 1;
     }
@@ -150,7 +150,7 @@ void check_usage(const Options& o, const std::vector<ControllerSpec>& specs) {
     if (o.concepts.size() != o.sets.size())
         usage_fail("--concept", "give one --concept per --set (", o.concepts.size(), " concepts for ", o.sets.size(), " sets)");
     for (const std::string& c : o.concepts)
-        if (!steer::concept_from_name(c)) fail("--concept: '", c, "' is not a concept: height or speed");
+        if (!steer::concept_from_name(c)) usage_fail("--concept", "'", c, "' is not a concept: height or speed");
     if (specs.size() != 1 && specs.size() != o.sets.size())
         usage_fail("--controller", "give one controller, or one per --set (", specs.size(), " for ", o.sets.size(), " sets)");
     if (o.sets.size() > 1)
@@ -420,7 +420,7 @@ void run(const Options& o) {
         seeds = parse_seeds(o.seeds);
         const std::vector<std::string> suite_names = o.suite == "all" ? sim::Suite::names() : std::vector<std::string>{o.suite};
         if (suite_names.size() > 1 && !o.task.empty() && o.suite_file.empty())
-            usage_fail("--task", "names a task of one suite: give --suite too");
+            usage_fail("--task", "names a task of one suite, and --suite all runs four: give --suite spatial, object, goal or long");
         if (!o.suite_file.empty()) suites.push_back(sim::Suite::load(o.suite_file));
         else
             for (const std::string& name : suite_names) suites.push_back(sim::Suite::named(name));
@@ -476,18 +476,18 @@ void add_eval_command(CLI::App& app) {
     cmd->add_option("--seeds", o.seeds, "Episodes from the seeds A-B (inclusive), below 1000")->capture_default_str();
     cmd->add_option("--threads", o.threads, "Episodes run side by side (the results do not depend on it)")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
+        ->check(positive());
     cmd->add_option("--kp", o.pid.kp, "PID proportional gain")->capture_default_str();
     cmd->add_option("--ki", o.pid.ki, "PID integral gain")->capture_default_str();
     cmd->add_option("--kd", o.pid.kd, "PID derivative gain")->capture_default_str();
-    cmd->add_option("--window", o.pid.window, "Steps the PID integral sums over")->capture_default_str()->check(CLI::PositiveNumber);
-    cmd->add_option("--alpha-max", o.pid.hi, "The PID's alpha ceiling (its floor is 0)")->capture_default_str()->check(CLI::NonNegativeNumber);
+    cmd->add_option("--window", o.pid.window, "Steps the PID integral sums over")->capture_default_str()->check(positive());
+    cmd->add_option("--alpha-max", o.pid.hi, "The PID's alpha ceiling (its floor is 0)")->capture_default_str()->check(non_negative());
     cmd->add_flag("--no-baseline", o.no_baseline, "Leave out the unsteered run on the same episodes that every summary is "
                                                   "paired against");
     cmd->add_option("--controls", o.controls, "Also steer N random sets of the set's size and layers (none of its neurons) "
                                               "with the same controller and episodes, and rank the set's effect among theirs")
         ->capture_default_str()
-        ->check(CLI::NonNegativeNumber);
+        ->check(non_negative());
     cmd->add_option("--controls-seed", o.controls_seed, "Seed the random control sets are drawn from (recorded in the file)")
         ->capture_default_str();
     cmd->add_option("--sweep", o.sweep, "With --controller static: one run per alpha, e.g. alpha=0,2,5,10,15,20 (dose-response)");
@@ -497,21 +497,24 @@ void add_eval_command(CLI::App& app) {
         ->check(output_path(Output::either));
     cmd->add_flag("--timings", o.timings, "Also write each episode's time split (policy, controller, simulation) into the file; "
                                           "the file then differs from run to run");
-    cmd->add_flag("--paper-table", o.paper_table, "Run every method of CTRL-STEER's Tables 2 and 3 (unsteered, static 5/10/20, "
+    auto* paper = cmd->add_flag("--paper-table", o.paper_table, "Run every method of CTRL-STEER's Tables 2 and 3 (unsteered, static 5/10/20, "
                                                   "PID, RL) for height and speed on --suite (or all) with --set; --out DIR gets "
                                                   "the eval files, resumable");
-    cmd->add_option("--lambda", o.rl.lambda, "--paper-table's RL reward weight of task success")->capture_default_str();
+    cmd->add_option("--lambda", o.rl.lambda, "--paper-table's RL reward weight of task success")->capture_default_str()->needs(paper);
     cmd->add_option("--rl-iterations", o.rl.iterations, "--paper-table's PPO iterations per controller")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
+        ->check(positive())
+        ->needs(paper);
     cmd->add_option("--rl-episodes", o.rl.episodes_per_iteration, "--paper-table's episodes per PPO iteration")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
+        ->check(positive())
+        ->needs(paper);
     cmd->add_option("--rl-warm-episodes", o.rl.imitation_episodes, "--paper-table's PID episodes each RL warm start imitates")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
-    cmd->add_flag("--rl-per-suite", o.rl_per_suite, "--paper-table trains one task-agnostic RL controller per suite, not one per task");
-    cmd->add_flag("--ablation", o.ablation, "--paper-table adds RL trained without the PID warm start");
+        ->check(positive())
+        ->needs(paper);
+    cmd->add_flag("--rl-per-suite", o.rl_per_suite, "--paper-table trains one task-agnostic RL controller per suite, not one per task")->needs(paper);
+    cmd->add_flag("--ablation", o.ablation, "--paper-table adds RL trained without the PID warm start")->needs(paper);
     cmd->add_flag("-q,--quiet", o.quiet, "No progress bar");
     cmd->footer(
         "\nExamples:\n"

@@ -172,11 +172,11 @@ void add_evidence_command(CLI::App& app) {
     cmd->add_option("--suite-file", o.suite_file, "A suite file of your own (interp.suite/1, see src/sim/suite.h)")->excludes(suite);
     cmd->add_option("--task", o.task, "One task, by name or 0-based index (default: every task)");
     cmd->add_option("--seeds", o.seeds, "Episodes from the seeds A-B (inclusive), below 1000")->capture_default_str();
-    cmd->add_option("--top-steps", o.params.top_steps, "Top-activating steps (or contexts) kept per neuron")->capture_default_str()->check(CLI::PositiveNumber);
-    cmd->add_option("--bins", o.params.bins, "Bins of each neuron's histogram")->capture_default_str()->check(CLI::PositiveNumber);
+    cmd->add_option("--top-steps", o.params.top_steps, "Top-activating steps (or contexts) kept per neuron")->capture_default_str()->check(positive());
+    cmd->add_option("--bins", o.params.bins, "Bins of each neuron's histogram")->capture_default_str()->check(positive());
     cmd->add_option("--threads", o.params.threads, "Episodes run side by side (the file does not depend on it)")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
+        ->check(positive());
     add_openvla_options(cmd, o.openvla, "With an OpenVLA --policy");
     cmd->add_option("-o,--out", o.out, "The evidence file (interp.evidence/1)")->required()->check(output_path(Output::file));
     cmd->add_flag("-q,--quiet", o.quiet, "No progress bar");

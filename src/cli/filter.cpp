@@ -15,16 +15,23 @@ void print_neuron_rows(const std::vector<Neuron>& neurons, bool with_decision); 
 namespace {
 
 void print_set(const NeuronSet& set, const std::string& path) {
-    std::printf("neuron set %s: concept %s, %zu neurons (of %zu candidates considered)\n", path.c_str(),
-                set.subject.name.empty() ? "?" : set.subject.name.c_str(), set.neurons.size(), set.considered.size());
+    std::printf("neuron set %s: concept %s, %zu %s (of %zu candidates considered)\n", path.c_str(),
+                set.subject.name.empty() ? "?" : set.subject.name.c_str(), set.neurons.size(),
+                set.neurons.size() == 1 ? "neuron" : "neurons", set.considered.size());
     std::printf("model %s (%s)\n\n", set.model.dir.empty() ? "?" : set.model.dir.c_str(), set.model.fingerprint.c_str());
     print_neuron_rows(set.neurons, true);
-    int people = 0, rejected = 0;
+    int people = 0, rejected = 0, undecided = 0;
+    std::string left_out;  // kept, but the set was full
     for (const Neuron& c : set.considered) {
         people += c.decided_by == "person";
         rejected += c.decision == Verdict::reject;
+        undecided += c.decision == Verdict::undecided;
+        if (c.decision == Verdict::keep && !c.in_set) left_out += cat(left_out.empty() ? "" : ", ", neuron_name(c.layer, c.index));
     }
-    std::printf("\n%d decisions by a person, %d candidates rejected\n", people, rejected);
+    const auto count = [](int n, const char* one, const char* many) { return cat(n, " ", n == 1 ? one : many); };
+    std::printf("\n%s by a person, %s rejected, %s undecided\n", count(people, "decision", "decisions").c_str(),
+                count(rejected, "candidate", "candidates").c_str(), count(undecided, "candidate", "candidates").c_str());
+    if (!left_out.empty()) std::printf("kept but left out, the set being full at --keep %lld: %s\n", static_cast<long long>(set.keep), left_out.c_str());
 }
 
 }  // namespace
@@ -46,6 +53,8 @@ void add_filter_command(CLI::App& app) {
     cmd->add_option("-o,--out", o.out, "Neuron set to write (interp.neuron_set/1 JSON)")->required()->check(output_path(Output::file));
     cmd->add_flag("-q,--quiet", o.quiet, "Print nothing but errors");
     cmd->callback([] {
+        if (o.decisions.empty() && !o.params.automatic) usage_fail("filter", "give --decisions FILE, --auto, or both");
+        if (o.params.keep < 1) usage_fail("--keep", "must be at least 1");
         const Candidates candidates = candidates_read(o.candidates);
         std::vector<Decision> decisions;
         if (!o.decisions.empty()) decisions = decisions_read(o.decisions);

@@ -29,7 +29,7 @@ struct Common {
 };
 
 void add_common(CLI::App* cmd, Common& c, const std::string& threads_help = "Threads (default: every core)") {
-    cmd->add_option("--cache", c.cache, "Projection cache (the index lives beside it as CACHE.index.hnsw/.json)")->required();
+    cmd->add_option("--cache", c.cache, "Projection cache (the index lives beside it as CACHE.index.hnsw/.json/.tokens.safetensors)")->required();
     cmd->add_option("--model", c.model, "The checkpoint the cache was computed from")->required();
     cmd->add_option("--threads", c.threads, threads_help);
 }
@@ -76,15 +76,15 @@ void build_run(const BuildOptions& o) {
     if (!dist::is_root()) return;
     const std::string prefix = x.index_prefix();
     idx.save(prefix, x.cache.identity());
-    std::printf("index of %lld neurons (sketch %lld dims, M %lld) built in %.1f s: %s.hnsw (%.1f MiB), %s.json\n",
+    std::printf("index of %lld neurons (sketch %lld dims, M %lld) built in %.1f s: %s.hnsw (%.1f MiB), %s.json, %s.tokens.safetensors\n",
                 static_cast<long long>(idx.size()), static_cast<long long>(o.params.sketch_dim),
                 static_cast<long long>(o.params.M), ms_since(start) / 1000, prefix.c_str(),
-                std::filesystem::file_size(prefix + ".hnsw") / double(1 << 20), prefix.c_str());
+                std::filesystem::file_size(prefix + ".hnsw") / double(1 << 20), prefix.c_str(), prefix.c_str());
 }
 
 void add_build(CLI::App* index) {
     static BuildOptions o;
-    auto* build = index->add_subcommand("build", "Build the index for a cache: CACHE.index.hnsw and CACHE.index.json");
+    auto* build = index->add_subcommand("build", "Build the index for a cache: CACHE.index.hnsw, CACHE.index.json and CACHE.index.tokens.safetensors");
     add_common(build, o.common,
                "Threads per process (default: every core); the graph comes out the same from run to run only at 1 "
                "(hnswlib's parallel insertion depends on timing)");
@@ -113,16 +113,22 @@ void recall_run(const RecallOptions& o) {
     auto loaded = std::make_shared<const embeddings::NeuronIndex>(embeddings::NeuronIndex::load(x.index_prefix(), x.cache.identity()));
     const auto index = embeddings::index_neuron_search(std::move(loaded), m, o.candidates);
     const int64_t pieces = x.ck.tokenizer().available() ? x.ck.tokenizer().size() : x.ck.embed_tokens().rows();
-    std::printf("%-8s %8s %10s %10s %12s %12s %12s\n", "queries", "count", "recall@k", "min", "index ms p50", "index ms p95",
-                "exact ms p50");
+    std::vector<std::vector<std::string>> table = {
+        {"queries", "count", "recall@k mean", "recall@k worst", "index ms p50", "index ms p95", "exact ms p50"}};
+    const auto number = [](const char* format, double v) {
+        char buf[32];
+        std::snprintf(buf, sizeof buf, format, v);
+        return std::string(buf);
+    };
     const std::pair<const char*, std::vector<embeddings::TokenMixture>> kinds[] = {
         {"tokens", embeddings::sample_token_queries(o.queries, pieces, o.seed)}, {"neurons", embeddings::sample_row_queries(m, o.queries, o.seed + 1)}};
     for (const auto& [kind, queries] : kinds) {
         const embeddings::Answers truth = embeddings::answers_of(*exact, queries, o.k), found = embeddings::answers_of(*index, queries, o.k);
         const embeddings::Recall r = embeddings::recall_of(found, truth);
-        std::printf("%-8s %8lld %10.4f %10.2f %12.3f %12.3f %12.2f\n", kind, static_cast<long long>(o.queries), r.mean, r.min,
-                    embeddings::percentile(found.ms, 0.5), embeddings::percentile(found.ms, 0.95), embeddings::percentile(truth.ms, 0.5));
+        table.push_back({kind, cat(o.queries), number("%.4f", r.mean), number("%.2f", r.min), number("%.3f", embeddings::percentile(found.ms, 0.5)),
+                         number("%.3f", embeddings::percentile(found.ms, 0.95)), number("%.2f", embeddings::percentile(truth.ms, 0.5))});
     }
+    print_aligned(table);
     std::printf("(k %lld; %lld graph candidates plus posting lists, scored exactly)\n", static_cast<long long>(o.k),
                 static_cast<long long>(o.candidates));
 }
@@ -150,7 +156,7 @@ struct QueryOptions {
 // The query a --token word or a --neuron LAYER:NEURON names.
 embeddings::TokenMixture query_of(const QueryOptions& o, const Opened& x) {
     if (!o.token.empty()) return query_mixture(concept_queries(concept_from_words(o.token), x.ck).front());
-    if (o.neuron.empty()) fail("index query: give --token WORD or --neuron LAYER:NEURON");
+    if (o.neuron.empty()) usage_fail("index query", "give --token WORD or --neuron LAYER:NEURON");
     const auto [layer, neuron] = parse_neuron("--neuron", o.neuron);
     const ProjectionCache& cache = x.cache;
     if (layer < cache.layer_begin() || layer >= cache.layer_end() || neuron < 0 || neuron >= cache.d_ff())

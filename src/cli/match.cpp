@@ -2,6 +2,7 @@
 // per-layer histogram and written as interp.candidates/1 JSON.
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <map>
 
 #include "interp/match.h"
@@ -74,16 +75,30 @@ void add_match_command(CLI::App& app) {
     cmd->add_flag("-q,--quiet", o.quiet, "Print nothing but errors");
     cmd->callback([] {
         if (o.concept_name.empty() && o.concept_file.empty() && o.tokens.empty())
-            fail("match: name a concept with --concept, --concept-file or --tokens");
+            usage_fail("match", "name a concept with --concept, --concept-file or --tokens");
         const Concept subject = !o.concept_name.empty()  ? concept_named(o.concept_name)
                                 : !o.concept_file.empty() ? concept_load(o.concept_file)
                                                           : concept_from_words(o.tokens);
         model::Checkpoint ck(o.model);
         ProjectionCache cache(o.cache);
         const auto choice = o.index ? embeddings::SearchChoice::index_if_built : embeddings::SearchChoice::exact;
+        if (o.index && !std::filesystem::exists(cache.path() + ".index.json"))
+            warn(cat("--index: no index beside ", o.cache, " (interp index build makes one): searching exactly"));
         const auto search = search_open(choice, cache, ck, o.params.threads);
         const MatchResult m = match_concept(cache, ck, *search, subject, o.params);
         if (!o.out.empty()) candidates_write(o.out, candidates_of(m, ck, cache));
+        // A word the tokenizer spells partly in bytes is rarely a word of the vocabulary: a typo
+        // matches the mean of whatever pieces it falls into, so say so even under --quiet.
+        for (const auto& q : m.queries) {
+            std::string pieces;
+            bool bytes = false;
+            for (const auto& p : q.pieces) {
+                pieces += (pieces.empty() ? "" : " + ") + visible_piece(p);
+                bytes |= p.size() == 6 && p.rfind("<0x", 0) == 0;
+            }
+            if (q.split && bytes)
+                warn(cat("concept word '", q.word, "' is spelled partly in bytes (", pieces, "): is it a word of this vocabulary?"));
+        }
         if (o.quiet) return;
         std::printf("concept %s (%s): %zu queries\n", subject.name.c_str(), subject.source.c_str(), m.queries.size());
         for (const auto& q : m.queries) {

@@ -74,7 +74,7 @@ void add_report_command(CLI::App& app) {
                                                                    "that moment, rendered by running the episodes again (0: none; "
                                                                    "for OpenVLA's evidence, only when given)")
                        ->capture_default_str()
-                       ->check(CLI::NonNegativeNumber);
+                       ->check(non_negative());
     cmd->add_option("--rl-curve", o.rl_curves, "A learning curve (interp train-rl's NAME.curve.json) to plot; repeatable");
     cmd->add_option("-o,--out", o.out, "Folder to write (index.html and *.png)")->required()->check(output_path(Output::folder));
     cmd->add_flag("-q,--quiet", o.quiet, "No progress bar while --step-frames runs episodes again");

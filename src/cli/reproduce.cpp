@@ -150,7 +150,7 @@ void add_reproduce_command(CLI::App& app) {
     cmd->add_option("--threads", o.threads, "Threads: episodes side by side, or the projection's and the match's "
                                             "(the results do not depend on it)")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
+        ->check(positive());
     cmd->add_flag("-q,--quiet", o.quiet, "No progress bar");
     cmd->footer("\nExamples:\n"
                 "  interp reproduce demo/eval-pid.json\n"

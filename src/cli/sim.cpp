@@ -268,10 +268,10 @@ void add_sim_command(CLI::App& app) {
     cmd->add_option("--suite-file", o.suite_file, "A suite file of your own (interp.suite/1, see src/sim/suite.h)");
     cmd->add_option("--task", o.task, "One task, by name or 0-based index (default: every task)");
     auto* seed = cmd->add_option("--seed", o.seed, "One episode from this seed (default: the suite's evaluation seeds)")
-                     ->check(CLI::NonNegativeNumber)
+                     ->check(non_negative())
                      ->each([](const std::string&) { o.one_seed = true; });
     auto* episodes = cmd->add_option("--episodes", o.episodes, "Episodes per task: seeds 0..N-1 (default: the suite's eval_seeds, 50)")
-                         ->check(CLI::PositiveNumber)
+                         ->check(positive())
                          ->excludes(seed);
     cmd->add_option("--seeds", o.seeds, "Episodes from the seeds A-B (inclusive) or one seed A")->excludes(seed)->excludes(episodes);
     cmd->add_flag("--expert", o.expert, "Act with the scripted expert (the default policy)");
@@ -287,14 +287,14 @@ void add_sim_command(CLI::App& app) {
         ->each([](const std::string&) { o.hook_options = true; });
     cmd->add_option("--threads", o.threads, "Episodes run side by side (the results do not depend on it)")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
+        ->check(positive());
     cmd->add_option("--noise", o.noise, "Std of Gaussian noise on the expert's moves (m per step)");
     cmd->add_option("--height-offset", o.height_offset, "Carry objects this much higher than the expert would (m)");
     cmd->add_flag("--json", o.json, "Print the results as JSON");
     cmd->add_flag("--list", o.list, "List the suite's tasks and exit");
     cmd->add_option("--frames", o.frames, "Write camera frames and contact_sheet.png of the episode to this folder")
         ->check(output_path(Output::folder));
-    cmd->add_option("--frame-every", o.frame_every, "Steps between frames")->capture_default_str()->check(CLI::PositiveNumber);
+    cmd->add_option("--frame-every", o.frame_every, "Steps between frames")->capture_default_str()->check(positive());
     cmd->add_option("--size", o.size, "Frame size WIDTHxHEIGHT")->capture_default_str();
     cmd->add_option("--camera", o.view, "Camera: front, side or top")->capture_default_str();
     cmd->add_option("--record", o.record, "Write (observation, instruction, action) demonstrations as JSON lines to this file")

@@ -68,11 +68,11 @@ void add_train_policy_command(CLI::App& app) {
     cmd->add_option("--seed", p.seed, "Initialisation and batch order")->capture_default_str();
     cmd->add_option("--threads", p.threads, "Threads (the result does not depend on them)")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
-    cmd->add_option("--steps", p.steps, "Optimiser steps")->capture_default_str()->check(CLI::PositiveNumber);
+        ->check(positive());
+    cmd->add_option("--steps", p.steps, "Optimiser steps")->capture_default_str()->check(positive());
     cmd->add_option("--batch", p.batch, "Samples (control steps) per optimiser step")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
+        ->check(positive());
     cmd->add_option("--lr", p.lr, "Peak learning rate (warm-up, then cosine decay)")->capture_default_str();
     cmd->add_option("--weight-decay", p.adamw.weight_decay, "AdamW weight decay on the matrices")->capture_default_str();
     cmd->add_option("--embedding-std", p.embedding_std, "Initial std of the token embeddings")->capture_default_str();
@@ -83,7 +83,7 @@ void add_train_policy_command(CLI::App& app) {
         ->capture_default_str();
     cmd->add_option("--episodes", p.demos.episodes_per_task, "Expert episodes per task (training seeds 1000 and up)")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
+        ->check(positive());
     cmd->add_option("--noise", p.demos.noise, "DART noise levels (m per step), cycled over the episodes")
         ->capture_default_str()
         ->delimiter(',');

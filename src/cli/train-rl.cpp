@@ -61,7 +61,7 @@ void run(Options o) {
     // Every rank reads the policy and the set at the same paths; a failure on any is said once.
     dist::collective([&] {
         quantity = steer::concept_from_name(o.quantity);
-        if (!quantity) fail("--concept: '", o.quantity, "' is not a concept: height or speed");
+        if (!quantity) usage_fail("--concept", "'", o.quantity, "' is not a concept: height or speed");
         suite = sim::Suite::chosen(o.suite, o.suite_file);
         tasks = steer::selected_tasks(o.task == "all" || each ? "" : o.task, suite);
         model = vla::policy_open(o.policy, o.openvla);
@@ -116,19 +116,19 @@ void add_train_rl_command(CLI::App& app) {
         ->required();
     cmd->add_option("--lambda", o.params.lambda, "Weight of task success in the reward (the paper tries 100, 200, 500, 1000)")
         ->capture_default_str()
-        ->check(CLI::NonNegativeNumber);
+        ->check(non_negative());
     cmd->add_flag("--no-pid-init", o.no_pid_init, "Start PPO from scratch instead of cloning the PID controller (the paper's ablation)");
     cmd->add_option("--seed", o.params.seed, "Seed of the networks' initialisation, exploration and minibatches")->capture_default_str();
-    cmd->add_option("--iterations", o.params.iterations, "PPO iterations")->capture_default_str()->check(CLI::PositiveNumber);
+    cmd->add_option("--iterations", o.params.iterations, "PPO iterations")->capture_default_str()->check(positive());
     cmd->add_option("--episodes", o.params.episodes_per_iteration, "Episodes per iteration (training seeds 1000 and up)")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
+        ->check(positive());
     cmd->add_option("--warm-episodes", o.params.imitation_episodes, "PID episodes the warm start imitates")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
+        ->check(positive());
     cmd->add_option("--threads", o.params.threads, "Episodes run side by side (the result does not depend on it)")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
+        ->check(positive());
     cmd->add_option("-o,--out", o.out, "The controller file to write (interp.rl/1); its learning curve goes beside it")
         ->required()
         ->check(output_path(Output::file));

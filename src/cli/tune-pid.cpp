@@ -30,7 +30,7 @@ struct Options {
 void run(const Options& o) {
     if (!std::filesystem::is_directory(o.policy)) usage_fail("--policy", "'", o.policy, "' is not a policy folder");
     const auto quantity = steer::concept_from_name(o.quantity);
-    if (!quantity) fail("--concept: '", o.quantity, "' is not a concept: height or speed");
+    if (!quantity) usage_fail("--concept", "'", o.quantity, "' is not a concept: height or speed");
     const IndexRange range = parse_range("--seeds", o.seeds);
     if (range.begin < static_cast<int64_t>(steer::kFirstTrainingSeed))
         fail("--seeds: '", o.seeds, "': tune on training seeds (1000 and up), so that the evaluation seeds 0-49 stay unseen");
@@ -86,13 +86,13 @@ void add_tune_pid_command(CLI::App& app) {
     cmd->add_option("--seeds", o.seeds, "Training seeds A-B (1000 and up) every candidate runs")->capture_default_str();
     cmd->add_option("--candidates", o.params.candidates, "Gains tried: the paper's, then drawn at random")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
+        ->check(positive());
     cmd->add_option("--seed", o.params.seed, "Seed of the random search (recorded)")->capture_default_str();
-    cmd->add_option("--window", o.params.window, "Steps the PID integral sums over")->capture_default_str()->check(CLI::PositiveNumber);
-    cmd->add_option("--alpha-max", o.params.hi, "alpha's ceiling (its floor is 0)")->capture_default_str()->check(CLI::NonNegativeNumber);
+    cmd->add_option("--window", o.params.window, "Steps the PID integral sums over")->capture_default_str()->check(positive());
+    cmd->add_option("--alpha-max", o.params.hi, "alpha's ceiling (its floor is 0)")->capture_default_str()->check(non_negative());
     cmd->add_option("--threads", o.params.threads, "Episodes run side by side (the result does not depend on it)")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
+        ->check(positive());
     add_openvla_options(cmd, o.openvla, "With an OpenVLA --policy");
     cmd->add_option("-o,--out", o.out, "The tuned gains and every candidate tried (interp.pid/1)")->required()->check(output_path(Output::file));
     cmd->add_flag("-q,--quiet", o.quiet, "No progress bar");

@@ -93,19 +93,20 @@ TEST_CASE("cli.eval: bad input is one line naming the thing, exit 1, and no outp
     const std::string base = "eval -q --policy " + quote(policy) + " --suite goal --task 0 --out " + quote(out);
     const struct {
         std::string args, says;
+        int status;  // 1 bad input, 2 a value that names nothing (bad usage)
     } cases[] = {
-        {" --set " + quote(other) + " --concept height", "other.json"},
-        {" --set " + quote(missing) + " --concept height", "missing.json"},
-        {" --set " + quote(set) + " --concept width", "'width' is not a concept"},
-        {" --set " + quote(set) + " --concept height --controller lqr", "'lqr' is not a controller"},
-        {" --set " + quote(set) + " --concept height --controller static:x", "static:C needs a number"},
-        {" --set " + quote(set) + " --concept height --seeds 998-1001", "training seeds"},
+        {" --set " + quote(other) + " --concept height", "other.json", 1},
+        {" --set " + quote(missing) + " --concept height", "missing.json", 1},
+        {" --set " + quote(set) + " --concept width", "'width' is not a concept", 2},
+        {" --set " + quote(set) + " --concept height --controller lqr", "'lqr' is not a controller", 2},
+        {" --set " + quote(set) + " --concept height --controller static:x", "static:C needs a number", 2},
+        {" --set " + quote(set) + " --concept height --seeds 998-1001", "training seeds", 1},
     };
     for (const auto& c : cases) {
         CAPTURE(c.args);
         const bool seeds = c.args.find("--seeds") != std::string::npos;
         const test::RunResult r = run_interp(base + c.args + (seeds ? "" : " --seeds 0"));
-        CHECK(r.status == 1);
+        CHECK(r.status == c.status);
         CHECK(test::line_count(r.err) == 1);
         CHECK(r.err.find(c.says) != std::string::npos);
         CHECK_FALSE(std::filesystem::exists(out));
@@ -313,7 +314,7 @@ TEST_CASE("cli.eval: --sweep and --controls run every alpha for the set and for 
         CAPTURE(c.args);
         r = run_interp("eval -q --policy " + quote(policy) + " --set " + quote(set) + " --concept height --suite goal --task 0 --seeds 0 " +
                        c.args + " --out " + quote((tmp / "bad.json").string()));
-        CHECK(r.status != 0);
+        CHECK(r.status == 2);
         CHECK(test::line_count(r.err) == 1);
         CHECK_MESSAGE(r.err.find(c.says) != std::string::npos, r.err);
         CHECK_FALSE(std::filesystem::exists(tmp / "bad.json"));

@@ -65,7 +65,7 @@ TEST_CASE("cli: neuron files of another model, or naming neurons it lacks, are r
     edit(f.candidates, cand, [](auto& j) { j["model"]["fingerprint"] = "xxh3:0000"; });
     edit(f.set, set, [](auto& j) { j["model"]["fingerprint"] = "xxh3:0000"; });
     const std::string fp = interp::json_read_file(f.set.string())["model"]["fingerprint"];
-    const std::string tail = ": made for another model (fingerprint xxh3:0000; " + f.model.string() + " is " + fp + ")";
+    const std::string tail = ": made for another model (fingerprint xxh3:0000; " + f.model.string() + " is " + fp + "): interp match and filter make neurons of this one";
     // filter does not open the model: it carries the fingerprint over, and the set is checked where it is used.
     for (const auto& args : f.commands(cand, set)) {
         if (args.rfind("filter", 0) == 0) continue;

@@ -92,6 +92,15 @@ TEST_CASE("filter: a person's decisions win over the suggestion and are kept ver
             CHECK(c["reason"] == "tokens about <pickup> & \"lift\"");
         }
     CHECK(s["source"]["decisions"] == decisions.string());
+
+    // A set too small for every keep takes the person's first: 3:50 ranks below the pure neurons.
+    r = test::run_interp("filter " + test::quote(cand.string()) + " --auto --keep 2 --decisions " + test::quote(decisions.string()) +
+                         " --out " + test::quote(set.string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const json small = json_read_file(set.string());
+    CHECK(small["neurons"].size() == 2);
+    CHECK(has(small["neurons"], 3, 50));
+    CHECK(r.out.find("kept but left out, the set being full at --keep 2: ") != std::string::npos);
 }
 
 TEST_CASE("match and filter: bad input gets one line, exit status 1, and nothing written") {
@@ -130,7 +139,6 @@ TEST_CASE("match and filter: bad input gets one line, exit status 1, and nothing
          "verdict.json: decisions[0].decision: 'maybe' must be \"keep\" or \"reject\""},
         {filter + " --decisions " + test::quote((f.dir / "twice.json").string()), "twice.json: decisions[1]: neuron 4:10 already decided in decisions[0]"},
         {filter + " --decisions " + test::quote((f.dir / "stranger.json").string()), "stranger.json: decisions[0]: neuron 0:0 is not among the candidates"},
-        {filter, "filter: give --decisions FILE, --auto, or both"},
         {"filter " + test::quote(f.cache.string()) + " --auto --out " + test::quote(out.string()), "cache.safetensors: not valid JSON"},
     };
     for (const auto& c : cases) {
@@ -141,6 +149,10 @@ TEST_CASE("match and filter: bad input gets one line, exit status 1, and nothing
         CHECK_MESSAGE(r.err.find(c.message) != std::string::npos, r.err);
         CHECK_FALSE(test::fs::exists(out));
     }
+    // Neither way of deciding is bad usage.
+    const auto usage = test::run_interp(filter);
+    CHECK(usage.status == 2);
+    CHECK(test::usage_message(usage.err) == "filter: give --decisions FILE, --auto, or both\n");
     // A set checked against another model.
     REQUIRE(test::run_interp(filter + " --auto --quiet").status == 0);
     auto r = test::run_interp("set show " + test::quote(out.string()) + " --model " + test::quote((f.dir / "other").string()));

@@ -61,5 +61,5 @@ TEST_CASE("neuron hook: a set for another model or with a neuron the model lacks
     set.neurons = {neuron(0, 1)};
     set.model.fingerprint = "xxh3:0";
     CHECK(test::error_of([&] { neuron_set_ids(set, "s.json", ck); }) ==
-          "s.json: made for another model (fingerprint xxh3:0; " + ck.dir() + " is " + ck.fingerprint() + ")");
+          "s.json: made for another model (fingerprint xxh3:0; " + ck.dir() + " is " + ck.fingerprint() + "): interp match and filter make neurons of this one");
 }

@@ -144,14 +144,14 @@ TEST_CASE("neuron files: a decisions file in the README's shape reads, writes ba
 }
 
 TEST_CASE("neuron files: a set for another model, or naming a neuron the model lacks, is refused with one line") {
-    const ModelInfo model{"fp:a", "/m", 8, 128, 128, 1024};
+    const ModelInfo model{"fp:a", "/m", 8, 128, 128, 1024, ""};
     Neuron n;
     n.layer = 7, n.index = 127;
     CHECK(test::error_of([&] { neurons_check_fit(model, {n}, "s.json", model); }).empty());
     ModelInfo other = model;
     other.fingerprint = "fp:b";
     CHECK(test::error_of([&] { neurons_check_fit(model, {n}, "s.json", other); }) ==
-          "s.json: made for another model (fingerprint fp:a; /m is fp:b)");
+          "s.json: made for another model (fingerprint fp:a; /m is fp:b): interp match and filter make neurons of this one");
     n.index = 128;
     CHECK(test::error_of([&] { neurons_check_fit(model, {n}, "s.json", model); }) ==
           "s.json: neuron 7:128 does not exist in /m (8 layers of 128 neurons)");
