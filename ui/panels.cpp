@@ -738,7 +738,7 @@ void Panels::neuron_tab() {
         std::string line;
         for (size_t j = 0; j < bottom_.size(); ++j) {
             char value[16];
-            std::snprintf(value, sizeof value, " %.1f", bottom_[j].logit);
+            std::snprintf(value, sizeof value, " %.3g", bottom_[j].logit);  // small models push down by hundredths
             line += piece_display(bottom_[j].piece) + value + (j % 2 ? "\n" : "   ");
         }
         text_mono(line);
