@@ -57,6 +57,7 @@ NeuronSet filter_candidates(const Candidates& cand, const std::string& path, con
     set.manual_decisions = decisions;
     for (Neuron n : cand.neurons) {  // already ranked by cosine, best first
         auto it = by_neuron.find({n.layer, n.index});
+        n.in_set = false;
         if (it != by_neuron.end()) {
             n.decision = it->second->keep ? Verdict::keep : Verdict::reject;
             n.reason = it->second->reason;
@@ -72,13 +73,14 @@ NeuronSet filter_candidates(const Candidates& cand, const std::string& path, con
         }
         set.considered.push_back(std::move(n));
     }
-    // The set takes a person's keeps first, then --auto's, each by cosine, up to `keep`.
+    // The set takes a person's keeps first, then --auto's, each by cosine, up to `keep`; its
+    // neurons stay in the candidates' order, as the PID and RL files made on it record them.
+    int64_t chosen = 0;
     for (const bool by_person : {true, false})
         for (Neuron& n : set.considered)
-            if (n.decision == Verdict::keep && (n.decided_by == "person") == by_person && static_cast<int64_t>(set.neurons.size()) < p.keep) {
-                n.in_set = true;
-                set.neurons.push_back(n);
-            }
+            if (n.decision == Verdict::keep && (n.decided_by == "person") == by_person && chosen < p.keep) n.in_set = true, ++chosen;
+    for (const Neuron& n : set.considered)
+        if (n.in_set) set.neurons.push_back(n);
     return set;
 }
 

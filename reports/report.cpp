@@ -210,9 +210,9 @@ bool changes_numbers(const std::string& field) {
 }
 
 // How each file the report renders was made, and a warning for each pair made differently in a
-// way that can change numbers. Each field of a file is held against the first file before it that
-// records the field: a kernel or renderer that a file does not record is none it used (a set
-// exported from the workbench ran no forward pass and rendered nothing), so no difference.
+// way that can change numbers, each file against the first before it. A kernel or renderer is
+// held against the first earlier file that records it: one a file does not record is none its
+// step used (a set exported from the workbench ran no forward pass and rendered nothing).
 data provenance_data(const std::vector<std::pair<std::string, Provenance>>& files) {
     kainjow::mustache::list rows, warnings;
     std::vector<std::pair<std::string, std::map<std::string, std::string>>> earlier;  // path, fields
@@ -227,11 +227,18 @@ data provenance_data(const std::vector<std::pair<std::string, Provenance>>& file
             std::map<size_t, std::string> differs;  // by the earlier file held against
             const std::map<std::string, std::string> fields = provenance_fields(p);
             for (const auto& [field, value] : fields) {
-                if (!changes_numbers(field) || value.empty()) continue;
+                if (!changes_numbers(field)) continue;
+                // A kernel or renderer a file lacks is one its step did not use; a build or library
+                // field it lacks is unknown, and unknown against known is a difference.
+                const bool used_or_not = field.rfind("kernels.", 0) == 0 || field == "renderer";
+                if (used_or_not && value.empty()) continue;
                 for (size_t j = 0; j < earlier.size(); ++j) {
                     const auto it = earlier[j].second.find(field);
-                    if (it == earlier[j].second.end() || it->second.empty()) continue;
-                    if (it->second != value) differs[j] += cat(differs[j].empty() ? "" : "; ", field, " ", it->second, " against ", value);
+                    const std::string before = it == earlier[j].second.end() ? "" : it->second;
+                    if (used_or_not && before.empty()) continue;
+                    if (before != value)
+                        differs[j] += cat(differs[j].empty() ? "" : "; ", field, " ", before.empty() ? "(none)" : before, " against ",
+                                          value.empty() ? "(none)" : value);
                     break;
                 }
             }

@@ -69,7 +69,7 @@ std::string piece_display(const std::string& piece) {
     return model::piece_escape_controls(out);  // the remaining control bytes as \xNN
 }
 
-std::string row_name(const Neuron& n) { return "L" + neuron_name(n.layer, n.index); }
+std::string row_name(const Neuron& n) { return cat("L", neuron_name(n.layer, n.index)); }  // cat: GCC 12 warns of "L" + string (-Wrestrict)
 
 void State::set_candidates(Candidates cand, const std::string& path) {
     candidates_path_ = path;

@@ -6,6 +6,8 @@
 
 #include <unistd.h>
 
+#include "src/dist/cluster.h"
+
 namespace interp::cli {
 
 namespace {
@@ -81,23 +83,31 @@ CLI::Validator number_above(double floor, bool floor_allowed, const char* what) 
 CLI::Validator positive() { return number_above(0, false, "positive"); }
 CLI::Validator non_negative() { return number_above(0, true, "0 or more"); }
 
-CLI::Validator output_path(Output kind) {
+std::string output_problem(const std::string& value, Output kind) {
     namespace fs = std::filesystem;
-    auto check = [kind](std::string& value) -> std::string {
-        fs::path path = fs::path(value).lexically_normal();
-        if (path.filename().empty()) path = path.parent_path();
-        if (path.empty()) return "an empty path";
-        const fs::path folder = path.has_parent_path() ? path.parent_path() : fs::path(".");
-        std::error_code ec;
-        if (!fs::is_directory(folder, ec))
-            return cat("'", value, "': the folder ", folder.string(), " does not exist (create it first)");
-        if (::access(folder.c_str(), W_OK) != 0) return cat("'", value, "': the folder ", folder.string(), " is not writable");
-        if (kind == Output::file && fs::is_directory(path, ec)) return cat("'", value, "' is a folder: give a file's path");
-        if (kind == Output::folder && fs::exists(path, ec) && !fs::is_directory(path, ec))
-            return cat("'", value, "' is a file: give a folder's path");
-        return "";
-    };
-    return CLI::Validator(check, "", "output path");
+    fs::path path = fs::path(value).lexically_normal();
+    const bool slash = path.filename().empty();
+    if (slash) path = path.parent_path();
+    if (path.empty()) return "an empty path";
+    if (kind == Output::file && slash) return cat("'", value, "' ends in a slash: give a file's path");
+    if (path.filename() == "." || path.filename() == ".." || path == path.root_path())
+        return cat("'", value, "' is the current folder or one above it: give a ", kind == Output::file ? "file" : "folder", " of its own");
+    const fs::path folder = path.has_parent_path() ? path.parent_path() : fs::path(".");
+    std::error_code ec;
+    if (!fs::is_directory(folder, ec)) return cat("'", value, "': the folder ", folder.string(), " does not exist (create it first)");
+    if (::access(folder.c_str(), W_OK) != 0) return cat("'", value, "': the folder ", folder.string(), " is not writable");
+    if (kind == Output::file && fs::is_directory(path, ec)) return cat("'", value, "' is a folder: give a file's path");
+    if (kind == Output::folder && fs::exists(path, ec) && !fs::is_directory(path, ec))
+        return cat("'", value, "' is a file: give a folder's path");
+    return "";
+}
+
+std::string output_problem_agreed(const std::string& value, Output kind) {
+    return dist::broadcast(dist::is_root() ? output_problem(value, kind) : "");
+}
+
+CLI::Validator output_path(Output kind) {
+    return CLI::Validator([kind](std::string& value) { return output_problem_agreed(value, kind); }, "", "output path");
 }
 
 }  // namespace interp::cli

@@ -45,10 +45,16 @@ CLI::Validator positive();
 CLI::Validator non_negative();
 
 // A path a command writes: a file, a folder it makes whole, or either (eval's --out is a folder
-// with --paper-table). Its folder must exist and be writable, and a file's path must not be a
-// folder (nor a folder's a file). Checked as the command line is read, so that a job of hours
-// cannot end on an output it is unable to write. "report/" names the folder report.
+// with --paper-table, which eval checks again once it knows). Its folder must exist and be
+// writable; a file's path must not be a folder or end in a slash, nor a folder's be a file, and
+// neither may be the current folder or one above it. Checked as the command line is read, so that
+// a job of hours cannot end on an output it is unable to write. "report/" names the folder
+// report. output_problem says what is wrong ("" when nothing); under MPI, output_problem_agreed
+// (and so output_path) checks on rank 0, which writes, and gives every rank its verdict, so that
+// all stop alike. Every rank must call it, in the same order.
 enum class Output { file, folder, either };
+std::string output_problem(const std::string& value, Output kind);
+std::string output_problem_agreed(const std::string& value, Output kind);
 CLI::Validator output_path(Output kind);
 
 }  // namespace interp::cli

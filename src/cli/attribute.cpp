@@ -232,7 +232,7 @@ void print_and_write(const Options& o, const model::Checkpoint& ck, const Target
         std::printf("\nzeroing %lld neurons (every position, one forward pass each): the change has the estimate's sign for %.0f%%; "
                     "Spearman's rank correlation with the estimate %s\n",
                     static_cast<long long>(a.ablated), 100 * a.sign_agreement,
-                    std::isnan(a.rank_correlation) ? "n/a (a constant ranking)" : fixed(a.rank_correlation, 3).c_str());
+                    std::isnan(a.rank_correlation) ? "n/a (fewer than 2 neurons, or a constant ranking)" : fixed(a.rank_correlation, 3).c_str());
     if (o.out.empty()) return;
     nlohmann::ordered_json layer_sums = a.layer_sums;
     json_write_file(o.out, {{"schema", "interp.attribution/1"},

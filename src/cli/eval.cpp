@@ -406,6 +406,10 @@ void run_paper_table(const Options& o) {
 }
 
 void run(const Options& o) {
+    // --out is a folder with --paper-table, a file without: now that it is known which, check it.
+    if (!o.out.empty())
+        if (const std::string problem = output_problem_agreed(o.out, o.paper_table ? Output::folder : Output::file); !problem.empty())
+            usage_fail("--out", problem);
     if (o.paper_table) return run_paper_table(o);
     // Every rank reads the policy, the sets and any RL file at the same paths; a failure on any is said once.
     std::vector<uint64_t> seeds;

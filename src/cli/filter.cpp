@@ -53,7 +53,7 @@ void add_filter_command(CLI::App& app) {
     cmd->add_option("-o,--out", o.out, "Neuron set to write (interp.neuron_set/1 JSON)")->required()->check(output_path(Output::file));
     cmd->add_flag("-q,--quiet", o.quiet, "Print nothing but errors");
     cmd->callback([] {
-        if (o.decisions.empty() && !o.params.automatic) usage_fail("filter", "give --decisions FILE, --auto, or both");
+        if (o.decisions.empty() && !o.params.automatic) usage_fail("--decisions", "give --decisions FILE, --auto, or both");
         if (o.params.keep < 1) usage_fail("--keep", "must be at least 1");
         const Candidates candidates = candidates_read(o.candidates);
         std::vector<Decision> decisions;

@@ -156,7 +156,7 @@ struct QueryOptions {
 // The query a --token word or a --neuron LAYER:NEURON names.
 embeddings::TokenMixture query_of(const QueryOptions& o, const Opened& x) {
     if (!o.token.empty()) return query_mixture(concept_queries(concept_from_words(o.token), x.ck).front());
-    if (o.neuron.empty()) usage_fail("index query", "give --token WORD or --neuron LAYER:NEURON");
+    if (o.neuron.empty()) usage_fail("--token", "give --token WORD or --neuron LAYER:NEURON");
     const auto [layer, neuron] = parse_neuron("--neuron", o.neuron);
     const ProjectionCache& cache = x.cache;
     if (layer < cache.layer_begin() || layer >= cache.layer_end() || neuron < 0 || neuron >= cache.d_ff())

@@ -75,7 +75,7 @@ void add_match_command(CLI::App& app) {
     cmd->add_flag("-q,--quiet", o.quiet, "Print nothing but errors");
     cmd->callback([] {
         if (o.concept_name.empty() && o.concept_file.empty() && o.tokens.empty())
-            usage_fail("match", "name a concept with --concept, --concept-file or --tokens");
+            usage_fail("--concept", "name a concept with --concept, --concept-file or --tokens");
         const Concept subject = !o.concept_name.empty()  ? concept_named(o.concept_name)
                                 : !o.concept_file.empty() ? concept_load(o.concept_file)
                                                           : concept_from_words(o.tokens);

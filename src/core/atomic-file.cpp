@@ -50,23 +50,45 @@ void write_file_atomic(const std::string& path, std::string_view content) {
     out.commit();
 }
 
+namespace {
+
+std::string host_name() {
+    char name[256] = {};
+    if (::gethostname(name, sizeof name - 1) != 0) return "host";
+    return name;
+}
+
+}  // namespace
+
 AtomicFolder::AtomicFolder(const std::string& target) {
     namespace fs = std::filesystem;
     fs::path out = fs::absolute(target).lexically_normal();
     if (out.filename().empty()) out = out.parent_path();  // "report/" is the folder report
-    target_ = out.string();
-    const std::string prefix = cat(".", out.filename().string(), ".tmp-");
-    temp_ = (out.parent_path() / cat(prefix, ::getpid())).string();
+    // Replacing the folder one stands in (".", "..", "/") would move it away and delete it.
     std::error_code ec;
-    // A killed run's temporary (its process gone) is removed: a folder of frames is not small.
-    std::vector<fs::path> stale;
-    for (const fs::directory_entry& e : fs::directory_iterator(out.parent_path(), ec)) {
-        const std::string name = e.path().filename().string();
-        const std::string digits = name.rfind(prefix, 0) == 0 ? name.substr(prefix.size()) : "";
-        if (digits.empty() || digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos) continue;
-        if (::kill(static_cast<pid_t>(std::stol(digits)), 0) != 0 && errno == ESRCH) stale.push_back(e.path());
+    const fs::path here = fs::current_path(ec).lexically_normal();
+    const fs::path inside = here.lexically_relative(out);
+    if (out == out.root_path() || out.filename() == "." || out.filename() == ".." || (!inside.empty() && *inside.begin() != ".."))
+        fail(target, ": is the current folder or one above it: give a folder of its own to write");
+    target_ = out.string();
+    // The temporary names its host and process, so that a run can tell its own host's dead ones.
+    const std::string prefix = cat(".", out.filename().string(), ".tmp-", host_name(), "-");
+    temp_ = (out.parent_path() / cat(prefix, ::getpid())).string();
+    // A killed run's temporary (a process of this host that is gone) is removed: a folder of frames
+    // is not small. Only while the target exists: a run killed between commit()'s two renames leaves
+    // the new folder and the old one as temporaries, and the target missing.
+    if (fs::is_directory(out, ec)) {
+        std::vector<fs::path> stale;
+        for (const fs::directory_entry& e : fs::directory_iterator(out.parent_path(), ec)) {
+            const std::string name = e.path().filename().string();
+            std::string digits = name.rfind(prefix, 0) == 0 ? name.substr(prefix.size()) : "";
+            if (digits.ends_with(".old")) digits.resize(digits.size() - 4);
+            if (digits.empty() || digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+            if (::kill(static_cast<pid_t>(std::stol(digits)), 0) != 0 && errno == ESRCH) stale.push_back(e.path());
+        }
+        for (const fs::path& p : stale) fs::remove_all(p, ec);
     }
-    for (const fs::path& p : stale) fs::remove_all(p, ec);
+    ec.clear();
     fs::remove_all(temp_, ec);
     fs::create_directories(temp_, ec);
     if (ec) fail(target, ": cannot create a folder beside it: ", ec.message());

@@ -33,8 +33,9 @@ void write_file_atomic(const std::string& path, std::string_view content);
 
 // A folder that appears whole or not at all: its contents are written into a temporary folder
 // beside the target (path()), which commit() renames into place, replacing an existing target.
-// Without commit() the temporary is removed; one a killed run left (its process gone) is removed
-// when the next run makes its own.
+// Without commit() the temporary is removed; one a killed run of this host left (its process
+// gone) is removed when the next run makes its own, while the target exists. A target that is the
+// current folder or one above it is refused.
 class AtomicFolder {
 public:
     explicit AtomicFolder(const std::string& target);  // throws Error if the temporary cannot be made

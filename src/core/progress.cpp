@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <exception>
 #include <unistd.h>
 
 namespace interp::inline core {
@@ -23,7 +24,16 @@ Progress::Progress(std::string label, uint64_t total, std::string unit, double s
     if (!quiet_ && tty_) draw(false);
 }
 
-Progress::~Progress() { finish(); }
+Progress::~Progress() {
+    if (std::uncaught_exceptions() > exceptions_) {
+        // The job is failing: its error line, not a last progress line, is what the person sees.
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (!finished_ && !quiet_ && tty_) std::fprintf(stderr, "\r\033[K"), std::fflush(stderr);
+        finished_ = true;
+        return;
+    }
+    finish();
+}
 
 void Progress::advance(uint64_t n) {
     std::lock_guard<std::mutex> lock(mutex_);

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <exception>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -17,7 +18,7 @@ public:
     // `total` counts make the whole job; they are shown divided by `scale` and named `unit`
     // (bytes shown as MiB: scale 1 << 20, unit "MiB").
     Progress(std::string label, uint64_t total, std::string unit, double scale = 1.0, bool quiet = false);
-    ~Progress();  // finishes the line if finish() was not called
+    ~Progress();  // finishes the line if finish() was not called, or clears it when an exception unwinds
     Progress(const Progress&) = delete;
     Progress& operator=(const Progress&) = delete;
 
@@ -34,6 +35,7 @@ private:
     bool quiet_, tty_, finished_ = false;
     int last_decile_ = -1;
     Clock::time_point start_, last_draw_;
+    int exceptions_ = std::uncaught_exceptions();  // at construction: more at destruction is a failing job
     mutable std::mutex mutex_;
 };
 

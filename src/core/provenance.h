@@ -57,12 +57,12 @@ Provenance provenance_from_json(const nlohmann::json& j);
 Provenance provenance_of(const nlohmann::json& file);
 bool provenance_empty(const Provenance& p);
 
-// The fields whose values differ, as dotted names ("interp.commit", "libraries.openblas_core",
-// "host.threads") with both values; the date and the command line are left out (they differ
-// whenever anything is run again).
 // Every field as a dotted name and its value as text ("kernels.engine" -> "bf16").
 std::map<std::string, std::string> provenance_fields(const Provenance& p);
 
+// The fields whose values differ, as dotted names ("interp.commit", "libraries.openblas_core",
+// "host.threads") with both values; the date and the command line are left out (they differ
+// whenever anything is run again).
 struct ProvenanceDifference {
     std::string field, first, second;
 };

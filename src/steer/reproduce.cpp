@@ -82,6 +82,8 @@ EvalReproduction reproduce_eval(const EvalFile& file, const EvalInfo& info, cons
     auto suite_of = [&](const std::string& name) -> const sim::Suite& {
         auto it = suites.find(name);
         if (it == suites.end()) {
+            if (info.suite_file.empty() && !sim::Suite::is_shipped(name))
+                fail(file.path, ": episodes of suite '", name, "', which is no shipped suite, and no suite_file is recorded");
             sim::Suite s = sim::Suite::chosen(name, info.suite_file);
             if (s.name != name) fail(file.path, ": episodes of suite '", name, "', but ", info.suite_file, " holds ", s.name);
             model->check_suite(s);

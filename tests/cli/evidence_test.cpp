@@ -203,7 +203,7 @@ TEST_CASE("cli.evidence: the report gives each neuron the evidence covers a page
     e = nlohmann::ordered_json::parse(test::read_file(out));
     e["episodes"][0]["command_m"][top][2] = e["episodes"][0]["command_m"][top][2].get<double>() + 0.001;
     test::write_file(other, e.dump());
-    r = run_interp("report -q --model " + quote(policy) + " --set " + quote(set) + " --evidence " + quote(other) + " --out " +
+    r = run_interp("report --model " + quote(policy) + " --set " + quote(set) + " --evidence " + quote(other) + " --out " +
                    quote((tmp / "report4").string()));
     CHECK(r.status == 1);
     CHECK(test::line_count(r.err) == 1);

@@ -92,6 +92,12 @@ TEST_CASE("filter: a person's decisions win over the suggestion and are kept ver
             CHECK(c["reason"] == "tokens about <pickup> & \"lift\"");
         }
     CHECK(s["source"]["decisions"] == decisions.string());
+    // The set's neurons keep the candidates' (cosine) order, the person's keep among them.
+    std::vector<std::pair<int64_t, int64_t>> in_order;
+    for (const auto& c : s["considered"])
+        if (c["in_set"].get<bool>()) in_order.emplace_back(c["layer"], c["index"]);
+    REQUIRE(in_order.size() == s["neurons"].size());
+    for (size_t i = 0; i < in_order.size(); ++i) CHECK(in_order[i] == std::make_pair(s["neurons"][i]["layer"].get<int64_t>(), s["neurons"][i]["index"].get<int64_t>()));
 
     // A set too small for every keep takes the person's first: 3:50 ranks below the pure neurons.
     r = test::run_interp("filter " + test::quote(cand.string()) + " --auto --keep 2 --decisions " + test::quote(decisions.string()) +
@@ -152,7 +158,7 @@ TEST_CASE("match and filter: bad input gets one line, exit status 1, and nothing
     // Neither way of deciding is bad usage.
     const auto usage = test::run_interp(filter);
     CHECK(usage.status == 2);
-    CHECK(test::usage_message(usage.err) == "filter: give --decisions FILE, --auto, or both\n");
+    CHECK(test::usage_message(usage.err) == "--decisions: give --decisions FILE, --auto, or both\n");
     // A set checked against another model.
     REQUIRE(test::run_interp(filter + " --auto --quiet").status == 0);
     auto r = test::run_interp("set show " + test::quote(out.string()) + " --model " + test::quote((f.dir / "other").string()));
