@@ -133,6 +133,14 @@ interp::model::SynthParams small_params() {
 
 void synth(const fs::path& dir, const interp::model::SynthParams& params) { interp::model::synth_write(dir.string(), params, true); }
 
+std::string synth_openvla(const fs::path& dir) {
+    interp::model::SynthParams params = small_params();
+    params.layout = interp::model::SynthLayout::openvla;
+    const fs::path out = dir / "openvla";
+    synth(out, params);
+    return out.string();
+}
+
 std::string short_goal_suite(const fs::path& dir, int max_steps) {
     nlohmann::json suite = nlohmann::json::parse(read_file(INTERP_TESTS_DIR "/../src/sim/suites/goal.json"));
     suite["scene"] = interp::sim::sim_assets_dir() + "/goal.xml";

@@ -66,6 +66,9 @@ std::string safetensors_bytes(const std::string& header, const std::string& data
 // Small synthetic checkpoints for tests: 2 layers, d_model 32, d_ff 64, 4 heads, 512 pieces.
 interp::model::SynthParams small_params();
 void synth(const fs::path& dir, const interp::model::SynthParams& params);
+// small_params() in OpenVLA's layout (towers, projector, action tokens, norm_stats), written as
+// DIR/openvla; returns that folder.
+std::string synth_openvla(const fs::path& dir);
 
 // goal's scene and tasks with episodes of `max_steps` steps, written as a suite file in `dir`;
 // returns its path. An OpenVLA episode of 24 steps is LIBERO's 10 wait steps and 14 acted.

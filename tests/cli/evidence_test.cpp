@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 
 #include <stb_image.h>
 
@@ -161,50 +162,48 @@ TEST_CASE("cli.evidence: the report gives each neuron the evidence covers a page
     CHECK_FALSE(test::fs::exists(tmp / "no-frames" / frame));
     CHECK(test::read_file(tmp / "no-frames" / "neuron-L0-3.html").find("class=\"frame\"") == std::string::npos);
 
-    // Evidence made with another policy.
-    nlohmann::ordered_json e = nlohmann::ordered_json::parse(test::read_file(out));
-    e["policy"]["fingerprint"] = "xxh3:0000000000000000";
+    // The report of the evidence file edited by `edit`, written as other.json, into tmp/FOLDER.
+    using Json = nlohmann::ordered_json;
     const std::string other = (tmp / "other.json").string();
-    test::write_file(other, e.dump());
-    r = run_interp("report --model " + quote(policy) + " --set " + quote(set) + " --evidence " + quote(other) + " --out " +
-                   quote((tmp / "report2").string()));
+    const auto report_of_edited = [&](const std::function<void(nlohmann::ordered_json&)>& edit, const std::string& folder,
+                                      const std::string& options = "") {
+        Json e = Json::parse(test::read_file(out));
+        edit(e);
+        test::write_file(other, e.dump());
+        return run_interp("report --model " + quote(policy) + " --set " + quote(set) + " --evidence " + quote(other) + options + " --out " +
+                          quote((tmp / folder).string()));
+    };
+    // Evidence made with another policy.
+    r = report_of_edited([](Json& e) { e["policy"]["fingerprint"] = "xxh3:0000000000000000"; }, "report2");
     CHECK(r.status == 1);
     CHECK(test::line_count(r.err) == 1);
     CHECK(r.err.find("made with the policy xxh3:0000000000000000") != std::string::npos);
     // A damaged file: one line naming the field.
-    e = nlohmann::ordered_json::parse(test::read_file(out));
-    e["episodes"][0]["height_m"].erase(0);
-    test::write_file(other, e.dump());
-    r = run_interp("report --model " + quote(policy) + " --set " + quote(set) + " --evidence " + quote(other) + " --out " +
-                   quote((tmp / "report3").string()));
+    r = report_of_edited([](Json& e) { e["episodes"][0]["height_m"].erase(0); }, "report3");
     CHECK(r.status == 1);
     CHECK(r.err.find(other + ": episodes[0]") != std::string::npos);
-    e = nlohmann::ordered_json::parse(test::read_file(out));
-    e["neurons"][0]["histogram"]["counts"][0] = -5;
-    test::write_file(other, e.dump());
-    r = run_interp("report --model " + quote(policy) + " --set " + quote(set) + " --evidence " + quote(other) + " --out " +
-                   quote((tmp / "report3").string()));
+    r = report_of_edited([](Json& e) { e["neurons"][0]["histogram"]["counts"][0] = -5; }, "report3");
     CHECK(r.status == 1);
     CHECK(r.err.find(other + ": neurons[0].histogram.counts[0]: expected a count of steps, got -5") != std::string::npos);
     // A correlation with a series that never varied is undefined: null in the file, n/a on the page,
     // and no verdict on the word.
-    e = nlohmann::ordered_json::parse(test::read_file(out));
-    e["neurons"][0]["correlation"]["command_y"] = nullptr;
-    e["neurons"][0]["axis"] = "y", e["neurons"][0]["axis_sign"] = 1, e["neurons"][0]["axis_correlation"] = nullptr;
-    test::write_file(other, e.dump());
-    r = run_interp("report --model " + quote(policy) + " --set " + quote(set) + " --evidence " + quote(other) + " --step-frames 0 --out " +
-                   quote((tmp / "report5").string()));
+    r = report_of_edited(
+        [](Json& e) {
+            auto& n = e["neurons"][0];
+            n["correlation"]["command_y"] = nullptr;
+            n["axis"] = "y";
+            n["axis_sign"] = 1;
+            n["axis_correlation"] = nullptr;
+        },
+        "report5", " --step-frames 0");
     REQUIRE_MESSAGE(r.status == 0, r.err);
     const std::string untold = test::read_file(tmp / "report5" / "neuron-L0-3.html");
     CHECK(untold.find(">n/a<") != std::string::npos);
     CHECK(untold.find("the command never varied along it: the evidence cannot tell") != std::string::npos);
     CHECK(test::read_file(tmp / "report5" / "index.html").find("For 1 more the command never varied along the word") != std::string::npos);
     // A top step the policy does not act as recorded: its frame would show another moment.
-    e = nlohmann::ordered_json::parse(test::read_file(out));
-    e["episodes"][0]["command_m"][top][2] = e["episodes"][0]["command_m"][top][2].get<double>() + 0.001;
-    test::write_file(other, e.dump());
-    r = run_interp("report --model " + quote(policy) + " --set " + quote(set) + " --evidence " + quote(other) + " --out " +
-                   quote((tmp / "report4").string()));
+    r = report_of_edited([&](Json& e) { e["episodes"][0]["command_m"][top][2] = e["episodes"][0]["command_m"][top][2].get<double>() + 0.001; },
+                         "report4");
     CHECK(r.status == 1);
     CHECK(test::line_count(r.err) == 1);
     CHECK(r.err.find("step " + std::to_string(top) + ": the policy acts otherwise than when the evidence was made") != std::string::npos);

@@ -319,7 +319,7 @@ TEST_CASE("gguf model: llama 3 rope scaling goes into rope_freqs.weight, and lla
                               {"original_max_position_embeddings", 64}};
     test::write_file(dir / "m" / "config.json", config.dump(2));
     std::string ids = "1";
-    for (int i = 0; i < 47; ++i) ids += "," + std::to_string(3 + (i * 37) % 500);
+    for (int i = 0; i < 47; ++i) ids.append(",").append(std::to_string(3 + (i * 37) % 500));  // not "," + s: GCC 12 -Wrestrict
     auto r = run_interp("convert " + quote((dir / "m").string()) + " --type f32 --out " + quote((dir / "m.gguf").string()));
     REQUIRE_MESSAGE(r.status == 0, r.err);
     const interp::GgufFile f(dir / "m.gguf");

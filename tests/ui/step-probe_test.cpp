@@ -133,10 +133,7 @@ TEST_CASE("ui step probe: another model's policy, a step past the end and a suit
 
 TEST_CASE("ui step probe: an OpenVLA checkpoint's kept step asked again is the episode's own, a neuron set to alpha is decode's with that hook, and its wait steps ask no model") {
     test::TempDir tmp;
-    interp::model::SynthParams synth = test::small_params();
-    synth.layout = interp::model::SynthLayout::openvla;
-    const std::string dir = (tmp / "openvla").string();
-    test::synth(dir, synth);
+    const std::string dir = test::synth_openvla(tmp.path());
     const std::string suite_file = test::short_goal_suite(tmp.path(), 24);
 
     StepProbe probe(dir, interp::sim::Suite::load(suite_file), dir, fingerprint_of(dir), {}, 2);
@@ -228,10 +225,7 @@ TEST_CASE("ui step probe: an episode on its own thread is busy until collected, 
         // OpenVLA's goal episode takes seconds here (300 steps of towers and language model): far
         // from done when it is stopped, at its next step.
         test::TempDir tmp;
-        interp::model::SynthParams synth = test::small_params();
-        synth.layout = interp::model::SynthLayout::openvla;
-        const std::string dir = (tmp / "openvla").string();
-        test::synth(dir, synth);
+        const std::string dir = test::synth_openvla(tmp.path());
         StepProbe probe(dir, interp::sim::Suite::named("goal"), dir, fingerprint_of(dir), {}, 2);
         const size_t kept = probe.run(1, 0, 12).actions.size();
         CHECK_FALSE(probe.busy());

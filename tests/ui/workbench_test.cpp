@@ -242,10 +242,7 @@ TEST_CASE("ui headless: the Evidence tab opens a neuron's top step in the Step v
 
 TEST_CASE("ui headless: an OpenVLA checkpoint's Step view runs an episode, opens a step after LIBERO's waits and switches off the neuron that wrote x, as the probe says") {
     test::TempDir tmp;
-    interp::model::SynthParams synth = test::small_params();
-    synth.layout = interp::model::SynthLayout::openvla;
-    const std::string model = (tmp / "openvla").string(), cache = (tmp / "p.safetensors").string();
-    test::synth(model, synth);
+    const std::string model = test::synth_openvla(tmp.path()), cache = (tmp / "p.safetensors").string();
     auto r = test::run_interp("project -q " + quote(model) + " --out " + quote(cache));
     REQUIRE_MESSAGE(r.status == 0, r.err);
     const std::string suite = test::short_goal_suite(tmp.path(), 24);
@@ -281,11 +278,8 @@ TEST_CASE("ui headless: an OpenVLA checkpoint's Step view runs an episode, opens
 
 TEST_CASE("ui headless: an OpenVLA neuron's top step opens from the Evidence tab after its episode ran only to that step") {
     test::TempDir tmp;
-    interp::model::SynthParams synth = test::small_params();
-    synth.layout = interp::model::SynthLayout::openvla;
-    const std::string model = (tmp / "openvla").string(), cache = (tmp / "p.safetensors").string(), cand = (tmp / "cand.json").string(),
+    const std::string model = test::synth_openvla(tmp.path()), cache = (tmp / "p.safetensors").string(), cand = (tmp / "cand.json").string(),
                       evidence = (tmp / "e.json").string();
-    test::synth(model, synth);
     const std::string suite = test::short_goal_suite(tmp.path(), 24);
     for (const std::string& c : {"project -q " + quote(model) + " --out " + quote(cache),
                                  "match -q --cache " + quote(cache) + " --model " + quote(model) + " --concept motion --k 2 --out " + quote(cand),
