@@ -368,6 +368,13 @@ void print_paper_table(const std::vector<steer::EvalFile>& files, const std::str
     print_aligned(table);
 }
 
+// The most episodes an arm runs at once in one suite: what an OpenVLA policy's cores are shared by.
+int64_t episodes_per_arm(const std::vector<sim::Suite>& suites, const std::string& task, const std::vector<uint64_t>& seeds) {
+    size_t most = 0;
+    for (const sim::Suite& suite : suites) most = std::max(most, steer::selected_tasks(task, suite).size() * seeds.size());
+    return static_cast<int64_t>(most);
+}
+
 void run_paper_table(const Options& o) {
     if (!std::filesystem::is_directory(o.policy)) usage_fail("--policy", "'", o.policy, "' is not a policy folder");
     if (o.sets.size() != 1) usage_fail("--set", "--paper-table steers one neuron set (the motion set) for both concepts");
@@ -383,7 +390,7 @@ void run_paper_table(const Options& o) {
         seeds = parse_seeds(o.seeds);
         const std::vector<std::string> names = o.suite == "all" ? sim::Suite::names() : std::vector<std::string>{o.suite};
         for (const std::string& name : names) suites.push_back(sim::Suite::named(name));
-        model = vla::policy_open(o.policy, o.openvla);
+        model = vla::policy_open(o.policy, o.openvla, dist::cores_per_unit(episodes_per_arm(suites, "", seeds), o.threads));
         for (const sim::Suite& suite : suites) model->check_suite(suite);
         const steer::SteerSet set = steer::steer_set_read(o.sets[0], *model);
         job.set.path = o.sets[0];
@@ -428,11 +435,11 @@ void run(const Options& o) {
         if (!o.suite_file.empty()) suites.push_back(sim::Suite::load(o.suite_file));
         else
             for (const std::string& name : suite_names) suites.push_back(sim::Suite::named(name));
-        model = vla::policy_open(o.policy, o.openvla);
+        const int64_t episodes = episodes_per_arm(suites, o.task, seeds);  // a --task no suite has fails here, agreed
+        model = vla::policy_open(o.policy, o.openvla, dist::cores_per_unit(episodes, o.threads));
         std::vector<const sim::Suite*> checked;
         for (const sim::Suite& suite : suites) model->check_suite(suite), checked.push_back(&suite);
         s = steering(o, *model, specs, seeds, checked);
-        for (const sim::Suite& suite : suites) steer::selected_tasks(o.task, suite);  // a --task no suite has fails here, agreed
     });
 
     // The episodes are shared out over the ranks; rank 0 gathers them, prints and writes. Every

@@ -104,16 +104,16 @@ void run(const Options& o) {
     std::unique_ptr<vla::PolicyModel> model;
     sim::Suite suite;
     dist::collective([&] {
-        model = vla::policy_open(o.policy, o.openvla);
-        if (!dynamic_cast<const vla::VlaModel*>(model.get())) p.openvla = o.openvla;
         suite = sim::Suite::chosen(o.suite, o.suite_file);
         p.suite_file = o.suite_file;
-        model->check_suite(suite);
-        read_neurons(o, model->checkpoint(), p);
         p.tasks = steer::selected_tasks(o.task, suite);
         const IndexRange range = parse_range("--seeds", o.seeds);
         if (range.end > 1000) fail("--seeds: '", o.seeds, "': seeds 1000 and up are the policy's training seeds; use 0-999");
         for (int64_t s = range.begin; s < range.end; ++s) p.seeds.push_back(static_cast<uint64_t>(s));
+        model = vla::policy_open(o.policy, o.openvla, dist::cores_per_unit(static_cast<int64_t>(p.tasks.size() * p.seeds.size()), p.threads));
+        if (!dynamic_cast<const vla::VlaModel*>(model.get())) p.openvla = o.openvla;
+        model->check_suite(suite);
+        read_neurons(o, model->checkpoint(), p);
     });
     Progress progress(cat("evidence ", suite.name), p.tasks.size() * p.seeds.size(), "episodes", 1.0, o.quiet || !dist::is_root());
     const nlohmann::ordered_json e = steer::evidence_json(*model, suite, p, [&] { progress.advance(); });

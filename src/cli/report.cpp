@@ -40,7 +40,7 @@ void add_evidence_frames(reports::ReportParams& params, const std::string& model
     }
     std::unique_ptr<vla::PolicyModel> opened;
     try {
-        opened = vla::policy_open(model_dir, e.openvla.value_or(vla::OpenVlaOptions{}));
+        opened = vla::policy_open(model_dir, e.openvla.value_or(vla::OpenVlaOptions{}), 0);  // the steps replay one at a time: every core
     } catch (const Error& err) {
         warn(cat("report: no frames of the top steps: ", err.what()));
         return;

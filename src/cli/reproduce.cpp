@@ -36,7 +36,7 @@ void print_provenance(const Provenance& made) {
     if (provenance_empty(made)) return;
     const std::vector<ProvenanceDifference> diff = provenance_differences(made, this_run());
     if (diff.empty()) {
-        std::printf("provenance: the same build, libraries, kernels, CPU, threads and ranks\n");
+        std::printf("provenance: the same build, libraries, kernels, CPU, threads, cores and ranks\n");
         return;
     }
     std::printf("provenance that differs:\n");

@@ -7,6 +7,7 @@
 #include <mujoco/mujoco.h>
 
 #include "src/core/provenance.h"
+#include "src/core/threads.h"
 #include "src/dist/cluster.h"
 
 #ifndef INTERP_SENTENCEPIECE_VERSION
@@ -42,6 +43,7 @@ void record_run(CLI::App& app, int argc, char** argv) {
     Provenance& p = this_run();
     p.command.assign(argv, argv + argc);
     p.ranks = dist::ranks();
+    p.cores = available_cores();  // a rank's share of its host's cores under mpirun (dist::init)
     // The libraries whose versions can change a number interp writes. MuJoCo and OpenBLAS say
     // theirs at run time (the shared library loaded); the header-only and Debian-packaged ones
     // are those this binary was built against.

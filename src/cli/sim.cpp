@@ -151,13 +151,14 @@ void check_usage(const Options& o) {
     if (o.hook_options && o.set.empty()) usage_fail("--alpha", "--mode and --alpha set the hook of a neuron set: give --set S.json");
 }
 
-// The policy folder, checked against the suite, and the neuron set's hook.
-Learned learned_policy(const Options& o, const sim::Suite& suite) {
+// The policy folder, checked against the suite, and the neuron set's hook; an OpenVLA policy's
+// forward passes get the cores the `episodes` leave (one episode with --frames: all of them).
+Learned learned_policy(const Options& o, const sim::Suite& suite, int64_t episodes) {
     Learned learned;
     if (!o.learned() && openvla_options_given(o.openvla))
         usage_fail("--unnorm-key", "--unnorm-key, --center-crop and --activations run an OpenVLA --policy: give --policy DIR");
     if (!o.learned()) return learned;
-    learned.model = vla::policy_open(o.policy, o.openvla);
+    learned.model = vla::policy_open(o.policy, o.openvla, dist::cores_per_unit(episodes, o.frames.empty() ? o.threads : 1));
     learned.model->check_suite(suite);
     if (!o.set.empty())
         learned.hook = model::ffn_hook_make(steer::steer_set_read(o.set, *learned.model).neurons, *model::hook_mode_from_name(o.mode), o.alpha);
@@ -237,7 +238,7 @@ void run(const Options& o) {
         tasks = steer::selected_tasks(o.task, suite);
         seeds = selected_seeds(o, suite);
         if (!o.frames.empty() && tasks.size() * seeds.size() != 1) usage_fail("--frames", "records one episode: give --task and --seed");
-        learned = learned_policy(o, suite);
+        learned = learned_policy(o, suite, static_cast<int64_t>(tasks.size() * seeds.size()));
     });
     if (o.list) {
         if (dist::is_root()) print_tasks(suite);

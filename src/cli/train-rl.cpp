@@ -64,7 +64,7 @@ void run(Options o) {
         if (!quantity) usage_fail("--concept", "'", o.quantity, "' is not a concept: height or speed");
         suite = sim::Suite::chosen(o.suite, o.suite_file);
         tasks = steer::selected_tasks(o.task == "all" || each ? "" : o.task, suite);
-        model = vla::policy_open(o.policy, o.openvla);
+        model = vla::policy_open(o.policy, o.openvla, dist::cores_per_unit(o.params.episodes_per_iteration, o.params.threads));
         model->check_suite(suite);
         set = steer::steer_set_read(o.set, *model);
     });

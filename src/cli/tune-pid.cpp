@@ -12,6 +12,7 @@
 #include "src/core/error.h"
 #include "src/core/json-file.h"
 #include "src/core/progress.h"
+#include "src/dist/cluster.h"
 #include "src/steer/pid-tune.h"
 #include "src/steer/rl.h"
 #include "src/steer/selection.h"
@@ -38,7 +39,7 @@ void run(const Options& o) {
     for (int64_t s = range.begin; s < range.end; ++s) seeds.push_back(static_cast<uint64_t>(s));
     const sim::Suite suite = sim::Suite::chosen(o.suite, o.suite_file);
     const std::vector<int> tasks = steer::selected_tasks(o.task, suite);
-    const auto model = vla::policy_open(o.policy, o.openvla);
+    const auto model = vla::policy_open(o.policy, o.openvla, dist::cores_per_unit(static_cast<int64_t>(tasks.size() * seeds.size()), o.params.threads));
     model->check_suite(suite);
     const steer::SteerSet set = steer::steer_set_read(o.set, *model);
 

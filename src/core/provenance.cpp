@@ -152,7 +152,9 @@ nlohmann::ordered_json provenance_json(const Provenance& p) {
     nlohmann::ordered_json out = {{"interp", {{"version", p.version}, {"commit", p.commit}, {"tree", p.tree}}},
                                   {"command", p.command},
                                   {"date", p.date},
-                                  {"host", {{"cpu", p.cpu}, {"features", p.cpu_features}, {"threads", p.threads}, {"ranks", p.ranks}}}};
+                                  {"host", {{"cpu", p.cpu}, {"features", p.cpu_features}, {"threads", p.threads}}}};
+    if (p.cores > 0) out["host"]["cores"] = p.cores;  // left out where an older file did not record it
+    out["host"]["ranks"] = p.ranks;
     nlohmann::ordered_json libraries = nlohmann::ordered_json::object(), kernels = nlohmann::ordered_json::object();
     for (const auto& [k, v] : p.libraries) libraries[k] = v;
     for (const auto& [k, v] : p.kernels) kernels[k] = v;
@@ -175,6 +177,7 @@ Provenance provenance_from_json(const nlohmann::json& j) {
     take(host, "cpu", p.cpu);
     take(host, "features", p.cpu_features);
     take(host, "threads", p.threads);
+    take(host, "cores", p.cores);
     take(host, "ranks", p.ranks);
     take(j, "libraries", p.libraries);
     take(j, "kernels", p.kernels);
@@ -212,6 +215,7 @@ std::string provenance_summary(const Provenance& p) {
     s += " (" + (p.commit.empty() ? std::string("commit unknown") : p.commit.substr(0, 12)) + (p.tree.empty() ? "" : ", " + p.tree) + ")";
     if (!p.cpu.empty()) s += " on " + p.cpu;
     if (p.threads > 0) s += ", " + std::to_string(p.threads) + (p.threads == 1 ? " thread" : " threads");
+    if (p.cores > 0) s += (p.threads > 0 ? " on " : ", ") + std::to_string(p.cores) + (p.cores == 1 ? " core" : " cores");
     if (p.ranks > 1) s += " × " + std::to_string(p.ranks) + " ranks";
     for (const auto& [what, kernel] : p.kernels) s += ", " + what + " kernel " + kernel;
     if (!p.date.empty()) s += ", " + p.date.substr(0, 10);

@@ -4,12 +4,12 @@
 //
 //   {"interp": {"version", "commit", "tree": "clean"|"modified"|"unknown"},
 //    "command": [argv...], "date": "2026-12-20T21:04:05Z",
-//    "host": {"cpu", "features": ["avx2", ...], "threads", "ranks"},
+//    "host": {"cpu", "features": ["avx2", ...], "threads", "cores", "ranks"},
 //    "libraries": {"mujoco", "openblas", "openblas_core", "sentencepiece", "hnswlib", "eigen"},
 //    "kernels": {"projection": "bf16", ...}, "renderer": "..."}
 //
 // The record describes this process (this_run()): the build fills in its version and commit,
-// main() the command line and the libraries' versions, a command its thread count, and the code
+// main() the command line, the cores it may use and the libraries' versions, a command its thread count, and the code
 // that chooses a kernel or creates a renderer says which. It is fixed from the moment a process
 // starts writing, so two files one process writes carry the same record.
 //
@@ -33,6 +33,7 @@ struct Provenance {
     std::string cpu;                                 // cpu_name()
     std::vector<std::string> cpu_features;           // of those that choose kernels (avx2, avx512f, avx512_bf16)
     int threads = 0, ranks = 1;                      // threads: the command's --threads (0: it has none)
+    int cores = 0;                                   // available_cores() on rank 0 (0: not recorded, older files)
     std::map<std::string, std::string> libraries;    // name -> version, for those that change numbers
     std::map<std::string, std::string> kernels;      // what -> the kernel chosen ("projection" -> "bf16")
     std::string renderer;                            // the OpenGL renderer of frames ("" if none were rendered)
@@ -71,7 +72,7 @@ std::vector<ProvenanceDifference> provenance_differences(const Provenance& a, co
 // The current time as ISO 8601 UTC ("2026-12-13T10:04:05Z"), as provenance and decisions record it.
 std::string utc_now_iso8601();
 
-// One line for a person: "interp 0.1.0 (ba00543, clean) on AMD EPYC 9B45, 2 threads, 2026-12-20".
+// One line for a person: "interp 0.1.0 (ba00543, clean) on AMD EPYC 9B45, 2 threads on 2 cores, 2026-12-20".
 std::string provenance_summary(const Provenance& p);
 
 }  // namespace interp::core

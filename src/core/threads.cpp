@@ -4,6 +4,7 @@
 #include <deque>
 
 #include <pthread.h>
+#include <sched.h>
 
 #if defined(__x86_64__)
 #include <immintrin.h>
@@ -114,3 +115,26 @@ bool run_on_pool(int helpers, void (*task)(void*), void* context) {
 }
 
 }  // namespace interp::core::detail
+
+namespace interp::inline core {
+
+namespace {
+std::atomic<int> core_limit{0};  // 0: none set
+
+int affinity_cores() {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    if (sched_getaffinity(0, sizeof set, &set) == 0 && CPU_COUNT(&set) > 0) return CPU_COUNT(&set);
+    return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+}  // namespace
+
+int available_cores() {
+    static const int own = affinity_cores();
+    const int limit = core_limit.load(std::memory_order_relaxed);
+    return limit > 0 ? std::min(own, limit) : own;
+}
+
+void limit_cores(int cores) { core_limit.store(std::max(1, cores), std::memory_order_relaxed); }
+
+}  // namespace interp::core

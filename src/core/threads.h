@@ -31,10 +31,15 @@ namespace detail {
 bool run_on_pool(int helpers, void (*task)(void*), void* context);
 }  // namespace detail
 
+// The cores this process may run on: those of its CPU affinity (a launcher or a container may
+// have bound it to a few), or its share of them once limit_cores() has been called. At least 1.
+int available_cores();
+// Lowers available_cores() to `cores` (at least 1): dist::init does so for a rank that shares its
+// cores with other ranks of the same host.
+void limit_cores(int cores);
+
 // Cores to use when the user gives 0 ("all of them").
-inline int thread_count(int requested) {
-    return requested > 0 ? requested : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-}
+inline int thread_count(int requested) { return requested > 0 ? requested : available_cores(); }
 
 // Runs fn(begin, end) over [0, n) in blocks of `block`, on `threads` threads (the caller's among them).
 // Rethrows the exception of the earliest block that threw, after every worker has stopped.

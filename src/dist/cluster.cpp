@@ -7,6 +7,9 @@
 #include <cstdlib>
 #include <mutex>
 #include <thread>
+#include <vector>
+
+#include <sched.h>
 
 #include <CLI/CLI.hpp>
 
@@ -224,6 +227,30 @@ void gather_worker(int64_t begin, int64_t end, const std::function<void(int64_t,
     agree(error);
 }
 
+// This rank's share of its host's cores: each core of its affinity counted as 1 / (the ranks on
+// this host that may run on it). Ranks bound to a core each (mpirun's default for 2) get theirs;
+// N unbound ranks on a host get 1/N of it each. Collective: every rank calls it from init().
+int cores_of_rank() {
+    MPI_Comm host;
+    check(MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, 0, MPI_INFO_NULL, &host), "split by host");
+    cpu_set_t own;
+    CPU_ZERO(&own);
+    if (sched_getaffinity(0, sizeof own, &own) != 0) CPU_ZERO(&own);
+    int size = 1;
+    MPI_Comm_size(host, &size);
+    std::vector<cpu_set_t> all(static_cast<size_t>(size));
+    check(MPI_Allgather(&own, sizeof own, MPI_BYTE, all.data(), sizeof own, MPI_BYTE, host), "allgather");
+    MPI_Comm_free(&host);
+    double share = 0;
+    for (int cpu = 0; cpu < CPU_SETSIZE; ++cpu) {
+        if (!CPU_ISSET(cpu, &own)) continue;
+        int holders = 0;
+        for (const cpu_set_t& s : all) holders += CPU_ISSET(cpu, &s) ? 1 : 0;
+        share += 1.0 / holders;
+    }
+    return std::max(1, static_cast<int>(share + 1e-9));
+}
+
 #endif  // INTERP_HAVE_MPI
 
 }  // namespace
@@ -246,6 +273,7 @@ void init(int* argc, char*** argv) {
         std::exit(1);
     }
     show_warnings(world.rank == 0);
+    core::limit_cores(cores_of_rank());
 #else
     (void)argc, (void)argv;
     if (!launched()) return;
@@ -352,6 +380,12 @@ void gather_units(int64_t n, int threads, const std::function<std::string(int64_
             parallel_for(end - begin, 1, threads, [&](int64_t j, int64_t) { emit(begin + j, unit(begin + j)); });
         },
         deliver);
+}
+
+int cores_per_unit(int64_t n, int threads) {
+    const auto [begin, end] = share(std::vector<double>(std::max<int64_t>(0, n), 1.0), world.rank, world.ranks);
+    const int64_t at_once = std::max<int64_t>(1, std::min<int64_t>(threads, end - begin));
+    return static_cast<int>(std::max<int64_t>(1, available_cores() / at_once));
 }
 
 void gather(const std::vector<double>& costs, const std::function<void(int64_t, int64_t, const Emit&)>& work,

@@ -21,7 +21,9 @@
 namespace interp::dist {
 
 // Starts MPI when a launcher started this process (mpirun, mpiexec or srun set its environment);
-// otherwise, or when built without MPI, this is rank 0 of 1. Call first thing in main.
+// otherwise, or when built without MPI, this is rank 0 of 1. Call first thing in main. A rank
+// that shares its host's cores with other ranks is limited to its share of them
+// (core::available_cores(), which "--threads 0", every core, means).
 void init(int* argc, char*** argv);
 // The exit status every rank agrees on (the largest any rank had); ends MPI. Call last in main.
 int finish(int status);
@@ -80,5 +82,11 @@ void gather(const std::vector<double>& costs, const std::function<void(int64_t b
 // reads as on one thread.
 void gather_units(int64_t n, int threads, const std::function<std::string(int64_t unit)>& unit,
                   const std::function<void(int64_t unit, std::string&& bytes)>& deliver);
+
+// The cores each unit of gather_units(n, threads, ...) may use for work of its own (an OpenVLA
+// policy's forward passes): this rank's cores (core::available_cores()) shared by the units it
+// runs at once, at least 1. One episode on a 2-core machine gets both cores, where one would
+// leave the other idle and take twice as long.
+int cores_per_unit(int64_t n, int threads);
 
 }  // namespace interp::dist

@@ -1,5 +1,6 @@
 #include "src/steer/reproduce.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -8,6 +9,7 @@
 #include "src/core/error.h"
 #include "src/core/hash.h"
 #include "src/core/json-diff.h"
+#include "src/dist/cluster.h"
 
 namespace interp::steer {
 
@@ -46,7 +48,19 @@ std::vector<size_t> spread_sample(size_t total, size_t n) {
 EvalReproduction reproduce_eval(const EvalFile& file, const EvalInfo& info, const ReproduceParams& params) {
     EvalReproduction out;
     out.policy_folder = params.policy.empty() ? info.policy_folder : params.policy;
-    const std::unique_ptr<vla::PolicyModel> model = vla::policy_open(out.policy_folder, info.openvla);
+    // The sampled episodes, in groups of one suite, method and set (or control), each group run as one farm.
+    std::map<std::tuple<std::string, std::string, int>, std::vector<size_t>> groups;
+    for (size_t i : spread_sample(file.episodes.size(), params.episodes)) {
+        const EvalEpisode& e = file.episodes[i];
+        if (e.task < 0) fail(file.path, ": episodes[", i, "] records no task");
+        if (e.control >= static_cast<int>(info.controls.size()))
+            fail(file.path, ": episodes[", i, "].control is ", e.control, ", but the file has ", info.controls.size(), " control sets");
+        groups[{e.suite, e.method, e.control}].push_back(i);
+    }
+    size_t largest = 0;
+    for (const auto& [key, indices] : groups) largest = std::max(largest, indices.size());
+    const std::unique_ptr<vla::PolicyModel> model =
+        vla::policy_open(out.policy_folder, info.openvla, dist::cores_per_unit(static_cast<int64_t>(largest), params.threads));
     const std::string now = model->checkpoint().fingerprint();
     if (now != info.policy_fingerprint)
         out.inputs_changed.push_back(cat("policy: the file was made with ", info.policy_fingerprint, "; ", out.policy_folder, " is ", now));
@@ -77,7 +91,6 @@ EvalReproduction reproduce_eval(const EvalFile& file, const EvalInfo& info, cons
         fail(file.path, ": episodes of method '", name, "', which 'methods' does not record");
     };
 
-    // The sampled episodes, run in groups of one suite, method and set (or control).
     std::map<std::string, sim::Suite> suites;
     auto suite_of = [&](const std::string& name) -> const sim::Suite& {
         auto it = suites.find(name);
@@ -92,14 +105,6 @@ EvalReproduction reproduce_eval(const EvalFile& file, const EvalInfo& info, cons
         return it->second;
     };
     const Json& recorded = file.document.at("episodes");
-    std::map<std::tuple<std::string, std::string, int>, std::vector<size_t>> groups;
-    for (size_t i : spread_sample(file.episodes.size(), params.episodes)) {
-        const EvalEpisode& e = file.episodes[i];
-        if (e.task < 0) fail(file.path, ": episodes[", i, "] records no task");
-        if (e.control >= static_cast<int>(info.controls.size()))
-            fail(file.path, ": episodes[", i, "].control is ", e.control, ", but the file has ", info.controls.size(), " control sets");
-        groups[{e.suite, e.method, e.control}].push_back(i);
-    }
     for (const auto& [key, indices] : groups) {
         const auto& [suite_name, method, control] = key;
         const sim::Suite& suite = suite_of(suite_name);

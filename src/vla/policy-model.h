@@ -66,7 +66,7 @@ struct OpenVlaOptions {
 };
 
 // The policy in `dir`: OpenVLA when the checkpoint holds vision towers, its engine on `threads`
-// (1 where episodes run side by side, each on a thread), else a policy folder of the embedded
+// (0: every core; an episode farm gives it dist::cores_per_unit), else a policy folder of the embedded
 // VLA, which refuses every option of `openvla` that is not its default. Throws Error, one line,
 // as the chosen kind's loader does.
 std::unique_ptr<PolicyModel> policy_open(const std::string& dir, const OpenVlaOptions& openvla = {}, int threads = 1);

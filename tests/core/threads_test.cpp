@@ -1,12 +1,13 @@
 // parallel_for (core/threads.h): a block that throws reaches the caller as the same exception on
 // any number of threads, after every worker has stopped, and no more blocks are handed out; the
 // workers are kept between calls, and calls from inside a block, from two threads or from a forked
-// child still run.
+// child still run; "every core" is the cores this process may run on.
 #include <doctest/doctest.h>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -98,4 +99,21 @@ TEST_CASE("threads: a forked child, which has the pool but not its threads, stil
     REQUIRE(waitpid(child, &status, 0) == child);
     CHECK(WIFEXITED(status));
     CHECK(WEXITSTATUS(status) == 0);
+}
+
+TEST_CASE("threads: every core means the cores this process may run on (nproc's count), or fewer once limited") {
+    const int cores = interp::available_cores();
+    CHECK(cores >= 1);
+    CHECK(interp::thread_count(0) == cores);
+    CHECK(interp::thread_count(3) == 3);
+    FILE* nproc = popen("env -u OMP_NUM_THREADS -u OMP_THREAD_LIMIT nproc", "r");  // nproc also heeds those two
+    REQUIRE(nproc != nullptr);
+    int counted = 0;
+    CHECK(std::fscanf(nproc, "%d", &counted) == 1);
+    pclose(nproc);
+    CHECK(cores == counted);
+    interp::limit_cores(1);
+    CHECK(interp::thread_count(0) == 1);
+    interp::limit_cores(cores + 100);  // a limit above what the process has changes nothing
+    CHECK(interp::available_cores() == cores);
 }

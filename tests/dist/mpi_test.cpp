@@ -4,10 +4,14 @@
 // Skipped when this build has no MPI.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <filesystem>
+
+#include <nlohmann/json.hpp>
 
 #include "helpers.h"
 #include "vla/policy-fixture.h"
+#include "src/core/threads.h"
 
 using test::quote;
 using test::run_interp;
@@ -99,6 +103,38 @@ TEST_CASE("dist: mpirun -n 2 interp eval and sim write what one process writes")
     REQUIRE_MESSAGE(r.status == 0, r.err);
     CHECK(r.out == json);
     CHECK(same_bytes(tmp / "one.jsonl", tmp / "two.jsonl"));
+}
+
+namespace {
+
+// A one-task, two-episode static evaluation of the embedded policy, to a file given after it.
+std::string short_eval(const test::TempDir& tmp) {
+    const std::string set = (tmp / "set.json").string();
+    test::write_neuron_set(set, kModel, {{1, 10}});
+    return " eval --policy " + quote(kModel) + " --set " + quote(set) +
+           " --concept height --controller static:2 --no-baseline --suite goal --task 1 --seeds 0-1 -q --out ";
+}
+
+int cores_recorded(const std::filesystem::path& file) {
+    return nlohmann::json::parse(test::read_file(file.string()))["provenance"]["host"]["cores"].get<int>();
+}
+
+}  // namespace
+
+TEST_CASE("dist: a process bound to one core (taskset) uses one, whatever the machine has") {
+    test::TempDir tmp;
+    const auto r = test::run("taskset -c 0 " + quote(INTERP_BINARY) + short_eval(tmp) + quote((tmp / "bound.json").string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(cores_recorded(tmp / "bound.json") == 1);
+}
+
+TEST_CASE("dist: unbound ranks on one host share its cores: each counts its share of every core it may run on") {
+    if (!test::mpi_available()) return test::skip("this build has no MPI (libopenmpi-dev)");
+    test::TempDir tmp;
+    const auto r = test::run(test::mpirun_command(2) + " --bind-to none " + quote(INTERP_BINARY) + short_eval(tmp) +
+                             quote((tmp / "two.json").string()));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(cores_recorded(tmp / "two.json") == std::max(1, interp::available_cores() / 2));
 }
 
 TEST_CASE("dist: mpirun -n 2 interp train-rl --task each trains a controller per task on different ranks, as one process does") {

@@ -19,6 +19,7 @@
 #include "src/core/gemm-bf16.h"
 #include "src/core/png.h"
 #include "src/core/safetensors.h"
+#include "src/core/threads.h"
 #include "src/model/ffn-hook.h"
 #include "src/model/synth.h"
 #include "src/sim/camera.h"
@@ -199,8 +200,8 @@ TEST_CASE("openvla: an episode waits LIBERO's 10 steps with the gripper open bef
     const auto model_dir = dir / "openvla";
     test::synth(model_dir, openvla_params());
     const vla::OpenVlaModel vla(model_dir.string(), 2);
-    // 0 threads is every core, as for the engine: the towers ran on one before.
-    CHECK(vla::OpenVlaModel(model_dir.string(), 0).threads() == static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+    // 0 threads is every core this process may use, as for the engine: the towers ran on one before.
+    CHECK(vla::OpenVlaModel(model_dir.string(), 0).threads() == interp::available_cores());
     const sim::Suite suite = sim::Suite::named("goal");
     vla.check_suite(suite);
     sim::Env env(*suite.scene);
@@ -241,6 +242,10 @@ TEST_CASE("openvla: sim and eval act with an OpenVLA checkpoint through MuJoCo r
     CHECK(j["episodes"] == 2);
     CHECK(j["tasks"][0]["mean_steps"].get<double>() > 0);
     CHECK(j["fingerprint"] == nlohmann::json::parse(run_interp("inspect " + quote(model_dir.string()) + " --json").out)["fingerprint"]);
+    // One episode at a time, each forward pass on every core (dist::cores_per_unit): the same episodes.
+    const auto serial = run_interp("sim" + policy + " --suite goal --task 0 --seeds 0-1 --json --threads 1 --unnorm-key synthetic");
+    REQUIRE_MESSAGE(serial.status == 0, serial.err);
+    CHECK(serial.out == sim.out);
 
     // Episodes un-normalise with a key the checkpoint has, or refuse before any episode runs.
     const auto bad_key = run_interp("sim" + policy + " --suite goal --task 0 --seeds 0 --unnorm-key bridge_orig");
