@@ -83,6 +83,11 @@ CLI::Validator number_above(double floor, bool floor_allowed, const char* what) 
 CLI::Validator positive() { return number_above(0, false, "positive"); }
 CLI::Validator non_negative() { return number_above(0, true, "0 or more"); }
 
+CLI::Option* add_threads_option(CLI::App* cmd, int& threads, const std::string& what) {
+    threads = 0;
+    return cmd->add_option("--threads", threads, what + " (default: every core; the output does not depend on it)")->check(non_negative());
+}
+
 std::string output_problem(const std::string& value, Output kind) {
     namespace fs = std::filesystem;
     fs::path path = fs::path(value).lexically_normal();

@@ -10,6 +10,7 @@
 #include <CLI/CLI.hpp>
 
 #include "src/core/error.h"
+#include "src/core/threads.h"
 #include "src/model/neuron-id.h"
 
 namespace interp::cli {
@@ -43,6 +44,12 @@ std::vector<int64_t> parse_integers(const std::string& option, const std::string
 // print the whole range of a double).
 CLI::Validator positive();
 CLI::Validator non_negative();
+
+// The --threads of a command whose output does not depend on it: `what` ("Episodes run side by
+// side") on that many threads, 0 (the default) for every core this process may use
+// (core::available_cores(): its affinity, or a rank's share of its host). The command turns 0
+// into that count with thread_count() before it runs.
+CLI::Option* add_threads_option(CLI::App* cmd, int& threads, const std::string& what);
 
 // A path a command writes: a file, a folder it makes whole, or either (eval's --out is a folder
 // with --paper-table, which eval checks again once it knows). Its folder must exist and be

@@ -53,7 +53,7 @@ struct Options {
     steer::PidParams pid;
     steer::RlTrainParams rl = paper_rl_defaults();
     bool rl_per_suite = false, ablation = false;
-    int threads = 2;
+    int threads = 0;  // 0: every core
     bool timings = false, quiet = false, paper_table = false;
 };
 
@@ -485,9 +485,7 @@ void add_eval_command(CLI::App& app) {
     cmd->add_option("--suite-file", o.suite_file, "A suite file of your own (interp.suite/1, see src/sim/suite.h)")->excludes(suite);
     cmd->add_option("--task", o.task, "One task, by name or 0-based index (default: every task)");
     cmd->add_option("--seeds", o.seeds, "Episodes from the seeds A-B (inclusive), below 1000")->capture_default_str();
-    cmd->add_option("--threads", o.threads, "Episodes run side by side (the results do not depend on it)")
-        ->capture_default_str()
-        ->check(positive());
+    add_threads_option(cmd, o.threads, "Episodes run side by side");
     cmd->add_option("--kp", o.pid.kp, "PID proportional gain")->capture_default_str();
     cmd->add_option("--ki", o.pid.ki, "PID integral gain")->capture_default_str();
     cmd->add_option("--kd", o.pid.kd, "PID derivative gain")->capture_default_str();
@@ -540,7 +538,10 @@ void add_eval_command(CLI::App& app) {
         "--no-baseline): each summary carries a 95% bootstrap interval and its paired difference from unsteered.\n"
         "\nUnder mpirun or srun the episodes (and the paper table's RL controllers) are shared out over the ranks; each\n"
         "reads the policy, sets and RL files at the same paths, and rank 0 writes the same bytes one process writes.\n");
-    cmd->callback([] { run(o); });
+    cmd->callback([] {
+        o.threads = thread_count(o.threads);
+        run(o);
+    });
 }
 
 }  // namespace interp::cli

@@ -174,9 +174,7 @@ void add_evidence_command(CLI::App& app) {
     cmd->add_option("--seeds", o.seeds, "Episodes from the seeds A-B (inclusive), below 1000")->capture_default_str();
     cmd->add_option("--top-steps", o.params.top_steps, "Top-activating steps (or contexts) kept per neuron")->capture_default_str()->check(positive());
     cmd->add_option("--bins", o.params.bins, "Bins of each neuron's histogram")->capture_default_str()->check(positive());
-    cmd->add_option("--threads", o.params.threads, "Episodes run side by side (the file does not depend on it)")
-        ->capture_default_str()
-        ->check(positive());
+    add_threads_option(cmd, o.params.threads, "Episodes run side by side");
     add_openvla_options(cmd, o.openvla, "With an OpenVLA --policy");
     cmd->add_option("-o,--out", o.out, "The evidence file (interp.evidence/1)")->required()->check(output_path(Output::file));
     cmd->add_flag("-q,--quiet", o.quiet, "No progress bar");
@@ -188,7 +186,10 @@ void add_evidence_command(CLI::App& app) {
                 "\nA neuron's activation at a step is read where the prompt ends (where the phrase's first word, or OpenVLA's first\n"
                 "action token, is predicted), before any hook, with the policy acting unsteered; OpenVLA's first 10 steps (LIBERO's\n"
                 "wait) do not ask the model and are not recorded. Correlations are Pearson's over every step of every episode.\n");
-    cmd->callback([] { run(o); });
+    cmd->callback([] {
+        o.params.threads = thread_count(o.params.threads);
+        run(o);
+    });
 }
 
 }  // namespace interp::cli

@@ -24,7 +24,7 @@ namespace {
 struct Options {
     std::string file, policy, model, layers;
     size_t episodes = 0;
-    int threads = 2;
+    int threads = 0;  // 0: every core
     bool quiet = false;
 };
 
@@ -147,10 +147,7 @@ void add_reproduce_command(CLI::App& app) {
     cmd->add_option("--policy", o.policy, "An evaluation file: run with this policy folder instead of the one it records");
     cmd->add_option("--model", o.model, "A projection cache: project with this checkpoint instead of the one it records");
     cmd->add_option("--layers", o.layers, "A projection cache: the layers to project again, A-B (default: its first layer)");
-    cmd->add_option("--threads", o.threads, "Threads: episodes side by side, or the projection's and the match's "
-                                            "(the results do not depend on it)")
-        ->capture_default_str()
-        ->check(positive());
+    add_threads_option(cmd, o.threads, "Threads: episodes side by side, or the projection's and the match's");
     cmd->add_flag("-q,--quiet", o.quiet, "No progress bar");
     cmd->footer("\nExamples:\n"
                 "  interp reproduce demo/eval-pid.json\n"
@@ -162,7 +159,10 @@ void add_reproduce_command(CLI::App& app) {
                 "differ, the first field and step that differ are named. A cache's layers are projected again and compared\n"
                 "bit for bit; candidates are matched again, a set filtered again from its candidates and decisions.\n"
                 "Exit status 0: everything identical; 1: not.\n");
-    cmd->callback([] { run(o); });
+    cmd->callback([] {
+        o.threads = thread_count(o.threads);
+        run(o);
+    });
 }
 
 }  // namespace interp::cli

@@ -21,7 +21,8 @@ namespace interp::cli {
 
 namespace {
 
-// The --threads of the subcommand (or subcommand path, "index build") that was given, else 0.
+// The --threads of the subcommand (or subcommand path, "index build") that was given, 0 (every
+// core) as the count it stands for; 0 for a command without one.
 int threads_of(const CLI::App& app) {
     for (const CLI::App* sub : app.get_subcommands()) {
         if (const int nested = threads_of(*sub)) return nested;
@@ -29,7 +30,7 @@ int threads_of(const CLI::App& app) {
         if (!opt) continue;
         const std::string text = opt->count() > 0 ? opt->results().back() : opt->get_default_str();
         try {
-            return std::stoi(text);
+            return thread_count(text.empty() ? 0 : std::stoi(text));  // no default shown: every core, as each help says
         } catch (const std::exception&) {
             return 0;
         }

@@ -35,7 +35,7 @@ struct Options {
     std::string seeds, set, mode = "replace";
     vla::OpenVlaOptions openvla;
     int64_t seed = 0, episodes = 0, frame_every = 5;
-    int threads = 1;
+    int threads = 0;  // 0: every core
     bool one_seed = false;  // --seed given
     bool hook_options = false;  // --mode or --alpha given
     bool expert = false, json = false, list = false;
@@ -286,9 +286,7 @@ void add_sim_command(CLI::App& app) {
     cmd->add_option("--alpha", o.alpha, "The hook's coefficient, the same for every neuron of the set")
         ->capture_default_str()
         ->each([](const std::string&) { o.hook_options = true; });
-    cmd->add_option("--threads", o.threads, "Episodes run side by side (the results do not depend on it)")
-        ->capture_default_str()
-        ->check(positive());
+    add_threads_option(cmd, o.threads, "Episodes run side by side");
     cmd->add_option("--noise", o.noise, "Std of Gaussian noise on the expert's moves (m per step)");
     cmd->add_option("--height-offset", o.height_offset, "Carry objects this much higher than the expert would (m)");
     cmd->add_flag("--json", o.json, "Print the results as JSON");
@@ -310,7 +308,10 @@ void add_sim_command(CLI::App& app) {
         "  interp sim --suite goal --policy models/minivla --seeds 0-49 --threads 2 --json\n"
         "  interp sim --suite goal --policy models/minivla --set up.json --mode replace --alpha 10\n"
         "  mpirun -n 4 interp sim --suite long --policy models/minivla --seeds 0-49 --json   # episodes shared over ranks\n");
-    cmd->callback([] { run(o); });
+    cmd->callback([] {
+        o.threads = thread_count(o.threads);
+        run(o);
+    });
 }
 
 }  // namespace interp::cli

@@ -66,9 +66,7 @@ void add_train_policy_command(CLI::App& app) {
         ->required()
         ->check(output_path(Output::folder));
     cmd->add_option("--seed", p.seed, "Initialisation and batch order")->capture_default_str();
-    cmd->add_option("--threads", p.threads, "Threads (the result does not depend on them)")
-        ->capture_default_str()
-        ->check(positive());
+    add_threads_option(cmd, p.threads, "Threads of the demonstrations and the training");
     cmd->add_option("--steps", p.steps, "Optimiser steps")->capture_default_str()->check(positive());
     cmd->add_option("--batch", p.batch, "Samples (control steps) per optimiser step")
         ->capture_default_str()
@@ -95,7 +93,10 @@ void add_train_policy_command(CLI::App& app) {
         "\nExamples:\n"
         "  interp train-policy --out models/minivla --threads 2     # the committed model\n"
         "  interp train-policy --out /tmp/small --suites goal --episodes 10 --steps 300\n");
-    cmd->callback([] { run(o); });
+    cmd->callback([] {
+        o.params.threads = thread_count(o.params.threads);
+        run(o);
+    });
 }
 
 }  // namespace interp::cli

@@ -126,9 +126,7 @@ void add_train_rl_command(CLI::App& app) {
     cmd->add_option("--warm-episodes", o.params.imitation_episodes, "PID episodes the warm start imitates")
         ->capture_default_str()
         ->check(positive());
-    cmd->add_option("--threads", o.params.threads, "Episodes run side by side (the result does not depend on it)")
-        ->capture_default_str()
-        ->check(positive());
+    add_threads_option(cmd, o.params.threads, "Episodes run side by side");
     cmd->add_option("-o,--out", o.out, "The controller file to write (interp.rl/1); its learning curve goes beside it")
         ->required()
         ->check(output_path(Output::file));
@@ -139,7 +137,10 @@ void add_train_rl_command(CLI::App& app) {
         "  interp train-rl --policy models/minivla --set set.json --concept speed --suite goal --task all --lambda 200 --out rl.json\n"
         "  mpirun -n 4 interp train-rl --policy models/minivla --set set.json --concept height --suite goal --task each --out rl.json\n"
         "  interp eval --policy models/minivla --set set.json --concept height --controller rl:rl.json --suite goal --task 0\n");
-    cmd->callback([] { run(o); });
+    cmd->callback([] {
+        o.params.threads = thread_count(o.params.threads);
+        run(o);
+    });
 }
 
 }  // namespace interp::cli

@@ -91,9 +91,7 @@ void add_tune_pid_command(CLI::App& app) {
     cmd->add_option("--seed", o.params.seed, "Seed of the random search (recorded)")->capture_default_str();
     cmd->add_option("--window", o.params.window, "Steps the PID integral sums over")->capture_default_str()->check(positive());
     cmd->add_option("--alpha-max", o.params.hi, "alpha's ceiling (its floor is 0)")->capture_default_str()->check(non_negative());
-    cmd->add_option("--threads", o.params.threads, "Episodes run side by side (the result does not depend on it)")
-        ->capture_default_str()
-        ->check(positive());
+    add_threads_option(cmd, o.params.threads, "Episodes run side by side");
     add_openvla_options(cmd, o.openvla, "With an OpenVLA --policy");
     cmd->add_option("-o,--out", o.out, "The tuned gains and every candidate tried (interp.pid/1)")->required()->check(output_path(Output::file));
     cmd->add_flag("-q,--quiet", o.quiet, "No progress bar");
@@ -104,7 +102,10 @@ void add_tune_pid_command(CLI::App& app) {
         "\nExample:\n"
         "  interp tune-pid --policy models/minivla --set set.json --concept height --suite goal --out pid-goal.json\n"
         "  interp eval --policy models/minivla --set set.json --concept height --controller pid:pid-goal.json --suite goal\n");
-    cmd->callback([] { run(o); });
+    cmd->callback([] {
+        o.params.threads = thread_count(o.params.threads);
+        run(o);
+    });
 }
 
 }  // namespace interp::cli

@@ -53,7 +53,8 @@ TEST_CASE("cli.reproduce: an eval file's episodes run again identical, on any th
     CHECK(r.out.find("4 of 4 episodes identical") != std::string::npos);
     CHECK(r.out.find("the file's summaries follow from its episodes") != std::string::npos);
     CHECK(r.out.find("provenance: the same build, libraries, kernels, CPU, threads, cores and ranks") != std::string::npos);
-    r = run_interp("reproduce -q --threads 1 --episodes 2 " + quote(e.eval));
+    // Another thread count than the file's (every core, eval's default): the same episodes.
+    r = run_interp("reproduce -q --threads " + std::to_string(interp::available_cores() + 1) + " --episodes 2 " + quote(e.eval));
     REQUIRE_MESSAGE(r.status == 0, r.err);
     CHECK(r.out.find("2 of 2 episodes identical (of the file's 4)") != std::string::npos);
     CHECK(r.out.find("host.threads") != std::string::npos);  // named among the provenance that differs
@@ -119,7 +120,7 @@ TEST_CASE("provenance: an eval file, a policy's config and --version say which b
     CHECK(p["interp"]["version"] == "0.1.0");
     CHECK(p["interp"]["commit"].get<std::string>().size() >= 7);
     CHECK(p["command"][1] == "eval");
-    CHECK(p["host"]["threads"] == 2);
+    CHECK(p["host"]["threads"] == interp::available_cores());  // eval's default: every core
     CHECK(p["host"]["cores"] == interp::available_cores());  // the cores this process may run on, whatever --threads asks
     CHECK(p["host"]["ranks"] == 1);
     CHECK(p["libraries"]["mujoco"] == "2.2.2");
