@@ -41,7 +41,10 @@ NeuronSet filter_candidates(const Candidates& cand, const std::string& path, con
                             const FilterParams& p) {
     if (p.keep < 1) fail("filter: --keep must be at least 1");
     decisions_check_candidates(decisions, p.decisions_path, cand, path);
-    if (decisions.empty() && !p.automatic) fail("filter: give --decisions FILE, --auto, or both");
+    if (decisions.empty() && !p.automatic) {
+        if (!p.decisions_path.empty()) fail(p.decisions_path, ": holds no decisions: decide some candidates, or add --auto");
+        fail("filter: give --decisions FILE, --auto, or both");
+    }
     std::map<std::pair<int64_t, int64_t>, const Decision*> by_neuron;
     for (const auto& d : decisions) by_neuron[{d.layer, d.index}] = &d;
 
@@ -81,6 +84,14 @@ NeuronSet filter_candidates(const Candidates& cand, const std::string& path, con
             if (n.decision == Verdict::keep && (n.decided_by == "person") == by_person && chosen < p.keep) n.in_set = true, ++chosen;
     for (const Neuron& n : set.considered)
         if (n.in_set) set.neurons.push_back(n);
+    if (set.neurons.empty()) {
+        // A set of nothing would steer nothing: say why, and write none.
+        int64_t rejected = 0, undecided = 0;
+        for (const Neuron& n : set.considered) (n.decision == Verdict::reject ? rejected : undecided) += 1;
+        fail(path, ": no candidate was kept (", rejected, " rejected, ", undecided, " undecided), so no set is written",
+             p.automatic ? cat("; --auto keeps purity >= ", cand.parameters.keep_purity, " and cosine >= ", cand.parameters.keep_cosine) : "",
+             ": keep at least one (filter --decisions, or the workbench)");
+    }
     return set;
 }
 

@@ -21,8 +21,9 @@ struct FilterParams {
     std::string decisions_path;   // where the decisions came from, recorded in the set
 };
 
-// Builds the neuron set. Throws Error when a decision names a neuron that is not a candidate, or
-// when neither decisions nor --auto decide anything.
+// Builds the neuron set. Throws Error when a decision names a neuron that is not a candidate,
+// when neither decisions nor --auto decide anything, or when no candidate is kept (an empty set
+// would steer nothing).
 NeuronSet filter_candidates(const Candidates& candidates, const std::string& candidates_path,
                             const std::vector<Decision>& decisions, const FilterParams& params);
 

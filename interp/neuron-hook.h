@@ -12,7 +12,7 @@
 namespace interp {
 
 // `set`'s neurons (its `neurons`, in their order). Throws Error naming `path` (the set's file) when
-// the set was made for another model or names a neuron `ck` does not have.
+// the set holds none, was made for another model or names a neuron `ck` does not have.
 std::vector<model::NeuronId> neuron_set_ids(const NeuronSet& set, const std::string& path, const model::Checkpoint& ck);
 
 }  // namespace interp

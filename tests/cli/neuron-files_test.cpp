@@ -133,3 +133,34 @@ TEST_CASE("cli: a neuron whose flat index disagrees with its layer and index is 
     f.expect_refused(cand, set, cand.string() + ": neurons[2].flat: 12345 is not neuron " + neuron(cand),
                      set.string() + ": neurons[2].flat: 12345 is not neuron " + neuron(set));
 }
+
+TEST_CASE("cli: a filter that keeps no candidate writes no set, and a set of no neurons is refused where it would steer") {
+    Files f;
+    // A person rejects every candidate: nothing to write, said in one line.
+    const auto decisions = f.dir / "reject-all.json";
+    nlohmann::ordered_json all = nlohmann::ordered_json::array();
+    const auto candidates = interp::json_read_file(f.candidates.string());
+    for (const auto& n : candidates["neurons"])
+        all.push_back({{"layer", n["layer"]}, {"index", n["index"]}, {"decision", "reject"}, {"reason", "polysemantic"}});
+    interp::json_write_file(decisions.string(), all);
+    auto r = test::run_interp("filter -q " + quote(f.candidates.string()) + " --decisions " + quote(decisions.string()) + " --out " +
+                              quote(f.out.string()));
+    CHECK(r.status == 1);
+    CHECK(r.err == "interp: " + f.candidates.string() + ": no candidate was kept (" + std::to_string(all.size()) +
+                       " rejected, 0 undecided), so no set is written: keep at least one (filter --decisions, or the workbench)\n");
+    CHECK_FALSE(test::fs::exists(f.out));
+    // A decisions file of none decides nothing.
+    const auto none = f.dir / "none.json";
+    interp::json_write_file(none.string(), nlohmann::ordered_json::array());
+    r = test::run_interp("filter -q " + quote(f.candidates.string()) + " --decisions " + quote(none.string()) + " --out " + quote(f.out.string()));
+    CHECK(r.status == 1);
+    CHECK(r.err == "interp: " + none.string() + ": holds no decisions: decide some candidates, or add --auto\n");
+    CHECK_FALSE(test::fs::exists(f.out));
+    // A set emptied by hand steers nothing: refused before any forward pass.
+    const auto empty = f.dir / "empty-set.json";
+    edit(f.set, empty, [](auto& j) { j["neurons"] = nlohmann::ordered_json::array(); });
+    r = test::run_interp("forward " + quote(f.model.string()) + " --ids 1,5 --set " + quote(empty.string()) + " --out " + quote(f.out.string()));
+    CHECK(r.status == 1);
+    CHECK(r.err == "interp: " + empty.string() + ": the set holds no neurons, so there is nothing to steer or record\n");
+    CHECK_FALSE(test::fs::exists(f.out));
+}
