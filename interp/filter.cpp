@@ -90,7 +90,7 @@ NeuronSet filter_candidates(const Candidates& cand, const std::string& path, con
         for (const Neuron& n : set.considered) (n.decision == Verdict::reject ? rejected : undecided) += 1;
         fail(path, ": no candidate was kept (", rejected, " rejected, ", undecided, " undecided), so no set is written",
              p.automatic ? cat("; --auto keeps purity >= ", cand.parameters.keep_purity, " and cosine >= ", cand.parameters.keep_cosine) : "",
-             ": keep at least one (filter --decisions, or the workbench)");
+             ": keep at least one");
     }
     return set;
 }

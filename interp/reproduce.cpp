@@ -148,7 +148,15 @@ Reproduction reproduce_set(const std::string& path) {
     params.keep = s.keep;
     params.automatic = s.automatic;
     params.decisions_path = s.decisions_path;
-    const NeuronSet again = filter_candidates(c, s.candidates_path, s.manual_decisions, params);
+    NeuronSet again;
+    try {
+        again = filter_candidates(c, s.candidates_path, s.manual_decisions, params);
+    } catch (const Error& e) {
+        if (!s.neurons.empty()) throw;
+        // A set of no neurons, which filter wrote before it refused to: the difference is that refusal.
+        out.items.push_back({"set", cat("neurons: the file's set has none, and filter now writes no empty set (", e.what(), ")")});
+        return out;
+    }
     out.items.push_back({"set", json_first_difference(result_of(recorded), result_of(neuron_set_to_json(again)))});
     return out;
 }

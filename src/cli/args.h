@@ -46,9 +46,9 @@ CLI::Validator positive();
 CLI::Validator non_negative();
 
 // The --threads of a command whose output does not depend on it: `what` ("Episodes run side by
-// side") on that many threads, 0 (the default) for every core this process may use
-// (core::available_cores(): its affinity, or a rank's share of its host). The command turns 0
-// into that count with thread_count() before it runs.
+// side") on that many threads, 0 for every core this process may use (core::available_cores():
+// its affinity, or a rank's share of its host). Sets `threads` to 0, the default; the command
+// turns 0 into that count with thread_count() before it runs, or hands it to code that does.
 CLI::Option* add_threads_option(CLI::App* cmd, int& threads, const std::string& what);
 
 // A path a command writes: a file, a folder it makes whole, or either (eval's --out is a folder

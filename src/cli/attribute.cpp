@@ -286,7 +286,7 @@ void run(const Options& o) {
         print_and_write(o, ck, t, attribute_inputs(engine, t.inputs, t.position, t.token, hook_of(o, ck), o.params));
         return;
     }
-    const std::unique_ptr<vla::PolicyModel> opened = vla::policy_open(o.policy);
+    const std::unique_ptr<vla::PolicyModel> opened = vla::policy_open(o.policy, {}, o.threads);
     const auto* model = dynamic_cast<const vla::VlaModel*>(opened.get());  // OpenVLA went the frame's way above
     const model::FfnHook hook = hook_of(o, model->checkpoint());
     const Target t = step_target(o, *model, hook);
@@ -325,7 +325,7 @@ void add_attribute_command(CLI::App& app) {
     cmd->add_option("--ablate", o.params.ablate, "Of those, the strongest zeroed and measured (one forward pass each)")
         ->capture_default_str()
         ->check(non_negative());
-    cmd->add_option("--threads", o.threads, "Threads of the forward pass (default: every core)")->check(non_negative());
+    add_threads_option(cmd, o.threads, "Threads of the forward passes");
     cmd->add_option("-o,--out", o.out, "Write the attribution here (interp.attribution/1 JSON)")->check(output_path(Output::file));
     cmd->footer("\nExamples:\n"
                 "  interp attribute --policy models/minivla --suite goal --task open_drawer --seed 0 --step 40 --slot z\n"

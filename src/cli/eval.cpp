@@ -368,7 +368,7 @@ void print_paper_table(const std::vector<steer::EvalFile>& files, const std::str
     print_aligned(table);
 }
 
-// The most episodes an arm runs at once in one suite: what an OpenVLA policy's cores are shared by.
+// The most episodes an arm runs in one suite: what an OpenVLA policy's cores are shared by.
 int64_t episodes_per_arm(const std::vector<sim::Suite>& suites, const std::string& task, const std::vector<uint64_t>& seeds) {
     size_t most = 0;
     for (const sim::Suite& suite : suites) most = std::max(most, steer::selected_tasks(task, suite).size() * seeds.size());
@@ -390,7 +390,8 @@ void run_paper_table(const Options& o) {
         seeds = parse_seeds(o.seeds);
         const std::vector<std::string> names = o.suite == "all" ? sim::Suite::names() : std::vector<std::string>{o.suite};
         for (const std::string& name : names) suites.push_back(sim::Suite::named(name));
-        model = vla::policy_open(o.policy, o.openvla, dist::cores_per_unit(episodes_per_arm(suites, "", seeds), o.threads));
+        // The RL rows train on batches of episodes each rank runs itself, --threads at a time.
+        model = vla::policy_open(o.policy, o.openvla, threads_each(o.threads));
         for (const sim::Suite& suite : suites) model->check_suite(suite);
         const steer::SteerSet set = steer::steer_set_read(o.sets[0], *model);
         job.set.path = o.sets[0];

@@ -174,7 +174,7 @@ void add_evidence_command(CLI::App& app) {
     cmd->add_option("--seeds", o.seeds, "Episodes from the seeds A-B (inclusive), below 1000")->capture_default_str();
     cmd->add_option("--top-steps", o.params.top_steps, "Top-activating steps (or contexts) kept per neuron")->capture_default_str()->check(positive());
     cmd->add_option("--bins", o.params.bins, "Bins of each neuron's histogram")->capture_default_str()->check(positive());
-    add_threads_option(cmd, o.params.threads, "Episodes run side by side");
+    add_threads_option(cmd, o.params.threads, "Episodes run side by side (with --text-file: the forward passes' threads)");
     add_openvla_options(cmd, o.openvla, "With an OpenVLA --policy");
     cmd->add_option("-o,--out", o.out, "The evidence file (interp.evidence/1)")->required()->check(output_path(Output::file));
     cmd->add_flag("-q,--quiet", o.quiet, "No progress bar");

@@ -183,7 +183,7 @@ void add_forward_command(CLI::App& app) {
     cmd->add_option("--instruction", o.instruction, "With --image: the task, as OpenVLA's prompt takes it")->needs(image);
     for (CLI::Option* option : add_openvla_options(cmd, o.openvla, "With --image")) option->needs(image);
     cmd->add_flag("--json", o.json, "With --image: print one JSON object (action_tokens, bins, action, unnorm_key)")->needs(image);
-    cmd->add_option("--threads", o.threads, "Threads (default: every core)");
+    add_threads_option(cmd, o.threads, "Threads");
     cmd->callback([] { run(o); });
 }
 

@@ -31,7 +31,7 @@ struct Common {
 void add_common(CLI::App* cmd, Common& c, const std::string& threads_help = "Threads (default: every core)") {
     cmd->add_option("--cache", c.cache, "Projection cache (the index lives beside it as CACHE.index.hnsw/.json/.tokens.safetensors)")->required();
     cmd->add_option("--model", c.model, "The checkpoint the cache was computed from")->required();
-    cmd->add_option("--threads", c.threads, threads_help);
+    cmd->add_option("--threads", c.threads, threads_help)->check(non_negative());
 }
 
 // The checkpoint and its cache, checked to belong together.

@@ -69,7 +69,7 @@ void add_match_command(CLI::App& app) {
     cmd->add_option("--keep-purity", o.params.keep_purity, "Suggest keeping a candidate at this purity or more")
         ->capture_default_str();
     cmd->add_option("--keep-cosine", o.params.keep_cosine, "...and this cosine or more")->capture_default_str();
-    cmd->add_option("--threads", o.params.threads, "Threads (default: every core)");
+    add_threads_option(cmd, o.params.threads, "Threads");
     cmd->add_flag("--index", o.index, "Search with the hnswlib index beside the cache (interp index build) when there is one");
     cmd->add_option("-o,--out", o.out, "Write the candidates here (interp.candidates/1 JSON)")->check(output_path(Output::file));
     cmd->add_flag("-q,--quiet", o.quiet, "Print nothing but errors");

@@ -46,7 +46,7 @@ void add_project_command(CLI::App& app) {
     cmd->add_option("-o,--out", o.out, "Projection cache to write (safetensors)")->required()->check(output_path(Output::file));
     cmd->add_option("--k", o.k, "Top tokens kept per neuron")->capture_default_str()->check(CLI::Range(1, 1000));
     cmd->add_option("--layers", o.layers, "Layers to project, A-B inclusive or A (default: all)");
-    cmd->add_option("--threads", o.threads, "Threads (default: every core)");
+    add_threads_option(cmd, o.threads, "Threads");
     cmd->add_flag("--final-norm", o.final_norm, "Apply model.norm (final RMSNorm) to value vectors before the unembedding");
     cmd->add_option("--unembed", o.unembed, "Matrix that reads value vectors into the vocabulary")
         ->check(CLI::IsMember({"lm_head", "embed_tokens"}))

@@ -1,6 +1,7 @@
 // interp train-rl: trains CTRL-STEER's RL steering controller (steer/rl.h) for one concept and
 // neuron set on a task of a suite, or one task-agnostic controller for the whole suite (--task
 // all), and writes it with its learning curve beside it. Parsing and printing only.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -64,7 +65,10 @@ void run(Options o) {
         if (!quantity) usage_fail("--concept", "'", o.quantity, "' is not a concept: height or speed");
         suite = sim::Suite::chosen(o.suite, o.suite_file);
         tasks = steer::selected_tasks(o.task == "all" || each ? "" : o.task, suite);
-        model = vla::policy_open(o.policy, o.openvla, dist::cores_per_unit(o.params.episodes_per_iteration, o.params.threads));
+        // Each rank runs every episode of its controllers' batches itself (--task each shares out
+        // controllers, not episodes): the warm start's or an iteration's, --threads at a time.
+        const int batch = std::max(o.params.episodes_per_iteration, o.params.pid_init ? o.params.imitation_episodes : 0);
+        model = vla::policy_open(o.policy, o.openvla, threads_each(std::min(o.params.threads, batch)));
         model->check_suite(suite);
         set = steer::steer_set_read(o.set, *model);
     });

@@ -38,7 +38,7 @@ void add_ui_command(CLI::App& app) {
                                                       "--evidence's, else goal)")->needs(policy);
     cmd->add_option("--suite-file", o.suite_file, "The step view's suite from a file of your own (interp.suite/1, see "
                                                   "src/sim/suite.h)")->excludes(suite)->needs(policy);
-    cmd->add_option("--threads", o.threads, "Threads of an OpenVLA policy's forward passes (default: every core)")->needs(policy);
+    cmd->add_option("--threads", o.threads, "Threads of an OpenVLA policy's forward passes (default: every core)")->check(non_negative())->needs(policy);
     for (CLI::Option* option : add_openvla_options(cmd, o.openvla, "With an OpenVLA --policy")) option->needs(policy);
     cmd->add_flag("--headless", o.headless, "Render offscreen through OSMesa: no display needed");
     cmd->add_option("--script", o.script, "Replay scripted input events (JSON list, see below)");

@@ -34,9 +34,15 @@ bool run_on_pool(int helpers, void (*task)(void*), void* context);
 // The cores this process may run on: those of its CPU affinity (a launcher or a container may
 // have bound it to a few), or its share of them once limit_cores() has been called. At least 1.
 int available_cores();
-// Lowers available_cores() to `cores` (at least 1): dist::init does so for a rank that shares its
-// cores with other ranks of the same host.
+// Sets the most available_cores() returns to `cores` (at least 1; never above the affinity's):
+// dist::init does so for a rank that shares its cores with other ranks of the same host.
 void limit_cores(int cores);
+
+// The threads each of `at_once` jobs running side by side (episodes of a farm) may use for work of
+// its own, such as a model's forward passes: every core for a lone job, one each otherwise. Jobs
+// side by side with threads of their own would find the pool busy and start new threads on every
+// call, and would race on OpenBLAS's process-wide thread count.
+inline int threads_each(int64_t at_once) { return at_once <= 1 ? available_cores() : 1; }
 
 // Cores to use when the user gives 0 ("all of them").
 inline int thread_count(int requested) { return requested > 0 ? requested : available_cores(); }

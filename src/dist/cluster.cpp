@@ -384,8 +384,7 @@ void gather_units(int64_t n, int threads, const std::function<std::string(int64_
 
 int cores_per_unit(int64_t n, int threads) {
     const auto [begin, end] = share(std::vector<double>(std::max<int64_t>(0, n), 1.0), world.rank, world.ranks);
-    const int64_t at_once = std::max<int64_t>(1, std::min<int64_t>(threads, end - begin));
-    return static_cast<int>(std::max<int64_t>(1, available_cores() / at_once));
+    return threads_each(std::min<int64_t>(threads, end - begin));
 }
 
 void gather(const std::vector<double>& costs, const std::function<void(int64_t, int64_t, const Emit&)>& work,

@@ -83,10 +83,10 @@ void gather(const std::vector<double>& costs, const std::function<void(int64_t b
 void gather_units(int64_t n, int threads, const std::function<std::string(int64_t unit)>& unit,
                   const std::function<void(int64_t unit, std::string&& bytes)>& deliver);
 
-// The cores each unit of gather_units(n, threads, ...) may use for work of its own (an OpenVLA
-// policy's forward passes): this rank's cores (core::available_cores()) shared by the units it
-// runs at once, at least 1. One episode on a 2-core machine gets both cores, where one would
-// leave the other idle and take twice as long.
+// The threads each unit of gather_units(n, threads, ...) may use for work of its own (an OpenVLA
+// policy's forward passes): core::threads_each of the units this rank runs at once. A lone
+// episode on a 2-core machine gets both cores, where one thread would leave the other idle and
+// take twice as long. Sized once for the call's n: a farm's last few units keep one thread each.
 int cores_per_unit(int64_t n, int threads);
 
 }  // namespace interp::dist

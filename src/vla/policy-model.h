@@ -69,6 +69,6 @@ struct OpenVlaOptions {
 // (0: every core; an episode farm gives it dist::cores_per_unit), else a policy folder of the embedded
 // VLA, which refuses every option of `openvla` that is not its default. Throws Error, one line,
 // as the chosen kind's loader does.
-std::unique_ptr<PolicyModel> policy_open(const std::string& dir, const OpenVlaOptions& openvla = {}, int threads = 1);
+std::unique_ptr<PolicyModel> policy_open(const std::string& dir, const OpenVlaOptions& openvla, int threads);
 
 }  // namespace interp::vla

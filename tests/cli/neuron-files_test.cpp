@@ -147,7 +147,17 @@ TEST_CASE("cli: a filter that keeps no candidate writes no set, and a set of no 
                               quote(f.out.string()));
     CHECK(r.status == 1);
     CHECK(r.err == "interp: " + f.candidates.string() + ": no candidate was kept (" + std::to_string(all.size()) +
-                       " rejected, 0 undecided), so no set is written: keep at least one (filter --decisions, or the workbench)\n");
+                       " rejected, 0 undecided), so no set is written: keep at least one\n");
+    CHECK_FALSE(test::fs::exists(f.out));
+    // --auto whose bars no candidate meets (as on random weights): the bars are named.
+    const auto unsuggested = f.dir / "unsuggested.json";
+    edit(f.candidates, unsuggested, [](auto& j) {
+        for (auto& n : j["neurons"]) n["suggested"] = "reject";
+    });
+    r = test::run_interp("filter -q " + quote(unsuggested.string()) + " --auto --out " + quote(f.out.string()));
+    CHECK(r.status == 1);
+    CHECK(r.err == "interp: " + unsuggested.string() + ": no candidate was kept (" + std::to_string(all.size()) +
+                       " rejected, 0 undecided), so no set is written; --auto keeps purity >= 0.75 and cosine >= 0.5: keep at least one\n");
     CHECK_FALSE(test::fs::exists(f.out));
     // A decisions file of none decides nothing.
     const auto none = f.dir / "none.json";
@@ -163,4 +173,15 @@ TEST_CASE("cli: a filter that keeps no candidate writes no set, and a set of no 
     CHECK(r.status == 1);
     CHECK(r.err == "interp: " + empty.string() + ": the set holds no neurons, so there is nothing to steer or record\n");
     CHECK_FALSE(test::fs::exists(f.out));
+    // Such a set, as filter wrote it before it refused to, reproduces as that refusal, not an error.
+    const auto old_empty = f.dir / "old-empty-set.json";
+    edit(f.set, old_empty, [&](auto& j) {
+        j["neurons"] = nlohmann::ordered_json::array();
+        j["parameters"]["automatic"] = false;
+        j["manual_decisions"] = all;
+    });
+    r = test::run_interp("reproduce " + quote(old_empty.string()));
+    CHECK(r.status == 1);
+    CHECK(r.err.empty());
+    CHECK(r.out.find("differs at neurons: the file's set has none, and filter now writes no empty set (") != std::string::npos);
 }

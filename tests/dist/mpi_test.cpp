@@ -12,6 +12,7 @@
 #include "helpers.h"
 #include "vla/policy-fixture.h"
 #include "src/core/threads.h"
+#include "src/dist/cluster.h"
 
 using test::quote;
 using test::run_interp;
@@ -131,10 +132,25 @@ TEST_CASE("dist: a process bound to one core (taskset) uses one, whatever the ma
 TEST_CASE("dist: unbound ranks on one host share its cores: each counts its share of every core it may run on") {
     if (!test::mpi_available()) return test::skip("this build has no MPI (libopenmpi-dev)");
     test::TempDir tmp;
-    const auto r = test::run(test::mpirun_command(2) + " --bind-to none " + quote(INTERP_BINARY) + short_eval(tmp) +
-                             quote((tmp / "two.json").string()));
-    REQUIRE_MESSAGE(r.status == 0, r.err);
-    CHECK(cores_recorded(tmp / "two.json") == std::max(1, interp::available_cores() / 2));
+    // One rank alone has every core; two share them (on 2 cores: 1 each, where one alone has 2).
+    for (const int ranks : {1, 2}) {
+        CAPTURE(ranks);
+        const auto out = tmp / ("ranks-" + std::to_string(ranks) + ".json");
+        const auto r = test::run(test::mpirun_command(ranks) + " --bind-to none " + quote(INTERP_BINARY) + short_eval(tmp) + quote(out.string()));
+        REQUIRE_MESSAGE(r.status == 0, r.err);
+        CHECK(cores_recorded(out) == std::max(1, interp::available_cores() / ranks));
+    }
+}
+
+TEST_CASE("dist: a lone episode's forward passes get every core, episodes side by side one each") {
+    const int cores = interp::available_cores();
+    CHECK(interp::threads_each(1) == cores);
+    CHECK(interp::threads_each(2) == 1);
+    // One process: the farm's units at once are min(--threads, n).
+    CHECK(interp::dist::cores_per_unit(1, 8) == cores);   // one episode, however many threads
+    CHECK(interp::dist::cores_per_unit(10, 1) == cores);  // one at a time
+    CHECK(interp::dist::cores_per_unit(10, 2) == 1);      // two side by side
+    CHECK(interp::dist::cores_per_unit(0, 2) == cores);   // nothing to run
 }
 
 TEST_CASE("dist: mpirun -n 2 interp train-rl --task each trains a controller per task on different ranks, as one process does") {
