@@ -164,6 +164,8 @@ void check_usage(const Options& o, const std::vector<ControllerSpec>& specs) {
         usage_fail(o.controls > 0 ? "--controls" : "--sweep", "works with one --set");
     if (o.controls > 0 && specs[0].kind == Kind::none)
         usage_fail("--controls", "compares steered sets: 'none' steers nothing");
+    if (o.controls > 0 && o.no_baseline)
+        usage_fail("--controls", "ranks the set's effect against unsteered among its controls': leave out --no-baseline");
 }
 
 // One arm of the evaluation: a method with the set or one of its controls, on the same episodes.
@@ -492,24 +494,26 @@ void add_eval_command(CLI::App& app) {
     cmd->add_option("--kd", o.pid.kd, "PID derivative gain")->capture_default_str();
     cmd->add_option("--window", o.pid.window, "Steps the PID integral sums over")->capture_default_str()->check(positive());
     cmd->add_option("--alpha-max", o.pid.hi, "The PID's alpha ceiling (its floor is 0)")->capture_default_str()->check(non_negative());
-    cmd->add_flag("--no-baseline", o.no_baseline, "Leave out the unsteered run on the same episodes that every summary is "
+    auto* no_baseline = cmd->add_flag("--no-baseline", o.no_baseline, "Leave out the unsteered run on the same episodes that every summary is "
                                                   "paired against");
-    cmd->add_option("--controls", o.controls, "Also steer N random sets of the set's size and layers (none of its neurons) "
+    auto* controls = cmd->add_option("--controls", o.controls, "Also steer N random sets of the set's size and layers (none of its neurons) "
                                               "with the same controller and episodes, and rank the set's effect among theirs")
         ->capture_default_str()
         ->check(non_negative());
-    cmd->add_option("--controls-seed", o.controls_seed, "Seed the random control sets are drawn from (recorded in the file)")
+    auto* controls_seed = cmd->add_option("--controls-seed", o.controls_seed, "Seed the random control sets are drawn from (recorded in the file)")
         ->capture_default_str();
-    cmd->add_option("--sweep", o.sweep, "With --controller static: one run per alpha, e.g. alpha=0,2,5,10,15,20 (dose-response)");
-    cmd->add_flag("--no-hook-effect", o.no_hook_effect, "Do not measure the hook's effect on the command (one more forward pass "
+    auto* sweep = cmd->add_option("--sweep", o.sweep, "With --controller static: one run per alpha, e.g. alpha=0,2,5,10,15,20 (dose-response)");
+    auto* no_hook_effect = cmd->add_flag("--no-hook-effect", o.no_hook_effect, "Do not measure the hook's effect on the command (one more forward pass "
                                                         "per steered step, no simulation)");
     cmd->add_option("-o,--out", o.out, "Write the results, with every episode's traces, to this file (interp.eval/1)")
         ->check(output_path(Output::either));
-    cmd->add_flag("--timings", o.timings, "Also write each episode's time split (policy, controller, simulation) into the file; "
+    auto* timings = cmd->add_flag("--timings", o.timings, "Also write each episode's time split (policy, controller, simulation) into the file; "
                                           "the file then differs from run to run");
     auto* paper = cmd->add_flag("--paper-table", o.paper_table, "Run every method of CTRL-STEER's Tables 2 and 3 (unsteered, static 5/10/20, "
                                                   "PID, RL) for height and speed on --suite (or all) with --set; --out DIR gets "
                                                   "the eval files, resumable");
+    // The paper table runs its own methods, with their baseline and hook effect, and no controls.
+    for (CLI::Option* alone : {no_baseline, controls, controls_seed, sweep, no_hook_effect, timings}) alone->excludes(paper);
     cmd->add_option("--lambda", o.rl.lambda, "--paper-table's RL reward weight of task success")->capture_default_str()->needs(paper);
     cmd->add_option("--rl-iterations", o.rl.iterations, "--paper-table's PPO iterations per controller")
         ->capture_default_str()
