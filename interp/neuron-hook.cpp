@@ -1,8 +1,9 @@
 #include "interp/neuron-hook.h"
 
-#include "src/core/error.h"
+#include <algorithm>
 
 #include "interp/match.h"
+#include "src/core/error.h"
 
 namespace interp {
 
@@ -11,7 +12,12 @@ std::vector<model::NeuronId> neuron_set_ids(const NeuronSet& set, const std::str
     neurons_check_fit(set.model, set.neurons, path, model_info(ck));
     std::vector<model::NeuronId> ids;
     ids.reserve(set.neurons.size());
-    for (const Neuron& n : set.neurons) ids.push_back({n.layer, n.index});
+    for (const Neuron& n : set.neurons) {
+        const model::NeuronId id{n.layer, n.index};
+        // Listed twice, a neuron would be steered (or summed into a control vector) twice.
+        if (std::find(ids.begin(), ids.end(), id) != ids.end()) fail(path, ": neuron ", neuron_name(n.layer, n.index), " is listed twice");
+        ids.push_back(id);
+    }
     return ids;
 }
 

@@ -1,5 +1,6 @@
 // interp convert: a Hugging Face checkpoint folder as a GGUF file llama.cpp loads; interp
 // export-cvector: a neuron set as a llama.cpp control vector (model/gguf-model.h).
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 
@@ -11,6 +12,7 @@
 #include "src/core/provenance.h"
 #include "src/model/checkpoint.h"
 #include "src/model/gguf-model.h"
+#include "src/vision/openvla-vision.h"
 
 namespace interp::cli {
 
@@ -49,6 +51,9 @@ void add_convert_command(CLI::App& app) {
         require_gguf_name("convert", o.out);
         const model::Checkpoint ck(o.model);
         const int fell_back = model::checkpoint_write_gguf(ck, *model::gguf_file_type(o.type), o.out, provenance_json(this_run()).dump(), o.quiet);
+        if (vision::has_vision(ck))
+            std::printf("the vision towers and the projector are left out: llama.cpp's LLaMA reads the language model "
+                        "(interp forward --image runs the whole of OpenVLA from the checkpoint)\n");
         if (fell_back > 0) std::printf("%d weights whose rows are not whole blocks of their type written q8_0 or f16 instead\n", fell_back);
         std::printf("wrote %s (%s, %.1f MB)\n", o.out.c_str(), o.type.c_str(), std::filesystem::file_size(o.out) / 1e6);
     });
@@ -73,6 +78,7 @@ void add_export_cvector_command(CLI::App& app) {
                 "\nExample:\n  interp export-cvector --set set.json --alpha 5 --out steer.gguf\n");
     cmd->callback([] {
         require_gguf_name("export-cvector", o.out);
+        if (!std::isfinite(o.alpha)) usage_fail("--alpha", o.alpha, " is not a finite number");
         const NeuronSet set = neuron_set_read(o.set);
         const model::Checkpoint ck(o.model.empty() ? set.model.dir : o.model);
         const int layers = model::control_vector_write(ck, neuron_set_ids(set, o.set, ck), o.alpha, o.out, provenance_json(this_run()).dump());

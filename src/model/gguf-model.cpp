@@ -238,6 +238,10 @@ Tokenizer gguf_tokenizer(const GgufFile& f, int64_t vocab_rows) {
 
 int checkpoint_write_gguf(const Checkpoint& ck, GgufFileType type, const std::string& path, const std::string& provenance, bool quiet) {
     const LlamaConfig& c = ck.config();
+    // What interp's forward pass would refuse (a rope type, quantized weights, partial rotary, an
+    // unread tensor) would otherwise be dropped from the file without a word: llama.cpp would then
+    // compute another model under this one's fingerprint.
+    if (!ck.forward_refusal().empty()) fail(ck.forward_refusal(), "; not converted");
     if (c.activation != Activation::silu)
         fail(ck.dir(), ": hidden_act ", activation_name(c.activation), ": llama.cpp's LLaMA computes silu only");
     if (c.rope_scaling.type == RopeScalingType::dynamic)

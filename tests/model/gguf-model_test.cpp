@@ -236,6 +236,37 @@ TEST_CASE("gguf model: a file that is not llama, misses a tensor or a key, or is
     CHECK_FALSE(test::fs::exists(dir / "x.bin"));
 }
 
+TEST_CASE("gguf model: what interp's forward pass refuses is not converted, and a control vector needs a finite alpha and distinct neurons") {
+    test::TempDir dir;
+    test::synth(dir / "m", test::small_params());
+    // A rope type interp does not compute: llama.cpp would get the plain model under this one's name.
+    nlohmann::json config = nlohmann::json::parse(test::read_file((dir / "m" / "config.json").string()));
+    config["rope_scaling"] = {{"rope_type", "yarn"}, {"factor", 4.0}};
+    test::write_file(dir / "m" / "config.json", config.dump());
+    const auto gguf = dir / "m.gguf";
+    auto r = run_interp("convert " + quote((dir / "m").string()) + " --out " + quote(gguf.string()));
+    CHECK(r.status == 1);
+    CHECK(r.err.find("rope_type \"yarn\" is not computed by interp's forward pass") != std::string::npos);
+    CHECK(r.err.find("; not converted") != std::string::npos);
+    CHECK(test::line_count(r.err) == 1);
+    CHECK_FALSE(test::fs::exists(gguf));
+
+    test::synth(dir / "n", test::small_params());
+    const std::string set = (dir / "set.json").string(), cvec = (dir / "steer.gguf").string();
+    test::write_neuron_set(set, (dir / "n").string(), {{1, 5}, {1, 9}, {1, 5}});
+    r = run_interp("export-cvector --set " + quote(set) + " --alpha 4 --out " + quote(cvec));
+    CHECK(r.status == 1);
+    CHECK(r.err == "interp: " + set + ": neuron 1:5 is listed twice\n");
+    test::write_neuron_set(set, (dir / "n").string(), {{1, 5}, {1, 9}});
+    for (const char* alpha : {"nan", "inf", "-1e39"}) {
+        CAPTURE(alpha);
+        r = run_interp("export-cvector --set " + quote(set) + " --alpha " + alpha + " --out " + quote(cvec));
+        CHECK(r.status == 2);
+        CHECK(r.err.find("is not a finite number") != std::string::npos);
+    }
+    CHECK_FALSE(test::fs::exists(cvec));
+}
+
 namespace {
 
 // Runs `interp forward` on `model` and returns its logits.
