@@ -5,6 +5,7 @@
 #include <optional>
 
 #include "src/core/error.h"
+#include "src/core/json-diff.h"
 #include "src/core/json-file.h"
 #include "src/core/progress.h"
 #include "src/dist/cluster.h"
@@ -48,6 +49,10 @@ Json part(const PaperTableJob& job, const sim::Suite& suite, const PaperMethod& 
         existing = eval_read(path).document;
         if (!same_run(existing, eval_json(info, {})))
             fail(path, ": made with another policy, neuron set or seeds; remove it or give another --out folder");
+        if (!existing.contains("settings"))
+            fail(path, ": records no settings (an earlier interp made it), so it cannot be told to fit this run; remove it");
+        if (const std::string d = json_first_difference(existing["settings"], method.settings, "settings"); !d.empty())
+            fail(path, ": made with other ", method.name, " settings (", d, "); remove it or give another --out folder");
     });
     if (dist::broadcast(existing.is_null() ? "run" : "done") == "done") return existing;
     PaperController controller = method.make(suite, quantity);
@@ -63,6 +68,7 @@ Json part(const PaperTableJob& job, const sim::Suite& suite, const PaperMethod& 
     EvalInfo recorded = info;
     recorded.methods = {{method.name, {controller.spec}}};
     Json out = eval_json(recorded, {run});
+    out["settings"] = method.settings;
     fs::create_directories(fs::path(path).parent_path());
     eval_write(path, out);
     return out;
@@ -124,19 +130,24 @@ std::vector<RlPolicy> rl_controllers(const PaperTableJob& job, const RlTrainPara
     return out;
 }
 
+// What a PID row (and an RL warm start's teacher) steers with.
+Json pid_settings(const PidParams& pid) {
+    return {{"kp", pid.kp}, {"ki", pid.ki}, {"kd", pid.kd}, {"window", pid.window}, {"alpha_min", pid.lo}, {"alpha_max", pid.hi}};
+}
+
 }  // namespace
 
 std::vector<PaperMethod> paper_methods(const PidParams& pid) {
     std::vector<PaperMethod> methods;
-    methods.push_back({"unsteered", "unsteered", false, [](const sim::Suite&, SteerConcept) { return PaperController{}; }});
+    methods.push_back({"unsteered", "unsteered", false, Json::object(), [](const sim::Suite&, SteerConcept) { return PaperController{}; }});
     for (double c : {5.0, 10.0, 20.0})
-        methods.push_back({cat("C=", c), cat("static-", c), false, [c](const sim::Suite&, SteerConcept) {
+        methods.push_back({cat("C=", c), cat("static-", c), false, {{"alpha", c}}, [c](const sim::Suite&, SteerConcept) {
                                PaperController made;
                                made.spec.kind = ControllerSpec::Kind::fixed;
                                made.spec.alpha = c;
                                return made;
                            }});
-    methods.push_back({"CTRL-STEER(PID)", "pid", true, [pid](const sim::Suite&, SteerConcept) {
+    methods.push_back({"CTRL-STEER(PID)", "pid", true, {{"pid", pid_settings(pid)}}, [pid](const sim::Suite&, SteerConcept) {
                            PaperController made;
                            made.spec.kind = ControllerSpec::Kind::pid;
                            made.spec.pid = pid;
@@ -205,7 +216,10 @@ std::vector<PaperMethod> paper_rl_methods(const PaperTableJob& job, const RlTrai
             for (const RlPolicy& rl : made.rl) made.spec.rl.push_back({rl.meta.task, rl.path, ""});
             return made;
         };
-        methods.push_back({pid_init ? "CTRL-STEER(RL)" : "RL (no PID init)", pid_init ? "rl" : "rl-nopid", true, make});
+        Json settings = {{"lambda", p.lambda}, {"iterations", p.iterations}, {"episodes_per_iteration", p.episodes_per_iteration},
+                         {"pid_warm_start", p.pid_init}, {"seed", p.seed}, {"per_task", per_task}};
+        if (p.pid_init) settings["warm_episodes"] = p.imitation_episodes, settings["pid"] = pid_settings(p.pid);
+        methods.push_back({pid_init ? "CTRL-STEER(RL)" : "RL (no PID init)", pid_init ? "rl" : "rl-nopid", true, std::move(settings), make});
     }
     return methods;
 }

@@ -41,6 +41,9 @@ struct PaperMethod {
     std::string name;  // "unsteered", "C=5", ..., "CTRL-STEER(PID)", "CTRL-STEER(RL)"
     std::string slug;  // its part's file name: "unsteered", "static-5", "pid", "rl"
     bool per_concept = true;
+    // What makes its episodes (alpha, the PID gains, the RL training's parameters), recorded in its
+    // part: a resumed job refuses a part made with other settings rather than reuse it.
+    nlohmann::ordered_json settings = nlohmann::ordered_json::object();
     // The controller of `suite` for `quantity` (called when the part is not there yet: an RL
     // method trains its controllers here).
     std::function<PaperController(const sim::Suite& suite, SteerConcept quantity)> make;

@@ -48,14 +48,20 @@ std::vector<size_t> spread_sample(size_t total, size_t n) {
 EvalReproduction reproduce_eval(const EvalFile& file, const EvalInfo& info, const ReproduceParams& params) {
     EvalReproduction out;
     out.policy_folder = params.policy.empty() ? info.policy_folder : params.policy;
-    // The sampled episodes, in groups of one suite, method and set (or control), each group run as one farm.
-    std::map<std::tuple<std::string, std::string, int>, std::vector<size_t>> groups;
+    // The sampled episodes, in groups of one suite, method, set (or control) and concept, each group
+    // run as one farm. The concept is the episode's own first channel's: a paper table's speed file
+    // holds the unsteered and static rows it shares with the height file, run for height.
+    const Json& recorded = file.document.at("episodes");
+    std::map<std::tuple<std::string, std::string, int, std::string>, std::vector<size_t>> groups;
     for (size_t i : spread_sample(file.episodes.size(), params.episodes)) {
         const EvalEpisode& e = file.episodes[i];
         if (e.task < 0) fail(file.path, ": episodes[", i, "] records no task");
         if (e.control >= static_cast<int>(info.controls.size()))
             fail(file.path, ": episodes[", i, "].control is ", e.control, ", but the file has ", info.controls.size(), " control sets");
-        groups[{e.suite, e.method, e.control}].push_back(i);
+        const Json& channels = recorded.at(i).contains("channels") ? recorded.at(i)["channels"] : Json::array();
+        const std::string concept_of =
+            channels.is_array() && !channels.empty() && channels[0].is_object() ? channels[0].value("concept", "") : "";
+        groups[{e.suite, e.method, e.control, concept_of}].push_back(i);
     }
     size_t largest = 0;
     for (const auto& [key, indices] : groups) largest = std::max(largest, indices.size());
@@ -104,9 +110,10 @@ EvalReproduction reproduce_eval(const EvalFile& file, const EvalInfo& info, cons
         }
         return it->second;
     };
-    const Json& recorded = file.document.at("episodes");
     for (const auto& [key, indices] : groups) {
-        const auto& [suite_name, method, control] = key;
+        const auto& [suite_name, method, control, concept_of] = key;
+        EvalInfo as_run = info;
+        if (const auto quantity = concept_from_name(concept_of); quantity && !as_run.sets.empty()) as_run.sets[0].quantity = *quantity;
         const sim::Suite& suite = suite_of(suite_name);
         const MethodSpec& spec = method_of(method);
         std::vector<ControllerMaker> makers;
@@ -119,7 +126,7 @@ EvalReproduction reproduce_eval(const EvalFile& file, const EvalInfo& info, cons
             keys.push_back({static_cast<int>(e.task), e.seed});
         }
         const std::vector<SteeredEpisode> ran =
-            run_episodes(*model, suite, keys, eval_plan(info, makers, control), params.threads, [&](size_t, const SteeredEpisode&) {
+            run_episodes(*model, suite, keys, eval_plan(as_run, makers, control), params.threads, [&](size_t, const SteeredEpisode&) {
                 if (params.on_episode) params.on_episode();
             });
         const MethodRun run{method, &suite, {}, control};
@@ -128,7 +135,7 @@ EvalReproduction reproduce_eval(const EvalFile& file, const EvalInfo& info, cons
             Json was = recorded.at(indices[k]);
             was.erase("timing_s");  // wall-clock time, which no rerun reproduces
             EpisodeCheck check{indices[k], e.suite, e.method, e.task_name, e.control, e.seed, ""};
-            check.difference = json_first_difference(was, eval_episode_json(info, run, ran[k]));
+            check.difference = json_first_difference(was, eval_episode_json(as_run, run, ran[k]));
             out.episodes.push_back(std::move(check));
         }
     }

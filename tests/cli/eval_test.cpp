@@ -137,6 +137,20 @@ TEST_CASE("cli.eval: --paper-table writes one file per concept with every method
     CHECK(j["methods"][5]["controllers"][0]["files"][0]["task"] == "all");
     r = run_interp("reproduce -q --episodes 12 " + quote((tmp / "paper" / "height-spatial.json").string()));
     CHECK_MESSAGE(r.status == 0, r.out);
+    // The speed file holds the unsteered and static rows it shares with the height file, run for height.
+    r = run_interp("reproduce -q " + quote((tmp / "paper" / "speed-spatial.json").string()));
+    CHECK_MESSAGE(r.status == 0, r.out);
+
+    // A rerun with other settings refuses the parts they would have changed, naming the setting.
+    r = run_interp(args + " --lambda 1000");
+    CHECK(r.status == 1);
+    CHECK(r.err.find("spatial-height-rl.json: made with other CTRL-STEER(RL) settings (settings.lambda: 500.0 recorded, 1000.0 now)") !=
+          std::string::npos);
+    r = run_interp(args + " --kp 8");
+    CHECK(r.status == 1);
+    CHECK(r.err.find("spatial-height-pid.json: made with other CTRL-STEER(PID) settings (settings.pid.kp: 4.0 recorded, 8.0 now)") !=
+          std::string::npos);
+    CHECK(test::interp_lines(r.err) == 1);
 
     // An interrupted job: the PID part and the final files gone; the rerun makes the same bytes.
     std::filesystem::remove(tmp / "paper" / "parts" / "spatial-height-pid.json");
