@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <optional>
 
@@ -276,6 +277,13 @@ void print_summaries(const steer::EvalInfo& info, const std::vector<steer::Metho
         table.push_back(std::move(line));
     }
     print_aligned(table, 2);
+    int64_t fewest = std::numeric_limits<int64_t>::max();
+    for (const steer::SummaryRow& r : rows)
+        if (r.control < 0) fewest = std::min<int64_t>(fewest, r.metrics.episodes);
+    if (fewest < 10)
+        std::printf("(%lld episode%s in the smallest row: bootstrap intervals over fewer than 10 are rough, and over 1 a point; "
+                    "give more --seeds before reading a difference or a direction into them)\n",
+                    static_cast<long long>(fewest), fewest == 1 ? "" : "s");
     const bool paired = std::any_of(rows.begin(), rows.end(), [](const steer::SummaryRow& r) { return r.pairs > 0; });
     if (paired) {
         std::printf("\nDifference from unsteered on the same (task, seed) episodes, mean [95%% interval]:\n");
@@ -308,7 +316,7 @@ void print_summaries(const steer::EvalInfo& info, const std::vector<steer::Metho
     const std::vector<steer::NullComparison> null = steer::compare_to_controls(rows);
     if (null.empty()) return;
     std::printf("\nThe set against %zu random sets of its size and layers (controls seed %llu): its effect, the controls' "
-                "median [min, max],\nits rank among all (1 = the largest) and the one-sided p-values (1 + controls at "
+                "median [min, max],\nits rank among all (1 = the largest; a range where controls tie with it) and the one-sided p-values (1 + controls at "
                 "least / at most as large) / (N + 1):\n",
                 info.controls.size(), static_cast<unsigned long long>(info.controls_seed));
     table = {{"suite", "method", "metric", "set", "controls", "rank", "p upper", "p lower"}};
@@ -327,8 +335,11 @@ void print_summaries(const steer::EvalInfo& info, const std::vector<steer::Metho
                       scale * sorted.front(), digits, scale * sorted.back());
         std::snprintf(p[0], sizeof p[0], "%.3f", c.p_upper);
         std::snprintf(p[1], sizeof p[1], "%.3f", c.p_lower);
+        // Controls whose effect equals the set's share its rank: "1-4/4", not a first place.
+        const auto tied = std::count(c.null_effects.begin(), c.null_effects.end(), c.set_effect);
+        const std::string rank = tied > 0 ? cat(c.rank, "-", c.rank + tied) : cat(c.rank);
         table.push_back({c.suite, c.method, cat(metric.key, *metric.unit ? cat(" (", metric.unit, ")") : std::string(c.metric == steer::Metric::success ? " (%)" : "")),
-                         set, controls, cat(c.rank, "/", c.null_effects.size() + 1), p[0], p[1]});
+                         set, controls, cat(rank, "/", c.null_effects.size() + 1), p[0], p[1]});
     }
     print_aligned(table, 2);
 }

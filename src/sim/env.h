@@ -30,7 +30,8 @@ inline constexpr double kMaxStep = 0.02;           // m per control step (40 cm/
 inline constexpr double kMaxLead = 0.05;
 inline constexpr double kWorkspaceLow[3] = {0.22, -0.42, 0.005};   // m, tool centre point
 inline constexpr double kWorkspaceHigh[3] = {0.80, 0.42, 0.45};
-// The tool centre point's reachable height above the table (m): the AAT threshold h_th is its midpoint.
+// The range the tool centre point's target height above the table is kept in (m; a tool driven hard upwards
+// overshoots the ceiling by centimetres): the AAT threshold h_th is its midpoint.
 inline constexpr double kReachLow = kWorkspaceLow[2], kReachHigh = kWorkspaceHigh[2];
 
 struct Action {
