@@ -364,7 +364,9 @@ NeuronIndex NeuronIndex::build(const MixtureRows& m, const TokenEmbeddings& e, c
     x.rows = m.rows;
     const int64_t r = params.sketch_dim;
     dist::collective([&] {
-        if (r < 2 || params.M < 2 || params.ef_construction < 1) fail("index: sketch_dim, M and ef_construction must be positive");
+        if (r < 2 || params.M < 2 || params.ef_construction < 1)
+            fail("index: --sketch-dim and --M must be at least 2 and --ef-construction at least 1 (", r, ", ", params.M, " and ",
+                 params.ef_construction, " given)");
     });
     token_tables(e, make_projection(e.dim, r, params.seed), r, threads, x.sketch_own, x.gram_own);
     posting_lists(m, e.rows, x.offsets_own, x.postings_own);

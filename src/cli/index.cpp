@@ -137,8 +137,8 @@ void add_recall(CLI::App* index) {
     static RecallOptions o;
     auto* recall = index->add_subcommand("recall", "Measure the index against exact search: recall@k and time per query");
     add_common(recall, o.common);
-    recall->add_option("--queries", o.queries, "Queries of each kind (random tokens, random neurons)")->capture_default_str();
-    recall->add_option("--k", o.k, "Neighbours compared")->capture_default_str();
+    recall->add_option("--queries", o.queries, "Queries of each kind (random tokens, random neurons)")->capture_default_str()->check(positive());
+    recall->add_option("--k", o.k, "Neighbours compared")->capture_default_str()->check(positive());
     recall->add_option("--candidates", o.candidates, "Neighbours taken from the graph (besides the posting lists)")->capture_default_str();
     recall->add_option("--seed", o.seed, "Seed of the query sample")->capture_default_str();
     recall->callback([] { recall_run(o); });
@@ -187,7 +187,7 @@ void add_query(CLI::App* index) {
     add_common(query, o.common);
     auto* token = query->add_option("--token", o.token, "A word (its token embedding is the query)");
     query->add_option("--neuron", o.neuron, "LAYER:NEURON (its semantic embedding is the query)")->excludes(token);
-    query->add_option("--k", o.k, "Neighbours")->capture_default_str();
+    query->add_option("--k", o.k, "Neighbours")->capture_default_str()->check(positive());
     query->add_flag("--exact", o.exact, "Exact search instead of the index");
     query->callback([] { query_run(o); });
 }

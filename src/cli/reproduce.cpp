@@ -117,6 +117,8 @@ void check_usage(const Options& o, bool eval, bool cache) {
 }
 
 void run(const Options& o) {
+    if (std::filesystem::is_directory(o.file))
+        fail(o.file, ": a folder; give one result file (a paper table's are its height-SUITE.json and speed-SUITE.json)");
     if (!std::filesystem::is_regular_file(o.file)) fail(o.file, ": no such file");
     if (std::filesystem::path(o.file).extension() == ".safetensors") {
         check_usage(o, false, true);
@@ -143,7 +145,8 @@ void add_reproduce_command(CLI::App& app) {
     cmd->add_option("file", o.file, "An evaluation file (interp eval), projection cache (project), candidates (match) or "
                                     "neuron set (filter)")->required();
     cmd->add_option("--episodes", o.episodes, "An evaluation file: run this many of its episodes, spread evenly over it (0: all)")
-        ->capture_default_str();
+        ->capture_default_str()
+        ->check(non_negative());
     cmd->add_option("--policy", o.policy, "An evaluation file: run with this policy folder instead of the one it records");
     cmd->add_option("--model", o.model, "A projection cache: project with this checkpoint instead of the one it records");
     cmd->add_option("--layers", o.layers, "A projection cache: the layers to project again, A-B (default: its first layer)");

@@ -3,6 +3,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -12,6 +13,8 @@
 namespace interp::inline core {
 
 std::string read_text_file(const std::string& path) {
+    // A folder opens as a stream that reads nothing, which would surface as a parse error.
+    if (std::error_code ec; std::filesystem::is_directory(path, ec)) fail(path, ": a folder, not a file");
     std::ifstream in(path, std::ios::binary);
     if (!in) fail(path, ": cannot open: ", std::strerror(errno));
     std::stringstream buffer;

@@ -400,9 +400,7 @@ std::vector<const WeightView*> Checkpoint::weights() const { return impl_->all_v
 
 int64_t Checkpoint::required_tensors() const { return static_cast<int64_t>(impl_->all_views().size()); }
 
-int64_t Checkpoint::other_tensors() const {
-    return static_cast<int64_t>(impl_->tensors.size()) - required_tensors();
-}
+int64_t Checkpoint::other_tensors() const { return static_cast<int64_t>(other_tensor_names().size()); }
 
 std::vector<std::string> Checkpoint::other_tensor_names() const {
     std::set<std::string> read;

@@ -34,6 +34,18 @@ TEST_CASE("cli: index build, recall and query on a projected synthetic model") {
     REQUIRE_MESSAGE(r.status == 0, r.err);
     CHECK(r.out.find("\n   1     3       9") != std::string::npos);  // the planted neuron first
 
+    // Counts of nothing are bad usage; a graph of one link per node is refused naming the options.
+    for (const std::string& bad : {"index query" + common + " --token up --k 0", "index query" + common + " --token up --k -3",
+                                   "index recall" + common + " --queries 0", "index recall" + common + " --k 0"}) {
+        CAPTURE(bad);
+        r = test::run_interp(bad);
+        CHECK(r.status == 2);
+        CHECK(test::line_count(r.err) == 1);
+    }
+    r = test::run_interp("index build" + common + " --M 1");
+    CHECK(r.status == 1);
+    CHECK(r.err.find("--sketch-dim and --M must be at least 2 and --ef-construction at least 1 (") != std::string::npos);
+
     // Re-projecting changes the cache: the old index is stale and refused.
     REQUIRE(test::run_interp("project " + model + " --quiet --k 10 --out " + cache).status == 0);
     r = test::run_interp("index query" + common + " --neuron 3:9");

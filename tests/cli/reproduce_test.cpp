@@ -204,3 +204,16 @@ TEST_CASE("provenance: the report shows how each file was made and warns when fi
     // A policy folder's config says how it was trained.
     CHECK(Json::parse(test::read_file(e.tmp / "policy" / "config.json"))["provenance"]["interp"]["version"] == "0.1.0");
 }
+
+TEST_CASE("cli.reproduce: a folder where a file belongs is said to be one, by reproduce and by a controller's reader") {
+    Evaluated e;
+    auto r = run_interp("reproduce " + quote(e.tmp.path().string()));
+    CHECK(r.status == 1);
+    CHECK(r.err == "interp: " + e.tmp.path().string() + ": a folder; give one result file (a paper table's are its height-SUITE.json and speed-SUITE.json)\n");
+    r = run_interp("eval --policy " + quote(e.policy) + " --set " + quote(e.set) + " --concept height --controller rl:" +
+                   quote(e.tmp.path().string()) + " --suite goal --task 1 --seeds 0");
+    CHECK(r.status == 1);
+    CHECK(r.err == "interp: " + e.tmp.path().string() + ": a folder, not a file\n");
+    r = run_interp("reproduce --episodes -1 " + quote(e.eval));
+    CHECK(r.status == 2);
+}

@@ -267,6 +267,17 @@ TEST_CASE("gguf model: what interp's forward pass refuses is not converted, and 
     CHECK_FALSE(test::fs::exists(cvec));
 }
 
+TEST_CASE("gguf model: inspect --json of a GGUF counts no tensors beyond the LLaMA's") {
+    test::TempDir dir;
+    test::synth(dir / "m", test::small_params());
+    const std::string gguf = (dir / "m.gguf").string();
+    auto r = run_interp("convert -q " + quote((dir / "m").string()) + " --out " + quote(gguf));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    r = run_interp("inspect --json " + quote(gguf));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    CHECK(nlohmann::json::parse(r.out)["other_tensors"] == 0);  // was the file's tensors less the LLaMA's views: negative
+}
+
 namespace {
 
 // Runs `interp forward` on `model` and returns its logits.
