@@ -70,6 +70,9 @@ void run(const Options& o) {
     const steer::PidCandidate& best = tuning.candidates[tuning.best];
     std::printf("\nbest: #%zu  K_P %.4g  K_I %.4g  K_D %.4g  (J %+.3f; the paper's gains: J %+.3f)\nwrote %s\n", tuning.best,
                 best.gains.kp, best.gains.ki, best.gains.kd, best.objective, tuning.candidates[0].objective, o.out.c_str());
+    if (best.success == 0)
+        warn("tune-pid: no candidate succeeded in any episode, so the best was chosen by tracking alone; "
+             "its gains may steer well and still fail every task");
 }
 
 }  // namespace
@@ -97,7 +100,8 @@ void add_tune_pid_command(CLI::App& app) {
     cmd->add_flag("-q,--quiet", o.quiet, "No progress bar");
     cmd->footer(
         "\nThe search: candidate 0 is the paper's gains (K_P 4, K_I 0.5, K_D 1); the others are drawn log-uniform around\n"
-        "the concept's error scale (0.1 m, 10 cm/s) and alpha's ceiling. Each steers every (task, seed) episode; the\n"
+        "the concept's error scale (0.1 m, 10 cm/s) and alpha's ceiling, K_I and K_D each set to 0 in a quarter of the\n"
+        "draws (so P, PI and PD controllers are tried too). Each steers every (task, seed) episode; the\n"
         "highest J = success rate - mean min(1, |c - c*| / |c*|) wins.\n"
         "\nExample:\n"
         "  interp tune-pid --policy models/minivla --set set.json --concept height --suite goal --out pid-goal.json\n"

@@ -123,7 +123,8 @@ nlohmann::ordered_json pid_tuning_json(const PidTuning& t) {
                       {"suite", t.suite},
                       {"task", t.task},
                       {"seeds", {{"first", t.seeds.front()}, {"last", t.seeds.back()}, {"count", t.seeds.size()}}}}},
-            {"search", {{"method", "random, log-uniform around the concept's error scale; candidate 0 is the paper's gains"},
+            {"search", {{"method", "random, log-uniform around the concept's error scale, K_I and K_D each 0 in a quarter of the draws; "
+                                  "candidate 0 is the paper's gains"},
                         {"seed", t.params.seed},
                         {"budget", t.params.candidates},
                         {"episodes_per_candidate", t.episodes},

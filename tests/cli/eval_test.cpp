@@ -422,6 +422,9 @@ TEST_CASE("cli.tune-pid: a stated search on training seeds writes gains eval ste
     CHECK(j["gains"]["kp"] == candidates[best]["kp"]);
     CHECK(j["search"]["episodes_per_candidate"] == 2);
     CHECK(r.out.find("best: #") != std::string::npos);
+    // A best that never succeeded is said to be one (the tiny policy may or may not succeed here).
+    const bool none_succeeded = candidates[best]["success_rate"] == 0.0;
+    CHECK((r.err.find("no candidate succeeded in any episode") != std::string::npos) == none_succeeded);
 
     // The same search, the same bytes on one thread.
     const std::string again = (tmp / "again.json").string();
