@@ -9,7 +9,7 @@
 #include "src/core/error.h"
 #include "src/core/hash.h"
 #include "src/core/json-diff.h"
-#include "src/dist/cluster.h"
+#include "src/core/threads.h"
 
 namespace interp::steer {
 
@@ -65,8 +65,9 @@ EvalReproduction reproduce_eval(const EvalFile& file, const EvalInfo& info, cons
     }
     size_t largest = 0;
     for (const auto& [key, indices] : groups) largest = std::max(largest, indices.size());
+    // One process runs each group (steer::run_episodes), --threads of its episodes at a time.
     const std::unique_ptr<vla::PolicyModel> model =
-        vla::policy_open(out.policy_folder, info.openvla, dist::cores_per_unit(static_cast<int64_t>(largest), params.threads));
+        vla::policy_open(out.policy_folder, info.openvla, threads_each(std::min<int64_t>(params.threads, static_cast<int64_t>(largest))));
     const std::string now = model->checkpoint().fingerprint();
     if (now != info.policy_fingerprint)
         out.inputs_changed.push_back(cat("policy: the file was made with ", info.policy_fingerprint, "; ", out.policy_folder, " is ", now));
